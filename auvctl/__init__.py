@@ -1,0 +1,41 @@
+"""auvctl: simulate underactuated AUVs tracking trajectories under disturbances and input saturation.
+
+The library API (loaded on first use, so that ``import auvctl`` stays light)::
+
+    import auvctl
+    scenario = auvctl.load_scenario("scenarios/paper_case1.yaml")
+    result = auvctl.simulate(scenario)
+    auvctl.write_log(result, "case1.h5")
+    metrics = auvctl.compute_metrics(auvctl.read_log("case1.h5"))
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+__version__ = "0.1.0"
+
+_API = {
+    "load_scenario": "auvctl.scenario",
+    "parse_scenario": "auvctl.scenario",
+    "Scenario": "auvctl.scenario",
+    "simulate": "auvctl.simulation",
+    "ClosedLoop": "auvctl.simulation",
+    "SimulationResult": "auvctl.result",
+    "write_log": "auvctl.log",
+    "read_log": "auvctl.log",
+    "compute_metrics": "auvctl.metrics",
+    "METRICS": "auvctl.metrics",
+    "get_controller": "auvctl.controllers",
+    "list_controllers": "auvctl.controllers",
+    "register": "auvctl.controllers",
+}
+
+__all__ = ["__version__", *_API]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _API:
+        return getattr(importlib.import_module(_API[name]), name)
+    raise AttributeError(f"module 'auvctl' has no attribute '{name}'")

@@ -1,0 +1,83 @@
+"""The controller interface: a spec that declares parameters, states and signals, and a right-hand side.
+
+A controller's right-hand side has the signature
+
+    rhs(t, xp, ref, vp, ap, gp, kp, xc, cmd, dxc, sig) -> None
+
+over floats and float arrays: time t [s]; measured plant state xp (``PLANT_STATES``); reference
+ref (``REFERENCE_SIGNALS``); packed nominal vehicle vp, actuator ap and guidance gp parameters;
+its own packed gains and options kp; its states xc. It writes the commands (tau1, tau2) into cmd,
+its state derivatives into dxc and its logged signals into sig; it allocates nothing, so that
+numba can compile it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict
+
+ControllerRhs = Callable[..., None]
+InitialState = Callable[..., np.ndarray]
+
+
+class ControllerGains(BaseModel):
+    """Base for a controller's numeric gains: strict, immutable, packed in field order."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    def to_array(self) -> np.ndarray:
+        """Pack every field as float64, in declaration order (booleans as 0/1)."""
+        return np.array([float(getattr(self, k)) for k in type(self).model_fields], dtype=np.float64)
+
+
+class ControllerOptions(ControllerGains):
+    """Base for a controller's switches (booleans), packed after its gains."""
+
+
+def field_indices(*models: type[BaseModel]) -> dict[str, int]:
+    """Positions of the fields of ``models`` in the packed array (models concatenated in order)."""
+    names = [name for model in models for name in model.model_fields]
+    return {name: i for i, name in enumerate(names)}
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """What the registry knows of a controller; written into every log."""
+
+    name: str
+    description: str
+    version: str
+    gains: type[ControllerGains]
+    options: type[ControllerOptions]
+    states: tuple[str, ...]
+    state_units: tuple[str, ...]
+    signals: tuple[str, ...]
+    signal_units: tuple[str, ...]
+    rhs: ControllerRhs = field(repr=False)
+    initial_state: InitialState = field(repr=False)
+
+    def pack(self, gains: ControllerGains, options: ControllerOptions) -> np.ndarray:
+        """Gains then options as one float64 array, the ``kp`` of the right-hand side."""
+        return np.concatenate([gains.to_array(), options.to_array()])
+
+    def describe(self) -> dict:
+        """A JSON-able description: name, version, parameters with defaults, units and descriptions."""
+
+        def fields(model: type[BaseModel]) -> dict:
+            return {
+                name: {"default": f.default, "description": f.description or ""}
+                for name, f in model.model_fields.items()
+            }
+
+        return {
+            "name": self.name,
+            "version": self.version,
+            "description": self.description,
+            "gains": fields(self.gains),
+            "options": fields(self.options),
+            "states": list(self.states),
+            "signals": list(self.signals),
+        }

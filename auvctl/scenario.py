@@ -1,0 +1,293 @@
+"""Scenario files: the typed model of a run, strict YAML loading with file:line errors, and overrides.
+
+Every key is documented in docs/scenario.md. Unknown keys are errors; every number that changes a
+result (gains, limits, tolerances, step sizes) lives here with its default.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator, model_validator
+
+from auvctl.controllers import UnknownControllerError, get_controller
+from auvctl.controllers.base import ControllerGains, ControllerOptions
+from auvctl.disturbances import DisturbanceSpec
+from auvctl.errors import ScenarioError, ScenarioErrors
+from auvctl.guidance import GuidanceParams
+from auvctl.trajectory import Trajectory, TrajectorySpec
+from auvctl.vehicle import ActuatorParams, VehicleParams
+
+MAX_SCENARIO_BYTES = 1_000_000
+
+
+class IntegratorSpec(BaseModel):
+    """How the closed loop is integrated; every method restarts at trajectory joins and disturbance steps."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    method: Literal["radau", "bdf", "rk4"] = Field(
+        "radau", description="radau/bdf: scipy implicit, adaptive; rk4: fixed step (cross-checks)"
+    )
+    rtol: float = Field(1e-6, gt=0, lt=1, description="relative tolerance (radau, bdf) [-]")
+    atol: float = Field(1e-8, gt=0, description="absolute tolerance (radau, bdf) [state units]")
+    max_step: float | None = Field(None, gt=0, description="largest step (radau, bdf) [s]; default: unbounded")
+    step: float = Field(5e-4, gt=0, description="fixed step (rk4) [s]; the observer needs <= 6.5e-4")
+
+
+class LoggingSpec(BaseModel):
+    """What is sampled into the log."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    interval: float = Field(0.05, gt=0, description="sampling interval of the log [s]")
+
+
+class InitialState(BaseModel):
+    """Plant state at t = 0."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    x: float = Field(0.0, description="north/x position [m]")
+    y: float = Field(0.0, description="east/y position [m]")
+    psi: float = Field(0.0, description="yaw [rad]")
+    u: float = Field(0.0, description="surge speed [m/s]")
+    v: float = Field(0.0, description="sway speed [m/s]")
+    r: float = Field(0.0, description="yaw rate [rad/s]")
+    T: float = Field(0.0, description="surge force [N]")
+    tau_r: float = Field(0.0, description="yaw moment [N m]")
+
+    def to_list(self) -> list[float]:
+        """Values in plant-state order."""
+        return [getattr(self, k) for k in type(self).model_fields]
+
+
+class ControllerConfig(BaseModel):
+    """A registered controller and its gains and options (validated against the controller's spec)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    name: str = Field("neso_backstepping", description="registered controller name (auvctl controllers)")
+    gains: ControllerGains = Field(default=None, validate_default=True, description="the controller's gains")
+    options: ControllerOptions = Field(default=None, validate_default=True, description="the controller's options")
+
+    @field_validator("name")
+    @classmethod
+    def _known(cls, name: str) -> str:
+        try:
+            get_controller(name)
+        except UnknownControllerError as exc:
+            raise ValueError(str(exc)) from None
+        return name
+
+    @field_validator("gains", "options", mode="before")
+    @classmethod
+    def _against_spec(cls, value: Any, info: ValidationInfo) -> Any:
+        if "name" not in info.data:  # the name itself was invalid; reported there
+            return None
+        spec = get_controller(info.data["name"])
+        model = spec.gains if info.field_name == "gains" else spec.options
+        if isinstance(value, model):
+            return value
+        return model.model_validate({} if value is None else value)
+
+    def model_dump_params(self) -> dict:
+        """Gains and options as plain values, for logs and tables."""
+        return {"gains": self.gains.model_dump(), "options": self.options.model_dump()}
+
+
+class Scenario(BaseModel):
+    """One simulation: vehicle, actuators, guidance, trajectory, disturbances, controller and numerics."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    name: str = Field(min_length=1, description="short identifier, used for file names")
+    description: str = Field("", description="free text")
+    duration: float | None = Field(None, gt=0, description="simulated time [s]; default: the trajectory's length")
+    integrator: IntegratorSpec = Field(default_factory=IntegratorSpec)
+    logging: LoggingSpec = Field(default_factory=LoggingSpec)
+    vehicle: VehicleParams = Field(default_factory=VehicleParams)
+    actuator: ActuatorParams = Field(default_factory=ActuatorParams)
+    guidance: GuidanceParams = Field(default_factory=GuidanceParams)
+    initial_state: InitialState = Field(default_factory=InitialState)
+    trajectory: TrajectorySpec
+    disturbances: DisturbanceSpec = Field(default_factory=DisturbanceSpec)
+    controller: ControllerConfig = Field(default_factory=ControllerConfig)
+
+    @model_validator(mode="after")
+    def _consistent(self) -> Scenario:
+        first = self.trajectory.pieces[0]
+        if first.type == "line" and first.start is None:
+            raise _LocatedError(("trajectory", "pieces", 0), "the first piece must give its start position")
+        traj = Trajectory(self.trajectory)
+        if not self.trajectory.allow_jumps:
+            for k, t, jump in traj.position_jumps():
+                raise _LocatedError(
+                    ("trajectory", "pieces", k),
+                    f"position jumps by {jump:.6g} m at t = {t:g} s from the previous piece's end; "
+                    "fix the piece or set trajectory.allow_jumps: true",
+                )
+        if self.duration is not None and self.duration > traj.duration + 1e-9:
+            raise _LocatedError(
+                ("duration",),
+                f"duration {self.duration:g} s exceeds the trajectory's length {traj.duration:g} s",
+            )
+        return self
+
+    @property
+    def t_end(self) -> float:
+        """End of the simulation [s]."""
+        return self.duration if self.duration is not None else Trajectory(self.trajectory).duration
+
+    def to_yaml(self) -> str:
+        """The fully resolved scenario (every default filled in) as YAML that loads back to the same scenario."""
+        return yaml.safe_dump(self.model_dump(mode="json"), sort_keys=False)
+
+
+class _LocatedError(ValueError):
+    """A model-level check that knows which key it is about."""
+
+    def __init__(self, loc: tuple, message: str) -> None:
+        super().__init__(message)
+        self.loc = loc
+        self.message = message
+
+
+# ---------------------------------------------------------------------------------------------
+# Loading
+
+
+def _node_marks(node: yaml.Node, path: tuple = (), marks: dict | None = None) -> dict[tuple, tuple[int, int]]:
+    """Map each key path in a composed YAML tree to the (line, column) of its value, 1-based."""
+    if marks is None:
+        marks = {}
+    marks[path] = (node.start_mark.line + 1, node.start_mark.column + 1)
+    if isinstance(node, yaml.MappingNode):
+        for key_node, value_node in node.value:
+            key = key_node.value
+            _node_marks(value_node, path + (key,), marks)
+            marks[path + (key,)] = (key_node.start_mark.line + 1, key_node.start_mark.column + 1)
+    elif isinstance(node, yaml.SequenceNode):
+        for i, item in enumerate(node.value):
+            _node_marks(item, path + (i,), marks)
+    return marks
+
+
+def _set_path(data: dict, dotted: str, value: Any) -> None:
+    """Set ``a.b.0.c`` in nested dicts/lists, creating mappings as needed."""
+    keys = dotted.split(".")
+    target: Any = data
+    for key in keys[:-1]:
+        if isinstance(target, list):
+            target = target[int(key)]
+        else:
+            target = target.setdefault(key, {})
+            if not isinstance(target, (dict, list)):
+                raise KeyError(key)
+    last = keys[-1]
+    if isinstance(target, list):
+        target[int(last)] = value
+    else:
+        target[last] = value
+
+
+def apply_overrides(data: dict, overrides: list[str] | tuple[str, ...]) -> dict:
+    """Apply ``key.path=value`` overrides (values parsed as YAML scalars) to raw scenario data."""
+    for item in overrides:
+        if "=" not in item:
+            raise ScenarioError("--set", f"'{item}' is not key.path=value")
+        dotted, text = item.split("=", 1)
+        dotted = dotted.strip()
+        if not dotted:
+            raise ScenarioError("--set", f"'{item}' has an empty key path")
+        try:
+            value = yaml.safe_load(text) if text.strip() else ""
+        except yaml.YAMLError:
+            value = text
+        try:
+            _set_path(data, dotted, value)
+        except (KeyError, IndexError, ValueError, TypeError):
+            raise ScenarioError("--set", f"cannot set '{dotted}': no such place in the scenario", key_path=dotted) from None
+    return data
+
+
+def _clean_loc(loc: tuple) -> tuple:
+    """Drop pydantic's discriminator tags from an error location so it matches the YAML key path."""
+    tags = {"line", "arc", "constant", "step", "sinusoid", "model_uncertainty"}
+    out = []
+    for i, part in enumerate(loc):
+        if isinstance(part, str) and part in tags and i > 0 and isinstance(loc[i - 1], int):
+            continue
+        out.append(part)
+    return tuple(out)
+
+
+def validation_errors(
+    exc: ValidationError, file: str, marks: dict[tuple, tuple[int, int]], overridden: set[str]
+) -> ScenarioErrors:
+    """Turn a pydantic error into located messages: FILE:LINE:COLUMN: key.path: message."""
+    errors = []
+    for err in exc.errors():
+        ctx_err = (err.get("ctx") or {}).get("error")
+        if isinstance(ctx_err, _LocatedError):
+            loc, msg = ctx_err.loc, ctx_err.message
+        else:
+            loc, msg = _clean_loc(err["loc"]), err["msg"]
+            if msg.startswith("Value error, "):
+                msg = msg[len("Value error, "):]
+            if err["type"] == "extra_forbidden":
+                msg = "unknown key"
+        key_path = ".".join(str(p) for p in loc)
+        source = file
+        if any(key_path == o or key_path.startswith(o + ".") for o in overridden):
+            source = "--set"
+        probe = tuple(loc)
+        while probe and probe not in marks:
+            probe = probe[:-1]
+        line, column = marks.get(probe, (None, None)) if source == file else (None, None)
+        errors.append(ScenarioError(source, msg, line=line, column=column, key_path=key_path or None))
+    return ScenarioErrors(errors)
+
+
+def parse_scenario(text: str, file: str = "<string>", overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
+    """Validate scenario YAML ``text``; errors name ``file``, the line and the key path."""
+    try:
+        node = yaml.compose(text, Loader=yaml.SafeLoader)
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ScenarioError(
+            file, f"not valid YAML: {problem}",
+            line=mark.line + 1 if mark else None, column=mark.column + 1 if mark else None,
+        ) from None
+    if not isinstance(data, dict):
+        raise ScenarioError(file, "a scenario must be a YAML mapping of keys (name, trajectory, ...)", line=1, column=1)
+    marks = _node_marks(node) if node is not None else {}
+    data = apply_overrides(data, overrides)
+    overridden = {o.split("=", 1)[0].strip() for o in overrides}
+    try:
+        return Scenario.model_validate(data)
+    except ValidationError as exc:
+        raise validation_errors(exc, file, marks, overridden) from None
+
+
+def load_scenario(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
+    """Read and validate the scenario file at ``path``, applying ``key.path=value`` overrides."""
+    path = Path(path)
+    name = str(path)
+    if not path.exists():
+        raise ScenarioError(name, "no such file")
+    if path.is_dir():
+        raise ScenarioError(name, "is a directory, not a scenario file")
+    if path.stat().st_size > MAX_SCENARIO_BYTES:
+        raise ScenarioError(name, f"larger than {MAX_SCENARIO_BYTES} bytes; not a scenario file")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise ScenarioError(name, "not a text file (not UTF-8)") from None
+    except OSError as exc:
+        raise ScenarioError(name, f"cannot be read: {exc.strerror}") from None
+    return parse_scenario(text, name, overrides)

@@ -1,0 +1,218 @@
+"""The closed loop (trajectory -> controller -> actuators and plant, with disturbances) and ``simulate``.
+
+``closed_loop_rhs`` is a plain function over packed arrays (numba's subset); ``ClosedLoop`` packs a
+scenario for it; ``simulate`` integrates segment by segment and returns a ``SimulationResult``.
+The numerical core never prints: progress is reported through an injected callback.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from collections.abc import Callable
+
+import numpy as np
+
+from auvctl import __version__
+from auvctl.controllers import get_controller
+from auvctl.controllers.base import ControllerRhs
+from auvctl.disturbances import STEP, disturbance_eval
+from auvctl.guidance import GUIDANCE_SIGNALS, GUIDANCE_UNITS, guidance_eval
+from auvctl.integrators import FAILED, Outcome, Segment, integrate_rk4, integrate_scipy
+from auvctl.result import SimulationResult
+from auvctl.scenario import Scenario
+from auvctl.trajectory import REFERENCE_SIGNALS, REFERENCE_UNITS, Trajectory, trajectory_eval
+from auvctl.vehicle import PLANT_STATES, PLANT_UNITS, TAU1_MAX, TAU2_MAX, plant_rhs
+
+N_PLANT = len(PLANT_STATES)
+ERROR_SIGNALS = ("xe", "ye", "pos_err")
+
+
+def closed_loop_rhs(
+    t: float, X: np.ndarray, k: int, table: np.ndarray, dist: np.ndarray,
+    vp_plant: np.ndarray, vp_model: np.ndarray, ap: np.ndarray, gp: np.ndarray, kp: np.ndarray,
+    controller_rhs: ControllerRhs, ref: np.ndarray, cmd: np.ndarray, sig: np.ndarray, dX: np.ndarray,
+) -> tuple[float, float]:
+    """Write dX/dt of the full state X = (plant, controller) on trajectory piece k; return (d1, d2)."""
+    trajectory_eval(t, table, k, ref)
+    xp = X[:N_PLANT]
+    controller_rhs(t, xp, ref, vp_model, ap, gp, kp, X[N_PLANT:], cmd, dX[N_PLANT:], sig)
+    d1, d2 = disturbance_eval(t, xp, dist, vp_plant)
+    plant_rhs(xp, cmd[0], cmd[1], d1, d2, vp_plant, ap, dX[:N_PLANT])
+    return d1, d2
+
+
+class ClosedLoop:
+    """A scenario packed for the numerical core: parameters, buffers, breakpoints and initial state."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self.spec = get_controller(scenario.controller.name)
+        self.trajectory = Trajectory(scenario.trajectory)
+        self.t_end = scenario.t_end
+        self.dist = scenario.disturbances.to_table()
+        self.vp_plant = scenario.vehicle.to_array()
+        self.vp_model = self.vp_plant  # the controller's nominal model: the plant itself here
+        self.ap = scenario.actuator.to_array()
+        self.gp = scenario.guidance.to_array()
+        self.kp = self.spec.pack(scenario.controller.gains, scenario.controller.options)
+        self.n_states = N_PLANT + len(self.spec.states)
+        self.state_names = PLANT_STATES + self.spec.states
+        self._ref = np.zeros(len(REFERENCE_SIGNALS))
+        self._cmd = np.zeros(2)
+        self._sig = np.zeros(len(self.spec.signals))
+
+    def rhs(self, t: float, X: np.ndarray, k: int) -> np.ndarray:
+        """dX/dt as a new array (for the integrators)."""
+        dX = np.empty(self.n_states)
+        closed_loop_rhs(
+            t, X, k, self.trajectory.table, self.dist, self.vp_plant, self.vp_model, self.ap, self.gp,
+            self.kp, self.spec.rhs, self._ref, self._cmd, self._sig, dX,
+        )
+        return dX
+
+    def breakpoints(self) -> np.ndarray:
+        """Times where the right-hand side is discontinuous (joins, disturbance steps) within [0, t_end]."""
+        times = set(self.trajectory.breakpoints.tolist())
+        times.update(float(row[3]) for row in self.dist if row[1] == STEP)
+        times.update((0.0, self.t_end))
+        return np.array(sorted(t for t in times if 0.0 <= t <= self.t_end))
+
+    def initial_state(self) -> np.ndarray:
+        """Plant at the scenario's initial state; controller states from the controller's own rule."""
+        xp = np.array(self.scenario.initial_state.to_list(), dtype=np.float64)
+        ref = self.trajectory.evaluate(0.0)
+        xc = self.spec.initial_state(0.0, xp, ref, self.vp_model, self.ap, self.gp, self.kp)
+        return np.concatenate([xp, np.asarray(xc, dtype=np.float64)])
+
+    def segments(self, t_log: np.ndarray) -> list[Segment]:
+        """Segments between breakpoints, each with the log samples that fall in it."""
+        bps = self.breakpoints()
+        segs = []
+        for i in range(len(bps) - 1):
+            t0, t1 = bps[i], bps[i + 1]
+            last = i == len(bps) - 2
+            mask = (t_log >= t0 - 1e-12) & ((t_log < t1 - 1e-12) | (last & (t_log <= t1 + 1e-12)))
+            piece = self.trajectory.piece_index(0.5 * (t0 + t1))
+            segs.append(Segment(float(t0), float(t1), piece, np.flatnonzero(mask)))
+        return segs
+
+    def record(self, t_log: np.ndarray, X_log: np.ndarray) -> tuple[dict, dict]:
+        """Evaluate every logged signal at the sampled states; returns (signals, units) by group."""
+        n = len(t_log)
+        spec = self.spec
+        ref_log = np.zeros((n, len(REFERENCE_SIGNALS)))
+        cmd_log = np.zeros((n, 2))
+        sig_log = np.zeros((n, len(spec.signals)))
+        gd_log = np.zeros((n, len(GUIDANCE_SIGNALS)))
+        d_log = np.zeros((n, 2))
+        dX = np.empty(self.n_states)
+        for i in range(n):
+            t = float(t_log[i])
+            k = self.trajectory.piece_index(t)
+            d_log[i] = closed_loop_rhs(
+                t, X_log[i], k, self.trajectory.table, self.dist, self.vp_plant, self.vp_model, self.ap,
+                self.gp, self.kp, spec.rhs, ref_log[i], cmd_log[i], sig_log[i], dX,
+            )
+            guidance_eval(X_log[i, :N_PLANT], ref_log[i], self.gp, self.vp_model, gd_log[i])
+        limits = (self.ap[TAU1_MAX], self.ap[TAU2_MAX])
+        applied = np.clip(cmd_log, -np.array(limits), np.array(limits))  # sat(), eq. (19)
+        signals: dict[str, dict[str, np.ndarray]] = {}
+        units: dict[str, dict[str, str]] = {}
+
+        def put(group: str, name: str, data: np.ndarray, unit: str) -> None:
+            signals.setdefault(group, {})[name] = np.ascontiguousarray(data)
+            units.setdefault(group, {})[name] = unit
+
+        for j, (name, unit) in enumerate(zip(PLANT_STATES, PLANT_UNITS)):
+            put("plant", name, X_log[:, j], unit)
+        put("inputs", "tau1", cmd_log[:, 0], "N/s")
+        put("inputs", "tau2", cmd_log[:, 1], "N m/s")
+        put("inputs", "tau1_applied", applied[:, 0], "N/s")
+        put("inputs", "tau2_applied", applied[:, 1], "N m/s")
+        put("inputs", "sat_tau1", (np.abs(cmd_log[:, 0]) >= limits[0]).astype(np.int8), "1")
+        put("inputs", "sat_tau2", (np.abs(cmd_log[:, 1]) >= limits[1]).astype(np.int8), "1")
+        for j, (name, unit) in enumerate(zip(REFERENCE_SIGNALS, REFERENCE_UNITS)):
+            put("reference", name, ref_log[:, j], unit)
+        for j, (name, unit) in enumerate(zip(GUIDANCE_SIGNALS, GUIDANCE_UNITS)):
+            put("errors" if name in ERROR_SIGNALS else "guidance", name, gd_log[:, j], unit)
+        put("disturbance", "d1", d_log[:, 0], "N")
+        put("disturbance", "d2", d_log[:, 1], "N m")
+        skip = set(GUIDANCE_SIGNALS) | {"tau1", "tau2"}
+        for j, (name, unit) in enumerate(zip(spec.signals, spec.signal_units)):
+            if name not in skip:
+                put("controller", name, sig_log[:, j], unit)
+        for j, (name, unit) in enumerate(zip(spec.states, spec.state_units)):
+            put("controller", name, X_log[:, N_PLANT + j], unit)
+        return signals, units
+
+
+def log_times(t_end: float, interval: float) -> np.ndarray:
+    """Sample times 0, interval, 2 interval, ... and t_end itself [s]."""
+    n = int(math.floor(t_end / interval + 1e-9))
+    t = np.arange(n + 1) * interval
+    if t_end - t[-1] > 1e-9:
+        t = np.append(t, t_end)
+    return t
+
+
+def simulate(scenario: Scenario, progress: Callable[[float], None] | None = None) -> SimulationResult:
+    """Run ``scenario`` and return its result; a failed run is returned with ``status == "failed"``.
+
+    ``progress(t)`` is called now and then with the simulated time reached [s].
+    """
+    start = _time.perf_counter()
+    loop = ClosedLoop(scenario)
+    integ = scenario.integrator
+    t_log = log_times(loop.t_end, scenario.logging.interval)
+    X_log = np.full((len(t_log), loop.n_states), np.nan)
+    x0 = loop.initial_state()
+    segments = loop.segments(t_log)
+    if not np.all(np.isfinite(x0)):
+        outcome, stored = Outcome(), 0
+        outcome.fail("nonfinite", "the initial state is non-finite", 0.0)
+    elif integ.method == "rk4":
+        outcome, stored = integrate_rk4(loop.rhs, x0, segments, t_log, X_log, integ.step, progress)
+    else:
+        outcome, stored = integrate_scipy(
+            loop.rhs, x0, segments, t_log, X_log, integ.method, integ.rtol, integ.atol, integ.max_step, progress
+        )
+    finite = np.all(np.isfinite(X_log[:stored]), axis=1)
+    if outcome.status != FAILED and not np.all(finite):
+        bad = int(np.argmin(finite))
+        outcome.fail("nonfinite", f"a logged state is non-finite at t = {t_log[bad]:.6g} s", t_log[bad])
+    if outcome.status == FAILED:
+        stored = int(np.argmin(finite)) if not np.all(finite) else stored
+    t_kept = t_log[:stored]
+    signals, units = loop.record(t_kept, X_log[:stored])
+    stats = {
+        "method": integ.method,
+        "rtol": integ.rtol if integ.method != "rk4" else None,
+        "atol": integ.atol if integ.method != "rk4" else None,
+        "step": integ.step if integ.method == "rk4" else None,
+        "n_steps": outcome.n_steps,
+        "n_rhs": outcome.n_rhs,
+        "n_jac": outcome.n_jac,
+        "n_lu": outcome.n_lu,
+        "n_segments": len(segments),
+        "integration_time": outcome.wall_time,
+        "wall_time": _time.perf_counter() - start,
+        "auvctl_version": __version__,
+    }
+    return SimulationResult(
+        time=t_kept,
+        signals=signals,
+        units=units,
+        scenario_name=scenario.name,
+        scenario_yaml=scenario.to_yaml(),
+        controller={
+            "name": loop.spec.name,
+            "version": loop.spec.version,
+            **scenario.controller.model_dump_params(),
+        },
+        status=outcome.status,
+        reason=outcome.reason,
+        message=outcome.message or "completed",
+        failure_time=outcome.failure_time,
+        stats=stats,
+    )

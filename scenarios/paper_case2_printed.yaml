@@ -1,0 +1,91 @@
+# Li et al. (2023), Case 2 with the constants exactly as printed (position jumps at the joins).
+# Equations and defaults: docs/scenario.md.
+name: paper_case2_printed
+description: >
+  Case 2 of Li et al. (2023) with the printed constants, including the arcs' y offsets, so the
+  reference jumps in position at t = 100, 200 and 250 s. Case 1's disturbances.
+duration: 400.0            # [s]
+
+integrator:
+  method: radau            # implicit (the observer is stiff); rk4 for cross-checks
+  rtol: 1.0e-6
+  atol: 1.0e-8
+
+logging:
+  interval: 0.05           # [s]
+
+vehicle:                   # Table 2, as printed
+  M1: 0.25
+  M2: 0.2
+  M3: 0.2
+  Xu: 20.0
+  Yv: 45.0
+  Nr: 30.0
+  a12: 20.0
+  a13: 40.0
+  a23: 60.0
+
+actuator:                  # eq. (29); the paper gives no limits
+  c1: 0.2
+  c2: 0.2
+  tau1_max: 10.0           # [N/s]   -> |T| <= 50 N
+  tau2_max: 2.0            # [N m/s] -> |tau_r| <= 10 N m
+
+guidance:                  # Proposition 1, Table 3
+  kx: 0.1
+  ky: 0.1
+  u_min: 0.05
+
+initial_state:             # 2 m behind and below the reference start (0, 50)
+  x: -2.0
+  y: 48.0
+  psi: 0.0
+  u: 0.5
+
+trajectory:
+  # The Case-2 constants as printed: arcs 3 and 4 keep their y offsets (+100, +250), so the path
+  # jumps in position at t = 100, 200 and 250 s; lines keep their printed formulas.
+  allow_jumps: true
+  pieces:
+    - {type: line, start: [0.0, 50.0], velocity: [1.0, 1.0], duration: 50.0}    # xt = t, yt = t + 50
+    - {type: line, start: [50.0, 100.0], velocity: [1.0, 0.0], duration: 50.0}  # xt = t, yt = 100
+    # xt = 100 sin((t-100) pi/200) + 100, yt = 100 cos((t-100) pi/200) + 100
+    - {type: arc, centre: [100.0, 100.0], radius: 100.0, phase: 1.5707963267948966, rate: -0.015707963267948967, duration: 100.0}
+    # xt = 50 sin((t-250) pi/100) + 250, yt = -50 cos((t-250) pi/100) + 250
+    - {type: arc, centre: [250.0, 250.0], radius: 50.0, phase: -3.141592653589793, rate: 0.031415926535897934, duration: 50.0}
+    - {type: line, start: [250.0, -50.0], velocity: [1.5, 0.0], duration: 50.0}  # xt = 250 + 1.5 (t-250), yt = -50
+    - {type: line, start: [325.0, -50.0], velocity: [1.0, 1.0], duration: 100.0} # xt = 25 + t, yt = t - 350
+
+disturbances:              # Case 2 states none: Case 1's are used
+  surge:                   # d1 = 0.2 + 0.3 sin(0.05 t) + 0.2 M1(-Xu u + a23 v r)
+    - {type: constant, value: 0.2}
+    - {type: sinusoid, amplitude: 0.3, omega: 0.05}
+    - {type: model_uncertainty, fraction: 0.2}
+  yaw:                     # d2 = 0.2 + 0.1 sin(0.05 t) + 0.2 M3(-Nr r + a23 u v), a23 as printed
+    - {type: constant, value: 0.2}
+    - {type: sinusoid, amplitude: 0.1, omega: 0.05}
+    - {type: model_uncertainty, fraction: 0.2, coupling: a23}
+
+controller:
+  name: neso_backstepping
+  gains:                   # Table 3
+    kr: 0.7
+    k1: 10.0
+    k2: 0.1
+    k3: 10.0
+    k4: 20.0
+    k5: 0.1
+    g: 40.0
+    kth: 100.0
+    k11: 100.0
+    k12: 200.0
+    k21: 100.0
+    k22: 400.0
+    xi: 0.9
+    wn: 20.0
+    H_M: 1000.0
+    H_R: 500.0
+  options:                 # the reconstruction's defaults (docs/scenario.md)
+    beta_dot_in_rs: false
+    implicit_d_term: false
+    neso1_m1_scaling: true
