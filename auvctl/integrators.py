@@ -30,7 +30,6 @@ class Outcome:
     message: str = ""
     failure_time: float | None = None
     n_steps: int = 0
-    n_rhs: int = 0
     n_jac: int = 0
     n_lu: int = 0
     wall_time: float = 0.0
@@ -81,12 +80,10 @@ def integrate_rk4(
             while p < len(pending) and t_log[pending[p]] < t + hs - 1e-12:
                 dt = t_log[pending[p]] - t
                 X_log[pending[p]] = x if dt <= 1e-12 else rk4_step(f, t, x, dt, seg.piece)
-                out.n_rhs += 0 if dt <= 1e-12 else 4
                 stored = pending[p] + 1
                 p += 1
             x = rk4_step(f, t, x, hs, seg.piece)
             out.n_steps += 1
-            out.n_rhs += 4
             if not np.all(np.isfinite(x)):
                 out.fail("nonfinite", f"the state became non-finite at t = {t + hs:.6g} s", t + hs)
                 break
@@ -146,7 +143,6 @@ def integrate_scipy(
                 p = q
             if progress is not None:
                 progress(solver.t)
-        out.n_rhs += solver.nfev
         out.n_jac += solver.njev
         out.n_lu += solver.nlu
         if out.status == FAILED:

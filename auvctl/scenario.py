@@ -70,8 +70,9 @@ class ControllerConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     name: str = Field("neso_backstepping", description="registered controller name (auvctl controllers)")
-    gains: ControllerGains = Field(default=None, validate_default=True, description="the controller's gains")
-    options: ControllerOptions = Field(default=None, validate_default=True, description="the controller's options")
+    # Resolved against the named controller's spec; None only while the name itself is invalid.
+    gains: ControllerGains | None = Field(default=None, validate_default=True, description="the controller's gains")
+    options: ControllerOptions | None = Field(default=None, validate_default=True, description="the controller's options")
 
     @field_validator("name")
     @classmethod
@@ -103,7 +104,10 @@ class Scenario(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    name: str = Field(min_length=1, description="short identifier, used for file names")
+    name: str = Field(
+        min_length=1, max_length=200, pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$",
+        description="short identifier, used for file names: letters, digits, '_', '.', '-'",
+    )
     description: str = Field("", description="free text")
     duration: float | None = Field(None, gt=0, description="simulated time [s]; default: the trajectory's length")
     integrator: IntegratorSpec = Field(default_factory=IntegratorSpec)
@@ -160,15 +164,18 @@ class _LocatedError(ValueError):
 
 
 def _node_marks(node: yaml.Node, path: tuple = (), marks: dict | None = None) -> dict[tuple, tuple[int, int]]:
-    """Map each key path in a composed YAML tree to the (line, column) of its value, 1-based."""
+    """Map each key path of a composed YAML tree to the 1-based (line, column) of its value.
+
+    Keys themselves are recorded under ``("<key>",) + path`` for errors about the key (unknown keys).
+    """
     if marks is None:
         marks = {}
     marks[path] = (node.start_mark.line + 1, node.start_mark.column + 1)
     if isinstance(node, yaml.MappingNode):
         for key_node, value_node in node.value:
             key = key_node.value
+            marks[("<key>",) + path + (key,)] = (key_node.start_mark.line + 1, key_node.start_mark.column + 1)
             _node_marks(value_node, path + (key,), marks)
-            marks[path + (key,)] = (key_node.start_mark.line + 1, key_node.start_mark.column + 1)
     elif isinstance(node, yaml.SequenceNode):
         for i, item in enumerate(node.value):
             _node_marks(item, path + (i,), marks)
@@ -244,6 +251,8 @@ def validation_errors(
         if any(key_path == o or key_path.startswith(o + ".") for o in overridden):
             source = "--set"
         probe = tuple(loc)
+        if err["type"] == "extra_forbidden" and ("<key>",) + probe in marks:
+            probe = ("<key>",) + probe
         while probe and probe not in marks:
             probe = probe[:-1]
         line, column = marks.get(probe, (None, None)) if source == file else (None, None)

@@ -61,9 +61,11 @@ class ClosedLoop:
         self._ref = np.zeros(len(REFERENCE_SIGNALS))
         self._cmd = np.zeros(2)
         self._sig = np.zeros(len(self.spec.signals))
+        self.n_rhs = 0  # right-hand-side evaluations by the integrators (Jacobian columns included)
 
     def rhs(self, t: float, X: np.ndarray, k: int) -> np.ndarray:
         """dX/dt as a new array (for the integrators)."""
+        self.n_rhs += 1
         dX = np.empty(self.n_states)
         closed_loop_rhs(
             t, X, k, self.trajectory.table, self.dist, self.vp_plant, self.vp_model, self.ap, self.gp,
@@ -168,30 +170,36 @@ def simulate(scenario: Scenario, progress: Callable[[float], None] | None = None
     X_log = np.full((len(t_log), loop.n_states), np.nan)
     x0 = loop.initial_state()
     segments = loop.segments(t_log)
-    if not np.all(np.isfinite(x0)):
-        outcome, stored = Outcome(), 0
-        outcome.fail("nonfinite", "the initial state is non-finite", 0.0)
-    elif integ.method == "rk4":
-        outcome, stored = integrate_rk4(loop.rhs, x0, segments, t_log, X_log, integ.step, progress)
-    else:
-        outcome, stored = integrate_scipy(
-            loop.rhs, x0, segments, t_log, X_log, integ.method, integ.rtol, integ.atol, integ.max_step, progress
-        )
+    with np.errstate(all="ignore"):  # overflow is detected below, as a failed run, not warned about
+        if not np.all(np.isfinite(x0)):
+            outcome, stored = Outcome(), 0
+            outcome.fail("nonfinite", "the initial state is non-finite", 0.0)
+        elif integ.method == "rk4":
+            outcome, stored = integrate_rk4(loop.rhs, x0, segments, t_log, X_log, integ.step, progress)
+        else:
+            outcome, stored = integrate_scipy(
+                loop.rhs, x0, segments, t_log, X_log, integ.method, integ.rtol, integ.atol, integ.max_step, progress
+            )
     finite = np.all(np.isfinite(X_log[:stored]), axis=1)
     if outcome.status != FAILED and not np.all(finite):
         bad = int(np.argmin(finite))
         outcome.fail("nonfinite", f"a logged state is non-finite at t = {t_log[bad]:.6g} s", t_log[bad])
     if outcome.status == FAILED:
         stored = int(np.argmin(finite)) if not np.all(finite) else stored
+    if outcome.reason == "nonfinite" and integ.method == "rk4":
+        outcome.message += (
+            f"; fixed-step RK4 at step {integ.step:g} s may be unstable (the paper's observer needs <= 6.5e-4 s)"
+        )
     t_kept = t_log[:stored]
-    signals, units = loop.record(t_kept, X_log[:stored])
+    with np.errstate(all="ignore"):
+        signals, units = loop.record(t_kept, X_log[:stored])
     stats = {
         "method": integ.method,
         "rtol": integ.rtol if integ.method != "rk4" else None,
         "atol": integ.atol if integ.method != "rk4" else None,
         "step": integ.step if integ.method == "rk4" else None,
         "n_steps": outcome.n_steps,
-        "n_rhs": outcome.n_rhs,
+        "n_rhs": loop.n_rhs,
         "n_jac": outcome.n_jac,
         "n_lu": outcome.n_lu,
         "n_segments": len(segments),

@@ -62,14 +62,14 @@ STATES_BS = (
     "xi1", "xi2", "xi3", "xi4", "xi5",
 )
 UNITS_BS = ("N", "N/s", "rad/s", "rad/s^2", "N m", "N m/s", "m/s", "N", "m/s", "rad/s", "N m")
-STATES_NESO = ("x11_hat", "d1_hat_state", "x21_hat", "d2_hat_state")
+STATES_NESO = ("x11_hat", "d1_hat", "x21_hat", "d2_hat")  # d^_i = x^_i2
 UNITS_NESO = ("m/s", "N", "rad/s", "N m")
 SIGNALS = GUIDANCE_SIGNALS + (
-    "r_s", "v_s", "v_c", "r_c", "d1_hat", "d2_hat", "alpha1co", "alpha2co", "alpha3co",
+    "r_s", "v_s", "v_c", "r_c", "alpha1co", "alpha2co", "alpha3co",
     "z1", "z2", "z3", "tau1", "tau2", "D1", "D2",
 )
 SIGNAL_UNITS = GUIDANCE_UNITS + (
-    "rad/s", "m/s", "m/s", "rad/s", "N", "N m", "N", "rad/s", "N m",
+    "rad/s", "m/s", "m/s", "rad/s", "N", "rad/s", "N m",
     "N", "rad/s", "N m", "N/s", "N m/s", "N/s", "N m/s",
 )
 _G = len(GUIDANCE_SIGNALS)
@@ -181,18 +181,16 @@ def backstepping_law(
     sig[s + 1] = v_s
     sig[s + 2] = v_c
     sig[s + 3] = r_c
-    sig[s + 4] = d1h
-    sig[s + 5] = d2h
-    sig[s + 6] = alpha1co
-    sig[s + 7] = alpha2co
-    sig[s + 8] = alpha3co
-    sig[s + 9] = z1
-    sig[s + 10] = z2
-    sig[s + 11] = z3
-    sig[s + 12] = tau1
-    sig[s + 13] = tau2
-    sig[s + 14] = D1
-    sig[s + 15] = D2
+    sig[s + 4] = alpha1co
+    sig[s + 5] = alpha2co
+    sig[s + 6] = alpha3co
+    sig[s + 7] = z1
+    sig[s + 8] = z2
+    sig[s + 9] = z3
+    sig[s + 10] = tau1
+    sig[s + 11] = tau2
+    sig[s + 12] = D1
+    sig[s + 13] = D2
 
 
 def neso_backstepping_rhs(

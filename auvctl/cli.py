@@ -1,0 +1,210 @@
+"""The ``auvctl`` command line: a thin layer over the library that turns errors into one-line messages.
+
+Exit codes: 0 success; 2 usage or input error; 3 a simulation failed; 130 interrupted.
+Data goes to stdout; diagnostics and progress go to stderr.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from auvctl import __version__
+from auvctl.errors import AuvctlError
+
+EXIT_OK, EXIT_USAGE, EXIT_SIM_FAILED, EXIT_INTERRUPTED = 0, 2, 3, 130
+
+app = typer.Typer(
+    name="auvctl",
+    help="Simulate underactuated AUVs tracking trajectories; compare controllers under disturbances "
+    "and input saturation.\n\nStart with: auvctl run scenarios/paper_case1.yaml",
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+)
+out = Console()
+err = Console(stderr=True)
+_state = {"debug": False}
+
+SetOption = Annotated[
+    list[str],
+    typer.Option("--set", "-s", metavar="KEY.PATH=VALUE", help="Override a scenario value (repeatable), e.g. controller.gains.k1=5."),
+]
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"auvctl {__version__}")
+        raise typer.Exit(EXIT_OK)
+
+
+@app.callback()
+def _main(
+    version: Annotated[bool, typer.Option("--version", callback=_version, is_eager=True, help="Show the version and exit.")] = False,
+    debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks for errors.")] = False,
+) -> None:
+    _state["debug"] = debug
+
+
+def _fail(exc: AuvctlError) -> None:
+    """Print a user error (one message per line) and exit 2."""
+    if _state["debug"]:
+        raise exc
+    for line in str(exc).splitlines():
+        err.print(f"[bold red]error:[/] {line}", highlight=False, markup=True, soft_wrap=True)
+    raise typer.Exit(EXIT_USAGE)
+
+
+def _fmt(value: float | None) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    if value == 0 or 1e-3 <= abs(value) < 1e5:
+        return f"{value:.4g}" if abs(value) < 1 else f"{value:.5g}"
+    return f"{value:.3e}"
+
+
+def metrics_table(metrics: dict, title: str) -> Table:
+    """A Rich table of metric name, value and unit (definitions: ``auvctl.metrics.METRICS``)."""
+    from auvctl.metrics import METRICS
+
+    table = Table(title=title, title_justify="left")
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    table.add_column("unit")
+    for name, value in metrics.items():
+        m = METRICS.get(name)
+        table.add_row(name, _fmt(value), m.unit if m else "")
+    return table
+
+
+def _progress_simulate(scenario):
+    """Simulate with a progress bar on stderr when it is a terminal."""
+    from auvctl.simulation import simulate
+
+    if not err.is_terminal:
+        return simulate(scenario)
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    with Progress(
+        TextColumn("[progress.description]{task.description}"), BarColumn(),
+        TextColumn("t = {task.completed:.0f} / {task.total:.0f} s"), TimeElapsedColumn(),
+        console=err, transient=True,
+    ) as bar:
+        task = bar.add_task(f"simulating {scenario.name}", total=scenario.t_end)
+        return simulate(scenario, progress=lambda t: bar.update(task, completed=t))
+
+
+@app.command(
+    epilog="Examples:\n\n"
+    "  auvctl run scenarios/paper_case1.yaml\n\n"
+    "  auvctl run scenarios/paper_case2.yaml --out runs/case2.h5 --set controller.gains.k1=5\n\n"
+    "  auvctl run scenarios/paper_case1.yaml --set controller.name=no_neso --json",
+)
+def run(
+    scenario: Annotated[Path, typer.Argument(help="Scenario YAML file.", show_default=False)],
+    out_path: Annotated[Optional[Path], typer.Option("--out", "-o", help="HDF5 log to write [default: runs/NAME.h5].")] = None,
+    overrides: SetOption = [],
+    transient: Annotated[float, typer.Option(help="Seconds excluded from the '_after' metrics.", min=0.0)] = 20.0,
+    as_json: Annotated[bool, typer.Option("--json", help="Print only the metrics JSON on stdout.")] = False,
+) -> None:
+    """Simulate a scenario, write its HDF5 log and metrics JSON, and print the metrics."""
+    from auvctl.log import metrics_path, write_log, write_metrics_json
+    from auvctl.metrics import compute_metrics
+    from auvctl.scenario import load_scenario
+
+    try:
+        sc = load_scenario(scenario, overrides)
+    except AuvctlError as exc:
+        _fail(exc)
+    log_path = out_path if out_path is not None else Path("runs") / f"{sc.name}.h5"
+    try:
+        result = _progress_simulate(sc)
+    except KeyboardInterrupt:
+        err.print("interrupted")
+        raise typer.Exit(EXIT_INTERRUPTED) from None
+    metrics = compute_metrics(result, transient=transient)
+    write_log(result, log_path, metrics=metrics, transient=transient)
+    summary = {
+        "scenario": sc.name,
+        "controller": sc.controller.name,
+        "status": result.status,
+        "message": result.message,
+        "log": str(log_path),
+        "transient": transient,
+        "integrator": result.stats,
+    }
+    mpath = write_metrics_json(metrics, metrics_path(log_path), extra=summary)
+    if as_json:
+        typer.echo(json.dumps({**summary, "metrics": metrics}, indent=2))
+    else:
+        st = result.stats
+        out.print(metrics_table(metrics, f"{sc.name} / {sc.controller.name} (transient {transient:g} s)"))
+        out.print(
+            f"{result.status}: {result.message}; {st['method']}: {st['n_steps']} steps, {st['n_rhs']} RHS evaluations, "
+            f"{st['n_jac']} Jacobians; wall time {st['wall_time']:.2f} s\nlog: {log_path}\nmetrics: {mpath}",
+            highlight=False, soft_wrap=True,
+        )
+    if not result.ok:
+        err.print(f"[bold red]simulation failed:[/] {result.message} (partial log kept: {log_path})", highlight=False)
+        raise typer.Exit(EXIT_SIM_FAILED)
+
+
+@app.command(epilog="Examples:\n\n  auvctl validate scenarios/paper_case2.yaml\n\n  auvctl validate my.yaml --set duration=60")
+def validate(
+    scenario: Annotated[Path, typer.Argument(help="Scenario YAML file.", show_default=False)],
+    overrides: SetOption = [],
+) -> None:
+    """Check a scenario without running it; print a one-line summary."""
+    from auvctl.scenario import load_scenario
+    from auvctl.trajectory import Trajectory
+
+    try:
+        sc = load_scenario(scenario, overrides)
+    except AuvctlError as exc:
+        _fail(exc)
+    traj = Trajectory(sc.trajectory)
+    jumps = traj.position_jumps()
+    note = f", {len(jumps)} position jump(s) allowed" if jumps else ""
+    typer.echo(
+        f"{scenario}: ok: '{sc.name}', {sc.t_end:g} s, {len(traj.table)} trajectory piece(s){note}, "
+        f"controller {sc.controller.name}, integrator {sc.integrator.method}"
+    )
+
+
+@app.command(epilog="Examples:\n\n  auvctl controllers\n\n  auvctl controllers --json")
+def controllers(
+    as_json: Annotated[bool, typer.Option("--json", help="Print the registry as JSON.")] = False,
+) -> None:
+    """List the registered controllers with their parameters and defaults."""
+    from auvctl.controllers import list_controllers
+
+    specs = list_controllers()
+    if as_json:
+        typer.echo(json.dumps([s.describe() for s in specs], indent=2))
+        return
+    for spec in specs:
+        d = spec.describe()
+        table = Table(title=f"{spec.name} (v{spec.version}): {spec.description}", title_justify="left")
+        table.add_column("parameter")
+        table.add_column("default", justify="right")
+        table.add_column("description")
+        for kind in ("gains", "options"):
+            for name, info in d[kind].items():
+                table.add_row(f"{kind}.{name}", str(info["default"]), info["description"])
+        out.print(table)
+
+
+def main() -> None:
+    """Console-script entry point."""
+    try:
+        app()
+    except KeyboardInterrupt:
+        err.print("interrupted")
+        sys.exit(EXIT_INTERRUPTED)

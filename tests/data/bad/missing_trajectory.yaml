@@ -1,0 +1,3 @@
+# expect: missing_trajectory.yaml:2:1: trajectory: Field required
+name: missing_trajectory
+duration: 10.0

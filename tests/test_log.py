@@ -1,0 +1,121 @@
+"""HDF5 logs: documented layout, readable by plain h5py, and a lossless round trip."""
+
+from __future__ import annotations
+
+import json
+
+import h5py
+import numpy as np
+import pytest
+import yaml
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import auvctl
+from auvctl.errors import LogError
+from auvctl.log import FORMAT_VERSION, read_log, read_stored_metrics, write_log
+from auvctl.result import GROUPS, SimulationResult
+
+
+@pytest.fixture(scope="module")
+def short_result(tmp_path_factory):
+    from conftest import SCENARIOS
+
+    sc = auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", ["duration=60"])
+    return auvctl.simulate(sc)
+
+
+def test_layout(short_result, tmp_path):
+    path = write_log(short_result, tmp_path / "run.h5", metrics=short_result.metrics(), transient=20.0)
+    with h5py.File(path, "r") as f:
+        assert set(GROUPS) <= set(f.keys()) | {"time"}
+        time = f["time"]
+        assert time.attrs["units"] == "s"
+        assert h5py.h5ds.is_scale(time.id)
+        for group in GROUPS:
+            for name, ds in f[group].items():
+                assert ds.shape == time.shape, f"{group}/{name}"
+                assert ds.attrs["units"] != "" or name.startswith("sat_"), f"{group}/{name} has no units"
+                assert ds.dims[0][0] == time, f"{group}/{name} is not attached to time"
+                assert ds.compression == "gzip" and ds.chunks is not None
+        for key in ["plant/x", "plant/T", "plant/tau_r", "inputs/tau1", "inputs/sat_tau2", "reference/xt",
+                    "guidance/u_e", "guidance/gamma_e", "errors/pos_err", "disturbance/d1",
+                    "controller/d1_hat", "controller/alpha1c", "controller/xi5"]:
+            assert key in f, key
+        a = f.attrs
+        assert a["format_version"] == FORMAT_VERSION
+        assert a["auvctl_version"] == auvctl.__version__
+        assert a["scenario_name"] == "paper_case2"
+        assert yaml.safe_load(a["scenario"])["duration"] == 60.0
+        assert json.loads(a["controller"])["gains"]["k1"] == 10.0
+        stats = json.loads(a["integrator"])
+        assert stats["method"] == "radau" and stats["n_steps"] > 0 and stats["n_rhs"] > stats["n_steps"]
+        assert a["status"] == "success"
+        assert a["wall_time"] > 0
+        assert json.loads(a["metrics"])["pos_err_max"] == pytest.approx(short_result.metrics()["pos_err_max"])
+
+
+def test_round_trip(short_result, tmp_path):
+    path = write_log(short_result, tmp_path / "run.h5")
+    back = read_log(path)
+    assert back.names() == short_result.names() or set(back.names()) == set(short_result.names())
+    for key in short_result.names():
+        np.testing.assert_array_equal(back[key], short_result[key])
+    np.testing.assert_array_equal(back.time, short_result.time)
+    assert back.units == short_result.units
+    assert back.status == short_result.status and back.stats == short_result.stats
+    assert back.controller == short_result.controller
+    assert back.metrics() == short_result.metrics()
+
+
+def test_no_temporary_files_left(short_result, tmp_path):
+    write_log(short_result, tmp_path / "run.h5")
+    assert [p.name for p in tmp_path.iterdir()] == ["run.h5"]
+
+
+def test_refuses_other_major_format(short_result, tmp_path):
+    path = write_log(short_result, tmp_path / "run.h5")
+    with h5py.File(path, "a") as f:
+        f.attrs["format_version"] = "9.0"
+    with pytest.raises(LogError, match=r"log format 9\.0 is not readable by this auvctl \(reads format 1\.0\)"):
+        read_log(path)
+
+
+def test_not_a_log(tmp_path):
+    junk = tmp_path / "junk.h5"
+    junk.write_text("hello")
+    with pytest.raises(LogError, match="not an HDF5 file"):
+        read_log(junk)
+    with h5py.File(tmp_path / "other.h5", "w") as f:
+        f["x"] = [1, 2]
+    with pytest.raises(LogError, match="not an auvctl log"):
+        read_log(tmp_path / "other.h5")
+    with pytest.raises(LogError, match="no such file"):
+        read_log(tmp_path / "missing.h5")
+
+
+finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    n=st.integers(min_value=1, max_value=50),
+    values=st.lists(finite, min_size=50, max_size=50),
+    status=st.sampled_from(["success", "failed"]),
+    name=st.from_regex(r"\A[A-Za-z0-9][A-Za-z0-9_.-]{0,19}\Z"),
+)
+def test_round_trip_property(tmp_path_factory, n, values, status, name):
+    t = np.arange(n) * 0.1
+    data = np.array(values[:n])
+    result = SimulationResult(
+        time=t, signals={"plant": {"x": data}, "errors": {"pos_err": np.abs(data)}},
+        units={"plant": {"x": "m"}, "errors": {"pos_err": "m"}}, scenario_name=name, scenario_yaml="name: x\n",
+        controller={"name": "c", "gains": {"k": 1.0}}, status=status, reason="nonfinite" if status == "failed" else "",
+        message="m", failure_time=1.5 if status == "failed" else None, stats={"method": "rk4"},
+    )
+    path = write_log(result, tmp_path_factory.mktemp("prop") / "r.h5", metrics={"a": 1.0})
+    back = read_log(path)
+    np.testing.assert_array_equal(back["plant/x"], data)
+    np.testing.assert_array_equal(back.time, t)
+    assert (back.scenario_name, back.status, back.failure_time, back.reason) == (name, status, result.failure_time, result.reason)
+    assert read_stored_metrics(path) == {"a": 1.0}
