@@ -105,7 +105,8 @@ def _progress_simulate(scenario):
     epilog="Examples:\n\n"
     "  auvctl run scenarios/paper_case1.yaml\n\n"
     "  auvctl run scenarios/paper_case2.yaml --out runs/case2.h5 --set controller.gains.k1=5\n\n"
-    "  auvctl run scenarios/paper_case1.yaml --set controller.name=no_neso --json",
+    "  auvctl run scenarios/paper_case1.yaml --json --set controller.name=no_neso "
+    "--set controller.gains=null --set controller.options=null",
 )
 def run(
     scenario: Annotated[Path, typer.Argument(help="Scenario YAML file.", show_default=False)],

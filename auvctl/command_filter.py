@@ -15,7 +15,7 @@ from auvctl.saturation import smooth_sat
 class FilterParams(BaseModel):
     """Table 3's filter parameters, shared by every virtual control."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     xi: float = Field(0.9, gt=0, description="damping ratio [-]")
     wn: float = Field(20.0, gt=0, description="natural frequency [rad/s]")

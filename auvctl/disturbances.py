@@ -24,7 +24,7 @@ COUPLINGS = {"a23": 0.0, "a12": 1.0}
 class Constant(BaseModel):
     """d = value."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
     type: Literal["constant"]
     value: float = Field(description="disturbance [N or N m]")
 
@@ -32,7 +32,7 @@ class Constant(BaseModel):
 class Step(BaseModel):
     """d = value for t >= time, 0 before."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
     type: Literal["step"]
     value: float = Field(description="disturbance after the step [N or N m]")
     time: float = Field(ge=0, description="time of the step [s]")
@@ -41,7 +41,7 @@ class Step(BaseModel):
 class Sinusoid(BaseModel):
     """d = amplitude sin(omega t + phase)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
     type: Literal["sinusoid"]
     amplitude: float = Field(description="amplitude [N or N m]")
     omega: float = Field(description="angular frequency [rad/s]")
@@ -55,7 +55,7 @@ class ModelUncertainty(BaseModel):
     printed in the paper (``coupling: a23``) or the model's own a12 (``coupling: a12``).
     """
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
     type: Literal["model_uncertainty"]
     fraction: float = Field(description="fraction of the modelled dynamics [-]")
     coupling: Literal["a23", "a12"] = Field("a23", description="yaw channel only: the u v coefficient")
@@ -67,7 +67,7 @@ Term = Annotated[Constant | Step | Sinusoid | ModelUncertainty, Field(discrimina
 class DisturbanceSpec(BaseModel):
     """Disturbance terms per channel; an empty list means no disturbance in that channel."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     surge: list[Term] = Field(default_factory=list, description="terms of d1 [N]")
     yaw: list[Term] = Field(default_factory=list, description="terms of d2 [N m]")

@@ -25,7 +25,7 @@ XE, YE, POS_ERR, U_D, U_D_DOT, GAMMA_D, GAMMA_D_DOT, GAMMA_E, BETA, U_E = range(
 class GuidanceParams(BaseModel):
     """Gains of Proposition 1 (Table 3) and the floor on the desired surge speed."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     kx: float = Field(0.1, gt=0, description="x convergence gain [m/s]")
     ky: float = Field(0.1, gt=0, description="y convergence gain [m/s]")

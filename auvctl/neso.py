@@ -15,10 +15,10 @@ from pydantic import BaseModel, ConfigDict, Field
 class NesoParams(BaseModel):
     """Table 3's observer gains. Stiff: poles near -2000 +/- 2000j and -2000 +/- 2960j [1/s]."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     g: float = Field(40.0, gt=1, description="high-gain coefficient [-]")
-    kth: float = Field(100.0, gt=0, description="tanh slope coefficient [-]")
+    kth: float = Field(100.0, gt=0, description="tanh slope coefficient [1/(unit of the output error): s/m, s/rad]")
     k11: float = Field(100.0, gt=0, description="NESO1 output-error gain [1/s]")
     k12: float = Field(200.0, gt=0, description="NESO1 disturbance gain [N/s]")
     k21: float = Field(100.0, gt=0, description="NESO2 output-error gain [1/s]")

@@ -26,7 +26,7 @@ MAX_SCENARIO_BYTES = 1_000_000
 class IntegratorSpec(BaseModel):
     """How the closed loop is integrated; every method restarts at trajectory joins and disturbance steps."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     method: Literal["radau", "bdf", "rk4"] = Field(
         "radau", description="radau/bdf: scipy implicit, adaptive; rk4: fixed step (cross-checks)"
@@ -40,7 +40,7 @@ class IntegratorSpec(BaseModel):
 class LoggingSpec(BaseModel):
     """What is sampled into the log."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     interval: float = Field(0.05, gt=0, description="sampling interval of the log [s]")
 
@@ -48,7 +48,7 @@ class LoggingSpec(BaseModel):
 class InitialState(BaseModel):
     """Plant state at t = 0."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     x: float = Field(0.0, description="north/x position [m]")
     y: float = Field(0.0, description="east/y position [m]")
@@ -67,7 +67,7 @@ class InitialState(BaseModel):
 class ControllerConfig(BaseModel):
     """A registered controller and its gains and options (validated against the controller's spec)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     name: str = Field("neso_backstepping", description="registered controller name (auvctl controllers)")
     # Resolved against the named controller's spec; None only while the name itself is invalid.
@@ -102,7 +102,7 @@ class ControllerConfig(BaseModel):
 class Scenario(BaseModel):
     """One simulation: vehicle, actuators, guidance, trajectory, disturbances, controller and numerics."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     name: str = Field(
         min_length=1, max_length=200, pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$",

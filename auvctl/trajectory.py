@@ -24,7 +24,7 @@ JOIN_TOLERANCE = 1e-6  # [m] position mismatch at a join counted as continuous
 class Line(BaseModel):
     """Straight line at constant velocity: (x, y) = start + velocity * (t - t0)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     type: Literal["line"]
     velocity: tuple[float, float] = Field(description="earth-frame velocity (vx, vy) [m/s]")
@@ -37,7 +37,7 @@ class Line(BaseModel):
 class Arc(BaseModel):
     """Circular arc: (x, y) = centre + radius (cos theta, sin theta), theta = phase + rate (t - t0)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     type: Literal["arc"]
     centre: tuple[float, float] = Field(description="centre (x, y) [m]")
@@ -53,7 +53,7 @@ Piece = Annotated[Line | Arc, Field(discriminator="type")]
 class TrajectorySpec(BaseModel):
     """The reference path: pieces in time order, starting at t = 0."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     pieces: list[Piece] = Field(min_length=1, description="trajectory pieces, in time order")
     allow_jumps: bool = Field(False, description="accept position jumps between pieces")

@@ -26,11 +26,11 @@ C1, C2, TAU1_MAX, TAU2_MAX = range(4)
 class VehicleParams(BaseModel):
     """Lumped model coefficients of eq. (2); defaults are Table 2 exactly as printed.
 
-    Table 2 contradicts the paper's own definitions (M1 = 1/(m - X_udot), a13 = X_udot - m, ...);
+    Table 2 contradicts the paper's own definitions (M1 = 1/(m - X_udot), a12, a13, a23 from m and the added masses);
     the printed numbers are used as they are, as in the paper's simulations.
     """
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     M1: float = Field(0.25, gt=0, description="inverse surge inertia [1/kg]")
     M2: float = Field(0.2, gt=0, description="inverse sway inertia [1/kg]")
@@ -50,7 +50,7 @@ class VehicleParams(BaseModel):
 class ActuatorParams(BaseModel):
     """First-order actuators u_i' = -c_i u_i + sat(tau_i) (eq. 29) with hard limits on the commands."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     c1: float = Field(0.2, gt=0, description="surge actuator pole [1/s]")
     c2: float = Field(0.2, gt=0, description="yaw actuator pole [1/s]")

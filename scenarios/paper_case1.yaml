@@ -4,7 +4,7 @@ name: paper_case1
 description: >
   Case 1 of Li et al. (2023): xt = 100 sin(0.01 t), yt = 100 cos(0.01 t) for one lap (628 s),
   NESO-based command-filtered backstepping, Table 2 vehicle, Table 3 gains.
-duration: 628.0            # [s] one lap
+duration: 628.0            # [s] as in the paper (one lap is 2 pi / 0.01 = 628.3 s)
 
 integrator:
   method: radau            # implicit (the observer is stiff); rk4 for cross-checks

@@ -26,7 +26,7 @@ InitialState = Callable[..., np.ndarray]
 class ControllerGains(BaseModel):
     """Base for a controller's numeric gains: strict, immutable, packed in field order."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     def to_array(self) -> np.ndarray:
         """Pack every field as float64, in declaration order (booleans as 0/1)."""

@@ -39,7 +39,7 @@ class NesoBacksteppingGains(NesoParams, BacksteppingGains):
 
 
 class BacksteppingOptions(ControllerOptions):
-    """Choices the paper's text leaves open (see docs/paper-reconstruction in docs/scenario.md)."""
+    """Choices the paper's text leaves open (see "Reconstruction choices" in docs/scenario.md)."""
 
     beta_dot_in_rs: bool = Field(
         False, description="include -beta' in r_s as printed in eq. (30); unstable with Table 2"

@@ -1,0 +1,5 @@
+"""``python -m auvctl`` runs the command line."""
+
+from auvctl.cli import main
+
+main()

@@ -1,0 +1,155 @@
+"""End-to-end CLI tests: Typer's CliRunner on the shipped scenarios, and real subprocess calls."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import pytest
+from typer.testing import CliRunner
+
+import auvctl
+from auvctl.cli import app
+from auvctl.log import metrics_path, read_log, read_stored_metrics
+
+from conftest import BAD, ROOT, SCENARIOS
+
+runner = CliRunner()
+
+
+def invoke(*args: str):
+    return runner.invoke(app, list(args))
+
+
+def test_run_writes_log_and_metrics_and_prints_table(short_scenario_file, tmp_path):
+    log = tmp_path / "out" / "short.h5"
+    r = invoke("run", str(short_scenario_file), "--out", str(log))
+    assert r.exit_code == 0, r.output
+    assert "pos_err_max" in r.stdout and "sat_frac_tau_r" in r.stdout
+    assert "success" in r.stdout and str(log) in r.stdout
+    assert log.exists() and metrics_path(log).exists()
+    with h5py.File(log) as f:
+        assert f.attrs["status"] == "success"
+        assert {"time", "plant", "inputs", "reference", "guidance", "errors", "disturbance", "controller"} <= set(f)
+    stored = json.loads(metrics_path(log).read_text())
+    assert stored["metrics"] == read_stored_metrics(log)
+    assert read_log(log).metrics(transient=stored["transient"]) == stored["metrics"]
+
+
+def test_run_json_stdout_is_only_json(short_scenario_file, tmp_path):
+    log = tmp_path / "short.h5"
+    r = invoke("run", str(short_scenario_file), "--out", str(log), "--json", "--transient", "10")
+    assert r.exit_code == 0, r.output
+    data = json.loads(r.stdout)
+    assert data["status"] == "success" and data["transient"] == 10.0
+    assert data["metrics"] == read_log(log).metrics(transient=10.0)
+    assert data["integrator"]["method"] == "radau" and data["integrator"]["n_rhs"] > 0
+
+
+def test_run_default_out_is_runs_name(short_scenario_file, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    r = invoke("run", str(short_scenario_file), "--set", "duration=5", "--json")
+    assert r.exit_code == 0, r.output
+    assert (tmp_path / "runs" / "paper_case2.h5").exists()
+
+
+def test_run_set_override_reaches_the_log(short_scenario_file, tmp_path):
+    log = tmp_path / "o.h5"
+    r = invoke("run", str(short_scenario_file), "-o", str(log), "--set", "controller.gains.k1=7.5", "--set", "duration=5")
+    assert r.exit_code == 0, r.output
+    back = read_log(log)
+    assert back.controller["gains"]["k1"] == 7.5
+    assert auvctl.parse_scenario(back.scenario_yaml).duration == 5.0
+
+
+@pytest.mark.parametrize("path", sorted(BAD.glob("*.yaml")), ids=lambda p: p.name)
+def test_bad_scenarios_exit_2_with_located_message(path):
+    for command in ("run", "validate"):
+        r = invoke(command, str(path))
+        assert r.exit_code == 2, r.output
+        fragment = path.read_text().splitlines()[0][len("# expect: "):]
+        assert fragment in r.stderr
+        assert r.stdout == ""
+        assert "Traceback" not in r.output
+
+
+def test_missing_file_exits_2():
+    r = invoke("run", "no/such/scenario.yaml")
+    assert r.exit_code == 2
+    assert r.stderr.strip() == "error: no/such/scenario.yaml: no such file"
+
+
+def test_failed_simulation_exits_3_and_keeps_the_partial_log(short_scenario_file, tmp_path):
+    log = tmp_path / "div.h5"
+    r = invoke("run", str(short_scenario_file), "-o", str(log), "--set", "integrator.method=rk4",
+               "--set", "integrator.step=2e-3", "--json")
+    assert r.exit_code == 3
+    assert json.loads(r.stdout)["status"] == "failed"
+    assert "simulation failed: the state became non-finite" in r.stderr
+    with h5py.File(log) as f:
+        assert f.attrs["status"] == "failed" and f.attrs["reason"] == "nonfinite"
+        assert 0 < f.attrs["failure_time"] < 60 and f["time"].shape[0] > 0
+
+
+def test_validate_ok():
+    r = invoke("validate", str(SCENARIOS / "paper_case2_printed.yaml"))
+    assert r.exit_code == 0
+    assert "ok" in r.stdout and "3 position jump(s) allowed" in r.stdout
+
+
+def test_controllers_lists_registry():
+    r = invoke("controllers", "--json")
+    assert r.exit_code == 0
+    specs = {s["name"]: s for s in json.loads(r.stdout)}
+    assert {"neso_backstepping", "no_neso"} <= set(specs)
+    assert specs["neso_backstepping"]["gains"]["k1"]["default"] == 10.0
+    assert "k11" not in specs["no_neso"]["gains"]
+    r = invoke("controllers")
+    assert r.exit_code == 0 and "gains.k22" in r.stdout
+
+
+def test_version():
+    r = invoke("--version")
+    assert r.exit_code == 0 and r.stdout.strip() == f"auvctl {auvctl.__version__}"
+
+
+@pytest.mark.parametrize("command", ["run", "validate", "controllers"])
+def test_every_command_has_help_with_examples(command):
+    r = invoke(command, "--help")
+    assert r.exit_code == 0
+    assert "Examples" in r.stdout and "auvctl " + command in r.stdout
+
+
+def _auvctl(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    env = {**os.environ, "NO_COLOR": "1"}
+    return subprocess.run([sys.executable, "-m", "auvctl", *args], cwd=cwd, capture_output=True, text=True, env=env, timeout=300)
+
+
+def test_subprocess_run_case1(tmp_path):
+    """The README's first command, as a real process: Case 1 simulated, table printed, log written."""
+    log = tmp_path / "case1.h5"
+    p = _auvctl("run", str(SCENARIOS / "paper_case1.yaml"), "--out", str(log), cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert "paper_case1 / neso_backstepping" in p.stdout and "pos_err_rms_after" in p.stdout
+    assert p.stderr == ""
+    m = read_log(log).metrics()
+    assert m == read_stored_metrics(log)
+    assert m["pos_err_max"] == pytest.approx(8.017, rel=2e-3)
+
+
+def test_subprocess_bad_input_no_traceback(tmp_path):
+    p = _auvctl("run", str(BAD / "negative_gain.yaml"), cwd=tmp_path)
+    assert p.returncode == 2
+    assert p.stderr.startswith("error: ") and "Traceback" not in p.stderr
+    assert "negative_gain.yaml:8:9: controller.gains.k1: Input should be greater than 0" in p.stderr
+
+
+def test_console_script_is_installed():
+    exe = Path(sys.executable).with_name("auvctl")
+    assert exe.exists(), "pip install -e . should install the auvctl console script"
+    p = subprocess.run([str(exe), "--version"], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0 and p.stdout.strip() == f"auvctl {auvctl.__version__}"
