@@ -29,8 +29,9 @@ app = typer.Typer(
     no_args_is_help=True,
     pretty_exceptions_enable=False,
 )
-out = Console()
+out = Console()  # stdout; rich finds the current sys.stdout at each print
 err = Console(stderr=True)
+WIDE = 200  # table width when stdout is not a terminal (files, pipes, CI logs): no wrapping at 80
 _state = {"debug": False}
 
 SetOption = Annotated[
@@ -60,6 +61,14 @@ def _fail(exc: AuvctlError) -> None:
     for line in str(exc).splitlines():
         err.print(f"[bold red]error:[/] {line}", highlight=False, markup=True, soft_wrap=True)
     raise typer.Exit(EXIT_USAGE)
+
+
+def _print_table(table: Table) -> None:
+    """Print a table on stdout, at full width when stdout is not a terminal."""
+    if out.is_terminal:
+        out.print(table)
+    else:
+        Console(width=WIDE).print(table)
 
 
 def _fmt(value: float | None) -> str:
@@ -146,7 +155,7 @@ def run(
         typer.echo(json.dumps({**summary, "metrics": metrics}, indent=2))
     else:
         st = result.stats
-        out.print(metrics_table(metrics, f"{sc.name} / {sc.controller.name} (transient {transient:g} s)"))
+        _print_table(metrics_table(metrics, f"{sc.name} / {sc.controller.name} (transient {transient:g} s)"))
         out.print(
             f"{result.status}: {result.message}; {st['method']}: {st['n_steps']} steps, {st['n_rhs']} RHS evaluations, "
             f"{st['n_jac']} Jacobians; wall time {st['wall_time']:.2f} s\nlog: {log_path}\nmetrics: {mpath}",
@@ -154,6 +163,101 @@ def run(
         )
     if not result.ok:
         err.print(f"[bold red]simulation failed:[/] {result.message} (partial log kept: {log_path})", highlight=False)
+        raise typer.Exit(EXIT_SIM_FAILED)
+
+
+def comparison_table(comp) -> Table:
+    """Metrics side by side, one column per controller, with the ratio to the baseline."""
+    from auvctl.metrics import METRICS
+
+    table = Table(title=f"{comp.scenario}: controllers compared (baseline {comp.baseline}, transient {comp.transient:g} s)",
+                  title_justify="left")
+    table.add_column("metric")
+    table.add_column("unit")
+    for run in comp.runs:
+        table.add_column(run.controller, justify="right")
+    table.add_row("status", "", *[
+        "[green]success[/]" if r.ok else f"[red]failed[/] ({r.reason})" for r in comp.runs
+    ])
+    names = next((list(r.metrics) for r in comp.runs if r.metrics), list(METRICS))
+    for name in names:
+        cells = []
+        for r in comp.runs:
+            value = r.metrics.get(name)
+            rt = r.ratios.get(name)
+            cell = _fmt(value)
+            if r.controller != comp.baseline and rt is not None:
+                cell += f" [dim](x{rt:.3g})[/]"
+            cells.append(cell)
+        table.add_row(name, METRICS[name].unit if name in METRICS else "", *cells)
+    return table
+
+
+@app.command(
+    epilog="Examples:\n\n"
+    "  auvctl compare scenarios/paper_case2.yaml --controllers neso_backstepping,no_neso,smc\n\n"
+    "  auvctl compare scenarios/paper_case1.yaml -c neso_backstepping,no_neso --baseline no_neso --json\n\n"
+    "  auvctl compare scenarios/paper_case2.yaml -c neso_backstepping,smc --out runs/cmp --plots runs/cmp/figs --svg",
+)
+def compare(
+    scenario: Annotated[Path, typer.Argument(help="Scenario YAML file.", show_default=False)],
+    controllers_: Annotated[str, typer.Option("--controllers", "-c", help="Comma-separated controller names (auvctl controllers).")] = "neso_backstepping,no_neso,smc",
+    baseline: Annotated[Optional[str], typer.Option(help="Controller the ratios divide by [default: the first].")] = None,
+    out_dir: Annotated[Optional[Path], typer.Option("--out", "-o", help="Folder for one log per controller [default: runs/NAME-compare].")] = None,
+    overrides: SetOption = [],
+    transient: Annotated[float, typer.Option(help="Seconds excluded from the '_after' metrics.", min=0.0)] = 20.0,
+    as_json: Annotated[bool, typer.Option("--json", help="Print only JSON on stdout.")] = False,
+    as_csv: Annotated[bool, typer.Option("--csv", help="Print only CSV on stdout (controller, status, metric, value, unit, ratio).")] = False,
+    plots: Annotated[Optional[Path], typer.Option(help="Also write the figures (controllers overlaid) into this folder.")] = None,
+    svg: Annotated[bool, typer.Option("--svg", help="Figures as SVG instead of PNG.")] = False,
+) -> None:
+    """Run several controllers on the same scenario and show their metrics side by side.
+
+    Each controller takes its gains from the scenario's controllers.NAME section, else the values it
+    shares by name with the scenario's controller, else its defaults. One log per controller is
+    written. A failed run is shown as failed and the others still run; the exit code is then 3.
+    """
+    import csv
+
+    from auvctl.compare import compare as compare_runs
+    from auvctl.metrics import METRICS
+    from auvctl.scenario import load_scenario
+
+    if as_json and as_csv:
+        _fail(AuvctlError("--json and --csv cannot be used together"))
+    names = [c.strip() for c in controllers_.split(",") if c.strip()]
+    try:
+        sc = load_scenario(scenario, overrides)
+        folder = out_dir if out_dir is not None else Path("runs") / f"{sc.name}-compare"
+        comp = compare_runs(sc, names, baseline=baseline, out_dir=folder, transient=transient,
+                            simulate_fn=_progress_simulate)
+    except AuvctlError as exc:
+        _fail(exc)
+    if as_json:
+        typer.echo(json.dumps(comp.to_dict(), indent=2))
+    elif as_csv:
+        writer = csv.writer(sys.stdout, lineterminator="\n")
+        writer.writerow(["controller", "status", "metric", "value", "unit", "ratio_to_baseline"])
+        for r in comp.runs:
+            for name, value in r.metrics.items():
+                writer.writerow([r.controller, r.status, name, "" if value is None else repr(value),
+                                 METRICS[name].unit, "" if r.ratios.get(name) is None else repr(r.ratios[name])])
+            if not r.metrics:
+                writer.writerow([r.controller, r.status, "", "", "", ""])
+    else:
+        _print_table(comparison_table(comp))
+        for r in comp.runs:
+            where = f"log: {r.log}" if r.log else "no log"
+            out.print(f"{r.controller}: {r.status}: {r.message}; {where}", highlight=False, soft_wrap=True)
+    if plots is not None:
+        from auvctl.plots import plot_all
+
+        paths = plot_all([r.result for r in comp.runs if r.result is not None], plots, fmt="svg" if svg else "png")
+        err.print(f"figures: {', '.join(str(p) for p in paths)}", highlight=False, soft_wrap=True)
+    failed = [r for r in comp.runs if not r.ok]
+    if failed:
+        for r in failed:
+            err.print(f"[bold red]{r.controller} failed:[/] {r.message}", highlight=False, soft_wrap=True)
         raise typer.Exit(EXIT_SIM_FAILED)
 
 

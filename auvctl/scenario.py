@@ -64,6 +64,11 @@ class InitialState(BaseModel):
         return [getattr(self, k) for k in type(self).model_fields]
 
 
+def _search_dir(info: ValidationInfo) -> Path | None:
+    """Where ``module:attribute`` controller references are looked for first: the scenario's folder."""
+    return (info.context or {}).get("base_dir")
+
+
 class ControllerConfig(BaseModel):
     """A registered controller and its gains and options (validated against the controller's spec)."""
 
@@ -76,9 +81,9 @@ class ControllerConfig(BaseModel):
 
     @field_validator("name")
     @classmethod
-    def _known(cls, name: str) -> str:
+    def _known(cls, name: str, info: ValidationInfo) -> str:
         try:
-            get_controller(name)
+            get_controller(name, _search_dir(info))
         except UnknownControllerError as exc:
             raise ValueError(str(exc)) from None
         return name
@@ -88,7 +93,7 @@ class ControllerConfig(BaseModel):
     def _against_spec(cls, value: Any, info: ValidationInfo) -> Any:
         if "name" not in info.data:  # the name itself was invalid; reported there
             return None
-        spec = get_controller(info.data["name"])
+        spec = get_controller(info.data["name"], _search_dir(info))
         model = spec.gains if info.field_name == "gains" else spec.options
         if isinstance(value, model):
             return value
@@ -119,6 +124,35 @@ class Scenario(BaseModel):
     trajectory: TrajectorySpec
     disturbances: DisturbanceSpec = Field(default_factory=DisturbanceSpec)
     controller: ControllerConfig = Field(default_factory=ControllerConfig)
+    controllers: dict[str, ControllerConfig] = Field(
+        default_factory=dict,
+        description="gains and options for other controllers, used when this scenario is run with them",
+    )
+
+    @field_validator("controllers", mode="before")
+    @classmethod
+    def _named(cls, value: Any) -> Any:
+        if not isinstance(value, dict):
+            return value
+        return {k: ({"name": k, **v} if isinstance(v, dict) else v if v is not None else {"name": k}) for k, v in value.items()}
+
+    def with_controller(self, name: str) -> Scenario:
+        """This scenario run with controller ``name``.
+
+        Its gains and options come from ``controllers.NAME`` where given; otherwise the scenario's
+        own controller values carry over for the parameters the two controllers share by name
+        (e.g. the backstepping gains of neso_backstepping and no_neso), and the rest are defaults.
+        """
+        if name == self.controller.name:
+            return self
+        if name in self.controllers:
+            return self.model_copy(update={"controller": self.controllers[name]})
+        spec = get_controller(name)
+        shared = {}
+        for part, model in (("gains", spec.gains), ("options", spec.options)):
+            mine = getattr(self.controller, part).model_dump()
+            shared[part] = {k: v for k, v in mine.items() if k in model.model_fields}
+        return self.model_copy(update={"controller": ControllerConfig(name=name, **shared)})
 
     @model_validator(mode="after")
     def _consistent(self) -> Scenario:
@@ -260,8 +294,13 @@ def validation_errors(
     return ScenarioErrors(errors)
 
 
-def parse_scenario(text: str, file: str = "<string>", overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
-    """Validate scenario YAML ``text``; errors name ``file``, the line and the key path."""
+def parse_scenario(
+    text: str, file: str = "<string>", overrides: list[str] | tuple[str, ...] = (), base_dir: Path | None = None
+) -> Scenario:
+    """Validate scenario YAML ``text``; errors name ``file``, the line and the key path.
+
+    ``base_dir`` is searched first for ``module:attribute`` controller references.
+    """
     try:
         node = yaml.compose(text, Loader=yaml.SafeLoader)
         data = yaml.safe_load(text)
@@ -278,7 +317,7 @@ def parse_scenario(text: str, file: str = "<string>", overrides: list[str] | tup
     data = apply_overrides(data, overrides)
     overridden = {o.split("=", 1)[0].strip() for o in overrides}
     try:
-        return Scenario.model_validate(data)
+        return Scenario.model_validate(data, context={"base_dir": base_dir})
     except ValidationError as exc:
         raise validation_errors(exc, file, marks, overridden) from None
 
@@ -299,4 +338,4 @@ def load_scenario(path: str | Path, overrides: list[str] | tuple[str, ...] = ())
         raise ScenarioError(name, "not a text file (not UTF-8)") from None
     except OSError as exc:
         raise ScenarioError(name, f"cannot be read: {exc.strerror}") from None
-    return parse_scenario(text, name, overrides)
+    return parse_scenario(text, name, overrides, base_dir=path.resolve().parent)

@@ -14,7 +14,7 @@ from collections.abc import Callable
 import numpy as np
 
 from auvctl import __version__
-from auvctl.controllers import get_controller
+from auvctl.controllers import controller_source, get_controller
 from auvctl.controllers.base import ControllerRhs
 from auvctl.disturbances import STEP, disturbance_eval
 from auvctl.guidance import GUIDANCE_SIGNALS, GUIDANCE_UNITS, guidance_eval
@@ -216,7 +216,9 @@ def simulate(scenario: Scenario, progress: Callable[[float], None] | None = None
         controller={
             "name": loop.spec.name,
             "version": loop.spec.version,
+            "source": controller_source(scenario.controller.name),
             **scenario.controller.model_dump_params(),
+            "spec": loop.spec.describe(),
         },
         status=outcome.status,
         reason=outcome.reason,

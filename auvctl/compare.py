@@ -1,0 +1,118 @@
+"""Several controllers on one scenario: the same trajectory, disturbances and initial state.
+
+``compare`` runs each controller (one failing does not stop the others), writes one log each when
+asked, and returns the runs with their metrics and each metric's ratio to a baseline run.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from auvctl.controllers import get_controller
+from auvctl.errors import AuvctlError
+from auvctl.metrics import DEFAULT_TRANSIENT, compute_metrics
+from auvctl.result import SimulationResult
+from auvctl.scenario import Scenario
+
+
+@dataclass
+class ComparisonRun:
+    """One controller's run: its result (None if it raised), metrics, ratios to the baseline, log."""
+
+    controller: str
+    status: str
+    message: str
+    reason: str = ""
+    result: SimulationResult | None = None
+    metrics: dict[str, float | None] = field(default_factory=dict)
+    ratios: dict[str, float | None] = field(default_factory=dict)
+    log: Path | None = None
+
+    @property
+    def ok(self) -> bool:
+        """True when the run finished successfully."""
+        return self.status == "success"
+
+
+@dataclass
+class Comparison:
+    """All runs of one comparison, in the order asked for, and the baseline's name."""
+
+    scenario: str
+    baseline: str
+    transient: float
+    runs: list[ComparisonRun]
+
+    @property
+    def all_ok(self) -> bool:
+        """True when every run succeeded."""
+        return all(r.ok for r in self.runs)
+
+    def to_dict(self) -> dict:
+        """JSON-able summary (no signals)."""
+        return {
+            "scenario": self.scenario,
+            "baseline": self.baseline,
+            "transient": self.transient,
+            "runs": [
+                {
+                    "controller": r.controller, "status": r.status, "reason": r.reason, "message": r.message,
+                    "log": None if r.log is None else str(r.log), "metrics": r.metrics, "ratios": r.ratios,
+                }
+                for r in self.runs
+            ],
+        }
+
+
+def ratio(value: float | None, base: float | None) -> float | None:
+    """value / base, or None where either is missing or the base is zero."""
+    if value is None or base is None or base == 0:
+        return None
+    return value / base
+
+
+def compare(
+    scenario: Scenario,
+    controllers: list[str],
+    baseline: str | None = None,
+    out_dir: Path | None = None,
+    transient: float = DEFAULT_TRANSIENT,
+    simulate_fn: Callable[[Scenario], SimulationResult] | None = None,
+) -> Comparison:
+    """Run ``scenario`` with each of ``controllers`` (see ``Scenario.with_controller`` for their gains).
+
+    Logs go to ``out_dir/SCENARIO__CONTROLLER.h5`` when ``out_dir`` is given. ``baseline`` (default:
+    the first controller) is the run the ratios divide by. Unknown names raise before anything runs.
+    """
+    from auvctl.log import write_log
+    from auvctl.simulation import simulate
+
+    if not controllers:
+        raise AuvctlError("no controllers to compare")
+    if len(set(controllers)) != len(controllers):
+        raise AuvctlError(f"a controller is listed twice in {', '.join(controllers)}")
+    baseline = baseline or controllers[0]
+    if baseline not in controllers:
+        raise AuvctlError(f"the baseline '{baseline}' is not among the compared controllers ({', '.join(controllers)})")
+    for name in controllers:
+        get_controller(name)
+    simulate_fn = simulate_fn or simulate
+    runs = []
+    for name in controllers:
+        try:
+            result = simulate_fn(scenario.with_controller(name))
+        except Exception as exc:  # a broken (plugin) controller must not stop the others
+            runs.append(ComparisonRun(name, "failed", f"{type(exc).__name__}: {exc}", reason="exception"))
+            continue
+        metrics = compute_metrics(result, transient=transient)
+        run = ComparisonRun(name, result.status, result.message, result.reason, result, metrics)
+        if out_dir is not None:
+            safe = name.replace(":", "_").replace("/", "_")
+            run.log = write_log(result, Path(out_dir) / f"{scenario.name}__{safe}.h5", metrics, transient)
+        runs.append(run)
+    base = next(r for r in runs if r.controller == baseline)
+    for run in runs:
+        run.ratios = {k: ratio(v, base.metrics.get(k)) for k, v in run.metrics.items()}
+    return Comparison(scenario.name, baseline, transient, runs)

@@ -1,0 +1,59 @@
+"""``check_controller``: a conformance check that plugin authors can run in their own tests."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from auvctl.controllers.base import ControllerGains, ControllerOptions, ControllerSpec
+
+
+class ControllerCheckError(ValueError):
+    """A controller spec does not satisfy the interface of auvctl.controllers.base."""
+
+
+def _require(condition: bool, spec: ControllerSpec, message: str) -> None:
+    if not condition:
+        raise ControllerCheckError(f"controller '{getattr(spec, 'name', '?')}': {message}")
+
+
+def check_controller(spec: ControllerSpec) -> None:
+    """Check a spec's declarations and run its functions once at a standard state (Case 1 at t = 0).
+
+    Checks: names and units declared one-to-one and unique; default gains and options construct;
+    the initial state has one finite value per declared state; the right-hand side writes finite
+    commands, every state derivative and every signal, and is deterministic.
+    """
+    from auvctl.guidance import GuidanceParams
+    from auvctl.vehicle import ActuatorParams, VehicleParams
+
+    _require(isinstance(spec, ControllerSpec), spec, "is not a ControllerSpec")
+    _require(bool(spec.name) and ":" not in spec.name and spec.name.strip() == spec.name, spec, "needs a plain name")
+    _require(isinstance(spec.version, str) and bool(spec.version), spec, "needs a version string")
+    _require(issubclass(spec.gains, ControllerGains), spec, "gains must subclass ControllerGains")
+    _require(issubclass(spec.options, ControllerOptions), spec, "options must subclass ControllerOptions")
+    _require(len(spec.states) == len(spec.state_units), spec, "states and state_units differ in length")
+    _require(len(spec.signals) == len(spec.signal_units), spec, "signals and signal_units differ in length")
+    _require(len(set(spec.states)) == len(spec.states), spec, "duplicate state names")
+    _require(len(set(spec.signals)) == len(spec.signals), spec, "duplicate signal names")
+    kp = spec.pack(spec.gains(), spec.options())
+    vp = VehicleParams().to_array()
+    ap = ActuatorParams().to_array()
+    gp = GuidanceParams().to_array()
+    xp = np.array([-2.0, 98.0, 0.0, 0.5, 0.0, 0.0, 0.0, 0.0])
+    ref = np.array([0.0, 100.0, 1.0, 0.0, 0.0, -0.01])
+    xc = np.asarray(spec.initial_state(0.0, xp, ref, vp, ap, gp, kp), dtype=np.float64)
+    _require(xc.shape == (len(spec.states),), spec, f"initial_state returned shape {xc.shape}, expected ({len(spec.states)},)")
+    _require(bool(np.all(np.isfinite(xc))), spec, "initial_state is not finite")
+    outputs = []
+    for _ in range(2):
+        cmd = np.full(2, np.nan)
+        dxc = np.full(len(spec.states), np.nan)
+        sig = np.full(len(spec.signals), np.nan)
+        spec.rhs(0.0, xp.copy(), ref.copy(), vp, ap, gp, kp, xc.copy(), cmd, dxc, sig)
+        _require(bool(np.all(np.isfinite(cmd))), spec, f"rhs left non-finite commands {cmd}")
+        bad = [spec.states[i] for i in np.flatnonzero(~np.isfinite(dxc))]
+        _require(not bad, spec, f"rhs did not write finite derivatives of {bad}")
+        bad = [spec.signals[i] for i in np.flatnonzero(~np.isfinite(sig))]
+        _require(not bad, spec, f"rhs did not write finite signals {bad}")
+        outputs.append(np.concatenate([cmd, dxc, sig]))
+    _require(bool(np.array_equal(outputs[0], outputs[1])), spec, "rhs is not deterministic")
