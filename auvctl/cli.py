@@ -288,9 +288,11 @@ def controllers(
     as_json: Annotated[bool, typer.Option("--json", help="Print the registry as JSON.")] = False,
 ) -> None:
     """List the registered controllers with their parameters and defaults."""
-    from auvctl.controllers import list_controllers
+    from auvctl.controllers import list_controllers, plugin_errors
 
     specs = list_controllers()
+    for name, problem in plugin_errors().items():
+        err.print(f"[yellow]warning:[/] plugin '{name}' not loaded: {problem}", highlight=False, soft_wrap=True)
     if as_json:
         typer.echo(json.dumps([s.describe() for s in specs], indent=2))
         return

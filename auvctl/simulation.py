@@ -62,6 +62,7 @@ class ClosedLoop:
         self._cmd = np.zeros(2)
         self._sig = np.zeros(len(self.spec.signals))
         self.n_rhs = 0  # right-hand-side evaluations by the integrators (Jacobian columns included)
+        self.nonfinite_rhs_time: float | None = None  # first time the right-hand side was non-finite
 
     def rhs(self, t: float, X: np.ndarray, k: int) -> np.ndarray:
         """dX/dt as a new array (for the integrators)."""
@@ -71,6 +72,8 @@ class ClosedLoop:
             t, X, k, self.trajectory.table, self.dist, self.vp_plant, self.vp_model, self.ap, self.gp,
             self.kp, self.spec.rhs, self._ref, self._cmd, self._sig, dX,
         )
+        if self.nonfinite_rhs_time is None and not np.isfinite(dX).all():
+            self.nonfinite_rhs_time = t
         return dX
 
     def breakpoints(self) -> np.ndarray:
@@ -186,6 +189,12 @@ def simulate(scenario: Scenario, progress: Callable[[float], None] | None = None
         outcome.fail("nonfinite", f"a logged state is non-finite at t = {t_log[bad]:.6g} s", t_log[bad])
     if outcome.status == FAILED:
         stored = int(np.argmin(finite)) if not np.all(finite) else stored
+    if outcome.reason == "step_size" and loop.nonfinite_rhs_time is not None:
+        outcome.reason = "nonfinite"
+        outcome.message = (
+            f"the right-hand side became non-finite at t = {loop.nonfinite_rhs_time:.6g} s "
+            f"and the solver's step size collapsed ({outcome.message})"
+        )
     if outcome.reason == "nonfinite" and integ.method == "rk4":
         outcome.message += (
             f"; fixed-step RK4 at step {integ.step:g} s may be unstable (the paper's observer needs <= 6.5e-4 s)"
@@ -193,6 +202,13 @@ def simulate(scenario: Scenario, progress: Callable[[float], None] | None = None
     t_kept = t_log[:stored]
     with np.errstate(all="ignore"):
         signals, units = loop.record(t_kept, X_log[:stored])
+    if outcome.status != FAILED:
+        for group, sigs in signals.items():
+            bad = next((n for n, x in sigs.items() if not np.all(np.isfinite(x))), None)
+            if bad is not None:
+                i = int(np.argmin(np.isfinite(sigs[bad])))
+                outcome.fail("nonfinite", f"the signal {group}/{bad} is non-finite at t = {t_kept[i]:.6g} s", t_kept[i])
+                break
     stats = {
         "method": integ.method,
         "rtol": integ.rtol if integ.method != "rk4" else None,

@@ -1,0 +1,154 @@
+"""The controller registry: built-ins, conformance, did-you-mean, module:attribute references and entry points."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import auvctl
+from auvctl.controllers import (
+    UnknownControllerError, check_controller, controller_source, get_controller, list_controllers, register,
+)
+from auvctl.controllers.check import ControllerCheckError
+from auvctl.controllers.smc import SMC
+from auvctl.errors import ScenarioErrors
+
+from conftest import SCENARIOS
+
+BUILT_INS = ("neso_backstepping", "no_neso", "smc")
+
+PLUGIN = '''
+import dataclasses
+from auvctl.controllers.smc import SMC
+
+SPEC = dataclasses.replace(SMC, name="{name}", description="a throwaway test controller", version="0.0.1")
+NOT_A_SPEC = 42
+'''
+
+SCENARIO = """
+name: plugin_run
+duration: 5.0
+trajectory:
+  pieces:
+    - {{type: line, start: [0.0, 0.0], velocity: [1.0, 0.0], duration: 10.0}}
+controller:
+  name: "{ref}"
+"""
+
+
+def test_built_ins_are_registered_and_conform():
+    names = [s.name for s in list_controllers()]
+    for name in BUILT_INS:
+        assert name in names
+        spec = get_controller(name)
+        check_controller(spec)
+        assert controller_source(name) == "built-in"
+        d = spec.describe()
+        assert d["name"] == name and d["version"] and d["gains"]
+
+
+def test_unknown_name_suggests():
+    with pytest.raises(UnknownControllerError, match=r"unknown controller 'smcc'; did you mean 'smc'\?"):
+        get_controller("smcc")
+    with pytest.raises(UnknownControllerError, match="registered: .*neso_backstepping"):
+        get_controller("zzz")
+
+
+def test_register_refuses_to_shadow():
+    with pytest.raises(ValueError, match="already registered"):
+        register(SMC)
+    with pytest.raises(TypeError):
+        register("smc")  # type: ignore[arg-type]
+
+
+def test_check_controller_catches_broken_specs():
+    def lazy_rhs(t, xp, ref, vp, ap, gp, kp, xc, cmd, dxc, sig):
+        cmd[0] = cmd[1] = 0.0  # writes no signals
+
+    with pytest.raises(ControllerCheckError, match="did not write finite signals"):
+        check_controller(dataclasses.replace(SMC, name="lazy", rhs=lazy_rhs))
+    with pytest.raises(ControllerCheckError, match="signals and signal_units differ"):
+        check_controller(dataclasses.replace(SMC, name="short", signal_units=SMC.signal_units[:-1]))
+    with pytest.raises(ControllerCheckError, match="initial_state returned shape"):
+        check_controller(dataclasses.replace(SMC, name="wrong_init", initial_state=lambda *a: np.zeros(3)))
+
+
+def test_module_attribute_reference_next_to_the_scenario(tmp_path):
+    (tmp_path / "local_ctl_mod.py").write_text(PLUGIN.format(name="local_ctl"))
+    path = tmp_path / "s.yaml"
+    path.write_text(SCENARIO.format(ref="local_ctl_mod:SPEC"))
+    sc = auvctl.load_scenario(path)
+    result = auvctl.simulate(sc)
+    assert result.ok
+    assert result.controller["name"] == "local_ctl"
+    assert result.controller["source"] == "local_ctl_mod:SPEC"
+    assert result.controller["spec"]["version"] == "0.0.1"
+
+
+@pytest.mark.parametrize(
+    ("ref", "fragment"),
+    [
+        ("local_ctl_mod2:MISSING", "has no attribute 'MISSING'"),
+        ("local_ctl_mod2:NOT_A_SPEC", "is a int, not a ControllerSpec"),
+        ("local_ctl_mod2:", "must look like module:attribute"),
+    ],
+)
+def test_module_attribute_reference_errors_are_located(tmp_path, ref, fragment):
+    (tmp_path / "local_ctl_mod2.py").write_text(PLUGIN.format(name="local_ctl2"))
+    path = tmp_path / "s.yaml"
+    path.write_text(SCENARIO.format(ref=ref))
+    with pytest.raises(ScenarioErrors) as exc:
+        auvctl.load_scenario(path)
+    message = str(exc.value)
+    assert f"s.yaml:8:9: controller.name: unknown controller '{ref}'" in message
+    assert fragment in message
+
+
+def _fake_distribution(root: Path, name: str, target: str) -> None:
+    """An installed-looking distribution on sys.path that declares an auvctl.controllers entry point."""
+    dist = root / f"{name}-0.1.dist-info"
+    dist.mkdir()
+    (dist / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {name}\nVersion: 0.1\n")
+    (dist / "entry_points.txt").write_text(f"[auvctl.controllers]\n{target}\n")
+
+
+def _run(args, env_path: Path, cwd: Path) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PYTHONPATH": str(env_path), "NO_COLOR": "1"}
+    return subprocess.run([sys.executable, "-m", "auvctl", *args], capture_output=True, text=True, env=env, cwd=cwd, timeout=300)
+
+
+def test_entry_point_plugin_is_found_listed_and_compared(tmp_path):
+    plugins = tmp_path / "site"
+    plugins.mkdir()
+    (plugins / "throwaway_ctl.py").write_text(PLUGIN.format(name="throwaway"))
+    _fake_distribution(plugins, "throwaway_ctl", "throwaway = throwaway_ctl:SPEC")
+    _fake_distribution(plugins, "broken_ctl", "broken = no_such_module_abc:SPEC")
+
+    listed = _run(["controllers", "--json"], plugins, tmp_path)
+    assert listed.returncode == 0, listed.stderr
+    names = {s["name"] for s in json.loads(listed.stdout)}
+    assert {"throwaway", *BUILT_INS} <= names and "broken" not in names
+
+    human = _run(["controllers"], plugins, tmp_path)
+    assert human.returncode == 0 and "throwaway" in human.stdout
+    assert "broken" in human.stderr and "No module named 'no_such_module_abc'" in human.stderr
+
+    scenario = tmp_path / "short.yaml"
+    scenario.write_text((SCENARIOS / "paper_case2.yaml").read_text().replace("duration: 400.0", "duration: 20.0"))
+    cmp = _run(["compare", str(scenario), "--controllers", "neso_backstepping,throwaway", "--out", str(tmp_path / "o"), "--json"], plugins, tmp_path)
+    assert cmp.returncode == 0, cmp.stderr
+    runs = {r["controller"]: r for r in json.loads(cmp.stdout)["runs"]}
+    assert runs["throwaway"]["status"] == "success"
+    assert Path(runs["throwaway"]["log"]).exists()
+
+    broken = _run(["validate", str(scenario), "--set", "controller.name=broken"], plugins, tmp_path)
+    assert broken.returncode == 2
+    assert "unknown controller 'broken'" in broken.stderr and "failed to load" in broken.stderr
