@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import auvctl
+from auvctl.simulation import N_PLANT, ClosedLoop
 
 from conftest import SCENARIOS
 
@@ -30,15 +31,41 @@ def test_closes_the_loop(short, name):
     assert m["gamma_e_max_after"] < np.pi / 2
 
 
-def test_no_neso_is_neso_backstepping_without_the_estimates(tmp_path):
-    """Without disturbances the observer estimates stay ~0, so the two controllers must coincide."""
-    sc = auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", ["duration=60", "disturbances={}"])
+def test_no_neso_law_is_the_neso_law_with_zero_estimates():
+    """Same gains, same filters, same compensators: with d1^ = d2^ = 0 the right-hand sides agree exactly."""
+    sc = auvctl.load_scenario(SCENARIOS / "paper_case2.yaml")
+    neso = ClosedLoop(sc)
+    plain = ClosedLoop(sc.with_controller("no_neso"))
+    n_neso = len(neso.spec.states) - len(plain.spec.states)
+    assert neso.spec.states[n_neso:] == plain.spec.states
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        X = neso.initial_state() + rng.normal(scale=0.5, size=neso.n_states)
+        X[N_PLANT + 1] = X[N_PLANT + 3] = 0.0  # d1^ = d2^ = 0
+        t = float(rng.uniform(0.0, sc.t_end))
+        k = neso.trajectory.piece_index(t)
+        X_plain = np.concatenate([X[:N_PLANT], X[N_PLANT + n_neso:]])
+        dX = neso.rhs(t, X, k)
+        dX_plain = plain.rhs(t, X_plain, k)
+        np.testing.assert_array_equal(dX[:N_PLANT], dX_plain[:N_PLANT])
+        np.testing.assert_array_equal(dX[N_PLANT + n_neso:], dX_plain[N_PLANT:])
+
+
+def test_no_neso_tracks_like_neso_backstepping_without_disturbances():
+    """No disturbance: the estimates stay below 1e-5, and on the same fixed steps the two runs coincide.
+
+    (An adaptive method would choose different steps for the stiffer NESO loop, and the runs would
+    differ by its error tolerance instead, ~mm over a minute.)
+    """
+    sc = auvctl.load_scenario(
+        SCENARIOS / "paper_case2.yaml", ["duration=5", "disturbances={}", "integrator.method=rk4"]
+    )
     neso = auvctl.simulate(sc)
     plain = auvctl.simulate(sc.with_controller("no_neso"))
-    assert np.max(np.abs(neso["controller/d1_hat"])) < 1e-6
-    assert np.max(np.abs(neso["errors/pos_err"] - plain["errors/pos_err"])) < 1e-4
+    assert np.max(np.abs(neso["controller/d1_hat"])) < 1e-5  # [N]; the observer's start-up transient
+    np.testing.assert_allclose(neso["errors/pos_err"], plain["errors/pos_err"], atol=1e-7)
     for state in ("alpha1c", "alpha2c", "alpha3c", "xi1", "xi3", "xi5"):
-        np.testing.assert_allclose(neso[f"controller/{state}"], plain[f"controller/{state}"], atol=1e-4)
+        np.testing.assert_allclose(neso[f"controller/{state}"], plain[f"controller/{state}"], atol=1e-6)
     assert "d1_hat" not in plain.signals["controller"]
 
 
