@@ -28,6 +28,7 @@ app = typer.Typer(
     add_completion=False,
     no_args_is_help=True,
     pretty_exceptions_enable=False,
+    rich_markup_mode="markdown",
 )
 out = Console()  # stdout; rich finds the current sys.stdout at each print
 err = Console(stderr=True)
@@ -119,7 +120,7 @@ def _progress_simulate(scenario):
 )
 def run(
     scenario: Annotated[Path, typer.Argument(help="Scenario YAML file.", show_default=False)],
-    out_path: Annotated[Optional[Path], typer.Option("--out", "-o", help="HDF5 log to write [default: runs/NAME.h5].")] = None,
+    out_path: Annotated[Optional[Path], typer.Option("--out", "-o", help="HDF5 log to write (default: runs/NAME.h5).")] = None,
     overrides: SetOption = [],
     transient: Annotated[float, typer.Option(help="Seconds excluded from the '_after' metrics.", min=0.0)] = 20.0,
     as_json: Annotated[bool, typer.Option("--json", help="Print only the metrics JSON on stdout.")] = False,
@@ -202,8 +203,8 @@ def comparison_table(comp) -> Table:
 def compare(
     scenario: Annotated[Path, typer.Argument(help="Scenario YAML file.", show_default=False)],
     controllers_: Annotated[str, typer.Option("--controllers", "-c", help="Comma-separated controller names (auvctl controllers).")] = "neso_backstepping,no_neso,smc",
-    baseline: Annotated[Optional[str], typer.Option(help="Controller the ratios divide by [default: the first].")] = None,
-    out_dir: Annotated[Optional[Path], typer.Option("--out", "-o", help="Folder for one log per controller [default: runs/NAME-compare].")] = None,
+    baseline: Annotated[Optional[str], typer.Option(help="Controller the ratios divide by (default: the first).")] = None,
+    out_dir: Annotated[Optional[Path], typer.Option("--out", "-o", help="Folder for one log per controller (default: runs/NAME-compare).")] = None,
     overrides: SetOption = [],
     transient: Annotated[float, typer.Option(help="Seconds excluded from the '_after' metrics.", min=0.0)] = 20.0,
     as_json: Annotated[bool, typer.Option("--json", help="Print only JSON on stdout.")] = False,

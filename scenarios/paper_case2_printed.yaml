@@ -89,3 +89,8 @@ controller:
     beta_dot_in_rs: false
     implicit_d_term: false
     neso1_m1_scaling: true
+
+controllers:               # gains used when this scenario is run with another controller (auvctl compare)
+  smc:                     # this project's sliding-mode baseline (docs/controllers.md); the paper prints none
+    gains: {kr: 0.7, eta1: 0.5, phi1: 0.05, lam1: 1.0, eta2: 0.1, phi2: 0.05, lam2: 1.0, kT: 2.0}
+  # no_neso takes the backstepping gains and options of `controller` above (they share names)

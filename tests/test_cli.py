@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -117,11 +118,18 @@ def test_version():
     assert r.exit_code == 0 and r.stdout.strip() == f"auvctl {auvctl.__version__}"
 
 
-@pytest.mark.parametrize("command", ["run", "validate", "controllers"])
+@pytest.mark.parametrize("command", ["run", "compare", "validate", "controllers"])
 def test_every_command_has_help_with_examples(command):
     r = invoke(command, "--help")
     assert r.exit_code == 0
     assert "Examples" in r.stdout and "auvctl " + command in r.stdout
+
+
+def test_help_keeps_bracketed_and_wrapped_text():
+    """Help is Markdown: square brackets are not eaten as markup, docstring lines are re-flowed."""
+    text = " ".join(re.sub("[│╭╮╰╯─]", " ", invoke("compare", "--help").stdout).split())
+    assert "(default: the first)" in text and "(default: runs/NAME-compare)" in text
+    assert "else the values it shares by name" in text
 
 
 def _auvctl(*args: str, cwd: Path) -> subprocess.CompletedProcess:
