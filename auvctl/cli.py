@@ -231,7 +231,7 @@ def compare(
         sc = load_scenario(scenario, overrides)
         folder = out_dir if out_dir is not None else Path("runs") / f"{sc.name}-compare"
         comp = compare_runs(sc, names, baseline=baseline, out_dir=folder, transient=transient,
-                            simulate_fn=_progress_simulate)
+                            simulate_fn=_progress_simulate, search_dir=scenario.resolve().parent)
     except AuvctlError as exc:
         _fail(exc)
     if as_json:

@@ -80,11 +80,13 @@ def compare(
     out_dir: Path | None = None,
     transient: float = DEFAULT_TRANSIENT,
     simulate_fn: Callable[[Scenario], SimulationResult] | None = None,
+    search_dir: Path | None = None,
 ) -> Comparison:
     """Run ``scenario`` with each of ``controllers`` (see ``Scenario.with_controller`` for their gains).
 
     Logs go to ``out_dir/SCENARIO__CONTROLLER.h5`` when ``out_dir`` is given. ``baseline`` (default:
-    the first controller) is the run the ratios divide by. Unknown names raise before anything runs.
+    the first controller) is the run the ratios divide by. Unknown names raise before anything runs;
+    ``module:attribute`` references are looked for in ``search_dir`` first (the scenario's folder).
     """
     from auvctl.log import write_log
     from auvctl.simulation import simulate
@@ -97,7 +99,7 @@ def compare(
     if baseline not in controllers:
         raise AuvctlError(f"the baseline '{baseline}' is not among the compared controllers ({', '.join(controllers)})")
     for name in controllers:
-        get_controller(name)
+        get_controller(name, search_dir)
     simulate_fn = simulate_fn or simulate
     runs = []
     for name in controllers:

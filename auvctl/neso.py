@@ -49,7 +49,10 @@ def neso2_rhs(
 
 
 def neso_poles(params: NesoParams, M1: float = 0.25, M3: float = 0.2, Nr: float = 30.0) -> np.ndarray:
-    """Poles [1/s] of both observers linearised at zero error (tanh(z) ~ z), to show their stiffness."""
+    """Poles [1/s] of both observers linearised at zero error (tanh(z) ~ z), to show their stiffness.
+
+    NESO1 is taken with the M1 scaling of x^12 (the default option ``neso1_m1_scaling``).
+    """
     g = params.g
     a1 = np.array([[-g * params.k11, M1], [-g * params.k12 * g * params.kth, 0.0]])
     a2 = np.array([[-M3 * Nr - g * params.k21, M3], [-g * params.k22 * g * params.kth, 0.0]])

@@ -134,6 +134,9 @@ class Scenario(BaseModel):
     def _named(cls, value: Any) -> Any:
         if not isinstance(value, dict):
             return value
+        for key, entry in value.items():
+            if isinstance(entry, dict) and entry.get("name", key) != key:
+                raise ValueError(f"the entry for '{key}' names another controller ('{entry['name']}'); leave its name out")
         return {k: ({"name": k, **v} if isinstance(v, dict) else v if v is not None else {"name": k}) for k, v in value.items()}
 
     def with_controller(self, name: str) -> Scenario:

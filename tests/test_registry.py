@@ -79,6 +79,26 @@ def test_check_controller_catches_broken_specs():
         check_controller(dataclasses.replace(SMC, name="short", signal_units=SMC.signal_units[:-1]))
     with pytest.raises(ControllerCheckError, match="initial_state returned shape"):
         check_controller(dataclasses.replace(SMC, name="wrong_init", initial_state=lambda *a: np.zeros(3)))
+    with pytest.raises(ControllerCheckError, match=r"collide in the log: \['s1'\]"):
+        check_controller(dataclasses.replace(SMC, name="clash", states=("s1",), state_units=("m/s",)))
+
+
+def test_a_controllers_entry_cannot_name_another_controller(tmp_path):
+    path = tmp_path / "s.yaml"
+    path.write_text(SCENARIO.format(ref="neso_backstepping") + "controllers:\n  smc: {name: no_neso}\n")
+    with pytest.raises(ScenarioErrors, match="the entry for 'smc' names another controller"):
+        auvctl.load_scenario(path)
+
+
+def test_compare_finds_a_reference_named_only_on_the_command_line(tmp_path):
+    """--controllers may name a module:attribute reference the scenario does not: it is looked for beside it."""
+    (tmp_path / "cli_only_ctl.py").write_text(PLUGIN.format(name="cli_only"))
+    path = tmp_path / "s.yaml"
+    path.write_text(SCENARIO.format(ref="neso_backstepping"))
+    r = _run(["compare", str(path), "-c", "neso_backstepping,cli_only_ctl:SPEC", "--out", str(tmp_path / "o"), "--json"],
+             tmp_path / "nowhere", Path("/"))
+    assert r.returncode == 0, r.stderr
+    assert [run["status"] for run in json.loads(r.stdout)["runs"]] == ["success", "success"]
 
 
 def test_module_attribute_reference_next_to_the_scenario(tmp_path):
@@ -131,6 +151,7 @@ def test_entry_point_plugin_is_found_listed_and_compared(tmp_path):
     (plugins / "throwaway_ctl.py").write_text(PLUGIN.format(name="throwaway"))
     _fake_distribution(plugins, "throwaway_ctl", "throwaway = throwaway_ctl:SPEC")
     _fake_distribution(plugins, "broken_ctl", "broken = no_such_module_abc:SPEC")
+    _fake_distribution(plugins, "shadow_ctl", "smc = throwaway_ctl:SPEC")
 
     listed = _run(["controllers", "--json"], plugins, tmp_path)
     assert listed.returncode == 0, listed.stderr
@@ -140,6 +161,7 @@ def test_entry_point_plugin_is_found_listed_and_compared(tmp_path):
     human = _run(["controllers"], plugins, tmp_path)
     assert human.returncode == 0 and "throwaway" in human.stdout
     assert "broken" in human.stderr and "No module named 'no_such_module_abc'" in human.stderr
+    assert "entry point smc = throwaway_ctl:SPEC: ignored, the name is taken (built-in)" in human.stderr
 
     scenario = tmp_path / "short.yaml"
     scenario.write_text((SCENARIOS / "paper_case2.yaml").read_text().replace("duration: 400.0", "duration: 20.0"))

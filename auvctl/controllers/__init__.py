@@ -61,6 +61,7 @@ def _load_plugins() -> None:
     _plugins_loaded = True
     for ep in entry_points(group=ENTRY_POINT_GROUP):
         if ep.name in _REGISTRY:
+            _PLUGIN_ERRORS[ep.name] = f"entry point {ep.name} = {ep.value}: ignored, the name is taken ({_SOURCES[ep.name]})"
             continue
         try:
             spec = ep.load()

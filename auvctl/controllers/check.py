@@ -19,11 +19,11 @@ def _require(condition: bool, spec: ControllerSpec, message: str) -> None:
 def check_controller(spec: ControllerSpec) -> None:
     """Check a spec's declarations and run its functions once at a standard state (Case 1 at t = 0).
 
-    Checks: names and units declared one-to-one and unique; default gains and options construct;
+    Checks: names and units declared one-to-one and unique, no state named like a signal; default gains and options construct;
     the initial state has one finite value per declared state; the right-hand side writes finite
     commands, every state derivative and every signal, and is deterministic.
     """
-    from auvctl.guidance import GuidanceParams
+    from auvctl.guidance import GUIDANCE_SIGNALS, GuidanceParams
     from auvctl.vehicle import ActuatorParams, VehicleParams
 
     _require(isinstance(spec, ControllerSpec), spec, "is not a ControllerSpec")
@@ -35,6 +35,10 @@ def check_controller(spec: ControllerSpec) -> None:
     _require(len(spec.signals) == len(spec.signal_units), spec, "signals and signal_units differ in length")
     _require(len(set(spec.states)) == len(spec.states), spec, "duplicate state names")
     _require(len(set(spec.signals)) == len(spec.signals), spec, "duplicate signal names")
+    # States and signals share the log's controller/ group; guidance signals and tau1, tau2 are
+    # logged (recomputed) in guidance/ and inputs/ instead.
+    clash = sorted(set(spec.states) & (set(spec.signals) | set(GUIDANCE_SIGNALS) | {"tau1", "tau2"}))
+    _require(not clash, spec, f"states named like signals would collide in the log: {clash}")
     kp = spec.pack(spec.gains(), spec.options())
     vp = VehicleParams().to_array()
     ap = ActuatorParams().to_array()
