@@ -65,11 +65,13 @@ def _fail(exc: AuvctlError) -> None:
 
 
 def _print_table(table: Table) -> None:
-    """Print a table on stdout, at full width when stdout is not a terminal."""
-    if out.is_terminal:
-        out.print(table)
-    else:
-        Console(width=WIDE).print(table)
+    """Print a table on stdout (its title as a line of its own, not wrapped to the table's width),
+    at full width when stdout is not a terminal."""
+    console = out if out.is_terminal else Console(width=WIDE)
+    if table.title:
+        console.print(table.title, highlight=False, soft_wrap=True)
+        table.title = None
+    console.print(table)
 
 
 def _fmt(value: float | None) -> str:
