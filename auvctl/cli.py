@@ -1,6 +1,7 @@
 """The ``auvctl`` command line: a thin layer over the library that turns errors into one-line messages.
 
-Exit codes: 0 success; 2 usage or input error; 3 a simulation failed; 130 interrupted.
+Exit codes, the same on every command: 0 success; 1 a threshold or regression check failed;
+2 usage or input error; 3 a simulation failed; 130 interrupted.
 Data goes to stdout; diagnostics and progress go to stderr.
 """
 
@@ -8,8 +9,10 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import sys
 from pathlib import Path
+from enum import Enum
 from typing import Annotated, Optional
 
 import typer
@@ -19,7 +22,7 @@ from rich.table import Table
 from auvctl import __version__
 from auvctl.errors import AuvctlError
 
-EXIT_OK, EXIT_USAGE, EXIT_SIM_FAILED, EXIT_INTERRUPTED = 0, 2, 3, 130
+EXIT_OK, EXIT_CHECK_FAILED, EXIT_USAGE, EXIT_SIM_FAILED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
 app = typer.Typer(
     name="auvctl",
@@ -97,10 +100,10 @@ def metrics_table(metrics: dict, title: str) -> Table:
 
 
 def _progress_simulate(scenario):
-    """Simulate with a progress bar on stderr when it is a terminal."""
+    """Simulate with a progress bar on stderr when it is a terminal and NO_COLOR is not set."""
     from auvctl.simulation import simulate
 
-    if not err.is_terminal:
+    if not err.is_terminal or os.environ.get("NO_COLOR"):
         return simulate(scenario)
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -308,7 +311,146 @@ def controllers(
         for kind in ("gains", "options"):
             for name, info in d[kind].items():
                 table.add_row(f"{kind}.{name}", str(info["default"]), info["description"])
-        out.print(table)
+        _print_table(table)
+
+
+class ReportFormat(str, Enum):
+    table = "table"
+    json = "json"
+    csv = "csv"
+    markdown = "markdown"
+
+
+def _report_table(reports, names: list[str], transient: float) -> Table:
+    """Metrics as rows, one column per log (side by side)."""
+    from auvctl.metrics import METRICS
+
+    table = Table(title=f"{len(reports)} log(s) (transient {transient:g} s)", title_justify="left")
+    table.add_column("metric")
+    table.add_column("unit")
+    for r in reports:
+        table.add_column(f"{r.log.name}\n{r.scenario} / {r.controller}", justify="right")
+    table.add_row("status", "", *[r.status for r in reports])
+    for name in names:
+        table.add_row(name, METRICS[name].unit, *[_fmt(r.metrics[name]) for r in reports])
+    return table
+
+
+def _report_markdown(reports, names: list[str]) -> str:
+    """The same layout as the table, as a GitHub-flavoured Markdown table."""
+    from auvctl.metrics import METRICS
+
+    def cell(text: str) -> str:
+        return text.replace("|", "\\|")
+
+    header = ["metric", "unit"] + [cell(f"{r.log.name} ({r.scenario} / {r.controller})") for r in reports]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines.append("| " + " | ".join(["status", ""] + [r.status for r in reports]) + " |")
+    for name in names:
+        lines.append("| " + " | ".join([name, METRICS[name].unit] + [_fmt(r.metrics[name]) for r in reports]) + " |")
+    return "\n".join(lines)
+
+
+@app.command(
+    epilog="Examples:\n\n"
+    "  auvctl report runs/paper_case1.h5\n\n"
+    "  auvctl report runs/ --format csv --metrics pos_err_max,pos_err_rms_after\n\n"
+    "  auvctl report 'runs/*.h5' --fail-if 'pos_err_max>10' --fail-if 'sat_frac_tau_r>=0.1'\n\n"
+    "  auvctl report runs/case1.h5 --baseline baseline/case1.metrics.json --max-regression 5%",
+)
+def report(
+    logs: Annotated[list[str], typer.Argument(help="HDF5 logs, folders of logs, or glob patterns.", show_default=False)],
+    fmt: Annotated[ReportFormat, typer.Option("--format", "-f", help="Output on stdout.")] = ReportFormat.table,
+    metrics_: Annotated[Optional[str], typer.Option("--metrics", "-m", help="Comma-separated metric names (auvctl metrics); default: all.")] = None,
+    transient: Annotated[float, typer.Option(help="Seconds excluded from the '_after' metrics.", min=0.0)] = 20.0,
+    fail_if: Annotated[list[str], typer.Option("--fail-if", metavar="METRIC<OP>NUMBER", help="Fail (exit 1) when a log's metric satisfies this, e.g. 'pos_err_max>5'; OP is < <= > >=. Repeatable.")] = [],
+    baseline: Annotated[Optional[Path], typer.Option(help="Metrics JSON to compare against: NAME.metrics.json from run, or report --format json output.")] = None,
+    max_regression: Annotated[str, typer.Option(help="With --baseline: how much worse than the baseline a metric may be, e.g. 5% or 0.05.")] = "0%",
+    plots: Annotated[Optional[Path], typer.Option(help="Also write the figures (logs overlaid) into this folder.")] = None,
+) -> None:
+    """Metrics from existing logs, without re-simulating; thresholds and baseline checks for CI.
+
+    Exit 1 when a --fail-if threshold holds, a metric regressed beyond --max-regression, or a log
+    records a failed run (only when checks are given); one line per failure on stderr.
+    """
+    import csv
+
+    from auvctl.metrics import METRICS
+    from auvctl.report import (
+        check_regressions, check_thresholds, find_logs, load_baseline, parse_regression, parse_threshold,
+        report_logs, select_metrics,
+    )
+
+    try:
+        names = select_metrics([m.strip() for m in metrics_.split(",") if m.strip()] if metrics_ else None)
+        thresholds = [parse_threshold(t) for t in fail_if]
+        tolerance = parse_regression(max_regression)
+        base = load_baseline(baseline) if baseline is not None else None
+        reports = report_logs(find_logs(logs), transient=transient)
+    except AuvctlError as exc:
+        _fail(exc)
+    violations = check_thresholds(reports, thresholds)
+    notes: list[str] = []
+    if base is not None:
+        regressions, notes = check_regressions(reports, base, tolerance, names if metrics_ else None)
+        violations += [v for v in regressions if str(v) not in {str(w) for w in violations}]
+    if fmt is ReportFormat.json:
+        rows = []
+        for r in reports:
+            row = r.to_dict()
+            row["metrics"] = {k: r.metrics[k] for k in names}
+            rows.append(row)
+        checks = {"thresholds": [str(t) for t in thresholds], "baseline": None if baseline is None else str(baseline),
+                  "max_regression": tolerance if baseline is not None else None,
+                  "violations": [{"log": str(v.log), "metric": v.metric, "value": v.value, "message": v.message} for v in violations],
+                  "passed": not violations}
+        typer.echo(json.dumps({"transient": transient, "logs": rows, "checks": checks}, indent=2))
+    elif fmt is ReportFormat.csv:
+        writer = csv.writer(sys.stdout, lineterminator="\n")
+        writer.writerow(["log", "scenario", "controller", "status", *names])
+        for r in reports:
+            writer.writerow([str(r.log), r.scenario, r.controller, r.status,
+                             *["" if r.metrics[k] is None else repr(r.metrics[k]) for k in names]])
+    elif fmt is ReportFormat.markdown:
+        typer.echo(_report_markdown(reports, names))
+    else:
+        _print_table(_report_table(reports, names, transient))
+    if plots is not None:
+        from auvctl.plots import plot_all
+
+        paths = plot_all([r.result for r in reports], plots)
+        err.print(f"figures: {', '.join(str(p) for p in paths)}", highlight=False, soft_wrap=True)
+    for note in notes:
+        err.print(f"note: {note}", highlight=False, soft_wrap=True)
+    if violations:
+        for v in violations:
+            err.print(f"FAIL {v}", highlight=False, soft_wrap=True, markup=False)
+        err.print(f"{len(violations)} check(s) failed", highlight=False)
+        raise typer.Exit(EXIT_CHECK_FAILED)
+    if thresholds or base is not None:
+        err.print(f"all checks passed ({len(thresholds)} threshold(s){', baseline' if base is not None else ''}; "
+                  f"{len(reports)} log(s))", highlight=False)
+
+
+@app.command(epilog="Examples:\n\n  auvctl metrics\n\n  auvctl metrics --json")
+def metrics(
+    as_json: Annotated[bool, typer.Option("--json", help="Print the metric definitions as JSON.")] = False,
+) -> None:
+    """List every metric with its unit, definition and whether lower is better."""
+    from auvctl.metrics import METRICS
+
+    rows = [{"name": m.name, "unit": m.unit, "lower_is_better": m.lower_is_better, "definition": m.definition}
+            for m in METRICS.values()]
+    if as_json:
+        typer.echo(json.dumps(rows, indent=2))
+        return
+    table = Table(title="metrics (transient: --transient, default 20 s)", title_justify="left")
+    for col in ("metric", "unit", "better", "definition"):
+        table.add_column(col)
+    for row in rows:
+        better = {True: "lower", False: "higher", None: "-"}[row["lower_is_better"]]
+        table.add_row(row["name"], row["unit"], better, row["definition"])
+    _print_table(table)
 
 
 def main() -> None:

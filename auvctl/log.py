@@ -119,36 +119,48 @@ def read_log(path: str | Path) -> SimulationResult:
     try:
         f = h5py.File(path, "r")
     except OSError:
-        raise LogError(f"{path}: not an HDF5 file") from None
-    with f:
-        attrs = f.attrs
-        if "format_version" not in attrs or "time" not in f:
-            raise LogError(f"{path}: not an auvctl log (no format_version attribute)")
-        version = _text(attrs["format_version"])
-        if version.split(".")[0] != FORMAT_VERSION.split(".")[0]:
-            raise LogError(
-                f"{path}: log format {version} is not readable by this auvctl (reads format {FORMAT_VERSION})"
-            )
-        signals: dict[str, dict[str, np.ndarray]] = {}
-        units: dict[str, dict[str, str]] = {}
-        for group in f:
-            if isinstance(f[group], h5py.Group):
-                signals[group] = {name: f[group][name][()] for name in f[group]}
-                units[group] = {name: _text(f[group][name].attrs.get("units", "")) for name in f[group]}
-        failure_time = float(attrs["failure_time"])
-        return SimulationResult(
-            time=f["time"][()],
-            signals=signals,
-            units=units,
-            scenario_name=_text(attrs["scenario_name"]),
-            scenario_yaml=_text(attrs["scenario"]),
-            controller=json.loads(_text(attrs["controller"])),
-            status=_text(attrs["status"]),
-            reason=_text(attrs["reason"]),
-            message=_text(attrs["message"]),
-            failure_time=None if np.isnan(failure_time) else failure_time,
-            stats=json.loads(_text(attrs["integrator"])),
+        raise LogError(f"{path}: not an HDF5 file, or a truncated or damaged one") from None
+    try:
+        with f:
+            return _read_open_log(f, path)
+    except LogError:
+        raise
+    except Exception as exc:  # h5py reports damage as OSError, KeyError, RuntimeError, ...
+        raise LogError(f"{path}: damaged or incomplete auvctl log ({type(exc).__name__}: {exc})") from None
+
+
+def _read_open_log(f, path: Path) -> SimulationResult:
+    """``read_log`` on an open file: check the format version, then read every group."""
+    import h5py
+
+    attrs = f.attrs
+    if "format_version" not in attrs or "time" not in f:
+        raise LogError(f"{path}: not an auvctl log (no format_version attribute)")
+    version = _text(attrs["format_version"])
+    if version.split(".")[0] != FORMAT_VERSION.split(".")[0]:
+        raise LogError(
+            f"{path}: log format {version} is not readable by this auvctl (reads format {FORMAT_VERSION})"
         )
+    signals: dict[str, dict[str, np.ndarray]] = {}
+    units: dict[str, dict[str, str]] = {}
+    for group in f:
+        if isinstance(f[group], h5py.Group):
+            signals[group] = {name: f[group][name][()] for name in f[group]}
+            units[group] = {name: _text(f[group][name].attrs.get("units", "")) for name in f[group]}
+    failure_time = float(attrs["failure_time"])
+    return SimulationResult(
+        time=f["time"][()],
+        signals=signals,
+        units=units,
+        scenario_name=_text(attrs["scenario_name"]),
+        scenario_yaml=_text(attrs["scenario"]),
+        controller=json.loads(_text(attrs["controller"])),
+        status=_text(attrs["status"]),
+        reason=_text(attrs["reason"]),
+        message=_text(attrs["message"]),
+        failure_time=None if np.isnan(failure_time) else failure_time,
+        stats=json.loads(_text(attrs["integrator"])),
+    )
 
 
 def read_stored_metrics(path: str | Path) -> dict:

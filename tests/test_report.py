@@ -1,0 +1,253 @@
+"""auvctl report and auvctl metrics: formats, thresholds, baselines, damaged logs, streams and the CI gate."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import pytest
+from typer.testing import CliRunner
+
+from auvctl.cli import app
+from auvctl.metrics import METRICS
+from auvctl.report import LogReport, Threshold, check_regressions, check_thresholds, parse_regression, parse_threshold
+from auvctl.errors import AuvctlError
+
+from conftest import ROOT
+
+runner = CliRunner()
+BIN = Path(sys.executable).parent  # the environment's console scripts (auvctl)
+
+
+def invoke(*args: str):
+    return runner.invoke(app, list(args))
+
+
+def _cli(*args: str, cwd: Path | None = None, env: dict | None = None) -> subprocess.CompletedProcess:
+    """A real process: stdout and stderr apart, stderr not a terminal."""
+    env = {**os.environ, **(env or {})}
+    return subprocess.run([sys.executable, "-m", "auvctl", *args], capture_output=True, text=True, cwd=cwd, env=env, timeout=300)
+
+
+@pytest.fixture(scope="module")
+def logs(tmp_path_factory, request):
+    """Two logs of Case 2's first 60 s written by `auvctl run`: neso_backstepping and smc, with run's JSON."""
+    folder = tmp_path_factory.mktemp("logs")
+    scenario = folder / "short.yaml"
+    scenario.write_text((ROOT / "scenarios/paper_case2.yaml").read_text().replace("duration: 400.0", "duration: 60.0"))
+    printed = {}
+    for name, extra in (("neso", []), ("smc", ["--set", "controller.name=smc", "--set", "controller.gains=null",
+                                                  "--set", "controller.options=null"])):
+        r = invoke("run", str(scenario), "--out", str(folder / f"{name}.h5"), "--json", *extra)
+        assert r.exit_code == 0, r.output
+        printed[name] = json.loads(r.stdout)
+    return folder, printed
+
+
+def test_report_gives_the_metrics_run_printed(logs):
+    folder, printed = logs
+    r = invoke("report", str(folder / "neso.h5"), str(folder / "smc.h5"), "--format", "json")
+    assert r.exit_code == 0, r.output
+    rows = json.loads(r.stdout)["logs"]
+    assert [row["controller"] for row in rows] == ["neso_backstepping", "smc"]
+    assert rows[0]["metrics"] == printed["neso"]["metrics"]
+    assert rows[1]["metrics"] == printed["smc"]["metrics"]
+
+
+def test_every_format_parses(logs):
+    folder, printed = logs
+    args = ("report", str(folder), "--metrics", "pos_err_max,sat_frac_tau_r")
+    as_json = json.loads(invoke(*args, "--format", "json").stdout)
+    assert len(as_json["logs"]) == 2 and as_json["checks"]["passed"] is True
+    rows = list(csv.DictReader(io.StringIO(invoke(*args, "--format", "csv").stdout)))
+    assert [r["controller"] for r in rows] == ["neso_backstepping", "smc"]
+    assert float(rows[0]["pos_err_max"]) == printed["neso"]["metrics"]["pos_err_max"]
+    assert set(rows[0]) == {"log", "scenario", "controller", "status", "pos_err_max", "sat_frac_tau_r"}
+    md = invoke(*args, "--format", "markdown").stdout.strip().splitlines()
+    assert len(md) == 2 + 1 + 2  # header, rule, status, two metrics
+    assert all(line.startswith("|") and line.endswith("|") for line in md)
+    assert md[1] == "|---|---|---|---|"
+    assert {line.count(" | ") for line in md if not line.startswith("|---")} == {3}
+    table = invoke(*args).stdout
+    assert "neso.h5" in table and "smc.h5" in table and f"{printed['neso']['metrics']['pos_err_max']:.5g}" in table
+
+
+def test_globs_and_folders(logs):
+    folder, _ = logs
+    assert len(json.loads(invoke("report", str(folder / "*.h5"), "--format", "json").stdout)["logs"]) == 2
+    r = invoke("report", str(folder / "nothing-*.h5"))
+    assert r.exit_code == 2 and "no file matches" in r.output
+    empty = folder / "empty"
+    empty.mkdir(exist_ok=True)
+    r = invoke("report", str(empty))
+    assert r.exit_code == 2 and "no .h5 logs" in r.output
+
+
+def test_thresholds_pass_and_fail(logs):
+    folder, printed = logs
+    value = printed["neso"]["metrics"]["pos_err_max"]
+    ok = invoke("report", str(folder / "neso.h5"), "--fail-if", f"pos_err_max>{value + 1}", "--fail-if", "sat_frac_tau_r>=0.5")
+    assert ok.exit_code == 0, ok.output
+    bad = _cli("report", str(folder / "neso.h5"), "--fail-if", f"pos_err_max>{value - 1}", "--format", "json")
+    assert bad.returncode == 1
+    assert json.loads(bad.stdout)["checks"]["passed"] is False  # stdout is still only JSON
+    line = next(x for x in bad.stderr.splitlines() if x.startswith("FAIL"))
+    assert str(folder / "neso.h5") in line and "pos_err_max" in line and f"{value:.6g} m" in line
+    assert f"limit {value - 1:g} m" in line
+
+
+@pytest.mark.parametrize(
+    ("expr", "fragment"),
+    [("pos_err_max=>5", "expected METRIC OP NUMBER"), ("pos_err_max>", "expected METRIC OP NUMBER"),
+     ("pos_err_max>five", "expected METRIC OP NUMBER"), ("pos_err_mx>5", "did you mean 'pos_err_max'")],
+)
+def test_bad_thresholds_are_usage_errors(logs, expr, fragment):
+    folder, _ = logs
+    r = _cli("report", str(folder / "neso.h5"), "--fail-if", expr)
+    assert r.returncode == 2
+    assert fragment in r.stderr and "Traceback" not in r.stderr
+
+
+def test_threshold_semantics_by_hand():
+    t = parse_threshold(" pos_err_max >= 5e0 ")
+    assert t == Threshold("pos_err_max", ">=", 5.0)
+    report = LogReport(Path("a.h5"), "s", "c", "success", "", {"pos_err_max": 5.0, "d1_est_rms_after": None})
+    assert len(check_thresholds([report], [t])) == 1  # 5 >= 5 holds: fails
+    assert check_thresholds([report], [parse_threshold("pos_err_max>5")]) == []
+    undefined = check_thresholds([report], [parse_threshold("d1_est_rms_after>1")])
+    assert "undefined" in undefined[0].message  # an unverifiable check fails, never passes silently
+    failed = LogReport(Path("b.h5"), "s", "c", "failed", "diverged", {"pos_err_max": 1.0})
+    assert "the run failed" in check_thresholds([failed], [parse_threshold("pos_err_max>5")])[0].message
+
+
+def test_regression_rules_by_hand():
+    assert parse_regression("5%") == pytest.approx(0.05) and parse_regression("0.05") == 0.05
+    with pytest.raises(AuvctlError):
+        parse_regression("-1%")
+    with pytest.raises(AuvctlError):
+        parse_regression("five")
+    base = {("s", "c"): {"pos_err_max": 10.0, "pos_err_max_time": 1.0}}
+    def run(value, time=99.0):
+        return LogReport(Path("a.h5"), "s", "c", "success", "", {**dict.fromkeys(METRICS), "pos_err_max": value, "pos_err_max_time": time})
+    assert check_regressions([run(10.4)], base, 0.05)[0] == []  # +4 % of 5 % allowed
+    worse, _ = check_regressions([run(10.6)], base, 0.05)
+    assert [v.metric for v in worse] == ["pos_err_max"] and "+6.0 %" in worse[0].message
+    assert check_regressions([run(5.0)], base, 0.0)[0] == []  # better is never a regression
+    # the time of the maximum has no direction: a change is not a regression
+    assert check_regressions([run(10.0, time=50.0)], base, 0.0)[0] == []
+    two = {("s", "c"): {"pos_err_max": 10.0}, ("other", "c"): {"pos_err_max": 1.0}}
+    unmatched = LogReport(Path("x.h5"), "nope", "c", "success", "", {**dict.fromkeys(METRICS), "pos_err_max": 1.0})
+    assert "no entry for scenario 'nope'" in check_regressions([unmatched], two, 0.05)[0][0].message
+
+
+def test_baseline_from_run_and_from_report(logs, tmp_path):
+    folder, _ = logs
+    neso_json = folder / "neso.metrics.json"  # written by run beside the log
+    assert invoke("report", str(folder / "neso.h5"), "--baseline", str(neso_json)).exit_code == 0
+    # smc against neso's metrics: worse on some metric, so the check fails and names it
+    bad = _cli("report", str(folder / "smc.h5"), "--baseline", str(neso_json), "--max-regression", "5%")
+    assert bad.returncode == 1 and "baseline" in bad.stderr and "allowed 5 %" in bad.stderr
+    # a report --format json file as the baseline, entries matched by scenario and controller
+    both = tmp_path / "both.json"
+    both.write_text(invoke("report", str(folder), "--format", "json").stdout)
+    assert invoke("report", str(folder), "--baseline", str(both)).exit_code == 0
+    garbage = tmp_path / "garbage.json"
+    garbage.write_text("[1, 2]")
+    r = invoke("report", str(folder / "neso.h5"), "--baseline", str(garbage))
+    assert r.exit_code == 2 and "expected the metrics JSON" in r.output
+
+
+def test_damaged_and_foreign_files_are_input_errors(logs, tmp_path):
+    folder, _ = logs
+    source = folder / "neso.h5"
+    truncated = tmp_path / "truncated.h5"
+    truncated.write_bytes(source.read_bytes()[: source.stat().st_size // 3])
+    text = tmp_path / "notes.h5"
+    text.write_text("not a log\n")
+    corrupt = tmp_path / "corrupt.h5"
+    data = bytearray(source.read_bytes())
+    for offset in range(4096, len(data) - 64, 9973):
+        data[offset:offset + 64] = b"\xff" * 64
+    corrupt.write_bytes(bytes(data))
+    foreign = tmp_path / "foreign.h5"
+    with h5py.File(foreign, "w") as f:
+        f["x"] = [1.0, 2.0]
+    for path, fragment in ((truncated, "truncated or damaged"), (text, "not an HDF5 file"),
+                           (corrupt, "damaged"), (foreign, "not an auvctl log"), (tmp_path / "missing.h5", "no such file")):
+        r = _cli("report", str(path))
+        assert r.returncode == 2, (path, r.stderr)
+        assert fragment in r.stderr and str(path) in r.stderr
+        assert "Traceback" not in r.stderr + r.stdout
+
+
+def test_format_versions(logs, tmp_path):
+    folder, _ = logs
+    for version, code in (("1.7", 0), ("2.0", 2)):
+        path = tmp_path / f"v{version}.h5"
+        shutil.copy(folder / "neso.h5", path)
+        with h5py.File(path, "r+") as f:
+            f.attrs["format_version"] = version
+        r = invoke("report", str(path), "--format", "json")
+        assert r.exit_code == code, r.output
+        if code:
+            assert "log format 2.0" in r.output and "reads format 1.0" in r.output
+
+
+def test_metrics_lists_every_metric():
+    rows = json.loads(invoke("metrics", "--json").stdout)
+    assert [r["name"] for r in rows] == list(METRICS)
+    assert all(r["unit"] and r["definition"] for r in rows)
+    assert {r["lower_is_better"] for r in rows} == {True, None}
+    table = invoke("metrics").stdout
+    assert "pos_err_rms_after" in table and "lower" in table
+
+
+def test_no_colour_or_animation_off_a_terminal(logs):
+    folder, _ = logs
+    for env in ({}, {"NO_COLOR": "1"}):
+        r = _cli("report", str(folder / "neso.h5"), "--fail-if", "pos_err_max>1", env=env)
+        assert r.returncode == 1
+        assert "\x1b[" not in r.stdout and "\x1b[" not in r.stderr
+
+
+def test_plots_from_logs(logs, tmp_path):
+    folder, _ = logs
+    r = invoke("report", str(folder), "--plots", str(tmp_path / "figs"))
+    assert r.exit_code == 0, r.output
+    pngs = sorted((tmp_path / "figs").glob("*.png"))
+    assert len(pngs) == 4 and all(p.stat().st_size > 10_000 for p in pngs)
+
+
+def test_ci_gate_script(tmp_path):
+    """examples/ci-gate.sh: passes against its own baseline, fails on a regression and on a threshold."""
+    scenario = tmp_path / "gate.yaml"
+    scenario.write_text((ROOT / "scenarios/paper_case1.yaml").read_text().replace("duration: 628.0", "duration: 60.0"))
+    assert "duration: 60.0" in scenario.read_text()
+    env = {**os.environ, "PATH": f"{BIN}{os.pathsep}{os.environ['PATH']}", "OUT_DIR": str(tmp_path / "out"), "NO_COLOR": "1",
+           "MAX_RMS": "10"}  # the first 60 s are mostly the initial approach
+
+    def gate(*args, **extra):
+        return subprocess.run(["bash", str(ROOT / "examples/ci-gate.sh"), *args], capture_output=True, text=True,
+                              env={**env, **extra}, cwd=tmp_path, timeout=300)
+
+    first = subprocess.run(["auvctl", "run", str(scenario), "--out", str(tmp_path / "base.h5")], env=env,
+                           capture_output=True, text=True, timeout=300)
+    assert first.returncode == 0, first.stderr
+    baseline = tmp_path / "base.metrics.json"
+    passing = gate(str(scenario), str(baseline))
+    assert passing.returncode == 0, passing.stderr
+    assert "all checks passed" in passing.stderr
+    regressed = gate(str(scenario), str(baseline), "--set", "controller.gains.k1=3")
+    assert regressed.returncode == 1
+    assert "pos_err_rms_after" in regressed.stderr and "baseline" in regressed.stderr
+    strict = gate(str(scenario), str(baseline), MAX_RMS="0.01")
+    assert strict.returncode == 1 and "fails 'pos_err_rms_after>0.01'" in strict.stderr
+    assert gate(str(tmp_path / "missing.yaml"), str(baseline)).returncode == 2
+    assert gate(str(scenario)).returncode == 2
