@@ -278,13 +278,21 @@ def _sweep_reading(sweep: dict, case2: dict, band: tuple[float, float]) -> str:
         bound = (f"The surge disturbance the SMC's switching term must dominate is at most M1 |d1| = "
                  f"{s2['M1_d1_max']:.3g} m/s^2 in its Case-2 run (t >= {TRANSIENT:g} s; yaw: M3 |d2| = "
                  f"{s2['M3_d2_max']:.3g} rad/s^2 against eta2 = {defaults['eta2']:g}). ")
-        if wins and wins == below:
-            out.append(bound + "Along the eta line, NESO's largest error is the smaller exactly where eta1 is below "
-                       "that bound: the SMC then no longer rejects the surge disturbance and falls behind.")
-        elif not wins:
+        win_eta1 = sorted(defaults["eta1"] * p["factor"] for p in eta if p["reduction"] > 0)
+        lose_below = sorted(defaults["eta1"] * p["factor"] for p in eta
+                            if p["reduction"] <= 0 and p["factor"] in below)
+        if not wins:
             out.append(bound + "No move of the switching gains makes NESO's largest error the smaller.")
+        elif wins <= below:
+            text = (f"Along the eta line NESO's largest error is the smaller only at eta1 <= {win_eta1[-1]:g} m/s^2, "
+                    f"{win_eta1[-1] / s2['M1_d1_max']:.2g} of that bound or less, where the SMC no longer rejects "
+                    f"the surge disturbance")
+            if lose_below:
+                text += (f"; at eta1 = {', '.join(f'{e:g}' for e in lose_below)} m/s^2, also below the bound, "
+                         f"the SMC's is still the smaller")
+            out.append(bound + text + ".")
         else:
-            out.append(bound + "Along the eta line, where NESO wins does not line up with that bound.")
+            out.append(bound + "Along the eta line NESO also wins with switching gains above that bound.")
     slow = [p for p in sweep["points"] if p["group"] == "kT" and p["reduction"] is not None and p["reduction"] > 0]
     if slow:
         kt = ", ".join(p["gains"] for p in slow)
@@ -325,12 +333,20 @@ def write_readme(
         return ", both in the initial approach" if max(a["pos_err_max_time"], b["pos_err_max_time"]) < TURNS_FROM else ""
 
     def tracks(key: str, default: dict) -> str:
-        final = bd[key]["pos_err_final"]
-        if bd[key]["status"] != "success":
-            return f"fails ({bd[key]['message']})"
-        converged = final is not None and final <= max(1.0, 10 * default["pos_err_final"])
-        return f"final error {final:.3g} m vs {default['pos_err_final']:.3g} m with the default r_s" + (
-            "" if converged else ", it does not converge to the path")
+        m = bd[key]
+        if m["status"] != "success":
+            return f"fails ({m['message']})"
+        return (f"max error {fmt(m['pos_err_max'])} m, RMS after {TRANSIENT:g} s {fmt(m['pos_err_rms_after'])} m, final "
+                f"{fmt(m['pos_err_final'])} m (default r_s: {fmt(default['pos_err_max'])}, "
+                f"{fmt(default['pos_err_rms_after'])}, {fmt(default['pos_err_final'])} m)")
+
+    beta_keys = [(f"{c}/beta_dot/{n}", d) for c, n, d in (("case1", "neso_backstepping", n1), ("case1", "no_neso", p1),
+                                                          ("case2", "neso_backstepping", n2), ("case2", "no_neso", q2))]
+    worse = [k for k, d in beta_keys if bd[k]["status"] != "success" or (
+        bd[k]["pos_err_rms_after"] is not None and d["pos_err_rms_after"] is not None
+        and bd[k]["pos_err_rms_after"] > 2 * d["pos_err_rms_after"])]
+    beta_summary = (f"In {len(worse)} of the {len(beta_keys)} runs the printed law fails or its RMS error after "
+                    f"{TRANSIENT:g} s is more than twice the default's.")
 
     text = f"""# The paper's results, re-run
 
@@ -394,7 +410,7 @@ defaults ({v['sweep_points']} runs; `smc_sweep.md`, `smc_sweep.csv`). NESO's lar
 - **beta' in r_s (eq. 30 as printed)**, NESO-backstepping: Case 1
   {tracks('case1/beta_dot/neso_backstepping', n1)}; Case 2 {tracks('case2/beta_dot/neso_backstepping', n2)}.
   Without NESO: Case 1 {tracks('case1/beta_dot/no_neso', p1)}; Case 2 {tracks('case2/beta_dot/no_neso', q2)}.
-  (The SMC's r_s has no beta' term.)
+  {beta_summary} (The SMC's r_s has no beta' term.)
 - **Case 2's constants as printed**: the reference jumps by {', '.join(f'{d:.0f} m at t = {t:g} s' for t, d in printed['jumps'])}.
   The largest errors are those jumps ({fmt(pr['neso_backstepping']['pos_err_max'])}, {fmt(pr['no_neso']['pos_err_max'])}
   and {fmt(pr['smc']['pos_err_max'])} m for NESO, no NESO and SMC) and say nothing about the controllers. From
