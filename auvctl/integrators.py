@@ -1,13 +1,13 @@
-"""Integrators for the closed loop: scipy's implicit Radau/BDF, stepped by hand, and fixed-step RK4.
+"""Integrators for the closed loop: scipy's implicit Radau/BDF, stepped by hand, and the kernels of
+``auvctl.kernels`` (fixed-step RK4, the Rosenbrock-W method ROS34PW2), compiled by ``auvctl.engine``.
 
-Both integrate segment by segment between breakpoints (trajectory joins, disturbance steps), so
-no step straddles a discontinuity, and both sample the state at the requested log times. Neither
+All integrate segment by segment between breakpoints (trajectory joins, disturbance steps), so
+no step straddles a discontinuity, and all sample the state at the requested log times. None
 trusts a solver's status alone: every accepted state is checked for finiteness.
 """
 
 from __future__ import annotations
 
-import math
 import time as _time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -52,50 +52,44 @@ class Segment:
     log_index: np.ndarray  # indices into the log times that fall in this segment
 
 
-def rk4_step(f: SegmentRhs, t: float, x: np.ndarray, h: float, k: int) -> np.ndarray:
-    """One classical fourth-order Runge-Kutta step of size ``h`` [s]."""
-    k1 = f(t, x, k)
-    k2 = f(t + 0.5 * h, x + 0.5 * h * k1, k)
-    k3 = f(t + 0.5 * h, x + 0.5 * h * k2, k)
-    k4 = f(t + h, x + h * k3, k)
-    return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+def integrate_kernel(
+    loop, segments: list[Segment], x0: np.ndarray, t_log: np.ndarray, X_log: np.ndarray, method: str,
+    h: float, rtol: float, atol: float, max_step: float | None, compiled: bool,
+) -> tuple[Outcome, int, bool]:
+    """RK4 or ROS34PW2 from ``auvctl.kernels`` on a ``ClosedLoop``, compiled when asked and possible.
 
+    Returns the outcome, the number of log samples stored, and whether the compiled engine ran.
+    """
+    from auvctl import engine, kernels
 
-def integrate_rk4(
-    f: SegmentRhs, x0: np.ndarray, segments: list[Segment], t_log: np.ndarray, X_log: np.ndarray,
-    h: float, progress: Progress | None = None,
-) -> tuple[Outcome, int]:
-    """Fixed-step RK4 (step <= h, equal within each segment). Returns the outcome and samples stored."""
+    fn = kernels.rk4_run if method == "rk4" else kernels.ros_run
+    lo = np.array([int(seg.log_index[0]) if len(seg.log_index) else 0 for seg in segments], dtype=np.int64)
+    hi = np.array([int(seg.log_index[-1]) + 1 if len(seg.log_index) else 0 for seg in segments], dtype=np.int64)
+    seg_arrays = (
+        np.array([seg.t0 for seg in segments]), np.array([seg.t1 for seg in segments]),
+        np.array([seg.piece for seg in segments], dtype=np.int64), lo, hi,
+    )
+    controls = (h,) if method == "rk4" else (rtol, atol, np.inf if max_step is None else max_step)
+    stats = np.zeros(kernels.N_STATS)
+    x = x0.copy()
+    args = (x, *seg_arrays, *controls, t_log, X_log, *loop.packed(), stats)
     out = Outcome()
     start = _time.perf_counter()
-    x = x0.copy()
-    stored = 0
-    for seg in segments:
-        n = max(1, math.ceil((seg.t1 - seg.t0) / h - 1e-9))
-        hs = (seg.t1 - seg.t0) / n
-        pending = list(seg.log_index)
-        p = 0
-        for i in range(n):
-            t = seg.t0 + i * hs
-            while p < len(pending) and t_log[pending[p]] < t + hs - 1e-12:
-                dt = t_log[pending[p]] - t
-                X_log[pending[p]] = x if dt <= 1e-12 else rk4_step(f, t, x, dt, seg.piece)
-                stored = pending[p] + 1
-                p += 1
-            x = rk4_step(f, t, x, hs, seg.piece)
-            out.n_steps += 1
-            if not np.all(np.isfinite(x)):
-                out.fail("nonfinite", f"the state became non-finite at t = {t + hs:.6g} s", t + hs)
-                break
-            if progress is not None and out.n_steps % 2000 == 0:
-                progress(t + hs)
-        if out.status == FAILED:
-            break
-        for idx in pending[p:]:  # the final time, when it ends this segment
-            X_log[idx] = x
-            stored = idx + 1
+    ran_compiled = compiled and engine.run(fn, loop.spec.name, loop.spec.rhs, args)
+    if not ran_compiled:
+        engine.bind(fn, loop.spec.name, loop.spec.rhs, compiled=False)(*args)
     out.wall_time = _time.perf_counter() - start
-    return out, stored
+    out.n_steps = int(stats[kernels.N_STEPS])
+    out.n_jac = int(stats[kernels.N_JAC])
+    loop.n_rhs += int(stats[kernels.N_RHS])
+    status = int(stats[kernels.STATUS])
+    if status == kernels.NONFINITE:
+        t = stats[kernels.FAIL_T]
+        out.fail("nonfinite", f"the state became non-finite at t = {t:.6g} s", t)
+    elif status == kernels.STEP_COLLAPSE:
+        t = stats[kernels.FAIL_T]
+        out.fail("step_size", f"the step size collapsed at t = {t:.6g} s", t)
+    return out, int(stats[kernels.STORED]), ran_compiled
 
 
 def integrate_scipy(

@@ -28,13 +28,18 @@ class IntegratorSpec(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
-    method: Literal["radau", "bdf", "rk4"] = Field(
-        "radau", description="radau/bdf: scipy implicit, adaptive; rk4: fixed step (cross-checks)"
+    method: Literal["rosenbrock", "radau", "bdf", "rk4"] = Field(
+        "rosenbrock",
+        description="rosenbrock: compiled ROS34PW2 (L-stable, adaptive); radau/bdf: scipy implicit, "
+        "adaptive; rk4: fixed step (cross-checks)",
     )
-    rtol: float = Field(1e-6, gt=0, lt=1, description="relative tolerance (radau, bdf) [-]")
-    atol: float = Field(1e-8, gt=0, description="absolute tolerance (radau, bdf) [state units]")
-    max_step: float | None = Field(None, gt=0, description="largest step (radau, bdf) [s]; default: unbounded")
+    rtol: float = Field(1e-6, gt=0, lt=1, description="relative tolerance (radau, bdf, rosenbrock) [-]")
+    atol: float = Field(1e-8, gt=0, description="absolute tolerance (radau, bdf, rosenbrock) [state units]")
+    max_step: float | None = Field(None, gt=0, description="largest step (radau, bdf, rosenbrock) [s]; default: unbounded")
     step: float = Field(5e-4, gt=0, description="fixed step (rk4) [s]; the observer needs <= 6.5e-4")
+    compiled: bool = Field(
+        True, description="rosenbrock, rk4: run compiled with numba (false: the pure-Python reference)"
+    )
 
 
 class LoggingSpec(BaseModel):

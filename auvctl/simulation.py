@@ -17,8 +17,9 @@ from auvctl import __version__
 from auvctl.controllers import controller_source, get_controller
 from auvctl.controllers.base import ControllerRhs
 from auvctl.disturbances import STEP, disturbance_eval
+from auvctl.engine import bind
 from auvctl.guidance import GUIDANCE_SIGNALS, GUIDANCE_UNITS, guidance_eval
-from auvctl.integrators import FAILED, Outcome, Segment, integrate_rk4, integrate_scipy
+from auvctl.integrators import FAILED, Outcome, Segment, integrate_kernel, integrate_scipy
 from auvctl.result import SimulationResult
 from auvctl.scenario import Scenario
 from auvctl.trajectory import REFERENCE_SIGNALS, REFERENCE_UNITS, Trajectory, trajectory_eval
@@ -28,15 +29,21 @@ N_PLANT = len(PLANT_STATES)
 ERROR_SIGNALS = ("xe", "ye", "pos_err")
 
 
+CONTROLLER_RHS: ControllerRhs | None = None  # set per controller by auvctl.engine.bind
+
+
 def closed_loop_rhs(
     t: float, X: np.ndarray, k: int, table: np.ndarray, dist: np.ndarray,
     vp_plant: np.ndarray, vp_model: np.ndarray, ap: np.ndarray, gp: np.ndarray, kp: np.ndarray,
-    controller_rhs: ControllerRhs, ref: np.ndarray, cmd: np.ndarray, sig: np.ndarray, dX: np.ndarray,
+    ref: np.ndarray, cmd: np.ndarray, sig: np.ndarray, dX: np.ndarray,
 ) -> tuple[float, float]:
-    """Write dX/dt of the full state X = (plant, controller) on trajectory piece k; return (d1, d2)."""
+    """Write dX/dt of the full state X = (plant, controller) on trajectory piece k; return (d1, d2).
+
+    The controller is ``CONTROLLER_RHS``: call a copy bound by ``auvctl.engine.bind``.
+    """
     trajectory_eval(t, table, k, ref)
     xp = X[:N_PLANT]
-    controller_rhs(t, xp, ref, vp_model, ap, gp, kp, X[N_PLANT:], cmd, dX[N_PLANT:], sig)
+    CONTROLLER_RHS(t, xp, ref, vp_model, ap, gp, kp, X[N_PLANT:], cmd, dX[N_PLANT:], sig)
     d1, d2 = disturbance_eval(t, xp, dist, vp_plant)
     plant_rhs(xp, cmd[0], cmd[1], d1, d2, vp_plant, ap, dX[:N_PLANT])
     return d1, d2
@@ -48,6 +55,7 @@ class ClosedLoop:
     def __init__(self, scenario: Scenario) -> None:
         self.scenario = scenario
         self.spec = get_controller(scenario.controller.name)
+        self.f = bind(closed_loop_rhs, self.spec.name, self.spec.rhs, compiled=False)  # the pure-Python closed loop
         self.trajectory = Trajectory(scenario.trajectory)
         self.t_end = scenario.t_end
         self.dist = scenario.disturbances.to_table()
@@ -68,13 +76,29 @@ class ClosedLoop:
         """dX/dt as a new array (for the integrators)."""
         self.n_rhs += 1
         dX = np.empty(self.n_states)
-        closed_loop_rhs(
+        self.f(
             t, X, k, self.trajectory.table, self.dist, self.vp_plant, self.vp_model, self.ap, self.gp,
-            self.kp, self.spec.rhs, self._ref, self._cmd, self._sig, dX,
+            self.kp, self._ref, self._cmd, self._sig, dX,
         )
         if self.nonfinite_rhs_time is None and not np.isfinite(dX).all():
             self.nonfinite_rhs_time = t
         return dX
+
+    def use_compiled(self) -> bool:
+        """Switch ``rhs`` to the compiled closed loop if the controller compiles; True if it did."""
+        from auvctl import engine
+
+        x0 = self.initial_state()
+        probe = (0.0, x0, 0, *self.packed(), np.empty(self.n_states))
+        if engine.run(closed_loop_rhs, self.spec.name, self.spec.rhs, probe):
+            self.f = bind(closed_loop_rhs, self.spec.name, self.spec.rhs, compiled=True)
+            return True
+        return False
+
+    def packed(self) -> tuple:
+        """The arrays the kernels take after the state: parameters, then the work buffers."""
+        return (self.trajectory.table, self.dist, self.vp_plant, self.vp_model, self.ap, self.gp, self.kp,
+                self._ref, self._cmd, self._sig)
 
     def breakpoints(self) -> np.ndarray:
         """Times where the right-hand side is discontinuous (joins, disturbance steps) within [0, t_end]."""
@@ -102,8 +126,10 @@ class ClosedLoop:
             segs.append(Segment(float(t0), float(t1), piece, np.flatnonzero(mask)))
         return segs
 
-    def record(self, t_log: np.ndarray, X_log: np.ndarray) -> tuple[dict, dict]:
+    def record(self, t_log: np.ndarray, X_log: np.ndarray, compiled: bool = False) -> tuple[dict, dict]:
         """Evaluate every logged signal at the sampled states; returns (signals, units) by group."""
+        from auvctl import engine, kernels
+
         n = len(t_log)
         spec = self.spec
         ref_log = np.zeros((n, len(REFERENCE_SIGNALS)))
@@ -111,15 +137,11 @@ class ClosedLoop:
         sig_log = np.zeros((n, len(spec.signals)))
         gd_log = np.zeros((n, len(GUIDANCE_SIGNALS)))
         d_log = np.zeros((n, 2))
-        dX = np.empty(self.n_states)
-        for i in range(n):
-            t = float(t_log[i])
-            k = self.trajectory.piece_index(t)
-            d_log[i] = closed_loop_rhs(
-                t, X_log[i], k, self.trajectory.table, self.dist, self.vp_plant, self.vp_model, self.ap,
-                self.gp, self.kp, spec.rhs, ref_log[i], cmd_log[i], sig_log[i], dX,
-            )
-            guidance_eval(X_log[i, :N_PLANT], ref_log[i], self.gp, self.vp_model, gd_log[i])
+        pieces = np.array([self.trajectory.piece_index(float(t)) for t in t_log], dtype=np.int64)
+        args = (np.ascontiguousarray(t_log), np.ascontiguousarray(X_log), pieces, *self.packed()[:7],
+                ref_log, cmd_log, sig_log, gd_log, d_log, np.empty(self.n_states))
+        if not (compiled and engine.run(kernels.record_run, spec.name, spec.rhs, args)):
+            engine.bind(kernels.record_run, spec.name, spec.rhs, compiled=False)(*args)
         limits = (self.ap[TAU1_MAX], self.ap[TAU2_MAX])
         applied = np.clip(cmd_log, -np.array(limits), np.array(limits))  # sat(), eq. (19)
         signals: dict[str, dict[str, np.ndarray]] = {}
@@ -173,13 +195,21 @@ def simulate(scenario: Scenario, progress: Callable[[float], None] | None = None
     X_log = np.full((len(t_log), loop.n_states), np.nan)
     x0 = loop.initial_state()
     segments = loop.segments(t_log)
+    compiled = False
     with np.errstate(all="ignore"):  # overflow is detected below, as a failed run, not warned about
         if not np.all(np.isfinite(x0)):
             outcome, stored = Outcome(), 0
             outcome.fail("nonfinite", "the initial state is non-finite", 0.0)
-        elif integ.method == "rk4":
-            outcome, stored = integrate_rk4(loop.rhs, x0, segments, t_log, X_log, integ.step, progress)
+        elif integ.method in ("rk4", "rosenbrock"):
+            outcome, stored, compiled = integrate_kernel(
+                loop, segments, x0, t_log, X_log, integ.method, integ.step, integ.rtol, integ.atol,
+                integ.max_step, integ.compiled,
+            )
+            if progress is not None:  # the kernels run without callbacks
+                progress(t_log[stored - 1] if stored else 0.0)
         else:
+            if integ.compiled:  # scipy steps in Python, but calls the compiled closed loop
+                compiled = loop.use_compiled()
             outcome, stored = integrate_scipy(
                 loop.rhs, x0, segments, t_log, X_log, integ.method, integ.rtol, integ.atol, integ.max_step, progress
             )
@@ -201,7 +231,7 @@ def simulate(scenario: Scenario, progress: Callable[[float], None] | None = None
         )
     t_kept = t_log[:stored]
     with np.errstate(all="ignore"):
-        signals, units = loop.record(t_kept, X_log[:stored])
+        signals, units = loop.record(t_kept, X_log[:stored], compiled)
     if outcome.status != FAILED:
         for group, sigs in signals.items():
             bad = next((n for n, x in sigs.items() if not np.all(np.isfinite(x))), None)
@@ -211,6 +241,7 @@ def simulate(scenario: Scenario, progress: Callable[[float], None] | None = None
                 break
     stats = {
         "method": integ.method,
+        "compiled": compiled,
         "rtol": integ.rtol if integ.method != "rk4" else None,
         "atol": integ.atol if integ.method != "rk4" else None,
         "step": integ.step if integ.method == "rk4" else None,

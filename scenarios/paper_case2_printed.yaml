@@ -7,7 +7,7 @@ description: >
 duration: 400.0            # [s]
 
 integrator:
-  method: radau            # implicit (the observer is stiff); rk4 for cross-checks
+  method: rosenbrock       # compiled, L-stable (the observer is stiff); radau, bdf, rk4 for cross-checks
   rtol: 1.0e-6
   atol: 1.0e-8
 

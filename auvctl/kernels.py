@@ -1,0 +1,329 @@
+"""Integrator loops over the closed loop, written in the subset numba compiles: fixed-step RK4 and
+ROS34PW2, an L-stable Rosenbrock-W method with step control for the stiff observer.
+
+Both run every segment between breakpoints (joins, disturbance steps) and write the state at the
+log times into ``X_log``. They call ``auvctl.simulation.closed_loop_rhs``, whose controller
+``auvctl.engine.bind`` sets (compiled or plain Python): the same source is therefore the compiled
+engine and its pure-Python reference.
+
+``stats`` (float64, length ``N_STATS``) returns: status (0 ok, 1 non-finite state, 2 step size
+collapsed), accepted steps, rejected steps, right-hand-side evaluations, Jacobians, failure time,
+and the number of log samples stored.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from auvctl.guidance import guidance_eval
+from auvctl.simulation import N_PLANT, closed_loop_rhs
+
+
+OK, NONFINITE, STEP_COLLAPSE = 0, 1, 2
+STATUS, N_STEPS, N_REJECTED, N_RHS, N_JAC, FAIL_T, STORED = 0, 1, 2, 3, 4, 5, 6
+N_STATS = 7
+
+# ROS34PW2 (Rang & Angermann 2005): 4 stages, order 3, embedded order 2, L-stable, a W-method.
+GAMMA = 0.43586652150845900
+A21 = 0.87173304301691801
+A31, A32 = 0.84457060015369423, -0.11299064236484185
+G21 = -0.87173304301691801
+G31, G32 = -0.90338057013044082, 0.054180672388095326
+G41, G42, G43 = 0.24212380706095346, -1.2232505839045147, 0.54526025533510214
+B1, B2, B3, B4 = 0.24212380706095346, -1.2232505839045147, 1.5452602553351020, 0.43586652150845900
+E1 = B1 - 0.37810903145819369  # b - b_hat: the error estimate's weights
+E2 = B2 + 0.096042292212423178
+E3 = B3 - 0.5
+E4 = B4 - 0.21793326075422950
+C2, C3 = A21, A31 + A32  # stage times; stage 4 is at t + h
+GS2 = G21 + GAMMA  # row sums of Gamma, for the time derivative f_t
+GS3 = G31 + G32 + GAMMA
+
+
+def rk4_run(
+    x: np.ndarray, seg_t0: np.ndarray, seg_t1: np.ndarray, seg_piece: np.ndarray, seg_lo: np.ndarray,
+    seg_hi: np.ndarray, h: float, t_log: np.ndarray, X_log: np.ndarray,
+    table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig, stats: np.ndarray,
+) -> None:
+    """Classical RK4 with a step <= h [s], equal within each segment; logs at the exact log times."""
+    n = x.shape[0]
+    k1 = np.empty(n)
+    k2 = np.empty(n)
+    k3 = np.empty(n)
+    k4 = np.empty(n)
+    xt = np.empty(n)
+    xs = np.empty(n)
+    for s in range(seg_t0.shape[0]):
+        t0, t1, piece = seg_t0[s], seg_t1[s], seg_piece[s]
+        m = max(1, int(math.ceil((t1 - t0) / h - 1e-9)))
+        hs = (t1 - t0) / m
+        p = seg_lo[s]
+        for i in range(m):
+            t = t0 + i * hs
+            while p < seg_hi[s] and t_log[p] < t + hs - 1e-12:  # a log time inside this step
+                dt = t_log[p] - t
+                if dt <= 1e-12:
+                    X_log[p, :] = x
+                else:
+                    rk4_step(t, x, dt, piece, xs, k1, k2, k3, k4, xt, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig)
+                    X_log[p, :] = xs
+                    stats[N_RHS] += 4
+                stats[STORED] = p + 1
+                p += 1
+            rk4_step(t, x, hs, piece, xs, k1, k2, k3, k4, xt, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig)
+            x[:] = xs
+            stats[N_STEPS] += 1
+            stats[N_RHS] += 4
+            if not np.all(np.isfinite(x)):
+                stats[STATUS] = NONFINITE
+                stats[FAIL_T] = t + hs
+                return
+        while p < seg_hi[s]:  # the segment's end time
+            X_log[p, :] = x
+            stats[STORED] = p + 1
+            p += 1
+
+
+def rk4_step(t, x, h, piece, out, k1, k2, k3, k4, xt, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig) -> None:
+    """One RK4 step of size h from (t, x) into ``out``."""
+    closed_loop_rhs(t, x, piece, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig, k1)
+    combine(xt, x, 0.5 * h, k1, 0.0, k1, 0.0, k1, 0.0, k1)
+    closed_loop_rhs(t + 0.5 * h, xt, piece, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig, k2)
+    combine(xt, x, 0.5 * h, k2, 0.0, k2, 0.0, k2, 0.0, k2)
+    closed_loop_rhs(t + 0.5 * h, xt, piece, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig, k3)
+    combine(xt, x, h, k3, 0.0, k3, 0.0, k3, 0.0, k3)
+    closed_loop_rhs(t + h, xt, piece, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig, k4)
+    combine(out, x, h / 6.0, k1, h / 3.0, k2, h / 3.0, k3, h / 6.0, k4)
+
+
+def combine(out, x, a1, v1, a2, v2, a3, v3, a4, v4) -> None:
+    """out = x + a1 v1 + a2 v2 + a3 v3 + a4 v4, element by element (no temporaries when compiled)."""
+    for i in range(x.shape[0]):
+        out[i] = x[i] + a1 * v1[i] + a2 * v2[i] + a3 * v3[i] + a4 * v4[i]
+
+
+def record_run(
+    t_log: np.ndarray, X_log: np.ndarray, pieces: np.ndarray, table, dist, vp_plant, vp_model, ap, gp, kp,
+    ref_log: np.ndarray, cmd_log: np.ndarray, sig_log: np.ndarray, gd_log: np.ndarray, d_log: np.ndarray,
+    dX: np.ndarray,
+) -> None:
+    """Every logged signal at each sample: reference, commands, controller signals, guidance, disturbances."""
+    for i in range(t_log.shape[0]):
+        d1, d2 = closed_loop_rhs(t_log[i], X_log[i], pieces[i], table, dist, vp_plant, vp_model, ap, gp, kp,
+                                 ref_log[i], cmd_log[i], sig_log[i], dX)
+        d_log[i, 0] = d1
+        d_log[i, 1] = d2
+        guidance_eval(X_log[i, :N_PLANT], ref_log[i], gp, vp_model, gd_log[i])
+
+
+def lu_factor(a: np.ndarray, piv: np.ndarray) -> bool:
+    """In-place LU with partial pivoting (a = P L U); False if a pivot is zero."""
+    n = a.shape[0]
+    for j in range(n):
+        best = j
+        for i in range(j + 1, n):
+            if abs(a[i, j]) > abs(a[best, j]):
+                best = i
+        piv[j] = best
+        if a[best, j] == 0.0:
+            return False
+        if best != j:
+            for c in range(n):
+                tmp = a[j, c]
+                a[j, c] = a[best, c]
+                a[best, c] = tmp
+        inv = 1.0 / a[j, j]
+        for i in range(j + 1, n):
+            a[i, j] *= inv
+            lij = a[i, j]
+            if lij != 0.0:
+                for c in range(j + 1, n):
+                    a[i, c] -= lij * a[j, c]
+    return True
+
+
+def lu_solve(lu: np.ndarray, piv: np.ndarray, b: np.ndarray) -> None:
+    """Solve (P L U) x = b in place of b."""
+    n = lu.shape[0]
+    for j in range(n):
+        p = piv[j]
+        if p != j:
+            tmp = b[j]
+            b[j] = b[p]
+            b[p] = tmp
+    for i in range(n):
+        acc = b[i]
+        for c in range(i):
+            acc -= lu[i, c] * b[c]
+        b[i] = acc
+    for i in range(n - 1, -1, -1):
+        acc = b[i]
+        for c in range(i + 1, n):
+            acc -= lu[i, c] * b[c]
+        b[i] = acc / lu[i, i]
+
+
+def ros_run(
+    x: np.ndarray, seg_t0: np.ndarray, seg_t1: np.ndarray, seg_piece: np.ndarray, seg_lo: np.ndarray,
+    seg_hi: np.ndarray, rtol: float, atol: float, max_step: float, t_log: np.ndarray, X_log: np.ndarray,
+    table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig, stats: np.ndarray,
+) -> None:
+    """ROS34PW2 with a finite-difference Jacobian each step and error control on the embedded pair,
+    restarted on each segment; log samples come from cubic Hermite interpolation between steps.
+
+    (Keeping the Jacobian for several steps, which a W-method allows, was tried on Case 2 and
+    saved nothing: the extra rejected steps cost what the skipped Jacobians saved.)"""
+    n = x.shape[0]
+    J = np.empty((n, n))
+    W = np.empty((n, n))
+    piv = np.empty(n, dtype=np.int64)
+    f0 = np.empty(n)
+    f1 = np.empty(n)
+    ft = np.empty(n)
+    fy = np.empty(n)
+    k1 = np.empty(n)
+    k2 = np.empty(n)
+    k3 = np.empty(n)
+    k4 = np.empty(n)
+    y = np.empty(n)
+    tmp = np.empty(n)
+    xn = np.empty(n)
+    zero = np.zeros(n)
+    h = 0.0
+    for s in range(seg_t0.shape[0]):
+        t0, t1, piece = seg_t0[s], seg_t1[s], seg_piece[s]
+        t = t0
+        p = seg_lo[s]
+        while p < seg_hi[s] and t_log[p] <= t0 + 1e-12:
+            X_log[p, :] = x
+            stats[STORED] = p + 1
+            p += 1
+        closed_loop_rhs(t, x, piece, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig, f0)
+        stats[N_RHS] += 1
+        if h <= 0.0:
+            h = min(1e-3, t1 - t0)  # later segments start from the last step size
+        while t < t1 - 1e-12 * max(1.0, abs(t1)):
+            h = min(h, max_step, t1 - t)
+            jacobian(t, x, f0, piece, J, ft, fy, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig)
+            stats[N_RHS] += n + 1
+            stats[N_JAC] += 1
+            while True:  # attempts at this step size
+                for i in range(n):
+                    for j in range(n):
+                        W[i, j] = -h * GAMMA * J[i, j]
+                    W[i, i] += 1.0
+                if not lu_factor(W, piv):
+                    h *= 0.25
+                    if h < 1e-12 * max(1.0, abs(t)):
+                        stats[STATUS] = STEP_COLLAPSE
+                        stats[FAIL_T] = t
+                        return
+                    continue
+                # Stage 1
+                combine(k1, zero, h, f0, h * h * GAMMA, ft, 0.0, ft, 0.0, ft)
+                lu_solve(W, piv, k1)
+                # Stage 2
+                combine(y, x, A21, k1, 0.0, k1, 0.0, k1, 0.0, k1)
+                closed_loop_rhs(t + C2 * h, y, piece, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig, fy)
+                combine(tmp, zero, G21, k1, 0.0, k1, 0.0, k1, 0.0, k1)
+                combine(k2, zero, h, fy, h * h * GS2, ft, 0.0, ft, 0.0, ft)
+                add_matvec(J, tmp, h, k2)
+                lu_solve(W, piv, k2)
+                # Stage 3
+                combine(y, x, A31, k1, A32, k2, 0.0, k2, 0.0, k2)
+                closed_loop_rhs(t + C3 * h, y, piece, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig, fy)
+                combine(tmp, zero, G31, k1, G32, k2, 0.0, k2, 0.0, k2)
+                combine(k3, zero, h, fy, h * h * GS3, ft, 0.0, ft, 0.0, ft)
+                add_matvec(J, tmp, h, k3)
+                lu_solve(W, piv, k3)
+                # Stage 4 (y4 = x + k3, at t + h; its Gamma row sums to zero)
+                combine(y, x, 1.0, k3, 0.0, k3, 0.0, k3, 0.0, k3)
+                closed_loop_rhs(t + h, y, piece, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig, fy)
+                combine(tmp, zero, G41, k1, G42, k2, G43, k3, 0.0, k3)
+                combine(k4, zero, h, fy, 0.0, fy, 0.0, fy, 0.0, fy)
+                add_matvec(J, tmp, h, k4)
+                lu_solve(W, piv, k4)
+                stats[N_RHS] += 3
+                combine(xn, x, B1, k1, B2, k2, B3, k3, B4, k4)
+                err = 0.0
+                for i in range(n):
+                    e = E1 * k1[i] + E2 * k2[i] + E3 * k3[i] + E4 * k4[i]
+                    sc = atol + rtol * max(abs(x[i]), abs(xn[i]))
+                    err += (e / sc) ** 2
+                err = math.sqrt(err / n)
+                if not math.isfinite(err):
+                    err = 1e10
+                factor = 0.9 * (max(err, 1e-10) ** (-1.0 / 3.0))
+                if err <= 1.0:
+                    break
+                stats[N_REJECTED] += 1
+                h *= max(0.2, factor)
+                if h < 1e-12 * max(1.0, abs(t)):
+                    stats[STATUS] = STEP_COLLAPSE
+                    stats[FAIL_T] = t
+                    return
+            t_new = t + h
+            if abs(t1 - t_new) <= 1e-12 * max(1.0, abs(t1)):
+                t_new = t1
+            closed_loop_rhs(t_new, xn, piece, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig, f1)
+            stats[N_RHS] += 1
+            stats[N_STEPS] += 1
+            if not np.all(np.isfinite(xn)):
+                stats[STATUS] = NONFINITE
+                stats[FAIL_T] = t_new
+                return
+            while p < seg_hi[s] and t_log[p] <= t_new + 1e-12:  # cubic Hermite between the steps
+                hermite(t, x, f0, t_new, xn, f1, t_log[p], X_log[p])
+                stats[STORED] = p + 1
+                p += 1
+            x[:] = xn
+            f0[:] = f1
+            t = t_new
+            h *= min(5.0, max(0.2, factor))
+        while p < seg_hi[s]:
+            X_log[p, :] = x
+            stats[STORED] = p + 1
+            p += 1
+
+
+def add_matvec(a: np.ndarray, v: np.ndarray, scale: float, out: np.ndarray) -> None:
+    """out += scale * (a @ v), without allocating."""
+    n = a.shape[0]
+    for i in range(n):
+        acc = 0.0
+        for j in range(a.shape[1]):
+            acc += a[i, j] * v[j]
+        out[i] += scale * acc
+
+
+def jacobian(t, x, f0, piece, J, ft, fy, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig) -> None:
+    """J = df/dx by forward differences about (t, x), where f(t, x) = f0, and f_t likewise."""
+    n = x.shape[0]
+    for j in range(n):
+        dj = 1.4901161193847656e-08 * max(abs(x[j]), 1e-5)  # sqrt(machine epsilon) scaled
+        saved = x[j]
+        x[j] = saved + dj
+        closed_loop_rhs(t, x, piece, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig, fy)
+        x[j] = saved
+        for i in range(n):
+            J[i, j] = (fy[i] - f0[i]) / dj
+    dt = 1.4901161193847656e-08 * max(abs(t), 1.0)
+    closed_loop_rhs(t + dt, x, piece, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig, fy)
+    for i in range(n):
+        ft[i] = (fy[i] - f0[i]) / dt
+
+
+def hermite(ta: float, xa: np.ndarray, fa: np.ndarray, tb: float, xb: np.ndarray, fb: np.ndarray, t: float, out: np.ndarray) -> None:
+    """Cubic Hermite interpolant of (x, x') between ta and tb, at t, into ``out``."""
+    h = tb - ta
+    if h <= 0.0:
+        out[:] = xb
+        return
+    s = (t - ta) / h
+    h00 = (1.0 + 2.0 * s) * (1.0 - s) ** 2
+    h10 = s * (1.0 - s) ** 2
+    h01 = s * s * (3.0 - 2.0 * s)
+    h11 = s * s * (s - 1.0)
+    out[:] = h00 * xa + h10 * h * fa + h01 * xb + h11 * h * fb
