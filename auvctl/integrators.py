@@ -89,6 +89,9 @@ def integrate_kernel(
     elif status == kernels.STEP_COLLAPSE:
         t = stats[kernels.FAIL_T]
         out.fail("step_size", f"the step size collapsed at t = {t:.6g} s", t)
+    elif status == kernels.NONFINITE_RHS:
+        t = stats[kernels.FAIL_T]
+        out.fail("nonfinite", f"the right-hand side became non-finite at t = {t:.6g} s and the step size collapsed", t)
     return out, int(stats[kernels.STORED]), ran_compiled
 
 

@@ -7,7 +7,7 @@ log times into ``X_log``. They call ``auvctl.simulation.closed_loop_rhs``, whose
 engine and its pure-Python reference.
 
 ``stats`` (float64, length ``N_STATS``) returns: status (0 ok, 1 non-finite state, 2 step size
-collapsed), accepted steps, rejected steps, right-hand-side evaluations, Jacobians, failure time,
+collapsed, 3 step size collapsed on a non-finite right-hand side), accepted steps, rejected steps, right-hand-side evaluations, Jacobians, failure time,
 and the number of log samples stored.
 """
 
@@ -21,7 +21,7 @@ from auvctl.guidance import guidance_eval
 from auvctl.simulation import N_PLANT, closed_loop_rhs
 
 
-OK, NONFINITE, STEP_COLLAPSE = 0, 1, 2
+OK, NONFINITE, STEP_COLLAPSE, NONFINITE_RHS = 0, 1, 2, 3
 STATUS, N_STEPS, N_REJECTED, N_RHS, N_JAC, FAIL_T, STORED = 0, 1, 2, 3, 4, 5, 6
 N_STATS = 7
 
@@ -171,7 +171,8 @@ def ros_run(
     table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig, stats: np.ndarray,
 ) -> None:
     """ROS34PW2 with a finite-difference Jacobian each step and error control on the embedded pair,
-    restarted on each segment; log samples come from cubic Hermite interpolation between steps.
+    restarted on each segment. Steps land on the log times (interpolating between steps would
+    misrepresent the observer's fast states).
 
     (Keeping the Jacobian for several steps, which a W-method allows, was tried on Case 2 and
     saved nothing: the extra rejected steps cost what the skipped Jacobians saved.)"""
@@ -191,7 +192,7 @@ def ros_run(
     tmp = np.empty(n)
     xn = np.empty(n)
     zero = np.zeros(n)
-    h = 0.0
+    h_next = 0.0  # the step size the controller proposes
     for s in range(seg_t0.shape[0]):
         t0, t1, piece = seg_t0[s], seg_t1[s], seg_piece[s]
         t = t0
@@ -202,10 +203,14 @@ def ros_run(
             p += 1
         closed_loop_rhs(t, x, piece, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig, f0)
         stats[N_RHS] += 1
-        if h <= 0.0:
-            h = min(1e-3, t1 - t0)  # later segments start from the last step size
+        if h_next <= 0.0:
+            h_next = min(1e-3, t1 - t0)  # later segments start from the last step size
         while t < t1 - 1e-12 * max(1.0, abs(t1)):
-            h = min(h, max_step, t1 - t)
+            planned = min(h_next, max_step, t1 - t)
+            h = planned
+            if p < seg_hi[s] and t_log[p] < t + h:  # land on the next log time
+                h = t_log[p] - t
+            truncated = h < planned
             jacobian(t, x, f0, piece, J, ft, fy, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig)
             stats[N_RHS] += n + 1
             stats[N_JAC] += 1
@@ -253,20 +258,24 @@ def ros_run(
                     sc = atol + rtol * max(abs(x[i]), abs(xn[i]))
                     err += (e / sc) ** 2
                 err = math.sqrt(err / n)
-                if not math.isfinite(err):
+                nonfinite = not math.isfinite(err)
+                if nonfinite:
                     err = 1e10
                 factor = 0.9 * (max(err, 1e-10) ** (-1.0 / 3.0))
                 if err <= 1.0:
                     break
                 stats[N_REJECTED] += 1
+                truncated = False
                 h *= max(0.2, factor)
                 if h < 1e-12 * max(1.0, abs(t)):
-                    stats[STATUS] = STEP_COLLAPSE
+                    stats[STATUS] = NONFINITE_RHS if nonfinite else STEP_COLLAPSE
                     stats[FAIL_T] = t
                     return
             t_new = t + h
             if abs(t1 - t_new) <= 1e-12 * max(1.0, abs(t1)):
                 t_new = t1
+            if p < seg_hi[s] and abs(t_log[p] - t_new) <= 1e-12 * max(1.0, abs(t_new)):
+                t_new = t_log[p]
             closed_loop_rhs(t_new, xn, piece, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig, f1)
             stats[N_RHS] += 1
             stats[N_STEPS] += 1
@@ -274,14 +283,16 @@ def ros_run(
                 stats[STATUS] = NONFINITE
                 stats[FAIL_T] = t_new
                 return
-            while p < seg_hi[s] and t_log[p] <= t_new + 1e-12:  # cubic Hermite between the steps
-                hermite(t, x, f0, t_new, xn, f1, t_log[p], X_log[p])
+            while p < seg_hi[s] and t_log[p] <= t_new + 1e-12:  # steps land on the log times
+                X_log[p, :] = xn
                 stats[STORED] = p + 1
                 p += 1
             x[:] = xn
             f0[:] = f1
             t = t_new
-            h *= min(5.0, max(0.2, factor))
+            h_next = h * min(5.0, max(0.2, factor))
+            if truncated:  # shortened only to land on a log time: keep the plan
+                h_next = max(h_next, planned)
         while p < seg_hi[s]:
             X_log[p, :] = x
             stats[STORED] = p + 1
@@ -313,17 +324,3 @@ def jacobian(t, x, f0, piece, J, ft, fy, table, dist, vp_plant, vp_model, ap, gp
     closed_loop_rhs(t + dt, x, piece, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig, fy)
     for i in range(n):
         ft[i] = (fy[i] - f0[i]) / dt
-
-
-def hermite(ta: float, xa: np.ndarray, fa: np.ndarray, tb: float, xb: np.ndarray, fb: np.ndarray, t: float, out: np.ndarray) -> None:
-    """Cubic Hermite interpolant of (x, x') between ta and tb, at t, into ``out``."""
-    h = tb - ta
-    if h <= 0.0:
-        out[:] = xb
-        return
-    s = (t - ta) / h
-    h00 = (1.0 + 2.0 * s) * (1.0 - s) ** 2
-    h10 = s * (1.0 - s) ** 2
-    h01 = s * s * (3.0 - 2.0 * s)
-    h11 = s * s * (s - 1.0)
-    out[:] = h00 * xa + h10 * h * fa + h01 * xb + h11 * h * fb
