@@ -48,7 +48,7 @@ def test_run_json_stdout_is_only_json(short_scenario_file, tmp_path):
     data = json.loads(r.stdout)
     assert data["status"] == "success" and data["transient"] == 10.0
     assert data["metrics"] == read_log(log).metrics(transient=10.0)
-    assert data["integrator"]["method"] == "radau" and data["integrator"]["n_rhs"] > 0
+    assert data["integrator"]["method"] == "rosenbrock" and data["integrator"]["n_rhs"] > 0
 
 
 def test_run_default_out_is_runs_name(short_scenario_file, tmp_path, monkeypatch):

@@ -80,23 +80,29 @@ def test_integrator_restarts_at_every_join():
     assert r.stats["n_segments"] == 6  # joins at 50, 100, 200, 250, 300 s
 
 
+PAPER_METRICS = ("pos_err_max", "pos_err_rms", "pos_err_mean", "pos_err_max_after", "pos_err_rms_after",
+                 "pos_err_mean_after", "pos_err_final")
+
+
 @pytest.mark.slow
-def test_rk4_fine_step_agrees_with_default_within_1mm():
-    """Case 2 (velocity jumps at four joins): RK4 at h = 5e-4 s against the default Radau."""
-    default = run_cached("paper_case2")
+@pytest.mark.parametrize("method", ["rosenbrock", "radau"])
+def test_fine_step_rk4_agrees_with_the_adaptive_methods_within_1mm(method):
+    """Case 2 (velocity jumps at four joins): compiled RK4 at h = 2.5e-4 s against each adaptive method.
+
+    (At h = 5e-4 s, near RK4's stability limit of ~6.5e-4 s, RK4's own error reaches ~1 mm at the end
+    of the run: pos_err_final 2.61170 m against 2.61072 m from every finer computation.)
+    """
+    adaptive = auvctl.simulate(auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", [f"integrator.method={method}"]))
     fine = auvctl.simulate(
-        auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", ["integrator.method=rk4", "integrator.step=5e-4"])
+        auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", ["integrator.method=rk4", "integrator.step=2.5e-4"])
     )
-    assert fine.ok and default.ok
-    m_fine, m_def = fine.metrics(), default.metrics()
-    for name in ("pos_err_max", "pos_err_rms", "pos_err_mean", "pos_err_max_after", "pos_err_rms_after",
-                 "pos_err_mean_after", "pos_err_final"):
-        assert abs(m_fine[name] - m_def[name]) < 1e-3, name
-    # Pointwise, at the log samples, the largest difference seen is 1.05 mm (just after a join):
-    # the paper metrics above are held to 1 mm, the samples to 2 mm.
-    assert np.max(np.abs(fine["errors/pos_err"] - default["errors/pos_err"])) < 2e-3
-    assert m_fine["T_max_abs"] == pytest.approx(m_def["T_max_abs"], abs=1e-2)
-    assert m_fine["tau_r_max_abs"] == pytest.approx(m_def["tau_r_max_abs"], abs=1e-3)
+    assert fine.ok and adaptive.ok
+    m_fine, m_ad = fine.metrics(), adaptive.metrics()
+    for name in PAPER_METRICS:
+        assert abs(m_fine[name] - m_ad[name]) < 1e-3, name
+    assert np.max(np.abs(fine["errors/pos_err"] - adaptive["errors/pos_err"])) < 1e-3
+    assert m_fine["T_max_abs"] == pytest.approx(m_ad["T_max_abs"], abs=1e-2)
+    assert m_fine["tau_r_max_abs"] == pytest.approx(m_ad["tau_r_max_abs"], abs=1e-3)
 
 
 def test_divergent_run_is_reported_failed_with_partial_data():

@@ -49,7 +49,7 @@ def test_layout(short_result, tmp_path):
         assert yaml.safe_load(a["scenario"])["duration"] == 60.0
         assert json.loads(a["controller"])["gains"]["k1"] == 10.0
         stats = json.loads(a["integrator"])
-        assert stats["method"] == "radau" and stats["n_steps"] > 0 and stats["n_rhs"] > stats["n_steps"]
+        assert stats["method"] == "rosenbrock" and stats["n_steps"] > 0 and stats["n_rhs"] > stats["n_steps"]
         assert a["status"] == "success"
         assert a["wall_time"] > 0
         assert json.loads(a["metrics"])["pos_err_max"] == pytest.approx(short_result.metrics()["pos_err_max"])

@@ -1,0 +1,98 @@
+"""The compiled engine: same trajectories as the pure-Python reference, fallback for plain-Python
+controllers, compiled plugins in numba's subset, and a start-up that imports none of the heavy
+libraries."""
+
+from __future__ import annotations
+
+import dataclasses
+import subprocess
+import sys
+import types
+
+import numpy as np
+import pytest
+
+import auvctl
+from auvctl.controllers import register
+from auvctl.controllers.smc import SMC, smc_rhs
+from auvctl.vehicle import PLANT_STATES
+
+from conftest import SCENARIOS
+
+SHORT = ["duration=3"]  # the start-up transient: the observer's fastest motion
+
+
+def _states(r) -> np.ndarray:
+    spec = auvctl.get_controller(r.controller["name"])
+    cols = [r.signals["plant"][n] for n in PLANT_STATES] + [r.signals["controller"][n] for n in spec.states]
+    return np.column_stack(cols)
+
+
+@pytest.mark.parametrize("method", ["rk4", "rosenbrock"])
+@pytest.mark.parametrize("controller", ["neso_backstepping", "no_neso", "smc"])
+def test_compiled_equals_pure_python(controller, method):
+    """Relative difference below 1e-9 at every log sample (the same kernels, bound twice)."""
+    sc = auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", [*SHORT, f"integrator.method={method}"])
+    sc = sc.with_controller(controller)
+    fast = auvctl.simulate(sc)
+    slow = auvctl.simulate(sc.model_copy(update={"integrator": sc.integrator.model_copy(update={"compiled": False})}))
+    assert fast.stats["compiled"] is True and slow.stats["compiled"] is False
+    assert fast.ok and slow.ok
+    a, b = _states(fast), _states(slow)
+    scale = np.maximum(np.abs(b), 1.0)
+    assert np.max(np.abs(a - b) / scale) < 1e-9
+    assert fast.stats["n_steps"] == slow.stats["n_steps"]
+
+
+CALLS = types.SimpleNamespace(n=0)
+
+
+def _plain_python_rhs(t, xp, ref, vp, ap, gp, kp, xc, cmd, dxc, sig):
+    """The SMC law, counting its calls on a Python object: fine for Python, outside numba's subset."""
+    CALLS.n += 1
+    smc_rhs(t, xp, ref, vp, ap, gp, kp, xc, cmd, dxc, sig)
+
+
+def test_plain_python_controller_runs_uncompiled_with_a_notice(capfd):
+    spec = register(dataclasses.replace(SMC, name="engine_test_plain", rhs=_plain_python_rhs), replace=True)
+    sc = auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", SHORT).with_controller(spec.name)
+    r = auvctl.simulate(sc)
+    assert r.ok and r.stats["compiled"] is False and CALLS.n > 0
+    err = capfd.readouterr().err
+    assert "controller 'engine_test_plain' is not in numba's subset; running it uncompiled" in err
+    reference = auvctl.simulate(sc.with_controller("smc"))
+    np.testing.assert_allclose(r["errors/pos_err"], reference["errors/pos_err"], rtol=1e-9, atol=1e-12)
+
+
+def test_plugin_in_the_numba_subset_is_compiled():
+    spec = register(dataclasses.replace(SMC, name="engine_test_copy"), replace=True)
+    r = auvctl.simulate(auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", SHORT).with_controller(spec.name))
+    assert r.ok and r.stats["compiled"] is True
+
+
+def test_radau_uses_the_compiled_closed_loop():
+    sc = auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", [*SHORT, "integrator.method=radau"])
+    fast = auvctl.simulate(sc)
+    slow = auvctl.simulate(auvctl.load_scenario(
+        SCENARIOS / "paper_case2.yaml", [*SHORT, "integrator.method=radau", "integrator.compiled=false"]))
+    assert fast.stats["compiled"] is True and slow.stats["compiled"] is False
+    np.testing.assert_allclose(fast["errors/pos_err"], slow["errors/pos_err"], rtol=1e-8, atol=1e-10)
+
+
+HEAVY = ("numba", "scipy", "h5py", "matplotlib")
+
+
+@pytest.mark.parametrize(
+    "args", [["--help"], ["validate", str(SCENARIOS / "paper_case2.yaml")], ["controllers"], ["controllers", "--json"]]
+)
+def test_start_up_imports_no_heavy_library(args):
+    code = (
+        "import sys\n"
+        "from auvctl.cli import app\n"
+        f"sys.argv = ['auvctl', *{args!r}]\n"
+        "try:\n    app()\nexcept SystemExit as exc:\n    assert not exc.code, exc.code\n"
+        f"print('LOADED', [m for m in {HEAVY!r} if m in sys.modules])\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip().splitlines()[-1] == "LOADED []"
