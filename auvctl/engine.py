@@ -88,11 +88,6 @@ def bind(fn: types.FunctionType, controller_name: str, controller_rhs: Callable,
     return _BOUND[key]
 
 
-def compile_error(controller_name: str) -> str | None:
-    """Why the controller could not be compiled (None if it could, or was not tried)."""
-    return _FAILED.get(controller_name)
-
-
 def run(fn: types.FunctionType, controller_name: str, controller_rhs: Callable, args: tuple) -> bool:
     """Run the compiled ``fn`` for this controller on ``args``; False (with a one-line notice on
     stderr, once per controller) when the controller is not in numba's subset, having run nothing."""
