@@ -171,8 +171,8 @@ def ros_run(
     table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig, stats: np.ndarray,
 ) -> None:
     """ROS34PW2 with a finite-difference Jacobian each step and error control on the embedded pair,
-    restarted on each segment. Steps land on the log times (interpolating between steps would
-    misrepresent the observer's fast states).
+    restarted on each segment. A log time inside a step gets its own shorter step from the step's
+    start with the same Jacobian (interpolating would misrepresent the observer's fast states).
 
     (Keeping the Jacobian for several steps, which a W-method allows, was tried on Case 2 and
     saved nothing: the extra rejected steps cost what the skipped Jacobians saved.)"""
@@ -181,18 +181,15 @@ def ros_run(
     W = np.empty((n, n))
     piv = np.empty(n, dtype=np.int64)
     f0 = np.empty(n)
-    f1 = np.empty(n)
     ft = np.empty(n)
     fy = np.empty(n)
-    k1 = np.empty(n)
-    k2 = np.empty(n)
-    k3 = np.empty(n)
-    k4 = np.empty(n)
+    ks = np.empty((4, n))
     y = np.empty(n)
     tmp = np.empty(n)
     xn = np.empty(n)
+    xs = np.empty(n)
     zero = np.zeros(n)
-    h_next = 0.0  # the step size the controller proposes
+    h = 0.0
     for s in range(seg_t0.shape[0]):
         t0, t1, piece = seg_t0[s], seg_t1[s], seg_piece[s]
         t = t0
@@ -201,102 +198,98 @@ def ros_run(
             X_log[p, :] = x
             stats[STORED] = p + 1
             p += 1
-        closed_loop_rhs(t, x, piece, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig, f0)
-        stats[N_RHS] += 1
-        if h_next <= 0.0:
-            h_next = min(1e-3, t1 - t0)  # later segments start from the last step size
+        if h <= 0.0:
+            h = min(1e-3, t1 - t0)  # later segments start from the last step size
         while t < t1 - 1e-12 * max(1.0, abs(t1)):
-            planned = min(h_next, max_step, t1 - t)
-            h = planned
-            if p < seg_hi[s] and t_log[p] < t + h:  # land on the next log time
-                h = t_log[p] - t
-            truncated = h < planned
+            h = min(h, max_step, t1 - t)
+            closed_loop_rhs(t, x, piece, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig, f0)
             jacobian(t, x, f0, piece, J, ft, fy, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig)
-            stats[N_RHS] += n + 1
+            stats[N_RHS] += n + 2
             stats[N_JAC] += 1
             while True:  # attempts at this step size
-                for i in range(n):
-                    for j in range(n):
-                        W[i, j] = -h * GAMMA * J[i, j]
-                    W[i, i] += 1.0
-                if not lu_factor(W, piv):
-                    h *= 0.25
-                    if h < 1e-12 * max(1.0, abs(t)):
-                        stats[STATUS] = STEP_COLLAPSE
-                        stats[FAIL_T] = t
-                        return
-                    continue
-                # Stage 1
-                combine(k1, zero, h, f0, h * h * GAMMA, ft, 0.0, ft, 0.0, ft)
-                lu_solve(W, piv, k1)
-                # Stage 2
-                combine(y, x, A21, k1, 0.0, k1, 0.0, k1, 0.0, k1)
-                closed_loop_rhs(t + C2 * h, y, piece, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig, fy)
-                combine(tmp, zero, G21, k1, 0.0, k1, 0.0, k1, 0.0, k1)
-                combine(k2, zero, h, fy, h * h * GS2, ft, 0.0, ft, 0.0, ft)
-                add_matvec(J, tmp, h, k2)
-                lu_solve(W, piv, k2)
-                # Stage 3
-                combine(y, x, A31, k1, A32, k2, 0.0, k2, 0.0, k2)
-                closed_loop_rhs(t + C3 * h, y, piece, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig, fy)
-                combine(tmp, zero, G31, k1, G32, k2, 0.0, k2, 0.0, k2)
-                combine(k3, zero, h, fy, h * h * GS3, ft, 0.0, ft, 0.0, ft)
-                add_matvec(J, tmp, h, k3)
-                lu_solve(W, piv, k3)
-                # Stage 4 (y4 = x + k3, at t + h; its Gamma row sums to zero)
-                combine(y, x, 1.0, k3, 0.0, k3, 0.0, k3, 0.0, k3)
-                closed_loop_rhs(t + h, y, piece, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig, fy)
-                combine(tmp, zero, G41, k1, G42, k2, G43, k3, 0.0, k3)
-                combine(k4, zero, h, fy, 0.0, fy, 0.0, fy, 0.0, fy)
-                add_matvec(J, tmp, h, k4)
-                lu_solve(W, piv, k4)
+                err = ros_step(t, x, h, f0, ft, J, W, piv, ks, y, tmp, fy, zero, xn, rtol, atol, piece,
+                               table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig)
                 stats[N_RHS] += 3
-                combine(xn, x, B1, k1, B2, k2, B3, k3, B4, k4)
-                err = 0.0
-                for i in range(n):
-                    e = E1 * k1[i] + E2 * k2[i] + E3 * k3[i] + E4 * k4[i]
-                    sc = atol + rtol * max(abs(x[i]), abs(xn[i]))
-                    err += (e / sc) ** 2
-                err = math.sqrt(err / n)
-                nonfinite = not math.isfinite(err)
-                if nonfinite:
-                    err = 1e10
-                factor = 0.9 * (max(err, 1e-10) ** (-1.0 / 3.0))
-                if err <= 1.0:
+                factor = 0.25 if err < 0.0 else 0.9 * (max(err, 1e-10) ** (-1.0 / 3.0))
+                if 0.0 <= err <= 1.0:
                     break
                 stats[N_REJECTED] += 1
-                truncated = False
-                h *= max(0.2, factor)
+                h *= max(0.2, min(factor, 0.9))
                 if h < 1e-12 * max(1.0, abs(t)):
-                    stats[STATUS] = NONFINITE_RHS if nonfinite else STEP_COLLAPSE
+                    stats[STATUS] = NONFINITE_RHS if err >= 1e10 else STEP_COLLAPSE
                     stats[FAIL_T] = t
                     return
             t_new = t + h
             if abs(t1 - t_new) <= 1e-12 * max(1.0, abs(t1)):
                 t_new = t1
-            if p < seg_hi[s] and abs(t_log[p] - t_new) <= 1e-12 * max(1.0, abs(t_new)):
-                t_new = t_log[p]
-            closed_loop_rhs(t_new, xn, piece, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig, f1)
-            stats[N_RHS] += 1
             stats[N_STEPS] += 1
             if not np.all(np.isfinite(xn)):
                 stats[STATUS] = NONFINITE
                 stats[FAIL_T] = t_new
                 return
-            while p < seg_hi[s] and t_log[p] <= t_new + 1e-12:  # steps land on the log times
-                X_log[p, :] = xn
+            while p < seg_hi[s] and t_log[p] <= t_new + 1e-12:
+                if t_log[p] >= t_new - 1e-12:
+                    X_log[p, :] = xn
+                else:  # its own step from t, with this step's Jacobian
+                    ros_step(t, x, t_log[p] - t, f0, ft, J, W, piv, ks, y, tmp, fy, zero, xs, rtol, atol, piece,
+                             table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig)
+                    stats[N_RHS] += 3
+                    X_log[p, :] = xs
                 stats[STORED] = p + 1
                 p += 1
             x[:] = xn
-            f0[:] = f1
             t = t_new
-            h_next = h * min(5.0, max(0.2, factor))
-            if truncated:  # shortened only to land on a log time: keep the plan
-                h_next = max(h_next, planned)
+            h *= min(5.0, max(0.2, factor))
         while p < seg_hi[s]:
             X_log[p, :] = x
             stats[STORED] = p + 1
             p += 1
+
+
+def ros_step(
+    t: float, x: np.ndarray, h: float, f0: np.ndarray, ft: np.ndarray, J: np.ndarray, W: np.ndarray,
+    piv: np.ndarray, ks: np.ndarray, y: np.ndarray, tmp: np.ndarray, fy: np.ndarray, zero: np.ndarray,
+    xn: np.ndarray, rtol: float, atol: float, piece: int, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig,
+) -> float:
+    """One ROS34PW2 step of size h from (t, x), f0 = f(t, x), into ``xn``; returns the error norm
+    (weighted RMS of the embedded estimate; 1e10 if non-finite, -1 if I - h gamma J is singular)."""
+    n = x.shape[0]
+    for i in range(n):
+        for j in range(n):
+            W[i, j] = -h * GAMMA * J[i, j]
+        W[i, i] += 1.0
+    if not lu_factor(W, piv):
+        return -1.0
+    k1, k2, k3, k4 = ks[0], ks[1], ks[2], ks[3]
+    # (I - h gamma J) k_i = h f(t + c_i h, x + sum_j a_ij k_j) + h J sum_j g_ij k_j + h^2 gamma_i f_t
+    combine(k1, zero, h, f0, h * h * GAMMA, ft, 0.0, ft, 0.0, ft)
+    lu_solve(W, piv, k1)
+    combine(y, x, A21, k1, 0.0, k1, 0.0, k1, 0.0, k1)
+    closed_loop_rhs(t + C2 * h, y, piece, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig, fy)
+    combine(tmp, zero, G21, k1, 0.0, k1, 0.0, k1, 0.0, k1)
+    combine(k2, zero, h, fy, h * h * GS2, ft, 0.0, ft, 0.0, ft)
+    add_matvec(J, tmp, h, k2)
+    lu_solve(W, piv, k2)
+    combine(y, x, A31, k1, A32, k2, 0.0, k2, 0.0, k2)
+    closed_loop_rhs(t + C3 * h, y, piece, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig, fy)
+    combine(tmp, zero, G31, k1, G32, k2, 0.0, k2, 0.0, k2)
+    combine(k3, zero, h, fy, h * h * GS3, ft, 0.0, ft, 0.0, ft)
+    add_matvec(J, tmp, h, k3)
+    lu_solve(W, piv, k3)
+    combine(y, x, 1.0, k3, 0.0, k3, 0.0, k3, 0.0, k3)  # stage 4: x + k3 at t + h; its Gamma row sums to 0
+    closed_loop_rhs(t + h, y, piece, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig, fy)
+    combine(tmp, zero, G41, k1, G42, k2, G43, k3, 0.0, k3)
+    combine(k4, zero, h, fy, 0.0, fy, 0.0, fy, 0.0, fy)
+    add_matvec(J, tmp, h, k4)
+    lu_solve(W, piv, k4)
+    combine(xn, x, B1, k1, B2, k2, B3, k3, B4, k4)
+    err = 0.0
+    for i in range(n):
+        e = E1 * k1[i] + E2 * k2[i] + E3 * k3[i] + E4 * k4[i]
+        sc = atol + rtol * max(abs(x[i]), abs(xn[i]))
+        err += (e / sc) ** 2
+    err = math.sqrt(err / n)
+    return err if math.isfinite(err) else 1e10
 
 
 def add_matvec(a: np.ndarray, v: np.ndarray, scale: float, out: np.ndarray) -> None:

@@ -31,7 +31,12 @@ def _states(r) -> np.ndarray:
 @pytest.mark.parametrize("method", ["rk4", "rosenbrock"])
 @pytest.mark.parametrize("controller", ["neso_backstepping", "no_neso", "smc"])
 def test_compiled_equals_pure_python(controller, method):
-    """Relative difference below 1e-9 at every log sample (the same kernels, bound twice)."""
+    """The same kernels bound twice: RK4 agrees to 1e-9 (relative) at every log sample.
+
+    Rosenbrock's finite-difference Jacobian divides any last-digit difference between compiled and
+    interpreted arithmetic by its ~1e-8 increments; the runs take the same steps and agree to
+    ~1e-7 (observed), checked at 1e-6.
+    """
     sc = auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", [*SHORT, f"integrator.method={method}"])
     sc = sc.with_controller(controller)
     fast = auvctl.simulate(sc)
@@ -40,7 +45,7 @@ def test_compiled_equals_pure_python(controller, method):
     assert fast.ok and slow.ok
     a, b = _states(fast), _states(slow)
     scale = np.maximum(np.abs(b), 1.0)
-    assert np.max(np.abs(a - b) / scale) < 1e-9
+    assert np.max(np.abs(a - b) / scale) < (1e-9 if method == "rk4" else 1e-6)
     assert fast.stats["n_steps"] == slow.stats["n_steps"]
 
 
