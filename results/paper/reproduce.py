@@ -1,6 +1,6 @@
 """Re-run the paper's two cases with all three controllers and write what is found to results/paper/.
 
-    .venv/bin/python results/paper/reproduce.py                   # the full study (a few minutes)
+    .venv/bin/python results/paper/reproduce.py                   # the full study (about a minute)
     .venv/bin/python results/paper/reproduce.py --quick --out DIR  # shortened runs (what the tests run)
 
 Writes: README.md (each claim of Li et al. (2023) with its verdict and numbers), case1_metrics.md/.csv,
