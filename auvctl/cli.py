@@ -321,11 +321,11 @@ class ReportFormat(str, Enum):
     markdown = "markdown"
 
 
-def _report_table(reports, names: list[str], transient: float) -> Table:
-    """Metrics as rows, one column per log (side by side)."""
+def _report_table(reports, names: list[str], transient: float, what: str = "log") -> Table:
+    """Metrics as rows, one column per log (or run) side by side."""
     from auvctl.metrics import METRICS
 
-    table = Table(title=f"{len(reports)} log(s) (transient {transient:g} s)", title_justify="left")
+    table = Table(title=f"{len(reports)} {what}(s) (transient {transient:g} s)", title_justify="left")
     table.add_column("metric")
     table.add_column("unit")
     for r in reports:
@@ -430,6 +430,62 @@ def report(
     if thresholds or base is not None:
         err.print(f"all checks passed ({len(thresholds)} threshold(s){', baseline' if base is not None else ''}; "
                   f"{len(reports)} log(s))", highlight=False)
+
+
+@app.command(
+    epilog="Examples:\n\n"
+    "  auvctl batch scenarios/paper_case1.yaml scenarios/paper_case2.yaml\n\n"
+    "  auvctl batch scenarios/*.yaml --workers 2 --json\n\n"
+    "  auvctl batch scenarios/paper_case2.yaml --set controller.name=smc --set controller.gains=null",
+)
+def batch(
+    scenarios: Annotated[list[Path], typer.Argument(help="Scenario YAML files.", show_default=False)],
+    overrides: SetOption = [],
+    workers: Annotated[Optional[int], typer.Option(help="Worker processes (default: all cores).", min=1)] = None,
+    metrics_: Annotated[Optional[str], typer.Option("--metrics", "-m", help="Comma-separated metric names (auvctl metrics); default: all.")] = None,
+    transient: Annotated[float, typer.Option(help="Seconds excluded from the '_after' metrics.", min=0.0)] = 20.0,
+    as_json: Annotated[bool, typer.Option("--json", help="Print only JSON on stdout.")] = False,
+) -> None:
+    """Simulate many scenarios at once across the cores; print their metrics side by side (no logs).
+
+    The --set overrides apply to every scenario. Exit 3 if any run failed (the others still run).
+    """
+    from auvctl.batch import simulate_many
+    from auvctl.report import LogReport, select_metrics
+    from auvctl.scenario import load_scenario
+
+    try:
+        names = select_metrics([m.strip() for m in metrics_.split(",") if m.strip()] if metrics_ else None)
+        loaded = [load_scenario(path, overrides) for path in scenarios]
+    except AuvctlError as exc:
+        _fail(exc)
+    animate = err.is_terminal and not os.environ.get("NO_COLOR")
+    try:
+        if animate:
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+            with Progress(TextColumn("simulating"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                          console=err, transient=True) as bar:
+                task = bar.add_task("runs", total=len(loaded))
+                runs = simulate_many(loaded, workers, transient, lambda done, total: bar.update(task, completed=done))
+        else:
+            runs = simulate_many(loaded, workers, transient)
+    except KeyboardInterrupt:
+        err.print("interrupted")
+        raise typer.Exit(EXIT_INTERRUPTED) from None
+    rows = [LogReport(path, r.scenario, r.controller, r.status, r.message, r.metrics) for path, r in zip(scenarios, runs)]
+    if as_json:
+        typer.echo(json.dumps({"transient": transient, "runs": [
+            {"scenario_file": str(row.log), "scenario": row.scenario, "controller": row.controller,
+             "status": row.status, "message": row.message, "metrics": {k: row.metrics.get(k) for k in names}}
+            for row in rows]}, indent=2))
+    else:
+        _print_table(_report_table(rows, names, transient, what="run"))
+    failed = [r for path, r in zip(scenarios, runs) if not r.ok]
+    for r in failed:
+        err.print(f"[bold red]{r.scenario} failed:[/] {r.message}", highlight=False, soft_wrap=True)
+    if failed:
+        raise typer.Exit(EXIT_SIM_FAILED)
 
 
 @app.command(epilog="Examples:\n\n  auvctl metrics\n\n  auvctl metrics --json")

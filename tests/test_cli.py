@@ -118,7 +118,7 @@ def test_version():
     assert r.exit_code == 0 and r.stdout.strip() == f"auvctl {auvctl.__version__}"
 
 
-@pytest.mark.parametrize("command", ["run", "compare", "report", "metrics", "validate", "controllers"])
+@pytest.mark.parametrize("command", ["run", "compare", "batch", "report", "metrics", "validate", "controllers"])
 def test_every_command_has_help_with_examples(command):
     r = invoke(command, "--help")
     assert r.exit_code == 0

@@ -101,3 +101,29 @@ def test_start_up_imports_no_heavy_library(args):
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip().splitlines()[-1] == "LOADED []"
+
+
+def test_batch_cli_gives_the_metrics_of_run(tmp_path):
+    """auvctl batch on two scenarios, two workers: the same metrics as auvctl run, in order."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from auvctl.cli import app
+
+    runner = CliRunner()
+    files = []
+    for name, duration in (("a", "20.0"), ("b", "30.0")):
+        path = tmp_path / f"{name}.yaml"
+        path.write_text((SCENARIOS / "paper_case2.yaml").read_text()
+                        .replace("duration: 400.0", f"duration: {duration}").replace("name: paper_case2", f"name: {name}"))
+        files.append(path)
+    r = runner.invoke(app, ["batch", *map(str, files), "--workers", "2", "--json"])
+    assert r.exit_code == 0, r.output
+    runs = json.loads(r.stdout)["runs"]
+    assert [run["scenario"] for run in runs] == ["a", "b"]
+    for path, run in zip(files, runs):
+        single = runner.invoke(app, ["run", str(path), "--out", str(tmp_path / f"{run['scenario']}.h5"), "--json"])
+        assert json.loads(single.stdout)["metrics"] == run["metrics"]
+    bad = runner.invoke(app, ["batch", str(files[0]), "--metrics", "pos_err_mx"])
+    assert bad.exit_code == 2 and "did you mean 'pos_err_max'" in bad.output
