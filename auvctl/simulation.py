@@ -2,7 +2,8 @@
 
 ``closed_loop_rhs`` is a plain function over packed arrays (numba's subset); ``ClosedLoop`` packs a
 scenario for it; ``simulate`` integrates segment by segment and returns a ``SimulationResult``.
-The numerical core never prints: progress is reported through an injected callback.
+The numerical core never prints: progress is reported through an injected callback (the one
+exception is ``auvctl.engine``'s one-line notice on stderr for a controller it cannot compile).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from auvctl.controllers import controller_source, get_controller
 from auvctl.controllers.base import ControllerRhs
 from auvctl.disturbances import STEP, disturbance_eval
 from auvctl.engine import bind
-from auvctl.guidance import GUIDANCE_SIGNALS, GUIDANCE_UNITS, guidance_eval
+from auvctl.guidance import GUIDANCE_SIGNALS, GUIDANCE_UNITS
 from auvctl.integrators import FAILED, Outcome, Segment, integrate_kernel, integrate_scipy
 from auvctl.result import SimulationResult
 from auvctl.scenario import Scenario
