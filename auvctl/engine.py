@@ -47,6 +47,7 @@ def source_hash(fn: types.FunctionType, controller_rhs: Callable) -> str:
     import numba
 
     h = hashlib.sha256(numba.__version__.encode())
+    h.update(inspect.getsource(_copy).encode())  # how the copies are compiled (numba's options)
     for f in _closure(fn, controller_rhs):
         try:
             h.update(inspect.getsource(f).encode())
