@@ -99,11 +99,23 @@ def metrics_table(metrics: dict, title: str) -> Table:
     return table
 
 
+def _animate() -> bool:
+    """Progress bars only on a terminal stderr, and not with NO_COLOR set."""
+    return err.is_terminal and not os.environ.get("NO_COLOR")
+
+
+def _metric_names(text: str | None) -> list[str]:
+    """The --metrics list, each name checked (all metrics when not given)."""
+    from auvctl.report import select_metrics
+
+    return select_metrics([m.strip() for m in text.split(",") if m.strip()] if text else None)
+
+
 def _progress_simulate(scenario):
-    """Simulate with a progress bar on stderr when it is a terminal and NO_COLOR is not set."""
+    """Simulate with a progress bar on stderr when ``_animate()`` allows it."""
     from auvctl.simulation import simulate
 
-    if not err.is_terminal or os.environ.get("NO_COLOR"):
+    if not _animate():
         return simulate(scenario)
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -375,14 +387,12 @@ def report(
     """
     import csv
 
-    from auvctl.metrics import METRICS
     from auvctl.report import (
-        check_regressions, check_thresholds, find_logs, load_baseline, parse_regression, parse_threshold,
-        report_logs, select_metrics,
+        check_regressions, check_thresholds, find_logs, load_baseline, parse_regression, parse_threshold, report_logs,
     )
 
     try:
-        names = select_metrics([m.strip() for m in metrics_.split(",") if m.strip()] if metrics_ else None)
+        names = _metric_names(metrics_)
         thresholds = [parse_threshold(t) for t in fail_if]
         tolerance = parse_regression(max_regression)
         base = load_baseline(baseline) if baseline is not None else None
@@ -393,7 +403,7 @@ def report(
     notes: list[str] = []
     if base is not None:
         regressions, notes = check_regressions(reports, base, tolerance, names if metrics_ else None)
-        violations += [v for v in regressions if str(v) not in {str(w) for w in violations}]
+        violations = list(dict.fromkeys(violations + regressions))  # a failed run is reported by both checks
     if fmt is ReportFormat.json:
         rows = []
         for r in reports:
@@ -451,17 +461,16 @@ def batch(
     The --set overrides apply to every scenario. Exit 3 if any run failed (the others still run).
     """
     from auvctl.batch import simulate_many
-    from auvctl.report import LogReport, select_metrics
+    from auvctl.report import LogReport
     from auvctl.scenario import load_scenario
 
     try:
-        names = select_metrics([m.strip() for m in metrics_.split(",") if m.strip()] if metrics_ else None)
+        names = _metric_names(metrics_)
         loaded = [load_scenario(path, overrides) for path in scenarios]
     except AuvctlError as exc:
         _fail(exc)
-    animate = err.is_terminal and not os.environ.get("NO_COLOR")
     try:
-        if animate:
+        if _animate():
             from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
             with Progress(TextColumn("simulating"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
@@ -481,7 +490,7 @@ def batch(
             for row in rows]}, indent=2))
     else:
         _print_table(_report_table(rows, names, transient, what="run"))
-    failed = [r for path, r in zip(scenarios, runs) if not r.ok]
+    failed = [r for r in runs if not r.ok]
     for r in failed:
         err.print(f"[bold red]{r.scenario} failed:[/] {r.message}", highlight=False, soft_wrap=True)
     if failed:
