@@ -89,13 +89,19 @@ def rk4_run(
 def rk4_step(t, x, h, piece, out, k1, k2, k3, k4, xt, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig) -> None:
     """One RK4 step of size h from (t, x) into ``out``."""
     closed_loop_rhs(t, x, piece, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig, k1)
-    combine(xt, x, 0.5 * h, k1, 0.0, k1, 0.0, k1, 0.0, k1)
+    axpy(xt, x, 0.5 * h, k1)
     closed_loop_rhs(t + 0.5 * h, xt, piece, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig, k2)
-    combine(xt, x, 0.5 * h, k2, 0.0, k2, 0.0, k2, 0.0, k2)
+    axpy(xt, x, 0.5 * h, k2)
     closed_loop_rhs(t + 0.5 * h, xt, piece, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig, k3)
-    combine(xt, x, h, k3, 0.0, k3, 0.0, k3, 0.0, k3)
+    axpy(xt, x, h, k3)
     closed_loop_rhs(t + h, xt, piece, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig, k4)
     combine(out, x, h / 6.0, k1, h / 3.0, k2, h / 3.0, k3, h / 6.0, k4)
+
+
+def axpy(out, x, a, v) -> None:
+    """out = x + a v, element by element."""
+    for i in range(x.shape[0]):
+        out[i] = x[i] + a * v[i]
 
 
 def combine(out, x, a1, v1, a2, v2, a3, v3, a4, v4) -> None:
@@ -264,9 +270,9 @@ def ros_step(
     # (I - h gamma J) k_i = h f(t + c_i h, x + sum_j a_ij k_j) + h J sum_j g_ij k_j + h^2 gamma_i f_t
     combine(k1, zero, h, f0, h * h * GAMMA, ft, 0.0, ft, 0.0, ft)
     lu_solve(W, piv, k1)
-    combine(y, x, A21, k1, 0.0, k1, 0.0, k1, 0.0, k1)
+    axpy(y, x, A21, k1)
     closed_loop_rhs(t + C2 * h, y, piece, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig, fy)
-    combine(tmp, zero, G21, k1, 0.0, k1, 0.0, k1, 0.0, k1)
+    axpy(tmp, zero, G21, k1)
     combine(k2, zero, h, fy, h * h * GS2, ft, 0.0, ft, 0.0, ft)
     add_matvec(J, tmp, h, k2)
     lu_solve(W, piv, k2)
@@ -276,10 +282,10 @@ def ros_step(
     combine(k3, zero, h, fy, h * h * GS3, ft, 0.0, ft, 0.0, ft)
     add_matvec(J, tmp, h, k3)
     lu_solve(W, piv, k3)
-    combine(y, x, 1.0, k3, 0.0, k3, 0.0, k3, 0.0, k3)  # stage 4: x + k3 at t + h; its Gamma row sums to 0
+    axpy(y, x, 1.0, k3)  # stage 4: x + k3 at t + h; its Gamma row sums to 0
     closed_loop_rhs(t + h, y, piece, table, dist, vp_plant, vp_model, ap, gp, kp, ref, cmd, sig, fy)
     combine(tmp, zero, G41, k1, G42, k2, G43, k3, 0.0, k3)
-    combine(k4, zero, h, fy, 0.0, fy, 0.0, fy, 0.0, fy)
+    axpy(k4, zero, h, fy)
     add_matvec(J, tmp, h, k4)
     lu_solve(W, piv, k4)
     combine(xn, x, B1, k1, B2, k2, B3, k3, B4, k4)
