@@ -14,8 +14,8 @@ import os
 import signal
 import sys
 import time
-from pathlib import Path
 from enum import Enum
+from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
@@ -24,7 +24,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from auvctl import __version__
-from auvctl.errors import AuvctlError
+from auvctl.core.errors import AuvctlError
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_USAGE, EXIT_SIM_FAILED, EXIT_INTERRUPTED, EXIT_TERMINATED = 0, 1, 2, 3, 130, 143
 
@@ -95,8 +95,8 @@ def _fmt(value: float | None) -> str:
 
 
 def metrics_table(metrics: dict, title: str) -> Table:
-    """A Rich table of metric name, value and unit (definitions: ``auvctl.metrics.METRICS``)."""
-    from auvctl.metrics import METRICS
+    """A Rich table of metric name, value and unit (definitions: ``auvctl.analysis.metrics.METRICS``)."""
+    from auvctl.analysis.metrics import METRICS
 
     table = Table(title=title, title_justify="left")
     table.add_column("metric")
@@ -115,7 +115,7 @@ def _animate() -> bool:
 
 def _metric_names(text: str | None) -> list[str]:
     """The --metrics list, each name checked (all metrics when not given)."""
-    from auvctl.report import select_metrics
+    from auvctl.analysis.report import select_metrics
 
     return select_metrics([m.strip() for m in text.split(",") if m.strip()] if text else None)
 
@@ -159,7 +159,7 @@ class _Signals:
 
 def _prepare_output(path: Path, force: bool, default_folder: bool) -> None:
     """Fail (exit 2) before running if the log or its metrics file cannot be written."""
-    from auvctl.log import check_output, metrics_path
+    from auvctl.io.log import check_output, metrics_path
 
     try:
         if default_folder:
@@ -214,14 +214,14 @@ def run(
     with its status and reason. Logs are written atomically: the final path only ever holds a
     complete file.
     """
-    from auvctl.log import metrics_path, write_log, write_metrics_json
-    from auvctl.metrics import compute_metrics
-    from auvctl.scenario import load_scenario
+    from auvctl.analysis.metrics import compute_metrics
+    from auvctl.config.scenario import load_scenario
+    from auvctl.io.log import metrics_path, write_log, write_metrics_json
 
     try:
         sc = load_scenario(scenario, overrides)
         if params is not None:
-            from auvctl.tune import read_overlay, with_params
+            from auvctl.studies.tune import read_overlay, with_params
 
             overlay = read_overlay(params)
             sc = with_params(sc, overlay.controller or sc.controller.name, overlay.set, scenario.resolve().parent)
@@ -269,7 +269,7 @@ def run(
 
 def _overlays(params: list[Path], tuned: Path | None) -> dict[str, list[str]]:
     """Tuned overrides by controller, from --params files and DIR/*/best.yaml of --tuned."""
-    from auvctl.tune import read_overlay
+    from auvctl.studies.tune import read_overlay
 
     files = list(params)
     if tuned is not None:
@@ -290,7 +290,7 @@ def _overlays(params: list[Path], tuned: Path | None) -> dict[str, list[str]]:
 
 def comparison_table(comp) -> Table:
     """Metrics side by side, one column per controller, with the ratio to the baseline."""
-    from auvctl.metrics import METRICS
+    from auvctl.analysis.metrics import METRICS
 
     table = Table(title=f"{comp.scenario}: controllers compared (baseline {comp.baseline}, transient {comp.transient:g} s)",
                   title_justify="left")
@@ -347,9 +347,9 @@ def compare(
     """
     import csv
 
-    from auvctl.compare import compare as compare_runs
-    from auvctl.metrics import METRICS
-    from auvctl.scenario import load_scenario
+    from auvctl.analysis.metrics import METRICS
+    from auvctl.config.scenario import load_scenario
+    from auvctl.studies.compare import compare as compare_runs
 
     if as_json and as_csv:
         _fail(AuvctlError("--json and --csv cannot be used together"))
@@ -381,7 +381,7 @@ def compare(
             where = f"log: {r.log}" if r.log else "no log"
             out.print(f"{r.controller}: {r.status}: {r.message}; {where}", highlight=False, soft_wrap=True)
     if plots is not None:
-        from auvctl.plots import plot_all
+        from auvctl.analysis.plots import plot_all
 
         paths = plot_all([r.result for r in comp.runs if r.result is not None], plots, fmt="svg" if svg else "png")
         err.print(f"figures: {', '.join(str(p) for p in paths)}", highlight=False, soft_wrap=True)
@@ -406,8 +406,8 @@ def validate(
 
     Exit 2 if any file is invalid (all files are checked).
     """
-    from auvctl.scenario import load_scenario
-    from auvctl.trajectory import Trajectory
+    from auvctl.config.scenario import load_scenario
+    from auvctl.physics.trajectory import Trajectory
 
     failed = False
     for scenario in scenarios:
@@ -489,7 +489,7 @@ class ReportFormat(str, Enum):
 
 def _report_table(reports, names: list[str], transient: float, what: str = "log") -> Table:
     """Metrics as rows, one column per log (or run) side by side."""
-    from auvctl.metrics import METRICS
+    from auvctl.analysis.metrics import METRICS
 
     table = Table(title=f"{len(reports)} {what}(s) (transient {transient:g} s)", title_justify="left")
     table.add_column("metric")
@@ -512,7 +512,7 @@ def _markdown_table(header: list[str], rows: list[list[str]]) -> str:
 
 def _report_markdown(reports, names: list[str]) -> str:
     """The same layout as the table, as a Markdown table."""
-    from auvctl.metrics import METRICS
+    from auvctl.analysis.metrics import METRICS
 
     header = ["metric", "unit"] + [f"{r.log.name} ({r.scenario} / {r.controller})" for r in reports]
     rows = [["status", ""] + [r.status for r in reports]]
@@ -552,8 +552,14 @@ def report(
     """
     import csv
 
-    from auvctl.report import (
-        check_regressions, check_thresholds, find_logs, load_baseline, parse_regression, parse_threshold, report_logs,
+    from auvctl.analysis.report import (
+        check_regressions,
+        check_thresholds,
+        find_logs,
+        load_baseline,
+        parse_regression,
+        parse_threshold,
+        report_logs,
     )
 
     if len(logs) == 1 and (Path(logs[0]) / "history.jsonl").is_file():
@@ -603,7 +609,7 @@ def report(
     else:
         _print_table(_report_table(reports, names, transient))
     if plots is not None:
-        from auvctl.plots import plot_all
+        from auvctl.analysis.plots import plot_all
 
         paths = plot_all([r.result for r in reports], plots)
         err.print(f"figures: {', '.join(str(p) for p in paths)}", highlight=False, soft_wrap=True)
@@ -623,7 +629,7 @@ def _report_tune(folder: Path, fmt: ReportFormat) -> None:
     """``auvctl report TUNE_DIR``: every evaluation of a tune, best first (table, JSON, CSV, Markdown)."""
     import csv
 
-    from auvctl.tune import read_history
+    from auvctl.studies.tune import read_history
 
     rows = sorted(read_history(folder), key=lambda r: (r["objective"], r["index"]))
     if fmt is ReportFormat.json:
@@ -654,7 +660,7 @@ SWEEP_METRICS = ("pos_err_max", "pos_err_rms_after", "pos_err_final", "sat_frac_
 def _report_sweep(folder: Path, fmt: ReportFormat, metrics_: str | None, by: Grouping, plots: Path | None,
                   seed: int) -> None:
     """``auvctl report SWEEP_DIR``: the statistics of a sweep, as a table, JSON, CSV or Markdown."""
-    from auvctl import sweep_stats
+    from auvctl.analysis import sweep_stats
 
     try:
         names = _metric_names(metrics_) if metrics_ else list(SWEEP_METRICS)
@@ -716,9 +722,9 @@ def batch(
 
     The --set overrides apply to every scenario. Exit 3 if any run failed (the others still run).
     """
-    from auvctl.batch import simulate_many
-    from auvctl.report import LogReport
-    from auvctl.scenario import load_scenario
+    from auvctl.analysis.report import LogReport
+    from auvctl.config.scenario import load_scenario
+    from auvctl.studies.batch import simulate_many
 
     try:
         names = _metric_names(metrics_)
@@ -801,12 +807,12 @@ def sweep(
     recorded as failed and the sweep goes on (exit 3 at the end). Ctrl-C stops it (exit 130);
     --resume continues. `auvctl report OUT` gives the statistics.
     """
-    from auvctl.batch import LocalExecutor
-    from auvctl.sweep import DaskExecutor, is_sweep_file, load_sweep, run_sweep, sweep_from_scenario
+    from auvctl.studies.batch import LocalExecutor
+    from auvctl.studies.sweep import DaskExecutor, is_sweep_file, load_sweep, run_sweep, sweep_from_scenario
 
     extra: dict = {}
     if grid:
-        from auvctl.yaml_loader import load_value
+        from auvctl.config.strict_yaml import load_value
 
         extra["grid"] = {k: [load_value(v.strip(), key_path=k) for v in text.split(",")] for k, text in _axes(grid, "--grid").items()}
     if random_:
@@ -905,7 +911,7 @@ def tune(
     and OUT/convergence.png. A run that fails or breaks a constraint is penalised, never dropped.
     Ctrl-C stops (exit 130); --resume continues with the same result as an uninterrupted tune.
     """
-    from auvctl.tune import is_tune_file, load_tune, plot_convergence, run_tune, tune_from_scenarios
+    from auvctl.studies.tune import is_tune_file, load_tune, plot_convergence, run_tune, tune_from_scenarios
 
     extra: dict = {}
     if param:
@@ -969,7 +975,7 @@ def metrics(
     as_json: Annotated[bool, typer.Option("--json", help="Print the metric definitions as JSON.")] = False,
 ) -> None:
     """List every metric with its unit, definition and whether lower is better."""
-    from auvctl.metrics import METRICS
+    from auvctl.analysis.metrics import METRICS
 
     rows = [{"name": m.name, "unit": m.unit, "lower_is_better": m.lower_is_better, "definition": m.definition}
             for m in METRICS.values()]

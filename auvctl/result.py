@@ -46,12 +46,6 @@ class SimulationResult:
         """All signals as 'group/name'."""
         return [f"{g}/{n}" for g, sigs in self.signals.items() for n in sigs]
 
-    def metrics(self, transient: float = 20.0) -> dict[str, float]:
-        """The metrics of ``auvctl.metrics`` for this run."""
-        from auvctl.metrics import compute_metrics
-
-        return compute_metrics(self, transient=transient)
-
     def to_dict(self) -> dict:
         """Plain-Python form: 'group/name' -> list, plus time and provenance."""
         return {

@@ -8,7 +8,7 @@ Run from a clone with the project installed (``pip install -e '.[test]'``)::
 Everything is measured in this one run on this machine; times are medians of the repeats. The C
 baseline (``bench/case2_rk4.c``) is compiled with the system C compiler into a temporary folder
 and reads its inputs (initial state, trajectory and disturbance tables, parameter arrays,
-segments) from a text file written here from ``auvctl.simulation.ClosedLoop``; its final state is
+segments) from a text file written here from ``auvctl.engine.loop.ClosedLoop``; its final state is
 checked against auvctl's compiled RK4 before any ratio is printed. See bench/README.md.
 Nothing is downloaded; nothing is written outside a temporary folder (numba's own cache aside).
 """
@@ -153,7 +153,7 @@ def repeat_simulate(sc, repeats: int, label: str) -> tuple[list[float], list[flo
 
 def final_state(r) -> np.ndarray:
     import auvctl
-    from auvctl.vehicle import PLANT_STATES
+    from auvctl.physics.lumped import PLANT_STATES
 
     states = auvctl.get_controller("neso_backstepping").states
     return np.array([r.signals["plant"][n][-1] for n in PLANT_STATES]
@@ -162,7 +162,7 @@ def final_state(r) -> np.ndarray:
 
 def state_at(r, i: int) -> np.ndarray:
     import auvctl
-    from auvctl.vehicle import PLANT_STATES
+    from auvctl.physics.lumped import PLANT_STATES
 
     states = auvctl.get_controller("neso_backstepping").states
     return np.array([r.signals["plant"][n][i] for n in PLANT_STATES]
@@ -198,7 +198,8 @@ class LayoutMismatch(Exception):
 
 
 def check_layout(loop) -> None:
-    from auvctl import disturbances, guidance, trajectory, vehicle
+    from auvctl.physics import disturbances, guidance, trajectory
+    from auvctl.physics import lumped as vehicle
 
     problems = []
     if tuple(vehicle.PLANT_STATES) != C_PLANT_STATES:
@@ -248,7 +249,8 @@ def fmt(x: float) -> str:
 
 def write_c_input(sc, path: Path) -> tuple[object, np.ndarray, list]:
     """The text file case2_rk4.c reads: everything it needs from ClosedLoop(sc)."""
-    from auvctl.simulation import ClosedLoop, log_times
+    from auvctl.engine.loop import ClosedLoop
+    from auvctl.simulation import log_times
 
     loop = ClosedLoop(sc)
     check_layout(loop)
@@ -564,17 +566,17 @@ def main() -> int:
             batch_repeats = repeats
             if per_run * copies * (1.0 + 1.0 / ncpu) * repeats > 90.0:
                 batch_repeats = 1
-        say(f"# 7. batch: auvctl.batch.simulate_many on {copies} copies of Case 2 (its integrator: {method}), "
+        say(f"# 7. batch: auvctl.studies.batch.simulate_many on {copies} copies of Case 2 (its integrator: {method}), "
             f"{batch_repeats} repeat(s)")
         batch: dict | None = None
         batch_note = ""
         try:
-            from auvctl.batch import simulate_many
+            from auvctl.studies.batch import simulate_many
         except ImportError as exc:
             say(f"batch: not available ({exc})")
             batch_note = "not available"
         except Exception as exc:  # being written: a module that does not import yet
-            say(f"batch: not available (importing auvctl.batch failed: {type(exc).__name__}: {exc})")
+            say(f"batch: not available (importing auvctl.studies.batch failed: {type(exc).__name__}: {exc})")
             batch_note = "not available"
         else:
             batch = {}

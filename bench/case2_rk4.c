@@ -3,11 +3,11 @@
  *
  * The same closed-loop right-hand side as auvctl (controller neso_backstepping), translated from
  *   auvctl/simulation.py                  closed_loop_rhs
- *   auvctl/trajectory.py                  trajectory_eval (LINE / ARC table rows)
- *   auvctl/disturbances.py                disturbance_eval (CONSTANT / STEP / SINUSOID / MODEL_UNCERTAINTY rows)
- *   auvctl/guidance.py                    guidance_eval, wrap_angle
+ *   auvctl/physics/trajectory.py                  trajectory_eval (LINE / ARC table rows)
+ *   auvctl/physics/disturbances.py                disturbance_eval (CONSTANT / STEP / SINUSOID / MODEL_UNCERTAINTY rows)
+ *   auvctl/physics/guidance.py                    guidance_eval, wrap_angle
  *   auvctl/controllers/neso_backstepping.py  backstepping_law, neso_backstepping_rhs
- *   auvctl/neso.py, auvctl/command_filter.py, auvctl/saturation.py, auvctl/vehicle.py (plant_rhs)
+ *   auvctl/physics/neso.py, auvctl/physics/command_filter.py, auvctl/physics/saturation.py, auvctl/vehicles/paper.py (plant_rhs)
  * integrated with classical RK4 at a step <= h, equal within each segment, restarted at each
  * segment (trajectory join) with the trajectory piece fixed per segment, as auvctl.kernels.rk4_run.
  * Expressions keep Python's operand order so that, compiled without FP contraction (-std=c99 turns
@@ -40,13 +40,13 @@
 #define MAX_SEGS 4096
 #define N_SIG 24 /* GUIDANCE_SIGNALS (10) + controller signals (14) */
 
-/* auvctl/vehicle.py: packed vehicle and actuator parameters */
+/* auvctl/physics/lumped.py: packed vehicle and actuator parameters */
 enum { M1, M2, M3, XU, YV, NR, A12, A13, A23 };
 enum { C1, C2, TAU1_MAX, TAU2_MAX };
-/* auvctl/guidance.py: parameters and outputs */
+/* auvctl/physics/guidance.py: parameters and outputs */
 enum { KX, KY, U_MIN };
 enum { XE, YE, POS_ERR, U_D, U_D_DOT, GAMMA_D, GAMMA_D_DOT, GAMMA_E, BETA, U_E };
-/* auvctl/trajectory.py, auvctl/disturbances.py: table codes */
+/* auvctl/physics/trajectory.py, auvctl/physics/disturbances.py: table codes */
 #define LINE 0.0
 #define SURGE 0.0
 #define CONSTANT 0.0
@@ -85,7 +85,7 @@ typedef struct {
 static Problem P;
 
 /* ------------------------------------------------------------------------------------------ */
-/* auvctl/saturation.py */
+/* auvctl/physics/saturation.py */
 
 static double sat(double z, double limit)
 {
@@ -96,7 +96,7 @@ static double sat(double z, double limit)
 
 static double smooth_sat(double z, double amplitude) { return amplitude * tanh(z / amplitude); }
 
-/* auvctl/guidance.py: Python's float modulo (sign of the divisor), then the wrap to [-pi, pi). */
+/* auvctl/physics/guidance.py: Python's float modulo (sign of the divisor), then the wrap to [-pi, pi). */
 static double py_fmod(double a, double b)
 {
     double m = fmod(a, b);
@@ -115,7 +115,7 @@ static double wrap_angle(double a)
 }
 
 /* ------------------------------------------------------------------------------------------ */
-/* auvctl/trajectory.py */
+/* auvctl/physics/trajectory.py */
 
 static void trajectory_eval(double t, int k, double *out)
 {
@@ -144,7 +144,7 @@ static void trajectory_eval(double t, int k, double *out)
 }
 
 /* ------------------------------------------------------------------------------------------ */
-/* auvctl/disturbances.py */
+/* auvctl/physics/disturbances.py */
 
 static void disturbance_eval(double t, const double *xp, const double *vp, double *d1_out, double *d2_out)
 {
@@ -177,7 +177,7 @@ static void disturbance_eval(double t, const double *xp, const double *vp, doubl
 }
 
 /* ------------------------------------------------------------------------------------------ */
-/* auvctl/guidance.py */
+/* auvctl/physics/guidance.py */
 
 static void guidance_eval(const double *xp, const double *ref, const double *gp, const double *vp, double *out)
 {
@@ -220,7 +220,7 @@ static void guidance_eval(const double *xp, const double *ref, const double *gp,
 }
 
 /* ------------------------------------------------------------------------------------------ */
-/* auvctl/command_filter.py, auvctl/neso.py */
+/* auvctl/physics/command_filter.py, auvctl/physics/neso.py */
 
 static void command_filter_rhs(double alpha, double zeta1, double zeta2, double xi, double wn,
                                double amp_M, double amp_R, double *d1, double *d2)
@@ -333,7 +333,7 @@ static void neso_backstepping_rhs(const double *xp, const double *ref, const dou
 }
 
 /* ------------------------------------------------------------------------------------------ */
-/* auvctl/vehicle.py */
+/* auvctl/physics/lumped.py */
 
 static void plant_rhs(const double *xp, double tau1, double tau2, double d1, double d2, const double *vp,
                       const double *ap, double *dxp)
@@ -365,7 +365,7 @@ static void closed_loop_rhs(double t, const double *X, int k, double *dX)
 }
 
 /* ------------------------------------------------------------------------------------------ */
-/* auvctl/kernels.py: rk4_step, rk4_run (without the logging).
+/* auvctl/engine/kernels.py: rk4_step, rk4_run (without the logging).
  * auvctl writes each update with kernels.combine, out = x + a1 v1 + a2 v2 + a3 v3 + a4 v4 evaluated
  * left to right: the stages as x + (h/2) k1 (+ 0 k1 + 0 k1 + 0 k1, which changes no finite value)
  * and the step as x + (h/6) k1 + (h/3) k2 + (h/3) k3 + (h/6) k4 (not x + h/6 (k1 + 2 k2 + 2 k3 + k4),

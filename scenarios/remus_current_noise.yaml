@@ -29,7 +29,7 @@ current:                   # earth frame; Gauss-Markov speed and direction aroun
   sigma_direction: 0.005
   seed: 7
 
-sensors:                   # what the controller sees: the true state plus seeded noise (auvctl/sensors.py)
+sensors:                   # what the controller sees: the true state plus seeded noise (auvctl/physics/sensors.py)
   position: 0.5            # [m] std, x and y (a USBL / acoustic fix)
   heading: 0.005           # [rad] std (compass)
   heading_bias_walk: 0.0005  # [rad/sqrt(s)] random-walk intensity of the heading bias

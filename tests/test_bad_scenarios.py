@@ -16,12 +16,11 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
+from conftest import BAD, ROOT
 
 import auvctl
-from auvctl.errors import ScenarioError, ScenarioErrors
-from auvctl.scenario import MAX_SCENARIO_BYTES
-
-from conftest import BAD, ROOT
+from auvctl.config.scenario import MAX_SCENARIO_BYTES
+from auvctl.core.errors import ScenarioError, ScenarioErrors
 
 BAD_FILES = sorted(BAD.glob("*.yaml"))
 LINE = "trajectory:\n  pieces:\n    - {type: line, start: [0.0, 0.0], velocity: [1.0, 0.0], duration: 10.0}\n"
@@ -134,7 +133,7 @@ ENV = {**os.environ, "NO_COLOR": "1", "COLUMNS": "200"}
 # checks it against real `python -m auvctl validate` processes.
 FORK_RUNNER = r"""
 import json, os, runpy, sys, traceback
-import auvctl.cli, auvctl.scenario, auvctl.trajectory  # what `validate` imports
+import auvctl.cli, auvctl.config.scenario, auvctl.physics.trajectory  # what `validate` imports
 out, paths = sys.argv[1], sys.argv[2:]
 codes = []
 for i, path in enumerate(paths):

@@ -11,13 +11,13 @@ from pathlib import Path
 
 import h5py
 import pytest
+from conftest import BAD, SCENARIOS
 from typer.testing import CliRunner
 
 import auvctl
+from auvctl.analysis.metrics import compute_metrics
 from auvctl.cli import app
-from auvctl.log import metrics_path, read_log, read_stored_metrics
-
-from conftest import BAD, SCENARIOS
+from auvctl.io.log import metrics_path, read_log, read_stored_metrics
 
 runner = CliRunner()
 
@@ -38,7 +38,7 @@ def test_run_writes_log_and_metrics_and_prints_table(short_scenario_file, tmp_pa
         assert {"time", "plant", "inputs", "reference", "guidance", "errors", "disturbance", "controller"} <= set(f)
     stored = json.loads(metrics_path(log).read_text())
     assert stored["metrics"] == read_stored_metrics(log)
-    assert read_log(log).metrics(transient=stored["transient"]) == stored["metrics"]
+    assert compute_metrics(read_log(log), transient=stored["transient"]) == stored["metrics"]
 
 
 def test_run_json_stdout_is_only_json(short_scenario_file, tmp_path):
@@ -47,7 +47,7 @@ def test_run_json_stdout_is_only_json(short_scenario_file, tmp_path):
     assert r.exit_code == 0, r.output
     data = json.loads(r.stdout)
     assert data["status"] == "success" and data["transient"] == 10.0
-    assert data["metrics"] == read_log(log).metrics(transient=10.0)
+    assert data["metrics"] == compute_metrics(read_log(log), transient=10.0)
     assert data["integrator"]["method"] == "rosenbrock" and data["integrator"]["n_rhs"] > 0
 
 
@@ -159,7 +159,7 @@ def test_subprocess_run_case1(tmp_path):
     assert p.returncode == 0, p.stderr
     assert "paper_case1 / neso_backstepping" in p.stdout and "pos_err_rms_after" in p.stdout
     assert p.stderr == ""
-    m = read_log(log).metrics()
+    m = compute_metrics(read_log(log))
     assert m == read_stored_metrics(log)
     assert m["pos_err_max"] == pytest.approx(8.017, rel=2e-3)
 

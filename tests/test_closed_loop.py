@@ -11,10 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import SCENARIOS, run_cached
 
 import auvctl
-
-from conftest import SCENARIOS, run_cached
 
 NO_NESO = ("controller.name=no_neso", "controller.gains={}", "controller.options={}")
 

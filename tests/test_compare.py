@@ -9,17 +9,16 @@ import json
 
 import numpy as np
 import pytest
+from conftest import SCENARIOS
 from typer.testing import CliRunner
 
 import auvctl
 from auvctl.cli import app
-from auvctl.compare import compare
 from auvctl.controllers import register
 from auvctl.controllers.smc import SMC, smc_rhs
-from auvctl.errors import AuvctlError
-from auvctl.log import read_log
-
-from conftest import SCENARIOS
+from auvctl.core.errors import AuvctlError
+from auvctl.io.log import read_log
+from auvctl.studies.compare import compare
 
 runner = CliRunner()
 

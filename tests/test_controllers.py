@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import SCENARIOS
 
 import auvctl
-from auvctl.simulation import N_PLANT, ClosedLoop
-
-from conftest import SCENARIOS
+from auvctl.analysis.metrics import compute_metrics
+from auvctl.engine.closed_loop import N_PLANT
+from auvctl.engine.loop import ClosedLoop
 
 # Case 2's first 90 s: the initial offset, and the velocity jump at t = 50 s.
 SHORT = ["duration=90"]
@@ -24,7 +25,7 @@ def test_closes_the_loop(short, name):
     """Observed on this window: final error 0.27-0.86 m, max 7.9-14.4 m (during the first straight line)."""
     r = auvctl.simulate(short.with_controller(name))
     assert r.ok, r.message
-    m = r.metrics()
+    m = compute_metrics(r)
     assert m["pos_err_max"] < 20.0
     assert m["pos_err_final"] < 2.0  # converged back after the t = 50 s turn
     assert m["sat_frac_T"] < 0.5 and m["sat_frac_tau_r"] < 0.5  # not pinned at a limit
@@ -71,6 +72,6 @@ def test_no_neso_tracks_like_neso_backstepping_without_disturbances():
 
 def test_no_neso_differs_under_disturbances():
     sc = auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", ["duration=60"])
-    neso = auvctl.simulate(sc).metrics()
-    plain = auvctl.simulate(sc.with_controller("no_neso")).metrics()
+    neso = compute_metrics(auvctl.simulate(sc))
+    plain = compute_metrics(auvctl.simulate(sc.with_controller("no_neso")))
     assert abs(neso["pos_err_final"] - plain["pos_err_final"]) > 0.1

@@ -7,12 +7,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import ROOT
 
 import auvctl
+from auvctl.analysis.metrics import compute_metrics
 from auvctl.controllers import check_controller, get_controller
-from auvctl.compare import compare
-
-from conftest import ROOT
+from auvctl.studies.compare import compare
 
 DOC = ROOT / "docs" / "controllers.md"
 
@@ -56,7 +56,7 @@ def test_example_controller_runs_as_documented(example):
     assert result.controller["source"] == "p_course:SPEC"
     assert result.controller["gains"]["ku"] == 40.0
     assert set(result.signals["controller"]) == {"r_d", "T_d", "tau_r_d", "q_u"}
-    m = result.metrics()
+    m = compute_metrics(result)
     assert m["pos_err_max"] < 6.0
     assert m["pos_err_final"] < 1.0
     assert np.isclose(m["pos_err_max"], 3.82, atol=0.05)  # the figure quoted in the doc

@@ -11,13 +11,12 @@ import types
 
 import numpy as np
 import pytest
+from conftest import SCENARIOS
 
 import auvctl
 from auvctl.controllers import register
 from auvctl.controllers.smc import SMC, smc_rhs
-from auvctl.vehicle import PLANT_STATES
-
-from conftest import SCENARIOS
+from auvctl.physics.lumped import PLANT_STATES
 
 SHORT = ["duration=3"]  # the start-up transient: the observer's fastest motion
 

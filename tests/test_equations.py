@@ -18,7 +18,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from auvctl.command_filter import command_filter_rhs
 from auvctl.controllers.neso_backstepping import (
     NESO_BACKSTEPPING,
     NO_NESO,
@@ -33,11 +32,13 @@ from auvctl.controllers.neso_backstepping import (
     neso_backstepping_rhs,
     no_neso_rhs,
 )
-from auvctl.disturbances import DisturbanceSpec, disturbance_eval
-from auvctl.guidance import GUIDANCE_SIGNALS, GuidanceParams, guidance_eval
-from auvctl.neso import NesoParams, neso1_rhs, neso2_rhs, neso_poles
-from auvctl.saturation import sat, smooth_sat
-from auvctl.vehicle import PLANT_STATES, ActuatorParams, VehicleParams, plant_rhs
+from auvctl.physics.command_filter import command_filter_rhs
+from auvctl.physics.disturbances import DisturbanceSpec, disturbance_eval
+from auvctl.physics.guidance import GUIDANCE_SIGNALS, GuidanceParams, guidance_eval
+from auvctl.physics.lumped import PLANT_STATES, ActuatorParams, VehicleParams
+from auvctl.physics.neso import NesoParams, neso1_rhs, neso2_rhs, neso_poles
+from auvctl.physics.saturation import sat, smooth_sat
+from auvctl.vehicles.paper import plant_rhs
 
 REL = 1e-12
 ABS = 1e-12

@@ -12,8 +12,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import auvctl
-from auvctl.errors import LogError
-from auvctl.log import FORMAT_VERSION, read_log, read_stored_metrics, write_log
+from auvctl.analysis.metrics import compute_metrics
+from auvctl.core.errors import LogError
+from auvctl.io.log import FORMAT_VERSION, read_log, read_stored_metrics, write_log
 from auvctl.result import GROUPS, SimulationResult
 
 
@@ -26,7 +27,7 @@ def short_result(tmp_path_factory):
 
 
 def test_layout(short_result, tmp_path):
-    path = write_log(short_result, tmp_path / "run.h5", metrics=short_result.metrics(), transient=20.0)
+    path = write_log(short_result, tmp_path / "run.h5", metrics=compute_metrics(short_result), transient=20.0)
     with h5py.File(path, "r") as f:
         assert set(GROUPS) <= set(f.keys()) | {"time"}
         time = f["time"]
@@ -52,7 +53,7 @@ def test_layout(short_result, tmp_path):
         assert stats["method"] == "rosenbrock" and stats["n_steps"] > 0 and stats["n_rhs"] > stats["n_steps"]
         assert a["status"] == "success"
         assert a["wall_time"] > 0
-        assert json.loads(a["metrics"])["pos_err_max"] == pytest.approx(short_result.metrics()["pos_err_max"])
+        assert json.loads(a["metrics"])["pos_err_max"] == pytest.approx(compute_metrics(short_result)["pos_err_max"])
 
 
 def test_round_trip(short_result, tmp_path):
@@ -65,7 +66,7 @@ def test_round_trip(short_result, tmp_path):
     assert back.units == short_result.units
     assert back.status == short_result.status and back.stats == short_result.stats
     assert back.controller == short_result.controller
-    assert back.metrics() == short_result.metrics()
+    assert compute_metrics(back) == compute_metrics(short_result)
 
 
 def test_no_temporary_files_left(short_result, tmp_path):

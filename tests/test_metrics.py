@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from auvctl.metrics import METRICS, compute_metrics
+from auvctl.analysis.metrics import METRICS, compute_metrics
 from auvctl.result import SimulationResult
 
 

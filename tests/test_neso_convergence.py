@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from auvctl.scenario import Scenario
+from auvctl.config.scenario import Scenario
 from auvctl.simulation import simulate
 
 D1, D2 = 1.5, 0.3

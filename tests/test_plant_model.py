@@ -7,17 +7,16 @@ import math
 
 import numpy as np
 import pytest
+from conftest import SCENARIOS
 
 import auvctl
+from auvctl.config.scenario import parse_scenario
 from auvctl.controllers import ControllerSpec, register
 from auvctl.controllers.smc import SMC
-from auvctl.currents import CurrentSpec, current_eval
-from auvctl.errors import ScenarioErrors
-from auvctl.scenario import parse_scenario
-from auvctl.vehicle import VehicleParams
+from auvctl.core.errors import ScenarioErrors
+from auvctl.physics.currents import CurrentSpec, current_eval
+from auvctl.physics.lumped import VehicleParams
 from auvctl.vehicles import Mismatch, get_vehicle, list_vehicles
-
-from conftest import SCENARIOS
 
 CASE2 = SCENARIOS / "paper_case2.yaml"
 
@@ -188,7 +187,7 @@ def test_remus_scenarios_run_and_the_observer_sees_the_unmodelled_dynamics(name)
 
 
 def test_remus_mismatch_changes_the_plant_not_the_controller_model():
-    from auvctl.simulation import ClosedLoop
+    from auvctl.engine.loop import ClosedLoop
 
     a = ClosedLoop(auvctl.load_scenario(SCENARIOS / "remus_case2.yaml"))
     b = ClosedLoop(auvctl.load_scenario(SCENARIOS / "remus_case2.yaml", ["plant.mismatch.mass=0.2"]))
@@ -216,7 +215,7 @@ def test_zero_noise_reproduces_the_noiseless_run_and_noise_is_seeded():
 
 
 def test_noise_statistics_and_the_heading_bias_walk():
-    from auvctl.sensors import SensorSpec, measure
+    from auvctl.physics.sensors import SensorSpec, measure
 
     spec = SensorSpec(position=0.5, heading=0.0, heading_bias_walk=0.01, velocity=0.1, dt=0.1, seed=2)
     table = spec.to_table(10_000.0)
@@ -233,7 +232,7 @@ def test_noise_statistics_and_the_heading_bias_walk():
 
 def test_sampled_control_draws_one_measurement_per_sample():
     r = auvctl.simulate(case2("sampling.period=1e-4", "logging.interval=0.05", NOISE))
-    from auvctl.simulation import ClosedLoop
+    from auvctl.engine.loop import ClosedLoop
 
     loop = ClosedLoop(case2("sampling.period=1e-4", "logging.interval=0.05", NOISE))
     assert loop.noise[1, 0] == pytest.approx(1e-4)

@@ -7,12 +7,11 @@ import sys
 import xml.etree.ElementTree as ET
 
 import pytest
+from conftest import SCENARIOS
 
 import auvctl
-from auvctl.log import read_log, write_log
-from auvctl.plots import FIGURES, plot_all
-
-from conftest import SCENARIOS
+from auvctl.analysis.plots import FIGURES, plot_all
+from auvctl.io.log import read_log, write_log
 
 
 @pytest.fixture(scope="module")

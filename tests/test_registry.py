@@ -11,16 +11,20 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import SCENARIOS
 
 import auvctl
 from auvctl.controllers import (
-    UnknownControllerError, check_controller, controller_source, get_controller, list_controllers, register,
+    UnknownControllerError,
+    check_controller,
+    controller_source,
+    get_controller,
+    list_controllers,
+    register,
 )
 from auvctl.controllers.check import ControllerCheckError
 from auvctl.controllers.smc import SMC
-from auvctl.errors import ScenarioErrors
-
-from conftest import SCENARIOS
+from auvctl.core.errors import ScenarioErrors
 
 BUILT_INS = ("neso_backstepping", "no_neso", "smc")
 

@@ -20,15 +20,14 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
+from conftest import SCENARIOS
 
 import auvctl
-from auvctl import integrators
-from auvctl.compare import compare
-from auvctl.errors import OutputError
-from auvctl.log import TMP_SUFFIX, check_output, clean_stale_temporaries, read_log, write_log
+from auvctl.core.errors import OutputError
+from auvctl.engine import drivers as integrators
+from auvctl.io.log import TMP_SUFFIX, check_output, clean_stale_temporaries, read_log, write_log
 from auvctl.simulation import simulate
-
-from conftest import SCENARIOS
+from auvctl.studies.compare import compare
 
 CASE2 = SCENARIOS / "paper_case2.yaml"
 

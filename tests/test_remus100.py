@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from auvctl.vehicle import ActuatorParams, VehicleParams
+from auvctl.physics.lumped import ActuatorParams, VehicleParams
 from auvctl.vehicles import remus100 as rm
 from auvctl.vehicles.remus100 import (
     Remus100Params,

@@ -13,14 +13,20 @@ from pathlib import Path
 
 import h5py
 import pytest
+from conftest import ROOT
 from typer.testing import CliRunner
 
+from auvctl.analysis.metrics import METRICS
+from auvctl.analysis.report import (
+    LogReport,
+    Threshold,
+    check_regressions,
+    check_thresholds,
+    parse_regression,
+    parse_threshold,
+)
 from auvctl.cli import app
-from auvctl.metrics import METRICS
-from auvctl.report import LogReport, Threshold, check_regressions, check_thresholds, parse_regression, parse_threshold
-from auvctl.errors import AuvctlError
-
-from conftest import ROOT
+from auvctl.core.errors import AuvctlError
 
 runner = CliRunner()
 BIN = Path(sys.executable).parent  # the environment's console scripts (auvctl)

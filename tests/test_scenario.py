@@ -11,17 +11,16 @@ import time
 
 import pytest
 import yaml
+from conftest import ROOT, SCENARIOS
 from pydantic import ValidationError
 
 import auvctl
-from auvctl.errors import ScenarioError, ScenarioErrors
-from auvctl.scenario import IntegratorSpec, Scenario, parse_scenario
-from auvctl.trajectory import TrajectorySpec
-from auvctl.vehicle import VehicleParams
-from auvctl.yaml_loader import StrictLoader
-from auvctl.yaml_loader import load as load_yaml
-
-from conftest import ROOT, SCENARIOS
+from auvctl.config.scenario import IntegratorSpec, Scenario, parse_scenario
+from auvctl.config.strict_yaml import StrictLoader
+from auvctl.config.strict_yaml import load as load_yaml
+from auvctl.core.errors import ScenarioError, ScenarioErrors
+from auvctl.physics.lumped import VehicleParams
+from auvctl.physics.trajectory import TrajectorySpec
 
 
 @pytest.mark.parametrize("name", ["paper_case1", "paper_case2", "paper_case2_printed"])
@@ -96,7 +95,7 @@ def test_docs_example_scenarios_are_valid():
         parse_scenario(block, "docs/scenario.md")
 
 
-# --- the YAML dialect (auvctl.yaml_loader) -------------------------------------------------------
+# --- the YAML dialect (auvctl.config.strict_yaml) -------------------------------------------------------
 
 LINE = "trajectory:\n  pieces:\n    - {type: line, start: [0.0, 0.0], velocity: [1.0, 0.0], duration: 10.0}\n"
 

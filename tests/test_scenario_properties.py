@@ -9,14 +9,13 @@ numpy or the models' own checks.
 from __future__ import annotations
 
 import yaml
+from conftest import SCENARIOS
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from auvctl.errors import ScenarioError, ScenarioErrors
-from auvctl.scenario import Scenario, parse_scenario
-from auvctl.yaml_loader import load as load_yaml
-
-from conftest import SCENARIOS
+from auvctl.config.scenario import Scenario, parse_scenario
+from auvctl.config.strict_yaml import load as load_yaml
+from auvctl.core.errors import ScenarioError, ScenarioErrors
 
 SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
@@ -111,7 +110,7 @@ def test_mutated_scenario_data_loads_or_fails_cleanly(data, flow):
 @given(mutated())
 def test_mutated_scenario_data_in_our_dialect_loads_or_fails_cleanly(data):
     """The same, dumped by auvctl's own dumper (text that YAML 1.2 would misread is quoted)."""
-    from auvctl.yaml_loader import dump
+    from auvctl.config.strict_yaml import dump
 
     _load(dump(data))
 
@@ -196,6 +195,6 @@ def extreme_numbers(draw):
 @SETTINGS
 @given(extreme_numbers())
 def test_extreme_numbers_load_or_fail_cleanly(data):
-    from auvctl.yaml_loader import dump
+    from auvctl.config.strict_yaml import dump
 
     _load(dump(data))

@@ -11,10 +11,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from auvctl.errors import AuvctlError, OutputError, ScenarioError, ScenarioErrors
-from auvctl.log import read_log
-from auvctl.sweep import (
-    MANIFEST, DaskExecutor, LocalExecutor, SweepSpec, draw, expand, load_sweep, parse_draw, read_done, run_sweep,
+from auvctl.core.errors import AuvctlError, OutputError, ScenarioError, ScenarioErrors
+from auvctl.io.log import read_log
+from auvctl.studies.sweep import (
+    MANIFEST,
+    DaskExecutor,
+    LocalExecutor,
+    SweepSpec,
+    draw,
+    expand,
+    load_sweep,
+    parse_draw,
+    read_done,
+    run_sweep,
 )
 
 DATA = Path(__file__).resolve().parent / "data" / "sweep"

@@ -14,12 +14,20 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from auvctl.errors import AuvctlError
-from auvctl.metrics import METRICS
-from auvctl.sweep_stats import (
-    COLUMNS, MetricSummary, failure_counts, plot_distributions, read_manifest, summarize, summary_by_controller,
-    summary_table_rows, to_csv, to_json,
+from auvctl.analysis.metrics import METRICS
+from auvctl.analysis.sweep_stats import (
+    COLUMNS,
+    MetricSummary,
+    failure_counts,
+    plot_distributions,
+    read_manifest,
+    summarize,
+    summary_by_controller,
+    summary_table_rows,
+    to_csv,
+    to_json,
 )
+from auvctl.core.errors import AuvctlError
 
 
 def run(controller: str, point: int, sample: int, metrics: dict, status: str = "success", reason: str = "",

@@ -10,8 +10,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from auvctl.scenario import Scenario, load_scenario
-from auvctl.trajectory import Trajectory, TrajectorySpec, trajectory_eval
+from auvctl.config.scenario import Scenario, load_scenario
+from auvctl.physics.trajectory import Trajectory, TrajectorySpec, trajectory_eval
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"

@@ -10,13 +10,27 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from auvctl import tune
-from auvctl.batch import simulate_many
-from auvctl.errors import AuvctlError, OutputError, ScenarioError, ScenarioErrors
-from auvctl.scenario import load_scenario
-from auvctl.tune import (
-    BEST, HISTORY, ObjectiveUndefined, TuneSpec, de_plan, load_overlay, load_tune, parse_constraint, parse_objective,
-    parse_range, plot_convergence, read_history, read_overlay, run_tune, shortfall, with_params,
+from auvctl.config.scenario import load_scenario
+from auvctl.core.errors import AuvctlError, OutputError, ScenarioError, ScenarioErrors
+from auvctl.studies import tune
+from auvctl.studies.batch import simulate_many
+from auvctl.studies.tune import (
+    BEST,
+    HISTORY,
+    ObjectiveUndefined,
+    TuneSpec,
+    de_plan,
+    load_overlay,
+    load_tune,
+    parse_constraint,
+    parse_objective,
+    parse_range,
+    plot_convergence,
+    read_history,
+    read_overlay,
+    run_tune,
+    shortfall,
+    with_params,
 )
 
 ROOT = Path(__file__).resolve().parents[1]

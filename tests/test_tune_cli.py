@@ -8,13 +8,12 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest import SCENARIOS
 
 import auvctl
-from auvctl.compare import compare
-from auvctl.errors import AuvctlError
-from auvctl.tune import read_history, read_overlay
-
-from conftest import SCENARIOS
+from auvctl.core.errors import AuvctlError
+from auvctl.studies.compare import compare
+from auvctl.studies.tune import read_history, read_overlay
 
 CASE2 = SCENARIOS / "paper_case2.yaml"
 

@@ -1,6 +1,6 @@
 """Controller registry: built-ins, plugins from the entry-point group ``auvctl.controllers``, and
 ``module:attribute`` references to a ``ControllerSpec`` in an unpackaged local file
-(``auvctl.registry``: looked up in that order, did-you-mean for unknown names, broken plugins
+(``auvctl.core.registry``: looked up in that order, did-you-mean for unknown names, broken plugins
 reported, not fatal).
 """
 
@@ -12,7 +12,7 @@ from auvctl.controllers.base import ControllerGains, ControllerOptions, Controll
 from auvctl.controllers.check import check_controller
 from auvctl.controllers.neso_backstepping import NESO_BACKSTEPPING, NO_NESO
 from auvctl.controllers.smc import SMC
-from auvctl.registry import Registry, UnknownNameError
+from auvctl.core.registry import Registry, UnknownNameError
 
 __all__ = [
     "ENTRY_POINT_GROUP", "ControllerGains", "ControllerOptions", "ControllerSpec", "UnknownControllerError",

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydantic import BaseModel, ConfigDict
 
-from auvctl.model_base import StrictModel
+from auvctl.core.strict import StrictModel
 
 ControllerRhs = Callable[..., None]
 InitialState = Callable[..., np.ndarray]

@@ -23,8 +23,8 @@ def check_controller(spec: ControllerSpec) -> None:
     the initial state has one finite value per declared state; the right-hand side writes finite
     commands, every state derivative and every signal, and is deterministic.
     """
-    from auvctl.guidance import GUIDANCE_SIGNALS, GuidanceParams
-    from auvctl.vehicle import ActuatorParams, VehicleParams
+    from auvctl.physics.guidance import GUIDANCE_SIGNALS, GuidanceParams
+    from auvctl.physics.lumped import ActuatorParams, VehicleParams
 
     _require(isinstance(spec, ControllerSpec), spec, "is not a ControllerSpec")
     _require(bool(spec.name) and ":" not in spec.name and spec.name.strip() == spec.name, spec, "needs a plain name")

@@ -15,12 +15,22 @@ import math
 import numpy as np
 from pydantic import Field
 
-from auvctl.command_filter import FilterParams, command_filter_rhs
 from auvctl.controllers.base import ControllerGains, ControllerOptions, ControllerSpec, field_indices
-from auvctl.guidance import BETA, GAMMA_D_DOT, GAMMA_E, GUIDANCE_SIGNALS, GUIDANCE_UNITS, U_D_DOT, U_E, U_MIN, guidance_eval
-from auvctl.neso import NesoParams, neso1_rhs, neso2_rhs
-from auvctl.saturation import sat
-from auvctl.vehicle import A12, A13, A23, C1, C2, M1, M2, M3, NR, TAU1_MAX, TAU2_MAX, XU, YV
+from auvctl.physics.command_filter import FilterParams, command_filter_rhs
+from auvctl.physics.guidance import (
+    BETA,
+    GAMMA_D_DOT,
+    GAMMA_E,
+    GUIDANCE_SIGNALS,
+    GUIDANCE_UNITS,
+    U_D_DOT,
+    U_E,
+    U_MIN,
+    guidance_eval,
+)
+from auvctl.physics.lumped import A12, A13, A23, C1, C2, M1, M2, M3, NR, TAU1_MAX, TAU2_MAX, XU, YV
+from auvctl.physics.neso import NesoParams, neso1_rhs, neso2_rhs
+from auvctl.physics.saturation import sat
 
 
 class BacksteppingGains(FilterParams, ControllerGains):

@@ -18,9 +18,9 @@ import numpy as np
 from pydantic import Field
 
 from auvctl.controllers.base import ControllerGains, ControllerOptions, ControllerSpec, field_indices
-from auvctl.guidance import GAMMA_D_DOT, GAMMA_E, GUIDANCE_SIGNALS, GUIDANCE_UNITS, U_D_DOT, U_E, guidance_eval
-from auvctl.saturation import sat
-from auvctl.vehicle import A12, A23, C1, C2, M1, M3, NR, XU
+from auvctl.physics.guidance import GAMMA_D_DOT, GAMMA_E, GUIDANCE_SIGNALS, GUIDANCE_UNITS, U_D_DOT, U_E, guidance_eval
+from auvctl.physics.lumped import A12, A23, C1, C2, M1, M3, NR, XU
+from auvctl.physics.saturation import sat
 
 
 class SmcGains(ControllerGains):

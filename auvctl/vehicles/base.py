@@ -1,7 +1,7 @@
 """The vehicle interface: a spec that declares a plant's parameters, its right-hand side, the
 lumped model a controller designs on, and how parametric mismatch changes it.
 
-A plant's right-hand side has the signature of ``auvctl.vehicle.plant_rhs``
+A plant's right-hand side has the signature of ``auvctl.physics.lumped.plant_rhs``
 
     rhs(xp, tau1, tau2, d1, d2, vp, ap, dxp) -> None
 
@@ -19,8 +19,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydantic import Field
 
-from auvctl.model_base import StrictModel
-from auvctl.vehicle import VehicleParams
+from auvctl.core.strict import StrictModel
+from auvctl.physics.lumped import VehicleParams
 
 PlantRhs = Callable[..., None]
 

@@ -27,8 +27,9 @@ import math
 import numpy as np
 from pydantic import Field, model_validator
 
-from auvctl.model_base import StrictModel
-from auvctl.vehicle import ActuatorParams, VehicleParams
+from auvctl.core.strict import StrictModel
+from auvctl.physics.lumped import ActuatorParams, VehicleParams
+from auvctl.vehicles.base import VehicleSpec
 
 _P = "Prestero (2001) thesis"
 _MSS = "MSS VESSELS/remus100.m (rev. 2024-02-13)"
@@ -149,7 +150,7 @@ class Remus100Params(StrictModel):
 (MASS, IZ, XUD, YVD, YRD, NVD, NRD, XU, YV, NR, XUU, YVV, YRR, NVV, NRR,
  YUVL, YURL, NUVL, NURL, YUUDR, NUUDR, DELTA_MAX, T_MAX, CA_ON) = range(24)
 N_PARAMS = 24
-# Indices into the packed actuator parameter array (order of auvctl.vehicle.ActuatorParams' fields).
+# Indices into the packed actuator parameter array (order of auvctl.physics.lumped.ActuatorParams' fields).
 C1, C2, TAU1_MAX, TAU2_MAX = range(4)
 
 
@@ -278,3 +279,14 @@ def remus100_actuators(params: Remus100Params, c1: float = 0.2, c2: float = 0.2,
     """Actuator parameters (eq. 29) whose steady limits tau_i_max / c_i match this vehicle's: the thrust
     limit T_max and the rudder's yaw moment at u_ref [m/s] (the paper's c1 = c2 = 0.2 by default)."""
     return ActuatorParams(c1=c1, c2=c2, tau1_max=c1 * params.T_max, tau2_max=c2 * remus100_yaw_limit(params, u_ref))
+
+
+REMUS100 = VehicleSpec(
+    name="remus100",
+    description="REMUS 100 AUV, surge/sway/yaw, Prestero (2001); speed-dependent rudder limit (docs/vehicles.md)",
+    version="1.0",
+    params=Remus100Params,
+    rhs=remus100_rhs,
+    nominal=remus100_nominal,  # linearised at the 1.5 m/s cruise speed
+    apply_mismatch=lambda params, mismatch: remus100_apply_mismatch(params, mismatch.mass, mismatch.damping),
+)

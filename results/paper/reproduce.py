@@ -20,10 +20,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import auvctl
-from auvctl.compare import Comparison, compare
-from auvctl.metrics import compute_metrics
-from auvctl.plots import plot_all
-from auvctl.scenario import Scenario
+from auvctl.studies.compare import Comparison, compare
+from auvctl.analysis.metrics import compute_metrics
+from auvctl.analysis.plots import plot_all
+from auvctl.config.scenario import Scenario
 
 ROOT = Path(__file__).resolve().parents[2]
 CASES = {"case1": ROOT / "scenarios/paper_case1.yaml", "case2": ROOT / "scenarios/paper_case2.yaml"}
@@ -210,7 +210,7 @@ def run_printed(study: Study) -> dict:
 
 
 def _jumps(sc: Scenario) -> list[tuple[int, float, float]]:
-    from auvctl.trajectory import Trajectory
+    from auvctl.physics.trajectory import Trajectory
 
     return [j for j in Trajectory(sc.trajectory).position_jumps() if j[1] <= sc.t_end]
 

@@ -16,7 +16,7 @@ import math
 from pathlib import Path
 
 import auvctl
-from auvctl.scenario import LoggingSpec, SamplingSpec
+from auvctl.config.scenario import LoggingSpec, SamplingSpec
 
 ROOT = Path(__file__).resolve().parents[2]
 HERE = Path(__file__).resolve().parent

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from auvctl.sweep_stats import read_manifest
+from auvctl.analysis.sweep_stats import read_manifest
 
 HERE = Path(__file__).resolve().parent
 

@@ -7,7 +7,7 @@ Tuning: results/tuned/CONTROLLER.tune.yaml (4 gains each, differential evolution
 seed 1, objective pos_err_rms_after averaged over paper_case2 and train_case2_b, constraint
 sat_frac_tau_r <= 0.1), equivalent to `auvctl tune results/tuned/CONTROLLER.tune.yaml --out
 runs/tuned/CONTROLLER`. Held out: 20 draws of Case 2 with other disturbance amplitudes and phases
-and other initial offsets (seed 99; mean and bootstrap 95 % CI from auvctl.sweep_stats), the
+and other initial offsets (seed 99; mean and bootstrap 95 % CI from auvctl.analysis.sweep_stats), the
 paper's Case 1, and both REMUS cases; each controller with its paper/default gains and tuned.
 """
 
@@ -19,10 +19,10 @@ import time
 from pathlib import Path
 
 import auvctl
-from auvctl.batch import simulate_many
-from auvctl.sweep import draw, parse_draw
-from auvctl.sweep_stats import summarize
-from auvctl.tune import load_tune, read_overlay, run_tune, with_params
+from auvctl.studies.batch import simulate_many
+from auvctl.studies.sweep import draw, parse_draw
+from auvctl.analysis.sweep_stats import summarize
+from auvctl.studies.tune import load_tune, read_overlay, run_tune, with_params
 
 ROOT = Path(__file__).resolve().parents[2]
 HERE = Path(__file__).resolve().parent

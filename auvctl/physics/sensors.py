@@ -15,7 +15,7 @@ import math
 import numpy as np
 from pydantic import Field
 
-from auvctl.model_base import StrictModel
+from auvctl.core.strict import StrictModel
 
 MEASURED = ("x", "y", "psi", "u", "v", "r")  # the first six plant states
 MEASURED_UNITS = ("m", "m", "rad", "m/s", "m/s", "rad/s")

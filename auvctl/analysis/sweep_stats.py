@@ -1,6 +1,6 @@
 """Statistics of a parameter sweep: its manifest read back, per-group summaries, tables and figures.
 
-A sweep folder holds ``manifest.jsonl``, one JSON row per finished run (see ``auvctl.sweep``).
+A sweep folder holds ``manifest.jsonl``, one JSON row per finished run (see ``auvctl.studies.sweep``).
 ``summarize`` groups the rows by (controller, grid point), or by controller alone, and gives each
 metric's mean, sample std, median, 5/95 % percentiles and a bootstrap confidence interval of the mean
 over the successful runs; failed runs are only counted. numpy only; matplotlib in the plot alone.
@@ -19,9 +19,9 @@ from typing import Any, Literal, NamedTuple, TextIO
 
 import numpy as np
 
-from auvctl.errors import AuvctlError, OutputError
-from auvctl.metrics import METRICS
-from auvctl.report import unknown_metric
+from auvctl.analysis.metrics import METRICS
+from auvctl.analysis.report import unknown_metric
+from auvctl.core.errors import AuvctlError, OutputError
 
 MANIFEST = "manifest.jsonl"
 COLUMNS = (
@@ -274,7 +274,7 @@ def plot_distributions(rows: list[dict], out_dir: str | Path, metrics: list[str]
 
     The successful runs' values are jittered over the boxes; each label gives the runs shown and failed.
     """
-    from auvctl.plots import FORMATS, _pyplot, _save
+    from auvctl.analysis.plots import FORMATS, _pyplot, _save
 
     if fmt not in FORMATS:
         raise ValueError(f"unknown figure format '{fmt}' (use one of {', '.join(FORMATS)})")

@@ -13,8 +13,8 @@ import time
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 
-from auvctl.metrics import DEFAULT_TRANSIENT
-from auvctl.scenario import Scenario
+from auvctl.analysis.metrics import DEFAULT_TRANSIENT
+from auvctl.config.scenario import Scenario
 
 
 @dataclass

@@ -11,7 +11,7 @@ import math
 import numpy as np
 from pydantic import ConfigDict, Field
 
-from auvctl.model_base import StrictModel
+from auvctl.core.strict import StrictModel
 
 
 class NesoParams(StrictModel):

@@ -3,8 +3,8 @@ ROS34PW2 (an L-stable Rosenbrock-W method with step control for the stiff observ
 sampled-data control (``sampled_run``: the controller every period, the plant on RK4 between).
 
 They run every segment between breakpoints (joins, disturbance steps) and write the state at the
-log times into ``X_log``. They call ``auvctl.simulation.closed_loop_rhs`` (or its two halves),
-whose controller and plant ``auvctl.engine.bind`` sets (compiled or plain Python): the same source
+log times into ``X_log``. They call ``auvctl.engine.closed_loop.closed_loop_rhs`` (or its two halves),
+whose controller and plant ``auvctl.engine.bind.bind`` sets (compiled or plain Python): the same source
 is therefore the compiled engine and its pure-Python reference.
 
 ``stats`` (float64, length ``N_STATS``) returns: status (0 ok, 1 non-finite state, 2 step size
@@ -23,9 +23,8 @@ import math
 
 import numpy as np
 
-from auvctl.guidance import guidance_eval
-from auvctl.simulation import N_PLANT, closed_loop_rhs, controller_eval, plant_loop_rhs
-
+from auvctl.engine.closed_loop import N_PLANT, closed_loop_rhs, controller_eval, plant_loop_rhs
+from auvctl.physics.guidance import guidance_eval
 
 OK, NONFINITE, STEP_COLLAPSE, NONFINITE_RHS = 0, 1, 2, 3
 STATUS, N_STEPS, N_REJECTED, N_RHS, N_JAC, FAIL_T, STORED = 0, 1, 2, 3, 4, 5, 6

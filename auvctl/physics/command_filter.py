@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 from pydantic import ConfigDict, Field
 
-from auvctl.model_base import StrictModel
-from auvctl.saturation import smooth_sat
+from auvctl.core.strict import StrictModel
+from auvctl.physics.saturation import smooth_sat
 
 
 class FilterParams(StrictModel):

@@ -13,7 +13,7 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import ConfigDict, Field
 
-from auvctl.model_base import StrictModel
+from auvctl.core.strict import StrictModel
 
 # Packed table columns: kind, start time, end time, then the piece's parameters.
 TABLE_COLUMNS = ("kind", "t0", "t1", "p0", "p1", "p2", "p3", "p4")

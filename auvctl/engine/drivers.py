@@ -1,5 +1,5 @@
 """Integrators for the closed loop: scipy's implicit Radau/BDF, stepped by hand, and the kernels of
-``auvctl.kernels`` (fixed-step RK4, the Rosenbrock-W method ROS34PW2), compiled by ``auvctl.engine``.
+``auvctl.engine.kernels`` (fixed-step RK4, the Rosenbrock-W method ROS34PW2), compiled by ``auvctl.engine.bind``.
 
 All integrate segment by segment between breakpoints (trajectory joins, disturbance steps), so
 no step straddles a discontinuity, and all sample the state at the requested log times. None
@@ -13,6 +13,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from auvctl.engine import bind as engine
+from auvctl.engine import kernels
 
 SegmentRhs = Callable[[float, np.ndarray, int], np.ndarray]
 Progress = Callable[[float], None]
@@ -95,15 +98,13 @@ def integrate_kernel(
     h: float, rtol: float, atol: float, max_step: float | None, compiled: bool,
     limits: Limits | None = None, progress: Progress | None = None, sampling: tuple[float, int] | None = None,
 ) -> tuple[Outcome, int, bool]:
-    """RK4 or ROS34PW2 from ``auvctl.kernels`` on a ``ClosedLoop``, compiled when asked and possible;
+    """RK4 or ROS34PW2 from ``auvctl.engine.kernels`` on a ``ClosedLoop``, compiled when asked and possible;
     with ``sampling`` = (period [s], substeps), sampled-data control with the plant on RK4 steps <= h.
 
     Runs in chunks of about ``CHUNK_SECONDS``, checking ``limits`` and reporting ``progress``
     between them. Returns the outcome, the number of log samples stored, and whether the compiled
     engine ran.
     """
-    from auvctl import engine, kernels
-
     limits = limits or Limits()
     times = (np.array([seg.t0 for seg in segments]), np.array([seg.t1 for seg in segments]),
              np.array([seg.piece for seg in segments], dtype=np.int64))

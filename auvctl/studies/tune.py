@@ -16,7 +16,7 @@ The optimiser is ``scipy.optimize.differential_evolution``: well kept, derivativ
 tolerant of the noise and jumps of an objective built from simulations (saturation, penalised
 failures), reproducible from its seed, and able to evaluate a whole population at once through its
 ``workers`` map-like callable, which here runs every population member on every training scenario
-as one ``auvctl.batch.simulate_many`` batch. scipy is already a dependency. It searches the unit
+as one ``auvctl.studies.batch.simulate_many`` batch. scipy is already a dependency. It searches the unit
 hypercube, mapped to each range linearly or logarithmically; the values are applied to each
 training scenario after switching it to ``controller`` (``with_params``), so ``controller.gains.X``
 is that controller's gain. ``method: random`` evaluates
@@ -50,11 +50,11 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, ValidationError, field_validator, model_validator
 
-from auvctl.errors import AuvctlError, ScenarioError, ScenarioErrors
-from auvctl.metrics import DEFAULT_TRANSIENT, METRICS
-from auvctl.model_base import StrictModel
-from auvctl.report import OPERATORS, Threshold, parse_threshold, unknown_metric
-from auvctl.scenario import Scenario, _LocatedError
+from auvctl.analysis.metrics import DEFAULT_TRANSIENT, METRICS
+from auvctl.analysis.report import OPERATORS, Threshold, parse_threshold, unknown_metric
+from auvctl.config.scenario import Scenario, _LocatedError
+from auvctl.core.errors import AuvctlError, ScenarioError, ScenarioErrors
+from auvctl.core.strict import StrictModel
 
 SPEC_FILE = "tune.yaml"
 HISTORY = "history.jsonl"
@@ -358,8 +358,8 @@ def load_tune(path: str | Path, extra: dict | None = None) -> tuple[TuneSpec, Pa
     """Read a tune YAML file (validated like scenarios, errors at FILE:LINE:COLUMN: key.path); ``extra``
     entries (from the command line) are merged in: params added, set and constraints appended, the
     rest replaced. The ranges are checked against the training scenarios. Returns the spec and its folder."""
-    from auvctl.scenario import _node_marks, read_scenario_text, validation_errors
-    from auvctl.yaml_loader import load
+    from auvctl.config.scenario import _node_marks, read_scenario_text, validation_errors
+    from auvctl.config.strict_yaml import load
 
     path = Path(path)
     node, data = load(read_scenario_text(path), str(path))
@@ -386,7 +386,7 @@ def load_tune(path: str | Path, extra: dict | None = None) -> tuple[TuneSpec, Pa
 
 def tune_from_scenarios(scenarios: list[str | Path], extra: dict) -> tuple[TuneSpec, Path]:
     """A tune of the scenario files ``scenarios`` described by command-line ``extra`` entries alone."""
-    from auvctl.scenario import validation_errors
+    from auvctl.config.scenario import validation_errors
 
     data = {"scenarios": [str(Path(p).resolve()) for p in scenarios], **extra}
     try:
@@ -399,8 +399,8 @@ def tune_from_scenarios(scenarios: list[str | Path], extra: dict) -> tuple[TuneS
 
 def is_tune_file(path: str | Path) -> bool:
     """True when the YAML file at ``path`` is a tune file (a mapping with ``scenarios``, no ``trajectory``)."""
-    from auvctl.scenario import read_scenario_text
-    from auvctl.yaml_loader import load
+    from auvctl.config.scenario import read_scenario_text
+    from auvctl.config.strict_yaml import load
 
     _, data = load(read_scenario_text(Path(path)), str(path))
     return isinstance(data, dict) and "scenarios" in data and "trajectory" not in data
@@ -414,7 +414,7 @@ def with_params(scenario: Scenario, controller: str, overrides: list[str], base_
                 file: str = "<tuned>") -> Scenario:
     """``scenario`` run with ``controller`` and then the ``key.path=value`` ``overrides``: how tuned
     values are applied (so ``controller.gains.X`` is the tuned controller's gain X)."""
-    from auvctl.scenario import parse_scenario
+    from auvctl.config.scenario import parse_scenario
 
     return parse_scenario(scenario.with_controller(controller).to_yaml(), file, overrides, base_dir=base_dir)
 
@@ -445,7 +445,7 @@ def training_scenarios(spec: TuneSpec, base_dir: Path, file: str = "<tune>",
                        marks: dict | None = None) -> list[Training]:
     """Load every training scenario (``set`` applied) and check that each range's low end, midpoint
     and high end make valid scenarios with the controller; a problem is located at ``params.KEY``."""
-    from auvctl.scenario import load_scenario
+    from auvctl.config.scenario import load_scenario
 
     out = []
     for name in spec.scenarios:
@@ -491,7 +491,7 @@ def _first_problem(spec: TuneSpec, training: list[Training], overrides: list[str
 def _simulate(scenarios: list[Scenario], workers: int | None, transient: float) -> list[dict]:
     """Outcomes (status, reason, message, metrics) of ``scenarios`` in one ``simulate_many`` batch
     (one process per run: a run that kills its worker fails alone, as ``worker_crashed``)."""
-    from auvctl.batch import simulate_many
+    from auvctl.studies.batch import simulate_many
 
     runs = simulate_many(scenarios, workers=workers, transient=transient)
     return [{"status": r.status, "reason": r.reason, "message": r.message, "metrics": r.metrics} for r in runs]
@@ -511,7 +511,7 @@ class _Evaluator:
     def __init__(self, spec: TuneSpec, training: list[Training], history_path: Path, rows: list[dict],
                  workers: int | None, progress: Callable[[int, int, float | None], None] | None,
                  stop: Callable[[], bool] | None) -> None:
-        from auvctl.sweep import _end_last_line
+        from auvctl.studies.sweep import _end_last_line
 
         self.spec, self.training, self.path, self.rows = spec, training, history_path, rows
         self.workers, self.progress, self.stop = workers, progress, stop
@@ -546,7 +546,7 @@ class _Evaluator:
         return [self.cache[k]["objective"] for k in keys]
 
     def _run(self, keys: list[tuple[float, ...]]) -> None:
-        from auvctl.sweep import _append
+        from auvctl.studies.sweep import _append
 
         slots: list[list[dict | int]] = []
         scenarios: list[Scenario] = []
@@ -575,7 +575,7 @@ class _Evaluator:
 
     def _row(self, key: tuple[float, ...], outcomes: list[dict]) -> dict:
         """The history line of one set: per-run outcomes, the (penalised) objective and why."""
-        from auvctl.sweep import _finite
+        from auvctl.studies.sweep import _finite
 
         runs, reasons, values, amounts = [], [], [], 0.0
         for t, out in zip(self.training, outcomes):
@@ -649,7 +649,7 @@ def read_history(folder: str | Path) -> list[dict]:
 
 
 def _spec_yaml(spec: TuneSpec, base_dir: Path) -> str:
-    from auvctl.yaml_loader import dump
+    from auvctl.config.strict_yaml import dump
 
     scenarios = [str(_resolve(base_dir, s).resolve()) for s in spec.scenarios]
     return dump({**spec.model_dump(mode="json"), "scenarios": scenarios})
@@ -670,7 +670,7 @@ def run_tune(
     (``interrupted``; the history keeps what finished). Writes ``best.yaml`` when anything was evaluated."""
     from scipy.optimize import differential_evolution
 
-    from auvctl.log import prepare_study_folder
+    from auvctl.io.log import prepare_study_folder
 
     folder = Path(out_dir)
     training = training_scenarios(spec, base_dir)
@@ -728,8 +728,8 @@ class Overlay(StrictModel):
 
 def write_best(path: Path, spec: TuneSpec, row: dict, evaluations: int) -> Path:
     """Write the overlay of ``row``'s values atomically (exact float reprs)."""
-    from auvctl.log import _atomic_write
-    from auvctl.yaml_loader import dump
+    from auvctl.config.strict_yaml import dump
+    from auvctl.io.log import _atomic_write
 
     data = {"controller": spec.controller, "set": overrides_for(spec, [row["params"][k] for k in spec.params]),
             "objective": spec.objective, "best_objective": float(row["objective"]), "evaluations": evaluations}
@@ -739,8 +739,8 @@ def write_best(path: Path, spec: TuneSpec, row: dict, evaluations: int) -> Path:
 
 def read_overlay(path: str | Path) -> Overlay:
     """Read and validate an overlay file (errors at FILE:LINE:COLUMN: key.path)."""
-    from auvctl.scenario import _node_marks, read_scenario_text, validation_errors
-    from auvctl.yaml_loader import load
+    from auvctl.config.scenario import _node_marks, read_scenario_text, validation_errors
+    from auvctl.config.strict_yaml import load
 
     path = Path(path)
     node, data = load(read_scenario_text(path), str(path))
@@ -759,7 +759,7 @@ def load_overlay(path: str | Path) -> list[str]:
 
 def plot_convergence(history_rows: list[dict], path: str | Path) -> Path:
     """Each evaluation's objective (penalised ones marked) and the best so far against its index."""
-    from auvctl.plots import _pyplot, _save
+    from auvctl.analysis.plots import _pyplot, _save
 
     plt = _pyplot()
     index = np.array([row["index"] for row in history_rows], dtype=int)

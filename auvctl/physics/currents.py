@@ -18,7 +18,7 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from auvctl.model_base import StrictModel
+from auvctl.core.strict import StrictModel
 
 
 class CurrentSpec(StrictModel):

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from auvctl import __version__
-from auvctl.errors import LogError, OutputError
+from auvctl.core.errors import LogError, OutputError
 from auvctl.result import SimulationResult
 
 FORMAT_VERSION = "1.0"

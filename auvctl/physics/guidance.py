@@ -13,8 +13,8 @@ import math
 import numpy as np
 from pydantic import ConfigDict, Field
 
-from auvctl.model_base import StrictModel
-from auvctl.vehicle import A13, M2, YV
+from auvctl.core.strict import StrictModel
+from auvctl.physics.lumped import A13, M2, YV
 
 GUIDANCE_SIGNALS = ("xe", "ye", "pos_err", "u_d", "u_d_dot", "gamma_d", "gamma_d_dot", "gamma_e", "beta", "u_e")
 GUIDANCE_UNITS = ("m", "m", "m", "m/s", "m/s^2", "rad", "rad/s", "rad", "rad", "m/s")

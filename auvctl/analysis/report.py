@@ -17,8 +17,8 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from auvctl.errors import AuvctlError, LogError
-from auvctl.metrics import DEFAULT_TRANSIENT, METRICS, compute_metrics
+from auvctl.analysis.metrics import DEFAULT_TRANSIENT, METRICS, compute_metrics
+from auvctl.core.errors import AuvctlError, LogError
 
 OPERATORS = {"<": operator.lt, "<=": operator.le, ">": operator.gt, ">=": operator.ge}
 _THRESHOLD = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(<=|>=|<|>)\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*$")
@@ -114,7 +114,7 @@ def find_logs(paths: list[str]) -> list[Path]:
 
 def report_logs(paths: list[Path], transient: float = DEFAULT_TRANSIENT) -> list[LogReport]:
     """Read each log and compute every metric (``compute_metrics``, as ``auvctl run`` does)."""
-    from auvctl.log import read_log
+    from auvctl.io.log import read_log
 
     reports = []
     for path in paths:

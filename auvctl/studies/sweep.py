@@ -29,11 +29,11 @@ from typing import Any
 import numpy as np
 from pydantic import Field, ValidationError, field_validator
 
-from auvctl.batch import LocalExecutor, Task, failure
-from auvctl.errors import AuvctlError, ScenarioError, ScenarioErrors
-from auvctl.metrics import DEFAULT_TRANSIENT
-from auvctl.model_base import StrictModel
-from auvctl.sweep_stats import MANIFEST
+from auvctl.analysis.metrics import DEFAULT_TRANSIENT
+from auvctl.analysis.sweep_stats import MANIFEST
+from auvctl.core.errors import AuvctlError, ScenarioError, ScenarioErrors
+from auvctl.core.strict import StrictModel
+from auvctl.studies.batch import LocalExecutor, Task, failure
 
 SPEC_FILE = "sweep.yaml"
 _DRAW = re.compile(r"^\s*(uniform|normal|choice)\s*\((.*)\)\s*$")
@@ -80,7 +80,7 @@ class SweepSpec(StrictModel):
 
 def parse_draw(text: str, key: str = "") -> tuple[str, list[Any]]:
     """``uniform(a, b)``, ``normal(mean, std)`` or ``choice(v1, ...)`` as (kind, arguments)."""
-    from auvctl.yaml_loader import load_value
+    from auvctl.config.strict_yaml import load_value
 
     m = _DRAW.match(text)
     if not m:
@@ -143,7 +143,7 @@ def _safe(name: str) -> str:
 def expand(spec: SweepSpec, base_dir: Path) -> list[SweepRun]:
     """Every run of ``spec``, validated (a value that makes an invalid scenario is a ``ScenarioError``
     naming the run), in the order controller, grid point, sample."""
-    from auvctl.scenario import parse_scenario, read_scenario_text
+    from auvctl.config.scenario import parse_scenario, read_scenario_text
 
     path = (base_dir / spec.scenario) if not Path(spec.scenario).is_absolute() else Path(spec.scenario)
     text = read_scenario_text(path)
@@ -175,7 +175,7 @@ def expand(spec: SweepSpec, base_dir: Path) -> list[SweepRun]:
 
 def run_one(scenario_yaml: str, base_dir: str, run_timeout: float | None, transient: float) -> dict:
     """Simulate one run (in a worker process) and return its outcome, metrics and result."""
-    from auvctl.scenario import parse_scenario
+    from auvctl.config.scenario import parse_scenario
     from auvctl.simulation import simulate
 
     sc = parse_scenario(scenario_yaml, "<sweep run>", base_dir=Path(base_dir))
@@ -246,7 +246,7 @@ class DaskExecutor:
 
 def read_done(folder: Path) -> dict[str, dict]:
     """The manifest's lines by run id; empty when there is no manifest yet."""
-    from auvctl.sweep_stats import read_manifest
+    from auvctl.analysis.sweep_stats import read_manifest
 
     if not (folder / MANIFEST).exists():
         return {}
@@ -300,10 +300,10 @@ def run_sweep(
     """Run every run of ``spec`` not yet in ``folder``'s manifest on ``executor`` (default: local
     processes), persisting each as it finishes. ``progress(done, failed, total, executed_now)`` is
     called after each; ``stop()`` returning True ends the sweep early (``interrupted``)."""
-    from auvctl.batch import warm_up
-    from auvctl.log import prepare_study_folder, write_log
-    from auvctl.scenario import parse_scenario
-    from auvctl.yaml_loader import dump
+    from auvctl.config.scenario import parse_scenario
+    from auvctl.config.strict_yaml import dump
+    from auvctl.io.log import prepare_study_folder, write_log
+    from auvctl.studies.batch import warm_up
 
     folder = Path(folder)
     start = time.perf_counter()
@@ -349,8 +349,8 @@ def run_sweep(
 def load_sweep(path: str | Path, extra: dict | None = None) -> tuple[SweepSpec, Path]:
     """Read a sweep YAML file (validated like scenarios); ``extra`` entries (from the command line)
     are merged in: grid and random axes added, the rest replaced. Returns the spec and its folder."""
-    from auvctl.scenario import _node_marks, read_scenario_text, validation_errors
-    from auvctl.yaml_loader import load
+    from auvctl.config.scenario import _node_marks, read_scenario_text, validation_errors
+    from auvctl.config.strict_yaml import load
 
     path = Path(path)
     text = read_scenario_text(path)
@@ -366,7 +366,7 @@ def sweep_from_scenario(scenario: str | Path, extra: dict) -> SweepSpec:
 
 
 def _validate(data: dict, extra: dict | None, file: str, marks: dict) -> SweepSpec:
-    from auvctl.scenario import validation_errors
+    from auvctl.config.scenario import validation_errors
 
     merged = dict(data)
     for key, value in (extra or {}).items():
@@ -384,8 +384,8 @@ def _validate(data: dict, extra: dict | None, file: str, marks: dict) -> SweepSp
 
 def is_sweep_file(path: str | Path) -> bool:
     """True when the YAML file at ``path`` is a sweep (a mapping with ``scenario`` and no ``trajectory``)."""
-    from auvctl.scenario import read_scenario_text
-    from auvctl.yaml_loader import load
+    from auvctl.config.scenario import read_scenario_text
+    from auvctl.config.strict_yaml import load
 
     _, data = load(read_scenario_text(Path(path)), str(path))
     return isinstance(data, dict) and "scenario" in data and "trajectory" not in data

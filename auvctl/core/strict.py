@@ -1,7 +1,7 @@
 """The base of every scenario model: strict types, so that text is never read as a number or a switch.
 
 Pydantic's default (lax) mode turns the string ``"1e-6"`` into a float and ``"yes"`` or ``1`` into
-``True``. Scenario files are read as YAML 1.2 (``auvctl.yaml_loader``), where ``yes`` and a quoted
+``True``. Scenario files are read as YAML 1.2 (``auvctl.config.strict_yaml``), where ``yes`` and a quoted
 ``"1e-6"`` are text; lax mode would quietly undo that. ``strict=True`` makes number fields accept
 only ints and floats and boolean fields only ``true``/``false``, at any depth (nested models still
 validate from mappings). Strict mode also wants a real ``tuple`` for a tuple field, which a YAML

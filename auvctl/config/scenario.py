@@ -14,23 +14,29 @@ from typing import Any, Literal
 import numpy as np
 import yaml
 from pydantic import (
-    ConfigDict, Field, SerializeAsAny, ValidationError, ValidationInfo, field_validator, model_validator,
+    ConfigDict,
+    Field,
+    SerializeAsAny,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
 )
 
+from auvctl.config.strict_yaml import dump as dump_yaml
+from auvctl.config.strict_yaml import load as load_yaml
+from auvctl.config.strict_yaml import load_value
 from auvctl.controllers import UnknownControllerError, get_controller
 from auvctl.controllers.base import ControllerGains, ControllerOptions
-from auvctl.currents import CurrentSpec
-from auvctl.sensors import SensorSpec
-from auvctl.disturbances import DisturbanceSpec
-from auvctl.errors import ScenarioError, ScenarioErrors
-from auvctl.guidance import GuidanceParams
-from auvctl.model_base import StrictModel
-from auvctl.trajectory import Trajectory, TrajectorySpec
-from auvctl.vehicle import ActuatorParams, VehicleParams
+from auvctl.core.errors import ScenarioError, ScenarioErrors
+from auvctl.core.strict import StrictModel
+from auvctl.physics.currents import CurrentSpec
+from auvctl.physics.disturbances import DisturbanceSpec
+from auvctl.physics.guidance import GuidanceParams
+from auvctl.physics.lumped import ActuatorParams, VehicleParams
+from auvctl.physics.sensors import SensorSpec
+from auvctl.physics.trajectory import Trajectory, TrajectorySpec
 from auvctl.vehicles import Mismatch, UnknownVehicleError, get_vehicle
-from auvctl.yaml_loader import dump as dump_yaml
-from auvctl.yaml_loader import load as load_yaml
-from auvctl.yaml_loader import load_value
 
 MAX_SCENARIO_BYTES = 1_000_000
 
@@ -60,7 +66,7 @@ class IntegratorSpec(StrictModel):
 
 class SamplingSpec(StrictModel):
     """Sampled-data control: the controller updated every ``period`` with zero-order hold on its
-    commands, its internal dynamics advanced by forward Euler (``auvctl.kernels.sampled_run``)."""
+    commands, its internal dynamics advanced by forward Euler (``auvctl.engine.kernels.sampled_run``)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
@@ -346,7 +352,7 @@ def _set_path(data: dict, dotted: str, value: Any) -> None:
 def apply_overrides(data: dict, overrides: list[str] | tuple[str, ...]) -> dict:
     """Apply ``key.path=value`` overrides to raw scenario data.
 
-    Values are read as YAML, in the dialect of scenario files (``auvctl.yaml_loader``); a value that
+    Values are read as YAML, in the dialect of scenario files (``auvctl.config.strict_yaml``); a value that
     is not valid YAML is taken as text.
     """
     for item in overrides:
@@ -408,7 +414,7 @@ def _number_hint(text: str) -> str | None:
 def _message(err: dict, loc: tuple) -> tuple[str, str | None]:
     """The message (and hint) for one pydantic error on scenario data: say what was given where it helps.
 
-    Models are strict (``auvctl.model_base``), so text is never taken for a number or a boolean.
+    Models are strict (``auvctl.core.strict``), so text is never taken for a number or a boolean.
     """
     kind, value = err["type"], err.get("input")
     if kind in ("float_type", "int_type"):

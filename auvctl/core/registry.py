@@ -14,7 +14,7 @@ from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Generic, TypeVar
 
-from auvctl.errors import AuvctlError
+from auvctl.core.errors import AuvctlError
 
 Spec = TypeVar("Spec")
 

@@ -13,8 +13,8 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import ConfigDict, Field
 
-from auvctl.model_base import StrictModel
-from auvctl.vehicle import A12, A23, M1, M3, NR, XU
+from auvctl.core.strict import StrictModel
+from auvctl.physics.lumped import A12, A23, M1, M3, NR, XU
 
 # Packed table columns: channel (0 = surge d1, 1 = yaw d2), kind, then three parameters.
 SURGE, YAW = 0.0, 1.0

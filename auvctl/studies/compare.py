@@ -10,11 +10,11 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from auvctl.analysis.metrics import DEFAULT_TRANSIENT, compute_metrics
+from auvctl.config.scenario import Scenario
 from auvctl.controllers import get_controller
-from auvctl.errors import AuvctlError, OutputError
-from auvctl.metrics import DEFAULT_TRANSIENT, compute_metrics
+from auvctl.core.errors import AuvctlError, OutputError
 from auvctl.result import SimulationResult
-from auvctl.scenario import Scenario
 
 
 @dataclass
@@ -95,10 +95,10 @@ def compare(
     the first controller) is the run the ratios divide by. Unknown names raise before anything runs;
     ``module:attribute`` references are looked for in ``search_dir`` first (the scenario's folder).
     Without ``overwrite``, existing logs in ``out_dir`` are an ``OutputError`` before anything runs.
-    ``tuned`` maps a controller to tuned ``key.path=value`` overrides (``auvctl.tune.with_params``).
+    ``tuned`` maps a controller to tuned ``key.path=value`` overrides (``auvctl.studies.tune.with_params``).
     An interrupted run ends the comparison there (the runs so far are returned).
     """
-    from auvctl.log import check_output, write_log
+    from auvctl.io.log import check_output, write_log
     from auvctl.simulation import simulate
 
     if not controllers:
@@ -118,7 +118,7 @@ def compare(
             raise OutputError(f"cannot create the folder {out_dir}: {exc.strerror}") from None
         for path in logs.values():
             check_output(path, overwrite)
-    from auvctl.tune import with_params
+    from auvctl.studies.tune import with_params
 
     simulate_fn = simulate_fn or simulate
     tuned = tuned or {}

@@ -1,4 +1,4 @@
-"""The compiled engine: the integrator loops of ``auvctl.kernels`` bound to one controller and one
+"""The compiled engine: the integrator loops of ``auvctl.engine.kernels`` bound to one controller and one
 plant, and compiled with numba (nopython, cached on disk), or left as plain Python (the reference).
 
 ``bind(fn, bindings, compiled)`` copies ``fn`` and every plain function it calls by global name
@@ -16,6 +16,9 @@ import sys
 import types
 from collections.abc import Callable
 from dataclasses import dataclass
+
+from auvctl.engine import kernels
+from auvctl.engine.closed_loop import closed_loop_rhs
 
 _BOUND: dict[tuple, Callable] = {}
 _MEMOS: dict[tuple, tuple[str, dict]] = {}  # (bindings, compiled) -> (tag, copies by (id(function), entry))
@@ -66,9 +69,7 @@ def _closure(fn: types.FunctionType, bindings: Bindings) -> list[types.FunctionT
 
 def _kernels() -> list[types.FunctionType]:
     """The entry points the engine compiles: the integrator loops, the recorder and the closed loop."""
-    from auvctl import kernels, simulation
-
-    return [kernels.rk4_run, kernels.ros_run, kernels.sampled_run, kernels.record_run, simulation.closed_loop_rhs]
+    return [kernels.rk4_run, kernels.ros_run, kernels.sampled_run, kernels.record_run, closed_loop_rhs]
 
 
 def source_hash(bindings: Bindings) -> str:
@@ -126,7 +127,7 @@ def _copy(
 
 
 def bind(fn: types.FunctionType, bindings: Bindings, compiled: bool) -> Callable:
-    """``fn`` (a kernel of auvctl.kernels) bound to a controller and a plant, compiled with numba if asked.
+    """``fn`` (a kernel of auvctl.engine.kernels) bound to a controller and a plant, compiled with numba if asked.
 
     The copies of the functions it calls are shared by every kernel bound to the same ``bindings``
     (one memo per bindings), so numba compiles, and caches, the closed loop once, not per kernel."""

@@ -1,19 +1,17 @@
-"""The paper's 3-DOF horizontal-plane AUV (Li et al. 2023, eqs. 1-2) with first-order actuators (eq. 29).
+"""The lumped 3-DOF horizontal-plane model of Li et al. (2023, eq. 2), the model every controller
+designs on, and the first-order actuators (eq. 29): parameters, packed indices, the plant state.
 
 State order (``PLANT_STATES``): earth-frame position x, y [m], yaw psi [rad], body-frame surge u
-and sway v [m/s], yaw rate r [rad/s], and the actuator outputs T [N] and tau_r [N m].
-The right-hand side is a plain function over floats and float arrays (numba's subset).
+and sway v [m/s], yaw rate r [rad/s], and the actuator outputs T [N] and tau_r [N m]. The paper's
+vehicle as a plant is ``auvctl.vehicles.paper``.
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from pydantic import ConfigDict, Field
 
-from auvctl.model_base import StrictModel
-from auvctl.saturation import sat
+from auvctl.core.strict import StrictModel
 
 PLANT_STATES = ("x", "y", "psi", "u", "v", "r", "T", "tau_r")
 PLANT_UNITS = ("m", "m", "rad", "m/s", "m/s", "rad/s", "N", "N m")
@@ -63,24 +61,14 @@ class ActuatorParams(StrictModel):
         return np.array([getattr(self, k) for k in type(self).model_fields], dtype=np.float64)
 
 
-def plant_rhs(
-    xp: np.ndarray, tau1: float, tau2: float, d1: float, d2: float,
-    vp: np.ndarray, ap: np.ndarray, dxp: np.ndarray,
-) -> None:
-    """Write d/dt of the plant state ``xp`` into ``dxp`` for commands tau1, tau2 and disturbances d1 [N], d2 [N m]."""
-    psi = xp[2]
-    u = xp[3]
-    v = xp[4]
-    r = xp[5]
-    T = xp[6]
-    tau_r = xp[7]
-    c = math.cos(psi)
-    s = math.sin(psi)
-    dxp[0] = u * c - v * s  # eq. (1)
-    dxp[1] = u * s + v * c
-    dxp[2] = r
-    dxp[3] = vp[M1] * (-vp[XU] * u + vp[A23] * v * r + T + d1)  # eq. (2)
-    dxp[4] = vp[M2] * (-vp[YV] * v - vp[A13] * u * r)
-    dxp[5] = vp[M3] * (-vp[NR] * r + vp[A12] * u * v + tau_r + d2)
-    dxp[6] = -ap[C1] * T + sat(tau1, ap[TAU1_MAX])  # eq. (29)
-    dxp[7] = -ap[C2] * tau_r + sat(tau2, ap[TAU2_MAX])
+def lumped_disturbance(X: np.ndarray, dX: np.ndarray, vp_model: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The disturbances (d1 [N], d2 [N m]) that the controller's nominal model (eq. 2) needs to
+    explain the plant's true surge and yaw accelerations: what its observer should estimate.
+
+    d1 = u'/M1 - (-Xu u + a23 v r + T), d2 = r'/M3 - (-Nr r + a12 u v + tau_r), with the model's
+    coefficients; on the paper's plant without mismatch they equal d1 and d2 (to rounding).
+    """
+    u, v, r, T, tau_r = X[:, 3], X[:, 4], X[:, 5], X[:, 6], X[:, 7]
+    d1 = dX[:, 3] / vp_model[M1] - (-vp_model[XU] * u + vp_model[A23] * v * r + T)
+    d2 = dX[:, 5] / vp_model[M3] - (-vp_model[NR] * r + vp_model[A12] * u * v + tau_r)
+    return d1, d2

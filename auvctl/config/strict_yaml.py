@@ -29,7 +29,7 @@ from typing import Any
 import yaml
 from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
-from auvctl.errors import ScenarioError
+from auvctl.core.errors import ScenarioError
 
 MAX_ALIAS_NODES = 10_000
 MAX_DEPTH = 64
