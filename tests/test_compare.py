@@ -14,7 +14,7 @@ from typer.testing import CliRunner
 
 import auvctl
 from auvctl.cli import app
-from auvctl.controllers import register
+from auvctl.controllers import temporary
 from auvctl.controllers.smc import SMC, smc_rhs
 from auvctl.core.errors import AuvctlError
 from auvctl.io.log import read_log
@@ -41,9 +41,16 @@ def _infinite_command(t, xp, ref, vp, ap, gp, kp, xc, cmd, dxc, sig):
         cmd[1] = -np.inf  # the actuator saturates it, so the states stay finite
 
 
-register(dataclasses.replace(SMC, name="test_explodes", rhs=_explodes), replace=True)
-register(dataclasses.replace(SMC, name="test_diverges", rhs=_diverges), replace=True)
-register(dataclasses.replace(SMC, name="test_infinite_command", rhs=_infinite_command), replace=True)
+BROKEN = (dataclasses.replace(SMC, name="test_explodes", rhs=_explodes),
+          dataclasses.replace(SMC, name="test_diverges", rhs=_diverges),
+          dataclasses.replace(SMC, name="test_infinite_command", rhs=_infinite_command))
+
+
+@pytest.fixture
+def broken_controllers():
+    """The three failing controllers above, registered for one test only."""
+    with temporary(*BROKEN):
+        yield
 
 
 @pytest.fixture(scope="module")
@@ -89,7 +96,7 @@ def test_controllers_section_overrides(tmp_path):
     assert sc.with_controller("smc").controller.gains.phi1 == 0.05
 
 
-def test_failures_are_reported_and_others_complete(short, tmp_path):
+def test_failures_are_reported_and_others_complete(short, tmp_path, broken_controllers):
     comp = compare(short, ["neso_backstepping", "test_explodes", "test_diverges", "smc"], out_dir=tmp_path)
     status = {r.controller: r for r in comp.runs}
     assert status["neso_backstepping"].ok and status["smc"].ok
@@ -100,7 +107,7 @@ def test_failures_are_reported_and_others_complete(short, tmp_path):
     assert not comp.all_ok
 
 
-def test_non_finite_signal_with_finite_states_is_a_failure(short):
+def test_non_finite_signal_with_finite_states_is_a_failure(short, broken_controllers):
     r = auvctl.simulate(short.with_controller("test_infinite_command"))
     assert r.status == "failed" and r.reason == "nonfinite"
     assert "inputs/tau2 is non-finite" in r.message
@@ -144,7 +151,7 @@ def test_cli_json_and_csv_parse(tmp_path):
     assert float(smc_max["ratio_to_baseline"]) == pytest.approx(data["runs"][1]["ratios"]["pos_err_max"])
 
 
-def test_cli_failed_run_exit_3_others_shown(tmp_path):
+def test_cli_failed_run_exit_3_others_shown(tmp_path, broken_controllers):
     r = _cli("-c", "neso_backstepping,test_explodes,smc", "--out", str(tmp_path))
     assert r.exit_code == 3
     assert "failed" in r.stdout and "test_explodes failed: RuntimeError: controller bug" in r.stderr

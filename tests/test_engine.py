@@ -14,7 +14,7 @@ import pytest
 from conftest import SCENARIOS
 
 import auvctl
-from auvctl.controllers import register
+from auvctl.controllers import temporary
 from auvctl.controllers.smc import SMC, smc_rhs
 from auvctl.physics.lumped import PLANT_STATES
 
@@ -58,9 +58,10 @@ def _plain_python_rhs(t, xp, ref, vp, ap, gp, kp, xc, cmd, dxc, sig):
 
 
 def test_plain_python_controller_runs_uncompiled_with_a_notice(capfd):
-    spec = register(dataclasses.replace(SMC, name="engine_test_plain", rhs=_plain_python_rhs), replace=True)
-    sc = auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", SHORT).with_controller(spec.name)
-    r = auvctl.simulate(sc)
+    spec = dataclasses.replace(SMC, name="engine_test_plain", rhs=_plain_python_rhs)
+    with temporary(spec):
+        sc = auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", SHORT).with_controller(spec.name)
+        r = auvctl.simulate(sc)
     assert r.ok and r.stats["compiled"] is False and CALLS.n > 0
     err = capfd.readouterr().err
     assert "controller 'engine_test_plain' is not in numba's subset; running it uncompiled" in err
@@ -69,8 +70,9 @@ def test_plain_python_controller_runs_uncompiled_with_a_notice(capfd):
 
 
 def test_plugin_in_the_numba_subset_is_compiled():
-    spec = register(dataclasses.replace(SMC, name="engine_test_copy"), replace=True)
-    r = auvctl.simulate(auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", SHORT).with_controller(spec.name))
+    spec = dataclasses.replace(SMC, name="engine_test_copy")
+    with temporary(spec):
+        r = auvctl.simulate(auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", SHORT).with_controller(spec.name))
     assert r.ok and r.stats["compiled"] is True
 
 

@@ -11,7 +11,7 @@ from conftest import SCENARIOS
 
 import auvctl
 from auvctl.config.scenario import parse_scenario
-from auvctl.controllers import ControllerSpec, register
+from auvctl.controllers import ControllerSpec, temporary
 from auvctl.controllers.smc import SMC
 from auvctl.core.errors import ScenarioErrors
 from auvctl.physics.currents import CurrentSpec, current_eval
@@ -76,11 +76,17 @@ def _zero_rhs(t, xp, ref, vp, ap, gp, kp, xc, cmd, dxc, sig):
 ZERO = ControllerSpec(name="test_zero", description="commands nothing (tests)", version="0", gains=SMC.gains,
                       options=SMC.options, states=(), state_units=(), signals=SMC.signals,
                       signal_units=SMC.signal_units, rhs=_zero_rhs, initial_state=SMC.initial_state)
-register(ZERO, replace=True, source="tests/test_plant_model.py")
+
+
+@pytest.fixture
+def zero_controller():
+    """ZERO registered for one test only."""
+    with temporary(ZERO):
+        yield
 
 
 @pytest.mark.parametrize("method", ["rosenbrock", "rk4"])
-def test_a_constant_current_drifts_a_vehicle_without_control_at_its_velocity(method):
+def test_a_constant_current_drifts_a_vehicle_without_control_at_its_velocity(method, zero_controller):
     sc = case2("controller.name=test_zero", "controller.gains=null", "controller.options=null",
                "initial_state={x: 1.0, y: 2.0, psi: 0.7}", "disturbances={surge: [], yaw: []}",
                "current={type: constant, speed: 0.3, direction: 2.0}", f"integrator.method={method}", duration=40.0)

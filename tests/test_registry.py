@@ -20,11 +20,16 @@ from auvctl.controllers import (
     controller_source,
     get_controller,
     list_controllers,
+    plugin_errors,
     register,
+    temporary,
 )
 from auvctl.controllers.check import ControllerCheckError
 from auvctl.controllers.smc import SMC
 from auvctl.core.errors import ScenarioErrors
+from auvctl.vehicles import UnknownVehicleError, get_vehicle, list_vehicles
+from auvctl.vehicles import temporary as temporary_vehicles
+from auvctl.vehicles.paper import PAPER
 
 BUILT_INS = ("neso_backstepping", "no_neso", "smc")
 
@@ -70,6 +75,60 @@ def test_register_refuses_to_shadow():
         register(SMC)
     with pytest.raises(TypeError):
         register("smc")  # type: ignore[arg-type]
+
+
+def _controller_state() -> tuple[list[str], dict[str, str], dict[str, str]]:
+    """What a user of the registry can see: the names, where each came from, the plugin errors."""
+    names = [s.name for s in list_controllers()]
+    return names, {n: controller_source(n) for n in names}, plugin_errors()
+
+
+def test_temporary_registers_inside_the_block_only():
+    before = _controller_state()
+    extra = dataclasses.replace(SMC, name="scoped_a"), dataclasses.replace(SMC, name="scoped_b")
+    with temporary(*extra):
+        assert get_controller("scoped_a") is extra[0] and get_controller("scoped_b") is extra[1]
+        assert controller_source("scoped_a") == "registered temporarily"
+    assert _controller_state() == before
+    with pytest.raises(UnknownControllerError, match="unknown controller 'scoped_a'"):
+        get_controller("scoped_a")
+
+
+def test_temporary_restores_on_error_and_undoes_a_replaced_built_in():
+    before = _controller_state()
+    impostor = dataclasses.replace(SMC, description="not the built-in")
+    with pytest.raises(RuntimeError, match="inside the block"), temporary(impostor, replace=True):
+        assert get_controller("smc") is impostor
+        raise RuntimeError("inside the block")
+    assert get_controller("smc") is SMC and controller_source("smc") == "built-in"
+    assert _controller_state() == before
+
+
+def test_temporary_refuses_to_shadow_and_keeps_nothing_of_a_refused_call():
+    before = _controller_state()
+    with pytest.raises(ValueError, match="already registered"), temporary(dataclasses.replace(SMC, name="first"), SMC):
+        pass
+    assert _controller_state() == before
+
+
+def test_temporary_forgets_a_reference_resolved_inside_the_block(tmp_path):
+    (tmp_path / "scoped_ref_mod.py").write_text(PLUGIN.format(name="scoped_ref"))
+    with temporary():
+        assert get_controller("scoped_ref_mod:SPEC", tmp_path).name == "scoped_ref"
+        assert controller_source("scoped_ref_mod:SPEC") == "scoped_ref_mod:SPEC"
+    del sys.modules["scoped_ref_mod"]  # only the registry's cache could still find it now
+    with pytest.raises(UnknownControllerError, match="cannot import module 'scoped_ref_mod'"):
+        get_controller("scoped_ref_mod:SPEC")
+
+
+def test_temporary_vehicles():
+    names = [v.name for v in list_vehicles()]
+    copy = dataclasses.replace(PAPER, name="paper_scoped")
+    with temporary_vehicles(copy):
+        assert get_vehicle("paper_scoped") is copy
+    assert [v.name for v in list_vehicles()] == names
+    with pytest.raises(UnknownVehicleError, match="unknown vehicle 'paper_scoped'"):
+        get_vehicle("paper_scoped")
 
 
 def test_check_controller_catches_broken_specs():

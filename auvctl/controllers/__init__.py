@@ -6,6 +6,7 @@ reported, not fatal).
 
 from __future__ import annotations
 
+from contextlib import AbstractContextManager
 from pathlib import Path
 
 from auvctl.controllers.base import ControllerGains, ControllerOptions, ControllerSpec
@@ -16,7 +17,7 @@ from auvctl.core.registry import Registry, UnknownNameError
 
 __all__ = [
     "ENTRY_POINT_GROUP", "ControllerGains", "ControllerOptions", "ControllerSpec", "UnknownControllerError",
-    "check_controller", "get_controller", "list_controllers", "plugin_errors", "register",
+    "check_controller", "get_controller", "list_controllers", "plugin_errors", "register", "temporary",
 ]
 
 ENTRY_POINT_GROUP = "auvctl.controllers"
@@ -34,6 +35,12 @@ _REGISTRY: Registry[ControllerSpec] = Registry(ControllerSpec, ENTRY_POINT_GROUP
 def register(spec: ControllerSpec, *, replace: bool = False, source: str = "registered at run time") -> ControllerSpec:
     """Add ``spec`` to the registry under ``spec.name``; refuses to shadow a name unless ``replace``."""
     return _REGISTRY.register(spec, replace=replace, source=source)
+
+
+def temporary(*specs: ControllerSpec, replace: bool = False) -> AbstractContextManager[None]:
+    """Register ``specs`` inside a ``with`` block only (tests, one-off studies); the registry is
+    restored exactly afterwards, also on error."""
+    return _REGISTRY.temporary(*specs, replace=replace)
 
 
 def get_controller(name: str, search_dir: Path | None = None) -> ControllerSpec:

@@ -10,13 +10,23 @@ from __future__ import annotations
 import difflib
 import importlib
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from importlib.metadata import entry_points
 from pathlib import Path
-from typing import Generic, TypeVar
+from typing import Generic, Protocol, TypeVar
 
 from auvctl.core.errors import AuvctlError
 
-Spec = TypeVar("Spec")
+
+class Named(Protocol):
+    """What the registry needs of a spec: its name."""
+
+    @property
+    def name(self) -> str: ...
+
+
+Spec = TypeVar("Spec", bound=Named)
 
 
 class UnknownNameError(AuvctlError, KeyError):
@@ -34,7 +44,7 @@ class UnknownNameError(AuvctlError, KeyError):
 class Registry(Generic[Spec]):
     """Specs of one type by name; ``error`` is the ``UnknownNameError`` subclass raised for a miss."""
 
-    def __init__(self, spec_type: type, entry_point_group: str, error: type[UnknownNameError]) -> None:
+    def __init__(self, spec_type: type[Spec], entry_point_group: str, error: type[UnknownNameError]) -> None:
         self.spec_type = spec_type
         self.group = entry_point_group
         self.error = error
@@ -48,10 +58,30 @@ class Registry(Generic[Spec]):
         if not isinstance(spec, self.spec_type):
             raise TypeError(f"expected a {self.spec_type.__name__}, got {type(spec).__name__}")
         if spec.name in self._specs and not replace:
-            raise ValueError(f"a {self.error.kind} named '{spec.name}' is already registered ({self._sources[spec.name]})")
+            taken = self._sources[spec.name]
+            raise ValueError(f"a {self.error.kind} named '{spec.name}' is already registered ({taken})")
         self._specs[spec.name] = spec
         self._sources[spec.name] = source
         return spec
+
+    @contextmanager
+    def temporary(self, *specs: Spec, replace: bool = False, source: str = "registered temporarily") -> Iterator[None]:
+        """Register ``specs`` for the duration of a ``with`` block (tests), then restore the registry
+        exactly as it was, also when the block raises: names, sources, plugins loaded and their errors."""
+        specs_before, sources_before = dict(self._specs), dict(self._sources)
+        errors_before, loaded_before = dict(self._plugin_errors), self._plugins_loaded
+        try:
+            for spec in specs:
+                self.register(spec, replace=replace, source=source)
+            yield
+        finally:
+            self._specs.clear()
+            self._specs.update(specs_before)
+            self._sources.clear()
+            self._sources.update(sources_before)
+            self._plugin_errors.clear()
+            self._plugin_errors.update(errors_before)
+            self._plugins_loaded = loaded_before
 
     def _load_plugins(self) -> None:
         """Register every entry point of the group once; remember the ones that fail."""
@@ -65,7 +95,7 @@ class Registry(Generic[Spec]):
                 )
                 continue
             try:
-                spec = ep.load()
+                spec: object = ep.load()
                 if not isinstance(spec, self.spec_type):
                     raise TypeError(f"{ep.value} is a {type(spec).__name__}, not a {self.spec_type.__name__}")
                 if spec.name != ep.name:
@@ -89,7 +119,7 @@ class Registry(Generic[Spec]):
         finally:
             if added:
                 sys.path.remove(str(search_dir))
-        obj = module
+        obj: object = module
         for part in attr.split("."):
             if not hasattr(obj, part):
                 raise self.error(ref, [], f"module '{module_name}' has no attribute '{attr}'")

@@ -8,6 +8,7 @@ Built in: ``paper``, the lumped model of Li et al. (2023) with Table 2's numbers
 
 from __future__ import annotations
 
+from contextlib import AbstractContextManager
 from pathlib import Path
 
 from auvctl.core.registry import Registry, UnknownNameError
@@ -16,7 +17,7 @@ from auvctl.vehicles.paper import PAPER
 from auvctl.vehicles.remus100 import REMUS100
 
 __all__ = ["ENTRY_POINT_GROUP", "Mismatch", "UnknownVehicleError", "VehicleSpec", "get_vehicle", "list_vehicles",
-           "plugin_errors", "register"]
+           "plugin_errors", "register", "temporary"]
 
 ENTRY_POINT_GROUP = "auvctl.vehicles"
 
@@ -33,6 +34,12 @@ _REGISTRY: Registry[VehicleSpec] = Registry(VehicleSpec, ENTRY_POINT_GROUP, Unkn
 def register(spec: VehicleSpec, *, replace: bool = False, source: str = "registered at run time") -> VehicleSpec:
     """Add ``spec`` to the registry under ``spec.name``; refuses to shadow a name unless ``replace``."""
     return _REGISTRY.register(spec, replace=replace, source=source)
+
+
+def temporary(*specs: VehicleSpec, replace: bool = False) -> AbstractContextManager[None]:
+    """Register ``specs`` inside a ``with`` block only (tests, one-off studies); the registry is
+    restored exactly afterwards, also on error."""
+    return _REGISTRY.temporary(*specs, replace=replace)
 
 
 def get_vehicle(name: str, search_dir: Path | None = None) -> VehicleSpec:
