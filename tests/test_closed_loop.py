@@ -14,6 +14,7 @@ import pytest
 from conftest import SCENARIOS, run_cached
 
 import auvctl
+from auvctl.analysis.metrics import compute_metrics
 
 NO_NESO = ("controller.name=no_neso", "controller.gains={}", "controller.options={}")
 
@@ -35,7 +36,7 @@ def test_matches_reference_values(row):
     name, overrides, e_max, t_max, rms20, max200, T_max, tau_max = row
     r = run_cached(name, *overrides)
     assert r.ok, r.message
-    m = r.metrics(transient=20.0)
+    m = compute_metrics(r, transient=20.0)
     rel = 2e-3  # the printed reference values have 3-4 significant figures
     assert m["pos_err_max"] == pytest.approx(e_max, rel=rel)
     assert m["pos_err_max_time"] == pytest.approx(t_max, abs=0.051)
@@ -49,7 +50,7 @@ def test_matches_reference_values(row):
 def test_observer_tracks_case1_disturbances():
     """Reference: RMS(d1^ - d1) ~ 5e-6 N and RMS(d2^ - d2) ~ 1e-6 N m after 20 s, against RMS(d) 0.84, 0.24."""
     r = run_cached("paper_case1")
-    m = r.metrics()
+    m = compute_metrics(r)
     assert m["d1_est_rms_after"] < 2e-5
     assert m["d2_est_rms_after"] < 5e-6
     after = r.time >= 20
@@ -68,8 +69,8 @@ def test_case1_error_after_200s_is_small_and_bounded():
 
 
 def test_neso_tracks_better_than_no_neso_in_case1():
-    neso = run_cached("paper_case1").metrics()
-    plain = run_cached("paper_case1", *NO_NESO).metrics()
+    neso = compute_metrics(run_cached("paper_case1"))
+    plain = compute_metrics(run_cached("paper_case1", *NO_NESO))
     assert neso["pos_err_rms_after"] < plain["pos_err_rms_after"]
     assert neso["pos_err_max_after"] <= plain["pos_err_max_after"]
 
@@ -96,7 +97,7 @@ def test_fine_step_rk4_agrees_with_the_adaptive_methods_within_1mm(method):
         auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", ["integrator.method=rk4", "integrator.step=2.5e-4"])
     )
     assert fine.ok and adaptive.ok
-    m_fine, m_ad = fine.metrics(), adaptive.metrics()
+    m_fine, m_ad = compute_metrics(fine), compute_metrics(adaptive)
     for name in PAPER_METRICS:
         assert abs(m_fine[name] - m_ad[name]) < 1e-3, name
     assert np.max(np.abs(fine["errors/pos_err"] - adaptive["errors/pos_err"])) < 1e-3

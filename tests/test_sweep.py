@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from auvctl.core.errors import AuvctlError, OutputError, ScenarioError, ScenarioErrors
+from auvctl.analysis.metrics import compute_metrics
 from auvctl.io.log import read_log
 from auvctl.studies.sweep import (
     MANIFEST,
@@ -115,7 +116,7 @@ def test_local_sweep_persists_every_run(tmp_path):
     log = read_log(tmp_path / row["log"])
     assert log.ok and log.controller["name"] == "smc" and log.controller["gains"]["kT"] == 2.5
     assert log["plant/x"][0] == row["random"]["initial_state.x"]
-    assert row["metrics"]["pos_err_max"] == pytest.approx(log.metrics(20.0)["pos_err_max"])
+    assert row["metrics"]["pos_err_max"] == pytest.approx(compute_metrics(log, 20.0)["pos_err_max"])
 
 
 def test_dask_local_cluster_gives_the_same_results_as_local_processes(tmp_path):

@@ -13,7 +13,7 @@ import time
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 
-from auvctl.analysis.metrics import DEFAULT_TRANSIENT
+from auvctl.analysis.metrics import DEFAULT_TRANSIENT, compute_metrics
 from auvctl.config.scenario import Scenario
 
 
@@ -44,7 +44,7 @@ def _one(scenario: Scenario, transient: float) -> BatchRun:
     except Exception as exc:  # reported per run, like compare does
         return BatchRun(scenario.name, scenario.controller.name, "failed", "exception", f"{type(exc).__name__}: {exc}")
     return BatchRun(scenario.name, scenario.controller.name, r.status, r.reason, r.message,
-                    r.metrics(transient), r.stats)
+                    compute_metrics(r, transient), r.stats)
 
 
 def warm_up(scenarios: list[Scenario]) -> None:

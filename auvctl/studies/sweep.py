@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 from pydantic import Field, ValidationError, field_validator
 
-from auvctl.analysis.metrics import DEFAULT_TRANSIENT
+from auvctl.analysis.metrics import DEFAULT_TRANSIENT, compute_metrics
 from auvctl.analysis.sweep_stats import MANIFEST
 from auvctl.core.errors import AuvctlError, ScenarioError, ScenarioErrors
 from auvctl.core.strict import StrictModel
@@ -181,7 +181,7 @@ def run_one(scenario_yaml: str, base_dir: str, run_timeout: float | None, transi
     sc = parse_scenario(scenario_yaml, "<sweep run>", base_dir=Path(base_dir))
     result = simulate(sc, timeout=run_timeout)
     return {"status": result.status, "reason": result.reason, "message": result.message,
-            "metrics": result.metrics(transient), "wall_time": result.stats.get("wall_time"), "result": result}
+            "metrics": compute_metrics(result, transient), "wall_time": result.stats.get("wall_time"), "result": result}
 
 
 # ---------------------------------------------------------------------------------------------

@@ -36,7 +36,7 @@ def main() -> None:
         for controller in CONTROLLERS:
             start = time.perf_counter()
             r = auvctl.simulate(base.with_controller(controller))
-            m = r.metrics(20.0)
+            m = auvctl.compute_metrics(r, 20.0)
             row = {"scenario": name, "controller": controller, "status": r.status, "reason": r.reason,
                    **{k: m.get(k) for k in METRICS}, "wall_s": round(time.perf_counter() - start, 2)}
             if controller == "neso_backstepping" and r.ok:

@@ -30,7 +30,7 @@ def main() -> None:
     rows, lowest = [], {}
     for controller in CONTROLLERS:
         sc = base.with_controller(controller)
-        ref = auvctl.simulate(sc).metrics(20.0)["pos_err_rms_after"]
+        ref = auvctl.compute_metrics(auvctl.simulate(sc), 20.0)["pos_err_rms_after"]
         for rate in RATES:
             period = 1.0 / rate
             interval = period * math.ceil(0.1 / period - 1e-9)
