@@ -1,7 +1,8 @@
 """The closed loop against the independent reference values, bounds, integrator agreement and failures.
 
-Reference values (../shared/reference-values.md) come from an independent implementation of the
-same reconstruction, integrated with RK4 at h = 2.5e-4 s and sampled every 0.05 s. With the same
+Reference values (independent reconstruction, reference values table, Cases 1 and 2; copied below)
+come from an independent implementation of the same reconstruction, integrated with RK4 at
+h = 2.5e-4 s and sampled every 0.05 s. With the same
 equations an implementation should agree to well under 1 %; the tolerances below are 0.2 % on
 errors and inputs and one log sample (0.05 s) on the time of the largest error; this
 implementation agrees to about four significant figures.

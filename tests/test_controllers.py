@@ -20,14 +20,22 @@ def short():
     return auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", SHORT)
 
 
+# Largest and final position error [m] on this window. The two backstepping maxima (at t = 24.45 and
+# 25.95 s, inside the window) are the independent reference values of Case 2 (reconstruction
+# reference table; see test_closed_loop.py); the SMC's and the final errors are this implementation's
+# observed values, to 0.2 % like the reference values.
+CLOSES = {"neso_backstepping": (14.03, 0.2749), "no_neso": (14.37, 0.8558), "smc": (7.852, 0.6306)}
+
+
 @pytest.mark.parametrize("name", ["neso_backstepping", "no_neso", "smc"])
 def test_closes_the_loop(short, name):
-    """Observed on this window: final error 0.27-0.86 m, max 7.9-14.4 m (during the first straight line)."""
+    """Each controller recovers the initial 2.83 m offset and the t = 50 s velocity jump."""
     r = auvctl.simulate(short.with_controller(name))
     assert r.ok, r.message
     m = compute_metrics(r)
-    assert m["pos_err_max"] < 20.0
-    assert m["pos_err_final"] < 2.0  # converged back after the t = 50 s turn
+    e_max, e_final = CLOSES[name]
+    assert m["pos_err_max"] == pytest.approx(e_max, rel=2e-3)
+    assert m["pos_err_final"] == pytest.approx(e_final, rel=2e-3)  # converged back after the t = 50 s turn
     assert m["sat_frac_T"] < 0.5 and m["sat_frac_tau_r"] < 0.5  # not pinned at a limit
     assert m["gamma_e_max_after"] < np.pi / 2
 

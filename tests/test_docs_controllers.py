@@ -5,7 +5,6 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-import numpy as np
 import pytest
 from conftest import ROOT
 
@@ -20,7 +19,7 @@ DOC = ROOT / "docs" / "controllers.md"
 def doc_block(name: str) -> str:
     """The fenced code block that follows the marker ``<!-- file: NAME -->`` in docs/controllers.md."""
     text = DOC.read_text(encoding="utf-8")
-    m = re.search(r"<!-- file: %s -->\n```[a-z]*\n(.*?)\n```" % re.escape(name), text, re.S)
+    m = re.search(rf"<!-- file: {re.escape(name)} -->\n```[a-z]*\n(.*?)\n```", text, re.S)
     assert m, f"docs/controllers.md has no block marked '<!-- file: {name} -->'"
     return m.group(1) + "\n"
 
@@ -30,7 +29,7 @@ def doc_section(heading: str) -> str:
     text = DOC.read_text(encoding="utf-8")
     level = len(heading) - len(heading.lstrip("#"))
     start = text.index("\n" + heading + "\n")
-    nxt = re.compile(r"^#{1,%d} " % level, re.M).search(text, start + len(heading) + 2)
+    nxt = re.compile(rf"^#{{1,{level}}} ", re.M).search(text, start + len(heading) + 2)
     return text[start: nxt.start() if nxt else len(text)]
 
 
@@ -57,9 +56,9 @@ def test_example_controller_runs_as_documented(example):
     assert result.controller["gains"]["ku"] == 40.0
     assert set(result.signals["controller"]) == {"r_d", "T_d", "tau_r_d", "q_u"}
     m = compute_metrics(result)
-    assert m["pos_err_max"] < 6.0
-    assert m["pos_err_final"] < 1.0
-    assert np.isclose(m["pos_err_max"], 3.82, atol=0.05)  # the figure quoted in the doc
+    # the figures the doc quotes (section "Route 1", run), to the 3 significant figures printed there
+    assert m["pos_err_max"] == pytest.approx(3.82, abs=0.005)
+    assert m["pos_err_final"] == pytest.approx(0.18, abs=0.005)
 
 
 def test_example_compares_with_a_built_in(example):

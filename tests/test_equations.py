@@ -1,7 +1,8 @@
-"""Equation-level checks of the numerical core against values worked out by hand from paper-notes.md.
+"""Equation-level checks of the numerical core against values worked out by hand from the paper's equations.
 
 Every expected value below is written out as arithmetic on literal numbers for a chosen state,
-following the formulas of /work/shared/paper-notes.md (signs restored). Table 2 / Table 3 values:
+following the formulas of the paper as reconstructed, signs restored (docs/scenario.md, "Reconstruction
+choices"). Table 2 / Table 3 values:
 M1=0.25, M2=0.2, M3=0.2, Xu=20, Yv=45, Nr=30, a12=20, a13=40, a23=60; c1=c2=0.2,
 |tau1|<=10, |tau2|<=2; kx=ky=0.1, umin=0.05; kr=0.7, k1=10, k2=0.1, k3=10, k4=20, k5=0.1;
 g=40, kth=100, k11=100, k12=200, k21=100, k22=400; xi=0.9, wn=20, H_M=1000, H_R=500.
@@ -528,7 +529,7 @@ XC0 = {
 
 
 def _hand_simple_state(d1h, d2h, xc=XC0):
-    """Both loops at XP0/REF0 by hand, Table 2 / Table 3 values (paper-notes.md)."""
+    """Both loops at XP0/REF0 by hand, Table 2 / Table 3 values (the reconstructed equations)."""
     h = {}
     # Guidance: xd' = 1 - 0.1 tanh(0) = 1, yd' = 0 - 0.1 tanh(-1) = 0.1 tanh(1)
     yd = 0.1 * math.tanh(1.0)
@@ -604,9 +605,7 @@ def test_neso_backstepping_law_by_hand():
     cmd, dxc, sig = run_neso(XP0, REF0, XC0)
     h = _hand_simple_state(d1h=0.4, d2h=0.1)
     _check_law(cmd, dxc, sig, h)
-    if "d1_hat" in S:  # logged as a signal in some versions
-        assert sig["d1_hat"] == 0.4
-        assert sig["d2_hat"] == 0.1
+    assert "d1_hat" not in S and "d2_hat" not in S  # the estimates are states (XC0), not signals
 
 
 def test_no_neso_law_by_hand():
@@ -614,8 +613,7 @@ def test_no_neso_law_by_hand():
     cmd, dxc, sig = run_no_neso(XP0, REF0, xc)
     h = _hand_simple_state(d1h=0.0, d2h=0.0)
     _check_law(cmd, dxc, sig, h)
-    if "d1_hat" in S:
-        assert sig["d1_hat"] == 0.0 and sig["d2_hat"] == 0.0
+    assert "d1_hat" not in NO_NESO.states and "d2_hat" not in NO_NESO.states  # no observer, no estimates
 
 
 def test_neso_backstepping_saturated_commands():
@@ -670,7 +668,7 @@ def test_g_r_guard_at_small_surge():
 
 def test_backstepping_distinct_parameters():
     # Distinct vehicle, actuator, guidance and gains (no two alike), general state: written with the
-    # symbols of paper-notes.md so that every coefficient appears in its own place.
+    # symbols of the paper's equations so that every coefficient appears in its own place.
     M1, M2, M3, Xu, Yv, Nr, a12, a13, a23 = 0.3, 0.15, 0.4, 12.0, 30.0, 25.0, 18.0, 35.0, 50.0
     c1, c2, L1, L2 = 0.25, 0.35, 8.0, 3.0
     kx, ky, umin = 0.2, 0.3, 0.07
@@ -763,8 +761,11 @@ def test_no_neso_equals_neso_with_zero_estimates():
 
 
 def test_neso_state_layout():
-    assert NESO_BACKSTEPPING.states == STATES_NESO + STATES_BS
-    assert NO_NESO.states == STATES_BS
+    """The controller states as logged (controller/NAME), written out: the observer's first."""
+    backstepping = ("alpha1c", "alpha1c_dot", "alpha2c", "alpha2c_dot", "alpha3c", "alpha3c_dot",
+                    "xi1", "xi2", "xi3", "xi4", "xi5")
+    assert NESO_BACKSTEPPING.states == ("x11_hat", "d1_hat", "x21_hat", "d2_hat", *backstepping)
+    assert NO_NESO.states == backstepping
 
 
 @pytest.mark.parametrize("m1_scaling", [True, False])

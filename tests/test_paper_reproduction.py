@@ -23,7 +23,7 @@ reproduce = _load_script()
 
 def _runs(**errors):
     keys = ("pos_err_max", "pos_err_rms_after", "pos_err_max_after", "pos_err_final", "pos_err_max_turns")
-    return {name: dict(zip(keys, values)) for name, values in errors.items()}
+    return {name: dict(zip(keys, values, strict=True)) for name, values in errors.items()}
 
 
 def _verdicts(case1_neso, case2_smc_max, reductions=(0.3,)):

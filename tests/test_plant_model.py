@@ -156,7 +156,12 @@ def test_a_rate_too_low_for_the_observer_is_reported_not_successful(period):
 def test_substeps_make_a_slow_rate_stable_for_the_observer():
     r = auvctl.simulate(case2("sampling.period=0.002", "sampling.substeps=20", "logging.interval=0.1"))
     assert r.ok and r.stats["sampling"]["step"] == pytest.approx(1e-4)
-    assert r["errors/pos_err"].max() < 20.0
+    # Commands held for 2 ms stay close to continuous control: observed gap 0.25 m (largest errors
+    # 14.13 against 13.88 m); the bound, twice that, fails for a diverging observer (which a
+    # failed status would already show) and for a hold that loses the track.
+    cont = auvctl.simulate(case2())
+    gap = np.abs(r["errors/pos_err"] - np.interp(r.time, cont.time, cont["errors/pos_err"]))
+    assert gap.max() < 0.5  # [m]
 
 
 def test_the_commands_are_held_between_samples():

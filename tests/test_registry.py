@@ -157,7 +157,8 @@ def test_compare_finds_a_reference_named_only_on_the_command_line(tmp_path):
     (tmp_path / "cli_only_ctl.py").write_text(PLUGIN.format(name="cli_only"))
     path = tmp_path / "s.yaml"
     path.write_text(SCENARIO.format(ref="neso_backstepping"))
-    r = _run(["compare", str(path), "-c", "neso_backstepping,cli_only_ctl:SPEC", "--out", str(tmp_path / "o"), "--json"],
+    r = _run(["compare", str(path), "-c", "neso_backstepping,cli_only_ctl:SPEC", "--out", str(tmp_path / "o"),
+              "--json"],
              tmp_path / "nowhere", Path("/"))
     assert r.returncode == 0, r.stderr
     assert [run["status"] for run in json.loads(r.stdout)["runs"]] == ["success", "success"]
@@ -204,7 +205,8 @@ def _fake_distribution(root: Path, name: str, target: str) -> None:
 
 def _run(args, env_path: Path, cwd: Path) -> subprocess.CompletedProcess:
     env = {**os.environ, "PYTHONPATH": str(env_path), "NO_COLOR": "1"}
-    return subprocess.run([sys.executable, "-m", "auvctl", *args], capture_output=True, text=True, env=env, cwd=cwd, timeout=300)
+    return subprocess.run([sys.executable, "-m", "auvctl", *args], capture_output=True, text=True, env=env, cwd=cwd,
+                          timeout=300)
 
 
 def test_entry_point_plugin_is_found_listed_and_compared(tmp_path):
@@ -227,7 +229,8 @@ def test_entry_point_plugin_is_found_listed_and_compared(tmp_path):
 
     scenario = tmp_path / "short.yaml"
     scenario.write_text((SCENARIOS / "paper_case2.yaml").read_text().replace("duration: 400.0", "duration: 20.0"))
-    cmp = _run(["compare", str(scenario), "--controllers", "neso_backstepping,throwaway", "--out", str(tmp_path / "o"), "--json"], plugins, tmp_path)
+    cmp = _run(["compare", str(scenario), "--controllers", "neso_backstepping,throwaway", "--out", str(tmp_path / "o"),
+                "--json"], plugins, tmp_path)
     assert cmp.returncode == 0, cmp.stderr
     runs = {r["controller"]: r for r in json.loads(cmp.stdout)["runs"]}
     assert runs["throwaway"]["status"] == "success"

@@ -202,15 +202,14 @@ def test_signal_ends_the_run_with_a_valid_interrupted_log(tmp_path, long_scenari
     p = subprocess.Popen([sys.executable, "-m", "auvctl", "run", str(long_scenario), "--out", str(log)],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(4.0)  # past start-up, into the integration (about 20 s of work)
-    sent = time.perf_counter()
     p.send_signal(sig)
-    _, stderr = p.communicate(timeout=30)
-    assert time.perf_counter() - sent < 5.0
+    _, stderr = p.communicate(timeout=30)  # a guard against a hang, not a speed check
     assert p.returncode == code, stderr
     assert "interrupted by " + sig.name in stderr
     back = read_log(log)
     assert back.status == "interrupted" and back.reason == "interrupted"
-    assert len(back.time) >= 1 and np.all(np.isfinite(back["plant/x"]))
+    assert 1 <= len(back.time) and back.time[-1] < 400.0  # stopped, not run to Case 2's end
+    assert np.all(np.isfinite(back["plant/x"]))
 
 
 def test_cli_existing_log_needs_force(tmp_path):

@@ -137,7 +137,8 @@ def test_rudder_moment_is_capped_by_speed_and_vanishes_at_rest():
 
 
 def test_compiles_with_numba_and_agrees_with_python():
-    numba = pytest.importorskip("numba")
+    import numba  # a dependency of auvctl, never absent: no skip
+
     fast = numba.njit(cache=False)(remus100_rhs)
     rng = np.random.default_rng(7)
     for p in (Remus100Params(), Remus100Params.fossen2021()):

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import math
 import re
-import time
 
 import pytest
 import yaml
@@ -138,12 +137,11 @@ def test_normal_anchors_and_aliases_work_and_are_not_shared():
 
 
 def test_billion_laughs_fails_fast():
+    """Refused by counting nodes before expanding them (no wall-clock bound: speed is for benchmarks)."""
     laughs = "".join(f"l{i}: &l{i} [{', '.join([f'*l{i - 1}' if i else 'lol'] * 10)}]\n" for i in range(9))
     assert len(laughs) < 600  # 10^9 nodes once expanded
-    start = time.perf_counter()
     with pytest.raises(ScenarioError, match="aliases expand to more than 10000 nodes"):
         parse_scenario("name: lol\n" + LINE + laughs, "lol.yaml")
-    assert time.perf_counter() - start < 0.5
 
 
 def test_duplicate_keys_name_both_lines():

@@ -6,7 +6,6 @@ import csv
 import io
 import json
 import math
-import time
 from collections import Counter
 
 import numpy as np
@@ -188,17 +187,17 @@ def test_interval_and_percentiles_are_ordered_and_reproducible(values, seed):
     assert (again.ci_low, again.ci_high) == (s.ci_low, s.ci_high)
 
 
-def test_hundred_groups_of_fifteen_metrics_are_fast():
+def test_hundred_groups_of_fifteen_metrics_give_a_summary_each():
     names = list(METRICS)[:15]
     rng = np.random.default_rng(0)
     rows = [
         run(f"c{g % 4}", g, s, {m: float(rng.normal()) for m in names}) for g in range(100) for s in range(20)
     ]
-    start = time.perf_counter()
-    summaries = summarize(rows, names)
-    elapsed = time.perf_counter() - start
+    summaries = summarize(rows, names)  # its speed is not a test's business (no wall-clock bound)
     assert len(summaries) == 1500
-    assert elapsed < 2.0, f"{elapsed:.2f} s"  # typically ~0.2 s
+    assert {(s.controller, s.point, s.metric) for s in summaries} == {
+        (f"c{g % 4}", g, m) for g in range(100) for m in names}
+    assert all(s.n == 20 and s.n_failed == 0 for s in summaries)
 
 
 # --- tables, CSV, JSON, failures -----------------------------------------------------------------------------

@@ -112,7 +112,7 @@ def test_case1_arc_is_the_paper_circle(case1):
 
 
 # ---------------------------------------------------------------------------------------------
-# Case 2, continuous reconstruction (paper-notes.md table)
+# Case 2, continuous reconstruction (the printed y offsets of pieces 3 and 4 dropped; docs/scenario.md)
 
 
 def case2_formula(t: float) -> tuple[float, float]:
