@@ -1,0 +1,65 @@
+"""``auvctl batch``: many scenarios across the cores, their metrics side by side (no logs)."""
+
+from __future__ import annotations
+
+import json
+from typing import Annotated
+
+import typer
+from rich.markup import escape
+
+from auvctl.cli.console import COUNT, EXIT_INTERRUPTED, EXIT_SIM_FAILED, err, fail, print_table, progress
+from auvctl.cli.options import JsonOption, MetricsOption, ScenariosArgument, SetOption, TransientOption, metric_names
+from auvctl.cli.report import report_table
+from auvctl.core.errors import AuvctlError
+
+EPILOG = (
+    "Examples:\n\n"
+    "  auvctl batch scenarios/paper_case1.yaml scenarios/paper_case2.yaml\n\n"
+    "  auvctl batch scenarios/*.yaml --workers 2 --json\n\n"
+    "  auvctl batch scenarios/paper_case2.yaml --set controller.name=smc --set controller.gains=null"
+)
+
+
+def batch(
+    scenarios: ScenariosArgument,
+    overrides: SetOption = None,
+    workers: Annotated[int | None, typer.Option(help="Worker processes (default: all cores).", min=1)] = None,
+    metrics_: MetricsOption = None,
+    transient: TransientOption = 20.0,
+    as_json: JsonOption = False,
+) -> None:
+    """Simulate many scenarios at once across the cores; print their metrics side by side (no logs).
+
+    The --set overrides apply to every scenario. Exit 3 if any run failed (the others still run).
+    """
+    from auvctl.analysis.report import LogReport
+    from auvctl.config.scenario import load_scenario
+    from auvctl.studies.batch import simulate_many
+
+    try:
+        names = metric_names(metrics_)
+        loaded = [load_scenario(path, overrides or []) for path in scenarios]
+    except AuvctlError as exc:
+        fail(exc)
+    try:
+        with progress("simulating", COUNT, total=len(loaded), description="runs") as update:
+            show = None if update is None else lambda done, total: update(completed=done)
+            runs = simulate_many(loaded, workers, transient, show)
+    except KeyboardInterrupt:
+        err.print("interrupted")
+        raise typer.Exit(EXIT_INTERRUPTED) from None
+    rows = [LogReport(path, r.scenario, r.controller, r.status, r.message, r.metrics)
+            for path, r in zip(scenarios, runs, strict=True)]
+    if as_json:
+        typer.echo(json.dumps({"transient": transient, "runs": [
+            {"scenario_file": str(row.log), "scenario": row.scenario, "controller": row.controller,
+             "status": row.status, "message": row.message, "metrics": {k: row.metrics.get(k) for k in names}}
+            for row in rows]}, indent=2))
+    else:
+        print_table(report_table(rows, names, transient, what="run"))
+    failed = [r for r in runs if not r.ok]
+    for r in failed:
+        err.print(f"[bold red]{escape(r.scenario)} failed:[/] {escape(r.message)}", highlight=False, soft_wrap=True)
+    if failed:
+        raise typer.Exit(EXIT_SIM_FAILED)

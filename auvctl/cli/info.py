@@ -1,0 +1,114 @@
+"""``auvctl validate``, ``controllers``, ``vehicles`` and ``metrics``: what a scenario or the registries hold."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from typing import Annotated, Any
+
+import typer
+from rich.markup import escape
+from rich.table import Table
+
+from auvctl.cli.console import EXIT_USAGE, err, print_error, print_table, session
+from auvctl.cli.options import RegistryJsonOption, ScenariosArgument, SetOption
+from auvctl.core.errors import AuvctlError
+
+VALIDATE_EPILOG = (
+    "Examples:\n\n  auvctl validate scenarios/paper_case2.yaml\n\n"
+    "  auvctl validate scenarios/*.yaml\n\n  auvctl validate my.yaml --set duration=60"
+)
+CONTROLLERS_EPILOG = "Examples:\n\n  auvctl controllers\n\n  auvctl controllers --json"
+VEHICLES_EPILOG = "Examples:\n\n  auvctl vehicles\n\n  auvctl vehicles --json"
+METRICS_EPILOG = "Examples:\n\n  auvctl metrics\n\n  auvctl metrics --json"
+
+
+def validate(scenarios: ScenariosArgument, overrides: SetOption = None) -> None:
+    """Check scenarios without running them; one summary line per valid file, the errors of the others.
+
+    Exit 2 if any file is invalid (all files are checked).
+    """
+    from auvctl.config.scenario import load_scenario
+    from auvctl.physics.trajectory import Trajectory
+
+    failed = False
+    for scenario in scenarios:
+        try:
+            sc = load_scenario(scenario, overrides or [])
+        except AuvctlError as exc:
+            if session.debug:
+                raise
+            print_error(exc)
+            failed = True
+            continue
+        traj = Trajectory(sc.trajectory)
+        jumps = traj.position_jumps()
+        note = f", {len(jumps)} position jump(s) allowed" if jumps else ""
+        typer.echo(
+            f"{scenario}: ok: '{sc.name}', {sc.t_end:g} s, {len(traj.table)} trajectory piece(s){note}, "
+            f"controller {sc.controller.name}, plant {sc.plant.vehicle}, integrator {sc.integrator.method}"
+        )
+    if failed:
+        raise typer.Exit(EXIT_USAGE)
+
+
+def print_registry(specs: list, problems: dict[str, str], as_json: bool,
+                   rows: Callable[[Any], list[tuple[str, Any, str]]]) -> None:
+    """A registry (controllers or vehicles): its plugins' load problems on stderr, then each spec as
+    JSON or as a table of ``rows(spec)``: (parameter, default, description)."""
+    for name, problem in problems.items():
+        err.print(f"[yellow]warning:[/] plugin '{escape(name)}' not loaded: {escape(problem)}", highlight=False,
+                  soft_wrap=True)
+    if as_json:
+        typer.echo(json.dumps([s.describe() for s in specs], indent=2))
+        return
+    for spec in specs:
+        table = Table(title=f"{spec.name} (v{spec.version}): {spec.description}", title_justify="left")
+        table.add_column("parameter")
+        table.add_column("default", justify="right")
+        table.add_column("description")
+        for name, default, description in rows(spec):
+            table.add_row(name, str(default), description)
+        print_table(table)
+
+
+def controllers(as_json: RegistryJsonOption = False) -> None:
+    """List the registered controllers with their parameters and defaults."""
+    from auvctl.controllers import list_controllers, plugin_errors
+
+    def rows(spec: Any) -> list[tuple[str, Any, str]]:
+        d = spec.describe()
+        return [(f"{kind}.{name}", info["default"], info["description"]) for kind in ("gains", "options")
+                for name, info in d[kind].items()]
+
+    print_registry(list_controllers(), plugin_errors(), as_json, rows)
+
+
+def vehicles(as_json: RegistryJsonOption = False) -> None:
+    """List the registered plant vehicles with their parameters and defaults (scenario key plant.vehicle)."""
+    from auvctl.vehicles import list_vehicles, plugin_errors
+
+    def rows(spec: Any) -> list[tuple[str, Any, str]]:
+        return [(name, info["default"], info["description"]) for name, info in spec.describe()["params"].items()]
+
+    print_registry(list_vehicles(), plugin_errors(), as_json, rows)
+
+
+def metrics(
+    as_json: Annotated[bool, typer.Option("--json", help="Print the metric definitions as JSON.")] = False,
+) -> None:
+    """List every metric with its unit, definition and whether lower is better."""
+    from auvctl.analysis.metrics import METRICS
+
+    rows = [{"name": m.name, "unit": m.unit, "lower_is_better": m.lower_is_better, "definition": m.definition}
+            for m in METRICS.values()]
+    if as_json:
+        typer.echo(json.dumps(rows, indent=2))
+        return
+    table = Table(title="metrics (transient: --transient, default 20 s)", title_justify="left")
+    for col in ("metric", "unit", "better", "definition"):
+        table.add_column(col)
+    for m in METRICS.values():
+        better = {True: "lower", False: "higher", None: "-"}[m.lower_is_better]
+        table.add_row(m.name, m.unit, better, m.definition)
+    print_table(table)

@@ -1,0 +1,55 @@
+"""Options shared by several commands, and the parsing of list-valued option text."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from auvctl.cli.console import fail
+from auvctl.core.errors import AuvctlError
+
+SetOption = Annotated[
+    list[str] | None,
+    typer.Option("--set", "-s", metavar="KEY.PATH=VALUE",
+                 help="Override a scenario value (repeatable), e.g. controller.gains.k1=5."),
+]
+TransientOption = Annotated[float, typer.Option(help="Seconds excluded from the '_after' metrics.", min=0.0)]
+ForceOption = Annotated[bool, typer.Option("--force", "-f", help="Overwrite existing logs and metrics files.")]
+JsonOption = Annotated[bool, typer.Option("--json", help="Print only JSON on stdout.")]
+RegistryJsonOption = Annotated[bool, typer.Option("--json", help="Print the registry as JSON.")]
+MetricsOption = Annotated[
+    str | None,
+    typer.Option("--metrics", "-m", help="Comma-separated metric names (auvctl metrics); default: all."),
+]
+TimeoutOption = Annotated[
+    float | None,
+    typer.Option("--timeout", metavar="SECONDS", min=0.0,
+                 help="Wall-clock budget per run (compiling included); a run over it fails (exit 3), its log kept."),
+]
+ScenarioArgument = Annotated[Path, typer.Argument(help="Scenario YAML file.", show_default=False)]
+ScenariosArgument = Annotated[list[Path], typer.Argument(help="Scenario YAML files.", show_default=False)]
+
+
+def comma_list(text: str) -> list[str]:
+    """``a, b,,c`` as ``['a', 'b', 'c']``: the names of a comma-separated option."""
+    return [item.strip() for item in text.split(",") if item.strip()]
+
+
+def metric_names(text: str | None) -> list[str]:
+    """The --metrics list, each name checked (all metrics when not given)."""
+    from auvctl.analysis.report import select_metrics
+
+    return select_metrics(comma_list(text) if text else None)
+
+
+def key_values(items: list[str], option: str) -> dict[str, str]:
+    """``key.path=TEXT`` options as a dict; exit 2 on a malformed one."""
+    out = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep or not key.strip() or not text.strip():
+            fail(AuvctlError(f"{option} '{item}' is not key.path=VALUES"))
+        out[key.strip()] = text.strip()
+    return out

@@ -1,0 +1,121 @@
+"""``auvctl tune``: tune a controller's parameters on training scenarios, every evaluation kept."""
+
+from __future__ import annotations
+
+from enum import StrEnum
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.table import Table
+
+from auvctl.analysis.render import format_value
+from auvctl.cli.console import COUNT, Signals, err, fail, out, print_table, progress
+from auvctl.cli.options import SetOption, key_values
+from auvctl.core.errors import AuvctlError
+
+EPILOG = (
+    "Examples:\n\n"
+    "  auvctl tune results/tuned/smc.tune.yaml\n\n"
+    "  auvctl tune scenarios/paper_case2.yaml -c smc -p controller.gains.kT=0.2:10:log "
+    "-p controller.gains.lam1=0.1:10:log --objective pos_err_rms_after --constraint 'sat_frac_tau_r<=0.1' "
+    "--budget 40 --seed 1 --out runs/tune/smc\n\n"
+    "  auvctl run scenarios/paper_case2.yaml --params runs/tune/smc/best.yaml\n\n"
+    "  auvctl compare scenarios/remus_case2.yaml --tuned runs/tuned"
+)
+
+
+class Method(StrEnum):
+    de = "de"
+    random = "random"
+
+
+def tune(
+    sources: Annotated[
+        list[Path], typer.Argument(help="A tune YAML file, or the training scenario files.", show_default=False)
+    ],
+    controller: Annotated[str | None, typer.Option("--controller", "-c", help="The controller to tune.")] = None,
+    param: Annotated[
+        list[str] | None,
+        typer.Option("--param", "-p", metavar="KEY.PATH=LOW:HIGH[:log]",
+                     help="A tuned parameter and its range (repeatable)."),
+    ] = None,
+    objective: Annotated[
+        str | None,
+        typer.Option(help="Expression over metric names to minimise, averaged over the scenarios, e.g. "
+                     "'pos_err_rms_after + 0.001*effort_T'."),
+    ] = None,
+    constraint: Annotated[
+        list[str] | None,
+        typer.Option("--constraint", metavar="METRIC<OP>NUMBER",
+                     help="A requirement every run must meet, e.g. 'sat_frac_tau_r<=0.05' (repeatable); a violation "
+                     "is penalised."),
+    ] = None,
+    budget: Annotated[int | None, typer.Option(help="Parameter sets evaluated, at most.", min=1)] = None,
+    method: Annotated[
+        Method | None, typer.Option(help="de: differential evolution (scipy); random: uniform draws.")
+    ] = None,
+    seed: Annotated[int | None, typer.Option(help="Seed of the optimiser.", min=0)] = None,
+    overrides: SetOption = None,
+    workers: Annotated[int | None, typer.Option(help="Worker processes (default: all cores).", min=1)] = None,
+    out_dir: Annotated[
+        Path | None, typer.Option("--out", "-o", help="Output folder (default: runs/tune/CONTROLLER).")
+    ] = None,
+    resume: Annotated[
+        bool,
+        typer.Option("--resume", help="Continue the tune in --out; finished evaluations are not re-simulated."),
+    ] = False,
+) -> None:
+    """Tune a controller's parameters on training scenarios; every evaluation is kept as it finishes.
+
+    Writes OUT/history.jsonl (every parameter set: values, objective, metrics, statuses, why it was
+    penalised), OUT/best.yaml (an overlay for `auvctl run --params` and `auvctl compare --params`),
+    and OUT/convergence.png. A run that fails or breaks a constraint is penalised, never dropped.
+    Ctrl-C stops (exit 130); --resume continues with the same result as an uninterrupted tune.
+    """
+    from auvctl.studies.tune import is_tune_file, load_tune, plot_convergence, run_tune, tune_from_scenarios
+
+    extra: dict[str, Any] = {}
+    if param:
+        extra["params"] = key_values(param, "--param")
+    for key, value in (("controller", controller), ("objective", objective), ("budget", budget),
+                       ("method", method.value if method else None), ("seed", seed)):
+        if value is not None:
+            extra[key] = value
+    if constraint:
+        extra["constraints"] = list(constraint)
+    if overrides:
+        extra["set"] = list(overrides)
+    try:
+        if len(sources) == 1 and is_tune_file(sources[0]):
+            spec, base_dir = load_tune(sources[0], extra)
+        else:
+            spec, base_dir = tune_from_scenarios(list(sources), extra)
+    except AuvctlError as exc:
+        fail(exc)
+    folder = out_dir if out_dir is not None else Path("runs") / "tune" / "".join(
+        c if c.isalnum() or c in "_.-" else "_" for c in spec.controller)
+    try:
+        with Signals() as signals, progress(f"tuning {spec.controller}", COUNT, "best {task.description}",
+                                            total=spec.budget, description="-") as update:
+            show = None if update is None else lambda done, total, best: update(
+                completed=done, total=total, description="-" if best is None else f"{best:.6g}")
+            result = run_tune(spec, base_dir, folder, workers, resume, show, signals.stopped)
+    except AuvctlError as exc:
+        fail(exc)
+    if result.history:
+        plot_convergence(result.history, folder / "convergence.png")
+    table = Table(title=f"tuned {spec.controller}: best of {result.evaluations} evaluations "
+                  f"({result.simulated} simulated now); objective {spec.objective} = "
+                  f"{format_value(result.best_objective)}", title_justify="left")
+    table.add_column("parameter")
+    table.add_column("range")
+    table.add_column("best", justify="right")
+    for key, text in spec.params.items():
+        table.add_row(key, text, repr(result.best_params.get(key)) if key in result.best_params else "-")
+    print_table(table)
+    out.print(f"best: {folder / 'best.yaml'}\nhistory: {folder / 'history.jsonl'}\nconvergence: "
+              f"{folder / 'convergence.png'}", highlight=False, soft_wrap=True)
+    if result.interrupted:
+        err.print("[bold yellow]interrupted[/]; continue with --resume", highlight=False)
+        raise typer.Exit(signals.exit_code)
