@@ -13,11 +13,12 @@ from pathlib import Path
 
 from auvctl.core.registry import Registry, UnknownNameError
 from auvctl.vehicles.base import Mismatch, VehicleSpec
+from auvctl.vehicles.check import check_vehicle
 from auvctl.vehicles.paper import PAPER
 from auvctl.vehicles.remus100 import REMUS100
 
-__all__ = ["ENTRY_POINT_GROUP", "Mismatch", "UnknownVehicleError", "VehicleSpec", "get_vehicle", "list_vehicles",
-           "plugin_errors", "register", "temporary"]
+__all__ = ["ENTRY_POINT_GROUP", "Mismatch", "UnknownVehicleError", "VehicleSpec", "check_vehicle", "get_vehicle",
+           "list_vehicles", "plugin_errors", "register", "temporary"]
 
 ENTRY_POINT_GROUP = "auvctl.vehicles"
 

@@ -1,0 +1,59 @@
+"""``check_vehicle``: a conformance check of a vehicle spec, for plugin authors' tests and ours."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+
+from auvctl.core.strict import StrictModel
+from auvctl.physics.lumped import PLANT_STATES, ActuatorParams, VehicleParams
+from auvctl.vehicles.base import Mismatch, VehicleSpec
+
+
+class VehicleCheckError(ValueError):
+    """A vehicle spec does not satisfy the interface of auvctl.vehicles.base."""
+
+
+def _require(condition: bool, spec: VehicleSpec, message: str) -> None:
+    if not condition:
+        raise VehicleCheckError(f"vehicle '{getattr(spec, 'name', '?')}': {message}")
+
+
+def check_vehicle(spec: VehicleSpec) -> None:
+    """Check a spec's declarations and run its functions once at a standard state.
+
+    Checks: a plain name and a version; default parameters construct and pack to finite numbers;
+    ``nominal`` gives the lumped model's ``VehicleParams``; no mismatch leaves the parameters as
+    they are; the right-hand side writes a finite derivative of every plant state, deterministically,
+    with the kinematics of eq. (1) (x' = u cos psi - v sin psi, y' = u sin psi + v cos psi, psi' = r).
+    """
+    _require(isinstance(spec, VehicleSpec), spec, "is not a VehicleSpec")
+    _require(bool(spec.name) and ":" not in spec.name and spec.name.strip() == spec.name, spec, "needs a plain name")
+    _require(isinstance(spec.version, str) and bool(spec.version), spec, "needs a version string")
+    _require(isinstance(spec.params, type) and issubclass(spec.params, StrictModel), spec,
+             "params must subclass StrictModel")
+    params = spec.params()
+    vp = params.to_array()
+    _require(vp.shape == (len(type(params).model_fields),) and bool(np.all(np.isfinite(vp))), spec,
+             "default parameters do not pack to one finite number per field")
+    _require(isinstance(spec.nominal(params), VehicleParams), spec, "nominal must return VehicleParams")
+    _require(spec.apply_mismatch(params, Mismatch()) == params, spec,
+             "no mismatch must leave the parameters as they are")
+    json.dumps(spec.describe())  # written into every log
+    ap = ActuatorParams().to_array()
+    # moving at 1 m/s, heading 0.3 rad, turning, both actuators away from zero
+    xp = np.array([1.0, -2.0, 0.3, 1.0, 0.05, 0.02, 5.0, 0.4])
+    outputs = []
+    for _ in range(2):
+        dxp = np.full(len(PLANT_STATES), np.nan)
+        spec.rhs(xp.copy(), 2.0, 0.5, 0.1, 0.05, vp, ap, dxp)
+        bad = [PLANT_STATES[i] for i in np.flatnonzero(~np.isfinite(dxp))]
+        _require(not bad, spec, f"rhs did not write finite derivatives of {bad}")
+        outputs.append(dxp)
+    _require(bool(np.array_equal(outputs[0], outputs[1])), spec, "rhs is not deterministic")
+    psi, u, v, r = xp[2], xp[3], xp[4], xp[5]
+    kinematics = [float(u * math.cos(psi) - v * math.sin(psi)), float(u * math.sin(psi) + v * math.cos(psi)), float(r)]
+    _require(bool(np.allclose(outputs[0][:3], kinematics, rtol=1e-12, atol=0.0)), spec,
+             f"x', y', psi' are {outputs[0][:3].tolist()}, not the kinematics of eq. (1) {kinematics}")
