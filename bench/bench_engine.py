@@ -216,7 +216,8 @@ def check_layout(loop) -> None:
     if tuple(guidance.GUIDANCE_SIGNALS[:10]) != ("xe", "ye", "pos_err", "u_d", "u_d_dot", "gamma_d",
                                                   "gamma_d_dot", "gamma_e", "beta", "u_e"):
         problems.append("guidance signal order")
-    if trajectory.TABLE_COLUMNS != ("kind", "t0", "t1", "p0", "p1", "p2", "p3", "p4") or \
+    # case2_rk4.c reads the first 8 columns, all that line and arc rows use (wider rows: other piece kinds).
+    if trajectory.TABLE_COLUMNS[:8] != ("kind", "t0", "t1", "p0", "p1", "p2", "p3", "p4") or \
             (trajectory.LINE, trajectory.ARC) != (0.0, 1.0):
         problems.append("trajectory table layout")
     if (disturbances.SURGE, disturbances.YAW, disturbances.CONSTANT, disturbances.STEP, disturbances.SINUSOID,
@@ -257,7 +258,7 @@ def write_c_input(sc, path: Path) -> tuple[object, np.ndarray, list]:
     x0 = loop.initial_state()
     t_log = log_times(loop.t_end, sc.logging.interval)
     segs = loop.segments(t_log)
-    table, dist = loop.trajectory.table, loop.dist
+    table, dist = loop.trajectory.table[:, :8], loop.dist  # the columns case2_rk4.c reads (check_layout)
     lines = ["auvctl_case2_rk4_input 1", "n_plant 8", f"n_ctrl {len(loop.spec.states)}"]
     lines.append(f"x0 {len(x0)} " + " ".join(fmt(v) for v in x0))
     lines.append(f"trajectory {table.shape[0]} {table.shape[1]}")

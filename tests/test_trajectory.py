@@ -1,8 +1,12 @@
-"""Reference trajectories: Line and Arc pieces, joins, derivatives, and the paper's Case 1 / Case 2 paths."""
+"""Reference trajectories: Line, Arc and Bezier pieces, joins, derivatives, the paper's Case 1 / Case 2
+paths, and the piece registry (every declared type round-trips: YAML -> model -> table -> eval)."""
 
 from __future__ import annotations
 
+import json
 import math
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -10,8 +14,22 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from auvctl.config.scenario import Scenario, load_scenario
-from auvctl.physics.trajectory import Trajectory, TrajectorySpec, trajectory_eval
+from auvctl.config.scenario import Scenario, load_scenario, parse_scenario
+from auvctl.core.errors import ScenarioErrors
+from auvctl.io.log import read_log
+from auvctl.physics.trajectory import (
+    ARC,
+    LINE,
+    N_PARAMS,
+    PIECE_NAMES,
+    PIECE_TYPES,
+    REFERENCE_SIGNALS,
+    TABLE_COLUMNS,
+    PieceError,
+    Trajectory,
+    TrajectorySpec,
+    trajectory_eval,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"
@@ -90,9 +108,54 @@ def test_piece_times_and_continuation():
 
 
 def test_first_line_needs_start():
-    with pytest.raises(ValueError):
+    with pytest.raises(PieceError, match="the first piece must give its start position") as exc:
         Trajectory(TrajectorySpec.model_validate(
             {"pieces": [{"type": "line", "velocity": [1.0, 0.0], "duration": 1.0}]}))
+    assert exc.value.index == 0
+
+
+# ---------------------------------------------------------------------------------------------
+# Bezier pieces
+
+# A line along +x at 1 m/s, a smooth 90-degree turn to +y in 15 s, a line along +y at 1 m/s: the
+# control points P1 = P0 + v_in T/3 and P2 = P3 - v_out T/3 make the velocity continuous.
+TURN = [
+    {"type": "line", "start": [0.0, 0.0], "velocity": [1.0, 0.0], "duration": 20.0},
+    {"type": "bezier", "control1": [25.0, 0.0], "control2": [30.0, 5.0], "end": [30.0, 10.0], "duration": 15.0},
+    {"type": "line", "velocity": [0.0, 1.0], "duration": 10.0},
+]
+
+
+def test_bezier_piece_values():
+    # P0 (0, 0), P1 (1, 0), P2 (2, 1), P3 (2, 2), T = 4, at t = 2: s = 1/2, Bernstein weights (1, 3, 3, 1)/8.
+    # B = (0 + 3 + 6 + 2, 0 + 0 + 3 + 2)/8 = (1.375, 0.625)
+    # B'(s) = 3 [(P1-P0)/4 + (P2-P1)/2 + (P3-P2)/4] = 3 (0.75, 0.75); / T -> (0.5625, 0.5625)
+    # B''(s) = 6 [(P2-2P1+P0)/2 + (P3-2P2+P1)/2] = 6 ((0, 1) + (-1, 0))/2 = (-3, 3); / T^2 -> (-0.1875, 0.1875)
+    traj = Trajectory(TrajectorySpec.model_validate({"pieces": [
+        {"type": "bezier", "start": [0.0, 0.0], "control1": [1.0, 0.0], "control2": [2.0, 1.0], "end": [2.0, 2.0],
+         "duration": 4.0}]}))
+    assert traj.evaluate(2.0).tolist() == pytest.approx([1.375, 0.625, 0.5625, 0.5625, -0.1875, 0.1875], abs=1e-15)
+    # ends: P0 and P3, leaving along 3 (P1 - P0) / T and arriving along 3 (P3 - P2) / T
+    assert traj.evaluate(0.0)[:4].tolist() == pytest.approx([0.0, 0.0, 0.75, 0.0], abs=1e-15)
+    assert traj.evaluate(4.0)[:4].tolist() == pytest.approx([2.0, 2.0, 0.0, 0.75], abs=1e-15)
+    assert traj.table[0].tolist() == [2.0, 0.0, 4.0, 0.0, 0.0, 1.0, 0.0, 2.0, 1.0, 2.0, 2.0]
+
+
+def test_bezier_turn_joins_smoothly():
+    traj = Trajectory(TrajectorySpec.model_validate({"pieces": TURN}))
+    assert traj.breakpoints.tolist() == [0.0, 20.0, 35.0, 45.0]
+    assert traj.table[1, 3:5].tolist() == [20.0, 0.0]  # P0: the line's end
+    for t, dpos, dvel in traj.joins():
+        assert dpos == pytest.approx(0.0, abs=1e-12), t
+        assert dvel == pytest.approx(0.0, abs=1e-12), t
+    assert traj.evaluate(35.0)[:4].tolist() == pytest.approx([30.0, 10.0, 0.0, 1.0], abs=1e-12)
+    assert traj.evaluate(45.0)[:2].tolist() == pytest.approx([30.0, 20.0], abs=1e-12)  # the last line from P3
+    assert_derivatives_match_finite_differences(traj)
+
+
+def test_bezier_with_its_own_start_may_jump():
+    pieces = [TURN[0], {**TURN[1], "start": [21.0, 0.0]}]
+    assert Trajectory(TrajectorySpec.model_validate({"pieces": pieces})).position_jumps() == [(1, 20.0, 1.0)]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -201,10 +264,8 @@ def test_printed_case2_needs_allow_jumps():
 # Derivatives against central finite differences, inside every piece
 
 
-@pytest.mark.parametrize("path", ["paper_case1.yaml", "paper_case2.yaml", "paper_case2_printed.yaml"])
-def test_derivatives_match_finite_differences(path):
-    traj = traj_of(path)
-    h = 1e-4
+def assert_derivatives_match_finite_differences(traj: Trajectory, h: float = 1e-4, acc2_tol: float = 5e-3) -> None:
+    """Velocity and acceleration of every piece against central differences of position and velocity."""
     for k in range(len(traj.table)):
         t0, t1 = traj.table[k, 1], traj.table[k, 2]
         for t in np.linspace(t0 + 2 * h, t1 - 2 * h, 9):
@@ -214,9 +275,14 @@ def test_derivatives_match_finite_differences(path):
             vel_fd = (p[:2] - m[:2]) / (2 * h)
             acc_fd = (p[2:4] - m[2:4]) / (2 * h)
             acc_fd2 = (p[:2] - 2 * c[:2] + m[:2]) / h**2
-            assert c[2:4] == pytest.approx(vel_fd, abs=1e-6), (path, k, t)
-            assert c[4:6] == pytest.approx(acc_fd, abs=1e-7), (path, k, t)
-            assert c[4:6] == pytest.approx(acc_fd2, abs=5e-3), (path, k, t)
+            assert c[2:4] == pytest.approx(vel_fd, abs=1e-6), (k, t)
+            assert c[4:6] == pytest.approx(acc_fd, abs=1e-7), (k, t)
+            assert c[4:6] == pytest.approx(acc_fd2, abs=acc2_tol), (k, t)
+
+
+@pytest.mark.parametrize("path", ["paper_case1.yaml", "paper_case2.yaml", "paper_case2_printed.yaml"])
+def test_derivatives_match_finite_differences(path):
+    assert_derivatives_match_finite_differences(traj_of(path))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -280,3 +346,133 @@ def test_line_continues_from_arc_end(radius, phase, rate, dur1, vel, dur2):
     x, y = traj.evaluate(dur1 + dur2)[:2]
     assert x == pytest.approx(end[0] + vel[0] * dur2, abs=1e-9 * (1 + radius))
     assert y == pytest.approx(end[1] + vel[1] * dur2, abs=1e-9 * (1 + radius))
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    points=st.lists(st.tuples(st.floats(-100, 100, **finite), st.floats(-100, 100, **finite)), min_size=4, max_size=4),
+    duration=st.floats(5.0, 100.0, **finite),
+)
+def test_bezier_derivatives_property(points, duration):
+    p0, p1, p2, p3 = (np.array(p) for p in points)
+    traj = Trajectory(TrajectorySpec.model_validate({"pieces": [
+        {"type": "bezier", "start": points[0], "control1": points[1], "control2": points[2], "end": points[3],
+         "duration": duration}]}))
+    start, end = traj.evaluate(0.0), traj.evaluate(duration)
+    assert start[:2] == pytest.approx(p0, abs=1e-12)
+    assert end[:2] == pytest.approx(p3, abs=1e-12)
+    assert start[2:4] == pytest.approx(3 * (p1 - p0) / duration, abs=1e-12)
+    assert end[2:4] == pytest.approx(3 * (p3 - p2) / duration, abs=1e-12)
+    assert start[4:6] == pytest.approx(6 * (p2 - 2 * p1 + p0) / duration**2, abs=1e-12)
+    assert end[4:6] == pytest.approx(6 * (p3 - 2 * p2 + p1) / duration**2, abs=1e-12)
+    assert_derivatives_match_finite_differences(traj, acc2_tol=1e-4)
+
+
+# ---------------------------------------------------------------------------------------------
+# The registry: every declared piece type round-trips, and the hints and the table derive from it
+
+# One valid piece per declared type; a new type must add its own here.
+PIECE_EXAMPLES = {
+    "line": {"type": "line", "start": [1.0, 2.0], "velocity": [0.5, -0.25], "duration": 8.0},
+    "arc": {"type": "arc", "centre": [1.0, 2.0], "radius": 5.0, "phase": 0.3, "rate": -0.1, "duration": 8.0},
+    "bezier": {"type": "bezier", "start": [1.0, 2.0], "control1": [4.0, 2.0], "control2": [6.0, 5.0],
+               "end": [6.0, 9.0], "duration": 8.0},
+}
+
+
+def scenario_text(pieces: list[dict], name: str = "pieces") -> str:
+    return f"name: {name}\ntrajectory:\n  pieces:\n" + "".join(f"    - {json.dumps(p)}\n" for p in pieces)
+
+
+def test_every_piece_type_has_an_example_and_its_own_kind():
+    assert set(PIECE_EXAMPLES) == set(PIECE_NAMES)
+    kinds = [cls.kind for cls in PIECE_TYPES]
+    assert len(set(kinds)) == len(kinds)
+    assert (LINE, ARC) == (0.0, 1.0)  # bench/case2_rk4.c hard-codes these codes
+    assert TABLE_COLUMNS[:3] == ("kind", "t0", "t1") and len(TABLE_COLUMNS) == 3 + N_PARAMS
+    assert N_PARAMS == max(len(cls.params) for cls in PIECE_TYPES)
+
+
+@pytest.mark.parametrize("name", PIECE_NAMES)
+def test_every_piece_type_round_trips(name):
+    cls = PIECE_TYPES[PIECE_NAMES.index(name)]
+    scenario = parse_scenario(scenario_text([PIECE_EXAMPLES[name]]))
+    (piece,) = scenario.trajectory.pieces
+    assert type(piece) is cls
+    traj = Trajectory(scenario.trajectory)
+    assert traj.table.shape == (1, len(TABLE_COLUMNS))
+    assert traj.table[0, :3].tolist() == [cls.kind, 0.0, 8.0]
+    assert not traj.table[0, 3 + len(cls.params):].any()  # unused columns are zero
+    assert np.isfinite(traj.evaluate(4.0)).all()
+    assert_derivatives_match_finite_differences(traj)
+    # the resolved YAML loads back to the same table
+    assert np.array_equal(Trajectory(parse_scenario(scenario.to_yaml()).trajectory).table, traj.table)
+
+
+@pytest.mark.parametrize("name", PIECE_NAMES)
+def test_every_piece_type_continues_into_the_next(name):
+    # after each type, a line without a start continues from that piece's end
+    traj = Trajectory(TrajectorySpec.model_validate({"pieces": [
+        PIECE_EXAMPLES[name], {"type": "line", "velocity": [1.0, 0.0], "duration": 2.0}]}))
+    end = eval_piece(traj, 0, 8.0)
+    assert traj.table[1, 3:5].tolist() == end[:2].tolist()
+    assert traj.position_jumps() == []
+
+
+def test_error_hints_list_every_piece_type():
+    with pytest.raises(ScenarioErrors) as missing:
+        parse_scenario(scenario_text([{"start": [0.0, 0.0], "duration": 1.0}]), "x.yaml")
+    assert f"trajectory.pieces.0: the key 'type' is missing (one of: {', '.join(PIECE_NAMES)})" in str(missing.value)
+    with pytest.raises(ScenarioErrors) as unknown:
+        parse_scenario(scenario_text([{"type": "spiral", "duration": 1.0}]), "x.yaml")
+    assert "expected tags: " + ", ".join(f"'{n}'" for n in PIECE_NAMES) in str(unknown.value)
+
+
+@pytest.mark.parametrize("name", [n for n in PIECE_NAMES if "start" in PIECE_EXAMPLES[n]])
+def test_first_piece_without_start_is_located(name):
+    piece = {k: v for k, v in PIECE_EXAMPLES[name].items() if k != "start"}
+    with pytest.raises(ScenarioErrors, match=r"x.yaml:4:7: trajectory.pieces.0: the first piece must give its start"):
+        parse_scenario(scenario_text([piece]), "x.yaml")
+
+
+def compiled_trajectory_eval():
+    """trajectory_eval compiled as the engine compiles its callees: nopython, without reference counting."""
+    numba = pytest.importorskip("numba")
+    from numba.core.cpu import CPUTargetOptions
+
+    options = {"_nrt": False} if hasattr(CPUTargetOptions, "_nrt") else {}
+    return numba.njit(**options)(trajectory_eval)
+
+
+@pytest.mark.parametrize("compiled", [False, True])
+def test_unknown_kind_evaluates_to_nan(compiled):
+    fn = compiled_trajectory_eval() if compiled else trajectory_eval
+    table = np.zeros((1, len(TABLE_COLUMNS)))
+    table[0, :3] = (99.0, 0.0, 1.0)
+    out = np.zeros(6)
+    fn(0.5, table, 0, out)
+    assert np.isnan(out).all()
+    # and the declared kinds agree, compiled and not
+    traj = Trajectory(TrajectorySpec.model_validate({"pieces": TURN}))
+    for t in (5.0, 27.5, 40.0):
+        k = traj.piece_index(t)
+        fn(t, traj.table, k, out)
+        assert out.tolist() == eval_piece(traj, k, t).tolist()
+
+
+def test_run_with_a_bezier_turn(tmp_path):
+    """auvctl run on a short scenario with a Bezier turn: it succeeds and tracks the turn."""
+    text = scenario_text(TURN, "bezier_turn") + "initial_state: {u: 1.0}\nlogging: {interval: 0.5}\n"
+    (tmp_path / "turn.yaml").write_text(text)
+    log = tmp_path / "turn.h5"
+    command = [sys.executable, "-m", "auvctl", "run", str(tmp_path / "turn.yaml"), "--out", str(log), "--json"]
+    proc = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads(proc.stdout)
+    assert data["status"] == "success" and data["integrator"]["n_segments"] == 3  # restarts at both joins
+    # the compiled engine logged the reference that the Python evaluation gives
+    result = read_log(log)
+    traj = Trajectory(TrajectorySpec.model_validate({"pieces": TURN}))
+    expected = np.array([traj.evaluate(float(t)) for t in result.time])
+    logged = np.column_stack([result.signals["reference"][name] for name in REFERENCE_SIGNALS])
+    assert np.allclose(logged, expected, rtol=0, atol=1e-12)

@@ -6,12 +6,10 @@ result (gains, limits, tolerances, step sizes) lives here with its default.
 
 from __future__ import annotations
 
-import math
 import re
 from pathlib import Path
 from typing import Any, Literal
 
-import numpy as np
 import yaml
 from pydantic import (
     ConfigDict,
@@ -31,11 +29,11 @@ from auvctl.controllers.base import ControllerGains, ControllerOptions
 from auvctl.core.errors import ScenarioError, ScenarioErrors
 from auvctl.core.strict import StrictModel
 from auvctl.physics.currents import CurrentSpec
-from auvctl.physics.disturbances import DisturbanceSpec
+from auvctl.physics.disturbances import TERM_NAMES, DisturbanceSpec
 from auvctl.physics.guidance import GuidanceParams
 from auvctl.physics.lumped import ActuatorParams, VehicleParams
 from auvctl.physics.sensors import SensorSpec
-from auvctl.physics.trajectory import Trajectory, TrajectorySpec
+from auvctl.physics.trajectory import PIECE_NAMES, PieceError, Trajectory, TrajectorySpec
 from auvctl.vehicles import Mismatch, UnknownVehicleError, get_vehicle
 
 MAX_SCENARIO_BYTES = 1_000_000
@@ -240,10 +238,10 @@ class Scenario(StrictModel):
 
     @model_validator(mode="after")
     def _consistent(self) -> Scenario:
-        first = self.trajectory.pieces[0]
-        if first.type == "line" and first.start is None:
-            raise _LocatedError(("trajectory", "pieces", 0), "the first piece must give its start position")
-        traj = _finite_trajectory(self.trajectory)
+        try:
+            traj = Trajectory(self.trajectory)
+        except PieceError as exc:  # no start position, or numbers that overflow
+            raise _LocatedError(("trajectory", "pieces", exc.index), exc.message) from None
         if not self.trajectory.allow_jumps:
             for k, t, jump in traj.position_jumps():
                 raise _LocatedError(
@@ -274,29 +272,6 @@ class Scenario(StrictModel):
     def to_yaml(self) -> str:
         """The fully resolved scenario (every default filled in) as YAML that loads back to the same scenario."""
         return dump_yaml(self.model_dump(mode="json"))
-
-
-def _finite_trajectory(spec: TrajectorySpec) -> Trajectory:
-    """The packed trajectory, once it is clear that its times, angles and positions are finite floats.
-
-    Each number may be finite while a product or sum of them is not (rate * duration of an arc,
-    the total length); such a trajectory cannot be simulated and is an error at the piece.
-    """
-    t0 = 0.0
-    for k, piece in enumerate(spec.pieces):
-        t0 += piece.duration
-        if piece.type == "arc":
-            derived = (piece.phase + piece.rate * piece.duration, piece.radius * piece.rate * piece.rate)
-        else:
-            derived = (piece.velocity[0] * piece.duration, piece.velocity[1] * piece.duration)
-        if not all(math.isfinite(v) for v in (t0, *derived)):
-            raise _LocatedError(("trajectory", "pieces", k), "numbers too large: the piece's times, angles or positions overflow")
-    with np.errstate(over="ignore", invalid="ignore"):
-        traj = Trajectory(spec)
-        finite = np.isfinite(traj.table).all() and np.isfinite(traj.evaluate(traj.duration)).all()
-    if not finite:
-        raise _LocatedError(("trajectory", "pieces"), "numbers too large: the reference positions overflow")
-    return traj
 
 
 class _LocatedError(ValueError):
@@ -372,7 +347,7 @@ def apply_overrides(data: dict, overrides: list[str] | tuple[str, ...]) -> dict:
 
 def _clean_loc(loc: tuple) -> tuple:
     """Drop pydantic's discriminator tags from an error location so it matches the YAML key path."""
-    tags = {"line", "arc", "constant", "step", "sinusoid", "model_uncertainty"}
+    tags = {*PIECE_NAMES, *TERM_NAMES}
     out = []
     for i, part in enumerate(loc):
         if isinstance(part, str) and part in tags and i > 0 and isinstance(loc[i - 1], int):
@@ -395,8 +370,8 @@ _YAML11_BOOLS = {"yes", "no", "on", "off", "y", "n"}
 _SEXAGESIMAL = re.compile(r"[-+]?[0-9][0-9_]*(:[0-5]?[0-9])+(\.[0-9_]*)?\Z")
 
 
-_DISCRIMINATED = {"pieces": "line, arc", "surge": "constant, step, sinusoid, model_uncertainty"}
-_DISCRIMINATED["yaw"] = _DISCRIMINATED["surge"]
+# The lists whose items are chosen by their 'type', and the choices (for "the key 'type' is missing").
+_DISCRIMINATED = {"pieces": ", ".join(PIECE_NAMES), "surge": ", ".join(TERM_NAMES), "yaw": ", ".join(TERM_NAMES)}
 
 
 def _number_hint(text: str) -> str | None:

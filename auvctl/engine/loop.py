@@ -12,7 +12,6 @@ from auvctl.engine import kernels
 from auvctl.engine.bind import Bindings, bind
 from auvctl.engine.closed_loop import ERROR_SIGNALS, N_PLANT, closed_loop_rhs
 from auvctl.engine.drivers import Segment
-from auvctl.physics.disturbances import STEP
 from auvctl.physics.guidance import GUIDANCE_SIGNALS, GUIDANCE_UNITS
 from auvctl.physics.lumped import PLANT_STATES, PLANT_UNITS, TAU1_MAX, TAU2_MAX, VehicleParams, lumped_disturbance
 from auvctl.physics.sensors import MEASURED, MEASURED_UNITS
@@ -77,7 +76,7 @@ class ClosedLoop:
     def breakpoints(self) -> np.ndarray:
         """Times where the right-hand side is discontinuous (joins, disturbance steps) within [0, t_end]."""
         times = set(self.trajectory.breakpoints.tolist())
-        times.update(float(row[3]) for row in self.dist if row[1] == STEP)
+        times.update(self.scenario.disturbances.breakpoints())
         times.update((0.0, self.t_end))
         return np.array(sorted(t for t in times if 0.0 <= t <= self.t_end))
 

@@ -1,68 +1,148 @@
 """Reference trajectories (x_t(t), y_t(t)) as a sequence of typed pieces that follow each other in time.
 
 A piece starts where the previous one ends (in time); its position may be given explicitly or
-continue from the previous piece's end. The numerical core evaluates a packed table
-(``TABLE_COLUMNS``) with ``trajectory_eval``; joins between pieces are where integrators restart.
+continue from the previous piece's end. Each piece type is declared once, as a model below that
+carries its kind code and packs its own table row, and is listed once, in the union ``Piece``
+(``PIECE_TYPES``, ``PIECE_NAMES`` and the table width ``TABLE_COLUMNS`` derive from it). The
+numerical core evaluates the packed table with ``trajectory_eval``, one branch per kind; joins
+between pieces are where integrators restart.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Annotated, Literal
+from abc import abstractmethod
+from collections.abc import Sequence
+from typing import Annotated, ClassVar, Literal, get_args
 
 import numpy as np
-from pydantic import ConfigDict, Field
+from pydantic import Field
 
 from auvctl.core.strict import StrictModel
 
-# Packed table columns: kind, start time, end time, then the piece's parameters.
-TABLE_COLUMNS = ("kind", "t0", "t1", "p0", "p1", "p2", "p3", "p4")
-LINE, ARC = 0.0, 1.0
+Point = tuple[float, float]
+
+# Kind codes in the table's first column (bench/case2_rk4.c hard-codes LINE and ARC).
+LINE, ARC, BEZIER = 0.0, 1.0, 2.0
 REFERENCE_SIGNALS = ("xt", "yt", "xt_dot", "yt_dot", "xt_ddot", "yt_ddot")
 REFERENCE_UNITS = ("m", "m", "m/s", "m/s", "m/s^2", "m/s^2")
 JOIN_TOLERANCE = 1e-6  # [m] position mismatch at a join counted as continuous
+OVERFLOW = "numbers too large: the piece's times, angles or positions overflow"
 
 
-class Line(StrictModel):
+class PieceError(ValueError):
+    """A piece that cannot be packed (no start position, numbers that overflow); ``index`` is its place in the list."""
+
+    def __init__(self, index: int, message: str) -> None:
+        super().__init__(f"piece {index}: {message}")
+        self.index = index
+        self.message = message
+
+
+class PieceModel(StrictModel):
+    """What every piece type declares: its kind code, the names of its packed parameters (table
+    columns p0, p1, ...), and how it packs its table row."""
+
+    kind: ClassVar[float]
+    params: ClassVar[tuple[str, ...]]
+
+    @abstractmethod
+    def row(self, t0: float, previous_end: Point | None) -> list[float]:
+        """The table row (kind, t0, t1, parameters) of the piece starting at ``t0`` [s]; ``previous_end``
+        is the previous piece's end position [m], None for the first piece."""
+
+
+def pack_row(kind: float, t0: float, duration: float, params: Sequence[float]) -> list[float]:
+    """A table row: kind, start and end time [s], the piece's parameters, zeros in the columns it does not use."""
+    return [kind, t0, t0 + duration, *params] + [0.0] * (N_PARAMS - len(params))
+
+
+def start_position(start: Point | None, previous_end: Point | None) -> Point:
+    """A piece's start: its own ``start`` if given, else the previous piece's end."""
+    if start is not None:
+        return start
+    if previous_end is None:
+        raise ValueError("the first piece must give its start position")
+    return previous_end
+
+
+class Line(PieceModel):
     """Straight line at constant velocity: (x, y) = start + velocity * (t - t0)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+    kind: ClassVar[float] = LINE
+    params: ClassVar[tuple[str, ...]] = ("x0", "y0", "vx", "vy")
 
     type: Literal["line"]
-    velocity: tuple[float, float] = Field(description="earth-frame velocity (vx, vy) [m/s]")
+    velocity: Point = Field(description="earth-frame velocity (vx, vy) [m/s]")
     duration: float = Field(gt=0, description="length of the piece [s]")
-    start: tuple[float, float] | None = Field(
+    start: Point | None = Field(
         None, description="position at the piece's start [m]; default: the previous piece's end"
     )
 
+    def row(self, t0: float, previous_end: Point | None) -> list[float]:
+        """Start position and velocity."""
+        x0, y0 = start_position(self.start, previous_end)
+        return pack_row(self.kind, t0, self.duration, (x0, y0, self.velocity[0], self.velocity[1]))
 
-class Arc(StrictModel):
+
+class Arc(PieceModel):
     """Circular arc: (x, y) = centre + radius (cos theta, sin theta), theta = phase + rate (t - t0)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+    kind: ClassVar[float] = ARC
+    params: ClassVar[tuple[str, ...]] = ("cx", "cy", "radius", "phase", "rate")
 
     type: Literal["arc"]
-    centre: tuple[float, float] = Field(description="centre (x, y) [m]")
+    centre: Point = Field(description="centre (x, y) [m]")
     radius: float = Field(gt=0, description="radius [m]")
     phase: float = Field(description="angle theta at the piece's start, from the x axis [rad]")
     rate: float = Field(description="angular rate d(theta)/dt [rad/s]; negative is clockwise")
     duration: float = Field(gt=0, description="length of the piece [s]")
 
+    def row(self, t0: float, previous_end: Point | None) -> list[float]:
+        """Centre, radius, phase and rate; an arc fixes its own start."""
+        return pack_row(self.kind, t0, self.duration, (*self.centre, self.radius, self.phase, self.rate))
 
-Piece = Annotated[Line | Arc, Field(discriminator="type")]
+
+class Bezier(PieceModel):
+    """Cubic Bezier curve from P0 (start) to P3 (end), leaving towards P1 and arriving from P2:
+    (x, y) = (1-s)^3 P0 + 3 (1-s)^2 s P1 + 3 (1-s) s^2 P2 + s^3 P3, with s = (t - t0) / duration."""
+
+    kind: ClassVar[float] = BEZIER
+    params: ClassVar[tuple[str, ...]] = ("x0", "y0", "x1", "y1", "x2", "y2", "x3", "y3")
+
+    type: Literal["bezier"]
+    control1: Point = Field(description="control point P1 [m]; the velocity at the start is 3 (P1 - P0) / duration")
+    control2: Point = Field(description="control point P2 [m]; the velocity at the end is 3 (P3 - P2) / duration")
+    end: Point = Field(description="position P3 at the piece's end [m]")
+    duration: float = Field(gt=0, description="length of the piece [s]")
+    start: Point | None = Field(
+        None, description="position P0 at the piece's start [m]; default: the previous piece's end"
+    )
+
+    def row(self, t0: float, previous_end: Point | None) -> list[float]:
+        """The four control points P0 .. P3."""
+        p0 = start_position(self.start, previous_end)
+        return pack_row(self.kind, t0, self.duration, (*p0, *self.control1, *self.control2, *self.end))
+
+
+# The registry of piece types: add a new one here (and its branch in trajectory_eval).
+Piece = Annotated[Line | Arc | Bezier, Field(discriminator="type")]
+PIECE_TYPES: tuple[type[PieceModel], ...] = get_args(get_args(Piece)[0])
+PIECE_NAMES: tuple[str, ...] = tuple(get_args(p.model_fields["type"].annotation)[0] for p in PIECE_TYPES)
+N_PARAMS = max(len(p.params) for p in PIECE_TYPES)
+# Packed table columns: kind, start time, end time, then the pieces' parameters.
+TABLE_COLUMNS = ("kind", "t0", "t1", *(f"p{i}" for i in range(N_PARAMS)))
 
 
 class TrajectorySpec(StrictModel):
     """The reference path: pieces in time order, starting at t = 0."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     pieces: list[Piece] = Field(min_length=1, description="trajectory pieces, in time order")
     allow_jumps: bool = Field(False, description="accept position jumps between pieces")
 
 
 def trajectory_eval(t: float, table: np.ndarray, k: int, out: np.ndarray) -> None:
-    """Write (xt, yt, xt', yt', xt'', yt'') of piece ``k`` at time ``t`` [s] into ``out``."""
+    """Write (xt, yt, xt', yt', xt'', yt'') of piece ``k`` at time ``t`` [s] into ``out``; NaN for an unknown kind."""
     tau = t - table[k, 1]
     if table[k, 0] == LINE:
         vx = table[k, 5]
@@ -73,7 +153,7 @@ def trajectory_eval(t: float, table: np.ndarray, k: int, out: np.ndarray) -> Non
         out[3] = vy
         out[4] = 0.0
         out[5] = 0.0
-    else:
+    elif table[k, 0] == ARC:
         radius = table[k, 5]
         w = table[k, 7]
         theta = table[k, 6] + w * tau
@@ -85,26 +165,64 @@ def trajectory_eval(t: float, table: np.ndarray, k: int, out: np.ndarray) -> Non
         out[3] = radius * w * c
         out[4] = -radius * w * w * c
         out[5] = -radius * w * w * s
+    elif table[k, 0] == BEZIER:
+        # B(s) and its derivatives in s, divided by the duration T once (velocity) or twice (acceleration).
+        T = table[k, 2] - table[k, 1]
+        s = tau / T
+        u = 1.0 - s
+        x0, y0, x1, y1 = table[k, 3], table[k, 4], table[k, 5], table[k, 6]
+        x2, y2, x3, y3 = table[k, 7], table[k, 8], table[k, 9], table[k, 10]
+        b0, b1, b2, b3 = u * u * u, 3.0 * u * u * s, 3.0 * u * s * s, s * s * s
+        out[0] = b0 * x0 + b1 * x1 + b2 * x2 + b3 * x3
+        out[1] = b0 * y0 + b1 * y1 + b2 * y2 + b3 * y3
+        d0, d1, d2 = 3.0 * u * u / T, 6.0 * u * s / T, 3.0 * s * s / T
+        out[2] = d0 * (x1 - x0) + d1 * (x2 - x1) + d2 * (x3 - x2)
+        out[3] = d0 * (y1 - y0) + d1 * (y2 - y1) + d2 * (y3 - y2)
+        a0, a1 = 6.0 * u / (T * T), 6.0 * s / (T * T)
+        out[4] = a0 * (x2 - 2.0 * x1 + x0) + a1 * (x3 - 2.0 * x2 + x1)
+        out[5] = a0 * (y2 - 2.0 * y1 + y0) + a1 * (y3 - 2.0 * y2 + y1)
+    else:  # not a declared kind: the run fails as non-finite
+        for i in range(6):
+            out[i] = math.nan
+
+
+def piece_is_finite(table: np.ndarray, k: int) -> bool:
+    """Whether row ``k`` and the reference at its start, middle and end are finite: each number may be
+    finite while a product or a sum of them is not (rate * duration of an arc, the total length)."""
+    if not np.isfinite(table[k]).all():
+        return False
+    out = np.empty(len(REFERENCE_SIGNALS))
+    t0, t1 = table[k, 1], table[k, 2]
+    with np.errstate(over="ignore", invalid="ignore"):
+        for t in (t0, t0 + 0.5 * (t1 - t0), t1):
+            try:
+                trajectory_eval(t, table, k, out)
+            except ValueError:  # math.cos of an infinite angle
+                return False
+            if not np.isfinite(out).all():
+                return False
+    return True
 
 
 class Trajectory:
     """A trajectory packed for the numerical core, with its joins and a convenience evaluator."""
 
     def __init__(self, spec: TrajectorySpec) -> None:
-        rows = []
+        """Pack ``spec``; a piece that cannot be packed or overflows raises ``PieceError``."""
+        rows: list[list[float]] = []
         t0 = 0.0
-        end: tuple[float, float] | None = None
-        for piece in spec.pieces:
-            t1 = t0 + piece.duration
-            if isinstance(piece, Line):
-                start = piece.start if piece.start is not None else end
-                if start is None:
-                    raise ValueError("the first piece must give its start position")
-                rows.append([LINE, t0, t1, start[0], start[1], piece.velocity[0], piece.velocity[1], 0.0])
-            else:
-                rows.append([ARC, t0, t1, piece.centre[0], piece.centre[1], piece.radius, piece.phase, piece.rate])
-            buf = np.empty(6)
-            trajectory_eval(t1, np.array(rows), len(rows) - 1, buf)
+        end: Point | None = None
+        buf = np.empty(len(REFERENCE_SIGNALS))
+        for k, piece in enumerate(spec.pieces):
+            try:
+                rows.append(piece.row(t0, end))
+            except ValueError as exc:
+                raise PieceError(k, str(exc)) from None
+            table = np.array(rows, dtype=np.float64)
+            if not piece_is_finite(table, k):
+                raise PieceError(k, OVERFLOW)
+            t1 = rows[k][2]
+            trajectory_eval(t1, table, k, buf)
             end = (float(buf[0]), float(buf[1]))
             t0 = t1
         self.spec = spec
