@@ -6,6 +6,7 @@ import subprocess
 import sys
 import xml.etree.ElementTree as ET
 
+import numpy as np
 import pytest
 from conftest import SCENARIOS
 
@@ -22,12 +23,28 @@ def results(tmp_path_factory):
     return [read_log(p) for p in logs]
 
 
+# Pixel size at 120 dpi of each figure, and which controllers draw a line in it (the line colours of
+# matplotlib's default cycle, in the order the logs are given; only neso_backstepping has estimates).
+PNG = {"trajectory": ((600, 1440), ("C0", "C1")), "tracking": ((1200, 1200), ("C0", "C1")),
+       "disturbances": ((720, 1200), ("C0",)), "inputs": ((720, 1200), ("C0", "C1"))}
+CYCLE = {"C0": (0x1F, 0x77, 0xB4), "C1": (0xFF, 0x7F, 0x0E)}
+
+
 def test_png_figures_from_logs(results, tmp_path):
+    import matplotlib.image
+
     paths = plot_all(results, tmp_path)
     assert [p.name for p in paths] == [f"paper_case2_{n}.png" for n in FIGURES]
-    for p in paths:
-        data = p.read_bytes()
-        assert data.startswith(b"\x89PNG") and len(data) > 20_000, p
+    for name, p in zip(FIGURES, paths, strict=True):
+        assert p.read_bytes().startswith(b"\x89PNG"), p
+        img = matplotlib.image.imread(p)[..., :3]
+        size, drawn = PNG[name]
+        assert img.shape[:2] == size, p
+        for colour, rgb in CYCLE.items():
+            n = int(np.sum(np.all(np.abs(img - np.array(rgb) / 255) < 0.02, axis=-1)))
+            # observed: 990-2700 pixels of a drawn line's colour, 0 of an absent one; the swatches of
+            # two legends with nothing drawn give 142
+            assert (n > 300) == (colour in drawn), f"{p.name}: {n} pixels of {colour}"
 
 
 def test_svg_figures_overlay_every_controller(results, tmp_path):
