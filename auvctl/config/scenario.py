@@ -20,6 +20,7 @@ from pydantic import (
     field_validator,
     model_validator,
 )
+from pydantic_core import ErrorDetails
 
 from auvctl.config.strict_yaml import dump as dump_yaml
 from auvctl.config.strict_yaml import load as load_yaml
@@ -51,7 +52,9 @@ class IntegratorSpec(StrictModel):
     )
     rtol: float = Field(1e-6, gt=0, lt=1, description="relative tolerance (radau, bdf, rosenbrock) [-]")
     atol: float = Field(1e-8, gt=0, description="absolute tolerance (radau, bdf, rosenbrock) [state units]")
-    max_step: float | None = Field(None, gt=0, description="largest step (radau, bdf, rosenbrock) [s]; default: unbounded")
+    max_step: float | None = Field(
+        None, gt=0, description="largest step (radau, bdf, rosenbrock) [s]; default: unbounded"
+    )
     step: float = Field(5e-4, gt=0, description="fixed step (rk4) [s]; the observer needs <= 6.5e-4")
     max_steps: int | None = Field(
         10_000_000, gt=0, description="step budget: the run fails (reason step_budget) after this many steps; "
@@ -112,8 +115,12 @@ class ControllerConfig(StrictModel):
     name: str = Field("neso_backstepping", description="registered controller name (auvctl controllers)")
     # Resolved against the named controller's spec; None only while the name itself is invalid.
     # SerializeAsAny: dumped with the controller's own fields (the declared base type has none).
-    gains: SerializeAsAny[ControllerGains] | None = Field(default=None, validate_default=True, description="the controller's gains")
-    options: SerializeAsAny[ControllerOptions] | None = Field(default=None, validate_default=True, description="the controller's options")
+    gains: SerializeAsAny[ControllerGains] | None = Field(
+        default=None, validate_default=True, description="the controller's gains"
+    )
+    options: SerializeAsAny[ControllerOptions] | None = Field(
+        default=None, validate_default=True, description="the controller's options"
+    )
 
     @field_validator("name")
     @classmethod
@@ -137,6 +144,7 @@ class ControllerConfig(StrictModel):
 
     def model_dump_params(self) -> dict:
         """Gains and options as plain values, for logs and tables."""
+        assert self.gains is not None and self.options is not None  # filled by the validators once the name is valid
         return {"gains": self.gains.model_dump(), "options": self.options.model_dump()}
 
 
@@ -215,8 +223,13 @@ class Scenario(StrictModel):
             return value
         for key, entry in value.items():
             if isinstance(entry, dict) and entry.get("name", key) != key:
-                raise ValueError(f"the entry for '{key}' names another controller ('{entry['name']}'); leave its name out")
-        return {k: ({"name": k, **v} if isinstance(v, dict) else v if v is not None else {"name": k}) for k, v in value.items()}
+                raise ValueError(
+                    f"the entry for '{key}' names another controller ('{entry['name']}'); leave its name out"
+                )
+        return {
+            k: ({"name": k, **v} if isinstance(v, dict) else v if v is not None else {"name": k})
+            for k, v in value.items()
+        }
 
     def with_controller(self, name: str) -> Scenario:
         """This scenario run with controller ``name``.
@@ -234,7 +247,7 @@ class Scenario(StrictModel):
         for part, model in (("gains", spec.gains), ("options", spec.options)):
             mine = getattr(self.controller, part).model_dump()
             shared[part] = {k: v for k, v in mine.items() if k in model.model_fields}
-        return self.model_copy(update={"controller": ControllerConfig(name=name, **shared)})
+        return self.model_copy(update={"controller": ControllerConfig.model_validate({"name": name, **shared})})
 
     @model_validator(mode="after")
     def _consistent(self) -> Scenario:
@@ -341,7 +354,9 @@ def apply_overrides(data: dict, overrides: list[str] | tuple[str, ...]) -> dict:
         try:
             _set_path(data, dotted, value)
         except (KeyError, IndexError, ValueError, TypeError):
-            raise ScenarioError("--set", f"cannot set '{dotted}': no such place in the scenario", key_path=dotted) from None
+            raise ScenarioError(
+                "--set", f"cannot set '{dotted}': no such place in the scenario", key_path=dotted
+            ) from None
     return data
 
 
@@ -360,7 +375,8 @@ def _kind(value: Any) -> str:
     """What a YAML value is, in the words of an error message."""
     if value is None:
         return "null"
-    for types_, word in ((bool, "a boolean"), ((int, float), "a number"), (str, "a string"), (list, "a list"), (dict, "a mapping")):
+    words = ((bool, "a boolean"), ((int, float), "a number"), (str, "a string"), (list, "a list"), (dict, "a mapping"))
+    for types_, word in words:
         if isinstance(value, types_):
             return word
     return type(value).__name__
@@ -386,7 +402,7 @@ def _number_hint(text: str) -> str | None:
     return "a quoted number is text; remove the quotes"
 
 
-def _message(err: dict, loc: tuple) -> tuple[str, str | None]:
+def _message(err: ErrorDetails, loc: tuple) -> tuple[str, str | None]:
     """The message (and hint) for one pydantic error on scenario data: say what was given where it helps.
 
     Models are strict (``auvctl.core.strict``), so text is never taken for a number or a boolean.
