@@ -1,10 +1,17 @@
-"""The labelled result of a simulation: time, named signals with units in groups, provenance and status."""
+"""The labelled result of a simulation (time, named signals with units in groups, provenance and
+status), and the one record of a finished run that every study keeps (``RunRecord``)."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
 
 import numpy as np
+
+from auvctl.core.errors import AuvctlError
+from auvctl.core.outcome import Reason, Status
 
 GROUPS = ("plant", "measured", "inputs", "reference", "guidance", "errors", "disturbance", "environment", "controller")
 
@@ -14,7 +21,7 @@ class SimulationResult:
     """Samples of every logged signal at ``time`` [s], grouped as in the HDF5 log.
 
     ``signals[group][name]`` is an array over time and ``units[group][name]`` its unit;
-    ``result["plant/x"]`` is a shortcut. ``status`` is "success", "failed" or "interrupted" (with ``reason``,
+    ``result["plant/x"]`` is a shortcut. ``status`` is a ``Status`` (with ``reason``, "" on success,
     ``message`` and ``failure_time``); ``stats`` holds the integrator's statistics.
     """
 
@@ -24,16 +31,20 @@ class SimulationResult:
     scenario_name: str
     scenario_yaml: str
     controller: dict
-    status: str
-    reason: str = ""
+    status: Status
+    reason: Reason | Literal[""] = ""
     message: str = ""
     failure_time: float | None = None
     stats: dict = field(default_factory=dict)
 
+    def __post_init__(self) -> None:
+        self.status = Status(self.status)  # a value read from a log becomes its enum member (ValueError if unknown)
+        self.reason = Reason(self.reason) if self.reason else ""
+
     @property
     def ok(self) -> bool:
         """True when the run finished successfully."""
-        return self.status == "success"
+        return self.status.ok
 
     def __getitem__(self, key: str) -> np.ndarray:
         group, _, name = key.partition("/")
@@ -60,3 +71,120 @@ class SimulationResult:
             "failure_time": self.failure_time,
             "stats": self.stats,
         }
+
+
+def finite_metrics(metrics: dict[str, float | None]) -> dict[str, float | None]:
+    """``metrics`` with every non-finite value (inf, NaN) as None, as JSON rows store them."""
+    return {k: (v if v is not None and math.isfinite(v) else None) for k, v in metrics.items()}
+
+
+@dataclass
+class RunRecord:
+    """How one finished run ended: the one record that batch, compare, report, sweep and tune keep.
+
+    ``run_id`` is what the study calls the run (a sweep's run id, a tune's training scenario, a
+    report's log, a comparison's controller); ``log`` its HDF5 log when one was kept; the timings
+    are in seconds. ``result`` holds the whole ``SimulationResult`` when the study keeps it (figures);
+    it is not part of the row ``to_row`` writes.
+    """
+
+    run_id: str
+    scenario: str
+    controller: str
+    status: Status
+    reason: Reason | None = None
+    message: str = ""
+    metrics: dict[str, float | None] = field(default_factory=dict)
+    log: Path | None = None
+    failure_time: float | None = None
+    wall_time: float | None = None
+    integration_time: float | None = None
+    result: SimulationResult | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def ok(self) -> bool:
+        """True when the run finished successfully."""
+        return self.status.ok
+
+    @classmethod
+    def from_result(cls, result: SimulationResult, metrics: dict[str, float | None], *, run_id: str,
+                    controller: str | None = None, log: Path | None = None, keep_result: bool = False) -> RunRecord:
+        """The record of ``result`` with its ``metrics``; ``controller`` defaults to the one the result names."""
+        return cls(
+            run_id, result.scenario_name, str(result.controller.get("name", "?")) if controller is None else controller,
+            result.status, result.reason or None, result.message, metrics, log, result.failure_time,
+            result.stats.get("wall_time"), result.stats.get("integration_time"), result if keep_result else None,
+        )
+
+    @classmethod
+    def failed(cls, reason: Reason, message: str, *, run_id: str = "", scenario: str = "",
+               controller: str = "") -> RunRecord:
+        """A run that produced no result (it raised, its worker died, it was killed, its scenario was invalid)."""
+        return cls(run_id, scenario, controller, Status.FAILED, reason, message)
+
+    def to_row(self, timings: bool = True) -> dict[str, Any]:
+        """The record as a JSON-able row (a manifest or history line): non-finite metrics as None,
+        no reason as "", the log as a string. Without ``timings`` (wall and integration time) the
+        row is reproducible: the same run always gives the same row."""
+        row: dict[str, Any] = {
+            "run_id": self.run_id, "scenario": self.scenario, "controller": self.controller,
+            "status": str(self.status), "reason": "" if self.reason is None else str(self.reason),
+            "message": self.message, "metrics": finite_metrics(self.metrics),
+            "log": None if self.log is None else str(self.log), "failure_time": self.failure_time,
+        }
+        if timings:
+            row.update(wall_time=self.wall_time, integration_time=self.integration_time)
+        return row
+
+    @classmethod
+    def from_row(cls, row: Any) -> RunRecord:
+        """The record of a row written by ``to_row`` (or by an older auvctl, whose rows lack some fields).
+
+        ``status``, ``reason``, ``message`` and ``metrics`` are required; the study's own fields are
+        ignored. A missing or mistyped field is an ``AuvctlError`` naming it.
+        """
+        if not isinstance(row, dict):
+            raise AuvctlError(f"a run record must be a JSON object, not {type(row).__name__}")
+        for key in ("status", "reason", "message", "metrics"):
+            if key not in row:
+                raise AuvctlError(f"a run record needs '{key}'")
+        try:
+            status = Status(row["status"])
+        except ValueError:
+            raise AuvctlError(f"a run record's status must be one of {', '.join(Status)}, "
+                              f"not {row['status']!r}") from None
+        try:
+            reason = Reason(row["reason"]) if row["reason"] not in ("", None) else None
+        except ValueError:
+            raise AuvctlError(f"a run record's reason must be empty or one of {', '.join(Reason)}, "
+                              f"not {row['reason']!r}") from None
+        metrics = row["metrics"]
+        if not isinstance(metrics, dict) or not all(isinstance(k, str) and _number_or_none(v)
+                                                    for k, v in metrics.items()):
+            raise AuvctlError(f"a run record's metrics must map names to numbers or null, not {metrics!r}")
+        log = row.get("log")
+        if log is not None and not isinstance(log, str):
+            raise AuvctlError(f"a run record's log must be a path or null, not {log!r}")
+        return cls(
+            _text(row, "run_id"), _text(row, "scenario"), _text(row, "controller"), status, reason,
+            _text(row, "message"), dict(metrics), None if log is None else Path(log), _time(row, "failure_time"),
+            _time(row, "wall_time"), _time(row, "integration_time"),
+        )
+
+
+def _number_or_none(value: Any) -> bool:
+    return value is None or isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _text(row: dict, key: str) -> str:
+    value = row.get(key, "")
+    if not isinstance(value, str):
+        raise AuvctlError(f"a run record's {key} must be a string, not {value!r}")
+    return value
+
+
+def _time(row: dict, key: str) -> float | None:
+    value = row.get(key)
+    if not _number_or_none(value):
+        raise AuvctlError(f"a run record's {key} must be a number of seconds or null, not {value!r}")
+    return None if value is None else float(value)

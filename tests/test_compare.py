@@ -71,9 +71,10 @@ def test_same_conditions_one_log_each_and_ratios(short, tmp_path):
             assert log[key][0] == first[key][0]
         np.testing.assert_array_equal(log["reference/xt"], first["reference/xt"])
     base = next(r for r in comp.runs if r.controller == "no_neso")
-    assert all(v == 1.0 for k, v in base.ratios.items() if v is not None)
+    assert all(v == 1.0 for k, v in comp.ratios["no_neso"].items() if v is not None)
     neso = next(r for r in comp.runs if r.controller == "neso_backstepping")
-    assert neso.ratios["pos_err_max"] == pytest.approx(neso.metrics["pos_err_max"] / base.metrics["pos_err_max"])
+    assert comp.ratios["neso_backstepping"]["pos_err_max"] == pytest.approx(
+        neso.metrics["pos_err_max"] / base.metrics["pos_err_max"])
 
 
 def test_no_neso_carries_the_backstepping_gains(short):

@@ -25,7 +25,8 @@ from conftest import SCENARIOS
 import auvctl
 from auvctl.core.errors import OutputError
 from auvctl.engine import drivers as integrators
-from auvctl.io.log import TMP_SUFFIX, check_output, clean_stale_temporaries, read_log, write_log
+from auvctl.io.atomic import TMP_SUFFIX, check_output, clean_stale_temporaries
+from auvctl.io.log import read_log, write_log
 from auvctl.simulation import simulate
 from auvctl.studies.compare import compare
 

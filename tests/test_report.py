@@ -18,7 +18,6 @@ from typer.testing import CliRunner
 
 from auvctl.analysis.metrics import METRICS
 from auvctl.analysis.report import (
-    LogReport,
     Threshold,
     check_regressions,
     check_thresholds,
@@ -27,6 +26,8 @@ from auvctl.analysis.report import (
 )
 from auvctl.cli import app
 from auvctl.core.errors import AuvctlError
+from auvctl.core.outcome import Status
+from auvctl.result import RunRecord
 
 runner = CliRunner()
 BIN = Path(sys.executable).parent  # the environment's console scripts (auvctl)
@@ -121,15 +122,20 @@ def test_bad_thresholds_are_usage_errors(logs, expr, fragment):
     assert fragment in r.stderr and "Traceback" not in r.stderr
 
 
+def record(log: str, scenario: str, status: Status, metrics: dict, message: str = "") -> RunRecord:
+    """A report's record of the log ``log`` of ``scenario`` run with controller "c"."""
+    return RunRecord(log, scenario, "c", status, None, message, metrics, Path(log))
+
+
 def test_threshold_semantics_by_hand():
     t = parse_threshold(" pos_err_max >= 5e0 ")
     assert t == Threshold("pos_err_max", ">=", 5.0)
-    report = LogReport(Path("a.h5"), "s", "c", "success", "", {"pos_err_max": 5.0, "d1_est_rms_after": None})
+    report = record("a.h5", "s", Status.SUCCESS, {"pos_err_max": 5.0, "d1_est_rms_after": None})
     assert len(check_thresholds([report], [t])) == 1  # 5 >= 5 holds: fails
     assert check_thresholds([report], [parse_threshold("pos_err_max>5")]) == []
     undefined = check_thresholds([report], [parse_threshold("d1_est_rms_after>1")])
     assert "undefined" in undefined[0].message  # an unverifiable check fails, never passes silently
-    failed = LogReport(Path("b.h5"), "s", "c", "failed", "diverged", {"pos_err_max": 1.0})
+    failed = record("b.h5", "s", Status.FAILED, {"pos_err_max": 1.0}, "diverged")
     assert "the run failed" in check_thresholds([failed], [parse_threshold("pos_err_max>5")])[0].message
 
 
@@ -141,7 +147,8 @@ def test_regression_rules_by_hand():
         parse_regression("five")
     base = {("s", "c"): {"pos_err_max": 10.0, "pos_err_max_time": 1.0}}
     def run(value, time=99.0):
-        return LogReport(Path("a.h5"), "s", "c", "success", "", {**dict.fromkeys(METRICS), "pos_err_max": value, "pos_err_max_time": time})
+        return record("a.h5", "s", Status.SUCCESS, {**dict.fromkeys(METRICS), "pos_err_max": value,
+                                                    "pos_err_max_time": time})
     assert check_regressions([run(10.4)], base, 0.05)[0] == []  # +4 % of 5 % allowed
     worse, _ = check_regressions([run(10.6)], base, 0.05)
     assert [v.metric for v in worse] == ["pos_err_max"] and "+6.0 %" in worse[0].message
@@ -149,7 +156,7 @@ def test_regression_rules_by_hand():
     # the time of the maximum has no direction: a change is not a regression
     assert check_regressions([run(10.0, time=50.0)], base, 0.0)[0] == []
     two = {("s", "c"): {"pos_err_max": 10.0}, ("other", "c"): {"pos_err_max": 1.0}}
-    unmatched = LogReport(Path("x.h5"), "nope", "c", "success", "", {**dict.fromkeys(METRICS), "pos_err_max": 1.0})
+    unmatched = record("x.h5", "nope", Status.SUCCESS, {**dict.fromkeys(METRICS), "pos_err_max": 1.0})
     assert "no entry for scenario 'nope'" in check_regressions([unmatched], two, 0.05)[0][0].message
 
 

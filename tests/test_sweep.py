@@ -14,10 +14,9 @@ import pytest
 from auvctl.core.errors import AuvctlError, OutputError, ScenarioError, ScenarioErrors
 from auvctl.analysis.metrics import compute_metrics
 from auvctl.io.log import read_log
+from auvctl.io.study_folder import MANIFEST
+from auvctl.studies.executors import DaskExecutor, LocalExecutor
 from auvctl.studies.sweep import (
-    MANIFEST,
-    DaskExecutor,
-    LocalExecutor,
     SweepSpec,
     draw,
     expand,

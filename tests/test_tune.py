@@ -10,27 +10,21 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from auvctl.config.overlay import load_overlay, read_overlay, with_params
 from auvctl.config.scenario import load_scenario
 from auvctl.core.errors import AuvctlError, OutputError, ScenarioError, ScenarioErrors
-from auvctl.studies import tune
+from auvctl.io.study_folder import BEST, HISTORY
+from auvctl.studies import batch, tune
 from auvctl.studies.batch import simulate_many
+from auvctl.studies.objective import ObjectiveUndefined, parse_constraint, parse_objective, shortfall
 from auvctl.studies.tune import (
-    BEST,
-    HISTORY,
-    ObjectiveUndefined,
     TuneSpec,
     de_plan,
-    load_overlay,
     load_tune,
-    parse_constraint,
-    parse_objective,
     parse_range,
     plot_convergence,
     read_history,
-    read_overlay,
     run_tune,
-    shortfall,
-    with_params,
 )
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -299,13 +293,13 @@ def test_same_seed_same_history_and_resume_reproduces_the_uninterrupted_run(tmp_
         run_tune(case2_spec(params=spec.params, budget=20, seed=1), SCENARIOS, part_dir, resume=True)
 
     simulated = []
-    real = tune._simulate
+    real = batch.simulate_many
 
     def counting(scenarios, workers, transient):
         simulated.extend(sc.controller.gains.kT for sc in scenarios)
         return real(scenarios, workers, transient)
 
-    monkeypatch.setattr(tune, "_simulate", counting)
+    monkeypatch.setattr(batch, "simulate_many", counting)
     resumed = run_tune(spec, SCENARIOS, part_dir, workers=2, resume=True)
     assert not resumed.interrupted
     assert resumed.history == whole.history and read_history(part_dir) == read_history(tmp_path / "whole")
@@ -335,7 +329,10 @@ def test_overlay_round_trip_through_load_scenario(tmp_path):
                                              + 0.001 * row["runs"][0]["metrics"]["effort_T"], rel=1e-12)
     line = json.loads((tmp_path / "out" / HISTORY).read_text().splitlines()[0])
     assert set(line) == {"index", "params", "objective", "penalised", "reasons", "runs"}
-    assert set(line["runs"][0]) == {"scenario", "status", "reason", "message", "value", "violations", "metrics"}
+    # each run: its RunRecord row without timings (a history is reproducible), its value and violations
+    assert set(line["runs"][0]) == {"run_id", "scenario", "controller", "status", "reason", "message", "metrics",
+                                    "log", "failure_time", "value", "violations"}
+    assert line["runs"][0]["run_id"] == scenario.name and line["runs"][0]["controller"] == "smc"
 
 
 @pytest.mark.parametrize("text, fragment", [

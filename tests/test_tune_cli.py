@@ -12,8 +12,9 @@ from conftest import SCENARIOS
 
 import auvctl
 from auvctl.core.errors import AuvctlError
+from auvctl.config.overlay import read_overlay
 from auvctl.studies.compare import compare
-from auvctl.studies.tune import read_history, read_overlay
+from auvctl.studies.tune import read_history
 
 CASE2 = SCENARIOS / "paper_case2.yaml"
 

@@ -7,13 +7,19 @@ takes a list of results (one per controller) and writes one figure; ``plot_all``
 from __future__ import annotations
 
 from pathlib import Path
+from types import ModuleType
+from typing import TYPE_CHECKING
 
 from auvctl.result import SimulationResult
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 FORMATS = ("png", "svg")
 
 
-def _pyplot():
+def pyplot() -> ModuleType:
+    """``matplotlib.pyplot`` on the Agg backend (files only, no display), imported on first use."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -26,16 +32,17 @@ def _label(r: SimulationResult) -> str:
     return str(r.controller.get("name", "run"))
 
 
-def _save(fig, path: Path) -> Path:
+def save(fig: Figure, path: Path) -> Path:
+    """Write ``fig`` to ``path`` (its folder created) at 120 dpi and close it."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
-    _pyplot().close(fig)
+    pyplot().close(fig)
     return path
 
 
 def plot_trajectory(results: list[SimulationResult], path: Path) -> Path:
     """Paths in the plane against the reference, and the position error over time (Figs. 3, 7)."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, (ax_xy, ax_e) = plt.subplots(1, 2, figsize=(12, 5), gridspec_kw={"width_ratios": [1.1, 1]})
     ref = results[0]
     ax_xy.plot(ref["reference/xt"], ref["reference/yt"], "k--", lw=1.2, label="reference")
@@ -49,17 +56,18 @@ def plot_trajectory(results: list[SimulationResult], path: Path) -> Path:
         ax.grid(alpha=0.3)
         ax.legend()
     fig.tight_layout()
-    return _save(fig, path)
+    return save(fig, path)
 
 
 def plot_tracking(results: list[SimulationResult], path: Path) -> Path:
     """gamma_e, u_e, v and r over time (Figs. 4, 8)."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(4, 1, figsize=(10, 10), sharex=True)
     for key, label, ax in zip(
         ("guidance/gamma_e", "guidance/u_e", "plant/v", "plant/r"),
         ("gamma_e [rad]", "u_e [m/s]", "v [m/s]", "r [rad/s]"),
         axes,
+        strict=True,
     ):
         for r in results:
             ax.plot(r.time, r[key], lw=1.0, label=_label(r))
@@ -69,15 +77,15 @@ def plot_tracking(results: list[SimulationResult], path: Path) -> Path:
     axes[0].legend()
     axes[-1].set_xlabel("t [s]")
     fig.tight_layout()
-    return _save(fig, path)
+    return save(fig, path)
 
 
 def plot_disturbances(results: list[SimulationResult], path: Path) -> Path:
     """True disturbances d1, d2 and each observer's estimates (Fig. 5)."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
     ref = results[0]
-    for i, (ax, unit) in enumerate(zip(axes, ("N", "N m")), start=1):
+    for i, (ax, unit) in enumerate(zip(axes, ("N", "N m"), strict=True), start=1):
         ax.plot(ref.time, ref[f"disturbance/d{i}"], "k", lw=1.5, label=f"d{i}")
         for r in results:
             if f"d{i}_hat" in r.signals.get("controller", {}):
@@ -88,14 +96,14 @@ def plot_disturbances(results: list[SimulationResult], path: Path) -> Path:
     axes[0].set_title(f"{ref.scenario_name}: disturbances and estimates")
     axes[-1].set_xlabel("t [s]")
     fig.tight_layout()
-    return _save(fig, path)
+    return save(fig, path)
 
 
 def plot_inputs(results: list[SimulationResult], path: Path) -> Path:
     """Surge force T and yaw moment tau_r (Fig. 6)."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
-    for key, label, ax in zip(("plant/T", "plant/tau_r"), ("T [N]", "tau_r [N m]"), axes):
+    for key, label, ax in zip(("plant/T", "plant/tau_r"), ("T [N]", "tau_r [N m]"), axes, strict=True):
         for r in results:
             ax.plot(r.time, r[key], lw=1.0, label=_label(r))
         ax.set_ylabel(label)
@@ -104,7 +112,7 @@ def plot_inputs(results: list[SimulationResult], path: Path) -> Path:
     axes[0].legend()
     axes[-1].set_xlabel("t [s]")
     fig.tight_layout()
-    return _save(fig, path)
+    return save(fig, path)
 
 
 FIGURES = {
@@ -115,7 +123,9 @@ FIGURES = {
 }
 
 
-def plot_all(results: list[SimulationResult], out_dir: str | Path, fmt: str = "png", prefix: str | None = None) -> list[Path]:
+def plot_all(
+    results: list[SimulationResult], out_dir: str | Path, fmt: str = "png", prefix: str | None = None,
+) -> list[Path]:
     """Write every figure of ``FIGURES`` for ``results`` into ``out_dir`` as PREFIX_FIGURE.FMT."""
     if fmt not in FORMATS:
         raise ValueError(f"unknown figure format '{fmt}' (use one of {', '.join(FORMATS)})")

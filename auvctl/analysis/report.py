@@ -14,37 +14,21 @@ import json
 import math
 import operator
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from auvctl.analysis.metrics import DEFAULT_TRANSIENT, METRICS, compute_metrics
 from auvctl.core.errors import AuvctlError, LogError
+from auvctl.result import RunRecord
 
 OPERATORS = {"<": operator.lt, "<=": operator.le, ">": operator.gt, ">=": operator.ge}
 _THRESHOLD = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(<=|>=|<|>)\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*$")
 
 
-@dataclass
-class LogReport:
-    """One log's provenance, status and every metric."""
-
-    log: Path
-    scenario: str
-    controller: str
-    status: str
-    message: str
-    metrics: dict[str, float | None]
-    result: object = field(default=None, repr=False)  # the SimulationResult, for figures
-
-    @property
-    def key(self) -> tuple[str, str]:
-        """(scenario, controller): how a log is matched to a baseline entry."""
-        return (self.scenario, self.controller)
-
-    def to_dict(self) -> dict:
-        """JSON-able row."""
-        return {"log": str(self.log), "scenario": self.scenario, "controller": self.controller,
-                "status": self.status, "message": self.message, "metrics": self.metrics}
+def report_row(record: RunRecord) -> dict:
+    """A log's JSON row in ``auvctl report``: its path, provenance, status, message and metrics."""
+    return {"log": str(record.log), "scenario": record.scenario, "controller": record.controller,
+            "status": record.status, "message": record.message, "metrics": record.metrics}
 
 
 @dataclass(frozen=True)
@@ -61,9 +45,9 @@ class Threshold:
 
 @dataclass(frozen=True)
 class Violation:
-    """One failed check, as the line CI prints."""
+    """One failed check, as the line CI prints (``log``: the checked record's log)."""
 
-    log: Path
+    log: Path | None
     metric: str
     value: float | None
     message: str
@@ -112,17 +96,16 @@ def find_logs(paths: list[str]) -> list[Path]:
     return found
 
 
-def report_logs(paths: list[Path], transient: float = DEFAULT_TRANSIENT) -> list[LogReport]:
-    """Read each log and compute every metric (``compute_metrics``, as ``auvctl run`` does)."""
+def report_logs(paths: list[Path], transient: float = DEFAULT_TRANSIENT) -> list[RunRecord]:
+    """Read each log and compute every metric (``compute_metrics``, as ``auvctl run`` does); each
+    record's run id and log are the log's path, and it keeps the result (for figures)."""
     from auvctl.io.log import read_log
 
     reports = []
     for path in paths:
         result = read_log(path)
-        reports.append(LogReport(
-            path, result.scenario_name, str(result.controller.get("name", "?")), result.status, result.message,
-            compute_metrics(result, transient=transient), result,
-        ))
+        reports.append(RunRecord.from_result(result, compute_metrics(result, transient=transient), run_id=str(path),
+                                             log=path, keep_result=True))
     return reports
 
 
@@ -146,13 +129,13 @@ def _q(value: float, unit: str) -> str:
     return f"{value:.6g}" if unit == "1" else f"{value:.6g} {unit}"
 
 
-def _failed_run(r: LogReport) -> Violation | None:
-    if r.status == "success":
+def _failed_run(r: RunRecord) -> Violation | None:
+    if r.ok:
         return None
     return Violation(r.log, "status", None, f"the run failed ({r.message}); its metrics cover a partial run")
 
 
-def check_thresholds(reports: list[LogReport], thresholds: list[Threshold]) -> list[Violation]:
+def check_thresholds(reports: list[RunRecord], thresholds: list[Threshold]) -> list[Violation]:
     """Every (log, threshold) pair that fails; a failed run or an undefined value fails too."""
     out = []
     for r in reports:
@@ -163,9 +146,11 @@ def check_thresholds(reports: list[LogReport], thresholds: list[Threshold]) -> l
             value = r.metrics[t.metric]
             unit = METRICS[t.metric].unit
             if value is None:
-                out.append(Violation(r.log, t.metric, None, f"{t.metric} is undefined for this log, so '{t}' cannot hold"))
+                out.append(Violation(r.log, t.metric, None,
+                                     f"{t.metric} is undefined for this log, so '{t}' cannot hold"))
             elif OPERATORS[t.op](value, t.limit):
-                out.append(Violation(r.log, t.metric, value, f"{t.metric} = {_q(value, unit)}: fails '{t}' (limit {_q(t.limit, unit)})"))
+                out.append(Violation(r.log, t.metric, value,
+                                     f"{t.metric} = {_q(value, unit)}: fails '{t}' (limit {_q(t.limit, unit)})"))
     return out
 
 
@@ -200,7 +185,9 @@ def load_baseline(path: Path) -> dict:
     return {(e.get("scenario"), e.get("controller")): e["metrics"] for e in entries}
 
 
-def check_regressions(reports: list[LogReport], baseline: dict, max_regression: float, metrics: list[str] | None = None) -> tuple[list[Violation], list[str]]:
+def check_regressions(
+    reports: list[RunRecord], baseline: dict, max_regression: float, metrics: list[str] | None = None,
+) -> tuple[list[Violation], list[str]]:
     """Metrics worse than the baseline by more than ``max_regression`` (a fraction of the baseline value).
 
     Only metrics with a direction are compared; a log the baseline has no entry for fails. Returns
@@ -212,7 +199,7 @@ def check_regressions(reports: list[LogReport], baseline: dict, max_regression: 
         failed = _failed_run(r)
         if failed:
             violations.append(failed)
-        base = next(iter(baseline.values())) if len(baseline) == 1 else baseline.get(r.key)
+        base = next(iter(baseline.values())) if len(baseline) == 1 else baseline.get((r.scenario, r.controller))
         if base is None:
             violations.append(Violation(
                 r.log, "baseline", None,
@@ -225,7 +212,8 @@ def check_regressions(reports: list[LogReport], baseline: dict, max_regression: 
             value, ref = r.metrics[name], base.get(name)
             if value is None or ref is None:
                 if value is None and ref is not None:
-                    violations.append(Violation(r.log, name, None, f"{name} is undefined here but {ref:.6g} in the baseline"))
+                    violations.append(Violation(r.log, name, None,
+                                                f"{name} is undefined here but {ref:.6g} in the baseline"))
                 continue
             lower = METRICS[name].lower_is_better
             allowed = ref + max_regression * abs(ref) if lower else ref - max_regression * abs(ref)

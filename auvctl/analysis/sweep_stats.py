@@ -22,8 +22,11 @@ import numpy as np
 from auvctl.analysis.metrics import METRICS
 from auvctl.analysis.report import unknown_metric
 from auvctl.core.errors import AuvctlError, OutputError
+from auvctl.core.outcome import Status
+from auvctl.io.jsonl import line_error, read_objects
+from auvctl.io.study_folder import MANIFEST
+from auvctl.result import RunRecord
 
-MANIFEST = "manifest.jsonl"
 COLUMNS = (
     "controller", "point", "grid", "metric", "unit", "n", "n_failed",
     "mean", "std", "median", "p5", "p95", "ci_low", "ci_high",
@@ -35,22 +38,21 @@ def read_manifest(folder: str | Path) -> list[dict]:
     """The rows of ``folder/manifest.jsonl`` (or of the manifest file ``folder`` itself) in
     first-appearance order, the last line of each run_id winning.
 
-    Lines that do not parse as a JSON object with a run_id (a driver killed mid-write) are skipped.
+    Lines that do not parse as a JSON object with a run_id (a driver killed mid-write) are skipped;
+    a row whose outcome is malformed (see ``RunRecord.from_row``) is an ``AuvctlError`` at FILE:LINE.
     """
     path = Path(folder) if Path(folder).is_file() else Path(folder) / MANIFEST
     try:
-        text = path.read_text(encoding="utf-8", errors="replace")
+        lines = read_objects(path)
     except FileNotFoundError:
         raise AuvctlError(f"{folder} has no {MANIFEST}", hint="give the output folder of auvctl sweep") from None
-    except OSError as exc:
-        raise AuvctlError(f"cannot read {path}: {exc.strerror}") from None
     rows: dict[str, dict] = {}
-    for line in text.splitlines():
-        try:
-            row = json.loads(line)
-        except ValueError:
-            continue
-        if isinstance(row, dict) and isinstance(row.get("run_id"), str):
+    for number, row in lines:
+        if isinstance(row.get("run_id"), str):
+            try:
+                RunRecord.from_row(row)
+            except AuvctlError as exc:
+                raise line_error(path, number, exc.message) from None
             rows[row["run_id"]] = row  # a repeated key keeps its first position
     return list(rows.values())
 
@@ -87,7 +89,7 @@ class FailureCount(NamedTuple):
 
 
 def _ok(row: dict) -> bool:
-    return row.get("status") == "success"
+    return row.get("status") == Status.SUCCESS
 
 
 def _finite(value: Any) -> bool:
@@ -162,8 +164,8 @@ def _stats(V: np.ndarray, confidence: float, n_boot: int, rng: np.random.Generat
     p5, median, p95 = np.percentile(V, [5.0, 50.0, 95.0], axis=1)
     std = W.std(axis=1, ddof=1) if n >= 2 else [None] * len(V)
     return [
-        {key: None if x is None else _num(x) for key, x in zip(_STATS, values)}
-        for values in zip(mean, std, median, p5, p95, ci[:, 0], ci[:, 1])
+        {key: None if x is None else _num(x) for key, x in zip(_STATS, values, strict=True)}
+        for values in zip(mean, std, median, p5, p95, ci[:, 0], ci[:, 1], strict=True)
     ]
 
 
@@ -198,7 +200,7 @@ def summarize(
                 continue
             rng = np.random.default_rng([seed, index, n])
             V = np.stack([values[name] for name in same])
-            stats.update(zip(same, _stats(V, confidence, n_boot, rng)))
+            stats.update(zip(same, _stats(V, confidence, n_boot, rng), strict=True))
         grid = dict(group[0].get("grid") or {}) if by == "point" else {}
         n_failed = sum(not _ok(row) for row in group)
         out.extend(
@@ -274,20 +276,20 @@ def plot_distributions(rows: list[dict], out_dir: str | Path, metrics: list[str]
 
     The successful runs' values are jittered over the boxes; each label gives the runs shown and failed.
     """
-    from auvctl.analysis.plots import FORMATS, _pyplot, _save
+    from auvctl.analysis.plots import FORMATS, pyplot, save
 
     if fmt not in FORMATS:
         raise ValueError(f"unknown figure format '{fmt}' (use one of {', '.join(FORMATS)})")
     names = _metric_names(rows, metrics)
     groups = _groups(rows, "controller")
-    plt = _pyplot()
+    plt = pyplot()
     paths = []
     for name in names:
         m = METRICS[name]
         data = [_values(group, name) for group in groups.values()]
         labels = [
             f"{controller}\nn={v.size}, {sum(not _ok(r) for r in group)} failed"
-            for ((controller, _), group), v in zip(groups.items(), data)
+            for ((controller, _), group), v in zip(groups.items(), data, strict=True)
         ]
         fig, ax = plt.subplots(figsize=(max(6.0, 1.6 * len(data) + 2.0), 5))
         ax.boxplot(data, showfliers=False, widths=0.5)
@@ -300,5 +302,5 @@ def plot_distributions(rows: list[dict], out_dir: str | Path, metrics: list[str]
         ax.set_title(textwrap.fill(m.definition.rstrip(".") + direction, 70), fontsize=10)
         ax.grid(alpha=0.3, axis="y")
         fig.tight_layout()
-        paths.append(_save(fig, Path(out_dir) / f"sweep_{name}.{fmt}"))
+        paths.append(save(fig, Path(out_dir) / f"sweep_{name}.{fmt}"))
     return paths

@@ -5,139 +5,24 @@ signal family (``auvctl.result.GROUPS``) with one 1-D dataset per signal, each w
 attribute and ``time`` attached as its dimension; gzip-compressed and chunked along time. Root
 attributes: auvctl version, format version, scenario name, the resolved scenario as YAML,
 controller (JSON), integrator statistics (JSON), status, reason, message, failure time, wall time
-and the metrics (JSON). Files are written to a temporary name beside the final path, fsynced
-and renamed into place; temporaries of killed processes are removed by the next write there.
+and the metrics (JSON). Files are written atomically (``auvctl.io.atomic``).
 """
 
 from __future__ import annotations
 
 import json
-import os
-import tempfile
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
 from auvctl import __version__
-from auvctl.core.errors import LogError, OutputError
+from auvctl.core.errors import LogError
+from auvctl.core.outcome import Reason, Status
+from auvctl.io.atomic import atomic_write
 from auvctl.result import SimulationResult
 
 FORMAT_VERSION = "1.0"
 CHUNK = 4096  # samples per chunk along time
-
-
-TMP_SUFFIX = ".auvctl-tmp"  # ".NAME.PID.RANDOM.auvctl-tmp": a file being written, beside its final path
-
-
-def _pid_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:  # alive, someone else's
-        return True
-    return True
-
-
-def clean_stale_temporaries(folder: str | Path) -> list[Path]:
-    """Remove the temporary files that killed auvctl processes left in ``folder``; returns them.
-
-    A temporary file names its writer's process id; it is stale when that process is gone.
-    """
-    removed = []
-    for tmp in Path(folder).glob(f".*{TMP_SUFFIX}"):
-        parts = tmp.name[: -len(TMP_SUFFIX)].rsplit(".", 2)
-        if len(parts) == 3 and parts[1].isdigit() and not _pid_alive(int(parts[1])):
-            tmp.unlink(missing_ok=True)
-            removed.append(tmp)
-    return removed
-
-
-def check_output(path: str | Path, overwrite: bool = False) -> Path:
-    """Check before a run that ``path`` can be written: its folder exists and takes files, and it is
-    not an existing file (unless ``overwrite``). Raises ``OutputError``."""
-    path = Path(path)
-    folder = path.parent
-    if path.is_dir():
-        raise OutputError(f"{path}: is a folder; give a file name for the log")
-    if not folder.exists():
-        raise OutputError(f"{path}: the folder {folder} does not exist")
-    if not folder.is_dir():
-        raise OutputError(f"{path}: {folder} is not a folder")
-    if path.exists() and not overwrite:
-        raise OutputError(f"{path}: exists; not overwritten", hint="pass --force to overwrite it, or choose another --out")
-    try:
-        fd, probe = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=TMP_SUFFIX, dir=folder)
-    except OSError as exc:
-        raise OutputError(f"{path}: cannot write in {folder}: {exc.strerror}") from None
-    os.close(fd)
-    os.unlink(probe)
-    return path
-
-
-def prepare_study_folder(folder: Path, spec_file: str, spec_yaml: str, resume: bool, what: str, data_file: str,
-                         subfolders: tuple[str, ...] = ()) -> None:
-    """Create a sweep's or tune's output folder with its resolved definition ``spec_file``, or check
-    that ``resume`` continues the same ``what`` there (``OutputError`` otherwise)."""
-    existing = folder / spec_file
-    if existing.exists():
-        if not resume:
-            raise OutputError(f"{folder}: holds a {what} already", hint="pass --resume to continue it, or choose another --out")
-        if existing.read_text(encoding="utf-8") != spec_yaml:
-            raise OutputError(f"{folder}: holds a different {what} ({spec_file} differs); not resumed",
-                              hint=f"resume with the same {what} definition, or choose another --out")
-        return
-    if (folder / data_file).exists():
-        raise OutputError(f"{folder}: holds a {data_file} but no {spec_file}; not overwritten", hint="choose another --out")
-    try:
-        for sub in ("", *subfolders):
-            (folder / sub).mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise OutputError(f"cannot create the folder {folder}: {exc.strerror}") from None
-    _atomic_write(existing, lambda tmp: Path(tmp).write_text(spec_yaml, encoding="utf-8"), overwrite=False)
-
-
-def _atomic_write(path: Path, write: Callable[[str], None], overwrite: bool) -> Path:
-    """Write ``path`` through ``write(tmp)`` to a temporary file beside it (same file system), fsync
-    it and rename it into place, so that the final path only ever holds a complete file.
-
-    Without ``overwrite`` an existing file is kept (the rename becomes a hard link, which fails if
-    the path exists). Any OSError becomes an ``OutputError``; nothing is left at the final path.
-    """
-    try:
-        clean_stale_temporaries(path.parent)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=TMP_SUFFIX, dir=path.parent)
-    except OSError as exc:
-        raise OutputError(f"{path}: cannot write in {path.parent}: {exc.strerror}") from None
-    try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.fchmod(fd, 0o666 & ~umask)  # mkstemp makes 0600; a log should get the usual permissions
-        os.close(fd)
-        write(tmp)
-        with open(tmp, "rb") as fh:
-            os.fsync(fh.fileno())
-        if overwrite:
-            os.replace(tmp, path)
-        else:
-            os.link(tmp, path)
-            os.unlink(tmp)
-        dir_fd = os.open(path.parent, os.O_RDONLY)
-        try:
-            os.fsync(dir_fd)  # the rename itself survives a crash
-        finally:
-            os.close(dir_fd)
-    except FileExistsError:
-        Path(tmp).unlink(missing_ok=True)
-        raise OutputError(f"{path}: exists; not overwritten", hint="pass --force to overwrite it") from None
-    except OSError as exc:
-        Path(tmp).unlink(missing_ok=True)
-        raise OutputError(f"{path}: writing failed: {exc.strerror or exc}") from None
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
 
 
 def write_log(
@@ -145,7 +30,7 @@ def write_log(
     overwrite: bool = True,
 ) -> Path:
     """Write ``result`` (and its ``metrics``, computed with ``transient`` [s]) to the HDF5 file ``path``,
-    atomically (see ``_atomic_write``); ``overwrite=False`` keeps an existing file (``OutputError``)."""
+    atomically (``auvctl.io.atomic.atomic_write``); ``overwrite=False`` keeps an existing file (``OutputError``)."""
     import h5py
 
     def write(tmp: str) -> None:
@@ -162,7 +47,8 @@ def write_log(
             for group, signals in result.signals.items():
                 g = f.create_group(group, track_order=True)
                 for name, data in signals.items():
-                    ds = g.create_dataset(name, data=data, chunks=chunk, compression="gzip", compression_opts=4, shuffle=True)
+                    ds = g.create_dataset(name, data=data, chunks=chunk, compression="gzip", compression_opts=4,
+                                          shuffle=True)
                     ds.attrs["units"] = result.units[group][name]
                     ds.dims[0].attach_scale(time)
             attrs = f.attrs
@@ -173,8 +59,8 @@ def write_log(
             attrs["controller_name"] = result.controller.get("name", "")
             attrs["controller"] = json.dumps(result.controller)
             attrs["integrator"] = json.dumps(result.stats)
-            attrs["status"] = result.status
-            attrs["reason"] = result.reason
+            attrs["status"] = str(result.status)  # a plain str: h5py cannot store a str subclass
+            attrs["reason"] = str(result.reason)
             attrs["message"] = result.message
             attrs["failure_time"] = np.nan if result.failure_time is None else result.failure_time
             attrs["wall_time"] = float(result.stats.get("wall_time", np.nan))
@@ -187,7 +73,7 @@ def write_log(
         with open(tmp, "wb") as fh:
             fh.write(image)
 
-    return _atomic_write(Path(path), write, overwrite)
+    return atomic_write(Path(path), write, overwrite)
 
 
 def write_metrics_json(metrics: dict, path: str | Path, extra: dict | None = None, overwrite: bool = True) -> Path:
@@ -198,7 +84,7 @@ def write_metrics_json(metrics: dict, path: str | Path, extra: dict | None = Non
             json.dump({**(extra or {}), "metrics": metrics}, fh, indent=2)
             fh.write("\n")
 
-    return _atomic_write(Path(path), write, overwrite)
+    return atomic_write(Path(path), write, overwrite)
 
 
 def metrics_path(log_path: str | Path) -> Path:
@@ -250,6 +136,7 @@ def _read_open_log(f, path: Path) -> SimulationResult:
             signals[group] = {name: f[group][name][()] for name in f[group]}
             units[group] = {name: _text(f[group][name].attrs.get("units", "")) for name in f[group]}
     failure_time = float(attrs["failure_time"])
+    reason = _text(attrs["reason"])
     return SimulationResult(
         time=f["time"][()],
         signals=signals,
@@ -257,8 +144,8 @@ def _read_open_log(f, path: Path) -> SimulationResult:
         scenario_name=_text(attrs["scenario_name"]),
         scenario_yaml=_text(attrs["scenario"]),
         controller=json.loads(_text(attrs["controller"])),
-        status=_text(attrs["status"]),
-        reason=_text(attrs["reason"]),
+        status=Status(_text(attrs["status"])),
+        reason=Reason(reason) if reason else "",
         message=_text(attrs["message"]),
         failure_time=None if np.isnan(failure_time) else failure_time,
         stats=json.loads(_text(attrs["integrator"])),

@@ -6,36 +6,43 @@ random axes are drawn from ``seed`` per sample and per axis (``numpy.random.defa
 sample, crc32(axis)])``), so sample ``s`` has the same draws at every grid point and for every
 controller (a paired comparison), and adding an axis does not change the others' draws.
 
-The driver alone writes the output folder (``run_sweep``): ``sweep.yaml`` (the resolved sweep),
-``runs/*.h5`` (one log per run, atomic) and ``manifest.jsonl`` (one line per finished run, appended
-and fsynced after its log). A run that raises, kills its worker or exceeds the run timeout gets a
-``failed`` line with its reason; ``resume=True`` runs only the runs without a line.
+The driver alone writes the output folder (``run_sweep``; names in ``auvctl.io.study_folder``):
+``sweep.yaml`` (the resolved sweep), ``runs/*.h5`` (one log per run, atomic) and ``manifest.jsonl``
+(one line per finished run: its coordinates and its ``RunRecord`` row, appended and fsynced after
+its log). A run that raises, kills its worker or exceeds the run timeout gets a ``failed`` line with
+its reason; ``resume=True`` runs only the runs without a line.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import json
 import math
-import os
 import re
 import time
 import zlib
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import Field, ValidationError, field_validator
+from pydantic import Field, field_validator
 
 from auvctl.analysis.metrics import DEFAULT_TRANSIENT, compute_metrics
-from auvctl.analysis.sweep_stats import MANIFEST
+from auvctl.config.specfile import read_spec, top_level_keys, validate_spec
 from auvctl.core.errors import AuvctlError, ScenarioError, ScenarioErrors
+from auvctl.core.outcome import Status
 from auvctl.core.strict import StrictModel
-from auvctl.studies.batch import LocalExecutor, Task, failure
+from auvctl.io.jsonl import append_line, end_torn_line
+from auvctl.io.names import safe_name
+from auvctl.io.study_folder import MANIFEST, SWEEP_RUNS, SWEEP_SPEC
+from auvctl.result import RunRecord
+from auvctl.studies.executors import Executor, LocalExecutor
 
-SPEC_FILE = "sweep.yaml"
+_MERGED = ("grid", "random")  # command-line entries added to the sweep file's axes
+_APPENDED = ("set",)  # and to its overrides
 _DRAW = re.compile(r"^\s*(uniform|normal|choice)\s*\((.*)\)\s*$")
 
 
@@ -95,7 +102,7 @@ def parse_draw(text: str, key: str = "") -> tuple[str, list[Any]]:
             raise ValueError(f"uniform(a, b) for '{key}' needs a < b, got '{body}'")
         if kind == "normal" and not args[1] > 0:
             raise ValueError(f"normal(mean, std) for '{key}' needs std > 0, got '{body}'")
-    elif not args:
+    elif kind == "choice" and not args:
         raise ValueError(f"choice() for '{key}' needs at least one value")
     return kind, args
 
@@ -107,7 +114,9 @@ def draw(kind: str, args: list[Any], seed: int, sample: int, key: str) -> Any:
         return float(rng.uniform(args[0], args[1]))
     if kind == "normal":
         return float(rng.normal(args[0], args[1]))
-    return args[int(rng.integers(len(args)))]
+    if kind == "choice":
+        return args[int(rng.integers(len(args)))]
+    raise ValueError(f"unknown draw '{kind}' for '{key}' (uniform, normal or choice)")
 
 
 def _yaml_text(value: Any) -> str:
@@ -119,10 +128,11 @@ def _yaml_text(value: Any) -> str:
 
 @dataclass
 class SweepRun:
-    """One run of a sweep: its id, coordinates, resolved values and the scenario as YAML."""
+    """One run of a sweep: its id, coordinates, resolved values and the scenario (its name and YAML)."""
 
     run_id: str
     controller: str
+    scenario: str
     point: int
     sample: int
     grid: dict[str, Any]
@@ -130,14 +140,10 @@ class SweepRun:
     scenario_yaml: str = field(repr=False)
     log: str | None
 
-    def manifest_row(self) -> dict:
-        """The fields of its manifest line that do not depend on the outcome."""
+    def manifest_row(self, record: RunRecord) -> dict:
+        """Its manifest line: its id and coordinates, then ``record``'s row."""
         return {"run_id": self.run_id, "controller": self.controller, "point": self.point, "sample": self.sample,
-                "grid": self.grid, "random": self.random}
-
-
-def _safe(name: str) -> str:
-    return re.sub(r"[^A-Za-z0-9_.-]", "_", name)
+                "grid": self.grid, "random": self.random, **record.to_row()}
 
 
 def expand(spec: SweepSpec, base_dir: Path) -> list[SweepRun]:
@@ -151,7 +157,7 @@ def expand(spec: SweepSpec, base_dir: Path) -> list[SweepRun]:
     base = parse_scenario(text, str(path), spec.set, base_dir=scenario_dir)
     controllers = spec.controllers or [base.controller.name]
     keys = list(spec.grid)
-    points = [dict(zip(keys, combo)) for combo in itertools.product(*(spec.grid[k] for k in keys))]
+    points = [dict(zip(keys, combo, strict=True)) for combo in itertools.product(*(spec.grid[k] for k in keys))]
     draws = {k: parse_draw(v, k) for k, v in spec.random.items()}
     samples = [{k: draw(kind, args, spec.seed, s, k) for k, (kind, args) in draws.items()} for s in range(spec.samples)]
     runs = []
@@ -164,8 +170,8 @@ def expand(spec: SweepSpec, base_dir: Path) -> list[SweepRun]:
                     sc = parse_scenario(text, str(path), overrides, base_dir=scenario_dir).with_controller(name)
                 except (ScenarioError, ScenarioErrors) as exc:
                     raise AuvctlError(f"run {run_id}: {exc}") from None
-                log = f"runs/{_safe(name)}__p{p:03d}__s{s:04d}.h5" if spec.logs else None
-                runs.append(SweepRun(run_id, name, p, s, point, values, sc.to_yaml(), log))
+                log = f"{SWEEP_RUNS}/{safe_name(name)}__p{p:03d}__s{s:04d}.h5" if spec.logs else None
+                runs.append(SweepRun(run_id, name, sc.name, p, s, point, values, sc.to_yaml(), log))
     return runs
 
 
@@ -173,71 +179,15 @@ def expand(spec: SweepSpec, base_dir: Path) -> list[SweepRun]:
 # One run, in a worker
 
 
-def run_one(scenario_yaml: str, base_dir: str, run_timeout: float | None, transient: float) -> dict:
-    """Simulate one run (in a worker process) and return its outcome, metrics and result."""
+def run_one(scenario_yaml: str, base_dir: str, run_timeout: float | None, transient: float) -> RunRecord:
+    """Simulate one run (in a worker process) into its record, keeping the result for the log."""
     from auvctl.config.scenario import parse_scenario
     from auvctl.simulation import simulate
 
     sc = parse_scenario(scenario_yaml, "<sweep run>", base_dir=Path(base_dir))
     result = simulate(sc, timeout=run_timeout)
-    return {"status": result.status, "reason": result.reason, "message": result.message,
-            "metrics": compute_metrics(result, transient), "wall_time": result.stats.get("wall_time"), "result": result}
-
-
-# ---------------------------------------------------------------------------------------------
-# Executors: given (key, args) tasks, yield (key, outcome dict) as they finish (local: batch.LocalExecutor).
-
-
-class DaskExecutor:
-    """Runs on a Dask distributed cluster: an existing one (``scheduler`` address) or a local one."""
-
-    def __init__(self, scheduler: str | None = None, workers: int | None = None, connect_timeout: float = 10.0) -> None:
-        try:
-            import dask
-            from distributed import Client, LocalCluster
-        except ImportError:
-            raise AuvctlError("--executor dask needs dask.distributed", hint="pip install 'auvctl[dask]'") from None
-        self.cluster = None
-        if scheduler:
-            try:
-                self.client = Client(scheduler, timeout=f"{connect_timeout}s")
-            except (OSError, TimeoutError) as exc:
-                raise AuvctlError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
-        else:
-            with dask.config.set({"distributed.scheduler.allowed-failures": 0}):  # a crashing run is not retried
-                self.cluster = LocalCluster(n_workers=max(1, workers or os.cpu_count() or 1), threads_per_worker=1,
-                                            processes=True, dashboard_address=None, silence_logs=50)
-            self.client = Client(self.cluster)
-
-    def run(self, fn: Callable, tasks: Iterable[Task], run_timeout: float | None,
-            stop: Callable[[], bool] | None = None) -> Iterator[tuple[str, dict]]:
-        """Submit every task; yield outcomes as they complete (a lost worker is the run's failure)."""
-        from distributed import as_completed
-        from distributed.scheduler import KilledWorker
-
-        futures = {self.client.submit(fn, *args, pure=False, key=f"auvctl-{key}-{os.urandom(4).hex()}"): key
-                   for key, args in tasks}
-        try:
-            for fut in as_completed(futures):
-                key = futures[fut]
-                try:
-                    out = fut.result()
-                except KilledWorker:
-                    out = failure("worker_crashed", "the Dask worker running it died")
-                except Exception as exc:  # raised inside the run
-                    out = failure("exception", f"{type(exc).__name__}: {exc}")
-                yield key, out
-                if stop and stop():
-                    return
-        finally:
-            for fut in futures:
-                fut.cancel()
-
-    def close(self) -> None:
-        """Shut the client (and the local cluster, if this executor started one) down."""
-        self.client.close()
-        if self.cluster is not None:
-            self.cluster.close()
+    return RunRecord.from_result(result, compute_metrics(result, transient), run_id="",
+                                 controller=sc.controller.name, keep_result=True)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -251,33 +201,6 @@ def read_done(folder: Path) -> dict[str, dict]:
     if not (folder / MANIFEST).exists():
         return {}
     return {row["run_id"]: row for row in read_manifest(folder)}
-
-
-def _append(path: Path, row: dict) -> None:
-    """Append one JSON line and fsync it, so that a finished run's line survives a crash."""
-    with open(path, "a", encoding="utf-8") as fh:
-        fh.write(json.dumps(row, allow_nan=False, default=_jsonable) + "\n")
-        fh.flush()
-        os.fsync(fh.fileno())
-
-
-def _end_last_line(path: Path) -> None:
-    """End a truncated last line (a driver killed mid-write) so that new lines do not join it."""
-    if path.exists() and path.stat().st_size:
-        with open(path, "rb+") as fh:
-            fh.seek(-1, os.SEEK_END)
-            if fh.read(1) != b"\n":
-                fh.write(b"\n")
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, (np.floating, np.integer)):
-        return value.item()
-    raise TypeError(f"{type(value).__name__} is not JSON-serialisable")
-
-
-def _finite(metrics: dict) -> dict:
-    return {k: (v if v is not None and math.isfinite(v) else None) for k, v in metrics.items()}
 
 
 @dataclass
@@ -294,7 +217,7 @@ class SweepOutcome:
 
 
 def run_sweep(
-    spec: SweepSpec, base_dir: Path, folder: str | Path, executor=None, resume: bool = False,
+    spec: SweepSpec, base_dir: Path, folder: str | Path, executor: Executor | None = None, resume: bool = False,
     progress: Callable[[int, int, int, int], None] | None = None, stop: Callable[[], bool] | None = None,
 ) -> SweepOutcome:
     """Run every run of ``spec`` not yet in ``folder``'s manifest on ``executor`` (default: local
@@ -302,18 +225,19 @@ def run_sweep(
     called after each; ``stop()`` returning True ends the sweep early (``interrupted``)."""
     from auvctl.config.scenario import parse_scenario
     from auvctl.config.strict_yaml import dump
-    from auvctl.io.log import prepare_study_folder, write_log
+    from auvctl.io.log import write_log
+    from auvctl.io.study_folder import prepare_study_folder
     from auvctl.studies.batch import warm_up
 
     folder = Path(folder)
     start = time.perf_counter()
     runs = expand(spec, base_dir)
     spec_yaml = dump({**spec.model_dump(mode="json"), "scenario": str((base_dir / spec.scenario).resolve())})
-    prepare_study_folder(folder, SPEC_FILE, spec_yaml, resume, "sweep", MANIFEST, ("runs",))
+    prepare_study_folder(folder, SWEEP_SPEC, spec_yaml, resume, "sweep", MANIFEST, (SWEEP_RUNS,))
     done = read_done(folder)
     todo = [r for r in runs if r.run_id not in done]
     out = SweepOutcome(folder, len(runs), skipped=len(runs) - len(todo))
-    failed_before = sum(1 for r in runs if done.get(r.run_id, {}).get("status") == "failed")
+    failed_before = sum(1 for r in runs if done.get(r.run_id, {}).get("status") == Status.FAILED)
     by_id = {r.run_id: r for r in todo}
     scenario_dir = str((base_dir / spec.scenario).resolve().parent)
     executor = executor or LocalExecutor()
@@ -324,20 +248,18 @@ def run_sweep(
     if progress is not None:
         progress(out.skipped, failed_before, out.total, 0)
     manifest = folder / MANIFEST
-    _end_last_line(manifest)
-    for run_id, result in executor.run(run_one, tasks, spec.run_timeout, stop):
+    end_torn_line(manifest)
+    for run_id, record in executor.run(run_one, tasks, spec.run_timeout, stop):
         run = by_id[run_id]
-        log = run.log
-        if log is not None and result.get("result") is not None:
-            write_log(result["result"], folder / log, result["metrics"], spec.transient, overwrite=True)
-        else:
-            log = None
-        row = {**run.manifest_row(), "status": result["status"], "reason": result["reason"],
-               "message": result["message"], "metrics": _finite(result["metrics"]), "log": log,
-               "wall_time": result.get("wall_time")}
-        _append(manifest, row)
+        log = None
+        if run.log is not None and record.result is not None:
+            write_log(record.result, folder / run.log, record.metrics, spec.transient, overwrite=True)
+            log = Path(run.log)
+        record = dataclasses.replace(record, run_id=run_id, scenario=run.scenario, controller=run.controller,
+                                     log=log, result=None)
+        append_line(manifest, run.manifest_row(record))
         out.executed.append(run_id)
-        if result["status"] != "success":
+        if not record.ok:
             out.failed.append(run_id)
         if progress is not None:
             progress(out.skipped + len(out.executed), failed_before + len(out.failed), out.total, len(out.executed))
@@ -348,44 +270,17 @@ def run_sweep(
 
 def load_sweep(path: str | Path, extra: dict | None = None) -> tuple[SweepSpec, Path]:
     """Read a sweep YAML file (validated like scenarios); ``extra`` entries (from the command line)
-    are merged in: grid and random axes added, the rest replaced. Returns the spec and its folder."""
-    from auvctl.config.scenario import _node_marks, read_scenario_text, validation_errors
-    from auvctl.config.strict_yaml import load
-
-    path = Path(path)
-    text = read_scenario_text(path)
-    node, data = load(text, str(path))
-    if not isinstance(data, dict):
-        raise ScenarioError(str(path), "a sweep must be a YAML mapping (scenario, controllers, grid, ...)", line=1, column=1)
-    return _validate(data, extra, str(path), _node_marks(node) if node is not None else {}), path.resolve().parent
+    are merged in: grid and random axes added, set appended, the rest replaced. Returns the spec and its folder."""
+    source = read_spec(path, "a sweep must be a YAML mapping (scenario, controllers, grid, ...)")
+    return source.validate(SweepSpec, extra, merged=_MERGED, appended=_APPENDED), Path(path).resolve().parent
 
 
 def sweep_from_scenario(scenario: str | Path, extra: dict) -> SweepSpec:
     """A sweep of the scenario file ``scenario`` described by command-line ``extra`` entries alone."""
-    return _validate({"scenario": str(Path(scenario).resolve())}, extra, "<command line>", {})
-
-
-def _validate(data: dict, extra: dict | None, file: str, marks: dict) -> SweepSpec:
-    from auvctl.config.scenario import validation_errors
-
-    merged = dict(data)
-    for key, value in (extra or {}).items():
-        if key in ("grid", "random") and isinstance(merged.get(key), dict):
-            merged[key] = {**merged[key], **value}
-        elif key == "set" and isinstance(merged.get(key), list):
-            merged[key] = [*merged[key], *value]
-        else:
-            merged[key] = value
-    try:
-        return SweepSpec.model_validate(merged)
-    except ValidationError as exc:
-        raise validation_errors(exc, file, marks, set()) from None
+    return validate_spec(SweepSpec, {"scenario": str(Path(scenario).resolve()), **extra}, "<command line>")
 
 
 def is_sweep_file(path: str | Path) -> bool:
     """True when the YAML file at ``path`` is a sweep (a mapping with ``scenario`` and no ``trajectory``)."""
-    from auvctl.config.scenario import read_scenario_text
-    from auvctl.config.strict_yaml import load
-
-    _, data = load(read_scenario_text(Path(path)), str(path))
-    return isinstance(data, dict) and "scenario" in data and "trajectory" not in data
+    keys = top_level_keys(path)
+    return "scenario" in keys and "trajectory" not in keys

@@ -8,9 +8,9 @@ not drop the set: its objective becomes ``penalty * (1 + failures + violations) 
 violation amounts``, so the optimiser still ranks it (worse than every clean set) and the history
 says why.
 
-Constraints are *requirements*: ``sat_frac_tau_r<=0.05`` must hold, and is violated (by
-``|value - limit|``) when it does not. They are written like report's ``--fail-if`` thresholds and
-parsed by ``report.parse_threshold``, but in the opposite sense: there the comparison is the failure.
+Objectives and constraints are parsed by ``auvctl.studies.objective``. Constraints are
+*requirements*: ``sat_frac_tau_r<=0.05`` must hold, and is violated (by ``|value - limit|``) when it
+does not.
 
 The optimiser is ``scipy.optimize.differential_evolution``: well kept, derivative-free, bounded,
 tolerant of the noise and jumps of an objective built from simulations (saturation, penalised
@@ -18,8 +18,8 @@ failures), reproducible from its seed, and able to evaluate a whole population a
 ``workers`` map-like callable, which here runs every population member on every training scenario
 as one ``auvctl.studies.batch.simulate_many`` batch. scipy is already a dependency. It searches the unit
 hypercube, mapped to each range linearly or logarithmically; the values are applied to each
-training scenario after switching it to ``controller`` (``with_params``), so ``controller.gains.X``
-is that controller's gain. ``method: random`` evaluates
+training scenario after switching it to ``controller`` (``auvctl.config.overlay.with_params``), so
+``controller.gains.X`` is that controller's gain. ``method: random`` evaluates
 ``budget`` uniform points of ``numpy.random.default_rng(seed)`` instead.
 
 Budget: DE evaluates its population S = max(5, popsize * N) once at the start and once per
@@ -29,8 +29,10 @@ most ``budget`` sets are evaluated (up to S - 1 fewer). With tol = atol = 0 DE s
 when every member of the population has the same objective. A budget below 2 * max(5, N) leaves
 no generation to evolve and is an error that suggests ``method: random``.
 
-Output folder: ``tune.yaml`` (the resolved spec), ``history.jsonl`` (one fsynced line per
-evaluated set, appended when its batch finishes) and ``best.yaml`` (the best set as an overlay of
+Output folder (names in ``auvctl.io.study_folder``): ``tune.yaml`` (the resolved spec),
+``history.jsonl`` (one fsynced line per evaluated set, appended when its batch finishes: its values,
+objective, why it was penalised, and per training scenario the run's ``RunRecord`` row with its
+objective value and violated constraints) and ``best.yaml`` (the best set as an overlay of
 ``key.path=value`` overrides, written atomically). Resuming re-runs the optimiser from the same
 seed with every set in the history as a cache keyed by the exact parameter values, so nothing
 done is simulated again and the result is that of an uninterrupted run.
@@ -38,183 +40,32 @@ done is simulated again and the result is that of an uninterrupted run.
 
 from __future__ import annotations
 
-import ast
-import json
+import dataclasses
 import math
 import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
-from pydantic import Field, ValidationError, field_validator, model_validator
+from pydantic import Field, field_validator, model_validator
 
-from auvctl.analysis.metrics import DEFAULT_TRANSIENT, METRICS
-from auvctl.analysis.report import OPERATORS, Threshold, parse_threshold, unknown_metric
-from auvctl.config.scenario import Scenario, _LocatedError
+from auvctl.analysis.metrics import DEFAULT_TRANSIENT
+from auvctl.analysis.plots import pyplot, save
+from auvctl.config.overlay import Overlay, with_params
+from auvctl.config.scenario import LocatedError, Scenario
+from auvctl.config.specfile import read_spec, top_level_keys, validate_spec
 from auvctl.core.errors import AuvctlError, ScenarioError, ScenarioErrors
+from auvctl.core.outcome import Reason
 from auvctl.core.strict import StrictModel
+from auvctl.io.atomic import atomic_write_text
+from auvctl.io.jsonl import append_line, end_torn_line, line_error, read_objects
+from auvctl.io.study_folder import BEST, HISTORY, TUNE_SPEC, prepare_study_folder
+from auvctl.result import RunRecord, finite_metrics
+from auvctl.studies.objective import ObjectiveUndefined, parse_constraint, parse_objective, shortfall
 
-SPEC_FILE = "tune.yaml"
-HISTORY = "history.jsonl"
-BEST = "best.yaml"
 MAX_POPSIZE = 15  # scipy's default popsize: the population is at most 15 members per parameter
-MAX_OBJECTIVE_CHARS = 2000
-
-
-# ---------------------------------------------------------------------------------------------
-# Objective expressions
-
-
-class ObjectiveUndefined(ValueError):
-    """The objective has no value for these metrics (a metric is None or non-finite, 1/0, ...)."""
-
-
-_BINARY = {ast.Add: lambda a, b: a + b, ast.Sub: lambda a, b: a - b, ast.Mult: lambda a, b: a * b,
-           ast.Div: lambda a, b: a / b, ast.Pow: math.pow}
-_FUNCTIONS = {"min": (min, 2), "max": (max, 2), "abs": (abs, 1)}  # name -> (function, least arguments)
-_ALLOWED = "metric names, numbers, + - * / **, unary minus, parentheses, min(), max() and abs()"
-_WORDS = {ast.Attribute: "attribute access ('.')", ast.Subscript: "indexing ('[]')", ast.Compare: "a comparison",
-          ast.BoolOp: "'and'/'or'", ast.IfExp: "'if ... else'", ast.Lambda: "a lambda", ast.Starred: "'*' unpacking",
-          ast.NamedExpr: "':='", ast.Mod: "'%'", ast.FloorDiv: "'//'", ast.MatMult: "'@'", ast.BitAnd: "'&'",
-          ast.BitOr: "'|'", ast.BitXor: "'^'", ast.LShift: "'<<'", ast.RShift: "'>>'", ast.Not: "'not'",
-          ast.Invert: "'~'", ast.UAdd: "unary plus"}
-
-
-def _not_allowed(node: ast.AST) -> AuvctlError:
-    what = _WORDS.get(type(node), type(node).__name__)
-    return AuvctlError(f"{what} is not allowed in an objective; use {_ALLOWED}")
-
-
-@dataclass(frozen=True)
-class Objective:
-    """A parsed objective expression: its text, the metrics it uses and its checked syntax tree."""
-
-    text: str
-    metrics: tuple[str, ...]
-    tree: ast.expr = field(repr=False, compare=False)
-
-    def evaluate(self, metrics: dict[str, float | None]) -> float:
-        """The expression's value on ``metrics``; ``ObjectiveUndefined`` if it has none (finite)."""
-        try:
-            value = _eval(self.tree, metrics)
-        except ObjectiveUndefined:
-            raise
-        except (ZeroDivisionError, OverflowError, ValueError) as exc:  # 1/0, math.pow's domain and range
-            raise ObjectiveUndefined(f"the objective is undefined ({exc})") from None
-        if not math.isfinite(value):
-            raise ObjectiveUndefined(f"the objective is not finite ({value})")
-        return value
-
-
-def parse_objective(text: str) -> Objective:
-    """Parse an objective: metric names, numbers, + - * / **, unary minus, (), min, max, abs.
-
-    The text is parsed with ``ast`` and checked node by node; it is later evaluated by walking the
-    tree, never by ``eval``. A name that is not a metric or a disallowed construct is an ``AuvctlError``.
-    """
-    if len(text) > MAX_OBJECTIVE_CHARS:
-        raise AuvctlError(f"the objective is longer than {MAX_OBJECTIVE_CHARS} characters")
-    try:
-        tree = ast.parse(text.strip(), mode="eval").body
-    except SyntaxError as exc:
-        raise AuvctlError(f"not a valid expression: {exc.msg} (column {exc.offset})") from None
-    except (ValueError, RecursionError, MemoryError) as exc:
-        raise AuvctlError(f"not a usable expression: {exc or 'too deeply nested'}") from None
-    names: list[str] = []
-    try:
-        _check(tree, names)
-    except RecursionError:
-        raise AuvctlError("the objective is too deeply nested") from None
-    return Objective(text, tuple(dict.fromkeys(names)), tree)
-
-
-def _check(node: ast.AST, names: list[str]) -> None:
-    """Refuse every node outside the objective's grammar; collect the metric names used."""
-    if isinstance(node, ast.Constant):
-        if isinstance(node.value, bool) or not isinstance(node.value, (int, float)):
-            raise AuvctlError(f"{node.value!r} is not a number; an objective holds only numbers and metric names")
-        try:
-            finite = math.isfinite(float(node.value))
-        except OverflowError:
-            finite = False
-        if not finite:
-            raise AuvctlError(f"the number {node.value} is too large")
-    elif isinstance(node, ast.Name):
-        if node.id in _FUNCTIONS:
-            raise AuvctlError(f"'{node.id}' is a function: call it, e.g. {node.id}(a, b)")
-        if node.id not in METRICS:
-            raise unknown_metric(node.id)
-        names.append(node.id)
-    elif isinstance(node, ast.BinOp):
-        if type(node.op) not in _BINARY:
-            raise _not_allowed(node.op)
-        _check(node.left, names)
-        _check(node.right, names)
-    elif isinstance(node, ast.UnaryOp):
-        if not isinstance(node.op, ast.USub):
-            raise _not_allowed(node.op)
-        _check(node.operand, names)
-    elif isinstance(node, ast.Call):
-        if isinstance(node.func, ast.Attribute):
-            raise _not_allowed(node.func)
-        name = node.func.id if isinstance(node.func, ast.Name) else None
-        if name not in _FUNCTIONS:
-            raise AuvctlError(f"calling {f'{name!r}' if name else 'that'} is not allowed in an objective: "
-                              "only min, max and abs")
-        if node.keywords:
-            raise AuvctlError(f"{name}() takes no keyword arguments in an objective")
-        if name == "abs" and len(node.args) != 1:
-            raise AuvctlError("abs() takes one argument")
-        if len(node.args) < _FUNCTIONS[name][1]:
-            raise AuvctlError(f"{name}() takes two or more arguments")
-        for arg in node.args:
-            _check(arg, names)
-    else:
-        raise _not_allowed(node)
-
-
-def _eval(node: ast.expr, metrics: dict[str, float | None]) -> float:
-    """Walk a checked tree (see ``_check``) with the metrics' values."""
-    if isinstance(node, ast.Constant):
-        return float(node.value)
-    if isinstance(node, ast.Name):
-        value = metrics.get(node.id)
-        if value is None or not math.isfinite(value):
-            raise ObjectiveUndefined(f"{node.id} is {'undefined' if value is None else value}")
-        return float(value)
-    if isinstance(node, ast.BinOp):
-        return _BINARY[type(node.op)](_eval(node.left, metrics), _eval(node.right, metrics))
-    if isinstance(node, ast.UnaryOp):
-        return -_eval(node.operand, metrics)
-    fn = _FUNCTIONS[node.func.id][0]  # an ast.Call: the only node left after _check
-    return float(fn(*(_eval(arg, metrics) for arg in node.args)))
-
-
-# ---------------------------------------------------------------------------------------------
-# Constraints: requirements that must hold
-
-
-def parse_constraint(text: str) -> Threshold:
-    """``METRIC OP NUMBER`` that must *hold* (``sat_frac_tau_r<=0.05``), parsed like a threshold."""
-    name = text.strip().split("<")[0].split(">")[0].strip()
-    if name.isidentifier() and name not in METRICS:
-        raise unknown_metric(name)
-    try:
-        return parse_threshold(text)
-    except AuvctlError:
-        raise AuvctlError(f"constraint '{text}': expected METRIC OP NUMBER with OP one of < <= > >= and a finite "
-                          "NUMBER, a requirement that must hold, e.g. 'sat_frac_tau_r<=0.05'") from None
-
-
-def shortfall(constraint: Threshold, value: float | None) -> float | None:
-    """By how much ``value`` misses the requirement (0 on a strict limit or an undefined value); None if it holds."""
-    if value is None or not math.isfinite(value):
-        return 0.0
-    if OPERATORS[constraint.op](value, constraint.limit):
-        return None
-    return abs(value - constraint.limit)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -309,11 +160,11 @@ class TuneSpec(StrictModel):
     def _ranges(cls, params: dict[str, str]) -> dict[str, str]:
         for key, text in params.items():
             if not key.strip() or "=" in key:
-                raise _LocatedError(("params", key), f"'{key}' is not a key.path")
+                raise LocatedError(("params", key), f"'{key}' is not a key.path")
             try:
                 parse_range(text, key)
             except ValueError as exc:
-                raise _LocatedError(("params", key), str(exc)) from None
+                raise LocatedError(("params", key), str(exc)) from None
         return params
 
     @field_validator("objective")
@@ -332,7 +183,7 @@ class TuneSpec(StrictModel):
             try:
                 parse_constraint(text)
             except AuvctlError as exc:
-                raise _LocatedError(("constraints", i), exc.message) from None
+                raise LocatedError(("constraints", i), exc.message) from None
         return items
 
     @model_validator(mode="after")
@@ -340,12 +191,12 @@ class TuneSpec(StrictModel):
         fixed = {item.split("=", 1)[0].strip() for item in self.set}
         for key in self.params:
             if key in fixed:
-                raise _LocatedError(("params", key), f"'{key}' is also fixed in set; tune it or fix it, not both")
+                raise LocatedError(("params", key), f"'{key}' is also fixed in set; tune it or fix it, not both")
         if self.method == "de":
             try:
                 de_plan(self.budget, len(self.params))
             except ValueError as exc:
-                raise _LocatedError(("budget",), str(exc)) from None
+                raise LocatedError(("budget",), str(exc)) from None
         return self
 
     @property
@@ -358,65 +209,29 @@ def load_tune(path: str | Path, extra: dict | None = None) -> tuple[TuneSpec, Pa
     """Read a tune YAML file (validated like scenarios, errors at FILE:LINE:COLUMN: key.path); ``extra``
     entries (from the command line) are merged in: params added, set and constraints appended, the
     rest replaced. The ranges are checked against the training scenarios. Returns the spec and its folder."""
-    from auvctl.config.scenario import _node_marks, read_scenario_text, validation_errors
-    from auvctl.config.strict_yaml import load
-
-    path = Path(path)
-    node, data = load(read_scenario_text(path), str(path))
-    if not isinstance(data, dict):
-        raise ScenarioError(str(path), "a tune file must be a YAML mapping (scenarios, controller, params, ...)",
-                            line=1, column=1)
-    marks = _node_marks(node) if node is not None else {}
-    merged = dict(data)
-    for key, value in (extra or {}).items():
-        if key == "params" and isinstance(merged.get(key), dict):
-            merged[key] = {**merged[key], **value}
-        elif key in ("set", "constraints") and isinstance(merged.get(key), list):
-            merged[key] = [*merged[key], *value]
-        else:
-            merged[key] = value
-    try:
-        spec = TuneSpec.model_validate(merged)
-    except ValidationError as exc:
-        raise validation_errors(exc, str(path), marks, set()) from None
-    base_dir = path.resolve().parent
-    training_scenarios(spec, base_dir, str(path), marks)
+    source = read_spec(path, "a tune file must be a YAML mapping (scenarios, controller, params, ...)")
+    spec = source.validate(TuneSpec, extra, merged=("params",), appended=("set", "constraints"))
+    base_dir = Path(path).resolve().parent
+    training_scenarios(spec, base_dir, source.file, source.marks)
     return spec, base_dir
 
 
 def tune_from_scenarios(scenarios: list[str | Path], extra: dict) -> tuple[TuneSpec, Path]:
     """A tune of the scenario files ``scenarios`` described by command-line ``extra`` entries alone."""
-    from auvctl.config.scenario import validation_errors
-
     data = {"scenarios": [str(Path(p).resolve()) for p in scenarios], **extra}
-    try:
-        spec = TuneSpec.model_validate(data)
-    except ValidationError as exc:
-        raise validation_errors(exc, "<command line>", {}, set()) from None
+    spec = validate_spec(TuneSpec, data, "<command line>")
     training_scenarios(spec, Path.cwd(), "<command line>", {})
     return spec, Path.cwd()
 
 
 def is_tune_file(path: str | Path) -> bool:
     """True when the YAML file at ``path`` is a tune file (a mapping with ``scenarios``, no ``trajectory``)."""
-    from auvctl.config.scenario import read_scenario_text
-    from auvctl.config.strict_yaml import load
-
-    _, data = load(read_scenario_text(Path(path)), str(path))
-    return isinstance(data, dict) and "scenarios" in data and "trajectory" not in data
+    keys = top_level_keys(path)
+    return "scenarios" in keys and "trajectory" not in keys
 
 
 # ---------------------------------------------------------------------------------------------
 # Training scenarios and parameter sets
-
-
-def with_params(scenario: Scenario, controller: str, overrides: list[str], base_dir: Path | None = None,
-                file: str = "<tuned>") -> Scenario:
-    """``scenario`` run with ``controller`` and then the ``key.path=value`` ``overrides``: how tuned
-    values are applied (so ``controller.gains.X`` is the tuned controller's gain X)."""
-    from auvctl.config.scenario import parse_scenario
-
-    return parse_scenario(scenario.with_controller(controller).to_yaml(), file, overrides, base_dir=base_dir)
 
 
 @dataclass(frozen=True)
@@ -438,7 +253,7 @@ def _resolve(base_dir: Path, name: str) -> Path:
 
 def overrides_for(spec: TuneSpec, values: tuple[float, ...] | list[float]) -> list[str]:
     """A parameter set as ``key.path=value`` overrides (floats as their exact repr)."""
-    return [f"{key}={float(v)!r}" for key, v in zip(spec.params, values)]
+    return [f"{key}={float(v)!r}" for key, v in zip(spec.params, values, strict=True)]
 
 
 def training_scenarios(spec: TuneSpec, base_dir: Path, file: str = "<tune>",
@@ -461,7 +276,7 @@ def training_scenarios(spec: TuneSpec, base_dir: Path, file: str = "<tune>",
             raise ScenarioError(file, f"cannot run {t.label} with it: {'; '.join(str(exc).splitlines())}",
                                 line=line, column=column, key_path="controller") from None
     errors = []
-    for (key, text), rng in zip(spec.params.items(), spec.ranges):
+    for (key, text), rng in zip(spec.params.items(), spec.ranges, strict=True):
         mid = rng.value(0.5)
         for value, what in ((mid, "the midpoint"), (rng.low, "the low end"), (rng.high, "the high end")):
             problem = _first_problem(spec, out, [f"{key}={value!r}"])
@@ -488,15 +303,6 @@ def _first_problem(spec: TuneSpec, training: list[Training], overrides: list[str
 # Running a batch of parameter sets
 
 
-def _simulate(scenarios: list[Scenario], workers: int | None, transient: float) -> list[dict]:
-    """Outcomes (status, reason, message, metrics) of ``scenarios`` in one ``simulate_many`` batch
-    (one process per run: a run that kills its worker fails alone, as ``worker_crashed``)."""
-    from auvctl.studies.batch import simulate_many
-
-    runs = simulate_many(scenarios, workers=workers, transient=transient)
-    return [{"status": r.status, "reason": r.reason, "message": r.message, "metrics": r.metrics} for r in runs]
-
-
 class _Stopped(Exception):
     """Raised out of the optimiser's objective when ``stop()`` asks to end the run."""
 
@@ -511,8 +317,6 @@ class _Evaluator:
     def __init__(self, spec: TuneSpec, training: list[Training], history_path: Path, rows: list[dict],
                  workers: int | None, progress: Callable[[int, int, float | None], None] | None,
                  stop: Callable[[], bool] | None) -> None:
-        from auvctl.studies.sweep import _end_last_line
-
         self.spec, self.training, self.path, self.rows = spec, training, history_path, rows
         self.workers, self.progress, self.stop = workers, progress, stop
         self.ranges = spec.ranges
@@ -521,11 +325,11 @@ class _Evaluator:
         self.cache = {tuple(float(row["params"][k]) for k in spec.params): row for row in rows}
         self.best = best_row(rows) if rows else None
         self.simulated = 0
-        _end_last_line(history_path)
+        end_torn_line(history_path)
 
     def values(self, u) -> tuple[float, ...]:
         """A point of the unit hypercube as parameter values."""
-        return tuple(r.value(float(x)) for r, x in zip(self.ranges, u))
+        return tuple(r.value(float(x)) for r, x in zip(self.ranges, u, strict=True))
 
     def one(self, u) -> float:
         """The objective of one point: DE's ``func``, which the map (``__call__``) batches instead."""
@@ -546,26 +350,28 @@ class _Evaluator:
         return [self.cache[k]["objective"] for k in keys]
 
     def _run(self, keys: list[tuple[float, ...]]) -> None:
-        from auvctl.studies.sweep import _append
+        """Simulate the sets ``keys`` on every training scenario as one ``simulate_many`` batch (one
+        process per run: a run that kills its worker fails alone) and append their history lines."""
+        from auvctl.studies.batch import simulate_many
 
-        slots: list[list[dict | int]] = []
+        slots: list[list[RunRecord | int]] = []
         scenarios: list[Scenario] = []
         for key in keys:
             overrides = overrides_for(self.spec, key)
-            slot: list[dict | int] = []
+            slot: list[RunRecord | int] = []
             for t in self.training:
                 try:
                     scenarios.append(t.with_values(self.spec.controller, overrides))
                     slot.append(len(scenarios) - 1)
                 except (ScenarioError, ScenarioErrors) as exc:
-                    slot.append({"status": "failed", "reason": "invalid_scenario",
-                                 "message": "; ".join(str(exc).splitlines()), "metrics": {}})
+                    slot.append(RunRecord.failed(Reason.INVALID_SCENARIO, "; ".join(str(exc).splitlines()),
+                                                 scenario=t.scenario.name, controller=self.spec.controller))
             slots.append(slot)
-        outcomes = _simulate(scenarios, self.workers, self.spec.transient)
+        records = simulate_many(scenarios, workers=self.workers, transient=self.spec.transient)
         self.simulated += len(keys)
-        for key, slot in zip(keys, slots):
-            row = self._row(key, [outcomes[s] if isinstance(s, int) else s for s in slot])
-            _append(self.path, row)
+        for key, slot in zip(keys, slots, strict=True):
+            row = self._row(key, [records[s] if isinstance(s, int) else s for s in slot])
+            append_line(self.path, row)
             self.rows.append(row)
             self.cache[key] = row
             if self.best is None or row["objective"] < self.best["objective"]:
@@ -573,18 +379,20 @@ class _Evaluator:
             if self.progress is not None:
                 self.progress(len(self.rows), self.spec.budget, self.best["objective"])
 
-    def _row(self, key: tuple[float, ...], outcomes: list[dict]) -> dict:
-        """The history line of one set: per-run outcomes, the (penalised) objective and why."""
-        from auvctl.studies.sweep import _finite
-
-        runs, reasons, values, amounts = [], [], [], 0.0
-        for t, out in zip(self.training, outcomes):
-            metrics = _finite(out["metrics"])
-            run = {"scenario": t.label, "status": out["status"], "reason": out["reason"], "message": out["message"],
-                   "value": None, "violations": [], "metrics": metrics}
+    def _row(self, key: tuple[float, ...], records: list[RunRecord]) -> dict:
+        """The history line of one set: per training scenario its run's record (run id: the scenario's
+        label) with its objective value and violations, the (penalised) objective and why."""
+        runs: list[dict[str, Any]] = []
+        reasons: list[str] = []
+        values: list[float] = []
+        amounts = 0.0
+        for t, record in zip(self.training, records, strict=True):
+            metrics = finite_metrics(record.metrics)
+            run = {**dataclasses.replace(record, run_id=t.label).to_row(timings=False), "value": None,
+                   "violations": []}
             runs.append(run)
-            if out["status"] != "success":
-                reasons.append(f"{t.label}: the run failed ({out['reason']}: {out['message']})")
+            if not record.ok:
+                reasons.append(f"{t.label}: the run failed ({record.reason or ''}: {record.message})")
                 continue
             try:
                 run["value"] = self.objective.evaluate(metrics)
@@ -601,8 +409,8 @@ class _Evaluator:
                     reasons.append(f"{t.label}: {c.metric} = {shown} violates the constraint {c}")
         penalised = bool(reasons)
         objective = (self.spec.penalty * (1 + len(reasons)) + amounts) if penalised else sum(values) / len(values)
-        return {"index": len(self.rows), "params": dict(zip(self.spec.params, key)), "objective": objective,
-                "penalised": penalised, "reasons": reasons, "runs": runs}
+        return {"index": len(self.rows), "params": dict(zip(self.spec.params, key, strict=True)),
+                "objective": objective, "penalised": penalised, "reasons": reasons, "runs": runs}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -629,23 +437,42 @@ def best_row(rows: list[dict]) -> dict:
 
 def read_history(folder: str | Path) -> list[dict]:
     """The rows of ``folder/history.jsonl`` in order; lines that do not parse (a driver killed
-    mid-write) are skipped. Empty when there is no history."""
+    mid-write) are skipped, a malformed row is an ``AuvctlError`` at FILE:LINE. Empty when there is
+    no history."""
     path = Path(folder) / HISTORY
     try:
-        text = path.read_text(encoding="utf-8", errors="replace")
+        lines = read_objects(path)
     except FileNotFoundError:
         return []
-    except OSError as exc:
-        raise AuvctlError(f"cannot read {path}: {exc.strerror}") from None
     rows = []
-    for line in text.splitlines():
-        try:
-            row = json.loads(line)
-        except ValueError:
-            continue
-        if isinstance(row, dict) and isinstance(row.get("params"), dict):
+    for number, row in lines:
+        if isinstance(row.get("params"), dict):
+            try:
+                _check_history_row(row)
+            except AuvctlError as exc:
+                raise line_error(path, number, exc.message) from None
             rows.append(row)
     return rows
+
+
+def _check_history_row(row: dict) -> None:
+    """Check the fields of a history line that resuming and reports read (``AuvctlError`` naming one)."""
+    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in row["params"].values()):
+        raise AuvctlError(f"a history row's params must map keys to numbers, not {row['params']!r}")
+    index, objective = row.get("index"), row.get("objective")
+    if not isinstance(index, int) or isinstance(index, bool):
+        raise AuvctlError(f"a history row's index must be an integer, not {index!r}")
+    if not isinstance(objective, (int, float)) or isinstance(objective, bool):
+        raise AuvctlError(f"a history row's objective must be a number, not {objective!r}")
+    if not isinstance(row.get("penalised"), bool):
+        raise AuvctlError(f"a history row's penalised must be true or false, not {row.get('penalised')!r}")
+    reasons, runs = row.get("reasons"), row.get("runs")
+    if not isinstance(reasons, list) or not all(isinstance(r, str) for r in reasons):
+        raise AuvctlError(f"a history row's reasons must be a list of strings, not {reasons!r}")
+    if not isinstance(runs, list):
+        raise AuvctlError(f"a history row's runs must be a list, not {runs!r}")
+    for run in runs:
+        RunRecord.from_row(run)
 
 
 def _spec_yaml(spec: TuneSpec, base_dir: Path) -> str:
@@ -670,15 +497,13 @@ def run_tune(
     (``interrupted``; the history keeps what finished). Writes ``best.yaml`` when anything was evaluated."""
     from scipy.optimize import differential_evolution
 
-    from auvctl.io.log import prepare_study_folder
-
     folder = Path(out_dir)
     training = training_scenarios(spec, base_dir)
-    prepare_study_folder(folder, SPEC_FILE, _spec_yaml(spec, base_dir), resume, "tune", HISTORY)
+    prepare_study_folder(folder, TUNE_SPEC, _spec_yaml(spec, base_dir), resume, "tune", HISTORY)
     rows = read_history(folder)
     evaluator = _Evaluator(spec, training, folder / HISTORY, rows, workers, progress, stop)
     if progress is not None:
-        progress(len(rows), spec.budget, evaluator.best["objective"] if rows else None)
+        progress(len(rows), spec.budget, None if evaluator.best is None else evaluator.best["objective"])
     n = len(spec.params)
     interrupted = False
     try:
@@ -689,11 +514,13 @@ def run_tune(
                 tol=0.0, atol=0.0, init="latinhypercube", polish=False, updating="deferred", workers=evaluator,
                 seed=spec.seed,
             )
-        else:
+        elif spec.method == "random":
             points = np.random.default_rng(spec.seed).random((spec.budget, n))
             size = _chunk(workers, len(training))
             for start in range(0, spec.budget, size):
                 evaluator.batch(points[start:start + size])
+        else:
+            raise ValueError(f"unknown tuning method '{spec.method}' (de or random)")
     except _Stopped:
         interrupted = True
     result = TuneResult(folder, {}, None, len(rows), evaluator.simulated, rows, interrupted)
@@ -705,63 +532,19 @@ def run_tune(
 
 
 # ---------------------------------------------------------------------------------------------
-# The overlay of tuned values
-
-
-class Overlay(StrictModel):
-    """Tuned values to apply to a scenario: the controller they are for and ``key.path=value`` overrides."""
-
-    controller: str | None = Field(None, description="the controller the values are for (run the scenario with it)")
-    set: list[str] = Field(description="key.path=value overrides")
-    objective: str | None = Field(None, description="the objective they were tuned for")
-    best_objective: float | None = Field(None, description="its value")
-    evaluations: int | None = Field(None, ge=0, description="parameter sets evaluated")
-
-    @field_validator("set")
-    @classmethod
-    def _overrides(cls, items: list[str]) -> list[str]:
-        for i, item in enumerate(items):
-            if "=" not in item or not item.split("=", 1)[0].strip():
-                raise _LocatedError(("set", i), f"'{item}' is not key.path=value")
-        return items
+# The overlay of the best values, and the convergence figure
 
 
 def write_best(path: Path, spec: TuneSpec, row: dict, evaluations: int) -> Path:
     """Write the overlay of ``row``'s values atomically (exact float reprs)."""
-    from auvctl.config.strict_yaml import dump
-    from auvctl.io.log import _atomic_write
-
-    data = {"controller": spec.controller, "set": overrides_for(spec, [row["params"][k] for k in spec.params]),
-            "objective": spec.objective, "best_objective": float(row["objective"]), "evaluations": evaluations}
-    text = dump(data)
-    return _atomic_write(path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"), overwrite=True)
-
-
-def read_overlay(path: str | Path) -> Overlay:
-    """Read and validate an overlay file (errors at FILE:LINE:COLUMN: key.path)."""
-    from auvctl.config.scenario import _node_marks, read_scenario_text, validation_errors
-    from auvctl.config.strict_yaml import load
-
-    path = Path(path)
-    node, data = load(read_scenario_text(path), str(path))
-    if not isinstance(data, dict):
-        raise ScenarioError(str(path), "a parameter overlay must be a YAML mapping with a 'set' list", line=1, column=1)
-    try:
-        return Overlay.model_validate(data)
-    except ValidationError as exc:
-        raise validation_errors(exc, str(path), _node_marks(node) if node is not None else {}, set()) from None
-
-
-def load_overlay(path: str | Path) -> list[str]:
-    """The ``key.path=value`` overrides of an overlay file (``best.yaml`` of a tune)."""
-    return read_overlay(path).set
+    overlay = Overlay(controller=spec.controller, set=overrides_for(spec, [row["params"][k] for k in spec.params]),
+                      objective=spec.objective, best_objective=float(row["objective"]), evaluations=evaluations)
+    return atomic_write_text(path, overlay.to_yaml(), overwrite=True)
 
 
 def plot_convergence(history_rows: list[dict], path: str | Path) -> Path:
     """Each evaluation's objective (penalised ones marked) and the best so far against its index."""
-    from auvctl.analysis.plots import _pyplot, _save
-
-    plt = _pyplot()
+    plt = pyplot()
     index = np.array([row["index"] for row in history_rows], dtype=int)
     objective = np.array([row["objective"] for row in history_rows], dtype=float)
     penalised = np.array([bool(row["penalised"]) for row in history_rows], dtype=bool)
@@ -776,4 +559,4 @@ def plot_convergence(history_rows: list[dict], path: str | Path) -> Path:
     ax.grid(alpha=0.3)
     ax.legend()
     fig.tight_layout()
-    return _save(fig, Path(path))
+    return save(fig, Path(path))

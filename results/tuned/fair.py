@@ -22,7 +22,8 @@ import auvctl
 from auvctl.studies.batch import simulate_many
 from auvctl.studies.sweep import draw, parse_draw
 from auvctl.analysis.sweep_stats import summarize
-from auvctl.studies.tune import load_tune, read_overlay, run_tune, with_params
+from auvctl.config.overlay import read_overlay, with_params
+from auvctl.studies.tune import load_tune, run_tune
 
 ROOT = Path(__file__).resolve().parents[2]
 HERE = Path(__file__).resolve().parent

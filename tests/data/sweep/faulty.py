@@ -3,13 +3,13 @@ makes it raise (1), kill its own process (2) or stall (3). Plain Python (not num
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import signal
 import time
 
 from pydantic import Field
 
-from auvctl.controllers.base import ControllerSpec
 from auvctl.controllers.smc import SMC, SmcGains, smc_rhs
 
 
@@ -31,8 +31,5 @@ def faulty_rhs(t, xp, ref, vp, ap, gp, kp, xc, cmd, dxc, sig):
     smc_rhs(t, xp, ref, vp, ap, gp, kp, xc, cmd, dxc, sig)
 
 
-SPEC = ControllerSpec(
-    name="faulty", description="SMC with injected faults (tests)", version="0.1", gains=FaultyGains,
-    options=SMC.options, states=(), state_units=(), signals=SMC.signals, signal_units=SMC.signal_units,
-    rhs=faulty_rhs, initial_state=SMC.initial_state,
-)
+SPEC = dataclasses.replace(SMC, name="faulty", description="SMC with injected faults (tests)", version="0.1",
+                           gains=FaultyGains, rhs=faulty_rhs)  # everything else (signals, shared, ...) as SMC's

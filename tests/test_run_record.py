@@ -1,0 +1,139 @@
+"""The one run record: rows round-trip, malformed rows are refused with a clear message, committed
+manifests still load; the study plumbing it travels through (JSON lines, file names, overlays)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from auvctl.analysis.sweep_stats import read_manifest
+from auvctl.config.overlay import Overlay, read_overlay
+from auvctl.core.errors import AuvctlError
+from auvctl.core.outcome import Reason, Status
+from auvctl.io.jsonl import append_line, end_torn_line, read_objects
+from auvctl.io.names import safe_name
+from auvctl.io.study_folder import HISTORY, MANIFEST
+from auvctl.result import RunRecord
+from auvctl.studies.tune import read_history
+
+ROOT = Path(__file__).resolve().parents[1]
+
+texts = st.text(max_size=20)
+seconds = st.none() | st.floats(min_value=0, max_value=1e6, allow_nan=False)
+values = st.none() | st.floats(allow_nan=True, allow_infinity=True) | st.integers(-10**6, 10**6)
+records = st.builds(
+    RunRecord, run_id=texts, scenario=texts, controller=texts, status=st.sampled_from(Status),
+    reason=st.none() | st.sampled_from(Reason), message=texts,
+    metrics=st.dictionaries(st.sampled_from(["pos_err_max", "effort_T", "sat_frac_T"]), values),
+    log=st.none() | st.sampled_from([Path("runs/a__p000__s0000.h5"), Path("/tmp/x.h5")]),
+    failure_time=seconds, wall_time=seconds, integration_time=seconds,
+)
+
+
+@settings(max_examples=200, deadline=None)
+@given(records)
+def test_a_record_survives_its_json_line(record):
+    row = json.loads(json.dumps(record.to_row(), allow_nan=False))
+    back = RunRecord.from_row(row)
+    finite = {k: v if v is not None and math.isfinite(v) else None for k, v in record.metrics.items()}
+    assert back == RunRecord(**{**record.__dict__, "metrics": finite})
+    assert back.ok == (record.status is Status.SUCCESS) and back.to_row() == row
+
+
+def test_a_row_without_timings_is_the_same_for_the_same_run():
+    a = RunRecord("r", "s", "c", Status.SUCCESS, None, "completed", {"pos_err_max": 1.0}, wall_time=1.0)
+    b = RunRecord("r", "s", "c", Status.SUCCESS, None, "completed", {"pos_err_max": 1.0}, wall_time=2.0)
+    assert a.to_row(timings=False) == b.to_row(timings=False) and a.to_row() != b.to_row()
+    assert "wall_time" not in a.to_row(timings=False)
+
+
+GOOD = {"status": "failed", "reason": "nonfinite", "message": "diverged", "metrics": {"pos_err_max": 1.0}}
+
+
+@pytest.mark.parametrize("change, fragment", [
+    ({"status": "done"}, "status must be one of success, failed, interrupted, not 'done'"),
+    ({"reason": "tired"}, "reason must be empty or one of nonfinite, "),
+    ({"metrics": [1.0]}, "metrics must map names to numbers or null"),
+    ({"metrics": {"pos_err_max": "1.0"}}, "metrics must map names to numbers or null"),
+    ({"metrics": {"pos_err_max": True}}, "metrics must map names to numbers or null"),
+    ({"message": 3}, "message must be a string, not 3"),
+    ({"log": 5}, "log must be a path or null, not 5"),
+    ({"wall_time": "1 s"}, "wall_time must be a number of seconds or null, not '1 s'"),
+    ({"controller": None}, "controller must be a string, not None"),
+])
+def test_a_malformed_row_is_refused_by_name(change, fragment):
+    with pytest.raises(AuvctlError) as info:
+        RunRecord.from_row({**GOOD, **change})
+    assert fragment in str(info.value)
+
+
+@pytest.mark.parametrize("missing", ["status", "reason", "message", "metrics"])
+def test_a_row_missing_a_required_field_is_refused(missing):
+    with pytest.raises(AuvctlError, match=f"needs '{missing}'"):
+        RunRecord.from_row({k: v for k, v in GOOD.items() if k != missing})
+    with pytest.raises(AuvctlError, match="must be a JSON object, not list"):
+        RunRecord.from_row([GOOD])
+
+
+def test_an_older_row_reads_with_defaults():
+    old = {"scenario": "train.yaml", "status": "success", "reason": "", "message": "completed",
+           "value": 1.0, "violations": [], "metrics": {"pos_err_max": 2.0}}  # a tune history run before RunRecord
+    r = RunRecord.from_row(old)
+    assert r.ok and r.reason is None and r.run_id == "" and r.log is None and r.wall_time is None
+    assert r.status == "success" and r.status is Status.SUCCESS
+
+
+def test_the_committed_sweep_manifest_still_loads():
+    path = ROOT / "results" / "sweeps" / "paper_case2_robustness.manifest.jsonl"
+    rows = read_manifest(path)
+    assert len(rows) == len(path.read_text().splitlines()) == 120
+    records = [RunRecord.from_row(row) for row in rows]
+    assert all(r.ok for r in records) and records[0].log == Path("runs/neso_backstepping__p000__s0000.h5")
+
+
+def test_a_malformed_manifest_or_history_line_is_located(tmp_path):
+    (tmp_path / MANIFEST).write_text(json.dumps({"run_id": "a", **GOOD}) + "\n"
+                                     + json.dumps({"run_id": "b", **GOOD, "status": "done"}) + "\n")
+    with pytest.raises(AuvctlError, match=rf"{MANIFEST}:2: a run record's status must be one of"):
+        read_manifest(tmp_path)
+    row = {"index": 0, "params": {"k": 1.0}, "objective": 2.0, "penalised": False, "reasons": [],
+           "runs": [{**GOOD, "metrics": "none"}]}
+    (tmp_path / HISTORY).write_text("not json\n" + json.dumps(row) + "\n")
+    with pytest.raises(AuvctlError, match=rf"{HISTORY}:2: a run record's metrics must map"):
+        read_history(tmp_path)
+    (tmp_path / HISTORY).write_text(json.dumps({**row, "objective": "low", "runs": []}) + "\n")
+    with pytest.raises(AuvctlError, match=rf"{HISTORY}:1: a history row's objective must be a number"):
+        read_history(tmp_path)
+
+
+def test_json_lines_end_a_torn_line_and_skip_it(tmp_path):
+    path = tmp_path / "x.jsonl"
+    append_line(path, {"a": 1})
+    with path.open("a") as fh:
+        fh.write('{"a": 2, "b')  # a writer killed mid-line
+    end_torn_line(path)
+    append_line(path, {"a": 3.0})
+    assert read_objects(path) == [(1, {"a": 1}), (3, {"a": 3.0})]
+    with pytest.raises(ValueError):
+        append_line(path, {"a": math.nan})  # a row never holds NaN: JSON has none
+
+
+def test_one_file_name_rule_keeps_the_existing_names():
+    assert safe_name("neso_backstepping") == "neso_backstepping"
+    assert safe_name("p_course:SPEC") == "p_course_SPEC"  # docs/controllers.md: ':' and '/' become '_'
+    assert safe_name("plugins/my.mod:Spec-2") == "plugins_my.mod_Spec-2"
+    assert safe_name("a b\u00e9") == "a_b_"
+
+
+def test_an_overlay_writes_what_it_reads(tmp_path):
+    overlay = Overlay(controller="smc", set=["controller.gains.kT=0.1"], objective="pos_err_max",
+                      best_objective=0.1 + 0.2, evaluations=3)
+    (tmp_path / "best.yaml").write_text(overlay.to_yaml())
+    assert read_overlay(tmp_path / "best.yaml") == overlay
+    committed = read_overlay(ROOT / "results" / "tuned" / "smc.best.yaml")
+    assert committed.controller == "smc" and committed.set
