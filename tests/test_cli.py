@@ -60,7 +60,8 @@ def test_run_default_out_is_runs_name(short_scenario_file, tmp_path, monkeypatch
 
 def test_run_set_override_reaches_the_log(short_scenario_file, tmp_path):
     log = tmp_path / "o.h5"
-    r = invoke("run", str(short_scenario_file), "-o", str(log), "--set", "controller.gains.k1=7.5", "--set", "duration=5")
+    r = invoke("run", str(short_scenario_file), "-o", str(log), "--set", "controller.gains.k1=7.5",
+               "--set", "duration=5")
     assert r.exit_code == 0, r.output
     back = read_log(log)
     assert back.controller["gains"]["k1"] == 7.5
@@ -149,7 +150,8 @@ def test_help_keeps_bracketed_and_wrapped_text():
 
 def _auvctl(*args: str, cwd: Path) -> subprocess.CompletedProcess:
     env = {**os.environ, "NO_COLOR": "1"}
-    return subprocess.run([sys.executable, "-m", "auvctl", *args], cwd=cwd, capture_output=True, text=True, env=env, timeout=300)
+    return subprocess.run([sys.executable, "-m", "auvctl", *args], cwd=cwd, capture_output=True, text=True, env=env,
+                          timeout=300)
 
 
 def test_subprocess_run_case1(tmp_path):
@@ -176,3 +178,21 @@ def test_console_script_is_installed():
     assert exe.exists(), "pip install -e . should install the auvctl console script"
     p = subprocess.run([str(exe), "--version"], capture_output=True, text=True, timeout=60)
     assert p.returncode == 0 and p.stdout.strip() == f"auvctl {auvctl.__version__}"
+
+
+def test_report_on_a_study_folder_refuses_log_checks(tmp_path):
+    """A folder holding a sweep's manifest or a tune's history is reported as that study; the log
+    checks (--fail-if, --baseline) are refused with exit 2, and the sweep's hint names its logs."""
+    sweep, tune = tmp_path / "sweep", tmp_path / "tune"
+    sweep.mkdir()
+    tune.mkdir()
+    (sweep / "manifest.jsonl").write_text("")
+    (tune / "history.jsonl").write_text("")
+    r = invoke("report", str(sweep), "--fail-if", "pos_err_max>1")
+    assert r.exit_code == 2 and r.stdout == ""
+    assert "--fail-if and --baseline check logs, not a sweep's statistics" in r.stderr
+    assert f"auvctl report {sweep / 'runs'}" in r.stderr
+    r = invoke("report", str(tune), "--baseline", "x.json")
+    assert r.exit_code == 2 and "not a tune's history" in r.stderr
+    r = invoke("report", str(tune), "--format", "csv")
+    assert r.exit_code == 0 and r.stdout == "index,objective,penalised,why penalised\n"

@@ -1,11 +1,110 @@
-"""Rendering of metrics, comparisons and reports as plain rows and strings (tables, CSV, Markdown, JSON).
+"""Rendering of metrics, comparisons, reports, sweeps and tunes as plain tables and strings (table, CSV,
+Markdown, JSON).
 
-The command line prints what these return; nothing here prints or styles.
+The command line prints what these return; nothing here prints. A table is plain data (``Table``);
+where a cell's part has a meaning a console may show (a success, a failure, a side note), it is a
+``Styled`` part with a ``Role``, and the console picks the colour.
 """
 
 from __future__ import annotations
 
+import csv
+import io
+import json
 import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from enum import StrEnum
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Protocol
+
+if TYPE_CHECKING:
+    from auvctl.analysis.report import Threshold, Violation
+    from auvctl.analysis.sweep_stats import MetricSummary
+    from auvctl.core.outcome import Status
+    from auvctl.result import RunRecord
+
+
+class Role(StrEnum):
+    """What a styled part of a cell says, for the console to colour."""
+
+    GOOD = "good"  # a success
+    BAD = "bad"  # a failure
+    NOTE = "note"  # a side note (a ratio to the baseline)
+
+
+@dataclass(frozen=True)
+class Styled:
+    """A part of a cell with a role."""
+
+    text: str
+    role: Role
+
+
+Cell = str | tuple[str | Styled, ...]
+
+
+@dataclass(frozen=True)
+class Column:
+    """A table column: its header, and whether its cells align right (numbers)."""
+
+    name: str
+    right: bool = False
+
+
+@dataclass
+class Table:
+    """A titled table: columns and rows of cells, one cell per column."""
+
+    title: str
+    columns: list[Column]
+    rows: list[Sequence[Cell]] = field(default_factory=list)
+
+
+class Run(Protocol):
+    """What rendering reads of a finished run (``auvctl.result.RunRecord``; ``run_id``: its log or
+    scenario file in reports and batches)."""
+
+    @property
+    def run_id(self) -> str: ...
+    @property
+    def scenario(self) -> str: ...
+    @property
+    def controller(self) -> str: ...
+    @property
+    def status(self) -> Status: ...
+    @property
+    def reason(self) -> str | None: ...
+    @property
+    def message(self) -> str: ...
+    @property
+    def metrics(self) -> dict[str, float | None]: ...
+    @property
+    def log(self) -> Path | None: ...
+    @property
+    def ok(self) -> bool: ...
+
+
+class ComparisonLike(Protocol):
+    """What rendering reads of a comparison (``auvctl.studies.compare.Comparison``)."""
+
+    @property
+    def scenario(self) -> str: ...
+    @property
+    def baseline(self) -> str: ...
+    @property
+    def transient(self) -> float: ...
+    @property
+    def runs(self) -> Sequence[Run]: ...
+    @property
+    def ratios(self) -> Mapping[str, Mapping[str, float | None]]: ...
+
+
+def plain(cell: Cell) -> str:
+    """A cell's text without its roles."""
+    if isinstance(cell, str):
+        return cell
+    return "".join(part if isinstance(part, str) else part.text for part in cell)
 
 
 def format_value(value: float | None) -> str:
@@ -15,3 +114,248 @@ def format_value(value: float | None) -> str:
     if value == 0 or 1e-3 <= abs(value) < 1e5:
         return f"{value:.4g}" if abs(value) < 1 else f"{value:.5g}"
     return f"{value:.3e}"
+
+
+def unit(name: str) -> str:
+    """The unit of a metric, '' for a name that is not a metric."""
+    from auvctl.analysis.metrics import METRICS
+
+    return METRICS[name].unit if name in METRICS else ""
+
+
+def json_text(data: Any) -> str:
+    """JSON as the command line prints it (indented by 2)."""
+    return json.dumps(data, indent=2)
+
+
+def csv_text(rows: Iterable[Sequence[Any]]) -> str:
+    """CSV lines ending in '\\n' (the csv module's quoting)."""
+    buffer = io.StringIO()
+    csv.writer(buffer, lineterminator="\n").writerows(rows)
+    return buffer.getvalue()
+
+
+def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    """A GitHub-flavoured Markdown table ('|' in cells escaped)."""
+    lines = [header, *rows]
+    text = ["| " + " | ".join(c.replace("|", "\\|") for c in line) + " |" for line in lines]
+    text.insert(1, "|" + "---|" * len(header))
+    return "\n".join(text)
+
+
+def metrics_table(metrics: Mapping[str, float | None], title: str) -> Table:
+    """A run's metrics: name, value and unit."""
+    return Table(title, [Column("metric"), Column("value", right=True), Column("unit")],
+                 [[name, format_value(value), unit(name)] for name, value in metrics.items()])
+
+
+def run_summary(status: str, message: str, stats: Mapping[str, Any], log: Path, metrics_file: Path) -> str:
+    """The lines under ``auvctl run``'s table: outcome, integrator effort, where the log and metrics went."""
+    return (f"{status}: {message}; {stats['method']}: {stats['n_steps']} steps, {stats['n_rhs']} RHS evaluations, "
+            f"{stats['n_jac']} Jacobians; wall time {stats['wall_time']:.2f} s\nlog: {log}\nmetrics: {metrics_file}")
+
+
+def comparison_table(comp: ComparisonLike) -> Table:
+    """Metrics side by side, one column per controller, with the ratio to the baseline."""
+    from auvctl.analysis.metrics import METRICS
+
+    table = Table(f"{comp.scenario}: controllers compared (baseline {comp.baseline}, transient {comp.transient:g} s)",
+                  [Column("metric"), Column("unit"), *[Column(r.controller, right=True) for r in comp.runs]])
+    table.rows.append(["status", "", *[
+        (Styled("success", Role.GOOD),) if r.ok else (Styled("failed", Role.BAD), f" ({r.reason})") for r in comp.runs
+    ]])
+    names = next((list(r.metrics) for r in comp.runs if r.metrics), list(METRICS))
+    for name in names:
+        cells: list[Cell] = []
+        for r in comp.runs:
+            value = format_value(r.metrics.get(name))
+            rt = comp.ratios[r.controller].get(name)
+            cells.append((f"{value} ", Styled(f"(x{rt:.3g})", Role.NOTE)) if r.controller != comp.baseline
+                         and rt is not None else value)
+        table.rows.append([name, unit(name), *cells])
+    return table
+
+
+def comparison_lines(comp: ComparisonLike) -> list[str]:
+    """One line per compared controller under the table: its outcome and its log."""
+    return [f"{r.controller}: {r.status}: {r.message}; {f'log: {r.log}' if r.log else 'no log'}" for r in comp.runs]
+
+
+def comparison_csv(comp: ComparisonLike) -> str:
+    """A comparison as CSV: one line per controller and metric (a run without metrics: one empty line)."""
+    from auvctl.analysis.metrics import METRICS
+
+    rows: list[list[str]] = [["controller", "status", "metric", "value", "unit", "ratio_to_baseline"]]
+    for r in comp.runs:
+        ratios = comp.ratios[r.controller]
+        for name, value in r.metrics.items():
+            rt = ratios.get(name)
+            rows.append([r.controller, r.status, name, "" if value is None else repr(value), METRICS[name].unit,
+                         "" if rt is None else repr(rt)])
+        if not r.metrics:
+            rows.append([r.controller, r.status, "", "", "", ""])
+    return csv_text(rows)
+
+
+def report_table(runs: Sequence[Run], names: Sequence[str], transient: float, what: str = "log") -> Table:
+    """Metrics as rows, one column per log (or run, headed by its scenario file) side by side."""
+    table = Table(f"{len(runs)} {what}(s) (transient {transient:g} s)",
+                  [Column("metric"), Column("unit"),
+                   *[Column(f"{Path(r.run_id).name}\n{r.scenario} / {r.controller}", right=True) for r in runs]])
+    table.rows.append(["status", "", *[str(r.status) for r in runs]])
+    table.rows += [[name, unit(name), *[format_value(r.metrics[name]) for r in runs]] for name in names]
+    return table
+
+
+def report_markdown(runs: Sequence[Run], names: Sequence[str]) -> str:
+    """The same layout as ``report_table``, as a Markdown table."""
+    header = ["metric", "unit"] + [f"{Path(r.run_id).name} ({r.scenario} / {r.controller})" for r in runs]
+    rows = [["status", ""] + [str(r.status) for r in runs]]
+    rows += [[name, unit(name)] + [format_value(r.metrics[name]) for r in runs] for name in names]
+    return markdown_table(header, rows)
+
+
+def report_csv(runs: Sequence[Run], names: Sequence[str]) -> str:
+    """One CSV line per log: its path, provenance, status and the metrics ``names`` (floats by repr)."""
+    header = ["log", "scenario", "controller", "status", *names]
+    return csv_text([header] + [[str(r.log), r.scenario, r.controller, r.status,
+                                 *["" if r.metrics[k] is None else repr(r.metrics[k]) for k in names]] for r in runs])
+
+
+def report_json(transient: float, runs: Sequence[RunRecord], names: Sequence[str], thresholds: Sequence[Threshold],
+                baseline: Path | None, max_regression: float, violations: Sequence[Violation]) -> dict[str, Any]:
+    """``auvctl report --format json``: each log's row with the metrics ``names``, and the checks made."""
+    from auvctl.analysis.report import report_row
+
+    rows = [{**report_row(r), "metrics": {k: r.metrics[k] for k in names}} for r in runs]
+    checks = {"thresholds": [str(t) for t in thresholds], "baseline": None if baseline is None else str(baseline),
+              "max_regression": max_regression if baseline is not None else None,
+              "violations": [{"log": str(v.log), "metric": v.metric, "value": v.value, "message": v.message}
+                             for v in violations],
+              "passed": not violations}
+    return {"transient": transient, "logs": rows, "checks": checks}
+
+
+def batch_json(transient: float, runs: Sequence[Run], names: Sequence[str]) -> dict[str, Any]:
+    """``auvctl batch --json``: each run (``run_id``: its scenario file) with the metrics ``names``."""
+    return {"transient": transient, "runs": [
+        {"scenario_file": r.run_id, "scenario": r.scenario, "controller": r.controller, "status": r.status,
+         "message": r.message, "metrics": {k: r.metrics.get(k) for k in names}} for r in runs]}
+
+
+def best_first(history: Iterable[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
+    """A tune's evaluations by objective, best first (ties by index)."""
+    return sorted(history, key=lambda r: (r["objective"], r["index"]))
+
+
+def tune_history(rows: Sequence[Mapping[str, Any]]) -> tuple[list[str], list[list[str]]]:
+    """A tune's evaluations, in the given order, as a header and lines of text: index, objective,
+    whether penalised, each parameter (by repr) and why it was penalised."""
+    keys = list(rows[0]["params"]) if rows else []
+    header = ["index", "objective", "penalised", *keys, "why penalised"]
+    lines = [[str(r["index"]), repr(r["objective"]), "yes" if r["penalised"] else "no",
+              *[repr(r["params"][k]) for k in keys], "; ".join(r["reasons"])] for r in rows]
+    return header, lines
+
+
+def tune_history_table(folder: Path, rows: Sequence[Mapping[str, Any]]) -> Table:
+    """``tune_history`` as a table (index and objective aligned right)."""
+    header, lines = tune_history(rows)
+    return Table(f"tune {folder}: {len(rows)} evaluations, best first",
+                 [Column(c, right=c in ("index", "objective")) for c in header], list(lines))
+
+
+SWEEP_COLUMNS = ("controller", "grid point", "metric", "unit", "n", "failed", "mean", "std", "median", "p5", "p95",
+                 "95 % CI")
+
+
+def grid_point(summary: MetricSummary) -> str:
+    """A summary's grid point: its number ('all' when pooled) and its values."""
+    point = "all" if summary.point is None else str(summary.point)
+    if summary.grid:
+        point += ": " + ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in summary.grid.items())
+    return point
+
+
+def sweep_lines(summaries: Sequence[MetricSummary]) -> list[list[str]]:
+    """One line of text per summary, in ``SWEEP_COLUMNS`` order."""
+    lines = []
+    for m in summaries:
+        ci = "-" if m.ci_low is None else f"[{format_value(m.ci_low)}, {format_value(m.ci_high)}]"
+        lines.append([m.controller, grid_point(m), m.metric, m.unit, str(m.n), str(m.n_failed), format_value(m.mean),
+                      format_value(m.std), format_value(m.median), format_value(m.p5), format_value(m.p95), ci])
+    return lines
+
+
+def sweep_table(folder: Path, n_runs: int, summaries: Sequence[MetricSummary]) -> Table:
+    """A sweep's statistics as a table (the text columns aligned left, the numbers right)."""
+    text = ("controller", "grid point", "metric", "unit")
+    return Table(f"sweep {folder}: {n_runs} runs; mean, std, median, 5-95 % and the bootstrap 95 % CI of the mean",
+                 [Column(c, right=c not in text) for c in SWEEP_COLUMNS], list(sweep_lines(summaries)))
+
+
+def sweep_markdown(summaries: Sequence[MetricSummary]) -> str:
+    """A sweep's statistics as a Markdown table."""
+    return markdown_table(SWEEP_COLUMNS, sweep_lines(summaries))
+
+
+def sweep_csv(summaries: list[MetricSummary]) -> str:
+    """A sweep's statistics as CSV (``auvctl.analysis.sweep_stats.to_csv``)."""
+    from auvctl.analysis.sweep_stats import to_csv
+
+    buffer = io.StringIO()
+    to_csv(summaries, buffer)
+    return buffer.getvalue()
+
+
+def sweep_outcome(folder: Path, total: int, skipped: int, executed: int, failed: int, wall_time: float) -> str:
+    """The line ending ``auvctl sweep``: runs done before and now, failures, time and rate."""
+    rate = executed / wall_time if wall_time > 0 else 0.0
+    return (f"sweep {folder}: {total} runs ({skipped} done before), {executed} run now ({failed} failed) in "
+            f"{wall_time:.1f} s, {rate:.2f} runs/s; statistics: auvctl report {folder}")
+
+
+def sweep_progress(done: int, failed: int, total: int, now: int, elapsed: float) -> str:
+    """A sweep's progress: runs done, failed and remaining, and the rate of the runs done ``now``."""
+    rate = f", {now / elapsed:.2f} runs/s" if now and elapsed > 0 else ""
+    return f"{done}/{total} done, {failed} failed, {total - done} remaining{rate}"
+
+
+def registry_table(title: str, rows: Iterable[tuple[str, Any, str]]) -> Table:
+    """A registered controller or vehicle: (parameter, default, description) rows."""
+    return Table(title, [Column("parameter"), Column("default", right=True), Column("description")],
+                 [[name, str(default), description] for name, default, description in rows])
+
+
+def metric_definitions() -> list[dict[str, Any]]:
+    """Every metric: name, unit, direction and definition (``auvctl metrics --json``)."""
+    from auvctl.analysis.metrics import METRICS
+
+    return [{"name": m.name, "unit": m.unit, "lower_is_better": m.lower_is_better, "definition": m.definition}
+            for m in METRICS.values()]
+
+
+BETTER = {True: "lower", False: "higher", None: "-"}
+
+
+def metric_definitions_table() -> Table:
+    """Every metric with its unit, which way is better, and its definition."""
+    return Table("metrics (transient: --transient, default 20 s)",
+                 [Column("metric"), Column("unit"), Column("better"), Column("definition")],
+                 [[d["name"], d["unit"], BETTER[d["lower_is_better"]], d["definition"]] for d in metric_definitions()])
+
+
+def tune_files(folder: Path) -> str:
+    """The lines under ``auvctl tune``'s table: where the best values, the history and the figure are."""
+    from auvctl.io.study_folder import BEST, CONVERGENCE, HISTORY
+
+    return f"best: {folder / BEST}\nhistory: {folder / HISTORY}\nconvergence: {folder / CONVERGENCE}"
+
+
+def tuned_table(controller: str, objective: str, ranges: Mapping[str, str], best_params: Mapping[str, float],
+                best_objective: float | None, evaluations: int, simulated: int) -> Table:
+    """A tune's outcome: each tuned parameter with its range and best value (by repr)."""
+    return Table(f"tuned {controller}: best of {evaluations} evaluations ({simulated} simulated now); objective "
+                 f"{objective} = {format_value(best_objective)}",
+                 [Column("parameter"), Column("range"), Column("best", right=True)],
+                 [[key, text, repr(best_params[key]) if key in best_params else "-"] for key, text in ranges.items()])

@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
-import json
+import dataclasses
 from typing import Annotated
 
 import typer
 from rich.markup import escape
 
-from auvctl.cli.console import COUNT, EXIT_INTERRUPTED, EXIT_SIM_FAILED, err, fail, print_table, progress
+from auvctl.analysis import render
+from auvctl.cli.console import COUNT, EXIT_INTERRUPTED, EXIT_SIM_FAILED, err, fail, print_json, print_table, progress
 from auvctl.cli.options import JsonOption, MetricsOption, ScenariosArgument, SetOption, TransientOption, metric_names
-from auvctl.cli.report import report_table
 from auvctl.core.errors import AuvctlError
 
 EPILOG = (
@@ -33,7 +33,6 @@ def batch(
 
     The --set overrides apply to every scenario. Exit 3 if any run failed (the others still run).
     """
-    from auvctl.analysis.report import LogReport
     from auvctl.config.scenario import load_scenario
     from auvctl.studies.batch import simulate_many
 
@@ -49,15 +48,11 @@ def batch(
     except KeyboardInterrupt:
         err.print("interrupted")
         raise typer.Exit(EXIT_INTERRUPTED) from None
-    rows = [LogReport(path, r.scenario, r.controller, r.status, r.message, r.metrics)
-            for path, r in zip(scenarios, runs, strict=True)]
+    rows = [dataclasses.replace(r, run_id=str(path)) for path, r in zip(scenarios, runs, strict=True)]
     if as_json:
-        typer.echo(json.dumps({"transient": transient, "runs": [
-            {"scenario_file": str(row.log), "scenario": row.scenario, "controller": row.controller,
-             "status": row.status, "message": row.message, "metrics": {k: row.metrics.get(k) for k in names}}
-            for row in rows]}, indent=2))
+        print_json(render.batch_json(transient, rows, names))
     else:
-        print_table(report_table(rows, names, transient, what="run"))
+        print_table(render.report_table(rows, names, transient, what="run"))
     failed = [r for r in runs if not r.ok]
     for r in failed:
         err.print(f"[bold red]{escape(r.scenario)} failed:[/] {escape(r.message)}", highlight=False, soft_wrap=True)

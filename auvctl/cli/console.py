@@ -19,7 +19,10 @@ import typer
 from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
+from rich.text import Text
 
+from auvctl.analysis import render
+from auvctl.analysis.render import Cell, Role
 from auvctl.core.errors import AuvctlError
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_USAGE, EXIT_SIM_FAILED, EXIT_INTERRUPTED, EXIT_TERMINATED = 0, 1, 2, 3, 130, 143
@@ -28,6 +31,7 @@ out = Console()  # stdout; rich finds the current sys.stdout at each print
 err = Console(stderr=True)
 WIDE = 200  # table width when stdout is not a terminal (files, pipes, CI logs): no wrapping at 80
 COUNT = "m/n"  # a progress column showing completed/total (rich's MofNCompleteColumn)
+STYLES = {Role.GOOD: "green", Role.BAD: "red", Role.NOTE: "dim"}  # the colour of each role in a table cell
 
 
 @dataclass
@@ -54,14 +58,45 @@ def fail(exc: AuvctlError) -> NoReturn:
     raise typer.Exit(EXIT_USAGE)
 
 
-def print_table(table: Table) -> None:
+def rich_cell(cell: Cell) -> str | Text:
+    """A rendered cell for Rich: text as it is (Rich markup), styled parts in their role's colour."""
+    if isinstance(cell, str):
+        return cell
+    return Text.assemble(*(part if isinstance(part, str) else (part.text, STYLES[part.role]) for part in cell))
+
+
+def print_table(table: render.Table) -> None:
     """Print a table on stdout (its title as a line of its own, not wrapped to the table's width),
     at full width when stdout is not a terminal."""
     console = out if out.is_terminal else Console(width=WIDE)
     if table.title:
         console.print(table.title, highlight=False, soft_wrap=True)
-        table.title = None
-    console.print(table)
+    shown = Table()
+    for column in table.columns:
+        shown.add_column(column.name, justify="right" if column.right else "left")
+    for row in table.rows:
+        shown.add_row(*[rich_cell(cell) for cell in row])
+    console.print(shown)
+
+
+def print_lines(text: str) -> None:
+    """Print lines of a command's outcome on stdout (Rich markup, not wrapped)."""
+    out.print(text, highlight=False, soft_wrap=True)
+
+
+def print_text(text: str) -> None:
+    """Print data (JSON, Markdown, lines) on stdout as it is, with a final newline."""
+    typer.echo(text)
+
+
+def print_json(data: Any) -> None:
+    """Print JSON on stdout, indented as every command prints it."""
+    typer.echo(render.json_text(data))
+
+
+def write_text(text: str) -> None:
+    """Write text (CSV) on stdout exactly, adding nothing."""
+    typer.echo(text, nl=False)
 
 
 def animate() -> bool:

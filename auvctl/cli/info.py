@@ -2,15 +2,14 @@
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable
 from typing import Annotated, Any
 
 import typer
 from rich.markup import escape
-from rich.table import Table
 
-from auvctl.cli.console import EXIT_USAGE, err, print_error, print_table, session
+from auvctl.analysis import render
+from auvctl.cli.console import EXIT_USAGE, err, print_error, print_json, print_table, session
 from auvctl.cli.options import RegistryJsonOption, ScenariosArgument, SetOption
 from auvctl.core.errors import AuvctlError
 
@@ -60,16 +59,10 @@ def print_registry(specs: list, problems: dict[str, str], as_json: bool,
         err.print(f"[yellow]warning:[/] plugin '{escape(name)}' not loaded: {escape(problem)}", highlight=False,
                   soft_wrap=True)
     if as_json:
-        typer.echo(json.dumps([s.describe() for s in specs], indent=2))
+        print_json([s.describe() for s in specs])
         return
     for spec in specs:
-        table = Table(title=f"{spec.name} (v{spec.version}): {spec.description}", title_justify="left")
-        table.add_column("parameter")
-        table.add_column("default", justify="right")
-        table.add_column("description")
-        for name, default, description in rows(spec):
-            table.add_row(name, str(default), description)
-        print_table(table)
+        print_table(render.registry_table(f"{spec.name} (v{spec.version}): {spec.description}", rows(spec)))
 
 
 def controllers(as_json: RegistryJsonOption = False) -> None:
@@ -98,17 +91,7 @@ def metrics(
     as_json: Annotated[bool, typer.Option("--json", help="Print the metric definitions as JSON.")] = False,
 ) -> None:
     """List every metric with its unit, definition and whether lower is better."""
-    from auvctl.analysis.metrics import METRICS
-
-    rows = [{"name": m.name, "unit": m.unit, "lower_is_better": m.lower_is_better, "definition": m.definition}
-            for m in METRICS.values()]
     if as_json:
-        typer.echo(json.dumps(rows, indent=2))
-        return
-    table = Table(title="metrics (transient: --transient, default 20 s)", title_justify="left")
-    for col in ("metric", "unit", "better", "definition"):
-        table.add_column(col)
-    for m in METRICS.values():
-        better = {True: "lower", False: "higher", None: "-"}[m.lower_is_better]
-        table.add_row(m.name, m.unit, better, m.definition)
-    print_table(table)
+        print_json(render.metric_definitions())
+    else:
+        print_table(render.metric_definitions_table())

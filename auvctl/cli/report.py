@@ -2,17 +2,14 @@
 
 from __future__ import annotations
 
-import json
-import sys
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, assert_never
 
 import typer
-from rich.table import Table
 
-from auvctl.analysis.render import format_value
-from auvctl.cli.console import EXIT_CHECK_FAILED, err, fail, print_table
+from auvctl.analysis import render
+from auvctl.cli.console import EXIT_CHECK_FAILED, err, fail, print_json, print_table, print_text, write_text
 from auvctl.cli.options import MetricsOption, TransientOption, metric_names
 from auvctl.core.errors import AuvctlError
 
@@ -35,39 +32,6 @@ class ReportFormat(StrEnum):
     json = "json"
     csv = "csv"
     markdown = "markdown"
-
-
-def report_table(reports: list[Any], names: list[str], transient: float, what: str = "log") -> Table:
-    """Metrics as rows, one column per log (or run) side by side."""
-    from auvctl.analysis.metrics import METRICS
-
-    table = Table(title=f"{len(reports)} {what}(s) (transient {transient:g} s)", title_justify="left")
-    table.add_column("metric")
-    table.add_column("unit")
-    for r in reports:
-        table.add_column(f"{r.log.name}\n{r.scenario} / {r.controller}", justify="right")
-    table.add_row("status", "", *[r.status for r in reports])
-    for name in names:
-        table.add_row(name, METRICS[name].unit, *[format_value(r.metrics[name]) for r in reports])
-    return table
-
-
-def markdown_table(header: list[str], rows: list[list[str]]) -> str:
-    """A GitHub-flavoured Markdown table ('|' in cells escaped)."""
-    lines = [header, *rows]
-    text = ["| " + " | ".join(c.replace("|", "\\|") for c in line) + " |" for line in lines]
-    text.insert(1, "|" + "---|" * len(header))
-    return "\n".join(text)
-
-
-def report_markdown(reports: list[Any], names: list[str]) -> str:
-    """The same layout as the table, as a Markdown table."""
-    from auvctl.analysis.metrics import METRICS
-
-    header = ["metric", "unit"] + [f"{r.log.name} ({r.scenario} / {r.controller})" for r in reports]
-    rows = [["status", ""] + [r.status for r in reports]]
-    rows += [[name, METRICS[name].unit] + [format_value(r.metrics[name]) for r in reports] for name in names]
-    return markdown_table(header, rows)
 
 
 def report(
@@ -109,8 +73,6 @@ def report(
     deviation, median, 5th/95th percentiles and a bootstrap 95 % confidence interval of the mean
     of each metric (default metrics: pos_err_max, pos_err_rms_after, pos_err_final, sat_frac_tau_r).
     """
-    import csv
-
     from auvctl.analysis.report import (
         check_regressions,
         check_thresholds,
@@ -120,19 +82,27 @@ def report(
         parse_threshold,
         report_logs,
     )
+    from auvctl.io.study_folder import SWEEP_RUNS
+    from auvctl.studies.folders import FolderKind, report_kind
 
     fail_if = fail_if or []
-    if len(logs) == 1 and (Path(logs[0]) / "history.jsonl").is_file():
-        if fail_if or baseline is not None:
-            fail(AuvctlError("--fail-if and --baseline check logs, not a tune's history"))
-        report_tune(Path(logs[0]), fmt)
-        return
-    if len(logs) == 1 and (Path(logs[0]) / "manifest.jsonl").is_file():
-        if fail_if or baseline is not None:
-            fail(AuvctlError("--fail-if and --baseline check logs, not a sweep's statistics",
-                             hint=f"give the logs: auvctl report {Path(logs[0]) / 'runs'}"))
-        report_sweep(Path(logs[0]), fmt, metrics_, by, plots, seed)
-        return
+    kind = report_kind(logs)
+    match kind:
+        case FolderKind.TUNE:
+            if fail_if or baseline is not None:
+                fail(AuvctlError("--fail-if and --baseline check logs, not a tune's history"))
+            report_tune(Path(logs[0]), fmt)
+            return
+        case FolderKind.SWEEP:
+            if fail_if or baseline is not None:
+                fail(AuvctlError("--fail-if and --baseline check logs, not a sweep's statistics",
+                                 hint=f"give the logs: auvctl report {Path(logs[0]) / SWEEP_RUNS}"))
+            report_sweep(Path(logs[0]), fmt, metrics_, by, plots, seed)
+            return
+        case FolderKind.LOGS:
+            pass  # below: the logs' metrics and checks
+        case _:
+            assert_never(kind)
 
     try:
         names = metric_names(metrics_)
@@ -147,32 +117,21 @@ def report(
     if base is not None:
         regressions, notes = check_regressions(reports, base, tolerance, names if metrics_ else None)
         violations = list(dict.fromkeys(violations + regressions))  # a failed run is reported by both checks
-    if fmt is ReportFormat.json:
-        rows = []
-        for r in reports:
-            row = r.to_dict()
-            row["metrics"] = {k: r.metrics[k] for k in names}
-            rows.append(row)
-        checks = {"thresholds": [str(t) for t in thresholds], "baseline": None if baseline is None else str(baseline),
-                  "max_regression": tolerance if baseline is not None else None,
-                  "violations": [{"log": str(v.log), "metric": v.metric, "value": v.value, "message": v.message}
-                                 for v in violations],
-                  "passed": not violations}
-        typer.echo(json.dumps({"transient": transient, "logs": rows, "checks": checks}, indent=2))
-    elif fmt is ReportFormat.csv:
-        writer = csv.writer(sys.stdout, lineterminator="\n")
-        writer.writerow(["log", "scenario", "controller", "status", *names])
-        for r in reports:
-            writer.writerow([str(r.log), r.scenario, r.controller, r.status,
-                             *["" if r.metrics[k] is None else repr(r.metrics[k]) for k in names]])
-    elif fmt is ReportFormat.markdown:
-        typer.echo(report_markdown(reports, names))
-    else:
-        print_table(report_table(reports, names, transient))
+    match fmt:
+        case ReportFormat.json:
+            print_json(render.report_json(transient, reports, names, thresholds, baseline, tolerance, violations))
+        case ReportFormat.csv:
+            write_text(render.report_csv(reports, names))
+        case ReportFormat.markdown:
+            print_text(render.report_markdown(reports, names))
+        case ReportFormat.table:
+            print_table(render.report_table(reports, names, transient))
+        case _:
+            assert_never(fmt)
     if plots is not None:
         from auvctl.analysis.plots import plot_all
 
-        paths = plot_all([r.result for r in reports], plots)
+        paths = plot_all([r.result for r in reports if r.result is not None], plots)
         err.print(f"figures: {', '.join(str(p) for p in paths)}", highlight=False, soft_wrap=True)
     for note in notes:
         err.print(f"note: {note}", highlight=False, soft_wrap=True)
@@ -188,40 +147,28 @@ def report(
 
 def report_tune(folder: Path, fmt: ReportFormat) -> None:
     """``auvctl report TUNE_DIR``: every evaluation of a tune, best first (table, JSON, CSV, Markdown)."""
-    import csv
-
     from auvctl.studies.tune import read_history
 
-    rows = sorted(read_history(folder), key=lambda r: (r["objective"], r["index"]))
-    if fmt is ReportFormat.json:
-        typer.echo(json.dumps({"tune": str(folder), "evaluations": rows}, indent=2))
-        return
-    keys = list(rows[0]["params"]) if rows else []
-    header = ["index", "objective", "penalised", *keys, "why penalised"]
-    lines = [[str(r["index"]), repr(r["objective"]), "yes" if r["penalised"] else "no",
-              *[repr(r["params"][k]) for k in keys], "; ".join(r["reasons"])] for r in rows]
-    if fmt is ReportFormat.csv:
-        writer = csv.writer(sys.stdout, lineterminator="\n")
-        writer.writerow(header)
-        writer.writerows(lines)
-    elif fmt is ReportFormat.markdown:
-        typer.echo(markdown_table(header, lines))
-    else:
-        table = Table(title=f"tune {folder}: {len(rows)} evaluations, best first", title_justify="left")
-        for col in header:
-            table.add_column(col, justify="right" if col in ("index", "objective") else "left")
-        for cells in lines:
-            table.add_row(*cells)
-        print_table(table)
-
-
-SWEEP_METRICS = ("pos_err_max", "pos_err_rms_after", "pos_err_final", "sat_frac_tau_r")
+    rows = render.best_first(read_history(folder))
+    match fmt:
+        case ReportFormat.json:
+            print_json({"tune": str(folder), "evaluations": rows})
+        case ReportFormat.csv:
+            header, lines = render.tune_history(rows)
+            write_text(render.csv_text([header, *lines]))
+        case ReportFormat.markdown:
+            print_text(render.markdown_table(*render.tune_history(rows)))
+        case ReportFormat.table:
+            print_table(render.tune_history_table(folder, rows))
+        case _:
+            assert_never(fmt)
 
 
 def report_sweep(folder: Path, fmt: ReportFormat, metrics_: str | None, by: Grouping, plots: Path | None,
                  seed: int) -> None:
     """``auvctl report SWEEP_DIR``: the statistics of a sweep, as a table, JSON, CSV or Markdown."""
     from auvctl.analysis import sweep_stats
+    from auvctl.studies.folders import SWEEP_METRICS
 
     try:
         names = metric_names(metrics_) if metrics_ else list(SWEEP_METRICS)
@@ -229,35 +176,18 @@ def report_sweep(folder: Path, fmt: ReportFormat, metrics_: str | None, by: Grou
         summaries = sweep_stats.summarize(rows, names, seed=seed, by=by.value)
     except AuvctlError as exc:
         fail(exc)
-    failures = sweep_stats.failure_counts(rows)
-    if fmt is ReportFormat.json:
-        typer.echo(json.dumps({"sweep": str(folder), "by": by.value, "runs": len(rows),
-                               **sweep_stats.to_json(summaries)}, indent=2))
-    elif fmt is ReportFormat.csv:
-        sweep_stats.to_csv(summaries, sys.stdout)
-    else:
-        table = Table(title=f"sweep {folder}: {len(rows)} runs; mean, std, median, 5-95 % and the bootstrap 95 % "
-                      f"CI of the mean", title_justify="left")
-        cols = ["controller", "grid point", "metric", "unit", "n", "failed", "mean", "std", "median", "p5", "p95",
-                "95 % CI"]
-        for c in cols:
-            table.add_column(c, justify="left" if c in ("controller", "grid point", "metric", "unit") else "right")
-        lines = []
-        for m in summaries:
-            point = "all" if m.point is None else str(m.point)
-            if m.grid:
-                point += ": " + ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"
-                                          for k, v in m.grid.items())
-            ci = "-" if m.ci_low is None else f"[{format_value(m.ci_low)}, {format_value(m.ci_high)}]"
-            cells = [m.controller, point, m.metric, m.unit, str(m.n), str(m.n_failed), format_value(m.mean),
-                     format_value(m.std), format_value(m.median), format_value(m.p5), format_value(m.p95), ci]
-            table.add_row(*cells)
-            lines.append(cells)
-        if fmt is ReportFormat.markdown:
-            typer.echo(markdown_table(cols, lines))
-        else:
-            print_table(table)
-    for (controller, point), count in failures.items():
+    match fmt:
+        case ReportFormat.json:
+            print_json({"sweep": str(folder), "by": by.value, "runs": len(rows), **sweep_stats.to_json(summaries)})
+        case ReportFormat.csv:
+            write_text(render.sweep_csv(summaries))
+        case ReportFormat.markdown:
+            print_text(render.sweep_markdown(summaries))
+        case ReportFormat.table:
+            print_table(render.sweep_table(folder, len(rows), summaries))
+        case _:
+            assert_never(fmt)
+    for (controller, point), count in sweep_stats.failure_counts(rows).items():
         if count.n_failed:
             reasons = ", ".join(f"{r} x{n}" for r, n in count.reasons.most_common())
             err.print(f"{controller} point {point}: {count.n_failed}/{count.n_total} failed ({reasons})",

@@ -2,17 +2,25 @@
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 from rich.markup import escape
-from rich.table import Table
 
-from auvctl.analysis.render import format_value
-from auvctl.cli.console import EXIT_SIM_FAILED, Signals, err, fail, out, print_error, print_table, progress
+from auvctl.analysis import render
+from auvctl.cli.console import (
+    EXIT_SIM_FAILED,
+    Signals,
+    err,
+    fail,
+    print_error,
+    print_json,
+    print_lines,
+    print_table,
+    progress,
+)
 from auvctl.cli.options import ForceOption, ScenarioArgument, SetOption, TimeoutOption, TransientOption
 from auvctl.core.errors import AuvctlError
 
@@ -27,36 +35,6 @@ EPILOG = (
     "  auvctl run scenarios/paper_case1.yaml --json --set controller.name=no_neso "
     "--set controller.gains=null --set controller.options=null"
 )
-
-
-def metrics_table(metrics: dict, title: str) -> Table:
-    """A Rich table of metric name, value and unit (definitions: ``auvctl.analysis.metrics.METRICS``)."""
-    from auvctl.analysis.metrics import METRICS
-
-    table = Table(title=title, title_justify="left")
-    table.add_column("metric")
-    table.add_column("value", justify="right")
-    table.add_column("unit")
-    for name, value in metrics.items():
-        m = METRICS.get(name)
-        table.add_row(name, format_value(value), m.unit if m else "")
-    return table
-
-
-def prepare_output(path: Path, force: bool, default_folder: bool) -> None:
-    """Fail (exit 2) before running if the log or its metrics file cannot be written."""
-    from auvctl.io.log import check_output, metrics_path
-
-    try:
-        if default_folder:
-            try:
-                path.parent.mkdir(parents=True, exist_ok=True)
-            except OSError as exc:
-                raise AuvctlError(f"cannot create the folder {path.parent}: {exc.strerror}") from None
-        check_output(path, force)
-        check_output(metrics_path(path), force)
-    except AuvctlError as exc:
-        fail(exc)
 
 
 def simulate_with_progress(scenario: Scenario, timeout: float | None = None,
@@ -97,18 +75,19 @@ def run(
     from auvctl.analysis.metrics import compute_metrics
     from auvctl.config.scenario import load_scenario
     from auvctl.io.log import metrics_path, write_log, write_metrics_json
+    from auvctl.studies.folders import default_log, prepare_log
 
     try:
         sc = load_scenario(scenario, overrides or [])
         if params is not None:
-            from auvctl.studies.tune import read_overlay, with_params
+            from auvctl.config.overlay import read_overlay, with_params
 
             overlay = read_overlay(params)
             sc = with_params(sc, overlay.controller or sc.controller.name, overlay.set, scenario.resolve().parent)
+        log_path = out_path if out_path is not None else default_log(sc.name)
+        prepare_log(log_path, force, create_folder=out_path is None)
     except AuvctlError as exc:
         fail(exc)
-    log_path = out_path if out_path is not None else Path("runs") / f"{sc.name}.h5"
-    prepare_output(log_path, force, default_folder=out_path is None)
     with Signals() as signals:
         result = simulate_with_progress(sc, timeout, signals.stop)
         metrics = compute_metrics(result, transient=transient)
@@ -129,15 +108,10 @@ def run(
             print_error(exc)
             raise typer.Exit(EXIT_SIM_FAILED) from None
     if as_json:
-        typer.echo(json.dumps({**summary, "metrics": metrics}, indent=2))
+        print_json({**summary, "metrics": metrics})
     else:
-        st = result.stats
-        print_table(metrics_table(metrics, f"{sc.name} / {sc.controller.name} (transient {transient:g} s)"))
-        out.print(
-            f"{result.status}: {result.message}; {st['method']}: {st['n_steps']} steps, {st['n_rhs']} RHS evaluations, "
-            f"{st['n_jac']} Jacobians; wall time {st['wall_time']:.2f} s\nlog: {log_path}\nmetrics: {mpath}",
-            highlight=False, soft_wrap=True,
-        )
+        print_table(render.metrics_table(metrics, f"{sc.name} / {sc.controller.name} (transient {transient:g} s)"))
+        print_lines(render.run_summary(result.status, result.message, result.stats, log_path, mpath))
     if result.status == "interrupted":
         err.print(f"[bold yellow]{escape(result.message)}[/] (log kept: {escape(str(log_path))})", highlight=False)
         raise typer.Exit(signals.exit_code)

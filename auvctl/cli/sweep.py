@@ -5,10 +5,11 @@ from __future__ import annotations
 import time
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, assert_never
 
 import typer
 
+from auvctl.analysis import render
 from auvctl.cli.console import EXIT_SIM_FAILED, Signals, err, fail, progress
 from auvctl.cli.options import SetOption, comma_list, key_values
 from auvctl.core.errors import AuvctlError
@@ -86,8 +87,9 @@ def sweep(
     recorded as failed and the sweep goes on (exit 3 at the end). Ctrl-C stops it (exit 130);
     --resume continues. `auvctl report OUT` gives the statistics.
     """
-    from auvctl.studies.batch import LocalExecutor
-    from auvctl.studies.sweep import DaskExecutor, is_sweep_file, load_sweep, run_sweep, sweep_from_scenario
+    from auvctl.studies.executors import DaskExecutor, LocalExecutor
+    from auvctl.studies.folders import default_sweep_folder
+    from auvctl.studies.sweep import is_sweep_file, load_sweep, run_sweep, sweep_from_scenario
 
     extra: dict[str, Any] = {}
     if grid:
@@ -110,16 +112,20 @@ def sweep(
             spec, base_dir = load_sweep(source, extra)
         else:
             spec, base_dir = sweep_from_scenario(source, extra), Path.cwd()
-        folder = out_dir if out_dir is not None else Path("runs") / "sweeps" / source.stem
-        runner = LocalExecutor(workers) if executor is Executor.local else DaskExecutor(scheduler, workers)
+        folder = out_dir if out_dir is not None else default_sweep_folder(source)
+        match executor:
+            case Executor.local:
+                runner: LocalExecutor | DaskExecutor = LocalExecutor(workers)
+            case Executor.dask:
+                runner = DaskExecutor(scheduler, workers)
+            case _:
+                assert_never(executor)
     except AuvctlError as exc:
         fail(exc)
     started = time.perf_counter()
 
     def line(done: int, failed: int, total: int, now: int) -> str:
-        elapsed = time.perf_counter() - started
-        rate = f", {now / elapsed:.2f} runs/s" if now and elapsed > 0 else ""
-        return f"{done}/{total} done, {failed} failed, {total - done} remaining{rate}"
+        return render.sweep_progress(done, failed, total, now, time.perf_counter() - started)
 
     try:
         with Signals() as signals, progress("sweep", "{task.description}", total=None,
@@ -133,12 +139,8 @@ def sweep(
         if isinstance(runner, DaskExecutor):
             runner.close()
     n_failed = len(outcome.failed)
-    rate = len(outcome.executed) / outcome.wall_time if outcome.wall_time > 0 else 0.0
-    err.print(
-        f"sweep {folder}: {outcome.total} runs ({outcome.skipped} done before), {len(outcome.executed)} run now "
-        f"({n_failed} failed) in {outcome.wall_time:.1f} s, {rate:.2f} runs/s; statistics: auvctl report {folder}",
-        highlight=False, soft_wrap=True,
-    )
+    err.print(render.sweep_outcome(folder, outcome.total, outcome.skipped, len(outcome.executed), n_failed,
+                                   outcome.wall_time), highlight=False, soft_wrap=True)
     if outcome.interrupted:
         err.print("[bold yellow]interrupted[/]; continue with --resume", highlight=False)
         raise typer.Exit(signals.exit_code)

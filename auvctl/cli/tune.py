@@ -7,10 +7,9 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import typer
-from rich.table import Table
 
-from auvctl.analysis.render import format_value
-from auvctl.cli.console import COUNT, Signals, err, fail, out, print_table, progress
+from auvctl.analysis import render
+from auvctl.cli.console import COUNT, Signals, err, fail, print_lines, print_table, progress
 from auvctl.cli.options import SetOption, key_values
 from auvctl.core.errors import AuvctlError
 
@@ -73,6 +72,8 @@ def tune(
     and OUT/convergence.png. A run that fails or breaks a constraint is penalised, never dropped.
     Ctrl-C stops (exit 130); --resume continues with the same result as an uninterrupted tune.
     """
+    from auvctl.io.study_folder import CONVERGENCE
+    from auvctl.studies.folders import default_tune_folder
     from auvctl.studies.tune import is_tune_file, load_tune, plot_convergence, run_tune, tune_from_scenarios
 
     extra: dict[str, Any] = {}
@@ -93,8 +94,7 @@ def tune(
             spec, base_dir = tune_from_scenarios(list(sources), extra)
     except AuvctlError as exc:
         fail(exc)
-    folder = out_dir if out_dir is not None else Path("runs") / "tune" / "".join(
-        c if c.isalnum() or c in "_.-" else "_" for c in spec.controller)
+    folder = out_dir if out_dir is not None else default_tune_folder(spec.controller)
     try:
         with Signals() as signals, progress(f"tuning {spec.controller}", COUNT, "best {task.description}",
                                             total=spec.budget, description="-") as update:
@@ -104,18 +104,10 @@ def tune(
     except AuvctlError as exc:
         fail(exc)
     if result.history:
-        plot_convergence(result.history, folder / "convergence.png")
-    table = Table(title=f"tuned {spec.controller}: best of {result.evaluations} evaluations "
-                  f"({result.simulated} simulated now); objective {spec.objective} = "
-                  f"{format_value(result.best_objective)}", title_justify="left")
-    table.add_column("parameter")
-    table.add_column("range")
-    table.add_column("best", justify="right")
-    for key, text in spec.params.items():
-        table.add_row(key, text, repr(result.best_params.get(key)) if key in result.best_params else "-")
-    print_table(table)
-    out.print(f"best: {folder / 'best.yaml'}\nhistory: {folder / 'history.jsonl'}\nconvergence: "
-              f"{folder / 'convergence.png'}", highlight=False, soft_wrap=True)
+        plot_convergence(result.history, folder / CONVERGENCE)
+    print_table(render.tuned_table(spec.controller, spec.objective, spec.params, result.best_params,
+                                   result.best_objective, result.evaluations, result.simulated))
+    print_lines(render.tune_files(folder))
     if result.interrupted:
         err.print("[bold yellow]interrupted[/]; continue with --resume", highlight=False)
         raise typer.Exit(signals.exit_code)

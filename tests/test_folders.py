@@ -1,0 +1,84 @@
+"""auvctl.studies.folders: default output paths, what a folder given to report holds, tuned values of a folder."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from auvctl.core.errors import AuvctlError
+from auvctl.io.log import metrics_path
+from auvctl.studies import folders
+from auvctl.studies.folders import FolderKind
+
+
+def test_default_paths():
+    assert folders.default_log("paper_case1") == Path("runs/paper_case1.h5")
+    assert folders.default_compare_folder("paper_case2") == Path("runs/paper_case2-compare")
+    assert folders.default_sweep_folder(Path("scenarios/sweeps/robust.yaml")) == Path("runs/sweeps/robust")
+    assert folders.default_tune_folder("smc") == Path("runs/tune/smc")
+    assert folders.default_tune_folder("pkg.mod:SPEC") == Path("runs/tune/pkg.mod_SPEC")
+
+
+def test_report_kind_by_the_file_each_study_writes(tmp_path):
+    tune, sweep, logs = tmp_path / "tune", tmp_path / "sweep", tmp_path / "logs"
+    for folder in (tune, sweep, logs):
+        folder.mkdir()
+    (tune / "history.jsonl").write_text("")
+    (sweep / "manifest.jsonl").write_text("")
+    (logs / "a.h5").write_text("")
+    assert folders.report_kind([str(tune)]) is FolderKind.TUNE
+    assert folders.report_kind([sweep]) is FolderKind.SWEEP
+    assert folders.report_kind([str(logs)]) is FolderKind.LOGS
+    assert folders.report_kind([str(tune), str(sweep)]) is FolderKind.LOGS  # several paths are always logs
+    (sweep / "history.jsonl").mkdir()  # a folder named like the history is not one
+    assert folders.report_kind([sweep]) is FolderKind.SWEEP
+
+
+def overlay(path: Path, controller: str | None, value: float) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    head = "" if controller is None else f"controller: {controller}\n"
+    path.write_text(head + f"set:\n  - controller.gains.k1={value}\n")
+    return path
+
+
+def test_tuned_overlays_from_files_and_a_folder_of_tunes(tmp_path):
+    overlay(tmp_path / "tuned" / "smc" / "best.yaml", "smc", 2.0)
+    overlay(tmp_path / "tuned" / "a_nb" / "best.yaml", "neso_backstepping", 3.0)
+    extra = overlay(tmp_path / "no_neso.yaml", "no_neso", 4.0)
+    assert folders.tuned_files(tmp_path / "tuned") == [tmp_path / "tuned" / "a_nb" / "best.yaml",
+                                                       tmp_path / "tuned" / "smc" / "best.yaml"]
+    assert folders.tuned_overlays([extra], tmp_path / "tuned") == {
+        "no_neso": ["controller.gains.k1=4.0"], "neso_backstepping": ["controller.gains.k1=3.0"],
+        "smc": ["controller.gains.k1=2.0"]}
+    assert folders.tuned_overlays([], None) == {}
+
+
+def test_tuned_overlays_errors(tmp_path):
+    with pytest.raises(AuvctlError, match=r"no \*/best.yaml in it") as exc:
+        folders.tuned_overlays([], tmp_path)
+    assert exc.value.hint == "give the folder holding one auvctl tune --out per controller"
+    anonymous = overlay(tmp_path / "x.yaml", None, 1.0)
+    with pytest.raises(AuvctlError, match="names no controller; compare needs to know which one it tunes"):
+        folders.tuned_overlays([anonymous], None)
+    twice = overlay(tmp_path / "y.yaml", "smc", 1.0)
+    with pytest.raises(AuvctlError, match="a second set of tuned values for smc"):
+        folders.tuned_overlays([twice, twice], None)
+
+
+def test_prepare_log_checks_both_files_and_makes_the_default_folder(tmp_path):
+    log = tmp_path / "runs" / "a.h5"
+    with pytest.raises(AuvctlError):
+        folders.prepare_log(log, overwrite=False, create_folder=False)  # no folder, not made
+    folders.prepare_log(log, overwrite=False, create_folder=True)
+    assert log.parent.is_dir() and not log.exists()
+    metrics_path(log).write_text("{}")
+    with pytest.raises(AuvctlError, match="exists"):
+        folders.prepare_log(log, overwrite=False, create_folder=False)
+    folders.prepare_log(log, overwrite=True, create_folder=False)
+
+
+def test_sweep_metrics_are_metrics():
+    from auvctl.analysis.metrics import METRICS
+
+    assert set(folders.SWEEP_METRICS) <= set(METRICS)
