@@ -82,7 +82,8 @@ def test_no_neso_carries_the_backstepping_gains(short):
         update={"gains": short.controller.gains.model_copy(update={"k1": 7.0, "xi": 0.8})})})
     other = tuned.with_controller("no_neso").controller
     assert other.gains.k1 == 7.0 and other.gains.xi == 0.8
-    assert other.gains.model_dump() == {k: v for k, v in tuned.controller.gains.model_dump().items() if k in other.gains.model_dump()}
+    shared = other.gains.model_dump()
+    assert shared == {k: v for k, v in tuned.controller.gains.model_dump().items() if k in shared}
     assert tuned.with_controller("smc").controller.gains.kr == tuned.controller.gains.kr
 
 

@@ -118,5 +118,6 @@ def test_round_trip_property(tmp_path_factory, n, values, status, name):
     back = read_log(path)
     np.testing.assert_array_equal(back["plant/x"], data)
     np.testing.assert_array_equal(back.time, t)
-    assert (back.scenario_name, back.status, back.failure_time, back.reason) == (name, status, result.failure_time, result.reason)
+    assert (back.scenario_name, back.status, back.failure_time, back.reason) == (
+        name, status, result.failure_time, result.reason)
     assert read_stored_metrics(path) == {"a": 1.0}

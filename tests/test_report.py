@@ -40,7 +40,8 @@ def invoke(*args: str):
 def _cli(*args: str, cwd: Path | None = None, env: dict | None = None) -> subprocess.CompletedProcess:
     """A real process: stdout and stderr apart, stderr not a terminal."""
     env = {**os.environ, **(env or {})}
-    return subprocess.run([sys.executable, "-m", "auvctl", *args], capture_output=True, text=True, cwd=cwd, env=env, timeout=300)
+    return subprocess.run([sys.executable, "-m", "auvctl", *args], capture_output=True, text=True, cwd=cwd, env=env,
+                          timeout=300)
 
 
 @pytest.fixture(scope="module")
@@ -100,7 +101,8 @@ def test_globs_and_folders(logs):
 def test_thresholds_pass_and_fail(logs):
     folder, printed = logs
     value = printed["neso"]["metrics"]["pos_err_max"]
-    ok = invoke("report", str(folder / "neso.h5"), "--fail-if", f"pos_err_max>{value + 1}", "--fail-if", "sat_frac_tau_r>=0.5")
+    ok = invoke("report", str(folder / "neso.h5"), "--fail-if", f"pos_err_max>{value + 1}",
+                "--fail-if", "sat_frac_tau_r>=0.5")
     assert ok.exit_code == 0, ok.output
     bad = _cli("report", str(folder / "neso.h5"), "--fail-if", f"pos_err_max>{value - 1}", "--format", "json")
     assert bad.returncode == 1
@@ -193,7 +195,8 @@ def test_damaged_and_foreign_files_are_input_errors(logs, tmp_path):
     with h5py.File(foreign, "w") as f:
         f["x"] = [1.0, 2.0]
     for path, fragment in ((truncated, "truncated or damaged"), (text, "not an HDF5 file"),
-                           (corrupt, "damaged"), (foreign, "not an auvctl log"), (tmp_path / "missing.h5", "no such file")):
+                           (corrupt, "damaged"), (foreign, "not an auvctl log"),
+                           (tmp_path / "missing.h5", "no such file")):
         r = _cli("report", str(path))
         assert r.returncode == 2, (path, r.stderr)
         assert fragment in r.stderr and str(path) in r.stderr
@@ -243,7 +246,8 @@ def test_ci_gate_script(tmp_path):
     scenario = tmp_path / "gate.yaml"
     scenario.write_text((ROOT / "scenarios/paper_case1.yaml").read_text().replace("duration: 628.0", "duration: 60.0"))
     assert "duration: 60.0" in scenario.read_text()
-    env = {**os.environ, "PATH": f"{BIN}{os.pathsep}{os.environ['PATH']}", "OUT_DIR": str(tmp_path / "out"), "NO_COLOR": "1",
+    env = {**os.environ, "PATH": f"{BIN}{os.pathsep}{os.environ['PATH']}", "OUT_DIR": str(tmp_path / "out"),
+           "NO_COLOR": "1",
            "MAX_RMS": "10"}  # the first 60 s are mostly the initial approach
 
     def gate(*args, **extra):

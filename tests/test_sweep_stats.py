@@ -209,7 +209,7 @@ def test_csv_round_trip(tmp_path, hand_rows):
     with open(tmp_path / "summary.csv", newline="") as fh:
         back = list(csv.DictReader(fh))
     assert tuple(back[0]) == COLUMNS and len(back) == len(summaries)
-    for row, s in zip(back, summary_table_rows(summaries)):
+    for row, s in zip(back, summary_table_rows(summaries), strict=True):
         assert json.loads(row["grid"]) == s["grid"] and " " not in row["grid"]
         assert [row[k] for k in ("controller", "metric", "unit")] == [s[k] for k in ("controller", "metric", "unit")]
         assert int(row["point"]) == s["point"]

@@ -172,7 +172,8 @@ def test_tune_file_errors_are_located(tmp_path):
 
 def test_ranges_are_checked_against_the_training_scenarios(tmp_path):
     path = tmp_path / "t.yaml"
-    head = f"scenarios: [{SCENARIOS / 'paper_case2.yaml'}]\ncontroller: smc\nobjective: pos_err_rms\nbudget: 20\nparams:\n"
+    head = (f"scenarios: [{SCENARIOS / 'paper_case2.yaml'}]\ncontroller: smc\nobjective: pos_err_rms\nbudget: 20\n"
+            "params:\n")
     path.write_text(head + "  controller.gains.k1: '1:20:log'\n")
     with pytest.raises(ScenarioErrors, match=rf"{path}:6:24: params.controller.gains.k1: the midpoint .* "
                                              r"controller.gains.k1: unknown key"):
@@ -242,11 +243,13 @@ def test_failed_runs_and_violated_constraints_are_penalised(tmp_path):
     for r in violated:
         run = r["runs"][0]
         sat = run["metrics"]["sat_frac_tau_r"]
-        assert sat > 0.2 and run["violations"] == [{"constraint": "sat_frac_tau_r<=0.2", "value": sat, "amount": sat - 0.2}]
+        assert sat > 0.2
+        assert run["violations"] == [{"constraint": "sat_frac_tau_r<=0.2", "value": sat, "amount": sat - 0.2}]
         assert r["penalised"] and r["objective"] == 1e6 * 2 + (sat - 0.2)
         assert "violates the constraint sat_frac_tau_r<=0.2" in r["reasons"][0]
     for r in clean:
-        assert r["objective"] == r["runs"][0]["metrics"]["pos_err_rms"] and r["runs"][0]["metrics"]["sat_frac_tau_r"] <= 0.2
+        metrics = r["runs"][0]["metrics"]
+        assert r["objective"] == metrics["pos_err_rms"] and metrics["sat_frac_tau_r"] <= 0.2
     assert result.best_objective == min(r["objective"] for r in clean)
 
 
@@ -261,7 +264,8 @@ def test_values_that_make_an_invalid_scenario_are_penalised_without_a_run(tmp_pa
         assert "not a whole number of sampling periods" in row["reasons"][0]
 
 
-def test_a_run_that_kills_its_worker_is_penalised_and_the_tune_goes_on(tmp_path):
+def test_a_run_that_kills_its_worker_is_penalised_and_the_tune_goes_on(tmp_path, monkeypatch):
+    monkeypatch.setenv("AUVCTL_ALLOW_PLUGINS", "1")  # faulty:SPEC is a module:attribute reference: code, opted in
     spec = TuneSpec.model_validate(dict(
         scenarios=["base.yaml"], controller="faulty:SPEC", params={KT: "1:3"}, objective="pos_err_rms",
         method="random", budget=2, set=["controller.gains.mode=2"], penalty=10.0))

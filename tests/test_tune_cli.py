@@ -11,8 +11,8 @@ import pytest
 from conftest import SCENARIOS
 
 import auvctl
-from auvctl.core.errors import AuvctlError
 from auvctl.config.overlay import read_overlay
+from auvctl.core.errors import AuvctlError
 from auvctl.studies.compare import compare
 from auvctl.studies.tune import read_history
 
@@ -39,7 +39,8 @@ def test_tune_writes_history_overlay_and_figure(tuned):
     assert len(rows) == 6 and (tuned / "convergence.png").stat().st_size > 0
     overlay = read_overlay(tuned / "best.yaml")
     best = min(rows, key=lambda r: r["objective"])
-    assert overlay.controller == "smc" and overlay.set == [f"controller.gains.kT={best['params']['controller.gains.kT']!r}"]
+    assert overlay.controller == "smc"
+    assert overlay.set == [f"controller.gains.kT={best['params']['controller.gains.kT']!r}"]
     r = cli("report", str(tuned), "--format", "json")
     assert r.returncode == 0 and json.loads(r.stdout)["evaluations"][0]["objective"] == best["objective"]
     r = cli("report", str(tuned), "--format", "csv")
