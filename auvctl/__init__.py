@@ -30,6 +30,7 @@ _API = {
     "get_controller": "auvctl.controllers",
     "list_controllers": "auvctl.controllers",
     "register": "auvctl.controllers",
+    "allow_plugins": "auvctl.core.registry",
 }
 
 __all__ = ["__version__", *_API]

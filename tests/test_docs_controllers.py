@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -34,12 +35,14 @@ def doc_section(heading: str) -> str:
 
 
 @pytest.fixture
-def example(tmp_path: Path) -> Path:
-    """The example controller and its scenario, written side by side as the doc says."""
+def example(tmp_path: Path) -> Iterator[Path]:
+    """The example controller and its scenario, written side by side as the doc says; a module:attribute
+    reference runs code, so the tests opt in as the doc does (--allow-plugins)."""
     (tmp_path / "p_course.py").write_text(doc_block("p_course.py"))
     path = tmp_path / "p_course_demo.yaml"
     path.write_text(doc_block("p_course_demo.yaml"))
-    return path
+    with auvctl.allow_plugins():
+        yield path
 
 
 def test_example_controller_runs_as_documented(example):

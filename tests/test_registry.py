@@ -16,6 +16,7 @@ from conftest import SCENARIOS
 import auvctl
 from auvctl.controllers import (
     UnknownControllerError,
+    allow_plugins,
     check_controller,
     controller_source,
     get_controller,
@@ -113,12 +114,18 @@ def test_temporary_refuses_to_shadow_and_keeps_nothing_of_a_refused_call():
 
 def test_temporary_forgets_a_reference_resolved_inside_the_block(tmp_path):
     (tmp_path / "scoped_ref_mod.py").write_text(PLUGIN.format(name="scoped_ref"))
-    with temporary():
-        assert get_controller("scoped_ref_mod:SPEC", tmp_path).name == "scoped_ref"
-        assert controller_source("scoped_ref_mod:SPEC") == "scoped_ref_mod:SPEC"
-    del sys.modules["scoped_ref_mod"]  # only the registry's cache could still find it now
-    with pytest.raises(UnknownControllerError, match="cannot import module 'scoped_ref_mod'"):
-        get_controller("scoped_ref_mod:SPEC")
+    with allow_plugins():
+        with temporary():
+            assert get_controller("scoped_ref_mod:SPEC", tmp_path).name == "scoped_ref"
+            assert controller_source("scoped_ref_mod:SPEC") == "scoped_ref_mod:SPEC"
+        del sys.modules["scoped_ref_mod"]  # only the registry's cache could still find it now
+        with pytest.raises(UnknownControllerError, match="cannot import module 'scoped_ref_mod'"):
+            get_controller("scoped_ref_mod:SPEC")
+
+
+def test_a_registered_name_cannot_look_like_a_reference():
+    with pytest.raises(ValueError, match="cannot contain ':'"):
+        register(dataclasses.replace(SMC, name="smc:copy"))
 
 
 def test_temporary_vehicles():
@@ -158,7 +165,7 @@ def test_compare_finds_a_reference_named_only_on_the_command_line(tmp_path):
     path = tmp_path / "s.yaml"
     path.write_text(SCENARIO.format(ref="neso_backstepping"))
     r = _run(["compare", str(path), "-c", "neso_backstepping,cli_only_ctl:SPEC", "--out", str(tmp_path / "o"),
-              "--json"],
+              "--json", "--allow-plugins"],
              tmp_path / "nowhere", Path("/"))
     assert r.returncode == 0, r.stderr
     assert [run["status"] for run in json.loads(r.stdout)["runs"]] == ["success", "success"]
@@ -168,8 +175,9 @@ def test_module_attribute_reference_next_to_the_scenario(tmp_path):
     (tmp_path / "local_ctl_mod.py").write_text(PLUGIN.format(name="local_ctl"))
     path = tmp_path / "s.yaml"
     path.write_text(SCENARIO.format(ref="local_ctl_mod:SPEC"))
-    sc = auvctl.load_scenario(path)
-    result = auvctl.simulate(sc)
+    with allow_plugins():
+        sc = auvctl.load_scenario(path)
+        result = auvctl.simulate(sc)
     assert result.ok
     assert result.controller["name"] == "local_ctl"
     assert result.controller["source"] == "local_ctl_mod:SPEC"
@@ -188,7 +196,7 @@ def test_module_attribute_reference_errors_are_located(tmp_path, ref, fragment):
     (tmp_path / "local_ctl_mod2.py").write_text(PLUGIN.format(name="local_ctl2"))
     path = tmp_path / "s.yaml"
     path.write_text(SCENARIO.format(ref=ref))
-    with pytest.raises(ScenarioErrors) as exc:
+    with allow_plugins(), pytest.raises(ScenarioErrors) as exc:
         auvctl.load_scenario(path)
     message = str(exc.value)
     assert f"s.yaml:8:9: controller.name: unknown controller '{ref}'" in message

@@ -6,13 +6,15 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from auvctl.core.errors import AuvctlError, OutputError, ScenarioError, ScenarioErrors
 from auvctl.analysis.metrics import compute_metrics
+from auvctl.core.errors import AuvctlError, OutputError, ScenarioError, ScenarioErrors
+from auvctl.core.registry import allow_plugins
 from auvctl.io.log import read_log
 from auvctl.io.study_folder import MANIFEST
 from auvctl.studies.executors import DaskExecutor, LocalExecutor
@@ -30,6 +32,14 @@ DATA = Path(__file__).resolve().parent / "data" / "sweep"
 BASE = "base.yaml"
 
 
+@pytest.fixture(autouse=True)
+def plugins_allowed() -> Iterator[None]:
+    """base.yaml's controller is faulty:SPEC (fault injection), a module:attribute reference: code, so opted in;
+    the workers, the Dask ones included, and the CLI subprocesses inherit the decision."""
+    with allow_plugins():
+        yield
+
+
 def spec(**kw) -> SweepSpec:
     return SweepSpec.model_validate({"scenario": BASE, **kw})
 
@@ -43,7 +53,8 @@ def metrics_by_run(folder: Path) -> dict:
 
 
 def test_expand_is_controllers_x_grid_x_samples_with_paired_draws():
-    s = spec(controllers=["faulty:SPEC", "smc"], grid={"initial_state.u": [0.3, 0.6], "controller.gains.kT": [1.0, 2.0, 3.0]},
+    s = spec(controllers=["faulty:SPEC", "smc"],
+             grid={"initial_state.u": [0.3, 0.6], "controller.gains.kT": [1.0, 2.0, 3.0]},
              random={"initial_state.x": "uniform(-3, 3)", "initial_state.psi": "normal(0, 0.1)"}, samples=4, seed=7)
     runs = expand(s, DATA)
     assert len(runs) == 2 * 6 * 4
@@ -63,7 +74,8 @@ def test_draws_are_reproducible_and_independent_of_other_axes():
     assert a == [draw("uniform", [0, 1], 3, s, "k") for s in range(5)]
     assert a != [draw("uniform", [0, 1], 4, s, "k") for s in range(5)]
     one = expand(spec(random={"initial_state.x": "uniform(-1, 1)"}, samples=3, seed=1), DATA)
-    two = expand(spec(random={"initial_state.x": "uniform(-1, 1)", "initial_state.y": "normal(48, 1)"}, samples=3, seed=1), DATA)
+    two = expand(spec(random={"initial_state.x": "uniform(-1, 1)", "initial_state.y": "normal(48, 1)"}, samples=3,
+                      seed=1), DATA)
     assert [r.random["initial_state.x"] for r in one] == [r.random["initial_state.x"] for r in two]
     assert {draw("choice", ["a", "b", "c"], 0, s, "c") for s in range(50)} == {"a", "b", "c"}
 
@@ -84,12 +96,13 @@ def test_a_value_that_makes_an_invalid_scenario_names_the_run():
 
 def test_sweep_file_errors_are_located(tmp_path):
     path = tmp_path / "s.yaml"
-    path.write_text(f"scenario: {DATA / BASE}\nsamples: 0\ngrid:\n  initial_state.u: []\nrandom:\n  initial_state.x: uniform(3, 1)\nsurprise: 1\n")
+    path.write_text(f"scenario: {DATA / BASE}\nsamples: 0\ngrid:\n  initial_state.u: []\n"
+                    "random:\n  initial_state.x: uniform(3, 1)\nsurprise: 1\n")
     with pytest.raises(ScenarioErrors) as exc:
         load_sweep(path)
     text = str(exc.value)
     assert f"{path}:2:10: samples: Input should be greater than or equal to 1" in text
-    assert f"{path}:4:20: grid: grid axis 'initial_state.u' has no values" in text or "grid axis 'initial_state.u' has no values" in text
+    assert f"{path}:4:3: grid: grid axis 'initial_state.u' has no values" in text  # the grid mapping's position
     assert "a < b" in text and f"{path}:7:1: surprise: unknown key" in text
     path.write_text("scenario: x.yaml\nseed: yes\n")
     with pytest.raises((ScenarioError, ScenarioErrors), match=r"s.yaml:2:7: seed"):
@@ -174,7 +187,8 @@ def test_resume_after_an_interruption_runs_exactly_the_missing_runs(tmp_path):
     with pytest.raises(OutputError, match="--resume"):
         run_sweep(s, DATA, tmp_path / "a", LocalExecutor(1))
     second = run_sweep(s, DATA, tmp_path / "a", LocalExecutor(2), resume=True)
-    assert second.skipped == 3 and sorted(second.executed) == sorted(set(r.run_id for r in expand(s, DATA)) - set(first.executed))
+    assert second.skipped == 3
+    assert sorted(second.executed) == sorted({r.run_id for r in expand(s, DATA)} - set(first.executed))
     whole = run_sweep(s, DATA, tmp_path / "b", LocalExecutor(2))
     assert len(whole.executed) == 8
     assert metrics_by_run(tmp_path / "a") == metrics_by_run(tmp_path / "b")
@@ -184,7 +198,8 @@ def test_resume_after_an_interruption_runs_exactly_the_missing_runs(tmp_path):
 
 def test_cli_sweep_end_to_end(tmp_path):
     sweep_file = tmp_path / "study.yaml"
-    sweep_file.write_text(f"scenario: {DATA / BASE}\ncontrollers: [smc]\ngrid:\n  controller.gains.kT: [1.5, 2.5]\nseed: 1\n")
+    sweep_file.write_text(f"scenario: {DATA / BASE}\ncontrollers: [smc]\ngrid:\n  controller.gains.kT: [1.5, 2.5]\n"
+                          "seed: 1\n")
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "auvctl", "sweep", str(sweep_file), "--out", str(out), "--random",
            "initial_state.x=uniform(-3,-1)", "--samples", "2", "--workers", "2"]

@@ -10,7 +10,15 @@ from rich.markup import escape
 
 from auvctl.analysis import render
 from auvctl.cli.console import COUNT, EXIT_INTERRUPTED, EXIT_SIM_FAILED, err, fail, print_json, print_table, progress
-from auvctl.cli.options import JsonOption, MetricsOption, ScenariosArgument, SetOption, TransientOption, metric_names
+from auvctl.cli.options import (
+    AllowPluginsOption,
+    JsonOption,
+    MetricsOption,
+    ScenariosArgument,
+    SetOption,
+    TransientOption,
+    metric_names,
+)
 from auvctl.core.errors import AuvctlError
 
 EPILOG = (
@@ -28,6 +36,7 @@ def batch(
     metrics_: MetricsOption = None,
     transient: TransientOption = 20.0,
     as_json: JsonOption = False,
+    allow_plugins: AllowPluginsOption = False,
 ) -> None:
     """Simulate many scenarios at once across the cores; print their metrics side by side (no logs).
 

@@ -11,6 +11,7 @@ from rich.markup import escape
 from auvctl.analysis import render
 from auvctl.cli.console import EXIT_SIM_FAILED, Signals, err, fail, print_json, print_lines, print_table, write_text
 from auvctl.cli.options import (
+    AllowPluginsOption,
     ForceOption,
     JsonOption,
     ScenarioArgument,
@@ -63,6 +64,7 @@ def compare(
         typer.Option("--tuned", metavar="DIR",
                      help="Tuned values from every DIR/*/best.yaml (one auvctl tune --out per controller)."),
     ] = None,
+    allow_plugins: AllowPluginsOption = False,
 ) -> None:
     """Run several controllers on the same scenario and show their metrics side by side.
 

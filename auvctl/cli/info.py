@@ -10,7 +10,7 @@ from rich.markup import escape
 
 from auvctl.analysis import render
 from auvctl.cli.console import EXIT_USAGE, err, print_error, print_json, print_table, session
-from auvctl.cli.options import RegistryJsonOption, ScenariosArgument, SetOption
+from auvctl.cli.options import AllowPluginsOption, RegistryJsonOption, ScenariosArgument, SetOption
 from auvctl.core.errors import AuvctlError
 
 VALIDATE_EPILOG = (
@@ -22,10 +22,13 @@ VEHICLES_EPILOG = "Examples:\n\n  auvctl vehicles\n\n  auvctl vehicles --json"
 METRICS_EPILOG = "Examples:\n\n  auvctl metrics\n\n  auvctl metrics --json"
 
 
-def validate(scenarios: ScenariosArgument, overrides: SetOption = None) -> None:
+def validate(scenarios: ScenariosArgument, overrides: SetOption = None,
+             allow_plugins: AllowPluginsOption = False) -> None:
     """Check scenarios without running them; one summary line per valid file, the errors of the others.
 
-    Exit 2 if any file is invalid (all files are checked).
+    Exit 2 if any file is invalid (all files are checked). Nothing is imported: a module:attribute
+    controller or vehicle is an error without --allow-plugins, and with it only its syntax is checked
+    (a note on stderr says its module is imported when the scenario runs).
     """
     from auvctl.config.scenario import load_scenario
     from auvctl.physics.trajectory import Trajectory
@@ -33,13 +36,18 @@ def validate(scenarios: ScenariosArgument, overrides: SetOption = None) -> None:
     failed = False
     for scenario in scenarios:
         try:
-            sc = load_scenario(scenario, overrides or [])
+            sc = load_scenario(scenario, overrides or [], import_plugins=False)
         except AuvctlError as exc:
             if session.debug:
                 raise
             print_error(exc)
             failed = True
             continue
+        for key_path, name in sc.plugin_references().items():
+            checked = "parameters" if key_path == "plant.vehicle" else "gains and options"
+            err.print(f"[dim]note:[/] {escape(str(scenario))}: {key_path}: '{escape(name)}' is a module:attribute "
+                      f"reference, imported only when the scenario runs; its {checked} are not checked here",
+                      highlight=False, soft_wrap=True)
         traj = Trajectory(sc.trajectory)
         jumps = traj.position_jumps()
         note = f", {len(jumps)} position jump(s) allowed" if jumps else ""

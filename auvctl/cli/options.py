@@ -28,6 +28,24 @@ TimeoutOption = Annotated[
     typer.Option("--timeout", metavar="SECONDS", min=0.0,
                  help="Wall-clock budget per run (compiling included); a run over it fails (exit 3), its log kept."),
 ]
+
+
+def allow_plugins_until_exit(ctx: typer.Context, allowed: bool) -> bool:
+    """``--allow-plugins``: ``module:attribute`` references may be imported (their code run) until the
+    command ends; its study workers inherit that (``auvctl.core.registry.allow_plugins``)."""
+    if allowed:
+        from auvctl.core.registry import allow_plugins
+
+        ctx.with_resource(allow_plugins())
+    return allowed
+
+
+AllowPluginsOption = Annotated[
+    bool,
+    typer.Option("--allow-plugins", callback=allow_plugins_until_exit,
+                 help="Import the module:attribute controllers and vehicles that the scenario or the options name "
+                 "(this runs their code; also AUVCTL_ALLOW_PLUGINS=1). Installed plugins need no opt-in."),
+]
 ScenarioArgument = Annotated[Path, typer.Argument(help="Scenario YAML file.", show_default=False)]
 ScenariosArgument = Annotated[list[Path], typer.Argument(help="Scenario YAML files.", show_default=False)]
 

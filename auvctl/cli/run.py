@@ -21,7 +21,14 @@ from auvctl.cli.console import (
     print_table,
     progress,
 )
-from auvctl.cli.options import ForceOption, ScenarioArgument, SetOption, TimeoutOption, TransientOption
+from auvctl.cli.options import (
+    AllowPluginsOption,
+    ForceOption,
+    ScenarioArgument,
+    SetOption,
+    TimeoutOption,
+    TransientOption,
+)
 from auvctl.core.errors import AuvctlError
 
 if TYPE_CHECKING:
@@ -64,6 +71,7 @@ def run(
         typer.Option("--params", metavar="TUNED.yaml",
                      help="Apply tuned values (best.yaml of auvctl tune): runs the tuned controller with them."),
     ] = None,
+    allow_plugins: AllowPluginsOption = False,
 ) -> None:
     """Simulate a scenario, write its HDF5 log and metrics JSON, and print the metrics.
 

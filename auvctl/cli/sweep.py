@@ -11,7 +11,7 @@ import typer
 
 from auvctl.analysis import render
 from auvctl.cli.console import EXIT_SIM_FAILED, Signals, err, fail, progress
-from auvctl.cli.options import SetOption, comma_list, key_values
+from auvctl.cli.options import AllowPluginsOption, SetOption, comma_list, key_values
 from auvctl.core.errors import AuvctlError
 
 EPILOG = (
@@ -79,6 +79,7 @@ def sweep(
     resume: Annotated[
         bool, typer.Option("--resume", help="Continue the sweep in --out: run only what has no manifest line.")
     ] = False,
+    allow_plugins: AllowPluginsOption = False,
 ) -> None:
     """Run a parameter sweep or Monte Carlo study; every finished run is kept as it arrives.
 

@@ -10,7 +10,7 @@ import typer
 
 from auvctl.analysis import render
 from auvctl.cli.console import COUNT, Signals, err, fail, print_lines, print_table, progress
-from auvctl.cli.options import SetOption, key_values
+from auvctl.cli.options import AllowPluginsOption, SetOption, key_values
 from auvctl.core.errors import AuvctlError
 
 EPILOG = (
@@ -64,6 +64,7 @@ def tune(
         bool,
         typer.Option("--resume", help="Continue the tune in --out; finished evaluations are not re-simulated."),
     ] = False,
+    allow_plugins: AllowPluginsOption = False,
 ) -> None:
     """Tune a controller's parameters on training scenarios; every evaluation is kept as it finishes.
 

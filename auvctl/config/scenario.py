@@ -25,9 +25,10 @@ from pydantic_core import ErrorDetails
 from auvctl.config.strict_yaml import dump as dump_yaml
 from auvctl.config.strict_yaml import load as load_yaml
 from auvctl.config.strict_yaml import load_value
-from auvctl.controllers import UnknownControllerError, get_controller
+from auvctl.controllers import check_controller_reference, get_controller
 from auvctl.controllers.base import ControllerGains, ControllerOptions
 from auvctl.core.errors import ScenarioError, ScenarioErrors
+from auvctl.core.registry import UnknownNameError, is_reference
 from auvctl.core.strict import StrictModel
 from auvctl.physics.currents import CurrentSpec
 from auvctl.physics.disturbances import TERM_NAMES, DisturbanceSpec
@@ -35,7 +36,7 @@ from auvctl.physics.guidance import GuidanceParams
 from auvctl.physics.lumped import ActuatorParams, VehicleParams
 from auvctl.physics.sensors import SensorSpec
 from auvctl.physics.trajectory import PIECE_NAMES, PieceError, Trajectory, TrajectorySpec
-from auvctl.vehicles import Mismatch, UnknownVehicleError, get_vehicle
+from auvctl.vehicles import Mismatch, check_vehicle_reference, get_vehicle
 
 MAX_SCENARIO_BYTES = 1_000_000
 
@@ -107,6 +108,11 @@ def _search_dir(info: ValidationInfo) -> Path | None:
     return (info.context or {}).get("base_dir")
 
 
+def _unimported(name: str, info: ValidationInfo) -> bool:
+    """Whether ``name`` is a ``module:attribute`` reference this validation must not import (``auvctl validate``)."""
+    return is_reference(name) and not (info.context or {}).get("import_plugins", True)
+
+
 class ControllerConfig(StrictModel):
     """A registered controller and its gains and options (validated against the controller's spec)."""
 
@@ -126,15 +132,19 @@ class ControllerConfig(StrictModel):
     @classmethod
     def _known(cls, name: str, info: ValidationInfo) -> str:
         try:
-            get_controller(name, _search_dir(info))
-        except UnknownControllerError as exc:
+            if _unimported(name, info):
+                check_controller_reference(name)
+            else:
+                get_controller(name, _search_dir(info))
+        except UnknownNameError as exc:
             raise ValueError(str(exc)) from None
         return name
 
     @field_validator("gains", "options", mode="before")
     @classmethod
     def _against_spec(cls, value: Any, info: ValidationInfo) -> Any:
-        if "name" not in info.data:  # the name itself was invalid; reported there
+        # The name itself was invalid (reported there), or is a reference not imported here: unchecked.
+        if "name" not in info.data or _unimported(info.data["name"], info):
             return None
         spec = get_controller(info.data["name"], _search_dir(info))
         model = spec.gains if info.field_name == "gains" else spec.options
@@ -164,15 +174,19 @@ class PlantConfig(StrictModel):
     @classmethod
     def _known(cls, name: str, info: ValidationInfo) -> str:
         try:
-            get_vehicle(name, _search_dir(info))
-        except UnknownVehicleError as exc:
+            if _unimported(name, info):
+                check_vehicle_reference(name)
+            else:
+                get_vehicle(name, _search_dir(info))
+        except UnknownNameError as exc:
             raise ValueError(str(exc)) from None
         return name
 
     @field_validator("params", mode="before")
     @classmethod
     def _against_spec(cls, value: Any, info: ValidationInfo) -> Any:
-        if "vehicle" not in info.data:  # the name itself was invalid; reported there
+        # The name itself was invalid (reported there), or is a reference not imported here: unchecked.
+        if "vehicle" not in info.data or _unimported(info.data["vehicle"], info):
             return None
         spec = get_vehicle(info.data["vehicle"], _search_dir(info))
         if spec.params is VehicleParams:
@@ -230,6 +244,12 @@ class Scenario(StrictModel):
             k: ({"name": k, **v} if isinstance(v, dict) else v if v is not None else {"name": k})
             for k, v in value.items()
         }
+
+    def plugin_references(self) -> dict[str, str]:
+        """The ``module:attribute`` names in this scenario by key path: code imported when it runs."""
+        names = {"controller.name": self.controller.name, "plant.vehicle": self.plant.vehicle}
+        names.update({f"controllers.{key}": key for key in self.controllers})
+        return {path: name for path, name in names.items() if is_reference(name)}
 
     def with_controller(self, name: str) -> Scenario:
         """This scenario run with controller ``name``.
@@ -477,11 +497,15 @@ def validation_errors(
 
 
 def parse_scenario(
-    text: str, file: str = "<string>", overrides: list[str] | tuple[str, ...] = (), base_dir: Path | None = None
+    text: str, file: str = "<string>", overrides: list[str] | tuple[str, ...] = (), base_dir: Path | None = None,
+    import_plugins: bool = True,
 ) -> Scenario:
     """Validate scenario YAML ``text``; errors name ``file``, the line and the key path.
 
-    ``base_dir`` is searched first for ``module:attribute`` controller references.
+    A ``module:attribute`` name (controller, vehicle, ``controllers:`` key) is an error unless plugins
+    are allowed (``auvctl.core.registry.allow_plugins``); then its module is imported, from ``base_dir``
+    first. ``import_plugins=False`` (validate) imports nothing: a reference's syntax is checked, and the
+    gains, options or parameters that its spec would validate are left unchecked (None).
     """
     node, data = load_yaml(text, file)
     if not isinstance(data, dict):
@@ -490,15 +514,19 @@ def parse_scenario(
     data = apply_overrides(data, overrides)
     overridden = {o.split("=", 1)[0].strip() for o in overrides}
     try:
-        return Scenario.model_validate(data, context={"base_dir": base_dir})
+        return Scenario.model_validate(data, context={"base_dir": base_dir, "import_plugins": import_plugins})
     except ValidationError as exc:
         raise validation_errors(exc, file, marks, overridden) from None
 
 
-def load_scenario(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
-    """Read and validate the scenario file at ``path``, applying ``key.path=value`` overrides."""
+def load_scenario(
+    path: str | Path, overrides: list[str] | tuple[str, ...] = (), import_plugins: bool = True
+) -> Scenario:
+    """Read and validate the scenario file at ``path``, applying ``key.path=value`` overrides
+    (``import_plugins``: see ``parse_scenario``; references are looked for beside the file first)."""
     path = Path(path)
-    return parse_scenario(read_scenario_text(path), str(path), overrides, base_dir=path.resolve().parent)
+    return parse_scenario(read_scenario_text(path), str(path), overrides, base_dir=path.resolve().parent,
+                          import_plugins=import_plugins)
 
 
 def read_scenario_text(path: str | Path) -> str:

@@ -1,7 +1,8 @@
 """Controller registry: built-ins, plugins from the entry-point group ``auvctl.controllers``, and
 ``module:attribute`` references to a ``ControllerSpec`` in an unpackaged local file
 (``auvctl.core.registry``: looked up in that order, did-you-mean for unknown names, broken plugins
-reported, not fatal).
+reported, not fatal). References are imported only inside ``allow_plugins()`` (or with
+``AUVCTL_ALLOW_PLUGINS=1``); installed entry points need no opt-in.
 """
 
 from __future__ import annotations
@@ -13,11 +14,12 @@ from auvctl.controllers.base import ControllerGains, ControllerOptions, Controll
 from auvctl.controllers.check import check_controller
 from auvctl.controllers.neso_backstepping import NESO_BACKSTEPPING, NO_NESO
 from auvctl.controllers.smc import SMC
-from auvctl.core.registry import Registry, UnknownNameError
+from auvctl.core.registry import Registry, UnknownNameError, allow_plugins
 
 __all__ = [
     "ENTRY_POINT_GROUP", "ControllerGains", "ControllerOptions", "ControllerSpec", "UnknownControllerError",
-    "check_controller", "get_controller", "list_controllers", "plugin_errors", "register", "temporary",
+    "allow_plugins", "check_controller", "check_controller_reference", "get_controller", "list_controllers",
+    "plugin_errors", "register", "temporary",
 ]
 
 ENTRY_POINT_GROUP = "auvctl.controllers"
@@ -45,8 +47,15 @@ def temporary(*specs: ControllerSpec, replace: bool = False) -> AbstractContextM
 
 def get_controller(name: str, search_dir: Path | None = None) -> ControllerSpec:
     """The spec for ``name``: a registered name, a plugin's, or a ``module:attribute`` reference
-    (looked for in ``search_dir`` first, usually the scenario file's folder)."""
+    (imported only while plugins are allowed, looked for in ``search_dir`` first, usually the
+    scenario file's folder)."""
     return _REGISTRY.get(name, search_dir)
+
+
+def check_controller_reference(name: str) -> None:
+    """Check a ``module:attribute`` controller reference (its syntax, plugins allowed) without
+    importing it: what ``auvctl validate`` does."""
+    _REGISTRY.check_reference(name)
 
 
 def controller_source(name: str) -> str:

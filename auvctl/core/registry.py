@@ -3,20 +3,56 @@ and ``module:attribute`` references to a spec in an unpackaged local file.
 
 Names are looked up in that order; an unknown name gets a did-you-mean suggestion. Plugins are
 loaded on first need, and one that fails to load is reported, not fatal.
+
+Trust: installed entry points are trusted (the user installed them). A ``module:attribute`` name
+comes from a scenario, a sweep or a command line, and importing its module runs that module's code,
+so it is refused unless plugins are allowed: ``AUVCTL_ALLOW_PLUGINS=1`` in the environment, which
+the CLI's ``--allow-plugins`` and ``allow_plugins()`` set (processes started meanwhile, such as the
+workers of a study, inherit it). The refusal comes before any import, and so does the syntax check
+(``check_reference``), which never imports.
 """
 
 from __future__ import annotations
 
 import difflib
 import importlib
+import os
 import sys
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, redirect_stdout
 from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Generic, Protocol, TypeVar
 
 from auvctl.core.errors import AuvctlError
+
+ALLOW_PLUGINS_ENV = "AUVCTL_ALLOW_PLUGINS"
+OPT_IN = f"--allow-plugins, or {ALLOW_PLUGINS_ENV}=1 in the environment"
+
+
+def is_reference(name: str) -> bool:
+    """Whether ``name`` is a ``module:attribute`` reference (code to import), not a registered name."""
+    return ":" in name
+
+
+def plugins_allowed() -> bool:
+    """Whether ``module:attribute`` references may be imported: ``AUVCTL_ALLOW_PLUGINS=1`` (exactly ``1``)."""
+    return os.environ.get(ALLOW_PLUGINS_ENV) == "1"
+
+
+@contextmanager
+def allow_plugins() -> Iterator[None]:
+    """Allow ``module:attribute`` references inside a ``with`` block: sets ``AUVCTL_ALLOW_PLUGINS=1``, so
+    that processes started in the block (study workers) inherit the decision, and restores it afterwards."""
+    before = os.environ.get(ALLOW_PLUGINS_ENV)
+    os.environ[ALLOW_PLUGINS_ENV] = "1"
+    try:
+        yield
+    finally:
+        if before is None:
+            del os.environ[ALLOW_PLUGINS_ENV]
+        else:
+            os.environ[ALLOW_PLUGINS_ENV] = before
 
 
 class Named(Protocol):
@@ -41,6 +77,19 @@ class UnknownNameError(AuvctlError, KeyError):
         AuvctlError.__init__(self, f"unknown {self.kind} '{name}'{hint}{why}")
 
 
+class PluginsNotAllowedError(UnknownNameError):
+    """A ``module:attribute`` reference while plugins are not allowed: importing it would run its code."""
+
+    def __init__(self, kind: str, ref: str) -> None:
+        value = os.environ.get(ALLOW_PLUGINS_ENV)
+        ignored = f"; {ALLOW_PLUGINS_ENV} is {value!r}, only 1 allows" if value not in (None, "1") else ""
+        module = ref.partition(":")[0]
+        AuvctlError.__init__(
+            self, f"{kind} '{ref}' is a module:attribute reference: importing it runs the code of module '{module}', "
+            f"which needs an opt-in ({OPT_IN}{ignored}); nothing was imported",
+        )
+
+
 class Registry(Generic[Spec]):
     """Specs of one type by name; ``error`` is the ``UnknownNameError`` subclass raised for a miss."""
 
@@ -49,7 +98,8 @@ class Registry(Generic[Spec]):
         self.group = entry_point_group
         self.error = error
         self._specs: dict[str, Spec] = {}
-        self._sources: dict[str, str] = {}  # name -> "built-in", "entry point NAME = VALUE" or module:attribute
+        self._sources: dict[str, str] = {}  # name -> "built-in" or "entry point NAME = VALUE"
+        self._references: dict[str, Spec] = {}  # module:attribute -> its spec, once imported
         self._plugin_errors: dict[str, str] = {}
         self._plugins_loaded = False
 
@@ -57,6 +107,8 @@ class Registry(Generic[Spec]):
         """Add ``spec`` under ``spec.name``; refuses to shadow a name unless ``replace``."""
         if not isinstance(spec, self.spec_type):
             raise TypeError(f"expected a {self.spec_type.__name__}, got {type(spec).__name__}")
+        if is_reference(spec.name):
+            raise ValueError(f"a {self.error.kind} name cannot contain ':' (it marks a module:attribute reference)")
         if spec.name in self._specs and not replace:
             taken = self._sources[spec.name]
             raise ValueError(f"a {self.error.kind} named '{spec.name}' is already registered ({taken})")
@@ -67,8 +119,8 @@ class Registry(Generic[Spec]):
     @contextmanager
     def temporary(self, *specs: Spec, replace: bool = False, source: str = "registered temporarily") -> Iterator[None]:
         """Register ``specs`` for the duration of a ``with`` block (tests), then restore the registry
-        exactly as it was, also when the block raises: names, sources, plugins loaded and their errors."""
-        specs_before, sources_before = dict(self._specs), dict(self._sources)
+        exactly as it was, also when the block raises: names, sources, references, plugins loaded and their errors."""
+        specs_before, sources_before, references_before = dict(self._specs), dict(self._sources), dict(self._references)
         errors_before, loaded_before = dict(self._plugin_errors), self._plugins_loaded
         try:
             for spec in specs:
@@ -79,6 +131,8 @@ class Registry(Generic[Spec]):
             self._specs.update(specs_before)
             self._sources.clear()
             self._sources.update(sources_before)
+            self._references.clear()
+            self._references.update(references_before)
             self._plugin_errors.clear()
             self._plugin_errors.update(errors_before)
             self._plugins_loaded = loaded_before
@@ -95,7 +149,8 @@ class Registry(Generic[Spec]):
                 )
                 continue
             try:
-                spec: object = ep.load()
+                with redirect_stdout(sys.stderr):  # a plugin printing on import must not corrupt --json output
+                    spec: object = ep.load()
                 if not isinstance(spec, self.spec_type):
                     raise TypeError(f"{ep.value} is a {type(spec).__name__}, not a {self.spec_type.__name__}")
                 if spec.name != ep.name:
@@ -104,16 +159,26 @@ class Registry(Generic[Spec]):
             except Exception as exc:  # a broken plugin must not break the tool
                 self._plugin_errors[ep.name] = f"entry point {ep.name} = {ep.value}: {type(exc).__name__}: {exc}"
 
-    def _resolve_reference(self, ref: str, search_dir: Path | None) -> Spec:
-        """Import ``module:attribute`` (looking in ``search_dir`` first) and return its spec."""
+    def check_reference(self, ref: str) -> None:
+        """Check a ``module:attribute`` reference without importing anything: its syntax (dotted
+        identifiers on both sides), then that plugins are allowed; a ``self.error`` if not."""
         module_name, _, attr = ref.partition(":")
-        if not module_name or not attr:
-            raise self.error(ref, list(self._specs), "a reference must look like module:attribute")
+        parts = [*module_name.split("."), *attr.split(".")]
+        if not module_name or not attr or not all(part.isidentifier() for part in parts):
+            raise self.error(ref, [], "a reference must look like module:attribute, each a dotted Python name")
+        if not plugins_allowed():
+            raise PluginsNotAllowedError(self.error.kind, ref)
+
+    def _import_reference(self, ref: str, search_dir: Path | None) -> Spec:
+        """Import ``module:attribute`` (looking in ``search_dir`` first) and return its spec; the module's
+        prints go to stderr."""
+        module_name, _, attr = ref.partition(":")
         added = search_dir is not None and str(search_dir) not in sys.path
         if added:
             sys.path.insert(0, str(search_dir))
         try:
-            module = importlib.import_module(module_name)
+            with redirect_stdout(sys.stderr):  # stdout carries --json output
+                module = importlib.import_module(module_name)
         except Exception as exc:
             raise self.error(ref, [], f"cannot import module '{module_name}': {type(exc).__name__}: {exc}") from None
         finally:
@@ -131,31 +196,32 @@ class Registry(Generic[Spec]):
     def get(self, name: str, search_dir: Path | None = None) -> Spec:
         """The spec for ``name``: a registered name, a plugin's, or a ``module:attribute`` reference.
 
-        ``search_dir`` (for references) is where an unpackaged module is looked for first, usually
-        the scenario file's folder. A resolved reference is cached under its text.
+        A reference is imported only while plugins are allowed (``check_reference``), looking in
+        ``search_dir`` first (usually the scenario file's folder); it is then cached under its text,
+        and served from there only while plugins are still allowed.
         """
+        if is_reference(name):
+            self.check_reference(name)
+            if name not in self._references:
+                self._references[name] = self._import_reference(name, search_dir)
+            return self._references[name]
         if name in self._specs:
             return self._specs[name]
-        if ":" in name:
-            spec = self._resolve_reference(name, search_dir)
-            self._specs[name] = spec
-            self._sources[name] = name
-            return spec
         self._load_plugins()
         if name in self._specs:
             return self._specs[name]
         detail = self._plugin_errors.get(name)
-        raise self.error(name, [n for n in self._specs if ":" not in n], detail and f"failed to load: {detail}")
+        raise self.error(name, list(self._specs), detail and f"failed to load: {detail}")
 
     def source(self, name: str) -> str:
-        """Where the spec registered under ``name`` came from."""
+        """Where the spec under ``name`` came from: built-in, an entry point, or the reference's text."""
         self.get(name)
-        return self._sources[name]
+        return name if is_reference(name) else self._sources[name]
 
     def all(self) -> list[Spec]:
         """All registered specs (plugins included; references excluded), sorted by name."""
         self._load_plugins()
-        return [self._specs[k] for k in sorted(self._specs) if ":" not in k]
+        return [self._specs[k] for k in sorted(self._specs)]
 
     def plugin_errors(self) -> dict[str, str]:
         """Entry points that failed to load, with the reason."""

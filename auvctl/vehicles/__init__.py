@@ -1,5 +1,6 @@
 """Vehicle registry: the plants a scenario can simulate (built-ins, plugins from the entry-point
-group ``auvctl.vehicles``, and ``module:attribute`` references; see ``auvctl.core.registry``).
+group ``auvctl.vehicles``, and ``module:attribute`` references, imported only while plugins are
+allowed; see ``auvctl.core.registry``).
 
 Built in: ``paper``, the lumped model of Li et al. (2023) with Table 2's numbers
 (``auvctl.vehicles.paper``), and ``remus100``, the REMUS 100 in the horizontal plane with Prestero's
@@ -17,8 +18,8 @@ from auvctl.vehicles.check import check_vehicle
 from auvctl.vehicles.paper import PAPER
 from auvctl.vehicles.remus100 import REMUS100
 
-__all__ = ["ENTRY_POINT_GROUP", "Mismatch", "UnknownVehicleError", "VehicleSpec", "check_vehicle", "get_vehicle",
-           "list_vehicles", "plugin_errors", "register", "temporary"]
+__all__ = ["ENTRY_POINT_GROUP", "Mismatch", "UnknownVehicleError", "VehicleSpec", "check_vehicle",
+           "check_vehicle_reference", "get_vehicle", "list_vehicles", "plugin_errors", "register", "temporary"]
 
 ENTRY_POINT_GROUP = "auvctl.vehicles"
 
@@ -44,8 +45,14 @@ def temporary(*specs: VehicleSpec, replace: bool = False) -> AbstractContextMana
 
 
 def get_vehicle(name: str, search_dir: Path | None = None) -> VehicleSpec:
-    """The spec for ``name``: a registered name, a plugin's, or a ``module:attribute`` reference."""
+    """The spec for ``name``: a registered name, a plugin's, or a ``module:attribute`` reference
+    (imported only while plugins are allowed, looked for in ``search_dir`` first)."""
     return _REGISTRY.get(name, search_dir)
+
+
+def check_vehicle_reference(name: str) -> None:
+    """Check a ``module:attribute`` vehicle reference (its syntax, plugins allowed) without importing it."""
+    _REGISTRY.check_reference(name)
 
 
 def list_vehicles() -> list[VehicleSpec]:

@@ -1,4 +1,4 @@
-# expect: reference_missing_module.yaml:7:9: controller.name: unknown controller 'no_such_module_xyz:SPEC' (cannot import module 'no_such_module_xyz'
+# expect: reference_missing_module.yaml:7:9: controller.name: controller 'no_such_module_xyz:SPEC' is a module:attribute reference: importing it runs the code of module 'no_such_module_xyz', which needs an opt-in (--allow-plugins
 name: reference_missing_module
 trajectory:
   pieces:
