@@ -20,23 +20,29 @@ from conftest import BAD, ROOT
 
 import auvctl
 from auvctl.config.scenario import MAX_SCENARIO_BYTES
+from auvctl.config.strict_yaml import MAX_NODES
 from auvctl.core.errors import ScenarioError, ScenarioErrors
 
 BAD_FILES = sorted(BAD.glob("*.yaml"))
 LINE = "trajectory:\n  pieces:\n    - {type: line, start: [0.0, 0.0], velocity: [1.0, 0.0], duration: 10.0}\n"
 
 # name: (content, expected fragment, whether the message has a line and column); content None: no file,
-# "dir": a directory.
+# "dir": a directory, "fifo": a named pipe with no writer (reading it would block for ever).
 GENERATED: dict[str, tuple[bytes | str | None, str, bool]] = {
     "latin1.yaml": (b"name: latin1\ndescription: caf\xe9\n", "latin1.yaml:2:17: not a text file (not UTF-8)", True),
     "utf16.yaml": ("name: utf16\n".encode("utf-16"), "utf16.yaml:1:1: not a text file (not UTF-8)", True),
-    "nul.yaml": (b"name: nul\ndescription: a\x00b\n", "nul.yaml:2:15: not valid YAML: character #x0000 is not allowed", True),
+    "nul.yaml": (
+        b"name: nul\ndescription: a\x00b\n", "nul.yaml:2:15: not valid YAML: character #x0000 is not allowed", True,
+    ),
     "bell.yaml": (b"name: bell\x07\n", "bell.yaml:1:11: not valid YAML: character #x0007 is not allowed", True),
     "empty.yaml": (b"", "empty.yaml:1:1: a scenario must be a YAML mapping", True),
-    "only_comments.yaml": (b"# nothing but a comment\n", "only_comments.yaml:1:1: a scenario must be a YAML mapping", True),
+    "only_comments.yaml": (
+        b"# nothing but a comment\n", "only_comments.yaml:1:1: a scenario must be a YAML mapping", True,
+    ),
     "only_a_number.yaml": (b"42\n", "only_a_number.yaml:1:1: a scenario must be a YAML mapping", True),
     "crlf.yaml": (
-        b"name: crlf\r\ntrajectory:\r\n  pieces: []\r\n", "crlf.yaml:3:11: trajectory.pieces: List should have at least 1 item", True,
+        b"name: crlf\r\ntrajectory:\r\n  pieces: []\r\n",
+        "crlf.yaml:3:11: trajectory.pieces: List should have at least 1 item", True,
     ),
     "bom.yaml": (
         ("\ufeffname: bom\n" + LINE + "integrator: {compiled: off}\n").encode(),
@@ -46,8 +52,16 @@ GENERATED: dict[str, tuple[bytes | str | None, str, bool]] = {
     "markup_in_key.yaml": (
         ('name: markup_in_key\n"[/x]": 1\n' + LINE).encode(), "markup_in_key.yaml:2:1: [/x]: unknown key", True,
     ),
-    "too_large.yaml": (b"#" * (MAX_SCENARIO_BYTES + 1), f"too_large.yaml: larger than {MAX_SCENARIO_BYTES} bytes", False),
+    "too_large.yaml": (
+        b"#" * (MAX_SCENARIO_BYTES + 1), f"too_large.yaml: larger than {MAX_SCENARIO_BYTES} bytes", False,
+    ),
     "a_directory.yaml": ("dir", "a_directory.yaml: is a directory, not a scenario file", False),
+    "a_fifo.yaml": ("fifo", "a_fifo.yaml: is a FIFO (named pipe), not a regular file", False),
+    # Half a megabyte of zeros: more values than a scenario may hold, refused while they are read.
+    "too_many_values.yaml": (
+        ("name: too_many_values\nbig: [" + "0," * MAX_NODES + "0]\n").encode(),
+        f"big.{MAX_NODES - 5}: more than {MAX_NODES} values", True,
+    ),
     "missing.yaml": (None, "missing.yaml: no such file", False),
 }
 
@@ -66,6 +80,8 @@ def generated(tmp_path_factory) -> dict[str, Path]:
         path = folder / name
         if content == "dir":
             path.mkdir()
+        elif content == "fifo":
+            os.mkfifo(path)
         elif content is not None:
             path.write_bytes(content)
         paths[name] = path
@@ -118,7 +134,9 @@ def test_several_problems_are_reported_together(tmp_path):
     with pytest.raises(ScenarioErrors) as exc:
         auvctl.load_scenario(path)
     found = {(e.line, e.column, e.key_path) for e in exc.value.errors}
-    assert found == {(5, 15, "vehicle.Xu"), (5, 25, "vehicle.Yv"), (6, 24, "integrator.compiled"), (6, 35, "integrator.rtol")}
+    assert found == {
+        (5, 15, "vehicle.Xu"), (5, 25, "vehicle.Yv"), (6, 24, "integrator.compiled"), (6, 35, "integrator.rtol"),
+    }
     assert "hint: a quoted number is text" in str(exc.value)
 
 
@@ -184,9 +202,10 @@ def _validate_all(paths: list[Path], out: Path) -> list[subprocess.CompletedProc
     codes = json.loads(driver.stdout.splitlines()[-1])
     return [
         subprocess.CompletedProcess(
-            [str(p)], code, (out / f"{i}.out").read_text(encoding="utf-8"), (out / f"{i}.err").read_text(encoding="utf-8"),
+            [str(p)], code, (out / f"{i}.out").read_text(encoding="utf-8"),
+            (out / f"{i}.err").read_text(encoding="utf-8"),
         )
-        for i, (p, code) in enumerate(zip(paths, codes))
+        for i, (p, code) in enumerate(zip(paths, codes, strict=True))
     ]
 
 
@@ -194,7 +213,7 @@ def _validate_all(paths: list[Path], out: Path) -> list[subprocess.CompletedProc
 def cli_results(generated, tmp_path_factory) -> dict[Path, subprocess.CompletedProcess]:
     """``auvctl validate FILE`` for every case."""
     paths = [case[0] for case in _cases(generated)]
-    return dict(zip(paths, _validate_all(paths, tmp_path_factory.mktemp("cli"))))
+    return dict(zip(paths, _validate_all(paths, tmp_path_factory.mktemp("cli")), strict=True))
 
 
 @pytest.mark.parametrize("name", [p.name for p in BAD_FILES] + list(GENERATED))
@@ -212,7 +231,7 @@ def test_fork_runner_matches_the_entry_point(generated, cli_results):
     picks = [BAD / "python_tag.yaml", BAD / "billion_laughs.yaml", generated["latin1.yaml"], generated["missing.yaml"]]
     with ThreadPoolExecutor(max_workers=len(picks)) as pool:
         real = list(pool.map(_validate, picks))
-    for path, result in zip(picks, real):
+    for path, result in zip(picks, real, strict=True):
         assert (result.returncode, result.stdout, result.stderr) == (
             cli_results[path].returncode, cli_results[path].stdout, cli_results[path].stderr,
         )

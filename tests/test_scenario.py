@@ -33,7 +33,9 @@ def test_shipped_scenarios_validate(name):
 def test_defaults_are_the_papers_tables():
     sc = Scenario.model_validate({"name": "d", "trajectory": {"pieces": [
         {"type": "line", "start": [0, 0], "velocity": [1, 0], "duration": 1}]}})
-    assert sc.vehicle.model_dump() == dict(M1=0.25, M2=0.2, M3=0.2, Xu=20.0, Yv=45.0, Nr=30.0, a12=20.0, a13=40.0, a23=60.0)
+    assert sc.vehicle.model_dump() == dict(
+        M1=0.25, M2=0.2, M3=0.2, Xu=20.0, Yv=45.0, Nr=30.0, a12=20.0, a13=40.0, a23=60.0,
+    )
     g = sc.controller.gains
     assert (g.kr, g.k1, g.k2, g.k3, g.k4, g.k5) == (0.7, 10.0, 0.1, 10.0, 20.0, 0.1)
     assert (g.g, g.kth, g.k11, g.k12, g.k21, g.k22) == (40.0, 100.0, 100.0, 200.0, 100.0, 400.0)
@@ -53,7 +55,8 @@ def test_resolved_yaml_round_trips():
 def test_overrides_apply_and_are_typed():
     sc = auvctl.load_scenario(
         SCENARIOS / "paper_case1.yaml",
-        ["controller.gains.k1=5", "integrator.method=rk4", "trajectory.pieces.0.radius=100.0", "controller.options.beta_dot_in_rs=true"],
+        ["controller.gains.k1=5", "integrator.method=rk4", "trajectory.pieces.0.radius=100.0",
+         "controller.options.beta_dot_in_rs=true"],
     )
     assert sc.controller.gains.k1 == 5.0
     assert sc.integrator.method == "rk4"
@@ -88,7 +91,8 @@ def test_readme_yaml_examples_are_valid_scenarios():
 
 def test_docs_example_scenarios_are_valid():
     text = (ROOT / "docs" / "scenario.md").read_text()
-    blocks = [b for b in re.findall(r"```yaml\n(.*?)```", text, flags=re.S) if yaml.safe_load(b) and "name" in yaml.safe_load(b)]
+    blocks = [b for b in re.findall(r"```yaml\n(.*?)```", text, flags=re.S)
+              if yaml.safe_load(b) and "name" in yaml.safe_load(b)]
     assert blocks, "docs/scenario.md should show a complete example scenario"
     for block in blocks:
         parse_scenario(block, "docs/scenario.md")
@@ -154,7 +158,8 @@ def test_duplicate_keys_name_both_lines():
 def test_python_tags_never_run(tmp_path):
     marker = tmp_path / "ran"
     text = f"name: x\ndescription: !!python/object/apply:os.system ['touch {marker}']\n" + LINE
-    with pytest.raises(ScenarioError, match=r"x.yaml:2:14: description: the tag !!python/object/apply:os.system is not allowed"):
+    with pytest.raises(ScenarioError,
+                       match=r"x.yaml:2:14: description: the tag !!python/object/apply:os.system is not allowed"):
         parse_scenario(text, "x.yaml")
     assert not marker.exists()
 
@@ -180,7 +185,8 @@ def test_number_fields_take_only_numbers(value, message):
 
 @pytest.mark.parametrize("value", ["yes", "on", "'true'", "1", "0"])
 def test_boolean_fields_take_only_true_and_false(value):
-    with pytest.raises(ScenarioErrors, match=r"trajectory.allow_jumps: Input should be a valid boolean, `true` or `false`"):
+    with pytest.raises(ScenarioErrors,
+                       match=r"trajectory.allow_jumps: Input should be a valid boolean, `true` or `false`"):
         parse_scenario("name: b\n" + LINE.replace("  pieces:", f"  allow_jumps: {value}\n  pieces:"))
 
 
@@ -190,12 +196,14 @@ def test_models_are_strict_from_python_too():
     with pytest.raises(ValidationError):
         IntegratorSpec(compiled="yes")
     assert VehicleParams(Xu=20).Xu == 20.0  # ints are numbers
-    spec = TrajectorySpec.model_validate({"pieces": [{"type": "line", "start": [0, 0], "velocity": [1, 0], "duration": 1}]})
+    spec = TrajectorySpec.model_validate(
+        {"pieces": [{"type": "line", "start": [0, 0], "velocity": [1, 0], "duration": 1}]})
     assert spec.pieces[0].start == (0.0, 0.0)  # a list is accepted for an (x, y) pair
 
 
 def test_overrides_use_the_same_dialect():
-    sc = auvctl.load_scenario(SCENARIOS / "paper_case1.yaml", ["integrator.rtol=1e-5", "vehicle.Xu=010", "description=yes"])
+    sc = auvctl.load_scenario(SCENARIOS / "paper_case1.yaml",
+                              ["integrator.rtol=1e-5", "vehicle.Xu=010", "description=yes"])
     assert (sc.integrator.rtol, sc.vehicle.Xu, sc.description) == (1e-5, 10.0, "yes")
     with pytest.raises(ScenarioErrors, match="--set: integrator.compiled: Input should be a valid boolean"):
         auvctl.load_scenario(SCENARIOS / "paper_case1.yaml", ["integrator.compiled=on"])

@@ -15,7 +15,15 @@ Only the core tags are allowed (``!!str``, ``!!int``, ``!!float``, ``!!bool``, `
 refused, as are duplicate keys, keys that are not text and YAML 1.1 merge keys (``<<``). Aliases
 may add at most ``MAX_ALIAS_NODES`` nodes to the document (so a few hundred bytes of nested
 aliases, a "billion laughs", fail at once) and may not refer to a node that contains them;
-collections may nest at most ``MAX_DEPTH`` levels.
+collections may nest at most ``MAX_DEPTH`` levels, and a document may hold at most ``MAX_NODES``
+values (keys, scalars and collections), so that no file under the size limit takes long to read.
+
+Speed: PyYAML's pure-Python scanner and composer take about 5 s for a 1 MB file. Where PyYAML has
+libyaml, ``load`` takes the events from libyaml's C parser and composes them with ``FastComposer``
+(the same nodes, marks and checks as ``StrictLoader``; ``tests/test_bounds.py`` compares them). A
+syntax error found by libyaml is reported by re-reading the text with PyYAML, in PyYAML's words,
+unless it lies beyond ``PURE_RERUN_CHARS`` characters: then libyaml's words are kept, so that a
+broken large file is refused as fast as a valid one is read.
 
 ``load`` returns the composed node tree (for line and column marks) and the plain data built from
 it; every problem is a ``ScenarioError`` at ``FILE:LINE:COLUMN: key.path: message``.
@@ -23,16 +31,23 @@ it; every problem is a ``ScenarioError`` at ``FILE:LINE:COLUMN: key.path: messag
 
 from __future__ import annotations
 
+import contextlib
+import functools
+import gc
 import re
+from collections.abc import Iterator
 from typing import Any
 
 import yaml
+from yaml.events import AliasEvent, MappingEndEvent, MappingStartEvent, ScalarEvent, SequenceEndEvent, StreamEndEvent
 from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
-from auvctl.core.errors import ScenarioError
+from auvctl.core.errors import ScenarioError, shown
 
 MAX_ALIAS_NODES = 10_000
 MAX_DEPTH = 64
+MAX_NODES = 250_000  # 1 MB of the most compact pieces is about 200,000 values
+PURE_RERUN_CHARS = 200_000  # a libyaml syntax error before this offset is re-read with PyYAML
 
 _TAG = "tag:yaml.org,2002:"
 STR, INT, FLOAT, BOOL, NULL, SEQ, MAP = (_TAG + t for t in ("str", "int", "float", "bool", "null", "seq", "map"))
@@ -42,7 +57,9 @@ _NULL_RE = re.compile(r"(?:null|Null|NULL|~|)\Z")
 _TRUE, _FALSE = ("true", "True", "TRUE"), ("false", "False", "FALSE")
 _BOOL_RE = re.compile(r"(?:true|True|TRUE|false|False|FALSE)\Z")
 _INT_RE = re.compile(r"(?:[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+)\Z")
-_FLOAT_RE = re.compile(r"(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))\Z")
+_FLOAT_RE = re.compile(
+    r"(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))\Z"
+)
 
 _KIND = {STR: "text", INT: "a number", FLOAT: "a number", BOOL: "a boolean", NULL: "null"}
 
@@ -56,14 +73,17 @@ class BadScalar(ValueError):
     """A scalar whose text does not fit its (explicit or resolved) tag."""
 
 
+@functools.lru_cache(maxsize=4096)
 def scalar_value(tag: str, text: str) -> Any:
-    """The value of a scalar of a core-schema ``tag``; ``BadScalar`` if ``text`` does not fit it."""
+    """The value of a scalar of a core-schema ``tag``; ``BadScalar`` if ``text`` does not fit it.
+
+    Cached: a scenario repeats its keys and many of its numbers, and every scalar is read twice."""
     if tag == STR:
         return text
     if tag == NULL:
         if _NULL_RE.match(text):
             return None
-        raise BadScalar(f"'{text}' is not null (null, ~ or nothing)")
+        raise BadScalar(f"'{_short(text)}' is not null (null, ~ or nothing)")
     if tag == BOOL:
         if text in _TRUE or text in _FALSE:
             return text in _TRUE
@@ -92,7 +112,7 @@ def scalar_value(tag: str, text: str) -> Any:
 
 
 def _short(text: str, limit: int = 40) -> str:
-    return text if len(text) <= limit else text[:limit] + "..."
+    return shown(text, limit)
 
 
 class Rejected(yaml.MarkedYAMLError):
@@ -121,6 +141,7 @@ class StrictLoader(yaml.SafeLoader):
         self._open: set[str] = set()  # anchors whose node is still being composed
         self._sizes: dict[int, int] = {}  # id(node) -> size with aliases expanded
         self._expanded = 0  # nodes added by aliases so far
+        self._nodes = 0  # nodes composed so far (aliases not counted)
         self._path: list = []  # key path of the node being composed
 
     def _key_path(self, index: Any) -> str | None:
@@ -139,7 +160,7 @@ class StrictLoader(yaml.SafeLoader):
                     event.start_mark, self._key_path(index),
                 )
             node = super().compose_node(parent, index)
-            self._expanded += self._size(node)
+            self._expanded += tree_size(node, self._sizes)
             if self._expanded > MAX_ALIAS_NODES:
                 raise Rejected(
                     f"aliases expand to more than {MAX_ALIAS_NODES} nodes", event.start_mark, self._key_path(index),
@@ -148,6 +169,9 @@ class StrictLoader(yaml.SafeLoader):
             return node
         if self._depth >= MAX_DEPTH:
             raise Rejected(f"nested more than {MAX_DEPTH} levels deep", event.start_mark, self._key_path(index))
+        self._nodes += 1
+        if self._nodes > MAX_NODES:
+            raise Rejected(*too_many_nodes(event.start_mark, self._key_path(index)))
         anchor = event.anchor
         self._depth += 1
         if anchor is not None:
@@ -161,18 +185,6 @@ class StrictLoader(yaml.SafeLoader):
                 self._path.pop()
             self._depth -= 1
             self._open.discard(anchor)
-
-    def _size(self, node: Node) -> int:
-        size = self._sizes.get(id(node))
-        if size is None:
-            if isinstance(node, SequenceNode):
-                size = 1 + sum(self._size(item) for item in node.value)
-            elif isinstance(node, MappingNode):
-                size = 1 + sum(self._size(k) + self._size(v) for k, v in node.value)
-            else:
-                size = 1
-            self._sizes[id(node)] = size
-        return size
 
     # Constructing: core-schema scalars; mappings without duplicate, non-text or merge keys.
 
@@ -197,6 +209,135 @@ class StrictLoader(yaml.SafeLoader):
 
 
 _TAG_HINT = "scenario files hold plain values: numbers, text, true/false, null, lists and mappings"
+
+
+def tree_size(node: Node, sizes: dict[int, int]) -> int:
+    """Number of nodes of the tree at ``node`` with aliases expanded; ``sizes`` memoises by ``id``."""
+    size = sizes.get(id(node))
+    if size is None:
+        if isinstance(node, SequenceNode):
+            size = 1 + sum(tree_size(item, sizes) for item in node.value)
+        elif isinstance(node, MappingNode):
+            size = 1 + sum(tree_size(k, sizes) + tree_size(v, sizes) for k, v in node.value)
+        else:
+            size = 1
+        sizes[id(node)] = size
+    return size
+
+
+def too_many_nodes(mark: yaml.Mark, key_path: str | None) -> tuple[str, yaml.Mark, str | None, str]:
+    """The arguments of the ``Rejected`` for a document of more than ``MAX_NODES`` values."""
+    return (f"more than {MAX_NODES} values (keys, numbers, lists, ...) in one file", mark, key_path,
+            "a scenario this large is not read; split the trajectory or write fewer, longer pieces")
+
+
+class FastComposer:
+    """The node tree of ``text`` from libyaml's events, with ``StrictLoader``'s composing checks
+    (recursive aliases, alias expansion, depth, node count) and its tag resolution.
+
+    It builds what ``StrictLoader.get_single_node`` builds (PyYAML's ``Composer``: same nodes, tags,
+    marks and styles) in about a fifth of the time; errors are ``Rejected`` or PyYAML's ``YAMLError``.
+    """
+
+    def __init__(self, text: str, loader: StrictLoader) -> None:
+        self.events = yaml.cyaml.CParser(text)
+        self.get_event, self.check_event = self.events.get_event, self.events.check_event
+        self.resolve = loader.resolve
+        self.plain_tags: dict[str, str] = {}  # resolved tag of each plain scalar's text
+        self.anchors: dict[str, Node] = {}
+        self.open: set[str] = set()  # anchors whose node is still being composed
+        self.sizes: dict[int, int] = {}
+        self.expanded = 0
+        self.nodes = 0
+        self.path: list = []
+
+    def single_node(self) -> Node | None:
+        """The document's root node, None for an empty stream (``Composer.get_single_node``)."""
+        try:
+            self.get_event()  # stream start
+            if self.check_event(StreamEndEvent):
+                return None
+            self.get_event()  # document start
+            node = self.compose(None, 0)
+            self.get_event()  # document end
+            if not self.check_event(StreamEndEvent):
+                raise yaml.composer.ComposerError("expected a single document in the stream", node.start_mark,
+                                                  "but found another document", self.get_event().start_mark)
+            return node
+        finally:
+            self.events.dispose()
+
+    def key_path(self, index: Any) -> str | None:
+        """``StrictLoader._key_path``."""
+        parts = self.path + ([index.value if isinstance(index, ScalarNode) else index] if index is not None else [])
+        return _dotted(parts)
+
+    def compose(self, index: Any, depth: int) -> Node:
+        """The node at ``index`` (a key node, a list position, None for a key) of nesting ``depth``."""
+        event = self.get_event()
+        anchor = event.anchor
+        if type(event) is AliasEvent:
+            if anchor in self.open:
+                raise Rejected(f"the alias *{anchor} is inside the node it refers to (a recursive structure)",
+                               event.start_mark, self.key_path(index))
+            if anchor not in self.anchors:
+                raise yaml.composer.ComposerError(None, None, f"found undefined alias {anchor!r}", event.start_mark)
+            node = self.anchors[anchor]
+            self.expanded += tree_size(node, self.sizes)
+            if self.expanded > MAX_ALIAS_NODES:
+                raise Rejected(
+                    f"aliases expand to more than {MAX_ALIAS_NODES} nodes", event.start_mark, self.key_path(index),
+                    hint="nested aliases multiply (a 'billion laughs'); write the values out",
+                )
+            return node
+        if depth >= MAX_DEPTH:
+            raise Rejected(f"nested more than {MAX_DEPTH} levels deep", event.start_mark, self.key_path(index))
+        self.nodes += 1
+        if self.nodes > MAX_NODES:
+            raise Rejected(*too_many_nodes(event.start_mark, self.key_path(index)))
+        if anchor is not None and anchor in self.anchors:
+            raise yaml.composer.ComposerError(f"found duplicate anchor {anchor!r}; first occurrence",
+                                              self.anchors[anchor].start_mark, "second occurrence", event.start_mark)
+        tag = event.tag
+        if type(event) is ScalarEvent:
+            value = event.value
+            if tag is None or tag == "!":
+                if event.implicit[0]:
+                    tag = self.plain_tags.get(value)
+                    if tag is None:
+                        tag = self.plain_tags[value] = self.resolve(ScalarNode, value, event.implicit)
+                else:
+                    tag = self.resolve(ScalarNode, value, event.implicit)
+            # libyaml marks a plain scalar's style '', PyYAML None
+            scalar = ScalarNode(tag, value, event.start_mark, event.end_mark, event.style or None)
+            if anchor is not None:
+                self.anchors[anchor] = scalar
+            return scalar
+        mapping = type(event) is MappingStartEvent
+        kind, end = (MappingNode, MappingEndEvent) if mapping else (SequenceNode, SequenceEndEvent)
+        if tag is None or tag == "!":
+            tag = self.resolve(kind, None, event.implicit)
+        collection = kind(tag, [], event.start_mark, None, flow_style=event.flow_style)
+        if anchor is not None:
+            self.anchors[anchor] = collection
+            self.open.add(anchor)
+        if index is not None:
+            self.path.append(index.value if isinstance(index, ScalarNode) else index)
+        items, compose, check_end, depth = collection.value, self.compose, self.check_event, depth + 1
+        if not mapping:
+            i = 0
+            while not check_end(end):
+                items.append(compose(i, depth))
+                i += 1
+        else:
+            while not check_end(end):
+                key = compose(None, depth)
+                items.append((key, compose(key, depth)))
+        collection.end_mark = self.get_event().end_mark
+        if index is not None:
+            self.path.pop()
+        self.open.discard(anchor)
+        return collection
 
 
 def _dotted(parts: list | tuple, limit: int = 12) -> str | None:
@@ -244,32 +385,37 @@ StrictLoader.add_implicit_resolver(INT, _INT_RE, list("-+0123456789"))
 StrictLoader.add_implicit_resolver(FLOAT, _FLOAT_RE, list("-+.0123456789"))
 
 
-def _check(node: Node, path: tuple, done: set[int]) -> None:
-    """Tags, keys and scalar values of the tree at ``node``, with the key path of the first problem."""
-    if id(node) in done:  # an aliased node, already checked where it was defined
-        return
-    done.add(id(node))
-    key_path = _dotted(path)
-    allowed = {ScalarNode: _SCALAR_TAGS, SequenceNode: {SEQ}, MappingNode: {MAP}}[type(node)]
-    if node.tag not in allowed:
+def _build(node: Node, path: tuple, built: dict[int, Any]) -> Any:
+    """The value of the tree at ``node``, checking its tags, keys and scalar values on the way (the
+    first problem raised with its key path); an aliased node is built once, where it is defined."""
+    value = built.get(id(node), _UNBUILT)
+    if value is not _UNBUILT:
+        return value
+    kind = type(node)
+    if node.tag not in _ALLOWED[kind]:
         if node.tag in _SCALAR_TAGS | {SEQ, MAP}:
-            raise Rejected(f"the tag {tag_name(node.tag)} does not fit a {_shape(node)}", node.start_mark, key_path)
-        raise Rejected(_tag_problem(node), node.start_mark, key_path, hint=_TAG_HINT)
-    if isinstance(node, ScalarNode):
+            raise Rejected(f"the tag {tag_name(node.tag)} does not fit a {_shape(node)}", node.start_mark,
+                           _dotted(path))
+        raise Rejected(_tag_problem(node), node.start_mark, _dotted(path), hint=_TAG_HINT)
+    if kind is ScalarNode:
         try:
-            scalar_value(node.tag, node.value)
+            value = scalar_value(node.tag, node.value)
         except BadScalar as exc:
-            raise Rejected(str(exc), node.start_mark, key_path) from None
-    elif isinstance(node, SequenceNode):
-        for i, item in enumerate(node.value):
-            _check(item, path + (i,), done)
+            raise Rejected(str(exc), node.start_mark, _dotted(path)) from None
+    elif kind is SequenceNode:
+        value = [_build(item, path + (i,), built) for i, item in enumerate(node.value)]
     else:
         problem = _key_problems(node)
         if problem:
             key_node, message, key = problem
             raise Rejected(message, key_node.start_mark, _dotted(path if key is None else path + (key,)))
-        for key_node, value_node in node.value:
-            _check(value_node, path + (key_node.value,), done)
+        value = {key.value: _build(item, path + (key.value,), built) for key, item in node.value}
+    built[id(node)] = value
+    return value
+
+
+_UNBUILT = object()
+_ALLOWED = {ScalarNode: _SCALAR_TAGS, SequenceNode: {SEQ}, MappingNode: {MAP}}
 
 
 def _unshare(data: Any) -> Any:
@@ -281,15 +427,45 @@ def _unshare(data: Any) -> Any:
     return data
 
 
-def _compose(text: str) -> tuple[Node | None, Any]:
-    """Compose, check and construct ``text``; raises PyYAML's errors (``Rejected`` for policy)."""
-    loader = StrictLoader(text)
+@contextlib.contextmanager
+def gc_paused() -> Iterator[None]:
+    """Python's cyclic garbage collector paused: reading a large file creates a few hundred thousand
+    objects (nodes, marks, values, models), and collecting while they accumulate takes most of the time."""
+    collecting = gc.isenabled()
+    gc.disable()
     try:
-        node = loader.get_single_node()
+        yield
+    finally:
+        if collecting:
+            gc.enable()
+
+
+def _compose(text: str) -> tuple[Node | None, Any]:
+    """Compose, check and construct ``text``; raises PyYAML's errors (``Rejected`` for policy).
+
+    Composed by ``FastComposer`` where libyaml is there, else (and for text with a byte-order mark,
+    whose columns libyaml counts differently) by ``StrictLoader`` alone."""
+    loader = StrictLoader(text)  # PyYAML's reader: refuses characters YAML does not allow
+    try:
+        if getattr(yaml, "__with_libyaml__", False) and "\ufeff" not in text:
+            fast = FastComposer(text, loader)
+            try:
+                node = fast.single_node()
+            except Rejected:
+                raise
+            except yaml.MarkedYAMLError as exc:
+                mark = exc.problem_mark or exc.context_mark
+                if mark is not None and mark.index > PURE_RERUN_CHARS:
+                    raise
+                node = loader.get_single_node()  # raises the same error, in PyYAML's words
+            aliased = fast.expanded > 0
+        else:
+            node = loader.get_single_node()
+            aliased = loader._expanded > 0
         if node is None:
             return None, None
-        _check(node, (), set())
-        return node, _unshare(loader.construct_document(node))
+        data = _build(node, (), {})
+        return node, _unshare(data) if aliased else data
     finally:
         loader.dispose()
 
@@ -311,11 +487,13 @@ def _syntax_error(exc: yaml.YAMLError, text: str, file: str) -> ScenarioError:
     if problem == "but found another document":
         problem = "a scenario file holds one document; found a second one ('---')"
     if isinstance(exc, yaml.reader.ReaderError):
-        problem = f"character #x{exc.character:04x} is not allowed in YAML" if isinstance(exc.character, int) else problem
+        if isinstance(exc.character, int):
+            problem = f"character #x{exc.character:04x} is not allowed in YAML"
     hint = None
     if "\\t" in problem or "\t" in problem:
         hint = "indent with spaces; YAML does not allow tabs there"
-    elif problem in ("mapping values are not allowed here", "could not find expected ':'") or problem.startswith("expected <block end>"):
+    elif (problem in ("mapping values are not allowed here", "could not find expected ':'")
+          or problem.startswith("expected <block end>")):
         hint = "check the indentation of this line and the ones above it"
     return ScenarioError(file, f"not valid YAML: {problem}", line=line, column=column, hint=hint)
 
@@ -328,7 +506,8 @@ def _rejected_error(exc: Rejected, text: str, file: str) -> ScenarioError:
 def load(text: str, file: str = "<string>") -> tuple[Node | None, Any]:
     """The composed node tree of ``text`` (None when empty) and its data; errors are ``ScenarioError``."""
     try:
-        return _compose(text)
+        with gc_paused():
+            return _compose(text)
     except Rejected as exc:
         raise _rejected_error(exc, text, file) from None
     except yaml.YAMLError as exc:

@@ -26,12 +26,18 @@ class CurrentSpec(StrictModel):
 
     type: Literal["none", "constant", "gauss_markov"] = Field("none", description="current model")
     speed: float = Field(0.0, ge=0, description="speed V_c (gauss_markov: initial value) [m/s]")
-    direction: float = Field(0.0, description="direction beta_c it flows towards, from the x axis (gauss_markov: initial) [rad]")
+    direction: float = Field(
+        0.0, description="direction beta_c it flows towards, from the x axis (gauss_markov: initial) [rad]"
+    )
     mu_speed: float = Field(0.01, gt=0, description="gauss_markov: speed's inverse time constant mu [1/s]")
-    sigma_speed: float = Field(0.01, ge=0, description="gauss_markov: intensity of the speed's white noise w [m/s^2 per sqrt(Hz)]")
+    sigma_speed: float = Field(
+        0.01, ge=0, description="gauss_markov: intensity of the speed's white noise w [m/s^2 per sqrt(Hz)]"
+    )
     speed_max: float = Field(1.0, gt=0, description="gauss_markov: upper limit on the speed [m/s]")
     mu_direction: float = Field(0.01, gt=0, description="gauss_markov: direction's inverse time constant [1/s]")
-    sigma_direction: float = Field(0.005, ge=0, description="gauss_markov: intensity of the direction's white noise [rad/s per sqrt(Hz)]")
+    sigma_direction: float = Field(
+        0.005, ge=0, description="gauss_markov: intensity of the direction's white noise [rad/s per sqrt(Hz)]"
+    )
     dt: float = Field(1.0, gt=0, description="gauss_markov: grid on which the process is drawn and interpolated [s]")
     seed: int = Field(0, ge=0, description="gauss_markov: seed of the white noise")
 
@@ -41,13 +47,21 @@ class CurrentSpec(StrictModel):
             raise ValueError(f"speed {self.speed:g} m/s exceeds speed_max {self.speed_max:g} m/s")
         return self
 
+    def grid_points(self, t_end: float) -> float:
+        """Rows of ``to_table(t_end)``, as a float that may be huge or infinite (checked against the
+        scenario's ``limits.max_grid_points`` before any table is built)."""
+        if self.type != "gauss_markov":
+            return 1.0
+        ratio = t_end / self.dt
+        return float(math.ceil(ratio) + 1) if ratio < 2.0**53 else ratio
+
     def to_table(self, t_end: float) -> np.ndarray:
         """Rows (t [s], V_x [m/s], V_y [m/s]) covering [0, t_end]; one row for a constant current."""
         if self.type == "none":
             return np.zeros((1, 3))
         if self.type == "constant":
             return np.array([[0.0, self.speed * math.cos(self.direction), self.speed * math.sin(self.direction)]])
-        n = int(math.ceil(t_end / self.dt)) + 1
+        n = int(self.grid_points(t_end))
         rng = np.random.default_rng(self.seed)
         speed = np.empty(n)
         beta = np.empty(n)

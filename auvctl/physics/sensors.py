@@ -37,6 +37,14 @@ class SensorSpec(StrictModel):
         """True when the controller sees the true state."""
         return not (self.position or self.heading or self.heading_bias_walk or self.velocity or self.yaw_rate)
 
+    def grid_points(self, t_end: float, dt: float | None = None) -> float:
+        """Rows of ``to_table(t_end, dt)``, as a float that may be huge or infinite (checked against
+        the scenario's ``limits.max_grid_points`` before any table is built)."""
+        if self.noiseless:
+            return 1.0
+        ratio = t_end / (self.dt if dt is None else dt)
+        return float(math.ceil(ratio - 1e-9) + 1) if ratio < 2.0**53 else ratio
+
     def to_table(self, t_end: float, dt: float | None = None) -> np.ndarray:
         """Rows (t [s], noise on x, y, psi, u, v, r) covering [0, t_end]; one zero row when noiseless.
 
@@ -44,7 +52,7 @@ class SensorSpec(StrictModel):
         if self.noiseless:
             return np.zeros((1, 1 + len(MEASURED)))
         dt = self.dt if dt is None else dt
-        n = int(math.ceil(t_end / dt - 1e-9)) + 1
+        n = int(self.grid_points(t_end, dt))
         rng = np.random.default_rng(self.seed)
         sd = np.array([self.position, self.position, self.heading, self.velocity, self.velocity, self.yaw_rate])
         noise = rng.standard_normal((n, len(MEASURED))) * sd

@@ -218,11 +218,11 @@ class Trajectory:
                 rows.append(piece.row(t0, end))
             except ValueError as exc:
                 raise PieceError(k, str(exc)) from None
-            table = np.array(rows, dtype=np.float64)
-            if not piece_is_finite(table, k):
+            own = np.array(rows[k:], dtype=np.float64)  # the piece's row alone: packing stays linear in the pieces
+            if not piece_is_finite(own, 0):
                 raise PieceError(k, OVERFLOW)
             t1 = rows[k][2]
-            trajectory_eval(t1, table, k, buf)
+            trajectory_eval(t1, own, 0, buf)
             end = (float(buf[0]), float(buf[1]))
             t0 = t1
         self.spec = spec
