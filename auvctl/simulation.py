@@ -1,7 +1,8 @@
-"""The closed loop (trajectory -> controller -> actuators and plant, with disturbances) and ``simulate``.
+"""``simulate``: one run of a scenario, from the packed closed loop to a ``SimulationResult``.
 
 ``simulate`` packs a scenario (``auvctl.engine.loop.ClosedLoop``), integrates it segment by
-segment with the engine's drivers and returns a ``SimulationResult``.
+segment with the engine's drivers, checks what came out (finite states and signals, the sampled
+controller's stability) and returns a ``SimulationResult``.
 The numerical core never prints: progress is reported through an injected callback (the one
 exception is ``auvctl.engine.bind``'s one-line notice on stderr for a controller it cannot compile).
 """
@@ -17,8 +18,9 @@ import numpy as np
 from auvctl import __version__
 from auvctl.config.scenario import Scenario
 from auvctl.controllers import controller_source
+from auvctl.core.outcome import Reason
 from auvctl.engine.closed_loop import N_PLANT
-from auvctl.engine.drivers import SUCCESS, Limits, Outcome, integrate_kernel, integrate_scipy
+from auvctl.engine.drivers import Limits, Outcome, integrate_kernel, integrate_scipy
 from auvctl.engine.loop import ClosedLoop
 from auvctl.result import SimulationResult
 
@@ -69,7 +71,8 @@ def simulate(
     start = _time.perf_counter()
     loop = ClosedLoop(scenario)
     integ = scenario.integrator
-    sampling = scenario.sampling if scenario.sampling.period is not None else None
+    period = scenario.sampling.period
+    sampling = (period, scenario.sampling.substeps) if period is not None else None  # (period [s], substeps)
     limits = Limits(max_steps=integ.max_steps, timeout=timeout, stop=stop, start=start)
     t_log = log_times(loop.t_end, scenario.logging.interval)
     X_log = np.full((len(t_log), loop.n_states), np.nan)
@@ -79,11 +82,11 @@ def simulate(
     with np.errstate(all="ignore"):  # overflow is detected below, as a failed run, not warned about
         if not np.all(np.isfinite(x0)):
             outcome, stored = Outcome(), 0
-            outcome.fail("nonfinite", "the initial state is non-finite", 0.0)
+            outcome.fail(Reason.NONFINITE, "the initial state is non-finite", 0.0)
         elif sampling is not None:
             outcome, stored, compiled = integrate_kernel(
                 loop, segments, x0, t_log, X_log, "sampled", integ.step, integ.rtol, integ.atol, None,
-                integ.compiled, limits, progress, sampling=(sampling.period, sampling.substeps),
+                integ.compiled, limits, progress, sampling=sampling,
             )
         elif integ.method in ("rk4", "rosenbrock"):
             outcome, stored, compiled = integrate_kernel(
@@ -97,47 +100,47 @@ def simulate(
                 loop.rhs, x0, segments, t_log, X_log, integ.method, integ.rtol, integ.atol, integ.max_step,
                 progress, limits,
             )
-    stability = None
+    stability: dict = {}
     if sampling is not None:
-        stability = euler_stability(loop, x0, sampling.period / sampling.substeps)
+        stability = euler_stability(loop, x0, sampling[0] / sampling[1])
         if not stability["stable"]:
             note = (f"the controller's internal dynamics are unstable at this sampling (forward-Euler step "
                     f"{stability['step']:g} s: spectral radius {stability['radius']:.3g} > 1 at t = 0; stable below "
                     f"{stability['largest_stable_step']:.3g} s, i.e. period/substeps)")
-            if outcome.status == SUCCESS:
-                outcome.fail("unstable_sampling", note, t_log[stored - 1] if stored else 0.0)
+            if outcome.status.ok:
+                outcome.fail(Reason.UNSTABLE_SAMPLING, note, t_log[stored - 1] if stored else 0.0)
             else:
                 outcome.message += "; " + note
     finite = np.all(np.isfinite(X_log[:stored]), axis=1)
-    if outcome.status == SUCCESS and not np.all(finite):
+    if outcome.status.ok and not np.all(finite):
         bad = int(np.argmin(finite))
-        outcome.fail("nonfinite", f"a logged state is non-finite at t = {t_log[bad]:.6g} s", t_log[bad])
-    if outcome.status != SUCCESS:
+        outcome.fail(Reason.NONFINITE, f"a logged state is non-finite at t = {t_log[bad]:.6g} s", t_log[bad])
+    if not outcome.status.ok:
         stored = int(np.argmin(finite)) if not np.all(finite) else stored
-    if outcome.reason == "step_size" and loop.nonfinite_rhs_time is not None:
-        outcome.reason = "nonfinite"
+    if outcome.reason is Reason.STEP_SIZE and loop.nonfinite_rhs_time is not None:
+        outcome.reason = Reason.NONFINITE
         outcome.message = (
             f"the right-hand side became non-finite at t = {loop.nonfinite_rhs_time:.6g} s "
             f"and the solver's step size collapsed ({outcome.message})"
         )
-    if outcome.reason == "nonfinite" and integ.method == "rk4":
+    if outcome.reason is Reason.NONFINITE and integ.method == "rk4":
         outcome.message += (
             f"; fixed-step RK4 at step {integ.step:g} s may be unstable (the paper's observer needs <= 6.5e-4 s)"
         )
     t_kept = t_log[:stored]
     with np.errstate(all="ignore"):
         signals, units = loop.record(t_kept, X_log[:stored], compiled)
-    if outcome.status == SUCCESS:
+    if outcome.status.ok:
         for group, sigs in signals.items():
-            bad = next((n for n, x in sigs.items() if not np.all(np.isfinite(x))), None)
-            if bad is not None:
-                i = int(np.argmin(np.isfinite(sigs[bad])))
-                outcome.fail("nonfinite", f"the signal {group}/{bad} is non-finite at t = {t_kept[i]:.6g} s", t_kept[i])
+            name = next((n for n, x in sigs.items() if not np.all(np.isfinite(x))), None)
+            if name is not None:
+                i = int(np.argmin(np.isfinite(sigs[name])))
+                outcome.fail(Reason.NONFINITE, f"the signal {group}/{name} is non-finite at t = {t_kept[i]:.6g} s",
+                             t_kept[i])
                 break
     stats = {
         "method": integ.method if sampling is None else "sampled",
-        "sampling": None if sampling is None else {"period": sampling.period, "substeps": sampling.substeps,
-                                                   **stability},
+        "sampling": None if sampling is None else {"period": sampling[0], "substeps": sampling[1], **stability},
         "compiled": compiled,
         "rtol": integ.rtol if integ.method != "rk4" else None,
         "atol": integ.atol if integ.method != "rk4" else None,
@@ -165,7 +168,7 @@ def simulate(
             "spec": loop.spec.describe(),
         },
         status=outcome.status,
-        reason=outcome.reason,
+        reason=outcome.reason or "",
         message=outcome.message or "completed",
         failure_time=outcome.failure_time,
         stats=stats,

@@ -207,11 +207,11 @@ def check_layout(loop) -> None:
     if tuple(loop.spec.states) != C_CONTROLLER_STATES:
         problems.append(f"controller states {loop.spec.states}")
     if (vehicle.M1, vehicle.M2, vehicle.M3, vehicle.XU, vehicle.YV, vehicle.NR, vehicle.A12, vehicle.A13,
-            vehicle.A23) != tuple(range(9)) or len(loop.vp_plant) != 9 or len(loop.vp_model) != 9:
+            vehicle.A23) != tuple(range(9)) or len(loop.params.vp_plant) != 9 or len(loop.params.vp_model) != 9:
         problems.append("vehicle parameter order")
-    if (vehicle.C1, vehicle.C2, vehicle.TAU1_MAX, vehicle.TAU2_MAX) != tuple(range(4)) or len(loop.ap) != 4:
+    if (vehicle.C1, vehicle.C2, vehicle.TAU1_MAX, vehicle.TAU2_MAX) != tuple(range(4)) or len(loop.params.ap) != 4:
         problems.append("actuator parameter order")
-    if (guidance.KX, guidance.KY, guidance.U_MIN) != (0, 1, 2) or len(loop.gp) != 3:
+    if (guidance.KX, guidance.KY, guidance.U_MIN) != (0, 1, 2) or len(loop.params.gp) != 3:
         problems.append("guidance parameter order")
     if tuple(guidance.GUIDANCE_SIGNALS[:10]) != ("xe", "ye", "pos_err", "u_d", "u_d_dot", "gamma_d",
                                                   "gamma_d_dot", "gamma_e", "beta", "u_e"):
@@ -222,13 +222,14 @@ def check_layout(loop) -> None:
         problems.append("trajectory table layout")
     if (disturbances.SURGE, disturbances.YAW, disturbances.CONSTANT, disturbances.STEP, disturbances.SINUSOID,
             disturbances.MODEL_UNCERTAINTY) != (0.0, 1.0, 0.0, 1.0, 2.0, 3.0) or \
-            disturbances.COUPLINGS != {"a23": 0.0, "a12": 1.0} or loop.dist.shape[1] != 5:
+            disturbances.COUPLINGS != {"a23": 0.0, "a12": 1.0} or loop.params.dist.shape[1] != 5:
         problems.append("disturbance table layout")
     kinds = set(loop.trajectory.table[:, 0].tolist())
     if not kinds <= {0.0, 1.0}:
         problems.append(f"trajectory piece kinds {sorted(kinds)}")
-    if set(loop.spec.gains.model_fields) != set(C_KP_NAMES) or set(loop.spec.options.model_fields) != set(C_OPTION_NAMES):
-        problems.append(f"controller parameters {list(loop.spec.gains.model_fields)} / {list(loop.spec.options.model_fields)}")
+    gains, options = list(loop.spec.gains.model_fields), list(loop.spec.options.model_fields)
+    if set(gains) != set(C_KP_NAMES) or set(options) != set(C_OPTION_NAMES):
+        problems.append(f"controller parameters {gains} / {options}")
     if problems:
         raise LayoutMismatch("; ".join(problems))
 
@@ -258,7 +259,7 @@ def write_c_input(sc, path: Path) -> tuple[object, np.ndarray, list]:
     x0 = loop.initial_state()
     t_log = log_times(loop.t_end, sc.logging.interval)
     segs = loop.segments(t_log)
-    table, dist = loop.trajectory.table[:, :8], loop.dist  # the columns case2_rk4.c reads (check_layout)
+    table, dist = loop.params.table[:, :8], loop.params.dist  # the columns case2_rk4.c reads (check_layout)
     lines = ["auvctl_case2_rk4_input 1", "n_plant 8", f"n_ctrl {len(loop.spec.states)}"]
     lines.append(f"x0 {len(x0)} " + " ".join(fmt(v) for v in x0))
     lines.append(f"trajectory {table.shape[0]} {table.shape[1]}")
@@ -266,7 +267,7 @@ def write_c_input(sc, path: Path) -> tuple[object, np.ndarray, list]:
     lines.append(f"disturbances {dist.shape[0]} {dist.shape[1]}")
     lines += [" ".join(fmt(v) for v in row) for row in dist]
     for name in ("vp_plant", "vp_model", "ap", "gp", "kp"):
-        arr = getattr(loop, name)
+        arr = getattr(loop.params, name)
         lines.append(f"{name} {len(arr)} " + " ".join(fmt(v) for v in arr))
     idx = kp_index(loop)
     lines.append(f"kp_index {len(idx)} " + " ".join(f"{n} {i}" for n, i in idx.items()))
@@ -328,7 +329,7 @@ def probe_c(exe: Path, inp: Path, tmp: Path, loop, probes: list[tuple[float, int
     path.write_text("\n".join(lines) + "\n")
     p = subprocess.run([str(exe), str(inp), "probe", str(path)], capture_output=True, text=True, check=True)
     worst = 0.0
-    for (t, k, X), line in zip(probes, p.stdout.strip().split("\n")):
+    for (t, k, X), line in zip(probes, p.stdout.strip().split("\n"), strict=False):
         dc = np.array([float(v) for v in line.split()])
         dp = loop.rhs(t, X.copy(), k)
         worst = max(worst, float(np.max(rel_diff(dc, dp))))
@@ -368,7 +369,7 @@ def main() -> int:
 
     import numba
     import scipy
-    import scipy.integrate  # noqa: F401  (imported now, not inside the first timed radau run)
+    import scipy.integrate
 
     import auvctl
 
@@ -452,7 +453,8 @@ def main() -> int:
             else:
                 say(f"#   cold-process run failed: {p.stderr.strip()[-300:]}")
         w_first, r_first = timed_simulate(sc_rk4)
-        say(f"#   first call in this process (numba cache as found): {w_first:.2f} s, compiled={r_first.stats['compiled']}")
+        say(f"#   first call in this process (numba cache as found): {w_first:.2f} s, "
+            f"compiled={r_first.stats['compiled']}")
         walls, integ, r_rk4 = repeat_simulate(sc_rk4, repeats, "warm")
         rk4 = {"wall": median(walls), "integ": median(integ), "n_rhs": int(r_rk4.stats["n_rhs"]),
                "n_steps": int(r_rk4.stats["n_steps"]), "compiled": r_rk4.stats["compiled"]}
@@ -466,10 +468,12 @@ def main() -> int:
             probes = [(float(segs[0].t0), int(segs[0].piece), x0)]
             for t in (25.0, 75.0, 150.0, 225.0, 275.0, 350.0):
                 i = int(np.argmin(np.abs(r_rk4.time - t)))
-                probes.append((float(r_rk4.time[i]), loop.trajectory.piece_index(float(r_rk4.time[i])), state_at(r_rk4, i)))
+                ti = float(r_rk4.time[i])
+                probes.append((ti, loop.trajectory.piece_index(ti), state_at(r_rk4, i)))
             probe_rel = probe_c(exe, inp, tmp, loop, probes)
             names = loop.state_names
-            verify = {"max_rel": float(rel[worst]), "worst": names[worst], "max_abs": float(np.max(np.abs(c["x"] - xp))),
+            verify = {"max_rel": float(rel[worst]), "worst": names[worst],
+                      "max_abs": float(np.max(np.abs(c["x"] - xp))),
                       "probe_rel": probe_rel, "n_rhs_match": c["n_rhs"] == rk4["n_rhs"]}
             verify["ok"] = verify["max_rel"] < VERIFY_RTOL
             if c_plain is not None:
@@ -483,7 +487,7 @@ def main() -> int:
                 f"{'OK' if verify['ok'] else 'MISMATCH'}")
             if not verify["ok"]:
                 say("#   !! the C translation does not match auvctl: C ratios below are not trustworthy")
-                for n, a, b, d in zip(names, c["x"], xp, rel):
+                for n, a, b, d in zip(names, c["x"], xp, rel, strict=False):
                     say(f"#      {n:12s} C {a: .17g}  auvctl {b: .17g}  rel {d:.3g}")
 
         # ---- fine reference -------------------------------------------------------------------
@@ -515,7 +519,8 @@ def main() -> int:
 
         # ---- 4. pure Python -------------------------------------------------------------------
         say("# 4. auvctl pure-Python RK4 (integrator.compiled=false), duration = 2 s")
-        walls, integ, r_py = repeat_simulate(load(RK4_5E4 + ["integrator.compiled=false", "duration=2"]), repeats, "run")
+        sc_py = load(RK4_5E4 + ["integrator.compiled=false", "duration=2"])
+        walls, integ, r_py = repeat_simulate(sc_py, repeats, "run")
         py = {"wall": median(walls), "integ": median(integ), "n_rhs": int(r_py.stats["n_rhs"]),
               "n_steps": int(r_py.stats["n_steps"]), "compiled": r_py.stats["compiled"]}
         py["us_step"] = py["integ"] / py["n_steps"] * 1e6
@@ -640,7 +645,8 @@ def main() -> int:
         rows.append({
             "item": "2b compile + run, cold process",
             "wall": f"{cold['simulate_s']:.3f}",
-            "counts": f"empty numba cache; process {cold['process_s']:.2f} s incl. import {cold['import_load_s']:.2f} s",
+            "counts": f"empty numba cache; process {cold['process_s']:.2f} s "
+                      f"incl. import {cold['import_load_s']:.2f} s",
             "per": "",
             "vs_c": f"{ratio(cold['simulate_s'] / cw, 1)} run" if c else "n/a",
         })
@@ -662,7 +668,8 @@ def main() -> int:
     rows.append({
         "item": f"3b rosenbrock rtol {LOOSE_TOL['rtol']:g} atol {LOOSE_TOL['atol']:g}",
         "wall": f"{loose['wall']:.3f}",
-        "counts": f"rhs {loose['n_rhs']}, steps {loose['n_steps']}, jac {loose['n_jac']}, integ {loose['integ']:.3f} s, "
+        "counts": f"rhs {loose['n_rhs']}, steps {loose['n_steps']}, jac {loose['n_jac']}, "
+                  f"integ {loose['integ']:.3f} s, "
                   f"err {loose['err_mm']:.3f} mm",
         "per": f"{loose['integ'] / loose['n_rhs'] * 1e9:.0f} ns/rhs",
         "vs_c": f"{ratio(loose['wall'] / cw, 3)} run" if c else "n/a",

@@ -19,7 +19,8 @@ from auvctl.analysis.metrics import compute_metrics
 
 NO_NESO = ("controller.name=no_neso", "controller.gains={}", "controller.options={}")
 
-# case, overrides, max error [m], time of max [s], RMS after 20 s [m], max after 200 s [m], max |T| [N], max |tau_r| [N m]
+# case, overrides, max error [m], time of max [s], RMS after 20 s [m], max after 200 s [m], max |T| [N],
+# max |tau_r| [N m]
 REFERENCE = [
     ("paper_case1", (), 8.017, 20.9, 1.960, 0.00105, 22.55, 0.935),
     ("paper_case1", NO_NESO, 8.210, 22.15, 2.187, 0.257, 22.23, 0.943),

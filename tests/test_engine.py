@@ -5,6 +5,7 @@ libraries."""
 from __future__ import annotations
 
 import dataclasses
+import re
 import subprocess
 import sys
 import types
@@ -89,7 +90,8 @@ HEAVY = ("numba", "scipy", "h5py", "matplotlib")
 
 
 @pytest.mark.parametrize(
-    "args", [["--help"], ["validate", str(SCENARIOS / "paper_case2.yaml")], ["controllers"], ["controllers", "--json"], ["vehicles"]]
+    "args", [["--help"], ["validate", str(SCENARIOS / "paper_case2.yaml")], ["controllers"], ["controllers", "--json"],
+             ["vehicles"]]
 )
 def test_start_up_imports_no_heavy_library(args):
     code = (
@@ -116,15 +118,114 @@ def test_batch_cli_gives_the_metrics_of_run(tmp_path):
     files = []
     for name, duration in (("a", "20.0"), ("b", "30.0")):
         path = tmp_path / f"{name}.yaml"
-        path.write_text((SCENARIOS / "paper_case2.yaml").read_text()
-                        .replace("duration: 400.0", f"duration: {duration}").replace("name: paper_case2", f"name: {name}"))
+        text = (SCENARIOS / "paper_case2.yaml").read_text()
+        text = text.replace("duration: 400.0", f"duration: {duration}").replace("name: paper_case2", f"name: {name}")
+        path.write_text(text)
         files.append(path)
     r = runner.invoke(app, ["batch", *map(str, files), "--workers", "2", "--json"])
     assert r.exit_code == 0, r.output
     runs = json.loads(r.stdout)["runs"]
     assert [run["scenario"] for run in runs] == ["a", "b"]
-    for path, run in zip(files, runs):
+    for path, run in zip(files, runs, strict=True):
         single = runner.invoke(app, ["run", str(path), "--out", str(tmp_path / f"{run['scenario']}.h5"), "--json"])
         assert json.loads(single.stdout)["metrics"] == run["metrics"]
     bad = runner.invoke(app, ["batch", str(files[0]), "--metrics", "pos_err_mx"])
     assert bad.exit_code == 2 and "did you mean 'pos_err_max'" in bad.output
+
+
+# ---- the engine boundary: grouped arrays, named slots, the recorder, the paper vehicle as any other
+
+
+def test_the_kernels_take_two_named_groups_of_arrays():
+    from auvctl.engine.closed_loop import Params, Work
+    from auvctl.engine.loop import ClosedLoop
+
+    loop = ClosedLoop(auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", SHORT))
+    assert isinstance(loop.params, Params) and isinstance(loop.work, Work)
+    assert Params._fields == ("table", "dist", "cur", "noise", "vp_plant", "vp_model", "ap", "gp", "kp")
+    assert Work._fields == ("ref", "xm", "cmd", "sig")
+    for a in (*loop.params, *loop.work):
+        assert isinstance(a, np.ndarray) and a.dtype == np.float64 and a.flags.c_contiguous
+    assert loop.params.vp_plant.tolist() == [0.25, 0.2, 0.2, 20.0, 45.0, 30.0, 20.0, 40.0, 60.0]  # Table 2
+    assert loop.work.sig.shape == (len(loop.spec.signals),)
+    assert loop.bindings.name == "neso_backstepping@paper"  # no special case for the paper's plant
+
+
+def test_slots_number_names_in_order_and_numba_reads_them_as_constants():
+    import numba
+
+    from auvctl.controllers import neso_backstepping as nb
+    from auvctl.core.slots import slots
+
+    s = slots("Demo", ("a", "z1", "D1"), start=10)
+    assert (s.a, s.z1, s.D1) == (10, 11, 12)
+    with pytest.raises(ValueError):
+        slots("Bad", ("a", "a"))
+    assert [nb.SIG[name] for name in nb.SIGNALS] == list(range(len(nb.SIGNALS)))
+    assert nb.SIG.z1 == nb.SIGNALS.index("z1") == 17 and nb.BS.xi1 == nb.STATES_BS.index("xi1") == 6
+
+    @numba.njit(cache=False)
+    def write(sig, x):
+        sig[s.D1 - 10] = x
+
+    out = np.zeros(3)
+    write(out, 2.5)
+    assert out.tolist() == [0.0, 0.0, 2.5]
+
+
+def test_one_packer_every_field_in_order_booleans_as_0_1():
+    from auvctl.controllers.neso_backstepping import NesoBacksteppingOptions
+    from auvctl.physics.guidance import GuidanceParams
+
+    assert GuidanceParams(kx=0.3, ky=0.4, u_min=0.5).to_array().tolist() == [0.3, 0.4, 0.5]
+    opts = NesoBacksteppingOptions(beta_dot_in_rs=True, implicit_d_term=False, neso1_m1_scaling=True)
+    assert opts.to_array().tolist() == [1.0, 0.0, 1.0] and opts.to_array().dtype == np.float64
+
+
+def test_record_logs_every_signal_once():
+    r = auvctl.simulate(auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", [*SHORT, "integrator.method=rk4"])
+                        .with_controller("smc"))
+    assert list(r.signals["controller"]) == ["s1", "s2", "r_s", "T_d", "tau_r_d"]  # no state; shared elsewhere
+    assert "tau1" in r.signals["inputs"] and "gamma_e" in r.signals["guidance"] and "xe" in r.signals["errors"]
+
+
+@pytest.mark.parametrize(("change", "message"), [
+    ({"shared": ()}, "named like the simulator's own: xe (errors)"),  # guidance signals not declared
+    ({"shared": SMC.shared + ("d1",)}, "declares as shared ['d1']"),  # not one of its signals
+    ({"states": ("u",), "state_units": ("m/s",)}, "u (plant/measured)"),  # a state named like a plant state
+])
+def test_an_undeclared_duplicate_or_a_false_shared_name_is_an_error(change, message):
+    from auvctl.controllers.check import ControllerCheckError
+    from auvctl.engine.loop import ClosedLoop
+
+    spec = dataclasses.replace(SMC, name="engine_test_names", **change)
+    with temporary(spec):
+        sc = auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", SHORT).with_controller(spec.name)
+        with pytest.raises(ControllerCheckError, match=re.escape(message)):
+            ClosedLoop(sc)
+
+
+def test_the_paper_vehicle_is_an_ordinary_vehicle_reading_the_vehicle_section():
+    from auvctl import vehicles
+    from auvctl.vehicles.paper import PAPER
+
+    sc = auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", [*SHORT, "vehicle.Xu=25.0"])
+    assert sc.plant_params is sc.vehicle and sc.plant.params is None
+    # the same vehicle registered without scenario_section takes its parameters from plant.params
+    copy = dataclasses.replace(PAPER, name="engine_test_paper_copy", scenario_section=None)
+    with vehicles.temporary(copy):
+        other = auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", [
+            *SHORT, "vehicle.Xu=25.0", "plant.vehicle=engine_test_paper_copy", "plant.params.Xu=25.0"])
+        assert other.plant_params.Xu == 25.0
+        a, b = auvctl.simulate(sc), auvctl.simulate(other)
+    assert a.ok and b.ok
+    np.testing.assert_array_equal(a["errors/pos_err"], b["errors/pos_err"])
+
+
+def test_outcomes_are_enums_with_the_old_strings():
+    from auvctl.core.outcome import Reason, Status
+
+    r = auvctl.simulate(auvctl.load_scenario(SCENARIOS / "paper_case2.yaml",
+                                             [*SHORT, "integrator.method=rk4", "integrator.max_steps=10"]))
+    assert r.status is Status.FAILED and r.status == "failed"
+    assert r.reason is Reason.STEP_BUDGET and r.reason == "step_budget"

@@ -371,7 +371,7 @@ def test_neso_poles():
                       key=lambda z: (z.real, z.imag))
     got = sorted(poles.tolist(), key=lambda z: (round(z.real, 6), z.imag))
     assert len(got) == 4
-    for z, e in zip(got, expected):
+    for z, e in zip(got, expected, strict=False):
         assert z.real == pytest.approx(e.real, rel=1e-9)
         assert z.imag == pytest.approx(e.imag, rel=1e-9)
     assert np.all(np.real(poles) < 0)
@@ -503,7 +503,7 @@ def _run(rhs, spec, gains, options, xp, ref, xc_named, vp=None, ap=None, gp=None
     rhs(0.0, np.array(xp, dtype=float), np.array(ref, dtype=float),
         table2() if vp is None else vp, actuators() if ap is None else ap,
         guidance_params() if gp is None else gp, kp, xc, cmd, dxc, sig)
-    return cmd, dict(zip(spec.states, dxc)), {n: sig[i] for n, i in S.items()}
+    return cmd, dict(zip(spec.states, dxc, strict=False)), {n: sig[i] for n, i in S.items()}
 
 
 def run_neso(xp, ref, xc_named, options=None, gains=None, **kw):

@@ -75,7 +75,8 @@ def _zero_rhs(t, xp, ref, vp, ap, gp, kp, xc, cmd, dxc, sig):
 
 ZERO = ControllerSpec(name="test_zero", description="commands nothing (tests)", version="0", gains=SMC.gains,
                       options=SMC.options, states=(), state_units=(), signals=SMC.signals,
-                      signal_units=SMC.signal_units, rhs=_zero_rhs, initial_state=SMC.initial_state)
+                      signal_units=SMC.signal_units, rhs=_zero_rhs, initial_state=SMC.initial_state,
+                      shared=SMC.shared)
 
 
 @pytest.fixture
@@ -202,8 +203,9 @@ def test_remus_mismatch_changes_the_plant_not_the_controller_model():
 
     a = ClosedLoop(auvctl.load_scenario(SCENARIOS / "remus_case2.yaml"))
     b = ClosedLoop(auvctl.load_scenario(SCENARIOS / "remus_case2.yaml", ["plant.mismatch.mass=0.2"]))
-    assert np.array_equal(a.vp_model, b.vp_model) and not np.array_equal(a.vp_plant, b.vp_plant)
-    assert b.vp_plant[0] == pytest.approx(1.2 * a.vp_plant[0])  # m
+    pa, pb = a.params, b.params
+    assert np.array_equal(pa.vp_model, pb.vp_model) and not np.array_equal(pa.vp_plant, pb.vp_plant)
+    assert pb.vp_plant[0] == pytest.approx(1.2 * pa.vp_plant[0])  # m
 
 
 # ---------------------------------------------------------------------------------------------
@@ -246,5 +248,5 @@ def test_sampled_control_draws_one_measurement_per_sample():
     from auvctl.engine.loop import ClosedLoop
 
     loop = ClosedLoop(case2("sampling.period=1e-4", "logging.interval=0.05", NOISE))
-    assert loop.noise[1, 0] == pytest.approx(1e-4)
+    assert loop.params.noise[1, 0] == pytest.approx(1e-4)
     assert r.ok and np.std(r["measured/x"] - r["plant/x"]) == pytest.approx(0.2, rel=0.1)

@@ -13,7 +13,6 @@ from auvctl.physics.lumped import ActuatorParams, VehicleParams
 from auvctl.vehicles import remus100 as rm
 from auvctl.vehicles.remus100 import (
     Remus100Params,
-    pack,
     remus100_actuators,
     remus100_apply_mismatch,
     remus100_nominal,
@@ -26,13 +25,13 @@ AP = ActuatorParams().to_array()
 
 def rhs(p: Remus100Params, xp, tau1=0.0, tau2=0.0, d1=0.0, d2=0.0, ap=AP) -> np.ndarray:
     out = np.zeros(8)
-    remus100_rhs(np.asarray(xp, dtype=float), tau1, tau2, d1, d2, pack(p), ap, out)
+    remus100_rhs(np.asarray(xp, dtype=float), tau1, tau2, d1, d2, p.to_array(), ap, out)
     return out
 
 
 def rk4_settle(p: Remus100Params, xp, tau1, tau2, ap, t_end: float, dt: float) -> np.ndarray:
     """Fixed-step RK4 with constant commands (the test's own integrator)."""
-    vp, x = pack(p), np.asarray(xp, dtype=float)
+    vp, x = p.to_array(), np.asarray(xp, dtype=float)
     k = [np.zeros(8) for _ in range(4)]
     for _ in range(int(round(t_end / dt))):
         remus100_rhs(x, tau1, tau2, 0.0, 0.0, vp, ap, k[0])
@@ -52,9 +51,9 @@ def test_index_constants_follow_field_order():
                 "N_uv_lift": rm.NUVL, "N_ur_lift": rm.NURL, "Y_uudr": rm.YUUDR, "N_uudr": rm.NUUDR,
                 "delta_max": rm.DELTA_MAX, "T_max": rm.T_MAX, "added_mass_coriolis": rm.CA_ON}
     assert {n: names.index(n) for n in names} == expected
-    p = Remus100Params()
-    assert np.array_equal(pack(p), p.to_array())
-    assert pack(p)[rm.NUUDR] == -6.15
+    vp = Remus100Params().to_array()  # the one packer, StrictModel.to_array
+    assert vp.shape == (rm.N_PARAMS,) and vp.dtype == np.float64
+    assert (vp[rm.MASS], vp[rm.NUUDR], vp[rm.T_MAX], vp[rm.CA_ON]) == (30.48, -6.15, 10.125, 1.0)  # Prestero
 
 
 def test_combined_coefficients_reproduce_prestero_table_b1():
@@ -142,7 +141,7 @@ def test_compiles_with_numba_and_agrees_with_python():
     fast = numba.njit(cache=False)(remus100_rhs)
     rng = np.random.default_rng(7)
     for p in (Remus100Params(), Remus100Params.fossen2021()):
-        vp = pack(p)
+        vp = p.to_array()
         for _ in range(50):
             xp = rng.normal(size=8) * [10, 10, 3, 1.5, 0.3, 0.3, 15, 8]
             args = (rng.normal() * 5, rng.normal() * 3, rng.normal(), rng.normal() * 0.2)

@@ -189,9 +189,10 @@ class PlantConfig(StrictModel):
         if "vehicle" not in info.data or _unimported(info.data["vehicle"], info):
             return None
         spec = get_vehicle(info.data["vehicle"], _search_dir(info))
-        if spec.params is VehicleParams:
+        if spec.scenario_section is not None:
             if value not in (None, {}):
-                raise ValueError("the paper vehicle's parameters are the top-level vehicle section; leave plant.params out")
+                raise ValueError(f"the {spec.name} vehicle's parameters are the top-level {spec.scenario_section} "
+                                 "section; leave plant.params out")
             return None
         if isinstance(value, spec.params):
             return value
@@ -296,6 +297,15 @@ class Scenario(StrictModel):
                 f"duration {self.duration:g} s exceeds the trajectory's length {traj.duration:g} s",
             )
         return self
+
+    @property
+    def plant_params(self) -> StrictModel:
+        """The plant vehicle's parameters: ``plant.params``, or the top-level section its spec names
+        (``VehicleSpec.scenario_section``: the paper vehicle's are ``vehicle:``)."""
+        section = get_vehicle(self.plant.vehicle).scenario_section
+        params = getattr(self, section) if section is not None else self.plant.params
+        assert isinstance(params, StrictModel)  # PlantConfig fills plant.params for every other vehicle
+        return params
 
     @property
     def t_end(self) -> float:

@@ -8,7 +8,8 @@ over floats and float arrays: time t [s]; measured plant state xp (``PLANT_STATE
 ref (``REFERENCE_SIGNALS``); packed nominal vehicle vp, actuator ap and guidance gp parameters;
 its own packed gains and options kp; its states xc. It writes the commands (tau1, tau2) into cmd,
 its state derivatives into dxc and its logged signals into sig; it allocates nothing, so that
-numba can compile it.
+numba can compile it. ``auvctl.core.slots.slots`` numbers the signals and states by name
+(``sig[SIG.z1] = z1``).
 """
 
 from __future__ import annotations
@@ -26,13 +27,9 @@ InitialState = Callable[..., np.ndarray]
 
 
 class ControllerGains(StrictModel):
-    """Base for a controller's numeric gains: strict, immutable, packed in field order."""
+    """Base for a controller's numeric gains: strict, immutable, packed in field order (``to_array``)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
-
-    def to_array(self) -> np.ndarray:
-        """Pack every field as float64, in declaration order (booleans as 0/1)."""
-        return np.array([float(getattr(self, k)) for k in type(self).model_fields], dtype=np.float64)
 
 
 class ControllerOptions(ControllerGains):
@@ -47,7 +44,12 @@ def field_indices(*models: type[BaseModel]) -> dict[str, int]:
 
 @dataclass(frozen=True)
 class ControllerSpec:
-    """What the registry knows of a controller; written into every log."""
+    """What the registry knows of a controller; written into every log.
+
+    ``shared`` names the signals that are the simulator's own (the guidance's, the commands tau1 and
+    tau2): they are logged once, in the simulator's groups, not again under controller/. Any other
+    signal named like one of the simulator's is an error (``auvctl.engine.loop``), not dropped.
+    """
 
     name: str
     description: str
@@ -60,6 +62,7 @@ class ControllerSpec:
     signal_units: tuple[str, ...]
     rhs: ControllerRhs = field(repr=False)
     initial_state: InitialState = field(repr=False)
+    shared: tuple[str, ...] = ()
 
     def pack(self, gains: ControllerGains, options: ControllerOptions) -> np.ndarray:
         """Gains then options as one float64 array, the ``kp`` of the right-hand side."""

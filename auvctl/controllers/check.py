@@ -19,9 +19,10 @@ def _require(condition: bool, spec: ControllerSpec, message: str) -> None:
 def check_controller(spec: ControllerSpec) -> None:
     """Check a spec's declarations and run its functions once at a standard state (Case 1 at t = 0).
 
-    Checks: names and units declared one-to-one and unique, no state named like a signal; default gains and options construct;
-    the initial state has one finite value per declared state; the right-hand side writes finite
-    commands, every state derivative and every signal, and is deterministic.
+    Checks: names and units declared one-to-one and unique, no state named like a signal, the signals
+    the simulator logs itself declared in ``shared``; default gains and options construct; the initial
+    state has one finite value per declared state; the right-hand side writes finite commands, every
+    state derivative and every signal, and is deterministic.
     """
     from auvctl.physics.guidance import GUIDANCE_SIGNALS, GuidanceParams
     from auvctl.physics.lumped import ActuatorParams, VehicleParams
@@ -35,10 +36,13 @@ def check_controller(spec: ControllerSpec) -> None:
     _require(len(spec.signals) == len(spec.signal_units), spec, "signals and signal_units differ in length")
     _require(len(set(spec.states)) == len(spec.states), spec, "duplicate state names")
     _require(len(set(spec.signals)) == len(spec.signals), spec, "duplicate signal names")
-    # States and signals share the log's controller/ group; guidance signals and tau1, tau2 are
-    # logged (recomputed) in guidance/ and inputs/ instead.
+    # States and signals share the log's controller/ group; the shared signals (the guidance's,
+    # tau1, tau2) are logged (recomputed) by the simulator in guidance/ and inputs/ instead.
     clash = sorted(set(spec.states) & (set(spec.signals) | set(GUIDANCE_SIGNALS) | {"tau1", "tau2"}))
     _require(not clash, spec, f"states named like signals would collide in the log: {clash}")
+    _require(set(spec.shared) <= set(spec.signals), spec, "shared names signals it does not declare")
+    undeclared = sorted((set(GUIDANCE_SIGNALS) | {"tau1", "tau2"}) & set(spec.signals) - set(spec.shared))
+    _require(not undeclared, spec, f"signals the simulator logs itself, not declared in shared: {undeclared}")
     kp = spec.pack(spec.gains(), spec.options())
     vp = VehicleParams().to_array()
     ap = ActuatorParams().to_array()
@@ -46,7 +50,8 @@ def check_controller(spec: ControllerSpec) -> None:
     xp = np.array([-2.0, 98.0, 0.0, 0.5, 0.0, 0.0, 0.0, 0.0])
     ref = np.array([0.0, 100.0, 1.0, 0.0, 0.0, -0.01])
     xc = np.asarray(spec.initial_state(0.0, xp, ref, vp, ap, gp, kp), dtype=np.float64)
-    _require(xc.shape == (len(spec.states),), spec, f"initial_state returned shape {xc.shape}, expected ({len(spec.states)},)")
+    _require(xc.shape == (len(spec.states),), spec,
+             f"initial_state returned shape {xc.shape}, expected ({len(spec.states)},)")
     _require(bool(np.all(np.isfinite(xc))), spec, "initial_state is not finite")
     outputs = []
     for _ in range(2):

@@ -16,9 +16,9 @@ import numpy as np
 from pydantic import Field
 
 from auvctl.controllers.base import ControllerGains, ControllerOptions, ControllerSpec, field_indices
+from auvctl.core.slots import slots
 from auvctl.physics.command_filter import FilterParams, command_filter_rhs
 from auvctl.physics.guidance import (
-    BETA,
     GAMMA_D_DOT,
     GAMMA_E,
     GUIDANCE_SIGNALS,
@@ -82,7 +82,11 @@ SIGNAL_UNITS = GUIDANCE_UNITS + (
     "rad/s", "m/s", "m/s", "rad/s", "N", "rad/s", "N m",
     "N", "rad/s", "N m", "N/s", "N m/s", "N/s", "N m/s",
 )
-_G = len(GUIDANCE_SIGNALS)
+SHARED = GUIDANCE_SIGNALS + ("tau1", "tau2")  # logged by the simulator (guidance/, errors/, inputs/)
+# Positions by name: in sig; in xc of the observer states, and of the law's states from its offset o.
+SIG = slots("BacksteppingSignals", SIGNALS)
+NESO = slots("NesoStates", STATES_NESO)
+BS = slots("BacksteppingStates", STATES_BS)
 
 # Positions in kp (gains, then options). NESO gains follow the backstepping gains, so the law reads
 # both controllers' kp with the same indices; only the options' offset differs.
@@ -128,10 +132,11 @@ def backstepping_law(
     u_e = sig[U_E]
     u_d_dot = sig[U_D_DOT]
     gamma_e = sig[GAMMA_E]
-    alpha1c, alpha1c_dot = xc[o], xc[o + 1]
-    alpha2c, alpha2c_dot = xc[o + 2], xc[o + 3]
-    alpha3c, alpha3c_dot = xc[o + 4], xc[o + 5]
-    xi1, xi2, xi3, xi4, xi5 = xc[o + 6], xc[o + 7], xc[o + 8], xc[o + 9], xc[o + 10]
+    alpha1c, alpha1c_dot = xc[o + BS.alpha1c], xc[o + BS.alpha1c_dot]
+    alpha2c, alpha2c_dot = xc[o + BS.alpha2c], xc[o + BS.alpha2c_dot]
+    alpha3c, alpha3c_dot = xc[o + BS.alpha3c], xc[o + BS.alpha3c_dot]
+    xi1, xi2, xi3 = xc[o + BS.xi1], xc[o + BS.xi2], xc[o + BS.xi3]
+    xi4, xi5 = xc[o + BS.xi4], xc[o + BS.xi5]
     m1 = vp[M1]
     m3 = vp[M3]
     c1 = ap[C1]
@@ -146,8 +151,8 @@ def backstepping_law(
     if implicit_d_term:
         tau1 = implicit_tau(tau1, m1, ap[TAU1_MAX])
     D1 = sat(tau1, ap[TAU1_MAX]) - tau1
-    dxc[o + 6] = -k1 * xi1 + m1 * (alpha1c - alpha1co) + m1 * xi2  # eq. (35)
-    dxc[o + 7] = -k2 * xi2 + D1  # eq. (36)
+    dxc[o + BS.xi1] = -k1 * xi1 + m1 * (alpha1c - alpha1co) + m1 * xi2  # eq. (35)
+    dxc[o + BS.xi2] = -k2 * xi2 + D1  # eq. (36)
 
     # Yaw loop, eqs. (30), (46)-(57).
     r_s = -kr * gamma_e + sig[GAMMA_D_DOT]  # eq. (30) without -beta'
@@ -175,32 +180,34 @@ def backstepping_law(
     if implicit_d_term:
         tau2 = implicit_tau(tau2, m3, ap[TAU2_MAX])
     D2 = sat(tau2, ap[TAU2_MAX]) - tau2
-    dxc[o + 8] = -k3 * xi3 + g_r * (alpha2c - alpha2co) + g_r * xi4  # eq. (52)
-    dxc[o + 9] = -k4 * xi4 + m3 * (alpha3c - alpha3co) + m3 * xi5  # eq. (53)
-    dxc[o + 10] = -k5 * xi5 + D2  # eq. (54)
+    dxc[o + BS.xi3] = -k3 * xi3 + g_r * (alpha2c - alpha2co) + g_r * xi4  # eq. (52)
+    dxc[o + BS.xi4] = -k4 * xi4 + m3 * (alpha3c - alpha3co) + m3 * xi5  # eq. (53)
+    dxc[o + BS.xi5] = -k5 * xi5 + D2  # eq. (54)
 
     # Command integral filters, eq. (23).
-    dxc[o], dxc[o + 1] = command_filter_rhs(alpha1co, alpha1c, alpha1c_dot, xi, wn, amp_M, amp_R)
-    dxc[o + 2], dxc[o + 3] = command_filter_rhs(alpha2co, alpha2c, alpha2c_dot, xi, wn, amp_M, amp_R)
-    dxc[o + 4], dxc[o + 5] = command_filter_rhs(alpha3co, alpha3c, alpha3c_dot, xi, wn, amp_M, amp_R)
+    dxc[o + BS.alpha1c], dxc[o + BS.alpha1c_dot] = command_filter_rhs(
+        alpha1co, alpha1c, alpha1c_dot, xi, wn, amp_M, amp_R)
+    dxc[o + BS.alpha2c], dxc[o + BS.alpha2c_dot] = command_filter_rhs(
+        alpha2co, alpha2c, alpha2c_dot, xi, wn, amp_M, amp_R)
+    dxc[o + BS.alpha3c], dxc[o + BS.alpha3c_dot] = command_filter_rhs(
+        alpha3co, alpha3c, alpha3c_dot, xi, wn, amp_M, amp_R)
 
     cmd[0] = tau1
     cmd[1] = tau2
-    s = _G
-    sig[s] = r_s
-    sig[s + 1] = v_s
-    sig[s + 2] = v_c
-    sig[s + 3] = r_c
-    sig[s + 4] = alpha1co
-    sig[s + 5] = alpha2co
-    sig[s + 6] = alpha3co
-    sig[s + 7] = z1
-    sig[s + 8] = z2
-    sig[s + 9] = z3
-    sig[s + 10] = tau1
-    sig[s + 11] = tau2
-    sig[s + 12] = D1
-    sig[s + 13] = D2
+    sig[SIG.r_s] = r_s
+    sig[SIG.v_s] = v_s
+    sig[SIG.v_c] = v_c
+    sig[SIG.r_c] = r_c
+    sig[SIG.alpha1co] = alpha1co
+    sig[SIG.alpha2co] = alpha2co
+    sig[SIG.alpha3co] = alpha3co
+    sig[SIG.z1] = z1
+    sig[SIG.z2] = z2
+    sig[SIG.z3] = z3
+    sig[SIG.tau1] = tau1
+    sig[SIG.tau2] = tau2
+    sig[SIG.D1] = D1
+    sig[SIG.D2] = D2
 
 
 def neso_backstepping_rhs(
@@ -208,17 +215,17 @@ def neso_backstepping_rhs(
     kp: np.ndarray, xc: np.ndarray, cmd: np.ndarray, dxc: np.ndarray, sig: np.ndarray,
 ) -> None:
     """NESO1/NESO2 (eqs. 12-13) feeding the backstepping law; states: STATES_NESO + STATES_BS."""
-    x11h, d1h, x21h, d2h = xc[0], xc[1], xc[2], xc[3]
-    backstepping_law(xp, ref, vp, ap, gp, kp, NB_OPTIONS, d1h, d2h, xc, 4, cmd, dxc, sig)
+    x11h, d1h, x21h, d2h = xc[NESO.x11_hat], xc[NESO.d1_hat], xc[NESO.x21_hat], xc[NESO.d2_hat]
+    backstepping_law(xp, ref, vp, ap, gp, kp, NB_OPTIONS, d1h, d2h, xc, len(STATES_NESO), cmd, dxc, sig)
     u, v, r, T, tau_r = xp[3], xp[4], xp[5], xp[6], xp[7]
     g = kp[G]
     kth = kp[KTH]
     f_u_plus_T = vp[M1] * (-vp[XU] * u + vp[A23] * v * r + T)
-    dxc[0], dxc[1] = neso1_rhs(
+    dxc[NESO.x11_hat], dxc[NESO.d1_hat] = neso1_rhs(
         x11h, d1h, sig[U_E], f_u_plus_T, sig[U_D_DOT], vp[M1],
         g, kth, kp[K11], kp[K12], kp[NB_OPTIONS + NESO1_M1_SCALING] != 0.0,
     )
-    dxc[2], dxc[3] = neso2_rhs(
+    dxc[NESO.x21_hat], dxc[NESO.d2_hat] = neso2_rhs(
         x21h, d2h, r, vp[M3] * (vp[A12] * u * v + tau_r), vp[M3], vp[NR],
         g, kth, kp[K21], kp[K22],
     )
@@ -237,12 +244,13 @@ def _settle_filters(rhs, offset: int, t, xp, ref, vp, ap, gp, kp, xc) -> np.ndar
     cmd = np.zeros(2)
     dxc = np.zeros_like(xc)
     sig = np.zeros(len(SIGNALS))
-    alpha_index = [SIGNALS.index(name) for name in ("alpha1co", "alpha2co", "alpha3co")]
+    filters = ((BS.alpha1c, BS.alpha1c_dot, SIG.alpha1co), (BS.alpha2c, BS.alpha2c_dot, SIG.alpha2co),
+               (BS.alpha3c, BS.alpha3c_dot, SIG.alpha3co))
     for _ in range(5):  # alpha3co depends on alpha2c; a few passes reach the fixed point
         rhs(t, xp, ref, vp, ap, gp, kp, xc, cmd, dxc, sig)
-        for j, i in enumerate(alpha_index):
-            xc[offset + 2 * j] = sig[i]
-            xc[offset + 2 * j + 1] = 0.0
+        for zeta1, zeta2, virtual in filters:
+            xc[offset + zeta1] = sig[virtual]
+            xc[offset + zeta2] = 0.0
     return xc
 
 
@@ -251,9 +259,9 @@ def neso_backstepping_initial_state(t, xp, ref, vp, ap, gp, kp) -> np.ndarray:
     xc = np.zeros(len(STATES_NESO) + len(STATES_BS))
     sig = np.zeros(len(SIGNALS))
     guidance_eval(xp, ref, gp, vp, sig)
-    xc[0] = sig[U_E]
-    xc[2] = xp[5]
-    return _settle_filters(neso_backstepping_rhs, 4, t, xp, ref, vp, ap, gp, kp, xc)
+    xc[NESO.x11_hat] = sig[U_E]
+    xc[NESO.x21_hat] = xp[5]
+    return _settle_filters(neso_backstepping_rhs, len(STATES_NESO), t, xp, ref, vp, ap, gp, kp, xc)
 
 
 def no_neso_initial_state(t, xp, ref, vp, ap, gp, kp) -> np.ndarray:
@@ -274,6 +282,7 @@ NESO_BACKSTEPPING = ControllerSpec(
     signal_units=SIGNAL_UNITS,
     rhs=neso_backstepping_rhs,
     initial_state=neso_backstepping_initial_state,
+    shared=SHARED,
 )
 
 NO_NESO = ControllerSpec(
@@ -288,4 +297,5 @@ NO_NESO = ControllerSpec(
     signal_units=SIGNAL_UNITS,
     rhs=no_neso_rhs,
     initial_state=no_neso_initial_state,
+    shared=SHARED,
 )

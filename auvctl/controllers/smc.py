@@ -18,6 +18,7 @@ import numpy as np
 from pydantic import Field
 
 from auvctl.controllers.base import ControllerGains, ControllerOptions, ControllerSpec, field_indices
+from auvctl.core.slots import slots
 from auvctl.physics.guidance import GAMMA_D_DOT, GAMMA_E, GUIDANCE_SIGNALS, GUIDANCE_UNITS, U_D_DOT, U_E, guidance_eval
 from auvctl.physics.lumped import A12, A23, C1, C2, M1, M3, NR, XU
 from auvctl.physics.saturation import sat
@@ -42,7 +43,8 @@ class SmcOptions(ControllerOptions):
 
 SIGNALS = GUIDANCE_SIGNALS + ("s1", "s2", "r_s", "T_d", "tau_r_d", "tau1", "tau2")
 SIGNAL_UNITS = GUIDANCE_UNITS + ("m/s", "rad/s", "rad/s", "N", "N m", "N/s", "N m/s")
-_G = len(GUIDANCE_SIGNALS)
+SHARED = GUIDANCE_SIGNALS + ("tau1", "tau2")  # logged by the simulator (guidance/, errors/, inputs/)
+SIG = slots("SmcSignals", SIGNALS)  # positions in sig, by name
 _K = field_indices(SmcGains)
 KR, ETA1, PHI1, LAM1, ETA2, PHI2, LAM2, KT = (
     _K[n] for n in ("kr", "eta1", "phi1", "lam1", "eta2", "phi2", "lam2", "kT")
@@ -73,13 +75,13 @@ def smc_rhs(
     tau2 = ap[C2] * tau_r + kp[KT] * (tau_r_d - tau_r)
     cmd[0] = tau1
     cmd[1] = tau2
-    sig[_G] = s1
-    sig[_G + 1] = s2
-    sig[_G + 2] = r_s
-    sig[_G + 3] = T_d
-    sig[_G + 4] = tau_r_d
-    sig[_G + 5] = tau1
-    sig[_G + 6] = tau2
+    sig[SIG.s1] = s1
+    sig[SIG.s2] = s2
+    sig[SIG.r_s] = r_s
+    sig[SIG.T_d] = T_d
+    sig[SIG.tau_r_d] = tau_r_d
+    sig[SIG.tau1] = tau1
+    sig[SIG.tau2] = tau2
 
 
 def smc_initial_state(t, xp, ref, vp, ap, gp, kp) -> np.ndarray:
@@ -99,4 +101,5 @@ SMC = ControllerSpec(
     signal_units=SIGNAL_UNITS,
     rhs=smc_rhs,
     initial_state=smc_initial_state,
+    shared=SHARED,
 )

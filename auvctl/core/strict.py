@@ -14,6 +14,7 @@ import types
 from functools import cache
 from typing import Any, Union, get_args, get_origin
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, model_validator
 
 
@@ -44,3 +45,7 @@ class StrictModel(BaseModel):
         if names and isinstance(data, dict) and any(isinstance(data.get(n), list) for n in names):
             return {k: tuple(v) if k in names and isinstance(v, list) else v for k, v in data.items()}
         return data
+
+    def to_array(self) -> np.ndarray:
+        """Every field as float64, in declaration order (booleans as 0/1): the packed form the engine reads."""
+        return np.array([float(getattr(self, k)) for k in type(self).model_fields], dtype=np.float64)

@@ -16,10 +16,17 @@ import sys
 import types
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
-from auvctl.engine import kernels
 from auvctl.engine.closed_loop import closed_loop_rhs
+from auvctl.engine.kernels.record import record_run
+from auvctl.engine.kernels.rk4 import rk4_run
+from auvctl.engine.kernels.rosenbrock import ros_run
+from auvctl.engine.kernels.sampled import sampled_run
 
+Kernel = Callable[..., Any]  # a plain Python function of the engine (a types.FunctionType)
+
+BOUND_NAMES = ("CONTROLLER_RHS", "PLANT_RHS")  # the globals of auvctl.engine.closed_loop that bind sets
 _BOUND: dict[tuple, Callable] = {}
 _MEMOS: dict[tuple, tuple[str, dict]] = {}  # (bindings, compiled) -> (tag, copies by (id(function), entry))
 _FAILED: dict[str, str] = {}  # bindings name -> why they could not be compiled
@@ -36,25 +43,25 @@ class Bindings:
 
     @property
     def name(self) -> str:
-        """'controller' on the paper's plant, else 'controller@plant' (for notices and cache names)."""
-        return self.controller_name if self.plant_name == "paper" else f"{self.controller_name}@{self.plant_name}"
+        """'controller@plant' (for notices and cache names)."""
+        return f"{self.controller_name}@{self.plant_name}"
 
     def globals(self) -> dict[str, Callable]:
         """The global names the closed loop calls, and what they are bound to."""
-        return {"CONTROLLER_RHS": self.controller_rhs, "PLANT_RHS": self.plant_rhs}
+        return dict(zip(BOUND_NAMES, (self.controller_rhs, self.plant_rhs), strict=True))
 
 
 def _callees(fn: types.FunctionType) -> dict[str, types.FunctionType]:
-    """The plain Python functions ``fn`` calls through its globals."""
+    """The plain Python functions ``fn`` calls through its globals (the bound names aside)."""
     out = {}
     for name in fn.__code__.co_names:
         value = fn.__globals__.get(name)
-        if isinstance(value, types.FunctionType) and value is not fn:
+        if isinstance(value, types.FunctionType) and value is not fn and name not in BOUND_NAMES:
             out[name] = value
     return out
 
 
-def _closure(fn: types.FunctionType, bindings: Bindings) -> list[types.FunctionType]:
+def _closure(fn: Kernel, bindings: Bindings) -> list[types.FunctionType]:
     """Every function reachable from ``fn`` and from the bound functions, in a stable order."""
     seen: dict[int, types.FunctionType] = {}
     stack = [fn, *bindings.globals().values()]
@@ -67,9 +74,9 @@ def _closure(fn: types.FunctionType, bindings: Bindings) -> list[types.FunctionT
     return sorted(seen.values(), key=lambda f: (f.__module__, f.__qualname__))
 
 
-def _kernels() -> list[types.FunctionType]:
+def _kernels() -> list[Kernel]:
     """The entry points the engine compiles: the integrator loops, the recorder and the closed loop."""
-    return [kernels.rk4_run, kernels.ros_run, kernels.sampled_run, kernels.record_run, closed_loop_rhs]
+    return [rk4_run, ros_run, sampled_run, record_run, closed_loop_rhs]
 
 
 def source_hash(bindings: Bindings) -> str:
@@ -91,15 +98,15 @@ def source_hash(bindings: Bindings) -> str:
     return h.hexdigest()[:12]
 
 
-def _copy(
-    fn: types.FunctionType, bindings: Bindings, compiled: bool, tag: str, memo: dict, entry: bool = False
-) -> Callable:
+def _copy(fn: Kernel, bindings: Bindings, compiled: bool, tag: str, memo: dict, entry: bool = False) -> Callable:
     """``fn`` with its callees replaced by their bound copies (and compiled, when asked).
 
     Compiled callees from auvctl itself run without numba's reference counting (``_nrt=False``):
     they allocate nothing, and the atomic increments and decrements on every array argument cost
     half the time of a closed-loop evaluation. The entry point (which allocates work arrays) and
     third-party code (which may allocate) keep it."""
+    if not isinstance(fn, types.FunctionType):
+        raise TypeError(f"{fn!r} is not a plain Python function: the engine cannot bind it")
     key = (id(fn), entry)
     if key in memo:
         return memo[key]
@@ -118,7 +125,7 @@ def _copy(
         import numba
         from numba.core.cpu import CPUTargetOptions
 
-        options = {"cache": True, "nogil": True}
+        options: dict[str, Any] = {"cache": True, "nogil": True}
         if hasattr(CPUTargetOptions, "_nrt"):  # a private option: only where this numba has it
             options["_nrt"] = entry or not fn.__module__.startswith("auvctl.")
         copy = numba.njit(**options)(copy)
@@ -126,7 +133,7 @@ def _copy(
     return copy
 
 
-def bind(fn: types.FunctionType, bindings: Bindings, compiled: bool) -> Callable:
+def bind(fn: Kernel, bindings: Bindings, compiled: bool) -> Callable:
     """``fn`` (a kernel of auvctl.engine.kernels) bound to a controller and a plant, compiled with numba if asked.
 
     The copies of the functions it calls are shared by every kernel bound to the same ``bindings``
@@ -141,7 +148,7 @@ def bind(fn: types.FunctionType, bindings: Bindings, compiled: bool) -> Callable
     return _BOUND[key]
 
 
-def run(fn: types.FunctionType, bindings: Bindings, args: tuple) -> bool:
+def run(fn: Kernel, bindings: Bindings, args: tuple) -> bool:
     """Run the compiled ``fn`` on ``args``; False (with a one-line notice on stderr, once per
     controller and plant) when their code is not in numba's subset, having run nothing."""
     if bindings.name in _FAILED:

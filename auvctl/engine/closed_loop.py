@@ -4,9 +4,15 @@ engine's right-hand side over packed arrays (numba's subset).
 Its controller and plant are the globals ``CONTROLLER_RHS`` and ``PLANT_RHS``, which
 ``auvctl.engine.bind.bind`` sets in a copy (compiled or plain Python): the same source is the
 compiled engine and its pure-Python reference.
+
+The kernels pass the scenario's arrays as two named tuples, ``Params`` (read-only parameters) and
+``Work`` (buffers the closed loop writes); only the three functions here unpack them, so an input
+added to the closed loop is one field here and one line in ``auvctl.engine.loop.ClosedLoop``.
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 
@@ -22,33 +28,75 @@ N_PLANT = len(PLANT_STATES)
 ERROR_SIGNALS = ("xe", "ye", "pos_err")
 
 
-CONTROLLER_RHS: ControllerRhs | None = None  # set per controller by auvctl.engine.bind.bind
-PLANT_RHS: PlantRhs | None = None  # set per plant vehicle by auvctl.engine.bind.bind
+class Params(NamedTuple):
+    """The closed loop's read-only parameter arrays (numba types it as a tuple of arrays)."""
+
+    table: np.ndarray  # trajectory pieces (auvctl.physics.trajectory)
+    dist: np.ndarray  # disturbance terms (auvctl.physics.disturbances)
+    cur: np.ndarray  # ocean current over time (auvctl.physics.currents)
+    noise: np.ndarray  # sensor noise table; one row: exact measurements (auvctl.physics.sensors)
+    vp_plant: np.ndarray  # the plant vehicle's packed parameters
+    vp_model: np.ndarray  # the controller's nominal model (eq. 2), packed
+    ap: np.ndarray  # actuators (eq. 29)
+    gp: np.ndarray  # guidance (Proposition 1)
+    kp: np.ndarray  # the controller's gains, then options
 
 
-def closed_loop_rhs(
-    t: float, X: np.ndarray, k: int, table: np.ndarray, dist: np.ndarray, cur: np.ndarray, noise: np.ndarray,
-    vp_plant: np.ndarray, vp_model: np.ndarray, ap: np.ndarray, gp: np.ndarray, kp: np.ndarray,
-    ref: np.ndarray, xm: np.ndarray, cmd: np.ndarray, sig: np.ndarray, dX: np.ndarray,
-) -> tuple[float, float]:
+class Work(NamedTuple):
+    """The closed loop's work buffers: what it writes besides the state derivative."""
+
+    ref: np.ndarray  # the reference at t (REFERENCE_SIGNALS)
+    xm: np.ndarray  # the measured plant state
+    cmd: np.ndarray  # the commands tau1, tau2
+    sig: np.ndarray  # the controller's signals
+
+
+def unbound(*args: object) -> None:
+    """What ``CONTROLLER_RHS`` and ``PLANT_RHS`` are until ``auvctl.engine.bind.bind`` sets them in a copy."""
+    raise RuntimeError("call a copy of the closed loop bound by auvctl.engine.bind.bind")
+
+
+CONTROLLER_RHS: ControllerRhs = unbound  # the controller's right-hand side, set per controller by bind
+PLANT_RHS: PlantRhs = unbound  # the plant vehicle's right-hand side, set per vehicle by bind
+
+
+def closed_loop_rhs(t: float, X: np.ndarray, k: int, params: Params, work: Work, dX: np.ndarray) -> tuple[float, float]:
     """Write dX/dt of the full state X = (plant, controller) on trajectory piece k; return (d1, d2).
 
-    The controller is ``CONTROLLER_RHS`` (on the nominal model ``vp_model``, seeing the measured
-    state) and the plant ``PLANT_RHS`` (on its own parameters ``vp_plant``): call a copy bound by
-    ``auvctl.engine.bind.bind``.
+    The controller is ``CONTROLLER_RHS`` (on the nominal model ``params.vp_model``, seeing the
+    measured state) and the plant ``PLANT_RHS`` (on its own parameters ``params.vp_plant``): call a
+    copy bound by ``auvctl.engine.bind.bind``.
     """
-    controller_eval(t, X, k, table, noise, vp_model, ap, gp, kp, ref, xm, cmd, sig, dX)
-    return plant_loop_rhs(t, X[:N_PLANT], cmd[0], cmd[1], dist, cur, vp_plant, vp_model, ap, dX[:N_PLANT])
+    table, dist, cur, noise, vp_plant, vp_model, ap, gp, kp = params
+    ref, xm, cmd, sig = work
+    controller_arrays(t, X, k, table, noise, vp_model, ap, gp, kp, ref, xm, cmd, sig, dX)
+    return plant_arrays(t, X[:N_PLANT], cmd[0], cmd[1], dist, cur, vp_plant, vp_model, ap, dX[:N_PLANT])
 
 
-def controller_eval(
+def controller_eval(t: float, X: np.ndarray, k: int, params: Params, work: Work, dX: np.ndarray) -> None:
+    """The controller at (t, X) on piece k, seeing the measured plant state (written into ``work.xm``):
+    commands into ``work.cmd``, its state derivatives into dX[N_PLANT:] (``controller_arrays``)."""
+    controller_arrays(t, X, k, params.table, params.noise, params.vp_model, params.ap, params.gp, params.kp,
+                      work.ref, work.xm, work.cmd, work.sig, dX)
+
+
+def plant_loop_rhs(
+    t: float, xp: np.ndarray, tau1: float, tau2: float, params: Params, dxp: np.ndarray,
+) -> tuple[float, float]:
+    """d/dt of the plant state for commands tau1, tau2 into dxp; returns (d1, d2) (``plant_arrays``)."""
+    return plant_arrays(t, xp, tau1, tau2, params.dist, params.cur, params.vp_plant, params.vp_model, params.ap, dxp)
+
+
+def controller_arrays(
     t: float, X: np.ndarray, k: int, table: np.ndarray, noise: np.ndarray, vp_model: np.ndarray, ap: np.ndarray,
     gp: np.ndarray, kp: np.ndarray, ref: np.ndarray, xm: np.ndarray, cmd: np.ndarray, sig: np.ndarray,
     dX: np.ndarray,
 ) -> None:
-    """The controller at (t, X) on piece k, seeing the measured plant state (written into ``xm``):
-    commands into cmd, its state derivatives into dX[N_PLANT:]. A one-row noise table means exact
-    measurements (``SensorSpec.to_table``): the controller then reads the state itself."""
+    """``controller_eval`` on the arrays it reads and writes. A one-row noise table means exact
+    measurements (``SensorSpec.to_table``): the controller then reads the state itself.
+
+    (The tuples are unpacked before the call, not inside: numba passes every array of a tuple on the
+    stack at each call, and the closed loop is called millions of times a run.)"""
     trajectory_eval(t, table, k, ref)
     if noise.shape[0] > 1:
         measure(t, X[:N_PLANT], noise, xm)
@@ -57,12 +105,12 @@ def controller_eval(
         CONTROLLER_RHS(t, X[:N_PLANT], ref, vp_model, ap, gp, kp, X[N_PLANT:], cmd, dX[N_PLANT:], sig)
 
 
-def plant_loop_rhs(
+def plant_arrays(
     t: float, xp: np.ndarray, tau1: float, tau2: float, dist: np.ndarray, cur: np.ndarray,
     vp_plant: np.ndarray, vp_model: np.ndarray, ap: np.ndarray, dxp: np.ndarray,
 ) -> tuple[float, float]:
-    """d/dt of the plant state for commands tau1, tau2: disturbances (model-uncertainty terms on the
-    nominal model), the plant vehicle, and the current drifting the position (u, v are through the water)."""
+    """``plant_loop_rhs`` on the arrays it reads: disturbances (model-uncertainty terms on the nominal
+    model), the plant vehicle, and the current drifting the position (u, v are through the water)."""
     d1, d2 = disturbance_eval(t, xp, dist, vp_model)
     PLANT_RHS(xp, tau1, tau2, d1, d2, vp_plant, ap, dxp)
     vx, vy = current_eval(t, cur)

@@ -1,5 +1,6 @@
 """Integrators for the closed loop: scipy's implicit Radau/BDF, stepped by hand, and the kernels of
-``auvctl.engine.kernels`` (fixed-step RK4, the Rosenbrock-W method ROS34PW2), compiled by ``auvctl.engine.bind``.
+``auvctl.engine.kernels`` (fixed-step RK4, the Rosenbrock-W method ROS34PW2, sampled-data control),
+compiled by ``auvctl.engine.bind``.
 
 All integrate segment by segment between breakpoints (trajectory joins, disturbance steps), so
 no step straddles a discontinuity, and all sample the state at the requested log times. None
@@ -11,26 +12,28 @@ from __future__ import annotations
 import time as _time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 
+from auvctl.core.outcome import Reason, Status
 from auvctl.engine import bind as engine
-from auvctl.engine import kernels
+from auvctl.engine.closed_loop import Params, Work
+from auvctl.engine.kernels import stats as st
+from auvctl.engine.kernels.rk4 import rk4_run
+from auvctl.engine.kernels.rosenbrock import ros_run
+from auvctl.engine.kernels.sampled import sampled_run
 
 SegmentRhs = Callable[[float, np.ndarray, int], np.ndarray]
 Progress = Callable[[float], None]
-
-SUCCESS = "success"
-FAILED = "failed"
-INTERRUPTED = "interrupted"
 
 
 @dataclass
 class Outcome:
     """How an integration ended: status, reason code, the user's message, and statistics."""
 
-    status: str = SUCCESS
-    reason: str = ""
+    status: Status = Status.SUCCESS
+    reason: Reason | None = None
     message: str = ""
     failure_time: float | None = None
     n_steps: int = 0
@@ -38,17 +41,17 @@ class Outcome:
     n_lu: int = 0
     wall_time: float = 0.0
 
-    def fail(self, reason: str, message: str, t: float) -> None:
+    def fail(self, reason: Reason, message: str, t: float) -> None:
         """Mark the run failed at time ``t`` [s] with a reason code and a message."""
-        self.status = FAILED
+        self.status = Status.FAILED
         self.reason = reason
         self.message = message
         self.failure_time = float(t)
 
     def interrupt(self, message: str, t: float) -> None:
         """Mark the run stopped on request at time ``t`` [s]."""
-        self.fail("interrupted", message, t)
-        self.status = INTERRUPTED
+        self.fail(Reason.INTERRUPTED, message, t)
+        self.status = Status.INTERRUPTED
 
 
 @dataclass
@@ -81,20 +84,33 @@ class Limits:
                 out.interrupt(f"interrupted by {why} at t = {t:.6g} s", t)
                 return True
         if self.max_steps is not None and n_steps >= self.max_steps:
-            out.fail("step_budget", f"the step budget of {self.max_steps} steps (integrator.max_steps) ran out "
+            out.fail(Reason.STEP_BUDGET, f"the step budget of {self.max_steps} steps (integrator.max_steps) ran out "
                      f"at t = {t:.6g} s", t)
             return True
         if self.timeout is not None and _time.perf_counter() - self.start > self.timeout:
-            out.fail("timeout", f"the wall-clock budget of {self.timeout:g} s ran out at t = {t:.6g} s", t)
+            out.fail(Reason.TIMEOUT, f"the wall-clock budget of {self.timeout:g} s ran out at t = {t:.6g} s", t)
             return True
         return False
+
+
+class PackedLoop(Protocol):
+    """What the kernel driver needs of a packed scenario (``auvctl.engine.loop.ClosedLoop``)."""
+
+    bindings: engine.Bindings
+    n_rhs: int
+
+    @property
+    def params(self) -> Params: ...
+
+    @property
+    def work(self) -> Work: ...
 
 
 CHUNK_SECONDS = 0.1  # wall time a kernel call aims at, so that progress, budgets and signals are seen
 
 
 def integrate_kernel(
-    loop, segments: list[Segment], x0: np.ndarray, t_log: np.ndarray, X_log: np.ndarray, method: str,
+    loop: PackedLoop, segments: list[Segment], x0: np.ndarray, t_log: np.ndarray, X_log: np.ndarray, method: str,
     h: float, rtol: float, atol: float, max_step: float | None, compiled: bool,
     limits: Limits | None = None, progress: Progress | None = None, sampling: tuple[float, int] | None = None,
 ) -> tuple[Outcome, int, bool]:
@@ -108,19 +124,21 @@ def integrate_kernel(
     limits = limits or Limits()
     times = (np.array([seg.t0 for seg in segments]), np.array([seg.t1 for seg in segments]),
              np.array([seg.piece for seg in segments], dtype=np.int64))
+    fn: engine.Kernel
+    seg_arrays: tuple[np.ndarray, ...] = times
+    controls: tuple
     if sampling is not None:
-        fn = kernels.sampled_run
-        seg_arrays = times
-        controls: tuple = (sampling[0], sampling[1], h)
+        fn = sampled_run
+        controls = (sampling[0], sampling[1], h)
     else:
-        fn = kernels.rk4_run if method == "rk4" else kernels.ros_run
+        fn = rk4_run if method == "rk4" else ros_run
         lo = np.array([int(seg.log_index[0]) if len(seg.log_index) else 0 for seg in segments], dtype=np.int64)
         hi = np.array([int(seg.log_index[-1]) + 1 if len(seg.log_index) else 0 for seg in segments], dtype=np.int64)
         seg_arrays = (*times, lo, hi)
         controls = (h,) if method == "rk4" else (rtol, atol, np.inf if max_step is None else max_step)
-    stats = np.zeros(kernels.N_STATS)
+    stats = np.zeros(st.N_STATS)
     x = x0.copy()
-    args = (x, *seg_arrays, *controls, t_log, X_log, *loop.packed(), stats)
+    args = (x, *seg_arrays, *controls, t_log, X_log, loop.params, loop.work, stats)
     out = Outcome()
     start = _time.perf_counter()
     quota = 16
@@ -133,11 +151,11 @@ def integrate_kernel(
     kernel = engine.bind(fn, loop.bindings, compiled=ran_compiled)
     if not ran_compiled:
         kernel(*args, quota)
-    while stats[kernels.STATUS] == kernels.OK and not stats[kernels.DONE]:
-        n_steps = int(stats[kernels.N_STEPS])
+    while stats[st.STATUS] == st.OK and not stats[st.DONE]:
+        n_steps = int(stats[st.N_STEPS])
         if progress is not None:
-            progress(float(stats[kernels.T_NOW]))
-        if limits.check(out, float(stats[kernels.T_NOW]), n_steps):
+            progress(float(stats[st.T_NOW]))
+        if limits.check(out, float(stats[st.T_NOW]), n_steps):
             break
         chunk_start = _time.perf_counter()
         q = quota if limits.max_steps is None else min(quota, limits.max_steps - n_steps)
@@ -145,22 +163,23 @@ def integrate_kernel(
         if _time.perf_counter() - chunk_start < 0.5 * CHUNK_SECONDS:
             quota = min(2 * quota, 1 << 24)
     out.wall_time = _time.perf_counter() - start
-    out.n_steps = int(stats[kernels.N_STEPS])
-    out.n_jac = int(stats[kernels.N_JAC])
-    loop.n_rhs += int(stats[kernels.N_RHS])
-    status = int(stats[kernels.STATUS])
-    if status == kernels.NONFINITE:
-        t = stats[kernels.FAIL_T]
-        out.fail("nonfinite", f"the state became non-finite at t = {t:.6g} s", t)
-    elif status == kernels.STEP_COLLAPSE:
-        t = stats[kernels.FAIL_T]
-        out.fail("step_size", f"the step size collapsed at t = {t:.6g} s", t)
-    elif status == kernels.NONFINITE_RHS:
-        t = stats[kernels.FAIL_T]
-        out.fail("nonfinite", f"the right-hand side became non-finite at t = {t:.6g} s and the step size collapsed", t)
-    elif progress is not None and stats[kernels.DONE]:
-        progress(float(stats[kernels.T_NOW]))
-    return out, int(stats[kernels.STORED]), ran_compiled
+    out.n_steps = int(stats[st.N_STEPS])
+    out.n_jac = int(stats[st.N_JAC])
+    loop.n_rhs += int(stats[st.N_RHS])
+    status = int(stats[st.STATUS])
+    if status == st.NONFINITE:
+        t = stats[st.FAIL_T]
+        out.fail(Reason.NONFINITE, f"the state became non-finite at t = {t:.6g} s", t)
+    elif status == st.STEP_COLLAPSE:
+        t = stats[st.FAIL_T]
+        out.fail(Reason.STEP_SIZE, f"the step size collapsed at t = {t:.6g} s", t)
+    elif status == st.NONFINITE_RHS:
+        t = stats[st.FAIL_T]
+        out.fail(Reason.NONFINITE,
+                 f"the right-hand side became non-finite at t = {t:.6g} s and the step size collapsed", t)
+    elif progress is not None and stats[st.DONE]:
+        progress(float(stats[st.T_NOW]))
+    return out, int(stats[st.STORED]), ran_compiled
 
 
 def integrate_scipy(
@@ -181,7 +200,7 @@ def integrate_scipy(
     for seg in segments:
         k = seg.piece
         solver = solver_class(
-            lambda t, y: f(t, y, k), seg.t0, x, seg.t1, rtol=rtol, atol=atol,
+            lambda t, y, k=k: f(t, y, k), seg.t0, x, seg.t1, rtol=rtol, atol=atol,
             max_step=np.inf if max_step is None else max_step,
         )
         pending = list(seg.log_index)
@@ -193,12 +212,12 @@ def integrate_scipy(
         while solver.status == "running":
             message = solver.step()
             if solver.status == "failed":
-                reason = "step_size" if message and "step size" in message.lower() else "solver"
+                reason = Reason.STEP_SIZE if message and "step size" in message.lower() else Reason.SOLVER
                 out.fail(reason, f"the solver failed at t = {solver.t:.6g} s: {message}", solver.t)
                 break
             out.n_steps += 1
             if not np.all(np.isfinite(solver.y)):
-                out.fail("nonfinite", f"the state became non-finite at t = {solver.t:.6g} s", solver.t)
+                out.fail(Reason.NONFINITE, f"the state became non-finite at t = {solver.t:.6g} s", solver.t)
                 break
             q = p
             while q < len(pending) and t_log[pending[q]] <= solver.t + 1e-12:
@@ -215,7 +234,7 @@ def integrate_scipy(
                 break
         out.n_jac += solver.njev
         out.n_lu += solver.nlu
-        if out.status != SUCCESS:
+        if not out.status.ok:
             break
         x = solver.y.copy()
     out.wall_time = _time.perf_counter() - start

@@ -3,20 +3,65 @@ state), with the pure-Python or compiled right-hand side and the recorder of eve
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+
 import numpy as np
 
 from auvctl.config.scenario import Scenario
-from auvctl.controllers import get_controller
+from auvctl.controllers import ControllerSpec, get_controller
+from auvctl.controllers.check import ControllerCheckError
 from auvctl.engine import bind as engine
-from auvctl.engine import kernels
 from auvctl.engine.bind import Bindings, bind
-from auvctl.engine.closed_loop import ERROR_SIGNALS, N_PLANT, closed_loop_rhs
+from auvctl.engine.closed_loop import ERROR_SIGNALS, N_PLANT, Params, Work, closed_loop_rhs
 from auvctl.engine.drivers import Segment
+from auvctl.engine.kernels.record import record_run
 from auvctl.physics.guidance import GUIDANCE_SIGNALS, GUIDANCE_UNITS
-from auvctl.physics.lumped import PLANT_STATES, PLANT_UNITS, TAU1_MAX, TAU2_MAX, VehicleParams, lumped_disturbance
+from auvctl.physics.lumped import PLANT_STATES, PLANT_UNITS, TAU1_MAX, TAU2_MAX, lumped_disturbance
 from auvctl.physics.sensors import MEASURED, MEASURED_UNITS
 from auvctl.physics.trajectory import REFERENCE_SIGNALS, REFERENCE_UNITS, Trajectory
 from auvctl.vehicles import get_vehicle
+
+INPUT_SIGNALS = ("tau1", "tau2", "tau1_applied", "tau2_applied", "sat_tau1", "sat_tau2")
+INPUT_UNITS = ("N/s", "N m/s", "N/s", "N m/s", "1", "1")
+DISTURBANCE_SIGNALS = ("d1", "d2", "d1_lumped", "d2_lumped")
+DISTURBANCE_UNITS = ("N", "N m", "N", "N m")
+ENVIRONMENT_SIGNALS = ("current_x", "current_y")
+ENVIRONMENT_UNITS = ("m/s", "m/s")
+_GUIDANCE_UNIT = dict(zip(GUIDANCE_SIGNALS, GUIDANCE_UNITS, strict=True))
+_STEERING = tuple(name for name in GUIDANCE_SIGNALS if name not in ERROR_SIGNALS)  # guidance/: the rest
+# Every group the simulator logs itself, by name: (signal names, units). The controller's own
+# signals and states follow under controller/.
+SIMULATOR_GROUPS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    "plant": (PLANT_STATES, PLANT_UNITS),
+    "inputs": (INPUT_SIGNALS, INPUT_UNITS),
+    "reference": (REFERENCE_SIGNALS, REFERENCE_UNITS),
+    "errors": (ERROR_SIGNALS, tuple(_GUIDANCE_UNIT[name] for name in ERROR_SIGNALS)),
+    "guidance": (_STEERING, tuple(_GUIDANCE_UNIT[name] for name in _STEERING)),
+    "disturbance": (DISTURBANCE_SIGNALS, DISTURBANCE_UNITS),
+    "environment": (ENVIRONMENT_SIGNALS, ENVIRONMENT_UNITS),
+    "measured": (MEASURED, MEASURED_UNITS),
+}
+
+
+def controller_logged(spec: ControllerSpec) -> list[int]:
+    """Positions of the controller's signals logged under controller/: all but its declared ``shared``
+    ones. Raises ControllerCheckError for a shared name the simulator does not log, and for an
+    undeclared signal or a state named like one of the simulator's (it would be lost or ambiguous)."""
+    groups: dict[str, list[str]] = {}
+    for group, (names, _) in SIMULATOR_GROUPS.items():
+        for name in names:
+            groups.setdefault(name, []).append(group)
+    unknown = [name for name in spec.shared if name not in groups or name not in spec.signals]
+    if unknown:
+        raise ControllerCheckError(f"controller '{spec.name}' declares as shared {unknown}, which are not both its "
+                                   "signals and signals the simulator logs")
+    clash = [f"{name} ({'/'.join(groups[name])})" for name in spec.signals + spec.states
+             if name in groups and name not in spec.shared]
+    if clash:
+        raise ControllerCheckError(f"controller '{spec.name}': signals or states named like the simulator's own: "
+                                   f"{', '.join(clash)}; declare such signals in ControllerSpec.shared (logged "
+                                   "once, by the simulator) or rename them")
+    return [j for j, name in enumerate(spec.signals) if name not in spec.shared]
 
 
 class ClosedLoop:
@@ -25,28 +70,35 @@ class ClosedLoop:
     def __init__(self, scenario: Scenario) -> None:
         self.scenario = scenario
         self.spec = get_controller(scenario.controller.name)
+        self.logged_signals = controller_logged(self.spec)
         self.vehicle = get_vehicle(scenario.plant.vehicle)
         self.bindings = Bindings(self.spec.name, self.spec.rhs, self.vehicle.name, self.vehicle.rhs)
         self.f = bind(closed_loop_rhs, self.bindings, compiled=False)  # the pure-Python closed loop
         self.trajectory = Trajectory(scenario.trajectory)
         self.t_end = scenario.t_end
-        self.dist = scenario.disturbances.to_table()
-        self.cur = scenario.current.to_table(self.t_end)
-        self.noise = scenario.sensors.to_table(self.t_end, scenario.sampling.period)
-        params = scenario.vehicle if self.vehicle.params is VehicleParams else scenario.plant.params
+        params = scenario.plant_params
         mismatch = scenario.plant.mismatch
-        self.vp_plant = self.vehicle.pack(params if mismatch.none else self.vehicle.apply_mismatch(params, mismatch))
+        plant = params if mismatch.none else self.vehicle.apply_mismatch(params, mismatch)
         model = scenario.model if scenario.model is not None else self.vehicle.nominal(params)
-        self.vp_model = model.to_array()  # the controller's nominal model
-        self.ap = scenario.actuator.to_array()
-        self.gp = scenario.guidance.to_array()
-        self.kp = self.spec.pack(scenario.controller.gains, scenario.controller.options)
+        gains, options = scenario.controller.gains, scenario.controller.options
+        assert gains is not None and options is not None  # ControllerConfig fills both with the spec's defaults
+        self.params = Params(  # the arrays the kernels read
+            table=self.trajectory.table,
+            dist=scenario.disturbances.to_table(),
+            cur=scenario.current.to_table(self.t_end),
+            noise=scenario.sensors.to_table(self.t_end, scenario.sampling.period),
+            vp_plant=plant.to_array(),
+            vp_model=model.to_array(),  # the controller's nominal model
+            ap=scenario.actuator.to_array(),
+            gp=scenario.guidance.to_array(),
+            kp=self.spec.pack(gains, options),
+        )
+        self.work = Work(  # the buffers the closed loop writes
+            ref=np.zeros(len(REFERENCE_SIGNALS)), xm=np.zeros(N_PLANT), cmd=np.zeros(2),
+            sig=np.zeros(len(self.spec.signals)),
+        )
         self.n_states = N_PLANT + len(self.spec.states)
         self.state_names = PLANT_STATES + self.spec.states
-        self._ref = np.zeros(len(REFERENCE_SIGNALS))
-        self._xm = np.zeros(N_PLANT)
-        self._cmd = np.zeros(2)
-        self._sig = np.zeros(len(self.spec.signals))
         self.n_rhs = 0  # right-hand-side evaluations by the integrators (Jacobian columns included)
         self.nonfinite_rhs_time: float | None = None  # first time the right-hand side was non-finite
 
@@ -54,7 +106,7 @@ class ClosedLoop:
         """dX/dt as a new array (for the integrators)."""
         self.n_rhs += 1
         dX = np.empty(self.n_states)
-        self.f(t, X, k, *self.packed(), dX)
+        self.f(t, X, k, self.params, self.work, dX)
         if self.nonfinite_rhs_time is None and not np.isfinite(dX).all():
             self.nonfinite_rhs_time = t
         return dX
@@ -62,16 +114,11 @@ class ClosedLoop:
     def use_compiled(self) -> bool:
         """Switch ``rhs`` to the compiled closed loop if the controller compiles; True if it did."""
         x0 = self.initial_state()
-        probe = (0.0, x0, 0, *self.packed(), np.empty(self.n_states))
+        probe = (0.0, x0, 0, self.params, self.work, np.empty(self.n_states))
         if engine.run(closed_loop_rhs, self.bindings, probe):
             self.f = bind(closed_loop_rhs, self.bindings, compiled=True)
             return True
         return False
-
-    def packed(self) -> tuple:
-        """The arrays the kernels take after the state: parameters, then the work buffers."""
-        return (self.trajectory.table, self.dist, self.cur, self.noise, self.vp_plant, self.vp_model, self.ap,
-                self.gp, self.kp, self._ref, self._xm, self._cmd, self._sig)
 
     def breakpoints(self) -> np.ndarray:
         """Times where the right-hand side is discontinuous (joins, disturbance steps) within [0, t_end]."""
@@ -82,9 +129,10 @@ class ClosedLoop:
 
     def initial_state(self) -> np.ndarray:
         """Plant at the scenario's initial state; controller states from the controller's own rule."""
+        p = self.params
         xp = np.array(self.scenario.initial_state.to_list(), dtype=np.float64)
         ref = self.trajectory.evaluate(0.0)
-        xc = self.spec.initial_state(0.0, xp, ref, self.vp_model, self.ap, self.gp, self.kp)
+        xc = self.spec.initial_state(0.0, xp, ref, p.vp_model, p.ap, p.gp, p.kp)
         return np.concatenate([xp, np.asarray(xc, dtype=np.float64)])
 
     def segments(self, t_log: np.ndarray) -> list[Segment]:
@@ -100,9 +148,11 @@ class ClosedLoop:
         return segs
 
     def record(self, t_log: np.ndarray, X_log: np.ndarray, compiled: bool = False) -> tuple[dict, dict]:
-        """Evaluate every logged signal at the sampled states; returns (signals, units) by group."""
+        """Evaluate every logged signal at the sampled states; returns (signals, units) by group:
+        the simulator's groups (``SIMULATOR_GROUPS``), then the controller's signals and states."""
         n = len(t_log)
         spec = self.spec
+        p = self.params
         ref_log = np.zeros((n, len(REFERENCE_SIGNALS)))
         cmd_log = np.zeros((n, 2))
         sig_log = np.zeros((n, len(spec.signals)))
@@ -111,47 +161,37 @@ class ClosedLoop:
         pieces = np.array([self.trajectory.piece_index(float(t)) for t in t_log], dtype=np.int64)
         dX_log = np.zeros((n, self.n_states))
         xm_log = np.zeros((n, N_PLANT))
-        args = (np.ascontiguousarray(t_log), np.ascontiguousarray(X_log), pieces, *self.packed()[:9],
+        args = (np.ascontiguousarray(t_log), np.ascontiguousarray(X_log), pieces, p,
                 ref_log, xm_log, cmd_log, sig_log, gd_log, d_log, dX_log)
-        if not (compiled and engine.run(kernels.record_run, self.bindings, args)):
-            engine.bind(kernels.record_run, self.bindings, compiled=False)(*args)
-        if self.noise.shape[0] == 1:  # exact measurements: the controller saw the state
+        if not (compiled and engine.run(record_run, self.bindings, args)):
+            engine.bind(record_run, self.bindings, compiled=False)(*args)
+        if p.noise.shape[0] == 1:  # exact measurements: the controller saw the state
             xm_log[:, :] = X_log[:, :N_PLANT]
-        limits = (self.ap[TAU1_MAX], self.ap[TAU2_MAX])
-        applied = np.clip(cmd_log, -np.array(limits), np.array(limits))  # sat(), eq. (19)
+        limits = np.array([p.ap[TAU1_MAX], p.ap[TAU2_MAX]])
+        applied = np.clip(cmd_log, -limits, limits)  # sat(), eq. (19)
+        saturated = (np.abs(cmd_log) >= limits).astype(np.int8)
+        d1_lumped, d2_lumped = lumped_disturbance(X_log, dX_log, p.vp_model)
+        current = np.column_stack([np.interp(t_log, p.cur[:, 0], p.cur[:, j]) for j in (1, 2)])
+        guidance = dict(zip(GUIDANCE_SIGNALS, gd_log.T, strict=True))
+        columns: dict[str, Iterable[np.ndarray]] = {
+            "plant": X_log[:, :N_PLANT].T,
+            "inputs": (*cmd_log.T, *applied.T, *saturated.T),
+            "reference": ref_log.T,
+            "errors": [guidance[name] for name in ERROR_SIGNALS],
+            "guidance": [guidance[name] for name in _STEERING],
+            "disturbance": (*d_log.T, d1_lumped, d2_lumped),
+            "environment": current.T,
+            "measured": xm_log[:, :len(MEASURED)].T,  # what the controller saw
+        }
         signals: dict[str, dict[str, np.ndarray]] = {}
         units: dict[str, dict[str, str]] = {}
-
-        def put(group: str, name: str, data: np.ndarray, unit: str) -> None:
-            signals.setdefault(group, {})[name] = np.ascontiguousarray(data)
-            units.setdefault(group, {})[name] = unit
-
-        for j, (name, unit) in enumerate(zip(PLANT_STATES, PLANT_UNITS)):
-            put("plant", name, X_log[:, j], unit)
-        put("inputs", "tau1", cmd_log[:, 0], "N/s")
-        put("inputs", "tau2", cmd_log[:, 1], "N m/s")
-        put("inputs", "tau1_applied", applied[:, 0], "N/s")
-        put("inputs", "tau2_applied", applied[:, 1], "N m/s")
-        put("inputs", "sat_tau1", (np.abs(cmd_log[:, 0]) >= limits[0]).astype(np.int8), "1")
-        put("inputs", "sat_tau2", (np.abs(cmd_log[:, 1]) >= limits[1]).astype(np.int8), "1")
-        for j, (name, unit) in enumerate(zip(REFERENCE_SIGNALS, REFERENCE_UNITS)):
-            put("reference", name, ref_log[:, j], unit)
-        for j, (name, unit) in enumerate(zip(GUIDANCE_SIGNALS, GUIDANCE_UNITS)):
-            put("errors" if name in ERROR_SIGNALS else "guidance", name, gd_log[:, j], unit)
-        put("disturbance", "d1", d_log[:, 0], "N")
-        put("disturbance", "d2", d_log[:, 1], "N m")
-        d1_lumped, d2_lumped = lumped_disturbance(X_log, dX_log, self.vp_model)
-        put("disturbance", "d1_lumped", d1_lumped, "N")
-        put("disturbance", "d2_lumped", d2_lumped, "N m")
-        current = np.column_stack([np.interp(t_log, self.cur[:, 0], self.cur[:, j]) for j in (1, 2)])
-        put("environment", "current_x", current[:, 0], "m/s")
-        put("environment", "current_y", current[:, 1], "m/s")
-        for j, (name, unit) in enumerate(zip(MEASURED, MEASURED_UNITS)):  # what the controller saw
-            put("measured", name, xm_log[:, j], unit)
-        skip = set(GUIDANCE_SIGNALS) | {"tau1", "tau2"}
-        for j, (name, unit) in enumerate(zip(spec.signals, spec.signal_units)):
-            if name not in skip:
-                put("controller", name, sig_log[:, j], unit)
-        for j, (name, unit) in enumerate(zip(spec.states, spec.state_units)):
-            put("controller", name, X_log[:, N_PLANT + j], unit)
+        for group, (names, group_units) in SIMULATOR_GROUPS.items():
+            signals[group] = {name: np.ascontiguousarray(x) for name, x in zip(names, columns[group], strict=True)}
+            units[group] = dict(zip(names, group_units, strict=True))
+        controller = {spec.signals[j]: (sig_log[:, j], spec.signal_units[j]) for j in self.logged_signals}
+        controller.update({name: (X_log[:, N_PLANT + j], unit)
+                           for j, (name, unit) in enumerate(zip(spec.states, spec.state_units, strict=True))})
+        if controller:  # a controller with neither own signals nor states has no group
+            signals["controller"] = {name: np.ascontiguousarray(x) for name, (x, _) in controller.items()}
+            units["controller"] = {name: unit for name, (_, unit) in controller.items()}
         return signals, units

@@ -13,14 +13,16 @@ import math
 import numpy as np
 from pydantic import ConfigDict, Field
 
+from auvctl.core.slots import slots
 from auvctl.core.strict import StrictModel
 from auvctl.physics.lumped import A13, M2, YV
 
 GUIDANCE_SIGNALS = ("xe", "ye", "pos_err", "u_d", "u_d_dot", "gamma_d", "gamma_d_dot", "gamma_e", "beta", "u_e")
 GUIDANCE_UNITS = ("m", "m", "m", "m/s", "m/s^2", "rad", "rad/s", "rad", "rad", "m/s")
-# Indices into the packed guidance parameter array and into the guidance output.
-KX, KY, U_MIN = range(3)
-XE, YE, POS_ERR, U_D, U_D_DOT, GAMMA_D, GAMMA_D_DOT, GAMMA_E, BETA, U_E = range(10)
+# Indices into the guidance output, by name.
+_OUT = slots("GuidanceSignals", GUIDANCE_SIGNALS)
+XE, YE, POS_ERR, U_D, U_D_DOT = _OUT.xe, _OUT.ye, _OUT.pos_err, _OUT.u_d, _OUT.u_d_dot
+GAMMA_D, GAMMA_D_DOT, GAMMA_E, BETA, U_E = _OUT.gamma_d, _OUT.gamma_d_dot, _OUT.gamma_e, _OUT.beta, _OUT.u_e
 
 
 class GuidanceParams(StrictModel):
@@ -32,9 +34,10 @@ class GuidanceParams(StrictModel):
     ky: float = Field(0.1, gt=0, description="y convergence gain [m/s]")
     u_min: float = Field(0.05, gt=0, description="floor on u_d, and on |u| where the controller divides by u [m/s]")
 
-    def to_array(self) -> np.ndarray:
-        """Pack in field order for the numerical core."""
-        return np.array([self.kx, self.ky, self.u_min], dtype=np.float64)
+
+# Indices into the packed guidance parameter array (``to_array``: field order).
+_GP = slots("GuidanceSlots", tuple(GuidanceParams.model_fields))
+KX, KY, U_MIN = _GP.kx, _GP.ky, _GP.u_min
 
 
 def wrap_angle(a: float) -> float:

@@ -11,15 +11,11 @@ from __future__ import annotations
 import numpy as np
 from pydantic import ConfigDict, Field
 
+from auvctl.core.slots import slots
 from auvctl.core.strict import StrictModel
 
 PLANT_STATES = ("x", "y", "psi", "u", "v", "r", "T", "tau_r")
 PLANT_UNITS = ("m", "m", "rad", "m/s", "m/s", "rad/s", "N", "N m")
-
-# Indices into the packed vehicle parameter array (order of VehicleParams' fields).
-M1, M2, M3, XU, YV, NR, A12, A13, A23 = range(9)
-# Indices into the packed actuator parameter array (order of ActuatorParams' fields).
-C1, C2, TAU1_MAX, TAU2_MAX = range(4)
 
 
 class VehicleParams(StrictModel):
@@ -41,10 +37,6 @@ class VehicleParams(StrictModel):
     a13: float = Field(40.0, description="coupling coefficient in v' [kg]")
     a23: float = Field(60.0, description="coupling coefficient in u' [kg]")
 
-    def to_array(self) -> np.ndarray:
-        """Pack in field order for the numerical core."""
-        return np.array([getattr(self, k) for k in type(self).model_fields], dtype=np.float64)
-
 
 class ActuatorParams(StrictModel):
     """First-order actuators u_i' = -c_i u_i + sat(tau_i) (eq. 29) with hard limits on the commands."""
@@ -56,9 +48,12 @@ class ActuatorParams(StrictModel):
     tau1_max: float = Field(10.0, gt=0, description="limit on |tau1| [N/s]; steady |T| <= tau1_max/c1")
     tau2_max: float = Field(2.0, gt=0, description="limit on |tau2| [N m/s]; steady |tau_r| <= tau2_max/c2")
 
-    def to_array(self) -> np.ndarray:
-        """Pack in field order for the numerical core."""
-        return np.array([getattr(self, k) for k in type(self).model_fields], dtype=np.float64)
+
+# Indices into the packed vehicle and actuator parameter arrays (``to_array``: field order).
+_VP = slots("VehicleSlots", tuple(VehicleParams.model_fields))
+M1, M2, M3, XU, YV, NR, A12, A13, A23 = _VP.M1, _VP.M2, _VP.M3, _VP.Xu, _VP.Yv, _VP.Nr, _VP.a12, _VP.a13, _VP.a23
+_AP = slots("ActuatorSlots", tuple(ActuatorParams.model_fields))
+C1, C2, TAU1_MAX, TAU2_MAX = _AP.c1, _AP.c2, _AP.tau1_max, _AP.tau2_max
 
 
 def lumped_disturbance(X: np.ndarray, dX: np.ndarray, vp_model: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

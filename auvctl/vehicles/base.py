@@ -15,8 +15,8 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
-import numpy as np
 from pydantic import Field
 
 from auvctl.core.strict import StrictModel
@@ -40,19 +40,22 @@ class Mismatch(StrictModel):
 
 @dataclass(frozen=True)
 class VehicleSpec:
-    """What the registry knows of a plant vehicle; written into every log."""
+    """What the registry knows of a plant vehicle; written into every log.
+
+    Its parameters are the scenario's ``plant.params``, packed by ``params.to_array()`` (the ``vp``
+    of its right-hand side); a spec with ``scenario_section`` reads them from that top-level section
+    of the scenario instead (the paper vehicle's are ``vehicle:``, the scenario format's original place).
+    """
 
     name: str
     description: str
     version: str
     params: type[StrictModel]
     rhs: PlantRhs = field(repr=False)
-    nominal: Callable[[StrictModel], VehicleParams] = field(repr=False)  # the lumped model of eq. (2)
-    apply_mismatch: Callable[[StrictModel, Mismatch], StrictModel] = field(repr=False)
-
-    def pack(self, params: StrictModel) -> np.ndarray:
-        """Every field as float64, in declaration order: the ``vp`` of the right-hand side."""
-        return np.array([float(getattr(params, k)) for k in type(params).model_fields], dtype=np.float64)
+    # Both take an instance of ``params`` (typed Any: a callable cannot be typed by a field's value).
+    nominal: Callable[[Any], VehicleParams] = field(repr=False)  # the lumped model of eq. (2)
+    apply_mismatch: Callable[[Any, Mismatch], StrictModel] = field(repr=False)
+    scenario_section: str | None = None
 
     def describe(self) -> dict:
         """A JSON-able description: name, version, parameters with defaults and descriptions."""

@@ -55,6 +55,7 @@ PAPER = VehicleSpec(
     version="1.0",
     params=VehicleParams,
     rhs=plant_rhs,
-    nominal=lambda params: params,
+    nominal=lambda params: params,  # the lumped model is this vehicle
     apply_mismatch=_paper_mismatch,
+    scenario_section="vehicle",
 )

@@ -100,10 +100,6 @@ class Remus100Params(StrictModel):
             raise ValueError("N_uudr must be nonzero (the rudder is the only yaw actuator)")
         return self
 
-    def to_array(self) -> np.ndarray:
-        """Pack in field order for the numerical core (the ``vp`` of ``remus100_rhs``)."""
-        return pack(self)
-
     @classmethod
     def prestero2001_as_printed(cls) -> Remus100Params:
         """Prestero's coefficients with Y_vv = -1310 kg/m exactly as his table prints it."""
@@ -146,17 +142,12 @@ class Remus100Params(StrictModel):
         )
 
 
-# Indices into the packed parameter array (order of Remus100Params' fields).
+# Indices into the packed parameter array (``Remus100Params.to_array``: field order).
 (MASS, IZ, XUD, YVD, YRD, NVD, NRD, XU, YV, NR, XUU, YVV, YRR, NVV, NRR,
  YUVL, YURL, NUVL, NURL, YUUDR, NUUDR, DELTA_MAX, T_MAX, CA_ON) = range(24)
 N_PARAMS = 24
 # Indices into the packed actuator parameter array (order of auvctl.physics.lumped.ActuatorParams' fields).
 C1, C2, TAU1_MAX, TAU2_MAX = range(4)
-
-
-def pack(params: Remus100Params) -> np.ndarray:
-    """Every field as float64 in declaration order (the index constants above)."""
-    return np.array([float(getattr(params, k)) for k in type(params).model_fields], dtype=np.float64)
 
 
 def remus100_yaw_limit(params: Remus100Params, u: float) -> float:

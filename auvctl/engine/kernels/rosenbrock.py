@@ -1,0 +1,211 @@
+"""ROS34PW2 (Rang & Angermann 2005), an L-stable Rosenbrock-W method with step control, over the
+closed loop: for the stiff observer, with a finite-difference Jacobian each step."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from auvctl.engine.closed_loop import Params, Work, closed_loop_rhs
+from auvctl.engine.kernels.linalg import add_matvec, axpy, combine, lu_factor, lu_solve
+from auvctl.engine.kernels.stats import (
+    DONE,
+    FAIL_T,
+    H_NOW,
+    N_JAC,
+    N_REJECTED,
+    N_RHS,
+    N_STEPS,
+    NONFINITE,
+    NONFINITE_RHS,
+    P_NEXT,
+    SEG,
+    SEG_STEPS,
+    STATUS,
+    STEP_COLLAPSE,
+    STORED,
+    T_NOW,
+)
+
+# ROS34PW2 (Rang & Angermann 2005): 4 stages, order 3, embedded order 2, L-stable, a W-method.
+GAMMA = 0.43586652150845900
+A21 = 0.87173304301691801
+A31, A32 = 0.84457060015369423, -0.11299064236484185
+G21 = -0.87173304301691801
+G31, G32 = -0.90338057013044082, 0.054180672388095326
+G41, G42, G43 = 0.24212380706095346, -1.2232505839045147, 0.54526025533510214
+B1, B2, B3, B4 = 0.24212380706095346, -1.2232505839045147, 1.5452602553351020, 0.43586652150845900
+E1 = B1 - 0.37810903145819369  # b - b_hat: the error estimate's weights
+E2 = B2 + 0.096042292212423178
+E3 = B3 - 0.5
+E4 = B4 - 0.21793326075422950
+C2, C3 = A21, A31 + A32  # stage times; stage 4 is at t + h
+GS2 = G21 + GAMMA  # row sums of Gamma, for the time derivative f_t
+GS3 = G31 + G32 + GAMMA
+
+
+def ros_run(
+    x: np.ndarray, seg_t0: np.ndarray, seg_t1: np.ndarray, seg_piece: np.ndarray, seg_lo: np.ndarray,
+    seg_hi: np.ndarray, rtol: float, atol: float, max_step: float, t_log: np.ndarray, X_log: np.ndarray,
+    params: Params, work: Work, stats: np.ndarray, quota: int,
+) -> None:
+    """ROS34PW2 with a finite-difference Jacobian each step and error control on the embedded pair,
+    restarted on each segment. A log time inside a step gets its own shorter step from the step's
+    start with the same Jacobian (interpolating would misrepresent the observer's fast states).
+    Takes at most ``quota`` accepted steps per call (see ``auvctl.engine.kernels``).
+
+    (Keeping the Jacobian for several steps, which a W-method allows, was tried on Case 2 and
+    saved nothing: the extra rejected steps cost what the skipped Jacobians saved.)"""
+    n = x.shape[0]
+    J = np.empty((n, n))
+    W = np.empty((n, n))
+    piv = np.empty(n, dtype=np.int64)
+    f0 = np.empty(n)
+    ft = np.empty(n)
+    fy = np.empty(n)
+    ks = np.empty((4, n))
+    y = np.empty(n)
+    tmp = np.empty(n)
+    xn = np.empty(n)
+    xs = np.empty(n)
+    zero = np.zeros(n)
+    h = stats[H_NOW]
+    taken = 0
+    while stats[SEG] < seg_t0.shape[0]:
+        s = int(stats[SEG])
+        t0, t1, piece = seg_t0[s], seg_t1[s], seg_piece[s]
+        if stats[SEG_STEPS] > 0:
+            t = stats[T_NOW]
+            p = int(stats[P_NEXT])
+        else:
+            t = t0
+            p = seg_lo[s]
+            while p < seg_hi[s] and t_log[p] <= t0 + 1e-12:
+                X_log[p, :] = x
+                stats[STORED] = p + 1
+                p += 1
+            if h <= 0.0:
+                h = min(1e-3, t1 - t0)  # later segments start from the last step size
+        while t < t1 - 1e-12 * max(1.0, abs(t1)):
+            if taken >= quota:
+                stats[T_NOW] = t
+                stats[H_NOW] = h
+                stats[P_NEXT] = p
+                return
+            h = min(h, max_step, t1 - t)
+            closed_loop_rhs(t, x, piece, params, work, f0)
+            jacobian(t, x, f0, piece, J, ft, fy, params, work)
+            stats[N_RHS] += n + 2
+            stats[N_JAC] += 1
+            while True:  # attempts at this step size
+                err = ros_step(t, x, h, f0, ft, J, W, piv, ks, y, tmp, fy, zero, xn, rtol, atol, piece,
+                               params, work)
+                stats[N_RHS] += 3
+                factor = 0.25 if err < 0.0 else 0.9 * (max(err, 1e-10) ** (-1.0 / 3.0))
+                if 0.0 <= err <= 1.0:
+                    break
+                stats[N_REJECTED] += 1
+                h *= max(0.2, min(factor, 0.9))
+                if h < 1e-12 * max(1.0, abs(t)):
+                    stats[STATUS] = NONFINITE_RHS if err >= 1e10 else STEP_COLLAPSE
+                    stats[FAIL_T] = t
+                    return
+            t_new = t + h
+            if abs(t1 - t_new) <= 1e-12 * max(1.0, abs(t1)):
+                t_new = t1
+            taken += 1
+            stats[N_STEPS] += 1
+            stats[SEG_STEPS] += 1
+            if not np.all(np.isfinite(xn)):
+                stats[STATUS] = NONFINITE
+                stats[FAIL_T] = t_new
+                return
+            while p < seg_hi[s] and t_log[p] <= t_new + 1e-12:
+                if t_log[p] >= t_new - 1e-12:
+                    X_log[p, :] = xn
+                else:  # its own step from t, with this step's Jacobian
+                    ros_step(t, x, t_log[p] - t, f0, ft, J, W, piv, ks, y, tmp, fy, zero, xs, rtol, atol, piece,
+                             params, work)
+                    stats[N_RHS] += 3
+                    X_log[p, :] = xs
+                stats[STORED] = p + 1
+                p += 1
+            x[:] = xn
+            t = t_new
+            h *= min(5.0, max(0.2, factor))
+        while p < seg_hi[s]:
+            X_log[p, :] = x
+            stats[STORED] = p + 1
+            p += 1
+        stats[SEG] = s + 1
+        stats[SEG_STEPS] = 0
+        stats[T_NOW] = t1
+    stats[H_NOW] = h
+    stats[DONE] = 1.0
+
+
+def ros_step(
+    t: float, x: np.ndarray, h: float, f0: np.ndarray, ft: np.ndarray, J: np.ndarray, W: np.ndarray,
+    piv: np.ndarray, ks: np.ndarray, y: np.ndarray, tmp: np.ndarray, fy: np.ndarray, zero: np.ndarray,
+    xn: np.ndarray, rtol: float, atol: float, piece: int, params: Params, work: Work,
+) -> float:
+    """One ROS34PW2 step of size h from (t, x), f0 = f(t, x), into ``xn``; returns the error norm
+    (weighted RMS of the embedded estimate; 1e10 if non-finite, -1 if I - h gamma J is singular)."""
+    n = x.shape[0]
+    for i in range(n):
+        for j in range(n):
+            W[i, j] = -h * GAMMA * J[i, j]
+        W[i, i] += 1.0
+    if not lu_factor(W, piv):
+        return -1.0
+    k1, k2, k3, k4 = ks[0], ks[1], ks[2], ks[3]
+    # (I - h gamma J) k_i = h f(t + c_i h, x + sum_j a_ij k_j) + h J sum_j g_ij k_j + h^2 gamma_i f_t
+    combine(k1, zero, h, f0, h * h * GAMMA, ft, 0.0, ft, 0.0, ft)
+    lu_solve(W, piv, k1)
+    axpy(y, x, A21, k1)
+    closed_loop_rhs(t + C2 * h, y, piece, params, work, fy)
+    axpy(tmp, zero, G21, k1)
+    combine(k2, zero, h, fy, h * h * GS2, ft, 0.0, ft, 0.0, ft)
+    add_matvec(J, tmp, h, k2)
+    lu_solve(W, piv, k2)
+    combine(y, x, A31, k1, A32, k2, 0.0, k2, 0.0, k2)
+    closed_loop_rhs(t + C3 * h, y, piece, params, work, fy)
+    combine(tmp, zero, G31, k1, G32, k2, 0.0, k2, 0.0, k2)
+    combine(k3, zero, h, fy, h * h * GS3, ft, 0.0, ft, 0.0, ft)
+    add_matvec(J, tmp, h, k3)
+    lu_solve(W, piv, k3)
+    axpy(y, x, 1.0, k3)  # stage 4: x + k3 at t + h; its Gamma row sums to 0
+    closed_loop_rhs(t + h, y, piece, params, work, fy)
+    combine(tmp, zero, G41, k1, G42, k2, G43, k3, 0.0, k3)
+    axpy(k4, zero, h, fy)
+    add_matvec(J, tmp, h, k4)
+    lu_solve(W, piv, k4)
+    combine(xn, x, B1, k1, B2, k2, B3, k3, B4, k4)
+    err = 0.0
+    for i in range(n):
+        e = E1 * k1[i] + E2 * k2[i] + E3 * k3[i] + E4 * k4[i]
+        sc = atol + rtol * max(abs(x[i]), abs(xn[i]))
+        err += (e / sc) ** 2
+    err = math.sqrt(err / n)
+    return err if math.isfinite(err) else 1e10
+
+
+def jacobian(
+    t: float, x: np.ndarray, f0: np.ndarray, piece: int, J: np.ndarray, ft: np.ndarray, fy: np.ndarray,
+    params: Params, work: Work,
+) -> None:
+    """J = df/dx by forward differences about (t, x), where f(t, x) = f0, and f_t likewise."""
+    n = x.shape[0]
+    for j in range(n):
+        dj = 1.4901161193847656e-08 * max(abs(x[j]), 1e-5)  # sqrt(machine epsilon) scaled
+        saved = x[j]
+        x[j] = saved + dj
+        closed_loop_rhs(t, x, piece, params, work, fy)
+        x[j] = saved
+        for i in range(n):
+            J[i, j] = (fy[i] - f0[i]) / dj
+    dt = 1.4901161193847656e-08 * max(abs(t), 1.0)
+    closed_loop_rhs(t + dt, x, piece, params, work, fy)
+    for i in range(n):
+        ft[i] = (fy[i] - f0[i]) / dt
