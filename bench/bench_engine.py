@@ -180,7 +180,9 @@ def rel_diff(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def metric_error_mm(r, ref_metrics: dict) -> tuple[float, str]:
     """Largest |metric - reference| over the Case-2 paper metrics [mm], and which metric."""
-    m = r.metrics()
+    from auvctl.analysis.metrics import compute_metrics
+
+    m = compute_metrics(r)
     worst, name = -1.0, ""
     for k in PAPER_METRICS:
         d = abs(m[k] - ref_metrics[k]) * 1e3
@@ -494,7 +496,9 @@ def main() -> int:
         h_ref = 2.5e-4 if args.quick else 1.25e-4
         say(f"# reference: compiled RK4 at h = {h_ref:g} s")
         w_ref, r_ref = timed_simulate(load(["integrator.method=rk4", f"integrator.step={h_ref!r}"]))
-        ref_metrics = r_ref.metrics()
+        from auvctl.analysis.metrics import compute_metrics
+
+        ref_metrics = compute_metrics(r_ref)
         say(f"#   {w_ref:.2f} s; " + ", ".join(f"{k} {ref_metrics[k] * 1e3:.3f} mm" for k in PAPER_METRICS))
         rk4["err_mm"], rk4["err_name"] = metric_error_mm(r_rk4, ref_metrics)
 
