@@ -6,8 +6,10 @@ Its controller and plant are the globals ``CONTROLLER_RHS`` and ``PLANT_RHS``, w
 compiled engine and its pure-Python reference.
 
 The kernels pass the scenario's arrays as two named tuples, ``Params`` (read-only parameters) and
-``Work`` (buffers the closed loop writes); only the three functions here unpack them, so an input
-added to the closed loop is one field here and one line in ``auvctl.engine.loop.ClosedLoop``.
+``Work`` (buffers the closed loop writes) to ``closed_loop_rhs``, ``controller_eval`` and
+``plant_loop_rhs``; only these unpack them, into ``controller_arrays`` and ``plant_arrays``. An input
+added to the closed loop is one field here, its use in one of those, and one line in
+``auvctl.engine.loop.ClosedLoop``.
 """
 
 from __future__ import annotations
