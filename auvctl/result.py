@@ -12,6 +12,7 @@ import numpy as np
 
 from auvctl.core.errors import AuvctlError
 from auvctl.core.outcome import Reason, Status
+from auvctl.core.strict_json import NONFINITE, is_finite_number, nonfinite_status, quoted
 
 GROUPS = ("plant", "measured", "inputs", "reference", "guidance", "errors", "disturbance", "environment", "controller")
 
@@ -123,13 +124,15 @@ class RunRecord:
         return cls(run_id, scenario, controller, Status.FAILED, reason, message)
 
     def to_row(self, timings: bool = True) -> dict[str, Any]:
-        """The record as a JSON-able row (a manifest or history line): non-finite metrics as None,
-        no reason as "", the log as a string. Without ``timings`` (wall and integration time) the
-        row is reproducible: the same run always gives the same row."""
+        """The record as a JSON-able row (a manifest or history line): non-finite metrics as None
+        with their status in ``metrics_status`` (``auvctl.core.strict_json``), no reason as "", the
+        log as a string. Without ``timings`` (wall and integration time) the row is reproducible:
+        the same run always gives the same row."""
         row: dict[str, Any] = {
             "run_id": self.run_id, "scenario": self.scenario, "controller": self.controller,
             "status": str(self.status), "reason": "" if self.reason is None else str(self.reason),
             "message": self.message, "metrics": finite_metrics(self.metrics),
+            "metrics_status": nonfinite_status(self.metrics),
             "log": None if self.log is None else str(self.log), "failure_time": self.failure_time,
         }
         if timings:
@@ -141,7 +144,8 @@ class RunRecord:
         """The record of a row written by ``to_row`` (or by an older auvctl, whose rows lack some fields).
 
         ``status``, ``reason``, ``message`` and ``metrics`` are required; the study's own fields are
-        ignored. A missing or mistyped field is an ``AuvctlError`` naming it.
+        ignored. A metric null in the row with a ``metrics_status`` entry gets back its non-finite
+        value. A missing or mistyped field is an ``AuvctlError`` naming it.
         """
         if not isinstance(row, dict):
             raise AuvctlError(f"a run record must be a JSON object, not {type(row).__name__}")
@@ -152,39 +156,51 @@ class RunRecord:
             status = Status(row["status"])
         except ValueError:
             raise AuvctlError(f"a run record's status must be one of {', '.join(Status)}, "
-                              f"not {row['status']!r}") from None
+                              f"not {quoted(row['status'])}") from None
         try:
             reason = Reason(row["reason"]) if row["reason"] not in ("", None) else None
         except ValueError:
             raise AuvctlError(f"a run record's reason must be empty or one of {', '.join(Reason)}, "
-                              f"not {row['reason']!r}") from None
+                              f"not {quoted(row['reason'])}") from None
         metrics = row["metrics"]
         if not isinstance(metrics, dict) or not all(isinstance(k, str) and _number_or_none(v)
                                                     for k, v in metrics.items()):
-            raise AuvctlError(f"a run record's metrics must map names to numbers or null, not {metrics!r}")
+            raise AuvctlError(f"a run record's metrics must map names to finite numbers or null, not "
+                              f"{quoted(metrics)}")
+        metrics = {**metrics, **_nonfinite(row.get("metrics_status", {}), metrics)}
         log = row.get("log")
         if log is not None and not isinstance(log, str):
-            raise AuvctlError(f"a run record's log must be a path or null, not {log!r}")
+            raise AuvctlError(f"a run record's log must be a path or null, not {quoted(log)}")
         return cls(
             _text(row, "run_id"), _text(row, "scenario"), _text(row, "controller"), status, reason,
-            _text(row, "message"), dict(metrics), None if log is None else Path(log), _time(row, "failure_time"),
+            _text(row, "message"), metrics, None if log is None else Path(log), _time(row, "failure_time"),
             _time(row, "wall_time"), _time(row, "integration_time"),
         )
 
 
 def _number_or_none(value: Any) -> bool:
-    return value is None or isinstance(value, (int, float)) and not isinstance(value, bool)
+    return value is None or is_finite_number(value)
+
+
+def _nonfinite(status: Any, metrics: dict) -> dict[str, float]:
+    """The non-finite metrics a row's ``metrics_status`` names (each null in ``metrics``)."""
+    if not isinstance(status, dict) or not all(
+        isinstance(k, str) and metrics.get(k, 0) is None and v in NONFINITE for k, v in status.items()
+    ):
+        raise AuvctlError(f"a run record's metrics_status must map its null metrics to one of "
+                          f"{', '.join(NONFINITE)}, not {quoted(status)}")
+    return {k: NONFINITE[v] for k, v in status.items()}
 
 
 def _text(row: dict, key: str) -> str:
     value = row.get(key, "")
     if not isinstance(value, str):
-        raise AuvctlError(f"a run record's {key} must be a string, not {value!r}")
+        raise AuvctlError(f"a run record's {key} must be a string, not {quoted(value)}")
     return value
 
 
 def _time(row: dict, key: str) -> float | None:
     value = row.get(key)
     if not _number_or_none(value):
-        raise AuvctlError(f"a run record's {key} must be a number of seconds or null, not {value!r}")
+        raise AuvctlError(f"a run record's {key} must be a number of seconds or null, not {quoted(value)}")
     return None if value is None else float(value)

@@ -48,7 +48,7 @@ class FakeComparison:
 
 
 @pytest.mark.parametrize(("value", "text"), [
-    (None, "-"), (math.nan, "-"), (0, "0"), (0.0, "0"), (0.5, "0.5"), (0.0012345, "0.001234"), (1.23456, "1.2346"),
+    (None, "-"), (math.nan, "nan"), (math.inf, "inf"), (-math.inf, "-inf"), (0, "0"), (0.0, "0"), (0.5, "0.5"), (0.0012345, "0.001234"), (1.23456, "1.2346"),
     (12345.678, "12346"), (99999.0, "99999"), (1e5, "1.000e+05"), (1e-4, "1.000e-04"), (-0.0005, "-5.000e-04"),
     (-3.14159, "-3.1416"), (7, "7"),
 ])
@@ -134,9 +134,9 @@ def test_batch_json_names_the_scenario_files():
     data = render.batch_json(20.0, reports(), ["pos_err_max"])
     assert json.loads(render.json_text(data)) == {"transient": 20.0, "runs": [
         {"scenario_file": "logs/a.h5", "scenario": "s1", "controller": "neso", "status": "success", "message": "",
-         "metrics": {"pos_err_max": 0.25}},
+         "metrics": {"pos_err_max": 0.25}, "metrics_status": {}},
         {"scenario_file": "logs/b.h5", "scenario": "s2", "controller": "smc", "status": "failed", "message": "",
-         "metrics": {"pos_err_max": None}}]}
+         "metrics": {"pos_err_max": None}, "metrics_status": {}}]}
 
 
 def test_tune_history_best_first_with_ties_by_index():

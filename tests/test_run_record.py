@@ -41,7 +41,13 @@ def test_a_record_survives_its_json_line(record):
     row = json.loads(json.dumps(record.to_row(), allow_nan=False))
     back = RunRecord.from_row(row)
     finite = {k: v if v is not None and math.isfinite(v) else None for k, v in record.metrics.items()}
-    assert back == RunRecord(**{**record.__dict__, "metrics": finite})
+    assert row["metrics"] == finite  # a non-finite metric is null in the row, its status beside it
+    assert row["metrics_status"] == {k: "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf")
+                                     for k, v in record.metrics.items() if v is not None and not math.isfinite(v)}
+    assert back == RunRecord(**{**record.__dict__, "metrics": back.metrics})
+    assert list(back.metrics) == list(record.metrics)
+    for name, value in record.metrics.items():  # and comes back from it
+        assert back.metrics[name] == value or (math.isnan(value) and math.isnan(back.metrics[name]))
     assert back.ok == (record.status is Status.SUCCESS) and back.to_row() == row
 
 
@@ -58,9 +64,9 @@ GOOD = {"status": "failed", "reason": "nonfinite", "message": "diverged", "metri
 @pytest.mark.parametrize("change, fragment", [
     ({"status": "done"}, "status must be one of success, failed, interrupted, not 'done'"),
     ({"reason": "tired"}, "reason must be empty or one of nonfinite, "),
-    ({"metrics": [1.0]}, "metrics must map names to numbers or null"),
-    ({"metrics": {"pos_err_max": "1.0"}}, "metrics must map names to numbers or null"),
-    ({"metrics": {"pos_err_max": True}}, "metrics must map names to numbers or null"),
+    ({"metrics": [1.0]}, "metrics must map names to finite numbers or null"),
+    ({"metrics": {"pos_err_max": "1.0"}}, "metrics must map names to finite numbers or null"),
+    ({"metrics": {"pos_err_max": True}}, "metrics must map names to finite numbers or null"),
     ({"message": 3}, "message must be a string, not 3"),
     ({"log": 5}, "log must be a path or null, not 5"),
     ({"wall_time": "1 s"}, "wall_time must be a number of seconds or null, not '1 s'"),
@@ -99,7 +105,7 @@ def test_the_committed_sweep_manifest_still_loads():
 def test_a_malformed_manifest_or_history_line_is_located(tmp_path):
     (tmp_path / MANIFEST).write_text(json.dumps({"run_id": "a", **GOOD}) + "\n"
                                      + json.dumps({"run_id": "b", **GOOD, "status": "done"}) + "\n")
-    with pytest.raises(AuvctlError, match=rf"{MANIFEST}:2: a run record's status must be one of"):
+    with pytest.raises(AuvctlError, match=rf"{MANIFEST}:2: run b: a run record.s status must be one of"):
         read_manifest(tmp_path)
     row = {"index": 0, "params": {"k": 1.0}, "objective": 2.0, "penalised": False, "reasons": [],
            "runs": [{**GOOD, "metrics": "none"}]}
@@ -107,7 +113,7 @@ def test_a_malformed_manifest_or_history_line_is_located(tmp_path):
     with pytest.raises(AuvctlError, match=rf"{HISTORY}:2: a run record's metrics must map"):
         read_history(tmp_path)
     (tmp_path / HISTORY).write_text(json.dumps({**row, "objective": "low", "runs": []}) + "\n")
-    with pytest.raises(AuvctlError, match=rf"{HISTORY}:1: a history row's objective must be a number"):
+    with pytest.raises(AuvctlError, match=rf"{HISTORY}:1: a history row's objective must be a finite number"):
         read_history(tmp_path)
 
 

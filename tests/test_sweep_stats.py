@@ -52,7 +52,8 @@ def hand_rows() -> list[dict]:
     ]
     rows += [
         run("a", 0, 5, {"pos_err_max": None, "pos_err_rms": 2.0}),  # missing value
-        run("a", 0, 6, {"pos_err_max": float("nan"), "pos_err_rms": 2.0}),  # written as NaN
+        {**run("a", 0, 6, {"pos_err_max": None, "pos_err_rms": 2.0}),
+         "metrics_status": {"pos_err_max": "nan"}},  # NaN, as a row writes it
         run("a", 0, 7, {"pos_err_max": 1e9, "pos_err_rms": None}, status="failed", reason="nonfinite"),
         run("a", 0, 8, {}, status="failed", reason="timeout"),
         run("b", 0, 0, {"pos_err_max": 7.0, "pos_err_rms": 1.0}),
@@ -71,10 +72,30 @@ def test_manifest_skips_truncated_lines_and_the_last_line_of_a_run_wins(tmp_path
     first = run("a", 0, 0, {}, status="failed", reason="worker_crashed")
     again = {**first, "status": "success", "metrics": {"pos_err_max": 1.0}}
     rows = [first, run("a", 0, 1, {"pos_err_max": 2.0}), again]
-    write_manifest(tmp_path, rows, tail='not json\n\n[1, 2]\n{"no_run_id": 1}\n{"run_id": "a/p000/s0002", "contr')
+    write_manifest(tmp_path, rows, tail='not json\n\n{"run_id": "a/p000/s0002", "contr')
     got = read_manifest(tmp_path)
     assert [r["run_id"] for r in got] == ["a/p000/s0000", "a/p000/s0001"]  # first-appearance order
     assert got[0]["status"] == "success" and got[0]["metrics"] == {"pos_err_max": 1.0}
+
+
+@pytest.mark.parametrize("line, problem", [
+    ("[1, 2]", "a line must be a JSON object, not list"),
+    ('{"no_run_id": 1}', "a manifest row needs a run_id string, not None"),
+    ('{"run_id": "a/p000/s0000"}', "run a/p000/s0000: a run record needs 'status'"),  # would hide the real row
+    ('{"run_id": "a/p000/s0000", "point": [0], "status": "success"}', "point must be an integer >= 0, not [0]"),
+    ('{"run_id": "x", "status": "success", "reason": "", "message": "", "metrics": {"pos_err_max": NaN}}',
+     "NaN is not a JSON number"),
+    ('{"run_id": "x", "status": "success", "reason": "", "message": "", "metrics": {"pos_err_max": 1e999}}',
+     "overflows to infinity"),
+    ('{"run_id": "x", "grid": ' + "[" * 200 + "]" * 200 + "}", "nested deeper than 64 levels"),
+    ('{"run_id": "x", "status": "success", "reason": "", "message": "", "metrics": {}, "metrics_status": '
+     '{"pos_err_max": "nan"}}', "metrics_status must map its null metrics to one of nan, inf, -inf"),
+])
+def test_a_line_that_parses_but_is_no_row_is_located_not_skipped(tmp_path, line, problem):
+    write_manifest(tmp_path, [run("a", 0, 0, {"pos_err_max": 1.0})], tail=line + "\n")
+    with pytest.raises(AuvctlError, match=r"manifest.jsonl:2: ") as info:
+        read_manifest(tmp_path)
+    assert problem in str(info.value)
 
 
 def test_manifest_missing_is_a_one_line_user_error(tmp_path):

@@ -9,7 +9,6 @@ over the successful runs; failed runs are only counted. numpy only; matplotlib i
 from __future__ import annotations
 
 import csv
-import json
 import math
 import textwrap
 from collections import Counter
@@ -23,6 +22,7 @@ from auvctl.analysis.metrics import METRICS
 from auvctl.analysis.report import unknown_metric
 from auvctl.core.errors import AuvctlError, OutputError
 from auvctl.core.outcome import Status
+from auvctl.core.strict_json import dumps, is_finite_number, quoted
 from auvctl.io.jsonl import line_error, read_objects
 from auvctl.io.study_folder import MANIFEST
 from auvctl.result import RunRecord
@@ -36,10 +36,10 @@ _BOOT_CHUNK = 1 << 22  # resample indices drawn at once (32 MiB of int64), whate
 
 def read_manifest(folder: str | Path) -> list[dict]:
     """The rows of ``folder/manifest.jsonl`` (or of the manifest file ``folder`` itself) in
-    first-appearance order, the last line of each run_id winning.
+    first-appearance order; a run id on several lines counts once, with its last line's row.
 
-    Lines that do not parse as a JSON object with a run_id (a driver killed mid-write) are skipped;
-    a row whose outcome is malformed (see ``RunRecord.from_row``) is an ``AuvctlError`` at FILE:LINE.
+    Torn lines (a driver killed mid-write) are skipped; any other malformed line (see
+    ``check_manifest_row`` and ``auvctl.io.jsonl.read_objects``) is an ``AuvctlError`` at FILE:LINE.
     """
     path = Path(folder) if Path(folder).is_file() else Path(folder) / MANIFEST
     try:
@@ -48,13 +48,31 @@ def read_manifest(folder: str | Path) -> list[dict]:
         raise AuvctlError(f"{folder} has no {MANIFEST}", hint="give the output folder of auvctl sweep") from None
     rows: dict[str, dict] = {}
     for number, row in lines:
-        if isinstance(row.get("run_id"), str):
-            try:
-                RunRecord.from_row(row)
-            except AuvctlError as exc:
-                raise line_error(path, number, exc.message) from None
-            rows[row["run_id"]] = row  # a repeated key keeps its first position
+        try:
+            check_manifest_row(row)
+        except AuvctlError as exc:
+            raise line_error(path, number, exc.message) from None
+        rows[row["run_id"]] = row  # a repeated key keeps its first position
     return list(rows.values())
+
+
+def check_manifest_row(row: dict) -> None:
+    """Check a manifest line: a run id, the run's coordinates where given (point, sample, grid and
+    random values by key) and its outcome (``RunRecord.from_row``); an ``AuvctlError`` names the first bad field."""
+    run_id = row.get("run_id")
+    if not isinstance(run_id, str) or not run_id:
+        raise AuvctlError(f"a manifest row needs a run_id string, not {quoted(run_id)}")
+    for key in ("point", "sample"):
+        value = row.get(key)
+        if value is not None and (not isinstance(value, int) or isinstance(value, bool) or value < 0):
+            raise AuvctlError(f"run {run_id}: a manifest row's {key} must be an integer >= 0, not {quoted(value)}")
+    for key in ("grid", "random"):
+        if not isinstance(row.get(key, {}), dict):
+            raise AuvctlError(f"run {run_id}: a manifest row's {key} must map keys to values, not {quoted(row[key])}")
+    try:
+        RunRecord.from_row(row)
+    except AuvctlError as exc:
+        raise AuvctlError(f"run {run_id}: {exc.message}") from None
 
 
 @dataclass(frozen=True)
@@ -92,10 +110,6 @@ def _ok(row: dict) -> bool:
     return row.get("status") == Status.SUCCESS
 
 
-def _finite(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-
-
 def _num(x: float) -> float | None:
     """A numpy scalar as a float, None where it overflowed to inf or is NaN."""
     x = float(x)
@@ -126,7 +140,7 @@ def _metric_names(rows: list[dict], metrics: list[str] | None) -> list[str]:
 def _values(rows: list[dict], metric: str) -> np.ndarray:
     """The finite values of ``metric`` over the successful rows."""
     vals = ((row.get("metrics") or {}).get(metric) for row in rows if _ok(row))
-    return np.array([v for v in vals if _finite(v)], dtype=float)
+    return np.array([v for v in vals if is_finite_number(v)], dtype=float)
 
 
 def _bootstrap_means(W: np.ndarray, n_boot: int, rng: np.random.Generator) -> np.ndarray:
@@ -230,7 +244,7 @@ def _cell(value: Any) -> str:
     if isinstance(value, float):
         return repr(value)
     if isinstance(value, dict):
-        return json.dumps(value, separators=(",", ":"))
+        return dumps(value, compact=True)
     return str(value)
 
 

@@ -2,7 +2,7 @@
 and fsynced on its own, so that a finished run's line survives a crash of the driver.
 
 A driver killed mid-write leaves a torn last line: ``end_torn_line`` closes it before new lines are
-appended, and ``read_objects`` skips it when reading.
+appended, and ``read_objects`` skips it when reading. Lines are strict JSON (``auvctl.core.strict_json``).
 """
 
 from __future__ import annotations
@@ -10,24 +10,16 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
-from typing import Any
-
-import numpy as np
 
 from auvctl.core.errors import AuvctlError
-
-
-def _jsonable(value: Any) -> Any:
-    """numpy scalars as Python numbers (``json.dumps``'s ``default``)."""
-    if isinstance(value, (np.floating, np.integer)):
-        return value.item()
-    raise TypeError(f"{type(value).__name__} is not JSON-serialisable")
+from auvctl.core.strict_json import JsonRefused, dumps, loads
 
 
 def append_line(path: Path, row: dict) -> None:
-    """Append ``row`` as one JSON line (NaN and infinities refused) and fsync it."""
+    """Append ``row`` as one JSON line (NaN and infinities refused: a ``ValueError``) and fsync it."""
+    line = dumps(row, refuse_nonfinite=True) + "\n"  # before opening: a refused row touches no file
     with open(path, "a", encoding="utf-8") as fh:
-        fh.write(json.dumps(row, allow_nan=False, default=_jsonable) + "\n")
+        fh.write(line)
         fh.flush()
         os.fsync(fh.fileno())
 
@@ -42,10 +34,12 @@ def end_torn_line(path: Path) -> None:
 
 
 def read_objects(path: Path) -> list[tuple[int, dict]]:
-    """Every line of ``path`` that parses as a JSON object, with its 1-based line number.
+    """Every JSON object line of ``path``, with its 1-based line number.
 
-    Other lines (torn, blank, not an object) are skipped. ``FileNotFoundError`` propagates, for the
-    caller to say what is missing; any other ``OSError`` is an ``AuvctlError``.
+    Blank lines and lines that do not parse (torn) are skipped; a line that parses but is not an
+    object, or holds what strict JSON refuses (NaN, nesting deeper than ``MAX_DEPTH``, ...), is an
+    ``AuvctlError`` at FILE:LINE. ``FileNotFoundError`` propagates, for the caller to say what is
+    missing; any other ``OSError`` is an ``AuvctlError``.
     """
     try:
         text = path.read_text(encoding="utf-8", errors="replace")
@@ -54,13 +48,16 @@ def read_objects(path: Path) -> list[tuple[int, dict]]:
     except OSError as exc:
         raise AuvctlError(f"cannot read {path}: {exc.strerror}") from None
     out = []
-    for number, line in enumerate(text.splitlines(), start=1):
+    for number, line in enumerate(text.split("\n"), start=1):  # only "\n" ends a line (not U+2028, ...)
         try:
-            obj = json.loads(line)
-        except ValueError:
-            continue
-        if isinstance(obj, dict):
-            out.append((number, obj))
+            obj = loads(line)
+        except JsonRefused as exc:
+            raise line_error(path, number, str(exc)) from None
+        except json.JSONDecodeError:
+            continue  # torn (or blank)
+        if not isinstance(obj, dict):
+            raise line_error(path, number, f"a line must be a JSON object, not {type(obj).__name__}")
+        out.append((number, obj))
     return out
 
 
