@@ -1,21 +1,37 @@
 """Figures from results or logs: the counterparts of the paper's Figures 3-8, controllers overlaid.
 
-matplotlib is imported here only, on the Agg backend, so nothing else pays for it. Each function
-takes a list of results (one per controller) and writes one figure; ``plot_all`` writes them all.
+matplotlib is imported here only, on the Agg backend, so nothing else pays for it. Each ``figure_*``
+builder takes a list of results (one per controller) and returns a Figure; ``plot_all`` saves them all.
+Controllers differ by colour, dash pattern and marker (readable in greyscale); true values (the
+reference path, the disturbances) are a wide grey band under them; labels are mathtext; the time
+plots repeat their last column over the start-up transient; one legend sits below the axes.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
+from auvctl.analysis.metrics import DEFAULT_TRANSIENT
+from auvctl.config.scenario import Scenario, parse_scenario
 from auvctl.result import SimulationResult
+from auvctl.vehicles.paper import PAPER
 
 if TYPE_CHECKING:
+    from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
 FORMATS = ("png", "svg")
+LINE_STYLES = ("-", "--", "-.", ":")
+MARKERS = ("o", "s", "^", "D", "v", "P")
+MARKS_PER_LINE = 12  # markers along each controller's line, so that overlapping lines stay apart
+TRUE_STYLE: dict[str, Any] = {"color": "0.65", "lw": 3.5, "solid_capstyle": "butt", "zorder": 1}
+LIMIT_STYLE: dict[str, Any] = {"color": "k", "lw": 1.0, "ls": (0, (8, 4)), "zorder": 1.5}
+ZOOM_WIDTH = 0.4  # width of the start-up column relative to a full one
 
 
 def pyplot() -> ModuleType:
@@ -28,115 +44,255 @@ def pyplot() -> ModuleType:
     return plt
 
 
+def save(fig: Figure, path: Path) -> Path:
+    """Write ``fig`` to ``path`` (its folder created) at 120 dpi, atomically (only a regular file is
+    replaced: ``auvctl.io.atomic``), and close it; the format is the file's suffix."""
+    from auvctl.io.atomic import atomic_write, make_folder
+
+    try:
+        make_folder(path.parent)
+        atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=120, format=path.suffix.lstrip(".")), overwrite=True)
+    finally:
+        pyplot().close(fig)
+    return path
+
+
+def figure_paths(out_dir: str | Path, prefix: str, fmt: str) -> list[Path]:
+    """Where ``plot_all`` writes its figures: ``out_dir/PREFIX_FIGURE.FMT`` for each of ``FIGURES``."""
+    return [Path(out_dir) / f"{prefix}_{name}.{fmt}" for name in FIGURES]
+
+
+def line_style(i: int, n_samples: int) -> dict[str, Any]:
+    """matplotlib keywords of the ``i``-th controller's line over ``n_samples`` points: its colour,
+    dash pattern and marker, the markers staggered between controllers so that they do not coincide."""
+    step = max(1, n_samples // MARKS_PER_LINE)
+    return {"color": f"C{i % 10}", "ls": LINE_STYLES[i % len(LINE_STYLES)], "marker": MARKERS[i % len(MARKERS)],
+            "markevery": ((i * step // len(LINE_STYLES)) % step, step), "ms": 5, "lw": 1.3, "zorder": 2}
+
+
+def scenario_of(result: SimulationResult) -> Scenario:
+    """The resolved scenario a result (or log) stores, validated without importing any plugin."""
+    return parse_scenario(result.scenario_yaml, f"{result.scenario_name} (the run's scenario)", import_plugins=False)
+
+
+def model_is_plant(scenario: Scenario) -> bool:
+    """True when the controller's nominal model (eq. 2) is exactly the plant: the paper's vehicle,
+    without mismatch, with no other model given. Then the lumped disturbances are the true ones."""
+    return (scenario.plant.vehicle == PAPER.name and scenario.plant.mismatch.none
+            and scenario.model in (None, scenario.vehicle))
+
+
+def observer_target(result: SimulationResult, i: int) -> tuple[np.ndarray, str]:
+    """What an observer's estimate of d_i should follow, and its label: d_i itself when the model is
+    the plant, otherwise the lumped disturbance that the model needs to explain the plant's motion
+    (``auvctl.physics.lumped.lumped_disturbance``)."""
+    if model_is_plant(scenario_of(result)):
+        return result[f"disturbance/d{i}"], "disturbance $d_i$"
+    return result[f"disturbance/d{i}_lumped"], "lumped disturbance $d_i$ (eq. 2)"
+
+
+@dataclass(frozen=True)
+class Curve:
+    """One line of a panel: samples ``y`` at times ``t`` [s]; ``index`` is the controller's position
+    (its style), None for a true value (drawn as the grey band)."""
+
+    t: np.ndarray
+    y: np.ndarray
+    label: str
+    index: int | None
+
+
+@dataclass(frozen=True)
+class Panel:
+    """One time plot: its curves, its y label and symmetric limits +-L drawn as horizontal lines."""
+
+    ylabel: str
+    curves: list[Curve]
+    limits: tuple[float, ...] = ()
+    limit_label: str = ""
+    empty: str = ""  # said in the panel when it has no curves
+    log: bool = False  # a logarithmic y axis (magnitudes that converge over decades)
+
+
+def draw(ax: Axes, panel: Panel, until: float | None = None) -> None:
+    """Draw ``panel`` on ``ax``, only t <= ``until`` where given (the start-up zoom)."""
+    for c in panel.curves:
+        keep = slice(None) if until is None else c.t <= until
+        t, y = c.t[keep], c.y[keep]
+        style = TRUE_STYLE if c.index is None else line_style(c.index, len(t))
+        ax.plot(t, y, label=c.label, **style)
+    for k, limit in enumerate(panel.limits):
+        label = panel.limit_label if k == 0 else None
+        ax.axhline(limit, label=label, **LIMIT_STYLE)
+        ax.axhline(-limit, **LIMIT_STYLE)
+    if not panel.curves:
+        ax.text(0.5, 0.5, panel.empty, transform=ax.transAxes, ha="center", va="center", color="0.4")
+    if panel.log:
+        ax.set_yscale("log", nonpositive="mask")
+    if until is not None:
+        ax.set_xlim(0.0, until)
+    ax.set_ylabel(panel.ylabel)
+    ax.grid(alpha=0.3)
+
+
+def zoomed(results: list[SimulationResult], transient: float) -> bool:
+    """True when a start-up zoom over [0, transient] shows less than the whole run."""
+    return 0.0 < transient < max(float(r.time[-1]) for r in results)
+
+
+def figure_legend(fig: Figure) -> None:
+    """One legend for the whole figure, below the axes: every label drawn, once, in drawing order."""
+    entries: dict[str, Any] = {}
+    for ax in fig.axes:
+        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            entries.setdefault(label, handle)
+    fig.legend(list(entries.values()), list(entries), loc="outside lower center", ncols=min(len(entries), 6),
+               frameon=False)
+
+
+def rows_figure(title: str, rows: list[list[Panel]], transient: float | None, width: float, height: float) -> Figure:
+    """A figure of time plots, one row per signal, with the last column repeated over [0, transient]
+    (None: no zoom)."""
+    plt = pyplot()
+    n_full = len(rows[0])
+    ratios = [1.0] * n_full + ([ZOOM_WIDTH] if transient is not None else [])
+    fig, axes = plt.subplots(len(rows), len(ratios), figsize=(width, height), sharex="col", squeeze=False,
+                             layout="constrained", gridspec_kw={"width_ratios": ratios})
+    for row, ax_row in zip(rows, axes, strict=True):
+        for panel, ax in zip(row, ax_row[:n_full], strict=True):
+            draw(ax, panel)
+        if transient is not None:
+            draw(ax_row[-1], row[-1], until=transient)
+            ax_row[-1].set_ylabel("")
+    if transient is not None:
+        axes[0, -1].set_title(f"start-up: $0 \\leq t \\leq {transient:g}$ s", fontsize=10)
+    for ax in axes[-1]:
+        ax.set_xlabel("$t$ [s]")
+    fig.suptitle(title)
+    figure_legend(fig)
+    return fig
+
+
 def _label(r: SimulationResult) -> str:
     return str(r.controller.get("name", "run"))
 
 
-def save(fig: Figure, path: Path) -> Path:
-    """Write ``fig`` to ``path`` (its folder created) at 120 dpi and close it."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    pyplot().close(fig)
-    return path
+def _unit(r: SimulationResult, key: str) -> str:
+    group, _, name = key.partition("/")
+    return r.units.get(group, {}).get(name, "?")
 
 
-def plot_trajectory(results: list[SimulationResult], path: Path) -> Path:
-    """Paths in the plane against the reference, and the position error over time (Figs. 3, 7)."""
+def _signal_panel(results: list[SimulationResult], key: str, symbol: str, **extra: Any) -> Panel:
+    """Every result's ``key`` over time, labelled ``symbol [unit]``."""
+    curves = [Curve(r.time, r[key], _label(r), i) for i, r in enumerate(results)]
+    return Panel(f"{symbol} [{_unit(results[0], key)}]", curves, **extra)
+
+
+def figure_trajectory(results: list[SimulationResult], transient: float = DEFAULT_TRANSIENT) -> Figure:
+    """Paths in the plane against the reference, with the start marked, and the position error over
+    time with its start-up (Figs. 3, 7)."""
     plt = pyplot()
-    fig, (ax_xy, ax_e) = plt.subplots(1, 2, figsize=(12, 5), gridspec_kw={"width_ratios": [1.1, 1]})
+    zoom = zoomed(results, transient)
+    mosaic = [["xy", "err"], ["xy", "zoom"]] if zoom else [["xy", "err"]]
+    fig, axd = plt.subplot_mosaic(mosaic, figsize=(12, 6.5), layout="constrained", width_ratios=[1.15, 1])
     ref = results[0]
-    ax_xy.plot(ref["reference/xt"], ref["reference/yt"], "k--", lw=1.2, label="reference")
-    for r in results:
-        ax_xy.plot(r["plant/x"], r["plant/y"], lw=1.2, label=_label(r))
-        ax_e.plot(r.time, r["errors/pos_err"], lw=1.2, label=_label(r))
-    ax_xy.set(xlabel="x [m]", ylabel="y [m]", title=f"{ref.scenario_name}: trajectory")
-    ax_xy.set_aspect("equal", adjustable="datalim")
-    ax_e.set(xlabel="t [s]", ylabel="position error [m]", title="sqrt(xe^2 + ye^2)")
-    for ax in (ax_xy, ax_e):
-        ax.grid(alpha=0.3)
-        ax.legend()
-    fig.tight_layout()
-    return save(fig, path)
+    ax = axd["xy"]
+    ax.plot(ref["reference/xt"], ref["reference/yt"], label="reference", **TRUE_STYLE)
+    for i, r in enumerate(results):
+        ax.plot(r["plant/x"], r["plant/y"], label=_label(r), **line_style(i, len(r.time)))
+    starts = np.array([(r["plant/x"][0], r["plant/y"][0]) for r in results])
+    ax.plot(starts[:, 0], starts[:, 1], ls="none", marker="o", ms=10, mfc="none", mec="k", mew=1.8, zorder=5,
+            label="start")
+    ax.set(xlabel="$x$ [m]", ylabel="$y$ [m]")
+    ax.set_title("path in the plane", fontsize=10)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(alpha=0.3)
+    err = _signal_panel(results, "errors/pos_err", r"$\sqrt{x_e^2+y_e^2}$")
+    draw(axd["err"], err)
+    axd["err"].set_title("position error", fontsize=10)
+    if zoom:
+        draw(axd["zoom"], err, until=transient)
+        axd["zoom"].set_title(f"start-up: $0 \\leq t \\leq {transient:g}$ s", fontsize=10)
+    (axd["zoom"] if zoom else axd["err"]).set_xlabel("$t$ [s]")
+    fig.suptitle(f"{ref.scenario_name}: trajectory")
+    figure_legend(fig)
+    return fig
 
 
-def plot_tracking(results: list[SimulationResult], path: Path) -> Path:
-    """gamma_e, u_e, v and r over time (Figs. 4, 8)."""
-    plt = pyplot()
-    fig, axes = plt.subplots(4, 1, figsize=(10, 10), sharex=True)
-    for key, label, ax in zip(
-        ("guidance/gamma_e", "guidance/u_e", "plant/v", "plant/r"),
-        ("gamma_e [rad]", "u_e [m/s]", "v [m/s]", "r [rad/s]"),
-        axes,
-        strict=True,
-    ):
-        for r in results:
-            ax.plot(r.time, r[key], lw=1.0, label=_label(r))
-        ax.set_ylabel(label)
-        ax.grid(alpha=0.3)
-    axes[0].set_title(f"{results[0].scenario_name}: tracking errors and velocities")
-    axes[0].legend()
-    axes[-1].set_xlabel("t [s]")
-    fig.tight_layout()
-    return save(fig, path)
+def figure_tracking(results: list[SimulationResult], transient: float = DEFAULT_TRANSIENT) -> Figure:
+    """Course error gamma_e, surge error u_e, sway v and yaw rate r over time (Figs. 4, 8)."""
+    rows = [[_signal_panel(results, key, symbol)] for key, symbol in (
+        ("guidance/gamma_e", r"$\gamma_e$"), ("guidance/u_e", "$u_e$"), ("plant/v", "$v$"), ("plant/r", "$r$"))]
+    return rows_figure(f"{results[0].scenario_name}: tracking errors and velocities", rows,
+                       transient if zoomed(results, transient) else None, 12, 10)
 
 
-def plot_disturbances(results: list[SimulationResult], path: Path) -> Path:
-    """True disturbances d1, d2 and each observer's estimates (Fig. 5)."""
-    plt = pyplot()
-    fig, axes = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
-    ref = results[0]
-    for i, (ax, unit) in enumerate(zip(axes, ("N", "N m"), strict=True), start=1):
-        ax.plot(ref.time, ref[f"disturbance/d{i}"], "k", lw=1.5, label=f"d{i}")
-        for r in results:
+def figure_disturbances(results: list[SimulationResult], transient: float = DEFAULT_TRANSIENT) -> Figure:
+    """The disturbances d1, d2 with each observer's estimates, beside the estimation errors (Fig. 5).
+
+    Each estimate is compared with what it should follow (``observer_target``): d_i, or the lumped
+    disturbance where the controller's model is not the plant.
+    """
+    rows = []
+    for i in (1, 2):
+        unit = _unit(results[0], f"disturbance/d{i}")
+        target, target_label = observer_target(results[0], i)
+        estimates, errors = [Curve(results[0].time, target, target_label, None)], []
+        for k, r in enumerate(results):
             if f"d{i}_hat" in r.signals.get("controller", {}):
-                ax.plot(r.time, r[f"controller/d{i}_hat"], "--", lw=1.0, label=f"d{i}^ ({_label(r)})")
-        ax.set_ylabel(f"d{i} [{unit}]")
-        ax.grid(alpha=0.3)
-        ax.legend()
-    axes[0].set_title(f"{ref.scenario_name}: disturbances and estimates")
-    axes[-1].set_xlabel("t [s]")
-    fig.tight_layout()
-    return save(fig, path)
+                d_hat = r[f"controller/d{i}_hat"]
+                estimates.append(Curve(r.time, d_hat, _label(r), k))
+                errors.append(Curve(r.time, np.abs(observer_target(r, i)[0] - d_hat), _label(r), k))
+        rows.append([Panel(f"$d_{i}$, $\\hat d_{i}$ [{unit}]", estimates),
+                     Panel(f"$|d_{i} - \\hat d_{i}|$ [{unit}]", errors, empty="no controller estimates it", log=True)])
+    fig = rows_figure(f"{results[0].scenario_name}: disturbances, estimates and estimation errors", rows,
+                      transient if zoomed(results, transient) else None, 14, 6.5)
+    fig.axes[0].set_title("true and estimated", fontsize=10)
+    fig.axes[1].set_title("estimation error", fontsize=10)
+    return fig
 
 
-def plot_inputs(results: list[SimulationResult], path: Path) -> Path:
-    """Surge force T and yaw moment tau_r (Fig. 6)."""
-    plt = pyplot()
-    fig, axes = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
-    for key, label, ax in zip(("plant/T", "plant/tau_r"), ("T [N]", "tau_r [N m]"), axes, strict=True):
-        for r in results:
-            ax.plot(r.time, r[key], lw=1.0, label=_label(r))
-        ax.set_ylabel(label)
-        ax.grid(alpha=0.3)
-    axes[0].set_title(f"{results[0].scenario_name}: control inputs")
-    axes[0].legend()
-    axes[-1].set_xlabel("t [s]")
-    fig.tight_layout()
-    return save(fig, path)
+def figure_inputs(results: list[SimulationResult], transient: float = DEFAULT_TRANSIENT) -> Figure:
+    """The applied commands sat(tau1), sat(tau2) (eq. 19) against their limits, and the actuator
+    outputs T and tau_r (eq. 29) (Fig. 6)."""
+    actuators = [scenario_of(r).actuator for r in results]
+    tau1_max = tuple(dict.fromkeys(a.tau1_max for a in actuators))
+    tau2_max = tuple(dict.fromkeys(a.tau2_max for a in actuators))
+    rows = [
+        [_signal_panel(results, "inputs/tau1_applied", r"sat$(\tau_1)$", limits=tau1_max,
+                       limit_label=r"limits $\pm\tau_{i,\max}$")],
+        [_signal_panel(results, "inputs/tau2_applied", r"sat$(\tau_2)$", limits=tau2_max,
+                       limit_label=r"limits $\pm\tau_{i,\max}$")],
+        [_signal_panel(results, "plant/T", "$T$")],
+        [_signal_panel(results, "plant/tau_r", r"$\tau_r$")],
+    ]
+    return rows_figure(f"{results[0].scenario_name}: commands and control inputs", rows,
+                       transient if zoomed(results, transient) else None, 12, 10)
 
 
 # Every signal the figures draw of each result (the observers' estimates only where they exist).
 FIGURE_SIGNALS = ("reference/xt", "reference/yt", "plant/x", "plant/y", "errors/pos_err", "guidance/gamma_e",
-                  "guidance/u_e", "plant/v", "plant/r", "disturbance/d1", "disturbance/d2", "plant/T", "plant/tau_r")
+                  "guidance/u_e", "plant/v", "plant/r", "disturbance/d1", "disturbance/d2", "disturbance/d1_lumped",
+                  "disturbance/d2_lumped", "inputs/tau1_applied", "inputs/tau2_applied", "plant/T", "plant/tau_r")
 
 FIGURES = {
-    "trajectory": plot_trajectory,
-    "tracking": plot_tracking,
-    "disturbances": plot_disturbances,
-    "inputs": plot_inputs,
+    "trajectory": figure_trajectory,
+    "tracking": figure_tracking,
+    "disturbances": figure_disturbances,
+    "inputs": figure_inputs,
 }
 
 
 def plot_all(
     results: list[SimulationResult], out_dir: str | Path, fmt: str = "png", prefix: str | None = None,
+    transient: float = DEFAULT_TRANSIENT,
 ) -> list[Path]:
-    """Write every figure of ``FIGURES`` for ``results`` into ``out_dir`` as PREFIX_FIGURE.FMT."""
+    """Write every figure of ``FIGURES`` for ``results`` into ``out_dir`` as PREFIX_FIGURE.FMT, the
+    time plots zoomed on [0, ``transient``] [s] as well."""
     if fmt not in FORMATS:
         raise ValueError(f"unknown figure format '{fmt}' (use one of {', '.join(FORMATS)})")
     results = [r for r in results if len(r.time) > 0]
     if not results:
         return []
-    prefix = prefix or results[0].scenario_name
-    out_dir = Path(out_dir)
-    return [fn(results, out_dir / f"{prefix}_{name}.{fmt}") for name, fn in FIGURES.items()]
-
+    paths = figure_paths(out_dir, prefix or results[0].scenario_name, fmt)
+    return [save(build(results, transient), path) for path, build in zip(paths, FIGURES.values(), strict=True)]
