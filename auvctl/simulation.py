@@ -28,7 +28,8 @@ from auvctl.result import SimulationResult
 def euler_stability(loop: ClosedLoop, x0: np.ndarray, step: float) -> dict:
     """Is forward Euler with ``step`` [s] stable for the controller's internal dynamics, linearised
     (finite differences, plant held) at the initial state? Radius max |1 + step lambda|; the largest
-    stable step is min over the eigenvalues of -2 Re(lambda) / |lambda|^2."""
+    stable step is min over the eigenvalues of -2 Re(lambda) / |lambda|^2. ``stable`` is None (not
+    judged) where the linearisation is non-finite."""
     n = loop.n_states
     if n == N_PLANT:
         return {"step": step, "radius": 0.0, "stable": True, "largest_stable_step": math.inf}
@@ -40,6 +41,8 @@ def euler_stability(loop: ClosedLoop, x0: np.ndarray, step: float) -> dict:
         dj = 1e-7 * max(abs(x[j]), 1e-3)
         x[j] += dj
         J[:, j - N_PLANT] = (loop.rhs(0.0, x, k)[N_PLANT:] - f0) / dj
+    if not np.all(np.isfinite(J)):  # a non-finite initial state or right-hand side: not judged (the run fails on it)
+        return {"step": step, "radius": None, "stable": None, "largest_stable_step": None}
     lam = np.linalg.eigvals(J)
     radius = float(np.max(np.abs(1.0 + step * lam)))
     damped = lam[lam.real < 0]
@@ -76,7 +79,8 @@ def simulate(
     limits = Limits(max_steps=integ.max_steps, timeout=timeout, stop=stop, start=start)
     t_log = log_times(loop.t_end, scenario.logging.interval)
     X_log = np.full((len(t_log), loop.n_states), np.nan)
-    x0 = loop.initial_state()
+    with np.errstate(all="ignore"):  # an overflowing initial state is a failed run (below), not a warning
+        x0 = loop.initial_state()
     segments = loop.segments(t_log)
     compiled = False
     with np.errstate(all="ignore"):  # overflow is detected below, as a failed run, not warned about
@@ -102,8 +106,9 @@ def simulate(
             )
     stability: dict = {}
     if sampling is not None:
-        stability = euler_stability(loop, x0, sampling[0] / sampling[1])
-        if not stability["stable"]:
+        with np.errstate(all="ignore"):
+            stability = euler_stability(loop, x0, sampling[0] / sampling[1])
+        if stability["stable"] is False:
             note = (f"the controller's internal dynamics are unstable at this sampling (forward-Euler step "
                     f"{stability['step']:g} s: spectral radius {stability['radius']:.3g} > 1 at t = 0; stable below "
                     f"{stability['largest_stable_step']:.3g} s, i.e. period/substeps)")

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/scenario.json
 # Li et al. (2023), Case 1: one lap of a clockwise circle, R = 100 m at 1 m/s, under the paper's
 # disturbances (external terms plus 20 % model uncertainty). Equations and defaults: docs/scenario.md.
 name: paper_case1

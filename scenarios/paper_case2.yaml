@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/scenario.json
 # Li et al. (2023), Case 2: a piecewise path with sudden turns (400 s), continuous reconstruction.
 # Equations and defaults: docs/scenario.md.
 name: paper_case2

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/scenario.json
 # Li et al. (2023), Case 2 with the constants exactly as printed (position jumps at the joins).
 # Equations and defaults: docs/scenario.md.
 name: paper_case2_printed

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/scenario.json
 # Li et al. (2023), Case 1's path, disturbances and Table 3 gains, on a REMUS 100 plant instead of the
 # paper's Table 2 vehicle. The paths are not scaled: their speeds (1-1.6 m/s) and radii (50-100 m) are
 # within the REMUS's range (docs/vehicles.md). Results: results/realism/README.md.

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/scenario.json
 # remus_case2.yaml in an ocean current, with the controller seeing noisy measurements (position, heading
 # with a drifting bias, velocities) instead of the true state. Results: results/realism/README.md.
 name: remus_current_noise

@@ -104,6 +104,7 @@ def test_failures_are_reported_and_others_complete(short, tmp_path, broken_contr
     assert status["neso_backstepping"].ok and status["smc"].ok
     assert status["test_explodes"].status == "failed" and status["test_explodes"].reason == "exception"
     assert "controller bug" in status["test_explodes"].message
+    assert read_log(status["test_explodes"].log).reason == "exception"  # a run that raised has its log too
     assert status["test_diverges"].status == "failed" and status["test_diverges"].reason == "nonfinite"
     assert read_log(status["test_diverges"].log).status == "failed"
     assert not comp.all_ok
@@ -157,7 +158,9 @@ def test_cli_failed_run_exit_3_others_shown(tmp_path, broken_controllers):
     r = _cli("-c", "neso_backstepping,test_explodes,smc", "--out", str(tmp_path))
     assert r.exit_code == 3
     assert "failed" in r.stdout and "test_explodes failed: RuntimeError: controller bug" in r.stderr
-    assert len(list(tmp_path.glob("*.h5"))) == 2
+    assert len(list(tmp_path.glob("*.h5"))) == 3  # the failed run's log too, with its status and reason
+    back = read_log(tmp_path / "paper_case2__test_explodes.h5")
+    assert (back.status, back.reason) == ("failed", "exception") and "controller bug" in back.message
 
 
 def test_cli_usage_errors_exit_2(tmp_path):

@@ -34,7 +34,10 @@ def test_layout(short_result, tmp_path):
         assert time.attrs["units"] == "s"
         assert h5py.h5ds.is_scale(time.id)
         for group in GROUPS:
+            assert f[group]["time"] == time, f"{group}/time is not the root dataset"  # xarray's coordinate
             for name, ds in f[group].items():
+                if name == "time":
+                    continue
                 assert ds.shape == time.shape, f"{group}/{name}"
                 assert ds.attrs["units"] != "" or name.startswith("sat_"), f"{group}/{name} has no units"
                 assert ds.dims[0][0] == time, f"{group}/{name} is not attached to time"

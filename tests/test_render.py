@@ -233,7 +233,8 @@ def test_console_colours_styled_parts_as_the_markup_did(monkeypatch):
 def test_rich_cell_maps_roles_to_colours():
     cell = console.rich_cell(("1 ", Styled("(x2)", Role.NOTE)))
     assert isinstance(cell, Text) and cell.plain == "1 (x2)" and cell.spans[0].style == "dim"
-    assert console.rich_cell("[b]kept as markup[/b]") == "[b]kept as markup[/b]"
+    literal = console.rich_cell("[b]data, not markup[/b] [kg]")  # the console policy: cells are never markup
+    assert literal.plain == "[b]data, not markup[/b] [kg]" and not literal.spans
     assert set(console.STYLES) == set(Role)
 
 

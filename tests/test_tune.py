@@ -299,9 +299,9 @@ def test_same_seed_same_history_and_resume_reproduces_the_uninterrupted_run(tmp_
     simulated = []
     real = batch.simulate_many
 
-    def counting(scenarios, workers, transient):
+    def counting(scenarios, workers, transient, stop=None):
         simulated.extend(sc.controller.gains.kT for sc in scenarios)
-        return real(scenarios, workers, transient)
+        return real(scenarios, workers, transient, stop=stop)
 
     monkeypatch.setattr(batch, "simulate_many", counting)
     resumed = run_tune(spec, SCENARIOS, part_dir, workers=2, resume=True)
@@ -335,7 +335,7 @@ def test_overlay_round_trip_through_load_scenario(tmp_path):
     assert set(line) == {"index", "params", "objective", "penalised", "reasons", "runs"}
     # each run: its RunRecord row without timings (a history is reproducible), its value and violations
     assert set(line["runs"][0]) == {"run_id", "scenario", "controller", "status", "reason", "message", "metrics",
-                                    "log", "failure_time", "value", "violations"}
+                                    "metrics_status", "log", "failure_time", "value", "violations"}
     assert line["runs"][0]["run_id"] == scenario.name and line["runs"][0]["controller"] == "smc"
 
 

@@ -177,5 +177,8 @@ def d2_est_rms_after(r: SimulationResult, transient: float) -> float | None:
 
 
 def compute_metrics(result: SimulationResult, transient: float = DEFAULT_TRANSIENT) -> dict[str, float | None]:
-    """Every metric of ``METRICS`` for ``result``, in definition order; ``transient`` in seconds."""
+    """Every metric of ``METRICS`` for ``result``, in definition order; ``transient`` in seconds.
+    A run without samples (it failed before its first one) has every metric undefined (None)."""
+    if len(result.time) == 0:
+        return dict.fromkeys(METRICS)
     return {name: m.fn(result, transient) for name, m in METRICS.items()}

@@ -10,13 +10,15 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
+
+from auvctl.core.errors import printable
+from auvctl.core.strict_json import dumps, nonfinite_status
 
 if TYPE_CHECKING:
     from auvctl.analysis.report import Threshold, Violation
@@ -108,9 +110,12 @@ def plain(cell: Cell) -> str:
 
 
 def format_value(value: float | None) -> str:
-    """A metric value for a table: 4-5 significant digits, scientific outside [1e-3, 1e5), '-' when missing."""
-    if value is None or (isinstance(value, float) and math.isnan(value)):
+    """A metric value for a table: 4-5 significant digits, scientific outside [1e-3, 1e5), '-' when missing,
+    'nan', 'inf' or '-inf' when not finite (shown, not hidden as missing: such a value fails every check)."""
+    if value is None:
         return "-"
+    if not math.isfinite(value):
+        return str(float(value))
     if value == 0 or 1e-3 <= abs(value) < 1e5:
         return f"{value:.4g}" if abs(value) < 1 else f"{value:.5g}"
     return f"{value:.3e}"
@@ -124,21 +129,28 @@ def unit(name: str) -> str:
 
 
 def json_text(data: Any) -> str:
-    """JSON as the command line prints it (indented by 2)."""
-    return json.dumps(data, indent=2)
+    """JSON as the command line prints it: strict (a non-finite number is null; see
+    ``auvctl.core.strict_json``), indented by 2."""
+    return dumps(data, indent=2)
 
 
 def csv_text(rows: Iterable[Sequence[Any]]) -> str:
-    """CSV lines ending in '\\n' (the csv module's quoting)."""
+    """CSV lines ending in '\\n' (the csv module's quoting; control characters in cells as visible escapes)."""
     buffer = io.StringIO()
-    csv.writer(buffer, lineterminator="\n").writerows(rows)
+    cells = ([printable(c) if isinstance(c, str) else c for c in row] for row in rows)
+    csv.writer(buffer, lineterminator="\n").writerows(cells)
     return buffer.getvalue()
 
 
+def markdown_cell(text: str) -> str:
+    """A Markdown table cell on one line: '|' escaped, control characters and newlines as visible escapes."""
+    return printable(text).replace("\n", "\\x0a").replace("|", "\\|")
+
+
 def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
-    """A GitHub-flavoured Markdown table ('|' in cells escaped)."""
+    """A GitHub-flavoured Markdown table (cells by ``markdown_cell``)."""
     lines = [header, *rows]
-    text = ["| " + " | ".join(c.replace("|", "\\|") for c in line) + " |" for line in lines]
+    text = ["| " + " | ".join(markdown_cell(c) for c in line) + " |" for line in lines]
     text.insert(1, "|" + "---|" * len(header))
     return "\n".join(text)
 
@@ -224,10 +236,11 @@ def report_csv(runs: Sequence[Run], names: Sequence[str]) -> str:
 
 def report_json(transient: float, runs: Sequence[RunRecord], names: Sequence[str], thresholds: Sequence[Threshold],
                 baseline: Path | None, max_regression: float, violations: Sequence[Violation]) -> dict[str, Any]:
-    """``auvctl report --format json``: each log's row with the metrics ``names``, and the checks made."""
+    """``auvctl report --format json``: each log's row with the metrics ``names`` (non-finite ones
+    null, named in ``metrics_status``), and the checks made."""
     from auvctl.analysis.report import report_row
 
-    rows = [{**report_row(r), "metrics": {k: r.metrics[k] for k in names}} for r in runs]
+    rows = [report_row(r, list(names)) for r in runs]
     checks = {"thresholds": [str(t) for t in thresholds], "baseline": None if baseline is None else str(baseline),
               "max_regression": max_regression if baseline is not None else None,
               "violations": [{"log": str(v.log), "metric": v.metric, "value": v.value, "message": v.message}
@@ -237,10 +250,15 @@ def report_json(transient: float, runs: Sequence[RunRecord], names: Sequence[str
 
 
 def batch_json(transient: float, runs: Sequence[Run], names: Sequence[str]) -> dict[str, Any]:
-    """``auvctl batch --json``: each run (``run_id``: its scenario file) with the metrics ``names``."""
-    return {"transient": transient, "runs": [
-        {"scenario_file": r.run_id, "scenario": r.scenario, "controller": r.controller, "status": r.status,
-         "message": r.message, "metrics": {k: r.metrics.get(k) for k in names}} for r in runs]}
+    """``auvctl batch --json``: each run (``run_id``: its scenario file) with the metrics ``names``
+    (non-finite ones null, named in ``metrics_status``)."""
+    rows = []
+    for r in runs:
+        metrics = {k: r.metrics.get(k) for k in names}
+        rows.append({"scenario_file": r.run_id, "scenario": r.scenario, "controller": r.controller,
+                     "status": r.status, "message": r.message, "metrics": metrics,
+                     "metrics_status": nonfinite_status(metrics)})
+    return {"transient": transient, "runs": rows}
 
 
 def best_first(history: Iterable[Mapping[str, Any]]) -> list[Mapping[str, Any]]:

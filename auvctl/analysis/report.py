@@ -3,7 +3,8 @@
 ``report_logs`` reads logs and computes the metrics with the same functions as ``auvctl run``;
 ``parse_threshold`` / ``check_thresholds`` implement ``--fail-if "pos_err_max>5"``;
 ``load_baseline`` / ``check_regressions`` implement ``--baseline metrics.json --max-regression 5%``,
-where "worse" follows each metric's ``lower_is_better``.
+where "worse" follows each metric's ``lower_is_better``. A non-finite value (NaN, +-inf) on either
+side of a check (the log's metric, the baseline's value) fails it: it can be neither passed nor compared.
 """
 
 from __future__ import annotations
@@ -19,16 +20,28 @@ from pathlib import Path
 
 from auvctl.analysis.metrics import DEFAULT_TRANSIENT, METRICS, compute_metrics
 from auvctl.core.errors import AuvctlError, LogError
+from auvctl.core.strict_json import (
+    NONFINITE,
+    JsonRefused,
+    is_finite_number,
+    loads,
+    nonfinite_status,
+    quoted,
+    status_of,
+)
 from auvctl.result import RunRecord
 
 OPERATORS = {"<": operator.lt, "<=": operator.le, ">": operator.gt, ">=": operator.ge}
 _THRESHOLD = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(<=|>=|<|>)\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*$")
 
 
-def report_row(record: RunRecord) -> dict:
-    """A log's JSON row in ``auvctl report``: its path, provenance, status, message and metrics."""
+def report_row(record: RunRecord, names: list[str] | None = None) -> dict:
+    """A log's JSON row in ``auvctl report``: its path, provenance, status, message and metrics
+    (``names``, default all), each non-finite one's status in ``metrics_status``."""
+    metrics = record.metrics if names is None else {k: record.metrics[k] for k in names}
     return {"log": str(record.log), "scenario": record.scenario, "controller": record.controller,
-            "status": record.status, "message": record.message, "metrics": record.metrics}
+            "status": record.status, "message": record.message, "metrics": metrics,
+            "metrics_status": nonfinite_status(metrics)}
 
 
 @dataclass(frozen=True)
@@ -96,16 +109,24 @@ def find_logs(paths: list[str]) -> list[Path]:
     return found
 
 
-def report_logs(paths: list[Path], transient: float = DEFAULT_TRANSIENT) -> list[RunRecord]:
+def report_logs(paths: list[Path], transient: float = DEFAULT_TRANSIENT, figures: bool = False) -> list[RunRecord]:
     """Read each log and compute every metric (``compute_metrics``, as ``auvctl run`` does); each
-    record's run id and log are the log's path, and it keeps the result (for figures)."""
+    record's run id and log are the log's path, and it keeps the result (for figures). A signal that
+    the metrics (or, with ``figures``, the figures: ``FIGURE_SIGNALS``) need and the log lacks is a
+    ``LogError`` naming the log and the dataset."""
+    from auvctl.analysis.plots import FIGURE_SIGNALS
     from auvctl.io.log import read_log
 
     reports = []
     for path in paths:
         result = read_log(path)
-        reports.append(RunRecord.from_result(result, compute_metrics(result, transient=transient), run_id=str(path),
-                                             log=path, keep_result=True))
+        try:
+            metrics = compute_metrics(result, transient=transient)
+            for name in FIGURE_SIGNALS if figures else ():
+                result[name]
+        except KeyError as exc:  # SimulationResult's: "no signal 'errors/pos_err'; groups: ..."
+            raise LogError(f"{path}: not a complete auvctl log: {exc.args[0]}") from None
+        reports.append(RunRecord.from_result(result, metrics, run_id=str(path), log=path, keep_result=True))
     return reports
 
 
@@ -136,7 +157,7 @@ def _failed_run(r: RunRecord) -> Violation | None:
 
 
 def check_thresholds(reports: list[RunRecord], thresholds: list[Threshold]) -> list[Violation]:
-    """Every (log, threshold) pair that fails; a failed run or an undefined value fails too."""
+    """Every (log, threshold) pair that fails; a failed run, an undefined or a non-finite value fails too."""
     out = []
     for r in reports:
         failed = _failed_run(r)
@@ -148,6 +169,9 @@ def check_thresholds(reports: list[RunRecord], thresholds: list[Threshold]) -> l
             if value is None:
                 out.append(Violation(r.log, t.metric, None,
                                      f"{t.metric} is undefined for this log, so '{t}' cannot hold"))
+            elif not math.isfinite(value):
+                out.append(Violation(r.log, t.metric, value, f"{t.metric} is {status_of(value)} for this log, so "
+                                     f"'{t}' cannot be checked (a non-finite value fails every check)"))
             elif OPERATORS[t.op](value, t.limit):
                 out.append(Violation(r.log, t.metric, value,
                                      f"{t.metric} = {_q(value, unit)}: fails '{t}' (limit {_q(t.limit, unit)})"))
@@ -166,31 +190,66 @@ def parse_regression(text: str) -> float:
     return value
 
 
-def load_baseline(path: Path) -> dict:
+Baseline = dict[tuple[str | None, str | None], dict[str, float | None]]
+
+
+def load_baseline(path: Path) -> Baseline:
     """Baseline metrics from a ``NAME.metrics.json`` (written by run) or a ``report --format json`` file.
 
-    Returns {(scenario, controller): metrics}; a file with one set of metrics is the baseline of every log.
+    Returns {(scenario, controller): metrics}; a file with one set of metrics is the baseline of every
+    log. A metric is a number or null; a null one that ``metrics_status`` names, and a NaN or
+    Infinity token, is non-finite (its checks fail). Anything else (text, booleans, deep nesting) is
+    an ``AuvctlError`` naming the file and the entry.
     """
+    from auvctl.config.scenario import read_input  # the one reader of input files: refuses FIFOs and devices
+
+    if not Path(path).exists():
+        raise AuvctlError(f"{path}: no such baseline file")
     try:
-        data = json.loads(Path(path).read_text())
+        data = loads(read_input(path, 100_000_000, "baseline file").decode("utf-8"), nonfinite=True)
     except FileNotFoundError:
         raise AuvctlError(f"{path}: no such baseline file") from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, JsonRefused) as exc:
         raise AuvctlError(f"{path}: not a metrics JSON file ({exc})") from None
-    entries = data.get("logs") if isinstance(data, dict) and "logs" in data else [data]
-    if not isinstance(entries, list) or not entries or not all(
-        isinstance(e, dict) and isinstance(e.get("metrics"), dict) for e in entries
+    listed = isinstance(data, dict) and "logs" in data
+    entries = data["logs"] if listed else [data]
+    expected = "expected the metrics JSON of 'auvctl run' or of 'auvctl report --format json'"
+    if not isinstance(entries, list) or not entries:
+        raise AuvctlError(f"{path}: {expected}")
+    baseline: Baseline = {}
+    for i, entry in enumerate(entries):
+        where = f"{path}: logs[{i}]" if listed else f"{path}:"
+        if not isinstance(entry, dict) or not isinstance(entry.get("metrics"), dict):
+            raise AuvctlError(f"{where} has no metrics object; {expected}")
+        for key in ("scenario", "controller"):
+            if not isinstance(entry.get(key), (str, type(None))):
+                raise AuvctlError(f"{where} {key} must be a string, not {quoted(entry[key])}")
+        baseline[(entry.get("scenario"), entry.get("controller"))] = _baseline_metrics(entry, where)
+    return baseline
+
+
+def _baseline_metrics(entry: dict, where: str) -> dict[str, float | None]:
+    """An entry's metrics: numbers, null, or non-finite (a NaN/Infinity token, or null with a status)."""
+    metrics = entry["metrics"]
+    for name, value in metrics.items():
+        if value is not None and not (isinstance(value, float) or is_finite_number(value)):
+            raise AuvctlError(f"{where} metrics.{name} must be a number or null, not {quoted(value)}")
+    status = entry.get("metrics_status", {})
+    if not isinstance(status, dict) or not all(
+        metrics.get(name, 0) is None and value in NONFINITE for name, value in status.items()
     ):
-        raise AuvctlError(f"{path}: expected the metrics JSON of 'auvctl run' or of 'auvctl report --format json'")
-    return {(e.get("scenario"), e.get("controller")): e["metrics"] for e in entries}
+        raise AuvctlError(f"{where} metrics_status must map null metrics to one of {', '.join(NONFINITE)}, "
+                          f"not {quoted(status)}")
+    return {**metrics, **{name: NONFINITE[value] for name, value in status.items()}}
 
 
 def check_regressions(
-    reports: list[RunRecord], baseline: dict, max_regression: float, metrics: list[str] | None = None,
+    reports: list[RunRecord], baseline: Baseline, max_regression: float, metrics: list[str] | None = None,
 ) -> tuple[list[Violation], list[str]]:
     """Metrics worse than the baseline by more than ``max_regression`` (a fraction of the baseline value).
 
-    Only metrics with a direction are compared; a log the baseline has no entry for fails. Returns
+    Only metrics with a direction are compared; a log the baseline has no entry for fails, and so
+    does a non-finite value on either side. Returns
     (violations, notes on the metrics the baseline lacks).
     """
     names = [n for n in select_metrics(metrics) if METRICS[n].lower_is_better is not None]
@@ -210,6 +269,12 @@ def check_regressions(
             notes.append(f"{r.log}: not in the baseline, not compared: {', '.join(missing)}")
         for name in names:
             value, ref = r.metrics[name], base.get(name)
+            bad = [f"{status_of(v)} {where}" for v, where in ((value, "here"), (ref, "in the baseline"))
+                   if status_of(v) is not None]
+            if bad:
+                violations.append(Violation(r.log, name, value, f"{name} is {' and '.join(bad)}, so it cannot be "
+                                            "compared (a non-finite value fails every check)"))
+                continue
             if value is None or ref is None:
                 if value is None and ref is not None:
                     violations.append(Violation(r.log, name, None,

@@ -288,9 +288,10 @@ def failure_counts(rows: list[dict]) -> dict[tuple[str, int], FailureCount]:
 def plot_distributions(rows: list[dict], out_dir: str | Path, metrics: list[str], fmt: str = "png") -> list[Path]:
     """One figure per metric, ``sweep_METRIC.FMT``: a box plot per controller over all its grid points.
 
-    The successful runs' values are jittered over the boxes; each label gives the runs shown and failed.
+    The successful runs' values are jittered over the boxes, each controller in its colour and marker
+    (``auvctl.analysis.plots.line_style``, told apart in greyscale); each label gives the runs shown and failed.
     """
-    from auvctl.analysis.plots import FORMATS, pyplot, save
+    from auvctl.analysis.plots import FORMATS, line_style, pyplot, save
 
     if fmt not in FORMATS:
         raise ValueError(f"unknown figure format '{fmt}' (use one of {', '.join(FORMATS)})")
@@ -306,10 +307,12 @@ def plot_distributions(rows: list[dict], out_dir: str | Path, metrics: list[str]
             for ((controller, _), group), v in zip(groups.items(), data, strict=True)
         ]
         fig, ax = plt.subplots(figsize=(max(6.0, 1.6 * len(data) + 2.0), 5))
-        ax.boxplot(data, showfliers=False, widths=0.5)
+        ax.boxplot(data, showfliers=False, widths=0.5, medianprops={"color": "k", "lw": 1.5})
         jitter = np.random.default_rng(0)
-        for i, v in enumerate(data, start=1):
-            ax.plot(i + jitter.uniform(-0.15, 0.15, v.size), v, "o", ms=3, alpha=0.5, color="C0")
+        for i, v in enumerate(data):
+            style = line_style(i, v.size)
+            ax.plot(i + 1 + jitter.uniform(-0.15, 0.15, v.size), v, ls="none", marker=style["marker"], ms=4,
+                    alpha=0.6, color=style["color"])
         ax.set_xticks(range(1, len(data) + 1), labels)
         direction = {True: " (lower is better)", False: " (higher is better)", None: ""}[m.lower_is_better]
         ax.set_ylabel(f"{name} [{m.unit}]")

@@ -1,8 +1,9 @@
 """The ``auvctl`` command line: a thin layer over the library that turns errors into one-line messages.
 
 Exit codes, the same on every command: 0 success; 1 a threshold or regression check failed;
-2 usage or input error; 3 a simulation failed (or its log could not be written); 130 interrupted
-(SIGINT), 143 terminated (SIGTERM).
+2 usage or input error; 3 a simulation failed (or its log could not be written); 70 internal error
+(an unexpected exception: a bug, never a check's verdict); 130 interrupted (SIGINT), 143 terminated
+(SIGTERM), in every phase.
 Data goes to stdout; diagnostics and progress go to stderr. One module per command group; the
 library is imported inside the commands, so that ``auvctl --help`` stays fast.
 """
@@ -10,22 +11,40 @@ library is imported inside the commands, so that ``auvctl --help`` stays fast.
 from __future__ import annotations
 
 import sys
+import traceback
 from typing import Annotated
 
 import typer
 
 from auvctl import __version__
-from auvctl.cli import batch, compare, info, report, run, sweep, tune
-from auvctl.cli.console import EXIT_INTERRUPTED, EXIT_OK, err, session
+from auvctl.cli import batch, compare, info, report, run, schema, sweep, tune
+from auvctl.cli.console import (
+    EXIT_INTERNAL,
+    EXIT_OK,
+    EXIT_USAGE,
+    SIGNAL_EXITS,
+    STOPPED,
+    Stopped,
+    err,
+    error,
+    install_stop_now,
+    print_error,
+    session,
+    tell,
+)
+from auvctl.cli.help import Command, Group
+from auvctl.core.errors import AuvctlError, shown
 
+INTERNAL_LIMIT = 300  # characters of an internal error's message shown on its one line
 app = typer.Typer(
     name="auvctl",
     help="Simulate underactuated AUVs tracking trajectories; compare controllers under disturbances "
     "and input saturation.\n\nStart with: auvctl run scenarios/paper_case1.yaml",
+    cls=Group,
     add_completion=False,
-    no_args_is_help=True,
+    invoke_without_command=True,  # no command: the help, exit 2 (options below)
     pretty_exceptions_enable=False,
-    rich_markup_mode="markdown",
+    rich_markup_mode=None,  # plain help in click's conventions (auvctl.cli.help)
 )
 
 
@@ -38,31 +57,69 @@ def show_version(value: bool) -> None:
 
 @app.callback()
 def options(
+    ctx: typer.Context,
     version: Annotated[
         bool, typer.Option("--version", callback=show_version, is_eager=True, help="Show the version and exit.")
     ] = False,
     debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks for errors.")] = False,
 ) -> None:
     session.debug = debug
+    session.pending = None
+    if ctx.invoked_subcommand is None:  # `auvctl` alone: what it can do, as a usage error
+        typer.echo(ctx.get_help())
+        raise typer.Exit(EXIT_USAGE)
 
 
 # The commands, in the order `auvctl --help` lists them.
-app.command(epilog=run.EPILOG)(run.run)
-app.command(epilog=compare.EPILOG)(compare.compare)
-app.command(epilog=info.VALIDATE_EPILOG)(info.validate)
-app.command(epilog=info.CONTROLLERS_EPILOG)(info.controllers)
-app.command(epilog=info.VEHICLES_EPILOG)(info.vehicles)
-app.command(epilog=report.EPILOG)(report.report)
-app.command(epilog=batch.EPILOG)(batch.batch)
-app.command(epilog=sweep.EPILOG)(sweep.sweep)
-app.command(epilog=tune.EPILOG)(tune.tune)
-app.command(epilog=info.METRICS_EPILOG)(info.metrics)
+app.command(cls=Command, epilog=run.EPILOG)(run.run)
+app.command(cls=Command, epilog=compare.EPILOG)(compare.compare)
+app.command(cls=Command, epilog=info.VALIDATE_EPILOG)(info.validate)
+app.command(cls=Command, epilog=info.CONTROLLERS_EPILOG)(info.controllers)
+app.command(cls=Command, epilog=info.VEHICLES_EPILOG)(info.vehicles)
+app.command(cls=Command, epilog=report.EPILOG)(report.report)
+app.command(cls=Command, epilog=batch.EPILOG)(batch.batch)
+app.command(cls=Command, epilog=sweep.EPILOG)(sweep.sweep)
+app.command(cls=Command, epilog=tune.EPILOG)(tune.tune)
+app.command(cls=Command, epilog=info.METRICS_EPILOG)(info.metrics)
+app.command(cls=Command, epilog=schema.EPILOG)(schema.schema)
+
+
+def stopped(name: str) -> int:
+    """Say on stderr that a signal stopped the command; its exit code (130 or 143)."""
+    tell(("interrupted" if name == "SIGINT" else "terminated", STOPPED), f" ({name})")
+    return SIGNAL_EXITS[name]
+
+
+def print_traceback() -> None:
+    """The traceback of the exception being handled, on stderr (control characters escaped)."""
+    err.print(traceback.format_exc().rstrip("\n"))
 
 
 def main() -> None:
-    """Console-script entry point."""
+    """Console-script entry point; the exit codes of signals and of internal errors are decided here.
+
+    SIGINT and SIGTERM stop the command with 130 or 143 in every phase (``auvctl.cli.console.Signals``
+    for the phases that finish what they hold first); any exception that is not a user error is an
+    internal error: one line on stderr and exit 70 (with --debug, its traceback too).
+    """
+    install_stop_now()
     try:
         app()
-    except KeyboardInterrupt:
-        err.print("interrupted")
-        sys.exit(EXIT_INTERRUPTED)
+    except SystemExit as exc:  # every command ends here (typer exits)
+        code = exc.code if isinstance(exc.code, int) else EXIT_OK if exc.code is None else EXIT_INTERNAL
+        if session.pending is not None and code not in SIGNAL_EXITS.values():  # a stop seen by no poll
+            code = stopped(session.pending)
+        sys.exit(code)
+    except Stopped as stop:
+        sys.exit(stopped(stop.name))
+    except AuvctlError as exc:  # a user error raised on (--debug) or left uncaught by a command
+        if session.debug:
+            print_traceback()
+        print_error(exc)
+        sys.exit(EXIT_USAGE)
+    except Exception as exc:  # a bug: a traceback must not read as a check's verdict (exit 1)
+        if session.debug:
+            print_traceback()
+        what = shown(f"{type(exc).__name__}: {exc}", INTERNAL_LIMIT)
+        error(f"internal error: {what} (run with --debug for the traceback)")
+        sys.exit(EXIT_INTERNAL)

@@ -6,10 +6,10 @@ import dataclasses
 from typing import Annotated
 
 import typer
-from rich.markup import escape
 
 from auvctl.analysis import render
-from auvctl.cli.console import COUNT, EXIT_INTERRUPTED, EXIT_SIM_FAILED, err, fail, print_json, print_table, progress
+from auvctl.cli.console import COUNT, EXIT_SIM_FAILED, error, fail, print_json, print_table, progress
+from auvctl.cli.help import examples
 from auvctl.cli.options import (
     AllowPluginsOption,
     JsonOption,
@@ -21,18 +21,19 @@ from auvctl.cli.options import (
 )
 from auvctl.core.errors import AuvctlError
 
-EPILOG = (
-    "Examples:\n\n"
-    "  auvctl batch scenarios/paper_case1.yaml scenarios/paper_case2.yaml\n\n"
-    "  auvctl batch scenarios/*.yaml --workers 2 --json\n\n"
-    "  auvctl batch scenarios/paper_case2.yaml --set controller.name=smc --set controller.gains=null"
+EPILOG = examples(
+    "auvctl batch scenarios/paper_case1.yaml scenarios/paper_case2.yaml",
+    "auvctl batch scenarios/*.yaml --workers 2 --json",
+    "auvctl batch scenarios/paper_case2.yaml --set controller.name=smc --set controller.gains=null",
 )
 
 
 def batch(
     scenarios: ScenariosArgument,
     overrides: SetOption = None,
-    workers: Annotated[int | None, typer.Option(help="Worker processes (default: all cores).", min=1)] = None,
+    workers: Annotated[
+        int | None, typer.Option(metavar="N", help="Worker processes (default: all cores).", min=1)
+    ] = None,
     metrics_: MetricsOption = None,
     transient: TransientOption = 20.0,
     as_json: JsonOption = False,
@@ -50,13 +51,9 @@ def batch(
         loaded = [load_scenario(path, overrides or []) for path in scenarios]
     except AuvctlError as exc:
         fail(exc)
-    try:
-        with progress("simulating", COUNT, total=len(loaded), description="runs") as update:
-            show = None if update is None else lambda done, total: update(completed=done)
-            runs = simulate_many(loaded, workers, transient, show)
-    except KeyboardInterrupt:
-        err.print("interrupted")
-        raise typer.Exit(EXIT_INTERRUPTED) from None
+    with progress("simulating", COUNT, total=len(loaded), description="runs") as update:  # a signal stops it at once
+        show = None if update is None else lambda done, total: update(completed=done)
+        runs = simulate_many(loaded, workers, transient, show)
     rows = [dataclasses.replace(r, run_id=str(path)) for path, r in zip(scenarios, runs, strict=True)]
     if as_json:
         print_json(render.batch_json(transient, rows, names))
@@ -64,6 +61,6 @@ def batch(
         print_table(render.report_table(rows, names, transient, what="run"))
     failed = [r for r in runs if not r.ok]
     for r in failed:
-        err.print(f"[bold red]{escape(r.scenario)} failed:[/] {escape(r.message)}", highlight=False, soft_wrap=True)
+        error(f"{r.scenario} failed: {r.message}")
     if failed:
         raise typer.Exit(EXIT_SIM_FAILED)

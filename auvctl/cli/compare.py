@@ -6,10 +6,21 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.markup import escape
 
 from auvctl.analysis import render
-from auvctl.cli.console import EXIT_SIM_FAILED, Signals, err, fail, print_json, print_lines, print_table, write_text
+from auvctl.cli.console import (
+    EXIT_SIM_FAILED,
+    STOPPED,
+    Signals,
+    error,
+    fail,
+    print_json,
+    print_lines,
+    print_table,
+    tell,
+    write_text,
+)
+from auvctl.cli.help import examples
 from auvctl.cli.options import (
     AllowPluginsOption,
     ForceOption,
@@ -24,23 +35,26 @@ from auvctl.cli.run import simulate_with_progress
 from auvctl.core.errors import AuvctlError
 from auvctl.core.outcome import Status
 
-EPILOG = (
-    "Examples:\n\n"
-    "  auvctl compare scenarios/paper_case2.yaml --controllers neso_backstepping,no_neso,smc\n\n"
-    "  auvctl compare scenarios/paper_case1.yaml -c neso_backstepping,no_neso --baseline no_neso --json\n\n"
-    "  auvctl compare scenarios/paper_case2.yaml -c neso_backstepping,smc --out runs/cmp --plots runs/cmp/figs --svg"
+EPILOG = examples(
+    "auvctl compare scenarios/paper_case2.yaml --controllers neso_backstepping,no_neso,smc",
+    "auvctl compare scenarios/paper_case1.yaml -c neso_backstepping,no_neso --baseline no_neso --json",
+    "auvctl compare scenarios/paper_case2.yaml -c neso_backstepping,smc --out runs/cmp --plots runs/cmp/figs --svg",
 )
 
 
 def compare(
     scenario: ScenarioArgument,
     controllers_: Annotated[
-        str, typer.Option("--controllers", "-c", help="Comma-separated controller names (auvctl controllers).")
+        str, typer.Option("--controllers", "-c", metavar="NAMES",
+                          help="Comma-separated controller names (auvctl controllers).")
     ] = "neso_backstepping,no_neso,smc",
-    baseline: Annotated[str | None, typer.Option(help="Controller the ratios divide by (default: the first).")] = None,
+    baseline: Annotated[
+        str | None, typer.Option(metavar="NAME", help="Controller the ratios divide by (default: the first).")
+    ] = None,
     out_dir: Annotated[
         Path | None,
-        typer.Option("--out", "-o", help="Folder for one log per controller (default: runs/NAME-compare)."),
+        typer.Option("--out", "-o", metavar="DIR",
+                     help="Folder for one log per controller (default: runs/NAME-compare)."),
     ] = None,
     overrides: SetOption = None,
     transient: TransientOption = 20.0,
@@ -50,7 +64,7 @@ def compare(
         typer.Option("--csv", help="Print only CSV on stdout (controller, status, metric, value, unit, ratio)."),
     ] = False,
     plots: Annotated[
-        Path | None, typer.Option(help="Also write the figures (controllers overlaid) into this folder.")
+        Path | None, typer.Option(metavar="DIR", help="Also write the figures (controllers overlaid) into this folder.")
     ] = None,
     svg: Annotated[bool, typer.Option("--svg", help="Figures as SVG instead of PNG.")] = False,
     force: ForceOption = False,
@@ -76,7 +90,7 @@ def compare(
     """
     from auvctl.config.scenario import load_scenario
     from auvctl.studies.compare import compare as compare_runs
-    from auvctl.studies.folders import default_compare_folder, tuned_overlays
+    from auvctl.studies.folders import check_figures, default_compare_folder, tuned_overlays
 
     if as_json and as_csv:
         fail(AuvctlError("--json and --csv cannot be used together"))
@@ -86,6 +100,8 @@ def compare(
             sc = load_scenario(scenario, overrides or [])
             folder = out_dir if out_dir is not None else default_compare_folder(sc.name)
             tuned_sets = tuned_overlays(params or [], tuned)
+            if plots is not None:
+                check_figures(plots, sc.name, "svg" if svg else "png")
             comp = compare_runs(sc, names, baseline=baseline, out_dir=folder, transient=transient,
                                 simulate_fn=lambda s: simulate_with_progress(s, timeout, signals.stop),
                                 search_dir=scenario.resolve().parent, overwrite=force, tuned=tuned_sets)
@@ -102,15 +118,16 @@ def compare(
     if plots is not None:
         from auvctl.analysis.plots import plot_all
 
-        paths = plot_all([r.result for r in comp.runs if r.result is not None], plots, fmt="svg" if svg else "png")
-        err.print(f"figures: {', '.join(str(p) for p in paths)}", highlight=False, soft_wrap=True)
+        try:
+            paths = plot_all([r.result for r in comp.runs if r.result is not None], plots, fmt="svg" if svg else "png")
+        except AuvctlError as exc:  # something that is not a regular file took a figure's place meanwhile
+            fail(exc)
+        tell(f"figures: {', '.join(str(p) for p in paths)}")
     if any(r.status is Status.INTERRUPTED for r in comp.runs):
-        err.print(f"[bold yellow]{escape(comp.runs[-1].message)}[/]; {len(comp.runs)} of {len(names)} "
-                  "controller(s) run", highlight=False, soft_wrap=True)
+        tell((comp.runs[-1].message, STOPPED), f"; {len(comp.runs)} of {len(names)} controller(s) run")
         raise typer.Exit(signals.exit_code)
     failed = [r for r in comp.runs if not r.ok]
     if failed:
         for r in failed:
-            err.print(f"[bold red]{escape(r.controller)} failed:[/] {escape(r.message)}", highlight=False,
-                      soft_wrap=True)
+            error(f"{r.controller} failed: {r.message}")
         raise typer.Exit(EXIT_SIM_FAILED)

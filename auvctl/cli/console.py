@@ -1,8 +1,15 @@
 """The one console of the command line: data on stdout, errors, warnings and progress on stderr.
 
+Everything printed goes through here, under one policy: what is printed is data (paths, keys, units,
+messages, values), never Rich markup or emoji (``paper.yaml:100:1:`` and ``[rad/s]`` print as they
+are; colours come from styled ``Text`` parts, never from markup strings); control characters are
+escaped (``printable``), so that a key, a value or a file name cannot retitle, clear or reorder the
+user's terminal; nothing is hard-wrapped when the stream is not a terminal (CI logs stay greppable);
+every error line starts with ``error:``.
+
 Exit codes, the same on every command: 0 success; 1 a threshold or regression check failed;
-2 usage or input error; 3 a simulation failed (or its log could not be written); 130 interrupted
-(SIGINT), 143 terminated (SIGTERM).
+2 usage or input error; 3 a simulation failed (or its log could not be written); 70 internal error
+(a bug: the traceback with --debug); 130 interrupted (SIGINT), 143 terminated (SIGTERM).
 """
 
 from __future__ import annotations
@@ -17,37 +24,74 @@ from typing import Any, NoReturn
 
 import typer
 from rich.console import Console
-from rich.markup import escape
 from rich.table import Table
 from rich.text import Text
 
 from auvctl.analysis import render
 from auvctl.analysis.render import Cell, Role
-from auvctl.core.errors import AuvctlError
+from auvctl.core.errors import AuvctlError, printable
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_USAGE, EXIT_SIM_FAILED, EXIT_INTERRUPTED, EXIT_TERMINATED = 0, 1, 2, 3, 130, 143
+EXIT_INTERNAL = 70  # EX_SOFTWARE (sysexits.h): an unexpected exception, not the user's input
+SIGNAL_EXITS = {"SIGINT": EXIT_INTERRUPTED, "SIGTERM": EXIT_TERMINATED}
 
-out = Console()  # stdout; rich finds the current sys.stdout at each print
-err = Console(stderr=True)
-WIDE = 200  # table width when stdout is not a terminal (files, pipes, CI logs): no wrapping at 80
+
+class SafeConsole(Console):
+    """A Rich console for data: no markup, emoji or highlighting in what it prints, control characters
+    escaped (``printable``), and text soft-wrapped (long lines are the terminal's to fold, never cut)."""
+
+    def __init__(self, stderr: bool = False, width: int | None = None) -> None:
+        super().__init__(stderr=stderr, width=width, markup=False, emoji=False, highlight=False, soft_wrap=True)
+
+    def print(self, *objects: Any, **options: Any) -> None:
+        """``Console.print`` with every text object made printable first."""
+        super().print(*(printable(o) if isinstance(o, str) else o for o in objects), **options)
+
+
+out = SafeConsole()  # stdout; rich finds the current sys.stdout at each print
+err = SafeConsole(stderr=True)
+WIDE = 1_000_000  # table width when stdout is not a terminal (files, pipes, CI logs): wider than any table
 COUNT = "m/n"  # a progress column showing completed/total (rich's MofNCompleteColumn)
 STYLES = {Role.GOOD: "green", Role.BAD: "red", Role.NOTE: "dim"}  # the colour of each role in a table cell
+ERROR, WARNING, NOTE, STOPPED = "bold red", "yellow", "dim", "bold yellow"  # the styles of message prefixes
 
 
 @dataclass
 class Session:
-    """What the top-level options set for the command that follows (``--debug``)."""
+    """What the top-level options set for the command that follows (``--debug``), and a stop
+    request that a polled phase received but did not act on (``Signals``), for ``main`` to exit with."""
 
     debug: bool = False
+    pending: str | None = None
 
 
 session = Session()
 
 
+def tell(*parts: str | tuple[str, str]) -> None:
+    """One diagnostic line on stderr, literally: text parts, and (text, style) parts in colour."""
+    err.print(Text.assemble(*(printable(p) if isinstance(p, str) else (printable(p[0]), p[1]) for p in parts)))
+
+
+def error(message: str) -> None:
+    """``error: MESSAGE`` on stderr, one line per line of the message."""
+    for line in message.split("\n"):
+        tell(("error:", ERROR), " ", line)
+
+
+def warning(message: str) -> None:
+    """``warning: MESSAGE`` on stderr."""
+    tell(("warning:", WARNING), " ", message)
+
+
+def note(message: str) -> None:
+    """``note: MESSAGE`` on stderr."""
+    tell(("note:", NOTE), " ", message)
+
+
 def print_error(exc: AuvctlError) -> None:
     """Print a user error on stderr, one message per line."""
-    for line in str(exc).splitlines():  # escaped: a message may quote '[...]' from the user's file
-        err.print(f"[bold red]error:[/] {escape(line)}", highlight=False, markup=True, soft_wrap=True)
+    error(str(exc))
 
 
 def fail(exc: AuvctlError) -> NoReturn:
@@ -58,45 +102,46 @@ def fail(exc: AuvctlError) -> NoReturn:
     raise typer.Exit(EXIT_USAGE)
 
 
-def rich_cell(cell: Cell) -> str | Text:
-    """A rendered cell for Rich: text as it is (Rich markup), styled parts in their role's colour."""
+def rich_cell(cell: Cell) -> Text:
+    """A rendered cell for Rich: text as it is (never markup), styled parts in their role's colour."""
     if isinstance(cell, str):
-        return cell
-    return Text.assemble(*(part if isinstance(part, str) else (part.text, STYLES[part.role]) for part in cell))
+        return Text(printable(cell))
+    return Text.assemble(*(printable(part) if isinstance(part, str) else (printable(part.text), STYLES[part.role])
+                           for part in cell))
 
 
 def print_table(table: render.Table) -> None:
     """Print a table on stdout (its title as a line of its own, not wrapped to the table's width),
     at full width when stdout is not a terminal."""
-    console = out if out.is_terminal else Console(width=WIDE)
+    console = out if out.is_terminal else SafeConsole(width=WIDE)
     if table.title:
-        console.print(table.title, highlight=False, soft_wrap=True)
+        console.print(Text(printable(table.title)))
     shown = Table()
     for column in table.columns:
-        shown.add_column(column.name, justify="right" if column.right else "left")
+        shown.add_column(Text(printable(column.name)), justify="right" if column.right else "left")
     for row in table.rows:
         shown.add_row(*[rich_cell(cell) for cell in row])
-    console.print(shown)
+    console.print(shown, soft_wrap=False)  # on a terminal, cells wrap to fit its width
 
 
 def print_lines(text: str) -> None:
-    """Print lines of a command's outcome on stdout (Rich markup, not wrapped)."""
-    out.print(text, highlight=False, soft_wrap=True)
+    """Print lines of a command's outcome on stdout, as they are (not wrapped)."""
+    out.print(text)
 
 
 def print_text(text: str) -> None:
-    """Print data (JSON, Markdown, lines) on stdout as it is, with a final newline."""
-    typer.echo(text)
+    """Print data (JSON, Markdown, lines) on stdout as it is (control characters escaped), with a final newline."""
+    typer.echo(printable(text))
 
 
 def print_json(data: Any) -> None:
-    """Print JSON on stdout, indented as every command prints it."""
+    """Print JSON on stdout, indented as every command prints it (``json`` escapes control characters)."""
     typer.echo(render.json_text(data))
 
 
 def write_text(text: str) -> None:
-    """Write text (CSV) on stdout exactly, adding nothing."""
-    typer.echo(text, nl=False)
+    """Write text (CSV) on stdout exactly (control characters escaped), adding nothing."""
+    typer.echo(printable(text), nl=False)
 
 
 def animate() -> bool:
@@ -115,48 +160,82 @@ def progress(label: str, *after: str, total: float | None,
         return
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, ProgressColumn, TextColumn, TimeElapsedColumn
 
-    columns: list[ProgressColumn] = [TextColumn(label), BarColumn()]
-    columns += [MofNCompleteColumn() if text == COUNT else TextColumn(text) for text in after]
+    columns: list[ProgressColumn] = [TextColumn(printable(label), markup=False), BarColumn()]  # templates, not markup
+    columns += [MofNCompleteColumn() if text == COUNT else TextColumn(text, markup=False) for text in after]
     with Progress(*columns, TimeElapsedColumn(), console=err, transient=True) as bar:
-        task = bar.add_task(description, total=total)
+        task = bar.add_task(printable(description), total=total)
 
         def update(**fields: Any) -> None:
+            if "description" in fields:
+                fields["description"] = printable(fields["description"])
             bar.update(task, **fields)
 
         yield update
 
 
+class Stopped(BaseException):
+    """A SIGINT or SIGTERM that ends the command now, with that signal's exit code (130, 143). A
+    BaseException like KeyboardInterrupt: no ``except Exception`` of the library swallows it."""
+
+    def __init__(self, name: str) -> None:
+        super().__init__(name)
+        self.name = name
+
+    @property
+    def exit_code(self) -> int:
+        """130 for SIGINT, 143 for SIGTERM."""
+        return SIGNAL_EXITS[self.name]
+
+
+def stop_now(signum: int, frame: FrameType | None) -> NoReturn:
+    """The handler of SIGINT and SIGTERM outside polled phases (``main`` installs it first): stop now."""
+    raise Stopped(signal.Signals(signum).name)
+
+
+def install_stop_now() -> None:
+    """Make SIGINT and SIGTERM stop the command at once (loading, compiling, expanding, reporting)."""
+    for s in SIGNAL_EXITS:
+        signal.signal(signal.Signals[s], stop_now)
+
+
 class Signals:
-    """SIGINT and SIGTERM while simulating: the first asks the run to stop (it ends as interrupted,
-    with its log written); a second one exits at once."""
+    """A polled phase (a simulation and the writing of its log, a study's runs): once the work has
+    polled (``stop``, ``stopped``), the first SIGINT or SIGTERM asks it to stop and is seen at the next
+    poll, so that what is done is kept; a second signal, or one before the first poll, stops the
+    command at once (``Stopped``) with its own code. A request seen by no poll is left to ``main``
+    (``session.pending``), which exits with its code after the command."""
 
     def __init__(self) -> None:
         self.received: str | None = None
+        self.polled = False
         self.previous: dict[signal.Signals, Any] = {}
 
     def __enter__(self) -> Signals:
-        self.previous = {s: signal.signal(s, self.handle) for s in (signal.SIGINT, signal.SIGTERM)}
+        self.previous = {signal.Signals[s]: signal.signal(signal.Signals[s], self.handle) for s in SIGNAL_EXITS}
         return self
 
     def __exit__(self, *exc: object) -> None:
         for s, handler in self.previous.items():
             signal.signal(s, handler)
+        if self.received is not None:
+            session.pending = self.received
 
     def handle(self, signum: int, frame: FrameType | None) -> None:
-        """Record the first signal; raise KeyboardInterrupt on the second."""
-        if self.received is not None:
-            raise KeyboardInterrupt
+        """Record the first signal once the work polls; otherwise stop now."""
+        if self.received is not None or not self.polled:
+            stop_now(signum, frame)
         self.received = signal.Signals(signum).name
 
     def stop(self) -> str | None:
         """The signal received, if any (polled by the simulation)."""
+        self.polled = True
         return self.received
 
     def stopped(self) -> bool:
         """Whether a signal was received (polled by sweeps and tunes)."""
-        return self.received is not None
+        return self.stop() is not None
 
     @property
     def exit_code(self) -> int:
         """130 after SIGINT, 143 after SIGTERM."""
-        return EXIT_TERMINATED if self.received == "SIGTERM" else EXIT_INTERRUPTED
+        return SIGNAL_EXITS.get(self.received or "", EXIT_INTERRUPTED)

@@ -6,20 +6,30 @@ from collections.abc import Callable
 from typing import Annotated, Any
 
 import typer
-from rich.markup import escape
 
 from auvctl.analysis import render
-from auvctl.cli.console import EXIT_USAGE, err, print_error, print_json, print_table, session
+from auvctl.cli.console import EXIT_USAGE, note, print_error, print_json, print_table, print_text, session, warning
+from auvctl.cli.help import examples
 from auvctl.cli.options import AllowPluginsOption, RegistryJsonOption, ScenariosArgument, SetOption
 from auvctl.core.errors import AuvctlError
 
-VALIDATE_EPILOG = (
-    "Examples:\n\n  auvctl validate scenarios/paper_case2.yaml\n\n"
-    "  auvctl validate scenarios/*.yaml\n\n  auvctl validate my.yaml --set duration=60"
+VALIDATE_EPILOG = examples(
+    "auvctl validate scenarios/paper_case2.yaml",
+    "auvctl validate scenarios/*.yaml",
+    "auvctl validate my.yaml --set duration=60",
 )
-CONTROLLERS_EPILOG = "Examples:\n\n  auvctl controllers\n\n  auvctl controllers --json"
-VEHICLES_EPILOG = "Examples:\n\n  auvctl vehicles\n\n  auvctl vehicles --json"
-METRICS_EPILOG = "Examples:\n\n  auvctl metrics\n\n  auvctl metrics --json"
+CONTROLLERS_EPILOG = examples(
+    "auvctl controllers",
+    "auvctl controllers --json",
+)
+VEHICLES_EPILOG = examples(
+    "auvctl vehicles",
+    "auvctl vehicles --json",
+)
+METRICS_EPILOG = examples(
+    "auvctl metrics",
+    "auvctl metrics --json",
+)
 
 
 def validate(scenarios: ScenariosArgument, overrides: SetOption = None,
@@ -45,14 +55,13 @@ def validate(scenarios: ScenariosArgument, overrides: SetOption = None,
             continue
         for key_path, name in sc.plugin_references().items():
             checked = "parameters" if key_path == "plant.vehicle" else "gains and options"
-            err.print(f"[dim]note:[/] {escape(str(scenario))}: {key_path}: '{escape(name)}' is a module:attribute "
-                      f"reference, imported only when the scenario runs; its {checked} are not checked here",
-                      highlight=False, soft_wrap=True)
+            note(f"{scenario}: {key_path}: '{name}' is a module:attribute reference, imported only when the "
+                 f"scenario runs; its {checked} are not checked here")
         traj = Trajectory(sc.trajectory)
         jumps = traj.position_jumps()
-        note = f", {len(jumps)} position jump(s) allowed" if jumps else ""
-        typer.echo(
-            f"{scenario}: ok: '{sc.name}', {sc.t_end:g} s, {len(traj.table)} trajectory piece(s){note}, "
+        allowed = f", {len(jumps)} position jump(s) allowed" if jumps else ""
+        print_text(
+            f"{scenario}: ok: '{sc.name}', {sc.t_end:g} s, {len(traj.table)} trajectory piece(s){allowed}, "
             f"controller {sc.controller.name}, plant {sc.plant.vehicle}, integrator {sc.integrator.method}"
         )
     if failed:
@@ -64,8 +73,7 @@ def print_registry(specs: list, problems: dict[str, str], as_json: bool,
     """A registry (controllers or vehicles): its plugins' load problems on stderr, then each spec as
     JSON or as a table of ``rows(spec)``: (parameter, default, description)."""
     for name, problem in problems.items():
-        err.print(f"[yellow]warning:[/] plugin '{escape(name)}' not loaded: {escape(problem)}", highlight=False,
-                  soft_wrap=True)
+        warning(f"plugin '{name}' not loaded: {problem}")
     if as_json:
         print_json([s.describe() for s in specs])
         return

@@ -2,26 +2,30 @@
 
 from __future__ import annotations
 
+from enum import StrEnum
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
 from auvctl.cli.console import fail
-from auvctl.core.errors import AuvctlError
+from auvctl.core.errors import AuvctlError, shown
 
 SetOption = Annotated[
     list[str] | None,
     typer.Option("--set", "-s", metavar="KEY.PATH=VALUE",
                  help="Override a scenario value (repeatable), e.g. controller.gains.k1=5."),
 ]
-TransientOption = Annotated[float, typer.Option(help="Seconds excluded from the '_after' metrics.", min=0.0)]
+TransientOption = Annotated[
+    float, typer.Option(metavar="SECONDS", help="Seconds excluded from the '_after' metrics.", min=0.0)
+]
 ForceOption = Annotated[bool, typer.Option("--force", "-f", help="Overwrite existing logs and metrics files.")]
 JsonOption = Annotated[bool, typer.Option("--json", help="Print only JSON on stdout.")]
 RegistryJsonOption = Annotated[bool, typer.Option("--json", help="Print the registry as JSON.")]
 MetricsOption = Annotated[
     str | None,
-    typer.Option("--metrics", "-m", help="Comma-separated metric names (auvctl metrics); default: all."),
+    typer.Option("--metrics", "-m", metavar="NAMES",
+                 help="Comma-separated metric names (auvctl metrics); default: all."),
 ]
 TimeoutOption = Annotated[
     float | None,
@@ -46,8 +50,15 @@ AllowPluginsOption = Annotated[
                  help="Import the module:attribute controllers and vehicles that the scenario or the options name "
                  "(this runs their code; also AUVCTL_ALLOW_PLUGINS=1). Installed plugins need no opt-in."),
 ]
-ScenarioArgument = Annotated[Path, typer.Argument(help="Scenario YAML file.", show_default=False)]
-ScenariosArgument = Annotated[list[Path], typer.Argument(help="Scenario YAML files.", show_default=False)]
+ScenarioArgument = Annotated[Path, typer.Argument(metavar="SCENARIO", help="Scenario YAML file.", show_default=False)]
+ScenariosArgument = Annotated[
+    list[Path], typer.Argument(metavar="SCENARIO", help="Scenario YAML files.", show_default=False)
+]
+
+
+def choices(kind: type[StrEnum]) -> str:
+    """The metavar of an option that takes one of an enumeration's values: ``[table|json|csv]``."""
+    return f"[{'|'.join(kind)}]"
 
 
 def comma_list(text: str) -> list[str]:
@@ -68,6 +79,6 @@ def key_values(items: list[str], option: str) -> dict[str, str]:
     for item in items:
         key, sep, text = item.partition("=")
         if not sep or not key.strip() or not text.strip():
-            fail(AuvctlError(f"{option} '{item}' is not key.path=VALUES"))
+            fail(AuvctlError(f"{option} '{shown(item)}' is not key.path=VALUES"))
         out[key.strip()] = text.strip()
     return out

@@ -9,16 +9,16 @@ from typing import Annotated, assert_never
 import typer
 
 from auvctl.analysis import render
-from auvctl.cli.console import EXIT_CHECK_FAILED, err, fail, print_json, print_table, print_text, write_text
-from auvctl.cli.options import MetricsOption, TransientOption, metric_names
+from auvctl.cli.console import EXIT_CHECK_FAILED, fail, note, print_json, print_table, print_text, tell, write_text
+from auvctl.cli.help import examples
+from auvctl.cli.options import MetricsOption, TransientOption, choices, metric_names
 from auvctl.core.errors import AuvctlError
 
-EPILOG = (
-    "Examples:\n\n"
-    "  auvctl report runs/paper_case1.h5\n\n"
-    "  auvctl report runs/ --format csv --metrics pos_err_max,pos_err_rms_after\n\n"
-    "  auvctl report 'runs/*.h5' --fail-if 'pos_err_max>10' --fail-if 'sat_frac_tau_r>=0.1'\n\n"
-    "  auvctl report runs/case1.h5 --baseline baseline/case1.metrics.json --max-regression 5%"
+EPILOG = examples(
+    "auvctl report runs/paper_case1.h5",
+    "auvctl report runs/ --format csv --metrics pos_err_max,pos_err_rms_after",
+    "auvctl report 'runs/*.h5' --fail-if 'pos_err_max>10' --fail-if 'sat_frac_tau_r>=0.1'",
+    "auvctl report runs/case1.h5 --baseline baseline/case1.metrics.json --max-regression 5%",
 )
 
 
@@ -36,9 +36,12 @@ class ReportFormat(StrEnum):
 
 def report(
     logs: Annotated[
-        list[str], typer.Argument(help="HDF5 logs, folders of logs, or glob patterns.", show_default=False)
+        list[str], typer.Argument(metavar="LOG",
+                                  help="HDF5 logs, folders of logs, or glob patterns.", show_default=False)
     ],
-    fmt: Annotated[ReportFormat, typer.Option("--format", "-f", help="Output on stdout.")] = ReportFormat.table,
+    fmt: Annotated[
+        ReportFormat, typer.Option("--format", metavar=choices(ReportFormat), help="Output on stdout.")
+    ] = ReportFormat.table,
     metrics_: MetricsOption = None,
     transient: TransientOption = 20.0,
     fail_if: Annotated[
@@ -49,18 +52,25 @@ def report(
     ] = None,
     baseline: Annotated[
         Path | None,
-        typer.Option(help="Metrics JSON to compare against: NAME.metrics.json from run, or report --format json "
+        typer.Option(metavar="FILE",
+                     help="Metrics JSON to compare against: NAME.metrics.json from run, or report --format json "
                      "output."),
     ] = None,
     max_regression: Annotated[
         str,
-        typer.Option(help="With --baseline: how much worse than the baseline a metric may be, e.g. 5% or 0.05."),
+        typer.Option(metavar="AMOUNT",
+                     help="With --baseline: how much worse than the baseline a metric may be, e.g. 5% or 0.05."),
     ] = "0%",
-    plots: Annotated[Path | None, typer.Option(help="Also write the figures (logs overlaid) into this folder.")] = None,
+    plots: Annotated[
+        Path | None, typer.Option(metavar="DIR", help="Also write the figures (logs overlaid) into this folder.")
+    ] = None,
     by: Annotated[
-        Grouping, typer.Option(help="Sweeps: statistics per controller and grid point, or per controller pooled.")
+        Grouping, typer.Option(metavar=choices(Grouping),
+                               help="Sweeps: statistics per controller and grid point, or per controller pooled.")
     ] = Grouping.point,
-    seed: Annotated[int, typer.Option(help="Sweeps: seed of the bootstrap confidence intervals.", min=0)] = 0,
+    seed: Annotated[
+        int, typer.Option(metavar="N", help="Sweeps: seed of the bootstrap confidence intervals.", min=0)
+    ] = 0,
 ) -> None:
     """Metrics from existing logs, without re-simulating; thresholds and baseline checks for CI.
 
@@ -109,7 +119,7 @@ def report(
         thresholds = [parse_threshold(t) for t in fail_if]
         tolerance = parse_regression(max_regression)
         base = load_baseline(baseline) if baseline is not None else None
-        reports = report_logs(find_logs(logs), transient=transient)
+        reports = report_logs(find_logs(logs), transient=transient, figures=plots is not None)
     except AuvctlError as exc:
         fail(exc)
     violations = check_thresholds(reports, thresholds)
@@ -131,18 +141,21 @@ def report(
     if plots is not None:
         from auvctl.analysis.plots import plot_all
 
-        paths = plot_all([r.result for r in reports if r.result is not None], plots)
-        err.print(f"figures: {', '.join(str(p) for p in paths)}", highlight=False, soft_wrap=True)
-    for note in notes:
-        err.print(f"note: {note}", highlight=False, soft_wrap=True)
+        try:
+            paths = plot_all([r.result for r in reports if r.result is not None], plots)
+        except AuvctlError as exc:  # a figure's place holds something that is not a regular file
+            fail(exc)
+        tell(f"figures: {', '.join(str(p) for p in paths)}")
+    for text in notes:
+        note(text)
     if violations:
         for v in violations:
-            err.print(f"FAIL {v}", highlight=False, soft_wrap=True, markup=False)
-        err.print(f"{len(violations)} check(s) failed", highlight=False)
+            tell(f"FAIL {v}")
+        tell(f"{len(violations)} check(s) failed")
         raise typer.Exit(EXIT_CHECK_FAILED)
     if thresholds or base is not None:
-        err.print(f"all checks passed ({len(thresholds)} threshold(s){', baseline' if base is not None else ''}; "
-                  f"{len(reports)} log(s))", highlight=False)
+        tell(f"all checks passed ({len(thresholds)} threshold(s){', baseline' if base is not None else ''}; "
+             f"{len(reports)} log(s))")
 
 
 def report_tune(folder: Path, fmt: ReportFormat) -> None:
@@ -190,8 +203,10 @@ def report_sweep(folder: Path, fmt: ReportFormat, metrics_: str | None, by: Grou
     for (controller, point), count in sweep_stats.failure_counts(rows).items():
         if count.n_failed:
             reasons = ", ".join(f"{r} x{n}" for r, n in count.reasons.most_common())
-            err.print(f"{controller} point {point}: {count.n_failed}/{count.n_total} failed ({reasons})",
-                      highlight=False, soft_wrap=True)
+            tell(f"{controller} point {point}: {count.n_failed}/{count.n_total} failed ({reasons})")
     if plots is not None:
-        paths = sweep_stats.plot_distributions(rows, plots, names)
-        err.print(f"figures: {', '.join(str(p) for p in paths)}", highlight=False, soft_wrap=True)
+        try:
+            paths = sweep_stats.plot_distributions(rows, plots, names)
+        except AuvctlError as exc:  # a figure's place holds something that is not a regular file
+            fail(exc)
+        tell(f"figures: {', '.join(str(p) for p in paths)}")

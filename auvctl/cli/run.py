@@ -7,20 +7,22 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
-from rich.markup import escape
 
 from auvctl.analysis import render
 from auvctl.cli.console import (
     EXIT_SIM_FAILED,
+    STOPPED,
     Signals,
-    err,
+    error,
     fail,
     print_error,
     print_json,
     print_lines,
     print_table,
     progress,
+    tell,
 )
+from auvctl.cli.help import examples
 from auvctl.cli.options import (
     AllowPluginsOption,
     ForceOption,
@@ -35,12 +37,11 @@ if TYPE_CHECKING:
     from auvctl.config.scenario import Scenario
     from auvctl.result import SimulationResult
 
-EPILOG = (
-    "Examples:\n\n"
-    "  auvctl run scenarios/paper_case1.yaml\n\n"
-    "  auvctl run scenarios/paper_case2.yaml --out runs/case2.h5 --set controller.gains.k1=5\n\n"
-    "  auvctl run scenarios/paper_case1.yaml --json --set controller.name=no_neso "
-    "--set controller.gains=null --set controller.options=null"
+EPILOG = examples(
+    "auvctl run scenarios/paper_case1.yaml",
+    "auvctl run scenarios/paper_case2.yaml --out runs/case2.h5 --set controller.gains.k1=5",
+    "auvctl run scenarios/paper_case1.yaml --json --set controller.name=no_neso --set controller.gains=null "
+    "--set controller.options=null",
 )
 
 
@@ -49,7 +50,7 @@ def simulate_with_progress(scenario: Scenario, timeout: float | None = None,
     """Simulate with a progress bar of simulated time on stderr (when the console animates)."""
     from auvctl.simulation import simulate
 
-    with progress("[progress.description]{task.description}", "t = {task.completed:.0f} / {task.total:.0f} s",
+    with progress("{task.description}", "t = {task.completed:.0f} / {task.total:.0f} s",
                   total=scenario.t_end, description=f"simulating {scenario.name}") as update:
         if update is None:
             return simulate(scenario, timeout=timeout, stop=stop)
@@ -59,7 +60,7 @@ def simulate_with_progress(scenario: Scenario, timeout: float | None = None,
 def run(
     scenario: ScenarioArgument,
     out_path: Annotated[
-        Path | None, typer.Option("--out", "-o", help="HDF5 log to write (default: runs/NAME.h5).")
+        Path | None, typer.Option("--out", "-o", metavar="FILE", help="HDF5 log to write (default: runs/NAME.h5).")
     ] = None,
     overrides: SetOption = None,
     transient: TransientOption = 20.0,
@@ -80,10 +81,11 @@ def run(
     with its status and reason. Logs are written atomically: the final path only ever holds a
     complete file.
     """
-    from auvctl.analysis.metrics import compute_metrics
     from auvctl.config.scenario import load_scenario
+    from auvctl.core.strict_json import with_status
     from auvctl.io.log import metrics_path, write_log, write_metrics_json
     from auvctl.studies.folders import default_log, prepare_log
+    from auvctl.studies.runs import guarded_run
 
     try:
         sc = load_scenario(scenario, overrides or [])
@@ -97,8 +99,8 @@ def run(
     except AuvctlError as exc:
         fail(exc)
     with Signals() as signals:
-        result = simulate_with_progress(sc, timeout, signals.stop)
-        metrics = compute_metrics(result, transient=transient)
+        # a run that raises (a broken plugin, say) is a failed run with its log, like any other
+        result, metrics = guarded_run(sc, transient, lambda s: simulate_with_progress(s, timeout, signals.stop))
         summary: dict[str, Any] = {
             "scenario": sc.name,
             "controller": sc.controller.name,
@@ -116,14 +118,13 @@ def run(
             print_error(exc)
             raise typer.Exit(EXIT_SIM_FAILED) from None
     if as_json:
-        print_json({**summary, "metrics": metrics})
+        print_json({**summary, **with_status(metrics)})
     else:
         print_table(render.metrics_table(metrics, f"{sc.name} / {sc.controller.name} (transient {transient:g} s)"))
         print_lines(render.run_summary(result.status, result.message, result.stats, log_path, mpath))
     if result.status == "interrupted":
-        err.print(f"[bold yellow]{escape(result.message)}[/] (log kept: {escape(str(log_path))})", highlight=False)
+        tell((result.message, STOPPED), f" (log kept: {log_path})")
         raise typer.Exit(signals.exit_code)
     if not result.ok:
-        err.print(f"[bold red]simulation failed:[/] {escape(result.message)} "
-                  f"(partial log kept: {escape(str(log_path))})", highlight=False)
+        error(f"simulation failed: {result.message} (partial log kept: {log_path})")
         raise typer.Exit(EXIT_SIM_FAILED)

@@ -10,17 +10,17 @@ from typing import Annotated, Any, assert_never
 import typer
 
 from auvctl.analysis import render
-from auvctl.cli.console import EXIT_SIM_FAILED, Signals, err, fail, progress
-from auvctl.cli.options import AllowPluginsOption, SetOption, comma_list, key_values
+from auvctl.cli.console import EXIT_SIM_FAILED, STOPPED, Signals, fail, progress, tell
+from auvctl.cli.help import examples
+from auvctl.cli.options import AllowPluginsOption, SetOption, choices, comma_list, key_values
 from auvctl.core.errors import AuvctlError
 
-EPILOG = (
-    "Examples:\n\n"
-    "  auvctl sweep scenarios/sweeps/paper_case2_robustness.yaml\n\n"
-    "  auvctl sweep scenarios/paper_case2.yaml --grid disturbances.items.0.amplitude=0.5,1,2 "
-    "--random initial_state.x=uniform(-5,5) --samples 10 --seed 1 -c neso_backstepping,smc\n\n"
-    "  auvctl sweep study.yaml --resume --executor dask --scheduler tcp://10.0.0.5:8786\n\n"
-    "  auvctl report runs/sweeps/paper_case2_robustness"
+EPILOG = examples(
+    "auvctl sweep scenarios/sweeps/paper_case2_robustness.yaml",
+    "auvctl sweep scenarios/paper_case2.yaml --grid disturbances.items.0.amplitude=0.5,1,2 "
+    "--random initial_state.x=uniform(-5,5) --samples 10 --seed 1 -c neso_backstepping,smc",
+    "auvctl sweep study.yaml --resume --executor dask --scheduler tcp://10.0.0.5:8786",
+    "auvctl report runs/sweeps/paper_case2_robustness",
 )
 
 
@@ -31,7 +31,8 @@ class Executor(StrEnum):
 
 def sweep(
     source: Annotated[
-        Path, typer.Argument(help="Sweep YAML file, or a scenario YAML file swept by the options.", show_default=False)
+        Path, typer.Argument(metavar="FILE",
+                             help="Sweep YAML file, or a scenario YAML file swept by the options.", show_default=False)
     ],
     grid: Annotated[
         list[str] | None,
@@ -43,26 +44,30 @@ def sweep(
         typer.Option("--random", "-r", metavar="KEY.PATH=DIST",
                      help="A random axis (repeatable): uniform(a,b), normal(mean,std) or choice(v1,v2,...)."),
     ] = None,
-    samples: Annotated[int | None, typer.Option(help="Random draws per grid point and controller.", min=1)] = None,
-    seed: Annotated[int | None, typer.Option(help="Seed of the random draws.", min=0)] = None,
+    samples: Annotated[
+        int | None, typer.Option(metavar="N", help="Random draws per grid point and controller.", min=1)
+    ] = None,
+    seed: Annotated[int | None, typer.Option(metavar="N", help="Seed of the random draws.", min=0)] = None,
     controllers_: Annotated[
         str | None,
-        typer.Option("--controllers", "-c", help="Comma-separated controllers (default: the scenario's)."),
+        typer.Option("--controllers", "-c", metavar="NAMES",
+                     help="Comma-separated controllers (default: the scenario's)."),
     ] = None,
     overrides: SetOption = None,
     out_dir: Annotated[
-        Path | None, typer.Option("--out", "-o", help="Output folder (default: runs/sweeps/NAME).")
+        Path | None, typer.Option("--out", "-o", metavar="DIR", help="Output folder (default: runs/sweeps/NAME).")
     ] = None,
     workers: Annotated[
         int | None,
-        typer.Option(help="Local worker processes, or local Dask workers (default: all cores).", min=1),
+        typer.Option(metavar="N", help="Local worker processes, or local Dask workers (default: all cores).", min=1),
     ] = None,
     executor: Annotated[
-        Executor, typer.Option(help="Where runs execute: local processes, or Dask.")
+        Executor, typer.Option(metavar=choices(Executor), help="Where runs execute: local processes, or Dask.")
     ] = Executor.local,
     scheduler: Annotated[
         str | None,
-        typer.Option(help="With --executor dask: address of an existing scheduler, e.g. tcp://host:8786 "
+        typer.Option(metavar="ADDRESS",
+                     help="With --executor dask: address of an existing scheduler, e.g. tcp://host:8786 "
                      "(default: start a local cluster)."),
     ] = None,
     run_timeout: Annotated[
@@ -71,7 +76,8 @@ def sweep(
                      help="Wall-clock budget per run; a run over it is recorded as failed."),
     ] = None,
     transient: Annotated[
-        float | None, typer.Option(help="Seconds excluded from the '_after' metrics (default 20).", min=0.0)
+        float | None, typer.Option(metavar="SECONDS",
+                                   help="Seconds excluded from the '_after' metrics (default 20).", min=0.0)
     ] = None,
     logs: Annotated[
         bool | None, typer.Option("--logs/--no-logs", help="Keep one HDF5 log per run (default: yes).")
@@ -140,10 +146,10 @@ def sweep(
         if isinstance(runner, DaskExecutor):
             runner.close()
     n_failed = len(outcome.failed)
-    err.print(render.sweep_outcome(folder, outcome.total, outcome.skipped, len(outcome.executed), n_failed,
-                                   outcome.wall_time), highlight=False, soft_wrap=True)
+    tell(render.sweep_outcome(folder, outcome.total, outcome.skipped, len(outcome.executed), n_failed,
+                              outcome.wall_time))
     if outcome.interrupted:
-        err.print("[bold yellow]interrupted[/]; continue with --resume", highlight=False)
+        tell(("interrupted", STOPPED), "; continue with --resume")
         raise typer.Exit(signals.exit_code)
     if n_failed:
         raise typer.Exit(EXIT_SIM_FAILED)

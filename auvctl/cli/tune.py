@@ -9,18 +9,18 @@ from typing import Annotated, Any
 import typer
 
 from auvctl.analysis import render
-from auvctl.cli.console import COUNT, Signals, err, fail, print_lines, print_table, progress
-from auvctl.cli.options import AllowPluginsOption, SetOption, key_values
+from auvctl.cli.console import COUNT, STOPPED, Signals, fail, print_lines, print_table, progress, tell
+from auvctl.cli.help import examples
+from auvctl.cli.options import AllowPluginsOption, SetOption, choices, key_values
 from auvctl.core.errors import AuvctlError
 
-EPILOG = (
-    "Examples:\n\n"
-    "  auvctl tune results/tuned/smc.tune.yaml\n\n"
-    "  auvctl tune scenarios/paper_case2.yaml -c smc -p controller.gains.kT=0.2:10:log "
+EPILOG = examples(
+    "auvctl tune results/tuned/smc.tune.yaml",
+    "auvctl tune scenarios/paper_case2.yaml -c smc -p controller.gains.kT=0.2:10:log "
     "-p controller.gains.lam1=0.1:10:log --objective pos_err_rms_after --constraint 'sat_frac_tau_r<=0.1' "
-    "--budget 40 --seed 1 --out runs/tune/smc\n\n"
-    "  auvctl run scenarios/paper_case2.yaml --params runs/tune/smc/best.yaml\n\n"
-    "  auvctl compare scenarios/remus_case2.yaml --tuned runs/tuned"
+    "--budget 40 --seed 1 --out runs/tune/smc",
+    "auvctl run scenarios/paper_case2.yaml --params runs/tune/smc/best.yaml",
+    "auvctl compare scenarios/remus_case2.yaml --tuned runs/tuned",
 )
 
 
@@ -31,9 +31,12 @@ class Method(StrEnum):
 
 def tune(
     sources: Annotated[
-        list[Path], typer.Argument(help="A tune YAML file, or the training scenario files.", show_default=False)
+        list[Path], typer.Argument(metavar="FILE",
+                                   help="A tune YAML file, or the training scenario files.", show_default=False)
     ],
-    controller: Annotated[str | None, typer.Option("--controller", "-c", help="The controller to tune.")] = None,
+    controller: Annotated[
+        str | None, typer.Option("--controller", "-c", metavar="NAME", help="The controller to tune.")
+    ] = None,
     param: Annotated[
         list[str] | None,
         typer.Option("--param", "-p", metavar="KEY.PATH=LOW:HIGH[:log]",
@@ -41,7 +44,8 @@ def tune(
     ] = None,
     objective: Annotated[
         str | None,
-        typer.Option(help="Expression over metric names to minimise, averaged over the scenarios, e.g. "
+        typer.Option(metavar="EXPRESSION",
+                     help="Expression over metric names to minimise, averaged over the scenarios, e.g. "
                      "'pos_err_rms_after + 0.001*effort_T'."),
     ] = None,
     constraint: Annotated[
@@ -50,15 +54,18 @@ def tune(
                      help="A requirement every run must meet, e.g. 'sat_frac_tau_r<=0.05' (repeatable); a violation "
                      "is penalised."),
     ] = None,
-    budget: Annotated[int | None, typer.Option(help="Parameter sets evaluated, at most.", min=1)] = None,
+    budget: Annotated[int | None, typer.Option(metavar="N", help="Parameter sets evaluated, at most.", min=1)] = None,
     method: Annotated[
-        Method | None, typer.Option(help="de: differential evolution (scipy); random: uniform draws.")
+        Method | None, typer.Option(metavar=choices(Method),
+                                    help="de: differential evolution (scipy); random: uniform draws.")
     ] = None,
-    seed: Annotated[int | None, typer.Option(help="Seed of the optimiser.", min=0)] = None,
+    seed: Annotated[int | None, typer.Option(metavar="N", help="Seed of the optimiser.", min=0)] = None,
     overrides: SetOption = None,
-    workers: Annotated[int | None, typer.Option(help="Worker processes (default: all cores).", min=1)] = None,
+    workers: Annotated[
+        int | None, typer.Option(metavar="N", help="Worker processes (default: all cores).", min=1)
+    ] = None,
     out_dir: Annotated[
-        Path | None, typer.Option("--out", "-o", help="Output folder (default: runs/tune/CONTROLLER).")
+        Path | None, typer.Option("--out", "-o", metavar="DIR", help="Output folder (default: runs/tune/CONTROLLER).")
     ] = None,
     resume: Annotated[
         bool,
@@ -110,5 +117,5 @@ def tune(
                                    result.best_objective, result.evaluations, result.simulated))
     print_lines(render.tune_files(folder))
     if result.interrupted:
-        err.print("[bold yellow]interrupted[/]; continue with --resume", highlight=False)
+        tell(("interrupted", STOPPED), "; continue with --resume")
         raise typer.Exit(signals.exit_code)

@@ -6,7 +6,10 @@ result (gains, limits, tolerances, step sizes) lives here with its default.
 
 from __future__ import annotations
 
+import math
+import os
 import re
+import stat
 from pathlib import Path
 from typing import Any, Literal
 
@@ -23,11 +26,11 @@ from pydantic import (
 from pydantic_core import ErrorDetails
 
 from auvctl.config.strict_yaml import dump as dump_yaml
+from auvctl.config.strict_yaml import gc_paused, load_value
 from auvctl.config.strict_yaml import load as load_yaml
-from auvctl.config.strict_yaml import load_value
 from auvctl.controllers import check_controller_reference, get_controller
 from auvctl.controllers.base import ControllerGains, ControllerOptions
-from auvctl.core.errors import ScenarioError, ScenarioErrors
+from auvctl.core.errors import ScenarioError, ScenarioErrors, shown
 from auvctl.core.registry import UnknownNameError, is_reference
 from auvctl.core.strict import StrictModel
 from auvctl.physics.currents import CurrentSpec
@@ -82,6 +85,31 @@ class LoggingSpec(StrictModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     interval: float = Field(0.05, gt=0, description="sampling interval of the log [s]")
+
+
+COUNT_CEILING = 2**53  # no limit may exceed it: counts stay exact in a float and far from int64's overflow
+
+
+class LimitsSpec(StrictModel):
+    """How much a scenario may ask for, checked at validation against its duration (``check_sizes``):
+    a few bytes of YAML must not ask for gigabytes of tables or a run that is not a simulation."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    max_samples: int = Field(
+        500_000, gt=0, le=COUNT_CEILING,
+        description="log samples: duration / logging.interval + 1 (about 2 kB of memory each)",
+    )
+    max_grid_points: int = Field(
+        2_000_000, gt=0, le=COUNT_CEILING,
+        description="points of the sensor-noise grid (duration / sensors.dt, or / sampling.period) and of the "
+        "current's grid (duration / current.dt)",
+    )
+    max_implied_steps: int = Field(
+        1_000_000_000, gt=0, le=COUNT_CEILING,
+        description="steps a step size implies: duration / integrator.step (rk4, sampled), duration / "
+        "integrator.max_step, controller updates duration / sampling.period and their substeps",
+    )
 
 
 class InitialState(StrictModel):
@@ -213,6 +241,7 @@ class Scenario(StrictModel):
     integrator: IntegratorSpec = Field(default_factory=IntegratorSpec)
     logging: LoggingSpec = Field(default_factory=LoggingSpec)
     sampling: SamplingSpec = Field(default_factory=SamplingSpec)
+    limits: LimitsSpec = Field(default_factory=LimitsSpec)
     vehicle: VehicleParams = Field(default_factory=VehicleParams)
     plant: PlantConfig = Field(default_factory=PlantConfig)
     model: VehicleParams | None = Field(
@@ -275,24 +304,25 @@ class Scenario(StrictModel):
         try:
             traj = Trajectory(self.trajectory)
         except PieceError as exc:  # no start position, or numbers that overflow
-            raise _LocatedError(("trajectory", "pieces", exc.index), exc.message) from None
+            raise LocatedError(("trajectory", "pieces", exc.index), exc.message) from None
         if not self.trajectory.allow_jumps:
             for k, t, jump in traj.position_jumps():
-                raise _LocatedError(
+                raise LocatedError(
                     ("trajectory", "pieces", k),
                     f"position jumps by {jump:.6g} m at t = {t:g} s from the previous piece's end; "
                     "fix the piece or set trajectory.allow_jumps: true",
                 )
+        check_sizes(self, self.duration or traj.duration)
         period = self.sampling.period
         if period is not None:
             for loc, value, what in ((("logging", "interval"), self.logging.interval, "the logging interval"),
                                      (("duration",), self.duration or traj.duration, "the duration")):
                 ratio = value / period
                 if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
-                    raise _LocatedError(loc, f"{what} {value:g} s is not a whole number of sampling periods "
+                    raise LocatedError(loc, f"{what} {value:g} s is not a whole number of sampling periods "
                                              f"({period:g} s); sampled runs log at sample times")
         if self.duration is not None and self.duration > traj.duration + 1e-9:
-            raise _LocatedError(
+            raise LocatedError(
                 ("duration",),
                 f"duration {self.duration:g} s exceeds the trajectory's length {traj.duration:g} s",
             )
@@ -317,7 +347,68 @@ class Scenario(StrictModel):
         return dump_yaml(self.model_dump(mode="json"))
 
 
-class _LocatedError(ValueError):
+def log_samples(t_end: float, interval: float) -> float:
+    """Samples in a log of ``t_end`` [s] at ``interval`` (``auvctl.simulation.log_times``: 0, interval,
+    ... and t_end itself); a float that may be huge or infinite."""
+    ratio = t_end / interval
+    if ratio >= 2.0**53:
+        return ratio
+    n = math.floor(ratio + 1e-9)
+    return float(n + 1 + (t_end - n * interval > 1e-9))
+
+
+def check_sizes(scenario: Scenario, t_end: float) -> None:
+    """Refuse a step, period, interval or grid that gives no full step within ``t_end`` [s], or more steps,
+    samples or grid points than ``scenario.limits`` allows; a ``LocatedError`` names the key.
+
+    Only what the run uses is checked (``integrator.step`` under rk4 or sampling, ``max_step`` under the
+    adaptive methods, ``sensors.dt`` with noise, ``current.dt`` for a gauss_markov current)."""
+    limits, integ, sampling = scenario.limits, scenario.integrator, scenario.sampling
+
+    def steps(h: float) -> float:  # equal steps of at most h [s] (the engine's ceil(t_end / h - 1e-9))
+        ratio = t_end / h
+        return float(math.ceil(ratio - 1e-9)) if ratio < 2.0**53 else ratio
+
+    def refuse(loc: tuple, what: str, count: float, noun: str, limit_key: str, limit: int) -> None:
+        if count > limit:
+            raise LocatedError(loc, f"{what} asks for {count:.6g} {noun} over {t_end:g} s, more than the limit "
+                                    f"limits.{limit_key} = {limit}; raise it in the scenario's limits section if "
+                                    "this is meant")
+
+    interval = scenario.logging.interval
+    if interval > t_end:
+        raise LocatedError(("logging", "interval"), f"the logging interval {interval:g} s is longer than the "
+                                                    f"duration {t_end:g} s")
+    refuse(("logging", "interval"), f"the logging interval {interval:g} s", log_samples(t_end, interval),
+           "log samples", "max_samples", limits.max_samples)
+    period = sampling.period
+    if period is not None:  # the plant on RK4 steps <= integrator.step between samples
+        refuse(("sampling", "period"), f"the sampling period {period:g} s", steps(period), "controller updates",
+               "max_implied_steps", limits.max_implied_steps)
+        refuse(("sampling", "substeps"), f"{sampling.substeps} substeps per period of {period:g} s",
+               steps(period) * sampling.substeps, "forward-Euler steps", "max_implied_steps",
+               limits.max_implied_steps)
+        if integ.step < period:
+            refuse(("integrator", "step"), f"the plant's step {integ.step:g} s", steps(integ.step), "steps",
+                   "max_implied_steps", limits.max_implied_steps)
+    elif integ.method == "rk4":
+        if integ.step > t_end:
+            raise LocatedError(("integrator", "step"), f"the fixed step {integ.step:g} s is longer than the "
+                                                       f"duration {t_end:g} s")
+        refuse(("integrator", "step"), f"the fixed step {integ.step:g} s", steps(integ.step), "steps",
+               "max_implied_steps", limits.max_implied_steps)
+    elif integ.max_step is not None:
+        refuse(("integrator", "max_step"), f"the largest step {integ.max_step:g} s", steps(integ.max_step),
+               "steps", "max_implied_steps", limits.max_implied_steps)
+    sensors = scenario.sensors
+    refuse(("sensors", "dt") if period is None else ("sampling", "period"),
+           f"the noise grid of {sensors.dt if period is None else period:g} s", sensors.grid_points(t_end, period),
+           "grid points", "max_grid_points", limits.max_grid_points)
+    refuse(("current", "dt"), f"the current's grid of {scenario.current.dt:g} s",
+           scenario.current.grid_points(t_end), "grid points", "max_grid_points", limits.max_grid_points)
+
+
+class LocatedError(ValueError):
     """A model-level check that knows which key it is about."""
 
     def __init__(self, loc: tuple, message: str) -> None:
@@ -330,7 +421,7 @@ class _LocatedError(ValueError):
 # Loading
 
 
-def _node_marks(node: yaml.Node, path: tuple = (), marks: dict | None = None) -> dict[tuple, tuple[int, int]]:
+def node_marks(node: yaml.Node, path: tuple = (), marks: dict | None = None) -> dict[tuple, tuple[int, int]]:
     """Map each key path of a composed YAML tree to the 1-based (line, column) of its value.
 
     Keys themselves are recorded under ``("<key>",) + path`` for errors about the key (unknown keys).
@@ -342,10 +433,10 @@ def _node_marks(node: yaml.Node, path: tuple = (), marks: dict | None = None) ->
         for key_node, value_node in node.value:
             key = key_node.value
             marks[("<key>",) + path + (key,)] = (key_node.start_mark.line + 1, key_node.start_mark.column + 1)
-            _node_marks(value_node, path + (key,), marks)
+            node_marks(value_node, path + (key,), marks)
     elif isinstance(node, yaml.SequenceNode):
         for i, item in enumerate(node.value):
-            _node_marks(item, path + (i,), marks)
+            node_marks(item, path + (i,), marks)
     return marks
 
 
@@ -375,17 +466,17 @@ def apply_overrides(data: dict, overrides: list[str] | tuple[str, ...]) -> dict:
     """
     for item in overrides:
         if "=" not in item:
-            raise ScenarioError("--set", f"'{item}' is not key.path=value")
+            raise ScenarioError("--set", f"'{shown(item)}' is not key.path=value")
         dotted, text = item.split("=", 1)
         dotted = dotted.strip()
         if not dotted:
-            raise ScenarioError("--set", f"'{item}' has an empty key path")
+            raise ScenarioError("--set", f"'{shown(item)}' has an empty key path")
         value = load_value(text, "--set", dotted) if text.strip() else ""
         try:
             _set_path(data, dotted, value)
         except (KeyError, IndexError, ValueError, TypeError):
             raise ScenarioError(
-                "--set", f"cannot set '{dotted}': no such place in the scenario", key_path=dotted
+                "--set", f"cannot set '{shown(dotted)}': no such place in the scenario", key_path=dotted
             ) from None
     return data
 
@@ -478,7 +569,7 @@ def validation_errors(
     for err in exc.errors():
         ctx_err = (err.get("ctx") or {}).get("error")
         hint = None
-        if isinstance(ctx_err, _LocatedError):
+        if isinstance(ctx_err, LocatedError):
             loc, msg = ctx_err.loc, ctx_err.message
         else:
             loc = _clean_loc(err["loc"])
@@ -520,11 +611,16 @@ def parse_scenario(
     node, data = load_yaml(text, file)
     if not isinstance(data, dict):
         raise ScenarioError(file, "a scenario must be a YAML mapping of keys (name, trajectory, ...)", line=1, column=1)
-    marks = _node_marks(node) if node is not None else {}
+    if data and not set(data) & set(Scenario.model_fields):  # some other file: its keys (its lines) are not echoed
+        raise ScenarioError(file, f"not a scenario: none of its {len(data)} top-level keys is a scenario key "
+                            "(name, trajectory, ...)", line=1, column=1)
+    with gc_paused():  # a large file makes some 100,000 objects; see strict_yaml.gc_paused
+        marks = node_marks(node) if node is not None else {}
     data = apply_overrides(data, overrides)
     overridden = {o.split("=", 1)[0].strip() for o in overrides}
     try:
-        return Scenario.model_validate(data, context={"base_dir": base_dir, "import_plugins": import_plugins})
+        with gc_paused():
+            return Scenario.model_validate(data, context={"base_dir": base_dir, "import_plugins": import_plugins})
     except ValidationError as exc:
         raise validation_errors(exc, file, marks, overridden) from None
 
@@ -539,26 +635,46 @@ def load_scenario(
                           import_plugins=import_plugins)
 
 
-def read_scenario_text(path: str | Path) -> str:
-    """The text of a scenario (or sweep) file: at most ``MAX_SCENARIO_BYTES``, UTF-8; else a ``ScenarioError``."""
+_FILE_KINDS = ((stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISCHR, "a character device"),
+               (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
+
+
+def read_input(path: str | Path, max_bytes: int = MAX_SCENARIO_BYTES, what: str = "scenario file") -> bytes:
+    """The bytes of an input file (scenario, sweep, tune, overlay, baseline): the one place they are read.
+
+    Only a regular file (or a link to one) is opened: a FIFO without a writer would block forever and a
+    device may never end, so anything else is refused before it is opened, and again after (``fstat``)
+    should the file have been replaced in between. At most ``max_bytes``; every problem is a ``ScenarioError``.
+    """
     path = Path(path)
     name = str(path)
     try:
-        if path.is_dir():
-            raise ScenarioError(name, "is a directory, not a scenario file")
-        # Read at most one byte more than allowed: the size of a pipe or a device is not known beforehand.
-        with path.open("rb") as fh:
-            raw = fh.read(MAX_SCENARIO_BYTES + 1)
+        mode = path.stat().st_mode
+        if stat.S_ISDIR(mode):
+            raise ScenarioError(name, f"is a directory, not a {what}")
+        if not stat.S_ISREG(mode):
+            kind = next((word for test, word in _FILE_KINDS if test(mode)), "a special file")
+            raise ScenarioError(name, f"is {kind}, not a regular file; a {what} must be a regular file")
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0))
+        with os.fdopen(fd, "rb") as fh:
+            if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):
+                raise ScenarioError(name, f"is no longer a regular file; a {what} must be a regular file")
+            raw = fh.read(max_bytes + 1)
     except FileNotFoundError:
         raise ScenarioError(name, "no such file") from None
-    except IsADirectoryError:
-        raise ScenarioError(name, "is a directory, not a scenario file") from None
     except OSError as exc:
         raise ScenarioError(name, f"cannot be read: {exc.strerror or exc}") from None
     except ValueError as exc:  # e.g. a NUL character in the name
         raise ScenarioError(name, f"not a usable file name ({exc})") from None
-    if len(raw) > MAX_SCENARIO_BYTES:
-        raise ScenarioError(name, f"larger than {MAX_SCENARIO_BYTES} bytes; not a scenario file")
+    if len(raw) > max_bytes:
+        raise ScenarioError(name, f"larger than {max_bytes} bytes; not a {what}")
+    return raw
+
+
+def read_scenario_text(path: str | Path) -> str:
+    """The text of a scenario (or sweep, tune, overlay) file: ``read_input``, decoded as UTF-8."""
+    name = str(path)
+    raw = read_input(path)
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:

@@ -1,6 +1,34 @@
-"""User-facing errors: each carries the message the CLI prints, in one line, with a hint where one helps."""
+"""User-facing errors: each carries the message the CLI prints, in one line, with a hint where one helps;
+and how user text is shown in messages (control characters escaped, quoted content capped)."""
 
 from __future__ import annotations
+
+import re
+
+# What a terminal would act on instead of showing: C0 controls but the newline, DEL, C1 controls,
+# the bidirectional marks, embeddings, overrides and isolates, and the Unicode line separators.
+CONTROL = re.compile("[\x00-\x09\x0b-\x1f\x7f-\x9f\u061c\u200e\u200f\u2028\u2029\u202a-\u202e\u2066-\u2069]")
+SHOWN_LIMIT = 80  # characters of user content (a value, a key, a line) quoted in a message
+
+
+def visible(char: str) -> str:
+    """A character as a visible escape: ``\\x1b``, ``\\u202e``."""
+    code = ord(char)
+    return f"\\x{code:02x}" if code < 0x100 else f"\\u{code:04x}"
+
+
+def printable(text: str) -> str:
+    """``text`` with every control character but the newline as a visible escape: safe to print on a
+    terminal (no retitling, clearing or reordering), lines kept."""
+    return CONTROL.sub(lambda m: visible(m.group()), text)
+
+
+def shown(text: object, limit: int = SHOWN_LIMIT) -> str:
+    """User content quoted in a message: on one line (newlines escaped too), control characters
+    escaped, at most ``limit`` characters then '...'."""
+    text = str(text)
+    cut = printable(text[:limit]).replace("\n", "\\x0a")
+    return cut if len(text) <= limit else cut + "..."
 
 
 class AuvctlError(Exception):
@@ -31,7 +59,7 @@ class ScenarioError(AuvctlError):
             where += f":{line}"
             if column is not None:
                 where += f":{column}"
-        text = f"{where}: {key_path}: {message}" if key_path else f"{where}: {message}"
+        text = f"{where}: {shown(key_path)}: {message}" if key_path else f"{where}: {message}"  # keys are user text
         super().__init__(text, hint)
 
 

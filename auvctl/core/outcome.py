@@ -36,6 +36,7 @@ class Reason(StrEnum):
     EXCEPTION = "exception"
     WORKER_CRASHED = "worker_crashed"
     INVALID_SCENARIO = "invalid_scenario"
+    LOG_WRITE = "log_write"
 
     @property
     def message(self) -> str:
@@ -56,4 +57,5 @@ _MESSAGES = {
     Reason.EXCEPTION: "the run raised an exception",
     Reason.WORKER_CRASHED: "the worker process running it died",
     Reason.INVALID_SCENARIO: "the scenario is invalid",
+    Reason.LOG_WRITE: "the run's log could not be written (a full disk, a vanished folder, ...)",
 }

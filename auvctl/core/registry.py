@@ -24,7 +24,7 @@ from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Generic, Protocol, TypeVar
 
-from auvctl.core.errors import AuvctlError
+from auvctl.core.errors import AuvctlError, shown
 
 ALLOW_PLUGINS_ENV = "AUVCTL_ALLOW_PLUGINS"
 OPT_IN = f"--allow-plugins, or {ALLOW_PLUGINS_ENV}=1 in the environment"
@@ -74,7 +74,7 @@ class UnknownNameError(AuvctlError, KeyError):
         close = difflib.get_close_matches(name, known, n=1)
         hint = f"; did you mean '{close[0]}'?" if close else ""
         why = f" ({detail})" if detail else f" (registered: {', '.join(sorted(known))})"
-        AuvctlError.__init__(self, f"unknown {self.kind} '{name}'{hint}{why}")
+        AuvctlError.__init__(self, f"unknown {self.kind} '{shown(name)}'{hint}{why}")
 
 
 class PluginsNotAllowedError(UnknownNameError):
@@ -82,11 +82,11 @@ class PluginsNotAllowedError(UnknownNameError):
 
     def __init__(self, kind: str, ref: str) -> None:
         value = os.environ.get(ALLOW_PLUGINS_ENV)
-        ignored = f"; {ALLOW_PLUGINS_ENV} is {value!r}, only 1 allows" if value not in (None, "1") else ""
+        ignored = f"; {ALLOW_PLUGINS_ENV} is '{shown(value)}', only 1 allows" if value not in (None, "1") else ""
         module = ref.partition(":")[0]
         AuvctlError.__init__(
-            self, f"{kind} '{ref}' is a module:attribute reference: importing it runs the code of module '{module}', "
-            f"which needs an opt-in ({OPT_IN}{ignored}); nothing was imported",
+            self, f"{kind} '{shown(ref)}' is a module:attribute reference: importing it runs the code of module "
+            f"'{shown(module)}', which needs an opt-in ({OPT_IN}{ignored}); nothing was imported",
         )
 
 

@@ -164,7 +164,7 @@ def run(fn: Kernel, bindings: Bindings, args: tuple) -> bool:
         what = f"controller '{bindings.controller_name}'"
         if not bindings.plant_rhs.__module__.startswith("auvctl."):
             what += f" or vehicle '{bindings.plant_name}'"
-        print(f"auvctl: {what} is not in numba's subset; running it uncompiled ({_FAILED[bindings.name]})",
+        print(f"warning: {what} is not in numba's subset; running it uncompiled ({_FAILED[bindings.name]})",
               file=sys.stderr)
         return False
     return True

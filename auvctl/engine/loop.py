@@ -61,6 +61,9 @@ def controller_logged(spec: ControllerSpec) -> list[int]:
         raise ControllerCheckError(f"controller '{spec.name}': signals or states named like the simulator's own: "
                                    f"{', '.join(clash)}; declare such signals in ControllerSpec.shared (logged "
                                    "once, by the simulator) or rename them")
+    if "time" in spec.signals + spec.states:  # every group of the log holds the time coordinate (auvctl.io.log)
+        raise ControllerCheckError(f"controller '{spec.name}': a signal or state named 'time' would collide with the "
+                                   "log's time coordinate; rename it")
     return [j for j, name in enumerate(spec.signals) if name not in spec.shared]
 
 

@@ -1,13 +1,22 @@
-"""Atomic file writes: a file appears at its final path complete or not at all.
+"""Atomic file writes: a file appears at its final path complete or not at all, and only ever
+replaces a regular file. Every writer of auvctl's outputs (logs, metrics files, figures, study
+folders' files) goes through here.
 
 A file is written to a temporary name beside its final path (same file system), fsynced and renamed
 into place. The temporary name ``.NAME.PID.RANDOM.auvctl-tmp`` records its writer's process id, so
 the temporaries of killed processes are recognised and removed by the next write in that folder.
+
+An output path names a regular file, or nothing yet: anything else there (a folder, a FIFO, a
+device such as ``/dev/null``, a socket, a dangling symbolic link) is refused (``OutputError``),
+``--force`` or not, by ``check_output`` before any work and again by the final rename. A symbolic
+link to a regular file is followed: the file it points to is the one replaced.
 """
 
 from __future__ import annotations
 
+import errno
 import os
+import stat
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -41,41 +50,144 @@ def clean_stale_temporaries(folder: str | Path) -> list[Path]:
     return removed
 
 
-def check_output(path: str | Path, overwrite: bool = False) -> Path:
-    """Check before a run that ``path`` can be written: its folder exists and takes files, and it is
-    not an existing file (unless ``overwrite``). Raises ``OutputError``."""
+def what_is_there(path: Path) -> str | None:
+    """None when nothing is at ``path`` or it is a regular file (through symbolic links); otherwise
+    what it is ("a folder", "a FIFO", "a device", ...), for an ``OutputError``."""
+    try:
+        mode = os.stat(path).st_mode  # follows symbolic links
+    except (FileNotFoundError, NotADirectoryError):  # nothing there (a missing folder is check_folder's)
+        return "a dangling symbolic link" if os.path.islink(path) else None
+    except OSError as exc:  # a loop of links, a path through a file, no permission
+        return f"not reachable ({exc.strerror})"
+    if stat.S_ISREG(mode):
+        return None
+    if stat.S_ISDIR(mode):
+        return "a folder"
+    if stat.S_ISFIFO(mode):
+        return "a FIFO (named pipe)"
+    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        return "a device"
+    if stat.S_ISSOCK(mode):
+        return "a socket"
+    return "not a regular file"
+
+
+def check_target(path: str | Path, overwrite: bool = False) -> Path:
+    """Check that ``path`` names a regular file (replaced only with ``overwrite``) or nothing yet;
+    ``OutputError`` otherwise. No file is created: see ``check_output`` for the folder's check."""
     path = Path(path)
-    folder = path.parent
-    if path.is_dir():
-        raise OutputError(f"{path}: is a folder; give a file name for the log")
-    if not folder.exists():
-        raise OutputError(f"{path}: the folder {folder} does not exist")
-    if not folder.is_dir():
-        raise OutputError(f"{path}: {folder} is not a folder")
+    there = what_is_there(path)
+    if there == "a folder":
+        raise OutputError(f"{path}: is a folder; give a file name", hint="choose another --out")
+    if there is not None:
+        raise OutputError(f"{path}: is {there}; only a regular file is ever written or replaced",
+                          hint="choose another --out")
     if path.exists() and not overwrite:
         raise OutputError(f"{path}: exists; not overwritten",
                           hint="pass --force to overwrite it, or choose another --out")
+    return path
+
+
+def check_folder(folder: str | Path, output: str | Path | None = None) -> Path:
+    """Check that ``folder`` exists, is a folder and takes new files (a probe file is created and
+    removed); ``OutputError`` otherwise, about ``output`` (a file to be written there) when given."""
+    folder = Path(folder)
+    about = output if output is not None else folder
+    if not folder.exists():
+        raise OutputError(f"{about}: the folder {folder} does not exist")
+    if not folder.is_dir():
+        raise OutputError(f"{about}: {folder} is not a folder")
     try:
-        fd, probe = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=TMP_SUFFIX, dir=folder)
+        fd, probe = tempfile.mkstemp(prefix=f".probe.{os.getpid()}.", suffix=TMP_SUFFIX, dir=folder)
     except OSError as exc:
-        raise OutputError(f"{path}: cannot write in {folder}: {exc.strerror}") from None
+        raise OutputError(f"{about}: cannot write in {folder}: {exc.strerror}") from None
     os.close(fd)
     os.unlink(probe)
+    return folder
+
+
+def check_folder_target(folder: str | Path) -> Path:
+    """Check that ``folder`` is a folder or nothing yet; ``OutputError`` naming what is there instead."""
+    folder = Path(folder)
+    there = what_is_there(folder)
+    if there is None and folder.exists():
+        there = "a file"
+    if there not in (None, "a folder"):
+        raise OutputError(f"{folder}: is {there}, not a folder", hint="choose another --out")
+    return folder
+
+
+def make_folder(folder: str | Path) -> Path:
+    """Create ``folder`` (and its parents) unless it is one already; ``OutputError`` when something
+    else is in its place or it cannot be created."""
+    folder = check_folder_target(folder)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot create the folder {folder}: {exc.strerror}") from None
+    return folder
+
+
+def check_output(path: str | Path, overwrite: bool = False) -> Path:
+    """Check before a run that ``path`` can be written: it names a regular file (replaced only with
+    ``overwrite``) or nothing yet, and the folder of the file it names exists and takes files.
+    Raises ``OutputError``."""
+    path = check_target(path, overwrite)
+    check_folder(final_path(path).parent, path)
     return path
+
+
+def final_path(path: Path) -> Path:
+    """The file ``path`` names: itself, or the file a symbolic link (chain) there points to."""
+    return Path(os.path.realpath(path)) if os.path.islink(path) else path
+
+
+def _place(tmp: str, path: Path, overwrite: bool) -> None:
+    """Move the complete temporary ``tmp`` to ``path``, replacing only a regular file, and only with ``overwrite``.
+
+    ``os.link`` creates ``path`` only if nothing is there, atomically (like ``O_EXCL``): the usual case
+    neither races nor clobbers. When something is there, ``os.lstat`` must show a regular file (not a
+    FIFO, device or link that appeared since ``check_output``) before ``os.replace`` swaps it; the
+    microseconds between the two are the one window left, as POSIX has no conditional rename. On a file
+    system without hard links, the same ``lstat`` check guards ``os.replace``.
+    """
+    try:
+        os.link(tmp, path)
+    except FileExistsError:
+        pass
+    except OSError as exc:
+        if exc.errno not in (errno.EPERM, errno.ENOTSUP, errno.EOPNOTSUPP, errno.EMLINK):
+            raise
+    else:
+        os.unlink(tmp)
+        return
+    try:
+        mode = os.lstat(path).st_mode
+    except FileNotFoundError:
+        mode = None
+    if mode is not None and not stat.S_ISREG(mode):
+        raise OutputError(f"{path}: {what_is_there(path) or 'a symbolic link'} appeared there while writing; "
+                          "not replaced")
+    if mode is not None and not overwrite:
+        raise FileExistsError(path)
+    os.replace(tmp, path)
 
 
 def atomic_write(path: Path, write: Callable[[str], None], overwrite: bool) -> Path:
     """Write ``path`` through ``write(tmp)`` to a temporary file beside it (same file system), fsync
     it and rename it into place, so that the final path only ever holds a complete file.
 
-    Without ``overwrite`` an existing file is kept (the rename becomes a hard link, which fails if
-    the path exists). Any OSError becomes an ``OutputError``; nothing is left at the final path.
+    Without ``overwrite`` an existing file is kept. Only a regular file is ever replaced (a symbolic
+    link to one is followed; anything else is refused, see the module's docstring). Any OSError
+    becomes an ``OutputError``; nothing is left at the final path.
     """
+    check_target(path, overwrite=True)  # what is there, whatever ``overwrite``: FileExistsError below says that
+    target = final_path(path)
     try:
-        clean_stale_temporaries(path.parent)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=TMP_SUFFIX, dir=path.parent)
+        clean_stale_temporaries(target.parent)
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.{os.getpid()}.", suffix=TMP_SUFFIX, dir=target.parent)
     except OSError as exc:
-        raise OutputError(f"{path}: cannot write in {path.parent}: {exc.strerror}") from None
+        raise OutputError(f"{path}: cannot write in {target.parent}: {exc.strerror}") from None
     try:
         umask = os.umask(0)
         os.umask(umask)
@@ -84,12 +196,8 @@ def atomic_write(path: Path, write: Callable[[str], None], overwrite: bool) -> P
         write(tmp)
         with open(tmp, "rb") as fh:
             os.fsync(fh.fileno())
-        if overwrite:
-            os.replace(tmp, path)
-        else:
-            os.link(tmp, path)
-            os.unlink(tmp)
-        dir_fd = os.open(path.parent, os.O_RDONLY)
+        _place(tmp, target, overwrite)
+        dir_fd = os.open(target.parent, os.O_RDONLY)
         try:
             os.fsync(dir_fd)  # the rename itself survives a crash
         finally:

@@ -2,22 +2,27 @@
 
 Layout (``FORMAT_VERSION``): a root dataset ``time`` [s], made a dimension scale; one group per
 signal family (``auvctl.result.GROUPS``) with one 1-D dataset per signal, each with a ``units``
-attribute and ``time`` attached as its dimension; gzip-compressed and chunked along time. Root
-attributes: auvctl version, format version, scenario name, the resolved scenario as YAML,
-controller (JSON), integrator statistics (JSON), status, reason, message, failure time, wall time
-and the metrics (JSON). Files are written atomically (``auvctl.io.atomic``).
+attribute and ``time`` attached as its dimension, and ``time`` itself (a hard link to the root
+dataset, so that ``xarray.open_dataset(path, group=GROUP, engine="h5netcdf")`` finds its coordinate;
+never a signal); gzip-compressed and chunked along time (stored plain when a run failed before its
+first sample: no samples, the same layout). Root attributes:
+auvctl version, format version, scenario name, the resolved scenario as YAML, controller (JSON),
+integrator statistics (JSON), status, reason, message, failure time, wall time and the metrics
+(strict JSON: a non-finite metric is null, its status in ``metrics_status``). Files are written
+atomically (``auvctl.io.atomic``); ``read_log`` checks every dataset it reads.
 """
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
 from auvctl import __version__
 from auvctl.core.errors import LogError
 from auvctl.core.outcome import Reason, Status
+from auvctl.core.strict_json import dumps, loads, nonfinite_status, with_status
 from auvctl.io.atomic import atomic_write
 from auvctl.result import SimulationResult
 
@@ -37,18 +42,20 @@ def write_log(
         # Built in memory and written with plain file I/O: HDF5 reports a failed disk write late and
         # badly (at close, as RuntimeError, and may crash after it); an OSError here is clean.
         n = len(result.time)
-        chunk = (max(1, min(n, CHUNK)),)
+        # A run that failed before its first sample has n = 0, and HDF5 cannot chunk an empty
+        # dataset: its datasets are stored plain (contiguous, uncompressed).
+        packed = {"chunks": (min(n, CHUNK),), "compression": "gzip", "compression_opts": 4} if n else {}
         f = h5py.File(tmp, "w", driver="core", backing_store=False, track_order=True)
         try:
-            time = f.create_dataset("time", data=result.time, chunks=chunk, compression="gzip", compression_opts=4)
+            time = f.create_dataset("time", data=result.time, **packed)
             time.attrs["units"] = "s"
             time.attrs["long_name"] = "simulation time"
             time.make_scale("time")
             for group, signals in result.signals.items():
                 g = f.create_group(group, track_order=True)
+                g["time"] = time  # the same dataset: each group opened alone has its time coordinate
                 for name, data in signals.items():
-                    ds = g.create_dataset(name, data=data, chunks=chunk, compression="gzip", compression_opts=4,
-                                          shuffle=True)
+                    ds = g.create_dataset(name, data=data, **packed, shuffle=bool(n))
                     ds.attrs["units"] = result.units[group][name]
                     ds.dims[0].attach_scale(time)
             attrs = f.attrs
@@ -57,14 +64,15 @@ def write_log(
             attrs["scenario_name"] = result.scenario_name
             attrs["scenario"] = result.scenario_yaml
             attrs["controller_name"] = result.controller.get("name", "")
-            attrs["controller"] = json.dumps(result.controller)
-            attrs["integrator"] = json.dumps(result.stats)
+            attrs["controller"] = dumps(result.controller)
+            attrs["integrator"] = dumps(result.stats)
             attrs["status"] = str(result.status)  # a plain str: h5py cannot store a str subclass
             attrs["reason"] = str(result.reason)
             attrs["message"] = result.message
             attrs["failure_time"] = np.nan if result.failure_time is None else result.failure_time
             attrs["wall_time"] = float(result.stats.get("wall_time", np.nan))
-            attrs["metrics"] = json.dumps(metrics if metrics is not None else {})
+            attrs["metrics"] = dumps(metrics if metrics is not None else {})  # non-finite ones null, and:
+            attrs["metrics_status"] = dumps(nonfinite_status(metrics or {}))
             attrs["metrics_transient"] = np.nan if transient is None else transient
             f.flush()
             image = f.id.get_file_image()
@@ -77,11 +85,12 @@ def write_log(
 
 
 def write_metrics_json(metrics: dict, path: str | Path, extra: dict | None = None, overwrite: bool = True) -> Path:
-    """Write ``metrics`` (and ``extra`` fields) as JSON to ``path``, atomically."""
+    """Write ``metrics`` (and ``extra`` fields) as strict JSON to ``path``, atomically: a non-finite
+    metric is null, its status in ``metrics_status`` (``auvctl.core.strict_json.with_status``)."""
 
     def write(tmp: str) -> None:
         with open(tmp, "w") as fh:
-            json.dump({**(extra or {}), "metrics": metrics}, fh, indent=2)
+            fh.write(dumps({**(extra or {}), **with_status(metrics)}, indent=2))
             fh.write("\n")
 
     return atomic_write(Path(path), write, overwrite)
@@ -95,6 +104,50 @@ def metrics_path(log_path: str | Path) -> Path:
 
 def _text(value) -> str:
     return value.decode() if isinstance(value, bytes) else str(value)
+
+
+TEXT_ATTRS = ("format_version", "scenario_name", "scenario", "controller", "integrator", "status", "reason", "message")
+
+
+def _attr_text(f, path: Path, name: str) -> str:
+    """The root attribute ``name`` as text (a ``LogError`` naming it when it is missing or not text)."""
+    if name not in f.attrs:
+        raise LogError(f"{path}: not a complete auvctl log: no attribute '{name}'")
+    value = f.attrs[name]
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value[()]
+    if not isinstance(value, (str, bytes)):
+        raise LogError(f"{path}: attribute '{name}' must be text, not {type(value).__name__}")
+    try:
+        return _text(value)
+    except UnicodeDecodeError:
+        raise LogError(f"{path}: attribute '{name}' is not UTF-8 text") from None
+
+
+def _attr_object(f, path: Path, name: str) -> dict:
+    """The root attribute ``name``: a JSON object (non-finite numbers accepted, as older logs wrote them)."""
+    try:
+        value = loads(_attr_text(f, path, name), nonfinite=True)
+    except ValueError as exc:  # JSONDecodeError, JsonRefused
+        raise LogError(f"{path}: attribute '{name}' is not JSON ({exc})") from None
+    if not isinstance(value, dict):
+        raise LogError(f"{path}: attribute '{name}' must be a JSON object, not {type(value).__name__}")
+    return value
+
+
+def _samples(path: Path, where: str, item, n: int | None) -> np.ndarray:
+    """The 1-D numeric (or boolean) samples of the dataset ``item``, ``n`` of them when given."""
+    import h5py
+
+    if not isinstance(item, h5py.Dataset):
+        raise LogError(f"{path}: '{where}' must be a dataset of samples, not a {type(item).__name__}")
+    if item.dtype.kind not in "biuf":
+        raise LogError(f"{path}: dataset '{where}' must hold numbers, not {item.dtype}")
+    if item.ndim != 1:
+        raise LogError(f"{path}: dataset '{where}' must be 1-D (one value per sample), not of shape {item.shape}")
+    if n is not None and item.shape[0] != n:
+        raise LogError(f"{path}: dataset '{where}' has {item.shape[0]} samples, but time has {n}")
+    return item[()]
 
 
 def read_log(path: str | Path) -> SimulationResult:
@@ -118,43 +171,62 @@ def read_log(path: str | Path) -> SimulationResult:
 
 
 def _read_open_log(f, path: Path) -> SimulationResult:
-    """``read_log`` on an open file: check the format version, then read every group."""
+    """``read_log`` on an open file: check the format version, then read and check every group:
+    each signal a 1-D numeric dataset with one value per sample of ``time`` (``LogError`` naming it)."""
     import h5py
 
-    attrs = f.attrs
-    if "format_version" not in attrs or "time" not in f:
+    if "format_version" not in f.attrs or "time" not in f:
         raise LogError(f"{path}: not an auvctl log (no format_version attribute)")
-    version = _text(attrs["format_version"])
+    text = {name: _attr_text(f, path, name) for name in TEXT_ATTRS}
+    version = text["format_version"]
     if version.split(".")[0] != FORMAT_VERSION.split(".")[0]:
         raise LogError(
             f"{path}: log format {version} is not readable by this auvctl (reads format {FORMAT_VERSION})"
         )
+    time = _samples(path, "time", f["time"], None)
     signals: dict[str, dict[str, np.ndarray]] = {}
     units: dict[str, dict[str, str]] = {}
     for group in f:
         if isinstance(f[group], h5py.Group):
-            signals[group] = {name: f[group][name][()] for name in f[group]}
-            units[group] = {name: _text(f[group][name].attrs.get("units", "")) for name in f[group]}
-    failure_time = float(attrs["failure_time"])
-    reason = _text(attrs["reason"])
+            names = [name for name in f[group] if name != "time"]  # the time coordinate, not a signal
+            signals[group] = {name: _samples(path, f"{group}/{name}", f[group][name], len(time)) for name in names}
+            units[group] = {name: _text(f[group][name].attrs.get("units", "")) for name in names}
+    try:
+        failure_time = float(f.attrs.get("failure_time", np.nan))
+    except (TypeError, ValueError):
+        raise LogError(f"{path}: attribute 'failure_time' must be a number") from None
+    try:
+        status = Status(text["status"])
+        reason: Reason | Literal[""] = Reason(text["reason"]) if text["reason"] else ""
+    except ValueError as exc:
+        raise LogError(f"{path}: attribute 'status' or 'reason': {exc}") from None
     return SimulationResult(
-        time=f["time"][()],
+        time=time,
         signals=signals,
         units=units,
-        scenario_name=_text(attrs["scenario_name"]),
-        scenario_yaml=_text(attrs["scenario"]),
-        controller=json.loads(_text(attrs["controller"])),
-        status=Status(_text(attrs["status"])),
-        reason=Reason(reason) if reason else "",
-        message=_text(attrs["message"]),
+        scenario_name=text["scenario_name"],
+        scenario_yaml=text["scenario"],
+        controller=_attr_object(f, path, "controller"),
+        status=status,
+        reason=reason,
+        message=text["message"],
         failure_time=None if np.isnan(failure_time) else failure_time,
-        stats=json.loads(_text(attrs["integrator"])),
+        stats=_attr_object(f, path, "integrator"),
     )
 
 
 def read_stored_metrics(path: str | Path) -> dict:
-    """The metrics stored in the log's attributes when it was written."""
+    """The metrics stored in the log's attributes when it was written (non-finite ones as null)."""
     import h5py
 
-    with h5py.File(path, "r") as f:
-        return json.loads(_text(f.attrs.get("metrics", "{}")))
+    path = Path(path)
+    try:
+        with h5py.File(path, "r") as f:
+            if "metrics" not in f.attrs:
+                return {}
+            metrics = _attr_object(f, path, "metrics")
+    except FileNotFoundError:
+        raise LogError(f"{path}: no such file") from None
+    except OSError:
+        raise LogError(f"{path}: not an HDF5 file, or a truncated or damaged one") from None
+    return metrics

@@ -11,7 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from auvctl.core.errors import OutputError
-from auvctl.io.atomic import atomic_write_text
+from auvctl.io.atomic import atomic_write_text, check_folder_target, check_target, make_folder
 
 SWEEP_SPEC = "sweep.yaml"
 MANIFEST = "manifest.jsonl"
@@ -23,9 +23,16 @@ CONVERGENCE = "convergence.png"
 
 
 def prepare_study_folder(folder: Path, spec_file: str, spec_yaml: str, resume: bool, what: str, data_file: str,
-                         subfolders: tuple[str, ...] = ()) -> None:
+                         subfolders: tuple[str, ...] = (), files: tuple[str, ...] = ()) -> None:
     """Create a sweep's or tune's output folder with its resolved definition ``spec_file``, or check
-    that ``resume`` continues the same ``what`` there (``OutputError`` otherwise)."""
+    that ``resume`` continues the same ``what`` there (``OutputError`` otherwise). The folder, its
+    ``subfolders`` and the files the study writes there (``spec_file``, ``data_file``, ``files``)
+    must be folders and regular files, or not exist yet: nothing else is read, written or replaced."""
+    check_folder_target(folder)
+    for sub in subfolders:
+        check_folder_target(folder / sub)
+    for name in (spec_file, data_file, *files):
+        check_target(folder / name, overwrite=True)
     existing = folder / spec_file
     if existing.exists():
         if not resume:
@@ -38,9 +45,6 @@ def prepare_study_folder(folder: Path, spec_file: str, spec_yaml: str, resume: b
     if (folder / data_file).exists():
         raise OutputError(f"{folder}: holds a {data_file} but no {spec_file}; not overwritten",
                           hint="choose another --out")
-    try:
-        for sub in ("", *subfolders):
-            (folder / sub).mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise OutputError(f"cannot create the folder {folder}: {exc.strerror}") from None
+    for sub in ("", *subfolders):
+        make_folder(folder / sub)
     atomic_write_text(existing, spec_yaml, overwrite=False)

@@ -10,14 +10,16 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from auvctl.analysis.metrics import DEFAULT_TRANSIENT, compute_metrics
+from auvctl.analysis.metrics import DEFAULT_TRANSIENT
 from auvctl.config.overlay import with_params
 from auvctl.config.scenario import Scenario
 from auvctl.controllers import get_controller
-from auvctl.core.errors import AuvctlError, OutputError
-from auvctl.core.outcome import Reason, Status
+from auvctl.core.errors import AuvctlError
+from auvctl.core.outcome import Status
+from auvctl.core.strict_json import with_status
 from auvctl.io.names import safe_name
 from auvctl.result import RunRecord, SimulationResult
+from auvctl.studies.runs import guarded_run, with_log
 
 
 @dataclass
@@ -37,7 +39,7 @@ class Comparison:
         return all(r.ok for r in self.runs)
 
     def to_dict(self) -> dict:
-        """JSON-able summary (no signals)."""
+        """JSON-able summary (no signals); each run's non-finite metrics named in its ``metrics_status``."""
         return {
             "scenario": self.scenario,
             "baseline": self.baseline,
@@ -45,7 +47,7 @@ class Comparison:
             "runs": [
                 {
                     "controller": r.controller, "status": r.status, "reason": r.reason or "", "message": r.message,
-                    "log": None if r.log is None else str(r.log), "metrics": r.metrics,
+                    "log": None if r.log is None else str(r.log), **with_status(r.metrics),
                     "ratios": self.ratios[r.controller],
                 }
                 for r in self.runs
@@ -78,11 +80,11 @@ def compare(
     ``module:attribute`` references are looked for in ``search_dir`` first (the scenario's folder).
     Without ``overwrite``, existing logs in ``out_dir`` are an ``OutputError`` before anything runs.
     ``tuned`` maps a controller to tuned ``key.path=value`` overrides (``auvctl.config.overlay.with_params``).
-    An interrupted run ends the comparison there (the runs so far are returned).
+    A run that raises (reason ``exception``) or whose log cannot be written (``log_write``) is a
+    failed run, logged when it can be; the others still run. An interrupted run ends the comparison
+    there (the runs so far are returned).
     """
-    from auvctl.io.atomic import check_output
-    from auvctl.io.log import write_log
-    from auvctl.simulation import simulate
+    from auvctl.io.atomic import check_output, make_folder
 
     if not controllers:
         raise AuvctlError("no controllers to compare")
@@ -96,33 +98,25 @@ def compare(
     logs: dict[str, Path] = {}
     if out_dir is not None:
         logs = {name: Path(out_dir) / f"{scenario.name}__{safe_name(name)}.h5" for name in controllers}
-        try:
-            Path(out_dir).mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise OutputError(f"cannot create the folder {out_dir}: {exc.strerror}") from None
+        make_folder(out_dir)
         for path in logs.values():
             check_output(path, overwrite)
-    simulate_fn = simulate_fn or simulate
     tuned = tuned or {}
     unknown = sorted(set(tuned) - set(controllers))
     if unknown:
         raise AuvctlError(f"tuned values given for {', '.join(unknown)}, which is not among the compared controllers")
-    runs = []
+    scenarios = {}
     for name in controllers:
         try:
-            sc = (with_params(scenario, name, tuned[name], search_dir) if name in tuned
-                  else scenario.with_controller(name))
+            scenarios[name] = (with_params(scenario, name, tuned[name], search_dir) if name in tuned
+                               else scenario.with_controller(name))
         except AuvctlError as exc:
             raise AuvctlError(f"tuned values for {name}: {exc}") from None
-        try:
-            result = simulate_fn(sc)
-        except Exception as exc:  # a broken (plugin) controller must not stop the others
-            runs.append(RunRecord.failed(Reason.EXCEPTION, f"{type(exc).__name__}: {exc}", run_id=name,
-                                         scenario=scenario.name, controller=name))
-            continue
-        metrics = compute_metrics(result, transient=transient)
-        log = write_log(result, logs[name], metrics, transient, overwrite=overwrite) if name in logs else None
-        runs.append(RunRecord.from_result(result, metrics, run_id=name, controller=name, log=log, keep_result=True))
+    runs = []
+    for name, sc in scenarios.items():
+        result, metrics = guarded_run(sc, transient, simulate_fn)  # a failing controller must not stop the others
+        record = RunRecord.from_result(result, metrics, run_id=name, controller=name, keep_result=True)
+        runs.append(with_log(record, logs[name], transient, overwrite) if name in logs else record)
         if result.status is Status.INTERRUPTED:
             break
     base = next((r for r in runs if r.controller == baseline), None)

@@ -5,17 +5,27 @@ An executor takes ``(key, args)`` tasks and a function returning a ``RunRecord``
 raises, whose worker dies or that exceeds the run timeout yields a failed record (reason
 ``exception``, ``worker_crashed`` or ``timeout``) that names no run: the caller, which knows the
 run behind each key, stamps its identity on every record.
+
+A local worker is forked from the driver and must not outlive it: it drops the driver's signal
+handlers (default actions), closes the driver's pipe ends it inherited, and dies with the driver
+(``PR_SET_PDEATHSIG`` on Linux, and a watchdog thread that notices the parent's id changing).
 """
 
 from __future__ import annotations
 
+import ctypes
+import ipaddress
 import os
+import re
+import signal
+import sys
+import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
 from multiprocessing.connection import Connection
 from typing import Any, Protocol
 
-from auvctl.core.errors import AuvctlError
+from auvctl.core.errors import AuvctlError, shown
 from auvctl.core.outcome import Reason
 from auvctl.result import RunRecord
 
@@ -32,8 +42,39 @@ class Executor(Protocol):
         ...
 
 
-def _child(conn: Connection, fn: RunFunction, args: tuple) -> None:
-    """Worker process body: run ``fn(*args)`` and send its record (or the exception's) back."""
+PARENT_POLL = 0.5  # [s] how often a worker's watchdog checks that its driver is alive
+PR_SET_PDEATHSIG = 1  # prctl(2) option (linux/prctl.h): the signal a process gets when its parent dies
+
+
+def become_worker(driver: int, driver_ends: list[Connection]) -> None:
+    """What a forked worker does first: default actions for the signals the driver handles (a
+    SIGTERM ends the worker), close the pipe ends that belong to the driver (so that no worker keeps
+    another's result pipe open), and die with the driver process ``driver``."""
+    for name in ("SIGINT", "SIGTERM", "SIGHUP", "SIGQUIT"):
+        if hasattr(signal, name):
+            signal.signal(getattr(signal, name), signal.SIG_DFL)
+    for conn in driver_ends:
+        conn.close()
+    if sys.platform.startswith("linux"):
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)  # the kernel kills us when the driver dies
+    if os.getppid() != driver:  # the driver died before prctl took effect
+        os._exit(1)
+    threading.Thread(target=watch_driver, args=(driver,), daemon=True, name="auvctl-watch-driver").start()
+
+
+def watch_driver(driver: int) -> None:
+    """A worker's watchdog (where ``PR_SET_PDEATHSIG`` is missing): end the process once its parent
+    is no longer ``driver`` (the driver died and the worker was re-parented)."""
+    while os.getppid() == driver:
+        time.sleep(PARENT_POLL)
+    os._exit(1)
+
+
+def _child(conn: Connection, driver: int, driver_ends: list[Connection], fn: RunFunction, args: tuple) -> None:
+    """Worker process body: become a worker of ``driver``, run ``fn(*args)`` and send its record (or
+    the exception's) back."""
+    become_worker(driver, driver_ends)
     try:
         out = fn(*args)
     except BaseException as exc:  # reported to the driver as this run's failure
@@ -66,7 +107,10 @@ class LocalExecutor:
                 while pending and len(active) < self.workers:
                     key, args = pending.pop()
                     recv, send = ctx.Pipe(duplex=False)
-                    proc = ctx.Process(target=_child, args=(send, fn, args), daemon=True)
+                    # a forked worker closes the read ends it inherits (its own, the other workers');
+                    # a spawned one inherits none
+                    driver_ends = [recv, *(a[1] for a in active.values())] if forks else []
+                    proc = ctx.Process(target=_child, args=(send, os.getpid(), driver_ends, fn, args), daemon=True)
                     proc.start()
                     send.close()
                     active[key] = (proc, recv, time.monotonic())
@@ -74,6 +118,8 @@ class LocalExecutor:
                     return
                 ready = set(wait([a[1] for a in active.values()] + [a[0].sentinel for a in active.values()],
                                  timeout=0.2))
+                if stop and stop():  # a signal that stopped the driver may also have ended workers: not a crash
+                    return
                 now = time.monotonic()
                 for key, (proc, recv, started) in list(active.items()):
                     out = None
@@ -103,10 +149,35 @@ class LocalExecutor:
                 recv.close()
 
 
+SCHEDULER = re.compile(r"(?:(?:tcp|tls|ws|wss)://)?(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9._-]+):([0-9]{1,5})")
+
+
+def check_scheduler(address: str) -> None:
+    """``--scheduler``: ``[SCHEME://]HOST:PORT`` (tcp, tls, ws or wss; a valid IP address or host
+    name; a port of 1-65535), else an ``AuvctlError`` saying so, before anything connects."""
+    m = SCHEDULER.fullmatch(address)
+    problem = None if m else "expected [SCHEME://]HOST:PORT with SCHEME tcp, tls, ws or wss"
+    if m:
+        host, port = m.group(1), int(m.group(2))
+        try:
+            if host.startswith("["):
+                ipaddress.IPv6Address(host[1:-1])
+            elif re.fullmatch(r"[0-9.]+", host):
+                ipaddress.IPv4Address(host)
+        except ValueError:
+            problem = f"{host} is not an IP address"
+        if not 0 < port < 65536:
+            problem = f"port {port} is not in 1-65535"
+    if problem:
+        raise AuvctlError(f"--scheduler '{shown(address)}': {problem}", hint="e.g. tcp://10.0.0.5:8786")
+
+
 class DaskExecutor:
     """Runs on a Dask distributed cluster: an existing one (``scheduler`` address) or a local one."""
 
     def __init__(self, scheduler: str | None = None, workers: int | None = None, connect_timeout: float = 10.0) -> None:
+        if scheduler is not None:
+            check_scheduler(scheduler)
         try:
             import dask
             from distributed import Client, LocalCluster
@@ -116,8 +187,8 @@ class DaskExecutor:
         if scheduler:
             try:
                 self.client = Client(scheduler, timeout=f"{connect_timeout}s")
-            except (OSError, TimeoutError) as exc:
-                raise AuvctlError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
+            except (OSError, TimeoutError, ValueError) as exc:  # ValueError: an address Dask refuses
+                raise AuvctlError(f"cannot reach the Dask scheduler at {shown(scheduler)}: {shown(exc)}") from None
         else:
             with dask.config.set({"distributed.scheduler.allowed-failures": 0}):  # a crashing run is not retried
                 self.cluster = LocalCluster(n_workers=max(1, workers or os.cpu_count() or 1), threads_per_worker=1,

@@ -62,14 +62,11 @@ def default_tune_folder(controller: str) -> Path:
 def prepare_log(path: Path, overwrite: bool, create_folder: bool) -> None:
     """Check, before a run, that its log and metrics file may be written (``create_folder``: make the
     log's folder first, as for the default ``runs/``); an ``AuvctlError`` otherwise."""
-    from auvctl.io.atomic import check_output
+    from auvctl.io.atomic import check_output, make_folder
     from auvctl.io.log import metrics_path
 
     if create_folder:
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise AuvctlError(f"cannot create the folder {path.parent}: {exc.strerror}") from None
+        make_folder(path.parent)
     check_output(path, overwrite)
     check_output(metrics_path(path), overwrite)
 
@@ -98,3 +95,14 @@ def tuned_overlays(params: Sequence[Path], tuned: Path | None) -> dict[str, list
             raise AuvctlError(f"{path}: a second set of tuned values for {overlay.controller}")
         out[overlay.controller] = overlay.set
     return out
+
+
+def check_figures(folder: Path, prefix: str, fmt: str) -> None:
+    """Check, before any work, that ``plot_all``'s figures may go into ``folder``: a folder (or
+    nothing yet) holding regular files (or nothing) where they go; an ``OutputError`` otherwise."""
+    from auvctl.analysis.plots import figure_paths
+    from auvctl.io.atomic import check_folder_target, check_target
+
+    check_folder_target(folder)
+    for path in figure_paths(folder, prefix, fmt):
+        check_target(path, overwrite=True)

@@ -10,14 +10,15 @@ The driver alone writes the output folder (``run_sweep``; names in ``auvctl.io.s
 ``sweep.yaml`` (the resolved sweep), ``runs/*.h5`` (one log per run, atomic) and ``manifest.jsonl``
 (one line per finished run: its coordinates and its ``RunRecord`` row, appended and fsynced after
 its log). A run that raises, kills its worker or exceeds the run timeout gets a ``failed`` line with
-its reason; ``resume=True`` runs only the runs without a line.
+its reason and a log (of no samples when it failed before its first); a run whose log cannot be
+written fails (reason ``log_write``) and the sweep goes on. ``resume=True`` runs only the runs
+without a line.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import itertools
-import json
 import math
 import re
 import time
@@ -30,16 +31,19 @@ from typing import Any
 import numpy as np
 from pydantic import Field, field_validator
 
-from auvctl.analysis.metrics import DEFAULT_TRANSIENT, compute_metrics
+from auvctl.analysis.metrics import DEFAULT_TRANSIENT
 from auvctl.config.specfile import read_spec, top_level_keys, validate_spec
 from auvctl.core.errors import AuvctlError, ScenarioError, ScenarioErrors
-from auvctl.core.outcome import Status
+from auvctl.core.outcome import Reason, Status
 from auvctl.core.strict import StrictModel
+from auvctl.core.strict_json import dumps
+from auvctl.io.atomic import check_folder, check_target
 from auvctl.io.jsonl import append_line, end_torn_line
 from auvctl.io.names import safe_name
 from auvctl.io.study_folder import MANIFEST, SWEEP_RUNS, SWEEP_SPEC
 from auvctl.result import RunRecord
 from auvctl.studies.executors import Executor, LocalExecutor
+from auvctl.studies.runs import failed_result, guarded_run, with_log
 
 _MERGED = ("grid", "random")  # command-line entries added to the sweep file's axes
 _APPENDED = ("set",)  # and to its overrides
@@ -123,7 +127,7 @@ def _yaml_text(value: Any) -> str:
     """A value as the YAML text of a ``--set`` override (numbers exactly: repr of floats)."""
     if isinstance(value, float):
         return repr(value)
-    return json.dumps(value)
+    return dumps(value, refuse_nonfinite=True)  # a non-finite value in a list: a ValueError, never null
 
 
 @dataclass
@@ -185,9 +189,8 @@ def run_one(scenario_yaml: str, base_dir: str, run_timeout: float | None, transi
     from auvctl.simulation import simulate
 
     sc = parse_scenario(scenario_yaml, "<sweep run>", base_dir=Path(base_dir))
-    result = simulate(sc, timeout=run_timeout)
-    return RunRecord.from_result(result, compute_metrics(result, transient), run_id="",
-                                 controller=sc.controller.name, keep_result=True)
+    result, metrics = guarded_run(sc, transient, lambda s: simulate(s, timeout=run_timeout))
+    return RunRecord.from_result(result, metrics, run_id="", controller=sc.controller.name, keep_result=True)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -225,7 +228,6 @@ def run_sweep(
     called after each; ``stop()`` returning True ends the sweep early (``interrupted``)."""
     from auvctl.config.scenario import parse_scenario
     from auvctl.config.strict_yaml import dump
-    from auvctl.io.log import write_log
     from auvctl.io.study_folder import prepare_study_folder
     from auvctl.studies.batch import warm_up
 
@@ -236,6 +238,11 @@ def run_sweep(
     prepare_study_folder(folder, SWEEP_SPEC, spec_yaml, resume, "sweep", MANIFEST, (SWEEP_RUNS,))
     done = read_done(folder)
     todo = [r for r in runs if r.run_id not in done]
+    if any(r.log is not None for r in todo):  # each log's place, checked before anything runs
+        check_folder(folder / SWEEP_RUNS, folder / SWEEP_RUNS / "*.h5")
+        for r in todo:
+            if r.log is not None:
+                check_target(folder / r.log, overwrite=True)
     out = SweepOutcome(folder, len(runs), skipped=len(runs) - len(todo))
     failed_before = sum(1 for r in runs if done.get(r.run_id, {}).get("status") == Status.FAILED)
     by_id = {r.run_id: r for r in todo}
@@ -251,12 +258,15 @@ def run_sweep(
     end_torn_line(manifest)
     for run_id, record in executor.run(run_one, tasks, spec.run_timeout, stop):
         run = by_id[run_id]
-        log = None
-        if run.log is not None and record.result is not None:
-            write_log(record.result, folder / run.log, record.metrics, spec.transient, overwrite=True)
-            log = Path(run.log)
-        record = dataclasses.replace(record, run_id=run_id, scenario=run.scenario, controller=run.controller,
-                                     log=log, result=None)
+        record = dataclasses.replace(record, run_id=run_id, scenario=run.scenario, controller=run.controller)
+        if run.log is not None:
+            if record.result is None:  # it raised in its worker, the worker died or it was killed
+                record = dataclasses.replace(record, result=failed_result(
+                    run.scenario, run.scenario_yaml, run.controller, record.reason or Reason.EXCEPTION, record.message))
+            record = with_log(record, folder / run.log, spec.transient, overwrite=True)
+            if record.log is not None:
+                record = dataclasses.replace(record, log=Path(run.log))  # the manifest's: relative to the folder
+        record = dataclasses.replace(record, result=None)
         append_line(manifest, run.manifest_row(record))
         out.executed.append(run_id)
         if not record.ok:

@@ -59,9 +59,10 @@ from auvctl.config.specfile import read_spec, top_level_keys, validate_spec
 from auvctl.core.errors import AuvctlError, ScenarioError, ScenarioErrors
 from auvctl.core.outcome import Reason
 from auvctl.core.strict import StrictModel
+from auvctl.core.strict_json import is_finite_number, quoted
 from auvctl.io.atomic import atomic_write_text
 from auvctl.io.jsonl import append_line, end_torn_line, line_error, read_objects
-from auvctl.io.study_folder import BEST, HISTORY, TUNE_SPEC, prepare_study_folder
+from auvctl.io.study_folder import BEST, CONVERGENCE, HISTORY, TUNE_SPEC, prepare_study_folder
 from auvctl.result import RunRecord, finite_metrics
 from auvctl.studies.objective import ObjectiveUndefined, parse_constraint, parse_objective, shortfall
 
@@ -367,7 +368,7 @@ class _Evaluator:
                     slot.append(RunRecord.failed(Reason.INVALID_SCENARIO, "; ".join(str(exc).splitlines()),
                                                  scenario=t.scenario.name, controller=self.spec.controller))
             slots.append(slot)
-        records = simulate_many(scenarios, workers=self.workers, transient=self.spec.transient)
+        records = simulate_many(scenarios, workers=self.workers, transient=self.spec.transient, stop=self.stop)
         self.simulated += len(keys)
         for key, slot in zip(keys, slots, strict=True):
             row = self._row(key, [records[s] if isinstance(s, int) else s for s in slot])
@@ -436,41 +437,46 @@ def best_row(rows: list[dict]) -> dict:
 
 
 def read_history(folder: str | Path) -> list[dict]:
-    """The rows of ``folder/history.jsonl`` in order; lines that do not parse (a driver killed
-    mid-write) are skipped, a malformed row is an ``AuvctlError`` at FILE:LINE. Empty when there is
+    """The rows of ``folder/history.jsonl`` in order; a parameter set on several lines counts once,
+    with its last line's row (at its first line's place). Torn lines (a driver killed mid-write)
+    are skipped; any other malformed line is an ``AuvctlError`` at FILE:LINE. Empty when there is
     no history."""
     path = Path(folder) / HISTORY
     try:
         lines = read_objects(path)
     except FileNotFoundError:
         return []
-    rows = []
+    rows: dict[tuple, dict] = {}
     for number, row in lines:
-        if isinstance(row.get("params"), dict):
-            try:
-                _check_history_row(row)
-            except AuvctlError as exc:
-                raise line_error(path, number, exc.message) from None
-            rows.append(row)
-    return rows
+        try:
+            _check_history_row(row)
+            first = next(iter(rows.values()), row)
+            if list(row["params"]) != list(first["params"]):
+                raise AuvctlError(f"a history row's params must be {', '.join(first['params'])}, as on the "
+                                  f"first row, not {', '.join(row['params']) or 'none'}")
+        except AuvctlError as exc:
+            raise line_error(path, number, exc.message) from None
+        rows[tuple(row["params"].values())] = row
+    return list(rows.values())
 
 
 def _check_history_row(row: dict) -> None:
     """Check the fields of a history line that resuming and reports read (``AuvctlError`` naming one)."""
-    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in row["params"].values()):
-        raise AuvctlError(f"a history row's params must map keys to numbers, not {row['params']!r}")
+    params = row.get("params")
+    if not isinstance(params, dict) or not params or not all(is_finite_number(v) for v in params.values()):
+        raise AuvctlError(f"a history row's params must map keys to finite numbers, not {quoted(params)}")
     index, objective = row.get("index"), row.get("objective")
     if not isinstance(index, int) or isinstance(index, bool):
-        raise AuvctlError(f"a history row's index must be an integer, not {index!r}")
-    if not isinstance(objective, (int, float)) or isinstance(objective, bool):
-        raise AuvctlError(f"a history row's objective must be a number, not {objective!r}")
+        raise AuvctlError(f"a history row's index must be an integer, not {quoted(index)}")
+    if not is_finite_number(objective):
+        raise AuvctlError(f"a history row's objective must be a finite number, not {quoted(objective)}")
     if not isinstance(row.get("penalised"), bool):
-        raise AuvctlError(f"a history row's penalised must be true or false, not {row.get('penalised')!r}")
+        raise AuvctlError(f"a history row's penalised must be true or false, not {quoted(row.get('penalised'))}")
     reasons, runs = row.get("reasons"), row.get("runs")
     if not isinstance(reasons, list) or not all(isinstance(r, str) for r in reasons):
-        raise AuvctlError(f"a history row's reasons must be a list of strings, not {reasons!r}")
+        raise AuvctlError(f"a history row's reasons must be a list of strings, not {quoted(reasons)}")
     if not isinstance(runs, list):
-        raise AuvctlError(f"a history row's runs must be a list, not {runs!r}")
+        raise AuvctlError(f"a history row's runs must be a list, not {quoted(runs)}")
     for run in runs:
         RunRecord.from_row(run)
 
@@ -497,10 +503,16 @@ def run_tune(
     (``interrupted``; the history keeps what finished). Writes ``best.yaml`` when anything was evaluated."""
     from scipy.optimize import differential_evolution
 
+    from auvctl.studies.batch import BatchStopped
+
     folder = Path(out_dir)
     training = training_scenarios(spec, base_dir)
-    prepare_study_folder(folder, TUNE_SPEC, _spec_yaml(spec, base_dir), resume, "tune", HISTORY)
+    prepare_study_folder(folder, TUNE_SPEC, _spec_yaml(spec, base_dir), resume, "tune", HISTORY,
+                         files=(BEST, CONVERGENCE))
     rows = read_history(folder)
+    if rows and set(rows[0]["params"]) != set(spec.params):
+        raise AuvctlError(f"{folder / HISTORY}: its rows tune {', '.join(rows[0]['params'])}, not the spec's "
+                          f"{', '.join(spec.params)}")
     evaluator = _Evaluator(spec, training, folder / HISTORY, rows, workers, progress, stop)
     if progress is not None:
         progress(len(rows), spec.budget, None if evaluator.best is None else evaluator.best["objective"])
@@ -521,7 +533,7 @@ def run_tune(
                 evaluator.batch(points[start:start + size])
         else:
             raise ValueError(f"unknown tuning method '{spec.method}' (de or random)")
-    except _Stopped:
+    except (_Stopped, BatchStopped):  # before a batch, or during one (its runs are dropped; --resume reruns them)
         interrupted = True
     result = TuneResult(folder, {}, None, len(rows), evaluator.simulated, rows, interrupted)
     if evaluator.best is not None:

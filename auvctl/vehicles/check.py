@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import json
 import math
 
 import numpy as np
 
 from auvctl.core.strict import StrictModel
+from auvctl.core.strict_json import dumps
 from auvctl.physics.lumped import PLANT_STATES, ActuatorParams, VehicleParams
 from auvctl.vehicles.base import Mismatch, VehicleSpec
 
@@ -41,7 +41,7 @@ def check_vehicle(spec: VehicleSpec) -> None:
     _require(isinstance(spec.nominal(params), VehicleParams), spec, "nominal must return VehicleParams")
     _require(spec.apply_mismatch(params, Mismatch()) == params, spec,
              "no mismatch must leave the parameters as they are")
-    json.dumps(spec.describe())  # written into every log
+    dumps(spec.describe(), refuse_nonfinite=True)  # written into every log: strict JSON, finite
     ap = ActuatorParams().to_array()
     # moving at 1 m/s, heading 0.3 rad, turning, both actuators away from zero
     xp = np.array([1.0, -2.0, 0.3, 1.0, 0.05, 0.02, 5.0, 0.4])

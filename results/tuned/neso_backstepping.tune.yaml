@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../../schemas/tune.json
 # auvctl tune results/tuned/neso_backstepping.tune.yaml --out runs/tuned/neso_backstepping   (see results/tuned/README.md)
 controller: neso_backstepping
 scenarios: [../../scenarios/paper_case2.yaml, train_case2_b.yaml]

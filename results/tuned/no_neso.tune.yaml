@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../../schemas/tune.json
 # auvctl tune results/tuned/no_neso.tune.yaml --out runs/tuned/no_neso   (see results/tuned/README.md)
 controller: no_neso
 scenarios: [../../scenarios/paper_case2.yaml, train_case2_b.yaml]

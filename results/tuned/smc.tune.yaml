@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../../schemas/tune.json
 # auvctl tune results/tuned/smc.tune.yaml --out runs/tuned/smc   (see results/tuned/README.md)
 controller: smc
 scenarios: [../../scenarios/paper_case2.yaml, train_case2_b.yaml]

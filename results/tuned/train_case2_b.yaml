@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../../schemas/scenario.json
 # Training scenario 2 of results/tuned: paper_case2 with another start (x -6, y 44, psi 0.2) and
 # disturbance sinusoids (surge 0.6 N phase 1.0, yaw 0.2 N m phase 2.0). Made by
 #   auvctl.load_scenario('scenarios/paper_case2.yaml', [those overrides]).to_yaml()

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../../schemas/sweep.json
 # Robustness of the three built-in controllers on the paper's Case 2: disturbance amplitudes on a
 # grid, disturbance phases and the initial offset drawn at random. Run and summarise with:
 #   auvctl sweep scenarios/sweeps/paper_case2_robustness.yaml
