@@ -104,7 +104,7 @@ def main() -> None:
     """
     install_stop_now()
     try:
-        app()
+        app(prog_name="auvctl")  # also under `python -m auvctl`
     except SystemExit as exc:  # every command ends here (typer exits)
         code = exc.code if isinstance(exc.code, int) else EXIT_OK if exc.code is None else EXIT_INTERNAL
         if session.pending is not None and code not in SIGNAL_EXITS.values():  # a stop seen by no poll

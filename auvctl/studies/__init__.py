@@ -1,1 +1,1 @@
-"""studies"""
+"""Many runs: executors (local processes, Dask), batch, comparison, sweeps, tuning."""
