@@ -142,7 +142,8 @@ def test_every_command_has_help_with_examples(command):
 
 
 def test_help_keeps_bracketed_and_wrapped_text():
-    """Help is Markdown: square brackets are not eaten as markup, docstring lines are re-flowed."""
+    """Help is plain text (click's conventions): square brackets are not eaten as markup, docstring
+    lines are re-flowed."""
     text = " ".join(re.sub("[│╭╮╰╯─]", " ", invoke("compare", "--help").stdout).split())
     assert "(default: the first)" in text and "(default: runs/NAME-compare)" in text
     assert "else the values it shares by name" in text

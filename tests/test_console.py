@@ -23,7 +23,9 @@ from auvctl.vehicles import list_vehicles
 
 # COLUMNS=80 is what a CI runner may export: the policy must not depend on it being absent
 ENV = {**{k: v for k, v in os.environ.items() if k != "NO_COLOR"}, "COLUMNS": "80"}
-COMMANDS = typer.main.get_command(app).commands  # every registered command, by name
+GROUP = typer.main.get_command(app)
+assert isinstance(GROUP, typer.core.TyperGroup)
+COMMANDS = GROUP.commands  # every registered command, by name
 # the one meaning of each short option, on every command that has it
 SHORT = {"-f": {"--force"}, "-o": {"--out"}, "-s": {"--set"}, "-m": {"--metrics"}, "-g": {"--grid"},
          "-c": {"--controllers", "--controller"}, "-r": {"--random"}, "-p": {"--param"}, "-k": {"--kind"}}
@@ -63,13 +65,13 @@ def test_line_100_is_not_an_emoji(tmp_path, command):
 
 def registry_descriptions(specs: list, section: str) -> list[str]:
     """Every parameter description of the registered controllers or vehicles."""
-    return [info["description"] for spec in specs for kind in ((section,) if section == "params" else ("gains", "options"))
-            for info in spec.describe()[kind].values()]
+    kinds = (section,) if section == "params" else ("gains", "options")
+    return [info["description"] for spec in specs for kind in kinds for info in spec.describe()[kind].values()]
 
 
 @pytest.mark.parametrize(("command", "specs", "section", "units"), [
     ("controllers", list_controllers, "gains", ["natural frequency [rad/s]", "[1/s]", "damping ratio [-]"]),
-    ("vehicles", list_vehicles, "params", ["inverse surge inertia [1/kg]", "surge linear damping [kg/s]", "[kg m^2/s]"]),
+    ("vehicles", list_vehicles, "params", ["inverse surge inertia [1/kg]", "surge linear damping [kg/s]", "[kg]"]),
 ])
 def test_registry_tables_print_units_literally(command, specs, section, units):
     """``[kg]`` and ``[rad/s]`` are Rich markup tags; in the tables they are units, each description on its row."""
@@ -91,7 +93,8 @@ def test_a_long_message_with_markup_is_one_line(tmp_path):
 
 def test_validate_ok_lines_and_notes_are_not_wrapped(tmp_path):
     """Data on stdout (a 300-character file name with ``[kg]``) stays on its line."""
-    path = tmp_path / ("[kg]:100:" + "b" * 300 + ".yaml")
+    path = tmp_path / ("[kg]:100:" + "b" * 150) / ("c" * 150 + ".yaml")
+    path.parent.mkdir()
     path.write_text((SCENARIOS / "paper_case1.yaml").read_text())
     p = auvctl("validate", str(path))
     assert p.returncode == 0, p.stderr

@@ -50,7 +50,7 @@ class SafeConsole(Console):
 
 out = SafeConsole()  # stdout; rich finds the current sys.stdout at each print
 err = SafeConsole(stderr=True)
-WIDE = 1_000_000  # table width when stdout is not a terminal (files, pipes, CI logs): wider than any table
+WIDE = 1_000_000  # the width of tables and help off a terminal (files, pipes, CI logs): wider than any line
 COUNT = "m/n"  # a progress column showing completed/total (rich's MofNCompleteColumn)
 STYLES = {Role.GOOD: "green", Role.BAD: "red", Role.NOTE: "dim"}  # the colour of each role in a table cell
 ERROR, WARNING, NOTE, STOPPED = "bold red", "yellow", "dim", "bold yellow"  # the styles of message prefixes
@@ -70,7 +70,8 @@ session = Session()
 
 def tell(*parts: str | tuple[str, str]) -> None:
     """One diagnostic line on stderr, literally: text parts, and (text, style) parts in colour."""
-    err.print(Text.assemble(*(printable(p) if isinstance(p, str) else (printable(p[0]), p[1]) for p in parts)))
+    err.print(Text.assemble(*(printable(p) if isinstance(p, str) else (printable(p[0]), p[1]) for p in parts)),
+              soft_wrap=True)
 
 
 def error(message: str) -> None:

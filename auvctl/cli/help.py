@@ -15,7 +15,7 @@ from typing import Any
 import typer
 from typer.core import TyperCommand, TyperGroup
 
-from auvctl.cli.console import WIDE, error
+from auvctl.cli.console import EXIT_OK, WIDE, error
 from auvctl.core.errors import AuvctlError
 
 # ``ctx`` below is click's Context and ``formatter`` its HelpFormatter, typed Any: typer vendors click
@@ -89,4 +89,4 @@ class Group(TyperGroup):
             sys.exit(exc.exit_code)
         if not standalone_mode:
             return code
-        sys.exit(code if isinstance(code, int) else 0)  # an int is an exit code (typer.Exit, --help)
+        sys.exit(code if isinstance(code, int) else EXIT_OK)  # an int is an exit code (typer.Exit, --help)
