@@ -5,7 +5,8 @@
 name: remus_case1
 description: >
   Case 1 of Li et al. (2023): xt = 100 sin(0.01 t), yt = 100 cos(0.01 t) for one lap (628 s),
-  NESO-based command-filtered backstepping, Table 2 vehicle, Table 3 gains.
+  on a REMUS 100 plant (Prestero 2001) with the REMUS's actuator limits, starting at u = 1 m/s;
+  NESO-based command-filtered backstepping designed on the REMUS's lumped model, Table 3 gains.
 duration: 628.0            # [s] as in the paper (one lap is 2 pi / 0.01 = 628.3 s)
 
 integrator:

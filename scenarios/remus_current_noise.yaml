@@ -3,8 +3,9 @@
 # with a drifting bias, velocities) instead of the true state. Results: results/realism/README.md.
 name: remus_current_noise
 description: >
-  Case 2 of Li et al. (2023), continuous in position (the printed y offsets of the two arcs
-  dropped); velocity jumps at t = 50, 100, 250, 300 s. Case 1's disturbances.
+  remus_case2 (Case 2 of Li et al. 2023 on a REMUS 100 plant) in a Gauss-Markov ocean current of
+  about 0.2 m/s towards +y, with the controller seeing noisy measurements (position, heading with
+  a drifting bias, velocities, yaw rate) instead of the true state. Case 1's disturbances.
 duration: 400.0            # [s]
 
 integrator:

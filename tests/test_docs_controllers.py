@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from collections.abc import Iterator
 from pathlib import Path
@@ -12,16 +13,17 @@ from conftest import ROOT
 import auvctl
 from auvctl.analysis.metrics import compute_metrics
 from auvctl.controllers import check_controller, get_controller
+from auvctl.controllers.check import ControllerCheckError
 from auvctl.studies.compare import compare
 
 DOC = ROOT / "docs" / "controllers.md"
 
 
 def doc_block(name: str) -> str:
-    """The fenced code block that follows the marker ``<!-- file: NAME -->`` in docs/controllers.md."""
+    """The fenced code block that follows the marker ``<!-- file: demo/NAME -->`` in docs/controllers.md."""
     text = DOC.read_text(encoding="utf-8")
-    m = re.search(rf"<!-- file: {re.escape(name)} -->\n```[a-z]*\n(.*?)\n```", text, re.S)
-    assert m, f"docs/controllers.md has no block marked '<!-- file: {name} -->'"
+    m = re.search(rf"<!-- file: demo/{re.escape(name)} -->\n```[a-z]*\n(.*?)\n```", text, re.S)
+    assert m, f"docs/controllers.md has no block marked '<!-- file: demo/{name} -->'"
     return m.group(1) + "\n"
 
 
@@ -108,3 +110,29 @@ def test_documented_signals_match_the_specs():
         spec = get_controller(name)
         for signal in spec.signals[10:] + spec.states:
             assert f"`{signal}`" in section, f"{name}: {signal} is not listed"
+
+
+smc_rhs = get_controller("smc").rhs
+DEFAULT_GAINS = get_controller("smc").gains()  # a pydantic object: outside numba's subset
+BIG = 2**62
+
+
+def pydantic_rhs(t, xp, ref, vp, ap, gp, kp, xc, cmd, dxc, sig):
+    smc_rhs(t, xp, ref, vp, ap, gp, kp, xc, cmd, dxc, sig)
+    cmd[0] += 0.0 * DEFAULT_GAINS.kT
+
+
+def overflow_rhs(t, xp, ref, vp, ap, gp, kp, xc, cmd, dxc, sig):
+    smc_rhs(t, xp, ref, vp, ap, gp, kp, xc, cmd, dxc, sig)
+    cmd[0] += float((BIG * 4) % 7)  # Python's integers: 2; numba's int64 wraps around to 0
+
+
+def test_check_controller_compiles_the_rhs_with_numba():
+    """docs: check_controller and "Compiling": a rhs numba cannot compile fails with numba's own words
+    (what and where); one that compiles but computes otherwise compiled fails too."""
+    smc = get_controller("smc")
+    with pytest.raises(ControllerCheckError, match=r"(?s)'p_bad': rhs does not compile with numba.*"
+                       r"Untyped global name 'DEFAULT_GAINS'.*test_docs_controllers\.py"):
+        check_controller(dataclasses.replace(smc, name="p_bad", rhs=pydantic_rhs))
+    with pytest.raises(ControllerCheckError, match=r"writes other values than in Python for \['tau1'\]"):
+        check_controller(dataclasses.replace(smc, name="wraps", rhs=overflow_rhs))

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import types
+from collections.abc import Callable
+
 import numpy as np
 
 from auvctl.controllers.base import ControllerGains, ControllerOptions, ControllerSpec
@@ -22,7 +25,8 @@ def check_controller(spec: ControllerSpec) -> None:
     Checks: names and units declared one-to-one and unique, no state named like a signal, the signals
     the simulator logs itself declared in ``shared``; default gains and options construct; the initial
     state has one finite value per declared state; the right-hand side writes finite commands, every
-    state derivative and every signal, and is deterministic.
+    state derivative and every signal, and is deterministic; it compiles with numba (nopython) and,
+    compiled, writes the same values (the engine would otherwise run it uncompiled, about 15x slower).
     """
     from auvctl.physics.guidance import GUIDANCE_SIGNALS, GuidanceParams
     from auvctl.physics.lumped import ActuatorParams, VehicleParams
@@ -66,3 +70,43 @@ def check_controller(spec: ControllerSpec) -> None:
         _require(not bad, spec, f"rhs did not write finite signals {bad}")
         outputs.append(np.concatenate([cmd, dxc, sig]))
     _require(bool(np.array_equal(outputs[0], outputs[1])), spec, "rhs is not deterministic")
+    compiled = _compiled_outputs(spec, (0.0, xp, ref, vp, ap, gp, kp, xc))
+    differ = [name for name, a, b in zip(("tau1", "tau2", *spec.states, *spec.signals), outputs[0], compiled,
+                                         strict=True) if not np.isclose(a, b, rtol=1e-9, atol=1e-12)]
+    _require(not differ, spec, f"rhs compiled with numba writes other values than in Python for {differ} "
+             "(a global changed after compiling? numba freezes globals at compile time)")
+
+
+def njit_with_callees(fn: Callable, memo: dict[int, Callable] | None = None) -> Callable:
+    """``fn`` compiled with ``numba.njit``, the plain Python functions it calls through its globals compiled
+    too (transitively), as ``auvctl.engine.bind`` compiles a controller into the closed loop (uncached)."""
+    import numba
+
+    memo = {} if memo is None else memo
+    if id(fn) in memo:
+        return memo[id(fn)]
+    if not isinstance(fn, types.FunctionType):
+        raise TypeError(f"{fn!r} is not a plain Python function: numba cannot compile it")
+    g = dict(fn.__globals__)
+    memo[id(fn)] = numba.njit(types.FunctionType(fn.__code__, g, fn.__name__, fn.__defaults__, fn.__closure__))
+    for name in fn.__code__.co_names:  # filled before the first call, which is when numba compiles
+        if isinstance(g.get(name), types.FunctionType) and g[name] is not fn:
+            g[name] = njit_with_callees(g[name], memo)
+    return memo[id(fn)]
+
+
+def _compiled_outputs(spec: ControllerSpec, args: tuple) -> np.ndarray:
+    """cmd, dxc and sig as ``spec.rhs`` compiled with numba writes them on ``args``; a ControllerCheckError
+    with numba's message when it does not compile."""
+    from numba.core.errors import NumbaError
+
+    cmd, dxc, sig = np.full(2, np.nan), np.full(len(spec.states), np.nan), np.full(len(spec.signals), np.nan)
+    try:
+        njit_with_callees(spec.rhs)(*(a.copy() if isinstance(a, np.ndarray) else a for a in args), cmd, dxc, sig)
+    except (NumbaError, TypeError) as exc:
+        detail = "\n".join(line for line in str(exc).strip().splitlines() if line.strip())
+        raise ControllerCheckError(
+            f"controller '{spec.name}': rhs does not compile with numba (nopython mode), so the engine would run "
+            f"it uncompiled, about 15x slower (docs/controllers.md, 'Compiling'): {type(exc).__name__}: {detail}"
+        ) from exc
+    return np.concatenate([cmd, dxc, sig])
