@@ -20,9 +20,10 @@ import numpy as np
 
 from auvctl.analysis.metrics import METRICS
 from auvctl.analysis.report import unknown_metric
-from auvctl.core.errors import AuvctlError, OutputError
+from auvctl.core.errors import AuvctlError
 from auvctl.core.outcome import Status
 from auvctl.core.strict_json import dumps, is_finite_number, quoted
+from auvctl.io.atomic import atomic_write
 from auvctl.io.jsonl import line_error, read_objects
 from auvctl.io.study_folder import MANIFEST
 from auvctl.result import RunRecord
@@ -249,13 +250,14 @@ def _cell(value: Any) -> str:
 
 
 def to_csv(summaries: list[MetricSummary], file: str | Path | TextIO) -> None:
-    """Write the summaries as CSV (``COLUMNS``; grid as compact JSON, empty cells for None, floats by repr)."""
+    """Write the summaries as CSV (``COLUMNS``; grid as compact JSON, empty cells for None, floats by repr);
+    a file path is written atomically (``auvctl.io.atomic``: only a regular file is replaced)."""
     if isinstance(file, (str, Path)):
-        try:
-            with open(file, "w", newline="", encoding="utf-8") as fh:
+        def write(tmp: str) -> None:
+            with open(tmp, "w", newline="", encoding="utf-8") as fh:
                 to_csv(summaries, fh)
-        except OSError as exc:
-            raise OutputError(f"cannot write {file}: {exc.strerror}") from None
+
+        atomic_write(Path(file), write, overwrite=True)
         return
     writer = csv.writer(file, lineterminator="\n")
     writer.writerow(COLUMNS)

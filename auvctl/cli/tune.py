@@ -9,7 +9,18 @@ from typing import Annotated, Any
 import typer
 
 from auvctl.analysis import render
-from auvctl.cli.console import COUNT, STOPPED, Signals, fail, print_lines, print_table, progress, tell
+from auvctl.cli.console import (
+    COUNT,
+    ERROR,
+    EXIT_SIM_FAILED,
+    STOPPED,
+    Signals,
+    fail,
+    print_lines,
+    print_table,
+    progress,
+    tell,
+)
 from auvctl.cli.help import examples
 from auvctl.cli.options import AllowPluginsOption, SetOption, choices, key_values
 from auvctl.core.errors import AuvctlError
@@ -77,10 +88,11 @@ def tune(
 
     Writes OUT/history.jsonl (every parameter set: values, objective, metrics, statuses, why it was
     penalised), OUT/best.yaml (an overlay for `auvctl run --params` and `auvctl compare --params`),
-    and OUT/convergence.png. A run that fails or breaks a constraint is penalised, never dropped.
+    and OUT/convergence.png. A run that fails or breaks a constraint is penalised, never dropped;
+    exit 3 when every evaluated set had a failed run (nothing was tuned).
     Ctrl-C stops (exit 130); --resume continues with the same result as an uninterrupted tune.
     """
-    from auvctl.io.study_folder import CONVERGENCE
+    from auvctl.io.study_folder import CONVERGENCE, HISTORY
     from auvctl.studies.folders import default_tune_folder
     from auvctl.studies.tune import is_tune_file, load_tune, plot_convergence, run_tune, tune_from_scenarios
 
@@ -119,3 +131,6 @@ def tune(
     if result.interrupted:
         tell(("interrupted", STOPPED), "; continue with --resume")
         raise typer.Exit(signals.exit_code)
+    if result.every_set_failed:  # nothing tuned: every set had a failed run (history.jsonl says why)
+        tell(("every evaluated set had a failed run", ERROR), f"; see {folder / HISTORY}")
+        raise typer.Exit(EXIT_SIM_FAILED)

@@ -39,8 +39,11 @@ def read_objects(path: Path) -> list[tuple[int, dict]]:
     Blank lines and lines that do not parse (torn) are skipped; a line that parses but is not an
     object, or holds what strict JSON refuses (NaN, nesting deeper than ``MAX_DEPTH``, ...), is an
     ``AuvctlError`` at FILE:LINE. ``FileNotFoundError`` propagates, for the caller to say what is
-    missing; any other ``OSError`` is an ``AuvctlError``.
+    missing; any other ``OSError``, or a path that is not a regular file (a FIFO would block the
+    read), is an ``AuvctlError``.
     """
+    if path.exists() and not path.is_file():
+        raise AuvctlError(f"cannot read {path}: not a regular file")
     try:
         text = path.read_text(encoding="utf-8", errors="replace")
     except FileNotFoundError:

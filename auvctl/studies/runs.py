@@ -9,6 +9,7 @@ A log that cannot be written makes its run failed (reason ``log_write``), not th
 from __future__ import annotations
 
 import dataclasses
+import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -21,13 +22,16 @@ from auvctl.core.outcome import Reason, Status
 from auvctl.result import RunRecord, SimulationResult
 
 
-def failed_result(scenario_name: str, scenario_yaml: str, controller: str, reason: Reason,
-                  message: str) -> SimulationResult:
-    """The result of a run that failed before its first sample: no samples, its scenario and why."""
+def failed_result(scenario_name: str, scenario_yaml: str, controller: str, reason: Reason, message: str,
+                  method: str | None = None, wall_time: float = 0.0) -> SimulationResult:
+    """The result of a run that failed before its first sample: no samples, its scenario and why,
+    and integrator statistics of no work (``method`` as the scenario asked, when known)."""
+    stats = {"method": method, "compiled": False, "n_steps": 0, "n_rhs": 0, "n_jac": 0, "n_lu": 0, "n_segments": 0,
+             "integration_time": 0.0, "wall_time": wall_time, "auvctl_version": __version__}
     return SimulationResult(
         time=np.empty(0), signals={}, units={}, scenario_name=scenario_name, scenario_yaml=scenario_yaml,
         controller={"name": controller}, status=Status.FAILED, reason=reason, message=message, failure_time=0.0,
-        stats={"auvctl_version": __version__},
+        stats=stats,
     )
 
 
@@ -43,11 +47,13 @@ def guarded_run(scenario: Scenario, transient: float,
     in either is this run's failure (reason ``exception``), with undefined metrics."""
     from auvctl.simulation import simulate
 
+    start = time.perf_counter()
     try:
         result = (simulate_fn or simulate)(scenario)
     except Exception as exc:  # a broken (plugin) controller or vehicle fails its run, not the study
+        method = scenario.integrator.method if scenario.sampling.period is None else "sampled"
         result = failed_result(scenario.name, scenario.to_yaml(), scenario.controller.name, Reason.EXCEPTION,
-                               exception_text(exc))
+                               exception_text(exc), method, time.perf_counter() - start)
     try:
         return result, compute_metrics(result, transient=transient)
     except Exception as exc:

@@ -154,12 +154,15 @@ def expand(spec: SweepSpec, base_dir: Path) -> list[SweepRun]:
     """Every run of ``spec``, validated (a value that makes an invalid scenario is a ``ScenarioError``
     naming the run), in the order controller, grid point, sample."""
     from auvctl.config.scenario import parse_scenario, read_scenario_text
+    from auvctl.controllers import get_controller
 
     path = (base_dir / spec.scenario) if not Path(spec.scenario).is_absolute() else Path(spec.scenario)
     text = read_scenario_text(path)
     scenario_dir = path.resolve().parent
     base = parse_scenario(text, str(path), spec.set, base_dir=scenario_dir)
     controllers = spec.controllers or [base.controller.name]
+    for name in controllers:  # a module:attribute reference is looked for beside the scenario first, as compare does
+        get_controller(name, scenario_dir)
     keys = list(spec.grid)
     points = [dict(zip(keys, combo, strict=True)) for combo in itertools.product(*(spec.grid[k] for k in keys))]
     draws = {k: parse_draw(v, k) for k, v in spec.random.items()}

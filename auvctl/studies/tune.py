@@ -57,7 +57,7 @@ from auvctl.config.overlay import Overlay, with_params
 from auvctl.config.scenario import LocatedError, Scenario
 from auvctl.config.specfile import read_spec, top_level_keys, validate_spec
 from auvctl.core.errors import AuvctlError, ScenarioError, ScenarioErrors
-from auvctl.core.outcome import Reason
+from auvctl.core.outcome import Reason, Status
 from auvctl.core.strict import StrictModel
 from auvctl.core.strict_json import is_finite_number, quoted
 from auvctl.io.atomic import atomic_write_text
@@ -262,6 +262,7 @@ def training_scenarios(spec: TuneSpec, base_dir: Path, file: str = "<tune>",
     """Load every training scenario (``set`` applied) and check that each range's low end, midpoint
     and high end make valid scenarios with the controller; a problem is located at ``params.KEY``."""
     from auvctl.config.scenario import load_scenario
+    from auvctl.controllers import get_controller
 
     out = []
     for name in spec.scenarios:
@@ -271,6 +272,7 @@ def training_scenarios(spec: TuneSpec, base_dir: Path, file: str = "<tune>",
     marks = marks or {}
     for t in out:
         try:
+            get_controller(spec.controller, t.base_dir)  # a module:attribute reference: beside the scenario first
             t.with_values(spec.controller, [])
         except AuvctlError as exc:
             line, column = marks.get(("controller",), (None, None))
@@ -429,6 +431,12 @@ class TuneResult:
     simulated: int
     history: list[dict]
     interrupted: bool = False
+
+    @property
+    def every_set_failed(self) -> bool:
+        """True when every evaluated set had a run that failed: the best set is a penalised one."""
+        return bool(self.history) and all(any(run["status"] != Status.SUCCESS for run in row["runs"])
+                                          for row in self.history)
 
 
 def best_row(rows: list[dict]) -> dict:
