@@ -191,7 +191,7 @@ def test_report_on_a_study_folder_refuses_log_checks(tmp_path):
     (tune / "history.jsonl").write_text("")
     r = invoke("report", str(sweep), "--fail-if", "pos_err_max>1")
     assert r.exit_code == 2 and r.stdout == ""
-    assert "--fail-if and --baseline check logs, not a sweep's statistics" in r.stderr
+    assert "--fail-if, --baseline and --junit check logs, not a sweep's statistics" in r.stderr
     assert f"auvctl report {sweep / 'runs'}" in r.stderr
     r = invoke("report", str(tune), "--baseline", "x.json")
     assert r.exit_code == 2 and "not a tune's history" in r.stderr

@@ -20,7 +20,7 @@ from typer.testing import CliRunner
 
 from auvctl.analysis import render
 from auvctl.analysis.metrics import METRICS, Metric, compute_metrics
-from auvctl.analysis.report import Threshold, check_regressions, check_thresholds, load_baseline
+from auvctl.analysis.report import Threshold, check_regressions, check_thresholds, failures, load_baseline
 from auvctl.analysis.sweep_stats import read_manifest, summarize, to_json
 from auvctl.cli import app
 from auvctl.core.outcome import Status
@@ -140,8 +140,8 @@ def test_a_non_finite_metric_fails_every_threshold(value, op):
 
 
 def test_finite_thresholds_still_pass_and_fail():
-    assert check_thresholds([record(pos_err_max=1.0)], [Threshold("pos_err_max", ">", 5.0)]) == []
-    assert len(check_thresholds([record(pos_err_max=6.0)], [Threshold("pos_err_max", ">", 5.0)])) == 1
+    assert failures(check_thresholds([record(pos_err_max=1.0)], [Threshold("pos_err_max", ">", 5.0)])) == []
+    assert len(failures(check_thresholds([record(pos_err_max=6.0)], [Threshold("pos_err_max", ">", 5.0)]))) == 1
 
 
 @pytest.mark.parametrize("value, ref, where", [
@@ -163,8 +163,8 @@ def test_a_non_finite_value_on_either_side_fails_a_regression_check(value, ref, 
 
 def test_finite_regressions_are_unchanged():
     base = {("s", "c"): {"pos_err_max": 1.0}}
-    assert check_regressions([record(pos_err_max=1.04)], base, 0.05, ["pos_err_max"])[0] == []
-    assert len(check_regressions([record(pos_err_max=1.06)], base, 0.05, ["pos_err_max"])[0]) == 1
+    assert failures(check_regressions([record(pos_err_max=1.04)], base, 0.05, ["pos_err_max"])[0]) == []
+    assert len(failures(check_regressions([record(pos_err_max=1.06)], base, 0.05, ["pos_err_max"])[0])) == 1
 
 
 def test_a_baseline_reads_non_finite_values_as_they_were_written(tmp_path):

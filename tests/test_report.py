@@ -16,13 +16,19 @@ import pytest
 from conftest import ROOT
 from typer.testing import CliRunner
 
+from auvctl.analysis import render
 from auvctl.analysis.metrics import METRICS
 from auvctl.analysis.report import (
     Threshold,
+    Verdict,
     check_regressions,
     check_thresholds,
+    failures,
+    gate,
+    parse_abs_tolerance,
     parse_regression,
     parse_threshold,
+    run_checks,
 )
 from auvctl.cli import app
 from auvctl.core.errors import AuvctlError
@@ -78,7 +84,10 @@ def test_every_format_parses(logs):
     assert [r["controller"] for r in rows] == ["neso_backstepping", "smc"]
     assert float(rows[0]["pos_err_max"]) == printed["neso"]["metrics"]["pos_err_max"]
     assert set(rows[0]) == {"log", "scenario", "controller", "status", "pos_err_max", "sat_frac_tau_r"}
-    md = invoke(*args, "--format", "markdown").stdout.strip().splitlines()
+    title, verdict, metrics_table = invoke(*args, "--format", "markdown").stdout.strip().split("\n\n")
+    assert title == "## auvctl report: 2 log(s), transient 20 s"
+    assert verdict == "No checks were made (`--fail-if`, `--baseline`, `--junit`)."
+    md = metrics_table.splitlines()
     assert len(md) == 2 + 1 + 2  # header, rule, status, two metrics
     assert all(line.startswith("|") and line.endswith("|") for line in md)
     assert md[1] == "|---|---|---|---|"
@@ -133,33 +142,157 @@ def test_threshold_semantics_by_hand():
     t = parse_threshold(" pos_err_max >= 5e0 ")
     assert t == Threshold("pos_err_max", ">=", 5.0)
     report = record("a.h5", "s", Status.SUCCESS, {"pos_err_max": 5.0, "d1_est_rms_after": None})
-    assert len(check_thresholds([report], [t])) == 1  # 5 >= 5 holds: fails
-    assert check_thresholds([report], [parse_threshold("pos_err_max>5")]) == []
+    [check] = check_thresholds([report], [t])
+    assert check.failed and (check.value, check.limit) == (5.0, 5.0)  # 5 >= 5 holds: fails
+    assert check.details() == {"value": "5 m", "limit": "5 m"}
+    [check] = check_thresholds([report], [parse_threshold("pos_err_max>5")])
+    assert check.verdict is Verdict.PASSED and check.name == "pos_err_max>5"
     undefined = check_thresholds([report], [parse_threshold("d1_est_rms_after>1")])
-    assert "undefined" in undefined[0].message  # an unverifiable check fails, never passes silently
+    assert undefined[0].failed and "undefined" in undefined[0].message  # unverifiable: fails, never passes
     failed = record("b.h5", "s", Status.FAILED, {"pos_err_max": 1.0}, "diverged")
-    assert "the run failed" in check_thresholds([failed], [parse_threshold("pos_err_max>5")])[0].message
+    [run] = run_checks([failed])
+    assert run.failed and run.name == "run" and "the run failed (diverged)" in run.message
+    assert not run_checks([report])[0].failed
 
 
 def test_regression_rules_by_hand():
     assert parse_regression("5%") == pytest.approx(0.05) and parse_regression("0.05") == 0.05
-    with pytest.raises(AuvctlError):
-        parse_regression("-1%")
-    with pytest.raises(AuvctlError):
-        parse_regression("five")
+    assert parse_regression("1") == 1.0 and parse_regression("150%") == 1.5  # 100 %; above it only with '%'
+    for bad in ("-1%", "five", "nan", "-0.1"):
+        with pytest.raises(AuvctlError):
+            parse_regression(bad)
     base = {("s", "c"): {"pos_err_max": 10.0, "pos_err_max_time": 1.0}}
     def run(value, time=99.0):
         return record("a.h5", "s", Status.SUCCESS, {**dict.fromkeys(METRICS), "pos_err_max": value,
                                                     "pos_err_max_time": time})
-    assert check_regressions([run(10.4)], base, 0.05)[0] == []  # +4 % of 5 % allowed
-    worse, _ = check_regressions([run(10.6)], base, 0.05)
+    checks, notes = check_regressions([run(10.4)], base, 0.05)
+    assert failures(checks) == []  # +4 % of 5 % allowed
+    compared = [c for c in checks if c.verdict is not Verdict.SKIPPED]
+    assert [(c.name, c.limit, c.baseline) for c in compared] == [("pos_err_max vs baseline", 10.5, 10.0)]
+    assert len(checks) == sum(m.lower_is_better is not None for m in METRICS.values())  # the rest: skipped
+    assert notes == [f"a.h5: not in the baseline, not compared: {', '.join(c.metric for c in checks[1:])}"]
+    worse = failures(check_regressions([run(10.6)], base, 0.05)[0])
     assert [v.metric for v in worse] == ["pos_err_max"] and "+6.0 %" in worse[0].message
-    assert check_regressions([run(5.0)], base, 0.0)[0] == []  # better is never a regression
-    # the time of the maximum has no direction: a change is not a regression
-    assert check_regressions([run(10.0, time=50.0)], base, 0.0)[0] == []
+    assert worse[0].details() == {"value": "10.6 m", "limit": "10.5 m", "baseline": "10 m"}
+    assert failures(check_regressions([run(5.0)], base, 0.0)[0]) == []  # better is never a regression
+    # the time of the maximum has no direction: a change is not a regression, nor a check
+    assert "pos_err_max_time" not in {c.metric for c in check_regressions([run(10.0, time=50.0)], base, 0.0)[0]}
     two = {("s", "c"): {"pos_err_max": 10.0}, ("other", "c"): {"pos_err_max": 1.0}}
     unmatched = record("x.h5", "nope", Status.SUCCESS, {**dict.fromkeys(METRICS), "pos_err_max": 1.0})
-    assert "no entry for scenario 'nope'" in check_regressions([unmatched], two, 0.05)[0][0].message
+    [missing] = check_regressions([unmatched], two, 0.05)[0]
+    assert missing.failed and "no entry for scenario 'nope'" in missing.message
+
+
+@pytest.mark.parametrize("text", ["5", "1.5", "100", "1e1"])
+def test_a_bare_regression_above_one_is_refused_not_read_as_hundreds_of_percent(text):
+    with pytest.raises(AuvctlError, match=f"did you mean {text}%"):
+        parse_regression(text)
+
+
+def test_absolute_tolerance_by_hand():
+    """|new - base| <= the absolute tolerance passes, whatever the relative change; either bound suffices."""
+    base = {("s", "c"): {"pos_err_final": 0.0005, "pos_err_max": 10.0}}
+
+    def verdicts(final, peak, tolerance):
+        r = record("a.h5", "s", Status.SUCCESS, {"pos_err_final": final, "pos_err_max": peak})
+        checks, _ = check_regressions([r], base, 0.05, ["pos_err_final", "pos_err_max"], tolerance)
+        return [c.verdict for c in checks]
+
+    passed, failed = Verdict.PASSED, Verdict.FAILED
+    assert verdicts(0.0006, 10.0, {}) == [failed, passed]  # +20 %, and no absolute tolerance
+    assert verdicts(0.0006, 10.0, {"pos_err_final": 0.001}) == [passed, passed]  # 0.1 mm is within 1 mm
+    assert verdicts(0.0016, 10.0, {"pos_err_final": 0.001}) == [failed, passed]  # 1.1 mm is not
+    assert verdicts(0.0006, 10.4, {"pos_err_final": 0.001}) == [passed, passed]  # within 5 %, not within 1 mm
+    assert verdicts(0.0006, 10.6, {"pos_err_final": 0.001, "pos_err_max": 0.5}) == [passed, failed]
+    [check] = failures(check_regressions([record("a.h5", "s", Status.SUCCESS, {"pos_err_max": 11.0})], base, 0.05,
+                                         ["pos_err_max"], {"pos_err_max": 0.5})[0])
+    assert check.limit == 10.5 and "allowed 5 % or 0.5 m" in check.message
+    every = parse_abs_tolerance(["0.001", "pos_err_final=0.002"])
+    assert every["pos_err_final"] == 0.002 and every["pos_err_max"] == 0.001 and "pos_err_max_time" not in every
+    assert parse_abs_tolerance(["pos_err_final=0.002"]) == {"pos_err_final": 0.002}
+    assert parse_abs_tolerance([]) == {}
+
+
+@pytest.mark.parametrize(("texts", "fragment"), [
+    (["5%"], "expected AMOUNT or METRIC=AMOUNT"), (["pos_err_final=x"], "expected AMOUNT"),
+    (["-1"], "finite amount >= 0"), (["inf"], "finite amount >= 0"),
+    (["pos_err_fnal=1"], "did you mean 'pos_err_final'"), (["pos_err_max_time=1"], "never compared"),
+    (["1", "2"], "given twice"), (["pos_err_max=1", "pos_err_max=2"], "pos_err_max is given twice"),
+])
+def test_bad_absolute_tolerances(texts, fragment):
+    with pytest.raises(AuvctlError, match=fragment) as caught:
+        parse_abs_tolerance(texts)
+    assert str(caught.value).startswith("--abs-tolerance '")
+
+
+def test_regression_options_on_the_command_line(logs):
+    folder, printed = logs
+    neso = folder / "neso.h5"
+    bare = _cli("report", str(neso), "--baseline", str(folder / "neso.metrics.json"), "--max-regression", "5")
+    assert bare.returncode == 2 and "did you mean 5%?" in bare.stderr and "500 %" in bare.stderr
+    alone = _cli("report", str(neso), "--abs-tolerance", "0.001")
+    assert alone.returncode == 2 and "add --baseline FILE" in alone.stderr
+    # the controller with the larger final error fails against the other's baseline; a tolerance as
+    # wide as the difference passes it
+    final = {name: printed[name]["metrics"]["pos_err_final"] for name in ("neso", "smc")}
+    better, worse = sorted(final, key=final.__getitem__)
+    assert final[worse] > final[better] * 1.05, final
+    args = ("report", str(folder / f"{worse}.h5"), "--baseline", str(folder / f"{better}.metrics.json"),
+            "--metrics", "pos_err_final")
+    assert invoke(*args).exit_code == 1
+    within = (final[worse] - final[better]) * 1.01
+    assert invoke(*args, "--abs-tolerance", f"pos_err_final={within}").exit_code == 0
+    assert invoke(*args, "--abs-tolerance", f"{within}").exit_code == 0
+
+
+def summary_fixture():
+    """Two logs, a threshold and a baseline: one log passes everything (a 0.1 mm change within 1 mm),
+    the other failed its run, its threshold and its comparisons."""
+    a = record("runs/a.h5", "s", Status.SUCCESS, {"pos_err_max": 4.0, "pos_err_final": 0.0006})
+    b = record("runs/b.h5", "s", Status.FAILED, {"pos_err_max": 12.0, "pos_err_final": None}, "diverged at t = 3 s")
+    base = {("s", "c"): {"pos_err_max": 4.0, "pos_err_final": 0.0005}}
+    names = ["pos_err_max", "pos_err_final"]
+    checks, _ = gate([a, b], [parse_threshold("pos_err_max>10")], base, 0.05, names, {"pos_err_final": 0.001})
+    return [a, b], names, checks
+
+
+def test_gate_checks_each_log_in_turn():
+    _, _, checks = summary_fixture()
+    assert [(str(c.log), c.name, c.verdict) for c in checks] == [
+        ("runs/a.h5", "run", Verdict.PASSED), ("runs/a.h5", "pos_err_max>10", Verdict.PASSED),
+        ("runs/a.h5", "pos_err_max vs baseline", Verdict.PASSED),
+        ("runs/a.h5", "pos_err_final vs baseline", Verdict.PASSED),
+        ("runs/b.h5", "run", Verdict.FAILED), ("runs/b.h5", "pos_err_max>10", Verdict.FAILED),
+        ("runs/b.h5", "pos_err_max vs baseline", Verdict.FAILED),
+        ("runs/b.h5", "pos_err_final vs baseline", Verdict.FAILED)]
+
+
+def test_markdown_summary_exactly():
+    runs, names, checks = summary_fixture()
+    assert render.report_summary(runs, names, 20.0, checks) == (
+        "## auvctl report: 2 log(s), transient 20 s\n"
+        "\n"
+        "**FAIL**: 4 of 8 checks failed.\n"
+        "\n"
+        "| metric | unit | a.h5 (s / c) | b.h5 (s / c) |\n"
+        "|---|---|---|---|\n"
+        "| status |  | success | failed |\n"
+        "| pos_err_max | m | 4 | 12 |\n"
+        "| pos_err_final | m | 6.000e-04 | - |\n"
+        "\n"
+        "### Failed checks\n"
+        "\n"
+        "| log | check | value | limit | baseline | why |\n"
+        "|---|---|---|---|---|---|\n"
+        "| runs/b.h5 | run | - | - | - | the run failed (diverged at t = 3 s); its metrics cover a partial run |\n"
+        "| runs/b.h5 | pos_err_max>10 | 12 m | 10 m | - | pos_err_max = 12 m: fails 'pos_err_max>10' (limit 10 m) |\n"
+        "| runs/b.h5 | pos_err_max vs baseline | 12 m | 4.2 m | 4 m | pos_err_max = 12 m, baseline 4 m: +200.0 % "
+        "(higher is worse; allowed 5 %) |\n"
+        "| runs/b.h5 | pos_err_final vs baseline | - | - | 0.0005 m | pos_err_final is undefined here but 0.0005 in "
+        "the baseline |"
+    )
+    passing = render.report_summary(runs[:1], names, 20.0, checks[:4]).split("\n\n")
+    assert passing[1] == "**PASS**: all 4 checks passed." and len(passing) == 3  # no table of failures
 
 
 def test_baseline_from_run_and_from_report(logs, tmp_path):
@@ -241,30 +374,51 @@ def test_plots_from_logs(logs, tmp_path):
     assert len(pngs) == 4 and all(p.stat().st_size > 10_000 for p in pngs)
 
 
+def clean_env(**extra: str) -> dict[str, str]:
+    """A shell's environment with nothing of this session: no virtual environment on the PATH."""
+    return {"HOME": os.environ.get("HOME", "/tmp"), "PATH": "/usr/bin:/bin", "LANG": "C.UTF-8", **extra}
+
+
 def test_ci_gate_script(tmp_path):
-    """examples/ci-gate.sh: passes against its own baseline, fails on a regression and on a threshold."""
+    """examples/ci-gate.sh, from a clean environment with the README's set-up (the checkout's .venv):
+    passes against its own baseline, fails on a regression and on a threshold, writes JUnit and Markdown."""
+    from junitparser import JUnitXml
+
     scenario = tmp_path / "gate.yaml"
     scenario.write_text((ROOT / "scenarios/paper_case1.yaml").read_text().replace("duration: 628.0", "duration: 60.0"))
     assert "duration: 60.0" in scenario.read_text()
-    env = {**os.environ, "PATH": f"{BIN}{os.pathsep}{os.environ['PATH']}", "OUT_DIR": str(tmp_path / "out"),
-           "NO_COLOR": "1",
-           "MAX_RMS": "10"}  # the first 60 s are mostly the initial approach
+    out = tmp_path / "out"
+    readme = ROOT / ".venv/bin/auvctl"  # the README's set-up, which the script finds by itself
+    auvctl = readme if readme.exists() else BIN / "auvctl"  # another installation is named by AUVCTL
+    installed = {} if auvctl == readme else {"AUVCTL": str(auvctl)}
+    env = clean_env(OUT_DIR=str(out), MAX_RMS="10", **installed)  # the first 60 s are mostly the initial approach
 
     def gate(*args, **extra):
         return subprocess.run(["bash", str(ROOT / "examples/ci-gate.sh"), *args], capture_output=True, text=True,
                               env={**env, **extra}, cwd=tmp_path, timeout=300)
 
-    first = subprocess.run(["auvctl", "run", str(scenario), "--out", str(tmp_path / "base.h5")], env=env,
+    first = subprocess.run([str(auvctl), "run", str(scenario), "--out", str(tmp_path / "base.h5")], env=env,
                            capture_output=True, text=True, timeout=300)
     assert first.returncode == 0, first.stderr
     baseline = tmp_path / "base.metrics.json"
-    passing = gate(str(scenario), str(baseline))
+    summary = tmp_path / "step-summary.md"
+    passing = gate(str(scenario), str(baseline), GITHUB_STEP_SUMMARY=str(summary))
     assert passing.returncode == 0, passing.stderr
     assert "all checks passed" in passing.stderr
-    regressed = gate(str(scenario), str(baseline), "--set", "controller.gains.k1=3")
+    suite = next(iter(JUnitXml.fromfile(str(out / "junit.xml"))))
+    assert (suite.tests, suite.failures) == (1 + 2 + 6, 0)  # the run, two thresholds, six compared metrics
+    assert "**PASS**: all 9 checks passed." in summary.read_text()
+    regressed = gate(str(scenario), str(baseline), "--set", "controller.gains.k1=3", GITHUB_STEP_SUMMARY=str(summary))
     assert regressed.returncode == 1
     assert "pos_err_rms_after" in regressed.stderr and "baseline" in regressed.stderr
+    failed = [line for line in regressed.stderr.splitlines() if line.startswith("FAIL ")]
+    suite = next(iter(JUnitXml.fromfile(str(out / "junit.xml"))))
+    assert suite.failures == len(failed) > 0
+    assert summary.read_text().count("## auvctl report") == 2  # appended, pass or fail
+    assert f"**FAIL**: {len(failed)} of 9 checks failed." in (out / "summary.md").read_text()
     strict = gate(str(scenario), str(baseline), MAX_RMS="0.01")
     assert strict.returncode == 1 and "fails 'pos_err_rms_after>0.01'" in strict.stderr
     assert gate(str(tmp_path / "missing.yaml"), str(baseline)).returncode == 2
     assert gate(str(scenario)).returncode == 2
+    lost = gate(str(scenario), str(baseline), AUVCTL=str(tmp_path / "nowhere/auvctl"))
+    assert lost.returncode == 2 and "not found; install auvctl as the README says, or set AUVCTL" in lost.stderr

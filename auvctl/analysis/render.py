@@ -21,7 +21,7 @@ from auvctl.core.errors import printable
 from auvctl.core.strict_json import dumps, nonfinite_status
 
 if TYPE_CHECKING:
-    from auvctl.analysis.report import Threshold, Violation
+    from auvctl.analysis.report import Check, Threshold
     from auvctl.analysis.sweep_stats import MetricSummary
     from auvctl.core.outcome import Status
     from auvctl.result import RunRecord
@@ -227,6 +227,30 @@ def report_markdown(runs: Sequence[Run], names: Sequence[str]) -> str:
     return markdown_table(header, rows)
 
 
+def report_summary(runs: Sequence[Run], names: Sequence[str], transient: float, checks: Sequence[Check]) -> str:
+    """``auvctl report --format markdown``, a summary for a pull request or ``$GITHUB_STEP_SUMMARY``: a
+    title, the verdict with counts, the metrics table (``report_markdown``) and a table of the failed checks
+    with their value, limit and baseline value."""
+    from auvctl.analysis.report import Verdict
+
+    failed = [c for c in checks if c.failed]
+    skipped = sum(c.verdict is Verdict.SKIPPED for c in checks)
+    counted = f" ({skipped} skipped)" if skipped else ""
+    if not checks:
+        verdict = "No checks were made (`--fail-if`, `--baseline`, `--junit`)."
+    elif failed:
+        verdict = f"**FAIL**: {len(failed)} of {len(checks)} checks failed{counted}."
+    else:
+        verdict = f"**PASS**: all {len(checks) - skipped} checks passed{counted}."
+    parts = [f"## auvctl report: {len(runs)} log(s), transient {transient:g} s", verdict,
+             report_markdown(runs, names)]
+    if failed:
+        rows = [[str(c.log), c.name, *[c.details().get(k, "-") for k in ("value", "limit", "baseline")], c.message]
+                for c in failed]
+        parts += ["### Failed checks", markdown_table(["log", "check", "value", "limit", "baseline", "why"], rows)]
+    return "\n\n".join(parts)
+
+
 def report_csv(runs: Sequence[Run], names: Sequence[str]) -> str:
     """One CSV line per log: its path, provenance, status and the metrics ``names`` (floats by repr)."""
     header = ["log", "scenario", "controller", "status", *names]
@@ -235,7 +259,7 @@ def report_csv(runs: Sequence[Run], names: Sequence[str]) -> str:
 
 
 def report_json(transient: float, runs: Sequence[RunRecord], names: Sequence[str], thresholds: Sequence[Threshold],
-                baseline: Path | None, max_regression: float, violations: Sequence[Violation]) -> dict[str, Any]:
+                baseline: Path | None, max_regression: float, violations: Sequence[Check]) -> dict[str, Any]:
     """``auvctl report --format json``: each log's row with the metrics ``names`` (non-finite ones
     null, named in ``metrics_status``), and the checks made."""
     from auvctl.analysis.report import report_row

@@ -2,9 +2,12 @@
 
 ``report_logs`` reads logs and computes the metrics with the same functions as ``auvctl run``;
 ``parse_threshold`` / ``check_thresholds`` implement ``--fail-if "pos_err_max>5"``;
-``load_baseline`` / ``check_regressions`` implement ``--baseline metrics.json --max-regression 5%``,
-where "worse" follows each metric's ``lower_is_better``. A non-finite value (NaN, +-inf) on either
-side of a check (the log's metric, the baseline's value) fails it: it can be neither passed nor compared.
+``load_baseline`` / ``check_regressions`` implement ``--baseline metrics.json --max-regression 5%
+--abs-tolerance 0.001``, where "worse" follows each metric's ``lower_is_better``; ``gate`` makes every
+check of each log (its run, its thresholds, its baseline comparisons), each a ``Check`` that passed,
+failed or was skipped (``auvctl.analysis.junit`` writes them as JUnit XML). A non-finite value (NaN,
++-inf) on either side of a check (the log's metric, the baseline's value) fails it: it can be neither
+passed nor compared.
 """
 
 from __future__ import annotations
@@ -15,7 +18,9 @@ import json
 import math
 import operator
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass
+from enum import StrEnum
 from pathlib import Path
 
 from auvctl.analysis.metrics import DEFAULT_TRANSIENT, METRICS, compute_metrics
@@ -56,17 +61,55 @@ class Threshold:
         return f"{self.metric}{self.op}{self.limit:g}"
 
 
+class Verdict(StrEnum):
+    """What a check found."""
+
+    PASSED = "passed"
+    FAILED = "failed"
+    SKIPPED = "skipped"  # nothing to compare (the metric is not in the baseline, or undefined there)
+
+
+class CheckKind(StrEnum):
+    """What a check is about: a log's run, a --fail-if threshold, a comparison with the baseline."""
+
+    RUN = "run"
+    THRESHOLD = "threshold"
+    BASELINE = "baseline"
+
+
 @dataclass(frozen=True)
-class Violation:
-    """One failed check, as the line CI prints (``log``: the checked record's log)."""
+class Check:
+    """One check of one log: its ``name`` (``run``, ``pos_err_max>5``, ``pos_err_max vs baseline``), the
+    ``metric`` it reads, the log's ``value``, the ``limit`` it was held to (a threshold's, or the worst value
+    the baseline allows) and the ``baseline`` value; ``message`` (empty when passed) is the line CI prints."""
 
     log: Path | None
+    kind: CheckKind
+    name: str
     metric: str
-    value: float | None
-    message: str
+    verdict: Verdict
+    message: str = ""
+    value: float | None = None
+    limit: float | None = None
+    baseline: float | None = None
+
+    @property
+    def failed(self) -> bool:
+        return self.verdict is Verdict.FAILED
+
+    def details(self) -> dict[str, str]:
+        """The value, limit and baseline that are known, each with the metric's unit ("value": "3.09 m")."""
+        unit = METRICS[self.metric].unit if self.metric in METRICS else "1"
+        numbers = {"value": self.value, "limit": self.limit, "baseline": self.baseline}
+        return {key: quantity(number, unit) for key, number in numbers.items() if number is not None}
 
     def __str__(self) -> str:
         return f"{self.log}: {self.message}"
+
+
+def failures(checks: list[Check]) -> list[Check]:
+    """The checks that failed, in order."""
+    return [c for c in checks if c.failed]
 
 
 def unknown_metric(name: str) -> AuvctlError:
@@ -139,55 +182,92 @@ def parse_threshold(text: str) -> Threshold:
         )
     name, op, limit = m.group(1), m.group(2), float(m.group(3))
     if name not in METRICS:
-        raise unknown_metric(name)
+        raise AuvctlError(f"--fail-if '{text}': {unknown_metric(name).message}")
     if not math.isfinite(limit):
         raise AuvctlError(f"--fail-if '{text}': the limit must be a finite number")
     return Threshold(name, op, limit)
 
 
-def _q(value: float, unit: str) -> str:
-    """A value with its unit ("1", dimensionless, left out)."""
+def quantity(value: float, unit: str) -> str:
+    """A value with its unit ("1", dimensionless, left out), to 6 significant digits."""
     return f"{value:.6g}" if unit == "1" else f"{value:.6g} {unit}"
 
 
-def _failed_run(r: RunRecord) -> Violation | None:
-    if r.ok:
-        return None
-    return Violation(r.log, "status", None, f"the run failed ({r.message}); its metrics cover a partial run")
+def run_checks(reports: list[RunRecord]) -> list[Check]:
+    """One check per log: its run succeeded (a failed run's metrics cover a partial run)."""
+    return [Check(r.log, CheckKind.RUN, "run", "status", Verdict.PASSED) if r.ok else
+            Check(r.log, CheckKind.RUN, "run", "status", Verdict.FAILED,
+                  f"the run failed ({r.message}); its metrics cover a partial run") for r in reports]
 
 
-def check_thresholds(reports: list[RunRecord], thresholds: list[Threshold]) -> list[Violation]:
-    """Every (log, threshold) pair that fails; a failed run, an undefined or a non-finite value fails too."""
+def check_thresholds(reports: list[RunRecord], thresholds: list[Threshold]) -> list[Check]:
+    """One check per (log, threshold): it fails when the comparison holds, and when the value is
+    undefined or non-finite (a check that cannot be made never passes)."""
     out = []
     for r in reports:
-        failed = _failed_run(r)
-        if failed and thresholds:
-            out.append(failed)
         for t in thresholds:
             value = r.metrics[t.metric]
             unit = METRICS[t.metric].unit
+            verdict, message = Verdict.FAILED, ""
             if value is None:
-                out.append(Violation(r.log, t.metric, None,
-                                     f"{t.metric} is undefined for this log, so '{t}' cannot hold"))
+                message = f"{t.metric} is undefined for this log, so '{t}' cannot hold"
             elif not math.isfinite(value):
-                out.append(Violation(r.log, t.metric, value, f"{t.metric} is {status_of(value)} for this log, so "
-                                     f"'{t}' cannot be checked (a non-finite value fails every check)"))
+                message = (f"{t.metric} is {status_of(value)} for this log, so '{t}' cannot be checked "
+                           "(a non-finite value fails every check)")
             elif OPERATORS[t.op](value, t.limit):
-                out.append(Violation(r.log, t.metric, value,
-                                     f"{t.metric} = {_q(value, unit)}: fails '{t}' (limit {_q(t.limit, unit)})"))
+                message = f"{t.metric} = {quantity(value, unit)}: fails '{t}' (limit {quantity(t.limit, unit)})"
+            else:
+                verdict = Verdict.PASSED
+            out.append(Check(r.log, CheckKind.THRESHOLD, str(t), t.metric, verdict, message, value, t.limit))
     return out
 
 
 def parse_regression(text: str) -> float:
-    """``"5%"`` -> 0.05; a plain number is a fraction (``"0.05"``). Must be >= 0."""
+    """``"5%"`` -> 0.05; a plain number is a fraction (``"0.05"``), at most 1: a bare ``5`` is refused
+    (did you mean 5%?) rather than read as 500 %. Must be >= 0."""
     s = text.strip()
+    percent = s.endswith("%")
     try:
-        value = float(s[:-1]) / 100.0 if s.endswith("%") else float(s)
+        value = float(s[:-1]) / 100.0 if percent else float(s)
     except ValueError:
         raise AuvctlError(f"--max-regression '{text}': expected a percentage like 5% or a fraction like 0.05") from None
     if not math.isfinite(value) or value < 0:
         raise AuvctlError(f"--max-regression '{text}': must be a finite amount >= 0")
+    if not percent and value > 1:
+        raise AuvctlError(f"--max-regression '{text}': a plain number is a fraction of the baseline value "
+                          f"(0.05 is 5 %), so {s} would allow {100 * value:g} %; did you mean {s}%?")
     return value
+
+
+def parse_abs_tolerance(texts: list[str]) -> dict[str, float]:
+    """``--abs-tolerance`` values: ``AMOUNT`` for every compared metric, ``METRIC=AMOUNT`` for one (it
+    takes precedence), each in the metric's unit, finite and >= 0. Returns {metric: amount}."""
+    directed = [name for name, m in METRICS.items() if m.lower_is_better is not None]
+    every: float | None = None
+    own: dict[str, float] = {}
+    for text in texts:
+        name, _, amount = text.rpartition("=")
+        name = name.strip()
+        try:
+            value = float(amount)
+        except ValueError:
+            raise AuvctlError(f"--abs-tolerance '{text}': expected AMOUNT or METRIC=AMOUNT in the metric's unit, "
+                              "e.g. 0.001 or pos_err_final=0.001 (a relative amount is --max-regression's)") from None
+        if not math.isfinite(value) or value < 0:
+            raise AuvctlError(f"--abs-tolerance '{text}': must be a finite amount >= 0")
+        if not name:
+            if every is not None:
+                raise AuvctlError(f"--abs-tolerance '{text}': a tolerance for every metric is given twice")
+            every = value
+            continue
+        if name not in METRICS:
+            raise AuvctlError(f"--abs-tolerance '{text}': {unknown_metric(name).message}")
+        if METRICS[name].lower_is_better is None:
+            raise AuvctlError(f"--abs-tolerance '{text}': {name} has no better direction, so it is never compared")
+        if name in own:
+            raise AuvctlError(f"--abs-tolerance '{text}': {name} is given twice")
+        own[name] = value
+    return {**(dict.fromkeys(directed, every) if every is not None else {}), **own}
 
 
 Baseline = dict[tuple[str | None, str | None], dict[str, float | None]]
@@ -245,50 +325,80 @@ def _baseline_metrics(entry: dict, where: str) -> dict[str, float | None]:
 
 def check_regressions(
     reports: list[RunRecord], baseline: Baseline, max_regression: float, metrics: list[str] | None = None,
-) -> tuple[list[Violation], list[str]]:
-    """Metrics worse than the baseline by more than ``max_regression`` (a fraction of the baseline value).
+    abs_tolerance: Mapping[str, float] | None = None,
+) -> tuple[list[Check], list[str]]:
+    """One check per (log, metric with a direction): it fails when the metric is worse than its baseline
+    value by more than ``max_regression`` (a fraction of the baseline value) and by more than its
+    ``abs_tolerance`` (in the metric's unit; 0 for a metric not named): either bound suffices to pass.
 
-    Only metrics with a direction are compared; a log the baseline has no entry for fails, and so
-    does a non-finite value on either side. Returns
-    (violations, notes on the metrics the baseline lacks).
+    A log the baseline has no entry for fails (one check), and so does a non-finite value on either
+    side; a metric the baseline lacks, or that is undefined there, is skipped. Returns
+    (checks, notes on the metrics the baseline lacks).
     """
     names = [n for n in select_metrics(metrics) if METRICS[n].lower_is_better is not None]
-    violations, notes = [], []
+    tolerances = abs_tolerance or {}
+    checks, notes = [], []
     for r in reports:
-        failed = _failed_run(r)
-        if failed:
-            violations.append(failed)
         base = next(iter(baseline.values())) if len(baseline) == 1 else baseline.get((r.scenario, r.controller))
         if base is None:
-            violations.append(Violation(
-                r.log, "baseline", None,
+            checks.append(Check(
+                r.log, CheckKind.BASELINE, "baseline entry", "baseline", Verdict.FAILED,
                 f"the baseline has no entry for scenario '{r.scenario}' with controller '{r.controller}'"))
             continue
         missing = [n for n in names if n not in base]
         if missing:
             notes.append(f"{r.log}: not in the baseline, not compared: {', '.join(missing)}")
         for name in names:
-            value, ref = r.metrics[name], base.get(name)
-            bad = [f"{status_of(v)} {where}" for v, where in ((value, "here"), (ref, "in the baseline"))
-                   if status_of(v) is not None]
-            if bad:
-                violations.append(Violation(r.log, name, value, f"{name} is {' and '.join(bad)}, so it cannot be "
-                                            "compared (a non-finite value fails every check)"))
-                continue
-            if value is None or ref is None:
-                if value is None and ref is not None:
-                    violations.append(Violation(r.log, name, None,
-                                                f"{name} is undefined here but {ref:.6g} in the baseline"))
-                continue
-            lower = METRICS[name].lower_is_better
-            allowed = ref + max_regression * abs(ref) if lower else ref - max_regression * abs(ref)
-            worse = value > allowed if lower else value < allowed
-            if worse:
-                change = (value - ref) / abs(ref) if ref != 0 else math.inf
-                unit = METRICS[name].unit
-                violations.append(Violation(
-                    r.log, name, value,
-                    f"{name} = {_q(value, unit)}, baseline {_q(ref, unit)}: {100 * change:+.1f} % "
-                    f"({'higher' if lower else 'lower'} is worse; allowed {100 * max_regression:g} %)",
-                ))
-    return violations, notes
+            checks.append(compare_to_baseline(r.log, name, r.metrics[name], base.get(name), name in base,
+                                              max_regression, tolerances.get(name, 0.0)))
+    return checks, notes
+
+
+def compare_to_baseline(log: Path | None, name: str, value: float | None, ref: float | None, listed: bool,
+                        max_regression: float, abs_tolerance: float) -> Check:
+    """The check of metric ``name`` of one log against its baseline value ``ref`` (``listed``: the
+    baseline has the metric): worse than ``ref`` by more than both ``max_regression * |ref|`` and
+    ``abs_tolerance`` fails."""
+    label = f"{name} vs baseline"
+
+    def check(verdict: Verdict, message: str = "", limit: float | None = None) -> Check:
+        return Check(log, CheckKind.BASELINE, label, name, verdict, message, value, limit, ref)
+
+    if not listed:
+        return check(Verdict.SKIPPED, f"{name} is not in the baseline, so it is not compared")
+    bad = [f"{status_of(v)} {where}" for v, where in ((value, "here"), (ref, "in the baseline"))
+           if status_of(v) is not None]
+    if bad:
+        return check(Verdict.FAILED, f"{name} is {' and '.join(bad)}, so it cannot be compared "
+                     "(a non-finite value fails every check)")
+    if ref is None:
+        return check(Verdict.SKIPPED, f"{name} is undefined in the baseline, so it is not compared")
+    if value is None:
+        return check(Verdict.FAILED, f"{name} is undefined here but {ref:.6g} in the baseline")
+    lower = METRICS[name].lower_is_better
+    margin = max(max_regression * abs(ref), abs_tolerance)
+    allowed = ref + margin if lower else ref - margin
+    if not (value > allowed if lower else value < allowed):
+        return check(Verdict.PASSED, limit=allowed)
+    change = (value - ref) / abs(ref) if ref != 0 else math.inf
+    unit = METRICS[name].unit
+    also = f" or {quantity(abs_tolerance, unit)}" if abs_tolerance else ""
+    return check(Verdict.FAILED, f"{name} = {quantity(value, unit)}, baseline {quantity(ref, unit)}: "
+                 f"{100 * change:+.1f} % ({'higher' if lower else 'lower'} is worse; "
+                 f"allowed {100 * max_regression:g} %{also})", allowed)
+
+
+def gate(reports: list[RunRecord], thresholds: list[Threshold], baseline: Baseline | None = None,
+         max_regression: float = 0.0, metrics: list[str] | None = None,
+         abs_tolerance: Mapping[str, float] | None = None) -> tuple[list[Check], list[str]]:
+    """Every check of ``auvctl report``, log by log: its run, each threshold, and (with a ``baseline``)
+    each comparison (``check_regressions``). Returns (checks, notes on the metrics the baseline lacks)."""
+    checks: list[Check] = []
+    notes: list[str] = []
+    for r in reports:
+        checks += run_checks([r]) + check_thresholds([r], thresholds)
+        if baseline is not None:
+            compared, lacking = check_regressions([r], baseline, max_regression, metrics, abs_tolerance)
+            checks += compared
+            notes += lacking
+    return checks, notes

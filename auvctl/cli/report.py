@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated, assert_never
+from typing import TYPE_CHECKING, Annotated, assert_never
 
 import typer
 
@@ -14,11 +14,15 @@ from auvctl.cli.help import examples
 from auvctl.cli.options import MetricsOption, TransientOption, choices, metric_names
 from auvctl.core.errors import AuvctlError
 
+if TYPE_CHECKING:
+    from auvctl.analysis.report import Check
+
 EPILOG = examples(
     "auvctl report runs/paper_case1.h5",
     "auvctl report runs/ --format csv --metrics pos_err_max,pos_err_rms_after",
     "auvctl report 'runs/*.h5' --fail-if 'pos_err_max>10' --fail-if 'sat_frac_tau_r>=0.1'",
-    "auvctl report runs/case1.h5 --baseline baseline/case1.metrics.json --max-regression 5%",
+    "auvctl report runs/case1.h5 --baseline baseline/case1.metrics.json --max-regression 5% --abs-tolerance 0.001",
+    "auvctl report 'runs/*.h5' --fail-if 'pos_err_max>10' --junit junit.xml --format markdown >> $GITHUB_STEP_SUMMARY",
 )
 
 
@@ -57,10 +61,23 @@ def report(
                      "output."),
     ] = None,
     max_regression: Annotated[
-        str,
+        str | None,
         typer.Option(metavar="AMOUNT",
-                     help="With --baseline: how much worse than the baseline a metric may be, e.g. 5% or 0.05."),
-    ] = "0%",
+                     help="With --baseline: how much worse than its baseline value a metric may be, relative to it: "
+                     "5% or 0.05 (a plain number above 1 is refused). Default 0%."),
+    ] = None,
+    abs_tolerance: Annotated[
+        list[str] | None,
+        typer.Option("--abs-tolerance", metavar="[METRIC=]AMOUNT",
+                     help="With --baseline: a metric also passes when it is within AMOUNT of its baseline value, in "
+                     "its own unit (for metrics near zero): 0.001 for every metric, pos_err_final=0.001 for one. "
+                     "Repeatable."),
+    ] = None,
+    junit: Annotated[
+        Path | None,
+        typer.Option(metavar="FILE", help="Also write the checks as JUnit XML (one test case per check and per log's "
+                     "run) for CI test reporters; replaces FILE."),
+    ] = None,
     plots: Annotated[
         Path | None, typer.Option(metavar="DIR", help="Also write the figures (logs overlaid) into this folder.")
     ] = None,
@@ -74,8 +91,9 @@ def report(
 ) -> None:
     """Metrics from existing logs, without re-simulating; thresholds and baseline checks for CI.
 
-    Exit 1 when a --fail-if threshold holds, a metric regressed beyond --max-regression, or a log
-    records a failed run (only when checks are given); one line per failure on stderr.
+    Exit 1 when a --fail-if threshold holds, a metric regressed beyond both --max-regression and
+    --abs-tolerance, or a log records a failed run (only when checks or --junit are given); one line
+    per failure on stderr. --format markdown is a summary for a pull request ($GITHUB_STEP_SUMMARY).
 
     Given the output folder of `auvctl tune`, it lists the evaluations, best first. Given the output
     folder of `auvctl sweep`, it gives the sweep's statistics instead: per
@@ -84,10 +102,12 @@ def report(
     of each metric (default metrics: pos_err_max, pos_err_rms_after, pos_err_final, sat_frac_tau_r).
     """
     from auvctl.analysis.report import (
-        check_regressions,
-        check_thresholds,
+        Verdict,
+        failures,
         find_logs,
+        gate,
         load_baseline,
+        parse_abs_tolerance,
         parse_regression,
         parse_threshold,
         report_logs,
@@ -99,13 +119,13 @@ def report(
     kind = report_kind(logs)
     match kind:
         case FolderKind.TUNE:
-            if fail_if or baseline is not None:
-                fail(AuvctlError("--fail-if and --baseline check logs, not a tune's history"))
+            if fail_if or baseline is not None or junit is not None:
+                fail(AuvctlError("--fail-if, --baseline and --junit check logs, not a tune's history"))
             report_tune(Path(logs[0]), fmt)
             return
         case FolderKind.SWEEP:
-            if fail_if or baseline is not None:
-                fail(AuvctlError("--fail-if and --baseline check logs, not a sweep's statistics",
+            if fail_if or baseline is not None or junit is not None:
+                fail(AuvctlError("--fail-if, --baseline and --junit check logs, not a sweep's statistics",
                                  hint=f"give the logs: auvctl report {Path(logs[0]) / SWEEP_RUNS}"))
             report_sweep(Path(logs[0]), fmt, metrics_, by, plots, seed)
             return
@@ -115,25 +135,29 @@ def report(
             assert_never(kind)
 
     try:
+        if baseline is None and (max_regression is not None or abs_tolerance):
+            raise AuvctlError("--max-regression and --abs-tolerance compare with a baseline",
+                              hint="add --baseline FILE")
         names = metric_names(metrics_)
         thresholds = [parse_threshold(t) for t in fail_if]
-        tolerance = parse_regression(max_regression)
+        tolerance = parse_regression(max_regression or "0%")
+        absolute = parse_abs_tolerance(abs_tolerance or [])
+        if junit is not None:
+            check_junit(junit)
         base = load_baseline(baseline) if baseline is not None else None
         reports = report_logs(find_logs(logs), transient=transient, figures=plots is not None)
     except AuvctlError as exc:
         fail(exc)
-    violations = check_thresholds(reports, thresholds)
-    notes: list[str] = []
-    if base is not None:
-        regressions, notes = check_regressions(reports, base, tolerance, names if metrics_ else None)
-        violations = list(dict.fromkeys(violations + regressions))  # a failed run is reported by both checks
+    checks, notes = ([], []) if not (thresholds or base is not None or junit is not None) else gate(
+        reports, thresholds, base, tolerance, names if metrics_ else None, absolute)
+    violations = failures(checks)
     match fmt:
         case ReportFormat.json:
             print_json(render.report_json(transient, reports, names, thresholds, baseline, tolerance, violations))
         case ReportFormat.csv:
             write_text(render.report_csv(reports, names))
         case ReportFormat.markdown:
-            print_text(render.report_markdown(reports, names))
+            print_text(render.report_summary(reports, names, transient, checks))
         case ReportFormat.table:
             print_table(render.report_table(reports, names, transient))
         case _:
@@ -146,16 +170,49 @@ def report(
         except AuvctlError as exc:  # a figure's place holds something that is not a regular file
             fail(exc)
         tell(f"figures: {', '.join(str(p) for p in paths)}")
+    if junit is not None:
+        write_junit(junit, checks, transient, baseline, tolerance, absolute)
     for text in notes:
         note(text)
     if violations:
         for v in violations:
             tell(f"FAIL {v}")
-        tell(f"{len(violations)} check(s) failed")
+        tell(f"{len(violations)} of {len(checks)} check(s) failed")
         raise typer.Exit(EXIT_CHECK_FAILED)
-    if thresholds or base is not None:
-        tell(f"all checks passed ({len(thresholds)} threshold(s){', baseline' if base is not None else ''}; "
-             f"{len(reports)} log(s))")
+    if checks:
+        skipped = sum(c.verdict is Verdict.SKIPPED for c in checks)
+        tell(f"all checks passed ({len(checks) - skipped} passed, {skipped} skipped; {len(thresholds)} threshold(s)"
+             f"{', baseline' if base is not None else ''}; {len(reports)} log(s))")
+
+
+def check_junit(path: Path) -> None:
+    """``--junit FILE`` names a regular file or nothing yet: a folder, FIFO or device there is refused
+    before any work (``check_target``)."""
+    from auvctl.io.atomic import check_target
+
+    try:
+        check_target(path, overwrite=True)
+    except AuvctlError as exc:
+        raise AuvctlError(exc.message, hint="choose another --junit FILE") from None
+
+
+def write_junit(path: Path, checks: list[Check], transient: float, baseline: Path | None, max_regression: float,
+                abs_tolerance: dict[str, float]) -> None:
+    """``--junit FILE``: the checks as JUnit XML, written atomically (its folder created), with the
+    settings they were made with as the suite's properties."""
+    from auvctl.analysis.junit import junit_xml
+    from auvctl.io.atomic import atomic_write_text, make_folder
+
+    properties = {"transient": f"{transient:g}"}
+    if baseline is not None:
+        properties |= {"baseline": str(baseline), "max_regression": f"{100 * max_regression:g}%",
+                       **{f"abs_tolerance.{name}": f"{value:g}" for name, value in abs_tolerance.items()}}
+    try:
+        make_folder(path.parent)
+        atomic_write_text(path, junit_xml(checks, properties), overwrite=True)
+    except AuvctlError as exc:
+        fail(exc)
+    tell(f"junit: {path}")
 
 
 def report_tune(folder: Path, fmt: ReportFormat) -> None:
