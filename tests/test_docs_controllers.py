@@ -86,7 +86,8 @@ def _same(doc_value: str, default) -> bool:
     return float(doc_value) == float(default)
 
 
-@pytest.mark.parametrize(("name", "heading"), [("neso_backstepping", "## `neso_backstepping`"), ("smc", "## `smc`")])
+@pytest.mark.parametrize(("name", "heading"), [("neso_backstepping", "## `neso_backstepping`"), ("smc", "## `smc`"),
+                                              ("los_pid", "## `los_pid`")])
 def test_gain_tables_match_the_code(name, heading):
     rows = _table_defaults(doc_section(heading))
     d = get_controller(name).describe()

@@ -12,6 +12,7 @@ from pathlib import Path
 
 from auvctl.controllers.base import ControllerGains, ControllerOptions, ControllerSpec
 from auvctl.controllers.check import check_controller
+from auvctl.controllers.los_pid import LOS_PID
 from auvctl.controllers.neso_backstepping import NESO_BACKSTEPPING, NO_NESO
 from auvctl.controllers.smc import SMC
 from auvctl.core.registry import Registry, UnknownNameError, allow_plugins
@@ -73,5 +74,5 @@ def plugin_errors() -> dict[str, str]:
     return _REGISTRY.plugin_errors()
 
 
-for _spec in (NESO_BACKSTEPPING, NO_NESO, SMC):
+for _spec in (NESO_BACKSTEPPING, NO_NESO, SMC, LOS_PID):
     register(_spec, source="built-in")
