@@ -1,10 +1,13 @@
 """The REMUS 100 plant (auvctl.vehicles.remus100): forces checked by hand against Prestero's published
 combined coefficients, steady speed against the thrust-drag balance, the rudder limit, numba, the
-lumped nominal model and the mismatch."""
+lumped nominal model and the mismatch; the ``fossen2021`` preset against Fossen's PythonVehicleSimulator
+(tests/data/pvs_remus100_horizontal.csv, 12 states) and its cross-flow strip sum by hand."""
 
 from __future__ import annotations
 
+import csv
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,12 +18,16 @@ from auvctl.vehicles.remus100 import (
     Remus100Params,
     remus100_actuators,
     remus100_apply_mismatch,
+    remus100_crossflow_Y_vv,
     remus100_nominal,
     remus100_rhs,
+    remus100_thrust_limit,
     remus100_yaw_limit,
 )
 
 AP = ActuatorParams().to_array()
+PVS_CSV = Path(__file__).parent / "data" / "pvs_remus100_horizontal.csv"  # its source: the .md beside it
+PVS_ROWS = [{k: float(x) for k, x in row.items()} for row in csv.DictReader(PVS_CSV.open())]
 
 
 def rhs(p: Remus100Params, xp, tau1=0.0, tau2=0.0, d1=0.0, d2=0.0, ap=AP) -> np.ndarray:
@@ -49,11 +56,15 @@ def test_index_constants_follow_field_order():
                 "N_rdot": rm.NRD, "X_u": rm.XU, "Y_v": rm.YV, "N_r": rm.NR, "X_uu": rm.XUU, "Y_vv": rm.YVV,
                 "Y_rr": rm.YRR, "N_vv": rm.NVV, "N_rr": rm.NRR, "Y_uv_lift": rm.YUVL, "Y_ur_lift": rm.YURL,
                 "N_uv_lift": rm.NUVL, "N_ur_lift": rm.NURL, "Y_uudr": rm.YUUDR, "N_uudr": rm.NUUDR,
-                "delta_max": rm.DELTA_MAX, "T_max": rm.T_MAX, "added_mass_coriolis": rm.CA_ON}
+                "delta_max": rm.DELTA_MAX, "T_max": rm.T_MAX, "added_mass_coriolis": rm.CA_ON,
+                "linear_fade": rm.FADE, "sway_in_speed": rm.SWAY_IN_SPEED, "X_uudd": rm.XUUDD, "crossflow_cf": rm.CF,
+                "hull_length": rm.HULL_L, "crossflow_strips": rm.N_STRIPS, "T_max_slope": rm.T_SLOPE}
     assert {n: names.index(n) for n in names} == expected
     vp = Remus100Params().to_array()  # the one packer, StrictModel.to_array
     assert vp.shape == (rm.N_PARAMS,) and vp.dtype == np.float64
     assert (vp[rm.MASS], vp[rm.NUUDR], vp[rm.T_MAX], vp[rm.CA_ON]) == (30.48, -6.15, 10.125, 1.0)  # Prestero
+    # Prestero's set keeps every term of Fossen's model off: no fading, u^2 only, no rudder drag or strip sum
+    assert (vp[rm.FADE], vp[rm.SWAY_IN_SPEED], vp[rm.XUUDD], vp[rm.CF], vp[rm.T_SLOPE]) == (0, 0, 0, 0, 0)
 
 
 def test_combined_coefficients_reproduce_prestero_table_b1():
@@ -172,9 +183,10 @@ def test_nominal_by_hand_for_prestero():
         remus100_nominal(p, drag="quadratic")
 
 
-def test_nominal_matches_the_plant_slopes_at_cruise():
+@pytest.mark.parametrize("p", [Remus100Params(), Remus100Params.fossen2021()], ids=["prestero", "fossen"])
+def test_nominal_matches_the_plant_slopes_at_cruise(p):
     """Lumped eq. (2) with nominal() has the plant's Jacobian in u (straight run at U0) where it can."""
-    p, U0, h = Remus100Params(), 1.5, 1e-6
+    U0, h = 1.5, 1e-6
     n = remus100_nominal(p, U0)
     base = [0, 0, 0, U0, 0, 0, 0, 0]
     du = (rhs(p, [0, 0, 0, U0 + h, 0, 0, 0, 0])[3] - rhs(p, [0, 0, 0, U0 - h, 0, 0, 0, 0])[3]) / (2 * h)
@@ -190,6 +202,10 @@ def test_mismatch():
     assert (q.X_udot, q.Y_vdot, q.N_rdot, q.Y_rdot) == (p.X_udot, p.Y_vdot, p.N_rdot, p.Y_rdot)
     for k in ("X_uu", "Y_vv", "Y_rr", "N_vv", "N_rr", "Y_uv_lift", "Y_ur_lift", "N_uv_lift", "N_ur_lift"):
         assert getattr(q, k) == pytest.approx(0.7 * getattr(p, k))
+    f = Remus100Params.fossen2021()
+    g = remus100_apply_mismatch(f, 0.0, -0.3)
+    assert g.crossflow_cf == pytest.approx(0.7 * f.crossflow_cf)  # the strip sum is hull damping too
+    assert (g.linear_fade, g.X_uudd, g.T_max_slope) == (f.linear_fade, f.X_uudd, f.T_max_slope)
     assert (q.Y_uudr, q.N_uudr, q.delta_max, q.T_max) == (p.Y_uudr, p.N_uudr, p.delta_max, p.T_max)
     with pytest.raises(ValueError):
         remus100_apply_mismatch(p, -1.0, 0.0)
@@ -212,13 +228,145 @@ def test_fossen_preset():
     assert -f.X_udot / f.m == pytest.approx(0.0273, abs=0.001)
     assert -f.Y_vdot / f.m == pytest.approx(0.948, abs=0.002)
     assert -f.N_rdot / f.Iz == pytest.approx(0.848, abs=0.004)
+    # the mass matrix' diagonal as the oracle's README gives it
+    assert (f.m - f.X_udot, f.m - f.Y_vdot, f.Iz - f.N_rdot) == pytest.approx((31.8683, 60.467, 7.454), abs=1e-3)
     assert f.X_uu == pytest.approx(-0.5 * 1026 * 0.42 * math.pi * 0.095 ** 2)
-    assert f.added_mass_coriolis == 0.0
+    assert (f.X_u, f.Y_v, f.N_r) == pytest.approx((-31.8683 / 20, -60.467 / 20, -7.454), abs=1e-4)
+    assert f.added_mass_coriolis == 0.0 and f.delta_max == pytest.approx(math.radians(15.0))
+    assert f.crossflow_cf == pytest.approx(0.5 * 1026 * 0.19 * 1.1977)  # 116.74 kg/m^2
+    assert f.X_uudd == f.Y_uudr == pytest.approx(-0.5 * 1026 * 0.0133 * 0.5)  # rudder drag and lift: one factor
+    # straight run at constant thrust: u settles where T balances the axial drag and the faded linear damping
     x = rk4_settle(f, [0, 0, 0, 1.0, 0, 0, 10.0, 0.0], 2.0, 0.0, ActuatorParams().to_array(), 60.0, 0.05)
-    assert x[3] == pytest.approx(math.sqrt(10.0 / -f.X_uu), rel=1e-3)
-    with pytest.raises(ValueError, match="v_ref"):
-        remus100_nominal(f)  # no sway lift: the lumped Yv would be 0
-    assert remus100_nominal(f, v_ref=0.05).Yv == pytest.approx(8 / (3 * math.pi) * -f.Y_vv * 0.05)
+    u = x[3]
+    assert 10.0 + f.X_uu * u * u + f.X_u * math.exp(-3.0 * u) * u == pytest.approx(0.0, abs=1e-6)
+    assert u == pytest.approx(1.2766, abs=1e-4)  # sqrt(10 / 6.109) = 1.2794 without the faded linear term
+    # the faded sway damping leaves a small lumped Yv; v_ref adds the strip sum's pure-sway slope
+    assert remus100_nominal(f).Yv == pytest.approx(-f.Y_v * math.exp(-4.5))  # 0.034 kg/s at 1.5 m/s
+    h = 1e-7  # it is the plant's sway slope at a straight run (diagonal mass, no lift; v|v| has zero slope)
+    dv = (rhs(f, [0, 0, 0, 1.5, h, 0, 0, 0])[4] - rhs(f, [0, 0, 0, 1.5, -h, 0, 0, 0])[4]) / (2 * h)
+    assert dv == pytest.approx(-remus100_nominal(f).Yv / (f.m - f.Y_vdot), rel=1e-3)
+    assert remus100_crossflow_Y_vv(f) == pytest.approx(-f.crossflow_cf * 1.6 * 1.05)  # -196.1 kg/m
+    assert remus100_nominal(f, v_ref=0.05).Yv == pytest.approx(
+        -f.Y_v * math.exp(-4.5) + 8 / (3 * math.pi) * f.crossflow_cf * 1.6 * 1.05 * 0.05)
+
+
+def pvs_inputs(p: Remus100Params, row: dict) -> list[float]:
+    """The plant state at an oracle row: its (u, v, r), its thrust, and the rudder moment of its angle."""
+    u, v, r = row["u_mps"], row["v_mps"], row["r_radps"]
+    tau_r = p.N_uudr * (u * u + v * v) * math.radians(row["rudder_deg"])  # N_uudr U_rh^2 delta_r
+    return [0.0, 0.0, 0.0, u, v, r, row["thrust_N"], tau_r]
+
+
+@pytest.mark.parametrize("row", PVS_ROWS, ids=[f"row{i + 1}" for i in range(len(PVS_ROWS))])
+def test_fossen_preset_against_python_vehicle_simulator(row):
+    """Fed PVS's thrust (the clip lifted) and rudder angle, the preset's u', v', r' are PVS's within 2 %,
+    or 1e-4 where PVS's is near zero (issue 16); the rudder's forces are its X, Y, N columns."""
+    p = Remus100Params.fossen2021().model_copy(update={"T_max": 1e6})
+    acc = rhs(p, pvs_inputs(p, row))[3:6]
+    ref = np.array([row["udot_mps2"], row["vdot_mps2"], row["rdot_radps2"]])
+    for name, got, want in zip(("u_dot", "v_dot", "r_dot"), acc, ref, strict=True):
+        assert abs(got - want) <= max(0.02 * abs(want), 1e-4), f"{name}: {got:.6g} vs PVS {want:.6g}"
+    # in fact the model is PVS's, up to the oracle's 6 printed digits
+    np.testing.assert_allclose(acc, ref, rtol=2e-4, atol=5e-6)
+    u, v, delta = row["u_mps"], row["v_mps"], math.radians(row["rudder_deg"])
+    assert p.X_uudd * (u * u + v * v) * delta ** 2 == pytest.approx(row["rudder_X_N"], abs=1e-5)
+    assert p.Y_uudr * (u * u + v * v) * delta == pytest.approx(row["rudder_Y_N"], abs=1e-5)
+    assert p.N_uudr * (u * u + v * v) * delta == pytest.approx(row["rudder_N_Nm"], abs=1e-5)
+
+
+@pytest.mark.parametrize("row", PVS_ROWS, ids=[f"row{i + 1}" for i in range(len(PVS_ROWS))])
+def test_pvs_thrust_column_is_the_k_t_map_of_the_preset_limit(row):
+    """The thrust column is 0.9 rho D^4 (K_T0 n^2 + (K_Tmax - K_T0)/J_max (0.944 U / D) n) (PVS, t = 0.1,
+    D = 0.14 m); at the rpm limit 1525 rpm that is the preset's forward limit T_max - T_max_slope U."""
+    n, speed = row["prop_rpm"] / 60.0, math.hypot(row["u_mps"], row["v_mps"])
+    k_t = 0.4566 + (0.1798 - 0.4566) / 0.6632 * (0.944 * speed / (0.14 * n))
+    assert 0.9 * 1026 * 0.14 ** 4 * k_t * n * n == pytest.approx(row["thrust_N"], abs=5e-4)
+    if row["prop_rpm"] == 1525:
+        assert remus100_thrust_limit(Remus100Params.fossen2021(), speed) == pytest.approx(row["thrust_N"], abs=5e-4)
+
+
+def test_fossen_limits_thrust_rudder_and_rudder_drag():
+    """Forward thrust falls with speed, reverse does not; the rudder caps at 15 deg of u^2 + v^2 and drags."""
+    f = Remus100Params.fossen2021()
+    assert f.T_max == pytest.approx(0.9 * 1026 * 0.14 ** 4 * 0.4566 * (1525 / 60) ** 2)  # 104.6 N at rest
+    assert remus100_thrust_limit(f, 2.5) == pytest.approx(41.20, abs=0.01)  # > the 38.2 N drag at 2.5 m/s
+    assert remus100_thrust_limit(f, 10.0) == 0.0
+    u, v = 1.5, 0.1
+    base = [0, 0, 0, u, v, 0.0]
+    fwd = rhs(f, [*base, 500.0, 0.0])[3]
+    assert fwd == pytest.approx(rhs(f, [*base, remus100_thrust_limit(f, math.hypot(u, v)), 0.0])[3], rel=1e-12)
+    assert rhs(f, [*base, -500.0, 0.0])[3] == pytest.approx(rhs(f, [*base, -f.T_max, 0.0])[3], rel=1e-12)
+    cap = remus100_yaw_limit(f, u, v)
+    assert cap == pytest.approx(abs(f.N_uudr) * math.radians(15.0) * (u * u + v * v))
+    np.testing.assert_allclose(rhs(f, [*base, 0.0, cap])[:6], rhs(f, [*base, 0.0, 30.0 * cap])[:6], rtol=1e-12)
+    # the rudder's drag at full angle: X_uudd U^2 delta_max^2, 0.53 N at 1.5 m/s (0.94 N at 20 deg)
+    drag = (rhs(f, [0, 0, 0, u, 0, 0, 0.0, remus100_yaw_limit(f, u)])[3] - rhs(f, [0, 0, 0, u, 0, 0, 0.0, 0.0])[3])
+    assert drag * (f.m - f.X_udot) == pytest.approx(f.X_uudd * u * u * math.radians(15.0) ** 2, rel=1e-9)
+    assert drag * (f.m - f.X_udot) == pytest.approx(-0.526, abs=5e-4)
+
+
+def crossflow(p: Remus100Params, v: float, r: float, u: float = 1.5) -> tuple[float, float]:
+    """The cross-flow force and moment in the plant at (u, v, r): the mass-weighted change of (v', r') when
+    the strip sum is switched off (the preset's mass matrix is diagonal)."""
+    assert p.Y_rdot == p.N_vdot == 0.0
+    on = rhs(p, [0, 0, 0, u, v, r, 0.0, 0.0])
+    off = rhs(p.model_copy(update={"crossflow_cf": 0.0}), [0, 0, 0, u, v, r, 0.0, 0.0])
+    return (p.m - p.Y_vdot) * (on[4] - off[4]), (p.Iz - p.N_rdot) * (on[5] - off[5])
+
+
+def test_crossflow_strip_sum_by_hand():
+    """PVS's 21-point sum at (u, v, r) = (1.5, 0.1, -0.1), where v + x r > 0 over the whole hull, so
+    |w| w = v^2 + 2 v r x + r^2 x^2 and the sums over x_k = 0.08 k (k = -10..10, dx = 0.08 m) are
+    sum 1 = 21, sum x^2 = 0.0064 * 770 = 4.928 m^2, sum |x|^3 = 0.000512 * 6050 = 3.0976 m^3."""
+    f = Remus100Params.fossen2021()
+    cf, dx, v, r = f.crossflow_cf, 0.08, 0.1, -0.1
+    y, n = crossflow(f, v, r)
+    assert y == pytest.approx(-cf * dx * (21 * v * v + 4.928 * r * r), rel=1e-12)  # -2.4215 N
+    assert n == pytest.approx(-cf * dx * 2 * v * r * 4.928, rel=1e-12)  # 0.9205 N m, all from the cross term
+    assert n == pytest.approx(0.9205, abs=1e-4)
+    # split into v|v| and r|r| parts, the sum's N_rr = -cf dx sum |x|^3 = -28.93 gives only 0.2893 N m:
+    # the cross term left out by a split is 0.6312 N m (the old preset's split, N_rr = -15.3, gave 0.153)
+    n_rr_strip = -cf * dx * 3.0976
+    assert n_rr_strip == pytest.approx(-28.93, abs=0.01)
+    assert n_rr_strip * r * abs(r) == pytest.approx(0.2893, abs=1e-4)
+    assert n - n_rr_strip * r * abs(r) == pytest.approx(0.6312, abs=1e-4)
+    # pure sway: the sum spans 1.05 L, the effective Y_vv of remus100_crossflow_Y_vv
+    assert crossflow(f, 0.2, 0.0)[0] == pytest.approx(remus100_crossflow_Y_vv(f) * 0.04, rel=1e-12)
+
+
+def exact_crossflow(cf: float, length: float, v: float, r: float) -> tuple[float, float]:
+    """The strip integral -cf int_{-a}^{a} (1, x) |v + x r| (v + x r) dx in closed form (a = L/2, r != 0):
+    antiderivatives |w|^3 / (3 r) and x |w|^3 / (3 r) - w^3 |w| / (12 r^2), w = v + x r."""
+    a = length / 2
+
+    def force(x: float) -> float:
+        return abs(v + x * r) ** 3 / (3 * r)
+
+    def moment(x: float) -> float:
+        w = v + x * r
+        return x * abs(w) ** 3 / (3 * r) - w ** 3 * abs(w) / (12 * r * r)
+
+    return -cf * (force(a) - force(-a)), -cf * (moment(a) - moment(-a))
+
+
+def test_crossflow_strip_sum_converges_to_the_exact_integral():
+    """Many strips: the sum tends to the strip integral, also where v + x r changes sign along the hull;
+    PVS's 20 strips give 15 % more moment than the integral at (0.1, -0.1) (0.920 vs 0.797 N m)."""
+    f = Remus100Params.fossen2021()
+    a = f.hull_length / 2
+    y_ex, n_ex = exact_crossflow(f.crossflow_cf, f.hull_length, 0.1, -0.1)
+    assert n_ex == pytest.approx(-f.crossflow_cf * 4 * a ** 3 / 3 * 0.1 * -0.1, rel=1e-12)  # |v| > a |r|
+    assert n_ex == pytest.approx(0.7969, abs=1e-4)
+    assert -f.crossflow_cf * a ** 4 / 2 == pytest.approx(-23.91, abs=0.01)  # the integral's N_rr: -cf (L/2)^4 / 2
+    fine = f.model_copy(update={"crossflow_strips": 1000})
+    for v, r in ((0.1, -0.1), (0.05, 0.2), (-0.02, 0.3), (0.2, 0.0)):  # the middle two cross zero on the hull
+        y, n = crossflow(fine, v, r)
+        if r == 0.0:
+            y_ex, n_ex = -f.crossflow_cf * f.hull_length * v * abs(v), 0.0
+        else:
+            y_ex, n_ex = exact_crossflow(f.crossflow_cf, f.hull_length, v, r)
+        assert y == pytest.approx(y_ex, rel=2e-3)
+        assert n == pytest.approx(n_ex, rel=4e-3, abs=1e-12)
 
 
 def test_actuators_helper_and_validation():

@@ -4,8 +4,9 @@ Default set: Prestero (2001), "Verification of a six-degree of freedom simulatio
 autonomous underwater vehicle", MIT/WHOI MS thesis: the measured vehicle (m = 30.48 kg, Iz = 3.45 kg m^2)
 with explicit dimensional coefficients (his appendix Tables B.1 and C.2-C.10). Second set:
 ``Remus100Params.fossen2021()``, the spheroid-based model of Fossen's Handbook (2021, Sec. 8.4.2) as
-coded in MSS ``VESSELS/remus100.m``, reduced to the same constant-coefficient form. docs/vehicles.md
-lists every number with its source.
+coded in PythonVehicleSimulator (``vehicles/remus100.py``, commit c717e07) and MSS ``VESSELS/remus100.m``,
+reduced to 3 DOF and checked against PVS's accelerations (tests/test_remus100.py). docs/vehicles.md lists
+every number with its source.
 
 Equations (SNAME notation, body axes at the centre of buoyancy, x_g = y_g = 0):
 
@@ -13,11 +14,13 @@ Equations (SNAME notation, body axes at the centre of buoyancy, x_g = y_g = 0):
     M = [[m - X_udot, 0, 0], [0, m - Y_vdot, -Y_rdot], [0, -N_vdot, Iz - N_rdot]]
 
 C_RB, C_A as in Fossen (2021, eqs. 6.x; Prestero's "added mass cross terms" X_vr = -Y_vdot, X_rr = -Y_rdot,
-Y_ura = X_udot, N_uva = Y_vdot - X_udot (Munk moment), N_ura = Y_rdot). tau_hydro holds the linear,
-quadratic (cross-flow) and lift terms; tau = (T + d1, Y_rudder, tau_r + d2) with the actuator states T, tau_r
-clipped to the thrust and rudder limits. The rudder cannot make a pure moment: the yaw moment
-tau_r = N_uudr u^2 delta_r comes with the side force Y_uudr u^2 delta_r = (Y_uudr / N_uudr) tau_r, and
-|tau_r| <= |N_uudr| delta_max u^2. The first-order actuators of eq. (29) are kept (rows 6, 7).
+Y_ura = X_udot, N_uva = Y_vdot - X_udot (Munk moment), N_ura = Y_rdot). tau_hydro holds the linear
+(faded by exp(-c U) in surge and sway), quadratic, cross-flow (constant coefficients, or the strip sum
+over the hull) and lift terms; tau = (T + X_rudder + d1, Y_rudder, tau_r + d2) with the actuator states
+T, tau_r clipped to the thrust and rudder limits. With U_s^2 = u^2 + s v^2 (s = 0 Prestero, 1 PVS), the
+rudder angle delta_r makes the yaw moment tau_r = N_uudr U_s^2 delta_r, the side force
+(Y_uudr / N_uudr) tau_r and the drag X_uudd U_s^2 delta_r^2, and |tau_r| <= |N_uudr| delta_max U_s^2.
+The first-order actuators of eq. (29) are kept (rows 6, 7).
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ from auvctl.vehicles.base import VehicleSpec
 
 _P = "Prestero (2001) thesis"
 _MSS = "MSS VESSELS/remus100.m (rev. 2024-02-13)"
+_PVS = "PythonVehicleSimulator vehicles/remus100.py (commit c717e07)"
 
 
 class Remus100Params(StrictModel):
@@ -41,7 +45,8 @@ class Remus100Params(StrictModel):
     Hydrodynamic derivatives follow SNAME signs: a damping term like X_uu u|u| opposes motion when X_uu < 0.
     The lift fields hold only the lift parts (body + fins); the added-mass parts of Prestero's combined
     Y_ur, N_uv, N_ur are computed from the added masses (C_A), so mass mismatch and damping mismatch act
-    on the right physics.
+    on the right physics. The last seven fields hold the terms of Fossen's model (``fossen2021``) that
+    constant coefficients cannot; their defaults switch them off, leaving Prestero's equations.
     """
 
     # rigid body and added mass (the mass matrix)
@@ -78,14 +83,36 @@ class Remus100Params(StrictModel):
     Y_uudr: float = Field(9.64, description=f"rudder side force, Y_uudr u^2 delta_r [kg/(m rad)]; {_P} Table C.10")
     N_uudr: float = Field(-6.15, description=f"rudder yaw moment, N_uudr u^2 delta_r [kg/rad]; {_P} Table C.10")
     delta_max: float = Field(math.radians(20.0), gt=0, le=math.pi / 2, description=(
-        f"rudder angle limit [rad] (20 deg); {_MSS}, max_ui (30 deg in its 2022 revision); no value "
-        f"confirmed in {_P}"))
+        f"rudder angle limit [rad] (20 deg); {_MSS}, max_ui (30 deg in its 2022 revision; {_PVS}: 15 deg "
+        f"since February 2024); no value confirmed in {_P}"))
     T_max: float = Field(10.125, gt=0, description=(
-        "propeller thrust limit |T| [N]: the drag -X_uu u_max^2 at the REMUS 100 top speed u_max = 2.5 m/s "
-        f"({_MSS} header: 2.5 m/s at 1525 rpm); {_P} Table C.9: X_prop = 3.86 N at cruise (1.54 m/s)"))
+        "propeller thrust limit |T| at rest [N] (forward: T_max - T_max_slope U): the drag -X_uu u_max^2 at the "
+        f"REMUS 100 top speed u_max = 2.5 m/s ({_MSS} header: 2.5 m/s at 1525 rpm); {_P} Table C.9: "
+        "X_prop = 3.86 N at cruise (1.54 m/s)"))
     added_mass_coriolis: float = Field(1.0, ge=0, le=1, description=(
         "weight of the added-mass Coriolis and Munk terms C_A(nu) nu [-]: 1 keeps them (Prestero); "
         f"0 drops them, as {_MSS} does"))
+    # terms of Fossen's model that constant coefficients cannot hold; each is off (0) in Prestero's set
+    linear_fade: float = Field(0.0, ge=0, description=(
+        f"fading rate c of the linear surge and sway damping X_u e^(-c U) u, Y_v e^(-c U) v [s/m], U = (u^2 + "
+        f"v^2)^(1/2); 0 (no fading; {_P} has no linear terms); {_PVS}: 3 s/m"))
+    sway_in_speed: float = Field(0.0, ge=0, le=1, description=(
+        "weight s of v^2 in the speed U_s^2 = u^2 + s v^2 of the axial drag X_uu U_s^2 sign(u) and of the "
+        f"rudder (force, drag and limit) [-]; 0: u^2, as {_P} writes them; 1: u^2 + v^2, as {_PVS}"))
+    X_uudd: float = Field(0.0, le=0, description=(
+        f"rudder drag X_uudd U_s^2 delta_r^2 [kg/(m rad^2)]; 0 in {_P} (not modelled); "
+        f"{_PVS}: -1/2 rho A_r CL_delta"))
+    crossflow_cf: float = Field(0.0, ge=0, description=(
+        "1/2 rho D Cd_2D of the cross-flow strip sum -cf dx sum_k (1, x_k) |v + x_k r| (v + x_k r) over the hull "
+        f"[kg/m^2]; 0: no strip sum ({_P}'s cross-flow drag is Y_vv, Y_rr, N_vv, N_rr)"))
+    hull_length: float = Field(1.33, gt=0, description=(
+        f"hull length L of the strip sum, x_k from -L/2 to L/2 [m]; {_P}: 1.33 m (used only when crossflow_cf > 0)"))
+    crossflow_strips: int = Field(20, ge=1, le=1000, description=(
+        "n: the strip sum takes the n + 1 points x_k = -L/2 + k L/n, each of weight dx = L/n, so its sway part "
+        f"spans (n + 1) L / n [-]; {_PVS} (lib/gnc.py crossFlowDrag): n = 20"))
+    T_max_slope: float = Field(0.0, ge=0, description=(
+        "fall of the forward thrust limit with speed, max(T_max - T_max_slope U, 0) [N s/m]; reverse thrust "
+        f"stays -T_max; 0 in {_P}; {_PVS}: its K_T map at the rpm limit (1525 rpm)"))
 
     @model_validator(mode="after")
     def _invertible(self) -> Remus100Params:
@@ -107,17 +134,18 @@ class Remus100Params(StrictModel):
 
     @classmethod
     def fossen2021(cls) -> Remus100Params:
-        """Fossen's spheroid-based REMUS 100 (Handbook 2021 Sec. 8.4.2; MSS remus100.m, rev. 2024-02-13) in
-        this constant-coefficient form: spheroid mass and Lamb's added masses, parasitic drag Cd = 0.42,
-        strip-theory cross-flow drag, no sideslip lift, no C_A terms, yaw damping (Iz + A66)/T6 (T6 = 1 s).
+        """Fossen's spheroid-based REMUS 100 (Handbook 2021 Sec. 8.4.2) as PythonVehicleSimulator codes it
+        (commit c717e07, reduced to 3 DOF): spheroid mass and Lamb's added masses, linear damping
+        M_ii / T_i faded by exp(-3 U) in surge and sway, yaw damping (Iz + A66) / 1 s, axial drag Cd = 0.42
+        on u^2 + v^2, PVS's 21-point cross-flow strip sum, rudder force and drag on u^2 + v^2 limited at
+        15 deg, no sideslip lift, no C_A terms, the thrust limit of its propeller map at 1525 rpm.
 
-        Approximations (docs/vehicles.md): the cross-flow strip integral is split into v|v| and r|r|
-        parts; the low-speed linear surge/sway damping (faded by exp(-3 U)) is left out; the rudder
-        force uses u^2 for U_rh^2; thrust is limited by the drag at 2.5 m/s rather than by rpm.
+        Left out (docs/vehicles.md): the sway-roll and surge-pitch couplings m z_g (roll and pitch are not
+        modelled); the propeller's rpm dynamics (the plant takes the thrust T of eq. 29).
         """
-        rho, length, diam = 1026.0, 1.6, 0.19  # MSS: rho, L_auv, D_auv
+        rho, length, diam = 1026.0, 1.6, 0.19  # PVS: rho, L, diam
         a, b = length / 2, diam / 2  # spheroid semi-axes
-        mass = 4.0 / 3.0 * math.pi * rho * a * b * b  # MSS spheroid.m
+        mass = 4.0 / 3.0 * math.pi * rho * a * b * b  # PVS spheroid mass
         iz = mass * (a * a + b * b) / 5.0
         e = math.sqrt(1.0 - (b / a) ** 2)  # eccentricity; Lamb's k-factors (Lamb 1932; Fossen 2021 Sec. 8.4.2)
         log_e = math.log((1 + e) / (1 - e))
@@ -126,33 +154,55 @@ class Remus100Params(StrictModel):
         k1 = alpha0 / (2 - alpha0)
         k2 = beta0 / (2 - beta0)
         k_prime = e ** 4 * (beta0 - alpha0) / ((2 - e * e) * (2 * e * e - (2 - e * e) * (beta0 - alpha0)))
-        cd_axial = 0.42  # Allen et al. (2000) via MSS
-        cd_2d = 1.1977  # Hoerner's 2D cross-flow coefficient at B/2T = 0.5 (MSS Hoerner table, interpolated)
-        cf = 0.5 * rho * diam * cd_2d
-        cl_rudder, area_rudder, x_rudder = 0.5, 2 * 0.00665, -a  # MSS CL_delta_r, A_r = 2 S_fin, x_r
-        y_rudder = -0.5 * rho * area_rudder * cl_rudder  # MSS Y_r = -0.5 rho U^2 A_r CL delta_r
+        m11, m22, m66 = mass * (1 + k1), mass * (1 + k2), iz * (1 + k_prime)  # the mass matrix' diagonal
+        t_surge, t_sway, t_yaw = 20.0, 20.0, 1.0  # PVS low-speed damping time constants [s]
+        cd_axial = 0.42  # Allen et al. (2000) via PVS
+        cd_2d = 1.1977  # Hoerner's 2D cross-flow coefficient at B/2T = 0.5 (PVS Hoerner table, interpolated)
+        cl_rudder, area_rudder, x_rudder = 0.5, 2 * 0.00665, -a  # PVS CL_delta_r, A_r, x_r
+        y_rudder = -0.5 * rho * area_rudder * cl_rudder  # PVS Y_r = -0.5 rho U_rh^2 A_r CL delta_r (X_r: delta_r^2)
         x_uu = -0.5 * rho * cd_axial * math.pi * b * b
+        # propeller (PVS, Allen et al. 2000): X = (1 - t) rho D^4 (K_T0 n^2 + (K_Tmax - K_T0)/J_max (0.944 U/D) n)
+        d_prop, t_prop, kt0, kt_max, j_max, n_max = 0.14, 0.1, 0.4566, 0.1798, 0.6632, 1525.0 / 60.0
+        thrust_unit = (1 - t_prop) * rho * d_prop ** 4
         return cls(
             m=mass, Iz=iz, X_udot=-k1 * mass, Y_vdot=-k2 * mass, Y_rdot=0.0, N_vdot=0.0, N_rdot=-k_prime * iz,
-            X_u=0.0, Y_v=0.0, N_r=-(iz + k_prime * iz) / 1.0,  # MSS T6 = 1 s, not faded in rev. 2024-02-13
-            X_uu=x_uu, Y_vv=-cf * length, Y_rr=0.0, N_vv=0.0, N_rr=-cf * 2.0 * a ** 5 / 5.0,
-            Y_uv_lift=0.0, Y_ur_lift=0.0, N_uv_lift=0.0, N_ur_lift=0.0,  # MSS lift acts in the vertical plane only
-            Y_uudr=y_rudder, N_uudr=x_rudder * y_rudder, delta_max=math.radians(20.0),
-            T_max=-x_uu * 2.5 ** 2, added_mass_coriolis=0.0,
+            X_u=-m11 / t_surge, Y_v=-m22 / t_sway, N_r=-m66 / t_yaw, linear_fade=3.0,  # yaw damping not faded
+            X_uu=x_uu, sway_in_speed=1.0,
+            Y_vv=0.0, Y_rr=0.0, N_vv=0.0, N_rr=0.0,  # all cross-flow drag is in the strip sum
+            crossflow_cf=0.5 * rho * diam * cd_2d, hull_length=length, crossflow_strips=20,
+            Y_uv_lift=0.0, Y_ur_lift=0.0, N_uv_lift=0.0, N_ur_lift=0.0,  # PVS lift acts in the vertical plane only
+            Y_uudr=y_rudder, N_uudr=x_rudder * y_rudder, X_uudd=y_rudder, delta_max=math.radians(15.0),
+            T_max=thrust_unit * kt0 * n_max ** 2,
+            T_max_slope=thrust_unit * (kt0 - kt_max) / j_max * 0.944 / d_prop * n_max,
+            added_mass_coriolis=0.0,
         )
 
 
 # Indices into the packed parameter array (``Remus100Params.to_array``: field order).
 (MASS, IZ, XUD, YVD, YRD, NVD, NRD, XU, YV, NR, XUU, YVV, YRR, NVV, NRR,
- YUVL, YURL, NUVL, NURL, YUUDR, NUUDR, DELTA_MAX, T_MAX, CA_ON) = range(24)
-N_PARAMS = 24
+ YUVL, YURL, NUVL, NURL, YUUDR, NUUDR, DELTA_MAX, T_MAX, CA_ON,
+ FADE, SWAY_IN_SPEED, XUUDD, CF, HULL_L, N_STRIPS, T_SLOPE) = range(31)
+N_PARAMS = 31
 # Indices into the packed actuator parameter array (order of auvctl.physics.lumped.ActuatorParams' fields).
 C1, C2, TAU1_MAX, TAU2_MAX = range(4)
 
 
-def remus100_yaw_limit(params: Remus100Params, u: float) -> float:
-    """Largest yaw moment the rudder can make at surge speed u [m/s]: |N_uudr| delta_max u^2 [N m]."""
-    return abs(params.N_uudr) * params.delta_max * u * u
+def remus100_yaw_limit(params: Remus100Params, u: float, v: float = 0.0) -> float:
+    """Largest yaw moment the rudder can make at surge and sway speeds u, v [m/s]:
+    |N_uudr| delta_max U_s^2 [N m], U_s^2 = u^2 + s v^2 (s = ``sway_in_speed``)."""
+    return abs(params.N_uudr) * params.delta_max * (u * u + params.sway_in_speed * v * v)
+
+
+def remus100_thrust_limit(params: Remus100Params, speed: float) -> float:
+    """Largest forward thrust at speed U [m/s] through the water: max(T_max - T_max_slope U, 0) [N]."""
+    return max(params.T_max - params.T_max_slope * speed, 0.0)
+
+
+def remus100_crossflow_Y_vv(params: Remus100Params) -> float:
+    """The pure-sway part of the cross-flow strip sum, an effective Y_vv v|v| [kg/m]: -cf (n + 1) L / n
+    (PVS's 21 points of weight L/20 span 1.05 L)."""
+    n = params.crossflow_strips
+    return -params.crossflow_cf * params.hull_length * (n + 1) / n
 
 
 def remus100_rhs(
@@ -177,21 +227,45 @@ def remus100_rhs(
     yvd = vp[YVD]
     yrd = vp[YRD]
     ca = vp[CA_ON]
-    # actuator limits: thrust |T| <= T_max [N]; rudder moment |tau_r| <= |N_uudr| delta_max u^2 [N m]
+    speed = math.sqrt(u * u + v * v)  # U through the water [m/s]
+    s_v = vp[SWAY_IN_SPEED]
+    us2 = u * u + s_v * v * v  # U_s^2 of the axial drag and the rudder [m^2/s^2]
+    fade = math.exp(-vp[FADE] * speed)  # fading of the linear surge and sway damping
+    # actuator limits: thrust -T_max <= T <= max(T_max - T_max_slope U, 0) [N];
+    # rudder moment |tau_r| <= |N_uudr| delta_max U_s^2 [N m]
     t_lim = vp[T_MAX]
-    t_app = min(max(T, -t_lim), t_lim)
-    n_lim = abs(vp[NUUDR]) * vp[DELTA_MAX] * u * u
+    t_app = min(max(T, -t_lim), max(t_lim - vp[T_SLOPE] * speed, 0.0))
+    n_lim = abs(vp[NUUDR]) * vp[DELTA_MAX] * u * u + abs(vp[NUUDR]) * vp[DELTA_MAX] * s_v * v * v
     n_app = min(max(tau_r, -n_lim), n_lim)
     y_rud = vp[YUUDR] / vp[NUUDR] * n_app  # side force of the same rudder angle [N]
+    delta = n_app / (vp[NUUDR] * us2) if us2 > 0.0 else 0.0  # the rudder angle [rad]
+    x_rud = vp[XUUDD] * us2 * delta * delta  # rudder drag [N]
+
+    # cross-flow strip sum over the hull (PVS crossFlowDrag): -cf dx sum_k (1, x_k) |v + x_k r| (v + x_k r)
+    y_cf = 0.0
+    n_cf = 0.0
+    cf = vp[CF]
+    if cf > 0.0:
+        n_strips = int(vp[N_STRIPS])
+        dx = vp[HULL_L] / n_strips
+        for k in range(n_strips + 1):
+            xk = -0.5 * vp[HULL_L] + k * dx
+            w = v + xk * r
+            y_cf += abs(w) * w
+            n_cf += xk * abs(w) * w
+        y_cf *= -cf * dx
+        n_cf *= -cf * dx
 
     # forces [N] and moment [N m]: rigid-body Coriolis, added-mass Coriolis/Munk (C_A), damping, lift
     X = (m * v * r + ca * (-yvd * v * r - yrd * r * r)  # Prestero X_vr = -Y_vdot, X_rr = -Y_rdot
-         + vp[XU] * u + vp[XUU] * u * abs(u) + t_app + d1)
+         + vp[XU] * fade * u
+         + vp[XUU] * u * abs(u) + vp[XUU] * s_v * math.copysign(v * v, u)  # X_uu U_s^2 sign(u)
+         + t_app + x_rud + d1)
     Y = (-m * u * r + ca * xud * u * r  # Prestero Y_ura = X_udot
-         + vp[YV] * v + vp[YVV] * v * abs(v) + vp[YRR] * r * abs(r)
+         + vp[YV] * fade * v + vp[YVV] * v * abs(v) + vp[YRR] * r * abs(r) + y_cf
          + vp[YUVL] * u * v + vp[YURL] * u * r + y_rud)
     N = (ca * ((yvd - xud) * u * v + yrd * u * r)  # Munk moment N_uva = Y_vdot - X_udot; N_ura = Y_rdot
-         + vp[NR] * r + vp[NVV] * v * abs(v) + vp[NRR] * r * abs(r)
+         + vp[NR] * r + vp[NVV] * v * abs(v) + vp[NRR] * r * abs(r) + n_cf
          + vp[NUVL] * u * v + vp[NURL] * u * r + n_app + d2)
 
     # M nu' = (X, Y, N): surge alone, the sway-yaw 2x2 block by Cramer's rule
@@ -218,11 +292,13 @@ def remus100_nominal(
 
     M1..M3 and a12, a13, a23 follow the paper's definitions (M1 = 1/(m - X_udot), a12 = Y_vdot - X_udot,
     a13 = m - X_udot, a23 = m - Y_vdot). Xu, Yv, Nr are positive damping coefficients (eq. 2 has -Xu u):
-    Xu = -(X_u + 2 X_uu U0) ("tangent", the slope at U0) or -(X_u + X_uu U0) ("secant", the drag at U0),
-    Yv = -(Y_v + Y_uv U0), Nr = -(N_r + N_ur U0) with the combined (lift + added mass) Y_uv, N_ur.
-    ``lift_in_coupling`` also folds the lift parts of the u r (sway) and u v (yaw) terms into a13, a12.
+    with f = exp(-c U0) the fading of the linear damping (c = ``linear_fade``),
+    Xu = -(X_u f (1 - c U0) + 2 X_uu U0) ("tangent", the slope at U0) or -(X_u f + X_uu U0) ("secant", the
+    drag at U0), Yv = -(Y_v f + Y_uv U0), Nr = -(N_r + N_ur U0) with the combined (lift + added mass) Y_uv,
+    N_ur. ``lift_in_coupling`` also folds the lift parts of the u r (sway) and u v (yaw) terms into a13, a12.
     ``v_ref`` > 0 [m/s] adds the describing-function slope -(8 / 3 pi) Y_vv v_ref of the sway cross-flow
-    drag (needed where the hull has no sway lift, as in ``fossen2021``).
+    drag, Y_vv including the strip sum's pure-sway part (needed where the hull has no sway lift, as in
+    ``fossen2021``, whose faded Y_v leaves Yv = 0.03 kg/s at 1.5 m/s).
     Not representable, left to the observer: v|v|, r|r| drag, the Y_rdot/N_vdot mass coupling, X_rr r^2,
     the rudder's side force, the speed-dependent rudder limit, and (tangent) the drag offset X_uu U0^2.
     """
@@ -234,9 +310,13 @@ def remus100_nominal(
     if v_ref < 0:
         raise ValueError("v_ref must be >= 0")
     ca = p.added_mass_coriolis
-    slope = 2.0 if drag == "tangent" else 1.0
-    xu = -(p.X_u + slope * p.X_uu * U0)
-    yv = -(p.Y_v + p.Y_uv_lift * U0) - 8.0 / (3.0 * math.pi) * p.Y_vv * v_ref
+    fade = math.exp(-p.linear_fade * U0)
+    if drag == "tangent":
+        xu = -(p.X_u * fade * (1.0 - p.linear_fade * U0) + 2.0 * p.X_uu * U0)
+    else:
+        xu = -(p.X_u * fade + p.X_uu * U0)
+    y_vv = p.Y_vv + remus100_crossflow_Y_vv(p)
+    yv = -(p.Y_v * fade + p.Y_uv_lift * U0) - 8.0 / (3.0 * math.pi) * y_vv * v_ref
     nr = -(p.N_r + (ca * p.Y_rdot + p.N_ur_lift) * U0)
     if yv <= 0:
         raise ValueError(f"the lumped sway damping Yv = {yv:g} kg/s is not positive at U0 = {U0:g} m/s "
@@ -251,13 +331,14 @@ def remus100_nominal(
                          Xu=xu, Yv=yv, Nr=nr, a12=a12, a13=a13, a23=a23)
 
 
-_DAMPING_FIELDS = ("X_u", "Y_v", "N_r", "X_uu", "Y_vv", "Y_rr", "N_vv", "N_rr",
+_DAMPING_FIELDS = ("X_u", "Y_v", "N_r", "X_uu", "Y_vv", "Y_rr", "N_vv", "N_rr", "crossflow_cf",
                    "Y_uv_lift", "Y_ur_lift", "N_uv_lift", "N_ur_lift")
 
 
 def remus100_apply_mismatch(params: Remus100Params, mass: float, damping: float) -> Remus100Params:
     """The plant with rigid-body mass and inertia (m, Iz) times (1 + mass) and every damping and lift
-    coefficient of the hull times (1 + damping); added masses, rudder and thrust data are kept."""
+    coefficient of the hull (the cross-flow strip sum's cf included) times (1 + damping); added masses, the
+    fading rate, rudder and thrust data are kept."""
     if mass <= -1 or damping <= -1:
         raise ValueError("mass and damping must be > -1 (relative changes)")
     fm, fd = 1.0 + mass, 1.0 + damping
@@ -267,15 +348,16 @@ def remus100_apply_mismatch(params: Remus100Params, mass: float, damping: float)
 
 
 def remus100_actuators(params: Remus100Params, c1: float = 0.2, c2: float = 0.2, u_ref: float = 2.5) -> ActuatorParams:
-    """Actuator parameters (eq. 29) whose steady limits tau_i_max / c_i match this vehicle's: the thrust
-    limit T_max and the rudder's yaw moment at u_ref [m/s] (the paper's c1 = c2 = 0.2 by default)."""
-    return ActuatorParams(c1=c1, c2=c2, tau1_max=c1 * params.T_max, tau2_max=c2 * remus100_yaw_limit(params, u_ref))
+    """Actuator parameters (eq. 29) whose steady limits tau_i_max / c_i match this vehicle's: the forward
+    thrust limit and the rudder's yaw moment at u_ref [m/s] (the paper's c1 = c2 = 0.2 by default)."""
+    return ActuatorParams(c1=c1, c2=c2, tau1_max=c1 * remus100_thrust_limit(params, u_ref),
+                          tau2_max=c2 * remus100_yaw_limit(params, u_ref))
 
 
 REMUS100 = VehicleSpec(
     name="remus100",
     description="REMUS 100 AUV, surge/sway/yaw, Prestero (2001); speed-dependent rudder limit (docs/vehicles.md)",
-    version="1.0",
+    version="1.1",  # 1.1: the fossen2021 preset is PythonVehicleSimulator's physics (issue 16); Prestero unchanged
     params=Remus100Params,
     rhs=remus100_rhs,
     nominal=remus100_nominal,  # linearised at the 1.5 m/s cruise speed
