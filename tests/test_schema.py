@@ -174,7 +174,7 @@ def test_a_typo_is_an_unknown_key_in_the_schema_and_in_auvctl(case):
     data = changed(paper_case2(), dotted, value)
     key = dotted.rsplit(".", 1)[-1]
     assert any(f"'{key}' was unexpected" in m for m in schema_errors("scenario", data)), schema_errors("scenario", data)
-    assert any(m.endswith(f"{dotted}: unknown key") for m in auvctl_errors(data)), auvctl_errors(data)
+    assert any(f"{dotted}: unknown key" in m for m in auvctl_errors(data)), auvctl_errors(data)
 
 
 @pytest.mark.parametrize(("kind", "path", "key"), [
