@@ -108,7 +108,7 @@ def failed_result() -> SimulationResult:
     }
     units = {g: dict.fromkeys(s, "1") for g, s in signals.items()}
     return SimulationResult(t, signals, units, "diverging", "name: diverging\n", {"name": "neso_backstepping"},
-                            Status.FAILED, Reason.DIVERGED, "the state diverged at t = 0.4 s", 0.4,
+                            Status.FAILED, Reason.NONFINITE, "the state diverged at t = 0.4 s", 0.4,
                             stats={"method": "rk4", "n_steps": n, "wall_time": 0.1})
 
 
