@@ -35,8 +35,6 @@ from conftest import ROOT
 import auvctl
 from auvctl.config.strict_yaml import load as load_yaml
 
-pytestmark = pytest.mark.slow  # about a minute for all pages, compiling aside
-
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 LINKED = ("scenarios", "examples", "results", "schemas", "bench")  # what the pages' commands read
 SHELL = {"bash", "sh", "shell"}
@@ -65,7 +63,7 @@ class Block:
 
     @property
     def id(self) -> str:
-        return f"{self.page.relative_to(ROOT)}:{self.line}"
+        return f"{shown(self.page)}:{self.line}"
 
     @property
     def runs(self) -> bool:
@@ -74,6 +72,11 @@ class Block:
     def directive(self, pattern: re.Pattern) -> re.Match | None:
         """The first directive that matches ``pattern``."""
         return next((m for d in self.directives if (m := pattern.match(d))), None)
+
+
+def shown(page: Path) -> str:
+    """A page's path as the test ids show it: relative to the repository."""
+    return str(page.relative_to(ROOT)) if page.is_relative_to(ROOT) else str(page)
 
 
 def parse_page(page: Path) -> tuple[list[Block], list[str]]:
@@ -110,7 +113,7 @@ def parse_page(page: Path) -> tuple[list[Block], list[str]]:
         blocks.append(block)
     for n, text in enumerate(lines):
         if "docs-test" in text and n not in attached:
-            problems.append(f"{page.relative_to(ROOT)}:{n + 1}: a docs-test directive not right above a block: {text}")
+            problems.append(f"{shown(page)}:{n + 1}: a docs-test directive not right above a block: {text}")
     for b in blocks:
         for d in b.directives:
             if not (SKIP.match(d) or OUTPUT.match(d)):
@@ -218,6 +221,7 @@ def matches(expected: str, actual: str) -> str | None:
     return "--- shown\n" + "\n".join(want) + "\n--- printed\n" + "\n".join(got)
 
 
+@pytest.mark.slow  # about 75 s for all pages on a 2-core machine, compiling aside
 @pytest.mark.parametrize("block", [b for b in BLOCKS if b.runs or b.directive(OUTPUT)], ids=lambda b: b.id)
 def test_block_runs(block: Block, page_runs: dict[Path, PageRun]) -> None:
     """A shell or Python block runs without error; an output block matches what it is the output of."""
@@ -293,3 +297,18 @@ def test_the_matcher() -> None:
     assert matches("2 runs", "3 runs") is not None
     assert matches("a\nb", "a") is not None
     assert matches("FAIL x: y", "FAIL x: y\nextra") is not None
+
+
+def test_the_parser(tmp_path: Path) -> None:
+    """Directives attach to the block right below them; a stray or unknown one, and a skip without a
+    reason, are found; an indented block (in a list item) loses its indentation."""
+    page = tmp_path / "page.md"
+    page.write_text("<!-- docs-test: skip -->\n```bash\nexit 1\n```\n\n<!-- docs-test: skip (slow) -->\n\n"
+                    "```python\npass\n```\n* item\n\n  <!-- docs-test: outptu -->\n  ```bash\n  echo hi\n  ```\n")
+    blocks, problems = parse_page(page)
+    assert [(b.lang, b.code) for b in blocks] == [("bash", "exit 1\n"), ("python", "pass\n"), ("bash", "echo hi\n")]
+    skip = blocks[0].directive(SKIP)
+    assert skip is not None and skip["reason"] is None
+    assert blocks[1].directives == []  # a blank line parts it from the skip above
+    assert any("page.md:6: a docs-test directive not right above a block" in p for p in problems)
+    assert any("unknown directive 'docs-test: outptu'" in p for p in problems)
