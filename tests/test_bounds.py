@@ -83,7 +83,7 @@ AT_THE_LIMIT = [
 def test_a_count_at_its_limit_passes_and_one_more_is_refused(overrides, limit, count, key):
     parse(*overrides, f"limits.{limit}={count}")
     message = refused(*overrides, f"limits.{limit}={count - 1}")
-    assert f"--set: {key}: " in message, message
+    assert message.startswith("--set ") and f": {key}: " in message, message  # blames the override that set it
     assert f"asks for {count} " in message and f"more than the limit limits.{limit} = {count - 1}" in message
     assert "raise it in the scenario's limits section" in message
 

@@ -102,7 +102,7 @@ def test_grid_option_is_escaped_and_capped():
 def test_file_names_are_escaped(tmp_path):
     bad = scenario_with(tmp_path, "e\x1b[2Jvil\u202e.yaml", "duration: 400.0", "duratio: 4")
     p = auvctl("validate", str(bad))
-    assert p.returncode == 2 and "e\\x1b[2Jvil\\u202e.yaml:7:1: duratio: unknown key" in p.stderr
+    assert p.returncode == 2 and "e\\x1b[2Jvil\\u202e.yaml:8:1: duratio: unknown key" in p.stderr
     assert_clean(p)
     p = auvctl("run", str(tmp_path / "no\x1b]0;t\x07such.yaml"))
     assert p.returncode == 2 and "no\\x1b]0;t\\x07such.yaml" in p.stderr
@@ -147,7 +147,7 @@ BOOM = """
 import auvctl.config.scenario as target
 def boom(*args, **kwargs):
     raise RuntimeError("kaput \\x1b[2J")
-target.load_scenario = boom
+target.load_scenario = target.parse_scenario = boom  # validate parses the text it read
 """
 
 
@@ -203,7 +203,7 @@ target.{function} = hit
 @pytest.mark.parametrize("target, function, args", [
     ("auvctl.config.scenario", "load_scenario", ("run", str(CASE2), "--out", "{tmp}/a.h5")),  # load
     ("auvctl.simulation", "ClosedLoop", ("run", str(CASE2), "--out", "{tmp}/a.h5")),  # packing, before the first poll
-    ("auvctl.config.scenario", "load_scenario", ("validate", str(CASE2))),
+    ("auvctl.config.scenario", "parse_scenario", ("validate", str(CASE2))),
     ("auvctl.analysis.report", "find_logs", ("report", "{tmp}")),  # report
     ("auvctl.studies.sweep", "expand", ("sweep", str(CASE2), "--grid", "guidance.kx=0.1,0.2", "-o", "{tmp}/s")),
     ("auvctl.studies.tune", "training_scenarios",

@@ -59,7 +59,7 @@ def test_line_100_is_not_an_emoji(tmp_path, command):
     """``:100:`` is an emoji code for Rich; the error names the line literally."""
     line_100_scenario(tmp_path)
     p = auvctl(command, "paper.yaml", cwd=tmp_path)
-    assert assert_error_lines(p) == ["error: paper.yaml:100:1: durationn: unknown key"]
+    assert assert_error_lines(p) == ["error: paper.yaml:100:1: durationn: unknown key; did you mean 'duration'?"]
     assert "\N{HUNDRED POINTS SYMBOL}" not in p.stderr
 
 

@@ -66,16 +66,31 @@ def test_tuned_overlays_errors(tmp_path):
         folders.tuned_overlays([twice, twice], None)
 
 
-def test_prepare_log_checks_both_files_and_makes_the_default_folder(tmp_path):
-    log = tmp_path / "runs" / "a.h5"
-    with pytest.raises(AuvctlError):
-        folders.prepare_log(log, overwrite=False, create_folder=False)  # no folder, not made
-    folders.prepare_log(log, overwrite=False, create_folder=True)
+def test_prepare_log_checks_both_files_and_makes_the_missing_folders(tmp_path):
+    log = tmp_path / "runs" / "deep" / "a.h5"
+    folders.prepare_log(log, overwrite=False)
     assert log.parent.is_dir() and not log.exists()
     metrics_path(log).write_text("{}")
     with pytest.raises(AuvctlError, match="exists"):
-        folders.prepare_log(log, overwrite=False, create_folder=False)
-    folders.prepare_log(log, overwrite=True, create_folder=False)
+        folders.prepare_log(log, overwrite=False)
+    folders.prepare_log(log, overwrite=True)
+
+
+def test_prepare_log_leaves_no_half_made_folders(tmp_path):
+    blocker = tmp_path / "a" / "b"
+    blocker.parent.mkdir()
+    blocker.write_text("a file where a folder should be")
+    with pytest.raises(AuvctlError, match="cannot create the folder"):
+        folders.prepare_log(blocker / "c" / "d" / "x.h5", overwrite=False)
+    with pytest.raises(AuvctlError, match="not a folder|cannot create"):  # the last one fails: n and m go again
+        folders.make_parents(tmp_path / "n" / "m" / ("x" * 300))
+    assert sorted(p.name for p in tmp_path.rglob("*")) == ["a", "b"]
+    made = folders.make_parents(tmp_path / "n" / "m")
+    assert made == [tmp_path / "n", tmp_path / "n" / "m"] and made[-1].is_dir()
+
+
+def test_default_log_of_a_tuned_run_is_its_own():
+    assert folders.default_log("paper_case1", tuned=True) == Path("runs/paper_case1-tuned.h5")
 
 
 def test_sweep_metrics_are_metrics():

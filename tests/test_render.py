@@ -45,6 +45,7 @@ class FakeComparison:
     transient: float
     runs: list[FakeRun]
     ratios: dict[str, dict[str, float | None]]
+    tuned: dict[str, list[str]] = field(default_factory=dict)
 
 
 @pytest.mark.parametrize(("value", "text"), [

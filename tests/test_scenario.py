@@ -74,7 +74,7 @@ def test_switching_controller_by_override_resets_gains_to_its_defaults():
 def test_override_errors_name_the_override():
     with pytest.raises(ScenarioErrors) as exc:
         auvctl.load_scenario(SCENARIOS / "paper_case1.yaml", ["controller.gains.k1=-3"])
-    assert str(exc.value) == "--set: controller.gains.k1: Input should be greater than 0"
+    assert str(exc.value) == "--set controller.gains.k1=-3: controller.gains.k1: Input should be greater than 0"
     with pytest.raises(ScenarioError, match="is not key.path=value"):
         auvctl.load_scenario(SCENARIOS / "paper_case1.yaml", ["controller.gains.k1"])
     with pytest.raises(ScenarioError, match="no such place"):
@@ -205,9 +205,11 @@ def test_overrides_use_the_same_dialect():
     sc = auvctl.load_scenario(SCENARIOS / "paper_case1.yaml",
                               ["integrator.rtol=1e-5", "vehicle.Xu=010", "description=yes"])
     assert (sc.integrator.rtol, sc.vehicle.Xu, sc.description) == (1e-5, 10.0, "yes")
-    with pytest.raises(ScenarioErrors, match="--set: integrator.compiled: Input should be a valid boolean"):
+    with pytest.raises(ScenarioErrors,
+                       match="--set integrator.compiled=on: integrator.compiled: Input should be a valid boolean"):
         auvctl.load_scenario(SCENARIOS / "paper_case1.yaml", ["integrator.compiled=on"])
-    with pytest.raises(ScenarioError, match="--set: description: the tag !!python/name:os.system is not allowed"):
+    with pytest.raises(ScenarioError, match="--set description=!!python/name:os.system: description: the tag "
+                                            "!!python/name:os.system is not allowed"):
         auvctl.load_scenario(SCENARIOS / "paper_case1.yaml", ["description=!!python/name:os.system"])
     sc = auvctl.load_scenario(SCENARIOS / "paper_case1.yaml", ["description=a: b: c"])  # not YAML: taken as text
     assert sc.description == "a: b: c"

@@ -16,6 +16,7 @@ from hypothesis import strategies as st
 from auvctl.analysis.metrics import METRICS
 from auvctl.analysis.sweep_stats import (
     COLUMNS,
+    MIN_N,
     MetricSummary,
     failure_counts,
     plot_distributions,
@@ -255,6 +256,8 @@ def test_json_round_trip(hand_rows):
     back = json.loads(json.dumps(data, allow_nan=False))
     assert back == data
     assert back["metrics"]["pos_err_max"] == {"unit": "m", "lower_is_better": True}
+    assert back["min_n"] == MIN_N and [s.pop("few_runs") for s in back["summaries"]] == [
+        0 < s.n < MIN_N for s in summaries]
     assert back["summaries"] == summary_table_rows(summaries)
     assert MetricSummary(**back["summaries"][0]) == summaries[0]
 

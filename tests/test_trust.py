@@ -124,7 +124,7 @@ def test_a_reference_in_the_file_is_a_located_error(folder, place):
 def test_a_reference_in_an_override_is_an_error(folder, place):
     with pytest.raises(ScenarioErrors) as exc:
         load_scenario(folder / "plain.yaml", [IN_SET[place]])
-    assert str(exc.value).startswith("--set: ")
+    assert str(exc.value).startswith(f"--set {IN_SET[place]}: ")  # the override, as given
     assert_refused(str(exc.value), IN_SET[place].split("=")[1])
     assert not imported(folder)
 

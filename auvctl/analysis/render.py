@@ -11,7 +11,7 @@ from __future__ import annotations
 import csv
 import io
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
 from pathlib import Path
@@ -100,6 +100,8 @@ class ComparisonLike(Protocol):
     def runs(self) -> Sequence[Run]: ...
     @property
     def ratios(self) -> Mapping[str, Mapping[str, float | None]]: ...
+    @property
+    def tuned(self) -> Mapping[str, Sequence[str]]: ...
 
 
 def plain(cell: Cell) -> str:
@@ -176,6 +178,9 @@ def comparison_table(comp: ComparisonLike) -> Table:
     table.rows.append(["status", "", *[
         (Styled("success", Role.GOOD),) if r.ok else (Styled("failed", Role.BAD), f" ({r.reason})") for r in comp.runs
     ]])
+    if comp.tuned:
+        table.rows.append(["tuned values", "", *[f"{len(comp.tuned[r.controller])} applied"
+                                                 if r.controller in comp.tuned else "-" for r in comp.runs]])
     names = next((list(r.metrics) for r in comp.runs if r.metrics), list(METRICS))
     for name in names:
         cells: list[Cell] = []
@@ -190,7 +195,9 @@ def comparison_table(comp: ComparisonLike) -> Table:
 
 def comparison_lines(comp: ComparisonLike) -> list[str]:
     """One line per compared controller under the table: its outcome and its log."""
-    return [f"{r.controller}: {r.status}: {r.message}; {f'log: {r.log}' if r.log else 'no log'}" for r in comp.runs]
+    return [f"{r.controller}: {r.status}: {r.message}; {f'log: {r.log}' if r.log else 'no log'}"
+            + (f"; tuned: {', '.join(comp.tuned[r.controller])}" if r.controller in comp.tuned else "")
+            for r in comp.runs]
 
 
 def comparison_csv(comp: ComparisonLike) -> str:
@@ -290,19 +297,26 @@ def best_first(history: Iterable[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
     return sorted(history, key=lambda r: (r["objective"], r["index"]))
 
 
-def tune_history(rows: Sequence[Mapping[str, Any]]) -> tuple[list[str], list[list[str]]]:
+def significant(value: float) -> str:
+    """A tuned value or objective for a table: 6 significant digits (JSON and CSV keep every digit, by repr)."""
+    return f"{value:.6g}"
+
+
+def tune_history(rows: Sequence[Mapping[str, Any]],
+                 number: Callable[[float], str] = repr) -> tuple[list[str], list[list[str]]]:
     """A tune's evaluations, in the given order, as a header and lines of text: index, objective,
-    whether penalised, each parameter (by repr) and why it was penalised."""
+    whether penalised, each parameter (``number``: by repr for CSV, ``significant`` for tables) and why
+    it was penalised."""
     keys = list(rows[0]["params"]) if rows else []
     header = ["index", "objective", "penalised", *keys, "why penalised"]
-    lines = [[str(r["index"]), repr(r["objective"]), "yes" if r["penalised"] else "no",
-              *[repr(r["params"][k]) for k in keys], "; ".join(r["reasons"])] for r in rows]
+    lines = [[str(r["index"]), number(r["objective"]), "yes" if r["penalised"] else "no",
+              *[number(r["params"][k]) for k in keys], "; ".join(r["reasons"])] for r in rows]
     return header, lines
 
 
 def tune_history_table(folder: Path, rows: Sequence[Mapping[str, Any]]) -> Table:
-    """``tune_history`` as a table (index and objective aligned right)."""
-    header, lines = tune_history(rows)
+    """``tune_history`` as a table (index and objective aligned right, 6 significant digits)."""
+    header, lines = tune_history(rows, significant)
     return Table(f"tune {folder}: {len(rows)} evaluations, best first",
                  [Column(c, right=c in ("index", "objective")) for c in header], list(lines))
 
@@ -396,8 +410,10 @@ def tune_files(folder: Path) -> str:
 
 def tuned_table(controller: str, objective: str, ranges: Mapping[str, str], best_params: Mapping[str, float],
                 best_objective: float | None, evaluations: int, simulated: int) -> Table:
-    """A tune's outcome: each tuned parameter with its range and best value (by repr)."""
+    """A tune's outcome: each tuned parameter with its range and best value (6 significant digits; best.yaml
+    has every digit)."""
     return Table(f"tuned {controller}: best of {evaluations} evaluations ({simulated} simulated now); objective "
                  f"{objective} = {format_value(best_objective)}",
                  [Column("parameter"), Column("range"), Column("best", right=True)],
-                 [[key, text, repr(best_params[key]) if key in best_params else "-"] for key, text in ranges.items()])
+                 [[key, text, significant(best_params[key]) if key in best_params else "-"]
+                  for key, text in ranges.items()])

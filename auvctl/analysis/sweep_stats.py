@@ -32,6 +32,7 @@ COLUMNS = (
     "controller", "point", "grid", "metric", "unit", "n", "n_failed",
     "mean", "std", "median", "p5", "p95", "ci_low", "ci_high",
 )
+MIN_N = 10  # successful runs below which a group's p5, p95 and bootstrap CI are flagged (few_runs, warnings)
 _BOOT_CHUNK = 1 << 22  # resample indices drawn at once (32 MiB of int64), whatever n_boot and n
 
 
@@ -265,14 +266,23 @@ def to_csv(summaries: list[MetricSummary], file: str | Path | TextIO) -> None:
         writer.writerow([_cell(row[key]) for key in COLUMNS])
 
 
+def few_runs(summary: MetricSummary) -> bool:
+    """Whether a summary rests on fewer than ``MIN_N`` values (but some): its 5 % and 95 % percentiles are
+    then near its extremes and its bootstrap interval too narrow, so they are flagged, not hidden."""
+    return 0 < summary.n < MIN_N
+
+
 def to_json(summaries: list[MetricSummary]) -> dict:
-    """JSON-able form: the metrics' units and directions, and one dict per summary (None for missing)."""
+    """JSON-able form: the metrics' units and directions, and one dict per summary (None for missing),
+    each with ``few_runs`` (``few_runs``: fewer than ``min_n`` values)."""
     used = dict.fromkeys(s.metric for s in summaries)
     return {
         "metrics": {
             name: {"unit": METRICS[name].unit, "lower_is_better": METRICS[name].lower_is_better} for name in used
         },
-        "summaries": summary_table_rows(summaries),
+        "min_n": MIN_N,
+        "summaries": [{**row, "few_runs": few_runs(s)}
+                      for row, s in zip(summary_table_rows(summaries), summaries, strict=True)],
     }
 
 

@@ -25,19 +25,22 @@ from auvctl.cli.options import (
     AllowPluginsOption,
     ForceOption,
     JsonOption,
+    MetricsOption,
     ScenarioArgument,
     SetOption,
     TimeoutOption,
     TransientOption,
     comma_list,
+    metric_names,
 )
-from auvctl.cli.run import simulate_with_progress
+from auvctl.cli.run import lint, simulate_with_progress, tell_notes
 from auvctl.core.errors import AuvctlError
 from auvctl.core.outcome import Status
 
 EPILOG = examples(
     "auvctl compare scenarios/paper_case2.yaml --controllers neso_backstepping,no_neso,smc",
     "auvctl compare scenarios/paper_case1.yaml -c neso_backstepping,no_neso --baseline no_neso --json",
+    "auvctl compare scenarios/paper_case2.yaml -m pos_err_rms_after,effort_T --tuned runs/tuned",
     "auvctl compare scenarios/paper_case2.yaml -c neso_backstepping,smc --out runs/cmp --plots runs/cmp/figs --svg",
 )
 
@@ -57,6 +60,7 @@ def compare(
                      help="Folder for one log per controller (default: runs/NAME-compare)."),
     ] = None,
     overrides: SetOption = None,
+    metrics_: MetricsOption = None,
     transient: TransientOption = 20.0,
     as_json: JsonOption = False,
     as_csv: Annotated[
@@ -95,9 +99,16 @@ def compare(
     if as_json and as_csv:
         fail(AuvctlError("--json and --csv cannot be used together"))
     names = comma_list(controllers_)
+    notes: list[str] = []
+    try:
+        shown_metrics = metric_names(metrics_)
+        sc = load_scenario(scenario, overrides or [], notes=notes)
+    except AuvctlError as exc:
+        fail(exc)
+    tell_notes(notes)
+    lint(sc, scenario)
     with Signals() as signals:
         try:
-            sc = load_scenario(scenario, overrides or [])
             folder = out_dir if out_dir is not None else default_compare_folder(sc.name)
             tuned_sets = tuned_overlays(params or [], tuned)
             if plots is not None:
@@ -107,6 +118,7 @@ def compare(
                                 search_dir=scenario.resolve().parent, overwrite=force, tuned=tuned_sets)
         except AuvctlError as exc:
             fail(exc)
+    comp = comp.select(shown_metrics)
     if as_json:
         print_json(comp.to_dict())
     elif as_csv:

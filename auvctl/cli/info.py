@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
-from typing import Annotated, Any
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated, Any, assert_never
 
 import typer
 
@@ -11,12 +13,18 @@ from auvctl.analysis import render
 from auvctl.cli.console import EXIT_USAGE, note, print_error, print_json, print_table, print_text, session, warning
 from auvctl.cli.help import examples
 from auvctl.cli.options import AllowPluginsOption, RegistryJsonOption, ScenariosArgument, SetOption
+from auvctl.cli.run import ControllerOption, lint, tell_notes
 from auvctl.core.errors import AuvctlError
+
+if TYPE_CHECKING:
+    from auvctl.config.scenario import Scenario
 
 VALIDATE_EPILOG = examples(
     "auvctl validate scenarios/paper_case2.yaml",
     "auvctl validate scenarios/*.yaml",
     "auvctl validate my.yaml --set duration=60",
+    "auvctl validate scenarios/paper_case1.yaml --controller smc",
+    "auvctl validate scenarios/sweeps/paper_case2_robustness.yaml",
 )
 CONTROLLERS_EPILOG = examples(
     "auvctl controllers",
@@ -32,40 +40,90 @@ METRICS_EPILOG = examples(
 )
 
 
-def validate(scenarios: ScenariosArgument, overrides: SetOption = None,
+def validate(scenarios: ScenariosArgument, controller: ControllerOption = None, overrides: SetOption = None,
              allow_plugins: AllowPluginsOption = False) -> None:
-    """Check scenarios without running them; one summary line per valid file, the errors of the others.
+    """Check scenario, sweep and tune files without running them; one summary line per valid file, the
+    errors of the others, and the scenario lint's warnings on stderr.
 
-    Exit 2 if any file is invalid (all files are checked). Nothing is imported: a module:attribute
-    controller or vehicle is an error without --allow-plugins, and with it only its syntax is checked
-    (a note on stderr says its module is imported when the scenario runs).
+    A sweep file is checked with its scenario and each axis's key; a tune file with its training
+    scenarios and each range (--set and --controller apply to them). Exit 2 if any file is invalid
+    (all files are checked). Nothing is imported: a module:attribute controller or vehicle is an error
+    without --allow-plugins, and with it only its syntax is checked (a note on stderr says its module
+    is imported when the scenario runs).
     """
-    from auvctl.config.scenario import load_scenario
-    from auvctl.physics.trajectory import Trajectory
-
     failed = False
-    for scenario in scenarios:
+    for path in scenarios:
+        notes: list[str] = []
         try:
-            sc = load_scenario(scenario, overrides or [], import_plugins=False)
+            summary = validate_file(path, overrides or [], controller, notes)
         except AuvctlError as exc:
             if session.debug:
                 raise
             print_error(exc)
             failed = True
             continue
-        for key_path, name in sc.plugin_references().items():
-            checked = "parameters" if key_path == "plant.vehicle" else "gains and options"
-            note(f"{scenario}: {key_path}: '{name}' is a module:attribute reference, imported only when the "
-                 f"scenario runs; its {checked} are not checked here")
-        traj = Trajectory(sc.trajectory)
-        jumps = traj.position_jumps()
-        allowed = f", {len(jumps)} position jump(s) allowed" if jumps else ""
-        print_text(
-            f"{scenario}: ok: '{sc.name}', {sc.t_end:g} s, {len(traj.table)} trajectory piece(s){allowed}, "
-            f"controller {sc.controller.name}, plant {sc.plant.vehicle}, integrator {sc.integrator.method}"
-        )
+        tell_notes(notes)
+        print_text(summary)
     if failed:
         raise typer.Exit(EXIT_USAGE)
+
+
+def validate_file(path: Path, overrides: list[str], controller: str | None, notes: list[str]) -> str:
+    """Validate one scenario, sweep or tune file (read once; its kind from its keys) and lint its
+    scenario; the summary line, or an ``AuvctlError``."""
+    from auvctl.config.scenario import node_marks, parse_scenario, read_scenario_text
+    from auvctl.config.specfile import SpecSource
+    from auvctl.config.strict_yaml import load
+    from auvctl.studies.folders import FileKind, file_kind
+
+    text = read_scenario_text(path)
+    node, data = load(text, str(path))
+    kind = file_kind(data)
+    if kind is FileKind.SCENARIO:
+        sc = parse_scenario(text, str(path), overrides, base_dir=path.resolve().parent, import_plugins=False,
+                            controller=controller, notes=notes)
+        return scenario_summary(path, sc)
+    source = SpecSource(str(path), data, node_marks(node) if node is not None else {})
+    extra: dict[str, Any] = {"set": overrides} if overrides else {}
+    match kind:
+        case FileKind.SWEEP:
+            from auvctl.cli.sweep import check_sweep
+            from auvctl.studies.sweep import sweep_of
+
+            if controller is not None:
+                extra["controllers"] = [controller]
+            sweep = sweep_of(source, extra)
+            base = check_sweep(sweep, path.resolve().parent, {}, source, import_plugins=False)
+            points = math.prod(len(values) for values in sweep.grid.values())
+            n_controllers = len(sweep.controllers) or 1
+            return (f"{path}: ok: sweep of '{base.name}', {n_controllers * points * sweep.samples} runs "
+                    f"({n_controllers} controller(s) x {points} grid point(s) x {sweep.samples} sample(s))")
+        case FileKind.TUNE:
+            from auvctl.studies.tune import tune_of
+
+            if controller is not None:
+                extra["controller"] = controller
+            tune = tune_of(source, path.resolve().parent, extra)
+            return (f"{path}: ok: tune of {tune.controller} on {len(tune.scenarios)} scenario(s), "
+                    f"{len(tune.params)} parameter(s), budget {tune.budget}")
+        case _:
+            assert_never(kind)
+
+
+def scenario_summary(path: Path, sc: Scenario) -> str:
+    """A valid scenario's line, after its notes on plugin references and its lint's warnings on stderr."""
+    from auvctl.physics.trajectory import Trajectory
+
+    for key_path, name in sc.plugin_references().items():
+        checked = "parameters" if key_path == "plant.vehicle" else "gains and options"
+        note(f"{path}: {key_path}: '{name}' is a module:attribute reference, imported only when the "
+             f"scenario runs; its {checked} are not checked here")
+    lint(sc, path)
+    traj = Trajectory(sc.trajectory)
+    jumps = traj.position_jumps()
+    allowed = f", {len(jumps)} position jump(s) allowed" if jumps else ""
+    return (f"{path}: ok: '{sc.name}', {sc.t_end:g} s, {len(traj.table)} trajectory piece(s){allowed}, "
+            f"controller {sc.controller.name}, plant {sc.plant.vehicle}, integrator {sc.integrator.method}")
 
 
 def print_registry(specs: list, problems: dict[str, str], as_json: bool,

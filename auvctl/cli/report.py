@@ -9,7 +9,17 @@ from typing import TYPE_CHECKING, Annotated, assert_never
 import typer
 
 from auvctl.analysis import render
-from auvctl.cli.console import EXIT_CHECK_FAILED, fail, note, print_json, print_table, print_text, tell, write_text
+from auvctl.cli.console import (
+    EXIT_CHECK_FAILED,
+    fail,
+    note,
+    print_json,
+    print_table,
+    print_text,
+    tell,
+    warning,
+    write_text,
+)
 from auvctl.cli.help import examples
 from auvctl.cli.options import MetricsOption, TransientOption, choices, metric_names
 from auvctl.core.errors import AuvctlError
@@ -227,7 +237,7 @@ def report_tune(folder: Path, fmt: ReportFormat) -> None:
             header, lines = render.tune_history(rows)
             write_text(render.csv_text([header, *lines]))
         case ReportFormat.markdown:
-            print_text(render.markdown_table(*render.tune_history(rows)))
+            print_text(render.markdown_table(*render.tune_history(rows, render.significant)))
         case ReportFormat.table:
             print_table(render.tune_history_table(folder, rows))
         case _:
@@ -257,6 +267,10 @@ def report_sweep(folder: Path, fmt: ReportFormat, metrics_: str | None, by: Grou
             print_table(render.sweep_table(folder, len(rows), summaries))
         case _:
             assert_never(fmt)
+    few = [s for s in summaries if sweep_stats.few_runs(s)]
+    if few:
+        warning(f"{len(few)} of {len(summaries)} statistics rest on fewer than {sweep_stats.MIN_N} runs (smallest "
+                f"n = {min(s.n for s in few)}): their p5, p95 and 95 % CI say little ('few_runs' in the JSON)")
     for (controller, point), count in sweep_stats.failure_counts(rows).items():
         if count.n_failed:
             reasons = ", ".join(f"{r} x{n}" for r, n in count.reasons.most_common())

@@ -15,12 +15,14 @@ from auvctl.cli.console import (
     Signals,
     error,
     fail,
+    note,
     print_error,
     print_json,
     print_lines,
     print_table,
     progress,
     tell,
+    warning,
 )
 from auvctl.cli.help import examples
 from auvctl.cli.options import (
@@ -35,23 +37,57 @@ from auvctl.core.errors import AuvctlError
 
 if TYPE_CHECKING:
     from auvctl.config.scenario import Scenario
+    from auvctl.engine.bind import CompileEvent
     from auvctl.result import SimulationResult
 
 EPILOG = examples(
     "auvctl run scenarios/paper_case1.yaml",
     "auvctl run scenarios/paper_case2.yaml --out runs/case2.h5 --set controller.gains.k1=5",
-    "auvctl run scenarios/paper_case1.yaml --json --set controller.name=no_neso --set controller.gains=null "
-    "--set controller.options=null",
+    "auvctl run scenarios/paper_case1.yaml --json --controller smc --set controller.gains.kT=2",
 )
+
+
+ControllerOption = Annotated[
+    str | None,
+    typer.Option("--controller", "-c", metavar="NAME",
+                 help="Run with this controller (auvctl controllers), from its own defaults or the scenario's "
+                 "controllers.NAME section: the scenario's gains and options for another controller are not kept."),
+]
+
+
+def tell_compile(event: CompileEvent) -> None:
+    """The line on stderr when numba starts compiling a controller on a plant, and the one when it is done."""
+    part = "" if event.part == "integrator" else f" ({event.part})"
+    if event.seconds is None:
+        tell(f"compiling {event.controller} on {event.plant}{part} (once; cached) ...")
+    else:
+        tell(f"... {'failed after' if event.failed else 'done in'} {event.seconds:.1f} s")
+
+
+def tell_notes(notes: list[str]) -> None:
+    """What loading the scenario changed beyond what was asked (a switched controller's gains left out)."""
+    for text in notes:
+        note(text)
+
+
+def lint(scenario: Scenario, source: Path) -> None:
+    """The scenario lint's warnings on stderr (``auvctl.config.lint``): settings that cannot work as meant."""
+    from auvctl.config.lint import lint_scenario
+
+    for finding in lint_scenario(scenario):
+        warning(f"{source}: {finding}")
 
 
 def simulate_with_progress(scenario: Scenario, timeout: float | None = None,
                            stop: Callable[[], str | None] | None = None) -> SimulationResult:
-    """Simulate with a progress bar of simulated time on stderr (when the console animates)."""
+    """Simulate with a progress bar of simulated time on stderr (when the console animates), and a line
+    when numba compiles (whether or not stderr is a terminal)."""
+    from auvctl.engine.bind import compile_notices
     from auvctl.simulation import simulate
 
-    with progress("{task.description}", "t = {task.completed:.0f} / {task.total:.0f} s",
-                  total=scenario.t_end, description=f"simulating {scenario.name}") as update:
+    with compile_notices(tell_compile), progress(
+            "{task.description}", "t = {task.completed:.0f} / {task.total:.0f} s",
+            total=scenario.t_end, description=f"simulating {scenario.name}") as update:
         if update is None:
             return simulate(scenario, timeout=timeout, stop=stop)
         return simulate(scenario, progress=lambda t: update(completed=t), timeout=timeout, stop=stop)
@@ -60,8 +96,12 @@ def simulate_with_progress(scenario: Scenario, timeout: float | None = None,
 def run(
     scenario: ScenarioArgument,
     out_path: Annotated[
-        Path | None, typer.Option("--out", "-o", metavar="FILE", help="HDF5 log to write (default: runs/NAME.h5).")
+        Path | None,
+        typer.Option("--out", "-o", metavar="FILE",
+                     help="HDF5 log to write, its folders created (default: runs/NAME.h5; runs/NAME-tuned.h5 "
+                     "with --params)."),
     ] = None,
+    controller: ControllerOption = None,
     overrides: SetOption = None,
     transient: TransientOption = 20.0,
     as_json: Annotated[bool, typer.Option("--json", help="Print only the metrics JSON on stdout.")] = False,
@@ -87,17 +127,20 @@ def run(
     from auvctl.studies.folders import default_log, prepare_log
     from auvctl.studies.runs import guarded_run
 
+    notes: list[str] = []
     try:
-        sc = load_scenario(scenario, overrides or [])
+        sc = load_scenario(scenario, overrides or [], controller=controller, notes=notes)
         if params is not None:
             from auvctl.config.overlay import read_overlay, with_params
 
             overlay = read_overlay(params)
             sc = with_params(sc, overlay.controller or sc.controller.name, overlay.set, scenario.resolve().parent)
-        log_path = out_path if out_path is not None else default_log(sc.name)
-        prepare_log(log_path, force, create_folder=out_path is None)
+        log_path = out_path if out_path is not None else default_log(sc.name, tuned=params is not None)
+        prepare_log(log_path, force)
     except AuvctlError as exc:
         fail(exc)
+    tell_notes(notes)
+    lint(sc, scenario)
     with Signals() as signals:
         # a run that raises (a broken plugin, say) is a failed run with its log, like any other
         result, metrics = guarded_run(sc, transient, lambda s: simulate_with_progress(s, timeout, signals.stop))

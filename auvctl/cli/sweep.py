@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated, Any, assert_never
+from typing import TYPE_CHECKING, Annotated, Any, assert_never
 
 import typer
 
@@ -13,15 +14,49 @@ from auvctl.analysis import render
 from auvctl.cli.console import EXIT_SIM_FAILED, STOPPED, Signals, fail, progress, tell
 from auvctl.cli.help import examples
 from auvctl.cli.options import AllowPluginsOption, SetOption, choices, comma_list, key_values
-from auvctl.core.errors import AuvctlError
+from auvctl.cli.run import lint
+from auvctl.core.errors import AuvctlError, shown
+
+if TYPE_CHECKING:
+    from auvctl.config.scenario import Scenario
+    from auvctl.config.specfile import SpecSource
+    from auvctl.studies.sweep import SweepSpec
 
 EPILOG = examples(
     "auvctl sweep scenarios/sweeps/paper_case2_robustness.yaml",
-    "auvctl sweep scenarios/paper_case2.yaml --grid disturbances.items.0.amplitude=0.5,1,2 "
+    "auvctl sweep scenarios/paper_case2.yaml --grid disturbances.surge.1.amplitude=0.3,0.6,0.9 "
     "--random initial_state.x=uniform(-5,5) --samples 10 --seed 1 -c neso_backstepping,smc",
     "auvctl sweep study.yaml --resume --executor dask --scheduler tcp://10.0.0.5:8786",
     "auvctl report runs/sweeps/paper_case2_robustness",
 )
+
+
+def check_sweep(spec: SweepSpec, base_dir: Path, options: Mapping[str, str], source: SpecSource | None = None,
+                import_plugins: bool = True) -> Scenario:
+    """The sweep's scenario (its ``set`` applied, its lint's warnings on stderr), once each axis's key is
+    checked to be a place in it that takes every grid value (a random axis: its first draw): an error
+    names the option that gave the axis (``options``: by key, e.g. ``--grid``), else the sweep file's
+    line (``source``), rather than a run and a scenario line.
+    ``import_plugins``: see ``auvctl.config.scenario.parse_scenario`` (validate imports nothing)."""
+    from auvctl.config.scenario import load_scenario, parse_scenario
+    from auvctl.studies.sweep import draw, parse_draw, yaml_text
+
+    path = Path(spec.scenario) if Path(spec.scenario).is_absolute() else base_dir / spec.scenario
+    base = load_scenario(path, spec.set, import_plugins=import_plugins)
+    lint(base, path)
+    text = base.to_yaml()
+    axes = {**{k: (values, ",".join(map(yaml_text, values))) for k, values in spec.grid.items()},
+            **{k: ([draw(*parse_draw(d, k), spec.seed, 0, k)], d) for k, d in spec.random.items()}}
+    for key, (values, given) in axes.items():
+        section = "grid" if key in spec.grid else "random"
+        label = f"{options[key]} {shown(f'{key}={given}')}" if key in options else f"{section}.{shown(key)}"
+        if key not in options and source is not None:
+            line, column = source.marks.get(("<key>", section, key), source.marks.get((section,), (1, 1)))
+            label = f"{source.file}:{line}:{column}: {label}"
+        for value in values:
+            parse_scenario(text, str(path), [f"{key}={yaml_text(value)}"], base_dir=path.resolve().parent,
+                           import_plugins=import_plugins, override_labels=[label])
+    return base
 
 
 class Executor(StrEnum):
@@ -94,18 +129,22 @@ def sweep(
     recorded as failed and the sweep goes on (exit 3 at the end). Ctrl-C stops it (exit 130);
     --resume continues. `auvctl report OUT` gives the statistics.
     """
+    from auvctl.config.specfile import read_spec
     from auvctl.studies.executors import DaskExecutor, LocalExecutor
-    from auvctl.studies.folders import default_sweep_folder
-    from auvctl.studies.sweep import is_sweep_file, load_sweep, run_sweep, sweep_from_scenario
+    from auvctl.studies.folders import FileKind, default_sweep_folder, file_kind
+    from auvctl.studies.sweep import run_sweep, sweep_from_scenario, sweep_of
 
     extra: dict[str, Any] = {}
+    options: dict[str, str] = {}  # the option that gave each axis, named in its errors
     if grid:
         from auvctl.config.strict_yaml import load_value
 
         extra["grid"] = {k: [load_value(v.strip(), key_path=k) for v in text.split(",")]
                          for k, text in key_values(grid, "--grid").items()}
+        options.update(dict.fromkeys(extra["grid"], "--grid"))
     if random_:
         extra["random"] = key_values(random_, "--random")
+        options.update(dict.fromkeys(extra["random"], "--random"))
     for key, value in (("samples", samples), ("seed", seed), ("run_timeout", run_timeout), ("transient", transient),
                        ("logs", logs)):
         if value is not None:
@@ -115,10 +154,13 @@ def sweep(
     if overrides:
         extra["set"] = list(overrides)
     try:
-        if is_sweep_file(source):
-            spec, base_dir = load_sweep(source, extra)
+        read = read_spec(source, "a sweep must be a YAML mapping (scenario, controllers, grid, ...)")
+        sweep_file = file_kind(read.data) is FileKind.SWEEP
+        if sweep_file:
+            spec, base_dir = sweep_of(read, extra), source.resolve().parent
         else:
             spec, base_dir = sweep_from_scenario(source, extra), Path.cwd()
+        check_sweep(spec, base_dir, options, read if sweep_file else None)
         folder = out_dir if out_dir is not None else default_sweep_folder(source)
         match executor:
             case Executor.local:

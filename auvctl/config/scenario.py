@@ -6,15 +6,20 @@ result (gains, limits, tolerances, step sizes) lives here with its default.
 
 from __future__ import annotations
 
+import copy
+import difflib
 import math
 import os
 import re
 import stat
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Literal
+from types import UnionType
+from typing import Annotated, Any, Literal, Union, get_args, get_origin
 
 import yaml
 from pydantic import (
+    BaseModel,
     ConfigDict,
     Field,
     SerializeAsAny,
@@ -30,7 +35,7 @@ from auvctl.config.strict_yaml import gc_paused, load_value
 from auvctl.config.strict_yaml import load as load_yaml
 from auvctl.controllers import check_controller_reference, get_controller
 from auvctl.controllers.base import ControllerGains, ControllerOptions
-from auvctl.core.errors import ScenarioError, ScenarioErrors, shown
+from auvctl.core.errors import AuvctlError, ScenarioError, ScenarioErrors, shown
 from auvctl.core.registry import UnknownNameError, is_reference
 from auvctl.core.strict import StrictModel
 from auvctl.physics.currents import CurrentSpec
@@ -71,12 +76,19 @@ class IntegratorSpec(StrictModel):
 
 class SamplingSpec(StrictModel):
     """Sampled-data control: the controller updated every ``period`` with zero-order hold on its
-    commands, its internal dynamics advanced by forward Euler (``auvctl.engine.kernels.sampled_run``)."""
+    commands, its internal states advanced by ``discretisation`` (``auvctl.engine.kernels.sampled``)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     period: float | None = Field(None, gt=0, description="controller update period [s]; null: continuous control")
-    substeps: int = Field(1, ge=1, le=10_000, description="forward-Euler steps of the controller's states per period")
+    substeps: int = Field(1, ge=1, le=10_000, description="steps of the controller's states per period [-]")
+    discretisation: Literal["euler", "backward_euler", "zoh"] = Field(
+        "euler", description="how the controller's states advance over a step T with the plant reading held: "
+        "euler x+ = x + T f(x); backward_euler x+ = x + T f(x+) (Newton); zoh x+ = x + T phi1(T A) f(x), A = df/dx",
+    )
+    newton_iterations: int = Field(
+        8, ge=1, le=100, description="backward_euler: Newton iterations per step at most (fewer once converged) [-]",
+    )
 
 
 class LoggingSpec(StrictModel):
@@ -92,7 +104,9 @@ COUNT_CEILING = 2**53  # no limit may exceed it: counts stay exact in a float an
 
 class LimitsSpec(StrictModel):
     """How much a scenario may ask for, checked at validation against its duration (``check_sizes``):
-    a few bytes of YAML must not ask for gigabytes of tables or a run that is not a simulation."""
+    a few bytes of YAML must not ask for gigabytes of tables or a run that is not a simulation; and
+    where a run stops being a simulation, checked as it runs (``max_position_error``, ``max_speed``,
+    ``max_state``: beyond one, the run fails with reason diverged)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
@@ -109,6 +123,18 @@ class LimitsSpec(StrictModel):
         1_000_000_000, gt=0, le=COUNT_CEILING,
         description="steps a step size implies: duration / integrator.step (rk4, sampled), duration / "
         "integrator.max_step, controller updates duration / sampling.period and their substeps",
+    )
+    max_position_error: float = Field(
+        1e4, gt=0, description="distance from the reference (errors/pos_err) [m] beyond which the run fails as "
+        "diverged; the shipped scenarios stay below 250 m",
+    )
+    max_speed: float = Field(
+        100.0, gt=0, description="speed hypot(u, v) [m/s] beyond which the run fails as diverged; the shipped "
+        "scenarios stay below 2.1 m/s",
+    )
+    max_state: float = Field(
+        1e6, gt=0, description="magnitude of every other state (psi [rad], r [rad/s], T [N], tau_r [N m], the "
+        "controller's) beyond which the run fails as diverged; the shipped scenarios stay below 1.5e3",
     )
 
 
@@ -458,27 +484,102 @@ def _set_path(data: dict, dotted: str, value: Any) -> None:
         target[last] = value
 
 
-def apply_overrides(data: dict, overrides: list[str] | tuple[str, ...]) -> dict:
-    """Apply ``key.path=value`` overrides to raw scenario data.
+def override_label(item: str) -> str:
+    """How errors name an override by default: ``--set`` and its text, ``--set controler.name=x``."""
+    return f"--set {shown(item)}"
+
+
+def apply_overrides(data: dict, overrides: list[str] | tuple[str, ...], labels: Sequence[str] | None = None) -> dict:
+    """Apply ``key.path=value`` overrides to raw scenario data; an error names the override by its label
+    (``labels``, one per override; default ``override_label``).
 
     Values are read as YAML, in the dialect of scenario files (``auvctl.config.strict_yaml``); a value that
     is not valid YAML is taken as text.
     """
-    for item in overrides:
+    for i, item in enumerate(overrides):
+        label = override_label(item) if labels is None else labels[i]
         if "=" not in item:
-            raise ScenarioError("--set", f"'{shown(item)}' is not key.path=value")
+            raise ScenarioError(label, "is not key.path=value")
         dotted, text = item.split("=", 1)
         dotted = dotted.strip()
         if not dotted:
-            raise ScenarioError("--set", f"'{shown(item)}' has an empty key path")
-        value = load_value(text, "--set", dotted) if text.strip() else ""
+            raise ScenarioError(label, "the key path is empty")
+        value = load_value(text, label, dotted) if text.strip() else ""
         try:
             _set_path(data, dotted, value)
         except (KeyError, IndexError, ValueError, TypeError):
-            raise ScenarioError(
-                "--set", f"cannot set '{shown(dotted)}': no such place in the scenario", key_path=dotted
-            ) from None
+            raise ScenarioError(label, "no such place in the scenario", key_path=dotted,
+                                hint=_place_hint(data, dotted)) from None
     return data
+
+
+def _place_hint(data: dict, dotted: str) -> str | None:
+    """Where an override could not be set: the first key of its path that the scenario does not have."""
+    keys = dotted.split(".")
+    target: Any = data
+    for depth, key in enumerate(keys):
+        if isinstance(target, list):
+            if not re.fullmatch(r"-?[0-9]+", key) or not -len(target) <= int(key) < len(target):
+                return f"{'.'.join(keys[:depth]) or 'the scenario'} is a list of {len(target)} item(s)"
+            target = target[int(key)]
+        elif isinstance(target, dict):
+            target = target.get(key)
+        else:
+            return f"{'.'.join(keys[:depth])} is {_kind(target)}, not a mapping or a list"
+    return None
+
+
+def switch_controller(data: dict, name: str, label: str) -> dict:
+    """The raw scenario ``data`` run with controller ``name`` from its defaults (``--controller NAME``): the
+    ``controller`` section replaced by ``name`` and the scenario's ``controllers.NAME`` entry, if any."""
+    entries = data.get("controllers")
+    entry = entries.get(name) if isinstance(entries, dict) else None
+    if entry is not None and not isinstance(entry, dict):
+        raise ScenarioError(label, f"the scenario's controllers.{shown(name)} entry is not a mapping")
+    data["controller"] = {**(entry or {}), "name": name}
+    return data
+
+
+def _name_changed(before: Any, after: Any) -> bool:
+    """Whether the ``controller`` section ``after`` names another controller than ``before`` did."""
+    default = ControllerConfig.model_fields["name"].default
+    old = before.get("name", default) if isinstance(before, dict) else default
+    return isinstance(after, dict) and isinstance(after.get("name"), str) and after["name"] != old
+
+
+def drop_foreign_parameters(before: Any, data: dict, overrides: list[str] | tuple[str, ...], base_dir: Path | None,
+                            import_plugins: bool) -> str | None:
+    """After overrides that changed ``controller.name``, leave out the gains and options that the file
+    gave the previous controller (``before``: a copy of the file's ``controller`` section) and the new one
+    does not have; overridden ones stay (and are checked). Returns a one-line note naming them, or None."""
+    section = data.get("controller")
+    if not isinstance(before, dict) or not isinstance(section, dict):
+        return None
+    if not _name_changed(before, section):
+        return None
+    old, new = before.get("name", ControllerConfig.model_fields["name"].default), section["name"]
+    if is_reference(new) and not import_plugins:
+        return None
+    try:
+        spec = get_controller(new, base_dir)
+    except AuvctlError:  # reported by the name's own validation
+        return None
+    keys = {o.split("=", 1)[0].strip() for o in overrides}
+    dropped = []
+    for part, model in (("gains", spec.gains), ("options", spec.options)):
+        given, mine = before.get(part), section.get(part)
+        if not isinstance(given, dict) or not isinstance(mine, dict) or keys & {"controller", f"controller.{part}"}:
+            continue  # the file gave none, or an override replaced them all
+        foreign = [k for k in mine
+                   if k in given and k not in model.model_fields and f"controller.{part}.{k}" not in keys]
+        for key in foreign:
+            del mine[key]
+        if foreign:
+            dropped.append(f"{part} {', '.join(shown(k) for k in foreign)}")
+    if not dropped:
+        return None
+    return (f"left out the file's {shown(old)} {' and '.join(dropped)}, which {shown(new)} does not have "
+            f"(--controller {shown(new)} resets every gain and option)")
 
 
 def _clean_loc(loc: tuple) -> tuple:
@@ -560,37 +661,118 @@ def _message(err: ErrorDetails, loc: tuple) -> tuple[str, str | None]:
     return err["msg"], None
 
 
+def _validated_as(annotation: Any, value: Any) -> Any:
+    """The type a raw ``value`` of a field declared ``annotation`` is validated as: ``Annotated`` and
+    ``Optional`` unwrapped, a union of models resolved by the value's ``type`` key; None when unknown."""
+    origin = get_origin(annotation)
+    if origin is Annotated:
+        return _validated_as(get_args(annotation)[0], value)
+    if origin in (Union, UnionType):
+        members = [_validated_as(a, value) for a in get_args(annotation) if a is not type(None)]
+        if len(members) == 1:
+            return members[0]
+        tag = value.get("type") if isinstance(value, dict) else None
+        return next((m for m in members if isinstance(m, type) and issubclass(m, BaseModel)
+                     and "type" in m.model_fields and tag in get_args(m.model_fields["type"].annotation)), None)
+    return annotation
+
+
+def _registered_part(model: type[BaseModel], part: str, value: Any, base_dir: Path | None) -> Any:
+    """The model of a controller's gains or options, or of a vehicle's parameters, named in ``value``;
+    None when the name is unknown or a reference (nothing is imported to suggest a key)."""
+    if model is ControllerConfig:
+        name = value.get("name", model.model_fields["name"].default) if isinstance(value, dict) else None
+        lookup: Any = get_controller
+    else:
+        name = value.get("vehicle", model.model_fields["vehicle"].default) if isinstance(value, dict) else None
+        lookup = get_vehicle
+    if not isinstance(name, str) or is_reference(name):
+        return None
+    try:
+        spec = lookup(name, base_dir)
+    except AuvctlError:
+        return None
+    return getattr(spec, part, None)
+
+
+def allowed_keys(loc: tuple, data: Any, root: type[BaseModel] | None = None, base_dir: Path | None = None) -> list[str]:
+    """The keys that the mapping at key path ``loc`` of raw ``data`` (a ``root`` file: a scenario by
+    default) may hold, for a did-you-mean; empty where that is not known."""
+    kind: Any = Scenario if root is None else root
+    value = data
+    for part in loc:
+        kind = _validated_as(kind, value)
+        if isinstance(kind, type) and issubclass(kind, BaseModel):
+            if not isinstance(part, str) or part not in kind.model_fields:
+                return []
+            registered = (kind is ControllerConfig and part in ("gains", "options")
+                          or kind is PlantConfig and part == "params")
+            kind = _registered_part(kind, part, value, base_dir) if registered else kind.model_fields[part].annotation
+        elif get_origin(kind) is list and isinstance(part, int):
+            kind = get_args(kind)[0]
+        elif get_origin(kind) is dict:
+            kind = get_args(kind)[1]
+        else:
+            return []
+        value = value.get(part) if isinstance(value, dict) else (
+            value[part] if isinstance(value, list) and isinstance(part, int) and -len(value) <= part < len(value)
+            else None)
+    kind = _validated_as(kind, value)
+    return list(kind.model_fields) if isinstance(kind, type) and issubclass(kind, BaseModel) else []
+
+
+def did_you_mean(key: str, candidates: list[str]) -> str:
+    """``; did you mean 'radius'?`` for the candidate closest to a mistyped ``key``, or ''."""
+    close = difflib.get_close_matches(key, candidates, n=1)
+    return f"; did you mean '{close[0]}'?" if close else ""
+
+
+def _blamed(key_path: str, labels: Mapping[str, str]) -> str | None:
+    """The label of the override (or option) that set ``key_path``, a key above it or below it: the
+    most specific one, the later of equals; None when the file gave it."""
+    found, depth = None, -1
+    for path, label in labels.items():
+        related = key_path == path or key_path.startswith(path + ".") or path.startswith(key_path + ".")
+        if related and len(path) >= depth:
+            found, depth = label, len(path)
+    return found
+
+
 def validation_errors(
-    exc: ValidationError, file: str, marks: dict[tuple, tuple[int, int]], overridden: set[str]
+    exc: ValidationError, file: str, marks: dict[tuple, tuple[int, int]], labels: Mapping[str, str],
+    data: Any = None, root: type[BaseModel] | None = None, base_dir: Path | None = None, hint: str | None = None,
 ) -> ScenarioErrors:
-    """Turn a pydantic error into located messages: FILE:LINE:COLUMN: key.path: message."""
+    """Turn a pydantic error into located messages: ``FILE:LINE:COLUMN: key.path: message``, or
+    ``--set key.path=value: key.path: message`` for a key that an override (``labels``: by key path, the
+    label to blame) set; an unknown key of raw ``data`` (a ``root`` file) gets a did-you-mean, and an
+    unknown gain or option the ``hint`` given for them (a switched controller)."""
     errors: list[ScenarioError] = []
     seen: set[str] = set()
     for err in exc.errors():
         ctx_err = (err.get("ctx") or {}).get("error")
-        hint = None
+        err_hint = None
         if isinstance(ctx_err, LocatedError):
             loc, msg = ctx_err.loc, ctx_err.message
         else:
             loc = _clean_loc(err["loc"])
-            msg, hint = _message(err, loc)
+            msg, err_hint = _message(err, loc)
             if err["type"] == "missing" and loc and isinstance(loc[-1], int):  # a short (x, y) pair
                 loc, msg = loc[:-1], "too few items"
             if msg.startswith("Value error, "):
                 msg = msg[len("Value error, "):]
             if err["type"] == "extra_forbidden":
-                msg = "unknown key"
+                msg = "unknown key" + did_you_mean(str(loc[-1]), allowed_keys(loc[:-1], data, root, base_dir))
+                if loc[:1] == ("controller",) and loc[1:2] in (("gains",), ("options",)):
+                    err_hint = hint
         key_path = ".".join(str(p) for p in loc)
-        source = file
-        if any(key_path == o or key_path.startswith(o + ".") for o in overridden):
-            source = "--set"
+        source = _blamed(key_path, labels) or file
         probe = tuple(loc)
         if err["type"] == "extra_forbidden" and ("<key>",) + probe in marks:
             probe = ("<key>",) + probe
         while probe and probe not in marks:
             probe = probe[:-1]
         line, column = marks.get(probe, (None, None)) if source == file else (None, None)
-        error = ScenarioError(source, msg, line=line, column=column, key_path=key_path or None, hint=hint)
+        error = ScenarioError(source, msg, line=line, column=column, key_path=key_path or None, hint=err_hint)
         if str(error) not in seen:
             seen.add(str(error))
             errors.append(error)
@@ -599,10 +781,16 @@ def validation_errors(
 
 def parse_scenario(
     text: str, file: str = "<string>", overrides: list[str] | tuple[str, ...] = (), base_dir: Path | None = None,
-    import_plugins: bool = True,
+    import_plugins: bool = True, controller: str | None = None, notes: list[str] | None = None,
+    override_labels: Sequence[str] | None = None,
 ) -> Scenario:
-    """Validate scenario YAML ``text``; errors name ``file``, the line and the key path.
+    """Validate scenario YAML ``text``; errors name ``file``, the line and the key path, or the override
+    (by its label in ``override_labels``, default ``--set key.path=value``).
 
+    ``controller`` (``--controller NAME``) runs the scenario with that controller from its defaults (or
+    the scenario's ``controllers.NAME`` entry) before the overrides apply. An override of
+    ``controller.name`` leaves out the file's gains and options that the new controller does not have,
+    with a line appended to ``notes`` (when given) naming them.
     A ``module:attribute`` name (controller, vehicle, ``controllers:`` key) is an error unless plugins
     are allowed (``auvctl.core.registry.allow_plugins``); then its module is imported, from ``base_dir``
     first. ``import_plugins=False`` (validate) imports nothing: a reference's syntax is checked, and the
@@ -616,23 +804,39 @@ def parse_scenario(
                             "(name, trajectory, ...)", line=1, column=1)
     with gc_paused():  # a large file makes some 100,000 objects; see strict_yaml.gc_paused
         marks = node_marks(node) if node is not None else {}
-    data = apply_overrides(data, overrides)
-    overridden = {o.split("=", 1)[0].strip() for o in overrides}
+    labels: dict[str, str] = {}
+    if controller is not None:
+        labels["controller"] = f"--controller {shown(controller)}"
+        data = switch_controller(data, controller, labels["controller"])
+    before = copy.deepcopy(data.get("controller"))
+    data = apply_overrides(data, overrides, override_labels)
+    labels.update({o.split("=", 1)[0].strip(): override_label(o) if override_labels is None else override_labels[i]
+                   for i, o in enumerate(overrides)})
+    dropped = drop_foreign_parameters(before, data, overrides, base_dir, import_plugins)
+    if dropped is not None and notes is not None:
+        notes.append(f"{labels['controller.name']}: {dropped}" if "controller.name" in labels else dropped)
+    hint = None
+    if "controller.name" in labels and _name_changed(before, data.get("controller")):
+        name = data["controller"]["name"]
+        hint = (f"the controller is {shown(name)} ({labels['controller.name']}); --controller {shown(name)} "
+                "starts from its own gains and options")
     try:
         with gc_paused():
             return Scenario.model_validate(data, context={"base_dir": base_dir, "import_plugins": import_plugins})
     except ValidationError as exc:
-        raise validation_errors(exc, file, marks, overridden) from None
+        raise validation_errors(exc, file, marks, labels, data, base_dir=base_dir, hint=hint) from None
 
 
 def load_scenario(
-    path: str | Path, overrides: list[str] | tuple[str, ...] = (), import_plugins: bool = True
+    path: str | Path, overrides: list[str] | tuple[str, ...] = (), import_plugins: bool = True,
+    controller: str | None = None, notes: list[str] | None = None,
 ) -> Scenario:
-    """Read and validate the scenario file at ``path``, applying ``key.path=value`` overrides
-    (``import_plugins``: see ``parse_scenario``; references are looked for beside the file first)."""
+    """Read and validate the scenario file at ``path``, run with ``controller`` if given, applying
+    ``key.path=value`` overrides (``import_plugins``, ``notes``: see ``parse_scenario``; references are
+    looked for beside the file first)."""
     path = Path(path)
     return parse_scenario(read_scenario_text(path), str(path), overrides, base_dir=path.resolve().parent,
-                          import_plugins=import_plugins)
+                          import_plugins=import_plugins, controller=controller, notes=notes)
 
 
 _FILE_KINDS = ((stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISCHR, "a character device"),

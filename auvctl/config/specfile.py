@@ -68,4 +68,4 @@ def validate_spec(model: type[Model], data: dict[str, Any], file: str,
     try:
         return model.model_validate(data)
     except ValidationError as exc:
-        raise validation_errors(exc, file, marks or {}, set()) from None
+        raise validation_errors(exc, file, marks or {}, {}, data, model) from None

@@ -13,8 +13,10 @@ from __future__ import annotations
 import hashlib
 import inspect
 import sys
+import time
 import types
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
@@ -148,6 +150,72 @@ def bind(fn: Kernel, bindings: Bindings, compiled: bool) -> Callable:
     return _BOUND[key]
 
 
+@dataclass(frozen=True)
+class CompileEvent:
+    """numba compiling a kernel for a controller and a plant: at the start (``seconds`` None) and at the end."""
+
+    controller: str
+    plant: str
+    part: str  # what is compiled: KERNEL_PARTS
+    seconds: float | None = None  # how long it took, at the end
+    failed: bool = False  # at the end: the code is not in numba's subset
+
+
+KERNEL_PARTS = {"rk4_run": "integrator", "ros_run": "integrator", "sampled_run": "integrator",
+                "record_run": "signal recorder", "closed_loop_rhs": "closed loop"}
+_NOTICES: list[Callable[[CompileEvent], None]] = []
+
+
+@contextmanager
+def compile_notices(notice: Callable[[CompileEvent], None]) -> Iterator[None]:
+    """Within the block, call ``notice`` when numba starts and ends compiling a kernel (not when it loads
+    one from its cache): how the caller, not the engine, tells the user about the seconds it takes."""
+    _NOTICES.append(notice)
+    try:
+        yield
+    finally:
+        _NOTICES.remove(notice)
+
+
+@contextmanager
+def _watching_compiles(fn: Kernel, bindings: Bindings) -> Iterator[None]:
+    """numba's compile events during the first call of ``fn`` as ``CompileEvent``s for the notices: one at
+    the start of the outermost compile (callees nest in it), one when the call returns or raises."""
+    if not _NOTICES:
+        yield
+        return
+    from numba.core.event import Event, Listener, install_listener
+
+    def send(**end: Any) -> None:
+        event = CompileEvent(bindings.controller_name, bindings.plant_name, KERNEL_PARTS[fn.__name__], **end)
+        for notice in _NOTICES:
+            notice(event)
+
+    class Watch(Listener):
+        depth, started, seconds = 0, 0.0, None
+
+        def on_start(self, event: Event) -> None:
+            if self.depth == 0:
+                self.started = time.perf_counter()
+                send()
+            self.depth += 1
+
+        def on_end(self, event: Event) -> None:  # (numba 0.68's Event.is_failed is inverted: not used)
+            self.depth -= 1
+            if self.depth == 0:
+                self.seconds = time.perf_counter() - self.started
+
+    watch = Watch()
+    failed = True
+    try:
+        with install_listener("numba:compile", watch):
+            yield
+        failed = False
+    finally:
+        if watch.seconds is not None:
+            send(seconds=watch.seconds, failed=failed)
+
+
 def run(fn: Kernel, bindings: Bindings, args: tuple) -> bool:
     """Run the compiled ``fn`` on ``args``; False (with a one-line notice on stderr, once per
     controller and plant) when their code is not in numba's subset, having run nothing."""
@@ -157,7 +225,8 @@ def run(fn: Kernel, bindings: Bindings, args: tuple) -> bool:
 
     kernel = bind(fn, bindings, compiled=True)
     try:
-        kernel(*args)  # numba types and compiles on the first call, before running anything
+        with _watching_compiles(fn, bindings):
+            kernel(*args)  # numba types and compiles on the first call (or loads from its cache), before running
     except NumbaError as exc:
         text = str(exc).strip()
         _FAILED[bindings.name] = f"{type(exc).__name__}: {text.splitlines()[0] if text else ''}"

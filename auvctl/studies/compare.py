@@ -7,10 +7,10 @@ asked, and returns the runs' records (run id: the controller) with each metric's
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from auvctl.analysis.metrics import DEFAULT_TRANSIENT
+from auvctl.analysis.metrics import DEFAULT_TRANSIENT, METRICS
 from auvctl.config.overlay import with_params
 from auvctl.config.scenario import Scenario
 from auvctl.controllers import get_controller
@@ -25,13 +25,21 @@ from auvctl.studies.runs import guarded_run, with_log
 @dataclass
 class Comparison:
     """All runs of one comparison, in the order asked for (each keeps its result, None if it raised),
-    the baseline's name, and by controller each metric's ratio to the baseline's."""
+    the baseline's name, by controller each metric's ratio to the baseline's (None for a metric without
+    a direction), and the tuned values applied to each tuned controller."""
 
     scenario: str
     baseline: str
     transient: float
     runs: list[RunRecord]
     ratios: dict[str, dict[str, float | None]]
+    tuned: dict[str, list[str]] = field(default_factory=dict)
+
+    def select(self, names: list[str]) -> Comparison:
+        """This comparison with only the metrics ``names`` (``--metrics``), in that order."""
+        runs = [replace(r, metrics={k: r.metrics[k] for k in names if k in r.metrics}) for r in self.runs]
+        ratios = {c: {k: by[k] for k in names if k in by} for c, by in self.ratios.items()}
+        return replace(self, runs=runs, ratios=ratios)
 
     @property
     def all_ok(self) -> bool:
@@ -47,17 +55,18 @@ class Comparison:
             "runs": [
                 {
                     "controller": r.controller, "status": r.status, "reason": r.reason or "", "message": r.message,
-                    "log": None if r.log is None else str(r.log), **with_status(r.metrics),
-                    "ratios": self.ratios[r.controller],
+                    "log": None if r.log is None else str(r.log), "tuned": self.tuned.get(r.controller),
+                    **with_status(r.metrics), "ratios": self.ratios[r.controller],
                 }
                 for r in self.runs
             ],
         }
 
 
-def ratio(value: float | None, base: float | None) -> float | None:
-    """value / base, or None where either is missing or the base is zero."""
-    if value is None or base is None or base == 0:
+def ratio(name: str, value: float | None, base: float | None) -> float | None:
+    """value / base of metric ``name``, or None where either is missing, the base is zero, or the metric
+    has no direction (``pos_err_max_time``: a ratio of times says nothing better or worse)."""
+    if value is None or base is None or base == 0 or METRICS[name].lower_is_better is None:
         return None
     return value / base
 
@@ -120,6 +129,6 @@ def compare(
         if result.status is Status.INTERRUPTED:
             break
     base = next((r for r in runs if r.controller == baseline), None)
-    ratios = {run.controller: {k: ratio(v, base.metrics.get(k) if base else None) for k, v in run.metrics.items()}
+    ratios = {run.controller: {k: ratio(k, v, base.metrics.get(k) if base else None) for k, v in run.metrics.items()}
               for run in runs}
-    return Comparison(scenario.name, baseline, transient, runs, ratios)
+    return Comparison(scenario.name, baseline, transient, runs, ratios, {name: tuned[name] for name in tuned})

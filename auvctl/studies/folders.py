@@ -7,11 +7,12 @@ writes), the tuned values found in a folder of tunes, and the metrics a sweep re
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from enum import StrEnum
 from pathlib import Path
 
-from auvctl.core.errors import AuvctlError
+from auvctl.core.errors import AuvctlError, OutputError
 from auvctl.io.names import safe_name
 from auvctl.io.study_folder import BEST, HISTORY, MANIFEST
 
@@ -27,6 +28,25 @@ class FolderKind(StrEnum):
     TUNE = "tune"
 
 
+class FileKind(StrEnum):
+    """What a YAML input file is: a scenario, a sweep (it names its ``scenario``) or a tune (its ``scenarios``)."""
+
+    SCENARIO = "scenario"
+    SWEEP = "sweep"
+    TUNE = "tune"
+
+
+def file_kind(data: object) -> FileKind:
+    """A file's kind by its top-level keys: a mapping with no ``trajectory`` that names a ``scenario`` is a
+    sweep, one that names ``scenarios`` a tune; anything else is read as a scenario."""
+    if isinstance(data, dict) and "trajectory" not in data:
+        if "scenario" in data:
+            return FileKind.SWEEP
+        if "scenarios" in data:
+            return FileKind.TUNE
+    return FileKind.SCENARIO
+
+
 def report_kind(paths: Sequence[str | Path]) -> FolderKind:
     """A single folder holding a tune's history is a tune, one holding a sweep's manifest a sweep;
     anything else is logs, folders of logs or glob patterns."""
@@ -39,9 +59,10 @@ def report_kind(paths: Sequence[str | Path]) -> FolderKind:
     return FolderKind.LOGS
 
 
-def default_log(scenario: str) -> Path:
-    """``runs/NAME.h5``: where ``auvctl run`` writes a scenario's log."""
-    return RUNS / f"{scenario}.h5"
+def default_log(scenario: str, tuned: bool = False) -> Path:
+    """``runs/NAME.h5``: where ``auvctl run`` writes a scenario's log; ``runs/NAME-tuned.h5`` with tuned
+    values (``--params``), so that a tuned run does not take the untuned one's place."""
+    return RUNS / f"{scenario}{'-tuned' if tuned else ''}.h5"
 
 
 def default_compare_folder(scenario: str) -> Path:
@@ -59,16 +80,55 @@ def default_tune_folder(controller: str) -> Path:
     return RUNS / "tune" / safe_name(controller)
 
 
-def prepare_log(path: Path, overwrite: bool, create_folder: bool) -> None:
-    """Check, before a run, that its log and metrics file may be written (``create_folder``: make the
-    log's folder first, as for the default ``runs/``); an ``AuvctlError`` otherwise."""
-    from auvctl.io.atomic import check_output, make_folder
+def prepare_log(path: Path, overwrite: bool) -> None:
+    """Check, before a run, that its log and metrics file may be written, creating the log's missing
+    folders (``make_parents``); an ``AuvctlError`` otherwise, with no folder left behind."""
+    from auvctl.io.atomic import check_output, check_target
     from auvctl.io.log import metrics_path
 
-    if create_folder:
-        make_folder(path.parent)
-    check_output(path, overwrite)
-    check_output(metrics_path(path), overwrite)
+    check_target(path, overwrite)
+    check_target(metrics_path(path), overwrite)
+    created = make_parents(path.parent)
+    try:
+        check_output(path, overwrite)
+        check_output(metrics_path(path), overwrite)
+    except AuvctlError:
+        remove_folders(created)
+        raise
+
+
+def make_parents(folder: Path) -> list[Path]:
+    """Create ``folder`` and its missing parents (outermost first), all or none: on a failure the ones
+    created are removed again and an ``OutputError`` raised. Returns the folders created."""
+    from auvctl.io.atomic import check_folder_target
+
+    missing = [p for p in (folder, *folder.parents) if not os.path.lexists(p)][::-1]
+    created: list[Path] = []
+    try:
+        for path in missing:
+            check_folder_target(path)
+            try:
+                path.mkdir()
+            except FileExistsError:  # made meanwhile by someone else: theirs, not removed
+                check_folder_target(path)
+                continue
+            created.append(path)
+    except OSError as exc:
+        remove_folders(created)
+        raise OutputError(f"cannot create the folder {folder}: {exc.strerror}") from None
+    except AuvctlError:
+        remove_folders(created)
+        raise
+    return created
+
+
+def remove_folders(created: list[Path]) -> None:
+    """Remove the (empty) folders ``make_parents`` created, innermost first; what cannot go stays."""
+    for path in reversed(created):
+        try:
+            path.rmdir()
+        except OSError:
+            break
 
 
 def tuned_files(folder: Path) -> list[Path]:

@@ -32,7 +32,7 @@ import numpy as np
 from pydantic import Field, field_validator
 
 from auvctl.analysis.metrics import DEFAULT_TRANSIENT
-from auvctl.config.specfile import read_spec, top_level_keys, validate_spec
+from auvctl.config.specfile import SpecSource, read_spec, top_level_keys, validate_spec
 from auvctl.core.errors import AuvctlError, ScenarioError, ScenarioErrors
 from auvctl.core.outcome import Reason, Status
 from auvctl.core.strict import StrictModel
@@ -123,7 +123,7 @@ def draw(kind: str, args: list[Any], seed: int, sample: int, key: str) -> Any:
     raise ValueError(f"unknown draw '{kind}' for '{key}' (uniform, normal or choice)")
 
 
-def _yaml_text(value: Any) -> str:
+def yaml_text(value: Any) -> str:
     """A value as the YAML text of a ``--set`` override (numbers exactly: repr of floats)."""
     if isinstance(value, float):
         return repr(value)
@@ -172,7 +172,7 @@ def expand(spec: SweepSpec, base_dir: Path) -> list[SweepRun]:
         for p, point in enumerate(points):
             for s, values in enumerate(samples):
                 run_id = f"{name}/p{p:03d}/s{s:04d}"
-                overrides = [*spec.set, *(f"{k}={_yaml_text(v)}" for k, v in {**point, **values}.items())]
+                overrides = [*spec.set, *(f"{k}={yaml_text(v)}" for k, v in {**point, **values}.items())]
                 try:
                     sc = parse_scenario(text, str(path), overrides, base_dir=scenario_dir).with_controller(name)
                 except (ScenarioError, ScenarioErrors) as exc:
@@ -285,7 +285,12 @@ def load_sweep(path: str | Path, extra: dict | None = None) -> tuple[SweepSpec, 
     """Read a sweep YAML file (validated like scenarios); ``extra`` entries (from the command line)
     are merged in: grid and random axes added, set appended, the rest replaced. Returns the spec and its folder."""
     source = read_spec(path, "a sweep must be a YAML mapping (scenario, controllers, grid, ...)")
-    return source.validate(SweepSpec, extra, merged=_MERGED, appended=_APPENDED), Path(path).resolve().parent
+    return sweep_of(source, extra), Path(path).resolve().parent
+
+
+def sweep_of(source: SpecSource, extra: dict | None = None) -> SweepSpec:
+    """The sweep of a file already read (``read_spec``), with ``extra`` entries merged in as ``load_sweep`` does."""
+    return source.validate(SweepSpec, extra, merged=_MERGED, appended=_APPENDED)
 
 
 def sweep_from_scenario(scenario: str | Path, extra: dict) -> SweepSpec:

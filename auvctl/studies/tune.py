@@ -55,7 +55,7 @@ from auvctl.analysis.metrics import DEFAULT_TRANSIENT
 from auvctl.analysis.plots import pyplot, save
 from auvctl.config.overlay import Overlay, with_params
 from auvctl.config.scenario import LocatedError, Scenario
-from auvctl.config.specfile import read_spec, top_level_keys, validate_spec
+from auvctl.config.specfile import SpecSource, read_spec, top_level_keys, validate_spec
 from auvctl.core.errors import AuvctlError, ScenarioError, ScenarioErrors
 from auvctl.core.outcome import Reason, Status
 from auvctl.core.strict import StrictModel
@@ -211,10 +211,15 @@ def load_tune(path: str | Path, extra: dict | None = None) -> tuple[TuneSpec, Pa
     entries (from the command line) are merged in: params added, set and constraints appended, the
     rest replaced. The ranges are checked against the training scenarios. Returns the spec and its folder."""
     source = read_spec(path, "a tune file must be a YAML mapping (scenarios, controller, params, ...)")
-    spec = source.validate(TuneSpec, extra, merged=("params",), appended=("set", "constraints"))
     base_dir = Path(path).resolve().parent
     training_scenarios(spec, base_dir, source.file, source.marks)
-    return spec, base_dir
+    return spec
+    return tune_of(source, base_dir, extra), base_dir
+
+
+def tune_of(source: SpecSource, base_dir: Path, extra: dict | None = None) -> TuneSpec:
+    """The tune of a file already read (``read_spec``) from folder ``base_dir``, checked as ``load_tune`` does."""
+    spec = source.validate(TuneSpec, extra, merged=("params",), appended=("set", "constraints"))
 
 
 def tune_from_scenarios(scenarios: list[str | Path], extra: dict) -> tuple[TuneSpec, Path]:
