@@ -299,9 +299,9 @@ def test_same_seed_same_history_and_resume_reproduces_the_uninterrupted_run(tmp_
     simulated = []
     real = batch.simulate_many
 
-    def counting(scenarios, workers, transient, stop=None):
+    def counting(scenarios, workers, transient, stop=None, **where):
         simulated.extend(sc.controller.gains.kT for sc in scenarios)
-        return real(scenarios, workers, transient, stop=stop)
+        return real(scenarios, workers, transient, stop=stop, **where)
 
     monkeypatch.setattr(batch, "simulate_many", counting)
     resumed = run_tune(spec, SCENARIOS, part_dir, workers=2, resume=True)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, assert_never
 
 import typer
 
@@ -23,6 +23,7 @@ from auvctl.cli.console import (
 )
 from auvctl.cli.help import examples
 from auvctl.cli.options import AllowPluginsOption, SetOption, choices, key_values
+from auvctl.cli.sweep import Executor
 from auvctl.core.errors import AuvctlError
 
 EPILOG = examples(
@@ -30,6 +31,7 @@ EPILOG = examples(
     "auvctl tune scenarios/paper_case2.yaml -c smc -p controller.gains.kT=0.2:10:log "
     "-p controller.gains.lam1=0.1:10:log --objective pos_err_rms_after --constraint 'sat_frac_tau_r<=0.1' "
     "--budget 40 --seed 1 --out runs/tune/smc",
+    "auvctl tune results/tuned/smc.tune.yaml --executor dask --scheduler tcp://10.0.0.5:8786",
     "auvctl run scenarios/paper_case2.yaml --params runs/tune/smc/best.yaml",
     "auvctl compare scenarios/remus_case2.yaml --tuned runs/tuned",
 )
@@ -73,7 +75,17 @@ def tune(
     seed: Annotated[int | None, typer.Option(metavar="N", help="Seed of the optimiser.", min=0)] = None,
     overrides: SetOption = None,
     workers: Annotated[
-        int | None, typer.Option(metavar="N", help="Worker processes (default: all cores).", min=1)
+        int | None,
+        typer.Option(metavar="N", help="Local worker processes, or local Dask workers (default: all cores).", min=1),
+    ] = None,
+    executor: Annotated[
+        Executor, typer.Option(metavar=choices(Executor), help="Where runs execute: local processes, or Dask.")
+    ] = Executor.local,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(metavar="ADDRESS",
+                     help="With --executor dask: address of an existing scheduler, e.g. tcp://host:8786 "
+                     "(default: start a local cluster)."),
     ] = None,
     out_dir: Annotated[
         Path | None, typer.Option("--out", "-o", metavar="DIR", help="Output folder (default: runs/tune/CONTROLLER).")
@@ -93,6 +105,7 @@ def tune(
     Ctrl-C stops (exit 130); --resume continues with the same result as an uninterrupted tune.
     """
     from auvctl.io.study_folder import CONVERGENCE, HISTORY
+    from auvctl.studies.executors import DaskExecutor, LocalExecutor
     from auvctl.studies.folders import default_tune_folder
     from auvctl.studies.tune import is_tune_file, load_tune, plot_convergence, run_tune, tune_from_scenarios
 
@@ -112,6 +125,13 @@ def tune(
             spec, base_dir = load_tune(sources[0], extra)
         else:
             spec, base_dir = tune_from_scenarios(list(sources), extra)
+        match executor:
+            case Executor.local:
+                runner: LocalExecutor | DaskExecutor = LocalExecutor(workers)
+            case Executor.dask:
+                runner = DaskExecutor(scheduler, workers)
+            case _:
+                assert_never(executor)
     except AuvctlError as exc:
         fail(exc)
     folder = out_dir if out_dir is not None else default_tune_folder(spec.controller)
@@ -120,9 +140,12 @@ def tune(
                                             total=spec.budget, description="-") as update:
             show = None if update is None else lambda done, total, best: update(
                 completed=done, total=total, description="-" if best is None else f"{best:.6g}")
-            result = run_tune(spec, base_dir, folder, workers, resume, show, signals.stopped)
+            result = run_tune(spec, base_dir, folder, workers, resume, show, signals.stopped, runner)
     except AuvctlError as exc:
         fail(exc)
+    finally:
+        if isinstance(runner, DaskExecutor):
+            runner.close()
     if result.history:
         plot_convergence(result.history, folder / CONVERGENCE)
     print_table(render.tuned_table(spec.controller, spec.objective, spec.params, result.best_params,

@@ -1,9 +1,10 @@
 """Many runs at once: a list of scenarios simulated across the machine's cores, metrics kept.
 
-``simulate_many`` is what sweeps, Monte Carlo studies and tuning build on. It runs each scenario in
-a process of its own (``auvctl.studies.executors.LocalExecutor``), so a run that crashes or hangs
-costs only itself; only the records (metrics, not signals) travel back. Controllers are compiled
-once in the parent first, so forked workers start with compiled code.
+``simulate_many`` is what ``auvctl batch`` and tuning build on. It runs the scenarios on warm
+worker processes (``auvctl.studies.executors.LocalExecutor``: a run that crashes or hangs costs only
+itself) or on any other executor (Dask); only the records (metrics, not signals) travel back. For
+local workers the controllers are compiled once in the parent first, so forked workers start with
+compiled code; other executors get each scenario as YAML text with its folder, as a sweep's runs.
 """
 
 from __future__ import annotations
@@ -11,11 +12,12 @@ from __future__ import annotations
 import dataclasses
 import os
 from collections.abc import Callable
+from pathlib import Path
 
 from auvctl.analysis.metrics import DEFAULT_TRANSIENT
 from auvctl.config.scenario import Scenario
 from auvctl.result import RunRecord
-from auvctl.studies.executors import LocalExecutor
+from auvctl.studies.executors import Executor, LocalExecutor, Task
 from auvctl.studies.runs import guarded_run
 
 
@@ -24,6 +26,14 @@ def simulate_one(scenario: Scenario, transient: float) -> RunRecord:
     plugin, say) becomes a failed run (``auvctl.studies.runs.guarded_run``)."""
     result, metrics = guarded_run(scenario, transient)
     return RunRecord.from_result(result, metrics, run_id=scenario.name, controller=scenario.controller.name)
+
+
+def simulate_text(scenario_yaml: str, base_dir: str, transient: float) -> RunRecord:
+    """``simulate_one`` of a scenario given as its YAML text and folder: what travels to a remote
+    worker, which resolves a module:attribute controller beside the scenario, as a sweep's runs do."""
+    from auvctl.config.scenario import parse_scenario
+
+    return simulate_one(parse_scenario(scenario_yaml, "<batch run>", base_dir=Path(base_dir)), transient)
 
 
 def warm_up(scenarios: list[Scenario]) -> None:
@@ -44,19 +54,29 @@ class BatchStopped(Exception):
 def simulate_many(
     scenarios: list[Scenario], workers: int | None = None, transient: float = DEFAULT_TRANSIENT,
     progress: Callable[[int, int], None] | None = None, stop: Callable[[], bool] | None = None,
+    executor: Executor | None = None, folders: list[Path] | None = None,
 ) -> list[RunRecord]:
-    """Simulate every scenario, in order, on ``workers`` processes (default: all cores).
+    """Simulate every scenario, in order, on ``executor`` (default: ``workers`` local processes, all
+    cores by default).
 
-    ``progress(done, total)`` is called as runs finish. Returns one ``RunRecord`` per scenario (run
-    id: its name); a run whose process dies is a failed one (``worker_crashed``), the others are unaffected.
-    ``stop()`` is polled while the runs execute; ``BatchStopped`` when it returned True.
+    ``folders``: each scenario's folder, where a worker other than a local one resolves its
+    module:attribute references (default: the current folder). ``progress(done, total)`` is called as
+    runs finish. Returns one ``RunRecord`` per scenario (run id: its name); a run whose worker dies is a
+    failed one (``worker_crashed``), the others are unaffected. ``stop()`` is polled while the runs
+    execute; ``BatchStopped`` when it returned True.
     """
     total = len(scenarios)
-    warm_up(scenarios)
     records: dict[int, RunRecord] = {}
-    tasks = [(str(i), (sc, transient)) for i, sc in enumerate(scenarios)]
-    executor = LocalExecutor(min(workers or os.cpu_count() or 1, total or 1))
-    for done, (key, record) in enumerate(executor.run(simulate_one, tasks, None, stop), start=1):
+    executor = executor or LocalExecutor(min(workers or os.cpu_count() or 1, total or 1))
+    fn: Callable[..., RunRecord]
+    tasks: list[Task]
+    if isinstance(executor, LocalExecutor):  # forked workers inherit what is compiled here
+        warm_up(scenarios)
+        fn, tasks = simulate_one, [(str(i), (sc, transient)) for i, sc in enumerate(scenarios)]
+    else:
+        where = [str(f) for f in folders] if folders else [str(Path.cwd())] * total
+        fn, tasks = simulate_text, [(str(i), (sc.to_yaml(), where[i], transient)) for i, sc in enumerate(scenarios)]
+    for done, (key, record) in enumerate(executor.run(fn, tasks, None, stop), start=1):
         sc = scenarios[int(key)]
         records[int(key)] = dataclasses.replace(record, run_id=sc.name, scenario=sc.name, controller=sc.controller.name)
         if progress is not None:

@@ -1,4 +1,4 @@
-"""Executors: where the runs of a batch, sweep or tune execute, one process per run.
+"""Executors: where the runs of a batch, sweep or tune execute: warm local worker processes, or Dask.
 
 An executor takes ``(key, args)`` tasks and a function returning a ``RunRecord``, runs
 ``fn(*args)`` for each and yields ``(key, record)`` as runs finish, in any order. A run that
@@ -6,9 +6,14 @@ raises, whose worker dies or that exceeds the run timeout yields a failed record
 ``exception``, ``worker_crashed`` or ``timeout``) that names no run: the caller, which knows the
 run behind each key, stamps its identity on every record.
 
-A local worker is forked from the driver and must not outlive it: it drops the driver's signal
-handlers (default actions), closes the driver's pipe ends it inherited, and dies with the driver
-(``PR_SET_PDEATHSIG`` on Linux, and a watchdog thread that notices the parent's id changing).
+Local workers are forked from the driver and each runs many tasks, one at a time: the driver sends
+``(fn, args)`` over the worker's pipe and reads the record back, so imports, numba's cache loads and
+compilations happen once per worker, not once per run. A worker that dies (a segfault, ``os._exit``,
+a signal) or runs a task past the run timeout costs only that task: it is killed if need be, its task
+is recorded as failed and a fresh worker takes its place. A worker must not outlive its driver: it
+drops the driver's signal handlers (default actions), closes the driver's pipe ends it inherited,
+and dies with the driver (``PR_SET_PDEATHSIG`` on Linux, a watchdog thread that notices the
+parent's id changing, and the end of its task pipe).
 """
 
 from __future__ import annotations
@@ -22,7 +27,9 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
-from multiprocessing.connection import Connection
+from dataclasses import dataclass
+from multiprocessing.connection import Connection, wait
+from multiprocessing.process import BaseProcess
 from typing import Any, Protocol
 
 from auvctl.core.errors import AuvctlError, shown
@@ -42,6 +49,7 @@ class Executor(Protocol):
         ...
 
 
+RETIRE_WAIT = 2.0  # [s] how long an idle worker may take to end once its pipe is closed
 PARENT_POLL = 0.5  # [s] how often a worker's watchdog checks that its driver is alive
 PR_SET_PDEATHSIG = 1  # prctl(2) option (linux/prctl.h): the signal a process gets when its parent dies
 
@@ -71,82 +79,125 @@ def watch_driver(driver: int) -> None:
     os._exit(1)
 
 
-def _child(conn: Connection, driver: int, driver_ends: list[Connection], fn: RunFunction, args: tuple) -> None:
-    """Worker process body: become a worker of ``driver``, run ``fn(*args)`` and send its record (or
-    the exception's) back."""
+def serve(conn: Connection, driver: int, driver_ends: list[Connection]) -> None:
+    """Worker process body: become a worker of ``driver``, then run each ``(fn, args)`` task read from
+    ``conn`` and send its record (or the exception's) back, until the driver closes its end."""
     become_worker(driver, driver_ends)
-    try:
-        out = fn(*args)
-    except BaseException as exc:  # reported to the driver as this run's failure
-        out = RunRecord.failed(Reason.EXCEPTION, f"{type(exc).__name__}: {exc}")
-    conn.send(out)
+    while True:
+        try:
+            fn, args = conn.recv()
+        except EOFError:  # the driver closed the pipe: no more tasks
+            break
+        try:
+            out = fn(*args)
+        except BaseException as exc:  # reported to the driver as this run's failure
+            out = RunRecord.failed(Reason.EXCEPTION, f"{type(exc).__name__}: {exc}")
+        conn.send(out)
     conn.close()
 
 
+@dataclass
+class Worker:
+    """A local worker process as the driver sees it: its process, the driver's end of its pipe, and the
+    task it runs (``key``, started at ``started`` on the monotonic clock), ``None`` when idle."""
+
+    proc: BaseProcess
+    conn: Connection
+    key: str | None = None
+    started: float = 0.0
+
+
 class LocalExecutor:
-    """One forked process per run, up to ``workers`` at once: a crash or a hang costs only its run."""
+    """Up to ``workers`` warm forked processes, each running many tasks: a crash or a hang costs only its run."""
 
     def __init__(self, workers: int | None = None) -> None:
         self.workers = max(1, workers or os.cpu_count() or 1)
 
     def run(self, fn: RunFunction, tasks: Iterable[Task], run_timeout: float | None,
             stop: Callable[[], bool] | None = None) -> Iterator[tuple[str, RunRecord]]:
-        """Run ``fn(*args)`` for every task; a run over ``run_timeout`` (+ 10 % and 5 s for start-up) is killed."""
+        """Run ``fn(*args)`` for every task; a run over ``run_timeout`` (+ 10 % and 5 s for start-up) is
+        killed with its worker. The workers end with the call (``stop()`` returning True included)."""
         import multiprocessing
-        from multiprocessing.connection import wait
 
         forks = "fork" in multiprocessing.get_all_start_methods()
         ctx = multiprocessing.get_context("fork") if forks else multiprocessing.get_context("spawn")
         pending = list(tasks)[::-1]
-        active: dict[str, tuple[Any, Connection, float]] = {}
+        size = min(self.workers, len(pending))
+        pool: list[Worker] = []
         limit = None if run_timeout is None else 1.1 * run_timeout + 5.0
+
+        def hand_out() -> None:
+            """Give the next tasks to idle workers, starting workers up to ``size``."""
+            while pending and (any(w.key is None for w in pool) or len(pool) < size):
+                worker = next((w for w in pool if w.key is None), None) or start_worker(ctx, pool, forks)
+                key, args = pending[-1]
+                try:
+                    worker.conn.send((fn, args))
+                except OSError:  # an idle worker that died (killed from outside): replaced, the task kept
+                    retire(worker, pool, kill=True)
+                    continue
+                pending.pop()
+                worker.key, worker.started = key, time.monotonic()
+
         try:
-            while pending or active:
+            while pending or any(w.key is not None for w in pool):
                 if stop and stop():  # the runs in progress are dropped (a resumed sweep reruns them)
                     return
-                while pending and len(active) < self.workers:
-                    key, args = pending.pop()
-                    recv, send = ctx.Pipe(duplex=False)
-                    # a forked worker closes the read ends it inherits (its own, the other workers');
-                    # a spawned one inherits none
-                    driver_ends = [recv, *(a[1] for a in active.values())] if forks else []
-                    proc = ctx.Process(target=_child, args=(send, os.getpid(), driver_ends, fn, args), daemon=True)
-                    proc.start()
-                    send.close()
-                    active[key] = (proc, recv, time.monotonic())
-                if not active:
-                    return
-                ready = set(wait([a[1] for a in active.values()] + [a[0].sentinel for a in active.values()],
-                                 timeout=0.2))
+                hand_out()
+                busy = [w for w in pool if w.key is not None]
+                ready = set(wait([w.conn for w in busy] + [w.proc.sentinel for w in busy], timeout=0.2))
                 if stop and stop():  # a signal that stopped the driver may also have ended workers: not a crash
                     return
                 now = time.monotonic()
-                for key, (proc, recv, started) in list(active.items()):
-                    out = None
-                    if recv in ready or proc.sentinel in ready:
+                for worker in busy:
+                    task, out = worker.key, None
+                    if worker.conn in ready or worker.proc.sentinel in ready:
                         try:
-                            out = recv.recv() if recv.poll() else None
+                            out = worker.conn.recv() if worker.conn.poll() else None
                         except (EOFError, OSError):
                             out = None
-                        proc.join()
                         if out is None:
-                            code = proc.exitcode
+                            retire(worker, pool, kill=False)
+                            code = worker.proc.exitcode
                             how = f"killed by signal {-code}" if code is not None and code < 0 else f"exit code {code}"
                             out = RunRecord.failed(Reason.WORKER_CRASHED, f"the worker process died ({how})")
-                    elif limit is not None and now - started > limit:
-                        proc.kill()
-                        proc.join()
-                        out = RunRecord.failed(Reason.TIMEOUT,
-                                               f"killed after {now - started:.1f} s (run timeout {run_timeout:g} s)")
+                    elif limit is not None and now - worker.started > limit:
+                        retire(worker, pool, kill=True)
+                        took = f"{now - worker.started:.1f} s"
+                        out = RunRecord.failed(Reason.TIMEOUT, f"killed after {took} (run timeout {run_timeout:g} s)")
                     if out is not None:
-                        recv.close()
-                        del active[key]
-                        yield key, out
+                        assert task is not None
+                        worker.key = None
+                        hand_out()  # the freed (or replacing) worker starts its next task before the caller
+                        yield task, out  # handles this record
         finally:
-            for proc, recv, _ in active.values():
-                proc.kill()
-                proc.join()
-                recv.close()
+            for worker in list(pool):  # idle ones end at the end of their pipe; busy ones are killed
+                retire(worker, pool, kill=worker.key is not None)
+
+
+def start_worker(ctx: Any, pool: list[Worker], forks: bool) -> Worker:
+    """Start a worker process and add it to ``pool``."""
+    conn, child = ctx.Pipe(duplex=True)
+    # a forked worker closes the driver's ends it inherits (its own, the other workers'); a spawned one inherits none
+    driver_ends = [conn, *(w.conn for w in pool)] if forks else []
+    proc = ctx.Process(target=serve, args=(child, os.getpid(), driver_ends), daemon=True, name="auvctl-worker")
+    proc.start()
+    child.close()
+    worker = Worker(proc, conn)
+    pool.append(worker)
+    return worker
+
+
+def retire(worker: Worker, pool: list[Worker], kill: bool) -> None:
+    """End ``worker`` and drop it from ``pool``: ``kill`` at once, else by closing its pipe (killed if it lingers)."""
+    if kill:
+        worker.proc.kill()
+    worker.conn.close()
+    worker.proc.join(None if kill else RETIRE_WAIT)
+    if worker.proc.exitcode is None:
+        worker.proc.kill()
+        worker.proc.join()
+    pool.remove(worker)
 
 
 SCHEDULER = re.compile(r"(?:(?:tcp|tls|ws|wss)://)?(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9._-]+):([0-9]{1,5})")

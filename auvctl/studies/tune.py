@@ -16,7 +16,8 @@ The optimiser is ``scipy.optimize.differential_evolution``: well kept, derivativ
 tolerant of the noise and jumps of an objective built from simulations (saturation, penalised
 failures), reproducible from its seed, and able to evaluate a whole population at once through its
 ``workers`` map-like callable, which here runs every population member on every training scenario
-as one ``auvctl.studies.batch.simulate_many`` batch. scipy is already a dependency. It searches the unit
+as one ``auvctl.studies.batch.simulate_many`` batch, on the executor given (warm local processes by
+default, or Dask, as sweeps). scipy is already a dependency. It searches the unit
 hypercube, mapped to each range linearly or logarithmically; the values are applied to each
 training scenario after switching it to ``controller`` (``auvctl.config.overlay.with_params``), so
 ``controller.gains.X`` is that controller's gain. ``method: random`` evaluates
@@ -64,6 +65,7 @@ from auvctl.io.atomic import atomic_write_text
 from auvctl.io.jsonl import append_line, end_torn_line, line_error, read_objects
 from auvctl.io.study_folder import BEST, CONVERGENCE, HISTORY, TUNE_SPEC, prepare_study_folder
 from auvctl.result import RunRecord, finite_metrics
+from auvctl.studies.executors import Executor
 from auvctl.studies.objective import ObjectiveUndefined, parse_constraint, parse_objective, shortfall
 
 MAX_POPSIZE = 15  # scipy's default popsize: the population is at most 15 members per parameter
@@ -212,14 +214,14 @@ def load_tune(path: str | Path, extra: dict | None = None) -> tuple[TuneSpec, Pa
     rest replaced. The ranges are checked against the training scenarios. Returns the spec and its folder."""
     source = read_spec(path, "a tune file must be a YAML mapping (scenarios, controller, params, ...)")
     base_dir = Path(path).resolve().parent
-    training_scenarios(spec, base_dir, source.file, source.marks)
-    return spec
     return tune_of(source, base_dir, extra), base_dir
 
 
 def tune_of(source: SpecSource, base_dir: Path, extra: dict | None = None) -> TuneSpec:
     """The tune of a file already read (``read_spec``) from folder ``base_dir``, checked as ``load_tune`` does."""
     spec = source.validate(TuneSpec, extra, merged=("params",), appended=("set", "constraints"))
+    training_scenarios(spec, base_dir, source.file, source.marks)
+    return spec
 
 
 def tune_from_scenarios(scenarios: list[str | Path], extra: dict) -> tuple[TuneSpec, Path]:
@@ -324,9 +326,9 @@ class _Evaluator:
 
     def __init__(self, spec: TuneSpec, training: list[Training], history_path: Path, rows: list[dict],
                  workers: int | None, progress: Callable[[int, int, float | None], None] | None,
-                 stop: Callable[[], bool] | None) -> None:
+                 stop: Callable[[], bool] | None, executor: Executor | None = None) -> None:
         self.spec, self.training, self.path, self.rows = spec, training, history_path, rows
-        self.workers, self.progress, self.stop = workers, progress, stop
+        self.workers, self.progress, self.stop, self.executor = workers, progress, stop, executor
         self.ranges = spec.ranges
         self.objective = parse_objective(spec.objective)
         self.constraints = [parse_constraint(c) for c in spec.constraints]
@@ -358,24 +360,27 @@ class _Evaluator:
         return [self.cache[k]["objective"] for k in keys]
 
     def _run(self, keys: list[tuple[float, ...]]) -> None:
-        """Simulate the sets ``keys`` on every training scenario as one ``simulate_many`` batch (one
-        process per run: a run that kills its worker fails alone) and append their history lines."""
+        """Simulate the sets ``keys`` on every training scenario as one ``simulate_many`` batch (a run
+        that kills its worker fails alone) and append their history lines."""
         from auvctl.studies.batch import simulate_many
 
         slots: list[list[RunRecord | int]] = []
         scenarios: list[Scenario] = []
+        folders: list[Path] = []
         for key in keys:
             overrides = overrides_for(self.spec, key)
             slot: list[RunRecord | int] = []
             for t in self.training:
                 try:
                     scenarios.append(t.with_values(self.spec.controller, overrides))
+                    folders.append(t.base_dir)
                     slot.append(len(scenarios) - 1)
                 except (ScenarioError, ScenarioErrors) as exc:
                     slot.append(RunRecord.failed(Reason.INVALID_SCENARIO, "; ".join(str(exc).splitlines()),
                                                  scenario=t.scenario.name, controller=self.spec.controller))
             slots.append(slot)
-        records = simulate_many(scenarios, workers=self.workers, transient=self.spec.transient, stop=self.stop)
+        records = simulate_many(scenarios, workers=self.workers, transient=self.spec.transient, stop=self.stop,
+                                executor=self.executor, folders=folders)
         self.simulated += len(keys)
         for key, slot in zip(keys, slots, strict=True):
             row = self._row(key, [records[s] if isinstance(s, int) else s for s in slot])
@@ -509,11 +514,13 @@ def _chunk(workers: int | None, n_scenarios: int) -> int:
 def run_tune(
     spec: TuneSpec, base_dir: Path, out_dir: str | Path, workers: int | None = None, resume: bool = False,
     progress: Callable[[int, int, float | None], None] | None = None, stop: Callable[[], bool] | None = None,
+    executor: Executor | None = None,
 ) -> TuneResult:
-    """Tune ``spec`` into ``out_dir`` on ``workers`` processes (default: all cores), persisting each
-    evaluation; ``resume`` continues the tune there. ``progress(evaluated, budget, best_objective)``
-    is called after each evaluation; ``stop()`` returning True before a batch ends the run early
-    (``interrupted``; the history keeps what finished). Writes ``best.yaml`` when anything was evaluated."""
+    """Tune ``spec`` into ``out_dir`` on ``executor`` (default: ``workers`` local processes, all cores
+    by default), persisting each evaluation; ``resume`` continues the tune there.
+    ``progress(evaluated, budget, best_objective)`` is called after each evaluation; ``stop()``
+    returning True before a batch ends the run early (``interrupted``; the history keeps what
+    finished). Writes ``best.yaml`` when anything was evaluated."""
     from scipy.optimize import differential_evolution
 
     from auvctl.studies.batch import BatchStopped
@@ -526,7 +533,7 @@ def run_tune(
     if rows and set(rows[0]["params"]) != set(spec.params):
         raise AuvctlError(f"{folder / HISTORY}: its rows tune {', '.join(rows[0]['params'])}, not the spec's "
                           f"{', '.join(spec.params)}")
-    evaluator = _Evaluator(spec, training, folder / HISTORY, rows, workers, progress, stop)
+    evaluator = _Evaluator(spec, training, folder / HISTORY, rows, workers, progress, stop, executor)
     if progress is not None:
         progress(len(rows), spec.budget, None if evaluator.best is None else evaluator.best["objective"])
     n = len(spec.params)

@@ -1,0 +1,228 @@
+"""Executors (issue 17): warm local workers run many tasks each, keep crash isolation (a task that
+kills its worker or hangs fails alone and its worker is replaced), honour stop(), and give the same
+records as one fresh process per run; tune evaluates its sets on a Dask cluster started with dask's
+own command line, with the local results and resume.
+
+The orphan guarantee (a killed driver leaves no workers) is tests/test_study_faults.py's
+``test_a_killed_sweep_driver_leaves_no_workers``.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterable, Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from auvctl.core.outcome import Reason
+from auvctl.core.registry import allow_plugins
+from auvctl.io.log import read_log
+from auvctl.result import RunRecord
+from auvctl.studies.executors import DaskExecutor, LocalExecutor, RunFunction, Task
+from auvctl.studies.sweep import SweepSpec, read_done, run_sweep
+from auvctl.studies.tune import TuneSpec, read_history, run_tune
+
+TESTS = Path(__file__).resolve().parent
+SWEEP_DATA = TESTS / "data" / "sweep"
+SCENARIOS = TESTS.parent / "scenarios"
+
+
+def task(kind: str) -> RunRecord:
+    """A task that reports its worker's pid (as its message), or misbehaves as ``kind`` says."""
+    if kind == "exit":
+        os._exit(3)
+    if kind == "sigkill":
+        os.kill(os.getpid(), signal.SIGKILL)
+    if kind == "hang":
+        time.sleep(600)
+    if kind == "raise":
+        raise ValueError("injected")
+    return RunRecord.failed(Reason.EXCEPTION, str(os.getpid()))
+
+
+def run(executor: LocalExecutor, kinds: list[str], run_timeout: float | None = None,
+        stop: Callable[[], bool] | None = None) -> dict[int, RunRecord]:
+    return {int(k): r for k, r in executor.run(task, [(str(i), (kind,)) for i, kind in enumerate(kinds)],
+                                               run_timeout, stop)}
+
+
+def pid_of(record: RunRecord) -> int:
+    return int(record.message)
+
+
+def test_a_warm_worker_runs_many_tasks():
+    out = run(LocalExecutor(1), ["ok"] * 5)
+    pids = {pid_of(r) for r in out.values()}
+    assert len(out) == 5 and len(pids) == 1 and os.getpid() not in pids
+    two = run(LocalExecutor(2), ["ok"] * 8)
+    assert len(two) == 8 and len({pid_of(r) for r in two.values()}) <= 2
+
+
+@pytest.mark.parametrize("kind, how", [("exit", "exit code 3"), ("sigkill", "killed by signal 9")])
+def test_a_task_that_kills_its_worker_fails_alone_and_the_worker_is_replaced(kind, how):
+    out = run(LocalExecutor(1), ["ok", kind, "ok", "ok"])
+    assert (out[1].reason, out[1].message) == (Reason.WORKER_CRASHED, f"the worker process died ({how})")
+    before, after = pid_of(out[0]), {pid_of(out[2]), pid_of(out[3])}
+    assert after == {pid_of(out[3])} and before not in after  # one fresh worker took the others
+
+
+def test_a_raising_task_fails_alone_and_its_worker_goes_on():
+    out = run(LocalExecutor(1), ["ok", "raise", "ok"])
+    assert (out[1].reason, out[1].message) == (Reason.EXCEPTION, "ValueError: injected")
+    assert pid_of(out[0]) == pid_of(out[2])
+
+
+def test_a_hanging_task_is_timed_out_while_the_others_finish():
+    start = time.monotonic()
+    out = run(LocalExecutor(2), ["hang", "ok", "ok", "ok"], run_timeout=0.1)  # killed after 1.1 * 0.1 + 5 s
+    assert out[0].reason == Reason.TIMEOUT and "run timeout 0.1 s" in out[0].message
+    assert all(out[i].reason == Reason.EXCEPTION for i in (1, 2, 3)) and time.monotonic() - start < 60
+
+
+def test_stop_ends_the_call_and_its_workers():
+    seen: list[RunRecord] = []
+    gen = LocalExecutor(2).run(task, [(str(i), ("ok" if i == 0 else "hang",)) for i in range(4)], None,
+                               lambda: bool(seen))
+    for _, record in gen:
+        seen.append(record)
+    assert len(seen) == 1
+    assert not multiprocessing.active_children()  # the hanging workers were killed and reaped
+
+
+def test_an_abandoned_call_ends_its_workers():
+    gen = LocalExecutor(2).run(task, [(str(i), ("ok",)) for i in range(6)], None)
+    key, record = next(gen)
+    gen.close()  # the caller stopped iterating: the finally of the generator retires every worker
+    assert not multiprocessing.active_children()
+
+
+def send_record(conn, fn: RunFunction, args: tuple) -> None:
+    conn.send(fn(*args))
+
+
+class ProcessPerRun:
+    """The reference: every task in a fresh process forked for it alone, one after the other."""
+
+    def run(self, fn: RunFunction, tasks: Iterable[Task], run_timeout: float | None,
+            stop: Callable[[], bool] | None = None) -> Iterator[tuple[str, RunRecord]]:
+        ctx = multiprocessing.get_context("fork")
+        for key, args in tasks:
+            recv, send = ctx.Pipe(duplex=False)
+            proc = ctx.Process(target=send_record, args=(send, fn, args))
+            proc.start()
+            send.close()
+            out = recv.recv()
+            proc.join()
+            recv.close()
+            yield key, out
+
+
+def test_warm_workers_give_the_records_and_logs_of_one_process_per_run(tmp_path):
+    spec = SweepSpec(scenario="base.yaml", controllers=["faulty:SPEC", "smc"], grid={"controller.gains.kT": [1.5, 2.5]},
+                     random={"initial_state.x": "uniform(-3, -1)"}, samples=2, seed=3)
+    with allow_plugins():
+        warm = run_sweep(spec, SWEEP_DATA, tmp_path / "warm", LocalExecutor(2))  # compiles here: forks inherit it
+        fresh = run_sweep(spec, SWEEP_DATA, tmp_path / "fresh", ProcessPerRun())
+    assert len(warm.executed) == len(fresh.executed) == 8 and not warm.failed and not fresh.failed
+
+    def rows(folder: Path) -> dict:
+        return {k: {f: v for f, v in row.items() if f not in ("wall_time", "integration_time")}
+                for k, row in read_done(folder).items()}
+
+    assert rows(tmp_path / "warm") == rows(tmp_path / "fresh")
+    for row in read_done(tmp_path / "warm").values():
+        a, b = read_log(tmp_path / "warm" / row["log"]), read_log(tmp_path / "fresh" / row["log"])
+        for name in a.names():
+            np.testing.assert_array_equal(a[name], b[name])
+
+
+# ---------------------------------------------------------------------------------------------
+# Tune on a Dask cluster started with dask's command line
+
+
+def wait_for(path: Path, proc: subprocess.Popen, seconds: float) -> None:
+    deadline = time.monotonic() + seconds
+    while not path.exists():
+        assert proc.poll() is None and time.monotonic() < deadline, f"{path.name} did not appear"
+        time.sleep(0.2)
+
+
+@pytest.fixture
+def dask_cluster(tmp_path: Path) -> Iterator[str]:
+    """A scheduler and two one-thread workers on loopback, each a ``dask`` subprocess; the address."""
+    dask = Path(sys.executable).parent / "dask"
+    if not dask.exists():
+        pytest.skip("needs dask's command line (pip install 'auvctl[dask]')")
+    env = {**os.environ, "AUVCTL_ALLOW_PLUGINS": "1", "DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": "0"}
+    info = tmp_path / "scheduler.json"
+    procs = [subprocess.Popen([str(dask), "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                               "--scheduler-file", str(info)], env=env, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL, start_new_session=True)]
+    try:
+        wait_for(info, procs[0], 60)
+        procs.append(subprocess.Popen([str(dask), "worker", "--scheduler-file", str(info), "--nworkers", "2",
+                                       "--nthreads", "1", "--no-dashboard", "--host", "127.0.0.1"], env=env,
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True))
+        import json
+
+        from distributed import Client
+
+        address = json.loads(info.read_text())["address"]
+        with Client(address, timeout="30s") as client:
+            client.wait_for_workers(2, timeout=60)
+        yield address
+    finally:  # workers first (they would reconnect), then the scheduler; each its whole process group
+        for proc in reversed(procs):
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGTERM)
+            try:
+                proc.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+
+
+@pytest.mark.slow
+def test_tune_on_a_dask_cluster_gives_the_local_history_fails_alike_and_resumes(tmp_path, dask_cluster):
+    spec = TuneSpec(scenarios=["paper_case2.yaml"], controller="smc", params={"controller.gains.kT": "0.3:20:log"},
+                    objective="pos_err_rms", budget=4, method="random", seed=2, set=["duration=10"])
+    local = run_tune(spec, SCENARIOS, tmp_path / "local", workers=1)
+    dask = DaskExecutor(dask_cluster)
+    try:
+        part = tmp_path / "part"
+        first = run_tune(spec, SCENARIOS, part, workers=1, executor=dask, stop=lambda: len(read_history(part)) >= 2)
+        assert first.interrupted and first.evaluations == 2
+        resumed = run_tune(spec, SCENARIOS, part, workers=1, resume=True, executor=dask)
+        assert resumed.simulated == 2 and resumed.history == local.history
+        # a module:attribute controller resolved beside its scenario on the workers; a run that kills its worker
+        crash = TuneSpec(scenarios=["base.yaml"], controller="faulty:SPEC", params={"controller.gains.kT": "1:3"},
+                         objective="pos_err_rms", budget=2, method="random", set=["controller.gains.mode=2"],
+                         penalty=10.0)
+        with allow_plugins():
+            crashed = run_tune(crash, SWEEP_DATA, tmp_path / "crash", executor=dask)
+    finally:
+        dask.close()
+    assert crashed.evaluations == 2 and crashed.every_set_failed
+    assert all(row["runs"][0]["reason"] == "worker_crashed" for row in crashed.history)
+    cli = subprocess.run([sys.executable, "-m", "auvctl", "tune", str(SCENARIOS / "paper_case2.yaml"), "-c", "smc",
+                          "-p", "controller.gains.kT=0.3:20:log", "--objective", "pos_err_rms", "--budget", "2",
+                          "--method", "random", "--set", "duration=10", "--executor", "dask", "--scheduler",
+                          dask_cluster, "--out", str(tmp_path / "cli")], capture_output=True, text=True, timeout=300)
+    assert cli.returncode == 0, cli.stderr
+    assert len(read_history(tmp_path / "cli")) == 2
+
+
+def test_cli_tune_refuses_a_bad_scheduler_address_before_running(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "auvctl", "tune", str(SCENARIOS / "paper_case2.yaml"), "-c", "smc",
+                        "-p", "controller.gains.kT=0.3:20:log", "--objective", "pos_err_rms", "--budget", "2",
+                        "--method", "random", "--executor", "dask", "--scheduler", "tcp://host:99999",
+                        "--out", str(tmp_path / "t")], capture_output=True, text=True, timeout=300)
+    assert r.returncode != 0 and "port 99999 is not in 1-65535" in r.stderr and "Traceback" not in r.stderr
+    assert not (tmp_path / "t").exists()
