@@ -592,7 +592,7 @@ def main() -> int:
             batch = {}
             for workers in sorted({1, ncpu}):
                 try:
-                    walls, cores, others = [], [], []
+                    walls, cores, others, sims = [], [], [], []
                     for _ in range(max(1, batch_repeats)):
                         scs = [sc_default.model_copy() for _ in range(copies)]
                         cpu0 = cpu_seconds()
@@ -602,6 +602,7 @@ def main() -> int:
                         walls.append(time.perf_counter() - start)
                         cores.append((cpu_seconds() - cpu0) / walls[-1])
                         others.append(probe.others())
+                        sims.append(sum(getattr(x, "wall_time", None) or 0.0 for x in results) / copies)
                         bad = [getattr(x, "status", "?") for x in results if getattr(x, "status", None) != "success"]
                         if len(results) != copies or bad:
                             raise RuntimeError(f"{len(results)} results for {copies} runs; statuses {bad[:4]}")
@@ -611,6 +612,9 @@ def main() -> int:
                     say(f"#   workers={workers}: {spread(walls)} -> {copies / median(walls):.3f} runs/s; "
                         f"CPU time / wall = {median(cores):.2f} cores busy"
                         + ("" if other is None else f"; other processes meanwhile: {other:.2f} cores"))
+                    per_worker = median(walls) * workers / copies  # wall per run and worker
+                    say(f"#     per run and worker: {per_worker:.3f} s, of which simulate() {median(sims):.3f} s; "
+                        f"the rest ({per_worker - median(sims):.3f} s) is metrics, IPC, the executor and waiting")
                 except Exception as exc:  # the module is being written: report, do not stop the benchmark
                     say(f"#   workers={workers}: failed: {type(exc).__name__}: {exc}")
                     batch_note = f"failed: {type(exc).__name__}"

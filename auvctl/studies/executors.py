@@ -108,7 +108,8 @@ class Worker:
 
 
 class LocalExecutor:
-    """Up to ``workers`` warm forked processes, each running many tasks: a crash or a hang costs only its run."""
+    """Up to ``workers`` warm forked processes, each running many tasks: a crash or a hang costs only its
+    run. ``fn`` and each task's arguments travel to the worker by pickle (as to Dask)."""
 
     def __init__(self, workers: int | None = None) -> None:
         self.workers = max(1, workers or os.cpu_count() or 1)
