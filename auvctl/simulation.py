@@ -21,33 +21,49 @@ from auvctl.controllers import controller_source
 from auvctl.core.outcome import Reason
 from auvctl.engine.closed_loop import N_PLANT
 from auvctl.engine.drivers import Limits, Outcome, integrate_kernel, integrate_scipy
+from auvctl.engine.kernels.sampled import DISCRETISATIONS, fd_step
 from auvctl.engine.loop import ClosedLoop
 from auvctl.result import SimulationResult
 
 
-def euler_stability(loop: ClosedLoop, x0: np.ndarray, step: float) -> dict:
-    """Is forward Euler with ``step`` [s] stable for the controller's internal dynamics, linearised
-    (finite differences, plant held) at the initial state? Radius max |1 + step lambda|; the largest
-    stable step is min over the eigenvalues of -2 Re(lambda) / |lambda|^2. ``stable`` is None (not
-    judged) where the linearisation is non-finite."""
+def sampling_stability(loop: ClosedLoop, x0: np.ndarray, step: float, discretisation: str = "euler") -> dict:
+    """Is ``discretisation`` with ``step`` [s] stable for the controller's internal dynamics, linearised
+    (finite differences, plant held) at the initial state? The spectral radius of one step on the
+    linearisation's eigenvalues lambda: euler max |1 + step lambda|, backward_euler max |1/(1 - step lambda)|,
+    zoh max |e^{step lambda}|. The largest stable step: euler min over the eigenvalues of
+    -2 Re(lambda)/|lambda|^2; backward_euler and zoh are stable at any step (inf) where every Re(lambda) <= 0,
+    and 0 where one is positive (the linearisation itself is unstable). ``stable`` is None (not judged)
+    where the linearisation is non-finite."""
     n = loop.n_states
     if n == N_PLANT:
-        return {"step": step, "radius": 0.0, "stable": True, "largest_stable_step": math.inf}
+        return {"discretisation": discretisation, "step": step, "radius": 0.0, "stable": True,
+                "largest_stable_step": math.inf}
     k = loop.trajectory.piece_index(0.0)
     f0 = loop.rhs(0.0, x0, k)[N_PLANT:]
     J = np.empty((n - N_PLANT, n - N_PLANT))
     for j in range(N_PLANT, n):
         x = x0.copy()
-        dj = 1e-7 * max(abs(x[j]), 1e-3)
+        dj = fd_step(x[j])
         x[j] += dj
         J[:, j - N_PLANT] = (loop.rhs(0.0, x, k)[N_PLANT:] - f0) / dj
     if not np.all(np.isfinite(J)):  # a non-finite initial state or right-hand side: not judged (the run fails on it)
-        return {"step": step, "radius": None, "stable": None, "largest_stable_step": None}
+        return {"discretisation": discretisation, "step": step, "radius": None, "stable": None,
+                "largest_stable_step": None}
     lam = np.linalg.eigvals(J)
-    radius = float(np.max(np.abs(1.0 + step * lam)))
-    damped = lam[lam.real < 0]
-    largest = float(np.min(-2.0 * damped.real / np.abs(damped) ** 2)) if len(damped) == len(lam) else 0.0
-    return {"step": step, "radius": radius, "stable": radius <= 1.0, "largest_stable_step": largest}
+    if discretisation == "euler":
+        radius = float(np.max(np.abs(1.0 + step * lam)))
+        damped = lam[lam.real < 0]
+        largest = float(np.min(-2.0 * damped.real / np.abs(damped) ** 2)) if len(damped) == len(lam) else 0.0
+    elif discretisation == "backward_euler":
+        radius = float(np.max(np.abs(1.0 / (1.0 - step * lam))))
+        largest = math.inf if np.all(lam.real <= 0) else 0.0
+    elif discretisation == "zoh":
+        radius = float(np.max(np.abs(np.exp(step * lam))))
+        largest = math.inf if np.all(lam.real <= 0) else 0.0
+    else:
+        raise ValueError(f"unknown sampling discretisation {discretisation!r}; known: {', '.join(DISCRETISATIONS)}")
+    return {"discretisation": discretisation, "step": step, "radius": radius, "stable": radius <= 1.0,
+            "largest_stable_step": largest}
 
 
 def log_times(t_end: float, interval: float) -> np.ndarray:
@@ -75,7 +91,9 @@ def simulate(
     loop = ClosedLoop(scenario)
     integ = scenario.integrator
     period = scenario.sampling.period
-    sampling = (period, scenario.sampling.substeps) if period is not None else None  # (period [s], substeps)
+    discretisation = scenario.sampling.discretisation
+    sampling = None if period is None else (  # (period [s], substeps, discretisation code, Newton iterations)
+        period, scenario.sampling.substeps, DISCRETISATIONS[discretisation], scenario.sampling.newton_iterations)
     limits = Limits(max_steps=integ.max_steps, timeout=timeout, stop=stop, start=start)
     t_log = log_times(loop.t_end, scenario.logging.interval)
     X_log = np.full((len(t_log), loop.n_states), np.nan)
@@ -107,11 +125,12 @@ def simulate(
     stability: dict = {}
     if sampling is not None:
         with np.errstate(all="ignore"):
-            stability = euler_stability(loop, x0, sampling[0] / sampling[1])
+            stability = sampling_stability(loop, x0, sampling[0] / sampling[1], discretisation)
         if stability["stable"] is False:
-            note = (f"the controller's internal dynamics are unstable at this sampling (forward-Euler step "
-                    f"{stability['step']:g} s: spectral radius {stability['radius']:.3g} > 1 at t = 0; stable below "
-                    f"{stability['largest_stable_step']:.3g} s, i.e. period/substeps)")
+            where = (f"stable below {stability['largest_stable_step']:.3g} s, i.e. period/substeps"
+                     if stability["largest_stable_step"] > 0 else "its linearisation itself is unstable")
+            note = (f"the controller's internal dynamics are unstable at this sampling ({discretisation} step "
+                    f"{stability['step']:g} s: spectral radius {stability['radius']:.3g} > 1 at t = 0; {where})")
             if outcome.status.ok:
                 outcome.fail(Reason.UNSTABLE_SAMPLING, note, t_log[stored - 1] if stored else 0.0)
             else:
@@ -145,7 +164,8 @@ def simulate(
                 break
     stats = {
         "method": integ.method if sampling is None else "sampled",
-        "sampling": None if sampling is None else {"period": sampling[0], "substeps": sampling[1], **stability},
+        "sampling": None if sampling is None else {"period": sampling[0], "substeps": sampling[1],
+                                                   "newton_iterations": sampling[3], **stability},
         "compiled": compiled,
         "rtol": integ.rtol if integ.method != "rk4" else None,
         "atol": integ.atol if integ.method != "rk4" else None,

@@ -112,10 +112,12 @@ CHUNK_SECONDS = 0.1  # wall time a kernel call aims at, so that progress, budget
 def integrate_kernel(
     loop: PackedLoop, segments: list[Segment], x0: np.ndarray, t_log: np.ndarray, X_log: np.ndarray, method: str,
     h: float, rtol: float, atol: float, max_step: float | None, compiled: bool,
-    limits: Limits | None = None, progress: Progress | None = None, sampling: tuple[float, int] | None = None,
+    limits: Limits | None = None, progress: Progress | None = None,
+    sampling: tuple[float, int, int, int] | None = None,
 ) -> tuple[Outcome, int, bool]:
     """RK4 or ROS34PW2 from ``auvctl.engine.kernels`` on a ``ClosedLoop``, compiled when asked and possible;
-    with ``sampling`` = (period [s], substeps), sampled-data control with the plant on RK4 steps <= h.
+    with ``sampling`` = (period [s], substeps, discretisation code, Newton iterations), sampled-data
+    control (``auvctl.engine.kernels.sampled``) with the plant on RK4 steps <= h.
 
     Runs in chunks of about ``CHUNK_SECONDS``, checking ``limits`` and reporting ``progress``
     between them. Returns the outcome, the number of log samples stored, and whether the compiled
@@ -129,7 +131,7 @@ def integrate_kernel(
     controls: tuple
     if sampling is not None:
         fn = sampled_run
-        controls = (sampling[0], sampling[1], h)
+        controls = (*sampling, h)
     else:
         fn = rk4_run if method == "rk4" else ros_run
         lo = np.array([int(seg.log_index[0]) if len(seg.log_index) else 0 for seg in segments], dtype=np.int64)
