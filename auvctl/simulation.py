@@ -1,8 +1,9 @@
 """``simulate``: one run of a scenario, from the packed closed loop to a ``SimulationResult``.
 
 ``simulate`` packs a scenario (``auvctl.engine.loop.ClosedLoop``), integrates it segment by
-segment with the engine's drivers, checks what came out (finite states and signals, the sampled
-controller's stability) and returns a ``SimulationResult``.
+segment with the engine's drivers, checks what came out (finite states and signals, states and
+position error within the scenario's divergence bounds, the sampled controller's stability) and
+returns a ``SimulationResult``.
 The numerical core never prints: progress is reported through an injected callback (the one
 exception is ``auvctl.engine.bind``'s one-line notice on stderr for a controller it cannot compile).
 """
@@ -18,9 +19,9 @@ import numpy as np
 from auvctl import __version__
 from auvctl.config.scenario import Scenario
 from auvctl.controllers import controller_source
-from auvctl.core.outcome import Reason
+from auvctl.core.outcome import Reason, Status
 from auvctl.engine.closed_loop import N_PLANT
-from auvctl.engine.drivers import Limits, Outcome, integrate_kernel, integrate_scipy
+from auvctl.engine.drivers import Bounds, Limits, Outcome, integrate_kernel, integrate_scipy
 from auvctl.engine.kernels.sampled import DISCRETISATIONS, fd_step
 from auvctl.engine.loop import ClosedLoop
 from auvctl.result import SimulationResult
@@ -66,6 +67,15 @@ def sampling_stability(loop: ClosedLoop, x0: np.ndarray, step: float, discretisa
             "largest_stable_step": largest}
 
 
+def divergence_bounds(scenario: Scenario, loop: ClosedLoop) -> Bounds:
+    """The scenario's divergence bounds (``limits.max_position_error``, ``max_speed``, ``max_state``), with the
+    closed loop's states named as in the log."""
+    lim = scenario.limits
+    names = tuple(f"plant/{n}" for n in loop.state_names[:N_PLANT]) + tuple(
+        f"controller/{n}" for n in loop.state_names[N_PLANT:])
+    return Bounds(lim.max_position_error, lim.max_speed, lim.max_state, names)
+
+
 def log_times(t_end: float, interval: float) -> np.ndarray:
     """Sample times 0, interval, 2 interval, ... and t_end itself [s]."""
     n = int(math.floor(t_end / interval + 1e-9))
@@ -85,7 +95,9 @@ def simulate(
     ``progress(t)`` is called now and then with the simulated time reached [s]. ``timeout`` [s]
     bounds the run's wall time, compiling included (reason "timeout"); ``stop()`` is polled as often and
     ends the run as interrupted when it returns a reason (e.g. "SIGINT"); the scenario's
-    ``integrator.max_steps`` bounds the steps (reason "step_budget").
+    ``integrator.max_steps`` bounds the steps (reason "step_budget"). A run fails as diverged at the first
+    log sample (or chunk of steps) where a state or the position error is beyond its bound in the
+    scenario's ``limits`` (``divergence_bounds``), before any later failure; its log ends with that sample.
     """
     start = _time.perf_counter()
     loop = ClosedLoop(scenario)
@@ -94,7 +106,8 @@ def simulate(
     discretisation = scenario.sampling.discretisation
     sampling = None if period is None else (  # (period [s], substeps, discretisation code, Newton iterations)
         period, scenario.sampling.substeps, DISCRETISATIONS[discretisation], scenario.sampling.newton_iterations)
-    limits = Limits(max_steps=integ.max_steps, timeout=timeout, stop=stop, start=start)
+    bounds = divergence_bounds(scenario, loop)
+    limits = Limits(max_steps=integ.max_steps, timeout=timeout, stop=stop, start=start, bounds=bounds)
     t_log = log_times(loop.t_end, scenario.logging.interval)
     X_log = np.full((len(t_log), loop.n_states), np.nan)
     with np.errstate(all="ignore"):  # an overflowing initial state is a failed run (below), not a warning
@@ -122,19 +135,6 @@ def simulate(
                 loop.rhs, x0, segments, t_log, X_log, integ.method, integ.rtol, integ.atol, integ.max_step,
                 progress, limits,
             )
-    stability: dict = {}
-    if sampling is not None:
-        with np.errstate(all="ignore"):
-            stability = sampling_stability(loop, x0, sampling[0] / sampling[1], discretisation)
-        if stability["stable"] is False:
-            where = (f"stable below {stability['largest_stable_step']:.3g} s, i.e. period/substeps"
-                     if stability["largest_stable_step"] > 0 else "its linearisation itself is unstable")
-            note = (f"the controller's internal dynamics are unstable at this sampling ({discretisation} step "
-                    f"{stability['step']:g} s: spectral radius {stability['radius']:.3g} > 1 at t = 0; {where})")
-            if outcome.status.ok:
-                outcome.fail(Reason.UNSTABLE_SAMPLING, note, t_log[stored - 1] if stored else 0.0)
-            else:
-                outcome.message += "; " + note
     finite = np.all(np.isfinite(X_log[:stored]), axis=1)
     if outcome.status.ok and not np.all(finite):
         bad = int(np.argmin(finite))
@@ -147,13 +147,32 @@ def simulate(
             f"the right-hand side became non-finite at t = {loop.nonfinite_rhs_time:.6g} s "
             f"and the solver's step size collapsed ({outcome.message})"
         )
-    if outcome.reason is Reason.NONFINITE and integ.method == "rk4":
-        outcome.message += (
-            f"; fixed-step RK4 at step {integ.step:g} s may be unstable (the paper's observer needs <= 6.5e-4 s)"
-        )
     t_kept = t_log[:stored]
     with np.errstate(all="ignore"):
         signals, units = loop.record(t_kept, X_log[:stored], compiled)
+        beyond = bounds.first_beyond(t_kept, X_log[:stored], signals["errors"]["pos_err"])
+    if beyond is not None and outcome.status is not Status.INTERRUPTED:  # diverged first: what failed later follows
+        i, message = beyond
+        outcome.fail(Reason.DIVERGED, message, t_kept[i])
+        t_kept = t_kept[:i + 1]  # the log ends with the first sample beyond the bound
+        signals = {group: {name: x[:i + 1] for name, x in sigs.items()} for group, sigs in signals.items()}
+    stability: dict = {}
+    if sampling is not None:
+        with np.errstate(all="ignore"):
+            stability = sampling_stability(loop, x0, sampling[0] / sampling[1], discretisation)
+        if stability["stable"] is False:
+            where = (f"stable below {stability['largest_stable_step']:.3g} s, i.e. period/substeps"
+                     if stability["largest_stable_step"] > 0 else "its linearisation itself is unstable")
+            note = (f"the controller's internal dynamics are unstable at this sampling ({discretisation} step "
+                    f"{stability['step']:g} s: spectral radius {stability['radius']:.3g} > 1 at t = 0; {where})")
+            if outcome.status.ok:
+                outcome.fail(Reason.UNSTABLE_SAMPLING, note, t_kept[-1] if len(t_kept) else 0.0)
+            else:
+                outcome.message += "; " + note
+    if outcome.reason in (Reason.NONFINITE, Reason.DIVERGED) and integ.method == "rk4":
+        outcome.message += (
+            f"; fixed-step RK4 at step {integ.step:g} s may be unstable (the paper's observer needs <= 6.5e-4 s)"
+        )
     if outcome.status.ok:
         for group, sigs in signals.items():
             name = next((n for n, x in sigs.items() if not np.all(np.isfinite(x))), None)

@@ -91,9 +91,9 @@ def test_failed_simulation_exits_3_and_keeps_the_partial_log(short_scenario_file
                "--set", "integrator.step=2e-3", "--json")
     assert r.exit_code == 3
     assert json.loads(r.stdout)["status"] == "failed"
-    assert "simulation failed: the state became non-finite" in r.stderr
+    assert "simulation failed: the state controller/" in r.stderr and "the closed loop diverged" in r.stderr
     with h5py.File(log) as f:
-        assert f.attrs["status"] == "failed" and f.attrs["reason"] == "nonfinite"
+        assert f.attrs["status"] == "failed" and f.attrs["reason"] == "diverged"
         assert 0 < f.attrs["failure_time"] < 60 and f["time"].shape[0] > 0
 
 

@@ -112,9 +112,9 @@ def test_divergent_run_is_reported_failed_with_partial_data():
         SCENARIOS / "paper_case2.yaml", ["integrator.method=rk4", "integrator.step=2e-3", "duration=5"]
     )
     r = auvctl.simulate(sc)
-    assert r.status == "failed" and r.reason == "nonfinite"
+    assert r.status == "failed" and r.reason == "diverged"  # beyond limits.max_state before it overflows
     assert 0 < r.failure_time < 5
-    assert "non-finite" in r.message and "6.5e-4" in r.message
+    assert "diverged" in r.message and "6.5e-4" in r.message
     assert len(r.time) > 0 and r.time[-1] <= r.failure_time
     for key in r.names():
         assert np.all(np.isfinite(r[key])), key

@@ -149,7 +149,7 @@ def test_sampled_control_at_a_high_rate_converges_to_the_continuous_controller()
 @pytest.mark.parametrize("period", ["5e-4", "2e-3"])
 def test_a_rate_too_low_for_the_observer_is_reported_not_successful(period):
     r = auvctl.simulate(case2(f"sampling.period={period}"))
-    assert r.status == "failed" and r.reason in ("unstable_sampling", "nonfinite")
+    assert r.status == "failed" and r.reason in ("unstable_sampling", "nonfinite", "diverged")
     assert "unstable at this sampling" in r.message and not r.stats["sampling"]["stable"]
     assert r.stats["sampling"]["largest_stable_step"] == pytest.approx(3.13e-4, rel=0.01)
 

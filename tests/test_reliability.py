@@ -129,7 +129,7 @@ def test_compare_stops_at_an_interrupted_run(tmp_path):
 ])
 def test_a_diverging_run_is_failed_and_keeps_only_finite_samples(overrides):
     r = simulate(short(*overrides))
-    assert r.status == "failed" and r.reason in ("nonfinite", "step_size"), r.message
+    assert r.status == "failed" and r.reason in ("nonfinite", "step_size", "diverged"), r.message
     assert all(np.all(np.isfinite(r[f"plant/{x}"])) for x in ("x", "y", "psi", "u", "v", "r"))
 
 

@@ -238,7 +238,7 @@ def test_failed_runs_and_violated_constraints_are_penalised(tmp_path):
     assert failed and violated and clean
     for r in failed:
         assert r["penalised"] and r["objective"] == 1e6 * 2
-        assert r["reasons"] == [f"paper_case2.yaml: the run failed (nonfinite: {r['runs'][0]['message']})"]
+        assert r["reasons"] == [f"paper_case2.yaml: the run failed (diverged: {r['runs'][0]['message']})"]
         assert r["params"]["integrator.step"] > 0.25
     for r in violated:
         run = r["runs"][0]

@@ -27,6 +27,7 @@ class Reason(StrEnum):
     """Why a run did not succeed; ``Reason.X.message`` is what a user reads about it."""
 
     NONFINITE = "nonfinite"
+    DIVERGED = "diverged"
     STEP_SIZE = "step_size"
     STEP_BUDGET = "step_budget"
     TIMEOUT = "timeout"
@@ -47,6 +48,9 @@ class Reason(StrEnum):
 _MESSAGES = {
     Reason.NONFINITE: "the state or a signal became non-finite (the closed loop diverged); try a smaller step, "
                       "tighter tolerances or gentler gains",
+    Reason.DIVERGED: "a state or the position error went beyond its bound in the scenario's limits section "
+                     "(the closed loop diverged); try a smaller step, a shorter sampling period or gentler gains, "
+                     "or raise the bound (limits.max_position_error, limits.max_speed, limits.max_state)",
     Reason.STEP_SIZE: "the integrator's step size collapsed; the closed loop is too stiff or discontinuous here",
     Reason.STEP_BUDGET: "the step budget (integrator.max_steps) ran out; raise it or loosen the tolerances",
     Reason.TIMEOUT: "the wall-clock budget ran out; raise --timeout (or --run-timeout)",

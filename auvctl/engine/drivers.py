@@ -4,14 +4,17 @@ compiled by ``auvctl.engine.bind``.
 
 All integrate segment by segment between breakpoints (trajectory joins, disturbance steps), so
 no step straddles a discontinuity, and all sample the state at the requested log times. None
-trusts a solver's status alone: every accepted state is checked for finiteness.
+trusts a solver's status alone: every accepted state is checked for finiteness, and the state
+between kernel chunks (after every scipy step) against the divergence ``Bounds``.
 """
 
 from __future__ import annotations
 
+import math
 import time as _time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Protocol
 
 import numpy as np
@@ -23,6 +26,7 @@ from auvctl.engine.kernels import stats as st
 from auvctl.engine.kernels.rk4 import rk4_run
 from auvctl.engine.kernels.rosenbrock import ros_run
 from auvctl.engine.kernels.sampled import sampled_run
+from auvctl.physics.lumped import PLANT_STATES
 
 SegmentRhs = Callable[[float, np.ndarray, int], np.ndarray]
 Progress = Callable[[float], None]
@@ -64,9 +68,70 @@ class Segment:
     log_index: np.ndarray  # indices into the log times that fall in this segment
 
 
+U, V = PLANT_STATES.index("u"), PLANT_STATES.index("v")
+UNBOUNDED = (PLANT_STATES.index("x"), PLANT_STATES.index("y"), U, V)  # positions: by the error; (u, v): by the speed
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """Beyond these the run is no longer a simulation and fails as diverged (the scenario's ``limits``,
+    ``LimitsSpec``): the distance from the reference (errors/pos_err) [m], the speed hypot(u, v) [m/s],
+    and the magnitude of every other state (psi, r, the actuators' and the controller's; mixed units).
+
+    ``state_names`` names the columns of a state ("plant/psi", "controller/d1_hat", ...) for the message.
+    """
+
+    max_position_error: float
+    max_speed: float
+    max_state: float
+    state_names: tuple[str, ...]
+
+    @cached_property
+    def others(self) -> np.ndarray:
+        """The columns bounded by ``max_state``: all but the positions and (u, v)."""
+        return np.array([j for j in range(len(self.state_names)) if j not in UNBOUNDED])
+
+    def state_beyond(self, t: float, x: np.ndarray) -> str | None:
+        """``first_beyond`` for one state ``x`` at time ``t`` [s] (between chunks): the message, or None."""
+        if math.hypot(x[U], x[V]) <= self.max_speed and np.abs(x[self.others]).max() <= self.max_state:
+            return None  # the common case, quickly
+        beyond = self.first_beyond(np.array([t]), x[np.newaxis, :])
+        return None if beyond is None else beyond[1]
+
+    def first_beyond(self, t: np.ndarray, X: np.ndarray, pos_err: np.ndarray | None = None) -> tuple[int, str] | None:
+        """The first of the states ``X`` (one row per time ``t`` [s]; ``pos_err`` [m] per row where known)
+        beyond a bound, as (row, a message naming the quantity, its value, the bound and its key); None if none is."""
+        found = []  # (row, what reached which value, key, bound with its unit)
+        if pos_err is not None and (i := first_above(pos_err, self.max_position_error)) is not None:
+            found.append((i, f"the position error errors/pos_err reached {pos_err[i]:.6g} m", "max_position_error",
+                          f"{self.max_position_error:g} m"))
+        speed = np.hypot(X[:, U], X[:, V])
+        if (i := first_above(speed, self.max_speed)) is not None:
+            found.append((i, f"the speed hypot(u, v) reached {speed[i]:.6g} m/s", "max_speed",
+                          f"{self.max_speed:g} m/s"))
+        others = self.others
+        magnitude = np.abs(X[:, others])
+        if (i := first_above(magnitude.max(axis=1), self.max_state)) is not None:
+            j = others[int(np.argmax(magnitude[i]))]
+            found.append((i, f"the state {self.state_names[j]} reached {X[i, j]:.6g}", "max_state",
+                          f"{self.max_state:g}"))
+        if not found:
+            return None
+        i, what, key, bound = min(found, key=lambda row: row[0])  # the earliest; on a tie, the first listed
+        return i, (f"{what} at t = {t[i]:.6g} s, beyond limits.{key} = {bound}: the closed loop diverged (raise "
+                   f"limits.{key} in the scenario if this is meant)")
+
+
+def first_above(value: np.ndarray, bound: float) -> int | None:
+    """The index of the first entry of ``value`` above ``bound``, or None."""
+    above = np.flatnonzero(value > bound)
+    return int(above[0]) if len(above) else None
+
+
 @dataclass
 class Limits:
-    """What may end a run early besides the numerics: a step budget, a wall-clock budget, a stop request.
+    """What may end a run early besides the numerics: a step budget, a wall-clock budget, a stop request,
+    a state beyond the divergence ``bounds``.
 
     ``stop()`` returns why the run should stop now (for example "SIGINT"), or None to go on.
     """
@@ -75,13 +140,19 @@ class Limits:
     timeout: float | None = None  # [s] of wall-clock time from ``start``
     stop: Callable[[], str | None] | None = None
     start: float = field(default_factory=_time.perf_counter)  # time.perf_counter() when the run began
+    bounds: Bounds | None = None
 
-    def check(self, out: Outcome, t: float, n_steps: int) -> bool:
-        """Mark ``out`` failed or interrupted at time ``t`` [s] if a limit is reached; True if so."""
+    def check(self, out: Outcome, t: float, n_steps: int, x: np.ndarray) -> bool:
+        """Mark ``out`` failed or interrupted at time ``t`` [s], in state ``x``, if a limit is reached; True if so."""
         if self.stop is not None:
             why = self.stop()
             if why:
                 out.interrupt(f"interrupted by {why} at t = {t:.6g} s", t)
+                return True
+        if self.bounds is not None:
+            beyond = self.bounds.state_beyond(t, x)
+            if beyond is not None:
+                out.fail(Reason.DIVERGED, beyond, t)
                 return True
         if self.max_steps is not None and n_steps >= self.max_steps:
             out.fail(Reason.STEP_BUDGET, f"the step budget of {self.max_steps} steps (integrator.max_steps) ran out "
@@ -146,7 +217,7 @@ def integrate_kernel(
     quota = 16
     if limits.max_steps is not None:
         quota = min(quota, limits.max_steps)
-    if limits.check(out, segments[0].t0, 0):
+    if limits.check(out, segments[0].t0, 0, x0):
         X_log[0] = x0  # the initial state, sampled at t = 0
         return out, 1, False
     ran_compiled = compiled and engine.run(fn, loop.bindings, (*args, quota))
@@ -157,7 +228,7 @@ def integrate_kernel(
         n_steps = int(stats[st.N_STEPS])
         if progress is not None:
             progress(float(stats[st.T_NOW]))
-        if limits.check(out, float(stats[st.T_NOW]), n_steps):
+        if limits.check(out, float(stats[st.T_NOW]), n_steps, x):
             break
         chunk_start = _time.perf_counter()
         q = quota if limits.max_steps is None else min(quota, limits.max_steps - n_steps)
@@ -232,7 +303,7 @@ def integrate_scipy(
                 p = q
             if progress is not None:
                 progress(solver.t)
-            if limits.check(out, solver.t, out.n_steps):
+            if limits.check(out, solver.t, out.n_steps, solver.y):
                 break
         out.n_jac += solver.njev
         out.n_lu += solver.nlu
