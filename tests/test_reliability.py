@@ -226,8 +226,8 @@ def test_cli_existing_log_needs_force(tmp_path):
 
 
 def test_cli_output_folder_errors_exit_2(tmp_path):
-    r = cli("run", str(CASE2), "--out", str(tmp_path / "nope" / "a.h5"))
-    assert r.returncode == 2 and "does not exist" in r.stderr and "Traceback" not in r.stderr
+    r = cli("run", str(CASE2), "--set", "duration=2", "--out", str(tmp_path / "new" / "sub" / "a.h5"))
+    assert r.returncode == 0 and (tmp_path / "new" / "sub" / "a.h5").is_file(), r.stderr  # parents made
     (tmp_path / "file").write_text("x")
     r = cli("run", str(CASE2), "--out", str(tmp_path / "file" / "a.h5"))
     assert r.returncode == 2 and "is not a folder" in r.stderr
