@@ -20,6 +20,7 @@ import json
 import math
 import time
 from pathlib import Path
+from typing import Literal
 
 import auvctl
 from auvctl.analysis.metrics import compute_metrics
@@ -31,7 +32,7 @@ CASES = ["paper_case2", "remus_case2"]
 DURATION = 200.0  # [s]
 ALWAYS = [10, 20, 50, 100]  # [Hz]: the rates real vehicles' autopilots run at, and the next
 HIGHER = [200, 500, 1000, 2000, 3200, 5000]  # [Hz]: tried upwards until one tracks
-DISCRETISATIONS = ["euler", "backward_euler", "zoh"]
+DISCRETISATIONS: list[Literal["euler", "backward_euler", "zoh"]] = ["euler", "backward_euler", "zoh"]
 CONTROLLERS = [  # (label, controller name, gain overrides)
     ("neso_backstepping", "neso_backstepping", []),
     ("neso_backstepping g=1.1", "neso_backstepping", ["controller.gains.g=1.1"]),
@@ -55,7 +56,8 @@ def finite_or_text(value: float | None) -> float | str | None:
 
 def main() -> None:
     start = time.perf_counter()
-    rows, lowest = [], {}
+    rows: list[dict] = []
+    lowest: dict[str, int | None] = {}  # "case | controller | discretisation" -> the lowest tracking rate [Hz]
     for case in CASES:
         base = auvctl.load_scenario(ROOT / "scenarios" / f"{case}.yaml", [f"duration={DURATION}"])
         for label, name, overrides in CONTROLLERS:
