@@ -62,6 +62,20 @@ def test_sweep_counts_wins_and_band():
     assert v["sweep_reduction_range"] == (-0.5, 0.4)
 
 
+@pytest.mark.parametrize(
+    "baseline, verdict, better_on",
+    [((9.0, 3.0, 9.0, 1.0), "supported", 8),  # NESO below los_pid on every error metric of both cases
+     ((9.0, 0.5, 9.0, 1.0), "partly supported", 6),  # los_pid's RMS after the transient is the smaller
+     ((5.0, 0.5, 4.0, 0.001), "not supported", 0)],
+)
+def test_baseline_verdict_counts_every_error_metric_of_both_cases(baseline, verdict, better_on):
+    neso = (8.0, 1.0, 8.0, 0.5)
+    case = {"runs": {"neso_backstepping": dict(zip(reproduce.ERROR_METRICS, neso, strict=True)),
+                     reproduce.BASELINE: dict(zip(reproduce.ERROR_METRICS, baseline, strict=True))}}
+    v = reproduce.baseline_verdict(case, case)
+    assert (v["claim"], len(v["neso_better_on"]), len(v["compared"])) == (verdict, better_on, 8)
+
+
 @pytest.mark.slow
 def test_quick_reproduction_writes_every_result(tmp_path):
     """The whole study, shortened: tables, sweep, printed variants, figures and a README from the numbers."""
@@ -82,3 +96,5 @@ def test_quick_reproduction_writes_every_result(tmp_path):
     for controller in ("neso_backstepping", "smc"):
         assert f"{runs[controller]['pos_err_max']:.4g} m" in readme
     assert "| neso_backstepping | success |" in (tmp_path / "case1_metrics.md").read_text()
+    assert f"| {reproduce.BASELINE} | success |" in (tmp_path / "case2_metrics.md").read_text()
+    assert f"**{summary['verdicts']['baseline']['claim']}**" in readme

@@ -97,7 +97,7 @@ def test_an_older_row_reads_with_defaults():
 def test_the_committed_sweep_manifest_still_loads():
     path = ROOT / "results" / "sweeps" / "paper_case2_robustness.manifest.jsonl"
     rows = read_manifest(path)
-    assert len(rows) == len(path.read_text().splitlines()) == 120
+    assert len(rows) == len(path.read_text().splitlines()) == 160
     records = [RunRecord.from_row(row) for row in rows]
     assert all(r.ok for r in records) and records[0].log == Path("runs/neso_backstepping__p000__s0000.h5")
 

@@ -1,11 +1,12 @@
-"""Re-run the paper's two cases with all three controllers and write what is found to results/paper/.
+"""Re-run the paper's two cases with the paper's three controllers and the practitioner's baseline (los_pid).
 
     .venv/bin/python results/paper/reproduce.py                   # the full study (about a minute)
     .venv/bin/python results/paper/reproduce.py --quick --out DIR  # shortened runs (what the tests run)
 
 Writes: README.md (each claim of Li et al. (2023) with its verdict and numbers), case1_metrics.md/.csv,
 case2_metrics.md/.csv, smc_sweep.md/.csv (the Case-2 ranking as the SMC's gains move),
-printed_variants.md, summary.json (every number above) and figures/ (Figs. 3-8 counterparts).
+printed_variants.md, summary.json (every number above) and figures/ (Figs. 3-8 counterparts). Output goes to
+results/paper/ unless --out says otherwise.
 Every number in README.md is computed here from the runs; nothing is typed in by hand.
 """
 
@@ -20,15 +21,19 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import auvctl
-from auvctl.studies.compare import Comparison, compare
 from auvctl.analysis.metrics import compute_metrics
 from auvctl.analysis.plots import plot_all
 from auvctl.config.scenario import Scenario
+from auvctl.studies.compare import Comparison, compare
 
 ROOT = Path(__file__).resolve().parents[2]
 CASES = {"case1": ROOT / "scenarios/paper_case1.yaml", "case2": ROOT / "scenarios/paper_case2.yaml"}
 PRINTED_CASE2 = ROOT / "scenarios/paper_case2_printed.yaml"
-CONTROLLERS = ["neso_backstepping", "no_neso", "smc"]
+PAPER_CONTROLLERS = ["neso_backstepping", "no_neso", "smc"]  # the paper's own comparison (and its printed variants)
+# LOS guidance with PID autopilots, what real AUVs fly (issue 16; docs/controllers.md#los_pid); not in the paper.
+BASELINE = "los_pid"
+CONTROLLERS = [*PAPER_CONTROLLERS, BASELINE]
+ERROR_METRICS = ("pos_err_max", "pos_err_rms_after", "pos_err_max_after", "pos_err_final")
 TRANSIENT = 20.0  # [s] the "after" metrics skip the initial convergence
 TURNS_FROM = 50.0  # [s] Case 2's first sudden turn; "largest error from the turns on"
 PAPER_REDUCTION = 1.0 / 3.0  # Case 2: largest error "about 33.3 %" smaller than the SMC's
@@ -54,6 +59,9 @@ SWEEP = {
     "kT": (("kT",), (0.05, 0.25, 0.5, 1.0, 2.0, 4.0)),
 }
 QUICK_SWEEP = {"eta (eta1, eta2)": (("eta1", "eta2"), (0.25, 1.0))}
+# Proposition 1's guidance corrects the position error by at most kx, ky (0.1 m/s in Table 3); los_pid's speed
+# law by up to k_s = 0.5 m/s. NESO-backstepping with kx = ky raised towards that shows what the bound costs.
+GUIDANCE_GAINS = (0.3, 0.5)
 
 
 @dataclass
@@ -101,7 +109,7 @@ def write_csv(path: Path, header: list[str], rows: list[list]) -> None:
 
 
 def run_case(study: Study, case: str) -> dict:
-    """All three controllers on one case: metrics table, figures and the numbers the verdicts use."""
+    """All four controllers on one case: metrics table, figures and the numbers the verdicts use."""
     sc = load(CASES[case], study.duration[case])
     t0 = time.perf_counter()
     comp: Comparison = compare(sc, CONTROLLERS, baseline="neso_backstepping", transient=TRANSIENT)
@@ -126,7 +134,9 @@ def run_case(study: Study, case: str) -> dict:
     (study.out / f"{case}_metrics.md").write_text(f"# {sc.name}: {sc.t_end:g} s\n\n{table}")
     return {"scenario": sc.name, "duration": sc.t_end, "table": table, "runs": numbers,
             "neso_gains": sc.controller.gains.model_dump(),
-            "smc_gains": sc.with_controller("smc").controller.gains.model_dump()}
+            "smc_gains": sc.with_controller("smc").controller.gains.model_dump(),
+            "baseline_gains": sc.with_controller(BASELINE).controller.gains.model_dump(),
+            "guidance": sc.guidance.model_dump()}
 
 
 def run_sweep(study: Study, neso_max: float) -> dict:
@@ -174,6 +184,19 @@ def run_matched_actuators(study: Study) -> dict:
     return out
 
 
+def run_guidance_gains(study: Study) -> dict:
+    """NESO-backstepping with Proposition 1's correction gains kx = ky raised: is the paper's guidance the limit?"""
+    out: dict[str, dict] = {}
+    for case in ("case1", "case2"):
+        for k in GUIDANCE_GAINS:
+            sc = load(CASES[case], study.duration[case], [f"guidance.kx={k!r}", f"guidance.ky={k!r}"])
+            r = auvctl.simulate(sc)
+            out[f"{case}/{k:g}"] = {"kx": k, "status": r.status, **compute_metrics(r, transient=TRANSIENT)}
+            log(f"{case} with kx = ky = {k:g}: {r.status}, RMS error after {TRANSIENT:g} s "
+                f"{fmt(out[f'{case}/{k:g}']['pos_err_rms_after'])} m")
+    return out
+
+
 def run_printed(study: Study) -> dict:
     """The variants as printed: beta' in r_s (eq. 30) on both cases; Case 2's constants with their jumps."""
     rows, numbers = [], {}
@@ -190,7 +213,7 @@ def run_printed(study: Study) -> dict:
                          fmt(m["pos_err_rms_after"]), fmt(m["pos_err_final"]), fmt(m["gamma_e_max_after"])])
             log(f"{key}: {r.status} in {time.perf_counter() - t0:.1f} s")
     sc = load(PRINTED_CASE2, study.duration["case2"])
-    comp = compare(sc, CONTROLLERS, transient=TRANSIENT)
+    comp = compare(sc, PAPER_CONTROLLERS, transient=TRANSIENT)
     plot_all([r.result for r in comp.runs if r.result is not None], study.out / "figures", prefix="case2_printed")
     last_jump = max(t for _, t, _ in _jumps(sc))
     for r in comp.runs:
@@ -218,9 +241,8 @@ def _jumps(sc: Scenario) -> list[tuple[int, float, float]]:
 def verdicts(case1: dict, case2: dict, sweep: dict, printed: dict) -> dict:
     """Each claim's verdict, computed from the numbers."""
     n1, p1 = case1["runs"]["neso_backstepping"], case1["runs"]["no_neso"]
-    keys = ("pos_err_max", "pos_err_rms_after", "pos_err_max_after", "pos_err_final")
-    better = [k for k in keys if n1[k] is not None and p1[k] is not None and n1[k] < p1[k]]
-    claim1 = "supported" if len(better) == len(keys) else "partly supported" if better else "not supported"
+    better = [k for k in ERROR_METRICS if n1[k] is not None and p1[k] is not None and n1[k] < p1[k]]
+    claim1 = "supported" if len(better) == len(ERROR_METRICS) else "partly supported" if better else "not supported"
 
     n2, s2 = case2["runs"]["neso_backstepping"], case2["runs"]["smc"]
     reduction = 1.0 - n2["pos_err_max"] / s2["pos_err_max"]
@@ -236,6 +258,21 @@ def verdicts(case1: dict, case2: dict, sweep: dict, printed: dict) -> dict:
         "sweep_reduction_range": (min(p["reduction"] for p in valid), max(p["reduction"] for p in valid)) if valid else None,
         "turns_reduction": 1.0 - n2["pos_err_max_turns"] / s2["pos_err_max_turns"],
     }
+
+
+def baseline_verdict(case1: dict, case2: dict) -> dict:
+    """Does NESO-backstepping track better than the practitioner's baseline? Every error metric, both cases."""
+    compared, better = [], []
+    for case, numbers in (("case1", case1), ("case2", case2)):
+        n, b = numbers["runs"]["neso_backstepping"], numbers["runs"][BASELINE]
+        for k in ERROR_METRICS:
+            if n[k] is not None and b[k] is not None:
+                compared.append(f"{case}/{k}")
+                if n[k] < b[k]:
+                    better.append(f"{case}/{k}")
+    verdict = ("supported" if compared and len(better) == len(compared) else "partly supported" if better
+               else "not supported")
+    return {"claim": verdict, "compared": compared, "neso_better_on": better}
 
 
 def _than(reduction: float) -> str:
@@ -311,16 +348,19 @@ def _sweep_reading(sweep: dict, case2: dict, band: tuple[float, float]) -> str:
 
 
 def write_readme(
-    study: Study, case1: dict, case2: dict, sweep: dict, matched: dict, printed: dict, v: dict, cmd: str,
-    wall_s: float,
+    study: Study, case1: dict, case2: dict, sweep: dict, matched: dict, guidance: dict, printed: dict, v: dict,
+    cmd: str, wall_s: float,
 ) -> None:
     """README.md: the claims, the verdicts and the numbers behind them, every sentence from the numbers."""
     n1, p1 = case1["runs"]["neso_backstepping"], case1["runs"]["no_neso"]
-    n2, q2, s2 = (case2["runs"][k] for k in CONTROLLERS)
+    n2, q2, s2 = (case2["runs"][k] for k in PAPER_CONTROLLERS)
+    b1, b2 = case1["runs"][BASELINE], case2["runs"][BASELINE]
+    bv = v["baseline"]
     lo, hi = REDUCTION_BAND
     smc_gains = ", ".join(f"{k}={val:g}" for k, val in case2["smc_gains"].items())
     bd = printed["runs"]
-    pr = {k: bd[f"case2_printed/{k}"] for k in CONTROLLERS}
+    pr = {k: bd[f"case2_printed/{k}"] for k in PAPER_CONTROLLERS}
+    baseline_gains = ", ".join(f"{k}={val:g}" for k, val in case2["baseline_gains"].items())
     quick = ("\n> **Quick mode** (shortened runs, reduced sweep): these numbers check the script, they are "
              "not the study. Regenerate without `--quick`.\n") if study.quick else ""
     rr = v["sweep_reduction_range"]
@@ -345,6 +385,40 @@ def write_readme(
     worse = [k for k, d in beta_keys if bd[k]["status"] != "success" or (
         bd[k]["pos_err_rms_after"] is not None and d["pos_err_rms_after"] is not None
         and bd[k]["pos_err_rms_after"] > 2 * d["pos_err_rms_after"])]
+    def ranking(case: dict) -> str:
+        """The four controllers, smallest RMS error after the transient first."""
+        runs = sorted(((m["pos_err_rms_after"], name) for name, m in case["runs"].items()
+                       if m["pos_err_rms_after"] is not None))
+        return " < ".join(f"{name} {value:.3g}" for value, name in runs) + " m"
+
+    def guidance_line(case: str) -> str:
+        """NESO-backstepping's errors at each raised kx = ky on one case."""
+        return "; ".join(
+            f"kx = ky = {g['kx']:g}: RMS after {TRANSIENT:g} s {fmt(g['pos_err_rms_after'], 3)} m, max "
+            f"{fmt(g['pos_err_max'])} m, tau2 saturated {fmt(g['sat_frac_tau_r'], 2)}"
+            if g["status"] == "success" else f"kx = ky = {g['kx']:g}: {g['status']}"
+            for key, g in guidance.items() if key.startswith(case + "/"))
+
+    def gap_closed() -> str:
+        """How much of NESO's RMS-error gap to the baseline the largest raised kx = ky closes, per case."""
+        k = max(GUIDANCE_GAINS)
+        closed = {}
+        for label, key, n, b in (("Case 1", "case1", n1, b1), ("Case 2", "case2", n2, b2)):
+            g, gap = guidance[f"{key}/{k:g}"], n["pos_err_rms_after"] - b["pos_err_rms_after"]
+            if g["status"] == "success" and gap > 0:
+                closed[label] = (n["pos_err_rms_after"] - g["pos_err_rms_after"]) / gap
+        if not closed:
+            return ""
+        sat = " and ".join(fmt(guidance[f"{key}/{k:g}"]["sat_frac_tau_r"], 2) for key in ("case1", "case2"))
+        text = (f"At kx = ky = {k:g} that closes " + " and ".join(f"{100 * f:.0f} % on {c}" for c, f in closed.items())
+                + f" of the gap between NESO-backstepping's RMS error after {TRANSIENT:g} s and `{BASELINE}`'s")
+        if min(closed.values()) > 0.5:
+            text += ": most of the difference is Proposition 1's bounded correction, not the control law"
+        return text + f" (the yaw command is then saturated {sat} of the time on Case 1 and 2)."
+
+    def after_approach(m: dict) -> str:
+        return " (after the initial approach)" if m["pos_err_max_time"] >= TURNS_FROM else ""
+
     beta_summary = (f"In {len(worse)} of the {len(beta_keys)} runs the printed law fails or its RMS error after "
                     f"{TRANSIENT:g} s is more than twice the default's.")
 
@@ -358,7 +432,11 @@ Appl. Sci. 2023. Every number and every verdict below was computed from the runs
 with auvctl {auvctl.__version__} ({wall_s:.0f} s), the reconstruction of `docs/scenario.md` (defaults)
 and the scenarios `scenarios/paper_case1.yaml`, `paper_case2.yaml` and `paper_case2_printed.yaml`.
 The SMC baseline is this project's design (the paper prints none; `docs/controllers.md`), with
-gains {smc_gains}. "After" metrics skip the first {TRANSIENT:g} s.
+gains {smc_gains}.
+The practitioner's baseline `{BASELINE}` (not in the paper: integral line-of-sight guidance with PID
+autopilots, `docs/controllers.md#los_pid`) runs with its default gains
+{baseline_gains}.
+"After" metrics skip the first {TRANSIENT:g} s.
 
 ## Verdicts
 
@@ -366,6 +444,7 @@ gains {smc_gains}. "After" metrics skip the first {TRANSIENT:g} s.
 |---|---|---|
 | Case 1: the NESO controller tracks better than the one without NESO | **{v['claim1']}** | max error {n1['pos_err_max']:.4g} vs {p1['pos_err_max']:.4g} m; RMS after {TRANSIENT:g} s {n1['pos_err_rms_after']:.4g} vs {p1['pos_err_rms_after']:.4g} m; final error {n1['pos_err_final']:.3g} vs {p1['pos_err_final']:.3g} m |
 | Case 2: the largest position error is about 33.3 % smaller than the SMC's | **{v['claim2']}** | NESO {n2['pos_err_max']:.4g} m (at t = {n2['pos_err_max_time']:.4g} s) vs SMC {s2['pos_err_max']:.4g} m (at t = {s2['pos_err_max_time']:.4g} s): NESO's is {_than(v['reduction'])} ("about 33.3 %" read as {100 * lo:.0f}-{100 * hi:.0f} % smaller) |
+| not claimed by the paper: the NESO controller tracks better than what real AUVs fly, LOS guidance with PID autopilots (`{BASELINE}`) | **{bv['claim']}** | NESO better on {len(bv['neso_better_on'])} of {len(bv['compared'])} error metrics of the two cases ({', '.join(bv['neso_better_on']) or 'none'}); RMS after {TRANSIENT:g} s {n1['pos_err_rms_after']:.4g} vs {b1['pos_err_rms_after']:.4g} m (Case 1), {n2['pos_err_rms_after']:.4g} vs {b2['pos_err_rms_after']:.4g} m (Case 2); Case 2 max error {n2['pos_err_max']:.4g} vs {b2['pos_err_max']:.4g} m: NESO's is {_than(1 - n2['pos_err_max'] / b2['pos_err_max'])} |
 
 ### Case 1: NESO vs no NESO
 
@@ -393,6 +472,34 @@ With k2 = k5 = {mc2['k2']:g}, NESO-backstepping's largest error is {fmt(mc1['pos
 (final errors {fmt(mc1['pos_err_final'])} and {fmt(mc2['pos_err_final'])} m).
 
 {case2['table']}
+### Against the practitioner's baseline: LOS guidance with PID autopilots
+
+The paper compares its controller with one without the NESO and with a sliding-mode one, all three on
+Proposition 1's guidance. Real AUVs (the REMUS 100 included) fly integral line-of-sight guidance with a
+PID heading autopilot and a PI speed loop; `{BASELINE}` is that, along the same time-parameterised
+reference, through the same first-order actuators and saturation limits, with its default gains (no
+tuning on these cases). NESO-backstepping is the better of the two on {len(bv['neso_better_on'])} of
+{len(bv['compared'])} error metrics ({', '.join(bv['neso_better_on']) or 'none'}).
+
+- **Case 1**: `{BASELINE}`'s RMS error after {TRANSIENT:g} s is {b1['pos_err_rms_after']:.3g} m against
+  {n1['pos_err_rms_after']:.3g} m (NESO), {p1['pos_err_rms_after']:.3g} m (no NESO) and
+  {case1['runs']['smc']['pos_err_rms_after']:.3g} m (SMC); its largest error {b1['pos_err_max']:.4g} m at
+  t = {b1['pos_err_max_time']:.4g} s{after_approach(b1)}, its final error {b1['pos_err_final']:.3g} m (NESO
+  {n1['pos_err_final']:.3g} m).
+- **Case 2**: its largest error is {b2['pos_err_max']:.4g} m at t = {b2['pos_err_max_time']:.4g} s{after_approach(b2)}
+  (NESO {n2['pos_err_max']:.4g} m, {_than(1 - n2['pos_err_max'] / b2['pos_err_max'])}; SMC {s2['pos_err_max']:.4g} m);
+  from the first sudden turn on {b2['pos_err_max_turns']:.4g} m (NESO {n2['pos_err_max_turns']:.4g}, SMC
+  {s2['pos_err_max_turns']:.4g} m); RMS after {TRANSIENT:g} s {b2['pos_err_rms_after']:.3g} m; final error
+  {b2['pos_err_final']:.3g} m.
+- Ranked by the RMS error after {TRANSIENT:g} s: Case 1 {ranking(case1)}; Case 2 {ranking(case2)}.
+- Its actuator-tracking gain is k_a = {case2['baseline_gains']['k_a']:g} 1/s, the SMC's kT. With the backstepping's
+  k2 = k5 at {mc2['k2']:g} too (above), NESO-backstepping's largest errors are {fmt(mc1['pos_err_max'])} m (Case 1) and
+  {fmt(mc2['pos_err_max'])} m (Case 2) against `{BASELINE}`'s {b1['pos_err_max']:.4g} and {b2['pos_err_max']:.4g} m.
+- Proposition 1's guidance corrects the position error by at most kx = ky = {case2['guidance']['kx']:g} m/s, where
+  `{BASELINE}`'s speed law adds up to k_s = {case2['baseline_gains']['k_s']:g} m/s. NESO-backstepping with kx = ky raised
+  (the other gains of Table 3): Case 1 {guidance_line('case1')}; Case 2 {guidance_line('case2')}.
+  {gap_closed()}
+
 ### How the Case-2 ranking moves with the SMC's gains
 
 Each group of the SMC's gains was multiplied by the factors in the table, the others held at their
@@ -424,8 +531,8 @@ defaults ({v['sweep_points']} runs; `smc_sweep.md`, `smc_sweep.csv`). NESO's lar
 
 `figures/CASE_trajectory.png` (paths and position error; Figs. 3, 7), `CASE_tracking.png`
 (gamma_e, u_e, v, r; Figs. 4, 8), `CASE_disturbances.png` (d1, d2 and their estimates; Fig. 5) and
-`CASE_inputs.png` (T and tau_r; Fig. 6), for CASE = case1, case2, case2_printed, the three
-controllers overlaid.
+`CASE_inputs.png` (T and tau_r; Fig. 6), for CASE = case1, case2 (the four controllers overlaid)
+and case2_printed (the paper's three).
 
 ## Files
 
@@ -450,15 +557,18 @@ def main(argv: list[str] | None = None) -> int:
     case2 = run_case(study, "case2")
     sweep = run_sweep(study, case2["runs"]["neso_backstepping"]["pos_err_max"])
     matched = run_matched_actuators(study)
+    guidance = run_guidance_gains(study)
     printed = run_printed(study)
     v = verdicts(case1, case2, sweep, printed)
+    v["baseline"] = baseline_verdict(case1, case2)
     cmd = "python results/paper/reproduce.py" + (" --quick" if args.quick else "")
-    write_readme(study, case1, case2, sweep, matched, printed, v, cmd, time.perf_counter() - t0)
+    write_readme(study, case1, case2, sweep, matched, guidance, printed, v, cmd, time.perf_counter() - t0)
     summary = {"command": cmd, "auvctl": auvctl.__version__, "quick": args.quick, "verdicts": v,
                "case1": {k: x for k, x in case1.items() if k != "table"},
                "case2": {k: x for k, x in case2.items() if k != "table"},
                "smc_sweep": {k: x for k, x in sweep.items() if k != "table"},
                "matched_actuators": matched,
+               "guidance_gains": guidance,
                "printed": {k: x for k, x in printed.items() if k != "table"},
                "wall_s": time.perf_counter() - t0}
     (study.out / "summary.json").write_text(json.dumps(summary, indent=1, default=str) + "\n")

@@ -1,11 +1,12 @@
-"""The three built-in controllers on the idealised plant and on a REMUS 100, side by side.
+"""The four built-in controllers on the idealised plant and on a REMUS 100, side by side.
 
     .venv/bin/python results/realism/compare.py      # writes results/realism/comparison.md and .json
 
-For each scenario (the paper's two cases on the paper's vehicle, the same on a REMUS 100, and Case 2
-on a REMUS in a current with noisy sensors) it runs neso_backstepping, no_neso and smc with the scenario's
-gains and records the tracking metrics, the saturation and, for the observer, how well d^ follows
-the lumped disturbance its model sees (disturbance/d1_lumped, d2_lumped).
+For each scenario (the paper's two cases on the paper's vehicle, the same on a REMUS 100, Case 2 on a
+REMUS in a current with noisy sensors, and a straight line on a REMUS across a constant current) it runs
+neso_backstepping, no_neso, smc and los_pid (the practitioner's baseline) with the scenario's gains and
+records the tracking metrics, the saturation and, for the observer, how well d^ follows the lumped
+disturbance its model sees (disturbance/d1_lumped, d2_lumped).
 """
 
 from __future__ import annotations
@@ -20,8 +21,8 @@ import auvctl
 
 ROOT = Path(__file__).resolve().parents[2]
 HERE = Path(__file__).resolve().parent
-SCENARIOS = ["paper_case1", "remus_case1", "paper_case2", "remus_case2", "remus_current_noise"]
-CONTROLLERS = ["neso_backstepping", "no_neso", "smc"]
+SCENARIOS = ["paper_case1", "remus_case1", "paper_case2", "remus_case2", "remus_current_noise", "remus_current_los"]
+CONTROLLERS = ["neso_backstepping", "no_neso", "smc", "los_pid"]
 METRICS = ["pos_err_max", "pos_err_rms_after", "pos_err_final", "sat_frac_tau_r", "effort_tau_r"]
 
 

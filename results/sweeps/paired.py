@@ -1,4 +1,5 @@
-"""Paired differences of the shipped sweep: NESO-backstepping against no-NESO and SMC, draw by draw.
+"""Paired differences of the shipped sweep, draw by draw: NESO-backstepping against no-NESO, SMC and los_pid
+(the practitioner's baseline), and los_pid against SMC.
 
     .venv/bin/python results/sweeps/paired.py [MANIFEST]   (default: the committed manifest beside this file)
 """
@@ -13,6 +14,8 @@ import numpy as np
 from auvctl.analysis.sweep_stats import read_manifest
 
 HERE = Path(__file__).resolve().parent
+PAIRS = [("neso_backstepping", "no_neso"), ("neso_backstepping", "smc"), ("neso_backstepping", "los_pid"),
+         ("los_pid", "smc")]
 
 
 def main() -> None:
@@ -20,12 +23,11 @@ def main() -> None:
     by = {(r["controller"], r["point"], r["sample"]): r for r in rows}
     pairs = sorted({(p, s) for _, p, s in by})
     for metric in ("pos_err_max", "pos_err_rms_after", "pos_err_final"):
-        for other in ("no_neso", "smc"):
-            d = np.array([by["neso_backstepping", p, s]["metrics"][metric] - by[other, p, s]["metrics"][metric]
-                          for p, s in pairs])
-            print(f"{metric:18s} neso_backstepping - {other:8s}: mean {d.mean():+.3f}, min {d.min():+.3f}, "
-                  f"max {d.max():+.3f}; NESO smaller in {int(np.sum(d < 0))} of {len(d)} pairs")
-    for controller in ("neso_backstepping", "smc"):
+        for first, other in PAIRS:
+            d = np.array([by[first, p, s]["metrics"][metric] - by[other, p, s]["metrics"][metric] for p, s in pairs])
+            print(f"{metric:18s} {first:17s} - {other:8s}: mean {d.mean():+.3f}, min {d.min():+.3f}, "
+                  f"max {d.max():+.3f}; {first} smaller in {int(np.sum(d < 0))} of {len(d)} pairs")
+    for controller in ("neso_backstepping", "smc", "los_pid"):
         runs = [r for r in rows if r["controller"] == controller]
         offset = [np.hypot(r["random"]["initial_state.x"], r["random"]["initial_state.y"] - 50.0) for r in runs]
         worst = [r["metrics"]["pos_err_max"] for r in runs]

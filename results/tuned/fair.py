@@ -8,7 +8,8 @@ seed 1, objective pos_err_rms_after averaged over paper_case2 and train_case2_b,
 sat_frac_tau_r <= 0.1), equivalent to `auvctl tune results/tuned/CONTROLLER.tune.yaml --out
 runs/tuned/CONTROLLER`. Held out: 20 draws of Case 2 with other disturbance amplitudes and phases
 and other initial offsets (seed 99; mean and bootstrap 95 % CI from auvctl.analysis.sweep_stats), the
-paper's Case 1, and both REMUS cases; each controller with its paper/default gains and tuned.
+paper's Case 1, and both REMUS cases; each controller with its paper/default gains and tuned. The four
+controllers: neso_backstepping, no_neso, smc and los_pid (the practitioner's baseline).
 """
 
 from __future__ import annotations
@@ -28,7 +29,11 @@ from auvctl.studies.tune import load_tune, run_tune
 ROOT = Path(__file__).resolve().parents[2]
 HERE = Path(__file__).resolve().parent
 OUT = ROOT / "runs" / "tuned"
-CONTROLLERS = ["neso_backstepping", "no_neso", "smc"]
+CONTROLLERS = ["neso_backstepping", "no_neso", "smc", "los_pid"]
+# What the untuned runs use: Table 3 for the backstepping pair, this project's SMC defaults (the "paper gains" of
+# results/paper), and los_pid's own defaults (docs/controllers.md#los_pid; not in the paper).
+UNTUNED = {"neso_backstepping": "paper gains", "no_neso": "paper gains", "smc": "paper gains",
+           "los_pid": "default gains"}
 METRICS = ["pos_err_max", "pos_err_rms_after", "sat_frac_tau_r", "effort_T", "effort_tau_r"]
 DRAWS = 20
 SEED = 99
@@ -72,7 +77,7 @@ def main() -> None:
     rows, table = [], []
     for controller in CONTROLLERS:
         overlay = read_overlay(OUT / controller / "best.yaml")
-        for label, tuned in (("paper gains", None), ("tuned", overlay.set)):
+        for label, tuned in ((UNTUNED[controller], None), ("tuned", overlay.set)):
             runs = held_out(controller, tuned)
             results = simulate_many([sc for _, _, sc in runs], transient=20.0)
             for (name, sample, _), r in zip(runs, results):
