@@ -173,6 +173,17 @@ def test_slots_number_names_in_order_and_numba_reads_them_as_constants():
     assert out.tolist() == [0.0, 0.0, 2.5]
 
 
+@pytest.mark.parametrize("compiled", [False, True])
+def test_all_finite_agrees_with_numpy(compiled):
+    """The kernels' step check (allocation-free) says what np.all(np.isfinite(x)) says."""
+    from auvctl.engine.kernels.linalg import all_finite
+
+    fn = pytest.importorskip("numba").njit(all_finite) if compiled else all_finite
+    for x in ([], [1.0, -2.0], [1.0, np.nan], [np.inf, 0.0], [0.0, -np.inf], [1e308, 5e-324]):
+        a = np.array(x, dtype=np.float64)
+        assert fn(a) == bool(np.all(np.isfinite(a)))
+
+
 def test_one_packer_every_field_in_order_booleans_as_0_1():
     from auvctl.controllers.neso_backstepping import NesoBacksteppingOptions
     from auvctl.physics.guidance import GuidanceParams

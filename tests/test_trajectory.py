@@ -436,12 +436,13 @@ def test_first_piece_without_start_is_located(name):
 
 
 def compiled_trajectory_eval():
-    """trajectory_eval compiled as the engine compiles its callees: nopython, without reference counting."""
-    numba = pytest.importorskip("numba")
-    from numba.core.cpu import CPUTargetOptions
+    """trajectory_eval compiled as the engine compiles it (``auvctl.engine.bind``): nopython, with the
+    functions it calls (``other_piece_eval``) compiled alike."""
+    pytest.importorskip("numba")
+    from auvctl.engine.bind import Bindings, bind
+    from auvctl.engine.closed_loop import unbound
 
-    options = {"_nrt": False} if hasattr(CPUTargetOptions, "_nrt") else {}
-    return numba.njit(**options)(trajectory_eval)
+    return bind(trajectory_eval, Bindings("none", unbound, "none", unbound), compiled=True)
 
 
 @pytest.mark.parametrize("compiled", [False, True])

@@ -87,6 +87,7 @@ SHARED = GUIDANCE_SIGNALS + ("tau1", "tau2")  # logged by the simulator (guidanc
 SIG = slots("BacksteppingSignals", SIGNALS)
 NESO = slots("NesoStates", STATES_NESO)
 BS = slots("BacksteppingStates", STATES_BS)
+N_NESO = len(STATES_NESO)  # the law's states' offset in xc (a module constant: numba compiles it in)
 
 # Positions in kp (gains, then options). NESO gains follow the backstepping gains, so the law reads
 # both controllers' kp with the same indices; only the options' offset differs.
@@ -216,7 +217,7 @@ def neso_backstepping_rhs(
 ) -> None:
     """NESO1/NESO2 (eqs. 12-13) feeding the backstepping law; states: STATES_NESO + STATES_BS."""
     x11h, d1h, x21h, d2h = xc[NESO.x11_hat], xc[NESO.d1_hat], xc[NESO.x21_hat], xc[NESO.d2_hat]
-    backstepping_law(xp, ref, vp, ap, gp, kp, NB_OPTIONS, d1h, d2h, xc, len(STATES_NESO), cmd, dxc, sig)
+    backstepping_law(xp, ref, vp, ap, gp, kp, NB_OPTIONS, d1h, d2h, xc, N_NESO, cmd, dxc, sig)
     u, v, r, T, tau_r = xp[3], xp[4], xp[5], xp[6], xp[7]
     g = kp[G]
     kth = kp[KTH]
@@ -261,7 +262,7 @@ def neso_backstepping_initial_state(t, xp, ref, vp, ap, gp, kp) -> np.ndarray:
     guidance_eval(xp, ref, gp, vp, sig)
     xc[NESO.x11_hat] = sig[U_E]
     xc[NESO.x21_hat] = xp[5]
-    return _settle_filters(neso_backstepping_rhs, len(STATES_NESO), t, xp, ref, vp, ap, gp, kp, xc)
+    return _settle_filters(neso_backstepping_rhs, N_NESO, t, xp, ref, vp, ap, gp, kp, xc)
 
 
 def no_neso_initial_state(t, xp, ref, vp, ap, gp, kp) -> np.ndarray:

@@ -154,6 +154,7 @@ def disturbance_eval(t: float, xp: np.ndarray, table: np.ndarray, vp: np.ndarray
     r = xp[5]
     d1 = 0.0
     d2 = 0.0
+    unknown_channel = False  # flagged, not NaN-filled, in the loop: d1, d2 stay plain sums there (faster)
     for i in range(table.shape[0]):
         kind = table[i, 1]
         if kind == CONSTANT:
@@ -179,8 +180,9 @@ def disturbance_eval(t: float, xp: np.ndarray, table: np.ndarray, vp: np.ndarray
             d = math.nan
         if table[i, 0] == SURGE:
             d1 += d
-        elif table[i, 0] == YAW:
-            d2 += d
         else:
-            d1 = d2 = math.nan
+            d2 += d
+            unknown_channel |= table[i, 0] != YAW
+    if unknown_channel:
+        return math.nan, math.nan
     return d1, d2

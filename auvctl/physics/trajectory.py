@@ -4,8 +4,8 @@ A piece starts where the previous one ends (in time); its position may be given 
 continue from the previous piece's end. Each piece type is declared once, as a model below that
 carries its kind code and packs its own table row, and is listed once, in the union ``Piece``
 (``PIECE_TYPES``, ``PIECE_NAMES`` and the table width ``TABLE_COLUMNS`` derive from it). The
-numerical core evaluates the packed table with ``trajectory_eval``, one branch per kind; joins
-between pieces are where integrators restart.
+numerical core evaluates the packed table with ``trajectory_eval`` (lines and arcs, the other kinds
+in ``other_piece_eval``), one branch per kind; joins between pieces are where integrators restart.
 """
 
 from __future__ import annotations
@@ -125,7 +125,7 @@ class Bezier(PieceModel):
         return pack_row(self.kind, t0, self.duration, (*p0, *self.control1, *self.control2, *self.end))
 
 
-# The registry of piece types: add a new one here (and its branch in trajectory_eval).
+# The registry of piece types: add a new one here (and its branch in other_piece_eval).
 Piece = Annotated[Line | Arc | Bezier, Field(discriminator="type")]
 PIECE_TYPES: tuple[type[PieceModel], ...] = get_args(get_args(Piece)[0])
 PIECE_NAMES: tuple[str, ...] = tuple(get_args(p.model_fields["type"].annotation)[0] for p in PIECE_TYPES)
@@ -142,36 +142,52 @@ class TrajectorySpec(StrictModel):
 
 
 def trajectory_eval(t: float, table: np.ndarray, k: int, out: np.ndarray) -> None:
-    """Write (xt, yt, xt', yt', xt'', yt'') of piece ``k`` at time ``t`` [s] into ``out``; NaN for an unknown kind."""
+    """Write (xt, yt, xt', yt', xt'', yt'') of piece ``k`` at time ``t`` [s] into ``out``; NaN for an unknown kind.
+
+    Lines and arcs here, every other kind in ``other_piece_eval``: this body stays small enough for the
+    compiler to inline it into the closed loop (one call and six shared stores; a Bezier branch here
+    made the closed loop 2-3 % slower)."""
     tau = t - table[k, 1]
     if table[k, 0] == LINE:
         vx = table[k, 5]
         vy = table[k, 6]
-        out[0] = table[k, 3] + vx * tau
-        out[1] = table[k, 4] + vy * tau
-        out[2] = vx
-        out[3] = vy
-        out[4] = 0.0
-        out[5] = 0.0
+        x = table[k, 3] + vx * tau
+        y = table[k, 4] + vy * tau
+        ax = 0.0
+        ay = 0.0
     elif table[k, 0] == ARC:
         radius = table[k, 5]
         w = table[k, 7]
         theta = table[k, 6] + w * tau
         c = math.cos(theta)
         s = math.sin(theta)
-        out[0] = table[k, 3] + radius * c
-        out[1] = table[k, 4] + radius * s
-        out[2] = -radius * w * s
-        out[3] = radius * w * c
-        out[4] = -radius * w * w * c
-        out[5] = -radius * w * w * s
-    elif table[k, 0] == BEZIER:
+        x = table[k, 3] + radius * c
+        y = table[k, 4] + radius * s
+        vx = -radius * w * s
+        vy = radius * w * c
+        ax = -radius * w * w * c
+        ay = -radius * w * w * s
+    else:
+        other_piece_eval(tau, table[k], out)
+        return
+    out[0] = x
+    out[1] = y
+    out[2] = vx
+    out[3] = vy
+    out[4] = ax
+    out[5] = ay
+
+
+def other_piece_eval(tau: float, row: np.ndarray, out: np.ndarray) -> None:
+    """``trajectory_eval`` of a piece neither line nor arc (its table row ``row``), ``tau`` [s] after its
+    start: a Bezier curve, or NaN for a kind not declared (the run then fails as non-finite)."""
+    if row[0] == BEZIER:
         # B(s) and its derivatives in s, divided by the duration T once (velocity) or twice (acceleration).
-        T = table[k, 2] - table[k, 1]
+        T = row[2] - row[1]
         s = tau / T
         u = 1.0 - s
-        x0, y0, x1, y1 = table[k, 3], table[k, 4], table[k, 5], table[k, 6]
-        x2, y2, x3, y3 = table[k, 7], table[k, 8], table[k, 9], table[k, 10]
+        x0, y0, x1, y1 = row[3], row[4], row[5], row[6]
+        x2, y2, x3, y3 = row[7], row[8], row[9], row[10]
         b0, b1, b2, b3 = u * u * u, 3.0 * u * u * s, 3.0 * u * s * s, s * s * s
         out[0] = b0 * x0 + b1 * x1 + b2 * x2 + b3 * x3
         out[1] = b0 * y0 + b1 * y1 + b2 * y2 + b3 * y3
@@ -181,8 +197,8 @@ def trajectory_eval(t: float, table: np.ndarray, k: int, out: np.ndarray) -> Non
         a0, a1 = 6.0 * u / (T * T), 6.0 * s / (T * T)
         out[4] = a0 * (x2 - 2.0 * x1 + x0) + a1 * (x3 - 2.0 * x2 + x1)
         out[5] = a0 * (y2 - 2.0 * y1 + y0) + a1 * (y3 - 2.0 * y2 + y1)
-    else:  # not a declared kind: the run fails as non-finite
-        for i in range(6):
+    else:
+        for i in range(len(REFERENCE_SIGNALS)):
             out[i] = math.nan
 
 

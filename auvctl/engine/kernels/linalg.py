@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -18,6 +20,15 @@ def combine(
     """out = x + a1 v1 + a2 v2 + a3 v3 + a4 v4, element by element (no temporaries when compiled)."""
     for i in range(x.shape[0]):
         out[i] = x[i] + a1 * v1[i] + a2 * v2[i] + a3 * v3[i] + a4 * v4[i]
+
+
+def all_finite(x: np.ndarray) -> bool:
+    """Whether every element of x is finite: ``np.all(np.isfinite(x))`` without its temporary array, which
+    compiled costs an allocation per step."""
+    for i in range(x.shape[0]):
+        if not math.isfinite(x[i]):
+            return False
+    return True
 
 
 def add_matvec(a: np.ndarray, v: np.ndarray, scale: float, out: np.ndarray) -> None:

@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from auvctl.engine.closed_loop import Params, Work, closed_loop_rhs
-from auvctl.engine.kernels.linalg import axpy, combine
+from auvctl.engine.kernels.linalg import all_finite, axpy, combine
 from auvctl.engine.kernels.stats import (
     DONE,
     FAIL_T,
@@ -67,7 +67,7 @@ def rk4_run(
             taken += 1
             stats[N_STEPS] += 1
             stats[N_RHS] += 4
-            if not np.all(np.isfinite(x)):
+            if not all_finite(x):
                 stats[STATUS] = NONFINITE
                 stats[FAIL_T] = t + hs
                 return

@@ -8,7 +8,7 @@ import math
 import numpy as np
 
 from auvctl.engine.closed_loop import Params, Work, closed_loop_rhs
-from auvctl.engine.kernels.linalg import add_matvec, axpy, combine, lu_factor, lu_solve
+from auvctl.engine.kernels.linalg import add_matvec, all_finite, axpy, combine, lu_factor, lu_solve
 from auvctl.engine.kernels.stats import (
     DONE,
     FAIL_T,
@@ -117,7 +117,7 @@ def ros_run(
             taken += 1
             stats[N_STEPS] += 1
             stats[SEG_STEPS] += 1
-            if not np.all(np.isfinite(xn)):
+            if not all_finite(xn):
                 stats[STATUS] = NONFINITE
                 stats[FAIL_T] = t_new
                 return
