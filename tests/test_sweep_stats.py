@@ -283,3 +283,10 @@ def test_plot_distributions_writes_one_figure_per_metric(tmp_path, hand_rows):
     assert "2 failed" in text and "pos_err_max [m]" in text
     with pytest.raises(ValueError, match="format"):
         plot_distributions(hand_rows, tmp_path, ["pos_err_max"], fmt="jpg")
+
+
+def test_the_order_runs_finished_in_does_not_move_the_statistics():
+    """A manifest lists runs as they finish; the bootstrap resamples each group in a fixed order."""
+    rows = [run("a", 0, s, {"pos_err_max": float(v)}) for s, v in enumerate([3.0, 1.0, 4.0, 1.5, 9.0, 2.6])]
+    shuffled = [rows[i] for i in (4, 1, 5, 0, 3, 2)]
+    assert to_json(summarize(rows)) == to_json(summarize(shuffled))

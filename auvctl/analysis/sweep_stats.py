@@ -125,6 +125,8 @@ def _groups(rows: list[dict], by: Literal["point", "controller"]) -> dict[tuple,
     for row in rows:
         key = (row.get("controller"), row.get("point")) if by == "point" else (row.get("controller"), None)
         groups.setdefault(key, []).append(row)
+    for members in groups.values():  # the order runs finished in must not move the bootstrap's resamples
+        members.sort(key=lambda r: (str(r.get("run_id", "")), r.get("sample") or 0))
     return groups
 
 
