@@ -171,7 +171,7 @@ def test_only_one_opens_the_door_and_a_closed_door_stays_closed_for_a_cached_ref
 def test_the_refusal_the_docs_quote_is_the_one_given(tmp_path, monkeypatch):
     """docs/controllers.md (Route 1) and docs/scenario.md quote the error for the doc's p_course example."""
     controllers_doc = (ROOT / "docs" / "controllers.md").read_text(encoding="utf-8")
-    block = re.search(r"<!-- file: p_course_demo.yaml -->\n```yaml\n(.*?)\n```", controllers_doc, re.S)
+    block = re.search(r"<!-- file: demo/p_course_demo.yaml -->\n```yaml\n(.*?)\n```", controllers_doc, re.S)
     assert block
     (tmp_path / "demo").mkdir()
     (tmp_path / "demo" / "p_course_demo.yaml").write_text(block.group(1) + "\n")
