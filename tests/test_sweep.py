@@ -236,5 +236,6 @@ def test_the_shipped_study_expands_to_160_runs():
     path = Path(__file__).resolve().parents[1] / "scenarios" / "sweeps" / "paper_case2_robustness.yaml"
     sweep, base_dir = load_sweep(path)
     runs = expand(sweep, base_dir)
-    assert len(runs) == 4 * 4 * 10 and {r.controller for r in runs} == {"neso_backstepping", "no_neso", "smc", "los_pid"}
+    assert len(runs) == 4 * 4 * 10
+    assert {r.controller for r in runs} == {"neso_backstepping", "no_neso", "smc", "los_pid"}
     assert all(0 <= r.random["disturbances.surge.1.phase"] < 6.3 for r in runs)

@@ -1,1 +1,3 @@
-"""Scenario, sweep and tune files: the strict YAML dialect, the validated models, --set overrides, located errors, tuned overlays, the JSON Schema."""
+"""Scenario, sweep and tune files: the strict YAML dialect, the validated models, --set overrides,
+located errors, tuned overlays, the JSON Schema.
+"""

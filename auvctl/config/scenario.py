@@ -220,9 +220,12 @@ class PlantConfig(StrictModel):
     vehicle: str = Field("paper", description="registered vehicle name, or module:attribute of a VehicleSpec")
     params: SerializeAsAny[StrictModel] | None = Field(
         default=None, validate_default=True,
-        description="the vehicle's parameters (default: its published values); the paper vehicle's are the vehicle section",
+        description="the vehicle's parameters (default: its published values); "
+                    "the paper vehicle's are the vehicle section",
     )
-    mismatch: Mismatch = Field(default_factory=Mismatch, description="relative differences of the plant from its parameters")
+    mismatch: Mismatch = Field(
+        default_factory=Mismatch, description="relative differences of the plant from its parameters",
+    )
 
     @field_validator("vehicle")
     @classmethod

@@ -1,1 +1,3 @@
-"""The bottom layer: user errors with located messages, run status and reasons, strict models and JSON, the registry, signal slots."""
+"""The bottom layer: user errors with located messages, run status and reasons, strict models and JSON,
+the registry, signal slots.
+"""

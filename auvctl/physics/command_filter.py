@@ -6,7 +6,6 @@ derivative alpha_c' = zeta2 without differentiating alpha analytically.
 
 from __future__ import annotations
 
-import numpy as np
 from pydantic import ConfigDict, Field
 
 from auvctl.core.strict import StrictModel
