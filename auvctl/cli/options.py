@@ -4,12 +4,15 @@ from __future__ import annotations
 
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated, assert_never
 
 import typer
 
 from auvctl.cli.console import fail
 from auvctl.core.errors import AuvctlError, shown
+
+if TYPE_CHECKING:
+    from auvctl.studies.executors import DaskExecutor, LocalExecutor
 
 SetOption = Annotated[
     list[str] | None,
@@ -82,3 +85,38 @@ def key_values(items: list[str], option: str) -> dict[str, str]:
             fail(AuvctlError(f"{option} '{shown(item)}' is not key.path=VALUES"))
         out[key.strip()] = text.strip()
     return out
+
+
+class Executor(StrEnum):
+    """Where the runs of a sweep or tune execute."""
+
+    local = "local"
+    dask = "dask"
+
+
+WorkersOption = Annotated[
+    int | None,
+    typer.Option(metavar="N", help="Local worker processes, or local Dask workers (default: all cores).", min=1),
+]
+ExecutorOption = Annotated[
+    Executor, typer.Option(metavar=choices(Executor), help="Where runs execute: local processes, or Dask.")
+]
+SchedulerOption = Annotated[
+    str | None,
+    typer.Option(metavar="ADDRESS",
+                 help="With --executor dask: address of an existing scheduler, e.g. tcp://host:8786 "
+                 "(default: start a local cluster)."),
+]
+
+
+def make_executor(executor: Executor, scheduler: str | None, workers: int | None) -> LocalExecutor | DaskExecutor:
+    """The executor ``--executor``, ``--scheduler`` and ``--workers`` ask for (Dask imported only when asked)."""
+    from auvctl.studies.executors import DaskExecutor, LocalExecutor
+
+    match executor:
+        case Executor.local:
+            return LocalExecutor(workers)
+        case Executor.dask:
+            return DaskExecutor(scheduler, workers)
+        case _:
+            assert_never(executor)

@@ -4,16 +4,25 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
-from enum import StrEnum
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any, assert_never
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
 from auvctl.analysis import render
 from auvctl.cli.console import EXIT_SIM_FAILED, STOPPED, Signals, fail, progress, tell
 from auvctl.cli.help import examples
-from auvctl.cli.options import AllowPluginsOption, SetOption, choices, comma_list, key_values
+from auvctl.cli.options import (
+    AllowPluginsOption,
+    Executor,
+    ExecutorOption,
+    SchedulerOption,
+    SetOption,
+    WorkersOption,
+    comma_list,
+    key_values,
+    make_executor,
+)
 from auvctl.cli.run import lint
 from auvctl.core.errors import AuvctlError, shown
 
@@ -59,11 +68,6 @@ def check_sweep(spec: SweepSpec, base_dir: Path, options: Mapping[str, str], sou
     return base
 
 
-class Executor(StrEnum):
-    local = "local"
-    dask = "dask"
-
-
 def sweep(
     source: Annotated[
         Path, typer.Argument(metavar="FILE",
@@ -92,19 +96,9 @@ def sweep(
     out_dir: Annotated[
         Path | None, typer.Option("--out", "-o", metavar="DIR", help="Output folder (default: runs/sweeps/NAME).")
     ] = None,
-    workers: Annotated[
-        int | None,
-        typer.Option(metavar="N", help="Local worker processes, or local Dask workers (default: all cores).", min=1),
-    ] = None,
-    executor: Annotated[
-        Executor, typer.Option(metavar=choices(Executor), help="Where runs execute: local processes, or Dask.")
-    ] = Executor.local,
-    scheduler: Annotated[
-        str | None,
-        typer.Option(metavar="ADDRESS",
-                     help="With --executor dask: address of an existing scheduler, e.g. tcp://host:8786 "
-                     "(default: start a local cluster)."),
-    ] = None,
+    workers: WorkersOption = None,
+    executor: ExecutorOption = Executor.local,
+    scheduler: SchedulerOption = None,
     run_timeout: Annotated[
         float | None,
         typer.Option("--run-timeout", metavar="SECONDS", min=0.0,
@@ -130,7 +124,7 @@ def sweep(
     --resume continues. `auvctl report OUT` gives the statistics.
     """
     from auvctl.config.specfile import read_spec
-    from auvctl.studies.executors import DaskExecutor, LocalExecutor
+    from auvctl.studies.executors import DaskExecutor
     from auvctl.studies.folders import FileKind, default_sweep_folder, file_kind
     from auvctl.studies.sweep import run_sweep, sweep_from_scenario, sweep_of
 
@@ -162,13 +156,7 @@ def sweep(
             spec, base_dir = sweep_from_scenario(source, extra), Path.cwd()
         check_sweep(spec, base_dir, options, read if sweep_file else None)
         folder = out_dir if out_dir is not None else default_sweep_folder(source)
-        match executor:
-            case Executor.local:
-                runner: LocalExecutor | DaskExecutor = LocalExecutor(workers)
-            case Executor.dask:
-                runner = DaskExecutor(scheduler, workers)
-            case _:
-                assert_never(executor)
+        runner = make_executor(executor, scheduler, workers)
     except AuvctlError as exc:
         fail(exc)
     started = time.perf_counter()

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated, Any, assert_never
+from typing import Annotated, Any
 
 import typer
 
@@ -22,8 +22,17 @@ from auvctl.cli.console import (
     tell,
 )
 from auvctl.cli.help import examples
-from auvctl.cli.options import AllowPluginsOption, SetOption, choices, key_values
-from auvctl.cli.sweep import Executor
+from auvctl.cli.options import (
+    AllowPluginsOption,
+    Executor,
+    ExecutorOption,
+    SchedulerOption,
+    SetOption,
+    WorkersOption,
+    choices,
+    key_values,
+    make_executor,
+)
 from auvctl.core.errors import AuvctlError
 
 EPILOG = examples(
@@ -74,19 +83,9 @@ def tune(
     ] = None,
     seed: Annotated[int | None, typer.Option(metavar="N", help="Seed of the optimiser.", min=0)] = None,
     overrides: SetOption = None,
-    workers: Annotated[
-        int | None,
-        typer.Option(metavar="N", help="Local worker processes, or local Dask workers (default: all cores).", min=1),
-    ] = None,
-    executor: Annotated[
-        Executor, typer.Option(metavar=choices(Executor), help="Where runs execute: local processes, or Dask.")
-    ] = Executor.local,
-    scheduler: Annotated[
-        str | None,
-        typer.Option(metavar="ADDRESS",
-                     help="With --executor dask: address of an existing scheduler, e.g. tcp://host:8786 "
-                     "(default: start a local cluster)."),
-    ] = None,
+    workers: WorkersOption = None,
+    executor: ExecutorOption = Executor.local,
+    scheduler: SchedulerOption = None,
     out_dir: Annotated[
         Path | None, typer.Option("--out", "-o", metavar="DIR", help="Output folder (default: runs/tune/CONTROLLER).")
     ] = None,
@@ -105,7 +104,7 @@ def tune(
     Ctrl-C stops (exit 130); --resume continues with the same result as an uninterrupted tune.
     """
     from auvctl.io.study_folder import CONVERGENCE, HISTORY
-    from auvctl.studies.executors import DaskExecutor, LocalExecutor
+    from auvctl.studies.executors import DaskExecutor
     from auvctl.studies.folders import default_tune_folder
     from auvctl.studies.tune import is_tune_file, load_tune, plot_convergence, run_tune, tune_from_scenarios
 
@@ -125,13 +124,7 @@ def tune(
             spec, base_dir = load_tune(sources[0], extra)
         else:
             spec, base_dir = tune_from_scenarios(list(sources), extra)
-        match executor:
-            case Executor.local:
-                runner: LocalExecutor | DaskExecutor = LocalExecutor(workers)
-            case Executor.dask:
-                runner = DaskExecutor(scheduler, workers)
-            case _:
-                assert_never(executor)
+        runner = make_executor(executor, scheduler, workers)
     except AuvctlError as exc:
         fail(exc)
     folder = out_dir if out_dir is not None else default_tune_folder(spec.controller)
