@@ -18,7 +18,7 @@ import numpy as np
 
 from auvctl.engine.closed_loop import N_PLANT, Params, Work, controller_eval, plant_loop_rhs
 from auvctl.engine.kernels.expm import expm
-from auvctl.engine.kernels.linalg import axpy, combine, lu_factor, lu_solve
+from auvctl.engine.kernels.linalg import all_finite, axpy, combine, lu_factor, lu_solve
 from auvctl.engine.kernels.stats import (
     DONE,
     FAIL_T,
@@ -213,7 +213,7 @@ def sampled_run(
         k += 1
         taken += 1
         stats[N_STEPS] += 1
-        if not np.all(np.isfinite(x)):
+        if not all_finite(x):
             stats[STATUS] = NONFINITE
             stats[FAIL_T] = k * period
             return
