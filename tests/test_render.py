@@ -7,7 +7,6 @@ import ast
 import io
 import json
 import math
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import pytest
@@ -20,32 +19,8 @@ from auvctl.analysis.render import Column, Role, Styled
 from auvctl.analysis.sweep_stats import MetricSummary
 from auvctl.cli import console
 from auvctl.core.outcome import Reason, Status
-
-
-@dataclass
-class FakeRun:
-    run_id: str
-    scenario: str
-    controller: str
-    status: Status
-    reason: Reason | None = None
-    message: str = ""
-    metrics: dict[str, float | None] = field(default_factory=dict)
-    log: Path | None = None
-
-    @property
-    def ok(self) -> bool:
-        return self.status is Status.SUCCESS
-
-
-@dataclass
-class FakeComparison:
-    scenario: str
-    baseline: str
-    transient: float
-    runs: list[FakeRun]
-    ratios: dict[str, dict[str, float | None]]
-    tuned: dict[str, list[str]] = field(default_factory=dict)
+from auvctl.result import RunRecord
+from auvctl.studies.compare import Comparison
 
 
 @pytest.mark.parametrize(("value", "text"), [
@@ -75,15 +50,15 @@ def test_metrics_table_has_units_and_formatted_values():
     assert t.rows == [["pos_err_max", "8.0173", "m"], ["pos_err_max_time", "-", "s"], ["not_a_metric", "1.000e+06", ""]]
 
 
-def comparison() -> FakeComparison:
+def comparison() -> Comparison:
     runs = [
-        FakeRun("a", "case", "neso", Status.SUCCESS, metrics={"pos_err_max": 2.0, "pos_err_rms": None},
+        RunRecord("a", "case", "neso", Status.SUCCESS, metrics={"pos_err_max": 2.0, "pos_err_rms": None},
                 log=Path("runs/c/neso.h5")),
-        FakeRun("b", "case", "smc", Status.FAILED, Reason.NONFINITE, "the state became non-finite",
+        RunRecord("b", "case", "smc", Status.FAILED, Reason.NONFINITE, "the state became non-finite",
                 metrics={"pos_err_max": 3.0, "pos_err_rms": 1.0}),
     ]
     ratios = {"neso": {"pos_err_max": 1.0, "pos_err_rms": None}, "smc": {"pos_err_max": 1.5, "pos_err_rms": None}}
-    return FakeComparison("case", "neso", 20.0, runs, ratios)
+    return Comparison("case", "neso", 20.0, runs, ratios)
 
 
 def test_comparison_table_styles_status_and_ratios_but_not_the_baseline():
@@ -99,7 +74,7 @@ def test_comparison_table_styles_status_and_ratios_but_not_the_baseline():
 
 def test_comparison_csv_and_lines():
     comp = comparison()
-    comp.runs.append(FakeRun("c", "case", "x", Status.FAILED, Reason.EXCEPTION, "boom"))
+    comp.runs.append(RunRecord("c", "case", "x", Status.FAILED, Reason.EXCEPTION, "boom"))
     comp.ratios["x"] = {}
     assert render.comparison_csv(comp) == (
         "controller,status,metric,value,unit,ratio_to_baseline\n"
@@ -112,9 +87,9 @@ def test_comparison_csv_and_lines():
     ]
 
 
-def reports() -> list[FakeRun]:
-    return [FakeRun("logs/a.h5", "s1", "neso", Status.SUCCESS, metrics={"pos_err_max": 0.25}, log=Path("logs/a.h5")),
-            FakeRun("logs/b.h5", "s2", "smc", Status.FAILED, metrics={"pos_err_max": None}, log=Path("logs/b.h5"))]
+def reports() -> list[RunRecord]:
+    return [RunRecord("logs/a.h5", "s1", "neso", Status.SUCCESS, metrics={"pos_err_max": 0.25}, log=Path("logs/a.h5")),
+            RunRecord("logs/b.h5", "s2", "smc", Status.FAILED, metrics={"pos_err_max": None}, log=Path("logs/b.h5"))]
 
 
 def test_report_table_markdown_and_csv():
