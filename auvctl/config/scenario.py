@@ -12,7 +12,7 @@ import math
 import os
 import re
 import stat
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from types import UnionType
 from typing import Annotated, Any, Literal, Union, get_args, get_origin
@@ -167,6 +167,21 @@ def _unimported(name: str, info: ValidationInfo) -> bool:
     return is_reference(name) and not (info.context or {}).get("import_plugins", True)
 
 
+def _registered(
+    name: str, info: ValidationInfo, check_reference: Callable[[str], object],
+    get: Callable[[str, Path | None], object],
+) -> str:
+    """``name`` if the registry knows it; a reference ``validate`` must not import is checked for its form only."""
+    try:
+        if _unimported(name, info):
+            check_reference(name)
+        else:
+            get(name, _search_dir(info))
+    except UnknownNameError as exc:
+        raise ValueError(str(exc)) from None
+    return name
+
+
 class ControllerConfig(StrictModel):
     """A registered controller and its gains and options (validated against the controller's spec)."""
 
@@ -185,14 +200,7 @@ class ControllerConfig(StrictModel):
     @field_validator("name")
     @classmethod
     def _known(cls, name: str, info: ValidationInfo) -> str:
-        try:
-            if _unimported(name, info):
-                check_controller_reference(name)
-            else:
-                get_controller(name, _search_dir(info))
-        except UnknownNameError as exc:
-            raise ValueError(str(exc)) from None
-        return name
+        return _registered(name, info, check_controller_reference, get_controller)
 
     @field_validator("gains", "options", mode="before")
     @classmethod
@@ -230,14 +238,7 @@ class PlantConfig(StrictModel):
     @field_validator("vehicle")
     @classmethod
     def _known(cls, name: str, info: ValidationInfo) -> str:
-        try:
-            if _unimported(name, info):
-                check_vehicle_reference(name)
-            else:
-                get_vehicle(name, _search_dir(info))
-        except UnknownNameError as exc:
-            raise ValueError(str(exc)) from None
-        return name
+        return _registered(name, info, check_vehicle_reference, get_vehicle)
 
     @field_validator("params", mode="before")
     @classmethod
