@@ -106,7 +106,6 @@ def test_any_manifest_line_is_a_valid_row_or_a_located_error(tmp_path, texts):
         return
     for row in rows:  # what it returns, studies and reports read without failing
         RunRecord.from_row(row)
-    summarize(rows, ["pos_err_max"], n_boot=20)
     failure_counts(rows)
     render.sweep_lines(summarize(rows, ["pos_err_max"], n_boot=20))
 
