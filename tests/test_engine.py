@@ -240,3 +240,20 @@ def test_outcomes_are_enums_with_the_old_strings():
                                              [*SHORT, "integrator.method=rk4", "integrator.max_steps=10"]))
     assert r.status is Status.FAILED and r.status == "failed"
     assert r.reason is Reason.STEP_BUDGET and r.reason == "step_budget"
+
+
+@pytest.mark.parametrize("interval", [0.05, 0.3, 7.0, 50.0])
+def test_segments_hold_exactly_the_log_samples_of_their_interval(interval):
+    """Each segment [t0, t1) (the last one [t0, t1]) gets the sorted log samples inside it, none twice."""
+    from auvctl.engine.loop import ClosedLoop
+    from auvctl.simulation import log_times
+
+    loop = ClosedLoop(auvctl.load_scenario(SCENARIOS / "paper_case2.yaml"))
+    t_log = log_times(loop.t_end, interval)
+    bps = loop.breakpoints()
+    segs = loop.segments(t_log)
+    for i, seg in enumerate(segs):
+        t0, t1, last = bps[i], bps[i + 1], i == len(segs) - 1
+        inside = (t_log >= t0 - 1e-12) & ((t_log <= t1 + 1e-12) if last else (t_log < t1 - 1e-12))
+        assert np.array_equal(seg.log_index, np.flatnonzero(inside))
+    assert np.array_equal(np.concatenate([s.log_index for s in segs]), np.arange(len(t_log)))

@@ -145,9 +145,12 @@ class ClosedLoop:
         for i in range(len(bps) - 1):
             t0, t1 = bps[i], bps[i + 1]
             last = i == len(bps) - 2
-            mask = (t_log >= t0 - 1e-12) & ((t_log < t1 - 1e-12) | (last & (t_log <= t1 + 1e-12)))
+            # t_log is sorted: the samples in [t0, t1) (the last segment: [t0, t1]), found by bisection
+            lo = int(np.searchsorted(t_log, t0 - 1e-12, side="left"))
+            hi = int(np.searchsorted(t_log, t1 + 1e-12, side="right") if last
+                     else np.searchsorted(t_log, t1 - 1e-12, side="left"))
             piece = self.trajectory.piece_index(0.5 * (t0 + t1))
-            segs.append(Segment(float(t0), float(t1), piece, np.flatnonzero(mask)))
+            segs.append(Segment(float(t0), float(t1), piece, np.arange(lo, max(lo, hi), dtype=np.int64)))
         return segs
 
     def record(self, t_log: np.ndarray, X_log: np.ndarray, compiled: bool = False) -> tuple[dict, dict]:
