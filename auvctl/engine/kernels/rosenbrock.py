@@ -45,15 +45,35 @@ GS2 = G21 + GAMMA  # row sums of Gamma, for the time derivative f_t
 GS3 = G31 + G32 + GAMMA
 
 
+def dense_coefficients() -> tuple[tuple[float, float, float], ...]:
+    """The dense output's weights b_i(theta) = d_i1 theta + d_i2 theta^2 + d_i3 theta^3, one row per stage:
+    the unique cubic weights for which x + sum_i b_i(theta) k_i matches the exact solution at t + theta h to
+    third order (the four order conditions of a 4-stage Rosenbrock method, Hairer & Wanner II, Table IV.7.1,
+    with theta^q / q! on the right): sum b_i = theta, sum b_i a_i = theta^2/2, sum b_i alpha_i^2 = theta^3/3,
+    sum b_i c_i = theta^3/6. At theta = 1 they are the method's b_i."""
+    A = np.array([[0.0, 0.0, 0.0, 0.0], [A21, 0.0, 0.0, 0.0], [A31, A32, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]])
+    G = np.array([[0.0, 0.0, 0.0, 0.0], [G21, 0.0, 0.0, 0.0], [G31, G32, 0.0, 0.0], [G41, G42, G43, 0.0]])
+    beta = A + G
+    alpha = A.sum(axis=1)
+    a = beta.sum(axis=1) + GAMMA  # the stages' h^2 f'f coefficients
+    c = beta @ a + GAMMA * a  # their h^3 f'f'f coefficients
+    M_inv = np.linalg.inv(np.vstack([np.ones(4), a, alpha**2, c]))
+    d = np.column_stack([M_inv[:, 0], M_inv[:, 1] / 2.0, M_inv[:, 2] / 3.0 + M_inv[:, 3] / 6.0])
+    return tuple((float(row[0]), float(row[1]), float(row[2])) for row in d)
+
+
+(D11, D12, D13), (D21, D22, D23), (D31, D32, D33), (D41, D42, D43) = dense_coefficients()
+
+
 def ros_run(
     x: np.ndarray, seg_t0: np.ndarray, seg_t1: np.ndarray, seg_piece: np.ndarray, seg_lo: np.ndarray,
     seg_hi: np.ndarray, rtol: float, atol: float, max_step: float, t_log: np.ndarray, X_log: np.ndarray,
     params: Params, work: Work, stats: np.ndarray, quota: int,
 ) -> None:
     """ROS34PW2 with a finite-difference Jacobian each step and error control on the embedded pair,
-    restarted on each segment. A log time inside a step gets its own shorter step from the step's
-    start with the same Jacobian (interpolating would misrepresent the observer's fast states).
-    Takes at most ``quota`` accepted steps per call (see ``auvctl.engine.kernels``).
+    restarted on each segment. A log time inside a step is sampled by the method's dense output
+    (``dense_output``, from the step's stages: no extra evaluation). Takes at most ``quota`` accepted
+    steps per call (see ``auvctl.engine.kernels``).
 
     (Keeping the Jacobian for several steps, which a W-method allows, was tried on Case 2 and
     saved nothing: the extra rejected steps cost what the skipped Jacobians saved.)"""
@@ -68,7 +88,6 @@ def ros_run(
     y = np.empty(n)
     tmp = np.empty(n)
     xn = np.empty(n)
-    xs = np.empty(n)
     zero = np.zeros(n)
     h = stats[H_NOW]
     taken = 0
@@ -124,11 +143,8 @@ def ros_run(
             while p < seg_hi[s] and t_log[p] <= t_new + 1e-12:
                 if t_log[p] >= t_new - 1e-12:
                     X_log[p, :] = xn
-                else:  # its own step from t, with this step's Jacobian
-                    ros_step(t, x, t_log[p] - t, f0, ft, J, W, piv, ks, y, tmp, fy, zero, xs, rtol, atol, piece,
-                             params, work)
-                    stats[N_RHS] += 3
-                    X_log[p, :] = xs
+                else:
+                    dense_output(x, ks, (t_log[p] - t) / (t_new - t), X_log[p])
                 stats[STORED] = p + 1
                 p += 1
             x[:] = xn
@@ -189,6 +205,19 @@ def ros_step(
         err += (e / sc) ** 2
     err = math.sqrt(err / n)
     return err if math.isfinite(err) else 1e10
+
+
+def dense_output(x: np.ndarray, ks: np.ndarray, theta: float, out: np.ndarray) -> None:
+    """x(t + theta h) ~ x + sum_i b_i(theta) k_i from an accepted step's stages ``ks``, into ``out``
+    (``dense_coefficients``: third order in theta h, b_i(1) = b_i). The stages are damped by
+    (I - h gamma J)^-1, so the stiff observer states stay bounded inside a step, where a Hermite
+    interpolant through the end slopes overshoots them by h |lambda| times their error."""
+    w1 = theta * (D11 + theta * (D12 + theta * D13))
+    w2 = theta * (D21 + theta * (D22 + theta * D23))
+    w3 = theta * (D31 + theta * (D32 + theta * D33))
+    w4 = theta * (D41 + theta * (D42 + theta * D43))
+    for i in range(x.shape[0]):
+        out[i] = x[i] + w1 * ks[0, i] + w2 * ks[1, i] + w3 * ks[2, i] + w4 * ks[3, i]
 
 
 def jacobian(

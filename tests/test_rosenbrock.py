@@ -1,0 +1,94 @@
+"""The Rosenbrock kernel's dense output (auvctl.engine.kernels.rosenbrock.dense_output): what the log
+samples inside a step are. Oracles: the method's own weights at theta = 1, the exact solutions of a
+smooth and a stiff scalar equation, and a tight-tolerance run of Case 2."""
+
+import math
+
+import numpy as np
+import pytest
+
+import auvctl
+from auvctl.engine.kernels import rosenbrock as ros
+from tests.conftest import SCENARIOS
+
+
+def step(f, dfdy, dfdt, t: float, y: float, h: float) -> np.ndarray:
+    """One ROS34PW2 step of a scalar equation y' = f(t, y), written out from the method's tableau (exact
+    Jacobian and time derivative): its four stages k_i (the step's result is y + sum b_i k_i)."""
+    J, ft, w = dfdy(t, y), dfdt(t, y), 1.0 - h * ros.GAMMA * dfdy(t, y)
+    k1 = (h * f(t, y) + h * h * ros.GAMMA * ft) / w
+    k2 = (h * f(t + ros.C2 * h, y + ros.A21 * k1) + h * J * ros.G21 * k1 + h * h * ros.GS2 * ft) / w
+    k3 = (h * f(t + ros.C3 * h, y + ros.A31 * k1 + ros.A32 * k2) + h * J * (ros.G31 * k1 + ros.G32 * k2)
+          + h * h * ros.GS3 * ft) / w
+    k4 = (h * f(t + h, y + k3) + h * J * (ros.G41 * k1 + ros.G42 * k2 + ros.G43 * k3)) / w
+    return np.array([[k1], [k2], [k3], [k4]])
+
+
+def dense(y: float, ks: np.ndarray, theta: float) -> float:
+    out = np.empty(1)
+    ros.dense_output(np.array([y]), ks, theta, out)
+    return float(out[0])
+
+
+def test_dense_output_ends_on_the_step():
+    """At theta = 1 the weights are the method's b_i, at theta = 0 they vanish."""
+    b = [sum(row) for row in ros.dense_coefficients()]
+    assert b == pytest.approx([ros.B1, ros.B2, ros.B3, ros.B4], abs=1e-14)
+    ks = np.arange(8.0).reshape(4, 2)
+    out = np.empty(2)
+    ros.dense_output(np.array([1.0, -2.0]), ks, 0.0, out)
+    assert out.tolist() == [1.0, -2.0]
+
+
+@pytest.mark.parametrize("theta", [0.25, 0.5, 0.8])
+def test_dense_output_is_third_order_inside_the_step(theta):
+    """y' = y^2 + t from y(0) = 0.5 (no closed form needed: the reference is the same equation stepped
+    finely with RK4): the error at t = theta h falls like h^4 (local error of a third-order interpolant)."""
+    f, dfdy, dfdt = (lambda t, y: y * y + t), (lambda t, y: 2.0 * y), (lambda t, y: 1.0)
+
+    def exact(t_end: float) -> float:
+        n, y, t = 2000, 0.5, 0.0
+        h = t_end / n
+        for _ in range(n):
+            a = f(t, y)
+            b = f(t + h / 2, y + h / 2 * a)
+            c = f(t + h / 2, y + h / 2 * b)
+            d = f(t + h, y + h * c)
+            y, t = y + h / 6 * (a + 2 * b + 2 * c + d), t + h
+        return y
+
+    errors = [abs(dense(0.5, step(f, dfdy, dfdt, 0.0, 0.5, h), theta) - exact(theta * h)) for h in (0.1, 0.05)]
+    assert errors[0] / errors[1] > 12.0  # 16 in the limit; a second-order interpolant would give 8
+
+
+def test_dense_output_stays_bounded_on_a_stiff_state():
+    """y' = lambda (y - cos t) - sin t, lambda = -1e4, from y(0) = 1 + delta: the deviation decays within
+    1e-4 s, a step of 0.1 s (h lambda = -1000) jumps over it. Inside the step the dense output stays within
+    about delta of cos t; an interpolant through the end slopes would be off by ~theta h |lambda| delta = 50 delta."""
+    lam, delta, h = -1e4, 1e-3, 0.1
+
+    def f(t: float, y: float) -> float:
+        return lam * (y - math.cos(t)) - math.sin(t)
+
+    ks = step(f, lambda t, y: lam, lambda t, y: lam * math.sin(t) - math.cos(t), 0.0, 1.0 + delta, h)
+    for theta in (0.1, 0.3, 0.5, 0.7, 0.9):
+        assert abs(dense(1.0 + delta, ks, theta) - math.cos(theta * h)) < 2.0 * delta, theta
+
+
+def test_log_inside_steps_is_as_accurate_as_the_steps():
+    """Case 2's first 60 s (a velocity jump at 50 s) at rtol = atol = 1e-4 with a 20 Hz log, nearly every sample
+    inside a step, against the same run at rtol = 1e-10: every plant and controller state within a few tolerance
+    units of the reference (the steps themselves are that accurate)."""
+    def run(tol: float):
+        sc = auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", [
+            "duration=60", f"integrator.rtol={tol}", f"integrator.atol={tol}"])
+        return auvctl.simulate(sc)
+
+    loose, tight = run(1e-4), run(1e-10)
+    assert loose.ok and tight.ok and loose.stats["n_steps"] < len(loose.time) / 2  # most samples inside steps
+    states = [("plant", name) for name in tight.signals["plant"]] + [
+        ("controller", name) for name in auvctl.get_controller("neso_backstepping").states]
+    for group, name in states:
+        ref = tight.signals[group][name]
+        scale = 1e-4 * (1.0 + np.abs(ref))
+        assert np.max(np.abs(loose.signals[group][name] - ref) / scale) < 30.0, f"{group}/{name}"
