@@ -99,6 +99,8 @@ def test_piece_times_and_continuation():
     assert traj.piece_index(1.999) == 0
     assert traj.piece_index(2.0) == 1  # the later piece at a join
     assert traj.piece_index(5.0) == 1
+    times = np.array([-1.0, 0.0, 1.999, 2.0, 2.5, 5.0, 6.0])  # the recorder's lookup: the same, at once
+    assert traj.piece_indices(times).tolist() == [traj.piece_index(float(t)) for t in times] == [0, 0, 0, 1, 1, 1, 1]
     (t, dpos, dvel), = traj.joins()
     assert t == 2.0
     assert dpos == pytest.approx(0.0, abs=1e-12)

@@ -255,6 +255,11 @@ class Trajectory:
         k = int(np.searchsorted(self.table[:, 1], t, side="right")) - 1
         return min(max(k, 0), len(self.table) - 1)
 
+    def piece_indices(self, t: np.ndarray) -> np.ndarray:
+        """``piece_index`` of every time in ``t`` [s] at once."""
+        k = np.searchsorted(self.table[:, 1], t, side="right") - 1
+        return np.clip(k, 0, len(self.table) - 1).astype(np.int64)
+
     def evaluate(self, t: float) -> np.ndarray:
         """(xt, yt, xt', yt', xt'', yt'') at ``t`` [s]."""
         out = np.empty(6)
