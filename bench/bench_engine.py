@@ -1,30 +1,35 @@
 #!/usr/bin/env python
-"""Benchmark auvctl's engine on the paper's Case 2 against a plain C99 RK4 baseline.
+"""Benchmark auvctl against a plain C99 RK4 of the paper's Case 2: issue 17's rows, each with its target.
 
 Run from a clone with the project installed (``pip install -e '.[test]'``)::
 
-    .venv/bin/python bench/bench_engine.py [--repeats N] [--quick]
+    .venv/bin/python bench/bench_engine.py [--repeats N] [--quick] [--strict]
 
 Everything is measured in this one run on this machine; times are medians of the repeats. The C
 baseline (``bench/case2_rk4.c``) is compiled with the system C compiler into a temporary folder
 and reads its inputs (initial state, trajectory and disturbance tables, parameter arrays,
 segments) from a text file written here from ``auvctl.engine.loop.ClosedLoop``; its final state is
-checked against auvctl's compiled RK4 before any ratio is printed. See bench/README.md.
-Nothing is downloaded; nothing is written outside a temporary folder (numba's own cache aside).
+checked against auvctl's compiled RK4 before any ratio is printed (exit 1 if it differs). The rows:
+the engine as shipped, the engine at <= 1 mm, ``auvctl run`` end to end, study throughput
+(bench/throughput.py), a first run on an empty numba cache, and scenarios/remus_current_noise.yaml.
+See bench/README.md. Nothing is downloaded; nothing is written outside a temporary folder (numba's
+own cache aside).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
+import re
 import shutil
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -49,14 +54,27 @@ C_FLAG_SETS = [
 C_PLAIN_FLAGS = ["-O2", "-march=native"]
 C_LIBS = ["-lm"]
 VERIFY_RTOL = 1e-9
-LOOSE_TOL = {"rtol": 1e-4, "atol": 1e-6}  # row 3b: a looser rosenbrock setting, informational
-TARGETS = {
+REMUS = ROOT / "scenarios" / "remus_current_noise.yaml"
+CASE2_REF_STEP = 1.25e-4  # [s] Case 2's reference in a full run: compiled RK4 (rosenbrock at TIGHT beside it)
+TIGHT = 1e-9  # rtol = atol of the compiled rosenbrock references (Case 2 with --quick, remus_current_noise)
+REMUS_QUICK_TIGHT = 1e-8  # remus_current_noise's cheaper reference (--quick; beside TIGHT in a full run)
+ADAPTIVE = ("rosenbrock", "radau", "bdf")  # methods with rtol/atol
+LOOSER = (10.0, 100.0)  # row 2: rtol and atol this many times the defaults'
+LOG_20HZ = "logging.interval=0.05"  # [s] row 2's log
+WARM_DURATION = 0.5  # [s] the untimed run that compiles or loads a scenario's kernels
+STUDY_S, QUICK_STUDY_S = 4.0, 1.0  # [s] about this much work on all cores per timed study
+QUICK_BUDGET_S = 60.0  # [s] --quick's whole run; row 5 (cold compile) runs last, only in what is left
+QUICK_RESERVE_S = 2.0  # [s] kept back for the table
+QUICK_COLD_MIN_S = 5.0  # [s] row 5 is not started with less than this left
+TARGETS = {  # issue 17's table
     "rk4_per_rhs": 1.5,  # compiled RK4 <= 1.5x C per RHS evaluation
-    "rosenbrock_run": 0.05,  # rosenbrock at <= 1 mm accuracy <= 0.05x the C RK4 run
-    "rosenbrock_mm": 1.0,
-    "e2e_run": 1.0,  # `auvctl run` end-to-end <= 1.0x the C RK4 run
-    "batch_runs_per_s": 20.0,  # on 2 cores
-    "batch_speedup": 1.7,  # N workers vs 1 worker
+    "accuracy_mm": 1.0,  # the accuracy rule: every paper metric within 1 mm of a converged reference
+    "engine_1mm": 0.03, "engine_1mm_moonshot": 0.02,  # the engine at <= 1 mm, 20 Hz log, x the C RK4 run
+    "e2e_run": 1.0,  # `auvctl run` end to end, x the C RK4 run
+    "runs_per_s": 20.0, "runs_per_s_moonshot": 40.0,  # batch / sweep / tune on 2 cores
+    "speedup": 1.8,  # all workers vs 1 worker
+    "first_run_s": 5.0,  # [s] a new controller/plant pair, empty numba cache
+    "remus_s": 1.5,  # [s] remus_current_noise.yaml, one warm run
 }
 
 # The layout the C translation assumes (checked against auvctl before the C program is trusted).
@@ -123,10 +141,10 @@ class LoadProbe:
         return max(0.0, (sys1 - self.sys0) - (cpu_seconds() - self.me0)) / wall if wall > 0 else None
 
 
-def load(overrides: list[str] | None = None):
+def load(overrides: list[str] | None = None, path: Path = SCENARIO):
     import auvctl
 
-    return auvctl.load_scenario(SCENARIO, overrides or [])
+    return auvctl.load_scenario(path, overrides or [])
 
 
 def timed_simulate(sc):
@@ -339,65 +357,172 @@ def probe_c(exe: Path, inp: Path, tmp: Path, loop, probes: list[tuple[float, int
 
 
 # ---------------------------------------------------------------------------------------------
+# Rows and targets
 
-COLD_CODE = r"""
-import json, sys, time
-t0 = time.perf_counter()
-import auvctl
-sc = auvctl.load_scenario(sys.argv[1], ["integrator.method=rk4", "integrator.step=5e-4"])
-t1 = time.perf_counter()
-r = auvctl.simulate(sc)
-t2 = time.perf_counter()
-print(json.dumps({"import_load_s": t1 - t0, "simulate_s": t2 - t1, "integration_s": r.stats["integration_time"],
-                  "compiled": r.stats["compiled"], "status": r.status}))
-"""
+
+@dataclass
+class Row:
+    """One line of the results table."""
+
+    item: str
+    wall: str = ""
+    counts: str = ""
+    per: str = ""
+    vs_c: str = ""
+
+
+@dataclass
+class Target:
+    """A target of issue 17: ``value`` against ``limit`` (``higher``: value >= limit passes, else <=)."""
+
+    label: str
+    value: float | None
+    limit: float
+    higher: bool = False
+    unit: str = "x C"
+    why_na: str = ""
+    note: str = ""
+    moonshot: float | None = None
+
+    def ok(self) -> bool | None:
+        if self.value is None:
+            return None
+        return self.value >= self.limit if self.higher else self.value <= self.limit
+
+    def line(self) -> str:
+        """'[PASS] label: value (by how much); note'."""
+        ok = self.ok()
+        if ok is None:
+            return (f"  [n/a ] {self.label}: not measured ({self.why_na or 'skipped'})"
+                    + (f"; {self.note}" if self.note else ""))
+        v, lim = float(self.value), self.limit  # type: ignore[arg-type]
+        if self.higher:
+            by = (f"{v / lim:.2f}x the target" if ok else f"{lim / v:.2f}x short" if v > 0 else "nothing measured")
+        else:
+            by = (f"{lim / v:.2f}x inside the target" if ok and v > 0 else f"{v / lim:.2f}x over" if not ok else "0")
+        text = f"  [{'PASS' if ok else 'FAIL'}] {self.label}: {v:.3g}{self.unit} ({by})"
+        if self.moonshot is not None:
+            hit = v >= self.moonshot if self.higher else v <= self.moonshot
+            text += f"; moonshot {self.moonshot:g}{self.unit}: {'reached' if hit else 'not reached'}"
+        return text + (f"; {self.note}" if self.note else "")
+
+
+def fmt_ratio(x: float | None, digits: int = 2) -> str:
+    return "n/a" if x is None else f"{x:.{digits}f}x"
+
+
+def candidate_tolerances(rtol: float, atol: float) -> list[tuple[str, float, float]]:
+    """Row 2's settings: the scenario's defaults and two looser ones (rtol and atol 10x and 100x; rtol < 1)."""
+    out = [("defaults", rtol, atol)]
+    for factor in LOOSER:
+        if rtol * factor < 1.0:
+            out.append((f"{factor:g}x looser", rtol * factor, atol * factor))
+    return out
+
+
+def overrides_of(rtol: float, atol: float) -> list[str]:
+    return [f"integrator.rtol={rtol!r}", f"integrator.atol={atol!r}"]
+
+
+def warm(path: Path, overrides: list[str]) -> float:
+    """Wall time of a short run (compiles, or loads numba's cache for, the scenario's kernels)."""
+    w, _ = timed_simulate(load(overrides + [f"duration={WARM_DURATION!r}"], path))
+    return w
+
+
+def reference_runs(path: Path, refs: list[tuple[str, float]]) -> dict[str, object]:
+    """Runs of ``path`` by name ('compiled RK4 h=...' or 'compiled rosenbrock rtol=atol=...'): the first is
+    the reference, the others show how far it is from converged."""
+    out = {}
+    for method, value in refs:
+        if method == "rk4":
+            name, ov = f"compiled RK4 h={value:g} s", ["integrator.method=rk4", f"integrator.step={value!r}"]
+        elif method == "rosenbrock":
+            name, ov = f"compiled rosenbrock rtol=atol={value:g}", ["integrator.method=rosenbrock",
+                                                                     *overrides_of(value, value)]
+        else:
+            raise ValueError(f"unknown reference method '{method}' (rk4 or rosenbrock)")
+        w, out[name] = timed_simulate(load(ov, path))
+        say(f"# reference {path.name}: {name}: {w:.2f} s")
+    return out
+
+
+def convergence(runs: dict[str, object], ref_metrics: dict) -> str:
+    """'; <other> within X mm of it' for the runs after the reference (how far from converged it is)."""
+    notes = []
+    for name, r in list(runs.items())[1:]:
+        err, metric = metric_error_mm(r, ref_metrics)
+        notes.append(f"{name} within {err:.4f} mm of it ({metric})")
+    return "".join(f"; {n}" for n in notes)
+
+
+def compile_seconds(stderr: str) -> float | None:
+    """Sum of the CLI's '... done in X s' compile notices, None if it printed none."""
+    found = [float(v) for v in re.findall(r"done in ([0-9.]+) s", stderr)]
+    return sum(found) if found else None
+
+
+def load_throughput() -> tuple[Callable[..., tuple[float, float]] | None, str]:
+    """bench/throughput.py's ``measure(kind, workers, runs, overrides, repeats) -> (runs/s, CPU ms per run)``,
+    or why not."""
+    try:
+        import throughput  # bench/ is on sys.path when this file is run as a script
+    except Exception as exc:  # absent, or being written
+        return None, f"bench/throughput.py does not import ({type(exc).__name__}: {exc})"
+    measure = getattr(throughput, "measure", None)
+    if not callable(measure):
+        return None, "bench/throughput.py has no measure()"
+    return measure, ""
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeats", type=int, default=3, help="timed repeats per item (median reported); default 3")
     ap.add_argument("--quick", action="store_true",
-                    help="smoke test: 1 repeat, reference rk4 h=2.5e-4 instead of 1.25e-4, no cold-process compile, "
-                         "4 batch copies")
-    ap.add_argument("--batch-copies", type=int, default=None,
-                    help="copies of Case 2 per batch (default 16, 8 if one run takes over 2 s; 4 with --quick)")
-    ap.add_argument("--batch-repeats", type=int, default=None,
-                    help="timed repeats of each batch (default: --repeats, or 1 if that would take over 90 s)")
+                    help=f"for CI, well under a minute: 1 repeat, cheaper references, fewer study runs, no Radau, "
+                         f"pure-Python or plain-C rows, the cold-compile row only in what is left of "
+                         f"{QUICK_BUDGET_S:.0f} s")
+    ap.add_argument("--study-runs", type=int, default=None,
+                    help="runs per timed batch/sweep/tune (default: about 4 s of work on all cores, 1 s with "
+                         "--quick; 4 to 64)")
+    ap.add_argument("--strict", action="store_true", help="exit 1 also when a target is missed")
     args = ap.parse_args()
-    repeats = 1 if args.quick else max(1, args.repeats)
+    quick = args.quick
+    repeats = 1 if quick else max(1, args.repeats)
     ncpu = os.cpu_count() or 1
     t_bench = time.perf_counter()
     whole = LoadProbe()
 
     import numba
     import scipy
-    import scipy.integrate
 
     import auvctl
+    from auvctl.analysis.metrics import compute_metrics
 
-    say("auvctl engine benchmark: paper Case 2 (scenarios/paper_case2.yaml, neso_backstepping, defaults)")
-    say(f"machine: {platform.machine()} {platform.processor() or ''} os.cpu_count() = {ncpu}; "
+    say("# auvctl engine benchmark (issue 17's rows): paper Case 2 (scenarios/paper_case2.yaml) against a plain C "
+        "RK4, and scenarios/remus_current_noise.yaml")
+    say(f"# machine: {platform.machine()} {platform.processor() or ''} os.cpu_count() = {ncpu}; "
         f"load average {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
-    say(f"python {platform.python_version()}, numpy {np.__version__}, numba {numba.__version__}, "
+    say(f"# python {platform.python_version()}, numpy {np.__version__}, numba {numba.__version__}, "
         f"scipy {scipy.__version__}, auvctl {auvctl.__version__}")
-    say(f"repeats {repeats} (medians){'; --quick' if args.quick else ''}")
+    say(f"# repeats {repeats} (medians){'; --quick' if quick else ''}")
     probe = LoadProbe()
     time.sleep(1.0)
     busy = probe.others()
     if busy is not None and busy > 0.2:
-        say(f"note: the machine is not idle (other processes use {busy:.2f} cores now): timings, the batch's "
+        say(f"# note: the machine is not idle (other processes use {busy:.2f} cores now): timings, the studies' "
             "most of all, may be inflated")
-    say()
-    rows: list[dict] = []
+    rows: list[Row] = []
+    targets: list[Target] = []
     c: dict | None = None
     c_plain: dict | None = None
 
     with tempfile.TemporaryDirectory(prefix="auvctl-bench-") as tmpname:
         tmp = Path(tmpname)
 
-        # ---- 1. C baseline --------------------------------------------------------------------
+        # ---- C baseline -----------------------------------------------------------------------
         sc_rk4 = load(RK4_5E4)
-        say("# 1. plain C RK4 baseline")
+        say("# C: plain C RK4 baseline")
         exe, cdesc, exe_plain, pdesc = compile_c(tmp)
         inp = tmp / "case2_input.txt"
         c_skip = None
@@ -408,6 +533,7 @@ def main() -> int:
                 loop, x0, segs = write_c_input(sc_rk4, inp)
             except LayoutMismatch as exc:
                 c_skip = f"auvctl's layout changed since case2_rk4.c was written ({exc})"
+        c_runs = repeats if quick else max(repeats, 3)  # cheap: at least 3 in a full run
         if c_skip:
             say(f"#   C baseline skipped: {c_skip}")
         else:
@@ -415,7 +541,7 @@ def main() -> int:
             say(f"#   segments: {', '.join(f'[{s.t0:g},{s.t1:g}] piece {s.piece}' for s in segs)}")
             walls, integ = [], []
             try:
-                for _ in range(max(repeats, 3)):  # cheap: at least 3
+                for _ in range(c_runs):
                     w, xc, n_rhs_c, n_steps_c, it = run_c(exe, inp)
                     walls.append(w)
                     integ.append(it)
@@ -426,10 +552,10 @@ def main() -> int:
             c = {"wall": median(walls), "integ": median(integ), "x": xc, "n_rhs": n_rhs_c, "n_steps": n_steps_c}
             c["ns_rhs"] = c["integ"] / n_rhs_c * 1e9
             say(f"#   C: process wall {spread(walls)}; integration {spread(integ)}; {n_rhs_c} RHS, {n_steps_c} steps")
-            if exe_plain is not None:
+            if exe_plain is not None and not quick:
                 walls, integ = [], []
                 try:
-                    for _ in range(max(repeats, 3)):
+                    for _ in range(c_runs):
                         w, xq, _, _, it = run_c(exe_plain, inp)
                         walls.append(w)
                         integ.append(it)
@@ -437,26 +563,15 @@ def main() -> int:
                     say(f"#   C plain ({pdesc}): process wall {spread(walls)}; integration {spread(integ)}")
                 except RuntimeError as exc:
                     say(f"#   C plain build failed to run: {exc}")
+        cw = c["wall"] if c else None
 
-        # ---- 2. compiled RK4 ------------------------------------------------------------------
-        say("# 2. auvctl compiled RK4, h = 5e-4 s")
-        cold = None
-        if not args.quick:
-            env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp / "numba-cache"))
-            start = time.perf_counter()
-            p = subprocess.run([sys.executable, "-c", COLD_CODE, str(SCENARIO)], capture_output=True, text=True,
-                               env=env, cwd=str(ROOT))
-            cold_wall = time.perf_counter() - start
-            if p.returncode == 0:
-                cold = json.loads(p.stdout.strip().splitlines()[-1])
-                cold["process_s"] = cold_wall
-                say(f"#   cold process, empty numba cache: simulate {cold['simulate_s']:.2f} s "
-                    f"(integration incl. compile {cold['integration_s']:.2f} s), process {cold_wall:.2f} s")
-            else:
-                say(f"#   cold-process run failed: {p.stderr.strip()[-300:]}")
-        w_first, r_first = timed_simulate(sc_rk4)
-        say(f"#   first call in this process (numba cache as found): {w_first:.2f} s, "
-            f"compiled={r_first.stats['compiled']}")
+        def vs_c(wall: float, digits: int = 2) -> str:
+            return f"{fmt_ratio(wall / cw, digits)} run" if cw else "n/a"
+
+        # ---- R: compiled RK4, and the verification of the C program ---------------------------
+        say("# R: auvctl compiled RK4, h = 5e-4 s")
+        w_first = warm(SCENARIO, RK4_5E4)
+        say(f"#   warm-up ({WARM_DURATION:g} s run; numba cache as found): {w_first:.2f} s")
         walls, integ, r_rk4 = repeat_simulate(sc_rk4, repeats, "warm")
         rk4 = {"wall": median(walls), "integ": median(integ), "n_rhs": int(r_rk4.stats["n_rhs"]),
                "n_steps": int(r_rk4.stats["n_steps"]), "compiled": r_rk4.stats["compiled"]}
@@ -492,302 +607,306 @@ def main() -> int:
                 for n, a, b, d in zip(names, c["x"], xp, rel, strict=False):
                     say(f"#      {n:12s} C {a: .17g}  auvctl {b: .17g}  rel {d:.3g}")
 
-        # ---- fine reference -------------------------------------------------------------------
-        h_ref = 2.5e-4 if args.quick else 1.25e-4
-        say(f"# reference: compiled RK4 at h = {h_ref:g} s")
-        w_ref, r_ref = timed_simulate(load(["integrator.method=rk4", f"integrator.step={h_ref!r}"]))
-        from auvctl.analysis.metrics import compute_metrics
-
+        # ---- the converged reference of Case 2 ------------------------------------------------
+        # RK4 at h = 5e-4 s is ~1 mm off on pos_err_final (near its stability limit): not a reference.
+        refs = [("rosenbrock", TIGHT)] if quick else [("rk4", CASE2_REF_STEP), ("rosenbrock", TIGHT)]
+        ref_runs = reference_runs(SCENARIO, refs)
+        ref_name, r_ref = next(iter(ref_runs.items()))
         ref_metrics = compute_metrics(r_ref)
-        say(f"#   {w_ref:.2f} s; " + ", ".join(f"{k} {ref_metrics[k] * 1e3:.3f} mm" for k in PAPER_METRICS))
+        say("#   " + ", ".join(f"{k} {ref_metrics[k]:.6f} m" for k in PAPER_METRICS))
+        ref_note = convergence(ref_runs, ref_metrics)
         rk4["err_mm"], rk4["err_name"] = metric_error_mm(r_rk4, ref_metrics)
+        if c:
+            rows.append(Row("C  plain C RK4 h=5e-4 (baseline)", f"{c['wall']:.3f}",
+                            f"rhs {c['n_rhs']}, steps {c['n_steps']}, loop {c['integ']:.3f} s",
+                            f"{c['ns_rhs']:.0f} ns/rhs", "1.00x"))
+        else:
+            rows.append(Row("C  plain C RK4 h=5e-4 (baseline)", "n/a", c_skip or "", "", "n/a"))
+        if c_plain is not None and c is not None:
+            rows.append(Row("   C RK4, plain -O2 -march=native", f"{c_plain['wall']:.3f}",
+                            f"loop {c_plain['integ']:.3f} s (FMA contraction: not bitwise, see below)",
+                            f"{c_plain['integ'] / c['n_rhs'] * 1e9:.0f} ns/rhs",
+                            f"{fmt_ratio(c_plain['integ'] / c['integ'])}/rhs"))
+        per_rhs = rk4["ns_rhs"] / c["ns_rhs"] if c else None
+        rows.append(Row("R  compiled RK4 h=5e-4" + ("" if rk4["compiled"] else " (NOT compiled)"), f"{rk4['wall']:.3f}",
+                        f"rhs {rk4['n_rhs']}, steps {rk4['n_steps']}, integ {rk4['integ']:.3f} s, "
+                        f"err {rk4['err_mm']:.4f} mm",
+                        f"{rk4['ns_rhs']:.0f} ns/rhs",
+                        f"{fmt_ratio(per_rhs)}/rhs, {vs_c(rk4['wall'])}" if c else "n/a"))
+        rows.append(Row(f"   warm-up, {WARM_DURATION:g} s run", f"{w_first:.3f}",
+                        "first call in this process: numba cache as found (compile or load)"))
+        targets.append(Target(f"R compiled RK4 <= {TARGETS['rk4_per_rhs']}x C per RHS evaluation", per_rhs,
+                              TARGETS["rk4_per_rhs"], why_na=c_skip or ""))
 
-        # ---- 3. rosenbrock --------------------------------------------------------------------
-        say("# 3. auvctl rosenbrock (ROS34PW2), default rtol/atol")
-        sc_ros = load(["integrator.method=rosenbrock"])
-        w_first_ros, _ = timed_simulate(sc_ros)
-        say(f"#   first call in this process: {w_first_ros:.2f} s")
-        walls, integ, r_ros = repeat_simulate(sc_ros, repeats, "warm")
-        ros = {"wall": median(walls), "integ": median(integ), "n_rhs": int(r_ros.stats["n_rhs"]),
-               "n_steps": int(r_ros.stats["n_steps"]), "n_jac": int(r_ros.stats["n_jac"]),
-               "rtol": r_ros.stats["rtol"], "atol": r_ros.stats["atol"]}
-        ros["err_mm"], ros["err_name"] = metric_error_mm(r_ros, ref_metrics)
-        ros["pt_mm"] = float(np.max(np.abs(r_ros["errors/pos_err"] - r_ref["errors/pos_err"]))) * 1e3
-        # Informational: the default tolerances land far inside the 1 mm budget; row 3b shows what a
-        # looser setting costs and gains.
-        sc_loose = load(["integrator.method=rosenbrock"] + [f"integrator.{k}={v!r}" for k, v in LOOSE_TOL.items()])
-        walls, integ, r_loose = repeat_simulate(sc_loose, repeats, f"looser rtol {LOOSE_TOL['rtol']:g}")
-        loose = {"wall": median(walls), "integ": median(integ), "n_rhs": int(r_loose.stats["n_rhs"]),
-                 "n_steps": int(r_loose.stats["n_steps"]), "n_jac": int(r_loose.stats["n_jac"])}
-        loose["err_mm"], loose["err_name"] = metric_error_mm(r_loose, ref_metrics)
-
-        # ---- 4. pure Python -------------------------------------------------------------------
-        say("# 4. auvctl pure-Python RK4 (integrator.compiled=false), duration = 2 s")
-        sc_py = load(RK4_5E4 + ["integrator.compiled=false", "duration=2"])
-        walls, integ, r_py = repeat_simulate(sc_py, repeats, "run")
-        py = {"wall": median(walls), "integ": median(integ), "n_rhs": int(r_py.stats["n_rhs"]),
-              "n_steps": int(r_py.stats["n_steps"]), "compiled": r_py.stats["compiled"]}
-        py["us_step"] = py["integ"] / py["n_steps"] * 1e6
-        py["ns_rhs"] = py["integ"] / py["n_rhs"] * 1e9
-
-        # ---- 5. radau -------------------------------------------------------------------------
-        say("# 5. scipy Radau (integrator.method=radau), default rtol/atol")
-        walls, integ, r_rad = repeat_simulate(load(["integrator.method=radau"]), repeats, "run")
-        rad = {"wall": median(walls), "integ": median(integ), "n_rhs": int(r_rad.stats["n_rhs"]),
-               "n_steps": int(r_rad.stats["n_steps"]), "n_jac": int(r_rad.stats["n_jac"]),
-               "n_lu": int(r_rad.stats["n_lu"])}
-        rad["err_mm"], rad["err_name"] = metric_error_mm(r_rad, ref_metrics)
-        rad["pt_mm"] = float(np.max(np.abs(r_rad["errors/pos_err"] - r_ref["errors/pos_err"]))) * 1e3
-
-        # ---- 6. end to end --------------------------------------------------------------------
+        # ---- 1, 2: the engine as shipped, and at <= 1 mm --------------------------------------
         sc_default = load()
-        say(f"# 6. end to end: auvctl run scenarios/paper_case2.yaml (its integrator: {sc_default.integrator.method})")
+        method = sc_default.integrator.method
+        rtol, atol = sc_default.integrator.rtol, sc_default.integrator.atol
+        say(f"# 1. the engine as shipped: {method}, rtol {rtol:g}, atol {atol:g}, log every "
+            f"{sc_default.logging.interval:g} s")
+        say(f"#   warm-up ({WARM_DURATION:g} s run): {warm(SCENARIO, []):.2f} s")
+        adaptive = method in ADAPTIVE
+        settings = candidate_tolerances(rtol, atol) if adaptive else [("defaults", rtol, atol)]
+        cands: list[dict] = []
+        for label, rt, at in settings:
+            ov = [LOG_20HZ] + (overrides_of(rt, at) if adaptive else [])
+            try:
+                walls, integ, r = repeat_simulate(load(ov), repeats, f"{label} (rtol {rt:g}, atol {at:g})")
+            except RuntimeError as exc:
+                say(f"#   {label}: {exc}")
+                cands.append({"label": label, "rtol": rt, "atol": at, "failed": str(exc)})
+                continue
+            err, name = metric_error_mm(r, ref_metrics)
+            cands.append({"label": label, "rtol": rt, "atol": at, "wall": median(walls), "integ": median(integ),
+                          "n_rhs": int(r.stats["n_rhs"]), "n_steps": int(r.stats["n_steps"]),
+                          "n_jac": int(r.stats.get("n_jac", 0)), "err_mm": err, "err_name": name})
+            say(f"#     err {err:.4f} mm ({name})")
+        default = cands[0]
+        if "failed" in default:
+            rows.append(Row("1  engine, default tolerances", "failed", default["failed"]))
+        else:
+            rows.append(Row(f"1  engine, default tolerances ({method} rtol {rtol:g} atol {atol:g})",
+                            f"{default['wall']:.3f}",
+                            f"rhs {default['n_rhs']}, steps {default['n_steps']}, jac {default['n_jac']}, "
+                            f"err {default['err_mm']:.4f} mm", "", vs_c(default["wall"], 3)))
+        meets = [x for x in cands if "failed" not in x and x["err_mm"] <= TARGETS["accuracy_mm"]]
+        best = min(meets, key=lambda x: x["wall"]) if meets else None
+        rows.append(Row(f"2  engine at <= {TARGETS['accuracy_mm']:g} mm, 20 Hz log"
+                        + (f": {best['label']}" if best else ": no setting"),
+                        f"{best['wall']:.3f}" if best else "n/a",
+                        f"rtol {best['rtol']:g}, atol {best['atol']:g}, err {best['err_mm']:.4f} mm" if best
+                        else f"none of {len(cands)} settings within {TARGETS['accuracy_mm']:g} mm",
+                        "", vs_c(best["wall"], 3) if best else "n/a"))
+        for x in cands:
+            rows.append(Row(f"     {x['label']}: rtol {x['rtol']:g} atol {x['atol']:g}",
+                            "failed" if "failed" in x else f"{x['wall']:.3f}",
+                            x["failed"][:60] if "failed" in x else
+                            f"rhs {x['n_rhs']}, steps {x['n_steps']}, jac {x['n_jac']}, err {x['err_mm']:.4f} mm"
+                            + ("" if x["err_mm"] <= TARGETS["accuracy_mm"] else " (over 1 mm)"),
+                            "", "" if "failed" in x else vs_c(x["wall"], 3)))
+        r2 = best["wall"] / cw if (best and cw) else None
+        targets.append(Target(f"2 engine at <= {TARGETS['accuracy_mm']:g} mm on every paper metric, 20 Hz log, "
+                              f"<= {TARGETS['engine_1mm']}x the C RK4 run", r2, TARGETS["engine_1mm"],
+                              why_na=c_skip or "no setting within 1 mm", moonshot=TARGETS["engine_1mm_moonshot"],
+                              note=f"{best['label']}: rtol {best['rtol']:g}, atol {best['atol']:g}, "
+                                   f"{best['err_mm']:.4f} mm" if best else ""))
+
+        # ---- info rows (full run only) --------------------------------------------------------
+        if quick:
+            rows.append(Row("i1 pure-Python RK4, 2 s window", "n/a", "skipped with --quick"))
+            rows.append(Row("i2 scipy Radau, default rtol/atol", "n/a", "skipped with --quick"))
+        else:
+            say("# i1. auvctl pure-Python RK4 (integrator.compiled=false), duration = 2 s")
+            walls, integ, r_py = repeat_simulate(load(RK4_5E4 + ["integrator.compiled=false", "duration=2"]),
+                                                 repeats, "run")
+            n_rhs, n_steps = int(r_py.stats["n_rhs"]), int(r_py.stats["n_steps"])
+            rows.append(Row("i1 pure-Python RK4, 2 s window", f"{median(walls):.3f}",
+                            f"rhs {n_rhs}, steps {n_steps}, integ {median(integ):.3f} s",
+                            f"{median(integ) / n_steps * 1e6:.0f} us/step",
+                            f"{fmt_ratio(median(integ) / n_rhs * 1e9 / c['ns_rhs'], 0)}/rhs" if c else "n/a"))
+            say("# i2. scipy Radau (integrator.method=radau), default rtol/atol")
+            walls, integ, r_rad = repeat_simulate(load(["integrator.method=radau"]), repeats, "run")
+            err, _ = metric_error_mm(r_rad, ref_metrics)
+            rows.append(Row("i2 scipy Radau, default rtol/atol", f"{median(walls):.3f}",
+                            f"rhs {int(r_rad.stats['n_rhs'])}, steps {int(r_rad.stats['n_steps'])}, "
+                            f"err {err:.4f} mm", "", vs_c(median(walls))))
+
+        # ---- 3. end to end --------------------------------------------------------------------
+        say(f"# 3. end to end: auvctl run scenarios/paper_case2.yaml ({method})")
         exe_auvctl = Path(sys.executable).parent / "auvctl"
         cli = [str(exe_auvctl)] if exe_auvctl.exists() else [sys.executable, "-m", "auvctl"]
 
-        def cli_time(extra: list[str]) -> float:
+        def cli_run(extra: list[str], env: dict | None = None, timeout: float | None = None) -> tuple[float, str]:
+            """(wall [s], stderr) of the command line; RuntimeError if it fails."""
             start = time.perf_counter()
-            p = subprocess.run(cli + extra, capture_output=True, text=True, cwd=str(ROOT))
+            p = subprocess.run(cli + extra, capture_output=True, text=True, cwd=str(ROOT), env=env, timeout=timeout)
             wall = time.perf_counter() - start
             if p.returncode != 0:
                 raise RuntimeError(f"{' '.join(cli + extra)} exited {p.returncode}: {p.stderr.strip()[-400:]}")
-            return wall
+            return wall, p.stderr
 
         run_cmd = ["run", str(SCENARIO), "--out", str(tmp / "x.h5"), "--force"]
-        e2e = {}
+        e2e: dict = {}
         try:
-            cli_time(run_cmd)  # warm the caches (files, numba)
-            runs = [cli_time(run_cmd) for _ in range(repeats)]
-            cli_time(["--help"])
-            helps = [cli_time(["--help"]) for _ in range(max(repeats, 3))]
-            e2e = {"run": median(runs), "help": median(helps), "method": sc_default.integrator.method}
+            if not quick:
+                cli_run(run_cmd)  # warm the caches (files, numba; --quick: warm from this process's runs)
+            runs = [cli_run(run_cmd)[0] for _ in range(repeats)]
+            cli_run(["--help"])
+            helps = [cli_run(["--help"])[0] for _ in range(repeats if quick else max(repeats, 3))]
+            e2e = {"run": median(runs), "help": median(helps)}
             say(f"#   run: {spread(runs)}; --help: {spread(helps)}")
+            rows.append(Row(f"3  auvctl run ({method}), end to end", f"{e2e['run']:.3f}",
+                            "subprocess, warm caches, writes HDF5 + metrics JSON", "", vs_c(e2e["run"])))
+            rows.append(Row("   auvctl --help", f"{e2e['help']:.3f}", "subprocess: the start-up floor"))
         except RuntimeError as exc:
-            say(f"#   end-to-end failed: {exc}")
+            say(f"#   end to end failed: {exc}")
+            rows.append(Row("3  auvctl run, end to end", "failed", str(exc)[:80]))
+        targets.append(Target(f"3 auvctl run end to end <= {TARGETS['e2e_run']}x the C RK4 run",
+                              e2e["run"] / cw if (e2e and cw) else None, TARGETS["e2e_run"],
+                              why_na=c_skip or "the command failed"))
 
-        # ---- 7. batch -------------------------------------------------------------------------
-        method = sc_default.integrator.method
-        per_run = {"rosenbrock": ros["wall"], "radau": rad["wall"]}.get(method)
-        if per_run is None:
-            per_run, _ = timed_simulate(sc_default)
-        copies = args.batch_copies or (4 if args.quick else (16 if per_run <= 2.0 else 8))
-        batch_repeats = args.batch_repeats
-        if batch_repeats is None:
-            batch_repeats = repeats
-            if per_run * copies * (1.0 + 1.0 / ncpu) * repeats > 90.0:
-                batch_repeats = 1
-        say(f"# 7. batch: auvctl.studies.batch.simulate_many on {copies} copies of Case 2 (its integrator: {method}), "
-            f"{batch_repeats} repeat(s)")
-        batch: dict | None = None
-        batch_note = ""
+        # ---- 4. study throughput (bench/throughput.py) ----------------------------------------
+        per_run = default.get("wall") or rk4["wall"]
+        n_study = args.study_runs or int(min(32 if quick else 64, max(4, round(
+            (QUICK_STUDY_S if quick else STUDY_S) * ncpu / per_run))))
+        measure, tp_why = load_throughput()
+        kinds = (("batch", "simulate_many; no logs: auvctl batch writes none"),
+                 ("sweep", "run_sweep; an HDF5 log per run, manifest"),
+                 ("tune", "run_tune, random; history.jsonl, no logs"))
+        say(f"# 4. study throughput at the default tolerances (20 Hz log), bench/throughput.py: {n_study} runs per "
+            f"study, after an untimed one; 1 worker and {ncpu}" + (" (1 worker: batch only, --quick)" if quick else ""))
+        for kind, what in kinds:
+            rates: dict[int, float] = {}
+            cpu_ms: dict[int, float] = {}
+            note = ""
+            if measure is None:
+                note = tp_why
+            else:
+                for workers in sorted({1, ncpu}):
+                    if quick and workers == 1 and kind != "batch" and ncpu > 1:
+                        continue
+                    try:
+                        lp = LoadProbe()
+                        rates[workers], cpu_ms[workers] = measure(kind, workers, n_study, [], 1)
+                        others = lp.others()
+                        say(f"#   {kind}, {workers} worker(s): {rates[workers]:.2f} runs/s, "
+                            f"{cpu_ms[workers]:.0f} ms CPU per run"
+                            + ("" if others is None else f"; other processes meanwhile: {others:.2f} cores"))
+                    except Exception as exc:  # a study that fails is reported, not fatal
+                        note = f"failed: {type(exc).__name__}: {str(exc)[:120]}"
+                        say(f"#   {kind}, {workers} worker(s): {note}")
+            top = rates.get(ncpu)
+            speedup = top / rates[1] if (top and 1 in rates and ncpu > 1) else None
+            for workers, rate in rates.items():
+                rows.append(Row(f"4{'abc'[[k for k, _ in kinds].index(kind)]} {kind}, {workers} worker"
+                                f"{'s' if workers > 1 else ''}", f"{n_study / rate:.3f}",
+                                f"{n_study} runs, {rate:.2f} runs/s ({what})", f"{cpu_ms[workers]:.0f} ms CPU/run",
+                                vs_c(1 / rate)))
+            if not rates:
+                rows.append(Row(f"4{'abc'[[k for k, _ in kinds].index(kind)]} {kind}", "n/a", note[:90]))
+            targets.append(Target(f"4 {kind} >= {TARGETS['runs_per_s']:g} runs/s on {ncpu} workers", top,
+                                  TARGETS["runs_per_s"], higher=True, unit=" runs/s", why_na=note,
+                                  moonshot=TARGETS["runs_per_s_moonshot"],
+                                  note="" if ncpu == 2 else f"this machine has {ncpu} CPUs, not 2"))
+            targets.append(Target(f"4 {kind} on {ncpu} workers >= {TARGETS['speedup']}x 1 worker", speedup,
+                                  TARGETS["speedup"], higher=True, unit="x",
+                                  why_na=note or ("1 worker not timed with --quick" if quick else
+                                                  "one CPU" if ncpu == 1 else "")))
+
+        # ---- 6. the noisy REMUS scenario ------------------------------------------------------
+        say("# 6. scenarios/remus_current_noise.yaml, as shipped")
+        say(f"#   warm-up ({WARM_DURATION:g} s run): {warm(REMUS, []):.2f} s")
+        remus: dict = {}
         try:
-            from auvctl.studies.batch import simulate_many
-        except ImportError as exc:
-            say(f"batch: not available ({exc})")
-            batch_note = "not available"
-        except Exception as exc:  # being written: a module that does not import yet
-            say(f"batch: not available (importing auvctl.studies.batch failed: {type(exc).__name__}: {exc})")
-            batch_note = "not available"
+            walls, integ, r_remus = repeat_simulate(load([], REMUS), repeats, "warm")
+            remus = {"wall": median(walls), "n_rhs": int(r_remus.stats["n_rhs"]),
+                     "n_steps": int(r_remus.stats["n_steps"]), "method": r_remus.stats.get("method", "?")}
+        except RuntimeError as exc:
+            say(f"#   failed: {exc}")
+        remus_refs = [("rosenbrock", REMUS_QUICK_TIGHT)] if quick else [("rosenbrock", TIGHT),
+                                                                         ("rosenbrock", REMUS_QUICK_TIGHT)]
+        remus_runs = reference_runs(REMUS, remus_refs)
+        remus_ref_name, r_remus_ref = next(iter(remus_runs.items()))
+        remus_ref = compute_metrics(r_remus_ref)
+        remus_note = convergence(remus_runs, remus_ref)
+        if remus:
+            remus["err_mm"], remus["err_name"] = metric_error_mm(r_remus, remus_ref)
+            say(f"#   err {remus['err_mm']:.4f} mm ({remus['err_name']}) against {remus_ref_name}")
+            rows.append(Row("6  remus_current_noise, warm run", f"{remus['wall']:.3f}",
+                            f"steps {remus['n_steps']}, rhs {remus['n_rhs']}, err {remus['err_mm']:.4f} mm "
+                            f"(vs {remus_ref_name})", "", vs_c(remus["wall"])))
         else:
-            batch = {}
-            for workers in sorted({1, ncpu}):
-                try:
-                    walls, cores, others, sims = [], [], [], []
-                    for _ in range(max(1, batch_repeats)):
-                        scs = [sc_default.model_copy() for _ in range(copies)]
-                        cpu0 = cpu_seconds()
-                        probe = LoadProbe()
-                        start = time.perf_counter()
-                        results = simulate_many(scs, workers=workers)
-                        walls.append(time.perf_counter() - start)
-                        cores.append((cpu_seconds() - cpu0) / walls[-1])
-                        others.append(probe.others())
-                        sims.append(sum(getattr(x, "wall_time", None) or 0.0 for x in results) / copies)
-                        bad = [getattr(x, "status", "?") for x in results if getattr(x, "status", None) != "success"]
-                        if len(results) != copies or bad:
-                            raise RuntimeError(f"{len(results)} results for {copies} runs; statuses {bad[:4]}")
-                    other = None if None in others else median(others)
-                    batch[workers] = {"wall": median(walls), "rps": copies / median(walls), "cores": median(cores),
-                                      "others": other}
-                    say(f"#   workers={workers}: {spread(walls)} -> {copies / median(walls):.3f} runs/s; "
-                        f"CPU time / wall = {median(cores):.2f} cores busy"
-                        + ("" if other is None else f"; other processes meanwhile: {other:.2f} cores"))
-                    per_worker = median(walls) * workers / copies  # wall per run and worker
-                    say(f"#     per run and worker: {per_worker:.3f} s, of which simulate() {median(sims):.3f} s; "
-                        f"the rest ({per_worker - median(sims):.3f} s) is metrics, IPC, the executor and waiting")
-                except Exception as exc:  # the module is being written: report, do not stop the benchmark
-                    say(f"#   workers={workers}: failed: {type(exc).__name__}: {exc}")
-                    batch_note = f"failed: {type(exc).__name__}"
-            if not batch:
-                batch = None
+            rows.append(Row("6  remus_current_noise, warm run", "failed"))
+        targets.append(Target(f"6 remus_current_noise warm run <= {TARGETS['remus_s']:g} s", remus.get("wall"),
+                              TARGETS["remus_s"], unit=" s", why_na="the run failed"))
+        targets.append(Target(f"6 remus_current_noise at the same accuracy: paper metrics within "
+                              f"{TARGETS['accuracy_mm']:g} mm of {remus_ref_name}",
+                              remus.get("err_mm"), TARGETS["accuracy_mm"], unit=" mm", why_na="the run failed"))
+
+        # ---- 5. first run of a new controller/plant pair (last: with --quick, only if it fits) -
+        say("# 5. first run, empty numba cache: auvctl run scenarios/paper_case2.yaml in a new process, "
+            "NUMBA_CACHE_DIR a new temporary folder")
+        left = QUICK_BUDGET_S - QUICK_RESERVE_S - (time.perf_counter() - t_bench)
+        cold: dict = {}
+        cold_why = ""
+        if quick and left < QUICK_COLD_MIN_S:
+            cold_why = (f"--quick: {time.perf_counter() - t_bench:.0f} s spent, it does not fit the "
+                        f"{QUICK_BUDGET_S:.0f} s budget")
+        else:
+            env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp / "numba-cache-cold"))
+            try:
+                wall, err_text = cli_run(["run", str(SCENARIO), "--out", str(tmp / "cold.h5"), "--force"], env,
+                                         timeout=left if quick else None)
+                cold = {"process": wall, "compile": compile_seconds(err_text)}
+            except subprocess.TimeoutExpired:
+                cold_why = f"--quick: stopped after {left:.0f} s, the rest of the {QUICK_BUDGET_S:.0f} s budget"
+            except RuntimeError as exc:
+                cold_why = f"failed: {exc}"
+        if cold:
+            comp = cold["compile"]
+            how = "its compile notices" if comp is not None else "no compile notice printed"
+            if comp is None and e2e:
+                comp = cold["process"] - e2e["run"]
+                how = "no compile notice printed: process minus the warm run of row 3"
+            say(f"#   process {cold['process']:.2f} s; compile {'n/a' if comp is None else f'{comp:.2f} s'} ({how})")
+            rows.append(Row("5  first run, empty numba cache", f"{cold['process']:.3f}",
+                            f"process total; compile {'n/a' if comp is None else f'{comp:.2f} s'} ({how})", "",
+                            vs_c(cold["process"], 1)))
+        else:
+            say(f"#   skipped: {cold_why}")
+            rows.append(Row("5  first run, empty numba cache", "n/a", cold_why))
+        targets.append(Target(f"5 first run of a new controller/plant pair (empty cache, new process) <= "
+                              f"{TARGETS['first_run_s']:g} s", cold.get("process"), TARGETS["first_run_s"],
+                              unit=" s", why_na=cold_why))
 
     # ---- table --------------------------------------------------------------------------------
-    def ratio(x: float | None, digits: int = 2) -> str:
-        return "n/a" if x is None else f"{x:.{digits}f}x"
-
-    cw = c["wall"] if c else None
-    cns = c["ns_rhs"] if c else None
-    rows.append({
-        "item": "1 C RK4 h=5e-4 (baseline)",
-        "wall": f"{c['wall']:.3f}" if c else "skipped",
-        "counts": f"rhs {c['n_rhs']}, steps {c['n_steps']}, loop {c['integ']:.3f} s" if c else c_skip or "",
-        "per": f"{c['ns_rhs']:.0f} ns/rhs" if c else "",
-        "vs_c": "1.00x" if c else "n/a",
-    })
-    if c_plain is not None and c is not None:
-        rows.append({
-            "item": "   C RK4, plain -O2 -march=native",
-            "wall": f"{c_plain['wall']:.3f}",
-            "counts": f"loop {c_plain['integ']:.3f} s (FMA contraction: not bitwise, see below)",
-            "per": f"{c_plain['integ'] / c['n_rhs'] * 1e9:.0f} ns/rhs",
-            "vs_c": f"{ratio(c_plain['integ'] / c['integ'])}/rhs",
-        })
-    rows.append({
-        "item": "2 compiled RK4 h=5e-4" + ("" if rk4["compiled"] else " (NOT compiled)"),
-        "wall": f"{rk4['wall']:.3f}",
-        "counts": f"rhs {rk4['n_rhs']}, steps {rk4['n_steps']}, integ {rk4['integ']:.3f} s, err {rk4['err_mm']:.3f} mm",
-        "per": f"{rk4['ns_rhs']:.0f} ns/rhs",
-        "vs_c": f"{ratio(rk4['ns_rhs'] / cns)}/rhs, {ratio(rk4['wall'] / cw)} run" if c else "n/a",
-    })
-    if cold:
-        rows.append({
-            "item": "2b compile + run, cold process",
-            "wall": f"{cold['simulate_s']:.3f}",
-            "counts": f"empty numba cache; process {cold['process_s']:.2f} s "
-                      f"incl. import {cold['import_load_s']:.2f} s",
-            "per": "",
-            "vs_c": f"{ratio(cold['simulate_s'] / cw, 1)} run" if c else "n/a",
-        })
-    rows.append({
-        "item": "   first call, this process",
-        "wall": f"{w_first:.3f}",
-        "counts": "numba cache as found (compile or cache load)",
-        "per": "",
-        "vs_c": f"{ratio(w_first / cw, 1)} run" if c else "n/a",
-    })
-    rows.append({
-        "item": "3 rosenbrock ROS34PW2",
-        "wall": f"{ros['wall']:.3f}",
-        "counts": f"rhs {ros['n_rhs']}, steps {ros['n_steps']}, jac {ros['n_jac']}, integ {ros['integ']:.3f} s, "
-                  f"err {ros['err_mm']:.3f} mm",
-        "per": f"{ros['integ'] / ros['n_rhs'] * 1e9:.0f} ns/rhs",
-        "vs_c": f"{ratio(ros['wall'] / cw, 3)} run" if c else "n/a",
-    })
-    rows.append({
-        "item": f"3b rosenbrock rtol {LOOSE_TOL['rtol']:g} atol {LOOSE_TOL['atol']:g}",
-        "wall": f"{loose['wall']:.3f}",
-        "counts": f"rhs {loose['n_rhs']}, steps {loose['n_steps']}, jac {loose['n_jac']}, "
-                  f"integ {loose['integ']:.3f} s, "
-                  f"err {loose['err_mm']:.3f} mm",
-        "per": f"{loose['integ'] / loose['n_rhs'] * 1e9:.0f} ns/rhs",
-        "vs_c": f"{ratio(loose['wall'] / cw, 3)} run" if c else "n/a",
-    })
-    rows.append({
-        "item": "4 pure-Python RK4, 2 s window",
-        "wall": f"{py['wall']:.3f}",
-        "counts": f"rhs {py['n_rhs']}, steps {py['n_steps']}, integ {py['integ']:.3f} s",
-        "per": f"{py['us_step']:.0f} us/step",
-        "vs_c": f"{ratio(py['ns_rhs'] / cns, 0)}/rhs" if c else "n/a",
-    })
-    rows.append({
-        "item": "5 scipy Radau",
-        "wall": f"{rad['wall']:.3f}",
-        "counts": f"rhs {rad['n_rhs']}, steps {rad['n_steps']}, jac {rad['n_jac']}, lu {rad['n_lu']}, "
-                  f"err {rad['err_mm']:.3f} mm",
-        "per": f"{rad['integ'] / rad['n_rhs'] * 1e6:.0f} us/rhs",
-        "vs_c": f"{ratio(rad['wall'] / cw)} run" if c else "n/a",
-    })
-    if e2e:
-        rows.append({
-            "item": f"6 auvctl run ({e2e['method']}), e2e",
-            "wall": f"{e2e['run']:.3f}",
-            "counts": "subprocess, warm caches, writes HDF5 + metrics JSON",
-            "per": "",
-            "vs_c": f"{ratio(e2e['run'] / cw)} run" if c else "n/a",
-        })
-        rows.append({"item": "   auvctl --help", "wall": f"{e2e['help']:.3f}", "counts": "subprocess", "per": "",
-                     "vs_c": ""})
-    else:
-        rows.append({"item": "6 auvctl run, e2e", "wall": "failed", "counts": "", "per": "", "vs_c": ""})
-    if batch:
-        for workers, b in batch.items():
-            rows.append({
-                "item": f"7 batch, {workers} worker{'s' if workers > 1 else ''}",
-                "wall": f"{b['wall']:.3f}",
-                "counts": f"{copies} runs ({sc_default.integrator.method}), {b['rps']:.3f} runs/s, "
-                          f"{b['cores']:.2f} cores busy"
-                          + ("" if b["others"] is None else f" (others {b['others']:.2f})"),
-                "per": f"{b['wall'] / copies:.3f} s/run",
-                "vs_c": f"{ratio(b['wall'] / copies / cw)} run" if c else "n/a",
-            })
-    else:
-        rows.append({"item": "7 batch", "wall": batch_note or "n/a", "counts": "", "per": "", "vs_c": ""})
-
     say()
     say(f"Results (os.cpu_count() = {ncpu}; wall = median of {repeats}; 'vs C' = auvctl / C; "
         f"C: {cdesc if c else 'skipped'})")
-    say(f"errors 'err' = max |metric - reference| over the {len(PAPER_METRICS)} Case-2 paper metrics, "
-        f"reference = compiled RK4 h={h_ref:g}")
-    head = {"item": "item", "wall": "wall [s]", "counts": "counts", "per": "per eval", "vs_c": "vs C"}
-    widths = {k: max(len(str(r[k])) for r in rows + [head]) for k in head}
-    line = "  ".join(f"{head[k]:<{widths[k]}}" for k in head)
+    say(f"err = max |metric - reference| over the {len(PAPER_METRICS)} paper metrics ({', '.join(PAPER_METRICS)}); "
+        f"against a converged reference")
+    say(f"Case 2's reference: {ref_name}{ref_note}")
+    say(f"remus_current_noise's reference: {remus_ref_name}{remus_note}")
+    head = Row("item", "wall [s]", "counts", "per eval", "vs C")
+    keys = ("item", "wall", "counts", "per", "vs_c")
+    widths = {k: max(len(getattr(r, k)) for r in rows + [head]) for k in keys}
+    line = "  ".join(f"{getattr(head, k):<{widths[k]}}" for k in keys)
     say(line)
     say("-" * len(line))
     for r in rows:
-        say("  ".join(f"{str(r[k]):<{widths[k]}}" for k in head))
+        say("  ".join(f"{getattr(r, k):<{widths[k]}}" for k in keys).rstrip())
     say()
     if verify:
         say(f"C verification: final state max rel diff {verify['max_rel']:.3g} ({verify['worst']}, limit "
             f"{VERIFY_RTOL:g}), single-RHS max rel diff {verify['probe_rel']:.3g}, RHS counts "
             f"{'equal' if verify['n_rhs_match'] else 'DIFFER'} -> {'OK' if verify['ok'] else 'MISMATCH'}")
+    else:
+        say(f"C verification: not done ({c_skip})")
     if c_plain is not None and "max_rel" in c_plain:
         say(f"C plain -O2 -march=native build (fused multiply-adds) vs auvctl: final state max rel diff "
             f"{c_plain['max_rel']:.3g} ({c_plain['worst']}), max abs diff {c_plain['max_abs']:.3g}")
-    say(f"rosenbrock: rtol {ros['rtol']:g}, atol {ros['atol']:g}; max |pos_err - ref| at the log samples "
-        f"{ros['pt_mm']:.3f} mm (radau {rad['pt_mm']:.3f} mm)")
-
-    def verdict(ok: bool | None) -> str:
-        return "n/a " if ok is None else ("PASS" if ok else "FAIL")
 
     say()
     say("Targets:")
-    r1 = rk4["ns_rhs"] / cns if c else None
-    say(f"  [{verdict(None if r1 is None else r1 <= TARGETS['rk4_per_rhs'])}] compiled RK4 <= "
-        f"{TARGETS['rk4_per_rhs']}x C per RHS evaluation: {ratio(r1)}")
-    within = [(x["wall"], label, x["err_mm"]) for label, x in (("default tolerances", ros), (
-        f"rtol {LOOSE_TOL['rtol']:g}", loose)) if x["err_mm"] <= TARGETS["rosenbrock_mm"]]
-    if within:
-        w3, label3, e3 = min(within)
-        r3 = w3 / cw if c else None
-        say(f"  [{verdict(None if r3 is None else r3 <= TARGETS['rosenbrock_run'])}] rosenbrock at "
-            f"<= {TARGETS['rosenbrock_mm']:g} mm <= {TARGETS['rosenbrock_run']}x the C RK4 run: {ratio(r3, 3)} "
-            f"({label3}, {e3:.3f} mm; default tolerances: {ratio(ros['wall'] / cw if c else None, 3)} at "
-            f"{ros['err_mm']:.3f} mm)")
+    if "failed" in default:
+        say("  [ -- ] 1 engine, default tolerances (no target): the run failed")
     else:
-        say(f"  [FAIL] rosenbrock at <= {TARGETS['rosenbrock_mm']:g} mm: no setting reached it "
-            f"(default {ros['err_mm']:.3f} mm)")
-    r6 = e2e["run"] / cw if (c and e2e) else None
-    say(f"  [{verdict(None if r6 is None else r6 <= TARGETS['e2e_run'])}] auvctl run end-to-end <= "
-        f"{TARGETS['e2e_run']}x the C run: {ratio(r6)}")
-    if batch and ncpu in batch and 1 in batch:
-        rps, sp = batch[ncpu]["rps"], batch[ncpu]["rps"] / batch[1]["rps"]
-        ok = rps >= TARGETS["batch_runs_per_s"] and (ncpu == 1 or sp >= TARGETS["batch_speedup"])
-        say(f"  [{verdict(ok)}] batch >= {TARGETS['batch_runs_per_s']:g} runs/s on 2 cores and >= "
-            f"{TARGETS['batch_speedup']}x 1-core: {rps:.3f} runs/s on {ncpu} workers, {sp:.2f}x 1 worker"
-            + ("" if ncpu == 2 else f" (this machine has {ncpu} CPUs, not 2)")
-            + ("" if not batch[ncpu]["others"] or batch[ncpu]["others"] < 0.2 else
-               f" -- other processes used {batch[ncpu]['others']:.2f} cores meanwhile: not a fair measurement"))
-    else:
-        say(f"  [n/a ] batch >= {TARGETS['batch_runs_per_s']:g} runs/s on 2 cores and >= "
-            f"{TARGETS['batch_speedup']}x 1-core: {batch_note or 'not measured'}")
+        say(f"  [ -- ] 1 engine, default tolerances (no target): {default['wall']:.3f} s, "
+            f"{fmt_ratio(default['wall'] / cw, 3) + ' the C RK4 run' if cw else 'no C ratio'}, "
+            f"{default['err_mm']:.4f} mm")
+    for t in targets:
+        say(t.line())
+    missed = [t for t in targets if t.ok() is False]
     say()
     other = whole.others()
     say(f"benchmark wall time {time.perf_counter() - t_bench:.0f} s; load average at the end "
         f"{' '.join(f'{v:.2f}' for v in os.getloadavg())}"
         + ("" if other is None else f"; other processes used {other:.2f} of the {ncpu} cores on average meanwhile"))
     if other is not None and other > 0.2:
-        say("warning: the machine was shared during this run; timings (the batch's most of all) are inflated")
-    return 0 if (verify is None or verify["ok"]) else 1
+        say("warning: the machine was shared during this run; timings (the studies' most of all) are inflated")
+    if verify is not None and not verify["ok"]:
+        return 1
+    return 1 if (args.strict and missed) else 0
 
 
 if __name__ == "__main__":
