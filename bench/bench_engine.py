@@ -31,8 +31,13 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from auvctl.engine.loop import ClosedLoop
+    from auvctl.result import SimulationResult
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIO = ROOT / "scenarios" / "paper_case2.yaml"
@@ -147,7 +152,7 @@ def load(overrides: list[str] | None = None, path: Path = SCENARIO):
     return auvctl.load_scenario(path, overrides or [])
 
 
-def timed_simulate(sc):
+def timed_simulate(sc) -> tuple[float, SimulationResult]:
     import auvctl
 
     start = time.perf_counter()
@@ -158,15 +163,16 @@ def timed_simulate(sc):
     return wall, r
 
 
-def repeat_simulate(sc, repeats: int, label: str) -> tuple[list[float], list[float], object]:
-    walls, integ = [], []
-    r = None
-    for _ in range(repeats):
+def repeat_simulate(sc, repeats: int, label: str) -> tuple[list[float], list[float], SimulationResult]:
+    """Wall and integration times of ``repeats`` (>= 1) runs of ``sc``, and the last run."""
+    walls, integ, runs = [], [], []
+    for _ in range(max(1, repeats)):
         w, r = timed_simulate(sc)
         walls.append(w)
         integ.append(float(r.stats["integration_time"]))
+        runs.append(r)
     say(f"#   {label}: wall {spread(walls)}; integration {spread(integ)}")
-    return walls, integ, r
+    return walls, integ, runs[-1]
 
 
 def final_state(r) -> np.ndarray:
@@ -269,7 +275,7 @@ def fmt(x: float) -> str:
     return repr(float(x))
 
 
-def write_c_input(sc, path: Path) -> tuple[object, np.ndarray, list]:
+def write_c_input(sc, path: Path) -> tuple[ClosedLoop, np.ndarray, list]:
     """The text file case2_rk4.c reads: everything it needs from ClosedLoop(sc)."""
     from auvctl.engine.loop import ClosedLoop
     from auvctl.simulation import log_times
@@ -397,9 +403,10 @@ class Target:
                     + (f"; {self.note}" if self.note else ""))
         v, lim = float(self.value), self.limit  # type: ignore[arg-type]
         if self.higher:
-            by = (f"{v / lim:.2f}x the target" if ok else f"{lim / v:.2f}x short" if v > 0 else "nothing measured")
+            by = f"{v / lim:.2f}x the target" if ok else (f"{lim / v:.2f}x short" if v > 0 else "none")
         else:
-            by = (f"{lim / v:.2f}x inside the target" if ok and v > 0 else f"{v / lim:.2f}x over" if not ok else "0")
+            inside = f"{lim / v:.2f}x inside the target" if v > 0 else "inside the target"
+            by = inside if ok else f"{v / lim:.2f}x over"
         text = f"  [{'PASS' if ok else 'FAIL'}] {self.label}: {v:.3g}{self.unit} ({by})"
         if self.moonshot is not None:
             hit = v >= self.moonshot if self.higher else v <= self.moonshot
@@ -430,7 +437,7 @@ def warm(path: Path, overrides: list[str]) -> float:
     return w
 
 
-def reference_runs(path: Path, refs: list[tuple[str, float]]) -> dict[str, object]:
+def reference_runs(path: Path, refs: list[tuple[str, float]]) -> dict[str, SimulationResult]:
     """Runs of ``path`` by name ('compiled RK4 h=...' or 'compiled rosenbrock rtol=atol=...'): the first is
     the reference, the others show how far it is from converged."""
     out = {}
@@ -447,7 +454,7 @@ def reference_runs(path: Path, refs: list[tuple[str, float]]) -> dict[str, objec
     return out
 
 
-def convergence(runs: dict[str, object], ref_metrics: dict) -> str:
+def convergence(runs: dict[str, SimulationResult], ref_metrics: dict) -> str:
     """'; <other> within X mm of it' for the runs after the reference (how far from converged it is)."""
     notes = []
     for name, r in list(runs.items())[1:]:
@@ -525,7 +532,7 @@ def main() -> int:
         say("# C: plain C RK4 baseline")
         exe, cdesc, exe_plain, pdesc = compile_c(tmp)
         inp = tmp / "case2_input.txt"
-        c_skip = None
+        c_skip: str | None = None
         if exe is None:
             c_skip = cdesc
         else:
@@ -534,7 +541,7 @@ def main() -> int:
             except LayoutMismatch as exc:
                 c_skip = f"auvctl's layout changed since case2_rk4.c was written ({exc})"
         c_runs = repeats if quick else max(repeats, 3)  # cheap: at least 3 in a full run
-        if c_skip:
+        if c_skip or exe is None:
             say(f"#   C baseline skipped: {c_skip}")
         else:
             say(f"#   compiler: {cdesc}")
@@ -578,7 +585,7 @@ def main() -> int:
         rk4["ns_rhs"] = rk4["integ"] / rk4["n_rhs"] * 1e9
 
         verify = None
-        if c is not None:
+        if c is not None and exe is not None:
             xp = final_state(r_rk4)
             rel = rel_diff(c["x"], xp)
             worst = int(np.argmax(rel))
@@ -869,12 +876,12 @@ def main() -> int:
     say(f"remus_current_noise's reference: {remus_ref_name}{remus_note}")
     head = Row("item", "wall [s]", "counts", "per eval", "vs C")
     keys = ("item", "wall", "counts", "per", "vs_c")
-    widths = {k: max(len(getattr(r, k)) for r in rows + [head]) for k in keys}
+    widths = {k: max(len(getattr(row, k)) for row in rows + [head]) for k in keys}
     line = "  ".join(f"{getattr(head, k):<{widths[k]}}" for k in keys)
     say(line)
     say("-" * len(line))
-    for r in rows:
-        say("  ".join(f"{getattr(r, k):<{widths[k]}}" for k in keys).rstrip())
+    for row in rows:
+        say("  ".join(f"{getattr(row, k):<{widths[k]}}" for k in keys).rstrip())
     say()
     if verify:
         say(f"C verification: final state max rel diff {verify['max_rel']:.3g} ({verify['worst']}, limit "
@@ -894,9 +901,9 @@ def main() -> int:
         say(f"  [ -- ] 1 engine, default tolerances (no target): {default['wall']:.3f} s, "
             f"{fmt_ratio(default['wall'] / cw, 3) + ' the C RK4 run' if cw else 'no C ratio'}, "
             f"{default['err_mm']:.4f} mm")
-    for t in targets:
-        say(t.line())
-    missed = [t for t in targets if t.ok() is False]
+    for target in targets:
+        say(target.line())
+    missed = [target for target in targets if target.ok() is False]
     say()
     other = whole.others()
     say(f"benchmark wall time {time.perf_counter() - t_bench:.0f} s; load average at the end "
