@@ -10,8 +10,11 @@ library is imported inside the commands, so that ``auvctl --help`` stays fast.
 
 from __future__ import annotations
 
+import atexit
+import gc
 import sys
 import traceback
+from collections.abc import Callable
 from typing import Annotated
 
 import typer
@@ -36,16 +39,6 @@ from auvctl.cli.help import Command, Group
 from auvctl.core.errors import AuvctlError, shown
 
 INTERNAL_LIMIT = 300  # characters of an internal error's message shown on its one line
-app = typer.Typer(
-    name="auvctl",
-    help="Simulate underactuated AUVs tracking trajectories; compare controllers under disturbances "
-    "and input saturation.\n\nStart with: auvctl run scenarios/paper_case1.yaml",
-    cls=Group,
-    add_completion=False,
-    invoke_without_command=True,  # no command: the help, exit 2 (options below)
-    pretty_exceptions_enable=False,
-    rich_markup_mode=None,  # plain help in click's conventions (auvctl.cli.help)
-)
 
 
 def show_version(value: bool) -> None:
@@ -55,7 +48,6 @@ def show_version(value: bool) -> None:
         raise typer.Exit(EXIT_OK)
 
 
-@app.callback()
 def options(
     ctx: typer.Context,
     version: Annotated[
@@ -70,18 +62,49 @@ def options(
         raise typer.Exit(EXIT_USAGE)
 
 
-# The commands, in the order `auvctl --help` lists them.
-app.command(cls=Command, epilog=run.EPILOG)(run.run)
-app.command(cls=Command, epilog=compare.EPILOG)(compare.compare)
-app.command(cls=Command, epilog=info.VALIDATE_EPILOG)(info.validate)
-app.command(cls=Command, epilog=info.CONTROLLERS_EPILOG)(info.controllers)
-app.command(cls=Command, epilog=info.VEHICLES_EPILOG)(info.vehicles)
-app.command(cls=Command, epilog=report.EPILOG)(report.report)
-app.command(cls=Command, epilog=batch.EPILOG)(batch.batch)
-app.command(cls=Command, epilog=sweep.EPILOG)(sweep.sweep)
-app.command(cls=Command, epilog=tune.EPILOG)(tune.tune)
-app.command(cls=Command, epilog=info.METRICS_EPILOG)(info.metrics)
-app.command(cls=Command, epilog=schema.EPILOG)(schema.schema)
+# The commands, in the order `auvctl --help` lists them: (function, its examples).
+COMMANDS: list[tuple[Callable[..., None], str]] = [
+    (run.run, run.EPILOG),
+    (compare.compare, compare.EPILOG),
+    (info.validate, info.VALIDATE_EPILOG),
+    (info.controllers, info.CONTROLLERS_EPILOG),
+    (info.vehicles, info.VEHICLES_EPILOG),
+    (report.report, report.EPILOG),
+    (batch.batch, batch.EPILOG),
+    (sweep.sweep, sweep.EPILOG),
+    (tune.tune, tune.EPILOG),
+    (info.metrics, info.METRICS_EPILOG),
+    (schema.schema, schema.EPILOG),
+]
+
+
+def make_app(commands: list[tuple[Callable[..., None], str]]) -> typer.Typer:
+    """The ``auvctl`` command line with ``commands`` (each named after its function)."""
+    cli = typer.Typer(
+        name="auvctl",
+        help="Simulate underactuated AUVs tracking trajectories; compare controllers under disturbances "
+        "and input saturation.\n\nStart with: auvctl run scenarios/paper_case1.yaml",
+        cls=Group,
+        add_completion=False,
+        invoke_without_command=True,  # no command: the help, exit 2 (options below)
+        pretty_exceptions_enable=False,
+        rich_markup_mode=None,  # plain help in click's conventions (auvctl.cli.help)
+    )
+    cli.callback()(options)
+    for function, epilog in commands:
+        cli.command(cls=Command, epilog=epilog)(function)
+    return cli
+
+
+app = make_app(COMMANDS)
+
+
+def app_for(args: list[str]) -> typer.Typer:
+    """The command line that parses ``args``: with only the command they name, when they name one (its
+    parameters are all that click builds, ~20 ms less start-up than all eleven); else with every command."""
+    named = next((arg for arg in args if not arg.startswith("-")), None)  # the top-level options take no values
+    chosen = [(function, epilog) for function, epilog in COMMANDS if function.__name__ == named]
+    return make_app(chosen) if chosen else app
 
 
 def stopped(name: str) -> int:
@@ -103,8 +126,11 @@ def main() -> None:
     internal error: one line on stderr and exit 70 (with --debug, its traceback too).
     """
     install_stop_now()
+    # At exit, Python's cyclic collector would walk and free the whole heap (numba's type registries and
+    # compiled code: ~0.25 s of a warm `auvctl run`); frozen, the heap is left to the operating system.
+    atexit.register(gc.freeze)
     try:
-        app(prog_name="auvctl")  # also under `python -m auvctl`
+        app_for(sys.argv[1:])(prog_name="auvctl")  # also under `python -m auvctl`
     except SystemExit as exc:  # every command ends here (typer exits)
         code = exc.code if isinstance(exc.code, int) else EXIT_OK if exc.code is None else EXIT_INTERNAL
         if session.pending is not None and code not in SIGNAL_EXITS.values():  # a stop seen by no poll

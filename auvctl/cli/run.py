@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import gc
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
@@ -78,6 +80,20 @@ def lint(scenario: Scenario, source: Path) -> None:
         warning(f"{source}: {finding}")
 
 
+@contextmanager
+def cycle_collection_paused() -> Iterator[None]:
+    """Python's cyclic garbage collector off within the block (and as it was after). A run's start-up makes
+    ~1e5 long-lived objects (numba's type registries, pydantic's validators) that the collector would walk
+    again and again (~0.08 s of a warm ``auvctl run``); the cycles one run leaves behind are few."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
+
+
 def simulate_with_progress(scenario: Scenario, timeout: float | None = None,
                            stop: Callable[[], str | None] | None = None) -> SimulationResult:
     """Simulate with a progress bar of simulated time on stderr (when the console animates), and a line
@@ -121,53 +137,54 @@ def run(
     with its status and reason. Logs are written atomically: the final path only ever holds a
     complete file.
     """
-    from auvctl.config.scenario import load_scenario
-    from auvctl.core.strict_json import with_status
-    from auvctl.io.log import metrics_path, write_log, write_metrics_json
-    from auvctl.studies.folders import default_log, prepare_log
-    from auvctl.studies.runs import guarded_run
+    with cycle_collection_paused():
+        from auvctl.config.scenario import load_scenario
+        from auvctl.core.strict_json import with_status
+        from auvctl.io.log import metrics_path, write_log, write_metrics_json
+        from auvctl.studies.folders import default_log, prepare_log
+        from auvctl.studies.runs import guarded_run
 
-    notes: list[str] = []
-    try:
-        sc = load_scenario(scenario, overrides or [], controller=controller, notes=notes)
-        if params is not None:
-            from auvctl.config.overlay import read_overlay, with_params
-
-            overlay = read_overlay(params)
-            sc = with_params(sc, overlay.controller or sc.controller.name, overlay.set, scenario.resolve().parent)
-        log_path = out_path if out_path is not None else default_log(sc.name, tuned=params is not None)
-        prepare_log(log_path, force)
-    except AuvctlError as exc:
-        fail(exc)
-    tell_notes(notes)
-    lint(sc, scenario)
-    with Signals() as signals:
-        # a run that raises (a broken plugin, say) is a failed run with its log, like any other
-        result, metrics = guarded_run(sc, transient, lambda s: simulate_with_progress(s, timeout, signals.stop))
-        summary: dict[str, Any] = {
-            "scenario": sc.name,
-            "controller": sc.controller.name,
-            "status": result.status,
-            "reason": result.reason,
-            "message": result.message,
-            "log": str(log_path),
-            "transient": transient,
-            "integrator": result.stats,
-        }
+        notes: list[str] = []
         try:
-            write_log(result, log_path, metrics=metrics, transient=transient, overwrite=force)
-            mpath = write_metrics_json(metrics, metrics_path(log_path), extra=summary, overwrite=force)
+            sc = load_scenario(scenario, overrides or [], controller=controller, notes=notes)
+            if params is not None:
+                from auvctl.config.overlay import read_overlay, with_params
+
+                overlay = read_overlay(params)
+                sc = with_params(sc, overlay.controller or sc.controller.name, overlay.set, scenario.resolve().parent)
+            log_path = out_path if out_path is not None else default_log(sc.name, tuned=params is not None)
+            prepare_log(log_path, force)
         except AuvctlError as exc:
-            print_error(exc)
-            raise typer.Exit(EXIT_SIM_FAILED) from None
-    if as_json:
-        print_json({**summary, **with_status(metrics)})
-    else:
-        print_table(render.metrics_table(metrics, f"{sc.name} / {sc.controller.name} (transient {transient:g} s)"))
-        print_lines(render.run_summary(result.status, result.message, result.stats, log_path, mpath))
-    if result.status == "interrupted":
-        tell((result.message, STOPPED), f" (log kept: {log_path})")
-        raise typer.Exit(signals.exit_code)
-    if not result.ok:
-        error(f"simulation failed: {result.message} (partial log kept: {log_path})")
-        raise typer.Exit(EXIT_SIM_FAILED)
+            fail(exc)
+        tell_notes(notes)
+        lint(sc, scenario)
+        with Signals() as signals:
+            # a run that raises (a broken plugin, say) is a failed run with its log, like any other
+            result, metrics = guarded_run(sc, transient, lambda s: simulate_with_progress(s, timeout, signals.stop))
+            summary: dict[str, Any] = {
+                "scenario": sc.name,
+                "controller": sc.controller.name,
+                "status": result.status,
+                "reason": result.reason,
+                "message": result.message,
+                "log": str(log_path),
+                "transient": transient,
+                "integrator": result.stats,
+            }
+            try:
+                write_log(result, log_path, metrics=metrics, transient=transient, overwrite=force)
+                mpath = write_metrics_json(metrics, metrics_path(log_path), extra=summary, overwrite=force)
+            except AuvctlError as exc:
+                print_error(exc)
+                raise typer.Exit(EXIT_SIM_FAILED) from None
+        if as_json:
+            print_json({**summary, **with_status(metrics)})
+        else:
+            print_table(render.metrics_table(metrics, f"{sc.name} / {sc.controller.name} (transient {transient:g} s)"))
+            print_lines(render.run_summary(result.status, result.message, result.stats, log_path, mpath))
+        if result.status == "interrupted":
+            tell((result.message, STOPPED), f" (log kept: {log_path})")
+            raise typer.Exit(signals.exit_code)
+        if not result.ok:
+            error(f"simulation failed: {result.message} (partial log kept: {log_path})")
+            raise typer.Exit(EXIT_SIM_FAILED)

@@ -11,7 +11,10 @@ here, and only when compiling.
 from __future__ import annotations
 
 import hashlib
+import importlib.machinery
+import importlib.util
 import inspect
+import os
 import sys
 import time
 import types
@@ -216,6 +219,29 @@ def _watching_compiles(fn: Kernel, bindings: Bindings) -> Iterator[None]:
             send(seconds=watch.seconds, failed=failed)
 
 
+def load_blas() -> None:
+    """Load scipy's BLAS wrappers (``scipy.linalg.cython_blas``) without running ``scipy.linalg``'s package init.
+
+    numba's first compile or cache load imports that module to learn whether BLAS is there (for np.dot);
+    imported the usual way it brings all of scipy.linalg and scipy's array-API layer (~0.15 s, a quarter
+    of a warm ``auvctl run``). The engine does its own LU (``kernels.linalg``); numba's BLAS support stays,
+    from the same extension module. A later ``import scipy.linalg`` works, but has no ``cython_blas``
+    attribute (``from scipy.linalg import cython_blas`` finds it)."""
+    name = "scipy.linalg.cython_blas"
+    if name in sys.modules or "scipy.linalg" in sys.modules or importlib.util.find_spec("scipy") is None:
+        return
+    import scipy
+
+    path = importlib.machinery.PathFinder.find_spec("cython_blas", [os.path.join(scipy.__path__[0], "linalg")])
+    if path is None or path.origin is None:  # a scipy laid out otherwise: numba imports it its own way
+        return
+    spec = importlib.util.spec_from_file_location(name, path.origin)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    sys.modules[name] = module
+
+
 def run(fn: Kernel, bindings: Bindings, args: tuple) -> bool:
     """Run the compiled ``fn`` on ``args``; False (with a one-line notice on stderr, once per
     controller and plant) when their code is not in numba's subset, having run nothing."""
@@ -224,6 +250,7 @@ def run(fn: Kernel, bindings: Bindings, args: tuple) -> bool:
     from numba.core.errors import NumbaError
 
     kernel = bind(fn, bindings, compiled=True)
+    load_blas()
     try:
         with _watching_compiles(fn, bindings):
             kernel(*args)  # numba types and compiles on the first call (or loads from its cache), before running

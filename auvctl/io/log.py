@@ -28,6 +28,7 @@ from auvctl.result import SimulationResult
 
 FORMAT_VERSION = "1.0"
 CHUNK = 4096  # samples per chunk along time
+GZIP_LEVEL = 1  # deflate's fastest: level 4 made Case 2's log 0.6 % smaller in 10 % more time (most of a write)
 
 
 def write_log(
@@ -44,7 +45,7 @@ def write_log(
         n = len(result.time)
         # A run that failed before its first sample has n = 0, and HDF5 cannot chunk an empty
         # dataset: its datasets are stored plain (contiguous, uncompressed).
-        packed = {"chunks": (min(n, CHUNK),), "compression": "gzip", "compression_opts": 4} if n else {}
+        packed = {"chunks": (min(n, CHUNK),), "compression": "gzip", "compression_opts": GZIP_LEVEL} if n else {}
         f = h5py.File(tmp, "w", driver="core", backing_store=False, track_order=True)
         try:
             time = f.create_dataset("time", data=result.time, **packed)
