@@ -651,7 +651,10 @@ def main() -> int:
         rtol, atol = sc_default.integrator.rtol, sc_default.integrator.atol
         say(f"# 1. the engine as shipped: {method}, rtol {rtol:g}, atol {atol:g}, log every "
             f"{sc_default.logging.interval:g} s")
-        say(f"#   warm-up ({WARM_DURATION:g} s run): {warm(SCENARIO, []):.2f} s")
+        try:
+            say(f"#   warm-up ({WARM_DURATION:g} s run): {warm(SCENARIO, []):.2f} s")
+        except RuntimeError as exc:  # the timed runs below report it
+            say(f"#   warm-up: {exc}")
         adaptive = method in ADAPTIVE
         settings = candidate_tolerances(rtol, atol) if adaptive else [("defaults", rtol, atol)]
         cands: list[dict] = []
@@ -802,12 +805,14 @@ def main() -> int:
 
         # ---- 6. the noisy REMUS scenario ------------------------------------------------------
         say("# 6. scenarios/remus_current_noise.yaml, as shipped")
-        say(f"#   warm-up ({WARM_DURATION:g} s run): {warm(REMUS, []):.2f} s")
         remus: dict = {}
+        remus_rows: list[Row] = []  # printed after row 5, which runs last
+        remus_targets: list[Target] = []
         try:
+            say(f"#   warm-up ({WARM_DURATION:g} s run): {warm(REMUS, []):.2f} s")
             walls, integ, r_remus = repeat_simulate(load([], REMUS), repeats, "warm")
             remus = {"wall": median(walls), "n_rhs": int(r_remus.stats["n_rhs"]),
-                     "n_steps": int(r_remus.stats["n_steps"]), "method": r_remus.stats.get("method", "?")}
+                     "n_steps": int(r_remus.stats["n_steps"]), "method": r_remus.stats["method"]}
         except RuntimeError as exc:
             say(f"#   failed: {exc}")
         remus_refs = [("rosenbrock", REMUS_QUICK_TIGHT)] if quick else [("rosenbrock", TIGHT),
@@ -819,16 +824,16 @@ def main() -> int:
         if remus:
             remus["err_mm"], remus["err_name"] = metric_error_mm(r_remus, remus_ref)
             say(f"#   err {remus['err_mm']:.4f} mm ({remus['err_name']}) against {remus_ref_name}")
-            rows.append(Row("6  remus_current_noise, warm run", f"{remus['wall']:.3f}",
-                            f"steps {remus['n_steps']}, rhs {remus['n_rhs']}, err {remus['err_mm']:.4f} mm "
-                            f"(vs {remus_ref_name})", "", vs_c(remus["wall"])))
+            remus_rows.append(Row(f"6  remus_current_noise ({remus['method']}), warm run", f"{remus['wall']:.3f}",
+                                  f"steps {remus['n_steps']}, rhs {remus['n_rhs']}, err {remus['err_mm']:.4f} mm "
+                                  f"(vs {remus_ref_name})", "", vs_c(remus["wall"])))
         else:
-            rows.append(Row("6  remus_current_noise, warm run", "failed"))
-        targets.append(Target(f"6 remus_current_noise warm run <= {TARGETS['remus_s']:g} s", remus.get("wall"),
-                              TARGETS["remus_s"], unit=" s", why_na="the run failed"))
-        targets.append(Target(f"6 remus_current_noise at the same accuracy: paper metrics within "
-                              f"{TARGETS['accuracy_mm']:g} mm of {remus_ref_name}",
-                              remus.get("err_mm"), TARGETS["accuracy_mm"], unit=" mm", why_na="the run failed"))
+            remus_rows.append(Row("6  remus_current_noise, warm run", "failed"))
+        remus_targets.append(Target(f"6 remus_current_noise warm run <= {TARGETS['remus_s']:g} s", remus.get("wall"),
+                                    TARGETS["remus_s"], unit=" s", why_na="the run failed"))
+        remus_targets.append(Target(f"6 remus_current_noise at the same accuracy: paper metrics within "
+                                    f"{TARGETS['accuracy_mm']:g} mm of {remus_ref_name}",
+                                    remus.get("err_mm"), TARGETS["accuracy_mm"], unit=" mm", why_na="the run failed"))
 
         # ---- 5. first run of a new controller/plant pair (last: with --quick, only if it fits) -
         say("# 5. first run, empty numba cache: auvctl run scenarios/paper_case2.yaml in a new process, "
@@ -865,6 +870,8 @@ def main() -> int:
         targets.append(Target(f"5 first run of a new controller/plant pair (empty cache, new process) <= "
                               f"{TARGETS['first_run_s']:g} s", cold.get("process"), TARGETS["first_run_s"],
                               unit=" s", why_na=cold_why))
+        rows += remus_rows
+        targets += remus_targets
 
     # ---- table --------------------------------------------------------------------------------
     say()
