@@ -70,7 +70,6 @@ WARM_DURATION = 0.5  # [s] the untimed run that compiles or loads a scenario's k
 STUDY_S, QUICK_STUDY_S = 4.0, 1.0  # [s] about this much work on all cores per timed study
 QUICK_BUDGET_S = 60.0  # [s] --quick's whole run; row 5 (cold compile) runs last, only in what is left
 QUICK_RESERVE_S = 2.0  # [s] kept back for the table
-QUICK_COLD_MIN_S = 5.0  # [s] row 5 is not started with less than this left
 TARGETS = {  # issue 17's table
     "rk4_per_rhs": 1.5,  # compiled RK4 <= 1.5x C per RHS evaluation
     "accuracy_mm": 1.0,  # the accuracy rule: every paper metric within 1 mm of a converged reference
@@ -81,6 +80,7 @@ TARGETS = {  # issue 17's table
     "first_run_s": 5.0,  # [s] a new controller/plant pair, empty numba cache
     "remus_s": 1.5,  # [s] remus_current_noise.yaml, one warm run
 }
+QUICK_COLD_MIN_S = 2 * TARGETS["first_run_s"]  # [s] --quick starts row 5 only with this much of its budget left
 
 # The layout the C translation assumes (checked against auvctl before the C program is trusted).
 C_PLANT_STATES = ("x", "y", "psi", "u", "v", "r", "T", "tau_r")
