@@ -103,12 +103,42 @@ def test_an_abandoned_call_ends_its_workers():
     assert not multiprocessing.active_children()
 
 
+def test_kept_warm_workers_run_every_call_until_the_block_ends():
+    executor = LocalExecutor(2)
+    with executor.kept_warm():
+        first = run(executor, ["ok"] * 4)
+        second = run(executor, ["ok", "sigkill", "ok", "ok"])  # a crash still costs only its task and worker
+        third = run(executor, ["ok"] * 4)
+        assert len(multiprocessing.active_children()) == 2  # idle between calls, not ended
+    assert not multiprocessing.active_children()  # the block's end retires them
+    pids = [{pid_of(r) for r in out.values() if r.reason == Reason.EXCEPTION} for out in (first, second, third)]
+    assert second[1].reason == Reason.WORKER_CRASHED
+    assert len(pids[0]) == 2 and pids[0] & pids[1] & pids[2]  # the surviving worker ran in every call
+    after = run(executor, ["ok"] * 2)  # outside the block: workers of its own, ended with the call
+    assert not {pid_of(r) for r in after.values()} & (pids[0] | pids[1] | pids[2])
+    assert not multiprocessing.active_children()
+
+
+def test_a_stopped_call_within_kept_warm_kills_its_busy_workers_and_keeps_the_idle_ones():
+    executor = LocalExecutor(2)
+    seen: list[RunRecord] = []
+    with executor.kept_warm():
+        for _, record in executor.run(task, [("0", ("ok",)), ("1", ("hang",))], None, lambda: bool(seen)):
+            seen.append(record)
+        assert len(seen) == 1 and len(multiprocessing.active_children()) == 1  # the hanging one was killed
+        assert set(run(executor, ["ok"] * 2)) == {0, 1}
+    assert not multiprocessing.active_children()
+
+
 def send_record(conn, fn: RunFunction, args: tuple) -> None:
     conn.send(fn(*args))
 
 
 class ProcessPerRun:
-    """The reference: every task in a fresh process forked for it alone, one after the other."""
+    """The reference: every task in a fresh process forked for it alone, one after the other; the
+    results travel back and the driver writes the logs."""
+
+    shares_files = False
 
     def run(self, fn: RunFunction, tasks: Iterable[Task], run_timeout: float | None,
             stop: Callable[[], bool] | None = None) -> Iterator[tuple[str, RunRecord]]:

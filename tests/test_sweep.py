@@ -4,6 +4,7 @@ sweep-file errors in the project's format."""
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -15,6 +16,7 @@ import pytest
 from auvctl.analysis.metrics import compute_metrics
 from auvctl.core.errors import AuvctlError, OutputError, ScenarioError, ScenarioErrors
 from auvctl.core.registry import allow_plugins
+from auvctl.io import log as log_module
 from auvctl.io.log import read_log
 from auvctl.io.study_folder import MANIFEST
 from auvctl.studies.executors import DaskExecutor, LocalExecutor
@@ -174,6 +176,29 @@ def test_faults_are_recorded_and_the_other_runs_persisted(tmp_path):
     assert all(status[f"smc/p{p:03d}/s0000"] == ("success", "") for p in range(4))
     assert sorted(out.failed) == ["faulty:SPEC/p001/s0000", "faulty:SPEC/p002/s0000", "faulty:SPEC/p003/s0000"]
     assert all((tmp_path / r["log"]).exists() for r in rows.values() if r["status"] == "success")
+
+
+def test_local_workers_write_their_runs_logs_and_the_driver_those_of_dead_workers(tmp_path, monkeypatch):
+    writers = tmp_path / "writers.txt"  # one line per log written: the writing process and the log's name
+    real = log_module.write_log
+
+    def write(result, path, *args, **kwargs):
+        with writers.open("a") as fh:
+            fh.write(f"{os.getpid()} {Path(path).name}\n")
+        return real(result, path, *args, **kwargs)
+
+    monkeypatch.setattr(log_module, "write_log", write)  # the forked workers inherit it
+    s = spec(controllers=["faulty:SPEC"], grid={"controller.gains.mode": [0, 1, 2]})  # ok, raises, kills its worker
+    run_sweep(s, DATA, tmp_path / "out", LocalExecutor(2))
+    by_log = {name: int(pid) for pid, name in (line.split() for line in writers.read_text().splitlines())}
+    assert sorted(by_log) == [f"faulty_SPEC__p{p:03d}__s0000.h5" for p in range(3)]
+    assert by_log["faulty_SPEC__p002__s0000.h5"] == os.getpid()  # its worker died: the driver wrote its log
+    assert os.getpid() not in (by_log["faulty_SPEC__p000__s0000.h5"], by_log["faulty_SPEC__p001__s0000.h5"])
+    rows = read_done(tmp_path / "out")
+    for row in rows.values():  # every log, whoever wrote it, is the run's: its status and reason
+        back = read_log(tmp_path / "out" / row["log"])
+        assert (back.status, back.reason) == (row["status"], row["reason"])
+    assert [rows[f"faulty:SPEC/p{p:03d}/s0000"]["reason"] for p in range(3)] == ["", "exception", "worker_crashed"]
 
 
 def test_resume_after_an_interruption_runs_exactly_the_missing_runs(tmp_path):

@@ -8,7 +8,8 @@ run behind each key, stamps its identity on every record.
 
 Local workers are forked from the driver and each runs many tasks, one at a time: the driver sends
 ``(fn, args)`` over the worker's pipe and reads the record back, so imports, numba's cache loads and
-compilations happen once per worker, not once per run. A worker that dies (a segfault, ``os._exit``,
+compilations happen once per worker, not once per run; within ``LocalExecutor.kept_warm`` the idle
+workers also outlive each call, for the next one (a tune's batches). A worker that dies (a segfault, ``os._exit``,
 a signal) or runs a task past the run timeout costs only that task: it is killed if need be, its task
 is recorded as failed and a fresh worker takes its place. A worker must not outlive its driver: it
 drops the driver's signal handlers (default actions), closes the driver's pipe ends it inherited,
@@ -27,6 +28,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
+from contextlib import AbstractContextManager, contextmanager
 from dataclasses import dataclass
 from multiprocessing.connection import Connection, wait
 from multiprocessing.process import BaseProcess
@@ -41,11 +43,19 @@ RunFunction = Callable[..., RunRecord]
 
 
 class Executor(Protocol):
-    """What a study needs of an executor (``LocalExecutor``, ``DaskExecutor``)."""
+    """What a study needs of an executor (``LocalExecutor``, ``DaskExecutor``): ``shares_files`` is True when
+    its workers write to the driver's file system (a sweep's workers then write their own logs, in parallel)."""
+
+    shares_files: bool
 
     def run(self, fn: RunFunction, tasks: Iterable[Task], run_timeout: float | None,
             stop: Callable[[], bool] | None = None) -> Iterator[tuple[str, RunRecord]]:
         """Run ``fn(*args)`` for every task; yield each key with its record as it finishes."""
+        ...
+
+    def kept_warm(self) -> AbstractContextManager[None]:
+        """Within the block, the workers outlive each call of ``run`` and run the next call's tasks (a
+        tune's batches)."""
         ...
 
 
@@ -111,20 +121,36 @@ class LocalExecutor:
     """Up to ``workers`` warm forked processes, each running many tasks: a crash or a hang costs only its
     run. ``fn`` and each task's arguments travel to the worker by pickle (as to Dask)."""
 
+    shares_files = True  # forked on this machine, in the driver's folder
+
     def __init__(self, workers: int | None = None) -> None:
         self.workers = max(1, workers or os.cpu_count() or 1)
+        self.idle: list[Worker] | None = None  # within ``kept_warm``: the workers kept between calls of ``run``
+
+    @contextmanager
+    def kept_warm(self) -> Iterator[None]:
+        """Within the block, the idle workers at the end of a call of ``run`` are kept for the next call (no
+        fork, no first-run costs per call); they end with the block."""
+        self.idle = []
+        try:
+            yield
+        finally:
+            pool, self.idle = self.idle, None
+            for worker in list(pool):
+                retire(worker, pool, kill=False)
 
     def run(self, fn: RunFunction, tasks: Iterable[Task], run_timeout: float | None,
             stop: Callable[[], bool] | None = None) -> Iterator[tuple[str, RunRecord]]:
         """Run ``fn(*args)`` for every task; a run over ``run_timeout`` (+ 10 % and 5 s for start-up) is
-        killed with its worker. The workers end with the call (``stop()`` returning True included)."""
+        killed with its worker. The workers end with the call (``stop()`` returning True included), but
+        within ``kept_warm`` the idle ones are kept for the next call."""
         import multiprocessing
 
         forks = "fork" in multiprocessing.get_all_start_methods()
         ctx = multiprocessing.get_context("fork") if forks else multiprocessing.get_context("spawn")
         pending = list(tasks)[::-1]
         size = min(self.workers, len(pending))
-        pool: list[Worker] = []
+        pool: list[Worker] = self.idle if self.idle is not None else []
         limit = None if run_timeout is None else 1.1 * run_timeout + 5.0
 
         def hand_out() -> None:
@@ -172,8 +198,9 @@ class LocalExecutor:
                         hand_out()  # the freed (or replacing) worker starts its next task before the caller
                         yield task, out  # handles this record
         finally:
-            for worker in list(pool):  # idle ones end at the end of their pipe; busy ones are killed
-                retire(worker, pool, kill=worker.key is not None)
+            for worker in list(pool):  # idle ones end at the end of their pipe (or are kept); busy ones are killed
+                if worker.key is not None or self.idle is None:
+                    retire(worker, pool, kill=worker.key is not None)
 
 
 def start_worker(ctx: Any, pool: list[Worker], forks: bool) -> Worker:
@@ -236,6 +263,7 @@ class DaskExecutor:
         except ImportError:
             raise AuvctlError("--executor dask needs dask.distributed", hint="pip install 'auvctl[dask]'") from None
         self.cluster = None
+        self.shares_files = not scheduler  # a local cluster's workers run here; a scheduler's may run anywhere
         if scheduler:
             try:
                 self.client = Client(scheduler, timeout=f"{connect_timeout}s")
@@ -246,6 +274,11 @@ class DaskExecutor:
                 self.cluster = LocalCluster(n_workers=max(1, workers or os.cpu_count() or 1), threads_per_worker=1,
                                             processes=True, dashboard_address=None, silence_logs=50)
             self.client = Client(self.cluster)
+
+    @contextmanager
+    def kept_warm(self) -> Iterator[None]:
+        """Dask's workers outlive every call anyway: nothing to do."""
+        yield
 
     def run(self, fn: RunFunction, tasks: Iterable[Task], run_timeout: float | None,
             stop: Callable[[], bool] | None = None) -> Iterator[tuple[str, RunRecord]]:

@@ -6,13 +6,16 @@ random axes are drawn from ``seed`` per sample and per axis (``numpy.random.defa
 sample, crc32(axis)])``), so sample ``s`` has the same draws at every grid point and for every
 controller (a paired comparison), and adding an axis does not change the others' draws.
 
-The driver alone writes the output folder (``run_sweep``; names in ``auvctl.io.study_folder``):
-``sweep.yaml`` (the resolved sweep), ``runs/*.h5`` (one log per run, atomic) and ``manifest.jsonl``
-(one line per finished run: its coordinates and its ``RunRecord`` row, appended and fsynced after
-its log). A run that raises, kills its worker or exceeds the run timeout gets a ``failed`` line with
-its reason and a log (of no samples when it failed before its first); a run whose log cannot be
-written fails (reason ``log_write``) and the sweep goes on. ``resume=True`` runs only the runs
-without a line.
+The output folder (``run_sweep``; names in ``auvctl.io.study_folder``): ``sweep.yaml`` (the resolved
+sweep), ``runs/*.h5`` (one log per run, atomic) and ``manifest.jsonl`` (one line per finished run: its
+coordinates and its ``RunRecord`` row, appended and fsynced by the driver after its log). The logs are
+written by the workers when they share the driver's file system (``Executor.shares_files``: local
+processes, a local Dask cluster), in parallel and without sending the signals back; else by the
+driver, from the results sent back. A run that raises, kills its worker or exceeds the run timeout
+gets a ``failed`` line with its reason and a log (of no samples when it failed before its first; the
+driver writes it when the worker could not); a run whose log cannot be written fails (reason
+``log_write``) and the sweep goes on. ``resume=True`` runs only the runs without a line (a log
+without one is rewritten).
 """
 
 from __future__ import annotations
@@ -186,14 +189,22 @@ def expand(spec: SweepSpec, base_dir: Path) -> list[SweepRun]:
 # One run, in a worker
 
 
-def run_one(scenario_yaml: str, base_dir: str, run_timeout: float | None, transient: float) -> RunRecord:
-    """Simulate one run (in a worker process) into its record, keeping the result for the log."""
+def run_one(run_id: str, scenario_yaml: str, base_dir: str, run_timeout: float | None, transient: float,
+            log: str | None, keep_result: bool) -> RunRecord:
+    """Simulate one run (in a worker process) into its record, which names the run (``run_id``; a record
+    that names none is the executor's: the run raised out of here, its worker died or it was killed).
+    With ``log`` (an absolute path) the worker writes the run's log there (``with_log``: atomically; a
+    failed write fails the run); ``keep_result``: the record keeps the result (its signals), for the
+    driver to log."""
     from auvctl.config.scenario import parse_scenario
     from auvctl.simulation import simulate
 
     sc = parse_scenario(scenario_yaml, "<sweep run>", base_dir=Path(base_dir))
     result, metrics = guarded_run(sc, transient, lambda s: simulate(s, timeout=run_timeout))
-    return RunRecord.from_result(result, metrics, run_id="", controller=sc.controller.name, keep_result=True)
+    record = RunRecord.from_result(result, metrics, run_id=run_id, controller=sc.controller.name, keep_result=True)
+    if log is not None:
+        record = with_log(record, Path(log), transient, overwrite=True)
+    return record if keep_result else dataclasses.replace(record, result=None)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -254,19 +265,29 @@ def run_sweep(
     if todo and isinstance(executor, LocalExecutor):  # compile once here; forked workers inherit it
         warm_up([parse_scenario(r.scenario_yaml, "<sweep run>", base_dir=Path(scenario_dir))
                  for r in {r.controller: r for r in todo}.values()])
-    tasks = [(r.run_id, (r.scenario_yaml, scenario_dir, spec.run_timeout, spec.transient)) for r in todo]
+    in_worker = executor.shares_files  # each worker writes its runs' logs, in parallel; else the results travel here
+
+    def task(run: SweepRun) -> tuple:
+        log = None if run.log is None else (folder / run.log).absolute()
+        return (run.run_id, run.scenario_yaml, scenario_dir, spec.run_timeout, spec.transient,
+                str(log) if in_worker and log else None, not in_worker and log is not None)
+
+    tasks = [(r.run_id, task(r)) for r in todo]
     if progress is not None:
         progress(out.skipped, failed_before, out.total, 0)
     manifest = folder / MANIFEST
     end_torn_line(manifest)
     for run_id, record in executor.run(run_one, tasks, spec.run_timeout, stop):
         run = by_id[run_id]
+        logged = in_worker and record.run_id == run_id  # its worker wrote its log (or failed to: log_write)
         record = dataclasses.replace(record, run_id=run_id, scenario=run.scenario, controller=run.controller)
         if run.log is not None:
-            if record.result is None:  # it raised in its worker, the worker died or it was killed
-                record = dataclasses.replace(record, result=failed_result(
-                    run.scenario, run.scenario_yaml, run.controller, record.reason or Reason.EXCEPTION, record.message))
-            record = with_log(record, folder / run.log, spec.transient, overwrite=True)
+            if not logged:
+                if record.result is None:  # it raised in its worker, the worker died or it was killed
+                    record = dataclasses.replace(record, result=failed_result(
+                        run.scenario, run.scenario_yaml, run.controller, record.reason or Reason.EXCEPTION,
+                        record.message))
+                record = with_log(record, folder / run.log, spec.transient, overwrite=True)
             if record.log is not None:
                 record = dataclasses.replace(record, log=Path(run.log))  # the manifest's: relative to the folder
         record = dataclasses.replace(record, result=None)

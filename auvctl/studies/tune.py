@@ -65,7 +65,7 @@ from auvctl.io.atomic import atomic_write_text
 from auvctl.io.jsonl import append_line, end_torn_line, line_error, read_objects
 from auvctl.io.study_folder import BEST, CONVERGENCE, HISTORY, TUNE_SPEC, prepare_study_folder
 from auvctl.result import RunRecord, finite_metrics
-from auvctl.studies.executors import Executor
+from auvctl.studies.executors import Executor, LocalExecutor
 from auvctl.studies.objective import ObjectiveUndefined, parse_constraint, parse_objective, shortfall
 
 MAX_POPSIZE = 15  # scipy's default popsize: the population is at most 15 members per parameter
@@ -533,26 +533,28 @@ def run_tune(
     if rows and set(rows[0]["params"]) != set(spec.params):
         raise AuvctlError(f"{folder / HISTORY}: its rows tune {', '.join(rows[0]['params'])}, not the spec's "
                           f"{', '.join(spec.params)}")
+    executor = executor or LocalExecutor(workers)
     evaluator = _Evaluator(spec, training, folder / HISTORY, rows, workers, progress, stop, executor)
     if progress is not None:
         progress(len(rows), spec.budget, None if evaluator.best is None else evaluator.best["objective"])
     n = len(spec.params)
     interrupted = False
     try:
-        if spec.method == "de":
-            plan = de_plan(spec.budget, n)
-            differential_evolution(
-                evaluator.one, [(0.0, 1.0)] * n, strategy="best1bin", maxiter=plan.maxiter, popsize=plan.popsize,
-                tol=0.0, atol=0.0, init="latinhypercube", polish=False, updating="deferred", workers=evaluator,
-                seed=spec.seed,
-            )
-        elif spec.method == "random":
-            points = np.random.default_rng(spec.seed).random((spec.budget, n))
-            size = _chunk(workers, len(training))
-            for start in range(0, spec.budget, size):
-                evaluator.batch(points[start:start + size])
-        else:
-            raise ValueError(f"unknown tuning method '{spec.method}' (de or random)")
+        with executor.kept_warm():  # one set of workers for every batch, kept warm between them
+            if spec.method == "de":
+                plan = de_plan(spec.budget, n)
+                differential_evolution(
+                    evaluator.one, [(0.0, 1.0)] * n, strategy="best1bin", maxiter=plan.maxiter, popsize=plan.popsize,
+                    tol=0.0, atol=0.0, init="latinhypercube", polish=False, updating="deferred", workers=evaluator,
+                    seed=spec.seed,
+                )
+            elif spec.method == "random":
+                points = np.random.default_rng(spec.seed).random((spec.budget, n))
+                size = _chunk(workers, len(training))
+                for start in range(0, spec.budget, size):
+                    evaluator.batch(points[start:start + size])
+            else:
+                raise ValueError(f"unknown tuning method '{spec.method}' (de or random)")
     except (_Stopped, BatchStopped):  # before a batch, or during one (its runs are dropped; --resume reruns them)
         interrupted = True
     result = TuneResult(folder, {}, None, len(rows), evaluator.simulated, rows, interrupted)
