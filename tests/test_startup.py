@@ -8,7 +8,6 @@ only for its BLAS wrappers, ``auvctl.engine.bind.load_blas``).
 
 from __future__ import annotations
 
-import gc
 import json
 import subprocess
 import sys
@@ -17,7 +16,6 @@ from pathlib import Path
 from typer.testing import CliRunner
 
 from auvctl.cli import COMMANDS, app, app_for
-from auvctl.cli.run import cycle_collection_paused
 
 ROOT = Path(__file__).resolve().parents[1]
 NEVER = ("scipy.linalg", "scipy.integrate", "matplotlib", "xarray", "h5netcdf", "dask", "distributed", "pandas")
@@ -99,22 +97,25 @@ def test_app_for_builds_only_the_named_command():
 
 
 def test_cycle_collection_paused_restores_the_collector():
-    """The collector is off within the block and as it was after it, also when the block raises."""
-    assert gc.isenabled()
-    try:
-        with cycle_collection_paused():
-            assert not gc.isenabled()
-            raise KeyError("x")
-    except KeyError:
-        pass
-    assert gc.isenabled()
-    gc.disable()
-    try:
-        with cycle_collection_paused():
-            assert not gc.isenabled()
-        assert not gc.isenabled()
-    finally:
-        gc.enable()
+    """The collector is off within the block, and as it was after it with the block's heap frozen, also
+    when the block raises."""
+    code = (
+        "import gc\n"
+        "from auvctl.cli.run import cycle_collection_paused\n"
+        "try:\n"
+        "    with cycle_collection_paused():\n"
+        "        assert not gc.isenabled() and gc.get_freeze_count() == 0\n"
+        "        raise KeyError('x')\n"
+        "except KeyError:\n"
+        "    pass\n"
+        "assert gc.isenabled() and gc.get_freeze_count() > 0\n"
+        "gc.disable()\n"
+        "with cycle_collection_paused():\n"
+        "    assert not gc.isenabled()\n"
+        "assert not gc.isenabled()\n"
+    )
+    p = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0, p.stderr
 
 
 def test_main_freezes_the_heap_at_exit():

@@ -82,14 +82,16 @@ def lint(scenario: Scenario, source: Path) -> None:
 
 @contextmanager
 def cycle_collection_paused() -> Iterator[None]:
-    """Python's cyclic garbage collector off within the block (and as it was after). A run's start-up makes
-    ~1e5 long-lived objects (numba's type registries, pydantic's validators) that the collector would walk
-    again and again (~0.08 s of a warm ``auvctl run``); the cycles one run leaves behind are few."""
+    """Python's cyclic garbage collector off within the block, and the heap it built frozen after it (the
+    collector as it was). A run's start-up makes ~1e5 long-lived objects (numba's type registries, pydantic's
+    validators) that the collector would walk again and again, and once more when it is back on (~0.12 s
+    of a warm ``auvctl run``); the few cycles the run leaves are frozen with them (freed with the process)."""
     enabled = gc.isenabled()
     gc.disable()
     try:
         yield
     finally:
+        gc.freeze()
         if enabled:
             gc.enable()
 
