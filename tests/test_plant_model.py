@@ -241,6 +241,11 @@ def test_noise_statistics_and_the_heading_bias_walk():
     measure(0.15, xp, table, xm)  # halfway between the rows at 0.1 and 0.2 s
     np.testing.assert_allclose(xm[:6], xp[:6] + 0.5 * (table[1, 1:] + table[2, 1:]))
     assert list(xm[6:]) == [6.0, 7.0]  # the actuator states are not measured with noise
+    midway = []  # the interpolated white noise dips to 1/sqrt(2) of its standard deviation (docs/scenario.md)
+    for k in range(20_000):
+        measure((k + 0.5) * 0.1, np.zeros(8), table, xm)
+        midway.append(xm[0])
+    assert np.std(midway) == pytest.approx(0.5 / math.sqrt(2.0), rel=0.03)
 
 
 def test_sampled_control_draws_one_measurement_per_sample():

@@ -4,8 +4,10 @@ Each measured signal is the true one plus seeded noise drawn on a grid of ``dt``
 interpolated linearly in between (so every integrator sees the same deterministic signal): white
 noise of a given standard deviation on x, y, psi, u, v, r, and on the heading also a bias that
 walks randomly (b_k = b_k-1 + sigma_b sqrt(dt) N(0, 1), from b_0 = 0). Under sampled-data control
-the grid is the sampling period, so each sample gets its own draw. The actuator states T, tau_r
-are the controller's own outputs and are known exactly.
+the grid is the sampling period, so each sample gets its own draw. Between draws (continuous
+control) the white noise's standard deviation is sqrt(w^2 + (1 - w)^2) of the one set, at a fraction w
+of the interval: 1/sqrt(2) midway, 0.82 in RMS over time. The actuator states T, tau_r are the
+controller's own outputs and are known exactly.
 """
 
 from __future__ import annotations
