@@ -164,7 +164,7 @@ class ClosedLoop:
         sig_log = np.zeros((n, len(spec.signals)))
         gd_log = np.zeros((n, len(GUIDANCE_SIGNALS)))
         d_log = np.zeros((n, 2))
-        pieces = np.array([self.trajectory.piece_index(float(t)) for t in t_log], dtype=np.int64)
+        pieces = self.trajectory.piece_indices(t_log)
         dX_log = np.zeros((n, self.n_states))
         xm_log = np.zeros((n, N_PLANT))
         args = (np.ascontiguousarray(t_log), np.ascontiguousarray(X_log), pieces, p,
