@@ -17,9 +17,15 @@ from auvctl.core.strict_json import JsonRefused, dumps, loads
 
 def append_line(path: Path, row: dict) -> None:
     """Append ``row`` as one JSON line (NaN and infinities refused: a ``ValueError``) and fsync it."""
-    line = dumps(row, refuse_nonfinite=True) + "\n"  # before opening: a refused row touches no file
+    append_lines(path, [row])
+
+
+def append_lines(path: Path, rows: list[dict]) -> None:
+    """Append ``rows`` as JSON lines in one write and one fsync (a batch's rows together); a row with NaN
+    or an infinity is a ``ValueError`` before anything is written."""
+    text = "".join(dumps(row, refuse_nonfinite=True) + "\n" for row in rows)  # before opening: touches no file
     with open(path, "a", encoding="utf-8") as fh:
-        fh.write(line)
+        fh.write(text)
         fh.flush()
         os.fsync(fh.fileno())
 

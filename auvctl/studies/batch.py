@@ -36,14 +36,23 @@ def simulate_text(scenario_yaml: str, base_dir: str, transient: float) -> RunRec
     return simulate_one(parse_scenario(scenario_yaml, "<batch run>", base_dir=Path(base_dir)), transient)
 
 
+WARM: set[tuple] = set()  # the engines ``warm_up`` compiled (or loaded) in this process, by ``engine_key``
+
+
+def engine_key(sc: Scenario) -> tuple:
+    """What selects a scenario's compiled engine: controller, vehicle, kernel (integrator or sampled) and
+    whether it is compiled."""
+    kernel = sc.integrator.method if sc.sampling.period is None else "sampled"
+    return sc.controller.name, sc.plant.vehicle, kernel, sc.integrator.compiled
+
+
 def warm_up(scenarios: list[Scenario]) -> None:
-    """Compile (or load from the cache) each distinct controller's engine in this process, on a
-    0.1 s run of the first scenario that uses it (an exception there is left to the real run)."""
-    seen = set()
+    """Compile (or load from the cache) each distinct engine in this process, on a 0.1 s run of the
+    first scenario that uses it, once per process (an exception there is left to the real run)."""
     for sc in scenarios:
-        key = (sc.controller.name, sc.integrator.method, sc.integrator.compiled)
-        if key not in seen:
-            seen.add(key)
+        key = engine_key(sc)
+        if key not in WARM:
+            WARM.add(key)
             simulate_one(sc.model_copy(update={"duration": min(sc.t_end, 0.1)}), 0.0)
 
 

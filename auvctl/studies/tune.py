@@ -31,9 +31,9 @@ when every member of the population has the same objective. A budget below 2 * m
 no generation to evolve and is an error that suggests ``method: random``.
 
 Output folder (names in ``auvctl.io.study_folder``): ``tune.yaml`` (the resolved spec),
-``history.jsonl`` (one fsynced line per evaluated set, appended when its batch finishes: its values,
-objective, why it was penalised, and per training scenario the run's ``RunRecord`` row with its
-objective value and violated constraints) and ``best.yaml`` (the best set as an overlay of
+``history.jsonl`` (one line per evaluated set, a batch's lines appended and fsynced together when it
+finishes: its values, objective, why it was penalised, and per training scenario the run's
+``RunRecord`` row with its objective value and violated constraints) and ``best.yaml`` (the best set as an overlay of
 ``key.path=value`` overrides, written atomically). Resuming re-runs the optimiser from the same
 seed with every set in the history as a cache keyed by the exact parameter values, so nothing
 done is simulated again and the result is that of an uninterrupted run.
@@ -62,7 +62,7 @@ from auvctl.core.outcome import Reason, Status
 from auvctl.core.strict import StrictModel
 from auvctl.core.strict_json import is_finite_number, quoted
 from auvctl.io.atomic import atomic_write_text
-from auvctl.io.jsonl import append_line, end_torn_line, line_error, read_objects
+from auvctl.io.jsonl import append_lines, end_torn_line, line_error, read_objects
 from auvctl.io.study_folder import BEST, CONVERGENCE, HISTORY, TUNE_SPEC, prepare_study_folder
 from auvctl.result import RunRecord, finite_metrics
 from auvctl.studies.executors import Executor, LocalExecutor
@@ -382,9 +382,12 @@ class _Evaluator:
         records = simulate_many(scenarios, workers=self.workers, transient=self.spec.transient, stop=self.stop,
                                 executor=self.executor, folders=folders)
         self.simulated += len(keys)
+        rows: list[dict] = []
         for key, slot in zip(keys, slots, strict=True):
-            row = self._row(key, [records[s] if isinstance(s, int) else s for s in slot])
-            append_line(self.path, row)
+            runs = [records[s] if isinstance(s, int) else s for s in slot]
+            rows.append(self._row(key, runs, len(self.rows) + len(rows)))
+        append_lines(self.path, rows)  # the batch's lines, in one write and one fsync
+        for key, row in zip(keys, rows, strict=True):
             self.rows.append(row)
             self.cache[key] = row
             if self.best is None or row["objective"] < self.best["objective"]:
@@ -392,9 +395,9 @@ class _Evaluator:
             if self.progress is not None:
                 self.progress(len(self.rows), self.spec.budget, self.best["objective"])
 
-    def _row(self, key: tuple[float, ...], records: list[RunRecord]) -> dict:
-        """The history line of one set: per training scenario its run's record (run id: the scenario's
-        label) with its objective value and violations, the (penalised) objective and why."""
+    def _row(self, key: tuple[float, ...], records: list[RunRecord], index: int) -> dict:
+        """The history line of set number ``index``: per training scenario its run's record (run id: the
+        scenario's label) with its objective value and violations, the (penalised) objective and why."""
         runs: list[dict[str, Any]] = []
         reasons: list[str] = []
         values: list[float] = []
@@ -422,7 +425,7 @@ class _Evaluator:
                     reasons.append(f"{t.label}: {c.metric} = {shown} violates the constraint {c}")
         penalised = bool(reasons)
         objective = (self.spec.penalty * (1 + len(reasons)) + amounts) if penalised else sum(values) / len(values)
-        return {"index": len(self.rows), "params": dict(zip(self.spec.params, key, strict=True)),
+        return {"index": index, "params": dict(zip(self.spec.params, key, strict=True)),
                 "objective": objective, "penalised": penalised, "reasons": reasons, "runs": runs}
 
 
