@@ -109,7 +109,11 @@ def _copy(fn: Kernel, bindings: Bindings, compiled: bool, tag: str, memo: dict, 
     Compiled callees from auvctl itself run without numba's reference counting (``_nrt=False``):
     they allocate nothing, and the atomic increments and decrements on every array argument cost
     half the time of a closed-loop evaluation. The entry point (which allocates work arrays) and
-    third-party code (which may allocate) keep it."""
+    third-party code (which may allocate) keep it.
+
+    Only the entry point is called from Python: callees get neither of numba's wrappers (the
+    CPython one and the C-callable one), nor the entry point the C one. Each wrapper is lowered,
+    optimised and turned into machine code on its own, for nothing: about 12 % of a cold compile."""
     if not isinstance(fn, types.FunctionType):
         raise TypeError(f"{fn!r} is not a plain Python function: the engine cannot bind it")
     key = (id(fn), entry)
@@ -130,7 +134,8 @@ def _copy(fn: Kernel, bindings: Bindings, compiled: bool, tag: str, memo: dict, 
         import numba
         from numba.core.cpu import CPUTargetOptions
 
-        options: dict[str, Any] = {"cache": True, "nogil": True}
+        options: dict[str, Any] = {"cache": True, "nogil": True, "no_cfunc_wrapper": True,
+                                   "no_cpython_wrapper": not entry}
         if hasattr(CPUTargetOptions, "_nrt"):  # a private option: only where this numba has it
             options["_nrt"] = entry or not fn.__module__.startswith("auvctl.")
         copy = numba.njit(**options)(copy)
