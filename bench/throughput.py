@@ -30,10 +30,10 @@ SWEPT = "initial_state.x"  # the sweep's random axis and the tune's parameter: e
 SPREAD = "uniform(-3.0, -1.0)"  # [m] around Case 2's -2 m
 
 
-def cpu_seconds() -> float:
-    """CPU seconds of this process and of its finished (reaped) children: the driver and its workers."""
+def cpu_seconds() -> tuple[float, float]:
+    """CPU seconds of this process (the driver) and of its finished (reaped) children (the workers)."""
     t = os.times()
-    return t.user + t.system + t.children_user + t.children_system
+    return t.user + t.system, t.children_user + t.children_system
 
 
 def timed_once(fn: Callable[[], object]) -> float:
@@ -99,16 +99,26 @@ def measure(kind: str, workers: int, runs: int = 32, overrides: list[str] | None
     or tune) of ``runs`` runs of Case 2 (``overrides`` applied) on ``workers`` local processes: the best of
     ``repeats`` timed calls after an untimed one. The CPU time does not grow when other processes share
     the cores; the wall time does."""
+    rate, driver, done = measure_split(kind, workers, runs, overrides, repeats)
+    return rate, driver + done
+
+
+def measure_split(kind: str, workers: int, runs: int = 32, overrides: list[str] | None = None,
+                  repeats: int = 1) -> tuple[float, float, float]:
+    """``measure`` with the CPU ms per run split: (runs/s, the driver's, the workers'). The driver's is
+    serial; on N idle cores a study can reach at most min(1000 / driver, N 1000 / (driver + workers)) runs/s."""
     if kind not in STUDIES:
         raise ValueError(f"unknown study '{kind}' ({', '.join(STUDIES)})")
     study = STUDIES[kind](workers, runs, overrides or [])
     study()
-    best, cpu = math.inf, math.inf
+    best, driver, done = math.inf, math.inf, math.inf
     for _ in range(max(1, repeats)):
-        c0 = cpu_seconds()
+        d0, w0 = cpu_seconds()
         wall = timed_once(study)
-        best, cpu = min(best, wall), min(cpu, cpu_seconds() - c0)
-    return runs / best, 1e3 * cpu / runs
+        d1, w1 = cpu_seconds()
+        if wall < best:
+            best, driver, done = wall, d1 - d0, w1 - w0
+    return runs / best, 1e3 * driver / runs, 1e3 * done / runs
 
 
 def runs_per_s(kind: str, workers: int, runs: int = 32, overrides: list[str] | None = None,
@@ -117,10 +127,10 @@ def runs_per_s(kind: str, workers: int, runs: int = 32, overrides: list[str] | N
     return measure(kind, workers, runs, overrides, repeats)[0]
 
 
-def phases(overrides: list[str] | None = None, repeats: int = 5) -> dict[str, float]:
-    """Milliseconds per run of each step a sweep's run takes, done in this process one after the other:
-    parse the run's scenario YAML, simulate, metrics, write its log, pickle a record back (with and
-    without the result's arrays), and the driver's manifest line (fsynced)."""
+def phases(overrides: list[str] | None = None, repeats: int = 5) -> dict[str, tuple[float, float]]:
+    """(wall, CPU) milliseconds of each step a sweep's run takes, each the best of ``repeats``, done in this
+    process: the driver's scenario YAML, the worker's parse of it, simulate, metrics, the log's write,
+    a record pickled back (with and without the result's arrays), and the driver's manifest line."""
     from auvctl.analysis.metrics import DEFAULT_TRANSIENT, compute_metrics
     from auvctl.config.scenario import load_scenario, parse_scenario
     from auvctl.io.jsonl import append_line
@@ -134,7 +144,7 @@ def phases(overrides: list[str] | None = None, repeats: int = 5) -> dict[str, fl
     metrics = compute_metrics(result, transient=DEFAULT_TRANSIENT)
     with_arrays = RunRecord.from_result(result, metrics, run_id="r", keep_result=True)
     record = RunRecord.from_result(result, metrics, run_id="r")
-    out: dict[str, float] = {}
+    out: dict[str, tuple[float, float]] = {}
     with tempfile.TemporaryDirectory(prefix="auvctl-throughput-") as tmp:
         steps: dict[str, Callable[[], object]] = {
             "scenario to YAML (driver)": sc.to_yaml,
@@ -147,7 +157,12 @@ def phases(overrides: list[str] | None = None, repeats: int = 5) -> dict[str, fl
             "manifest line (fsync)": lambda: append_line(Path(tmp) / "manifest.jsonl", record.to_row()),
         }
         for name, step in steps.items():
-            out[name] = 1e3 * min(timed_once(step) for _ in range(repeats))
+            wall, cpu = math.inf, math.inf
+            for _ in range(repeats):
+                c0 = time.process_time()
+                wall = min(wall, timed_once(step))
+                cpu = min(cpu, time.process_time() - c0)
+            out[name] = (1e3 * wall, 1e3 * cpu)
     return out
 
 
@@ -166,15 +181,18 @@ def main() -> None:
     print(f"# Case 2, {'default tolerances' if args.defaults else 'rtol = atol = 1e-3'}, {args.runs} runs per study, "
           f"os.cpu_count() = {os.cpu_count()}, load average {os.getloadavg()[0]:.2f}")
     if not args.no_phases:
-        print("# one run's steps, in this process [ms]")
-        for name, ms in phases(overrides).items():
-            print(f"  {name:28s} {ms:8.2f}")
-    print("# runs/s (CPU ms per run, driver and workers)")
-    print(f"  {'study':8s} " + " ".join(f"{f'{w} worker(s)':>20s}" for w in workers) + "   speedup")
+        print("# one run's steps, in this process: wall and CPU [ms]")
+        for name, (wall, cpu) in phases(overrides).items():
+            print(f"  {name:28s} {wall:8.2f} {cpu:8.2f}")
+    print("# runs/s; CPU ms per run: driver + workers; the most N idle cores could give, from the CPU times")
     for kind in args.only:
-        rates = [measure(kind, w, args.runs, overrides, args.repeats) for w in workers]
-        speedup = rates[-1][0] / rates[0][0]
-        print(f"  {kind:8s} " + " ".join(f"{r:9.2f} ({ms:6.1f} ms)" for r, ms in rates) + f"   {speedup:.2f}x")
+        rates = {w: measure_split(kind, w, args.runs, overrides, args.repeats) for w in workers}
+        for w, (rate, driver, done) in rates.items():
+            bound = min(1e3 / driver, w * 1e3 / (driver + done))
+            print(f"  {kind:6s} {w:2d} worker(s) {rate:8.2f} runs/s   CPU {driver:6.1f} + {done:6.1f} ms   "
+                  f"at most {bound:6.1f} runs/s on {w} idle core(s)")
+        if len(rates) > 1:
+            print(f"  {kind:6s} speedup {rates[workers[-1]][0] / rates[workers[0]][0]:.2f}x")
 
 if __name__ == "__main__":
     main()

@@ -8,10 +8,10 @@ run behind each key, stamps its identity on every record.
 
 Local workers are forked from the driver and each runs many tasks, one at a time: the driver sends
 ``(fn, args)`` over the worker's pipe and reads the record back, so imports, numba's cache loads and
-compilations happen once per worker, not once per run; within ``LocalExecutor.kept_warm`` the idle
-workers also outlive each call, for the next one (a tune's batches). A worker that dies (a segfault, ``os._exit``,
-a signal) or runs a task past the run timeout costs only that task: it is killed if need be, its task
-is recorded as failed and a fresh worker takes its place. A worker must not outlive its driver: it
+compilations happen once per worker, not once per run (and, within ``LocalExecutor.kept_warm``, once
+per block of calls: a tune's batches). A worker that dies (a segfault, ``os._exit``, a signal) or runs
+a task past the run timeout costs only that task: it is killed if need be, its task is recorded as
+failed and a fresh worker takes its place. A worker must not outlive its driver: it
 drops the driver's signal handlers (default actions), closes the driver's pipe ends it inherited,
 and dies with the driver (``PR_SET_PDEATHSIG`` on Linux, a watchdog thread that notices the
 parent's id changing, and the end of its task pipe).
@@ -130,7 +130,10 @@ class LocalExecutor:
     @contextmanager
     def kept_warm(self) -> Iterator[None]:
         """Within the block, the idle workers at the end of a call of ``run`` are kept for the next call (no
-        fork, no first-run costs per call); they end with the block."""
+        fork, no first-run costs per call); they end with the block (an inner block changes nothing)."""
+        if self.idle is not None:
+            yield
+            return
         self.idle = []
         try:
             yield
@@ -252,7 +255,8 @@ def check_scheduler(address: str) -> None:
 
 
 class DaskExecutor:
-    """Runs on a Dask distributed cluster: an existing one (``scheduler`` address) or a local one."""
+    """Runs on a Dask distributed cluster: an existing one (``scheduler`` address) or a local one (whose
+    workers, on this machine, share the driver's files)."""
 
     def __init__(self, scheduler: str | None = None, workers: int | None = None, connect_timeout: float = 10.0) -> None:
         if scheduler is not None:
