@@ -4,6 +4,7 @@ never read as markup or emoji, nothing is hard-wrapped off a terminal, every err
 
 from __future__ import annotations
 
+import contextlib
 import io
 import os
 import re
@@ -205,3 +206,23 @@ def test_the_consoles_never_read_markup_or_emoji(capsys):
     console.print_lines(text)
     shown = "[bold]x[/] [kg] :smile: \\x1b[2J " + "d" * 300 + "\n"  # the control character escaped
     assert capsys.readouterr() == (shown * 2, shown)
+
+
+def test_a_second_signal_dropped_where_it_was_raised_stops_at_the_next_poll():
+    """Python drops an exception raised in a finaliser or weakref callback, where a signal handler may run: the
+    second signal's stop is raised again at the next poll and when the polled phase ends, not lost."""
+    import signal
+
+    from auvctl.cli.console import Signals, Stopped
+
+    with pytest.raises(Stopped) as at_exit:
+        with Signals() as signals:
+            assert signals.stop() is None
+            signals.handle(signal.SIGTERM, None)  # the first: asks the work to stop
+            assert signals.stop() == "SIGTERM"
+            with contextlib.suppress(Stopped):  # the second, raised where Python would drop it
+                signals.handle(signal.SIGINT, None)
+            with pytest.raises(Stopped) as at_poll:
+                signals.stop()
+            assert at_poll.value.exit_code == 130
+    assert at_exit.value.name == "SIGINT"

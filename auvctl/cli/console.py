@@ -208,6 +208,7 @@ class Signals:
 
     def __init__(self) -> None:
         self.received: str | None = None
+        self.forced: str | None = None  # a signal that stopped the command at once (raised again at each poll)
         self.polled = False
         self.previous: dict[signal.Signals, Any] = {}
 
@@ -218,18 +219,25 @@ class Signals:
     def __exit__(self, *exc: object) -> None:
         for s, handler in self.previous.items():
             signal.signal(s, handler)
+        if self.forced is not None:  # dropped where it was raised (see ``stop``): the command stops now
+            raise Stopped(self.forced)
         if self.received is not None:
             session.pending = self.received
 
     def handle(self, signum: int, frame: FrameType | None) -> None:
         """Record the first signal once the work polls; otherwise stop now."""
         if self.received is not None or not self.polled:
+            self.forced = signal.Signals(signum).name
             stop_now(signum, frame)
         self.received = signal.Signals(signum).name
 
     def stop(self) -> str | None:
-        """The signal received, if any (polled by the simulation)."""
+        """The signal received, if any (polled by the simulation). A signal that should have stopped the
+        command at once is raised again: Python drops an exception raised inside a finaliser or a weakref
+        callback, where a handler may happen to run."""
         self.polled = True
+        if self.forced is not None:
+            raise Stopped(self.forced)
         return self.received
 
     def stopped(self) -> bool:
