@@ -33,6 +33,9 @@ from auvctl.studies.compare import compare
 CASE2 = SCENARIOS / "paper_case2.yaml"
 
 
+FINE = ("integrator.rtol=1e-8", "integrator.atol=1e-10")  # many small steps: chunks and budgets to run into
+
+
 def short(*overrides: str, duration: float = 10.0):
     return auvctl.load_scenario(CASE2, [f"duration={duration}", *overrides])
 
@@ -68,10 +71,10 @@ def long_scenario(tmp_path_factory) -> Path:
 
 @pytest.mark.parametrize("method", ["rosenbrock", "rk4"])
 def test_results_do_not_depend_on_the_chunking(monkeypatch, method):
-    whole = simulate(short(f"integrator.method={method}"))
+    whole = simulate(short(f"integrator.method={method}", *FINE))
     monkeypatch.setattr(integrators, "CHUNK_SECONDS", 0.0)  # chunks stay at 16 steps
     chunks = []
-    pieces = simulate(short(f"integrator.method={method}"), progress=chunks.append)
+    pieces = simulate(short(f"integrator.method={method}", *FINE), progress=chunks.append)
     assert len(chunks) > 20 and chunks == sorted(chunks) and chunks[-1] == pytest.approx(10.0)
     for name in whole.names():
         np.testing.assert_array_equal(whole[name], pieces[name], err_msg=name)
@@ -80,7 +83,7 @@ def test_results_do_not_depend_on_the_chunking(monkeypatch, method):
 
 @pytest.mark.parametrize("method", ["rosenbrock", "rk4", "radau"])
 def test_step_budget_fails_the_run_and_keeps_the_samples(method):
-    r = simulate(short(f"integrator.method={method}", "integrator.max_steps=200"))
+    r = simulate(short(f"integrator.method={method}", "integrator.max_steps=200", *FINE))
     assert (r.status, r.reason) == ("failed", "step_budget")
     assert r.stats["n_steps"] == 200
     assert "integrator.max_steps" in r.message and 0 < r.failure_time < 10
@@ -90,7 +93,7 @@ def test_step_budget_fails_the_run_and_keeps_the_samples(method):
 
 @pytest.mark.parametrize("method", ["rosenbrock", "radau"])
 def test_timeout_fails_the_run(method):
-    r = simulate(short(f"integrator.method={method}", duration=400.0), timeout=0.05)
+    r = simulate(short(f"integrator.method={method}", *FINE, duration=400.0), timeout=0.05)
     assert (r.status, r.reason) == ("failed", "timeout")
     assert "wall-clock budget of 0.05 s" in r.message and r.failure_time < 400
 
