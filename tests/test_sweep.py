@@ -27,6 +27,7 @@ from auvctl.studies.sweep import (
     load_sweep,
     parse_draw,
     read_done,
+    run_one,
     run_sweep,
 )
 
@@ -199,6 +200,19 @@ def test_local_workers_write_their_runs_logs_and_the_driver_those_of_dead_worker
         back = read_log(tmp_path / "out" / row["log"])
         assert (back.status, back.reason) == (row["status"], row["reason"])
     assert [rows[f"faulty:SPEC/p{p:03d}/s0000"]["reason"] for p in range(3)] == ["", "exception", "worker_crashed"]
+
+
+def test_a_run_sends_its_signals_back_only_for_the_driver_to_log(tmp_path):
+    args = ("faulty:SPEC/p000/s0000", (DATA / BASE).read_text(), str(DATA), None, 20.0)  # gain mode 0: no fault
+    logged = run_one(*args, str(tmp_path / "a.h5"), False)  # local workers: the log written there, no signals back
+    assert logged.ok and logged.run_id == "faulty:SPEC/p000/s0000" and logged.result is None
+    assert logged.log == tmp_path / "a.h5" and read_log(tmp_path / "a.h5").ok
+    assert run_one(*args, None, True).result is not None  # a remote worker: the driver writes the log
+    assert run_one(*args, None, False).result is None  # no logs: metrics only
+    out = run_sweep(spec(controllers=["smc"], grid={"controller.gains.kT": [1.5, 2.5]}, logs=False), DATA,
+                    tmp_path / "nologs", LocalExecutor(2))
+    assert len(out.executed) == 2 and all(row["log"] is None for row in read_done(tmp_path / "nologs").values())
+    assert not list((tmp_path / "nologs").rglob("*.h5"))
 
 
 def test_resume_after_an_interruption_runs_exactly_the_missing_runs(tmp_path):
