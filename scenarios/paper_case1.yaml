@@ -9,8 +9,7 @@ duration: 628.0            # [s] as in the paper (one lap is 2 pi / 0.01 = 628.3
 
 integrator:
   method: rosenbrock       # compiled, L-stable (the observer is stiff); radau, bdf, rk4 for cross-checks
-  rtol: 1.0e-6
-  atol: 1.0e-8
+  # rtol, atol: the defaults, chosen by the accuracy study (results/accuracy/README.md)
 
 logging:
   interval: 0.05           # [s]

@@ -59,8 +59,10 @@ class IntegratorSpec(StrictModel):
         description="rosenbrock: compiled ROS34PW2 (L-stable, adaptive); radau/bdf: scipy implicit, "
         "adaptive; rk4: fixed step (cross-checks)",
     )
-    rtol: float = Field(1e-6, gt=0, lt=1, description="relative tolerance (radau, bdf, rosenbrock) [-]")
-    atol: float = Field(1e-8, gt=0, description="absolute tolerance (radau, bdf, rosenbrock) [state units]")
+    # The defaults: the cheapest pair of the accuracy study that meets auvctl.analysis.accuracy.AccuracyRule on
+    # every shipped scenario (results/accuracy/README.md; tests/test_accuracy.py holds it).
+    rtol: float = Field(1e-5, gt=0, lt=1, description="relative tolerance (radau, bdf, rosenbrock) [-]")
+    atol: float = Field(1e-6, gt=0, description="absolute tolerance (radau, bdf, rosenbrock) [state units]")
     max_step: float | None = Field(
         None, gt=0, description="largest step (radau, bdf, rosenbrock) [s]; default: unbounded"
     )
