@@ -19,6 +19,7 @@ own cache aside).
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
 import re
@@ -62,6 +63,7 @@ VERIFY_RTOL = 1e-9
 REMUS = ROOT / "scenarios" / "remus_current_noise.yaml"
 CASE2_REF_STEP = 1.25e-4  # [s] Case 2's reference in a full run: compiled RK4 (rosenbrock at TIGHT beside it)
 TIGHT = 1e-9  # rtol = atol of the compiled rosenbrock references (Case 2 with --quick, remus_current_noise)
+ACCURACY_REFERENCE = ROOT / "tests" / "data" / "accuracy_reference.json"  # bench/accuracy.py's references
 REMUS_QUICK_TIGHT = 1e-8  # remus_current_noise's cheaper reference (--quick; beside TIGHT in a full run)
 ADAPTIVE = ("rosenbrock", "radau", "bdf")  # methods with rtol/atol
 LOOSER = (10.0, 100.0)  # row 2: rtol and atol this many times the defaults'
@@ -463,6 +465,27 @@ def convergence(runs: dict[str, SimulationResult], ref_metrics: dict) -> str:
     return "".join(f"; {n}" for n in notes)
 
 
+def stored_reference(scenario: str) -> tuple[str, dict, dict] | None:
+    """(name, metrics, bound per paper metric [m]) of ``scenario`` in the accuracy study's stored references
+    (ACCURACY_REFERENCE, bench/accuracy.py: rosenbrock at rtol 1e-9, atol 1e-11; bound = max(abs_tol,
+    rel_tol |reference|), its rule for the scenario), or None if that file or the scenario is absent."""
+    if not ACCURACY_REFERENCE.exists():
+        return None
+    data = json.loads(ACCURACY_REFERENCE.read_text())
+    entry = data.get("scenarios", {}).get(scenario)
+    if entry is None:
+        return None
+    ref, rule = entry["metrics"], entry["rule"]
+    bound = {k: max(rule["abs_tol"], rule["rel_tol"] * abs(ref[k])) for k in PAPER_METRICS}
+    how = data["reference"]
+    name = (f"{how['method']} rtol {how['rtol']:g} atol {how['atol']:g} as stored in "
+            f"{ACCURACY_REFERENCE.relative_to(ROOT)}, bounds max({rule['abs_tol'] * 1e3:g} mm, "
+            f"{rule['rel_tol']:g} x reference)")
+    if rule.get("why"):
+        say(f"#   {scenario}'s bounds, from that file: {rule['why']}")
+    return name, ref, bound
+
+
 def compile_seconds(stderr: str) -> float | None:
     """Sum of the CLI's '... done in X s' compile notices, None if it printed none."""
     found = [float(v) for v in re.findall(r"done in ([0-9.]+) s", stderr)]
@@ -815,25 +838,40 @@ def main() -> int:
                      "n_steps": int(r_remus.stats["n_steps"]), "method": r_remus.stats["method"]}
         except RuntimeError as exc:
             say(f"#   failed: {exc}")
-        remus_refs = [("rosenbrock", REMUS_QUICK_TIGHT)] if quick else [("rosenbrock", TIGHT),
-                                                                         ("rosenbrock", REMUS_QUICK_TIGHT)]
-        remus_runs = reference_runs(REMUS, remus_refs)
-        remus_ref_name, r_remus_ref = next(iter(remus_runs.items()))
-        remus_ref = compute_metrics(r_remus_ref)
-        remus_note = convergence(remus_runs, remus_ref)
+        stored = stored_reference(REMUS.stem)
+        if stored is not None:
+            remus_ref_name, remus_ref, remus_bound = stored
+            remus_note = ""
+            say(f"# reference {REMUS.name}: {remus_ref_name}")
+        else:
+            remus_refs = [("rosenbrock", REMUS_QUICK_TIGHT)] if quick else [("rosenbrock", TIGHT),
+                                                                             ("rosenbrock", REMUS_QUICK_TIGHT)]
+            remus_runs = reference_runs(REMUS, remus_refs)
+            remus_ref_name, r_remus_ref = next(iter(remus_runs.items()))
+            remus_ref = compute_metrics(r_remus_ref)
+            remus_bound = {k: TARGETS["accuracy_mm"] * 1e-3 for k in PAPER_METRICS}
+            remus_note = convergence(remus_runs, remus_ref)
         if remus:
-            remus["err_mm"], remus["err_name"] = metric_error_mm(r_remus, remus_ref)
-            say(f"#   err {remus['err_mm']:.4f} mm ({remus['err_name']}) against {remus_ref_name}")
+            got = compute_metrics(r_remus)
+            share = {k: abs(got[k] - remus_ref[k]) / remus_bound[k] for k in PAPER_METRICS}
+            off = max(share, key=share.__getitem__)
+            remus.update(share=share[off], worst=off, err_mm=abs(got[off] - remus_ref[off]) * 1e3,
+                         bound_mm=remus_bound[off] * 1e3)
+            say(f"#   {off} off by {remus['err_mm']:.4f} mm, bound {remus['bound_mm']:.4g} mm, against "
+                f"{remus_ref_name}")
             remus_rows.append(Row(f"6  remus_current_noise ({remus['method']}), warm run", f"{remus['wall']:.3f}",
-                                  f"steps {remus['n_steps']}, rhs {remus['n_rhs']}, err {remus['err_mm']:.4f} mm "
-                                  f"(vs {remus_ref_name})", "", vs_c(remus["wall"])))
+                                  f"steps {remus['n_steps']}, rhs {remus['n_rhs']}, {off} off by "
+                                  f"{remus['err_mm']:.4g} mm (bound {remus['bound_mm']:.4g} mm)", "",
+                                  vs_c(remus["wall"])))
         else:
             remus_rows.append(Row("6  remus_current_noise, warm run", "failed"))
         remus_targets.append(Target(f"6 remus_current_noise warm run <= {TARGETS['remus_s']:g} s", remus.get("wall"),
                                     TARGETS["remus_s"], unit=" s", why_na="the run failed"))
-        remus_targets.append(Target(f"6 remus_current_noise at the same accuracy: paper metrics within "
-                                    f"{TARGETS['accuracy_mm']:g} mm of {remus_ref_name}",
-                                    remus.get("err_mm"), TARGETS["accuracy_mm"], unit=" mm", why_na="the run failed"))
+        remus_targets.append(Target("6 remus_current_noise at the same accuracy: every paper metric's error over its "
+                                    f"bound <= 1 (against {remus_ref_name})", remus.get("share"), 1.0, unit="",
+                                    why_na="the run failed",
+                                    note=f"{remus['worst']}: {remus['err_mm']:.4g} mm, bound {remus['bound_mm']:.4g} mm"
+                                    if remus else ""))
 
         # ---- 5. first run of a new controller/plant pair (last: with --quick, only if it fits) -
         say("# 5. first run, empty numba cache: auvctl run scenarios/paper_case2.yaml in a new process, "
