@@ -1,7 +1,9 @@
-"""HDF5 logs: documented layout, readable by plain h5py, and a lossless round trip."""
+"""HDF5 logs: documented layout, readable by plain h5py, and a lossless round trip, stored plain (the
+default) or gzip-compressed as the scenario's ``logging.compression`` asks, by a run and by a sweep."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import h5py
@@ -13,7 +15,7 @@ from hypothesis import strategies as st
 
 import auvctl
 from auvctl.analysis.metrics import compute_metrics
-from auvctl.core.errors import LogError
+from auvctl.core.errors import LogError, ScenarioErrors
 from auvctl.io.log import FORMAT_VERSION, read_log, read_stored_metrics, write_log
 from auvctl.result import GROUPS, SimulationResult
 
@@ -41,7 +43,7 @@ def test_layout(short_result, tmp_path):
                 assert ds.shape == time.shape, f"{group}/{name}"
                 assert ds.attrs["units"] != "" or name.startswith("sat_"), f"{group}/{name} has no units"
                 assert ds.dims[0][0] == time, f"{group}/{name} is not attached to time"
-                assert ds.compression == "gzip" and ds.chunks is not None
+                assert ds.compression is None and ds.chunks is None, f"{group}/{name} is not stored plain"
         for key in ["plant/x", "plant/T", "plant/tau_r", "inputs/tau1", "inputs/sat_tau2", "reference/xt",
                     "guidance/u_e", "guidance/gamma_e", "errors/pos_err", "disturbance/d1",
                     "controller/d1_hat", "controller/alpha1c", "controller/xi5"]:
@@ -124,3 +126,87 @@ def test_round_trip_property(tmp_path_factory, n, values, status, name):
     assert (back.scenario_name, back.status, back.failure_time, back.reason) == (
         name, status, result.failure_time, result.reason)
     assert read_stored_metrics(path) == {"a": 1.0}
+
+
+def stored(path) -> dict:
+    """Every dataset's (compression, shuffle, chunked) and the attributes of the file and of each dataset."""
+    out: dict = {}
+    with h5py.File(path, "r") as f:
+        out["/"] = {k: str(v) for k, v in f.attrs.items()}
+
+        def visit(name, item):
+            if isinstance(item, h5py.Dataset):
+                attrs = {k: str(v) for k, v in item.attrs.items() if k not in ("DIMENSION_LIST", "REFERENCE_LIST")}
+                out[name] = ((item.compression, item.shuffle, item.chunks is not None), attrs)
+
+        f.visititems(visit)
+    return out
+
+
+def test_gzip_logs_read_back_as_the_plain_ones(short_result, tmp_path):
+    metrics = compute_metrics(short_result)
+    plain = write_log(short_result, tmp_path / "plain.h5", metrics=metrics, transient=20.0)
+    packed = write_log(short_result, tmp_path / "gzip.h5", metrics=metrics, transient=20.0, compression="gzip")
+    a, b = stored(plain), stored(packed)
+    assert a.keys() == b.keys() and a["/"] == b["/"]
+    for name in a.keys() - {"/"}:
+        assert a[name][0] == (None, False, False) and b[name][0] == ("gzip", True, True), name
+        assert a[name][1] == b[name][1], name  # units, long names, the dimension scale's name
+    assert packed.stat().st_size < plain.stat().st_size
+    back_a, back_b = read_log(plain), read_log(packed)
+    assert back_a.names() == back_b.names() == short_result.names()
+    for key in short_result.names():
+        np.testing.assert_array_equal(back_b[key], back_a[key])
+    np.testing.assert_array_equal(back_b.time, back_a.time)
+    assert (back_b.units, back_b.stats, back_b.controller, back_b.scenario_yaml, back_b.status) == (
+        back_a.units, back_a.stats, back_a.controller, back_a.scenario_yaml, back_a.status)
+    assert read_stored_metrics(packed) == read_stored_metrics(plain)
+    import xarray as xr
+
+    with xr.open_dataset(packed, group="plant", engine="h5netcdf") as ds:
+        np.testing.assert_array_equal(ds["x"].values, short_result["plant/x"])
+        assert ds["x"].attrs["units"] == "m" and list(ds.coords) == ["time"]
+
+
+def test_unknown_compression_is_refused(short_result, tmp_path):
+    with pytest.raises(ValueError, match="unknown log compression 'zstd'"):
+        write_log(short_result, tmp_path / "run.h5", compression="zstd")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="unknown log compression 'zstd'"):  # a log of no samples too
+        write_log(dataclasses.replace(short_result, time=np.empty(0), signals={}, units={}), tmp_path / "e.h5",
+                  compression="zstd")  # type: ignore[arg-type]
+    from conftest import SCENARIOS
+
+    with pytest.raises(ScenarioErrors, match="logging.compression"):
+        auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", ["logging.compression=zstd"])
+
+
+def compressions(folder) -> set:
+    """The compression of every signal dataset of every log under ``folder``, by log name."""
+    return {(p.name, stored(p)["plant/x"][0][0]) for p in sorted(folder.rglob("*.h5"))}
+
+
+def test_a_run_and_a_sweep_store_their_logs_as_the_scenario_asks(short_scenario_file, tmp_path):
+    from typer.testing import CliRunner
+
+    from auvctl.cli import app
+    from auvctl.studies.executors import LocalExecutor
+    from auvctl.studies.sweep import SweepSpec, run_sweep
+
+    for choice, expected in (([], None), (["--set", "logging.compression=gzip"], "gzip")):
+        log = tmp_path / f"run_{expected}.h5"
+        r = CliRunner().invoke(app, ["run", str(short_scenario_file), "--out", str(log), *choice])
+        assert r.exit_code == 0, r.output
+        assert (log.name, expected) in compressions(tmp_path)
+
+    class Remote(LocalExecutor):
+        """Local workers whose results travel back for the driver to log, as a remote Dask cluster's do."""
+
+        shares_files = False
+
+    spec = SweepSpec(scenario=str(short_scenario_file), grid={"logging.compression": ["none", "gzip"]},
+                     set=["duration=5"])
+    for executor, where in ((LocalExecutor(2), "workers"), (Remote(2), "driver")):
+        out = run_sweep(spec, tmp_path, tmp_path / where, executor)
+        assert len(out.executed) == 2 and not out.failed, where
+        assert compressions(tmp_path / where) == {
+            ("neso_backstepping__p000__s0000.h5", None), ("neso_backstepping__p001__s0000.h5", "gzip")}, where

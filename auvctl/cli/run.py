@@ -174,7 +174,8 @@ def run(
                 "integrator": result.stats,
             }
             try:
-                write_log(result, log_path, metrics=metrics, transient=transient, overwrite=force)
+                write_log(result, log_path, metrics=metrics, transient=transient, overwrite=force,
+                          compression=sc.logging.compression)
                 mpath = write_metrics_json(metrics, metrics_path(log_path), extra=summary, overwrite=force)
             except AuvctlError as exc:
                 print_error(exc)

@@ -93,12 +93,19 @@ class SamplingSpec(StrictModel):
     )
 
 
+LogCompression = Literal["none", "gzip"]  # how the HDF5 log stores its signals (auvctl.io.log.write_log)
+
+
 class LoggingSpec(StrictModel):
-    """What is sampled into the log."""
+    """What is sampled into the log, and how the log is stored."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     interval: float = Field(0.05, gt=0, description="sampling interval of the log [s]")
+    compression: LogCompression = Field(
+        "none", description="how the HDF5 log stores its signals: none (contiguous, fastest to write) or gzip "
+        "(deflate level 1 with byte shuffle, chunked along time: about 30 % smaller, about 4x the write time)",
+    )
 
 
 COUNT_CEILING = 2**53  # no limit may exceed it: counts stay exact in a float and far from int64's overflow

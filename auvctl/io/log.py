@@ -4,8 +4,12 @@ Layout (``FORMAT_VERSION``): a root dataset ``time`` [s], made a dimension scale
 signal family (``auvctl.result.GROUPS``) with one 1-D dataset per signal, each with a ``units``
 attribute and ``time`` attached as its dimension, and ``time`` itself (a hard link to the root
 dataset, so that ``xarray.open_dataset(path, group=GROUP, engine="h5netcdf")`` finds its coordinate;
-never a signal); gzip-compressed and chunked along time (stored plain when a run failed before its
-first sample: no samples, the same layout). Root attributes:
+never a signal). How the datasets are stored is the scenario's ``logging.compression``
+(``layout``): ``none`` (the default) stores them contiguous and uncompressed; ``gzip`` chunks them
+along time and deflates them (level 1, byte shuffle). For Case 2 (8001 samples, 69 signals) gzip
+makes the log 30 % smaller (3.1 MB, not 4.4) and takes about 4x the CPU to write it (75 ms, not 19:
+most of a study run's cost at loose tolerances); readers (``read_log``, h5py, xarray) read both. A
+run that failed before its first sample (no samples) is stored plain either way. Root attributes:
 auvctl version, format version, scenario name, the resolved scenario as YAML, controller (JSON),
 integrator statistics (JSON), status, reason, message, failure time, wall time and the metrics
 (strict JSON: a non-finite metric is null, its status in ``metrics_status``). Files are written
@@ -15,7 +19,7 @@ atomically (``auvctl.io.atomic``); ``read_log`` checks every dataset it reads.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
@@ -26,26 +30,39 @@ from auvctl.core.strict_json import dumps, loads, nonfinite_status, with_status
 from auvctl.io.atomic import atomic_write
 from auvctl.result import SimulationResult
 
+if TYPE_CHECKING:  # the scenario's model (pydantic) is not imported to read or write a log
+    from auvctl.config.scenario import LogCompression
+
 FORMAT_VERSION = "1.0"
 CHUNK = 4096  # samples per chunk along time
 GZIP_LEVEL = 1  # deflate's fastest: level 4 made Case 2's log 0.6 % smaller in 10 % more time (most of a write)
 
 
+def layout(compression: LogCompression, n: int) -> dict:
+    """The ``h5py`` storage keywords of a dataset of ``n`` samples stored as ``compression`` asks (see the
+    module's docstring); ``n = 0`` is stored plain either way (HDF5 cannot chunk an empty dataset)."""
+    if compression == "none":
+        return {}  # contiguous: faster to write than chunks, and smaller (no partly filled last chunk)
+    if compression == "gzip":
+        return {"chunks": (min(n, CHUNK),), "compression": "gzip", "compression_opts": GZIP_LEVEL,
+                "shuffle": True} if n else {}
+    raise ValueError(f"unknown log compression '{compression}' (none or gzip)")
+
+
 def write_log(
     result: SimulationResult, path: str | Path, metrics: dict | None = None, transient: float | None = None,
-    overwrite: bool = True,
+    overwrite: bool = True, compression: LogCompression = "none",
 ) -> Path:
-    """Write ``result`` (and its ``metrics``, computed with ``transient`` [s]) to the HDF5 file ``path``,
-    atomically (``auvctl.io.atomic.atomic_write``); ``overwrite=False`` keeps an existing file (``OutputError``)."""
+    """Write ``result`` (and its ``metrics``, computed with ``transient`` [s]) to the HDF5 file ``path``, its
+    signals stored as ``compression`` asks (the scenario's ``logging.compression``), atomically
+    (``auvctl.io.atomic.atomic_write``); ``overwrite=False`` keeps an existing file (``OutputError``)."""
     import h5py
+
+    packed = layout(compression, len(result.time))
 
     def write(tmp: str) -> None:
         # Built in memory and written with plain file I/O: HDF5 reports a failed disk write late and
         # badly (at close, as RuntimeError, and may crash after it); an OSError here is clean.
-        n = len(result.time)
-        # A run that failed before its first sample has n = 0, and HDF5 cannot chunk an empty
-        # dataset: its datasets are stored plain (contiguous, uncompressed).
-        packed = {"chunks": (min(n, CHUNK),), "compression": "gzip", "compression_opts": GZIP_LEVEL} if n else {}
         f = h5py.File(tmp, "w", driver="core", backing_store=False, track_order=True)
         try:
             time = f.create_dataset("time", data=result.time, **packed)
@@ -56,7 +73,7 @@ def write_log(
                 g = f.create_group(group, track_order=True)
                 g["time"] = time  # the same dataset: each group opened alone has its time coordinate
                 for name, data in signals.items():
-                    ds = g.create_dataset(name, data=data, **packed, shuffle=bool(n))
+                    ds = g.create_dataset(name, data=data, **packed)
                     ds.attrs["units"] = result.units[group][name]
                     ds.dims[0].attach_scale(time)
             attrs = f.attrs

@@ -125,7 +125,8 @@ def compare(
     for name, sc in scenarios.items():
         result, metrics = guarded_run(sc, transient, simulate_fn)  # a failing controller must not stop the others
         record = RunRecord.from_result(result, metrics, run_id=name, controller=name, keep_result=True)
-        runs.append(with_log(record, logs[name], transient, overwrite) if name in logs else record)
+        runs.append(with_log(record, logs[name], transient, overwrite, sc.logging.compression) if name in logs
+                    else record)
         if result.status is Status.INTERRUPTED:
             break
     base = next((r for r in runs if r.controller == baseline), None)

@@ -17,7 +17,7 @@ import numpy as np
 
 from auvctl import __version__
 from auvctl.analysis.metrics import METRICS, compute_metrics
-from auvctl.config.scenario import Scenario
+from auvctl.config.scenario import LogCompression, Scenario
 from auvctl.core.outcome import Reason, Status
 from auvctl.result import RunRecord, SimulationResult
 
@@ -68,14 +68,16 @@ def failed(result: SimulationResult, reason: Reason, note: str) -> SimulationRes
     return dataclasses.replace(result, status=Status.FAILED, reason=reason, message=note)
 
 
-def with_log(record: RunRecord, path: Path, transient: float, overwrite: bool) -> RunRecord:
-    """``record`` with the log of its result written to ``path`` (``record.log`` set); when the write
-    fails, the record of a failed run (reason ``log_write`` unless it had failed already) without a log."""
+def with_log(record: RunRecord, path: Path, transient: float, overwrite: bool,
+             compression: LogCompression = "none") -> RunRecord:
+    """``record`` with the log of its result written to ``path`` (``record.log`` set; its datasets stored as
+    ``compression``, the scenario's ``logging.compression``, asks); when the write fails, the record of a
+    failed run (reason ``log_write`` unless it had failed already) without a log."""
     from auvctl.io.log import write_log
 
     assert record.result is not None, "a record without its result has no log to write"
     try:
-        write_log(record.result, path, record.metrics, transient, overwrite=overwrite)
+        write_log(record.result, path, record.metrics, transient, overwrite=overwrite, compression=compression)
     except Exception as exc:  # a full disk, a vanished folder, an HDF5 error: this run's failure
         note = f"its log could not be written to {path}: {exception_text(exc)}"
         if not record.ok:

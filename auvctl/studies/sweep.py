@@ -29,7 +29,7 @@ import zlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from pydantic import Field, field_validator
@@ -47,6 +47,9 @@ from auvctl.io.study_folder import MANIFEST, SWEEP_RUNS, SWEEP_SPEC
 from auvctl.result import RunRecord
 from auvctl.studies.executors import Executor, LocalExecutor
 from auvctl.studies.runs import failed_result, guarded_run, with_log
+
+if TYPE_CHECKING:
+    from auvctl.config.scenario import LogCompression
 
 _MERGED = ("grid", "random")  # command-line entries added to the sweep file's axes
 _APPENDED = ("set",)  # and to its overrides
@@ -146,6 +149,7 @@ class SweepRun:
     random: dict[str, Any]
     scenario_yaml: str = field(repr=False)
     log: str | None
+    compression: LogCompression  # its scenario's logging.compression: how its log is stored
 
     def manifest_row(self, record: RunRecord) -> dict:
         """Its manifest line: its id and coordinates, then ``record``'s row."""
@@ -181,7 +185,8 @@ def expand(spec: SweepSpec, base_dir: Path) -> list[SweepRun]:
                 except (ScenarioError, ScenarioErrors) as exc:
                     raise AuvctlError(f"run {run_id}: {exc}") from None
                 log = f"{SWEEP_RUNS}/{safe_name(name)}__p{p:03d}__s{s:04d}.h5" if spec.logs else None
-                runs.append(SweepRun(run_id, name, sc.name, p, s, point, values, sc.to_yaml(), log))
+                runs.append(SweepRun(run_id, name, sc.name, p, s, point, values, sc.to_yaml(), log,
+                                     sc.logging.compression))
     return runs
 
 
@@ -203,7 +208,7 @@ def run_one(run_id: str, scenario_yaml: str, base_dir: str, run_timeout: float |
     result, metrics = guarded_run(sc, transient, lambda s: simulate(s, timeout=run_timeout))
     record = RunRecord.from_result(result, metrics, run_id=run_id, controller=sc.controller.name, keep_result=True)
     if log is not None:
-        record = with_log(record, Path(log), transient, overwrite=True)
+        record = with_log(record, Path(log), transient, overwrite=True, compression=sc.logging.compression)
     return record if keep_result else dataclasses.replace(record, result=None)
 
 
@@ -287,7 +292,7 @@ def run_sweep(
                     record = dataclasses.replace(record, result=failed_result(
                         run.scenario, run.scenario_yaml, run.controller, record.reason or Reason.EXCEPTION,
                         record.message))
-                record = with_log(record, folder / run.log, spec.transient, overwrite=True)
+                record = with_log(record, folder / run.log, spec.transient, overwrite=True, compression=run.compression)
             if record.log is not None:
                 record = dataclasses.replace(record, log=Path(run.log))  # the manifest's: relative to the folder
         record = dataclasses.replace(record, result=None)
