@@ -210,3 +210,14 @@ def test_a_run_and_a_sweep_store_their_logs_as_the_scenario_asks(short_scenario_
         assert len(out.executed) == 2 and not out.failed, where
         assert compressions(tmp_path / where) == {
             ("neso_backstepping__p000__s0000.h5", None), ("neso_backstepping__p001__s0000.h5", "gzip")}, where
+
+
+def test_a_comparison_stores_its_logs_as_the_scenario_asks(tmp_path):
+    from conftest import SCENARIOS
+
+    from auvctl.studies.compare import compare
+
+    sc = auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", ["duration=5", "logging.compression=gzip"])
+    comp = compare(sc, ["neso_backstepping", "smc"], out_dir=tmp_path)
+    assert all(run.ok for run in comp.runs)
+    assert compressions(tmp_path) == {("paper_case2__neso_backstepping.h5", "gzip"), ("paper_case2__smc.h5", "gzip")}
