@@ -10,8 +10,7 @@ description: 'Case 2 of Li et al. (2023), continuous in position (the printed y 
 duration: 400.0
 integrator:
   method: rosenbrock
-  rtol: 1.0e-06
-  atol: 1.0e-08
+  # rtol, atol: the defaults, as in paper_case2.yaml (results/accuracy/README.md)
   max_step: null
   step: 0.0005
   max_steps: 10000000
