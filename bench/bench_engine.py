@@ -67,6 +67,7 @@ ACCURACY_REFERENCE = ROOT / "tests" / "data" / "accuracy_reference.json"  # benc
 REMUS_QUICK_TIGHT = 1e-8  # remus_current_noise's cheaper reference (--quick; beside TIGHT in a full run)
 ADAPTIVE = ("rosenbrock", "radau", "bdf")  # methods with rtol/atol
 LOOSER = (10.0, 100.0)  # row 2: rtol and atol this many times the defaults'
+TRACKING_ONLY = (1e-5, 1e-3)  # row 2: (rtol, atol), the accuracy study's cheapest pair for the tracking metrics alone
 LOG_20HZ = "logging.interval=0.05"  # [s] row 2's log
 WARM_DURATION = 0.5  # [s] the untimed run that compiles or loads a scenario's kernels
 STUDY_S, QUICK_STUDY_S = 4.0, 1.0  # [s] about this much work on all cores per timed study
@@ -421,11 +422,14 @@ def fmt_ratio(x: float | None, digits: int = 2) -> str:
 
 
 def candidate_tolerances(rtol: float, atol: float) -> list[tuple[str, float, float]]:
-    """Row 2's settings: the scenario's defaults and two looser ones (rtol and atol 10x and 100x; rtol < 1)."""
+    """Row 2's settings: the scenario's defaults, two looser ones (rtol and atol 10x and 100x; rtol < 1), and the
+    accuracy study's cheapest pair for the tracking metrics alone (results/accuracy/README.md)."""
     out = [("defaults", rtol, atol)]
     for factor in LOOSER:
         if rtol * factor < 1.0:
             out.append((f"{factor:g}x looser", rtol * factor, atol * factor))
+    if (rtol, atol) != TRACKING_ONLY:
+        out.append(("tracking only", *TRACKING_ONLY))
     return out
 
 
