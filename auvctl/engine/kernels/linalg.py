@@ -86,3 +86,10 @@ def lu_solve(lu: np.ndarray, piv: np.ndarray, b: np.ndarray) -> None:
         for c in range(i + 1, n):
             acc -= lu[i, c] * b[c]
         b[i] = acc / lu[i, i]
+
+
+def copy_into(out: np.ndarray, x: np.ndarray) -> None:
+    """out[:] = x, element by element: numba compiles a slice assignment with its shape checks and
+    broadcasting, about a quarter of a kernel's cold compile."""
+    for i in range(x.shape[0]):
+        out[i] = x[i]

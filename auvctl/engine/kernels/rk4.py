@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from auvctl.engine.closed_loop import Params, Work, closed_loop_rhs
-from auvctl.engine.kernels.linalg import all_finite, axpy, combine
+from auvctl.engine.kernels.linalg import all_finite, axpy, combine, copy_into
 from auvctl.engine.kernels.stats import (
     DONE,
     FAIL_T,
@@ -55,15 +55,15 @@ def rk4_run(
             while p < seg_hi[s] and t_log[p] < t + hs - 1e-12:  # a log time inside this step
                 dt = t_log[p] - t
                 if dt <= 1e-12:
-                    X_log[p, :] = x
+                    copy_into(X_log[p], x)
                 else:
                     rk4_step(t, x, dt, piece, xs, k1, k2, k3, k4, xt, params, work)
-                    X_log[p, :] = xs
+                    copy_into(X_log[p], xs)
                     stats[N_RHS] += 4
                 stats[STORED] = p + 1
                 p += 1
             rk4_step(t, x, hs, piece, xs, k1, k2, k3, k4, xt, params, work)
-            x[:] = xs
+            copy_into(x, xs)
             taken += 1
             stats[N_STEPS] += 1
             stats[N_RHS] += 4
@@ -72,7 +72,7 @@ def rk4_run(
                 stats[FAIL_T] = t + hs
                 return
         while p < seg_hi[s]:  # the segment's end time
-            X_log[p, :] = x
+            copy_into(X_log[p], x)
             stats[STORED] = p + 1
             p += 1
         stats[SEG] = s + 1

@@ -8,7 +8,7 @@ import math
 import numpy as np
 
 from auvctl.engine.closed_loop import Params, Work, closed_loop_rhs
-from auvctl.engine.kernels.linalg import add_matvec, all_finite, axpy, combine, lu_factor, lu_solve
+from auvctl.engine.kernels.linalg import add_matvec, all_finite, axpy, combine, copy_into, lu_factor, lu_solve
 from auvctl.engine.kernels.stats import (
     DONE,
     FAIL_T,
@@ -101,7 +101,7 @@ def ros_run(
             t = t0
             p = seg_lo[s]
             while p < seg_hi[s] and t_log[p] <= t0 + 1e-12:
-                X_log[p, :] = x
+                copy_into(X_log[p], x)
                 stats[STORED] = p + 1
                 p += 1
             if h <= 0.0:
@@ -142,16 +142,16 @@ def ros_run(
                 return
             while p < seg_hi[s] and t_log[p] <= t_new + 1e-12:
                 if t_log[p] >= t_new - 1e-12:
-                    X_log[p, :] = xn
+                    copy_into(X_log[p], xn)
                 else:
                     dense_output(x, ks, (t_log[p] - t) / (t_new - t), X_log[p])
                 stats[STORED] = p + 1
                 p += 1
-            x[:] = xn
+            copy_into(x, xn)
             t = t_new
             h *= min(5.0, max(0.2, factor))
         while p < seg_hi[s]:
-            X_log[p, :] = x
+            copy_into(X_log[p], x)
             stats[STORED] = p + 1
             p += 1
         stats[SEG] = s + 1

@@ -18,7 +18,7 @@ import numpy as np
 
 from auvctl.engine.closed_loop import N_PLANT, Params, Work, controller_eval, plant_loop_rhs
 from auvctl.engine.kernels.expm import expm
-from auvctl.engine.kernels.linalg import all_finite, axpy, combine, lu_factor, lu_solve
+from auvctl.engine.kernels.linalg import all_finite, axpy, combine, copy_into, lu_factor, lu_solve
 from auvctl.engine.kernels.stats import (
     DONE,
     FAIL_T,
@@ -171,7 +171,7 @@ def sampled_run(
         while s < seg_t0.shape[0] - 1 and t >= seg_t1[s] - 1e-9 * period:
             s += 1
         while p < t_log.shape[0] and t_log[p] <= t + 1e-9 * period:
-            X_log[p, :] = x
+            copy_into(X_log[p], x)
             stats[STORED] = p + 1
             p += 1
         if k >= n_samples:
@@ -208,7 +208,7 @@ def sampled_run(
             axpy(xt, xp, hp, k3)
             plant_loop_rhs(ti + hp, xt, tau1, tau2, params, k4)
             combine(xs, xp, hp / 6.0, k1, hp / 3.0, k2, hp / 3.0, k3, hp / 6.0, k4)
-            xp[:] = xs
+            copy_into(xp, xs)
         stats[N_RHS] += 4 * m
         k += 1
         taken += 1
