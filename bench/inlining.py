@@ -1,4 +1,5 @@
-"""Check that LLVM inlines the closed loop's small physics functions into the compiled RK4 kernel.
+"""Check that LLVM inlines the closed loop's small physics functions into it, as compiled for the RK4 kernel
+(the closed loop is compiled per controller and plant, apart from the kernel that takes it as an argument).
 
 The closed loop's speed depends on a few inlining decisions that a small edit can undo without any
 test failing: ``trajectory_eval`` into ``controller_arrays`` (lines and arcs only; a Bezier branch in

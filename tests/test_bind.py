@@ -1,19 +1,24 @@
 """How ``auvctl.engine.bind`` compiles: one shared copy of each callee per controller and plant, and
 numba's wrappers only where Python calls in (each costs a cold compile its own lowering, optimisation
-and machine code). None of these tests compiles anything: numba compiles on a dispatcher's first call."""
+and machine code), and the kernels compiled once for every pair, with the closed loop passed as a
+first-class function. Only the last test compiles: numba compiles on a dispatcher's first call."""
 
 from __future__ import annotations
 
 import pytest
+from conftest import SCENARIOS
 
 from auvctl.controllers import get_controller
-from auvctl.engine.bind import Bindings, bind
+from auvctl.engine.bind import KERNEL_LOOPS, Bindings, bind, first_class_dispatcher, source_hash
 from auvctl.engine.closed_loop import closed_loop_rhs
 from auvctl.engine.kernels.record import record_run
+from auvctl.engine.kernels.rk4 import rk4_run
 from auvctl.engine.kernels.rosenbrock import ros_run
+from auvctl.engine.kernels.sampled import sampled_run
 from auvctl.vehicles import get_vehicle
 
 pytest.importorskip("numba")
+CASE2 = SCENARIOS / "paper_case2.yaml"
 
 
 @pytest.fixture(scope="module")
@@ -23,27 +28,81 @@ def bindings() -> Bindings:
     return Bindings(spec.name, spec.rhs, vehicle.name, vehicle.rhs)
 
 
+@pytest.fixture(scope="module")
+def smc_bindings() -> Bindings:
+    """Another controller on the same vehicle."""
+    spec, vehicle = get_controller("smc"), get_vehicle("paper")
+    return Bindings(spec.name, spec.rhs, vehicle.name, vehicle.rhs)
+
+
 def callee(kernel, name: str):
-    """The compiled copy that the compiled ``kernel`` calls as ``name``."""
-    return kernel.py_func.__globals__[name]
+    """The copy that the (compiled) ``kernel`` calls as ``name``."""
+    return getattr(kernel, "py_func", kernel).__globals__[name]
 
 
 def test_entry_points_have_the_python_wrapper_only(bindings):
-    for fn in (ros_run, record_run, closed_loop_rhs):
-        options = bind(fn, bindings, compiled=True).targetoptions
+    for fn in (ros_run, record_run):
+        options = bind(fn, bindings, compiled=True).kernel.targetoptions
         assert options["no_cpython_wrapper"] is False and options["no_cfunc_wrapper"] is True, fn.__name__
+    options = bind(closed_loop_rhs, bindings, compiled=True).targetoptions
+    assert options["no_cpython_wrapper"] is False and options["no_cfunc_wrapper"] is True
 
 
 def test_callees_have_no_wrapper_and_are_shared_by_the_kernels(bindings):
     ros, record = bind(ros_run, bindings, compiled=True), bind(record_run, bindings, compiled=True)
-    shared = callee(ros, "closed_loop_rhs")
-    assert callee(record, "closed_loop_rhs") is shared  # compiled (and cached) once for both kernels
-    for fn in (shared, callee(shared, "controller_arrays"), callee(ros, "ros_step"), callee(ros, "jacobian")):
+    (shared,) = ros.loops
+    assert record.loops == (shared,)  # compiled (and cached) once for both kernels
+    for fn in (callee(shared, "controller_arrays"), callee(ros.kernel, "ros_step"), callee(ros.kernel, "jacobian")):
         assert fn.targetoptions["no_cpython_wrapper"] is True and fn.targetoptions["no_cfunc_wrapper"] is True
+
+
+def test_the_closed_loop_a_kernel_takes_is_first_class_with_the_c_wrapper_only(bindings):
+    (loop,) = bind(ros_run, bindings, compiled=True).loops
+    assert isinstance(loop, first_class_dispatcher()) and "first_class_" in loop.py_func.__qualname__
+    assert loop.targetoptions["no_cpython_wrapper"] is True and loop.targetoptions["no_cfunc_wrapper"] is False
+    assert loop.targetoptions["nopython"] is True  # as numba.njit: code outside numba's subset fails, never object mode
+    sampled = bind(sampled_run, bindings, compiled=True)
+    assert [f.py_func.__name__ for f in sampled.loops] == ["controller_eval", "plant_loop_rhs"]
 
 
 def test_the_closed_loop_called_from_python_is_its_own_copy_with_the_wrapper(bindings):
     entry = bind(closed_loop_rhs, bindings, compiled=True)
-    inner = callee(bind(record_run, bindings, compiled=True), "closed_loop_rhs")
+    (inner,) = bind(record_run, bindings, compiled=True).loops
     assert entry is not inner and "entry_" in entry.py_func.__qualname__
     assert entry.targetoptions["no_cpython_wrapper"] is False and inner.targetoptions["no_cpython_wrapper"] is True
+
+
+def test_the_kernels_are_shared_by_every_pair_and_the_closed_loop_is_not(bindings, smc_bindings):
+    for fn in (rk4_run, ros_run, sampled_run, record_run):
+        one, other = bind(fn, bindings, compiled=True), bind(fn, smc_bindings, compiled=True)
+        assert one.kernel is other.kernel, fn.__name__
+        assert not set(one.loops) & set(other.loops), fn.__name__
+    assert "neso_backstepping" not in bind(ros_run, bindings, compiled=True).kernel.py_func.__qualname__
+
+
+def test_the_kernels_source_hash_names_no_pair_and_the_closed_loops_does(bindings, smc_bindings):
+    kernels = list(KERNEL_LOOPS)
+    assert source_hash(kernels, {}) == source_hash(kernels, {})
+    loops = [closed_loop_rhs]
+    assert source_hash(loops, bindings.globals()) != source_hash(loops, smc_bindings.globals())
+
+
+def test_the_reference_is_the_kernel_itself_with_the_python_closed_loop(bindings):
+    ref = bind(ros_run, bindings, compiled=False)
+    assert ref.kernel is ros_run and not ref.compiled
+    (loop,) = ref.loops
+    assert loop.__code__ is closed_loop_rhs.__code__
+    assert callee(loop, "controller_arrays").__globals__["CONTROLLER_RHS"] is bindings.controller_rhs
+
+
+def test_a_second_pair_reuses_the_compiled_kernel(bindings, smc_bindings):
+    """Two pairs through the compiled Rosenbrock kernel: one signature of it (the closed loop is typed by its
+    signature, not by which function it is), one per pair of the closed loop."""
+    import auvctl
+
+    for name in ("neso_backstepping", "smc"):
+        sc = auvctl.load_scenario(CASE2, ["duration=0.2", f"controller.name={name}"])
+        assert auvctl.simulate(sc).stats["compiled"]
+    assert len(bind(ros_run, bindings, compiled=True).kernel.signatures) == 1
+    for b in (bindings, smc_bindings):
+        assert len(bind(ros_run, b, compiled=True).loops[0].signatures) == 1

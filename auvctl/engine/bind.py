@@ -1,15 +1,20 @@
-"""The compiled engine: the integrator loops of ``auvctl.engine.kernels`` bound to one controller and one
-plant, and compiled with numba (nopython, cached on disk), or left as plain Python (the reference).
+"""The compiled engine: the integrator loops of ``auvctl.engine.kernels``, compiled once with numba
+(nopython, cached on disk), called with a closed loop bound to one controller and one plant, compiled
+per pair, or all left as plain Python (the reference).
 
-``bind(fn, bindings, compiled)`` copies ``fn`` and every plain function it calls by global name
-(transitively) with the globals ``CONTROLLER_RHS`` and ``PLANT_RHS`` set to the controller's and
-the plant vehicle's right-hand sides. Compiled copies are named after both and a hash of every
-source involved, so numba's cache never serves code of an edited file. numba is imported only
-here, and only when compiling.
+``bind(fn, bindings, compiled)`` copies the closed loop (``auvctl.engine.closed_loop``) and every plain
+function it calls by global name (transitively) with the globals ``CONTROLLER_RHS`` and ``PLANT_RHS``
+set to the controller's and the plant vehicle's right-hand sides, and gives it to the kernel ``fn`` as
+its first argument(s) (``KERNEL_LOOPS``). Compiled, the closed loop is a numba first-class function
+(``numba.types.FunctionType`` of its signature), so a kernel, which names no controller or plant,
+compiles and caches once for every pair: a new pair compiles its closed loop only. Compiled copies are
+named after a hash of every source involved (and the closed loop's after the pair), so numba's cache
+never serves code of an edited file. numba is imported only here, and only when compiling.
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib.machinery
 import importlib.util
@@ -23,7 +28,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
-from auvctl.engine.closed_loop import closed_loop_rhs
+from auvctl.engine.closed_loop import Params, closed_loop_rhs, controller_eval, plant_loop_rhs
 from auvctl.engine.kernels.record import record_run
 from auvctl.engine.kernels.rk4 import rk4_run
 from auvctl.engine.kernels.rosenbrock import ros_run
@@ -32,8 +37,12 @@ from auvctl.engine.kernels.sampled import sampled_run
 Kernel = Callable[..., Any]  # a plain Python function of the engine (a types.FunctionType)
 
 BOUND_NAMES = ("CONTROLLER_RHS", "PLANT_RHS")  # the globals of auvctl.engine.closed_loop that bind sets
+KERNEL_LOOPS: dict[Kernel, tuple[Kernel, ...]] = {  # each kernel's first arguments: the closed loop's functions
+    rk4_run: (closed_loop_rhs,), ros_run: (closed_loop_rhs,), record_run: (closed_loop_rhs,),
+    sampled_run: (controller_eval, plant_loop_rhs),
+}
 _BOUND: dict[tuple, Callable] = {}
-_MEMOS: dict[tuple, tuple[str, dict]] = {}  # (bindings, compiled) -> (tag, copies by (id(function), entry))
+_MEMOS: dict[tuple, tuple[str, dict]] = {}  # (bindings or None, compiled) -> (tag, copies by (id(function), role))
 _FAILED: dict[str, str] = {}  # bindings name -> why they could not be compiled
 
 
@@ -66,10 +75,10 @@ def _callees(fn: types.FunctionType) -> dict[str, types.FunctionType]:
     return out
 
 
-def _closure(fn: Kernel, bindings: Bindings) -> list[types.FunctionType]:
-    """Every function reachable from ``fn`` and from the bound functions, in a stable order."""
+def _closure(fn: Kernel, bound: dict[str, Callable]) -> list[types.FunctionType]:
+    """Every function reachable from ``fn`` and from the ``bound`` functions, in a stable order."""
     seen: dict[int, types.FunctionType] = {}
-    stack = [fn, *bindings.globals().values()]
+    stack = [fn, *bound.values()]
     while stack:
         f = stack.pop()
         if id(f) in seen or not isinstance(f, types.FunctionType):
@@ -79,21 +88,18 @@ def _closure(fn: Kernel, bindings: Bindings) -> list[types.FunctionType]:
     return sorted(seen.values(), key=lambda f: (f.__module__, f.__qualname__))
 
 
-def _kernels() -> list[Kernel]:
-    """The entry points the engine compiles: the integrator loops, the recorder and the closed loop."""
-    return [rk4_run, ros_run, sampled_run, record_run, closed_loop_rhs]
-
-
-def source_hash(bindings: Bindings) -> str:
-    """A short hash of the sources of every function any kernel can reach with ``bindings`` (and of
-    the numba version): one name per controller and plant, so that the kernels share their callees."""
+def source_hash(entries: list[Kernel], bound: dict[str, Callable]) -> str:
+    """A short hash of the sources of every function reachable from ``entries`` with the ``bound`` globals
+    (and of the numba version and of how bind compiles): one for the kernels, whatever the pair, and one
+    per controller and plant for the closed loop, so that its functions are shared by every kernel."""
     import numba
 
     h = hashlib.sha256(numba.__version__.encode())
-    h.update(inspect.getsource(_copy).encode())  # how the copies are compiled (numba's options)
+    for how in (_copy, first_class_dispatcher):  # numba's options, and how a closed loop is passed
+        h.update(inspect.getsource(how).encode())
     seen: dict[int, types.FunctionType] = {}
-    for kernel in _kernels():
-        for f in _closure(kernel, bindings):
+    for entry in entries:
+        for f in _closure(entry, bound):
             seen[id(f)] = f
     for f in sorted(seen.values(), key=lambda f: (f.__module__, f.__qualname__)):
         try:
@@ -103,8 +109,58 @@ def source_hash(bindings: Bindings) -> str:
     return h.hexdigest()[:12]
 
 
-def _copy(fn: Kernel, bindings: Bindings, compiled: bool, tag: str, memo: dict, entry: bool = False) -> Callable:
-    """``fn`` with its callees replaced by their bound copies (and compiled, when asked).
+@functools.cache
+def first_class_dispatcher() -> type:
+    """numba's CPU dispatcher typed, as an argument, as a first-class function of the one signature it was
+    compiled for (``numba.types.FunctionType``): a kernel taking it compiles once for every function of
+    that signature, where numba types a plain dispatcher by its identity (a kernel compiled per function).
+    The kernel calls it through its address in numba's own calling convention (exceptions propagate)."""
+    from numba.core import types as nb_types
+    from numba.core.registry import CPUDispatcher
+
+    class FirstClassDispatcher(CPUDispatcher):
+        @property
+        def _numba_type_(self) -> Any:
+            signatures = self.nopython_signatures
+            if len(signatures) != 1:
+                raise TypeError(f"{self.py_func.__qualname__} is passed as a first-class function once compiled "
+                                f"for one signature, not {len(signatures)} (auvctl.engine.bind.loop_signature)")
+            return nb_types.FunctionType(signatures[0])
+
+    return FirstClassDispatcher
+
+
+def loop_signature(fn: Kernel, params: Params) -> Any:
+    """The numba signature of the closed loop's function ``fn`` as the kernels call it: float64 times and
+    scalars, C-contiguous float64 vectors, int64 trajectory pieces, ``Params`` typed by numba as given,
+    and ``Work`` as four float64 vectors."""
+    import numba
+    from numba.core import types as nb_types
+
+    from auvctl.engine.closed_loop import Work
+
+    vec = nb_types.float64[::1]
+    params_t = numba.typeof(params)
+    work_t = nb_types.NamedUniTuple(vec, len(Work._fields), Work)
+    pair = nb_types.UniTuple(nb_types.float64, 2)
+    f8, i8 = nb_types.float64, nb_types.int64
+    signatures = {
+        closed_loop_rhs: pair(f8, vec, i8, params_t, work_t, vec),
+        controller_eval: nb_types.void(f8, vec, i8, params_t, work_t, vec),
+        plant_loop_rhs: pair(f8, vec, f8, f8, params_t, vec),
+    }
+    if fn not in signatures:
+        raise ValueError(f"{fn.__qualname__} is not a function the kernels take as the closed loop")
+    return signatures[fn]
+
+
+def _copy(
+    fn: Kernel, bound: dict[str, Callable], compiled: bool, tag: str, memo: dict, role: str = "callee",
+) -> Callable:
+    """``fn`` with its callees replaced by their copies and the ``bound`` globals set (compiled, when asked).
+
+    ``role``: "entry" (called from Python), "first_class" (the closed loop a kernel takes as an
+    argument: ``first_class_dispatcher``) or "callee" (called by compiled code only).
 
     Compiled callees from auvctl itself run without numba's reference counting (``_nrt=False``):
     they allocate nothing, and the atomic increments and decrements on every array argument cost
@@ -113,48 +169,95 @@ def _copy(fn: Kernel, bindings: Bindings, compiled: bool, tag: str, memo: dict, 
 
     Only the entry point is called from Python: callees get neither of numba's wrappers (the
     CPython one and the C-callable one), nor the entry point the C one. Each wrapper is lowered,
-    optimised and turned into machine code on its own, for nothing: about 12 % of a cold compile."""
+    optimised and turned into machine code on its own, for nothing: about 12 % of a cold compile.
+    (numba's unboxing of a first-class function asks for its C-callable wrapper: the closed loop has it.)"""
     if not isinstance(fn, types.FunctionType):
         raise TypeError(f"{fn!r} is not a plain Python function: the engine cannot bind it")
-    key = (id(fn), entry)
+    if role not in ("entry", "first_class", "callee"):
+        raise ValueError(f"unknown role {role!r} of a compiled copy")
+    key = (id(fn), role)
     if key in memo:
         return memo[key]
     g = dict(fn.__globals__)
     memo[key] = None  # guards recursion; filled below
     for name, callee in _callees(fn).items():
-        g[name] = _copy(callee, bindings, compiled, tag, memo)
-    for name, target in bindings.globals().items():
+        g[name] = _copy(callee, bound, compiled, tag, memo)
+    for name, target in bound.items():
         if name in fn.__code__.co_names:
-            g[name] = _copy(target, bindings, compiled, tag, memo) if compiled else target
+            g[name] = _copy(target, bound, compiled, tag, memo) if compiled else target
     copy = types.FunctionType(fn.__code__, g, fn.__name__, fn.__defaults__, fn.__closure__)
-    copy.__qualname__ = f"{fn.__qualname__}__{'entry_' if entry else ''}{tag}"
+    copy.__qualname__ = f"{fn.__qualname__}__{'' if role == 'callee' else role + '_'}{tag}"
     copy.__module__ = fn.__module__
     copy.__doc__ = fn.__doc__
     if compiled:
         import numba
         from numba.core.cpu import CPUTargetOptions
 
-        options: dict[str, Any] = {"cache": True, "nogil": True, "no_cfunc_wrapper": True,
-                                   "no_cpython_wrapper": not entry}
+        options: dict[str, Any] = {"nogil": True, "no_cfunc_wrapper": role != "first_class",
+                                   "no_cpython_wrapper": role != "entry"}
         if hasattr(CPUTargetOptions, "_nrt"):  # a private option: only where this numba has it
-            options["_nrt"] = entry or not fn.__module__.startswith("auvctl.")
-        copy = numba.njit(**options)(copy)
+            options["_nrt"] = role == "entry" or not fn.__module__.startswith("auvctl.")
+        if role == "first_class":  # what numba.njit(cache=True) does, with this dispatcher class
+            copy = first_class_dispatcher()(copy, targetoptions={**options, "nopython": True})
+            copy.enable_caching()
+        else:
+            copy = numba.njit(cache=True, **options)(copy)
     memo[key] = copy
     return copy
 
 
-def bind(fn: Kernel, bindings: Bindings, compiled: bool) -> Callable:
-    """``fn`` (a kernel of auvctl.engine.kernels) bound to a controller and a plant, compiled with numba if asked.
+def _memo(bindings: Bindings | None, compiled: bool) -> tuple[str, dict]:
+    """The tag and the copies shared by everything bound to ``bindings`` (None: the kernels, for every pair)."""
+    key = (bindings, compiled)
+    if key not in _MEMOS:  # the tag hashes every source involved: once per bindings
+        if bindings is None:
+            tag = f"kernels_{source_hash(list(KERNEL_LOOPS), {})}" if compiled else "kernels"
+        else:
+            safe = "".join(c if c.isalnum() else "_" for c in bindings.name)
+            loops: list[Kernel] = [closed_loop_rhs, controller_eval, plant_loop_rhs]
+            tag = f"{safe}_{source_hash(loops, bindings.globals())}" if compiled else safe
+        _MEMOS[key] = (tag, {})
+    return _MEMOS[key]
 
-    The copies of the functions it calls are shared by every kernel bound to the same ``bindings``
-    (one memo per bindings), so numba compiles, and caches, the closed loop once, not per kernel."""
+
+@dataclass(frozen=True)
+class BoundKernel:
+    """A kernel with the closed loop it takes as its first arguments (``loops``: copies of ``sources``), called
+    with the kernel's other arguments. Compiled, the closed loop's functions compile (or load from numba's
+    cache) on the first call, for that call's ``Params`` (``loop_signature``)."""
+
+    kernel: Callable
+    loops: tuple[Any, ...]  # numba dispatchers (compiled) or plain Python copies
+    sources: tuple[Kernel, ...]
+    compiled: bool
+
+    def __call__(self, *args: Any) -> Any:
+        """``kernel(*loops, *args)``."""
+        if self.compiled and any(not loop.overloads for loop in self.loops):
+            params = next(a for a in args if isinstance(a, Params))
+            for loop, source in zip(self.loops, self.sources, strict=True):
+                loop.compile(loop_signature(source, params).args)
+        return self.kernel(*self.loops, *args)
+
+
+def bind(fn: Kernel, bindings: Bindings, compiled: bool) -> Callable:
+    """``fn`` bound to a controller and a plant, compiled with numba if asked: a kernel of
+    auvctl.engine.kernels (``KERNEL_LOOPS``) as a ``BoundKernel``, or the closed loop's
+    ``closed_loop_rhs`` itself (a copy called from Python, for scipy's integrators).
+
+    The kernels' copies are shared by every pair, and the closed loop's copies by every kernel bound to
+    the same ``bindings`` (one memo each), so numba compiles, and caches, each once."""
     key = (fn, bindings, compiled)
     if key not in _BOUND:
-        if (bindings, compiled) not in _MEMOS:  # the tag hashes every kernel's sources: once per bindings
-            safe = "".join(c if c.isalnum() else "_" for c in bindings.name)
-            _MEMOS[bindings, compiled] = (f"{safe}_{source_hash(bindings)}" if compiled else safe, {})
-        tag, memo = _MEMOS[bindings, compiled]
-        _BOUND[key] = _copy(fn, bindings, compiled, tag, memo, entry=True)
+        tag, memo = _memo(bindings, compiled)
+        if fn in KERNEL_LOOPS:
+            kernel_tag, kernel_memo = _memo(None, compiled)
+            kernel = _copy(fn, {}, compiled, kernel_tag, kernel_memo, role="entry") if compiled else fn
+            sources = KERNEL_LOOPS[fn]
+            loops = tuple(_copy(f, bindings.globals(), compiled, tag, memo, role="first_class") for f in sources)
+            _BOUND[key] = BoundKernel(kernel, loops, sources, compiled)
+        else:
+            _BOUND[key] = _copy(fn, bindings.globals(), compiled, tag, memo, role="entry")
     return _BOUND[key]
 
 
@@ -188,7 +291,8 @@ def compile_notices(notice: Callable[[CompileEvent], None]) -> Iterator[None]:
 @contextmanager
 def _watching_compiles(fn: Kernel, bindings: Bindings) -> Iterator[None]:
     """numba's compile events during the first call of ``fn`` as ``CompileEvent``s for the notices: one at
-    the start of the outermost compile (callees nest in it), one when the call returns or raises."""
+    the start of the first outermost compile (callees nest in it; the closed loop compiles before the
+    kernel), one when the call returns or raises, with the seconds of all of them."""
     if not _NOTICES:
         yield
         return
@@ -205,13 +309,14 @@ def _watching_compiles(fn: Kernel, bindings: Bindings) -> Iterator[None]:
         def on_start(self, event: Event) -> None:
             if self.depth == 0:
                 self.started = time.perf_counter()
-                send()
+                if self.seconds is None:
+                    send()
             self.depth += 1
 
         def on_end(self, event: Event) -> None:  # (numba 0.68's Event.is_failed is inverted: not used)
             self.depth -= 1
             if self.depth == 0:
-                self.seconds = time.perf_counter() - self.started
+                self.seconds = (self.seconds or 0.0) + time.perf_counter() - self.started
 
     watch = Watch()
     failed = True

@@ -3,7 +3,8 @@ engine's right-hand side over packed arrays (numba's subset).
 
 Its controller and plant are the globals ``CONTROLLER_RHS`` and ``PLANT_RHS``, which
 ``auvctl.engine.bind.bind`` sets in a copy (compiled or plain Python): the same source is the
-compiled engine and its pure-Python reference.
+compiled engine and its pure-Python reference. The kernels take that copy as an argument
+(``ClosedLoopRhs``, ``ControllerEval``, ``PlantLoopRhs``), so that they compile once for every pair.
 
 The kernels pass the scenario's arrays as two named tuples, ``Params`` (read-only parameters) and
 ``Work`` (buffers the closed loop writes) to ``closed_loop_rhs``, ``controller_eval`` and
@@ -14,6 +15,7 @@ added to the closed loop is one field here, its use in one of those, and one lin
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -51,6 +53,12 @@ class Work(NamedTuple):
     xm: np.ndarray  # the measured plant state
     cmd: np.ndarray  # the commands tau1, tau2
     sig: np.ndarray  # the controller's signals
+
+
+# What the kernels take as the closed loop (``auvctl.engine.bind`` passes a bound copy of these functions):
+ClosedLoopRhs = Callable[[float, np.ndarray, int, Params, Work, np.ndarray], tuple[float, float]]  # closed_loop_rhs
+ControllerEval = Callable[[float, np.ndarray, int, Params, Work, np.ndarray], None]  # controller_eval
+PlantLoopRhs = Callable[[float, np.ndarray, float, float, Params, np.ndarray], tuple[float, float]]  # plant_loop_rhs
 
 
 def unbound(*args: object) -> None:

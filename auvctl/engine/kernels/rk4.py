@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from auvctl.engine.closed_loop import Params, Work, closed_loop_rhs
+from auvctl.engine.closed_loop import ClosedLoopRhs, Params, Work
 from auvctl.engine.kernels.linalg import all_finite, axpy, combine, copy_into
 from auvctl.engine.kernels.stats import (
     DONE,
@@ -24,11 +24,12 @@ from auvctl.engine.kernels.stats import (
 
 
 def rk4_run(
-    x: np.ndarray, seg_t0: np.ndarray, seg_t1: np.ndarray, seg_piece: np.ndarray, seg_lo: np.ndarray,
-    seg_hi: np.ndarray, h: float, t_log: np.ndarray, X_log: np.ndarray, params: Params, work: Work,
-    stats: np.ndarray, quota: int,
+    rhs: ClosedLoopRhs, x: np.ndarray, seg_t0: np.ndarray, seg_t1: np.ndarray, seg_piece: np.ndarray,
+    seg_lo: np.ndarray, seg_hi: np.ndarray, h: float, t_log: np.ndarray, X_log: np.ndarray, params: Params,
+    work: Work, stats: np.ndarray, quota: int,
 ) -> None:
-    """Classical RK4 with a step <= h [s], equal within each segment; logs at the exact log times.
+    """Classical RK4 on the closed loop ``rhs`` with a step <= h [s], equal within each segment; logs at the
+    exact log times.
 
     Takes at most ``quota`` steps per call (see ``auvctl.engine.kernels``)."""
     n = x.shape[0]
@@ -57,12 +58,12 @@ def rk4_run(
                 if dt <= 1e-12:
                     copy_into(X_log[p], x)
                 else:
-                    rk4_step(t, x, dt, piece, xs, k1, k2, k3, k4, xt, params, work)
+                    rk4_step(rhs, t, x, dt, piece, xs, k1, k2, k3, k4, xt, params, work)
                     copy_into(X_log[p], xs)
                     stats[N_RHS] += 4
                 stats[STORED] = p + 1
                 p += 1
-            rk4_step(t, x, hs, piece, xs, k1, k2, k3, k4, xt, params, work)
+            rk4_step(rhs, t, x, hs, piece, xs, k1, k2, k3, k4, xt, params, work)
             copy_into(x, xs)
             taken += 1
             stats[N_STEPS] += 1
@@ -82,15 +83,15 @@ def rk4_run(
 
 
 def rk4_step(
-    t: float, x: np.ndarray, h: float, piece: int, out: np.ndarray, k1: np.ndarray, k2: np.ndarray,
+    rhs: ClosedLoopRhs, t: float, x: np.ndarray, h: float, piece: int, out: np.ndarray, k1: np.ndarray, k2: np.ndarray,
     k3: np.ndarray, k4: np.ndarray, xt: np.ndarray, params: Params, work: Work,
 ) -> None:
-    """One RK4 step of size h from (t, x) into ``out``."""
-    closed_loop_rhs(t, x, piece, params, work, k1)
+    """One RK4 step of size h from (t, x) into ``out``, on the closed loop ``rhs``."""
+    rhs(t, x, piece, params, work, k1)
     axpy(xt, x, 0.5 * h, k1)
-    closed_loop_rhs(t + 0.5 * h, xt, piece, params, work, k2)
+    rhs(t + 0.5 * h, xt, piece, params, work, k2)
     axpy(xt, x, 0.5 * h, k2)
-    closed_loop_rhs(t + 0.5 * h, xt, piece, params, work, k3)
+    rhs(t + 0.5 * h, xt, piece, params, work, k3)
     axpy(xt, x, h, k3)
-    closed_loop_rhs(t + h, xt, piece, params, work, k4)
+    rhs(t + h, xt, piece, params, work, k4)
     combine(out, x, h / 6.0, k1, h / 3.0, k2, h / 3.0, k3, h / 6.0, k4)

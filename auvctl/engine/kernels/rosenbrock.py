@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from auvctl.engine.closed_loop import Params, Work, closed_loop_rhs
+from auvctl.engine.closed_loop import ClosedLoopRhs, Params, Work
 from auvctl.engine.kernels.linalg import add_matvec, all_finite, axpy, combine, copy_into, lu_factor, lu_solve
 from auvctl.engine.kernels.stats import (
     DONE,
@@ -66,9 +66,9 @@ def dense_coefficients() -> tuple[tuple[float, float, float], ...]:
 
 
 def ros_run(
-    x: np.ndarray, seg_t0: np.ndarray, seg_t1: np.ndarray, seg_piece: np.ndarray, seg_lo: np.ndarray,
-    seg_hi: np.ndarray, rtol: float, atol: float, max_step: float, t_log: np.ndarray, X_log: np.ndarray,
-    params: Params, work: Work, stats: np.ndarray, quota: int,
+    rhs: ClosedLoopRhs, x: np.ndarray, seg_t0: np.ndarray, seg_t1: np.ndarray, seg_piece: np.ndarray,
+    seg_lo: np.ndarray, seg_hi: np.ndarray, rtol: float, atol: float, max_step: float, t_log: np.ndarray,
+    X_log: np.ndarray, params: Params, work: Work, stats: np.ndarray, quota: int,
 ) -> None:
     """ROS34PW2 with a finite-difference Jacobian each step and error control on the embedded pair,
     restarted on each segment. A log time inside a step is sampled by the method's dense output
@@ -113,12 +113,12 @@ def ros_run(
                 stats[P_NEXT] = p
                 return
             h = min(h, max_step, t1 - t)
-            closed_loop_rhs(t, x, piece, params, work, f0)
-            jacobian(t, x, f0, piece, J, ft, fy, params, work)
+            rhs(t, x, piece, params, work, f0)
+            jacobian(rhs, t, x, f0, piece, J, ft, fy, params, work)
             stats[N_RHS] += n + 2
             stats[N_JAC] += 1
             while True:  # attempts at this step size
-                err = ros_step(t, x, h, f0, ft, J, W, piv, ks, y, tmp, fy, zero, xn, rtol, atol, piece,
+                err = ros_step(rhs, t, x, h, f0, ft, J, W, piv, ks, y, tmp, fy, zero, xn, rtol, atol, piece,
                                params, work)
                 stats[N_RHS] += 3
                 factor = 0.25 if err < 0.0 else 0.9 * (max(err, 1e-10) ** (-1.0 / 3.0))
@@ -162,7 +162,7 @@ def ros_run(
 
 
 def ros_step(
-    t: float, x: np.ndarray, h: float, f0: np.ndarray, ft: np.ndarray, J: np.ndarray, W: np.ndarray,
+    rhs: ClosedLoopRhs, t: float, x: np.ndarray, h: float, f0: np.ndarray, ft: np.ndarray, J: np.ndarray, W: np.ndarray,
     piv: np.ndarray, ks: np.ndarray, y: np.ndarray, tmp: np.ndarray, fy: np.ndarray, zero: np.ndarray,
     xn: np.ndarray, rtol: float, atol: float, piece: int, params: Params, work: Work,
 ) -> float:
@@ -180,19 +180,19 @@ def ros_step(
     combine(k1, zero, h, f0, h * h * GAMMA, ft, 0.0, ft, 0.0, ft)
     lu_solve(W, piv, k1)
     axpy(y, x, A21, k1)
-    closed_loop_rhs(t + C2 * h, y, piece, params, work, fy)
+    rhs(t + C2 * h, y, piece, params, work, fy)
     axpy(tmp, zero, G21, k1)
     combine(k2, zero, h, fy, h * h * GS2, ft, 0.0, ft, 0.0, ft)
     add_matvec(J, tmp, h, k2)
     lu_solve(W, piv, k2)
     combine(y, x, A31, k1, A32, k2, 0.0, k2, 0.0, k2)
-    closed_loop_rhs(t + C3 * h, y, piece, params, work, fy)
+    rhs(t + C3 * h, y, piece, params, work, fy)
     combine(tmp, zero, G31, k1, G32, k2, 0.0, k2, 0.0, k2)
     combine(k3, zero, h, fy, h * h * GS3, ft, 0.0, ft, 0.0, ft)
     add_matvec(J, tmp, h, k3)
     lu_solve(W, piv, k3)
     axpy(y, x, 1.0, k3)  # stage 4: x + k3 at t + h; its Gamma row sums to 0
-    closed_loop_rhs(t + h, y, piece, params, work, fy)
+    rhs(t + h, y, piece, params, work, fy)
     combine(tmp, zero, G41, k1, G42, k2, G43, k3, 0.0, k3)
     axpy(k4, zero, h, fy)
     add_matvec(J, tmp, h, k4)
@@ -221,8 +221,8 @@ def dense_output(x: np.ndarray, ks: np.ndarray, theta: float, out: np.ndarray) -
 
 
 def jacobian(
-    t: float, x: np.ndarray, f0: np.ndarray, piece: int, J: np.ndarray, ft: np.ndarray, fy: np.ndarray,
-    params: Params, work: Work,
+    rhs: ClosedLoopRhs, t: float, x: np.ndarray, f0: np.ndarray, piece: int, J: np.ndarray, ft: np.ndarray,
+    fy: np.ndarray, params: Params, work: Work,
 ) -> None:
     """J = df/dx by forward differences about (t, x), where f(t, x) = f0, and f_t likewise."""
     n = x.shape[0]
@@ -230,11 +230,11 @@ def jacobian(
         dj = 1.4901161193847656e-08 * max(abs(x[j]), 1e-5)  # sqrt(machine epsilon) scaled
         saved = x[j]
         x[j] = saved + dj
-        closed_loop_rhs(t, x, piece, params, work, fy)
+        rhs(t, x, piece, params, work, fy)
         x[j] = saved
         for i in range(n):
             J[i, j] = (fy[i] - f0[i]) / dj
     dt = 1.4901161193847656e-08 * max(abs(t), 1.0)
-    closed_loop_rhs(t + dt, x, piece, params, work, fy)
+    rhs(t + dt, x, piece, params, work, fy)
     for i in range(n):
         ft[i] = (fy[i] - f0[i]) / dt

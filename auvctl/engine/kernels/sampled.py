@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from auvctl.engine.closed_loop import N_PLANT, Params, Work, controller_eval, plant_loop_rhs
+from auvctl.engine.closed_loop import N_PLANT, ControllerEval, Params, PlantLoopRhs, Work
 from auvctl.engine.kernels.expm import expm
 from auvctl.engine.kernels.linalg import all_finite, axpy, combine, copy_into, lu_factor, lu_solve
 from auvctl.engine.kernels.stats import (
@@ -44,8 +44,8 @@ def fd_step(xj: float) -> float:
     return FD_RELATIVE * max(abs(xj), FD_FLOOR)
 
 
-def controller_jacobian(t: float, x: np.ndarray, k: int, params: Params, work: Work, f: np.ndarray,
-                        dX: np.ndarray, J: np.ndarray) -> int:
+def controller_jacobian(controller: ControllerEval, t: float, x: np.ndarray, k: int, params: Params, work: Work,
+                        f: np.ndarray, dX: np.ndarray, J: np.ndarray) -> int:
     """J = df/dx_c, the controller's state derivatives f = dX[N_PLANT:] with respect to its own states, by
     forward differences at x (plant held; f = f(x) given); x is restored. Returns the evaluations."""
     n = x.shape[0]
@@ -53,15 +53,15 @@ def controller_jacobian(t: float, x: np.ndarray, k: int, params: Params, work: W
         xj = x[j]
         dj = fd_step(xj)
         x[j] = xj + dj
-        controller_eval(t, x, k, params, work, dX)
+        controller(t, x, k, params, work, dX)
         x[j] = xj
         for i in range(N_PLANT, n):
             J[i - N_PLANT, j - N_PLANT] = (dX[i] - f[i - N_PLANT]) / dj
     return n - N_PLANT
 
 
-def backward_euler_step(t: float, x: np.ndarray, k: int, params: Params, work: Work, step: float,
-                        iterations: int, f: np.ndarray, dX: np.ndarray, J: np.ndarray, piv: np.ndarray,
+def backward_euler_step(controller: ControllerEval, t: float, x: np.ndarray, k: int, params: Params, work: Work,
+                        step: float, iterations: int, f: np.ndarray, dX: np.ndarray, J: np.ndarray, piv: np.ndarray,
                         xn: np.ndarray, delta: np.ndarray) -> int:
     """x_c+ = x_c + step f(x_c+) in place of the controller's states of x, by Newton from x_c (f = f(x_c)
     given; overwritten): each iteration solves (I - step J) delta = x - x_c - step f(x) with J = df/dx at
@@ -73,11 +73,11 @@ def backward_euler_step(t: float, x: np.ndarray, k: int, params: Params, work: W
     evals = 0
     for it in range(iterations):
         if it > 0:
-            controller_eval(t, x, k, params, work, dX)
+            controller(t, x, k, params, work, dX)
             evals += 1
             for i in range(nc):
                 f[i] = dX[N_PLANT + i]
-        evals += controller_jacobian(t, x, k, params, work, f, dX, J)
+        evals += controller_jacobian(controller, t, x, k, params, work, f, dX, J)
         for i in range(nc):
             delta[i] = x[N_PLANT + i] - xn[i] - step * f[i]
             for c in range(nc):
@@ -98,13 +98,13 @@ def backward_euler_step(t: float, x: np.ndarray, k: int, params: Params, work: W
     return evals
 
 
-def zoh_step(t: float, x: np.ndarray, k: int, params: Params, work: Work, step: float, f: np.ndarray,
-             dX: np.ndarray, J: np.ndarray, Z: np.ndarray, E: np.ndarray, power: np.ndarray, num: np.ndarray,
-             den: np.ndarray, piv: np.ndarray, col: np.ndarray) -> int:
+def zoh_step(controller: ControllerEval, t: float, x: np.ndarray, k: int, params: Params, work: Work, step: float,
+             f: np.ndarray, dX: np.ndarray, J: np.ndarray, Z: np.ndarray, E: np.ndarray, power: np.ndarray,
+             num: np.ndarray, den: np.ndarray, piv: np.ndarray, col: np.ndarray) -> int:
     """x_c+ = x_c + step phi1(step A) f(x_c) in place, A = df/dx at x (f = f(x_c) given): the last column of
     e^Z, Z = [[step A, step f], [0, 0]], is (step phi1(step A) f, 1). Returns the evaluations."""
     nc = x.shape[0] - N_PLANT
-    evals = controller_jacobian(t, x, k, params, work, f, dX, J)
+    evals = controller_jacobian(controller, t, x, k, params, work, f, dX, J)
     for i in range(nc + 1):
         for c in range(nc + 1):
             Z[i, c] = 0.0
@@ -119,9 +119,9 @@ def zoh_step(t: float, x: np.ndarray, k: int, params: Params, work: Work, step: 
 
 
 def sampled_run(
-    x: np.ndarray, seg_t0: np.ndarray, seg_t1: np.ndarray, seg_piece: np.ndarray, period: float, substeps: int,
-    discretisation: int, newton_iterations: int, h: float, t_log: np.ndarray, X_log: np.ndarray, params: Params,
-    work: Work, stats: np.ndarray, quota: int,
+    controller: ControllerEval, plant: PlantLoopRhs, x: np.ndarray, seg_t0: np.ndarray, seg_t1: np.ndarray,
+    seg_piece: np.ndarray, period: float, substeps: int, discretisation: int, newton_iterations: int, h: float,
+    t_log: np.ndarray, X_log: np.ndarray, params: Params, work: Work, stats: np.ndarray, quota: int,
 ) -> None:
     """Sampled-data control: at t_k = k period the controller reads the plant state and its commands
     are held (zero-order hold) until t_k+1; its own states advance by ``substeps`` steps of
@@ -178,7 +178,7 @@ def sampled_run(
             break
         xp = x[:N_PLANT]
         for j in range(substeps):  # the controller, its reading of the plant held over the interval
-            controller_eval(t, x, seg_piece[s], params, work, dX)
+            controller(t, x, seg_piece[s], params, work, dX)
             if j == 0:
                 tau1 = cmd[0]
                 tau2 = cmd[1]
@@ -188,25 +188,25 @@ def sampled_run(
             elif discretisation == BACKWARD_EULER:
                 for i in range(nc):
                     f[i] = dX[N_PLANT + i]
-                stats[N_RHS] += backward_euler_step(t, x, seg_piece[s], params, work, dc, newton_iterations,
+                stats[N_RHS] += backward_euler_step(controller, t, x, seg_piece[s], params, work, dc, newton_iterations,
                                                     f, dX, J, piv, xn, delta)
             elif discretisation == ZOH:
                 for i in range(nc):
                     f[i] = dX[N_PLANT + i]
-                stats[N_RHS] += zoh_step(t, x, seg_piece[s], params, work, dc, f, dX, J, Z, E, power, num,
+                stats[N_RHS] += zoh_step(controller, t, x, seg_piece[s], params, work, dc, f, dX, J, Z, E, power, num,
                                          den, piv, col)
             else:
                 raise ValueError("unknown sampling discretisation code (auvctl.engine.kernels.sampled.DISCRETISATIONS)")
         stats[N_RHS] += substeps
         for i in range(m):  # the plant, with the commands held
             ti = t + i * hp
-            plant_loop_rhs(ti, xp, tau1, tau2, params, k1)
+            plant(ti, xp, tau1, tau2, params, k1)
             axpy(xt, xp, 0.5 * hp, k1)
-            plant_loop_rhs(ti + 0.5 * hp, xt, tau1, tau2, params, k2)
+            plant(ti + 0.5 * hp, xt, tau1, tau2, params, k2)
             axpy(xt, xp, 0.5 * hp, k2)
-            plant_loop_rhs(ti + 0.5 * hp, xt, tau1, tau2, params, k3)
+            plant(ti + 0.5 * hp, xt, tau1, tau2, params, k3)
             axpy(xt, xp, hp, k3)
-            plant_loop_rhs(ti + hp, xt, tau1, tau2, params, k4)
+            plant(ti + hp, xt, tau1, tau2, params, k4)
             combine(xs, xp, hp / 6.0, k1, hp / 3.0, k2, hp / 3.0, k3, hp / 6.0, k4)
             copy_into(xp, xs)
         stats[N_RHS] += 4 * m
