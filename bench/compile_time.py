@@ -4,7 +4,8 @@ Usage (from the repository root): ``.venv/bin/python bench/compile_time.py TREE 
 [--set KEY=VALUE ...]``, each TREE a folder holding an ``auvctl`` package (this checkout is ``.``; an
 older commit is a ``git worktree add``). Each round runs every tree once in a fresh process
 (``PYTHONPATH=TREE``) with an empty numba cache (``NUMBA_CACHE_DIR`` a new temporary folder): the
-process imports auvctl and simulates ``scenarios/paper_case2.yaml`` (with the ``--set`` overrides).
+process imports auvctl and simulates ``scenarios/paper_case2.yaml`` (with the ``--set`` overrides; with
+``--first``, after an untimed process simulated it without them in the same cache: a second pair).
 Per run it measures the process's wall and CPU time (the CPU time is the steadier on a busy machine:
 numba compiles on one thread), the simulation's wall time, the seconds of each compile notice
 (``auvctl.engine.bind.compile_notices``), and where numba spent them by its event API
@@ -72,10 +73,13 @@ def child(overrides: list[str]) -> None:
                       "simulate": time.perf_counter() - start, **spent, "parts": parts}))
 
 
-def run_tree(tree: Path, overrides: list[str]) -> dict:
-    """One fresh process on ``tree`` with an empty numba cache: its timings (``child``) and wall time."""
+def run_tree(tree: Path, overrides: list[str], first: bool = False) -> dict:
+    """One fresh process on ``tree`` with an empty numba cache: its timings (``child``) and wall time. With
+    ``first``, an untimed process runs the scenario without ``overrides`` in that cache before it."""
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, PYTHONPATH=str(tree), NUMBA_CACHE_DIR=cache)
+        if first:
+            subprocess.run([sys.executable, __file__, "--child"], env=env, capture_output=True, check=True, cwd=ROOT)
         start, used = time.perf_counter(), resource.getrusage(resource.RUSAGE_CHILDREN)
         out = subprocess.run([sys.executable, __file__, "--child", *overrides], env=env, capture_output=True,
                              text=True, check=True, cwd=ROOT)
@@ -103,12 +107,15 @@ def main() -> int:
     ap.add_argument("--rounds", type=int, default=3, help="interleaved rounds (default 3)")
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                     help="a scenario override, as auvctl run --set (repeatable)")
+    ap.add_argument("--first", action="store_true",
+                    help="before each timed run, an untimed one without the --set overrides in the same cache: with "
+                    "--set controller.name=smc, the time of a second controller/plant pair after a first")
     args = ap.parse_args()
     trees = [t.resolve() for t in args.trees]
     runs: dict[Path, list[dict]] = {tree: [] for tree in trees}
     for i in range(args.rounds):
         for tree in trees:
-            r = run_tree(tree, args.overrides)
+            r = run_tree(tree, args.overrides, args.first)
             if not r["package"].startswith(str(tree)):
                 raise SystemExit(f"{tree}: imported auvctl from {r['package']}, not from the tree")
             runs[tree].append(r)

@@ -62,7 +62,7 @@ def test_the_closed_loop_a_kernel_takes_is_first_class_with_the_c_wrapper_only(b
     assert loop.targetoptions["no_cpython_wrapper"] is True and loop.targetoptions["no_cfunc_wrapper"] is False
     assert loop.targetoptions["nopython"] is True  # as numba.njit: code outside numba's subset fails, never object mode
     sampled = bind(sampled_run, bindings, compiled=True)
-    assert [f.py_func.__name__ for f in sampled.loops] == ["controller_eval", "plant_loop_rhs"]
+    assert [f.py_func.__name__ for f in sampled.loops] == ["controller_eval", "plant_arrays"]
 
 
 def test_the_closed_loop_called_from_python_is_its_own_copy_with_the_wrapper(bindings):

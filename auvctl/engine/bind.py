@@ -28,7 +28,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
-from auvctl.engine.closed_loop import Params, closed_loop_rhs, controller_eval, plant_loop_rhs
+from auvctl.engine.closed_loop import Params, closed_loop_rhs, controller_eval, plant_arrays
 from auvctl.engine.kernels.record import record_run
 from auvctl.engine.kernels.rk4 import rk4_run
 from auvctl.engine.kernels.rosenbrock import ros_run
@@ -39,7 +39,7 @@ Kernel = Callable[..., Any]  # a plain Python function of the engine (a types.Fu
 BOUND_NAMES = ("CONTROLLER_RHS", "PLANT_RHS")  # the globals of auvctl.engine.closed_loop that bind sets
 KERNEL_LOOPS: dict[Kernel, tuple[Kernel, ...]] = {  # each kernel's first arguments: the closed loop's functions
     rk4_run: (closed_loop_rhs,), ros_run: (closed_loop_rhs,), record_run: (closed_loop_rhs,),
-    sampled_run: (controller_eval, plant_loop_rhs),
+    sampled_run: (controller_eval, plant_arrays),
 }
 _BOUND: dict[tuple, Callable] = {}
 _MEMOS: dict[tuple, tuple[str, dict]] = {}  # (bindings or None, compiled) -> (tag, copies by (id(function), role))
@@ -132,8 +132,8 @@ def first_class_dispatcher() -> type:
 
 def loop_signature(fn: Kernel, params: Params) -> Any:
     """The numba signature of the closed loop's function ``fn`` as the kernels call it: float64 times and
-    scalars, C-contiguous float64 vectors, int64 trajectory pieces, ``Params`` typed by numba as given,
-    and ``Work`` as four float64 vectors."""
+    scalars, C-contiguous float64 vectors, int64 trajectory pieces, ``Params`` (and the plant's arrays of
+    it) typed by numba as given, and ``Work`` as four float64 vectors."""
     import numba
     from numba.core import types as nb_types
 
@@ -144,10 +144,11 @@ def loop_signature(fn: Kernel, params: Params) -> Any:
     work_t = nb_types.NamedUniTuple(vec, len(Work._fields), Work)
     pair = nb_types.UniTuple(nb_types.float64, 2)
     f8, i8 = nb_types.float64, nb_types.int64
+    plant_t = [numba.typeof(a) for a in (params.dist, params.cur, params.vp_plant, params.vp_model, params.ap)]
     signatures = {
         closed_loop_rhs: pair(f8, vec, i8, params_t, work_t, vec),
         controller_eval: nb_types.void(f8, vec, i8, params_t, work_t, vec),
-        plant_loop_rhs: pair(f8, vec, f8, f8, params_t, vec),
+        plant_arrays: pair(f8, vec, f8, f8, *plant_t, vec),
     }
     if fn not in signatures:
         raise ValueError(f"{fn.__qualname__} is not a function the kernels take as the closed loop")
@@ -214,7 +215,7 @@ def _memo(bindings: Bindings | None, compiled: bool) -> tuple[str, dict]:
             tag = f"kernels_{source_hash(list(KERNEL_LOOPS), {})}" if compiled else "kernels"
         else:
             safe = "".join(c if c.isalnum() else "_" for c in bindings.name)
-            loops: list[Kernel] = [closed_loop_rhs, controller_eval, plant_loop_rhs]
+            loops: list[Kernel] = [closed_loop_rhs, controller_eval, plant_arrays]
             tag = f"{safe}_{source_hash(loops, bindings.globals())}" if compiled else safe
         _MEMOS[key] = (tag, {})
     return _MEMOS[key]

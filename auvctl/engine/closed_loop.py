@@ -4,13 +4,14 @@ engine's right-hand side over packed arrays (numba's subset).
 Its controller and plant are the globals ``CONTROLLER_RHS`` and ``PLANT_RHS``, which
 ``auvctl.engine.bind.bind`` sets in a copy (compiled or plain Python): the same source is the
 compiled engine and its pure-Python reference. The kernels take that copy as an argument
-(``ClosedLoopRhs``, ``ControllerEval``, ``PlantLoopRhs``), so that they compile once for every pair.
+(``ClosedLoopRhs``, ``ControllerEval``, ``PlantArrays``), so that they compile once for every pair.
 
 The kernels pass the scenario's arrays as two named tuples, ``Params`` (read-only parameters) and
-``Work`` (buffers the closed loop writes) to ``closed_loop_rhs``, ``controller_eval`` and
-``plant_loop_rhs``; only these unpack them, into ``controller_arrays`` and ``plant_arrays``. An input
-added to the closed loop is one field here, its use in one of those, and one line in
-``auvctl.engine.loop.ClosedLoop``.
+``Work`` (buffers the closed loop writes) to ``closed_loop_rhs`` and ``controller_eval``, which unpack
+them into ``controller_arrays`` and ``plant_arrays``. The sampled kernel calls ``plant_arrays`` itself
+on the plant's fields of ``Params`` (unpacked once a call: an indirect call passes every array of a
+tuple, and it calls the plant four times per RK4 step). An input added to the closed loop is one field
+here, its use in one of those, and one line in ``auvctl.engine.loop.ClosedLoop``.
 """
 
 from __future__ import annotations
@@ -58,7 +59,10 @@ class Work(NamedTuple):
 # What the kernels take as the closed loop (``auvctl.engine.bind`` passes a bound copy of these functions):
 ClosedLoopRhs = Callable[[float, np.ndarray, int, Params, Work, np.ndarray], tuple[float, float]]  # closed_loop_rhs
 ControllerEval = Callable[[float, np.ndarray, int, Params, Work, np.ndarray], None]  # controller_eval
-PlantLoopRhs = Callable[[float, np.ndarray, float, float, Params, np.ndarray], tuple[float, float]]  # plant_loop_rhs
+PlantArrays = Callable[  # plant_arrays
+    [float, np.ndarray, float, float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    tuple[float, float],
+]
 
 
 def unbound(*args: object) -> None:
@@ -90,13 +94,6 @@ def controller_eval(t: float, X: np.ndarray, k: int, params: Params, work: Work,
                       work.ref, work.xm, work.cmd, work.sig, dX)
 
 
-def plant_loop_rhs(
-    t: float, xp: np.ndarray, tau1: float, tau2: float, params: Params, dxp: np.ndarray,
-) -> tuple[float, float]:
-    """d/dt of the plant state for commands tau1, tau2 into dxp; returns (d1, d2) (``plant_arrays``)."""
-    return plant_arrays(t, xp, tau1, tau2, params.dist, params.cur, params.vp_plant, params.vp_model, params.ap, dxp)
-
-
 def controller_arrays(
     t: float, X: np.ndarray, k: int, table: np.ndarray, noise: np.ndarray, vp_model: np.ndarray, ap: np.ndarray,
     gp: np.ndarray, kp: np.ndarray, ref: np.ndarray, xm: np.ndarray, cmd: np.ndarray, sig: np.ndarray,
@@ -119,8 +116,9 @@ def plant_arrays(
     t: float, xp: np.ndarray, tau1: float, tau2: float, dist: np.ndarray, cur: np.ndarray,
     vp_plant: np.ndarray, vp_model: np.ndarray, ap: np.ndarray, dxp: np.ndarray,
 ) -> tuple[float, float]:
-    """``plant_loop_rhs`` on the arrays it reads: disturbances (model-uncertainty terms on the nominal
-    model), the plant vehicle, and the current drifting the position (u, v are through the water)."""
+    """d/dt of the plant state for commands tau1, tau2 into dxp, returning (d1, d2): disturbances
+    (model-uncertainty terms on the nominal model), the plant vehicle, and the current drifting the
+    position (u, v are through the water)."""
     d1, d2 = disturbance_eval(t, xp, dist, vp_model)
     PLANT_RHS(xp, tau1, tau2, d1, d2, vp_plant, ap, dxp)
     vx, vy = current_eval(t, cur)

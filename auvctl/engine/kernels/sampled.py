@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from auvctl.engine.closed_loop import N_PLANT, ControllerEval, Params, PlantLoopRhs, Work
+from auvctl.engine.closed_loop import N_PLANT, ControllerEval, Params, PlantArrays, Work
 from auvctl.engine.kernels.expm import expm
 from auvctl.engine.kernels.linalg import all_finite, axpy, combine, copy_into, lu_factor, lu_solve
 from auvctl.engine.kernels.stats import (
@@ -119,7 +119,7 @@ def zoh_step(controller: ControllerEval, t: float, x: np.ndarray, k: int, params
 
 
 def sampled_run(
-    controller: ControllerEval, plant: PlantLoopRhs, x: np.ndarray, seg_t0: np.ndarray, seg_t1: np.ndarray,
+    controller: ControllerEval, plant: PlantArrays, x: np.ndarray, seg_t0: np.ndarray, seg_t1: np.ndarray,
     seg_piece: np.ndarray, period: float, substeps: int, discretisation: int, newton_iterations: int, h: float,
     t_log: np.ndarray, X_log: np.ndarray, params: Params, work: Work, stats: np.ndarray, quota: int,
 ) -> None:
@@ -151,6 +151,7 @@ def sampled_run(
     xt = np.empty(N_PLANT)
     xs = np.empty(N_PLANT)
     cmd = work.cmd
+    dist, cur, vp_plant, vp_model, ap = params.dist, params.cur, params.vp_plant, params.vp_model, params.ap
     t_end = seg_t1[seg_t1.shape[0] - 1]
     n_samples = int(math.floor(t_end / period + 1e-9))
     m = max(1, int(math.ceil(period / h - 1e-9)))
@@ -200,13 +201,13 @@ def sampled_run(
         stats[N_RHS] += substeps
         for i in range(m):  # the plant, with the commands held
             ti = t + i * hp
-            plant(ti, xp, tau1, tau2, params, k1)
+            plant(ti, xp, tau1, tau2, dist, cur, vp_plant, vp_model, ap, k1)
             axpy(xt, xp, 0.5 * hp, k1)
-            plant(ti + 0.5 * hp, xt, tau1, tau2, params, k2)
+            plant(ti + 0.5 * hp, xt, tau1, tau2, dist, cur, vp_plant, vp_model, ap, k2)
             axpy(xt, xp, 0.5 * hp, k2)
-            plant(ti + 0.5 * hp, xt, tau1, tau2, params, k3)
+            plant(ti + 0.5 * hp, xt, tau1, tau2, dist, cur, vp_plant, vp_model, ap, k3)
             axpy(xt, xp, hp, k3)
-            plant(ti + hp, xt, tau1, tau2, params, k4)
+            plant(ti + hp, xt, tau1, tau2, dist, cur, vp_plant, vp_model, ap, k4)
             combine(xs, xp, hp / 6.0, k1, hp / 3.0, k2, hp / 3.0, k3, hp / 6.0, k4)
             copy_into(xp, xs)
         stats[N_RHS] += 4 * m
