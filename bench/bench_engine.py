@@ -912,6 +912,27 @@ def main() -> int:
         targets.append(Target(f"5 first run of a new controller/plant pair (empty cache, new process) <= "
                               f"{TARGETS['first_run_s']:g} s", cold.get("process"), TARGETS["first_run_s"],
                               unit=" s", why_na=cold_why))
+        # 5b: a second pair in the same cache: the integrator loops are cached, only its closed loop compiles
+        second: dict = {}
+        second_why = cold_why or ("--quick: not measured" if quick else "")
+        if cold and not quick:
+            say("# 5b. a new pair once the kernels are cached: the same, --set controller.name=smc, same cache")
+            try:
+                wall, err_text = cli_run(["run", str(SCENARIO), "--out", str(tmp / "second.h5"), "--force",
+                                          "--set", "controller.name=smc"], env)
+                second = {"process": wall, "compile": compile_seconds(err_text)}
+                comp = second["compile"]
+                say(f"#   process {wall:.2f} s; compile {'n/a' if comp is None else f'{comp:.2f} s'}")
+                rows.append(Row("5b new pair, kernels cached (smc)", f"{wall:.3f}",
+                                f"process total; compile {'n/a' if comp is None else f'{comp:.2f} s'}", "",
+                                vs_c(wall, 1)))
+            except RuntimeError as exc:
+                second_why = f"failed: {exc}"
+        if not second:
+            rows.append(Row("5b new pair, kernels cached (smc)", "n/a", second_why))
+        targets.append(Target(f"5b first run of a new controller/plant pair once the integrator loops are cached <= "
+                              f"{TARGETS['first_run_s']:g} s", second.get("process"), TARGETS["first_run_s"],
+                              unit=" s", why_na=second_why))
         rows += remus_rows
         targets += remus_targets
 
