@@ -226,3 +226,24 @@ def test_a_second_signal_dropped_where_it_was_raised_stops_at_the_next_poll():
                 signals.stop()
             assert at_poll.value.exit_code == 130
     assert at_exit.value.name == "SIGINT"
+
+
+def test_a_dropped_stop_is_kept_quietly_and_other_unraisables_are_not():
+    """What Python reports as an unraisable exception: a ``Stopped`` becomes the session's pending stop,
+    without a traceback; anything else still reaches the previous hook."""
+    from types import SimpleNamespace
+
+    from auvctl.cli.console import Stopped, quiet_stops, session
+
+    seen = []
+    hook = quiet_stops(seen.append)
+    before = session.pending
+    try:
+        session.pending = None
+        hook(SimpleNamespace(exc_value=Stopped("SIGTERM")))
+        assert session.pending == "SIGTERM" and seen == []
+        other = SimpleNamespace(exc_value=KeyError("x"))
+        hook(other)
+        assert seen == [other] and session.pending == "SIGTERM"
+    finally:
+        session.pending = before

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import os
 import signal
+import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -197,6 +198,20 @@ def install_stop_now() -> None:
     """Make SIGINT and SIGTERM stop the command at once (loading, compiling, expanding, reporting)."""
     for s in SIGNAL_EXITS:
         signal.signal(signal.Signals[s], stop_now)
+    sys.unraisablehook = quiet_stops(sys.unraisablehook)
+
+
+def quiet_stops(previous: Callable[[Any], object]) -> Callable[[Any], None]:
+    """An unraisable-exception hook that keeps a dropped ``Stopped`` (a handler that ran inside a finaliser
+    or weakref callback, where Python cannot raise) as the session's pending stop instead of printing it as
+    a traceback; ``Signals`` raises it again at its next poll, ``main`` exits with its code. Anything else
+    goes to ``previous``."""
+    def hook(unraisable: Any) -> None:
+        if isinstance(unraisable.exc_value, Stopped):
+            session.pending = session.pending or unraisable.exc_value.name
+            return
+        previous(unraisable)
+    return hook
 
 
 class Signals:
