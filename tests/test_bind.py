@@ -106,3 +106,24 @@ def test_a_second_pair_reuses_the_compiled_kernel(bindings, smc_bindings):
     assert len(bind(ros_run, bindings, compiled=True).kernel.signatures) == 1
     for b in (bindings, smc_bindings):
         assert len(bind(ros_run, b, compiled=True).loops[0].signatures) == 1
+
+
+def test_source_hash_follows_every_edit_of_a_file_it_compiles_from(tmp_path):
+    """The hash reads the source files whole: any edit of one (numba's cache is stale after any edit too)
+    changes it; a function without a file (a notebook cell) is hashed by its bytecode."""
+    import importlib.util
+
+    path = tmp_path / "plugin_rhs.py"
+    path.write_text("def rhs(x):\n    return 2.0 * x\n")
+    spec = importlib.util.spec_from_file_location("plugin_rhs", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    before = source_hash([module.rhs], {})
+    assert source_hash([module.rhs], {}) == before
+    path.write_text("def rhs(x):\n    return 2.0 * x  # an edit\n")
+    assert source_hash([module.rhs], {}) != before
+    cell: dict = {}
+    exec(compile("def rhs(x):\n    return 3.0 * x\n", "<cell>", "exec"), cell)
+    other: dict = {}
+    exec(compile("def rhs(x):\n    return 4.0 * x\n", "<cell>", "exec"), other)
+    assert source_hash([cell["rhs"]], {}) != source_hash([other["rhs"]], {})

@@ -18,7 +18,6 @@ import functools
 import hashlib
 import importlib.machinery
 import importlib.util
-import inspect
 import os
 import sys
 import time
@@ -26,6 +25,7 @@ import types
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from auvctl.engine.closed_loop import Params, closed_loop_rhs, controller_eval, plant_arrays
@@ -88,6 +88,14 @@ def _closure(fn: Kernel, bound: dict[str, Callable]) -> list[types.FunctionType]
     return sorted(seen.values(), key=lambda f: (f.__module__, f.__qualname__))
 
 
+def code_bytes(code: types.CodeType) -> bytes:
+    """A code object's bytecode and constants (nested code objects likewise), without addresses."""
+    parts = [code.co_code]
+    for const in code.co_consts:
+        parts.append(code_bytes(const) if isinstance(const, types.CodeType) else repr(const).encode())
+    return b"\0".join(parts)
+
+
 def source_hash(entries: list[Kernel], bound: dict[str, Callable]) -> str:
     """A short hash of the sources of every function reachable from ``entries`` with the ``bound`` globals
     (and of the numba version and of how bind compiles): one for the kernels, whatever the pair, and one
@@ -95,17 +103,20 @@ def source_hash(entries: list[Kernel], bound: dict[str, Callable]) -> str:
     import numba
 
     h = hashlib.sha256(numba.__version__.encode())
-    for how in (_copy, first_class_dispatcher):  # numba's options, and how a closed loop is passed
-        h.update(inspect.getsource(how).encode())
     seen: dict[int, types.FunctionType] = {}
     for entry in entries:
         for f in _closure(entry, bound):
             seen[id(f)] = f
+    files = {__file__}  # this module: numba's options, and how a closed loop is passed
     for f in sorted(seen.values(), key=lambda f: (f.__module__, f.__qualname__)):
+        h.update(f"{f.__module__}.{f.__qualname__}".encode())
+        h.update(code_bytes(f.__code__))  # also where a function has no source file (built in a notebook)
+        files.add(f.__code__.co_filename)
+    for name in sorted(files):  # whole files, read once each (numba's own cache is stale on any edit of one)
         try:
-            h.update(inspect.getsource(f).encode())
-        except (OSError, TypeError):  # no source (e.g. built in a notebook): hash the bytecode
-            h.update(f.__code__.co_code)
+            h.update(Path(name).read_bytes())
+        except OSError:  # no such file (<stdin>, a notebook cell): its functions' bytecode is hashed above
+            h.update(name.encode())
     return h.hexdigest()[:12]
 
 
