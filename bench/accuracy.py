@@ -105,8 +105,9 @@ def main() -> int:
             if not result.ok:
                 print(f"| {path.stem} | {text} | {wall:.3f} | | run failed: {result.message} | | | no |")
                 continue
-            name, err, bound = rule.worst(compute_metrics(result), ref_metrics)
-            ok = rule.holds(compute_metrics(result), ref_metrics)
+            metrics = compute_metrics(result)
+            name, err, bound = rule.worst(metrics, ref_metrics)
+            ok = rule.holds(metrics, ref_metrics)
             passing[text] += ok
             steps[text] += result.stats["n_steps"]
             print(f"| {path.stem} | {text} | {wall:.3f} | {result.stats['n_steps']} | {name} | {err:.3g} | "

@@ -251,9 +251,8 @@ class Trajectory:
         return np.append(self.table[:, 1], self.table[-1, 2])
 
     def piece_index(self, t: float) -> int:
-        """Index of the piece active at ``t`` (the later piece at a join)."""
-        k = int(np.searchsorted(self.table[:, 1], t, side="right")) - 1
-        return min(max(k, 0), len(self.table) - 1)
+        """Index of the piece active at ``t`` [s] (the later piece at a join)."""
+        return int(self.piece_indices(np.asarray(t)))
 
     def piece_indices(self, t: np.ndarray) -> np.ndarray:
         """``piece_index`` of every time in ``t`` [s] at once."""
