@@ -104,8 +104,9 @@ def simulate(
     integ = scenario.integrator
     period = scenario.sampling.period
     discretisation = scenario.sampling.discretisation
-    sampling = None if period is None else (  # (period [s], substeps, discretisation code, Newton iterations)
-        period, scenario.sampling.substeps, DISCRETISATIONS[discretisation], scenario.sampling.newton_iterations)
+    sampling = None if period is None else (  # (period [s], substeps, discretisation code, Newton cap, tolerance)
+        period, scenario.sampling.substeps, DISCRETISATIONS[discretisation], scenario.sampling.newton_iterations,
+        scenario.sampling.newton_tolerance)
     bounds = divergence_bounds(scenario, loop)
     limits = Limits(max_steps=integ.max_steps, timeout=timeout, stop=stop, start=start, bounds=bounds)
     t_log = log_times(loop.t_end, scenario.logging.interval)
@@ -184,7 +185,8 @@ def simulate(
     stats = {
         "method": integ.method if sampling is None else "sampled",
         "sampling": None if sampling is None else {"period": sampling[0], "substeps": sampling[1],
-                                                   "newton_iterations": sampling[3], **stability},
+                                                   "newton_iterations": sampling[3], "newton_tolerance": sampling[4],
+                                                   **stability, **outcome.implicit},
         "compiled": compiled,
         "rtol": integ.rtol if integ.method != "rk4" else None,
         "atol": integ.atol if integ.method != "rk4" else None,

@@ -123,7 +123,7 @@ def test_the_pure_python_reference_steps_as_the_compiled_kernel(discretisation, 
 def test_an_unknown_discretisation_is_refused():
     with pytest.raises(ScenarioErrors, match=r"sampling.discretisation"):
         case2("sampling.period=0.01", "sampling.discretisation=tustin")
-    assert SamplingSpec().discretisation == "euler" and SamplingSpec().newton_iterations == 8
+    assert SamplingSpec().discretisation == "euler" and SamplingSpec().newton_iterations == 50
 
 
 # ---------------------------------------------------------------------------------------------
@@ -279,4 +279,4 @@ def test_an_unstable_euler_rate_is_reported_and_the_implicit_one_runs(linear_obs
     assert "stable below 0.5 s" in bad.message
     r = linear_run("backward_euler", 0.8)
     assert r.stats["sampling"]["discretisation"] == "backward_euler" and r.stats["sampling"]["stable"]
-    assert r.stats["sampling"]["newton_iterations"] == 8
+    assert r.stats["sampling"]["newton_iterations"] == 50

@@ -89,7 +89,12 @@ class SamplingSpec(StrictModel):
         "euler x+ = x + T f(x); backward_euler x+ = x + T f(x+) (Newton); zoh x+ = x + T phi1(T A) f(x), A = df/dx",
     )
     newton_iterations: int = Field(
-        8, ge=1, le=100, description="backward_euler: Newton iterations per step at most (fewer once converged) [-]",
+        50, ge=1, le=1000, description="backward_euler: Newton iterations per step at most, a safety net: a step "
+        "not converged by then fails the run (reason solver_not_converged) [-]",
+    )
+    newton_tolerance: float = Field(
+        1e-10, gt=0, lt=1e-2, description="backward_euler: Newton converged when max |r_i|/(1 + |x_i|) of the "
+        "residual r = x+ - x - T f(x+), or the Newton step scaled alike, is below it [-]",
     )
 
 

@@ -32,6 +32,7 @@ class Reason(StrEnum):
     STEP_BUDGET = "step_budget"
     TIMEOUT = "timeout"
     SOLVER = "solver"
+    SOLVER_NOT_CONVERGED = "solver_not_converged"
     UNSTABLE_SAMPLING = "unstable_sampling"
     INTERRUPTED = "interrupted"
     EXCEPTION = "exception"
@@ -55,6 +56,9 @@ _MESSAGES = {
     Reason.STEP_BUDGET: "the step budget (integrator.max_steps) ran out; raise it or loosen the tolerances",
     Reason.TIMEOUT: "the wall-clock budget ran out; raise --timeout (or --run-timeout)",
     Reason.SOLVER: "the solver reported a failure",
+    Reason.SOLVER_NOT_CONVERGED: "an implicit update's solve did not converge (no state was accepted unconverged); "
+                                 "try a shorter sampling.period, more sampling.substeps, a larger "
+                                 "sampling.newton_iterations or sampling.newton_tolerance, or another discretisation",
     Reason.UNSTABLE_SAMPLING: "the controller's internal dynamics are unstable at this sampling period; "
                               "shorten sampling.period or raise sampling.substeps",
     Reason.INTERRUPTED: "the run was stopped on request (a signal)",

@@ -44,6 +44,7 @@ class Outcome:
     n_jac: int = 0
     n_lu: int = 0
     wall_time: float = 0.0
+    implicit: dict = field(default_factory=dict)  # the sampled kernel's implicit solves (``implicit_stats``)
 
     def fail(self, reason: Reason, message: str, t: float) -> None:
         """Mark the run failed at time ``t`` [s] with a reason code and a message."""
@@ -184,11 +185,11 @@ def integrate_kernel(
     loop: PackedLoop, segments: list[Segment], x0: np.ndarray, t_log: np.ndarray, X_log: np.ndarray, method: str,
     h: float, rtol: float, atol: float, max_step: float | None, compiled: bool,
     limits: Limits | None = None, progress: Progress | None = None,
-    sampling: tuple[float, int, int, int] | None = None,
+    sampling: tuple[float, int, int, int, float] | None = None,
 ) -> tuple[Outcome, int, bool]:
     """RK4 or ROS34PW2 from ``auvctl.engine.kernels`` on a ``ClosedLoop``, compiled when asked and possible;
-    with ``sampling`` = (period [s], substeps, discretisation code, Newton iterations), sampled-data
-    control (``auvctl.engine.kernels.sampled``) with the plant on RK4 steps <= h.
+    with ``sampling`` = (period [s], substeps, discretisation code, Newton iterations at most, Newton
+    tolerance), sampled-data control (``auvctl.engine.kernels.sampled``) with the plant on RK4 steps <= h.
 
     Runs in chunks of about ``CHUNK_SECONDS``, checking ``limits`` and reporting ``progress``
     between them. Returns the outcome, the number of log samples stored, and whether the compiled
@@ -238,6 +239,8 @@ def integrate_kernel(
     out.wall_time = _time.perf_counter() - start
     out.n_steps = int(stats[st.N_STEPS])
     out.n_jac = int(stats[st.N_JAC])
+    if sampling is not None:
+        out.implicit = implicit_stats(stats)
     loop.n_rhs += int(stats[st.N_RHS])
     status = int(stats[st.STATUS])
     if status == st.NONFINITE:
@@ -250,9 +253,29 @@ def integrate_kernel(
         t = stats[st.FAIL_T]
         out.fail(Reason.NONFINITE,
                  f"the right-hand side became non-finite at t = {t:.6g} s and the step size collapsed", t)
+    elif status == st.NOT_CONVERGED:
+        t = stats[st.FAIL_T]
+        residual = stats[st.FAIL_RESIDUAL]
+        assert sampling is not None  # only the sampled kernel solves implicit updates
+        out.fail(Reason.SOLVER_NOT_CONVERGED,
+                 f"the implicit update did not converge at t = {t:.6g} s; residual {residual:.3g} (scaled; "
+                 f"sampling.newton_tolerance = {sampling[4]:g}) after {int(stats[st.MAX_ITERATIONS])} iterations at "
+                 "most; try a shorter sampling.period, more sampling.substeps, a larger sampling.newton_iterations "
+                 "or the zoh discretisation", t)
     elif progress is not None and stats[st.DONE]:
         progress(float(stats[st.T_NOW]))
     return out, int(stats[st.STORED]), ran_compiled
+
+
+def implicit_stats(stats: np.ndarray) -> dict:
+    """The implicit solves of a sampled run (backward_euler; zeros otherwise), for the log: how many, the
+    Newton iterations in all and the most one step took, the steps that needed the line search, and the
+    largest scaled residual accepted."""
+    solves = int(stats[st.N_IMPLICIT])
+    return {"implicit_steps": solves, "newton_iterations_total": int(stats[st.N_NEWTON]),
+            "newton_iterations_max": int(stats[st.MAX_ITERATIONS]),
+            "newton_iterations_mean": stats[st.N_NEWTON] / solves if solves else 0.0,
+            "line_search_steps": int(stats[st.N_LINE_SEARCH]), "max_residual": float(stats[st.MAX_RESIDUAL])}
 
 
 def integrate_scipy(

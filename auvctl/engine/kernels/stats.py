@@ -1,13 +1,18 @@
 """The statistics array the kernels fill and the drivers read (float64, length ``N_STATS``).
 
 Status (``OK``, ``NONFINITE`` state, ``STEP_COLLAPSE``, ``NONFINITE_RHS``: the step size collapsed on
-a non-finite right-hand side), accepted and rejected steps, right-hand-side evaluations, Jacobians,
-failure time, the number of log samples stored, and where a chunked run stands.
+a non-finite right-hand side, ``NOT_CONVERGED``: an implicit update's Newton solve did not converge),
+accepted and rejected steps, right-hand-side evaluations, Jacobians, failure time, the number of log
+samples stored, where a chunked run stands, and the sampled kernel's implicit solves: the largest
+scaled residual accepted, the most Newton iterations one step took, the steps that needed the line
+search, the Newton iterations in all, and the residual of a solve that failed.
 """
 
 from __future__ import annotations
 
-OK, NONFINITE, STEP_COLLAPSE, NONFINITE_RHS = 0, 1, 2, 3
+OK, NONFINITE, STEP_COLLAPSE, NONFINITE_RHS, NOT_CONVERGED = 0, 1, 2, 3, 4
 STATUS, N_STEPS, N_REJECTED, N_RHS, N_JAC, FAIL_T, STORED = 0, 1, 2, 3, 4, 5, 6
 SEG, SEG_STEPS, T_NOW, H_NOW, P_NEXT, DONE = 7, 8, 9, 10, 11, 12  # where a chunked run stands
-N_STATS = 13
+MAX_RESIDUAL, MAX_ITERATIONS, N_LINE_SEARCH, N_NEWTON, FAIL_RESIDUAL = 13, 14, 15, 16, 17  # implicit solves
+N_IMPLICIT = 18  # implicit solves (controller steps under backward_euler)
+N_STATS = 19
