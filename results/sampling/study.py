@@ -4,7 +4,7 @@
 
 Sampled-data control (scenario key ``sampling``): the controller runs every period with its commands
 held (zero-order hold) and its states advanced by one step of ``sampling.discretisation`` (euler,
-backward_euler, zoh) with the plant reading held; the plant is integrated between samples (RK4,
+backward_euler: solved to sampling.newton_tolerance or the run fails, zoh) with the plant reading held; the plant is integrated between samples (RK4,
 steps <= 5e-4 s). A rate "tracks" when the run succeeds (not diverged, not reported unstable) and its
 pos_err_rms_after (after 20 s) is within 10 % of the same controller's continuous run.
 
@@ -85,6 +85,9 @@ def main() -> None:
                                  "status": str(r.status), "reason": str(r.reason), "pos_err_rms_after": value,
                                  "continuous_rms_after": ref, "tracks": tracks, "radius": s["radius"],
                                  "largest_stable_step": finite_or_text(s["largest_stable_step"]),
+                                 "newton_iterations_mean": round(s["newton_iterations_mean"], 2),
+                                 "newton_iterations_max": s["newton_iterations_max"],
+                                 "line_search_steps": s["line_search_steps"], "max_residual": s["max_residual"],
                                  "wall_time": round(time.perf_counter() - t0, 2)})
                     print(json.dumps(rows[-1]), flush=True)
                     if tracks and lowest[key] is None:
@@ -120,12 +123,14 @@ def markdown(rows: list[dict], lowest: dict) -> str:
                      + (f"{rate} Hz" if rate is not None else f"none up to {HIGHER[-1]} Hz") + " |")
     lines += ["", "Every run:", "",
               "| case | controller | discretisation | rate [Hz] | status | reason | pos_err_rms_after [m] | tracks "
-              "| spectral radius at t = 0 |",
-              "|---|---|---|---|---|---|---|---|---|"]
+              "| spectral radius at t = 0 | Newton iterations per step, mean / max | line-search steps |",
+              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for row in rows:
         lines.append(f"| {row['case']} | {row['controller']} | {row['discretisation']} | {row['rate_hz']} | "
                      f"{row['status']} | {row['reason'] or '-'} | {fmt(row['pos_err_rms_after'])} | "
-                     f"{'yes' if row['tracks'] else 'no'} | {fmt(row['radius'])} |")
+                     f"{'yes' if row['tracks'] else 'no'} | {fmt(row['radius'])} | "
+                     + (f"{row['newton_iterations_mean']:.3g} / {row['newton_iterations_max']} | "
+                        f"{row['line_search_steps']} |" if row["discretisation"] == "backward_euler" else "- | - |"))
     return "\n".join(lines)
 
 
