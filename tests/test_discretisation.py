@@ -234,9 +234,12 @@ def test_euler_and_backward_euler_converge_at_first_order(discretisation, contin
 
 
 def test_zoh_converges_as_the_period_shrinks(continuous):
-    gaps = [gap("zoh", period, continuous) for period in (4e-4, 2e-4, 1e-4)]
-    assert gaps[0][0] > gaps[1][0] > gaps[2][0] and gaps[0][1] > gaps[1][1] > gaps[2][1]
-    assert gaps[-1][0] < 3e-3  # [m]
+    # observed: pos_err gaps 1.69e-3, 1.30e-3, 5.09e-4, 4.65e-5 m, orders 0.38, 1.35, 3.45 per halving (not yet
+    # asymptotic: the linearisation is unfaithful while the tanh stays saturated over a step), 1.73 on average
+    gaps = [gap("zoh", period, continuous) for period in (4e-4, 2e-4, 1e-4, 5e-5)]
+    assert all(a[0] > b[0] and a[1] > b[1] for a, b in zip(gaps, gaps[1:], strict=False))
+    assert math.log2(gaps[0][0] / gaps[-1][0]) / 3 > 1.0  # at least first order on average, as the hold of the reading
+    assert gaps[-1][0] < 1e-4  # [m]
 
 
 # ---------------------------------------------------------------------------------------------

@@ -166,7 +166,17 @@ def metrics_table(metrics: Mapping[str, float | None], title: str) -> Table:
 def run_summary(status: str, message: str, stats: Mapping[str, Any], log: Path, metrics_file: Path) -> str:
     """The lines under ``auvctl run``'s table: outcome, integrator effort, where the log and metrics went."""
     return (f"{status}: {message}; {stats['method']}: {stats['n_steps']} steps, {stats['n_rhs']} RHS evaluations, "
-            f"{stats['n_jac']} Jacobians; wall time {stats['wall_time']:.2f} s\nlog: {log}\nmetrics: {metrics_file}")
+            f"{stats['n_jac']} Jacobians{implicit_summary(stats)}; wall time {stats['wall_time']:.2f} s\nlog: {log}\n"
+            f"metrics: {metrics_file}")
+
+
+def implicit_summary(stats: Mapping[str, Any]) -> str:
+    """Backward Euler's solves in the run summary (Newton iterations per step, line searches); else empty."""
+    s = stats.get("sampling") or {}
+    if not s.get("implicit_steps"):
+        return ""
+    return (f", Newton {s['newton_iterations_mean']:.3g} iterations per step ({s['newton_iterations_max']} at most), "
+            f"{s['line_search_steps']} steps with a line search, largest residual accepted {s['max_residual']:.2g}")
 
 
 def comparison_table(comp: ComparisonLike) -> Table:

@@ -29,6 +29,7 @@ from auvctl.engine.kernels.stats import (
     MAX_ITERATIONS,
     MAX_RESIDUAL,
     N_IMPLICIT,
+    N_JAC,
     N_LINE_SEARCH,
     N_NEWTON,
     N_RHS,
@@ -268,6 +269,7 @@ def sampled_run(
                     piv, xn, delta, r, xi, bar)
                 stats[N_RHS] += evals
                 stats[N_NEWTON] += its
+                stats[N_JAC] += its  # one controller Jacobian per Newton iteration
                 stats[N_IMPLICIT] += 1
                 stats[MAX_ITERATIONS] = max(stats[MAX_ITERATIONS], its)
                 if searched:
@@ -283,6 +285,7 @@ def sampled_run(
             elif discretisation == ZOH:
                 for i in range(nc):
                     f[i] = dX[N_PLANT + i]
+                stats[N_JAC] += 1
                 stats[N_RHS] += zoh_step(controller, t, x, seg_piece[s], params, work, dc, f, dX, J, Z, E, power, num,
                                          den, piv, col)
             else:
