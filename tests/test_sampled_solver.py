@@ -256,7 +256,8 @@ def test_zoh_of_a_saturating_observer_is_faithful_only_while_the_error_stays_in_
     with temporary(TANH):
         runs = {d: auvctl.simulate(case2("controller.name=test_tanh_observer", "controller.gains=null",
                                          "controller.options=null", f"sampling.period={T}",
-                                         f"sampling.discretisation={d}", f"logging.interval={T}", duration=2 * T))
+                                         f"sampling.discretisation={d}", f"logging.interval={T}",
+                                         "integrator.compiled=false", duration=2 * T))
                 for d in ("zoh", "backward_euler")}
     b, s = 20.0, 100.0
     e = {d: r["controller/x_obs"][1] - r["plant/u"][0] for d, r in runs.items()}
@@ -287,3 +288,37 @@ def test_a_scipy_solver_that_fails_fails_the_run_with_its_message(method):
     assert out.status is Status.FAILED and out.reason in (Reason.STEP_SIZE, Reason.NONFINITE), out.message
     assert out.failure_time is not None and 0.9 < out.failure_time < 1.001
     assert stored <= 11 and np.all(np.isfinite(X_log[:stored]))  # up to t = 1, where the solver stopped
+
+
+# ---------------------------------------------------------------------------------------------
+# The Rosenbrock kernel's step-size floor: a step no size can make accurate fails the run
+
+
+class NoiseGains(ControllerGains):
+    amplitude: float = Field(1e9, description="[m/s]")
+
+
+def noise_rhs(t, xp, ref, vp, ap, gp, kp, xc, cmd, dxc, sig):
+    cmd[0] = 2.0
+    cmd[1] = 0.0
+    for i in range(sig.shape[0]):
+        sig[i] = 0.0
+    dxc[0] = kp[0] * math.sin(1e15 * t)  # changes by 1e3 rad between stages even 1e-12 s apart: no accurate step
+
+
+def noise_initial_state(t, xp, ref, vp, ap, gp, kp):
+    return np.array([0.0])
+
+
+NOISE = ControllerSpec(name="test_noise", description="x' = A sin(1e15 t) (tests)", version="0", gains=NoiseGains,
+                       options=ControllerOptions, states=("x_n",), state_units=("m",), signals=SMC.signals,
+                       signal_units=SMC.signal_units, rhs=noise_rhs, initial_state=noise_initial_state,
+                       shared=SMC.shared)
+
+
+def test_a_step_no_size_makes_accurate_fails_the_run_at_the_step_size_floor():
+    with temporary(NOISE):  # the kernel's pure-Python reference (the same source; compiling a test pair costs 8 s)
+        r = auvctl.simulate(case2("controller.name=test_noise", "controller.gains=null", "controller.options=null",
+                                  "integrator.method=rosenbrock", "integrator.compiled=false", duration=1.0))
+    assert (r.status, r.reason) == (Status.FAILED, Reason.STEP_SIZE), r.message
+    assert r.failure_time < 1e-6 and ("step size collapsed" in r.message or "step size" in r.message)

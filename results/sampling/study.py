@@ -4,8 +4,9 @@
 
 Sampled-data control (scenario key ``sampling``): the controller runs every period with its commands
 held (zero-order hold) and its states advanced by one step of ``sampling.discretisation`` (euler,
-backward_euler: solved to sampling.newton_tolerance or the run fails, zoh) with the plant reading held; the plant is integrated between samples (RK4,
-steps <= 5e-4 s). A rate "tracks" when the run succeeds (not diverged, not reported unstable) and its
+backward_euler: solved to sampling.newton_tolerance or the run fails, zoh) with the plant reading
+held; the plant is integrated between samples (RK4, steps <= 5e-4 s). A rate "tracks" when the run
+succeeds (not diverged, not reported unstable, every implicit step converged) and its
 pos_err_rms_after (after 20 s) is within 10 % of the same controller's continuous run.
 
 Cases: scenarios/paper_case2.yaml and scenarios/remus_case2.yaml, both cut to their first 200 s (two
