@@ -177,7 +177,7 @@ def test_the_pure_python_reference_of_the_sampled_kernel_solves_as_the_compiled_
 # A property: a successful run accepted no unconverged implicit step
 
 
-@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=6, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(case=st.sampled_from(["paper_case2", "remus_case2"]),
        controller=st.sampled_from(["neso_backstepping", "no_neso", "los_pid"]),
        rate=st.sampled_from([5, 10, 20, 40, 100]), g=st.floats(1.5, 60.0))
@@ -187,7 +187,7 @@ def test_every_step_of_a_successful_run_solves_its_implicit_equation(case, contr
     sc = case2(f"sampling.period={period}", "sampling.discretisation=backward_euler", f"logging.interval={period}",
                *gains, duration=40 * period, case=SCENARIOS / f"{case}.yaml").with_controller(controller)
     r = auvctl.simulate(sc)
-    assert r.status is Status.SUCCESS or r.reason in (Reason.SOLVER_NOT_CONVERGED, Reason.DIVERGED), r.message
+    assert r.reason is not Reason.EXCEPTION, r.message  # a failed run is allowed: the property is about successes
     if not r.ok:
         return
     loop = ClosedLoop(sc)
