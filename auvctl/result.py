@@ -74,6 +74,9 @@ class SimulationResult:
         }
 
 
+ROW_SCHEMA = 1  # the version of ``RunRecord.to_row``'s shape: 1 added schema, transient and integrator
+
+
 def finite_metrics(metrics: dict[str, float | None]) -> dict[str, float | None]:
     """``metrics`` with every non-finite value (inf, NaN) as None, as JSON rows store them."""
     return {k: (v if v is not None and math.isfinite(v) else None) for k, v in metrics.items()}
@@ -85,7 +88,9 @@ class RunRecord:
 
     ``run_id`` is what the study calls the run (a sweep's run id, a tune's training scenario, a
     report's log, a comparison's controller); ``log`` its HDF5 log when one was kept; the timings
-    are in seconds. ``result`` holds the whole ``SimulationResult`` when the study keeps it (figures);
+    are in seconds; ``transient`` [s] is what the '_after' metrics leave out and ``integrator`` the
+    integrator's statistics (``SimulationResult.stats``). ``result`` holds the whole ``SimulationResult``
+    when the study keeps it (figures);
     it is not part of the row ``to_row`` writes.
     """
 
@@ -100,6 +105,8 @@ class RunRecord:
     failure_time: float | None = None
     wall_time: float | None = None
     integration_time: float | None = None
+    transient: float | None = None
+    integrator: dict[str, Any] | None = None
     result: SimulationResult | None = field(default=None, repr=False, compare=False)
 
     @property
@@ -109,12 +116,15 @@ class RunRecord:
 
     @classmethod
     def from_result(cls, result: SimulationResult, metrics: dict[str, float | None], *, run_id: str,
-                    controller: str | None = None, log: Path | None = None, keep_result: bool = False) -> RunRecord:
-        """The record of ``result`` with its ``metrics``; ``controller`` defaults to the one the result names."""
+                    controller: str | None = None, log: Path | None = None, keep_result: bool = False,
+                    transient: float | None = None) -> RunRecord:
+        """The record of ``result`` with its ``metrics`` (computed after ``transient``); ``controller``
+        defaults to the one the result names."""
         return cls(
             run_id, result.scenario_name, str(result.controller.get("name", "?")) if controller is None else controller,
             result.status, result.reason or None, result.message, metrics, log, result.failure_time,
-            result.stats.get("wall_time"), result.stats.get("integration_time"), result if keep_result else None,
+            result.stats.get("wall_time"), result.stats.get("integration_time"), transient,
+            dict(result.stats) or None, result if keep_result else None,
         )
 
     @classmethod
@@ -124,19 +134,21 @@ class RunRecord:
         return cls(run_id, scenario, controller, Status.FAILED, reason, message)
 
     def to_row(self, timings: bool = True) -> dict[str, Any]:
-        """The record as a JSON-able row (a manifest or history line): non-finite metrics as None
-        with their status in ``metrics_status`` (``auvctl.core.strict_json``), no reason as "", the
-        log as a string. Without ``timings`` (wall and integration time) the row is reproducible:
-        the same run always gives the same row."""
+        """The one JSON shape of a run (``auvctl run --json`` and its metrics file, a manifest or history
+        line, a report's, batch's and comparison's rows): its ``schema`` version, non-finite metrics
+        as None with their status in ``metrics_status`` (``auvctl.core.strict_json``), no reason as "",
+        the log as a string. Without ``timings`` (wall and integration time, and the integrator's
+        statistics, which hold them) the row is reproducible: the same run always gives the same row."""
         row: dict[str, Any] = {
-            "run_id": self.run_id, "scenario": self.scenario, "controller": self.controller,
+            "schema": ROW_SCHEMA, "run_id": self.run_id, "scenario": self.scenario, "controller": self.controller,
             "status": str(self.status), "reason": "" if self.reason is None else str(self.reason),
             "message": self.message, "metrics": finite_metrics(self.metrics),
             "metrics_status": nonfinite_status(self.metrics),
             "log": None if self.log is None else str(self.log), "failure_time": self.failure_time,
+            "transient": self.transient,
         }
         if timings:
-            row.update(wall_time=self.wall_time, integration_time=self.integration_time)
+            row.update(wall_time=self.wall_time, integration_time=self.integration_time, integrator=self.integrator)
         return row
 
     @classmethod
@@ -171,10 +183,17 @@ class RunRecord:
         log = row.get("log")
         if log is not None and not isinstance(log, str):
             raise AuvctlError(f"a run record's log must be a path or null, not {quoted(log)}")
+        schema = row.get("schema", 0)  # rows before the version field are version 0: the same fields, fewer
+        if not isinstance(schema, int) or isinstance(schema, bool) or not 0 <= schema <= ROW_SCHEMA:
+            raise AuvctlError(f"a run record's schema must be a version up to {ROW_SCHEMA} (a newer auvctl "
+                              f"wrote it?), not {quoted(schema)}")
+        integrator = row.get("integrator")
+        if integrator is not None and not isinstance(integrator, dict):
+            raise AuvctlError(f"a run record's integrator must be an object or null, not {quoted(integrator)}")
         return cls(
             _text(row, "run_id"), _text(row, "scenario"), _text(row, "controller"), status, reason,
             _text(row, "message"), metrics, None if log is None else Path(log), _time(row, "failure_time"),
-            _time(row, "wall_time"), _time(row, "integration_time"),
+            _time(row, "wall_time"), _time(row, "integration_time"), _time(row, "transient"), integrator,
         )
 
 

@@ -21,6 +21,7 @@ from auvctl.cli.console import (
     write_text,
 )
 from auvctl.cli.help import examples
+from auvctl.cli.notices import lint, run_progress, tell_notes
 from auvctl.cli.options import (
     AllowPluginsOption,
     ForceOption,
@@ -33,7 +34,6 @@ from auvctl.cli.options import (
     comma_list,
     metric_names,
 )
-from auvctl.cli.run import lint, simulate_with_progress, tell_notes
 from auvctl.core.errors import AuvctlError
 from auvctl.core.outcome import Status
 
@@ -114,8 +114,8 @@ def compare(
             if plots is not None:
                 check_figures(plots, sc.name, "svg" if svg else "png")
             comp = compare_runs(sc, names, baseline=baseline, out_dir=folder, transient=transient,
-                                simulate_fn=lambda s: simulate_with_progress(s, timeout, signals.stop),
-                                search_dir=scenario.resolve().parent, overwrite=force, tuned=tuned_sets)
+                                search_dir=scenario.resolve().parent, overwrite=force, tuned=tuned_sets,
+                                timeout=timeout, stop=signals.stop, monitor=run_progress)
         except AuvctlError as exc:
             fail(exc)
     comp = comp.select(shown_metrics)

@@ -12,8 +12,14 @@ import typer
 from auvctl.analysis import render
 from auvctl.cli.console import EXIT_USAGE, note, print_error, print_json, print_table, print_text, session, warning
 from auvctl.cli.help import examples
-from auvctl.cli.options import AllowPluginsOption, RegistryJsonOption, ScenariosArgument, SetOption
-from auvctl.cli.run import ControllerOption, lint, tell_notes
+from auvctl.cli.notices import lint, tell_notes
+from auvctl.cli.options import (
+    AllowPluginsOption,
+    ControllerOption,
+    RegistryJsonOption,
+    ScenariosArgument,
+    SetOption,
+)
 from auvctl.core.errors import AuvctlError
 
 if TYPE_CHECKING:
@@ -87,13 +93,12 @@ def validate_file(path: Path, overrides: list[str], controller: str | None, note
     extra: dict[str, Any] = {"set": overrides} if overrides else {}
     match kind:
         case FileKind.SWEEP:
-            from auvctl.cli.sweep import check_sweep
-            from auvctl.studies.sweep import sweep_of
+            from auvctl.studies.sweep import check_sweep, sweep_of
 
             if controller is not None:
                 extra["controllers"] = [controller]
             sweep = sweep_of(source, extra)
-            base = check_sweep(sweep, path.resolve().parent, {}, source, import_plugins=False)
+            base = check_sweep(sweep, path.resolve().parent, {}, source, import_plugins=False, loaded=lint)
             points = math.prod(len(values) for values in sweep.grid.values())
             n_controllers = len(sweep.controllers) or 1
             return (f"{path}: ok: sweep of '{base.name}', {n_controllers * points * sweep.samples} runs "

@@ -30,6 +30,12 @@ MetricsOption = Annotated[
     typer.Option("--metrics", "-m", metavar="NAMES",
                  help="Comma-separated metric names (auvctl metrics); default: all."),
 ]
+ControllerOption = Annotated[
+    str | None,
+    typer.Option("--controller", "-c", metavar="NAME",
+                 help="Run with this controller (auvctl controllers), from its own defaults or the scenario's "
+                 "controllers.NAME section: the scenario's gains and options for another controller are not kept."),
+]
 TimeoutOption = Annotated[
     float | None,
     typer.Option("--timeout", metavar="SECONDS", min=0.0,

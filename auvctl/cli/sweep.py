@@ -3,15 +3,15 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any
+from typing import Annotated, Any
 
 import typer
 
 from auvctl.analysis import render
 from auvctl.cli.console import EXIT_SIM_FAILED, STOPPED, Signals, fail, progress, tell
 from auvctl.cli.help import examples
+from auvctl.cli.notices import lint
 from auvctl.cli.options import (
     AllowPluginsOption,
     Executor,
@@ -23,13 +23,7 @@ from auvctl.cli.options import (
     key_values,
     make_executor,
 )
-from auvctl.cli.run import lint
-from auvctl.core.errors import AuvctlError, shown
-
-if TYPE_CHECKING:
-    from auvctl.config.scenario import Scenario
-    from auvctl.config.specfile import SpecSource
-    from auvctl.studies.sweep import SweepSpec
+from auvctl.core.errors import AuvctlError
 
 EPILOG = examples(
     "auvctl sweep scenarios/sweeps/paper_case2_robustness.yaml",
@@ -38,34 +32,6 @@ EPILOG = examples(
     "auvctl sweep study.yaml --resume --executor dask --scheduler tcp://10.0.0.5:8786",
     "auvctl report runs/sweeps/paper_case2_robustness",
 )
-
-
-def check_sweep(spec: SweepSpec, base_dir: Path, options: Mapping[str, str], source: SpecSource | None = None,
-                import_plugins: bool = True) -> Scenario:
-    """The sweep's scenario (its ``set`` applied, its lint's warnings on stderr), once each axis's key is
-    checked to be a place in it that takes every grid value (a random axis: its first draw): an error
-    names the option that gave the axis (``options``: by key, e.g. ``--grid``), else the sweep file's
-    line (``source``), rather than a run and a scenario line.
-    ``import_plugins``: see ``auvctl.config.scenario.parse_scenario`` (validate imports nothing)."""
-    from auvctl.config.scenario import load_scenario, parse_scenario
-    from auvctl.studies.sweep import draw, parse_draw, yaml_text
-
-    path = Path(spec.scenario) if Path(spec.scenario).is_absolute() else base_dir / spec.scenario
-    base = load_scenario(path, spec.set, import_plugins=import_plugins)
-    lint(base, path)
-    text = base.to_yaml()
-    axes = {**{k: (values, ",".join(map(yaml_text, values))) for k, values in spec.grid.items()},
-            **{k: ([draw(*parse_draw(d, k), spec.seed, 0, k)], d) for k, d in spec.random.items()}}
-    for key, (values, given) in axes.items():
-        section = "grid" if key in spec.grid else "random"
-        label = f"{options[key]} {shown(f'{key}={given}')}" if key in options else f"{section}.{shown(key)}"
-        if key not in options and source is not None:
-            line, column = source.marks.get(("<key>", section, key), source.marks.get((section,), (1, 1)))
-            label = f"{source.file}:{line}:{column}: {label}"
-        for value in values:
-            parse_scenario(text, str(path), [f"{key}={yaml_text(value)}"], base_dir=path.resolve().parent,
-                           import_plugins=import_plugins, override_labels=[label])
-    return base
 
 
 def sweep(
@@ -126,7 +92,7 @@ def sweep(
     from auvctl.config.specfile import read_spec
     from auvctl.studies.executors import DaskExecutor
     from auvctl.studies.folders import FileKind, default_sweep_folder, file_kind
-    from auvctl.studies.sweep import run_sweep, sweep_from_scenario, sweep_of
+    from auvctl.studies.sweep import check_sweep, run_sweep, sweep_from_scenario, sweep_of
 
     extra: dict[str, Any] = {}
     options: dict[str, str] = {}  # the option that gave each axis, named in its errors
@@ -154,7 +120,7 @@ def sweep(
             spec, base_dir = sweep_of(read, extra), source.resolve().parent
         else:
             spec, base_dir = sweep_from_scenario(source, extra), Path.cwd()
-        check_sweep(spec, base_dir, options, read if sweep_file else None)
+        check_sweep(spec, base_dir, options, read if sweep_file else None, loaded=lint)
         folder = out_dir if out_dir is not None else default_sweep_folder(source)
         runner = make_executor(executor, scheduler, workers)
     except AuvctlError as exc:

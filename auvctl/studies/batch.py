@@ -18,14 +18,13 @@ from auvctl.analysis.metrics import DEFAULT_TRANSIENT
 from auvctl.config.scenario import Scenario
 from auvctl.result import RunRecord
 from auvctl.studies.executors import Executor, LocalExecutor, Task
-from auvctl.studies.runs import guarded_run
+from auvctl.studies.runs import RunRequest, execute
 
 
 def simulate_one(scenario: Scenario, transient: float) -> RunRecord:
     """Simulate one scenario into its record (run id: the scenario's name); any exception (a broken
-    plugin, say) becomes a failed run (``auvctl.studies.runs.guarded_run``)."""
-    result, metrics = guarded_run(scenario, transient)
-    return RunRecord.from_result(result, metrics, run_id=scenario.name, controller=scenario.controller.name)
+    plugin, say) becomes a failed run (``auvctl.studies.runs.execute``)."""
+    return execute(RunRequest(scenario, transient=transient))
 
 
 def simulate_text(scenario_yaml: str, base_dir: str, transient: float) -> RunRecord:

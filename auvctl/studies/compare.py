@@ -19,7 +19,7 @@ from auvctl.core.outcome import Status
 from auvctl.core.strict_json import with_status
 from auvctl.io.names import safe_name
 from auvctl.result import RunRecord, SimulationResult
-from auvctl.studies.runs import guarded_run, with_log
+from auvctl.studies.runs import Monitor, RunRequest, execute
 
 
 @dataclass
@@ -81,6 +81,9 @@ def compare(
     search_dir: Path | None = None,
     overwrite: bool = True,
     tuned: dict[str, list[str]] | None = None,
+    timeout: float | None = None,
+    stop: Callable[[], str | None] | None = None,
+    monitor: Monitor | None = None,
 ) -> Comparison:
     """Run ``scenario`` with each of ``controllers`` (see ``Scenario.with_controller`` for their gains).
 
@@ -89,7 +92,9 @@ def compare(
     ``module:attribute`` references are looked for in ``search_dir`` first (the scenario's folder).
     Without ``overwrite``, existing logs in ``out_dir`` are an ``OutputError`` before anything runs.
     ``tuned`` maps a controller to tuned ``key.path=value`` overrides (``auvctl.config.overlay.with_params``).
-    A run that raises (reason ``exception``) or whose log cannot be written (``log_write``) is a
+    ``timeout``, ``stop`` and ``monitor`` apply to each run (``auvctl.studies.runs.RunRequest``;
+    ``simulate_fn`` replaces its simulation). A run that raises (reason ``exception``) or whose log
+    cannot be written (``log_write``) is a
     failed run, logged when it can be; the others still run. An interrupted run ends the comparison
     there (the runs so far are returned).
     """
@@ -122,12 +127,12 @@ def compare(
         except AuvctlError as exc:
             raise AuvctlError(f"tuned values for {name}: {exc}") from None
     runs = []
-    for name, sc in scenarios.items():
-        result, metrics = guarded_run(sc, transient, simulate_fn)  # a failing controller must not stop the others
-        record = RunRecord.from_result(result, metrics, run_id=name, controller=name, keep_result=True)
-        runs.append(with_log(record, logs[name], transient, overwrite, sc.logging.compression) if name in logs
-                    else record)
-        if result.status is Status.INTERRUPTED:
+    for name, sc in scenarios.items():  # a failing controller must not stop the others
+        record = execute(RunRequest(sc, run_id=name, controller=name, log=logs.get(name), overwrite=overwrite,
+                                    transient=transient, timeout=timeout, stop=stop, monitor=monitor,
+                                    keep_result=True, simulate=simulate_fn))
+        runs.append(record)
+        if record.status is Status.INTERRUPTED:
             break
     base = next((r for r in runs if r.controller == baseline), None)
     ratios = {run.controller: {k: ratio(k, v, base.metrics.get(k) if base else None) for k, v in run.metrics.items()}

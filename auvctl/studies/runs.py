@@ -11,12 +11,14 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections.abc import Callable
+from contextlib import AbstractContextManager, nullcontext
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from auvctl import __version__
-from auvctl.analysis.metrics import METRICS, compute_metrics
+from auvctl.analysis.metrics import DEFAULT_TRANSIENT, METRICS, compute_metrics
 from auvctl.config.scenario import LogCompression, Scenario
 from auvctl.core.outcome import Reason, Status
 from auvctl.result import RunRecord, SimulationResult
@@ -79,8 +81,115 @@ def with_log(record: RunRecord, path: Path, transient: float, overwrite: bool,
     try:
         write_log(record.result, path, record.metrics, transient, overwrite=overwrite, compression=compression)
     except Exception as exc:  # a full disk, a vanished folder, an HDF5 error: this run's failure
-        note = f"its log could not be written to {path}: {exception_text(exc)}"
-        if not record.ok:
-            return dataclasses.replace(record, message=f"{record.message}; {note}", log=None)
-        return dataclasses.replace(record, status=Status.FAILED, reason=Reason.LOG_WRITE, message=note, log=None)
+        failed_now = failed_record(record, f"its log could not be written to {path}: {exception_text(exc)}")
+        return dataclasses.replace(failed_now, log=None)
     return dataclasses.replace(record, log=path)
+
+
+ProgressFn = Callable[[float], None]
+Monitor = Callable[[Scenario], AbstractContextManager[ProgressFn | None]]
+
+
+@dataclass(frozen=True)
+class RunRequest:
+    """One run to execute (``execute``): the scenario and what to keep of it.
+
+    Usage (what ``auvctl run``, ``compare``, ``batch``, the sweep workers and tune's batches do)::
+
+        from auvctl.studies.runs import RunRequest, execute
+        record = execute(RunRequest(scenario, log=Path("runs/case1.h5"), metrics_json=True))
+        record.ok, record.reason, record.metrics, record.log  # never an exception for the run's failure
+        record.to_row()                                       # the one JSON shape of a run
+
+    ``run_id`` (default: the scenario's name) and ``controller`` (default: the scenario's) label the
+    record; ``log``: the HDF5 log to write (None: none), replaced only with ``overwrite``;
+    ``metrics_json``: also the metrics JSON beside it (``auvctl.io.log.metrics_path``); ``transient``
+    [s]: excluded from the '_after' metrics; ``timeout`` [s] and ``stop`` (polled; a signal name ends
+    the run ``interrupted``) as ``auvctl.simulation.simulate`` takes them; ``monitor(scenario)``: a
+    context opened around the simulation whose value (if not None) receives the simulated time
+    [s] now and then (a progress bar); ``keep_result``: the record keeps the ``SimulationResult``
+    (figures); ``simulate``: what runs the scenario instead of ``simulate`` (tests, fault injection).
+    """
+
+    scenario: Scenario
+    run_id: str | None = None
+    controller: str | None = None
+    log: Path | None = None
+    metrics_json: bool = False
+    overwrite: bool = True
+    transient: float = DEFAULT_TRANSIENT
+    timeout: float | None = None
+    stop: Callable[[], str | None] | None = None
+    monitor: Monitor | None = None
+    keep_result: bool = False
+    simulate: Callable[[Scenario], SimulationResult] | None = None
+
+    def simulation(self, scenario: Scenario) -> SimulationResult:
+        """The run's simulation: ``simulate`` with the timeout, the stop poll and the monitor's progress."""
+        from auvctl.simulation import simulate
+
+        if self.simulate is not None:
+            return self.simulate(scenario)
+        with self.monitor(scenario) if self.monitor is not None else nullcontext() as progress:
+            return simulate(scenario, progress=progress, timeout=self.timeout, stop=self.stop)
+
+
+def execute(request: RunRequest) -> RunRecord:
+    """Run ``request``: the guarded simulation (an exception is the run's failure, reason ``exception``),
+    its metrics, its log and metrics JSON when asked (a failed write fails the run, reason ``log_write``);
+    the record of how it ended, never an exception for the run's own failure."""
+    sc = request.scenario
+    result, metrics = guarded_run(sc, request.transient, request.simulation)
+    record = RunRecord.from_result(result, metrics, run_id=sc.name if request.run_id is None else request.run_id,
+                                   controller=request.controller or sc.controller.name, keep_result=True,
+                                   transient=request.transient)
+    if request.log is not None:
+        record = with_log(record, request.log, request.transient, request.overwrite, sc.logging.compression)
+        if request.metrics_json and record.log is not None:
+            record = with_metrics_json(record, request.overwrite)
+    return record if request.keep_result else dataclasses.replace(record, result=None)
+
+
+def with_metrics_json(record: RunRecord, overwrite: bool) -> RunRecord:
+    """``record`` with its row written as the metrics JSON beside its log; when the write fails, the record
+    of a failed run (reason ``log_write``)."""
+    from auvctl.io.log import metrics_path, write_metrics_json
+
+    assert record.log is not None, "a record without a log has no metrics JSON beside it"
+    row = record.to_row()
+    path = metrics_path(record.log)
+    try:
+        write_metrics_json(record.metrics, path, extra={k: v for k, v in row.items() if k not in METRICS_KEYS},
+                           overwrite=overwrite)
+    except Exception as exc:  # as a log that cannot be written: this run's failure
+        return failed_record(record, f"its metrics could not be written to {path}: {exception_text(exc)}")
+    return record
+
+
+METRICS_KEYS = ("metrics", "metrics_status")  # written by ``write_metrics_json`` from the metrics themselves
+
+
+def failed_record(record: RunRecord, note: str) -> RunRecord:
+    """``record`` failed (reason ``log_write``) with ``note`` saying how, or with ``note`` added when it had failed."""
+    if not record.ok:
+        return dataclasses.replace(record, message=f"{record.message}; {note}")
+    return dataclasses.replace(record, status=Status.FAILED, reason=Reason.LOG_WRITE, message=note)
+
+
+def plan_run(path: Path, overrides: list[str], controller: str | None = None, params: Path | None = None,
+             out: Path | None = None, overwrite: bool = False,
+             notes: list[str] | None = None) -> tuple[Scenario, Path]:
+    """``auvctl run``'s scenario (the file with ``controller``, the ``overrides`` and the tuned values of the
+    overlay ``params``) and its log's path (default ``runs/NAME.h5``, ``runs/NAME-tuned.h5`` with
+    ``params``), checked to be writable (its folders made): an ``AuvctlError`` before anything runs."""
+    from auvctl.config.overlay import read_overlay, with_params
+    from auvctl.config.scenario import load_scenario
+    from auvctl.studies.folders import default_log, prepare_log
+
+    sc = load_scenario(path, overrides, controller=controller, notes=notes)
+    if params is not None:
+        overlay = read_overlay(params)
+        sc = with_params(sc, overlay.controller or sc.controller.name, overlay.set, path.resolve().parent)
+    log = out if out is not None else default_log(sc.name, tuned=params is not None)
+    prepare_log(log, overwrite)
+    return sc, log

@@ -26,7 +26,7 @@ import math
 import re
 import time
 import zlib
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -36,7 +36,7 @@ from pydantic import Field, field_validator
 
 from auvctl.analysis.metrics import DEFAULT_TRANSIENT
 from auvctl.config.specfile import SpecSource, read_spec, top_level_keys, validate_spec
-from auvctl.core.errors import AuvctlError, ScenarioError, ScenarioErrors
+from auvctl.core.errors import AuvctlError, ScenarioError, ScenarioErrors, shown
 from auvctl.core.outcome import Reason, Status
 from auvctl.core.strict import StrictModel
 from auvctl.core.strict_json import dumps
@@ -46,10 +46,10 @@ from auvctl.io.names import safe_name
 from auvctl.io.study_folder import MANIFEST, SWEEP_RUNS, SWEEP_SPEC
 from auvctl.result import RunRecord
 from auvctl.studies.executors import Executor, LocalExecutor
-from auvctl.studies.runs import failed_result, guarded_run, with_log
+from auvctl.studies.runs import RunRequest, execute, failed_result, with_log
 
 if TYPE_CHECKING:
-    from auvctl.config.scenario import LogCompression
+    from auvctl.config.scenario import LogCompression, Scenario
 
 _MERGED = ("grid", "random")  # command-line entries added to the sweep file's axes
 _APPENDED = ("set",)  # and to its overrides
@@ -190,6 +190,35 @@ def expand(spec: SweepSpec, base_dir: Path) -> list[SweepRun]:
     return runs
 
 
+def check_sweep(spec: SweepSpec, base_dir: Path, options: Mapping[str, str], source: SpecSource | None = None,
+                import_plugins: bool = True, loaded: Callable[[Scenario, Path], None] | None = None) -> Scenario:
+    """The sweep's scenario (its ``set`` applied; ``loaded(scenario, file)`` is called once it loads: the
+    command line's lint), once each axis's key is
+    checked to be a place in it that takes every grid value (a random axis: its first draw): an error
+    names the option that gave the axis (``options``: by key, e.g. ``--grid``), else the sweep file's
+    line (``source``), rather than a run and a scenario line.
+    ``import_plugins``: see ``auvctl.config.scenario.parse_scenario`` (validate imports nothing)."""
+    from auvctl.config.scenario import load_scenario, parse_scenario
+
+    path = Path(spec.scenario) if Path(spec.scenario).is_absolute() else base_dir / spec.scenario
+    base = load_scenario(path, spec.set, import_plugins=import_plugins)
+    if loaded is not None:
+        loaded(base, path)
+    text = base.to_yaml()
+    axes = {**{k: (values, ",".join(map(yaml_text, values))) for k, values in spec.grid.items()},
+            **{k: ([draw(*parse_draw(d, k), spec.seed, 0, k)], d) for k, d in spec.random.items()}}
+    for key, (values, given) in axes.items():
+        section = "grid" if key in spec.grid else "random"
+        label = f"{options[key]} {shown(f'{key}={given}')}" if key in options else f"{section}.{shown(key)}"
+        if key not in options and source is not None:
+            line, column = source.marks.get(("<key>", section, key), source.marks.get((section,), (1, 1)))
+            label = f"{source.file}:{line}:{column}: {label}"
+        for value in values:
+            parse_scenario(text, str(path), [f"{key}={yaml_text(value)}"], base_dir=path.resolve().parent,
+                           import_plugins=import_plugins, override_labels=[label])
+    return base
+
+
 # ---------------------------------------------------------------------------------------------
 # One run, in a worker
 
@@ -202,14 +231,10 @@ def run_one(run_id: str, scenario_yaml: str, base_dir: str, run_timeout: float |
     failed write fails the run); ``keep_result``: the record keeps the result (its signals), for the
     driver to log."""
     from auvctl.config.scenario import parse_scenario
-    from auvctl.simulation import simulate
 
     sc = parse_scenario(scenario_yaml, "<sweep run>", base_dir=Path(base_dir))
-    result, metrics = guarded_run(sc, transient, lambda s: simulate(s, timeout=run_timeout))
-    record = RunRecord.from_result(result, metrics, run_id=run_id, controller=sc.controller.name, keep_result=True)
-    if log is not None:
-        record = with_log(record, Path(log), transient, overwrite=True, compression=sc.logging.compression)
-    return record if keep_result else dataclasses.replace(record, result=None)
+    return execute(RunRequest(sc, run_id=run_id, log=None if log is None else Path(log), transient=transient,
+                              timeout=run_timeout, keep_result=keep_result))
 
 
 # ---------------------------------------------------------------------------------------------

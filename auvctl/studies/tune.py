@@ -404,7 +404,7 @@ class _Evaluator:
         amounts = 0.0
         for t, record in zip(self.training, records, strict=True):
             metrics = finite_metrics(record.metrics)
-            run = {**dataclasses.replace(record, run_id=t.label).to_row(timings=False), "value": None,
+            run: dict[str, Any] = {**dataclasses.replace(record, run_id=t.label).to_row(timings=False), "value": None,
                    "violations": []}
             runs.append(run)
             if not record.ok:

@@ -1,0 +1,50 @@
+"""What the commands tell on stderr while they work: the scenario lint's warnings, what loading a
+scenario changed, numba's compile notices and a run's progress bar (printed by ``auvctl.cli.console``)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from auvctl.cli.console import note, progress, tell, warning
+
+if TYPE_CHECKING:
+    from auvctl.config.scenario import Scenario
+    from auvctl.engine.bind import CompileEvent
+
+
+def tell_compile(event: CompileEvent) -> None:
+    """The line on stderr when numba starts compiling a controller on a plant, and the one when it is done."""
+    part = "" if event.part == "integrator" else f" ({event.part})"
+    if event.seconds is None:
+        tell(f"compiling {event.controller} on {event.plant}{part} (once; cached) ...")
+    else:
+        tell(f"... {'failed after' if event.failed else 'done in'} {event.seconds:.1f} s")
+
+
+def tell_notes(notes: list[str]) -> None:
+    """What loading the scenario changed beyond what was asked (a switched controller's gains left out)."""
+    for text in notes:
+        note(text)
+
+
+def lint(scenario: Scenario, source: Path) -> None:
+    """The scenario lint's warnings on stderr (``auvctl.config.lint``): settings that cannot work as meant."""
+    from auvctl.config.lint import lint_scenario
+
+    for finding in lint_scenario(scenario):
+        warning(f"{source}: {finding}")
+
+
+@contextmanager
+def run_progress(scenario: Scenario) -> Iterator[Callable[[float], None] | None]:
+    """A run's monitor (``auvctl.studies.runs.RunRequest.monitor``): a progress bar of simulated time on
+    stderr (when the console animates), and a line when numba compiles (whether or not stderr is a terminal)."""
+    from auvctl.engine.bind import compile_notices
+
+    with compile_notices(tell_compile), progress(
+            "{task.description}", "t = {task.completed:.0f} / {task.total:.0f} s",
+            total=scenario.t_end, description=f"simulating {scenario.name}") as update:
+        yield None if update is None else (lambda t: update(completed=t))
