@@ -9,9 +9,11 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
+from pydantic import ConfigDict, Field, ValidationError, ValidationInfo, field_validator
 
 from auvctl.core.errors import AuvctlError
 from auvctl.core.outcome import Reason, Status
+from auvctl.core.strict import StrictModel
 from auvctl.core.strict_json import NONFINITE, is_finite_number, nonfinite_status, quoted
 
 GROUPS = ("plant", "measured", "inputs", "reference", "guidance", "errors", "disturbance", "environment", "controller")
@@ -82,17 +84,22 @@ def finite_metrics(metrics: dict[str, float | None]) -> dict[str, float | None]:
     return {k: (v if v is not None and math.isfinite(v) else None) for k, v in metrics.items()}
 
 
-@dataclass
-class RunRecord:
-    """How one finished run ended: the one record that batch, compare, report, sweep and tune keep.
+RECORD_FIELDS = ("run_id", "scenario", "controller", "status", "reason", "message", "metrics", "log", "failure_time",
+                 "wall_time", "integration_time", "transient", "integrator", "result")
+
+
+class RunRecord(StrictModel):
+    """How one finished run ended: the one record that run, batch, compare, report, sweep and tune keep.
 
     ``run_id`` is what the study calls the run (a sweep's run id, a tune's training scenario, a
     report's log, a comparison's controller); ``log`` its HDF5 log when one was kept; the timings
     are in seconds; ``transient`` [s] is what the '_after' metrics leave out and ``integrator`` the
     integrator's statistics (``SimulationResult.stats``). ``result`` holds the whole ``SimulationResult``
-    when the study keeps it (figures);
-    it is not part of the row ``to_row`` writes.
+    when the study keeps it (figures); it is not part of the row ``to_row`` writes. A strict, frozen
+    model (``auvctl.core.strict``) whose metrics may be non-finite; fields may be given in this order.
     """
+
+    model_config = ConfigDict(allow_inf_nan=True, arbitrary_types_allowed=True)
 
     run_id: str
     scenario: str
@@ -100,19 +107,78 @@ class RunRecord:
     status: Status
     reason: Reason | None = None
     message: str = ""
-    metrics: dict[str, float | None] = field(default_factory=dict)
+    metrics: dict[str, float | None] = Field(default_factory=dict)
     log: Path | None = None
     failure_time: float | None = None
     wall_time: float | None = None
     integration_time: float | None = None
     transient: float | None = None
     integrator: dict[str, Any] | None = None
-    result: SimulationResult | None = field(default=None, repr=False, compare=False)
+    result: SimulationResult | None = Field(default=None, repr=False, exclude=True)
+
+    def __init__(self, *args: Any, **fields: Any) -> None:
+        super().__init__(**dict(zip(RECORD_FIELDS, args, strict=False)), **fields)
+
+    @field_validator("status", mode="before")
+    @classmethod
+    def _status(cls, value: Any) -> Status:
+        try:
+            return Status(value)
+        except ValueError:
+            raise ValueError(f"status must be one of {', '.join(Status)}, not {quoted(value)}") from None
+
+    @field_validator("reason", mode="before")
+    @classmethod
+    def _reason(cls, value: Any) -> Reason | None:
+        try:
+            return Reason(value) if value not in ("", None) else None
+        except ValueError:
+            raise ValueError(f"reason must be empty or one of {', '.join(Reason)}, not {quoted(value)}") from None
+
+    @field_validator("metrics", mode="before")
+    @classmethod
+    def _metrics(cls, value: Any) -> dict[str, float | None]:
+        if not isinstance(value, dict) or not all(isinstance(k, str) and _number_or_none(v, nonfinite=True)
+                                                  for k, v in value.items()):
+            raise ValueError(f"metrics must map names to finite numbers or null, not {quoted(value)}")
+        return {k: None if v is None else float(v) for k, v in value.items()}
+
+    @field_validator("run_id", "scenario", "controller", "message", mode="before")
+    @classmethod
+    def _text(cls, value: Any, info: ValidationInfo) -> str:
+        if not isinstance(value, str):
+            raise ValueError(f"{info.field_name} must be a string, not {quoted(value)}")
+        return value
+
+    @field_validator("log", mode="before")
+    @classmethod
+    def _log(cls, value: Any) -> Path | None:
+        if value is not None and not isinstance(value, (str, Path)):
+            raise ValueError(f"log must be a path or null, not {quoted(value)}")
+        return None if value is None else Path(value)
+
+    @field_validator("failure_time", "wall_time", "integration_time", "transient", mode="before")
+    @classmethod
+    def _seconds(cls, value: Any, info: ValidationInfo) -> float | None:
+        if not _number_or_none(value):
+            raise ValueError(f"{info.field_name} must be a number of seconds or null, not {quoted(value)}")
+        return None if value is None else float(value)
+
+    @field_validator("integrator", mode="before")
+    @classmethod
+    def _integrator(cls, value: Any) -> dict[str, Any] | None:
+        if value is not None and not isinstance(value, dict):
+            raise ValueError(f"integrator must be an object or null, not {quoted(value)}")
+        return value
 
     @property
     def ok(self) -> bool:
         """True when the run finished successfully."""
         return self.status.ok
+
+    def replace(self, **changes: Any) -> RunRecord:
+        """This record with ``changes`` (validated like a new record)."""
+        return type(self)(**{**{k: getattr(self, k) for k in RECORD_FIELDS}, **changes})
 
     @classmethod
     def from_result(cls, result: SimulationResult, metrics: dict[str, float | None], *, run_id: str,
@@ -153,7 +219,8 @@ class RunRecord:
 
     @classmethod
     def from_row(cls, row: Any) -> RunRecord:
-        """The record of a row written by ``to_row`` (or by an older auvctl, whose rows lack some fields).
+        """The record of a row written by ``to_row`` (or by an older auvctl, whose rows lack some fields:
+        version 0, before ``schema``).
 
         ``status``, ``reason``, ``message`` and ``metrics`` are required; the study's own fields are
         ignored. A metric null in the row with a ``metrics_status`` entry gets back its non-finite
@@ -164,40 +231,30 @@ class RunRecord:
         for key in ("status", "reason", "message", "metrics"):
             if key not in row:
                 raise AuvctlError(f"a run record needs '{key}'")
-        try:
-            status = Status(row["status"])
-        except ValueError:
-            raise AuvctlError(f"a run record's status must be one of {', '.join(Status)}, "
-                              f"not {quoted(row['status'])}") from None
-        try:
-            reason = Reason(row["reason"]) if row["reason"] not in ("", None) else None
-        except ValueError:
-            raise AuvctlError(f"a run record's reason must be empty or one of {', '.join(Reason)}, "
-                              f"not {quoted(row['reason'])}") from None
-        metrics = row["metrics"]
-        if not isinstance(metrics, dict) or not all(isinstance(k, str) and _number_or_none(v)
-                                                    for k, v in metrics.items()):
-            raise AuvctlError(f"a run record's metrics must map names to finite numbers or null, not "
-                              f"{quoted(metrics)}")
-        metrics = {**metrics, **_nonfinite(row.get("metrics_status", {}), metrics)}
-        log = row.get("log")
-        if log is not None and not isinstance(log, str):
-            raise AuvctlError(f"a run record's log must be a path or null, not {quoted(log)}")
-        schema = row.get("schema", 0)  # rows before the version field are version 0: the same fields, fewer
+        schema = row.get("schema", 0)
         if not isinstance(schema, int) or isinstance(schema, bool) or not 0 <= schema <= ROW_SCHEMA:
             raise AuvctlError(f"a run record's schema must be a version up to {ROW_SCHEMA} (a newer auvctl "
                               f"wrote it?), not {quoted(schema)}")
-        integrator = row.get("integrator")
-        if integrator is not None and not isinstance(integrator, dict):
-            raise AuvctlError(f"a run record's integrator must be an object or null, not {quoted(integrator)}")
-        return cls(
-            _text(row, "run_id"), _text(row, "scenario"), _text(row, "controller"), status, reason,
-            _text(row, "message"), metrics, None if log is None else Path(log), _time(row, "failure_time"),
-            _time(row, "wall_time"), _time(row, "integration_time"), _time(row, "transient"), integrator,
-        )
+        fields = {k: row[k] for k in RECORD_FIELDS[:-1] if k in row}
+        fields |= {k: "" for k in ("run_id", "scenario", "controller") if k not in row}
+        try:
+            record = cls(**fields)
+        except ValidationError as exc:
+            raise AuvctlError(f"a run record's {validation_message(exc)}") from None
+        if not all(_number_or_none(v) for v in row["metrics"].values()):  # a row holds finite numbers or null
+            raise AuvctlError(f"a run record's metrics must map names to finite numbers or null, not "
+                              f"{quoted(row['metrics'])}")
+        return record.replace(metrics={**record.metrics, **_nonfinite(row.get("metrics_status", {}), record.metrics)})
 
 
-def _number_or_none(value: Any) -> bool:
+def validation_message(exc: ValidationError) -> str:
+    """The first error of a model's ``ValidationError``, as its validator worded it (pydantic's prefix dropped)."""
+    return str(exc.errors()[0]["msg"]).removeprefix("Value error, ")
+
+
+def _number_or_none(value: Any, nonfinite: bool = False) -> bool:
+    if nonfinite and isinstance(value, float):
+        return True
     return value is None or is_finite_number(value)
 
 
@@ -211,15 +268,156 @@ def _nonfinite(status: Any, metrics: dict) -> dict[str, float]:
     return {k: NONFINITE[v] for k, v in status.items()}
 
 
-def _text(row: dict, key: str) -> str:
-    value = row.get(key, "")
-    if not isinstance(value, str):
-        raise AuvctlError(f"a run record's {key} must be a string, not {quoted(value)}")
-    return value
+class SweepCoordinates(StrictModel):
+    """Where a sweep's run lies: its grid point and sample numbers and their values (absent from lines
+    of runs that have none)."""
+
+    point: int | None = None
+    sample: int | None = None
+    grid: dict[str, Any] = Field(default_factory=dict)
+    random: dict[str, Any] = Field(default_factory=dict)
+
+    @field_validator("point", "sample", mode="before")
+    @classmethod
+    def _index(cls, value: Any, info: ValidationInfo) -> int | None:
+        if value is not None and (not isinstance(value, int) or isinstance(value, bool) or value < 0):
+            raise ValueError(f"{info.field_name} must be an integer >= 0, not {quoted(value)}")
+        return value
+
+    @field_validator("grid", "random", mode="before")
+    @classmethod
+    def _values(cls, value: Any, info: ValidationInfo) -> dict[str, Any]:
+        if not isinstance(value, dict):
+            raise ValueError(f"{info.field_name} must map keys to values, not {quoted(value)}")
+        return value
 
 
-def _time(row: dict, key: str) -> float | None:
-    value = row.get(key)
-    if not _number_or_none(value):
-        raise AuvctlError(f"a run record's {key} must be a number of seconds or null, not {quoted(value)}")
-    return None if value is None else float(value)
+class ManifestRow(StrictModel):
+    """A sweep manifest line (``manifest.jsonl``): the run's id and coordinates, then its ``RunRecord``'s
+    row, flat (the record's ``schema`` is the line's)."""
+
+    model_config = ConfigDict(arbitrary_types_allowed=True)
+
+    run_id: str
+    at: SweepCoordinates
+    record: RunRecord
+
+    def to_row(self) -> dict[str, Any]:
+        """The manifest line: id and coordinates, then the record's row."""
+        return {"run_id": self.run_id, "controller": self.record.controller, **self.at.model_dump(),
+                **self.record.replace(run_id=self.run_id).to_row()}
+
+    @classmethod
+    def from_row(cls, row: Any) -> ManifestRow:
+        """The model of a manifest line (of any version); an ``AuvctlError`` names the first bad field."""
+        run_id = row.get("run_id") if isinstance(row, dict) else None
+        if not isinstance(run_id, str) or not run_id:
+            raise AuvctlError(f"a manifest row needs a run_id string, not {quoted(run_id)}")
+        try:
+            at = SweepCoordinates(**{k: row[k] for k in SweepCoordinates.model_fields if k in row})
+        except ValidationError as exc:
+            raise AuvctlError(f"run {run_id}: a manifest row's {validation_message(exc)}") from None
+        try:
+            return cls(run_id=run_id, at=at, record=RunRecord.from_row(row))
+        except AuvctlError as exc:
+            raise AuvctlError(f"run {run_id}: {exc.message}") from None
+
+
+HISTORY_SCHEMA = 1  # the version of ``HistoryRow.to_row``'s shape: 1 added schema
+
+
+class HistoryRun(StrictModel):
+    """One run of a tune's parameter set: its record (run id: the training scenario), the objective's
+    value on it (None where the run failed or a metric was undefined) and the constraints it violated."""
+
+    model_config = ConfigDict(arbitrary_types_allowed=True)
+
+    record: RunRecord
+    value: float | None = None
+    violations: list[dict[str, Any]] = Field(default_factory=list)
+
+    def to_row(self) -> dict[str, Any]:
+        """The record's reproducible row (no timings) with the value and violations."""
+        return {**self.record.to_row(timings=False), "value": self.value, "violations": self.violations}
+
+
+class HistoryRow(StrictModel):
+    """A tune history line (``history.jsonl``): the set's number and values, its (penalised) objective
+    and why, and each training scenario's run."""
+
+    model_config = ConfigDict(arbitrary_types_allowed=True)
+
+    params: dict[str, float]
+    index: int
+    objective: float
+    penalised: bool
+    reasons: list[str]
+    runs: list[HistoryRun]
+
+    @field_validator("params", mode="before")
+    @classmethod
+    def _params(cls, value: Any) -> dict[str, float]:
+        if not isinstance(value, dict) or not value or not all(is_finite_number(v) for v in value.values()):
+            raise ValueError(f"params must map keys to finite numbers, not {quoted(value)}")
+        return {k: float(v) for k, v in value.items()}
+
+    @field_validator("index", mode="before")
+    @classmethod
+    def _index(cls, value: Any) -> int:
+        if not isinstance(value, int) or isinstance(value, bool):
+            raise ValueError(f"index must be an integer, not {quoted(value)}")
+        return value
+
+    @field_validator("objective", mode="before")
+    @classmethod
+    def _objective(cls, value: Any) -> float:
+        if not is_finite_number(value):
+            raise ValueError(f"objective must be a finite number, not {quoted(value)}")
+        return float(value)
+
+    @field_validator("penalised", mode="before")
+    @classmethod
+    def _penalised(cls, value: Any) -> bool:
+        if not isinstance(value, bool):
+            raise ValueError(f"penalised must be true or false, not {quoted(value)}")
+        return value
+
+    @field_validator("reasons", mode="before")
+    @classmethod
+    def _reasons(cls, value: Any) -> list[str]:
+        if not isinstance(value, list) or not all(isinstance(r, str) for r in value):
+            raise ValueError(f"reasons must be a list of strings, not {quoted(value)}")
+        return value
+
+    def to_row(self) -> dict[str, Any]:
+        """The history line."""
+        return {"schema": HISTORY_SCHEMA, "index": self.index, "params": self.params, "objective": self.objective,
+                "penalised": self.penalised, "reasons": self.reasons, "runs": [run.to_row() for run in self.runs]}
+
+    @classmethod
+    def from_row(cls, row: dict) -> HistoryRow:
+        """The model of a history line (of any version); an ``AuvctlError`` names the first bad field."""
+        schema = row.get("schema", 0)
+        if not isinstance(schema, int) or isinstance(schema, bool) or not 0 <= schema <= HISTORY_SCHEMA:
+            raise AuvctlError(f"a history row's schema must be a version up to {HISTORY_SCHEMA} (a newer auvctl "
+                              f"wrote it?), not {quoted(schema)}")
+        fields: dict[str, Any] = {k: row.get(k) for k in ("params", "index", "objective", "penalised", "reasons")}
+        try:
+            cls.model_validate({**fields, "runs": []})
+        except ValidationError as exc:
+            raise AuvctlError(f"a history row's {validation_message(exc)}") from None
+        runs = row.get("runs")
+        if not isinstance(runs, list):
+            raise AuvctlError(f"a history row's runs must be a list, not {quoted(runs)}")
+        return cls(**fields, runs=[HistoryRun(record=RunRecord.from_row(run), value=_value(run),
+                                              violations=_violations(run)) for run in runs])
+
+
+def _value(run: dict) -> float | None:
+    value: Any = run.get("value")
+    return float(value) if is_finite_number(value) else None
+
+
+def _violations(run: dict) -> list[dict[str, Any]]:
+    violations = run.get("violations")
+    return [v for v in violations if isinstance(v, dict)] if isinstance(violations, list) else []

@@ -18,7 +18,9 @@ from auvctl.core.outcome import Reason, Status
 from auvctl.io.jsonl import append_line, end_torn_line, read_objects
 from auvctl.io.names import safe_name
 from auvctl.io.study_folder import HISTORY, MANIFEST
-from auvctl.result import RunRecord
+from auvctl.config.scenario import load_scenario
+from auvctl.result import HISTORY_SCHEMA, ROW_SCHEMA, HistoryRow, ManifestRow, RunRecord
+from auvctl.studies.runs import RunRequest, execute
 from auvctl.studies.tune import read_history
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -144,3 +146,45 @@ def test_an_overlay_writes_what_it_reads(tmp_path):
     assert read_overlay(tmp_path / "best.yaml") == overlay
     committed = read_overlay(ROOT / "results" / "tuned" / "smc.best.yaml")
     assert committed.controller == "smc" and committed.set
+
+
+# ---------------------------------------------------------------------------------------------
+# One JSON shape, versioned: old rows still read, the run's metrics file is its record's row
+
+
+def test_an_old_manifest_line_reads_and_comes_back_with_its_schema():
+    path = ROOT / "results" / "sweeps" / "paper_case2_robustness.manifest.jsonl"
+    old = json.loads(path.read_text().splitlines()[0])  # written before the schema field (version 0)
+    assert "schema" not in old
+    row = ManifestRow.from_row(old)
+    assert row.record.ok and row.at.point == old["point"] and row.at.random == old["random"]
+    again = row.to_row()
+    assert again["schema"] == ROW_SCHEMA and {k: again[k] for k in old} == old  # every old field as it was
+
+
+def test_an_old_history_line_reads_and_a_newer_one_is_refused():
+    run = {"scenario": "train.yaml", "status": "success", "reason": "", "message": "completed", "value": 1.5,
+           "violations": [], "metrics": {"pos_err_max": 2.0}}  # a tune history run before RunRecord and schema
+    old = {"index": 3, "params": {"k": 2}, "objective": 1.5, "penalised": False, "reasons": [], "runs": [run]}
+    row = HistoryRow.from_row(old)
+    assert (row.index, row.params, row.objective, row.runs[0].value) == (3, {"k": 2.0}, 1.5, 1.5)
+    again = row.to_row()
+    assert again["schema"] == HISTORY_SCHEMA and again["runs"][0]["schema"] == ROW_SCHEMA
+    assert again["runs"][0]["metrics"] == {"pos_err_max": 2.0} and again["runs"][0]["value"] == 1.5
+    with pytest.raises(AuvctlError, match="a history row's schema must be a version up to 1"):
+        HistoryRow.from_row({**old, "schema": HISTORY_SCHEMA + 1})
+    with pytest.raises(AuvctlError, match="a run record's schema must be a version up to 1"):
+        RunRecord.from_row({**run, "schema": ROW_SCHEMA + 1})
+
+
+def test_executing_a_run_writes_its_record_row_as_the_metrics_file(tmp_path):
+    sc = load_scenario(ROOT / "scenarios" / "paper_case1.yaml", ["duration=1"])
+    record = execute(RunRequest(sc, run_id="one", log=tmp_path / "one.h5", metrics_json=True, transient=0.5))
+    assert record.ok and record.log == tmp_path / "one.h5" and record.result is None
+    stored = json.loads((tmp_path / "one.metrics.json").read_text())
+    assert stored == json.loads(json.dumps(record.to_row()))  # the file is the row, nothing else
+    assert stored["transient"] == 0.5 and stored["integrator"]["n_steps"] > 0 and stored["run_id"] == "one"
+    back = RunRecord.from_row(stored)
+    assert back.replace(integrator=None) == record.replace(integrator=None)
+    again = execute(RunRequest(sc, log=tmp_path / "one.h5", overwrite=False))  # the log is there: a failed run
+    assert (again.status, again.reason, again.log) == (Status.FAILED, Reason.LOG_WRITE, None)

@@ -332,10 +332,11 @@ def test_overlay_round_trip_through_load_scenario(tmp_path):
     assert row["objective"] == pytest.approx(row["runs"][0]["metrics"]["pos_err_rms"]
                                              + 0.001 * row["runs"][0]["metrics"]["effort_T"], rel=1e-12)
     line = json.loads((tmp_path / "out" / HISTORY).read_text().splitlines()[0])
-    assert set(line) == {"index", "params", "objective", "penalised", "reasons", "runs"}
+    assert set(line) == {"schema", "index", "params", "objective", "penalised", "reasons", "runs"}
     # each run: its RunRecord row without timings (a history is reproducible), its value and violations
-    assert set(line["runs"][0]) == {"run_id", "scenario", "controller", "status", "reason", "message", "metrics",
-                                    "metrics_status", "log", "failure_time", "value", "violations"}
+    assert set(line["runs"][0]) == {"schema", "run_id", "scenario", "controller", "status", "reason", "message",
+                                    "metrics", "metrics_status", "log", "failure_time", "transient", "value",
+                                    "violations"}
     assert line["runs"][0]["run_id"] == scenario.name and line["runs"][0]["controller"] == "smc"
 
 

@@ -22,11 +22,11 @@ from auvctl.analysis.metrics import METRICS
 from auvctl.analysis.report import unknown_metric
 from auvctl.core.errors import AuvctlError
 from auvctl.core.outcome import Status
-from auvctl.core.strict_json import dumps, is_finite_number, quoted
+from auvctl.core.strict_json import dumps, is_finite_number
 from auvctl.io.atomic import atomic_write
 from auvctl.io.jsonl import line_error, read_objects
 from auvctl.io.study_folder import MANIFEST
-from auvctl.result import RunRecord
+from auvctl.result import ManifestRow
 
 COLUMNS = (
     "controller", "point", "grid", "metric", "unit", "n", "n_failed",
@@ -58,23 +58,10 @@ def read_manifest(folder: str | Path) -> list[dict]:
     return list(rows.values())
 
 
-def check_manifest_row(row: dict) -> None:
-    """Check a manifest line: a run id, the run's coordinates where given (point, sample, grid and
-    random values by key) and its outcome (``RunRecord.from_row``); an ``AuvctlError`` names the first bad field."""
-    run_id = row.get("run_id")
-    if not isinstance(run_id, str) or not run_id:
-        raise AuvctlError(f"a manifest row needs a run_id string, not {quoted(run_id)}")
-    for key in ("point", "sample"):
-        value = row.get(key)
-        if value is not None and (not isinstance(value, int) or isinstance(value, bool) or value < 0):
-            raise AuvctlError(f"run {run_id}: a manifest row's {key} must be an integer >= 0, not {quoted(value)}")
-    for key in ("grid", "random"):
-        if not isinstance(row.get(key, {}), dict):
-            raise AuvctlError(f"run {run_id}: a manifest row's {key} must map keys to values, not {quoted(row[key])}")
-    try:
-        RunRecord.from_row(row)
-    except AuvctlError as exc:
-        raise AuvctlError(f"run {run_id}: {exc.message}") from None
+def check_manifest_row(row: dict) -> ManifestRow:
+    """A manifest line as its model (``auvctl.result.ManifestRow``): a run id, the run's coordinates where
+    given and its outcome; an ``AuvctlError`` names the first bad field."""
+    return ManifestRow.from_row(row)
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Annotated
 
 import typer
@@ -54,7 +53,7 @@ def batch(
     with progress("simulating", COUNT, total=len(loaded), description="runs") as update:  # a signal stops it at once
         show = None if update is None else lambda done, total: update(completed=done)
         runs = simulate_many(loaded, workers, transient, show)
-    rows = [dataclasses.replace(r, run_id=str(path)) for path, r in zip(scenarios, runs, strict=True)]
+    rows = [r.replace(run_id=str(path)) for path, r in zip(scenarios, runs, strict=True)]
     if as_json:
         print_json(render.batch_json(transient, rows, names))
     else:

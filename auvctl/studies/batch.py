@@ -9,7 +9,6 @@ compiled code; other executors get each scenario as YAML text with its folder, a
 
 from __future__ import annotations
 
-import dataclasses
 import os
 from collections.abc import Callable
 from pathlib import Path
@@ -86,7 +85,7 @@ def simulate_many(
         fn, tasks = simulate_text, [(str(i), (sc.to_yaml(), where[i], transient)) for i, sc in enumerate(scenarios)]
     for done, (key, record) in enumerate(executor.run(fn, tasks, None, stop), start=1):
         sc = scenarios[int(key)]
-        records[int(key)] = dataclasses.replace(record, run_id=sc.name, scenario=sc.name, controller=sc.controller.name)
+        records[int(key)] = record.replace(run_id=sc.name, scenario=sc.name, controller=sc.controller.name)
         if progress is not None:
             progress(done, total)
     if len(records) < total:  # the executor returns early only when stop() says so

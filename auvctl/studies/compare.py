@@ -37,7 +37,7 @@ class Comparison:
 
     def select(self, names: list[str]) -> Comparison:
         """This comparison with only the metrics ``names`` (``--metrics``), in that order."""
-        runs = [replace(r, metrics={k: r.metrics[k] for k in names if k in r.metrics}) for r in self.runs]
+        runs = [r.replace(metrics={k: r.metrics[k] for k in names if k in r.metrics}) for r in self.runs]
         ratios = {c: {k: by[k] for k in names if k in by} for c, by in self.ratios.items()}
         return replace(self, runs=runs, ratios=ratios)
 

@@ -82,8 +82,8 @@ def with_log(record: RunRecord, path: Path, transient: float, overwrite: bool,
         write_log(record.result, path, record.metrics, transient, overwrite=overwrite, compression=compression)
     except Exception as exc:  # a full disk, a vanished folder, an HDF5 error: this run's failure
         failed_now = failed_record(record, f"its log could not be written to {path}: {exception_text(exc)}")
-        return dataclasses.replace(failed_now, log=None)
-    return dataclasses.replace(record, log=path)
+        return failed_now.replace(log=None)
+    return record.replace(log=path)
 
 
 ProgressFn = Callable[[float], None]
@@ -147,7 +147,7 @@ def execute(request: RunRequest) -> RunRecord:
         record = with_log(record, request.log, request.transient, request.overwrite, sc.logging.compression)
         if request.metrics_json and record.log is not None:
             record = with_metrics_json(record, request.overwrite)
-    return record if request.keep_result else dataclasses.replace(record, result=None)
+    return record if request.keep_result else record.replace(result=None)
 
 
 def with_metrics_json(record: RunRecord, overwrite: bool) -> RunRecord:
@@ -172,8 +172,8 @@ METRICS_KEYS = ("metrics", "metrics_status")  # written by ``write_metrics_json`
 def failed_record(record: RunRecord, note: str) -> RunRecord:
     """``record`` failed (reason ``log_write``) with ``note`` saying how, or with ``note`` added when it had failed."""
     if not record.ok:
-        return dataclasses.replace(record, message=f"{record.message}; {note}")
-    return dataclasses.replace(record, status=Status.FAILED, reason=Reason.LOG_WRITE, message=note)
+        return record.replace(message=f"{record.message}; {note}")
+    return record.replace(status=Status.FAILED, reason=Reason.LOG_WRITE, message=note)
 
 
 def plan_run(path: Path, overrides: list[str], controller: str | None = None, params: Path | None = None,

@@ -20,7 +20,6 @@ without one is rewritten).
 
 from __future__ import annotations
 
-import dataclasses
 import itertools
 import math
 import re
@@ -44,7 +43,7 @@ from auvctl.io.atomic import check_folder, check_target
 from auvctl.io.jsonl import append_line, end_torn_line
 from auvctl.io.names import safe_name
 from auvctl.io.study_folder import MANIFEST, SWEEP_RUNS, SWEEP_SPEC
-from auvctl.result import RunRecord
+from auvctl.result import ManifestRow, RunRecord, SweepCoordinates
 from auvctl.studies.executors import Executor, LocalExecutor
 from auvctl.studies.runs import RunRequest, execute, failed_result, with_log
 
@@ -152,9 +151,9 @@ class SweepRun:
     compression: LogCompression  # its scenario's logging.compression: how its log is stored
 
     def manifest_row(self, record: RunRecord) -> dict:
-        """Its manifest line: its id and coordinates, then ``record``'s row."""
-        return {"run_id": self.run_id, "controller": self.controller, "point": self.point, "sample": self.sample,
-                "grid": self.grid, "random": self.random, **record.to_row()}
+        """Its manifest line (``ManifestRow``): its id and coordinates, then ``record``'s row."""
+        at = SweepCoordinates(point=self.point, sample=self.sample, grid=self.grid, random=self.random)
+        return ManifestRow(run_id=self.run_id, at=at, record=record.replace(controller=self.controller)).to_row()
 
 
 def expand(spec: SweepSpec, base_dir: Path) -> list[SweepRun]:
@@ -310,17 +309,17 @@ def run_sweep(
     for run_id, record in executor.run(run_one, tasks, spec.run_timeout, stop):
         run = by_id[run_id]
         logged = in_worker and record.run_id == run_id  # its worker wrote its log (or failed to: log_write)
-        record = dataclasses.replace(record, run_id=run_id, scenario=run.scenario, controller=run.controller)
+        record = record.replace(run_id=run_id, scenario=run.scenario, controller=run.controller)
         if run.log is not None:
             if not logged:
                 if record.result is None:  # it raised in its worker, the worker died or it was killed
-                    record = dataclasses.replace(record, result=failed_result(
+                    record = record.replace(result=failed_result(
                         run.scenario, run.scenario_yaml, run.controller, record.reason or Reason.EXCEPTION,
                         record.message))
                 record = with_log(record, folder / run.log, spec.transient, overwrite=True, compression=run.compression)
             if record.log is not None:
-                record = dataclasses.replace(record, log=Path(run.log))  # the manifest's: relative to the folder
-        record = dataclasses.replace(record, result=None)
+                record = record.replace(log=Path(run.log))  # the manifest's: relative to the folder
+        record = record.replace(result=None)
         append_line(manifest, run.manifest_row(record))
         out.executed.append(run_id)
         if not record.ok:

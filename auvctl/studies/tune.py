@@ -41,7 +41,6 @@ done is simulated again and the result is that of an uninterrupted run.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import os
 from collections.abc import Callable
@@ -60,11 +59,10 @@ from auvctl.config.specfile import SpecSource, read_spec, top_level_keys, valida
 from auvctl.core.errors import AuvctlError, ScenarioError, ScenarioErrors
 from auvctl.core.outcome import Reason, Status
 from auvctl.core.strict import StrictModel
-from auvctl.core.strict_json import is_finite_number, quoted
 from auvctl.io.atomic import atomic_write_text
 from auvctl.io.jsonl import append_lines, end_torn_line, line_error, read_objects
 from auvctl.io.study_folder import BEST, CONVERGENCE, HISTORY, TUNE_SPEC, prepare_study_folder
-from auvctl.result import RunRecord, finite_metrics
+from auvctl.result import HistoryRow, HistoryRun, RunRecord, finite_metrics
 from auvctl.studies.executors import Executor, LocalExecutor
 from auvctl.studies.objective import ObjectiveUndefined, parse_constraint, parse_objective, shortfall
 
@@ -398,35 +396,35 @@ class _Evaluator:
     def _row(self, key: tuple[float, ...], records: list[RunRecord], index: int) -> dict:
         """The history line of set number ``index``: per training scenario its run's record (run id: the
         scenario's label) with its objective value and violations, the (penalised) objective and why."""
-        runs: list[dict[str, Any]] = []
+        runs: list[HistoryRun] = []
         reasons: list[str] = []
         values: list[float] = []
         amounts = 0.0
         for t, record in zip(self.training, records, strict=True):
             metrics = finite_metrics(record.metrics)
-            run: dict[str, Any] = {**dataclasses.replace(record, run_id=t.label).to_row(timings=False), "value": None,
-                   "violations": []}
-            runs.append(run)
+            value: float | None = None
+            violations: list[dict[str, Any]] = []
             if not record.ok:
                 reasons.append(f"{t.label}: the run failed ({record.reason or ''}: {record.message})")
-                continue
-            try:
-                run["value"] = self.objective.evaluate(metrics)
-                values.append(run["value"])
-            except ObjectiveUndefined as exc:
-                reasons.append(f"{t.label}: {exc}")
-            for c in self.constraints:
-                missed = shortfall(c, metrics.get(c.metric))
-                if missed is not None:
-                    value = metrics.get(c.metric)
-                    run["violations"].append({"constraint": str(c), "value": value, "amount": missed})
-                    amounts += missed
-                    shown = "undefined" if value is None else f"{value:.6g}"
-                    reasons.append(f"{t.label}: {c.metric} = {shown} violates the constraint {c}")
+            else:
+                try:
+                    value = self.objective.evaluate(metrics)
+                    values.append(value)
+                except ObjectiveUndefined as exc:
+                    reasons.append(f"{t.label}: {exc}")
+                for c in self.constraints:
+                    missed = shortfall(c, metrics.get(c.metric))
+                    if missed is not None:
+                        got = metrics.get(c.metric)
+                        violations.append({"constraint": str(c), "value": got, "amount": missed})
+                        amounts += missed
+                        shown = "undefined" if got is None else f"{got:.6g}"
+                        reasons.append(f"{t.label}: {c.metric} = {shown} violates the constraint {c}")
+            runs.append(HistoryRun(record=record.replace(run_id=t.label), value=value, violations=violations))
         penalised = bool(reasons)
         objective = (self.spec.penalty * (1 + len(reasons)) + amounts) if penalised else sum(values) / len(values)
-        return {"index": index, "params": dict(zip(self.spec.params, key, strict=True)),
-                "objective": objective, "penalised": penalised, "reasons": reasons, "runs": runs}
+        return HistoryRow(index=index, params=dict(zip(self.spec.params, key, strict=True)), objective=objective,
+                          penalised=penalised, reasons=reasons, runs=runs).to_row()
 
 
 # ---------------------------------------------------------------------------------------------
@@ -470,7 +468,7 @@ def read_history(folder: str | Path) -> list[dict]:
     rows: dict[tuple, dict] = {}
     for number, row in lines:
         try:
-            _check_history_row(row)
+            HistoryRow.from_row(row)
             first = next(iter(rows.values()), row)
             if list(row["params"]) != list(first["params"]):
                 raise AuvctlError(f"a history row's params must be {', '.join(first['params'])}, as on the "
@@ -479,27 +477,6 @@ def read_history(folder: str | Path) -> list[dict]:
             raise line_error(path, number, exc.message) from None
         rows[tuple(row["params"].values())] = row
     return list(rows.values())
-
-
-def _check_history_row(row: dict) -> None:
-    """Check the fields of a history line that resuming and reports read (``AuvctlError`` naming one)."""
-    params = row.get("params")
-    if not isinstance(params, dict) or not params or not all(is_finite_number(v) for v in params.values()):
-        raise AuvctlError(f"a history row's params must map keys to finite numbers, not {quoted(params)}")
-    index, objective = row.get("index"), row.get("objective")
-    if not isinstance(index, int) or isinstance(index, bool):
-        raise AuvctlError(f"a history row's index must be an integer, not {quoted(index)}")
-    if not is_finite_number(objective):
-        raise AuvctlError(f"a history row's objective must be a finite number, not {quoted(objective)}")
-    if not isinstance(row.get("penalised"), bool):
-        raise AuvctlError(f"a history row's penalised must be true or false, not {quoted(row.get('penalised'))}")
-    reasons, runs = row.get("reasons"), row.get("runs")
-    if not isinstance(reasons, list) or not all(isinstance(r, str) for r in reasons):
-        raise AuvctlError(f"a history row's reasons must be a list of strings, not {quoted(reasons)}")
-    if not isinstance(runs, list):
-        raise AuvctlError(f"a history row's runs must be a list, not {quoted(runs)}")
-    for run in runs:
-        RunRecord.from_row(run)
 
 
 def _spec_yaml(spec: TuneSpec, base_dir: Path) -> str:
