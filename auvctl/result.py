@@ -176,6 +176,10 @@ class RunRecord(StrictModel):
         """True when the run finished successfully."""
         return self.status.ok
 
+    def select(self, names: list[str] | tuple[str, ...]) -> RunRecord:
+        """This record with only the metrics ``names``, in that order (a name it lacks: undefined, None)."""
+        return self.replace(metrics={k: self.metrics.get(k) for k in names})
+
     def replace(self, **changes: Any) -> RunRecord:
         """This record with ``changes`` (validated like a new record)."""
         return type(self)(**{**{k: getattr(self, k) for k in RECORD_FIELDS}, **changes})

@@ -109,11 +109,14 @@ def test_report_table_markdown_and_csv():
 
 def test_batch_json_names_the_scenario_files():
     data = render.batch_json(20.0, reports(), ["pos_err_max"])
-    assert json.loads(render.json_text(data)) == {"transient": 20.0, "runs": [
-        {"scenario_file": "logs/a.h5", "scenario": "s1", "controller": "neso", "status": "success", "message": "",
-         "metrics": {"pos_err_max": 0.25}, "metrics_status": {}},
-        {"scenario_file": "logs/b.h5", "scenario": "s2", "controller": "smc", "status": "failed", "message": "",
-         "metrics": {"pos_err_max": None}, "metrics_status": {}}]}
+    none = {"failure_time": None, "transient": None, "wall_time": None, "integration_time": None, "integrator": None}
+    assert json.loads(render.json_text(data)) == {"transient": 20.0, "runs": [  # each run's RunRecord row
+        {"scenario_file": "logs/a.h5", "schema": 1, "run_id": "logs/a.h5", "scenario": "s1", "controller": "neso",
+         "status": "success", "reason": "", "message": "", "metrics": {"pos_err_max": 0.25}, "metrics_status": {},
+         "log": "logs/a.h5", **none},
+        {"scenario_file": "logs/b.h5", "schema": 1, "run_id": "logs/b.h5", "scenario": "s2", "controller": "smc",
+         "status": "failed", "reason": "", "message": "", "metrics": {"pos_err_max": None}, "metrics_status": {},
+         "log": "logs/b.h5", **none}]}
 
 
 def test_tune_history_best_first_with_ties_by_index():

@@ -13,12 +13,12 @@ from hypothesis import strategies as st
 
 from auvctl.analysis.sweep_stats import read_manifest
 from auvctl.config.overlay import Overlay, read_overlay
+from auvctl.config.scenario import load_scenario
 from auvctl.core.errors import AuvctlError
 from auvctl.core.outcome import Reason, Status
 from auvctl.io.jsonl import append_line, end_torn_line, read_objects
 from auvctl.io.names import safe_name
 from auvctl.io.study_folder import HISTORY, MANIFEST
-from auvctl.config.scenario import load_scenario
 from auvctl.result import HISTORY_SCHEMA, ROW_SCHEMA, HistoryRow, ManifestRow, RunRecord
 from auvctl.studies.runs import RunRequest, execute
 from auvctl.studies.tune import read_history

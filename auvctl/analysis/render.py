@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
 from auvctl.core.errors import printable
-from auvctl.core.strict_json import dumps, nonfinite_status
+from auvctl.core.strict_json import dumps
 
 if TYPE_CHECKING:
     from auvctl.analysis.report import Check, Threshold
@@ -280,16 +280,11 @@ def report_json(transient: float, runs: Sequence[RunRecord], names: Sequence[str
     return {"transient": transient, "logs": rows, "checks": checks}
 
 
-def batch_json(transient: float, runs: Sequence[Run], names: Sequence[str]) -> dict[str, Any]:
-    """``auvctl batch --json``: each run (``run_id``: its scenario file) with the metrics ``names``
-    (non-finite ones null, named in ``metrics_status``)."""
-    rows = []
-    for r in runs:
-        metrics = {k: r.metrics.get(k) for k in names}
-        rows.append({"scenario_file": r.run_id, "scenario": r.scenario, "controller": r.controller,
-                     "status": r.status, "message": r.message, "metrics": metrics,
-                     "metrics_status": nonfinite_status(metrics)})
-    return {"transient": transient, "runs": rows}
+def batch_json(transient: float, runs: Sequence[RunRecord], names: Sequence[str]) -> dict[str, Any]:
+    """``auvctl batch --json``: each run's row (``RunRecord.to_row``; ``scenario_file``: its run id, the
+    scenario file) with the metrics ``names`` (non-finite ones null, named in ``metrics_status``)."""
+    return {"transient": transient, "runs": [{"scenario_file": r.run_id, **r.select(list(names)).to_row()}
+                                             for r in runs]}
 
 
 def best_first(history: Iterable[Mapping[str, Any]]) -> list[Mapping[str, Any]]:

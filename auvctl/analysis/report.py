@@ -30,7 +30,6 @@ from auvctl.core.strict_json import (
     JsonRefused,
     is_finite_number,
     loads,
-    nonfinite_status,
     quoted,
     status_of,
 )
@@ -41,12 +40,9 @@ _THRESHOLD = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(<=|>=|<|>)\s*([-+]?(?:
 
 
 def report_row(record: RunRecord, names: list[str] | None = None) -> dict:
-    """A log's JSON row in ``auvctl report``: its path, provenance, status, message and metrics
-    (``names``, default all), each non-finite one's status in ``metrics_status``."""
-    metrics = record.metrics if names is None else {k: record.metrics[k] for k in names}
-    return {"log": str(record.log), "scenario": record.scenario, "controller": record.controller,
-            "status": record.status, "message": record.message, "metrics": metrics,
-            "metrics_status": nonfinite_status(metrics)}
+    """A log's JSON row in ``auvctl report``: its record's row (``RunRecord.to_row``) with the metrics
+    ``names`` (default all), each non-finite one's status in ``metrics_status``."""
+    return (record if names is None else record.select(names)).to_row()
 
 
 @dataclass(frozen=True)

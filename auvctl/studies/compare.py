@@ -16,7 +16,6 @@ from auvctl.config.scenario import Scenario
 from auvctl.controllers import get_controller
 from auvctl.core.errors import AuvctlError
 from auvctl.core.outcome import Status
-from auvctl.core.strict_json import with_status
 from auvctl.io.names import safe_name
 from auvctl.result import RunRecord, SimulationResult
 from auvctl.studies.runs import Monitor, RunRequest, execute
@@ -47,19 +46,14 @@ class Comparison:
         return all(r.ok for r in self.runs)
 
     def to_dict(self) -> dict:
-        """JSON-able summary (no signals); each run's non-finite metrics named in its ``metrics_status``."""
+        """JSON-able summary (no signals): each run's row (``RunRecord.to_row``; its non-finite metrics named
+        in ``metrics_status``) with its tuned values and its ratios to the baseline."""
         return {
             "scenario": self.scenario,
             "baseline": self.baseline,
             "transient": self.transient,
-            "runs": [
-                {
-                    "controller": r.controller, "status": r.status, "reason": r.reason or "", "message": r.message,
-                    "log": None if r.log is None else str(r.log), "tuned": self.tuned.get(r.controller),
-                    **with_status(r.metrics), "ratios": self.ratios[r.controller],
-                }
-                for r in self.runs
-            ],
+            "runs": [{**r.to_row(), "tuned": self.tuned.get(r.controller), "ratios": self.ratios[r.controller]}
+                     for r in self.runs],
         }
 
 
