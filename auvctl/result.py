@@ -3,6 +3,7 @@ status), and the one record of a finished run that every study keeps (``RunRecor
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -425,3 +426,40 @@ def _value(run: dict) -> float | None:
 def _violations(run: dict) -> list[dict[str, Any]]:
     violations = run.get("violations")
     return [v for v in violations if isinstance(v, dict)] if isinstance(violations, list) else []
+
+
+@dataclass
+class Comparison:
+    """All runs of one comparison (``auvctl.studies.compare.compare``), in the order asked for (each
+    keeps its result, None if it raised),
+    the baseline's name, by controller each metric's ratio to the baseline's (None for a metric without
+    a direction), and the tuned values applied to each tuned controller."""
+
+    scenario: str
+    baseline: str
+    transient: float
+    runs: list[RunRecord]
+    ratios: dict[str, dict[str, float | None]]
+    tuned: dict[str, list[str]] = field(default_factory=dict)
+
+    def select(self, names: list[str]) -> Comparison:
+        """This comparison with only the metrics ``names`` (``--metrics``), in that order."""
+        runs = [r.replace(metrics={k: r.metrics[k] for k in names if k in r.metrics}) for r in self.runs]
+        ratios = {c: {k: by[k] for k in names if k in by} for c, by in self.ratios.items()}
+        return dataclasses.replace(self, runs=runs, ratios=ratios)
+
+    @property
+    def all_ok(self) -> bool:
+        """True when every run succeeded."""
+        return all(r.ok for r in self.runs)
+
+    def to_dict(self) -> dict:
+        """JSON-able summary (no signals): each run's row (``RunRecord.to_row``; its non-finite metrics named
+        in ``metrics_status``) with its tuned values and its ratios to the baseline."""
+        return {
+            "scenario": self.scenario,
+            "baseline": self.baseline,
+            "transient": self.transient,
+            "runs": [{**r.to_row(), "tuned": self.tuned.get(r.controller), "ratios": self.ratios[r.controller]}
+                     for r in self.runs],
+        }

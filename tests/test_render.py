@@ -19,8 +19,7 @@ from auvctl.analysis.render import Column, Role, Styled
 from auvctl.analysis.sweep_stats import MetricSummary
 from auvctl.cli import console
 from auvctl.core.outcome import Reason, Status
-from auvctl.result import RunRecord
-from auvctl.studies.compare import Comparison
+from auvctl.result import Comparison, RunRecord
 
 
 @pytest.mark.parametrize(("value", "text"), [

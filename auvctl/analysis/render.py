@@ -15,7 +15,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Any
 
 from auvctl.core.errors import printable
 from auvctl.core.strict_json import dumps
@@ -23,8 +23,7 @@ from auvctl.core.strict_json import dumps
 if TYPE_CHECKING:
     from auvctl.analysis.report import Check, Threshold
     from auvctl.analysis.sweep_stats import MetricSummary
-    from auvctl.core.outcome import Status
-    from auvctl.result import RunRecord
+    from auvctl.result import Comparison, RunRecord
 
 
 class Role(StrEnum):
@@ -63,45 +62,30 @@ class Table:
     rows: list[Sequence[Cell]] = field(default_factory=list)
 
 
-class Run(Protocol):
-    """What rendering reads of a finished run (``auvctl.result.RunRecord``; ``run_id``: its log or
-    scenario file in reports and batches)."""
+class Format(StrEnum):
+    """The formats a result is printed in (``--format``; ``--json``, ``--csv``)."""
 
-    @property
-    def run_id(self) -> str: ...
-    @property
-    def scenario(self) -> str: ...
-    @property
-    def controller(self) -> str: ...
-    @property
-    def status(self) -> Status: ...
-    @property
-    def reason(self) -> str | None: ...
-    @property
-    def message(self) -> str: ...
-    @property
-    def metrics(self) -> dict[str, float | None]: ...
-    @property
-    def log(self) -> Path | None: ...
-    @property
-    def ok(self) -> bool: ...
+    table = "table"
+    json = "json"
+    csv = "csv"
+    markdown = "markdown"
 
 
-class ComparisonLike(Protocol):
-    """What rendering reads of a comparison (``auvctl.studies.compare.Comparison``)."""
+@dataclass
+class Output:
+    """One result (a run, a comparison, a report, a sweep's statistics, a tune) in every format it has:
+    the table the console draws with the ``lines`` under it, and the text of each other format
+    (``text``), made when asked. Every command prints its result through ``auvctl.cli.console.emit``."""
 
-    @property
-    def scenario(self) -> str: ...
-    @property
-    def baseline(self) -> str: ...
-    @property
-    def transient(self) -> float: ...
-    @property
-    def runs(self) -> Sequence[Run]: ...
-    @property
-    def ratios(self) -> Mapping[str, Mapping[str, float | None]]: ...
-    @property
-    def tuned(self) -> Mapping[str, Sequence[str]]: ...
+    table: Table
+    formats: Mapping[Format, Callable[[], str]] = field(default_factory=dict)
+    lines: list[str] = field(default_factory=list)
+
+    def text(self, fmt: Format) -> str:
+        """The result as ``fmt`` text (JSON, CSV, Markdown), where it has that format."""
+        if fmt not in self.formats:
+            raise ValueError(f"'{self.table.title}' has no {fmt} form")
+        return self.formats[fmt]()
 
 
 def plain(cell: Cell) -> str:
@@ -169,7 +153,7 @@ def run_summary(status: str, message: str, stats: Mapping[str, Any], log: Path, 
             f"{stats['n_jac']} Jacobians; wall time {stats['wall_time']:.2f} s\nlog: {log}\nmetrics: {metrics_file}")
 
 
-def comparison_table(comp: ComparisonLike) -> Table:
+def comparison_table(comp: Comparison) -> Table:
     """Metrics side by side, one column per controller, with the ratio to the baseline."""
     from auvctl.analysis.metrics import METRICS
 
@@ -193,14 +177,14 @@ def comparison_table(comp: ComparisonLike) -> Table:
     return table
 
 
-def comparison_lines(comp: ComparisonLike) -> list[str]:
+def comparison_lines(comp: Comparison) -> list[str]:
     """One line per compared controller under the table: its outcome and its log."""
     return [f"{r.controller}: {r.status}: {r.message}; {f'log: {r.log}' if r.log else 'no log'}"
             + (f"; tuned: {', '.join(comp.tuned[r.controller])}" if r.controller in comp.tuned else "")
             for r in comp.runs]
 
 
-def comparison_csv(comp: ComparisonLike) -> str:
+def comparison_csv(comp: Comparison) -> str:
     """A comparison as CSV: one line per controller and metric (a run without metrics: one empty line)."""
     from auvctl.analysis.metrics import METRICS
 
@@ -216,7 +200,7 @@ def comparison_csv(comp: ComparisonLike) -> str:
     return csv_text(rows)
 
 
-def report_table(runs: Sequence[Run], names: Sequence[str], transient: float, what: str = "log") -> Table:
+def report_table(runs: Sequence[RunRecord], names: Sequence[str], transient: float, what: str = "log") -> Table:
     """Metrics as rows, one column per log (or run, headed by its scenario file) side by side."""
     table = Table(f"{len(runs)} {what}(s) (transient {transient:g} s)",
                   [Column("metric"), Column("unit"),
@@ -226,7 +210,7 @@ def report_table(runs: Sequence[Run], names: Sequence[str], transient: float, wh
     return table
 
 
-def report_markdown(runs: Sequence[Run], names: Sequence[str]) -> str:
+def report_markdown(runs: Sequence[RunRecord], names: Sequence[str]) -> str:
     """The same layout as ``report_table``, as a Markdown table."""
     header = ["metric", "unit"] + [f"{Path(r.run_id).name} ({r.scenario} / {r.controller})" for r in runs]
     rows = [["status", ""] + [str(r.status) for r in runs]]
@@ -234,7 +218,7 @@ def report_markdown(runs: Sequence[Run], names: Sequence[str]) -> str:
     return markdown_table(header, rows)
 
 
-def report_summary(runs: Sequence[Run], names: Sequence[str], transient: float, checks: Sequence[Check]) -> str:
+def report_summary(runs: Sequence[RunRecord], names: Sequence[str], transient: float, checks: Sequence[Check]) -> str:
     """``auvctl report --format markdown``, a summary for a pull request or ``$GITHUB_STEP_SUMMARY``: a
     title, the verdict with counts, the metrics table (``report_markdown``) and a table of the failed checks
     with their value, limit and baseline value."""
@@ -258,7 +242,7 @@ def report_summary(runs: Sequence[Run], names: Sequence[str], transient: float, 
     return "\n\n".join(parts)
 
 
-def report_csv(runs: Sequence[Run], names: Sequence[str]) -> str:
+def report_csv(runs: Sequence[RunRecord], names: Sequence[str]) -> str:
     """One CSV line per log: its path, provenance, status and the metrics ``names`` (floats by repr)."""
     header = ["log", "scenario", "controller", "status", *names]
     return csv_text([header] + [[str(r.log), r.scenario, r.controller, r.status,
@@ -412,3 +396,71 @@ def tuned_table(controller: str, objective: str, ranges: Mapping[str, str], best
                  [Column("parameter"), Column("range"), Column("best", right=True)],
                  [[key, text, significant(best_params[key]) if key in best_params else "-"]
                   for key, text in ranges.items()])
+
+
+# ---------------------------------------------------------------------------------------------
+# Each result in every format (``Output``)
+
+
+def run_output(record: RunRecord, title: str, log: Path, metrics_file: Path) -> Output:
+    """``auvctl run``: the metrics table with the outcome under it; JSON: the record's row."""
+    summary = run_summary(record.status, record.message, record.integrator or {}, log, metrics_file)
+    return Output(metrics_table(record.metrics, title), {Format.json: lambda: json_text(record.to_row())}, [summary])
+
+
+def comparison_output(comp: Comparison) -> Output:
+    """``auvctl compare``: metrics side by side (a line per controller under them), JSON, CSV."""
+    return Output(comparison_table(comp), {Format.json: lambda: json_text(comp.to_dict()),
+                                           Format.csv: lambda: comparison_csv(comp)}, comparison_lines(comp))
+
+
+def batch_output(runs: Sequence[RunRecord], names: Sequence[str], transient: float) -> Output:
+    """``auvctl batch``: the runs' metrics side by side; JSON: their rows."""
+    return Output(report_table(runs, names, transient, what="run"),
+                  {Format.json: lambda: json_text(batch_json(transient, runs, names))})
+
+
+def report_output(runs: Sequence[RunRecord], names: Sequence[str], transient: float, checks: Sequence[Check],
+                  thresholds: Sequence[Threshold], baseline: Path | None, max_regression: float) -> Output:
+    """``auvctl report LOG...``: the logs' metrics side by side, JSON (with the checks), CSV, and a Markdown
+    summary with the verdict."""
+    violations = [c for c in checks if c.failed]
+    return Output(report_table(runs, names, transient), {
+        Format.json: lambda: json_text(report_json(transient, runs, names, thresholds, baseline, max_regression,
+                                                   violations)),
+        Format.csv: lambda: report_csv(runs, names),
+        Format.markdown: lambda: report_summary(runs, names, transient, checks),
+    })
+
+
+def tune_history_output(folder: Path, rows: Sequence[Mapping[str, Any]]) -> Output:
+    """``auvctl report TUNE_DIR``: the evaluations in the order given (best first), every format."""
+    return Output(tune_history_table(folder, rows), {
+        Format.json: lambda: json_text({"tune": str(folder), "evaluations": list(rows)}),
+        Format.csv: lambda: tune_history_csv(rows),
+        Format.markdown: lambda: markdown_table(*tune_history(rows, significant)),
+    })
+
+
+def tune_history_csv(rows: Sequence[Mapping[str, Any]]) -> str:
+    """A tune's evaluations as CSV (every digit: floats by repr)."""
+    header, lines = tune_history(rows)
+    return csv_text([header, *lines])
+
+
+def sweep_output(folder: Path, n_runs: int, summaries: list[MetricSummary], data: Mapping[str, Any]) -> Output:
+    """``auvctl report SWEEP_DIR``: the statistics as a table, JSON (``data``, then the summaries), CSV, Markdown."""
+    from auvctl.analysis.sweep_stats import to_json
+
+    return Output(sweep_table(folder, n_runs, summaries), {
+        Format.json: lambda: json_text({**data, **to_json(summaries)}),
+        Format.csv: lambda: sweep_csv(summaries),
+        Format.markdown: lambda: sweep_markdown(summaries),
+    })
+
+
+def tuned_output(controller: str, objective: str, ranges: Mapping[str, str], best_params: Mapping[str, float],
+                 best_objective: float | None, evaluations: int, simulated: int, folder: Path) -> Output:
+    """``auvctl tune``: the best values found, and where the files are."""
+    return Output(tuned_table(controller, objective, ranges, best_params, best_objective, evaluations, simulated),
+                  lines=[tune_files(folder)])

@@ -7,7 +7,8 @@ from typing import Annotated
 import typer
 
 from auvctl.analysis import render
-from auvctl.cli.console import COUNT, EXIT_SIM_FAILED, error, fail, print_json, print_table, progress
+from auvctl.analysis.render import Format
+from auvctl.cli.console import COUNT, EXIT_SIM_FAILED, emit, error, fail, progress
 from auvctl.cli.help import examples
 from auvctl.cli.options import (
     AllowPluginsOption,
@@ -54,10 +55,7 @@ def batch(
         show = None if update is None else lambda done, total: update(completed=done)
         runs = simulate_many(loaded, workers, transient, show)
     rows = [r.replace(run_id=str(path)) for path, r in zip(scenarios, runs, strict=True)]
-    if as_json:
-        print_json(render.batch_json(transient, rows, names))
-    else:
-        print_table(render.report_table(rows, names, transient, what="run"))
+    emit(render.batch_output(rows, names, transient), Format.json if as_json else Format.table)
     failed = [r for r in runs if not r.ok]
     for r in failed:
         error(f"{r.scenario} failed: {r.message}")

@@ -8,17 +8,15 @@ from typing import Annotated
 import typer
 
 from auvctl.analysis import render
+from auvctl.analysis.render import Format
 from auvctl.cli.console import (
     EXIT_SIM_FAILED,
     STOPPED,
     Signals,
+    emit,
     error,
     fail,
-    print_json,
-    print_lines,
-    print_table,
     tell,
-    write_text,
 )
 from auvctl.cli.help import examples
 from auvctl.cli.notices import lint, run_progress, tell_notes
@@ -118,15 +116,8 @@ def compare(
                                 timeout=timeout, stop=signals.stop, monitor=run_progress)
         except AuvctlError as exc:
             fail(exc)
-    comp = comp.select(shown_metrics)
-    if as_json:
-        print_json(comp.to_dict())
-    elif as_csv:
-        write_text(render.comparison_csv(comp))
-    else:
-        print_table(render.comparison_table(comp))
-        for line in render.comparison_lines(comp):
-            print_lines(line)
+    emit(render.comparison_output(comp.select(shown_metrics)),
+         Format.json if as_json else Format.csv if as_csv else Format.table)
     if plots is not None:
         from auvctl.analysis.plots import plot_all
 

@@ -146,6 +146,19 @@ def write_text(text: str) -> None:
     typer.echo(printable(text), nl=False)
 
 
+def emit(output: render.Output, fmt: render.Format = render.Format.table) -> None:
+    """Print a command's result on stdout as ``fmt``: the table and the lines under it, or the text of
+    that format (CSV exactly as it is, JSON and Markdown with a final newline)."""
+    if fmt is render.Format.table:
+        print_table(output.table)
+        for line in output.lines:
+            print_lines(line)
+    elif fmt is render.Format.csv:
+        write_text(output.text(fmt))
+    else:
+        print_text(output.text(fmt))
+
+
 def animate() -> bool:
     """Progress bars only on a terminal stderr, and not with NO_COLOR set."""
     return err.is_terminal and not os.environ.get("NO_COLOR")

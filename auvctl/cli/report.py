@@ -9,16 +9,14 @@ from typing import TYPE_CHECKING, Annotated, assert_never
 import typer
 
 from auvctl.analysis import render
+from auvctl.analysis.render import Format
 from auvctl.cli.console import (
     EXIT_CHECK_FAILED,
+    emit,
     fail,
     note,
-    print_json,
-    print_table,
-    print_text,
     tell,
     warning,
-    write_text,
 )
 from auvctl.cli.help import examples
 from auvctl.cli.options import MetricsOption, TransientOption, choices, metric_names
@@ -41,21 +39,14 @@ class Grouping(StrEnum):
     controller = "controller"
 
 
-class ReportFormat(StrEnum):
-    table = "table"
-    json = "json"
-    csv = "csv"
-    markdown = "markdown"
-
-
 def report(
     logs: Annotated[
         list[str], typer.Argument(metavar="LOG",
                                   help="HDF5 logs, folders of logs, or glob patterns.", show_default=False)
     ],
     fmt: Annotated[
-        ReportFormat, typer.Option("--format", metavar=choices(ReportFormat), help="Output on stdout.")
-    ] = ReportFormat.table,
+        Format, typer.Option("--format", metavar=choices(Format), help="Output on stdout.")
+    ] = Format.table,
     metrics_: MetricsOption = None,
     transient: TransientOption = 20.0,
     fail_if: Annotated[
@@ -161,17 +152,7 @@ def report(
     checks, notes = ([], []) if not (thresholds or base is not None or junit is not None) else gate(
         reports, thresholds, base, tolerance, names if metrics_ else None, absolute)
     violations = failures(checks)
-    match fmt:
-        case ReportFormat.json:
-            print_json(render.report_json(transient, reports, names, thresholds, baseline, tolerance, violations))
-        case ReportFormat.csv:
-            write_text(render.report_csv(reports, names))
-        case ReportFormat.markdown:
-            print_text(render.report_summary(reports, names, transient, checks))
-        case ReportFormat.table:
-            print_table(render.report_table(reports, names, transient))
-        case _:
-            assert_never(fmt)
+    emit(render.report_output(reports, names, transient, checks, thresholds, baseline, tolerance), fmt)
     if plots is not None:
         from auvctl.analysis.plots import plot_all
 
@@ -225,26 +206,14 @@ def write_junit(path: Path, checks: list[Check], transient: float, baseline: Pat
     tell(f"junit: {path}")
 
 
-def report_tune(folder: Path, fmt: ReportFormat) -> None:
+def report_tune(folder: Path, fmt: Format) -> None:
     """``auvctl report TUNE_DIR``: every evaluation of a tune, best first (table, JSON, CSV, Markdown)."""
     from auvctl.studies.tune import read_history
 
-    rows = render.best_first(read_history(folder))
-    match fmt:
-        case ReportFormat.json:
-            print_json({"tune": str(folder), "evaluations": rows})
-        case ReportFormat.csv:
-            header, lines = render.tune_history(rows)
-            write_text(render.csv_text([header, *lines]))
-        case ReportFormat.markdown:
-            print_text(render.markdown_table(*render.tune_history(rows, render.significant)))
-        case ReportFormat.table:
-            print_table(render.tune_history_table(folder, rows))
-        case _:
-            assert_never(fmt)
+    emit(render.tune_history_output(folder, render.best_first(read_history(folder))), fmt)
 
 
-def report_sweep(folder: Path, fmt: ReportFormat, metrics_: str | None, by: Grouping, plots: Path | None,
+def report_sweep(folder: Path, fmt: Format, metrics_: str | None, by: Grouping, plots: Path | None,
                  seed: int) -> None:
     """``auvctl report SWEEP_DIR``: the statistics of a sweep, as a table, JSON, CSV or Markdown."""
     from auvctl.analysis import sweep_stats
@@ -256,17 +225,8 @@ def report_sweep(folder: Path, fmt: ReportFormat, metrics_: str | None, by: Grou
         summaries = sweep_stats.summarize(rows, names, seed=seed, by=by.value)
     except AuvctlError as exc:
         fail(exc)
-    match fmt:
-        case ReportFormat.json:
-            print_json({"sweep": str(folder), "by": by.value, "runs": len(rows), **sweep_stats.to_json(summaries)})
-        case ReportFormat.csv:
-            write_text(render.sweep_csv(summaries))
-        case ReportFormat.markdown:
-            print_text(render.sweep_markdown(summaries))
-        case ReportFormat.table:
-            print_table(render.sweep_table(folder, len(rows), summaries))
-        case _:
-            assert_never(fmt)
+    emit(render.sweep_output(folder, len(rows), summaries, {"sweep": str(folder), "by": by.value, "runs": len(rows)}),
+         fmt)
     few = [s for s in summaries if sweep_stats.few_runs(s)]
     if few:
         warning(f"{len(few)} of {len(summaries)} statistics rest on fewer than {sweep_stats.MIN_N} runs (smallest "

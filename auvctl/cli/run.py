@@ -11,15 +11,14 @@ from typing import Annotated
 import typer
 
 from auvctl.analysis import render
+from auvctl.analysis.render import Format
 from auvctl.cli.console import (
     EXIT_SIM_FAILED,
     STOPPED,
     Signals,
+    emit,
     error,
     fail,
-    print_json,
-    print_lines,
-    print_table,
     tell,
 )
 from auvctl.cli.help import examples
@@ -34,7 +33,7 @@ from auvctl.cli.options import (
     TransientOption,
 )
 from auvctl.core.errors import AuvctlError
-from auvctl.core.outcome import Reason, Status
+from auvctl.core.outcome import Status
 
 EPILOG = examples(
     "auvctl run scenarios/paper_case1.yaml",
@@ -101,16 +100,12 @@ def run(
         with Signals() as signals:  # a run that raises (a broken plugin, say) is a failed run with its log
             record = execute(RunRequest(sc, log=log_path, metrics_json=True, overwrite=force, transient=transient,
                                         timeout=timeout, stop=signals.stop, monitor=run_progress))
-        if record.reason is Reason.LOG_WRITE:
+        if record.log is None:  # its log or metrics file could not be written
             error(record.message)
             raise typer.Exit(EXIT_SIM_FAILED)
-        if as_json:
-            print_json(record.to_row())
-        else:
-            title = f"{sc.name} / {sc.controller.name} (transient {transient:g} s)"
-            print_table(render.metrics_table(record.metrics, title))
-            print_lines(render.run_summary(record.status, record.message, record.integrator or {}, log_path,
-                                           metrics_path(log_path)))
+        title = f"{sc.name} / {sc.controller.name} (transient {transient:g} s)"
+        emit(render.run_output(record, title, log_path, metrics_path(log_path)),
+             Format.json if as_json else Format.table)
         if record.status is Status.INTERRUPTED:
             tell((record.message, STOPPED), f" (log kept: {log_path})")
             raise typer.Exit(signals.exit_code)

@@ -15,9 +15,8 @@ from auvctl.cli.console import (
     EXIT_SIM_FAILED,
     STOPPED,
     Signals,
+    emit,
     fail,
-    print_lines,
-    print_table,
     progress,
     tell,
 )
@@ -141,9 +140,8 @@ def tune(
             runner.close()
     if result.history:
         plot_convergence(result.history, folder / CONVERGENCE)
-    print_table(render.tuned_table(spec.controller, spec.objective, spec.params, result.best_params,
-                                   result.best_objective, result.evaluations, result.simulated))
-    print_lines(render.tune_files(folder))
+    emit(render.tuned_output(spec.controller, spec.objective, spec.params, result.best_params,
+                             result.best_objective, result.evaluations, result.simulated, folder))
     if result.interrupted:
         tell(("interrupted", STOPPED), "; continue with --resume")
         raise typer.Exit(signals.exit_code)

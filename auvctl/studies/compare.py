@@ -7,7 +7,6 @@ asked, and returns the runs' records (run id: the controller) with each metric's
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from auvctl.analysis.metrics import DEFAULT_TRANSIENT, METRICS
@@ -17,44 +16,8 @@ from auvctl.controllers import get_controller
 from auvctl.core.errors import AuvctlError
 from auvctl.core.outcome import Status
 from auvctl.io.names import safe_name
-from auvctl.result import RunRecord, SimulationResult
+from auvctl.result import Comparison, SimulationResult
 from auvctl.studies.runs import Monitor, RunRequest, execute
-
-
-@dataclass
-class Comparison:
-    """All runs of one comparison, in the order asked for (each keeps its result, None if it raised),
-    the baseline's name, by controller each metric's ratio to the baseline's (None for a metric without
-    a direction), and the tuned values applied to each tuned controller."""
-
-    scenario: str
-    baseline: str
-    transient: float
-    runs: list[RunRecord]
-    ratios: dict[str, dict[str, float | None]]
-    tuned: dict[str, list[str]] = field(default_factory=dict)
-
-    def select(self, names: list[str]) -> Comparison:
-        """This comparison with only the metrics ``names`` (``--metrics``), in that order."""
-        runs = [r.replace(metrics={k: r.metrics[k] for k in names if k in r.metrics}) for r in self.runs]
-        ratios = {c: {k: by[k] for k in names if k in by} for c, by in self.ratios.items()}
-        return replace(self, runs=runs, ratios=ratios)
-
-    @property
-    def all_ok(self) -> bool:
-        """True when every run succeeded."""
-        return all(r.ok for r in self.runs)
-
-    def to_dict(self) -> dict:
-        """JSON-able summary (no signals): each run's row (``RunRecord.to_row``; its non-finite metrics named
-        in ``metrics_status``) with its tuned values and its ratios to the baseline."""
-        return {
-            "scenario": self.scenario,
-            "baseline": self.baseline,
-            "transient": self.transient,
-            "runs": [{**r.to_row(), "tuned": self.tuned.get(r.controller), "ratios": self.ratios[r.controller]}
-                     for r in self.runs],
-        }
 
 
 def ratio(name: str, value: float | None, base: float | None) -> float | None:
