@@ -12,7 +12,6 @@ passed nor compared.
 
 from __future__ import annotations
 
-import difflib
 import glob
 import json
 import math
@@ -24,7 +23,7 @@ from enum import StrEnum
 from pathlib import Path
 
 from auvctl.analysis.metrics import DEFAULT_TRANSIENT, METRICS, compute_metrics
-from auvctl.core.errors import AuvctlError, LogError
+from auvctl.core.errors import AuvctlError, LogError, did_you_mean
 from auvctl.core.strict_json import (
     NONFINITE,
     JsonRefused,
@@ -110,8 +109,7 @@ def failures(checks: list[Check]) -> list[Check]:
 
 def unknown_metric(name: str) -> AuvctlError:
     """An error naming the closest metric (auvctl metrics lists them all)."""
-    close = difflib.get_close_matches(name, list(METRICS), n=1)
-    hint = f"; did you mean '{close[0]}'?" if close else " (auvctl metrics lists them)"
+    hint = did_you_mean(name, list(METRICS)) or " (auvctl metrics lists them)"
     return AuvctlError(f"unknown metric '{name}'{hint}")
 
 

@@ -7,7 +7,6 @@ result (gains, limits, tolerances, step sizes) lives here with its default.
 from __future__ import annotations
 
 import copy
-import difflib
 import math
 import os
 import re
@@ -35,7 +34,7 @@ from auvctl.config.strict_yaml import gc_paused, load_value
 from auvctl.config.strict_yaml import load as load_yaml
 from auvctl.controllers import check_controller_reference, get_controller
 from auvctl.controllers.base import ControllerGains, ControllerOptions
-from auvctl.core.errors import AuvctlError, ScenarioError, ScenarioErrors, shown
+from auvctl.core.errors import AuvctlError, ScenarioError, ScenarioErrors, did_you_mean, shown
 from auvctl.core.registry import UnknownNameError, is_reference
 from auvctl.core.strict import StrictModel
 from auvctl.physics.currents import CurrentSpec
@@ -732,12 +731,6 @@ def allowed_keys(loc: tuple, data: Any, root: type[BaseModel] | None = None, bas
             else None)
     kind = _validated_as(kind, value)
     return list(kind.model_fields) if isinstance(kind, type) and issubclass(kind, BaseModel) else []
-
-
-def did_you_mean(key: str, candidates: list[str]) -> str:
-    """``; did you mean 'radius'?`` for the candidate closest to a mistyped ``key``, or ''."""
-    close = difflib.get_close_matches(key, candidates, n=1)
-    return f"; did you mean '{close[0]}'?" if close else ""
 
 
 def _blamed(key_path: str, labels: Mapping[str, str]) -> str | None:

@@ -7,9 +7,6 @@ reported, not fatal). References are imported only inside ``allow_plugins()`` (o
 
 from __future__ import annotations
 
-from contextlib import AbstractContextManager
-from pathlib import Path
-
 from auvctl.controllers.base import ControllerGains, ControllerOptions, ControllerSpec
 from auvctl.controllers.check import check_controller
 from auvctl.controllers.los_pid import LOS_PID
@@ -32,46 +29,19 @@ class UnknownControllerError(UnknownNameError):
     kind = "controller"
 
 
-_REGISTRY: Registry[ControllerSpec] = Registry(ControllerSpec, ENTRY_POINT_GROUP, UnknownControllerError)
+REGISTRY: Registry[ControllerSpec] = Registry(ControllerSpec, ENTRY_POINT_GROUP, UnknownControllerError)
 
-
-def register(spec: ControllerSpec, *, replace: bool = False, source: str = "registered at run time") -> ControllerSpec:
-    """Add ``spec`` to the registry under ``spec.name``; refuses to shadow a name unless ``replace``."""
-    return _REGISTRY.register(spec, replace=replace, source=source)
-
-
-def temporary(*specs: ControllerSpec, replace: bool = False) -> AbstractContextManager[None]:
-    """Register ``specs`` inside a ``with`` block only (tests, one-off studies); the registry is
-    restored exactly afterwards, also on error."""
-    return _REGISTRY.temporary(*specs, replace=replace)
-
-
-def get_controller(name: str, search_dir: Path | None = None) -> ControllerSpec:
-    """The spec for ``name``: a registered name, a plugin's, or a ``module:attribute`` reference
-    (imported only while plugins are allowed, looked for in ``search_dir`` first, usually the
-    scenario file's folder)."""
-    return _REGISTRY.get(name, search_dir)
-
-
-def check_controller_reference(name: str) -> None:
-    """Check a ``module:attribute`` controller reference (its syntax, plugins allowed) without
-    importing it: what ``auvctl validate`` does."""
-    _REGISTRY.check_reference(name)
-
-
-def controller_source(name: str) -> str:
-    """Where the controller registered under ``name`` came from."""
-    return _REGISTRY.source(name)
-
-
-def list_controllers() -> list[ControllerSpec]:
-    """All registered specs (plugins included; references excluded), sorted by name."""
-    return _REGISTRY.all()
-
-
-def plugin_errors() -> dict[str, str]:
-    """Entry points that failed to load, with the reason."""
-    return _REGISTRY.plugin_errors()
+# The registry's operations under this kind's names (``auvctl.core.registry.Registry``, shared with vehicles):
+# register(spec, replace=, source=), temporary(*specs) for a with block, get_controller(name, search_dir)
+# (a module:attribute reference imported only while plugins are allowed), check_controller_reference
+# (validate: nothing imported), controller_source(name), list_controllers(), plugin_errors().
+register = REGISTRY.register
+temporary = REGISTRY.temporary
+get_controller = REGISTRY.get
+check_controller_reference = REGISTRY.check_reference
+controller_source = REGISTRY.source
+list_controllers = REGISTRY.all
+plugin_errors = REGISTRY.plugin_errors
 
 
 for _spec in (NESO_BACKSTEPPING, NO_NESO, SMC, LOS_PID):

@@ -3,6 +3,7 @@ and how user text is shown in messages (control characters escaped, quoted conte
 
 from __future__ import annotations
 
+import difflib
 import re
 
 # What a terminal would act on instead of showing: C0 controls but the newline, DEL, C1 controls,
@@ -77,3 +78,10 @@ class LogError(AuvctlError):
 
 class OutputError(AuvctlError):
     """An output file that cannot be written: a missing or read-only folder, an existing file, a full disk."""
+
+
+def did_you_mean(name: str, candidates: list[str]) -> str:
+    """``; did you mean 'radius'?`` for the candidate closest to a mistyped ``name``, or '': the one
+    suggestion of every unknown key, metric, controller and vehicle."""
+    close = difflib.get_close_matches(name, candidates, n=1)
+    return f"; did you mean '{close[0]}'?" if close else ""

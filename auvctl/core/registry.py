@@ -14,7 +14,6 @@ workers of a study, inherit it). The refusal comes before any import, and so doe
 
 from __future__ import annotations
 
-import difflib
 import importlib
 import os
 import sys
@@ -24,7 +23,7 @@ from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Generic, Protocol, TypeVar
 
-from auvctl.core.errors import AuvctlError, shown
+from auvctl.core.errors import AuvctlError, did_you_mean, shown
 
 ALLOW_PLUGINS_ENV = "AUVCTL_ALLOW_PLUGINS"
 OPT_IN = f"--allow-plugins, or {ALLOW_PLUGINS_ENV}=1 in the environment"
@@ -71,8 +70,7 @@ class UnknownNameError(AuvctlError, KeyError):
     kind = "name"
 
     def __init__(self, name: str, known: list[str], detail: str | None = None) -> None:
-        close = difflib.get_close_matches(name, known, n=1)
-        hint = f"; did you mean '{close[0]}'?" if close else ""
+        hint = did_you_mean(name, known)
         why = f" ({detail})" if detail else f" (registered: {', '.join(sorted(known))})"
         AuvctlError.__init__(self, f"unknown {self.kind} '{shown(name)}'{hint}{why}")
 

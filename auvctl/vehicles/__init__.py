@@ -9,9 +9,6 @@ Built in: ``paper``, the lumped model of Li et al. (2023) with Table 2's numbers
 
 from __future__ import annotations
 
-from contextlib import AbstractContextManager
-from pathlib import Path
-
 from auvctl.core.registry import Registry, UnknownNameError
 from auvctl.vehicles.base import Mismatch, VehicleSpec
 from auvctl.vehicles.check import check_vehicle
@@ -30,39 +27,15 @@ class UnknownVehicleError(UnknownNameError):
     kind = "vehicle"
 
 
-_REGISTRY: Registry[VehicleSpec] = Registry(VehicleSpec, ENTRY_POINT_GROUP, UnknownVehicleError)
+REGISTRY: Registry[VehicleSpec] = Registry(VehicleSpec, ENTRY_POINT_GROUP, UnknownVehicleError)
 
-
-def register(spec: VehicleSpec, *, replace: bool = False, source: str = "registered at run time") -> VehicleSpec:
-    """Add ``spec`` to the registry under ``spec.name``; refuses to shadow a name unless ``replace``."""
-    return _REGISTRY.register(spec, replace=replace, source=source)
-
-
-def temporary(*specs: VehicleSpec, replace: bool = False) -> AbstractContextManager[None]:
-    """Register ``specs`` inside a ``with`` block only (tests, one-off studies); the registry is
-    restored exactly afterwards, also on error."""
-    return _REGISTRY.temporary(*specs, replace=replace)
-
-
-def get_vehicle(name: str, search_dir: Path | None = None) -> VehicleSpec:
-    """The spec for ``name``: a registered name, a plugin's, or a ``module:attribute`` reference
-    (imported only while plugins are allowed, looked for in ``search_dir`` first)."""
-    return _REGISTRY.get(name, search_dir)
-
-
-def check_vehicle_reference(name: str) -> None:
-    """Check a ``module:attribute`` vehicle reference (its syntax, plugins allowed) without importing it."""
-    _REGISTRY.check_reference(name)
-
-
-def list_vehicles() -> list[VehicleSpec]:
-    """All registered vehicles (plugins included), sorted by name."""
-    return _REGISTRY.all()
-
-
-def plugin_errors() -> dict[str, str]:
-    """Entry points that failed to load, with the reason."""
-    return _REGISTRY.plugin_errors()
+# The registry's operations under this kind's names, as in ``auvctl.controllers``.
+register = REGISTRY.register
+temporary = REGISTRY.temporary
+get_vehicle = REGISTRY.get
+check_vehicle_reference = REGISTRY.check_reference
+list_vehicles = REGISTRY.all
+plugin_errors = REGISTRY.plugin_errors
 
 
 for _spec in (PAPER, REMUS100):
