@@ -77,7 +77,8 @@ def sweep_study(workers: int, runs: int, overrides: list[str]) -> Callable[[], N
 def tune_study(workers: int, runs: int, overrides: list[str]) -> Callable[[], None]:
     """``run_tune`` (``method: random``: ``runs`` sets of Case 2's initial x) on ``workers`` local processes,
     into a fresh temporary folder: the history and best.yaml (``auvctl tune``)."""
-    from auvctl.studies.tune import TuneSpec, run_tune
+    from auvctl.studies.tune import run_tune
+    from auvctl.studies.tune_spec import TuneSpec
 
     spec = TuneSpec(scenarios=[str(CASE2)], controller="neso_backstepping", params={SWEPT: "-3.0:-1.0"},
                     objective="pos_err_rms_after", budget=runs, method="random", set=overrides)

@@ -206,7 +206,7 @@ target.{function} = hit
     ("auvctl.config.scenario", "parse_scenario", ("validate", str(CASE2))),
     ("auvctl.analysis.report", "find_logs", ("report", "{tmp}")),  # report
     ("auvctl.studies.sweep", "expand", ("sweep", str(CASE2), "--grid", "guidance.kx=0.1,0.2", "-o", "{tmp}/s")),
-    ("auvctl.studies.tune", "training_scenarios",
+    ("auvctl.studies.tune_spec", "training_scenarios",
      ("tune", str(CASE2), "-c", "smc", "-p", "controller.gains.kT=0.2:10", "--objective", "pos_err_max",
       "--budget", "2", "--method", "random", "-o", "{tmp}/t")),
 ])
@@ -276,7 +276,8 @@ def test_sigterm_while_a_large_sweep_expands_exits_143_at_once(tmp_path):
 
 def test_a_stop_during_a_tune_batch_ends_it_without_a_partial_row(tmp_path):
     """The tune's batch polls too: a stop asked while its runs execute ends the tune (nothing half-kept)."""
-    from auvctl.studies.tune import read_history, run_tune, tune_from_scenarios
+    from auvctl.studies.tune import read_history, run_tune
+    from auvctl.studies.tune_spec import tune_from_scenarios
 
     spec, base = tune_from_scenarios([CASE2], {"controller": "smc", "params": {"controller.gains.kT": "0.2:10"},
                                                "objective": "pos_err_max", "budget": 4, "method": "random",

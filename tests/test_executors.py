@@ -27,7 +27,8 @@ from auvctl.io.log import read_log
 from auvctl.result import RunRecord
 from auvctl.studies.executors import DaskExecutor, LocalExecutor, RunFunction, Task
 from auvctl.studies.sweep import SweepSpec, read_done, run_sweep
-from auvctl.studies.tune import TuneSpec, read_history, run_tune
+from auvctl.studies.tune import read_history, run_tune
+from auvctl.studies.tune_spec import TuneSpec
 
 TESTS = Path(__file__).resolve().parent
 SWEEP_DATA = TESTS / "data" / "sweep"

@@ -39,7 +39,8 @@ from auvctl.studies.compare import compare
 from auvctl.studies.executors import LocalExecutor, become_worker, watch_driver
 from auvctl.studies.runs import failed_result, with_log
 from auvctl.studies.sweep import SweepSpec, read_done, run_sweep
-from auvctl.studies.tune import TuneSpec, read_history, run_tune
+from auvctl.studies.tune import read_history, run_tune
+from auvctl.studies.tune_spec import TuneSpec
 
 DATA = Path(__file__).resolve().parent / "data" / "faults"
 BASE = DATA / "base.yaml"

@@ -28,7 +28,8 @@ from auvctl.core.errors import AuvctlError, ScenarioErrors
 from auvctl.core.registry import ALLOW_PLUGINS_ENV, PluginsNotAllowedError, allow_plugins, plugins_allowed
 from auvctl.studies.compare import compare
 from auvctl.studies.sweep import SweepSpec, expand, read_done
-from auvctl.studies.tune import TuneSpec, run_tune
+from auvctl.studies.tune import run_tune
+from auvctl.studies.tune_spec import TuneSpec
 from auvctl.vehicles import get_vehicle
 
 MARKER = "IMPORTED"

@@ -10,22 +10,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from auvctl.analysis.plots import plot_convergence
 from auvctl.config.overlay import load_overlay, read_overlay, with_params
 from auvctl.config.scenario import load_scenario
 from auvctl.core.errors import AuvctlError, OutputError, ScenarioError, ScenarioErrors
 from auvctl.io.study_folder import BEST, HISTORY
-from auvctl.studies import batch, tune
+from auvctl.studies import batch, tune_spec
 from auvctl.studies.batch import simulate_many
 from auvctl.studies.objective import ObjectiveUndefined, parse_constraint, parse_objective, shortfall
-from auvctl.studies.tune import (
-    TuneSpec,
-    de_plan,
-    load_tune,
-    parse_range,
-    plot_convergence,
-    read_history,
-    run_tune,
-)
+from auvctl.studies.tune import read_history, run_tune
+from auvctl.studies.tune_spec import TuneSpec, de_plan, load_tune, parse_range
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"
@@ -136,9 +130,9 @@ def test_log_ranges_map_the_unit_interval_geometrically():
 
 
 def test_the_de_plan_stays_within_the_budget():
-    assert de_plan(30, 1) == tune.DEPlan(popsize=3, population=5, maxiter=5)
+    assert de_plan(30, 1) == tune_spec.DEPlan(popsize=3, population=5, maxiter=5)
     assert de_plan(24, 1).evaluations == 20  # four batches of 5; the remaining 4 are not used
-    assert de_plan(1000, 3) == tune.DEPlan(popsize=15, population=45, maxiter=21)
+    assert de_plan(1000, 3) == tune_spec.DEPlan(popsize=15, population=45, maxiter=21)
     assert de_plan(16, 8).population == 8 and de_plan(16, 8).maxiter == 1
     for budget in range(10, 400, 7):
         for n in (1, 2, 5):

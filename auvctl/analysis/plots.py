@@ -296,3 +296,23 @@ def plot_all(
         return []
     paths = figure_paths(out_dir, prefix or results[0].scenario_name, fmt)
     return [save(build(results, transient), path) for path, build in zip(paths, FIGURES.values(), strict=True)]
+
+
+def plot_convergence(history_rows: list[dict], path: str | Path) -> Path:
+    """Each evaluation's objective (penalised ones marked) and the best so far against its index."""
+    plt = pyplot()
+    index = np.array([row["index"] for row in history_rows], dtype=int)
+    objective = np.array([row["objective"] for row in history_rows], dtype=float)
+    penalised = np.array([bool(row["penalised"]) for row in history_rows], dtype=bool)
+    fig, ax = plt.subplots(figsize=(9, 5))
+    ax.plot(index[~penalised], objective[~penalised], "o", ms=4, alpha=0.6, label="evaluation")
+    if penalised.any():
+        ax.plot(index[penalised], objective[penalised], "x", color="tab:red", ms=5, label="penalised")
+    ax.step(index, np.minimum.accumulate(objective), where="post", color="k", lw=1.5, label="best so far")
+    if objective.size and (objective > 0).all():
+        ax.set_yscale("log")
+    ax.set(xlabel="evaluation", ylabel="objective", title="tuning convergence")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    return save(fig, Path(path))

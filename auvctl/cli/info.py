@@ -104,7 +104,7 @@ def validate_file(path: Path, overrides: list[str], controller: str | None, note
             return (f"{path}: ok: sweep of '{base.name}', {n_controllers * points * sweep.samples} runs "
                     f"({n_controllers} controller(s) x {points} grid point(s) x {sweep.samples} sample(s))")
         case FileKind.TUNE:
-            from auvctl.studies.tune import tune_of
+            from auvctl.studies.tune_spec import tune_of
 
             if controller is not None:
                 extra["controller"] = controller

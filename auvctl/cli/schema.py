@@ -36,7 +36,7 @@ def generate(kind: SchemaKind) -> dict:
 
         return model_schema(SweepSpec, kind)
     if kind is SchemaKind.tune:
-        from auvctl.studies.tune import TuneSpec
+        from auvctl.studies.tune_spec import TuneSpec
 
         return model_schema(TuneSpec, kind)
     assert_never(kind)

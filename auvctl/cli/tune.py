@@ -102,10 +102,12 @@ def tune(
     exit 3 when every evaluated set had a failed run (nothing was tuned).
     Ctrl-C stops (exit 130); --resume continues with the same result as an uninterrupted tune.
     """
+    from auvctl.analysis.plots import plot_convergence
     from auvctl.io.study_folder import CONVERGENCE, HISTORY
     from auvctl.studies.executors import DaskExecutor
     from auvctl.studies.folders import default_tune_folder
-    from auvctl.studies.tune import is_tune_file, load_tune, plot_convergence, run_tune, tune_from_scenarios
+    from auvctl.studies.tune import run_tune
+    from auvctl.studies.tune_spec import is_tune_file, load_tune, tune_from_scenarios
 
     extra: dict[str, Any] = {}
     if param:

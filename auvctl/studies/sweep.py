@@ -151,9 +151,11 @@ class SweepRun:
     compression: LogCompression  # its scenario's logging.compression: how its log is stored
 
     def manifest_row(self, record: RunRecord) -> dict:
-        """Its manifest line (``ManifestRow``): its id and coordinates, then ``record``'s row."""
+        """Its manifest line (``ManifestRow``): its id and coordinates, then ``record``'s row, without the
+        integrator's statistics (its log keeps them: a line says how the run ended, the same in every executor)."""
         at = SweepCoordinates(point=self.point, sample=self.sample, grid=self.grid, random=self.random)
-        return ManifestRow(run_id=self.run_id, at=at, record=record.replace(controller=self.controller)).to_row()
+        record = record.replace(controller=self.controller, integrator=None)
+        return ManifestRow(run_id=self.run_id, at=at, record=record).to_row()
 
 
 def expand(spec: SweepSpec, base_dir: Path) -> list[SweepRun]:
