@@ -10,8 +10,6 @@ from __future__ import annotations
 
 import os
 import stat
-import subprocess
-import sys
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -35,10 +33,6 @@ def plugins_allowed() -> Iterator[None]:
     """base.yaml sits beside faults.py; nothing here imports it, but the CLI may look."""
     with allow_plugins():
         yield
-
-
-def cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "auvctl", *args], capture_output=True, text=True, timeout=120)
 
 
 def fifo(path: Path) -> Path:
@@ -173,14 +167,14 @@ def test_reading_a_fifo_as_json_lines_is_refused(tmp_path):
 
 
 # ---------------------------------------------------------------------------------------------
-# Through the command line, in subprocesses: exit 2 before anything is simulated
+# Through the command line (in this process, as the console script runs it): exit 2 before anything is simulated
 
 
 @pytest.mark.parametrize("what", ["fifo", "link to a device", "dangling link", "folder"])
-def test_cli_run_refuses_a_non_regular_out_even_with_force(tmp_path, what):
+def test_cli_run_refuses_a_non_regular_out_even_with_force(tmp_path, what, auvctl_cli):
     out = NOT_FILES[what](tmp_path / "out.h5")
     before = kind(out)
-    r = cli("run", str(BASE), "--out", str(out), "--force")
+    r = auvctl_cli("run", str(BASE), "--out", str(out), "--force")
     assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
     assert "is a folder" in r.stderr or "only a regular file" in r.stderr
     assert kind(out) == before and not (tmp_path / "out.metrics.json").exists()
@@ -188,59 +182,59 @@ def test_cli_run_refuses_a_non_regular_out_even_with_force(tmp_path, what):
         assert not (tmp_path / "nowhere").exists()
 
 
-def test_cli_run_refuses_a_fifo_as_its_metrics_file(tmp_path):
+def test_cli_run_refuses_a_fifo_as_its_metrics_file(tmp_path, auvctl_cli):
     fifo(tmp_path / "out.metrics.json")
-    r = cli("run", str(BASE), "--out", str(tmp_path / "out.h5"), "--force")
+    r = auvctl_cli("run", str(BASE), "--out", str(tmp_path / "out.h5"), "--force")
     assert r.returncode == 2 and "FIFO" in r.stderr, r.stderr
     assert not (tmp_path / "out.h5").exists()  # refused before simulating
 
 
-def test_cli_compare_refuses_non_regular_outputs_before_simulating(tmp_path):
+def test_cli_compare_refuses_non_regular_outputs_before_simulating(tmp_path, auvctl_cli):
     args = ["compare", str(BASE), "-c", "smc,no_neso", "--force"]
-    r = cli(*args, "--out", str(fifo(tmp_path / "cmp")))
+    r = auvctl_cli(*args, "--out", str(fifo(tmp_path / "cmp")))
     assert r.returncode == 2 and "not a folder" in r.stderr, r.stderr
     (tmp_path / "logs").mkdir()
     link(tmp_path / "logs" / "faults_base__no_neso.h5", tmp_path / "nowhere" / "x.h5")
-    r = cli(*args, "--out", str(tmp_path / "logs"))
+    r = auvctl_cli(*args, "--out", str(tmp_path / "logs"))
     assert r.returncode == 2 and "dangling symbolic link" in r.stderr, r.stderr
     assert not (tmp_path / "logs" / "faults_base__smc.h5").exists()
     (tmp_path / "figs").mkdir()
     fifo(tmp_path / "figs" / "faults_base_tracking.png")
-    r = cli(*args, "--out", str(tmp_path / "logs2"), "--plots", str(tmp_path / "figs"))
+    r = auvctl_cli(*args, "--out", str(tmp_path / "logs2"), "--plots", str(tmp_path / "figs"))
     assert r.returncode == 2 and "FIFO" in r.stderr, r.stderr
     assert not list((tmp_path / "logs2").glob("*.h5"))  # refused before simulating
 
 
-def test_cli_report_refuses_a_fifo_figure(tmp_path):
+def test_cli_report_refuses_a_fifo_figure(tmp_path, auvctl_cli):
     log = write_log(auvctl.simulate(auvctl.load_scenario(BASE, ["duration=0.2"])), tmp_path / "a.h5")
     (tmp_path / "figs").mkdir()
     fifo(tmp_path / "figs" / "faults_base_tracking.png")
-    r = cli("report", str(log), "--plots", str(tmp_path / "figs"))
+    r = auvctl_cli("report", str(log), "--plots", str(tmp_path / "figs"))
     assert r.returncode == 2 and "FIFO" in r.stderr and "Traceback" not in r.stderr, r.stderr
     assert kind(tmp_path / "figs" / "faults_base_tracking.png") == "fifo"
 
 
-def test_cli_sweep_refuses_non_regular_outputs_before_simulating(tmp_path):
+def test_cli_sweep_refuses_non_regular_outputs_before_simulating(tmp_path, auvctl_cli):
     args = ["sweep", str(BASE), "--grid", "controller.gains.kT=1.5,2.5", "--workers", "1"]
     (tmp_path / "file").write_text("x")
-    r = cli(*args, "--out", str(tmp_path / "file"))
+    r = auvctl_cli(*args, "--out", str(tmp_path / "file"))
     assert r.returncode == 2 and "not a folder" in r.stderr, r.stderr
     (tmp_path / "sweep" / SWEEP_RUNS).mkdir(parents=True)
     fifo(tmp_path / "sweep" / SWEEP_RUNS / "smc__p001__s0000.h5")
-    r = cli(*args, "--out", str(tmp_path / "sweep"))
+    r = auvctl_cli(*args, "--out", str(tmp_path / "sweep"))
     assert r.returncode == 2 and "FIFO" in r.stderr, r.stderr
     assert not (tmp_path / "sweep" / MANIFEST).exists()  # nothing ran
     make_folder(tmp_path / "sweep2")
     fifo(tmp_path / "sweep2" / MANIFEST)
-    r = cli(*args, "--out", str(tmp_path / "sweep2"))
+    r = auvctl_cli(*args, "--out", str(tmp_path / "sweep2"))
     assert r.returncode == 2 and "FIFO" in r.stderr, r.stderr
 
 
-def test_cli_tune_refuses_a_fifo_in_its_folder(tmp_path):
+def test_cli_tune_refuses_a_fifo_in_its_folder(tmp_path, auvctl_cli):
     make_folder(tmp_path / "tune")
     fifo(tmp_path / "tune" / "best.yaml")
-    r = cli("tune", str(SCENARIOS / "paper_case2.yaml"), "--controller", "smc", "--param", "controller.gains.kT=1:3",
-            "--objective", "pos_err_rms", "--budget", "2", "--method", "random", "--set", "duration=1",
-            "--out", str(tmp_path / "tune"))
+    r = auvctl_cli("tune", str(SCENARIOS / "paper_case2.yaml"), "--controller", "smc",
+                   "--param", "controller.gains.kT=1:3", "--objective", "pos_err_rms", "--budget", "2",
+                   "--method", "random", "--set", "duration=1", "--out", str(tmp_path / "tune"))
     assert r.returncode == 2 and "FIFO" in r.stderr, r.stderr
     assert kind(tmp_path / "tune" / "best.yaml") == "fifo"
