@@ -242,6 +242,15 @@ def report_summary(runs: Sequence[RunRecord], names: Sequence[str], transient: f
     return "\n\n".join(parts)
 
 
+def checks_passed(checks: Sequence[Check], thresholds: int, baseline: bool, logs: int) -> str:
+    """The line ``auvctl report`` ends with when every check passed: the counts and what was checked."""
+    from auvctl.analysis.report import Verdict
+
+    skipped = sum(c.verdict is Verdict.SKIPPED for c in checks)
+    return (f"all checks passed ({len(checks) - skipped} passed, {skipped} skipped; {thresholds} threshold(s)"
+            f"{', baseline' if baseline else ''}; {logs} log(s))")
+
+
 def report_csv(runs: Sequence[RunRecord], names: Sequence[str]) -> str:
     """One CSV line per log: its path, provenance, status and the metrics ``names`` (floats by repr)."""
     header = ["log", "scenario", "controller", "status", *names]

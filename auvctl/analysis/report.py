@@ -396,3 +396,48 @@ def gate(reports: list[RunRecord], thresholds: list[Threshold], baseline: Baseli
             checks += compared
             notes += lacking
     return checks, notes
+
+
+@dataclass(frozen=True)
+class CheckedLogs:
+    """``auvctl report LOG...``'s work (``check_logs``): each log's record, the checks made of them with
+    the settings they were made with, and notes on the metrics a baseline lacks."""
+
+    reports: list[RunRecord]
+    thresholds: list[Threshold]
+    max_regression: float
+    abs_tolerance: dict[str, float]
+    checks: list[Check]
+    notes: list[str]
+
+    @property
+    def violations(self) -> list[Check]:
+        """The checks that failed, in order."""
+        return failures(self.checks)
+
+
+def check_logs(logs: list[str], names: list[str], transient: float, fail_if: list[str], baseline: Path | None,
+               max_regression: str | None, abs_tolerance: list[str], junit: Path | None, figures: bool = False,
+               selected: bool = False) -> CheckedLogs:
+    """Read the logs ``logs`` (files, folders, globs) and make every check asked for: the ``fail_if``
+    thresholds, the comparisons with ``baseline`` within ``max_regression`` ("5%") and ``abs_tolerance``
+    (restricted to ``names`` when ``selected``), and each run's success when any check, or a JUnit file
+    ``junit``, is asked for. Every option is checked, and ``junit``'s place, before any log is read: an
+    ``AuvctlError`` naming the option."""
+    from auvctl.io.atomic import check_target
+
+    if baseline is None and (max_regression is not None or abs_tolerance):
+        raise AuvctlError("--max-regression and --abs-tolerance compare with a baseline", hint="add --baseline FILE")
+    thresholds = [parse_threshold(t) for t in fail_if]
+    tolerance = parse_regression(max_regression or "0%")
+    absolute = parse_abs_tolerance(abs_tolerance)
+    if junit is not None:
+        try:
+            check_target(junit, overwrite=True)
+        except AuvctlError as exc:
+            raise AuvctlError(exc.message, hint="choose another --junit FILE") from None
+    base = load_baseline(baseline) if baseline is not None else None
+    reports = report_logs(find_logs(logs), transient=transient, figures=figures)
+    checks, notes = ([], []) if not (thresholds or base is not None or junit is not None) else gate(
+        reports, thresholds, base, tolerance, names if selected else None, absolute)
+    return CheckedLogs(reports, thresholds, tolerance, absolute, checks, notes)

@@ -102,17 +102,7 @@ def report(
     deviation, median, 5th/95th percentiles and a bootstrap 95 % confidence interval of the mean
     of each metric (default metrics: pos_err_max, pos_err_rms_after, pos_err_final, sat_frac_tau_r).
     """
-    from auvctl.analysis.report import (
-        Verdict,
-        failures,
-        find_logs,
-        gate,
-        load_baseline,
-        parse_abs_tolerance,
-        parse_regression,
-        parse_threshold,
-        report_logs,
-    )
+    from auvctl.analysis.report import check_logs
     from auvctl.io.study_folder import SWEEP_RUNS
     from auvctl.studies.folders import FolderKind, report_kind
 
@@ -136,55 +126,32 @@ def report(
             assert_never(kind)
 
     try:
-        if baseline is None and (max_regression is not None or abs_tolerance):
-            raise AuvctlError("--max-regression and --abs-tolerance compare with a baseline",
-                              hint="add --baseline FILE")
         names = metric_names(metrics_)
-        thresholds = [parse_threshold(t) for t in fail_if]
-        tolerance = parse_regression(max_regression or "0%")
-        absolute = parse_abs_tolerance(abs_tolerance or [])
-        if junit is not None:
-            check_junit(junit)
-        base = load_baseline(baseline) if baseline is not None else None
-        reports = report_logs(find_logs(logs), transient=transient, figures=plots is not None)
+        done = check_logs(logs, names, transient, fail_if, baseline, max_regression, abs_tolerance or [], junit,
+                          figures=plots is not None, selected=bool(metrics_))
     except AuvctlError as exc:
         fail(exc)
-    checks, notes = ([], []) if not (thresholds or base is not None or junit is not None) else gate(
-        reports, thresholds, base, tolerance, names if metrics_ else None, absolute)
-    violations = failures(checks)
-    emit(render.report_output(reports, names, transient, checks, thresholds, baseline, tolerance), fmt)
+    emit(render.report_output(done.reports, names, transient, done.checks, done.thresholds, baseline,
+                              done.max_regression), fmt)
     if plots is not None:
         from auvctl.analysis.plots import plot_all
 
         try:
-            paths = plot_all([r.result for r in reports if r.result is not None], plots)
+            paths = plot_all([r.result for r in done.reports if r.result is not None], plots)
         except AuvctlError as exc:  # a figure's place holds something that is not a regular file
             fail(exc)
         tell(f"figures: {', '.join(str(p) for p in paths)}")
     if junit is not None:
-        write_junit(junit, checks, transient, baseline, tolerance, absolute)
-    for text in notes:
+        write_junit(junit, done.checks, transient, baseline, done.max_regression, done.abs_tolerance)
+    for text in done.notes:
         note(text)
-    if violations:
-        for v in violations:
+    if done.violations:
+        for v in done.violations:
             tell(f"FAIL {v}")
-        tell(f"{len(violations)} of {len(checks)} check(s) failed")
+        tell(f"{len(done.violations)} of {len(done.checks)} check(s) failed")
         raise typer.Exit(EXIT_CHECK_FAILED)
-    if checks:
-        skipped = sum(c.verdict is Verdict.SKIPPED for c in checks)
-        tell(f"all checks passed ({len(checks) - skipped} passed, {skipped} skipped; {len(thresholds)} threshold(s)"
-             f"{', baseline' if base is not None else ''}; {len(reports)} log(s))")
-
-
-def check_junit(path: Path) -> None:
-    """``--junit FILE`` names a regular file or nothing yet: a folder, FIFO or device there is refused
-    before any work (``check_target``)."""
-    from auvctl.io.atomic import check_target
-
-    try:
-        check_target(path, overwrite=True)
-    except AuvctlError as exc:
-        raise AuvctlError(exc.message, hint="choose another --junit FILE") from None
+    if done.checks:
+        tell(render.checks_passed(done.checks, len(done.thresholds), baseline is not None, len(done.reports)))
 
 
 def write_junit(path: Path, checks: list[Check], transient: float, baseline: Path | None, max_regression: float,
