@@ -9,16 +9,14 @@ from typing import TYPE_CHECKING, Annotated, assert_never
 import typer
 
 from auvctl.analysis import render
+from auvctl.analysis.render import Format
 from auvctl.cli.console import (
     EXIT_CHECK_FAILED,
+    emit,
     fail,
     note,
-    print_json,
-    print_table,
-    print_text,
     tell,
     warning,
-    write_text,
 )
 from auvctl.cli.help import examples
 from auvctl.cli.options import MetricsOption, TransientOption, choices, metric_names
@@ -41,21 +39,14 @@ class Grouping(StrEnum):
     controller = "controller"
 
 
-class ReportFormat(StrEnum):
-    table = "table"
-    json = "json"
-    csv = "csv"
-    markdown = "markdown"
-
-
 def report(
     logs: Annotated[
         list[str], typer.Argument(metavar="LOG",
                                   help="HDF5 logs, folders of logs, or glob patterns.", show_default=False)
     ],
     fmt: Annotated[
-        ReportFormat, typer.Option("--format", metavar=choices(ReportFormat), help="Output on stdout.")
-    ] = ReportFormat.table,
+        Format, typer.Option("--format", metavar=choices(Format), help="Output on stdout.")
+    ] = Format.table,
     metrics_: MetricsOption = None,
     transient: TransientOption = 20.0,
     fail_if: Annotated[
@@ -111,17 +102,7 @@ def report(
     deviation, median, 5th/95th percentiles and a bootstrap 95 % confidence interval of the mean
     of each metric (default metrics: pos_err_max, pos_err_rms_after, pos_err_final, sat_frac_tau_r).
     """
-    from auvctl.analysis.report import (
-        Verdict,
-        failures,
-        find_logs,
-        gate,
-        load_baseline,
-        parse_abs_tolerance,
-        parse_regression,
-        parse_threshold,
-        report_logs,
-    )
+    from auvctl.analysis.report import check_logs
     from auvctl.io.study_folder import SWEEP_RUNS
     from auvctl.studies.folders import FolderKind, report_kind
 
@@ -145,65 +126,32 @@ def report(
             assert_never(kind)
 
     try:
-        if baseline is None and (max_regression is not None or abs_tolerance):
-            raise AuvctlError("--max-regression and --abs-tolerance compare with a baseline",
-                              hint="add --baseline FILE")
         names = metric_names(metrics_)
-        thresholds = [parse_threshold(t) for t in fail_if]
-        tolerance = parse_regression(max_regression or "0%")
-        absolute = parse_abs_tolerance(abs_tolerance or [])
-        if junit is not None:
-            check_junit(junit)
-        base = load_baseline(baseline) if baseline is not None else None
-        reports = report_logs(find_logs(logs), transient=transient, figures=plots is not None)
+        done = check_logs(logs, names, transient, fail_if, baseline, max_regression, abs_tolerance or [], junit,
+                          figures=plots is not None, selected=bool(metrics_))
     except AuvctlError as exc:
         fail(exc)
-    checks, notes = ([], []) if not (thresholds or base is not None or junit is not None) else gate(
-        reports, thresholds, base, tolerance, names if metrics_ else None, absolute)
-    violations = failures(checks)
-    match fmt:
-        case ReportFormat.json:
-            print_json(render.report_json(transient, reports, names, thresholds, baseline, tolerance, violations))
-        case ReportFormat.csv:
-            write_text(render.report_csv(reports, names))
-        case ReportFormat.markdown:
-            print_text(render.report_summary(reports, names, transient, checks))
-        case ReportFormat.table:
-            print_table(render.report_table(reports, names, transient))
-        case _:
-            assert_never(fmt)
+    emit(render.report_output(done.reports, names, transient, done.checks, done.thresholds, baseline,
+                              done.max_regression), fmt)
     if plots is not None:
         from auvctl.analysis.plots import plot_all
 
         try:
-            paths = plot_all([r.result for r in reports if r.result is not None], plots)
+            paths = plot_all([r.result for r in done.reports if r.result is not None], plots)
         except AuvctlError as exc:  # a figure's place holds something that is not a regular file
             fail(exc)
         tell(f"figures: {', '.join(str(p) for p in paths)}")
     if junit is not None:
-        write_junit(junit, checks, transient, baseline, tolerance, absolute)
-    for text in notes:
+        write_junit(junit, done.checks, transient, baseline, done.max_regression, done.abs_tolerance)
+    for text in done.notes:
         note(text)
-    if violations:
-        for v in violations:
+    if done.violations:
+        for v in done.violations:
             tell(f"FAIL {v}")
-        tell(f"{len(violations)} of {len(checks)} check(s) failed")
+        tell(f"{len(done.violations)} of {len(done.checks)} check(s) failed")
         raise typer.Exit(EXIT_CHECK_FAILED)
-    if checks:
-        skipped = sum(c.verdict is Verdict.SKIPPED for c in checks)
-        tell(f"all checks passed ({len(checks) - skipped} passed, {skipped} skipped; {len(thresholds)} threshold(s)"
-             f"{', baseline' if base is not None else ''}; {len(reports)} log(s))")
-
-
-def check_junit(path: Path) -> None:
-    """``--junit FILE`` names a regular file or nothing yet: a folder, FIFO or device there is refused
-    before any work (``check_target``)."""
-    from auvctl.io.atomic import check_target
-
-    try:
-        check_target(path, overwrite=True)
-    except AuvctlError as exc:
-        raise AuvctlError(exc.message, hint="choose another --junit FILE") from None
+    if done.checks:
+        tell(render.checks_passed(done.checks, len(done.thresholds), baseline is not None, len(done.reports)))
 
 
 def write_junit(path: Path, checks: list[Check], transient: float, baseline: Path | None, max_regression: float,
@@ -225,26 +173,14 @@ def write_junit(path: Path, checks: list[Check], transient: float, baseline: Pat
     tell(f"junit: {path}")
 
 
-def report_tune(folder: Path, fmt: ReportFormat) -> None:
+def report_tune(folder: Path, fmt: Format) -> None:
     """``auvctl report TUNE_DIR``: every evaluation of a tune, best first (table, JSON, CSV, Markdown)."""
     from auvctl.studies.tune import read_history
 
-    rows = render.best_first(read_history(folder))
-    match fmt:
-        case ReportFormat.json:
-            print_json({"tune": str(folder), "evaluations": rows})
-        case ReportFormat.csv:
-            header, lines = render.tune_history(rows)
-            write_text(render.csv_text([header, *lines]))
-        case ReportFormat.markdown:
-            print_text(render.markdown_table(*render.tune_history(rows, render.significant)))
-        case ReportFormat.table:
-            print_table(render.tune_history_table(folder, rows))
-        case _:
-            assert_never(fmt)
+    emit(render.tune_history_output(folder, render.best_first(read_history(folder))), fmt)
 
 
-def report_sweep(folder: Path, fmt: ReportFormat, metrics_: str | None, by: Grouping, plots: Path | None,
+def report_sweep(folder: Path, fmt: Format, metrics_: str | None, by: Grouping, plots: Path | None,
                  seed: int) -> None:
     """``auvctl report SWEEP_DIR``: the statistics of a sweep, as a table, JSON, CSV or Markdown."""
     from auvctl.analysis import sweep_stats
@@ -256,17 +192,8 @@ def report_sweep(folder: Path, fmt: ReportFormat, metrics_: str | None, by: Grou
         summaries = sweep_stats.summarize(rows, names, seed=seed, by=by.value)
     except AuvctlError as exc:
         fail(exc)
-    match fmt:
-        case ReportFormat.json:
-            print_json({"sweep": str(folder), "by": by.value, "runs": len(rows), **sweep_stats.to_json(summaries)})
-        case ReportFormat.csv:
-            write_text(render.sweep_csv(summaries))
-        case ReportFormat.markdown:
-            print_text(render.sweep_markdown(summaries))
-        case ReportFormat.table:
-            print_table(render.sweep_table(folder, len(rows), summaries))
-        case _:
-            assert_never(fmt)
+    emit(render.sweep_output(folder, len(rows), summaries, {"sweep": str(folder), "by": by.value, "runs": len(rows)}),
+         fmt)
     few = [s for s in summaries if sweep_stats.few_runs(s)]
     if few:
         warning(f"{len(few)} of {len(summaries)} statistics rest on fewer than {sweep_stats.MIN_N} runs (smallest "

@@ -15,9 +15,8 @@ from auvctl.cli.console import (
     EXIT_SIM_FAILED,
     STOPPED,
     Signals,
+    emit,
     fail,
-    print_lines,
-    print_table,
     progress,
     tell,
 )
@@ -103,10 +102,12 @@ def tune(
     exit 3 when every evaluated set had a failed run (nothing was tuned).
     Ctrl-C stops (exit 130); --resume continues with the same result as an uninterrupted tune.
     """
+    from auvctl.analysis.plots import plot_convergence
     from auvctl.io.study_folder import CONVERGENCE, HISTORY
     from auvctl.studies.executors import DaskExecutor
     from auvctl.studies.folders import default_tune_folder
-    from auvctl.studies.tune import is_tune_file, load_tune, plot_convergence, run_tune, tune_from_scenarios
+    from auvctl.studies.tune import run_tune
+    from auvctl.studies.tune_spec import is_tune_file, load_tune, tune_from_scenarios
 
     extra: dict[str, Any] = {}
     if param:
@@ -141,9 +142,8 @@ def tune(
             runner.close()
     if result.history:
         plot_convergence(result.history, folder / CONVERGENCE)
-    print_table(render.tuned_table(spec.controller, spec.objective, spec.params, result.best_params,
-                                   result.best_objective, result.evaluations, result.simulated))
-    print_lines(render.tune_files(folder))
+    emit(render.tuned_output(spec.controller, spec.objective, spec.params, result.best_params,
+                             result.best_objective, result.evaluations, result.simulated, folder))
     if result.interrupted:
         tell(("interrupted", STOPPED), "; continue with --resume")
         raise typer.Exit(signals.exit_code)

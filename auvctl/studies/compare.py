@@ -7,7 +7,6 @@ asked, and returns the runs' records (run id: the controller) with each metric's
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from auvctl.analysis.metrics import DEFAULT_TRANSIENT, METRICS
@@ -16,51 +15,9 @@ from auvctl.config.scenario import Scenario
 from auvctl.controllers import get_controller
 from auvctl.core.errors import AuvctlError
 from auvctl.core.outcome import Status
-from auvctl.core.strict_json import with_status
 from auvctl.io.names import safe_name
-from auvctl.result import RunRecord, SimulationResult
-from auvctl.studies.runs import guarded_run, with_log
-
-
-@dataclass
-class Comparison:
-    """All runs of one comparison, in the order asked for (each keeps its result, None if it raised),
-    the baseline's name, by controller each metric's ratio to the baseline's (None for a metric without
-    a direction), and the tuned values applied to each tuned controller."""
-
-    scenario: str
-    baseline: str
-    transient: float
-    runs: list[RunRecord]
-    ratios: dict[str, dict[str, float | None]]
-    tuned: dict[str, list[str]] = field(default_factory=dict)
-
-    def select(self, names: list[str]) -> Comparison:
-        """This comparison with only the metrics ``names`` (``--metrics``), in that order."""
-        runs = [replace(r, metrics={k: r.metrics[k] for k in names if k in r.metrics}) for r in self.runs]
-        ratios = {c: {k: by[k] for k in names if k in by} for c, by in self.ratios.items()}
-        return replace(self, runs=runs, ratios=ratios)
-
-    @property
-    def all_ok(self) -> bool:
-        """True when every run succeeded."""
-        return all(r.ok for r in self.runs)
-
-    def to_dict(self) -> dict:
-        """JSON-able summary (no signals); each run's non-finite metrics named in its ``metrics_status``."""
-        return {
-            "scenario": self.scenario,
-            "baseline": self.baseline,
-            "transient": self.transient,
-            "runs": [
-                {
-                    "controller": r.controller, "status": r.status, "reason": r.reason or "", "message": r.message,
-                    "log": None if r.log is None else str(r.log), "tuned": self.tuned.get(r.controller),
-                    **with_status(r.metrics), "ratios": self.ratios[r.controller],
-                }
-                for r in self.runs
-            ],
-        }
+from auvctl.result import Comparison, SimulationResult
+from auvctl.studies.runs import Monitor, RunRequest, execute
 
 
 def ratio(name: str, value: float | None, base: float | None) -> float | None:
@@ -81,6 +38,9 @@ def compare(
     search_dir: Path | None = None,
     overwrite: bool = True,
     tuned: dict[str, list[str]] | None = None,
+    timeout: float | None = None,
+    stop: Callable[[], str | None] | None = None,
+    monitor: Monitor | None = None,
 ) -> Comparison:
     """Run ``scenario`` with each of ``controllers`` (see ``Scenario.with_controller`` for their gains).
 
@@ -89,7 +49,9 @@ def compare(
     ``module:attribute`` references are looked for in ``search_dir`` first (the scenario's folder).
     Without ``overwrite``, existing logs in ``out_dir`` are an ``OutputError`` before anything runs.
     ``tuned`` maps a controller to tuned ``key.path=value`` overrides (``auvctl.config.overlay.with_params``).
-    A run that raises (reason ``exception``) or whose log cannot be written (``log_write``) is a
+    ``timeout``, ``stop`` and ``monitor`` apply to each run (``auvctl.studies.runs.RunRequest``;
+    ``simulate_fn`` replaces its simulation). A run that raises (reason ``exception``) or whose log
+    cannot be written (``log_write``) is a
     failed run, logged when it can be; the others still run. An interrupted run ends the comparison
     there (the runs so far are returned).
     """
@@ -122,12 +84,12 @@ def compare(
         except AuvctlError as exc:
             raise AuvctlError(f"tuned values for {name}: {exc}") from None
     runs = []
-    for name, sc in scenarios.items():
-        result, metrics = guarded_run(sc, transient, simulate_fn)  # a failing controller must not stop the others
-        record = RunRecord.from_result(result, metrics, run_id=name, controller=name, keep_result=True)
-        runs.append(with_log(record, logs[name], transient, overwrite, sc.logging.compression) if name in logs
-                    else record)
-        if result.status is Status.INTERRUPTED:
+    for name, sc in scenarios.items():  # a failing controller must not stop the others
+        record = execute(RunRequest(sc, run_id=name, controller=name, log=logs.get(name), overwrite=overwrite,
+                                    transient=transient, timeout=timeout, stop=stop, monitor=monitor,
+                                    keep_result=True, simulate=simulate_fn))
+        runs.append(record)
+        if record.status is Status.INTERRUPTED:
             break
     base = next((r for r in runs if r.controller == baseline), None)
     ratios = {run.controller: {k: ratio(k, v, base.metrics.get(k) if base else None) for k, v in run.metrics.items()}
