@@ -187,6 +187,15 @@ def _stats(V: np.ndarray, confidence: float, n_boot: int, rng: np.random.Generat
     ]
 
 
+def mean_interval(values: np.ndarray, confidence: float = 0.95, n_boot: int = 2000,
+                  seed: int = 0) -> tuple[float | None, float | None, float | None]:
+    """The mean of ``values`` (n >= 1 finite numbers) and its bootstrap ``confidence`` interval, as
+    ``summarize`` computes them (for quantities that are not registered metrics: a suite's cost)."""
+    V = np.asarray(values, dtype=float).reshape(1, -1)
+    stats = _stats(V, confidence, n_boot, np.random.default_rng([seed, 0, V.shape[1]]))[0]
+    return stats["mean"], stats["ci_low"], stats["ci_high"]
+
+
 def summarize(
     rows: list[dict],
     metrics: list[str] | None = None,

@@ -1,0 +1,302 @@
+"""Running a benchmark suite: every case x seed x entry on the study machinery (an ``Executor``, the
+sweep's run function, a fsynced JSON-lines manifest, resumable), then its scorecard and figures.
+
+The output folder: ``suite-run.yaml`` (what was asked: the suite, its version and hash, the tier's
+seeds, the entries; a resume must ask the same), ``manifest.jsonl`` (one line per finished run: its
+case, entry, seed, draws and ``RunRecord`` row), ``runs/*.h5`` (the logs: by default the first seed's
+of each case and entry, for the figures; ``logs="all"`` or ``"none"``), ``scorecard.json``,
+``scorecard.md`` and ``figures/`` (per case, the paths over the reference and the cost with its
+interval per entry). ``resume=True`` runs only what has no manifest line.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import os
+import platform
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Literal
+
+from auvctl import __version__
+from auvctl.core.errors import AuvctlError
+from auvctl.core.outcome import Reason
+from auvctl.core.strict_json import dumps
+from auvctl.io.names import safe_name
+from auvctl.io.study_folder import MANIFEST, SWEEP_RUNS
+from auvctl.result import RunRecord
+from auvctl.studies.suite_spec import Entry, LoadedSuite, case_scenario, scenario_hash, tier_seeds
+
+if TYPE_CHECKING:
+    from auvctl.config.scenario import LogCompression
+    from auvctl.studies.executors import Executor
+
+RUN_SPEC = "suite-run.yaml"
+SCORECARD = "scorecard.json"
+SCORECARD_MD = "scorecard.md"
+FIGURES = "figures"
+EXTRA_METRICS = ("pos_err_max", "pos_err_final", "sat_frac_T")  # shown beside the cost's terms
+TUNED_SUFFIX = "@tuned"
+Logs = Literal["first", "all", "none"]
+
+
+def suite_entries(controllers: Sequence[str], tuned: dict[str, list[str]] | None = None) -> list[Entry]:
+    """One entry per controller at the scenarios' (shipped) gains, and ``NAME@tuned`` for each controller
+    with tuned overrides (``auvctl.studies.folders.tuned_overlays``)."""
+    tuned = tuned or {}
+    if not controllers:
+        raise AuvctlError("no controllers to run", hint="e.g. --controllers neso_backstepping,smc")
+    if len(set(controllers)) != len(controllers):
+        raise AuvctlError("a controller is listed twice")
+    unknown = sorted(set(tuned) - set(controllers))
+    if unknown:
+        raise AuvctlError(f"tuned values given for {', '.join(unknown)}, which is not among the controllers")
+    entries = [Entry(name, name) for name in controllers]
+    entries += [Entry(f"{name}{TUNED_SUFFIX}", name, tuple(tuned[name])) for name in controllers if name in tuned]
+    return entries
+
+
+@dataclass
+class SuiteRun:
+    """One run of a suite: its id, case, entry, seed, the envelope's draws, resolved scenario and log."""
+
+    run_id: str
+    case: str
+    entry: Entry
+    seed: int
+    draws: dict[str, Any]
+    scenario: str
+    scenario_yaml: str = field(repr=False)
+    log: str | None
+    compression: LogCompression
+
+    def manifest_row(self, record: RunRecord) -> dict:
+        """Its manifest line: its coordinates, then ``record``'s row."""
+        return {"run_id": self.run_id, "case": self.case, "entry": self.entry.label, "seed": self.seed,
+                "draws": self.draws, **record.to_row()}
+
+
+def expand(loaded: LoadedSuite, entries: Sequence[Entry], seeds: dict[str, list[int]],
+           logs: Logs = "first") -> list[SuiteRun]:
+    """Every run, validated (an invalid one is an ``AuvctlError`` naming it), case by case, entry, seed."""
+    from auvctl.config.scenario import parse_scenario
+    from auvctl.studies.suite_spec import envelope_values
+
+    runs = []
+    for case_id, case_seeds in seeds.items():
+        case = loaded.case(case_id)
+        for entry in entries:
+            for i, seed in enumerate(case_seeds):
+                text = case_scenario(loaded, case, seed, entry)
+                sc = parse_scenario(text, f"<{case_id}>", base_dir=loaded.scenario_path(case_id).parent)
+                keep = logs == "all" or (logs == "first" and i == 0)
+                log = f"{SWEEP_RUNS}/{case_id}__{safe_name(entry.label)}__s{seed}.h5" if keep else None
+                runs.append(SuiteRun(f"{case_id}/{entry.label}/s{seed}", case_id, entry, seed,
+                                     envelope_values(case, seed), sc.name, text, log, sc.logging.compression))
+    return runs
+
+
+def run_spec(loaded: LoadedSuite, entries: Sequence[Entry], seeds: dict[str, list[int]], tier: str,
+             logs: Logs, run_timeout: float | None) -> dict[str, Any]:
+    """What a suite run asks for (its ``suite-run.yaml``): a resume must ask exactly the same."""
+    return {"suite": loaded.spec.name, "version": loaded.spec.version, "hash": loaded.hash, "tier": tier,
+            "seeds": seeds, "logs": logs, "run_timeout": run_timeout,
+            "entries": [{"label": e.label, "controller": e.controller, "overrides": list(e.overrides)}
+                        for e in entries]}
+
+
+def package_hash() -> str:
+    """SHA-256 over the auvctl package's Python sources (relative path and bytes, sorted): the code that ran."""
+    root = Path(__file__).resolve().parents[1]
+    h = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        h.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def machine() -> dict[str, Any]:
+    """Where the suite ran: platform, Python, CPU count."""
+    return {"platform": platform.platform(), "python": sys.version.split()[0], "cpus": os.cpu_count() or 1,
+            "processor": platform.machine()}
+
+
+def record_with_log(record: RunRecord, run: SuiteRun, folder: Path, transient: float, logged: bool) -> RunRecord:
+    """``record`` of ``run`` as the manifest keeps it: its identity stamped, its log written here when its
+    worker did not (a run that raised or whose worker died gets a log of no samples), the log path relative.
+    The one place this module writes logs or makes failed results."""
+    from auvctl.studies.runs import failed_result, with_log
+
+    record = dataclasses.replace(record, run_id=run.run_id, scenario=run.scenario, controller=run.entry.label)
+    if run.log is not None:
+        if not logged:
+            if record.result is None:
+                record = dataclasses.replace(record, result=failed_result(
+                    run.scenario, run.scenario_yaml, run.entry.controller, record.reason or Reason.EXCEPTION,
+                    record.message))
+            record = with_log(record, folder / run.log, transient, overwrite=True, compression=run.compression)
+        if record.log is not None:
+            record = dataclasses.replace(record, log=Path(run.log))
+    return dataclasses.replace(record, result=None)
+
+
+@dataclass
+class SuiteOutcome:
+    """What ``run_suite`` did: runs executed now, failed among them, skipped (done before), and where
+    the scorecard went (None when interrupted before every run had finished)."""
+
+    folder: Path
+    total: int
+    executed: list[str] = field(default_factory=list)
+    failed: list[str] = field(default_factory=list)
+    skipped: int = 0
+    interrupted: bool = False
+    wall_time: float = 0.0
+    scorecard: Path | None = None
+
+
+def run_suite(
+    loaded: LoadedSuite, entries: Sequence[Entry], folder: str | Path, tier: str = "full",
+    cases: Sequence[str] | None = None, seeds: int | None = None, executor: Executor | None = None,
+    resume: bool = False, logs: Logs = "first", run_timeout: float | None = None, figures: bool = True,
+    progress: Callable[[int, int, int, int], None] | None = None, stop: Callable[[], bool] | None = None,
+) -> SuiteOutcome:
+    """Run every case (``cases``: a subset, in the suite's order) x seed of ``tier`` (``seeds``: the first N
+    instead) x entry not yet in ``folder``'s manifest on ``executor`` (default: local processes), each
+    kept as it finishes; then write the scorecard (JSON, Markdown) and the figures. ``progress(done,
+    failed, total, executed_now)`` after each run; ``stop()`` True ends it early (``interrupted``)."""
+    from auvctl.config.scenario import parse_scenario
+    from auvctl.config.strict_yaml import dump
+    from auvctl.io.atomic import check_folder, check_target
+    from auvctl.io.jsonl import append_line, end_torn_line
+    from auvctl.io.study_folder import prepare_study_folder
+    from auvctl.studies.batch import warm_up
+    from auvctl.studies.executors import LocalExecutor
+    from auvctl.studies.sweep import read_done, run_one
+
+    folder = Path(folder)
+    start = time.perf_counter()
+    chosen = tier_seeds(loaded.spec, tier, seeds)
+    if cases:
+        for case_id in cases:
+            loaded.case(case_id)
+        chosen = {k: v for k, v in chosen.items() if k in set(cases)}
+    runs = expand(loaded, entries, chosen, logs)
+    spec = run_spec(loaded, entries, chosen, tier if seeds is None else f"first {seeds} seeds", logs, run_timeout)
+    prepare_study_folder(folder, RUN_SPEC, dump(spec), resume, "suite run", MANIFEST, (SWEEP_RUNS,))
+    done = read_done(folder)
+    todo = [r for r in runs if r.run_id not in done]
+    if any(r.log is not None for r in todo):
+        check_folder(folder / SWEEP_RUNS, folder / SWEEP_RUNS / "*.h5")
+        for r in todo:
+            if r.log is not None:
+                check_target(folder / r.log, overwrite=True)
+    out = SuiteOutcome(folder, len(runs), skipped=len(runs) - len(todo))
+    failed_before = sum(1 for r in runs if done.get(r.run_id, {}).get("status", "success") != "success")
+    by_id = {r.run_id: r for r in todo}
+    executor = executor or LocalExecutor()
+    base_dir = {r.case: str(loaded.scenario_path(r.case).parent) for r in runs}
+    if todo and isinstance(executor, LocalExecutor):  # compile once here; forked workers inherit it
+        firsts = {(r.entry.controller, r.case): r for r in todo}.values()
+        warm_up([parse_scenario(r.scenario_yaml, "<suite run>", base_dir=Path(base_dir[r.case])) for r in firsts])
+    in_worker = executor.shares_files
+
+    def task(run: SuiteRun) -> tuple:
+        log = None if run.log is None else (folder / run.log).absolute()
+        return (run.run_id, run.scenario_yaml, base_dir[run.case], run_timeout, loaded.spec.transient,
+                str(log) if in_worker and log else None, not in_worker and log is not None)
+
+    if progress is not None:
+        progress(out.skipped, failed_before, out.total, 0)
+    manifest = folder / MANIFEST
+    end_torn_line(manifest)
+    for run_id, record in executor.run(run_one, [(r.run_id, task(r)) for r in todo], run_timeout, stop):
+        run = by_id[run_id]
+        record = record_with_log(record, run, folder, loaded.spec.transient, in_worker and record.run_id == run_id)
+        append_line(manifest, run.manifest_row(record))
+        out.executed.append(run_id)
+        if not record.ok:
+            out.failed.append(run_id)
+        if progress is not None:
+            progress(out.skipped + len(out.executed), failed_before + len(out.failed), out.total, len(out.executed))
+    out.interrupted = len(out.executed) < len(todo)
+    if not out.interrupted:
+        out.scorecard = write_scorecard(folder, loaded, entries, chosen, spec["tier"], runs, figures)
+    out.wall_time = time.perf_counter() - start
+    return out
+
+
+def build_scorecard(loaded: LoadedSuite, entries: Sequence[Entry], seeds: dict[str, list[int]], tier: str,
+                    rows: Sequence[dict], confidence: float = 0.95) -> dict[str, Any]:
+    """The scorecard of a suite run from its manifest rows (``auvctl.analysis.scorecard``)."""
+    from auvctl.analysis.scorecard import SCORECARD_FORMAT, CostModel, case_results, overall
+    from auvctl.config.scenario import parse_scenario, read_scenario_text
+    from auvctl.engine.bind import KERNEL_LOOPS, source_hash
+
+    spec = loaded.spec
+    cost = CostModel({k: (t.weight, t.scale) for k, t in spec.cost.terms.items()}, spec.cost.failure_cost)
+    metrics = list(dict.fromkeys([*spec.cost.terms, *EXTRA_METRICS]))
+    labels = [e.label for e in entries]
+    cases = []
+    for case_id, case_seeds in seeds.items():
+        path = loaded.scenario_path(case_id)
+        text = parse_scenario(read_scenario_text(path), str(path), base_dir=path.parent).to_yaml()
+        mine = [row for row in rows if row["case"] == case_id]
+        cases.append({"id": case_id, "scenario_hash": scenario_hash(text), "seeds": case_seeds,
+                      "envelope": dict(loaded.case(case_id).envelope),
+                      "results": case_results(mine, labels, case_seeds, metrics, cost, confidence)})
+    return {
+        "format": SCORECARD_FORMAT,
+        "suite": {"name": spec.name, "version": spec.version, "hash": loaded.hash},
+        "tier": tier, "confidence": confidence, "transient": spec.transient,
+        "auvctl": {"version": __version__, "source_hash": package_hash(),
+                   "kernels_hash": source_hash(list(KERNEL_LOOPS), {})},
+        "machine": machine(),
+        "cost": {"terms": {k: [t.weight, t.scale] for k, t in spec.cost.terms.items()},
+                 "failure_cost": spec.cost.failure_cost},
+        "metrics": metrics,
+        "entries": [{"label": e.label, "controller": e.controller, "overrides": list(e.overrides)} for e in entries],
+        "cases": cases, "overall": overall(cases, labels),
+    }
+
+
+def write_scorecard(folder: Path, loaded: LoadedSuite, entries: Sequence[Entry], seeds: dict[str, list[int]],
+                    tier: str, runs: Sequence[SuiteRun], figures: bool) -> Path:
+    """Write ``scorecard.json``, ``scorecard.md`` and (``figures``) the figures from the manifest; the JSON's path."""
+    from auvctl.analysis.scorecard import scorecard_markdown
+    from auvctl.analysis.sweep_stats import read_manifest
+    from auvctl.io.atomic import atomic_write_text
+
+    wanted = {r.run_id for r in runs}
+    rows = [row for row in read_manifest(folder) if row["run_id"] in wanted]
+    card = build_scorecard(loaded, entries, seeds, tier, rows)
+    path = atomic_write_text(folder / SCORECARD, dumps(card, indent=1) + "\n", overwrite=True)
+    atomic_write_text(folder / SCORECARD_MD, scorecard_markdown(card), overwrite=True)
+    if figures:
+        from auvctl.analysis.suite_plots import plot_suite
+
+        logs = {(row["case"], row["entry"]): folder / row["log"] for row in rows if row.get("log")}
+        plot_suite(card, logs, folder / FIGURES)
+    return path
+
+
+def read_scorecard(path: str | Path) -> dict[str, Any]:
+    """A scorecard: ``path`` is its JSON file or a suite run's folder holding one; an ``AuvctlError`` otherwise."""
+    from auvctl.analysis.scorecard import SCORECARD_FORMAT
+    from auvctl.core.strict_json import loads
+
+    path = Path(path)
+    file = path / SCORECARD if path.is_dir() else path
+    try:
+        card = loads(file.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise AuvctlError(f"{path}: no {SCORECARD}",
+                          hint="give a scorecard.json or the --out folder of a finished auvctl suite run") from None
+    except (OSError, ValueError, UnicodeDecodeError) as exc:
+        raise AuvctlError(f"{file}: not a readable scorecard ({exc})") from None
+    if not isinstance(card, dict) or card.get("format") != SCORECARD_FORMAT or "cases" not in card:
+        raise AuvctlError(f"{file}: not a scorecard of format {SCORECARD_FORMAT}")
+    return card
