@@ -20,7 +20,7 @@ from typing import Annotated
 import typer
 
 from auvctl import __version__
-from auvctl.cli import batch, compare, info, report, run, schema, sweep, tune
+from auvctl.cli import batch, compare, info, report, run, schema, suite, sweep, tune
 from auvctl.cli.console import (
     EXIT_INTERNAL,
     EXIT_OK,
@@ -97,6 +97,7 @@ def make_app(commands: list[tuple[Callable[..., None], str]]) -> typer.Typer:
 
 
 app = make_app(COMMANDS)
+app.add_typer(suite.app, name="suite")  # a group: auvctl suite list|show|run|compare
 
 
 def app_for(args: list[str]) -> typer.Typer:

@@ -1,0 +1,207 @@
+"""The benchmark suite auv-track-v1: shipped as package data and frozen, its envelope and cost, the paper
+cases' reproduction, a 2-case 2-seed tier end to end through the CLI (run, resume, compare), and the gate
+on a constructed regression, a constructed improvement and bad input."""
+
+from __future__ import annotations
+
+import copy
+import fnmatch
+import json
+import math
+import subprocess
+import sys
+import tomllib
+import xml.etree.ElementTree as ET
+import zlib
+from importlib.resources import files
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import ROOT
+
+import auvctl
+from auvctl.analysis.metrics import compute_metrics
+from auvctl.analysis.scorecard import CostModel, ranks
+from auvctl.studies.suite_spec import CASE_ID, Entry, case_scenario, content_hash, envelope_values, load_suite
+
+# A change of any file of a released suite must be a new version (a new folder), never an edit: the hash
+# below is pinned. (Written when the suite was released, from content_hash.)
+FROZEN = {"auv-track-v1": "PINNED"}
+CLI = [sys.executable, "-m", "auvctl"]
+TWO_CASES = "AUVT1-remus-circle-offsets,AUVT1-remus-line-pathchange"
+
+
+def test_the_suite_loads_from_the_package_and_every_file_ships():
+    folder = files("auvctl.suites") / "auv-track-v1"
+    assert (folder / "suite.yaml").is_file()  # importlib.resources, as an installed package is read
+    loaded = load_suite("auv-track-v1")
+    assert 8 <= len(loaded.spec.cases) <= 12
+    for case in loaded.spec.cases:
+        assert CASE_ID.match(case.id) and case.id.startswith("AUVT1-")
+        assert loaded.scenario_path(case.id).is_file() and loaded.page(case.id).is_file()
+    # every file of the suite folder matches a package-data pattern of pyproject.toml (so a wheel ships it)
+    patterns = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]["auvctl.suites"]
+    root = ROOT / "auvctl" / "suites"
+    shipped = [p.relative_to(root).as_posix() for p in (root / "auv-track-v1").rglob("*") if p.is_file()
+               and "__pycache__" not in p.parts]
+    assert shipped and all(any(fnmatch.fnmatch(f, pat) for pat in patterns) for f in shipped), shipped
+
+
+def test_released_suites_are_frozen():
+    for name, pinned in FROZEN.items():
+        assert content_hash(load_suite(name).folder) == pinned, f"{name} changed: make a new version instead"
+
+
+def test_envelope_draws_are_the_sweeps_and_the_same_for_every_controller():
+    loaded = load_suite()
+    case = loaded.case("AUVT1-remus-lawnmower-gmcurrent")
+    values = envelope_values(case, 4)
+    assert values["current.seed"] == 4
+    rng = np.random.default_rng([4, 0, zlib.crc32(b"current.direction")])  # sample 0 of a sweep seeded 4
+    assert values["current.direction"] == float(rng.uniform(0.0, 2 * math.pi))
+    assert envelope_values(case, 5)["current.direction"] != values["current.direction"]
+    texts = [case_scenario(loaded, case, 4, Entry(c, c)) for c in ("smc", "los_pid")]
+    scenarios = [auvctl.parse_scenario(t, "x.yaml") for t in texts]
+    assert scenarios[0].current == scenarios[1].current and scenarios[0].current.seed == 4
+    assert [s.controller.name for s in scenarios] == ["smc", "los_pid"]
+
+
+def test_cost_and_ranks_by_hand():
+    cost = CostModel({"pos_err_rms_after": (1.0, 1.0), "sat_frac_tau_r": (2.0, 0.1)}, failure_cost=100.0)
+    assert cost.of(True, {"pos_err_rms_after": 0.5, "sat_frac_tau_r": 0.05}) == pytest.approx(0.5 + 2 * 0.5)
+    assert cost.of(False, {"pos_err_rms_after": 0.5, "sat_frac_tau_r": 0.05}) == 100.0
+    assert cost.of(True, {"pos_err_rms_after": None, "sat_frac_tau_r": 0.05}) == 100.0
+    assert ranks({"a": 2.0, "b": 1.0, "c": 2.0, "d": None}) == {"a": 2, "b": 1, "c": 2, "d": None}
+
+
+@pytest.mark.parametrize("case_id, reference", [
+    # results/paper/README.md (neso_backstepping, Table 3): within the case pages' 1 % band
+    ("AUVT1-paper-circle-case1", {"pos_err_max": 8.017, "pos_err_rms_after": 1.96}),
+    ("AUVT1-paper-lines-case2", {"pos_err_max": 14.03, "pos_err_rms_after": 5.683, "pos_err_final": 2.611}),
+])
+def test_paper_cases_reproduce_within_their_band(case_id, reference):
+    loaded = load_suite()
+    text = case_scenario(loaded, loaded.case(case_id), 0, Entry("neso_backstepping", "neso_backstepping"))
+    result = auvctl.simulate(auvctl.parse_scenario(text, "x.yaml"))
+    metrics = compute_metrics(result, loaded.spec.transient)
+    assert result.ok
+    for name, value in reference.items():
+        assert metrics[name] == pytest.approx(value, rel=0.01), name
+
+
+def cli(*args: str, timeout: float = 600) -> subprocess.CompletedProcess:
+    return subprocess.run([*CLI, *args], capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def tier(tmp_path_factory) -> Path:
+    """A 2-case, 2-seed tier of two controllers, run through the CLI."""
+    out = tmp_path_factory.mktemp("suite") / "run"
+    r = cli("suite", "run", "--cases", TWO_CASES, "--seeds", "2", "--controllers", "smc,los_pid", "--out", str(out),
+            "--workers", "2")
+    assert r.returncode == 0, r.stderr
+    return out
+
+
+def test_a_two_case_two_seed_tier_end_to_end(tier):
+    card = json.loads((tier / "scorecard.json").read_text())
+    assert card["suite"]["name"] == "auv-track-v1" and card["suite"]["version"] == 1
+    assert [c["id"] for c in card["cases"]] == TWO_CASES.split(",")
+    assert all(c["seeds"] == [1, 2] for c in card["cases"])
+    lines = (tier / "manifest.jsonl").read_text().splitlines()
+    assert len(lines) == 2 * 2 * 2
+    for case in card["cases"]:
+        ranks_ = sorted(case["results"][k]["rank"] for k in ("smc", "los_pid"))
+        assert ranks_ in ([1, 2], [1, 1])
+        for res in case["results"].values():
+            costs = [s["cost"] for s in res["per_seed"].values()]
+            assert res["cost"]["mean"] == pytest.approx(np.mean(costs))
+            assert res["cost"]["ci_low"] <= res["cost"]["mean"] <= res["cost"]["ci_high"]
+            metric = res["metrics"]["pos_err_rms_after"]
+            assert metric["ci_low"] <= metric["mean"] <= metric["ci_high"] and metric["n"] == 2
+    md = (tier / "scorecard.md").read_text()
+    assert "## Leaderboard" in md and "AUVT1-remus-line-pathchange" in md
+    assert sorted(p.name for p in (tier / "figures").iterdir()) == sorted(
+        f"{c}-{kind}.png" for c in TWO_CASES.split(",") for kind in ("cost", "paths"))
+    assert len(list((tier / "runs").glob("*.h5"))) == 2 * 2  # the first seed's log per case and controller
+    r = cli("suite", "run", "--cases", TWO_CASES, "--seeds", "2", "--controllers", "smc,los_pid", "--out", str(tier),
+            "--resume")
+    assert r.returncode == 0 and "8 runs (8 done before), 0 run now" in r.stderr
+    assert len((tier / "manifest.jsonl").read_text().splitlines()) == 8
+    r = cli("suite", "run", "--cases", TWO_CASES, "--seeds", "2", "--controllers", "smc", "--out", str(tier))
+    assert r.returncode == 2 and "holds a suite run already" in r.stderr
+
+
+def edited(card: dict, factor: float, shift: float) -> dict:
+    """``card`` with every cost of smc on the path-change case scaled by ``factor`` and shifted by ``shift``."""
+    out = copy.deepcopy(card)
+    for case in out["cases"]:
+        if case["id"] == "AUVT1-remus-line-pathchange":
+            for s in case["results"]["smc"]["per_seed"].values():
+                s["cost"] = s["cost"] * factor + shift
+    return out
+
+
+def test_the_gate_fails_a_constructed_regression_and_passes_an_improvement(tier, tmp_path):
+    card = json.loads((tier / "scorecard.json").read_text())
+    worse, better = tmp_path / "worse.json", tmp_path / "better.json"
+    worse.write_text(json.dumps(edited(card, 1.5, 0.3)))
+    better.write_text(json.dumps(edited(card, 0.7, 0.0)))
+    r = cli("suite", "compare", str(tier), str(tier))
+    assert r.returncode == 0, r.stderr
+    assert "gate passed" in r.stderr and r.stdout.count("non-inferior") == 4
+    junit = tmp_path / "gate.xml"
+    r = cli("suite", "compare", str(worse), str(tier / "scorecard.json"), "--junit", str(junit))
+    assert r.returncode == 1, r.stderr
+    assert "FAIL AUVT1-remus-line-pathchange smc: cost worse" in r.stderr
+    suite = ET.parse(junit).getroot().find("testsuite")
+    assert (suite.get("tests"), suite.get("failures")) == ("4", "1")
+    failed = [c for c in suite.iter("testcase") if c.find("failure") is not None]
+    assert [(c.get("classname"), c.get("name")) for c in failed] == [("AUVT1-remus-line-pathchange",
+                                                                       "smc: cost vs baseline")]
+    r = cli("suite", "compare", str(better), str(tier))
+    assert r.returncode == 0, r.stderr
+
+
+def test_the_gate_refuses_scorecards_that_do_not_pair(tier, tmp_path):
+    card = json.loads((tier / "scorecard.json").read_text())
+    other = copy.deepcopy(card)
+    other["cases"][0]["seeds"] = [1, 3]
+    (tmp_path / "seeds.json").write_text(json.dumps(other))
+    r = cli("suite", "compare", str(tmp_path / "seeds.json"), str(tier))
+    assert r.returncode == 2 and "seeds differ" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    other = copy.deepcopy(card)
+    other["suite"]["version"] = 2
+    (tmp_path / "version.json").write_text(json.dumps(other))
+    r = cli("suite", "compare", str(tmp_path / "version.json"), str(tier))
+    assert r.returncode == 2 and "suite version differs" in r.stderr
+    r = cli("suite", "compare", str(tmp_path / "nothing"), str(tier))
+    assert r.returncode == 2 and "no scorecard.json" in r.stderr
+
+
+def card_of(costs: dict[str, list[float]], seeds: list[int]) -> dict:
+    """A minimal scorecard: one entry 'c' with the given per-seed costs per case."""
+    return {"suite": {"name": "s", "version": 1}, "metrics": [], "entries": [{"label": "c"}],
+            "cases": [{"id": case, "seeds": seeds, "results": {"c": {"per_seed": {
+                str(s): {"status": "success", "cost": v, "metrics": {}} for s, v in zip(seeds, values, strict=True)}}}}
+                for case, values in costs.items()]}
+
+
+def test_paired_t_bounds_and_verdicts_by_hand():
+    from auvctl.analysis.gate import GateVerdict, Margin, gate, paired_bounds
+
+    # diffs 1, 2, 3: mean 2, s = 1, t(0.95, 2 dof) = 2.919986 (tables): half-width 2.919986 / sqrt(3) = 1.6858545
+    assert paired_bounds([1.0, 2.0, 3.0], 0.95) == pytest.approx((2.0, 0.3141455, 3.6858545), abs=1e-6)
+    assert paired_bounds([0.4], 0.95) == (0.4, 0.4, 0.4)  # one seed: the difference itself
+    base = card_of({"A": [10.0, 10.0, 10.0]}, [1, 2, 3])
+    margin = Margin(relative=0.05, absolute=0.01)  # delta = max(0.01, 0.05 * 10) = 0.5
+    cases = {"inconclusive": [11.0, 12.0, 13.0],  # bounds [0.314, 3.686] straddle 0.5
+             "worse": [12.0, 13.0, 14.0],  # low 1.314 > 0.5
+             "non-inferior": [10.1, 10.2, 10.3],  # high 0.2 + 0.16859 = 0.36859 <= 0.5
+             }
+    for verdict, values in cases.items():
+        (finding,) = gate(card_of({"A": values}, [1, 2, 3]), base, margin=margin)
+        assert finding.verdict is GateVerdict(verdict) and finding.margin == pytest.approx(0.5)
+    (finding,) = gate(card_of({"A": [11.0, 12.0, 13.0]}, [1, 2, 3]), base, margin=margin)
+    assert not finding.fails(strict=False) and finding.fails(strict=True)
