@@ -18,7 +18,7 @@ actuator:                  # eq. (29) with the REMUS's limits: |T| <= 10.125 N, 
 
 guidance: {kx: 0.1, ky: 0.1, u_min: 0.05}   # Proposition 1, Table 3
 
-current:                   # Gauss-Markov speed and direction (Fossen 2021 Sec. 10.3); seed and direction per seed
+current:                   # Gauss-Markov speed and direction (Fossen 2021, ocean-current models); seed and direction per seed
   {type: gauss_markov, speed: 0.15, direction: 0.0, mu_speed: 0.01, sigma_speed: 0.01, speed_max: 0.3,
    mu_direction: 0.01, sigma_direction: 0.005, dt: 1.0, seed: 0}
 
