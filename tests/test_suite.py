@@ -41,7 +41,8 @@ def test_the_suite_loads_from_the_package_and_every_file_ships():
         assert CASE_ID.match(case.id) and case.id.startswith("AUVT1-")
         assert loaded.scenario_path(case.id).is_file() and loaded.page(case.id).is_file()
     # every file of the suite folder matches a package-data pattern of pyproject.toml (so a wheel ships it)
-    patterns = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]["auvctl.suites"]
+    setuptools = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    patterns = setuptools["package-data"]["auvctl.suites"]
     root = ROOT / "auvctl" / "suites"
     shipped = [p.relative_to(root).as_posix() for p in (root / "auv-track-v1").rglob("*") if p.is_file()
                and "__pycache__" not in p.parts]

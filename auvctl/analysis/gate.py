@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from auvctl.analysis.metrics import METRICS
-from auvctl.analysis.render import Column, Table, format_value
+from auvctl.analysis.render import Cell, Column, Table, format_value
 from auvctl.core.errors import AuvctlError
 from auvctl.core.outcome import Status
 
@@ -187,12 +187,12 @@ def gate(new: Mapping[str, Any], base: Mapping[str, Any], quantity: str = COST, 
 
 def gate_table(findings: Sequence[CaseGate], margin: Margin, confidence: float, strict: bool) -> Table:
     """The findings as a table: each case's means, the difference with its bounds, the margin and verdict."""
-    title = (f"suite compare: new - baseline per case, one-sided {100 * confidence:g} % t bounds over the paired seeds; "
-             f"margin max({margin.absolute:g}, {100 * margin.relative:g} % of the baseline)"
+    title = (f"suite compare: new - baseline per case, one-sided {100 * confidence:g} % t bounds over the paired "
+             f"seeds; margin max({margin.absolute:g}, {100 * margin.relative:g} % of the baseline)"
              + ("; inconclusive fails (--strict)" if strict else ""))
     cols = [Column("case"), Column("entry"), Column("quantity"), Column("n", True), Column("baseline", True),
             Column("new", True), Column("diff [low, high]", True), Column("margin", True), Column("verdict")]
-    rows = []
+    rows: list[Sequence[Cell]] = []
     for f in findings:
         bounds = "-" if f.diff is None else f"{format_value(f.diff)} [{format_value(f.low)}, {format_value(f.high)}]"
         verdict = f"{f.verdict}" + (f" ({f.note})" if f.note else "")
@@ -209,10 +209,9 @@ def gate_junit(findings: Sequence[CaseGate], strict: bool, properties: Mapping[s
     checks = []
     for f in findings:
         failed = f.fails(strict)
-        message = "" if not failed else (
-            f"{f.case} {f.entry}: {f.quantity} {f.verdict}" + (f": {f.note}" if f.note else
-                                                               f" by {format_value(f.diff)} [{format_value(f.low)}, "
-                                                               f"{format_value(f.high)}], margin {format_value(f.margin)}"))
+        detail = (f": {f.note}" if f.note else f" by {format_value(f.diff)} [{format_value(f.low)}, "
+                  f"{format_value(f.high)}], margin {format_value(f.margin)}")
+        message = f"{f.case} {f.entry}: {f.quantity} {f.verdict}{detail}" if failed else ""
         checks.append(Check(Path(f.case), CheckKind.BASELINE, f"{f.entry}: {f.quantity} vs baseline",
                             f.quantity, Verdict.FAILED if failed else Verdict.PASSED, message, f.new,
                             None if f.baseline is None or f.margin is None else f.baseline + f.margin, f.baseline))

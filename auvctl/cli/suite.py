@@ -7,7 +7,7 @@ import math
 import time
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated, assert_never
+from typing import TYPE_CHECKING, Annotated, assert_never
 
 import typer
 
@@ -36,6 +36,9 @@ from auvctl.cli.options import (
     make_executor,
 )
 from auvctl.core.errors import AuvctlError, shown
+
+if TYPE_CHECKING:
+    from auvctl.studies.suite_spec import LoadedSuite
 
 BUILT_INS = "neso_backstepping,no_neso,smc,los_pid"
 SuiteArgument = Annotated[
@@ -86,12 +89,10 @@ def list_(suite: SuiteArgument = "auv-track-v1",
                                             ", ".join(r["envelope"]) or "-", r["description"]] for r in rows]))
 
 
-def case_rows(loaded: object) -> list[dict]:
+def case_rows(loaded: LoadedSuite) -> list[dict]:
     """Each case of a loaded suite as a row: id, duration, seeds, envelope, description."""
     from auvctl.config.scenario import load_scenario
-    from auvctl.studies.suite_spec import LoadedSuite
 
-    assert isinstance(loaded, LoadedSuite)
     rows = []
     for case in loaded.spec.cases:
         sc = load_scenario(loaded.scenario_path(case.id))
@@ -104,7 +105,7 @@ def case_rows(loaded: object) -> list[dict]:
 def show(case_id: Annotated[str, typer.Argument(metavar="ID", help="A case ID (auvctl suite list).")],
          suite: Annotated[str, typer.Option("--suite", metavar="SUITE", help="The suite.")] = "auv-track-v1",
          ) -> None:
-    """Show a case: its page (what it tests, why these numbers, the conventions' sources), seeds, envelope and scenario."""
+    """Show a case: its page (what it tests, why these numbers, the sources), seeds, envelope and scenario."""
     from auvctl.studies.suite_spec import load_suite
 
     try:
@@ -129,9 +130,11 @@ def run(
     controllers: Annotated[str, typer.Option("--controllers", "-c", metavar="NAMES",
                                              help="Comma-separated controllers (plugins included).")] = BUILT_INS,
     tuned: Annotated[Path | None, typer.Option("--tuned", metavar="DIR",
-                                               help="A folder of tunes (*/best.yaml): adds NAME@tuned entries.")] = None,
+                                               help="A folder of tunes (*/best.yaml): adds NAME@tuned entries.")
+                     ] = None,
     params: Annotated[list[Path] | None, typer.Option("--params", metavar="FILE",
-                                                      help="A tuned-values file (repeatable): adds NAME@tuned.")] = None,
+                                                      help="A tuned-values file (repeatable): adds NAME@tuned.")
+                      ] = None,
     tier: Annotated[Tier, typer.Option(metavar=choices(Tier), help="quick: the first seeds of each case; full: all.")
                     ] = Tier.full,
     cases: Annotated[str | None, typer.Option("--cases", metavar="IDS", help="Only these cases (comma-separated).")
