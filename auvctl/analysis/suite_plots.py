@@ -14,7 +14,7 @@ def figure_paths(case: Mapping[str, Any], logs: Mapping[str, Path]) -> Any:
     """One case's paths: the reference (grey) and each entry's ``plant/x``, ``plant/y`` from its log."""
     from auvctl.io.log import read_log
 
-    fig, ax = pyplot().subplots(figsize=(6.4, 5.2), layout="constrained")
+    fig, ax = pyplot().subplots(figsize=(8.8, 5.2), layout="constrained")
     reference = False
     for label, path in logs.items():
         result = read_log(path)
@@ -24,9 +24,10 @@ def figure_paths(case: Mapping[str, Any], logs: Mapping[str, Path]) -> Any:
             ax.plot(result["reference/xt"], result["reference/yt"], label="reference", **TRUE_STYLE)
             reference = True
         ax.plot(result["plant/x"], result["plant/y"], lw=1.2, label=f"{label} ({result.status})")
-    ax.set(xlabel="x [m]", ylabel="y [m]", title=f"{case['id']}: paths, seed {case['seeds'][0]}", aspect="equal")
+    ax.set(xlabel="x [m]", ylabel="y [m]", title=f"{case['id']}: paths, seed {case['seeds'][0]}")
+    ax.set_aspect("equal", adjustable="datalim")  # true shapes; a long thin path keeps a readable height
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize="small")
+    ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.02, 1.0))  # outside: no path hidden
     return fig
 
 
