@@ -206,3 +206,14 @@ def test_paired_t_bounds_and_verdicts_by_hand():
         assert finding.verdict is GateVerdict(verdict) and finding.margin == pytest.approx(0.5)
     (finding,) = gate(card_of({"A": [11.0, 12.0, 13.0]}, [1, 2, 3]), base, margin=margin)
     assert not finding.fails(strict=False) and finding.fails(strict=True)
+
+
+def test_dask_gives_the_local_processes_scores(tier, tmp_path):
+    pytest.importorskip("distributed")
+    out = tmp_path / "dask"
+    r = cli("suite", "run", "--executor", "dask", "--workers", "1", "--cases", "AUVT1-remus-line-pathchange",
+            "--seeds", "2", "--controllers", "smc", "--out", str(out), "--no-figures")
+    assert r.returncode == 0, r.stderr
+    local = json.loads((tier / "scorecard.json").read_text())["cases"][1]["results"]["smc"]["per_seed"]
+    dask = json.loads((out / "scorecard.json").read_text())["cases"][0]["results"]["smc"]["per_seed"]
+    assert {s: v["cost"] for s, v in dask.items()} == {s: v["cost"] for s, v in local.items()}
