@@ -26,7 +26,10 @@ from auvctl.vehicles import list_vehicles
 ENV = {**{k: v for k, v in os.environ.items() if k != "NO_COLOR"}, "COLUMNS": "80"}
 GROUP = typer.main.get_command(app)
 assert isinstance(GROUP, typer.core.TyperGroup)
-COMMANDS = GROUP.commands  # every registered command, by name
+COMMANDS = {f"{name} {sub}" if sub else name: leaf  # every command, by name ('suite run': a group's command)
+            for name, command in GROUP.commands.items()
+            for sub, leaf in (command.commands.items() if isinstance(command, typer.core.TyperGroup)
+                              else [("", command)])}
 # the one meaning of each short option, on every command that has it
 SHORT = {"-f": {"--force"}, "-o": {"--out"}, "-s": {"--set"}, "-m": {"--metrics"}, "-g": {"--grid"},
          "-c": {"--controllers", "--controller"}, "-r": {"--random"}, "-p": {"--param"}, "-k": {"--kind"}}
@@ -130,7 +133,7 @@ def test_usage_errors_are_one_error_line(args, message):
 def test_no_command_prints_the_help_and_exits_2():
     p = auvctl()
     assert p.returncode == 2 and p.stdout.startswith("Usage: auvctl [OPTIONS] COMMAND [ARGS]...")
-    assert all(f"  {name} " in p.stdout for name in COMMANDS)
+    assert all(f"  {name} " in p.stdout for name in GROUP.commands)
 
 
 def option_helps(command: typer.core.TyperCommand) -> list[str]:
@@ -143,10 +146,10 @@ def test_help_follows_click_conventions_and_is_not_wrapped(name):
     """``--help`` into a pipe: usage with plain argument names, flags bare, values by metavar, and each
     option's description and the docstring's paragraphs on one line however long (COLUMNS=80)."""
     command = COMMANDS[name]
-    p = auvctl(name, "--help")
+    p = auvctl(*name.split(), "--help")
     assert p.returncode == 0 and p.stderr == "", p.stderr
     text = p.stdout
-    assert re.fullmatch(rf"Usage: auvctl {name} \[OPTIONS\]( [A-Z]+(\.\.\.)?)*", text.splitlines()[0])
+    assert re.fullmatch(rf"Usage: auvctl {name} \[OPTIONS\]( \[?[A-Z]+\]?(\.\.\.)?)*", text.splitlines()[0])
     for bad in ("<bool>", "{", "<list[", "range>", "╭", "│", "Error"):
         assert bad not in text, bad
     assert not re.search(r"<[a-z]", text), "a type shown as <type>; give the option a metavar"

@@ -217,7 +217,7 @@ def fraction(text: str, option: str) -> float:
 def compare(
     new: Annotated[Path, typer.Argument(metavar="NEW", help="The new scorecard.json, or its suite run folder.")],
     baseline: Annotated[Path, typer.Argument(metavar="BASELINE", help="The baseline's scorecard or folder.")],
-    metric: Annotated[str, typer.Option("--metric", "-m", metavar="NAME",
+    metric: Annotated[str, typer.Option("--metric", metavar="NAME",
                                         help="What is compared: cost, or one of the scorecard's metrics.")] = "cost",
     margin: Annotated[str, typer.Option("--margin", metavar="PERCENT",
                                         help="Allowed worsening relative to the baseline's mean.")] = "5%",
