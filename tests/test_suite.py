@@ -217,3 +217,44 @@ def test_dask_gives_the_local_processes_scores(tier, tmp_path):
     local = json.loads((tier / "scorecard.json").read_text())["cases"][1]["results"]["smc"]["per_seed"]
     dask = json.loads((out / "scorecard.json").read_text())["cases"][0]["results"]["smc"]["per_seed"]
     assert {s: v["cost"] for s, v in dask.items()} == {s: v["cost"] for s, v in local.items()}
+
+
+def test_a_failed_run_is_scored_and_counted_by_reason(tmp_path):
+    out = tmp_path / "timeout"
+    r = cli("suite", "run", "--cases", "AUVT1-remus-line-pathchange", "--seeds", "2", "--controllers", "smc",
+            "--run-timeout", "0.0001", "--out", str(out), "--no-figures")
+    assert r.returncode == 3, r.stderr  # a failed run, as sweeps: the scorecard is still written
+    res = json.loads((out / "scorecard.json").read_text())["cases"][0]["results"]["smc"]
+    assert res["failures"] == {"timeout": 2} and res["cost"]["mean"] == 100.0  # the suite's failure_cost
+    assert res["metrics"]["pos_err_rms_after"]["n"] == 0
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--cases", "AUVT1-nope-nope-nope"], "no case 'AUVT1-nope-nope-nope' in auv-track-v1"),
+    (["--controllers", "smcc"], "unknown controller 'smcc'; did you mean 'smc'?"),
+    (["--controllers", "smc", "--params", str(ROOT / "results/tuned/los_pid.best.yaml")],
+     "tuned values given for los_pid, which is not among the controllers"),
+    (["nosuch-suite"], "no suite 'nosuch-suite'"),
+])
+def test_bad_input_is_one_line_and_exit_2(args, message, tmp_path):
+    r = cli("suite", "run", *args, "--out", str(tmp_path / "x"))
+    assert r.returncode == 2 and message in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert not (tmp_path / "x").exists()
+
+
+def test_an_interrupted_run_resumes_to_the_uninterrupted_scorecard(tier, tmp_path):
+    from auvctl.studies.executors import LocalExecutor
+    from auvctl.studies.suite import run_suite, suite_entries
+
+    loaded, entries = load_suite(), suite_entries(["smc", "los_pid"])
+    done: list[int] = []
+    kwargs = {"cases": TWO_CASES.split(","), "seeds": 2, "figures": False}
+    first = run_suite(loaded, entries, tmp_path / "run", executor=LocalExecutor(1),
+                      progress=lambda d, f, t, now: done.append(now), stop=lambda: bool(done) and done[-1] >= 3,
+                      **kwargs)
+    assert first.interrupted and first.scorecard is None and 3 <= len(first.executed) < 8
+    second = run_suite(loaded, entries, tmp_path / "run", resume=True, **kwargs)
+    assert not second.interrupted and second.skipped == len(first.executed)
+    assert len(second.executed) == 8 - len(first.executed)
+    mine, ref = (json.loads((f / "scorecard.json").read_text()) for f in (tmp_path / "run", tier))
+    assert mine["cases"] == ref["cases"] and mine["overall"] == ref["overall"]
