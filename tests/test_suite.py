@@ -49,6 +49,29 @@ def test_the_suite_loads_from_the_package_and_every_file_ships():
     assert shipped and all(any(fnmatch.fnmatch(f, pat) for pat in patterns) for f in shipped), shipped
 
 
+def test_a_built_package_carries_the_suite(tmp_path):
+    """setuptools' build_py (what a wheel holds) on a copy of the sources: the suite loads from the built
+    package with the same hash, by importlib.resources."""
+    import shutil
+
+    src = tmp_path / "src"
+    shutil.copytree(ROOT / "auvctl", src / "auvctl", ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copy(ROOT / "pyproject.toml", src)
+    (src / "README.md").write_text("x\n")
+    build = tmp_path / "build"
+    r = subprocess.run([sys.executable, "-c", "from setuptools import setup; setup()", "-q", "build_py",
+                        "--build-lib", str(build)], cwd=src, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    code = ("import sys; sys.meta_path = [f for f in sys.meta_path if '__editable__' not in type(f).__module__]; "
+            "import auvctl.studies.suite_spec as s; l = s.load_suite(); print(s.__file__, l.folder, l.hash)")
+    r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=120,
+                       env={"PYTHONPATH": str(build), "PATH": "/usr/bin:/bin"})  # not an editable install's finder
+    assert r.returncode == 0, r.stderr
+    module, folder, digest = r.stdout.split()
+    assert Path(module).is_relative_to(build) and Path(folder) == build / "auvctl" / "suites" / "auv-track-v1"
+    assert digest == FROZEN["auv-track-v1"]
+
+
 def test_released_suites_are_frozen():
     for name, pinned in FROZEN.items():
         assert content_hash(load_suite(name).folder) == pinned, f"{name} changed: make a new version instead"
