@@ -85,8 +85,7 @@ def test_envelope_draws_are_the_sweeps_and_the_same_for_every_controller():
     rng = np.random.default_rng([4, 0, zlib.crc32(b"current.direction")])  # sample 0 of a sweep seeded 4
     assert values["current.direction"] == float(rng.uniform(0.0, 2 * math.pi))
     assert envelope_values(case, 5)["current.direction"] != values["current.direction"]
-    texts = [case_scenario(loaded, case, 4, Entry(c, c)) for c in ("smc", "los_pid")]
-    scenarios = [auvctl.parse_scenario(t, "x.yaml") for t in texts]
+    scenarios = [case_scenario(loaded, case, 4, Entry(c, c)) for c in ("smc", "los_pid")]
     assert scenarios[0].current == scenarios[1].current and scenarios[0].current.seed == 4
     assert [s.controller.name for s in scenarios] == ["smc", "los_pid"]
 
@@ -106,8 +105,8 @@ def test_cost_and_ranks_by_hand():
 ])
 def test_paper_cases_reproduce_within_their_band(case_id, reference):
     loaded = load_suite()
-    text = case_scenario(loaded, loaded.case(case_id), 0, Entry("neso_backstepping", "neso_backstepping"))
-    result = auvctl.simulate(auvctl.parse_scenario(text, "x.yaml"))
+    sc = case_scenario(loaded, loaded.case(case_id), 0, Entry("neso_backstepping", "neso_backstepping"))
+    result = auvctl.simulate(sc)
     metrics = compute_metrics(result, loaded.spec.transient)
     assert result.ok
     for name, value in reference.items():

@@ -105,6 +105,13 @@ def pairing(new: Mapping[str, Any], base: Mapping[str, Any]) -> list[tuple[str, 
     raise GateError(f"no entry in common: new has {', '.join(new_labels)}; baseline has {', '.join(base_labels)}")
 
 
+def unpaired(new: Mapping[str, Any], base: Mapping[str, Any]) -> list[str]:
+    """The entries ``pairing`` leaves out, as 'new: LABEL' and 'baseline: LABEL' (a note, not an error)."""
+    pairs = pairing(new, base)
+    left = [f"new: {e['label']}" for e in new["entries"] if e["label"] not in {a for a, _ in pairs}]
+    return left + [f"baseline: {e['label']}" for e in base["entries"] if e["label"] not in {b for _, b in pairs}]
+
+
 def check_comparable(new: Mapping[str, Any], base: Mapping[str, Any], quantity: str) -> None:
     """A ``GateError`` (one line) unless both scorecards ran the same suite version, cases and seeds."""
     for key in ("name", "version"):

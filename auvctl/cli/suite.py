@@ -18,6 +18,7 @@ from auvctl.cli.console import (
     STOPPED,
     Signals,
     fail,
+    note,
     print_json,
     print_table,
     print_text,
@@ -238,7 +239,7 @@ def compare(
     non-inferior when the upper bound does not, inconclusive otherwise (fails only with --strict).
     Exit 0 when no case fails, 1 when one does, 2 when the scorecards cannot be compared.
     """
-    from auvctl.analysis.gate import Margin, gate, gate_junit, gate_table
+    from auvctl.analysis.gate import Margin, gate, gate_junit, gate_table, unpaired
     from auvctl.cli.report import check_junit
     from auvctl.io.atomic import atomic_write_text, make_folder
     from auvctl.studies.suite import read_scorecard
@@ -247,9 +248,13 @@ def compare(
         allowed = Margin(fraction(margin, "--margin"), abs_margin)
         if junit is not None:
             check_junit(junit)
-        findings = gate(read_scorecard(new), read_scorecard(baseline), metric, allowed, confidence)
+        new_card, base_card = read_scorecard(new), read_scorecard(baseline)
+        findings = gate(new_card, base_card, metric, allowed, confidence)
     except AuvctlError as exc:
         fail(exc)
+    left = unpaired(new_card, base_card)
+    if left:
+        note(f"not compared (no entry of that label in the other scorecard): {', '.join(left)}")
     match fmt:
         case Format.table:
             print_table(gate_table(findings, allowed, confidence, strict))

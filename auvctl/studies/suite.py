@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 from auvctl import __version__
 from auvctl.core.errors import AuvctlError
-from auvctl.core.outcome import Reason
+from auvctl.core.outcome import Reason, Status
 from auvctl.core.strict_json import dumps
 from auvctl.io.names import safe_name
 from auvctl.io.study_folder import MANIFEST, SWEEP_RUNS
@@ -83,7 +83,6 @@ class SuiteRun:
 def expand(loaded: LoadedSuite, entries: Sequence[Entry], seeds: dict[str, list[int]],
            logs: Logs = "first") -> list[SuiteRun]:
     """Every run, validated (an invalid one is an ``AuvctlError`` naming it), case by case, entry, seed."""
-    from auvctl.config.scenario import parse_scenario
     from auvctl.studies.suite_spec import envelope_values
 
     runs = []
@@ -91,12 +90,11 @@ def expand(loaded: LoadedSuite, entries: Sequence[Entry], seeds: dict[str, list[
         case = loaded.case(case_id)
         for entry in entries:
             for i, seed in enumerate(case_seeds):
-                text = case_scenario(loaded, case, seed, entry)
-                sc = parse_scenario(text, f"<{case_id}>", base_dir=loaded.scenario_path(case_id).parent)
+                sc = case_scenario(loaded, case, seed, entry)
                 keep = logs == "all" or (logs == "first" and i == 0)
                 log = f"{SWEEP_RUNS}/{case_id}__{safe_name(entry.label)}__s{seed}.h5" if keep else None
                 runs.append(SuiteRun(f"{case_id}/{entry.label}/s{seed}", case_id, entry, seed,
-                                     envelope_values(case, seed), sc.name, text, log, sc.logging.compression))
+                                     envelope_values(case, seed), sc.name, sc.to_yaml(), log, sc.logging.compression))
     return runs
 
 
@@ -195,7 +193,7 @@ def run_suite(
             if r.log is not None:
                 check_target(folder / r.log, overwrite=True)
     out = SuiteOutcome(folder, len(runs), skipped=len(runs) - len(todo))
-    failed_before = sum(1 for r in runs if done.get(r.run_id, {}).get("status", "success") != "success")
+    failed_before = sum(1 for r in runs if r.run_id in done and done[r.run_id]["status"] != Status.SUCCESS)
     by_id = {r.run_id: r for r in todo}
     executor = executor or LocalExecutor()
     base_dir = {r.case: str(loaded.scenario_path(r.case).parent) for r in runs}

@@ -16,7 +16,7 @@ import re
 from dataclasses import dataclass
 from importlib.resources import files
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from pydantic import Field, field_validator, model_validator
 
@@ -24,6 +24,9 @@ from auvctl.analysis.metrics import METRICS
 from auvctl.config.specfile import read_spec
 from auvctl.core.errors import AuvctlError, ScenarioError, ScenarioErrors, shown
 from auvctl.core.strict import StrictModel
+
+if TYPE_CHECKING:
+    from auvctl.config.scenario import Scenario
 
 SUITE_FILE = "suite.yaml"
 SCENARIOS = "scenarios"
@@ -207,9 +210,9 @@ def scenario_hash(text: str) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def case_scenario(loaded: LoadedSuite, case: Case, seed: int, entry: Entry, search_dir: Path | None = None) -> str:
-    """The resolved YAML of ``case`` at ``seed`` run by ``entry`` (its controller, then its overrides);
-    an invalid combination is an ``AuvctlError`` naming the case, seed and entry."""
+def case_scenario(loaded: LoadedSuite, case: Case, seed: int, entry: Entry, search_dir: Path | None = None) -> Scenario:
+    """The scenario of ``case`` at ``seed`` run by ``entry`` (its controller, then its overrides); an
+    invalid combination is an ``AuvctlError`` naming the case, seed and entry."""
     from auvctl.config.overlay import with_params
     from auvctl.config.scenario import parse_scenario, read_scenario_text
     from auvctl.studies.sweep import yaml_text
@@ -221,4 +224,4 @@ def case_scenario(loaded: LoadedSuite, case: Case, seed: int, entry: Entry, sear
         sc = with_params(base, entry.controller, list(entry.overrides), search_dir or path.parent)
     except (ScenarioError, ScenarioErrors, AuvctlError) as exc:
         raise AuvctlError(f"{case.id} seed {seed} with {entry.label}: {exc}") from None
-    return sc.to_yaml()
+    return sc
