@@ -186,7 +186,8 @@ def gate(new: Mapping[str, Any], base: Mapping[str, Any], quantity: str = COST, 
     out = []
     for case in new["cases"]:
         for new_label, base_label in pairing(new, base):
-            out.append(gate_case(case["id"], new_label, case["results"][new_label]["per_seed"],
+            label = new_label if new_label == base_label else f"{new_label} vs {base_label}"
+            out.append(gate_case(case["id"], label, case["results"][new_label]["per_seed"],
                                  base_cases[case["id"]]["results"][base_label]["per_seed"], case["seeds"],
                                  quantity, margin, confidence))
     return out
