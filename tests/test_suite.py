@@ -280,3 +280,16 @@ def test_an_interrupted_run_resumes_to_the_uninterrupted_scorecard(tier, tmp_pat
     assert len(second.executed) == 8 - len(first.executed)
     mine, ref = (json.loads((f / "scorecard.json").read_text()) for f in (tmp_path / "run", tier))
     assert mine["cases"] == ref["cases"] and mine["overall"] == ref["overall"]
+
+
+def test_list_and_show():
+    r = cli("suite", "list", "--json")
+    assert r.returncode == 0, r.stderr
+    listed = json.loads(r.stdout)
+    loaded = load_suite()
+    assert [c["id"] for c in listed["cases"]] == [c.id for c in loaded.spec.cases] and listed["hash"] == loaded.hash
+    steady = next(c for c in listed["cases"] if c["id"] == "AUVT1-remus-line-steadycurrent")
+    assert steady["duration"] == 150.0 and steady["seeds"] == list(range(1, 11))
+    r = cli("suite", "show", "AUVT1-remus-line-steadycurrent")
+    assert r.returncode == 0 and r.stdout.startswith("# AUVT1-remus-line-steadycurrent: a straight line")
+    assert "current.speed: uniform(0.1, 0.3)" in r.stdout and "seeds: 1, 2, 3" in r.stdout
