@@ -46,6 +46,7 @@ trajectory:
   # The Case-2 constants as printed: arcs 3 and 4 keep their y offsets (+100, +250), so the path
   # jumps in position at t = 100, 200 and 250 s; lines keep their printed formulas.
   allow_jumps: true
+  allow_kinks: true        # and turns sharply (heading kinks) at t = 50, 250 and 300 s
   pieces:
     - {type: line, start: [0.0, 50.0], velocity: [1.0, 1.0], duration: 50.0}    # xt = t, yt = t + 50
     - {type: line, start: [50.0, 100.0], velocity: [1.0, 0.0], duration: 50.0}  # xt = t, yt = 100

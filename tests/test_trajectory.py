@@ -21,6 +21,7 @@ from auvctl.physics.trajectory import (
     ARC,
     LINE,
     N_PARAMS,
+    PACKED_TYPES,
     PIECE_NAMES,
     PIECE_TYPES,
     REFERENCE_SIGNALS,
@@ -379,7 +380,11 @@ PIECE_EXAMPLES = {
     "arc": {"type": "arc", "centre": [1.0, 2.0], "radius": 5.0, "phase": 0.3, "rate": -0.1, "duration": 8.0},
     "bezier": {"type": "bezier", "start": [1.0, 2.0], "control1": [4.0, 2.0], "control2": [6.0, 5.0],
                "end": [6.0, 9.0], "duration": 8.0},
+    "waypoints": {"type": "waypoints", "points": [[1.0, 2.0], [5.0, 2.0]], "speed": 0.5, "turn_radius": 1.0},
+    "lawnmower": {"type": "lawnmower", "origin": [1.0, 2.0], "heading": 0.0, "leg_length": 4.0, "spacing": 2.0,
+                  "legs": 1, "speed": 0.5},
 }
+PACKED_NAMES = [name for name, cls in zip(PIECE_NAMES, PIECE_TYPES, strict=True) if cls in PACKED_TYPES]
 
 
 def scenario_text(pieces: list[dict], name: str = "pieces") -> str:
@@ -388,14 +393,14 @@ def scenario_text(pieces: list[dict], name: str = "pieces") -> str:
 
 def test_every_piece_type_has_an_example_and_its_own_kind():
     assert set(PIECE_EXAMPLES) == set(PIECE_NAMES)
-    kinds = [cls.kind for cls in PIECE_TYPES]
+    kinds = [cls.kind for cls in PACKED_TYPES]
     assert len(set(kinds)) == len(kinds)
     assert (LINE, ARC) == (0.0, 1.0)  # bench/case2_rk4.c hard-codes these codes
     assert TABLE_COLUMNS[:3] == ("kind", "t0", "t1") and len(TABLE_COLUMNS) == 3 + N_PARAMS
-    assert N_PARAMS == max(len(cls.params) for cls in PIECE_TYPES)
+    assert N_PARAMS == max(len(cls.params) for cls in PACKED_TYPES)
 
 
-@pytest.mark.parametrize("name", PIECE_NAMES)
+@pytest.mark.parametrize("name", PACKED_NAMES)
 def test_every_piece_type_round_trips(name):
     cls = PIECE_TYPES[PIECE_NAMES.index(name)]
     scenario = parse_scenario(scenario_text([PIECE_EXAMPLES[name]]))

@@ -40,8 +40,12 @@ METRICS_EPILOG = examples(
 )
 
 
+ExplainOption = Annotated[bool, typer.Option(
+    "--explain", help="Also print the pieces a scenario's trajectory became: one line each (type, start, end, times).")]
+
+
 def validate(scenarios: ScenariosArgument, controller: ControllerOption = None, overrides: SetOption = None,
-             allow_plugins: AllowPluginsOption = False) -> None:
+             allow_plugins: AllowPluginsOption = False, explain: ExplainOption = False) -> None:
     """Check scenario, sweep and tune files without running them; one summary line per valid file, the
     errors of the others, and the scenario lint's warnings on stderr.
 
@@ -55,7 +59,7 @@ def validate(scenarios: ScenariosArgument, controller: ControllerOption = None, 
     for path in scenarios:
         notes: list[str] = []
         try:
-            summary = validate_file(path, overrides or [], controller, notes)
+            summary = validate_file(path, overrides or [], controller, notes, explain)
         except AuvctlError as exc:
             if session.debug:
                 raise
@@ -68,9 +72,10 @@ def validate(scenarios: ScenariosArgument, controller: ControllerOption = None, 
         raise typer.Exit(EXIT_USAGE)
 
 
-def validate_file(path: Path, overrides: list[str], controller: str | None, notes: list[str]) -> str:
+def validate_file(path: Path, overrides: list[str], controller: str | None, notes: list[str],
+                  explain: bool = False) -> str:
     """Validate one scenario, sweep or tune file (read once; its kind from its keys) and lint its
-    scenario; the summary line, or an ``AuvctlError``."""
+    scenario; the summary line (with a scenario's packed pieces, ``explain``), or an ``AuvctlError``."""
     from auvctl.config.scenario import node_marks, parse_scenario, read_scenario_text
     from auvctl.config.specfile import SpecSource
     from auvctl.config.strict_yaml import load
@@ -82,7 +87,13 @@ def validate_file(path: Path, overrides: list[str], controller: str | None, note
     if kind is FileKind.SCENARIO:
         sc = parse_scenario(text, str(path), overrides, base_dir=path.resolve().parent, import_plugins=False,
                             controller=controller, notes=notes)
-        return scenario_summary(path, sc)
+        summary = scenario_summary(path, sc)
+        if explain:
+            from auvctl.config.paths import explain as explain_pieces
+            from auvctl.physics.trajectory import Trajectory
+
+            summary = "\n".join([summary, *explain_pieces(Trajectory(sc.trajectory))])
+        return summary
     source = SpecSource(str(path), data, node_marks(node) if node is not None else {})
     extra: dict[str, Any] = {"set": overrides} if overrides else {}
     match kind:

@@ -30,6 +30,7 @@ from pydantic import (
 )
 from pydantic_core import ErrorDetails
 
+from auvctl.config.paths import kink_message
 from auvctl.config.strict_yaml import dump as dump_yaml
 from auvctl.config.strict_yaml import gc_paused, load_value
 from auvctl.config.strict_yaml import load as load_yaml
@@ -347,10 +348,13 @@ class Scenario(StrictModel):
         if not self.trajectory.allow_jumps:
             for k, t, jump in traj.position_jumps():
                 raise LocatedError(
-                    ("trajectory", "pieces", k),
+                    ("trajectory", "pieces", traj.sources[k]),
                     f"position jumps by {jump:.6g} m at t = {t:g} s from the previous piece's end; "
                     "fix the piece or set trajectory.allow_jumps: true",
                 )
+        if not self.trajectory.allow_kinks:
+            for kink in traj.kinks():
+                raise LocatedError(("trajectory", "pieces", traj.sources[kink.k]), kink_message(traj, kink))
         check_sizes(self, self.duration or traj.duration)
         period = self.sampling.period
         if period is not None:

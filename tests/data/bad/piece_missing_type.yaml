@@ -1,4 +1,4 @@
-# expect: piece_missing_type.yaml:5:7: trajectory.pieces.0: the key 'type' is missing (one of: line, arc, bezier)
+# expect: piece_missing_type.yaml:5:7: trajectory.pieces.0: the key 'type' is missing (one of: line, arc, bezier, waypoints, lawnmower)
 name: piece_missing_type
 trajectory:
   pieces:

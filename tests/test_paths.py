@@ -1,0 +1,174 @@
+"""Pieces that continue, waypoints and the lawnmower pattern, and the join checks: each resolves into
+lines and arcs whose positions and headings are checked against hand-computed geometry."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from auvctl.config.scenario import parse_scenario
+from auvctl.core.errors import ScenarioErrors
+from auvctl.physics.trajectory import ARC, LINE, PieceError, Trajectory, TrajectorySpec
+
+PI = math.pi
+
+
+def traj(*pieces: dict) -> Trajectory:
+    return Trajectory(TrajectorySpec.model_validate({"pieces": list(pieces)}))
+
+
+def scenario_text(pieces: list[dict], extra: str = "") -> str:
+    return "name: p\ntrajectory:\n" + extra + "  pieces:\n" + "".join(f"    - {json.dumps(p)}\n" for p in pieces)
+
+
+def end_of(t: Trajectory) -> np.ndarray:
+    return t.evaluate_piece(len(t.table) - 1, t.duration)
+
+
+def test_a_continuing_line_follows_the_previous_heading():
+    # an arc turning right from heading 0 (x north) by 90 deg ends at (10, 10) heading +y; the line goes on
+    t = traj({"type": "line", "start": [0.0, 0.0], "heading": 0.0, "length": 20.0, "speed": 2.0},
+             {"type": "arc", "radius": 10.0, "angle": "90 deg", "turn": "right", "speed": 2.0},
+             {"type": "line", "length": 30.0, "speed": 1.0})
+    assert t.table[:, 0].tolist() == [LINE, ARC, LINE]
+    assert t.table[:, 2].tolist() == pytest.approx([10.0, 10.0 + 2.5 * PI, 40.0 + 2.5 * PI])  # 5 pi m at 2 m/s
+    assert t.table[1, 3:8].tolist() == pytest.approx([20.0, 10.0, 10.0, -PI / 2, 0.2])  # centre, R, phase, rate
+    end = end_of(t)
+    assert end[:4].tolist() == pytest.approx([30.0, 40.0, 0.0, 1.0], abs=1e-12)
+    assert t.kinks() == [] and t.position_jumps() == []
+
+
+def test_a_left_turn_decreases_the_heading():
+    t = traj({"type": "arc", "start": [0.0, 0.0], "heading": "90 deg", "radius": 5.0, "angle": "pi", "turn": "left",
+              "speed": 1.0})
+    # heading +y (east, x north), left (port, towards +x north): centre (5, 0), ends at (10, 0) heading -y
+    assert t.table[0, 3:8].tolist() == pytest.approx([5.0, 0.0, 5.0, PI, -0.2], abs=1e-12)
+    assert end_of(t)[:4].tolist() == pytest.approx([10.0, 0.0, 0.0, -1.0], abs=1e-12)
+
+
+@pytest.mark.parametrize(("piece", "message"), [
+    ({"type": "arc", "radius": 5.0, "angle": 1.0, "speed": 1.0}, "turn missing"),
+    ({"type": "arc", "radius": 5.0, "angle": 1.0, "turn": "left", "speed": 1.0, "rate": 0.1},
+     "not both: angle, speed, turn given with rate"),
+    ({"type": "line", "length": 3.0}, "speed missing"),
+    ({"type": "line", "velocity": [1.0, 0.0], "duration": 2.0, "heading": 0.0}, "not both: heading given with"),
+])
+def test_a_mixed_or_incomplete_form_is_located(piece, message):
+    with pytest.raises(ScenarioErrors, match=r"x.yaml:5:7: trajectory.pieces.1: .*" + message):
+        parse_scenario(scenario_text([{"type": "line", "start": [0.0, 0.0], "velocity": [1.0, 0.0], "duration": 1.0},
+                                      piece]), "x.yaml")
+
+
+def test_the_first_continuing_piece_needs_a_heading():
+    with pytest.raises(PieceError, match="the first piece must give its heading"):
+        traj({"type": "line", "start": [0.0, 0.0], "length": 3.0, "speed": 1.0})
+
+
+def test_a_flipped_rate_sign_is_a_reversal_naming_the_join():
+    # the issue's mistake: the U-turn's rate sign flipped makes the arc double back at both joins
+    pieces = [{"type": "line", "start": [0.0, 0.0], "velocity": [2.0, 0.0], "duration": 50.0},
+              {"type": "arc", "centre": [100.0, 10.0], "radius": 10.0, "phase": "-90 deg", "rate": -0.2,
+               "duration": 5 * PI},
+              {"type": "line", "velocity": [-2.0, 0.0], "duration": 50.0}]
+    with pytest.raises(ScenarioErrors) as exc:
+        parse_scenario(scenario_text(pieces), "x.yaml")
+    assert str(exc.value).startswith(
+        "x.yaml:5:7: trajectory.pieces.1: the velocity reverses by 180 deg at the join of pieces 0 and 1 "
+        "(t = 50 s): heading 0 deg -> -180 deg, velocity (2, 0) -> (-2, ")
+    # the right sign is tangent at both joins
+    pieces[1]["rate"] = 0.2
+    assert len(parse_scenario(scenario_text(pieces)).trajectory.pieces) == 3
+    # and allow_kinks accepts the flipped one
+    pieces[1]["rate"] = -0.2
+    parse_scenario(scenario_text(pieces, "  allow_kinks: true\n"))
+
+
+def test_a_corner_is_a_kink_and_a_speed_change_is_not():
+    t = traj({"type": "line", "start": [0.0, 0.0], "velocity": [1.0, 1.0], "duration": 1.0},
+             {"type": "line", "velocity": [2.0, 0.0], "duration": 1.0},
+             {"type": "line", "velocity": [4.0, 0.0], "duration": 1.0},
+             {"type": "line", "velocity": [0.0, 0.0], "duration": 1.0},  # standing still: no heading
+             {"type": "line", "velocity": [0.0, 1.0], "duration": 1.0})
+    (kink,) = t.kinks()
+    assert (kink.k, kink.t) == (1, 1.0)
+    assert kink.turn == pytest.approx(-PI / 4)
+
+
+def test_waypoints_are_legs_and_tangent_arcs():
+    # a square corner: 90 deg turns of radius 10 cut 10 m (R tan 45 deg) from each leg
+    t = traj({"type": "waypoints", "points": [[0.0, 0.0], [100.0, 0.0], [100.0, 100.0]], "speed": 2.0,
+              "turn_radius": 10.0})
+    assert t.table[:, 0].tolist() == [LINE, ARC, LINE]
+    assert t.table[1, 3:8].tolist() == pytest.approx([90.0, 10.0, 10.0, -PI / 2, 0.2])
+    assert t.duration == pytest.approx((90.0 + 5.0 * PI + 90.0) / 2.0)
+    assert end_of(t)[:4].tolist() == pytest.approx([100.0, 100.0, 0.0, 2.0], abs=1e-9)
+    assert t.kinks() == [] and t.position_jumps() == []
+    # a 60 deg left turn: tangent points R tan 30 deg from the waypoint
+    t = traj({"type": "waypoints", "points": [[0.0, 0.0], [50.0, 0.0], [50.0 + 50.0 * math.cos(PI / 3),
+              -50.0 * math.sin(PI / 3)]], "speed": 1.0, "turn_radius": 6.0})
+    cut = 6.0 * math.tan(PI / 6)
+    assert t.table[0, 2] == pytest.approx(50.0 - cut)
+    assert t.table[1, 7] == pytest.approx(-1.0 / 6.0)  # left: rate < 0
+    assert t.table[1, 2] - t.table[1, 1] == pytest.approx(6.0 * PI / 3)
+
+
+@pytest.mark.parametrize(("points", "message"), [
+    ([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0]], r"the leg from point 0 to 1 \(10 m\) is shorter than the arcs"),
+    ([[0.0, 0.0], [100.0, 0.0], [0.0, 0.0]], "the path reverses at point 1"),
+    ([[0.0, 0.0], [0.0, 0.0]], "points 0 and 1 coincide"),
+])
+def test_impossible_waypoints_are_located(points, message):
+    with pytest.raises(ScenarioErrors, match=r"x.yaml:4:7: trajectory.pieces.0: " + message):
+        parse_scenario(scenario_text([{"type": "waypoints", "points": points, "speed": 1.0, "turn_radius": 20.0}]),
+                       "x.yaml")
+
+
+LAWNMOWER = {"type": "lawnmower", "origin": [0.0, 0.0], "heading": "0 deg", "leg_length": 100.0, "spacing": 20.0,
+             "legs": 3, "speed": 2.0}
+
+
+def test_lawnmower_legs_and_u_turns():
+    # three legs along x, 20 m apart towards +y (first turn right), half-circle U-turns of radius 10
+    t = traj(LAWNMOWER)
+    assert t.table[:, 0].tolist() == [LINE, ARC, LINE, ARC, LINE]
+    assert t.duration == pytest.approx((300.0 + 2 * 10.0 * PI) / 2.0)
+    assert t.table[1, 3:8].tolist() == pytest.approx([100.0, 10.0, 10.0, -PI / 2, 0.2])
+    assert t.table[3, 3:8].tolist() == pytest.approx([0.0, 30.0, 10.0, 3 * PI / 2, -0.2], abs=1e-9)
+    assert end_of(t)[:4].tolist() == pytest.approx([100.0, 40.0, 2.0, 0.0], abs=1e-9)
+    assert t.kinks() == [] and t.position_jumps() == []
+    # a smaller turn radius: quarter circle, 10 m across, quarter circle; first turn left goes towards -y
+    t = traj({**LAWNMOWER, "turn_radius": 5.0, "legs": 2, "first_turn": "left"})
+    assert t.table[:, 0].tolist() == [LINE, ARC, LINE, ARC, LINE]
+    assert end_of(t)[:4].tolist() == pytest.approx([0.0, -20.0, -2.0, 0.0], abs=1e-9)
+    assert t.kinks() == []
+
+
+def test_lawnmower_turn_radius_above_half_the_spacing_is_located():
+    with pytest.raises(ScenarioErrors, match=r"x.yaml:4:7: trajectory.pieces.0: turn_radius 11 m is more than half "
+                                             r"the spacing \(10 m\)"):
+        parse_scenario(scenario_text([{**LAWNMOWER, "turn_radius": 11.0}]), "x.yaml")
+
+
+def test_lawnmower_continues_from_the_previous_piece_and_names_its_pieces():
+    t = traj({"type": "line", "start": [5.0, 5.0], "velocity": [0.0, 1.0], "duration": 10.0},
+             {k: v for k, v in LAWNMOWER.items() if k not in ("origin", "heading")})
+    assert t.sources == (0, 1, 1, 1, 1, 1)
+    assert t.table[1, 3:7].tolist() == pytest.approx([5.0, 15.0, 0.0, 2.0])  # heading +y, from (5, 15)
+    assert t.kinks() == []
+
+
+def test_a_position_jump_after_a_pattern_names_the_scenario_piece():
+    pieces = [LAWNMOWER, {"type": "line", "start": [0.0, 0.0], "velocity": [2.0, 0.0], "duration": 1.0}]
+    with pytest.raises(ScenarioErrors, match=r"x.yaml:5:7: trajectory.pieces.1: position jumps by"):
+        parse_scenario(scenario_text(pieces), "x.yaml")
+
+
+def test_resolved_pieces_round_trip_through_the_resolved_yaml():
+    sc = parse_scenario(scenario_text([LAWNMOWER, {"type": "arc", "radius": 3.0, "angle": 1.0, "turn": "left",
+                                                   "speed": 1.0}]))
+    again = parse_scenario(sc.to_yaml())
+    assert again == sc
+    assert np.array_equal(Trajectory(again.trajectory).table, Trajectory(sc.trajectory).table)
