@@ -5,13 +5,20 @@ from __future__ import annotations
 
 import json
 import math
+import re
 
 import numpy as np
 import pytest
+from jsonschema import Draft202012Validator
 
+from auvctl.config.lint import lint_scenario
 from auvctl.config.scenario import parse_scenario
+from auvctl.config.schema import scenario_schema
+from auvctl.config.strict_yaml import load
+from auvctl.config.units import angle_values
 from auvctl.core.errors import ScenarioErrors
 from auvctl.physics.trajectory import ARC, LINE, PieceError, Trajectory, TrajectorySpec
+from auvctl.physics.units import ExpressionError, parse_angle
 
 PI = math.pi
 
@@ -172,3 +179,83 @@ def test_resolved_pieces_round_trip_through_the_resolved_yaml():
     again = parse_scenario(sc.to_yaml())
     assert again == sc
     assert np.array_equal(Trajectory(again.trajectory).table, Trajectory(sc.trajectory).table)
+
+
+# ---------------------------------------------------------------------------------------------
+# Angles: units and expressions in every angle key, the degrees lint
+
+
+@pytest.mark.parametrize(("text", "radians"), [
+    ("90 deg", PI / 2), ("1.5708 rad", 1.5708), ("pi/2", PI / 2), ("-(180 - 45) deg", -0.75 * PI),
+    ("2*pi*100", 200 * PI), ("-pi", -PI), ("1e-3 rad", 1e-3), (" .5 ", 0.5), ("3 * (1 + 1) / 4 deg", 1.5 * PI / 180),
+])
+def test_angle_text_is_read_by_the_small_parser(text, radians):
+    assert parse_angle(text) == pytest.approx(radians, rel=1e-15)
+    assert parse_angle(1.25) == 1.25  # a plain number is radians, left as it is
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("pi/", "the text ends at character 4"), ("3 4", "'4' is left over at character 3"),
+    ("1/0", "division by zero"), ("__import__('os')", "unexpected text at character 12"), ("e", "'e' is not a number, pi or '('"), ("90 degrees", "left over"),
+    ("(1 + 2", "')' expected"), ("1e999", "not finite"),
+])
+def test_angle_text_that_is_not_an_expression_is_refused(text, message):
+    with pytest.raises(ExpressionError, match=re.escape(message)):
+        parse_angle(text)
+
+
+ANGLES = """name: a
+initial_state: {psi: 90 deg}
+current: {type: constant, speed: 0.05, direction: pi/2}
+sensors: {heading: 0.5 deg}
+disturbances:
+  yaw: [{type: sinusoid, amplitude: 1.0, omega: 0.1, phase: -pi/4}]
+trajectory:
+  pieces:
+    - {type: line, start: [0, 0], heading: 45 deg, length: 10, speed: 1}
+    - {type: arc, radius: 5, angle: 180 deg, turn: left, speed: 1}
+"""
+
+
+def test_every_angle_key_takes_units_and_expressions():
+    sc = parse_scenario(ANGLES)
+    assert sc.initial_state.psi == pytest.approx(PI / 2)
+    assert sc.current.direction == pytest.approx(PI / 2)
+    assert sc.sensors.heading == pytest.approx(PI / 360)
+    assert sc.disturbances.yaw[0].phase == pytest.approx(-PI / 4)
+    assert sc.trajectory.pieces[1].angle == pytest.approx(PI)
+    assert lint_scenario(sc) == []
+    # the angle keys the lint and the hints find are exactly those declared Angle
+    assert {path for path, _ in angle_values(sc)} >= {"initial_state.psi", "current.direction", "sensors.heading",
+                                                     "disturbances.yaw.0.phase", "trajectory.pieces.0.heading",
+                                                     "trajectory.pieces.1.angle"}
+
+
+def test_a_bad_angle_is_located():
+    with pytest.raises(ScenarioErrors, match=r"^x.yaml:3:51: current.direction: cannot read 'pi/ deg' as an angle"):
+        parse_scenario(ANGLES.replace("pi/2", "pi/ deg"), "x.yaml")
+
+
+def test_degrees_in_an_angle_key_are_a_lint_naming_degrees():
+    sc = parse_scenario(ANGLES.replace("90 deg", "90").replace("180 deg", "180"))
+    assert [str(f) for f in lint_scenario(sc)] == [
+        "initial_state.psi: 90 rad is more than a full turn (2 pi = 6.283 rad): a plain number in an angle key is "
+        "radians; if 90 is in degrees, write '90 deg'",
+        "trajectory.pieces.1.angle: 180 rad is more than a full turn (2 pi = 6.283 rad): a plain number in an angle "
+        "key is radians; if 180 is in degrees, write '180 deg'"]
+
+
+def test_a_phase_in_degrees_is_named_in_the_position_jump():
+    pieces = [{"type": "line", "start": [0.0, 0.0], "velocity": [1.0, 0.0], "duration": 100.0},
+              {"type": "arc", "centre": [100.0, 10.0], "radius": 10.0, "phase": -90, "rate": 0.1, "duration": 31.4}]
+    with pytest.raises(ScenarioErrors, match=r"position jumps by .*; its phase = -90 rad is more than a full turn: "
+                                             r"a plain number is radians, for degrees write '-90 deg'"):
+        parse_scenario(scenario_text(pieces))
+
+
+def test_the_schema_accepts_angle_text():
+    schema = scenario_schema()
+    validator = Draft202012Validator(schema)
+    assert list(validator.iter_errors(load(ANGLES, "a.yaml")[1])) == []
+    bad = load(ANGLES.replace("pi/2", "north"), "a.yaml")[1]
+    assert list(validator.iter_errors(bad)) != []

@@ -3,9 +3,9 @@
 Each lint is a function of a valid ``Scenario`` that returns its findings, justified by the model it
 checks (documented in docs/scenario.md, "Lints"): a current faster than the guidance can correct
 (eq. 5), a surge-speed floor above the reference speed (eq. 7), a reference that needs more thrust or
-yaw moment than the actuator limits give in steady state (eqs. 2, 29), and a noise grid that sampled
-control does not use. ``run``, ``validate``, ``compare`` and ``sweep`` print them on stderr as
-``warning: FILE: key.path: message``.
+yaw moment than the actuator limits give in steady state (eqs. 2, 29), a noise grid that sampled
+control does not use, and an angle beyond a full turn (degrees written as radians). ``run``,
+``validate``, ``compare`` and ``sweep`` print them on stderr as ``warning: FILE: key.path: message``.
 """
 
 from __future__ import annotations
@@ -17,11 +17,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from auvctl.config.scenario import Scenario
+from auvctl.config.units import angle_values
 from auvctl.controllers import get_controller
 from auvctl.core.registry import is_reference
 from auvctl.physics.guidance import GUIDANCE_SIGNALS
 from auvctl.physics.sensors import SensorSpec
 from auvctl.physics.trajectory import Trajectory, trajectory_eval
+from auvctl.physics.units import FULL_TURN
 
 CURRENT_SIGMAS = 3.0  # a Gauss-Markov current speed is taken to reach its initial value + 3 stationary deviations
 PIECE_SAMPLES = 65  # reference samples per trajectory piece (ends included) for its speed and turn rate
@@ -163,8 +165,17 @@ def unused_noise_grid(scenario: Scenario) -> list[Lint]:
         f"({period:g} s); leave sensors.dt out"))]
 
 
+def angles_beyond_a_turn(scenario: Scenario) -> list[Lint]:
+    """An angle key (``auvctl.physics.units.Angle``) whose value is more than a full turn, 2 pi [rad]: a
+    plain number is radians, so ``psi: 90`` meant as degrees is 14 turns. The lint sees the value, not
+    how it was written: an arc's turn angle of ``720 deg`` (two loops) is reported too."""
+    return [Lint(path, (f"{value:g} rad is more than a full turn (2 pi = {FULL_TURN:.4g} rad): a plain number in an "
+                        f"angle key is radians; if {value:g} is in degrees, write '{value:g} deg'"))
+            for path, value in angle_values(scenario) if abs(value) > FULL_TURN]
+
+
 LINTS: tuple[Callable[[Scenario], list[Lint]], ...] = (
-    current_beyond_guidance, floor_above_reference, actuator_limits, unused_noise_grid,
+    current_beyond_guidance, floor_above_reference, actuator_limits, unused_noise_grid, angles_beyond_a_turn,
 )
 
 

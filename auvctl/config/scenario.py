@@ -34,6 +34,7 @@ from auvctl.config.paths import kink_message
 from auvctl.config.strict_yaml import dump as dump_yaml
 from auvctl.config.strict_yaml import gc_paused, load_value
 from auvctl.config.strict_yaml import load as load_yaml
+from auvctl.config.units import turns_hint
 from auvctl.controllers import check_controller_reference, get_controller
 from auvctl.controllers.base import ControllerGains, ControllerOptions
 from auvctl.core.errors import AuvctlError, ScenarioError, ScenarioErrors, shown
@@ -45,6 +46,7 @@ from auvctl.physics.guidance import GuidanceParams
 from auvctl.physics.lumped import ActuatorParams, VehicleParams
 from auvctl.physics.sensors import SensorSpec
 from auvctl.physics.trajectory import PIECE_NAMES, PieceError, Trajectory, TrajectorySpec
+from auvctl.physics.units import Angle
 from auvctl.vehicles import Mismatch, check_vehicle_reference, get_vehicle
 
 MAX_SCENARIO_BYTES = 1_000_000
@@ -155,7 +157,7 @@ class InitialState(StrictModel):
 
     x: float = Field(0.0, description="north/x position [m]")
     y: float = Field(0.0, description="east/y position [m]")
-    psi: float = Field(0.0, description="yaw [rad]")
+    psi: Angle = Field(0.0, description="yaw [rad]")
     u: float = Field(0.0, description="surge speed [m/s]")
     v: float = Field(0.0, description="sway speed [m/s]")
     r: float = Field(0.0, description="yaw rate [rad/s]")
@@ -350,7 +352,8 @@ class Scenario(StrictModel):
                 raise LocatedError(
                     ("trajectory", "pieces", traj.sources[k]),
                     f"position jumps by {jump:.6g} m at t = {t:g} s from the previous piece's end; "
-                    "fix the piece or set trajectory.allow_jumps: true",
+                    "fix the piece or set trajectory.allow_jumps: true"
+                    + turns_hint(self.trajectory.pieces[traj.sources[k]]),
                 )
         if not self.trajectory.allow_kinks:
             for kink in traj.kinks():

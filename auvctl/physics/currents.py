@@ -19,6 +19,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from auvctl.core.strict import StrictModel
+from auvctl.physics.units import Angle
 
 
 class CurrentSpec(StrictModel):
@@ -26,7 +27,7 @@ class CurrentSpec(StrictModel):
 
     type: Literal["none", "constant", "gauss_markov"] = Field("none", description="current model")
     speed: float = Field(0.0, ge=0, description="speed V_c (gauss_markov: initial value) [m/s]")
-    direction: float = Field(
+    direction: Angle = Field(
         0.0, description="direction beta_c it flows towards, from the x axis (gauss_markov: initial) [rad]"
     )
     mu_speed: float = Field(0.01, gt=0, description="gauss_markov: speed's inverse time constant mu [1/s]")

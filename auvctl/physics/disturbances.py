@@ -19,6 +19,7 @@ from pydantic import Field
 
 from auvctl.core.strict import StrictModel
 from auvctl.physics.lumped import A12, A23, M1, M3, NR, XU
+from auvctl.physics.units import Angle
 
 # Table codes (bench/case2_rk4.c hard-codes them): the channel, and each term's kind.
 SURGE, YAW = 0.0, 1.0
@@ -90,7 +91,7 @@ class Sinusoid(TermModel):
     type: Literal["sinusoid"]
     amplitude: float = Field(description="amplitude [N or N m]")
     omega: float = Field(description="angular frequency [rad/s]")
-    phase: float = Field(0.0, description="phase [rad]")
+    phase: Angle = Field(0.0, description="phase [rad]")
 
     def values(self) -> tuple[float, ...]:
         """Amplitude, angular frequency and phase."""

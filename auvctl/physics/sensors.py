@@ -18,6 +18,7 @@ import numpy as np
 from pydantic import Field
 
 from auvctl.core.strict import StrictModel
+from auvctl.physics.units import Angle
 
 MEASURED = ("x", "y", "psi", "u", "v", "r")  # the first six plant states
 MEASURED_UNITS = ("m", "m", "rad", "m/s", "m/s", "rad/s")
@@ -27,7 +28,7 @@ class SensorSpec(StrictModel):
     """Noise on the measurements the controller uses; all zero (the default): it sees the true state."""
 
     position: float = Field(0.0, ge=0, description="standard deviation of the x and y noise [m]")
-    heading: float = Field(0.0, ge=0, description="standard deviation of the heading noise [rad]")
+    heading: Angle = Field(0.0, ge=0, description="standard deviation of the heading noise [rad]")
     heading_bias_walk: float = Field(0.0, ge=0, description="intensity of the heading bias random walk [rad/sqrt(s)]")
     velocity: float = Field(0.0, ge=0, description="standard deviation of the u and v noise [m/s]")
     yaw_rate: float = Field(0.0, ge=0, description="standard deviation of the r noise [rad/s]")

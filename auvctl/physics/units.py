@@ -31,6 +31,7 @@ class ExpressionError(ValueError):
         super().__init__(f"cannot read {text!r} as an angle: {why} at character {column}; write a number "
                          "(radians), a number and a unit ('90 deg', '1.5708 rad') or an expression such as 'pi/2'")
         self.column = column
+        self.why = why
 
 
 class _Parser:
@@ -122,7 +123,10 @@ def parse_angle(value: Any) -> Any:
         if text.endswith(unit):
             text, factor = text[: -len(unit)], per
             break
-    return evaluate(text) * factor
+    try:
+        return evaluate(text) * factor
+    except ExpressionError as exc:  # name the text as written, unit included
+        raise ExpressionError(value.strip(), exc.column, exc.why) from None
 
 
 Angle = Annotated[float, BeforeValidator(parse_angle), WithJsonSchema(ANGLE_SCHEMA)]
