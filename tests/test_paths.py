@@ -196,7 +196,8 @@ def test_angle_text_is_read_by_the_small_parser(text, radians):
 
 @pytest.mark.parametrize(("text", "message"), [
     ("pi/", "the text ends at character 4"), ("3 4", "'4' is left over at character 3"),
-    ("1/0", "division by zero"), ("__import__('os')", "unexpected text at character 12"), ("e", "'e' is not a number, pi or '('"), ("90 degrees", "left over"),
+    ("1/0", "division by zero"), ("__import__('os')", "unexpected text at character 12"),
+    ("e", "'e' is not a number, pi or '('"), ("90 degrees", "left over"),
     ("(1 + 2", "')' expected"), ("1e999", "not finite"),
 ])
 def test_angle_text_that_is_not_an_expression_is_refused(text, message):
