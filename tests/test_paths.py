@@ -11,14 +11,17 @@ import numpy as np
 import pytest
 from jsonschema import Draft202012Validator
 
+from auvctl.analysis.metrics import METRICS
 from auvctl.config.lint import lint_scenario
 from auvctl.config.scenario import parse_scenario
 from auvctl.config.schema import scenario_schema
 from auvctl.config.strict_yaml import load
 from auvctl.config.units import angle_values
 from auvctl.core.errors import ScenarioErrors
+from auvctl.physics.paths import path_errors
 from auvctl.physics.trajectory import ARC, LINE, PieceError, Trajectory, TrajectorySpec
 from auvctl.physics.units import ExpressionError, parse_angle
+from auvctl.result import SimulationResult
 
 PI = math.pi
 
@@ -260,3 +263,79 @@ def test_the_schema_accepts_angle_text():
     assert list(validator.iter_errors(load(ANGLES, "a.yaml")[1])) == []
     bad = load(ANGLES.replace("pi/2", "north"), "a.yaml")[1]
     assert list(validator.iter_errors(bad)) != []
+
+
+# ---------------------------------------------------------------------------------------------
+# The projection onto the current piece: cross-track (right of the path) and along-track (lag) errors
+
+
+def errors(t: Trajectory, *samples: tuple[float, float, float]) -> list[float]:
+    ts, xs, ys = (np.array(v, dtype=float) for v in zip(*samples, strict=True))
+    cross, along = path_errors(t, ts, xs, ys)
+    return [v for pair in zip(cross.tolist(), along.tolist(), strict=True) for v in pair]
+
+
+def close(pairs: list[tuple[float, float]], tol: float) -> object:
+    """``pytest.approx`` of (cross, along) pairs, flat as ``errors`` gives them."""
+    return pytest.approx([v for pair in pairs for v in pair], abs=tol)
+
+
+def test_projection_on_a_line():
+    # heading 45 deg at sqrt(2) m/s: T = (1, 1)/sqrt(2), N = (-1, 1)/sqrt(2); at t = 10 the reference is at (10, 10)
+    line = traj({"type": "line", "start": [0.0, 0.0], "velocity": [1.0, 1.0], "duration": 20.0})
+    r2 = math.sqrt(2.0)
+    assert errors(line, (10.0, 10.0, 10.0), (10.0, 9.0, 11.0), (10.0, 8.0, 8.0), (10.0, 12.0, 11.0)) == close([
+        (0.0, 0.0),          # on the reference point
+        (r2, 0.0),           # 1 left in x, 1 right in y: sqrt(2) to the right of the path, level with it
+        (0.0, 2 * r2),       # on the path, 2 sqrt(2) m behind
+        (-1 / r2, -3 / r2),  # (2, 1) from the reference: left of the path and ahead
+    ], 1e-12)
+    # beyond the end the line goes on: 5 m past its end at t = 20 is 5 m ahead
+    assert errors(line, (20.0, 20.0 + 5 / r2, 20.0 + 5 / r2)) == close([(0.0, -5.0)], 1e-12)
+
+
+def test_projection_on_an_arc():
+    # right turn (rate > 0) about (0, 0), R = 10, from theta = -pi/2 at 1 m/s: the centre is right of the path
+    arc = traj({"type": "arc", "centre": [0.0, 0.0], "radius": 10.0, "phase": -PI / 2, "rate": 0.1,
+                "duration": 10 * PI})
+    t = 5 * PI  # the reference at theta = 0: (10, 0), heading +y
+    assert errors(arc, (t, 10.0, 0.0), (t, 8.0, 0.0), (t, 12.0, 0.0)) == close(
+        [(0.0, 0.0), (2.0, 0.0), (-2.0, 0.0)], 1e-12)
+    # 30 deg behind on the circle, 3 m outside it: 10 pi/6 m lag along the path
+    c, s = math.cos(-PI / 6), math.sin(-PI / 6)
+    assert errors(arc, (t, 13.0 * c, 13.0 * s)) == close([(-3.0, 10 * PI / 6)], 1e-12)
+    # before the start (theta < -pi/2), the arc goes on along its start tangent (+x) at (0, -10)
+    assert errors(arc, (0.0, -4.0, -9.0)) == close([(1.0, 4.0)], 1e-12)
+
+
+def test_projection_at_a_join_uses_the_later_piece():
+    # a line along x to (10, 0), then a right turn R = 10 about (10, 10)
+    t = traj({"type": "line", "start": [0.0, 0.0], "heading": 0.0, "length": 10.0, "speed": 1.0},
+             {"type": "arc", "radius": 10.0, "angle": "90 deg", "turn": "right", "speed": 1.0})
+    # at the join (t = 10) the arc is current: a vehicle 2 m behind on the line is 2 m behind the arc's start
+    # (its start tangent), and 1 m to its left
+    assert errors(t, (10.0, 8.0, -1.0)) == close([(-1.0, 2.0)], 1e-12)
+    # just before the join the line is current: the same numbers (the path is tangent)
+    assert errors(t, (10.0 - 1e-9, 8.0, -1.0)) == close([(-1.0, 2.0 - 1e-9)], 1e-9)
+
+
+def test_projection_on_a_bezier_matches_the_line_it_draws():
+    # collinear control points: a straight Bezier from (0, 0) to (30, 0) at 1 m/s
+    t = traj({"type": "bezier", "start": [0.0, 0.0], "control1": [10.0, 0.0], "control2": [20.0, 0.0],
+              "end": [30.0, 0.0], "duration": 30.0})
+    assert errors(t, (10.0, 8.0, 1.0), (10.0, 12.0, -2.0), (0.0, -2.0, 0.0), (30.0, 33.0, 1.0)) == close(
+        [(1.0, 2.0), (-2.0, -2.0), (0.0, 2.0), (1.0, -3.0)], 1e-9)
+
+
+def test_cross_track_metrics_of_a_synthetic_run():
+    # the vehicle 1 m right of a line along x, level with the reference, then 2 m right and 3 m behind
+    yaml = "name: s\ntrajectory:\n  pieces:\n    - {type: line, start: [0, 0], velocity: [1, 0], duration: 10}\n"
+    time = np.array([0.0, 5.0, 10.0])
+    plant = {"x": np.array([0.0, 5.0, 7.0]), "y": np.array([1.0, 1.0, 2.0])}
+    result = SimulationResult(time, {"plant": plant}, {}, "s", yaml, {}, "success")
+    m = {name: METRICS[name].fn(result, 4.0) for name in METRICS if "_track_" in name}
+    assert m == pytest.approx({
+        "cross_track_rms": math.sqrt(6 / 3), "cross_track_max": 2.0, "cross_track_mean_after": 1.5,
+        "cross_track_final": 2.0, "along_track_rms": math.sqrt(9 / 3), "along_track_max": 3.0,
+        "along_track_mean_after": 1.5, "along_track_final": 3.0})
+    assert METRICS["cross_track_rms"].fn(SimulationResult(time, {}, {}, "s", "", {}, "success"), 4.0) is None

@@ -1,17 +1,25 @@
 """Metrics of a run, each a small named function of the logged samples.
 
-Position error is e(t) = sqrt(xe^2 + ye^2) [m]. "After" metrics use the samples with
-t >= transient (default 20 s). A metric that does not apply (no observer, an empty window)
-is None. ``METRICS`` lists every metric with its unit, definition and direction.
+Position error is e(t) = sqrt(xe^2 + ye^2) [m], the distance to the moving reference point
+(trajectory tracking, what the paper measures). Cross-track and along-track errors are against the
+PATH (path following): the vehicle's position projected onto the reference's current piece
+(``auvctl.physics.paths``), the path taken from the scenario the result stores. "After" metrics use
+the samples with t >= transient (default 20 s). A metric that does not apply (no observer, an empty
+window, a result without a scenario) is None. ``METRICS`` lists every metric with its unit,
+definition and direction.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
+from auvctl.config.strict_yaml import load as load_yaml
+from auvctl.physics.paths import path_errors
+from auvctl.physics.trajectory import Trajectory, TrajectorySpec
 from auvctl.result import SimulationResult
 
 DEFAULT_TRANSIENT = 20.0  # [s]
@@ -174,6 +182,73 @@ def d1_est_rms_after(r: SimulationResult, transient: float) -> float | None:
 def d2_est_rms_after(r: SimulationResult, transient: float) -> float | None:
     """RMS of the yaw disturbance-estimate error d2^ - d2 for t >= transient (observers only)."""
     return _estimate_error(r, transient, 2)
+
+
+@lru_cache(maxsize=8)
+def path_of(scenario_yaml: str) -> Trajectory:
+    """The reference path of a run: the trajectory section of the scenario its result (its log) stores."""
+    _, data = load_yaml(scenario_yaml, "the run's scenario")
+    return Trajectory(TrajectorySpec.model_validate(data["trajectory"]))
+
+
+def _path_errors(r: SimulationResult, which: int) -> np.ndarray | None:
+    """|cross-track| (``which`` 0) or |along-track| (1) error [m] at every sample, None for a result with
+    no scenario or no logged position (a synthetic one)."""
+    if not r.scenario_yaml or "x" not in r.signals.get("plant", {}):
+        return None
+    return np.abs(path_errors(path_of(r.scenario_yaml), r.time, r["plant/x"], r["plant/y"])[which])
+
+
+def _on(e: np.ndarray | None, fn: Callable[[np.ndarray], float | None]) -> float | None:
+    return None if e is None else fn(e)
+
+
+@metric("m")
+def cross_track_rms(r: SimulationResult, transient: float) -> float | None:
+    """RMS of the cross-track error (distance to the path, on the reference's current piece) over the whole run."""
+    return _on(_path_errors(r, 0), _rms)
+
+
+@metric("m")
+def cross_track_max(r: SimulationResult, transient: float) -> float | None:
+    """Largest |cross-track error| to the path over the whole run."""
+    return _on(_path_errors(r, 0), _max)
+
+
+@metric("m")
+def cross_track_mean_after(r: SimulationResult, transient: float) -> float | None:
+    """Mean |cross-track error| to the path for t >= transient."""
+    return _on(_path_errors(r, 0), lambda e: _mean(e[_after(r, transient)]))
+
+
+@metric("m")
+def cross_track_final(r: SimulationResult, transient: float) -> float | None:
+    """|Cross-track error| to the path at the last sample."""
+    return _on(_path_errors(r, 0), lambda e: float(e[-1]))
+
+
+@metric("m")
+def along_track_rms(r: SimulationResult, transient: float) -> float | None:
+    """RMS of the along-track error (lag along the path behind the reference point) over the whole run."""
+    return _on(_path_errors(r, 1), _rms)
+
+
+@metric("m")
+def along_track_max(r: SimulationResult, transient: float) -> float | None:
+    """Largest |along-track error| (lag or lead along the path) over the whole run."""
+    return _on(_path_errors(r, 1), _max)
+
+
+@metric("m")
+def along_track_mean_after(r: SimulationResult, transient: float) -> float | None:
+    """Mean |along-track error| for t >= transient."""
+    return _on(_path_errors(r, 1), lambda e: _mean(e[_after(r, transient)]))
+
+
+@metric("m")
+def along_track_final(r: SimulationResult, transient: float) -> float | None:
+    """|Along-track error| at the last sample."""
+    return _on(_path_errors(r, 1), lambda e: float(e[-1]))
 
 
 def compute_metrics(result: SimulationResult, transient: float = DEFAULT_TRANSIENT) -> dict[str, float | None]:

@@ -57,6 +57,7 @@ trajectory:
     duration: 100.0
     start: null
   allow_jumps: false
+  allow_kinks: true  # the Case-2 path turns sharply at its joins
 disturbances:
   surge:
   - type: constant
