@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from auvctl.analysis import render
-from auvctl.analysis.metrics import METRICS, Metric, compute_metrics
+from auvctl.analysis.metrics import METRICS, Metric, compute_metrics, temporary
 from auvctl.analysis.report import Threshold, check_regressions, check_thresholds, failures, load_baseline
 from auvctl.analysis.sweep_stats import read_manifest, summarize, to_json
 from auvctl.cli import app
@@ -241,12 +241,13 @@ def test_manifest_and_history_rows_keep_the_status_of_non_finite_metrics(tmp_pat
 
 
 @pytest.fixture
-def nan_metrics(monkeypatch):
+def nan_metrics():
     """Every metric comes out NaN, +inf or -inf (wherever compute_metrics runs, forked workers included)."""
     values = [math.nan, math.inf, -math.inf]
-    for i, (name, m) in enumerate(list(METRICS.items())):
-        monkeypatch.setitem(METRICS, name, Metric(name, m.unit, m.lower_is_better,
-                                                  lambda r, transient, v=values[i % 3]: v))
+    replaced = [Metric(name, m.unit, m.lower_is_better, lambda r, transient, v=values[i % 3]: v)
+                for i, (name, m) in enumerate(list(METRICS.items()))]
+    with temporary(*replaced, replace=True):
+        yield
 
 
 @pytest.fixture

@@ -11,13 +11,15 @@ definition and direction.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import AbstractContextManager
 from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
 
 from auvctl.config.strict_yaml import load as load_yaml
+from auvctl.core.registry import Registry, UnknownNameError, is_reference
 from auvctl.physics.paths import path_errors
 from auvctl.physics.trajectory import Trajectory, TrajectorySpec
 from auvctl.result import SimulationResult
@@ -25,32 +27,106 @@ from auvctl.result import SimulationResult
 DEFAULT_TRANSIENT = 20.0  # [s]
 
 
+ENTRY_POINT_GROUP = "auvctl.metrics"
+MetricFunction = Callable[[SimulationResult, float], float | None]
+
+
 @dataclass(frozen=True)
 class Metric:
-    """A named metric: its unit, its definition (the function's docstring) and which way is better."""
+    """A named metric: its unit, its definition (the function's docstring) and which way is better.
+
+    Built-ins and plugins alike are made by the ``metric`` decorator; what a registry needs of one is
+    checked here, at definition (``check_metric`` also runs it on a result)."""
 
     name: str
     unit: str
     lower_is_better: bool | None  # None: no direction (e.g. the time of the maximum)
-    fn: Callable[[SimulationResult, float], float | None]
+    fn: MetricFunction
+
+    def __post_init__(self) -> None:
+        """A name the objective language can use, a unit, a direction, a function."""
+        if not self.name.isidentifier():
+            raise ValueError(f"metric name {self.name!r} is not an identifier (objectives and --fail-if name it)")
+        if not isinstance(self.unit, str) or not self.unit:
+            raise ValueError(f"metric {self.name}: the unit must be a non-empty string ('m', '1' for none)")
+        if self.lower_is_better not in (True, False, None):
+            raise ValueError(f"metric {self.name}: lower_is_better must be true, false or None (no direction)")
+        if not callable(self.fn):
+            raise TypeError(f"metric {self.name}: {self.fn!r} is not a function of (result, transient)")
+
+    def __call__(self, result: SimulationResult, transient: float) -> float | None:
+        """The metric of ``result``, ``transient`` [s] excluded from the "after" ones."""
+        return self.fn(result, transient)
 
     @property
     def definition(self) -> str:
         """One-line definition, from the function's docstring."""
-        return (self.fn.__doc__ or "").strip().splitlines()[0]
+        return (self.fn.__doc__ or "").strip().splitlines()[0] if (self.fn.__doc__ or "").strip() else ""
 
 
-METRICS: dict[str, Metric] = {}
+class UnknownMetricError(UnknownNameError):
+    """No metric is registered under the requested name."""
+
+    kind = "metric"
 
 
-def metric(unit: str, lower_is_better: bool | None = True):
-    """Register the decorated function as a metric under its own name."""
+_REGISTRY: Registry[Metric] = Registry(Metric, ENTRY_POINT_GROUP, UnknownMetricError)
 
-    def wrap(fn: Callable[[SimulationResult, float], float | None]):
-        METRICS[fn.__name__] = Metric(fn.__name__, unit, lower_is_better, fn)
-        return fn
+
+class MetricTable(Mapping[str, Metric]):
+    """Every metric by name, built-ins in definition order then plugins (entry points ``auvctl.metrics``,
+    loaded on first need, a broken one reported by ``plugin_errors``, not fatal)."""
+
+    def __getitem__(self, name: str) -> Metric:
+        if is_reference(name):  # metrics are registered names only: nothing is imported from a metric name
+            raise UnknownMetricError(name, list(self))
+        return _REGISTRY.get(name)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter([m.name for m in _REGISTRY.in_order()])
+
+    def __len__(self) -> int:
+        return len(_REGISTRY.in_order())
+
+
+METRICS = MetricTable()
+
+
+def metric(unit: str, lower_is_better: bool | None = True) -> Callable[[MetricFunction], Metric]:
+    """Make the decorated function ``fn(result, transient) -> float | None`` a ``Metric`` under its own name,
+    its docstring's first line its definition; built-ins are registered below, a plugin by its entry point."""
+
+    def wrap(fn: MetricFunction) -> Metric:
+        return Metric(fn.__name__, unit, lower_is_better, fn)
 
     return wrap
+
+
+def register(m: Metric, *, replace: bool = False, source: str = "registered at run time") -> Metric:
+    """Add metric ``m`` to ``METRICS``; refuses to shadow a name unless ``replace``."""
+    return _REGISTRY.register(m, replace=replace, source=source)
+
+
+def temporary(*metrics: Metric, replace: bool = False) -> AbstractContextManager[None]:
+    """Register ``metrics`` inside a ``with`` block only (tests); ``METRICS`` is restored exactly afterwards."""
+    return _REGISTRY.temporary(*metrics, replace=replace)
+
+
+def plugin_errors() -> dict[str, str]:
+    """Metric entry points that failed to load, with the reason."""
+    return _REGISTRY.plugin_errors()
+
+
+def check_metric(m: Metric, result: SimulationResult, transient: float = DEFAULT_TRANSIENT) -> None:
+    """What a plugin author runs: ``m`` is a ``Metric`` (made by ``metric``) with a one-line definition
+    ending in '.', and on ``result`` (a run of theirs) it gives a float or None; a ``ValueError`` says what is not."""
+    if not isinstance(m, Metric):
+        raise TypeError(f"{m!r} is a {type(m).__name__}, not a Metric: decorate the function with @metric(unit)")
+    if not m.definition.endswith("."):
+        raise ValueError(f"metric {m.name}: its docstring's first line is its definition and must end with '.'")
+    value = m(result, transient)
+    if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
+        raise ValueError(f"metric {m.name}: gave {type(value).__name__} {value!r}, not a float or None")
 
 
 def _after(result: SimulationResult, transient: float) -> np.ndarray:
@@ -185,18 +261,22 @@ def d2_est_rms_after(r: SimulationResult, transient: float) -> float | None:
 
 
 @lru_cache(maxsize=8)
-def path_of(scenario_yaml: str) -> Trajectory:
-    """The reference path of a run: the trajectory section of the scenario its result (its log) stores."""
+def path_of(scenario_yaml: str) -> Trajectory | None:
+    """The reference path of a run: the trajectory section of the scenario its result (its log) stores;
+    None where it stores none (a synthetic result)."""
     _, data = load_yaml(scenario_yaml, "the run's scenario")
+    if not isinstance(data, dict) or "trajectory" not in data:
+        return None
     return Trajectory(TrajectorySpec.model_validate(data["trajectory"]))
 
 
 def _path_errors(r: SimulationResult, which: int) -> np.ndarray | None:
     """|cross-track| (``which`` 0) or |along-track| (1) error [m] at every sample, None for a result with
-    no scenario or no logged position (a synthetic one)."""
-    if not r.scenario_yaml or "x" not in r.signals.get("plant", {}):
+    no path or no logged position (a synthetic one)."""
+    path = path_of(r.scenario_yaml) if r.scenario_yaml and "x" in r.signals.get("plant", {}) else None
+    if path is None:
         return None
-    return np.abs(path_errors(path_of(r.scenario_yaml), r.time, r["plant/x"], r["plant/y"])[which])
+    return np.abs(path_errors(path, r.time, r["plant/x"], r["plant/y"])[which])
 
 
 def _on(e: np.ndarray | None, fn: Callable[[np.ndarray], float | None]) -> float | None:
@@ -256,4 +336,15 @@ def compute_metrics(result: SimulationResult, transient: float = DEFAULT_TRANSIE
     A run without samples (it failed before its first one) has every metric undefined (None)."""
     if len(result.time) == 0:
         return dict.fromkeys(METRICS)
-    return {name: m.fn(result, transient) for name, m in METRICS.items()}
+    return {name: m(result, transient) for name, m in METRICS.items()}
+
+
+BUILT_INS = (
+    pos_err_max, pos_err_max_time, pos_err_rms, pos_err_mean, pos_err_max_after, pos_err_rms_after,
+    pos_err_mean_after, pos_err_final, T_max_abs, tau_r_max_abs, effort_T, effort_tau_r, sat_frac_T,
+    sat_frac_tau_r, gamma_e_max_after, d1_est_rms_after, d2_est_rms_after, cross_track_rms, cross_track_max,
+    cross_track_mean_after, cross_track_final, along_track_rms, along_track_max, along_track_mean_after,
+    along_track_final,
+)
+for _m in BUILT_INS:
+    register(_m, source="built-in")

@@ -175,7 +175,12 @@ def vehicles(as_json: RegistryJsonOption = False) -> None:
 def metrics(
     as_json: Annotated[bool, typer.Option("--json", help="Print the metric definitions as JSON.")] = False,
 ) -> None:
-    """List every metric with its unit, definition and whether lower is better."""
+    """List every metric with its unit, definition and whether lower is better (plugins: entry points
+    auvctl.metrics)."""
+    from auvctl.analysis.metrics import plugin_errors
+
+    for name, problem in plugin_errors().items():
+        warning(f"metric plugin '{name}' not loaded: {problem}")
     if as_json:
         print_json(render.metric_definitions())
     else:

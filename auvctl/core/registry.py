@@ -223,6 +223,12 @@ class Registry(Generic[Spec]):
         self._load_plugins()
         return [self._specs[k] for k in sorted(self._specs)]
 
+    def in_order(self) -> list[Spec]:
+        """``all()`` in registration order: the built-ins as registered, then the plugins as loaded (tables
+        whose rows keep their definition order, metrics)."""
+        self._load_plugins()
+        return list(self._specs.values())
+
     def plugin_errors(self) -> dict[str, str]:
         """Entry points that failed to load, with the reason."""
         self._load_plugins()

@@ -92,7 +92,7 @@ def _bezier_points(row: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, ...]:
     pos = [sum(b[i] * p[i, j] for i in range(4)) for j in (0, 1)]
     vel = [sum(d[i] * (p[i + 1, j] - p[i, j]) for i in range(3)) for j in (0, 1)]
     acc = [sum(a[i] * (p[i + 2, j] - 2 * p[i + 1, j] + p[i, j]) for i in range(2)) for j in (0, 1)]
-    return pos[0], pos[1], vel[0], vel[1], acc[0], acc[1]
+    return tuple(np.asarray(v, dtype=np.float64) for v in (*pos, *vel, *acc))
 
 
 def _bezier_length(row: np.ndarray, s0: np.ndarray, s1: np.ndarray) -> np.ndarray:
