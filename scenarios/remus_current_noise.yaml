@@ -1,6 +1,11 @@
 # yaml-language-server: $schema=../schemas/scenario.json
 # remus_case2.yaml in an ocean current, with the controller seeing noisy measurements (position, heading
 # with a drifting bias, velocities) instead of the true state. Results: results/realism/README.md.
+# A stress case, shipped as such: with Table 3's gains (kx = ky = 0.1 m/s) the guidance could not hold
+# the 0.2 m/s current (the lint said so) and the run drifted to a 74.8 m final error; kx = ky = 1.0 m/s
+# below hold it (final error 8.2 m, cross-track 4.5 m). The surge force still saturates about 98 % of
+# the time: the high-gain observer (g = 40) turns the 0.5 m position noise into thrust demand, and the
+# vehicle lags about 12 m along the path (along_track_rms). los_pid tracks it within a few metres.
 name: remus_current_noise
 description: >
   remus_case2 (Case 2 of Li et al. 2023 on a REMUS 100 plant) in a Gauss-Markov ocean current of
@@ -45,9 +50,9 @@ actuator:                  # eq. (29) with the REMUS's limits: |T| <= 10.125 N (
   tau1_max: 2.025
   tau2_max: 0.9660397409788616
 
-guidance:                  # Proposition 1, Table 3
-  kx: 0.1
-  ky: 0.1
+guidance:                  # Proposition 1; Table 3's 0.1 m/s is below the current (eq. 5 corrects at most kx, ky)
+  kx: 1.0
+  ky: 1.0
   u_min: 0.05
 
 initial_state:             # 2 m behind and below the reference start (0, 50)

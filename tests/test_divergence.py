@@ -195,7 +195,7 @@ def test_limits_check_fails_the_outcome_as_diverged_and_a_stop_request_wins():
 
 
 @pytest.mark.parametrize("name", ["paper_case1", "paper_case2", "paper_case2_printed", "remus_case1", "remus_case2",
-                                  "remus_current_noise"])
+                                  "remus_current_noise", "remus_lawnmower_current"])
 @pytest.mark.parametrize("controller", ["neso_backstepping", "no_neso", "smc"])
 def test_shipped_scenarios_stay_a_tenth_inside_the_default_bounds(name, controller):
     sc = auvctl.load_scenario(SCENARIOS / f"{name}.yaml").with_controller(controller)

@@ -6,14 +6,16 @@ from __future__ import annotations
 import json
 import math
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
 from jsonschema import Draft202012Validator
 
-from auvctl.analysis.metrics import METRICS
+from auvctl import simulate
+from auvctl.analysis.metrics import METRICS, compute_metrics
 from auvctl.config.lint import lint_scenario
-from auvctl.config.scenario import parse_scenario
+from auvctl.config.scenario import load_scenario, parse_scenario
 from auvctl.config.schema import scenario_schema
 from auvctl.config.strict_yaml import load
 from auvctl.config.units import angle_values
@@ -24,6 +26,7 @@ from auvctl.physics.units import ExpressionError, parse_angle
 from auvctl.result import SimulationResult
 
 PI = math.pi
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 
 
 def traj(*pieces: dict) -> Trajectory:
@@ -339,3 +342,21 @@ def test_cross_track_metrics_of_a_synthetic_run():
         "cross_track_final": 2.0, "along_track_rms": math.sqrt(9 / 3), "along_track_max": 3.0,
         "along_track_mean_after": 1.5, "along_track_final": 3.0})
     assert METRICS["cross_track_rms"].fn(SimulationResult(time, {}, {}, "s", "", {}, "success"), 4.0) is None
+
+
+# ---------------------------------------------------------------------------------------------
+# The shipped survey
+
+
+def test_the_shipped_lawnmower_survey_tracks_its_path():
+    sc = load_scenario(SCENARIOS / "remus_lawnmower_current.yaml")
+    t = Trajectory(sc.trajectory)
+    assert len(sc.trajectory.pieces) == 1 and t.table[:, 0].tolist() == [LINE, ARC] * 3 + [LINE]
+    assert t.duration == pytest.approx((4 * 200.0 + 3 * 25.0 * PI) / 1.5)
+    assert end_of(t)[:2].tolist() == pytest.approx([0.0, 150.0], abs=1e-9)  # four legs: back at x = 0, 150 m east
+    result = simulate(sc)
+    assert result.ok, result.message
+    m = compute_metrics(result)
+    # measured (neso_backstepping, Table 3 gains): cross-track RMS 2.81 m, at most 8.05 m, 0.26 m at the end
+    assert m["cross_track_rms"] < 4.0 and m["cross_track_max"] < 12.0 and m["cross_track_final"] < 1.0
+    assert m["cross_track_rms"] <= m["pos_err_rms"]  # the path is nearer than the moving point on it
