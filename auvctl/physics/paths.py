@@ -23,6 +23,7 @@ import math
 
 import numpy as np
 
+from auvctl.physics.guidance import wrap_angle
 from auvctl.physics.trajectory import ARC, BEZIER, LINE, STILL, Trajectory
 
 BEZIER_SAMPLES = 129  # points of the dense search for the nearest point on a Bezier piece
@@ -74,8 +75,7 @@ def _arc(row: np.ndarray, tau: np.ndarray, x: np.ndarray, y: np.ndarray) -> tupl
         qx, qy = cx + radius * math.cos(phase), cy + radius * math.sin(phase)
         return np.hypot(x - qx, y - qy), np.zeros_like(x)
     theta_ref = phase + w * tau
-    delta = np.arctan2(y - cy, x - cx) - theta_ref
-    theta = theta_ref + (delta + math.pi) % (2.0 * math.pi) - math.pi
+    theta = theta_ref + wrap_angle(np.arctan2(y - cy, x - cx) - theta_ref)  # elementwise on arrays
     tau_q = np.clip((theta - phase) / w, 0.0, row[2] - row[1])
     theta = phase + w * tau_q
     c, s, sign = np.cos(theta), np.sin(theta), math.copysign(1.0, w)

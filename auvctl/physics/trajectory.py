@@ -20,6 +20,7 @@ import numpy as np
 from pydantic import Field, PrivateAttr, field_validator, model_validator
 
 from auvctl.core.strict import StrictModel
+from auvctl.physics.guidance import wrap_angle
 from auvctl.physics.units import Angle
 
 Point = tuple[float, float]
@@ -353,11 +354,6 @@ class Lawnmower(PathPiece):
                 pieces += [first, middle, last]
             sign = -sign
         return pieces
-
-
-def wrap_angle(a: float) -> float:
-    """``a`` [rad] wrapped to [-pi, pi)."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 # The registry of piece types: add a new one here (a PieceModel: its branch in other_piece_eval; a
