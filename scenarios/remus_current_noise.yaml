@@ -1,11 +1,13 @@
 # yaml-language-server: $schema=../schemas/scenario.json
 # remus_case2.yaml in an ocean current, with the controller seeing noisy measurements (position, heading
 # with a drifting bias, velocities) instead of the true state. Results: results/realism/README.md.
-# A stress case, shipped as such: with Table 3's gains (kx = ky = 0.1 m/s) the guidance could not hold
-# the 0.2 m/s current (the lint said so) and the run drifted to a 74.8 m final error; kx = ky = 1.0 m/s
-# below hold it (final error 8.2 m, cross-track 4.5 m). The surge force still saturates about 98 % of
-# the time: the high-gain observer (g = 40) turns the 0.5 m position noise into thrust demand, and the
-# vehicle lags about 12 m along the path (along_track_rms). los_pid tracks it within a few metres.
+# SHIPPED FAILING, on purpose: with Table 3's guidance gains (kx = ky = 0.1 m/s) eq. (5) corrects at most
+# 0.1 m/s against the 0.2 m/s current (the lint warns), so neso_backstepping drifts off to a 74.8 m final
+# error while the run reports success, and the surge force saturates 97 % of the time (the high-gain
+# observer, g = 40, turns the 0.5 m position noise into thrust demand). It is the case where Proposition
+# 1's guidance cannot beat the current. --set guidance.kx=1.0 --set guidance.ky=1.0 holds it (final error
+# 8.2 m, cross-track 4.5 m) but that noisy, saturated run is chaotic in integration error (its final error
+# moves metres between rtol 1e-8 and 1e-9), so it is not shipped; --controller los_pid tracks (0.35 m).
 name: remus_current_noise
 description: >
   remus_case2 (Case 2 of Li et al. 2023 on a REMUS 100 plant) in a Gauss-Markov ocean current of
@@ -50,9 +52,9 @@ actuator:                  # eq. (29) with the REMUS's limits: |T| <= 10.125 N (
   tau1_max: 2.025
   tau2_max: 0.9660397409788616
 
-guidance:                  # Proposition 1; Table 3's 0.1 m/s is below the current (eq. 5 corrects at most kx, ky)
-  kx: 1.0
-  ky: 1.0
+guidance:                  # Proposition 1, Table 3: below the current (see the first lines)
+  kx: 0.1
+  ky: 0.1
   u_min: 0.05
 
 initial_state:             # 2 m behind and below the reference start (0, 50)

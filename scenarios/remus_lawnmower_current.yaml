@@ -2,7 +2,10 @@
 # A REMUS 100 survey: four 200 m legs, 50 m apart, joined by half-circle U-turns, written as one
 # lawnmower piece (docs/scenario.md#type-lawnmower-a-survey-pattern; `auvctl validate --explain` shows
 # its 7 lines and arcs), in a constant 0.2 m/s current across the legs. Judge it by the path-following
-# metrics (cross_track_*, along_track_*, docs/metrics.md) as well as by pos_err_*.
+# metrics (cross_track_*, along_track_*, docs/metrics.md) as well as by pos_err_*. Its controller is
+# los_pid, the surveyor's integral LOS: with Table 3's gains (--controller neso_backstepping) the REMUS's
+# rudder saturates 99.6 % of the run, it still tracks (cross-track RMS 2.8 m) but its metrics then move
+# by up to 0.8 m between integrator tolerances rtol 1e-8 and 1e-9, too sensitive to ship as the default.
 name: remus_lawnmower_current
 description: >
   Lawnmower survey (4 legs of 200 m, 50 m spacing, U-turns of 25 m radius, 1.5 m/s, heading north)
@@ -56,10 +59,10 @@ disturbances:              # Case 1's
     - {type: model_uncertainty, fraction: 0.2, coupling: a23}
 
 controller:
-  name: neso_backstepping  # Table 3's gains (its defaults)
+  name: los_pid            # integral LOS guidance with PID autopilots (docs/controllers.md#los_pid)
+  gains: {Delta: 5.0, sigma: 0.25}   # its defaults; sigma = 0 is plain LOS
 
 controllers:               # gains used when this scenario is run with another controller (auvctl compare)
   smc:
     gains: {kr: 0.7, eta1: 0.5, phi1: 0.05, lam1: 1.0, eta2: 0.1, phi2: 0.05, lam2: 1.0, kT: 2.0}
-  los_pid:                 # its defaults (docs/controllers.md#los_pid); sigma = 0 is plain LOS
-    gains: {Delta: 5.0, sigma: 0.25}
+  # neso_backstepping and no_neso: their defaults, Table 3

@@ -357,6 +357,6 @@ def test_the_shipped_lawnmower_survey_tracks_its_path():
     result = simulate(sc)
     assert result.ok, result.message
     m = compute_metrics(result)
-    # measured (neso_backstepping, Table 3 gains): cross-track RMS 2.81 m, at most 8.05 m, 0.26 m at the end
-    assert m["cross_track_rms"] < 4.0 and m["cross_track_max"] < 12.0 and m["cross_track_final"] < 1.0
+    # measured (los_pid, its defaults): cross-track RMS 0.313 m, at most 2.0 m (the start), 0.008 m at the end
+    assert m["cross_track_rms"] < 0.5 and m["cross_track_max"] < 3.0 and m["cross_track_final"] < 0.1
     assert m["cross_track_rms"] <= m["pos_err_rms"]  # the path is nearer than the moving point on it
