@@ -90,7 +90,8 @@ def test_a_flipped_rate_sign_is_a_reversal_naming_the_join():
         parse_scenario(scenario_text(pieces), "x.yaml")
     assert str(exc.value).startswith(
         "x.yaml:5:7: trajectory.pieces.1: the velocity reverses by 180 deg at the join of pieces 0 and 1 "
-        "(t = 50 s): heading 0 deg -> -180 deg, velocity (2, 0) -> (-2, ")
+        "(t = 50 s): heading 0 deg -> -180 deg, velocity (2, 0) -> (-2, 0) m/s; an arc's rate sign or turn side "
+        "may be flipped")
     # the right sign is tangent at both joins
     pieces[1]["rate"] = 0.2
     assert len(parse_scenario(scenario_text(pieces)).trajectory.pieces) == 3

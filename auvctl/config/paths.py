@@ -18,7 +18,7 @@ def _m(x: float) -> str:
 
 
 def _vector(v: tuple[float, float]) -> str:
-    return f"({v[0]:.4g}, {v[1]:.4g})"
+    return f"({_m(v[0])}, {_m(v[1])})"
 
 
 def join_name(traj: Trajectory, k: int) -> str:
