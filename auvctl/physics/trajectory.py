@@ -6,6 +6,11 @@ carries its kind code and packs its own table row, and is listed once, in the un
 (``PIECE_TYPES``, ``PIECE_NAMES`` and the table width ``TABLE_COLUMNS`` derive from it). The
 numerical core evaluates the packed table with ``trajectory_eval`` (lines and arcs, the other kinds
 in ``other_piece_eval``), one branch per kind; joins between pieces are where integrators restart.
+
+A line or an arc may also continue the previous piece tangentially (a length, or a turn angle and
+side, and a speed), and ``Waypoints`` and ``Lawnmower`` are patterns: each ``resolve``s, once per
+spec (``TrajectorySpec.packed``), into explicit lines and arcs from the previous piece's end ``Pose``,
+so the table the core evaluates keeps its kinds. ``Trajectory.kinks`` finds joins that are not tangent.
 """
 
 from __future__ import annotations
