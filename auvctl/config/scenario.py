@@ -29,9 +29,11 @@ from pydantic import (
 )
 from pydantic_core import ErrorDetails
 
+from auvctl.config.paths import kink_message
 from auvctl.config.strict_yaml import dump as dump_yaml
 from auvctl.config.strict_yaml import gc_paused, load_value
 from auvctl.config.strict_yaml import load as load_yaml
+from auvctl.config.units import turns_hint
 from auvctl.controllers import check_controller_reference, get_controller
 from auvctl.controllers.base import ControllerGains, ControllerOptions
 from auvctl.core.errors import AuvctlError, ScenarioError, ScenarioErrors, did_you_mean, shown
@@ -43,6 +45,7 @@ from auvctl.physics.guidance import GuidanceParams
 from auvctl.physics.lumped import ActuatorParams, VehicleParams
 from auvctl.physics.sensors import SensorSpec
 from auvctl.physics.trajectory import PIECE_NAMES, PieceError, Trajectory, TrajectorySpec
+from auvctl.physics.units import Angle
 from auvctl.vehicles import Mismatch, check_vehicle_reference, get_vehicle
 
 MAX_SCENARIO_BYTES = 1_000_000
@@ -158,7 +161,7 @@ class InitialState(StrictModel):
 
     x: float = Field(0.0, description="north/x position [m]")
     y: float = Field(0.0, description="east/y position [m]")
-    psi: float = Field(0.0, description="yaw [rad]")
+    psi: Angle = Field(0.0, description="yaw [rad]")
     u: float = Field(0.0, description="surge speed [m/s]")
     v: float = Field(0.0, description="sway speed [m/s]")
     r: float = Field(0.0, description="yaw rate [rad/s]")
@@ -351,10 +354,14 @@ class Scenario(StrictModel):
         if not self.trajectory.allow_jumps:
             for k, t, jump in traj.position_jumps():
                 raise LocatedError(
-                    ("trajectory", "pieces", k),
+                    ("trajectory", "pieces", traj.sources[k]),
                     f"position jumps by {jump:.6g} m at t = {t:g} s from the previous piece's end; "
-                    "fix the piece or set trajectory.allow_jumps: true",
+                    "fix the piece or set trajectory.allow_jumps: true"
+                    + turns_hint(self.trajectory.pieces[traj.sources[k]]),
                 )
+        if not self.trajectory.allow_kinks:
+            for kink in traj.kinks():
+                raise LocatedError(("trajectory", "pieces", traj.sources[kink.k]), kink_message(traj, kink))
         check_sizes(self, self.duration or traj.duration)
         period = self.sampling.period
         if period is not None:
