@@ -158,8 +158,9 @@ def test_ilos_removes_the_cross_track_offset_that_los_leaves():
 # easy line: surge at 4 m/s (50 N hold only 2.5 m/s), yaw on a circle of 2 m at 0.5 rad/s (15 N m needed).
 FAST_LINE = ("trajectory={pieces: [{type: line, start: [0.0, 100.0], velocity: [4.0, 0.0], duration: 100.0}, "
              "{type: line, velocity: [1.0, 0.0], duration: 100.0}]}")
-TIGHT_CIRCLE = ("trajectory={pieces: [{type: arc, centre: [0.0, 98.0], radius: 2.0, phase: 1.5707963267948966, "
-                "rate: -0.5, duration: 100.0}, {type: line, velocity: [1.0, 0.0], duration: 100.0}]}")
+TIGHT_CIRCLE = ("trajectory={allow_kinks: true, pieces: [{type: arc, centre: [0.0, 98.0], radius: 2.0, "
+                "phase: 1.5707963267948966, rate: -0.5, duration: 100.0}, "
+                "{type: line, velocity: [1.0, 0.0], duration: 100.0}]}")
 
 
 def _saturated_run(trajectory: str, anti_windup: bool):
