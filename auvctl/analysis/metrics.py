@@ -11,6 +11,7 @@ definition and direction.
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import AbstractContextManager
 from dataclasses import dataclass
@@ -270,13 +271,23 @@ def path_of(scenario_yaml: str) -> Trajectory | None:
     return Trajectory(TrajectorySpec.model_validate(data["trajectory"]))
 
 
+# The last result's |cross-track| and |along-track| errors: its eight metrics project it once, not eight times.
+_last_projection: tuple[weakref.ref[SimulationResult], tuple[np.ndarray, np.ndarray] | None] | None = None
+
+
 def _path_errors(r: SimulationResult, which: int) -> np.ndarray | None:
     """|cross-track| (``which`` 0) or |along-track| (1) error [m] at every sample, None for a result with
     no path or no logged position (a synthetic one)."""
-    path = path_of(r.scenario_yaml) if r.scenario_yaml and "x" in r.signals.get("plant", {}) else None
-    if path is None:
-        return None
-    return np.abs(path_errors(path, r.time, r["plant/x"], r["plant/y"])[which])
+    global _last_projection
+    if _last_projection is None or _last_projection[0]() is not r:
+        path = path_of(r.scenario_yaml) if r.scenario_yaml and "x" in r.signals.get("plant", {}) else None
+        errors = None
+        if path is not None:
+            cross, along = path_errors(path, r.time, r["plant/x"], r["plant/y"])
+            errors = (np.abs(cross), np.abs(along))
+        _last_projection = (weakref.ref(r), errors)
+    found = _last_projection[1]
+    return None if found is None else found[which]
 
 
 def _on(e: np.ndarray | None, fn: Callable[[np.ndarray], float | None]) -> float | None:
