@@ -7,6 +7,7 @@ The library API (loaded on first use, so that ``import auvctl`` stays light)::
     result = auvctl.simulate(scenario)
     auvctl.write_log(result, "case1.h5")
     metrics = auvctl.compute_metrics(auvctl.read_log("case1.h5"))
+    frame = result.to_xarray()  # or result.to_dataframe(); auvctl.read_sweep(folder), auvctl.read_tune(folder)
 """
 
 from __future__ import annotations
@@ -31,6 +32,8 @@ _API = {
     "list_controllers": "auvctl.controllers",
     "register": "auvctl.controllers",
     "allow_plugins": "auvctl.core.registry",
+    "read_sweep": "auvctl.studies.frames",
+    "read_tune": "auvctl.studies.frames",
 }
 
 __all__ = ["__version__", *_API]

@@ -3,18 +3,57 @@ status), and the one record of a finished run that every study keeps (``RunRecor
 
 from __future__ import annotations
 
+import html
+import importlib
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
-from typing import Any, Literal
+from types import ModuleType
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
 from auvctl.core.errors import AuvctlError
 from auvctl.core.outcome import Reason, Status
+from auvctl.core.registry import UnknownNameError
 from auvctl.core.strict_json import NONFINITE, is_finite_number, nonfinite_status, quoted
 
+if TYPE_CHECKING:  # optional packages (the ``data`` extra) and the scenario's model, imported on use only
+    import pandas
+    import xarray
+
+    from auvctl.config.scenario import Scenario
+
 GROUPS = ("plant", "measured", "inputs", "reference", "guidance", "errors", "disturbance", "environment", "controller")
+# What each group holds: the ``description`` attribute of its signals in ``to_xarray``.
+GROUP_DESCRIPTIONS = {
+    "plant": "true state and actuator outputs of the vehicle",
+    "measured": "the state as the controller's sensors measure it",
+    "inputs": "commanded and applied control inputs (eq. 19)",
+    "reference": "the reference trajectory",
+    "guidance": "guidance-law quantities (eqs. 3-8)",
+    "errors": "tracking errors",
+    "disturbance": "true and lumped disturbances (eq. 2)",
+    "environment": "the ocean current at the vehicle",
+    "controller": "the controller's own signals and states",
+}
+DATA_EXTRA = "pip install 'auvctl[data]'"  # the optional packages of to_xarray, to_dataframe, read_sweep, read_tune
+
+
+def optional_module(name: str, what: str) -> ModuleType:
+    """The optional package ``name`` (xarray, pandas), or an ``AuvctlError`` saying that ``what`` needs
+    it and which extra installs it: the package itself imports without them."""
+    try:
+        return importlib.import_module(name)
+    except ImportError:
+        raise AuvctlError(f"{what} needs {name}, which is not installed", hint=DATA_EXTRA) from None
+
+
+class UnknownSignalError(UnknownNameError):
+    """A signal a result does not have (with the closest 'group/name' it has)."""
+
+    kind = "signal"
 
 
 @dataclass
@@ -52,7 +91,72 @@ class SimulationResult:
         try:
             return self.signals[group][name]
         except KeyError:
-            raise KeyError(f"no signal '{key}'; groups: {', '.join(self.signals)}") from None
+            raise UnknownSignalError(key, self.names(), f"groups: {', '.join(self.signals) or 'none'}") from None
+
+    @property
+    def duration(self) -> float:
+        """Simulated time covered by the samples [s] (0 without samples)."""
+        return float(self.time[-1] - self.time[0]) if len(self.time) else 0.0
+
+    @cached_property
+    def scenario(self) -> Scenario:
+        """The effective scenario of the run: the stored one, validated without importing any plugin, with
+        its defaults filled in (``duration``: the trajectory's length where the file left it out)."""
+        from auvctl.config.scenario import parse_scenario
+
+        sc = parse_scenario(self.scenario_yaml, f"{self.scenario_name} (the run's scenario)", import_plugins=False)
+        return sc if sc.duration is not None else sc.model_copy(update={"duration": sc.t_end})
+
+    def __repr__(self) -> str:
+        """One line: scenario, controller, status, duration, samples, groups (not the samples themselves)."""
+        status = str(self.status) + (f" ({self.reason})" if self.reason else "")
+        return (f"SimulationResult(scenario={self.scenario_name!r}, controller={self.controller.get('name', '?')!r}, "
+                f"status={status!r}, duration={self.duration:g} s, samples={len(self.time)}, "
+                f"groups=[{', '.join(f'{g}: {len(s)}' for g, s in self.signals.items())}])")
+
+    def _repr_html_(self) -> str:
+        """A notebook's view: the run's provenance and one row per group with its signals and units."""
+        e = html.escape
+        head = (f"<b>SimulationResult</b> {e(self.scenario_name)} / {e(str(self.controller.get('name', '?')))}: "
+                f"{e(str(self.status))}{e(f' ({self.reason})' if self.reason else '')}, "
+                f"{self.duration:g} s, {len(self.time)} samples")
+        message = f"<br><i>{e(self.message)}</i>" if self.message else ""
+        rows = "".join(
+            f"<tr><th style='text-align:left'>{e(g)}</th><td style='text-align:left'>"
+            f"{', '.join(f'{e(n)} [{e(self.units[g][n])}]' for n in sigs)}</td></tr>"
+            for g, sigs in self.signals.items())
+        return f"<div>{head}{message}<table>{rows}</table></div>"
+
+    def to_xarray(self) -> xarray.Dataset:
+        """The result as one xarray ``Dataset``: coordinate ``time`` [s], one variable per signal named
+        ``GROUP_NAME`` (``plant_x``, ``errors_pos_err``; netCDF allows no '/'), each with its ``units``,
+        ``description`` (its group's), ``group`` and ``signal`` attributes; the run's provenance as the
+        dataset's attributes. Needs xarray (the ``data`` extra)."""
+        xr = optional_module("xarray", "to_xarray()")
+        variables = {
+            column_name(g, n): ("time", data, {"units": self.units[g][n], "description": GROUP_DESCRIPTIONS.get(g, g),
+                                               "group": g, "signal": n})
+            for g, sigs in self.signals.items() for n, data in sigs.items()}
+        time = ("time", self.time, {"units": "s", "long_name": "simulation time"})
+        return xr.Dataset(variables, coords={"time": time}, attrs=self.provenance())
+
+    def to_dataframe(self) -> pandas.DataFrame:
+        """The result as a pandas ``DataFrame``: index ``time`` [s], one column per signal named as in
+        ``to_xarray`` (``plant_x``); units in ``DataFrame.attrs['units']``, provenance in ``attrs``.
+        Needs pandas (the ``data`` extra)."""
+        pd = optional_module("pandas", "to_dataframe()")
+        columns = {column_name(g, n): data for g, sigs in self.signals.items() for n, data in sigs.items()}
+        frame = pd.DataFrame(columns, index=pd.Index(self.time, name="time"))
+        frame.attrs.update(self.provenance(), units={column_name(g, n): u for g, us in self.units.items()
+                                                     for n, u in us.items()})
+        return frame
+
+    def provenance(self) -> dict[str, str | float]:
+        """The run's provenance as flat attributes (netCDF-safe: text and numbers only)."""
+        return {"scenario_name": self.scenario_name, "controller_name": str(self.controller.get("name", "")),
+                "status": str(self.status), "reason": str(self.reason), "message": self.message,
+                "failure_time": math.nan if self.failure_time is None else self.failure_time,
+                "scenario": self.scenario_yaml}
 
     def names(self) -> list[str]:
         """All signals as 'group/name'."""
@@ -72,6 +176,11 @@ class SimulationResult:
             "failure_time": self.failure_time,
             "stats": self.stats,
         }
+
+
+def column_name(group: str, name: str) -> str:
+    """A signal's column in ``to_xarray`` and ``to_dataframe``: ``GROUP_NAME``."""
+    return f"{group}_{name}"
 
 
 def finite_metrics(metrics: dict[str, float | None]) -> dict[str, float | None]:

@@ -152,7 +152,7 @@ def phases(overrides: list[str] | None = None, repeats: int = 5) -> dict[str, tu
             "simulate": lambda: simulate(sc),
             "metrics": lambda: compute_metrics(result, transient=DEFAULT_TRANSIENT),
             "write HDF5 log": lambda: write_log(result, Path(tmp) / "run.h5", metrics, DEFAULT_TRANSIENT,
-                                                compression=sc.logging.compression),
+                                                overwrite=True, compression=sc.logging.compression),
             "pickle record + result": lambda: pickle.loads(pickle.dumps(with_arrays)),
             "pickle record": lambda: pickle.loads(pickle.dumps(record)),
             "manifest line (fsync)": lambda: append_line(Path(tmp) / "manifest.jsonl", record.to_row()),

@@ -51,11 +51,12 @@ def layout(compression: LogCompression, n: int) -> dict:
 
 def write_log(
     result: SimulationResult, path: str | Path, metrics: dict | None = None, transient: float | None = None,
-    overwrite: bool = True, compression: LogCompression = "none",
+    overwrite: bool = False, compression: LogCompression = "none",
 ) -> Path:
     """Write ``result`` (and its ``metrics``, computed with ``transient`` [s]) to the HDF5 file ``path``, its
     signals stored as ``compression`` asks (the scenario's ``logging.compression``), atomically
-    (``auvctl.io.atomic.atomic_write``); ``overwrite=False`` keeps an existing file (``OutputError``)."""
+    (``auvctl.io.atomic.atomic_write``); an existing file is kept (``OutputError``) unless ``overwrite``, as
+    the command line keeps it unless ``--force``."""
     import h5py
 
     packed = layout(compression, len(result.time))
@@ -102,9 +103,10 @@ def write_log(
     return atomic_write(Path(path), write, overwrite)
 
 
-def write_metrics_json(metrics: dict, path: str | Path, extra: dict | None = None, overwrite: bool = True) -> Path:
+def write_metrics_json(metrics: dict, path: str | Path, extra: dict | None = None, overwrite: bool = False) -> Path:
     """Write ``metrics`` (and ``extra`` fields) as strict JSON to ``path``, atomically: a non-finite
-    metric is null, its status in ``metrics_status`` (``auvctl.core.strict_json.with_status``)."""
+    metric is null, its status in ``metrics_status`` (``auvctl.core.strict_json.with_status``); an
+    existing file is kept (``OutputError``) unless ``overwrite``."""
 
     def write(tmp: str) -> None:
         with open(tmp, "w") as fh:

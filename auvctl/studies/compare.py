@@ -79,7 +79,7 @@ def compare(
     transient: float = DEFAULT_TRANSIENT,
     simulate_fn: Callable[[Scenario], SimulationResult] | None = None,
     search_dir: Path | None = None,
-    overwrite: bool = True,
+    overwrite: bool = False,
     tuned: dict[str, list[str]] | None = None,
 ) -> Comparison:
     """Run ``scenario`` with each of ``controllers`` (see ``Scenario.with_controller`` for their gains).
