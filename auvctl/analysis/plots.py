@@ -18,6 +18,7 @@ import numpy as np
 
 from auvctl.analysis.metrics import DEFAULT_TRANSIENT
 from auvctl.config.scenario import Scenario, parse_scenario
+from auvctl.core.errors import AuvctlError
 from auvctl.result import SimulationResult
 from auvctl.vehicles.paper import PAPER
 
@@ -203,6 +204,7 @@ def figure_trajectory(results: list[SimulationResult], transient: float = DEFAUL
     starts = np.array([(r["plant/x"][0], r["plant/y"][0]) for r in results])
     ax.plot(starts[:, 0], starts[:, 1], ls="none", marker="o", ms=10, mfc="none", mec="k", mew=1.8, zorder=5,
             label="start")
+    draw_current(ax, ref)
     ax.set(xlabel="$x$ [m]", ylabel="$y$ [m]")
     ax.set_title("path in the plane", fontsize=10)
     ax.set_aspect("equal", adjustable="datalim")
@@ -296,3 +298,74 @@ def plot_all(
         return []
     paths = figure_paths(out_dir, prefix or results[0].scenario_name, fmt)
     return [save(build(results, transient), path) for path, build in zip(paths, FIGURES.values(), strict=True)]
+
+
+CURRENT_ARROWS = 12  # arrows of the current along a path
+CURRENT_STYLE: dict[str, Any] = {"color": "tab:cyan", "alpha": 0.9, "width": 0.004, "zorder": 4}
+
+
+def draw_current(ax: Axes, result: SimulationResult) -> bool:
+    """The ocean current as arrows along ``result``'s path (``CURRENT_ARROWS`` of them, evenly in time,
+    scaled by the largest speed), labelled with that speed; nothing when the run had no current (or
+    logged none). Returns whether it drew."""
+    env = result.signals.get("environment", {})
+    if "current_x" not in env or "current_y" not in env or len(result.time) == 0:
+        return False
+    vx, vy = env["current_x"], env["current_y"]
+    speed = np.hypot(vx, vy)
+    top = float(np.max(speed, initial=0.0)) if np.all(np.isfinite(speed)) else 0.0
+    if top == 0.0:
+        return False
+    at = np.unique(np.linspace(0, len(result.time) - 1, CURRENT_ARROWS).astype(int))
+    ax.quiver(result["plant/x"][at], result["plant/y"][at], vx[at], vy[at], angles="xy", pivot="tail",
+              label=f"current (max {top:.3g} {_unit(result, 'environment/current_x')})", **CURRENT_STYLE)
+    return True
+
+
+def figure_path(results: list[SimulationResult], labels: list[str] | None = None) -> Figure:
+    """Paths in the plane (one per result, labelled ``labels`` or by controller) over the first
+    result's reference, the start marked and the current's arrows where there is a current."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(8, 7), layout="constrained")
+    names = labels or [_label(r) for r in results]
+    ref = results[0]
+    ax.plot(ref["reference/xt"], ref["reference/yt"], label="reference", **TRUE_STYLE)
+    for i, (r, name) in enumerate(zip(results, names, strict=True)):
+        ax.plot(r["plant/x"], r["plant/y"], label=name, **line_style(i, len(r.time)))
+        ax.plot(r["plant/x"][:1], r["plant/y"][:1], ls="none", marker="o", ms=10, mfc="none", mec="k", mew=1.8,
+                zorder=5, label="start")
+    draw_current(ax, ref)
+    ax.set(xlabel="$x$ [m]", ylabel="$y$ [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(alpha=0.3)
+    fig.suptitle(f"{ref.scenario_name}: path in the plane")
+    figure_legend(fig)
+    return fig
+
+
+def figure_signals(results: list[SimulationResult], keys: list[str], labels: list[str] | None = None) -> Figure:
+    """Any signals ('group/name') over time, one panel each labelled with its unit, every result
+    overlaid (labelled ``labels`` or by controller). An unknown name is an ``UnknownSignalError`` (with
+    the closest one) before anything is drawn."""
+    names = labels or [_label(r) for r in results]
+    for r in results:
+        for key in keys:
+            r[key]  # raises with a did-you-mean
+    rows = [[Panel(f"{key} [{_unit(results[0], key)}]",
+                   [Curve(r.time, r[key], name, i) for i, (r, name) in enumerate(zip(results, names, strict=True))])]
+            for key in keys]
+    return rows_figure(f"{results[0].scenario_name}: {', '.join(keys)}", rows, None, 11, 1.0 + 2.2 * len(keys))
+
+
+def plot_logs(results: list[SimulationResult], keys: list[str], path: Path, labels: list[str] | None = None) -> Path:
+    """``auvctl plot``: the signals ``keys`` over time (``figure_signals``), or the path view
+    (``figure_path``) when none are named, saved to ``path`` (its format its suffix: ``FORMATS``)."""
+    fmt = path.suffix.lstrip(".")
+    if fmt not in FORMATS:
+        raise AuvctlError(f"{path}: a figure is .{' or .'.join(FORMATS)}, not '{path.suffix or 'no suffix'}'")
+    kept = [(r, name) for r, name in zip(results, labels or [_label(r) for r in results], strict=True) if len(r.time)]
+    if not kept:
+        raise AuvctlError("no samples to plot: every run failed before its first sample")
+    shown, names = [r for r, _ in kept], [name for _, name in kept]
+    fig = figure_signals(shown, keys, names) if keys else figure_path(shown, names)
+    return save(fig, path)

@@ -20,7 +20,7 @@ from typing import Annotated
 import typer
 
 from auvctl import __version__
-from auvctl.cli import batch, compare, info, report, run, schema, sweep, tune
+from auvctl.cli import batch, compare, info, plot, report, run, schema, sweep, tune
 from auvctl.cli.console import (
     EXIT_INTERNAL,
     EXIT_OK,
@@ -70,6 +70,7 @@ COMMANDS: list[tuple[Callable[..., None], str]] = [
     (info.controllers, info.CONTROLLERS_EPILOG),
     (info.vehicles, info.VEHICLES_EPILOG),
     (report.report, report.EPILOG),
+    (plot.plot, plot.EPILOG),
     (batch.batch, batch.EPILOG),
     (sweep.sweep, sweep.EPILOG),
     (tune.tune, tune.EPILOG),

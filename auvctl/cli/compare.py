@@ -26,13 +26,17 @@ from auvctl.cli.options import (
     ForceOption,
     JsonOption,
     MetricsOption,
+    PlotsOption,
     ScenarioArgument,
     SetOption,
+    SvgOption,
     TimeoutOption,
     TransientOption,
     comma_list,
+    figure_format,
     metric_names,
 )
+from auvctl.cli.plot import write_figures
 from auvctl.cli.run import lint, simulate_with_progress, tell_notes
 from auvctl.core.errors import AuvctlError
 from auvctl.core.outcome import Status
@@ -67,10 +71,8 @@ def compare(
         bool,
         typer.Option("--csv", help="Print only CSV on stdout (controller, status, metric, value, unit, ratio)."),
     ] = False,
-    plots: Annotated[
-        Path | None, typer.Option(metavar="DIR", help="Also write the figures (controllers overlaid) into this folder.")
-    ] = None,
-    svg: Annotated[bool, typer.Option("--svg", help="Figures as SVG instead of PNG.")] = False,
+    plots: PlotsOption = None,
+    svg: SvgOption = False,
     force: ForceOption = False,
     timeout: TimeoutOption = None,
     params: Annotated[
@@ -112,7 +114,7 @@ def compare(
             folder = out_dir if out_dir is not None else default_compare_folder(sc.name)
             tuned_sets = tuned_overlays(params or [], tuned)
             if plots is not None:
-                check_figures(plots, sc.name, "svg" if svg else "png")
+                check_figures(plots, sc.name, figure_format(svg))
             comp = compare_runs(sc, names, baseline=baseline, out_dir=folder, transient=transient,
                                 simulate_fn=lambda s: simulate_with_progress(s, timeout, signals.stop),
                                 search_dir=scenario.resolve().parent, overwrite=force, tuned=tuned_sets)
@@ -128,13 +130,7 @@ def compare(
         for line in render.comparison_lines(comp):
             print_lines(line)
     if plots is not None:
-        from auvctl.analysis.plots import plot_all
-
-        try:
-            paths = plot_all([r.result for r in comp.runs if r.result is not None], plots, fmt="svg" if svg else "png")
-        except AuvctlError as exc:  # something that is not a regular file took a figure's place meanwhile
-            fail(exc)
-        tell(f"figures: {', '.join(str(p) for p in paths)}")
+        write_figures([r.result for r in comp.runs if r.result is not None], plots, svg, transient)
     if any(r.status is Status.INTERRUPTED for r in comp.runs):
         tell((comp.runs[-1].message, STOPPED), f"; {len(comp.runs)} of {len(names)} controller(s) run")
         raise typer.Exit(signals.exit_code)

@@ -53,6 +53,18 @@ AllowPluginsOption = Annotated[
                  help="Import the module:attribute controllers and vehicles that the scenario or the options name "
                  "(this runs their code; also AUVCTL_ALLOW_PLUGINS=1). Installed plugins need no opt-in."),
 ]
+PlotsOption = Annotated[
+    Path | None,
+    typer.Option("--plots", metavar="DIR", help="Also write the figures into this folder (made if missing)."),
+]
+SvgOption = Annotated[bool, typer.Option("--svg", help="Figures as SVG instead of PNG.")]
+
+
+def figure_format(svg: bool) -> str:
+    """The figures' format that ``--svg`` asks for: svg, else png."""
+    return "svg" if svg else "png"
+
+
 ScenarioArgument = Annotated[Path, typer.Argument(metavar="SCENARIO", help="Scenario YAML file.", show_default=False)]
 ScenariosArgument = Annotated[
     list[Path], typer.Argument(metavar="SCENARIO", help="Scenario YAML files.", show_default=False)

@@ -21,7 +21,16 @@ from auvctl.cli.console import (
     write_text,
 )
 from auvctl.cli.help import examples
-from auvctl.cli.options import MetricsOption, TransientOption, choices, metric_names
+from auvctl.cli.options import (
+    MetricsOption,
+    PlotsOption,
+    SvgOption,
+    TransientOption,
+    choices,
+    figure_format,
+    metric_names,
+)
+from auvctl.cli.plot import write_figures
 from auvctl.core.errors import AuvctlError
 
 if TYPE_CHECKING:
@@ -88,9 +97,8 @@ def report(
         typer.Option(metavar="FILE", help="Also write the checks as JUnit XML (one test case per check and per log's "
                      "run) for CI test reporters; replaces FILE."),
     ] = None,
-    plots: Annotated[
-        Path | None, typer.Option(metavar="DIR", help="Also write the figures (logs overlaid) into this folder.")
-    ] = None,
+    plots: PlotsOption = None,
+    svg: SvgOption = False,
     by: Annotated[
         Grouping, typer.Option(metavar=choices(Grouping),
                                help="Sweeps: statistics per controller and grid point, or per controller pooled.")
@@ -131,13 +139,13 @@ def report(
         case FolderKind.TUNE:
             if fail_if or baseline is not None or junit is not None:
                 fail(AuvctlError("--fail-if, --baseline and --junit check logs, not a tune's history"))
-            report_tune(Path(logs[0]), fmt)
+            report_tune(Path(logs[0]), fmt, plots, svg)
             return
         case FolderKind.SWEEP:
             if fail_if or baseline is not None or junit is not None:
                 fail(AuvctlError("--fail-if, --baseline and --junit check logs, not a sweep's statistics",
                                  hint=f"give the logs: auvctl report {Path(logs[0]) / SWEEP_RUNS}"))
-            report_sweep(Path(logs[0]), fmt, metrics_, by, plots, seed)
+            report_sweep(Path(logs[0]), fmt, metrics_, by, plots, seed, svg)
             return
         case FolderKind.LOGS:
             pass  # below: the logs' metrics and checks
@@ -173,13 +181,7 @@ def report(
         case _:
             assert_never(fmt)
     if plots is not None:
-        from auvctl.analysis.plots import plot_all
-
-        try:
-            paths = plot_all([r.result for r in reports if r.result is not None], plots)
-        except AuvctlError as exc:  # a figure's place holds something that is not a regular file
-            fail(exc)
-        tell(f"figures: {', '.join(str(p) for p in paths)}")
+        write_figures([r.result for r in reports if r.result is not None], plots, svg, transient)
     if junit is not None:
         write_junit(junit, checks, transient, baseline, tolerance, absolute)
     for text in notes:
@@ -225,11 +227,13 @@ def write_junit(path: Path, checks: list[Check], transient: float, baseline: Pat
     tell(f"junit: {path}")
 
 
-def report_tune(folder: Path, fmt: ReportFormat) -> None:
-    """``auvctl report TUNE_DIR``: every evaluation of a tune, best first (table, JSON, CSV, Markdown)."""
-    from auvctl.studies.tune import read_history
+def report_tune(folder: Path, fmt: ReportFormat, plots: Path | None = None, svg: bool = False) -> None:
+    """``auvctl report TUNE_DIR``: every evaluation of a tune, best first (table, JSON, CSV, Markdown);
+    with ``plots``, its convergence figure there."""
+    from auvctl.studies.tune import plot_convergence, read_history
 
-    rows = render.best_first(read_history(folder))
+    history = read_history(folder)
+    rows = render.best_first(history)
     match fmt:
         case ReportFormat.json:
             print_json({"tune": str(folder), "evaluations": rows})
@@ -242,10 +246,18 @@ def report_tune(folder: Path, fmt: ReportFormat) -> None:
             print_table(render.tune_history_table(folder, rows))
         case _:
             assert_never(fmt)
+    if plots is not None:
+        if not history:
+            fail(AuvctlError(f"{folder}: no evaluations yet, so no convergence figure"))
+        try:
+            path = plot_convergence(history, plots / f"convergence.{figure_format(svg)}")
+        except AuvctlError as exc:  # a figure's place holds something that is not a regular file
+            fail(exc)
+        tell(f"figures: {path}")
 
 
 def report_sweep(folder: Path, fmt: ReportFormat, metrics_: str | None, by: Grouping, plots: Path | None,
-                 seed: int) -> None:
+                 seed: int, svg: bool = False) -> None:
     """``auvctl report SWEEP_DIR``: the statistics of a sweep, as a table, JSON, CSV or Markdown."""
     from auvctl.analysis import sweep_stats
     from auvctl.studies.folders import SWEEP_METRICS
@@ -277,7 +289,7 @@ def report_sweep(folder: Path, fmt: ReportFormat, metrics_: str | None, by: Grou
             tell(f"{controller} point {point}: {count.n_failed}/{count.n_total} failed ({reasons})")
     if plots is not None:
         try:
-            paths = sweep_stats.plot_distributions(rows, plots, names)
+            paths = sweep_stats.plot_distributions(rows, plots, names, figure_format(svg))
         except AuvctlError as exc:  # a figure's place holds something that is not a regular file
             fail(exc)
         tell(f"figures: {', '.join(str(p) for p in paths)}")

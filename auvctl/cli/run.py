@@ -30,11 +30,14 @@ from auvctl.cli.help import examples
 from auvctl.cli.options import (
     AllowPluginsOption,
     ForceOption,
+    PlotsOption,
     ScenarioArgument,
     SetOption,
+    SvgOption,
     TimeoutOption,
     TransientOption,
 )
+from auvctl.cli.plot import write_figures
 from auvctl.core.errors import AuvctlError
 
 if TYPE_CHECKING:
@@ -131,6 +134,8 @@ def run(
                      help="Apply tuned values (best.yaml of auvctl tune): runs the tuned controller with them."),
     ] = None,
     allow_plugins: AllowPluginsOption = False,
+    plots: PlotsOption = None,
+    svg: SvgOption = False,
 ) -> None:
     """Simulate a scenario, write its HDF5 log and metrics JSON, and print the metrics.
 
@@ -185,6 +190,8 @@ def run(
         else:
             print_table(render.metrics_table(metrics, f"{sc.name} / {sc.controller.name} (transient {transient:g} s)"))
             print_lines(render.run_summary(result.status, result.message, result.stats, log_path, mpath))
+        if plots is not None:
+            write_figures([result], plots, svg, transient)
         if result.status == "interrupted":
             tell((result.message, STOPPED), f" (log kept: {log_path})")
             raise typer.Exit(signals.exit_code)
