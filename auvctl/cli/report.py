@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, assert_never
@@ -99,6 +100,12 @@ def report(
     ] = None,
     plots: PlotsOption = None,
     svg: SvgOption = False,
+    html: Annotated[
+        Path | None,
+        typer.Option("--html", metavar="FILE",
+                     help="Also write a self-contained HTML report (tables, checks, figures inline; opens offline); "
+                     "replaces FILE."),
+    ] = None,
     by: Annotated[
         Grouping, typer.Option(metavar=choices(Grouping),
                                help="Sweeps: statistics per controller and grid point, or per controller pooled.")
@@ -139,13 +146,13 @@ def report(
         case FolderKind.TUNE:
             if fail_if or baseline is not None or junit is not None:
                 fail(AuvctlError("--fail-if, --baseline and --junit check logs, not a tune's history"))
-            report_tune(Path(logs[0]), fmt, plots, svg)
+            report_tune(Path(logs[0]), fmt, plots, svg, html)
             return
         case FolderKind.SWEEP:
             if fail_if or baseline is not None or junit is not None:
                 fail(AuvctlError("--fail-if, --baseline and --junit check logs, not a sweep's statistics",
                                  hint=f"give the logs: auvctl report {Path(logs[0]) / SWEEP_RUNS}"))
-            report_sweep(Path(logs[0]), fmt, metrics_, by, plots, seed, svg)
+            report_sweep(Path(logs[0]), fmt, metrics_, by, plots, seed, svg, html)
             return
         case FolderKind.LOGS:
             pass  # below: the logs' metrics and checks
@@ -162,6 +169,8 @@ def report(
         absolute = parse_abs_tolerance(abs_tolerance or [])
         if junit is not None:
             check_junit(junit)
+        if html is not None:
+            check_page(html)
         base = load_baseline(baseline) if baseline is not None else None
         reports = report_logs(find_logs(logs), transient=transient, figures=plots is not None)
     except AuvctlError as exc:
@@ -182,6 +191,10 @@ def report(
             assert_never(fmt)
     if plots is not None:
         write_figures([r.result for r in reports if r.result is not None], plots, svg, transient)
+    if html is not None:
+        from auvctl.analysis.html import logs_report
+
+        write_page(html, lambda: logs_report(reports, names, transient, checks, notes))
     if junit is not None:
         write_junit(junit, checks, transient, baseline, tolerance, absolute)
     for text in notes:
@@ -227,7 +240,8 @@ def write_junit(path: Path, checks: list[Check], transient: float, baseline: Pat
     tell(f"junit: {path}")
 
 
-def report_tune(folder: Path, fmt: ReportFormat, plots: Path | None = None, svg: bool = False) -> None:
+def report_tune(folder: Path, fmt: ReportFormat, plots: Path | None = None, svg: bool = False,
+                html: Path | None = None) -> None:
     """``auvctl report TUNE_DIR``: every evaluation of a tune, best first (table, JSON, CSV, Markdown);
     with ``plots``, its convergence figure there."""
     from auvctl.studies.tune import plot_convergence, read_history
@@ -254,10 +268,15 @@ def report_tune(folder: Path, fmt: ReportFormat, plots: Path | None = None, svg:
         except AuvctlError as exc:  # a figure's place holds something that is not a regular file
             fail(exc)
         tell(f"figures: {path}")
+    if html is not None:
+        from auvctl.analysis.html import svg_figures, tune_report
+
+        write_page(html, lambda: tune_report(folder, rows, svg_figures(
+            lambda out: [plot_convergence(history, out / "convergence.svg")] if history else [], lambda p: False)))
 
 
 def report_sweep(folder: Path, fmt: ReportFormat, metrics_: str | None, by: Grouping, plots: Path | None,
-                 seed: int, svg: bool = False) -> None:
+                 seed: int, svg: bool = False, html: Path | None = None) -> None:
     """``auvctl report SWEEP_DIR``: the statistics of a sweep, as a table, JSON, CSV or Markdown."""
     from auvctl.analysis import sweep_stats
     from auvctl.studies.folders import SWEEP_METRICS
@@ -293,3 +312,26 @@ def report_sweep(folder: Path, fmt: ReportFormat, metrics_: str | None, by: Grou
         except AuvctlError as exc:  # a figure's place holds something that is not a regular file
             fail(exc)
         tell(f"figures: {', '.join(str(p) for p in paths)}")
+    if html is not None:
+        from auvctl.analysis.html import sweep_report
+
+        write_page(html, lambda: sweep_report(folder, rows, summaries, names))
+
+
+def check_page(path: Path) -> None:
+    """``--html FILE`` names a regular file or nothing yet (``check_target``), checked before any work."""
+    from auvctl.io.atomic import check_target
+
+    check_target(path, overwrite=True)
+
+
+def write_page(path: Path, build: Callable[[], str]) -> None:
+    """``--html FILE``: build the page and write it (exit 2 when it cannot be written), then say where."""
+    from auvctl.analysis.html import write_html
+
+    try:
+        check_page(path)
+        write_html(path, build())
+    except AuvctlError as exc:
+        fail(exc)
+    tell(f"html: {path}")
