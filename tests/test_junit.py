@@ -134,6 +134,7 @@ def test_junit_from_the_command_line_matches_the_fail_lines(logs, tmp_path):
     junit = tmp_path / "reports" / "junit.xml"  # its folder is created
     r = cli("report", str(logs / "case1.h5"), str(logs / "failed.h5"), "--fail-if", "pos_err_max>12",
             "--fail-if", "sat_frac_tau_r>=0.5", "--baseline", str(logs / "case1.metrics.json"),
+            "--allow-mismatch", "scenario",
             "--max-regression", "5%", "--metrics", "pos_err_max,pos_err_final,pos_err_max_time", "--junit", str(junit))
     assert r.returncode == 1, r.stderr
     fail_lines = [line for line in r.stderr.splitlines() if line.startswith("FAIL ")]

@@ -239,6 +239,8 @@ def test_regression_options_on_the_command_line(logs):
     assert final[worse] > final[better] * 1.05, final
     args = ("report", str(folder / f"{worse}.h5"), "--baseline", str(folder / f"{better}.metrics.json"),
             "--metrics", "pos_err_final")
+    assert invoke(*args).exit_code == 2  # another controller's baseline is refused (issue 25) ...
+    args = (*args, "--allow-mismatch", "controller")  # ... unless allowed
     assert invoke(*args).exit_code == 1
     within = (final[worse] - final[better]) * 1.01
     assert invoke(*args, "--abs-tolerance", f"pos_err_final={within}").exit_code == 0
@@ -300,7 +302,8 @@ def test_baseline_from_run_and_from_report(logs, tmp_path):
     neso_json = folder / "neso.metrics.json"  # written by run beside the log
     assert invoke("report", str(folder / "neso.h5"), "--baseline", str(neso_json)).exit_code == 0
     # smc against neso's metrics: worse on some metric, so the check fails and names it
-    bad = _cli("report", str(folder / "smc.h5"), "--baseline", str(neso_json), "--max-regression", "5%")
+    bad = _cli("report", str(folder / "smc.h5"), "--baseline", str(neso_json), "--max-regression", "5%",
+               "--allow-mismatch", "controller")
     assert bad.returncode == 1 and "baseline" in bad.stderr and "allowed 5 %" in bad.stderr
     # a report --format json file as the baseline, entries matched by scenario and controller
     both = tmp_path / "both.json"

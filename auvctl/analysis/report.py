@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import difflib
 import glob
+import hashlib
 import json
 import math
 import operator
@@ -23,18 +24,20 @@ from dataclasses import dataclass
 from enum import StrEnum
 from pathlib import Path
 
+from auvctl import __version__
 from auvctl.analysis.metrics import DEFAULT_TRANSIENT, METRICS, compute_metrics
 from auvctl.core.errors import AuvctlError, LogError
 from auvctl.core.strict_json import (
     NONFINITE,
     JsonRefused,
+    dumps,
     is_finite_number,
     loads,
     nonfinite_status,
     quoted,
     status_of,
 )
-from auvctl.result import RunRecord
+from auvctl.result import RunRecord, SimulationResult
 
 OPERATORS = {"<": operator.lt, "<=": operator.le, ">": operator.gt, ">=": operator.ge}
 _THRESHOLD = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(<=|>=|<|>)\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*$")
@@ -45,6 +48,8 @@ def report_row(record: RunRecord, names: list[str] | None = None) -> dict:
     (``names``, default all), each non-finite one's status in ``metrics_status``."""
     metrics = record.metrics if names is None else {k: record.metrics[k] for k in names}
     return {"log": str(record.log), "scenario": record.scenario, "controller": record.controller,
+            **({"scenario_hash": scenario_hash(record.result.scenario_yaml)} if record.result is not None else {}),
+            "auvctl_version": __version__,
             "status": record.status, "message": record.message, "metrics": metrics,
             "metrics_status": nonfinite_status(metrics)}
 
@@ -281,6 +286,22 @@ def load_baseline(path: Path) -> Baseline:
     Infinity token, is non-finite (its checks fail). Anything else (text, booleans, deep nesting) is
     an ``AuvctlError`` naming the file and the entry.
     """
+    _, entries, listed = _baseline_entries(path)
+    expected = "expected the metrics JSON of 'auvctl run' or of 'auvctl report --format json'"
+    baseline: Baseline = {}
+    for i, entry in enumerate(entries):
+        where = f"{path}: logs[{i}]" if listed else f"{path}:"
+        if not isinstance(entry, dict) or not isinstance(entry.get("metrics"), dict):
+            raise AuvctlError(f"{where} has no metrics object; {expected}")
+        for key in ("scenario", "controller"):
+            if not isinstance(entry.get(key), (str, type(None))):
+                raise AuvctlError(f"{where} {key} must be a string, not {quoted(entry[key])}")
+        baseline[(entry.get("scenario"), entry.get("controller"))] = _baseline_metrics(entry, where)
+    return baseline
+
+
+def _baseline_entries(path: Path) -> tuple[object, list, bool]:
+    """A baseline file's JSON, its entries (one per log) and whether they were listed under ``logs``."""
     from auvctl.config.scenario import read_input  # the one reader of input files: refuses FIFOs and devices
 
     if not Path(path).exists():
@@ -292,20 +313,10 @@ def load_baseline(path: Path) -> Baseline:
     except (OSError, UnicodeDecodeError, json.JSONDecodeError, JsonRefused) as exc:
         raise AuvctlError(f"{path}: not a metrics JSON file ({exc})") from None
     listed = isinstance(data, dict) and "logs" in data
-    entries = data["logs"] if listed else [data]
-    expected = "expected the metrics JSON of 'auvctl run' or of 'auvctl report --format json'"
+    entries = data["logs"] if isinstance(data, dict) and listed else [data]
     if not isinstance(entries, list) or not entries:
-        raise AuvctlError(f"{path}: {expected}")
-    baseline: Baseline = {}
-    for i, entry in enumerate(entries):
-        where = f"{path}: logs[{i}]" if listed else f"{path}:"
-        if not isinstance(entry, dict) or not isinstance(entry.get("metrics"), dict):
-            raise AuvctlError(f"{where} has no metrics object; {expected}")
-        for key in ("scenario", "controller"):
-            if not isinstance(entry.get(key), (str, type(None))):
-                raise AuvctlError(f"{where} {key} must be a string, not {quoted(entry[key])}")
-        baseline[(entry.get("scenario"), entry.get("controller"))] = _baseline_metrics(entry, where)
-    return baseline
+        raise AuvctlError(f"{path}: expected the metrics JSON of 'auvctl run' or of 'auvctl report --format json'")
+    return data, entries, listed
 
 
 def _baseline_metrics(entry: dict, where: str) -> dict[str, float | None]:
@@ -402,3 +413,115 @@ def gate(reports: list[RunRecord], thresholds: list[Threshold], baseline: Baseli
             checks += compared
             notes += lacking
     return checks, notes
+
+
+# Baselines with provenance (issue 25): what a baseline entry records besides its metrics, and the
+# check that a log is compared only with a baseline made from the same scenario, controller and transient.
+MISMATCHES = ("scenario", "controller", "transient")  # what --allow-mismatch may name
+HASH_DIGITS = 12
+
+
+def scenario_hash(scenario_yaml: str) -> str:
+    """The scenario's content hash: the first ``HASH_DIGITS`` hex digits of SHA-256 over the resolved
+    scenario (as a log stores it) without its ``controller`` and ``controllers`` sections, as canonical
+    JSON. The controller is compared by name on its own, so that a baseline of tuned gains and a log of
+    new gains on the same problem are one scenario."""
+    from auvctl.config.strict_yaml import load
+
+    data = load(scenario_yaml, "the run's scenario")[1]
+    problem = {k: v for k, v in data.items() if k not in ("controller", "controllers")} if isinstance(data, dict) \
+        else data
+    return hashlib.sha256(dumps(key_sorted(problem), compact=True).encode()).hexdigest()[:HASH_DIGITS]
+
+
+def key_sorted(data: object) -> object:
+    """``data`` with every mapping's keys in sorted order (at every depth): one text for one content."""
+    if isinstance(data, dict):
+        return {str(k): key_sorted(data[k]) for k in sorted(data, key=str)}
+    if isinstance(data, list):
+        return [key_sorted(v) for v in data]
+    return data
+
+
+def baseline_provenance(result: SimulationResult) -> dict[str, str]:
+    """What a run's metrics JSON records so that it can serve as a baseline: its scenario's content hash
+    and the auvctl version (the scenario's name, the controller and the transient are recorded beside)."""
+    return {"scenario_hash": scenario_hash(result.scenario_yaml), "auvctl_version": __version__}
+
+
+@dataclass(frozen=True)
+class Provenance:
+    """What made a baseline entry: its scenario's name and hash, controller, transient [s] and auvctl
+    version; None where the file does not say (a baseline from an older auvctl has no hash or version)."""
+
+    scenario: str | None
+    scenario_hash: str | None
+    controller: str | None
+    transient: float | None
+    version: str | None
+
+
+def load_provenance(path: Path) -> dict[tuple[str | None, str | None], Provenance]:
+    """The provenance of each entry of a baseline file, keyed as ``load_baseline`` keys its metrics; a
+    ``report --format json`` file's transient is the file's, a run's metrics JSON's its own."""
+    data, entries, listed = _baseline_entries(path)
+    top = data.get("transient") if listed and isinstance(data, dict) else None
+    out = {}
+    for entry in entries:
+        if not isinstance(entry, dict):
+            continue  # load_baseline refuses it
+        transient = entry.get("transient", top)
+        hashed = entry.get("scenario_hash")
+        version = entry.get("auvctl_version", data.get("auvctl_version") if isinstance(data, dict) else None)
+        out[(entry.get("scenario"), entry.get("controller"))] = Provenance(
+            entry.get("scenario"), hashed if isinstance(hashed, str) else None, entry.get("controller"),
+            float(transient) if transient is not None and is_finite_number(transient) else None,
+            version if isinstance(version, str) else None)
+    return out
+
+
+def parse_allow_mismatch(text: str | None) -> set[str]:
+    """``--allow-mismatch scenario,transient``: which provenance differences a baseline check accepts."""
+    names = {name.strip() for name in (text or "").split(",") if name.strip()}
+    for name in names:
+        if name not in MISMATCHES:
+            close = difflib.get_close_matches(name, MISMATCHES, n=1)
+            hint = f"; did you mean '{close[0]}'?" if close else ""
+            raise AuvctlError(f"--allow-mismatch '{name}': not one of {', '.join(MISMATCHES)}{hint}")
+    return names
+
+
+def check_provenance(reports: list[RunRecord], provenance: dict[tuple[str | None, str | None], Provenance],
+                     transient: float, allowed: set[str], source: Path) -> list[str]:
+    """Refuse (``AuvctlError``, one line saying what differs) a log whose scenario (name or content
+    hash), controller or transient differs from its baseline entry's, but for what ``allowed`` names.
+    What an entry does not record (an older baseline: no hash, no transient) cannot be compared:
+    returns notes saying so, once per file, and which auvctl version made it where that differs."""
+    notes: set[str] = set()
+    for r in reports:
+        entry = next(iter(provenance.values())) if len(provenance) == 1 else provenance.get((r.scenario, r.controller))
+        if entry is None:
+            continue  # check_regressions fails it: the baseline has no entry for it
+        mine = scenario_hash(r.result.scenario_yaml) if r.result is not None else None
+        differs = []
+        if "scenario" not in allowed:
+            if entry.scenario is not None and entry.scenario != r.scenario:
+                differs.append(f"scenario '{r.scenario}' vs '{entry.scenario}'")
+            elif entry.scenario_hash is not None and mine is not None and entry.scenario_hash != mine:
+                differs.append(f"scenario '{r.scenario}' content (hash {mine} vs {entry.scenario_hash})")
+        if "controller" not in allowed and entry.controller is not None and entry.controller != r.controller:
+            differs.append(f"controller '{r.controller}' vs '{entry.controller}'")
+        if "transient" not in allowed and entry.transient is not None and entry.transient != transient:
+            differs.append(f"transient {transient:g} s vs {entry.transient:g} s")
+        if differs:
+            kinds = ",".join(k for k in MISMATCHES if any(d.startswith(k) for d in differs))
+            raise AuvctlError(f"{r.log}: not comparable with the baseline {source}: {'; '.join(differs)} "
+                              f"(log vs baseline)", hint=f"remake the baseline, or --allow-mismatch {kinds}")
+        missing = [what for what, value in (("scenario hash", entry.scenario_hash), ("transient", entry.transient))
+                   if value is None]
+        if missing:
+            notes.add(f"{source}: records no {' and no '.join(missing)} (made by an older auvctl?), so "
+                      "those are not checked; remake it to check them")
+        if entry.version is not None and entry.version != __version__:
+            notes.add(f"{source}: made by auvctl {entry.version}, this is {__version__}")
+    return sorted(notes)

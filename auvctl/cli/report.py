@@ -93,6 +93,13 @@ def report(
                      "its own unit (for metrics near zero): 0.001 for every metric, pos_err_final=0.001 for one. "
                      "Repeatable."),
     ] = None,
+    allow_mismatch: Annotated[
+        str | None,
+        typer.Option("--allow-mismatch", metavar="WHAT",
+                     help="With --baseline: compare even where the log's scenario (name or content), controller or "
+                     "transient differs from the baseline's (comma-separated: scenario,controller,transient); "
+                     "otherwise such a log is refused (exit 2)."),
+    ] = None,
     junit: Annotated[
         Path | None,
         typer.Option(metavar="FILE", help="Also write the checks as JUnit XML (one test case per check and per log's "
@@ -128,11 +135,14 @@ def report(
     """
     from auvctl.analysis.report import (
         Verdict,
+        check_provenance,
         failures,
         find_logs,
         gate,
         load_baseline,
+        load_provenance,
         parse_abs_tolerance,
+        parse_allow_mismatch,
         parse_regression,
         parse_threshold,
         report_logs,
@@ -171,12 +181,18 @@ def report(
             check_junit(junit)
         if html is not None:
             check_page(html)
+        allowed = parse_allow_mismatch(allow_mismatch)
+        if baseline is None and allowed:
+            raise AuvctlError("--allow-mismatch compares with a baseline", hint="add --baseline FILE")
         base = load_baseline(baseline) if baseline is not None else None
-        reports = report_logs(find_logs(logs), transient=transient, figures=plots is not None)
+        reports = report_logs(find_logs(logs), transient=transient, figures=plots is not None or html is not None)
+        provenance_notes = [] if baseline is None else check_provenance(
+            reports, load_provenance(baseline), transient, allowed, baseline)
     except AuvctlError as exc:
         fail(exc)
     checks, notes = ([], []) if not (thresholds or base is not None or junit is not None) else gate(
         reports, thresholds, base, tolerance, names if metrics_ else None, absolute)
+    notes = provenance_notes + notes
     violations = failures(checks)
     match fmt:
         case ReportFormat.json:

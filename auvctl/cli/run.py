@@ -145,6 +145,7 @@ def run(
     complete file.
     """
     with cycle_collection_paused():
+        from auvctl.analysis.report import baseline_provenance
         from auvctl.config.scenario import load_scenario
         from auvctl.core.strict_json import with_status
         from auvctl.io.log import metrics_path, write_log, write_metrics_json
@@ -176,6 +177,7 @@ def run(
                 "message": result.message,
                 "log": str(log_path),
                 "transient": transient,
+                **baseline_provenance(result),
                 "integrator": result.stats,
             }
             try:

@@ -1,0 +1,104 @@
+"""Baselines with provenance (issue 25 item 4): ``report --baseline`` refuses (exit 2, one line saying what
+differs) a log whose scenario (name or content), controller or transient differs from its baseline entry,
+unless ``--allow-mismatch`` names it; an older baseline without a hash or transient is compared by what it has."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from conftest import SCENARIOS
+from typer.testing import CliRunner
+
+from auvctl.analysis.report import parse_allow_mismatch, scenario_hash
+from auvctl.cli import app
+from auvctl.core.errors import AuvctlError
+
+runner = CliRunner()
+
+
+def invoke(*args: str):
+    return runner.invoke(app, [str(a) for a in args])
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """Case 1 twice (the second with a changed start: same name, other content), Case 2, and smc on Case 1."""
+    folder = tmp_path_factory.mktemp("prov")
+    made = {}
+    for name, file, extra in (("c1", "paper_case1", []), ("c1_moved", "paper_case1", ["--set", "initial_state.x=1"]),
+                              ("c2", "paper_case2", []), ("c1_smc", "paper_case1", ["--controller", "smc"])):
+        r = invoke("run", SCENARIOS / f"{file}.yaml", "--set", "duration=25", *extra, "--out", folder / f"{name}.h5")
+        assert r.exit_code == 0, r.output
+        made[name] = folder / f"{name}.h5"
+    return made
+
+
+def baseline(log):
+    return log.with_name(log.stem + ".metrics.json")
+
+
+def test_run_records_the_provenance(runs):
+    entry = json.loads(baseline(runs["c1"]).read_text())
+    assert entry["scenario"] == "paper_case1" and entry["controller"] == "neso_backstepping"
+    assert entry["transient"] == 20.0 and entry["auvctl_version"]
+    assert len(entry["scenario_hash"]) == 12 and entry["scenario_hash"] != json.loads(
+        baseline(runs["c1_moved"]).read_text())["scenario_hash"]
+
+
+def test_the_same_run_passes(runs):
+    r = invoke("report", runs["c1"], "--baseline", baseline(runs["c1"]))
+    assert r.exit_code == 0 and "all checks passed" in r.output
+
+
+@pytest.mark.parametrize(("log", "base", "transient", "says", "allow"), [
+    ("c1", "c2", "20", "scenario 'paper_case1' vs 'paper_case2'", "scenario"),
+    ("c1_moved", "c1", "20", "scenario 'paper_case1' content (hash", "scenario"),
+    ("c1_smc", "c1", "20", "controller 'smc' vs 'neso_backstepping'", "controller"),
+    ("c1", "c1", "60", "transient 60 s vs 20 s", "transient"),
+])
+def test_a_mismatch_is_refused_in_one_line(runs, log, base, transient, says, allow):
+    r = invoke("report", runs[log], "--baseline", baseline(runs[base]), "--transient", transient)
+    assert r.exit_code == 2, r.output
+    lines = [line for line in r.output.splitlines() if line.startswith("error:")]
+    assert len(lines) == 1 and says in lines[0] and f"--allow-mismatch {allow}" in lines[0]
+    allowed = invoke("report", runs[log], "--baseline", baseline(runs[base]), "--transient", transient,
+                     "--allow-mismatch", allow)
+    assert allowed.exit_code in (0, 1) and "not comparable" not in allowed.output  # compared (passed or not)
+    assert "check(s)" in allowed.output or "all checks passed" in allowed.output
+
+
+def test_a_report_json_baseline_has_provenance_per_entry(runs, tmp_path):
+    r = invoke("report", runs["c1"], runs["c2"], "--format", "json")
+    assert r.exit_code == 0
+    data = json.loads(r.output)
+    assert all(len(entry["scenario_hash"]) == 12 for entry in data["logs"])
+    (tmp_path / "base.json").write_text(r.output)
+    assert invoke("report", runs["c1"], runs["c2"], "--baseline", tmp_path / "base.json").exit_code == 0
+    r = invoke("report", runs["c1"], "--baseline", tmp_path / "base.json", "--transient", "30")
+    assert r.exit_code == 2 and "transient 30 s vs 20 s" in r.output
+
+
+def test_an_old_baseline_is_compared_by_what_it_records(runs, tmp_path):
+    entry = json.loads(baseline(runs["c1"]).read_text())
+    for key in ("scenario_hash", "auvctl_version", "transient"):
+        del entry[key]
+    old = tmp_path / "old.metrics.json"
+    old.write_text(json.dumps(entry))
+    r = invoke("report", runs["c1_moved"], "--baseline", old, "--transient", "10")
+    assert r.exit_code in (0, 1) and "not comparable" not in r.output  # neither content nor transient compared ...
+    assert "records no scenario hash and no transient" in r.output  # ... and it says so
+    r = invoke("report", runs["c2"], "--baseline", old)
+    assert r.exit_code == 2 and "scenario 'paper_case2' vs 'paper_case1'" in r.output  # names still are
+
+
+def test_scenario_hash_ignores_the_controller_and_key_order():
+    a = "name: x\ncontroller:\n  name: smc\nduration: 5.0\n"
+    b = "duration: 5.0\nname: x\ncontroller:\n  name: neso_backstepping\n"
+    assert scenario_hash(a) == scenario_hash(b) != scenario_hash("name: x\nduration: 6.0\n")
+
+
+def test_allow_mismatch_names_are_checked():
+    assert parse_allow_mismatch("scenario, transient") == {"scenario", "transient"}
+    with pytest.raises(AuvctlError, match="did you mean 'transient'"):
+        parse_allow_mismatch("transent")
