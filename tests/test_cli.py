@@ -53,7 +53,7 @@ def test_run_json_stdout_is_only_json(short_scenario_file, tmp_path):
 
 def test_run_default_out_is_runs_name(short_scenario_file, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    r = invoke("run", str(short_scenario_file), "--set", "duration=5", "--json")
+    r = invoke("run", str(short_scenario_file), "--json")
     assert r.exit_code == 0, r.output
     assert (tmp_path / "runs" / "paper_case2.h5").exists()
 

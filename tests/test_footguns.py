@@ -5,6 +5,7 @@ the console matters (stderr a pipe, as in CI)."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import re
@@ -181,10 +182,11 @@ def test_the_readme_first_command_runs_twice(tmp_path):
     for _ in range(2):
         p = cli(*args, "--set", "duration=2", cwd=tmp_path)
         assert p.returncode == 0, p.stderr
-    assert (tmp_path / "runs" / "paper_case1.h5").is_file()
+    log = f"runs/paper_case1-{hashlib.sha256(b'duration=2').hexdigest()[:8]}.h5"  # --set: its own name
+    assert (tmp_path / log).is_file()
     p = cli("run", str(CASE1), "--set", "duration=2", cwd=tmp_path)  # without --force: says how to go on
     assert p.returncode == 2
-    assert p.stderr == ("error: runs/paper_case1.h5: exists; not overwritten (hint: pass --force to overwrite it, "
+    assert p.stderr == (f"error: {log}: exists; not overwritten (hint: pass --force to overwrite it, "
                         "or choose another --out)\n")
 
 
@@ -194,7 +196,8 @@ def test_a_tuned_run_has_its_own_default_log_and_out_makes_folders(tmp_path):
     p = cli("run", str(CASE1), "--set", "duration=2", "--params", str(best), cwd=tmp_path)
     assert p.returncode == 0, p.stderr
     runs = tmp_path / "runs"
-    assert (runs / "paper_case1-tuned.h5").is_file() and not (runs / "paper_case1.h5").exists()
+    assert [p.name for p in runs.iterdir() if p.suffix == ".h5"] == [
+        f"paper_case1-tuned-{hashlib.sha256(b'duration=2').hexdigest()[:8]}.h5"]
     deep = tmp_path / "a" / "b" / "c.h5"
     p = cli("run", str(CASE1), "--set", "duration=2", "--out", str(deep))
     assert p.returncode == 0 and deep.is_file() and deep.with_suffix(".metrics.json").is_file(), p.stderr

@@ -120,7 +120,7 @@ def run(
         Path | None,
         typer.Option("--out", "-o", metavar="FILE",
                      help="HDF5 log to write, its folders created (default: runs/NAME.h5; runs/NAME-tuned.h5 "
-                     "with --params)."),
+                     "with --params; runs/NAME-HASH.h5 with --set, HASH of the overrides)."),
     ] = None,
     controller: ControllerOption = None,
     overrides: SetOption = None,
@@ -160,7 +160,7 @@ def run(
 
                 overlay = read_overlay(params)
                 sc = with_params(sc, overlay.controller or sc.controller.name, overlay.set, scenario.resolve().parent)
-            log_path = out_path if out_path is not None else default_log(sc.name, tuned=params is not None)
+            log_path = out_path if out_path is not None else default_log(sc.name, params is not None, overrides or [])
             prepare_log(log_path, force)
         except AuvctlError as exc:
             fail(exc)

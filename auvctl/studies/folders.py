@@ -7,6 +7,7 @@ writes), the tuned values found in a folder of tunes, and the metrics a sweep re
 
 from __future__ import annotations
 
+import hashlib
 import os
 from collections.abc import Sequence
 from enum import StrEnum
@@ -59,10 +60,24 @@ def report_kind(paths: Sequence[str | Path]) -> FolderKind:
     return FolderKind.LOGS
 
 
-def default_log(scenario: str, tuned: bool = False) -> Path:
+def default_log(scenario: str, tuned: bool = False, overrides: Sequence[str] = ()) -> Path:
     """``runs/NAME.h5``: where ``auvctl run`` writes a scenario's log; ``runs/NAME-tuned.h5`` with tuned
-    values (``--params``), so that a tuned run does not take the untuned one's place."""
-    return RUNS / f"{scenario}{'-tuned' if tuned else ''}.h5"
+    values (``--params``), so that a tuned run does not take the untuned one's place; with ``--set``
+    overrides, ``runs/NAME-HASH.h5`` (``overrides_suffix``), so that variants never collide."""
+    return RUNS / f"{scenario}{'-tuned' if tuned else ''}{overrides_suffix(overrides)}.h5"
+
+
+SUFFIX_DIGITS = 8  # hex digits of the overrides' hash in a default log name: 4e9 values, collisions unlikely
+
+
+def overrides_suffix(overrides: Sequence[str]) -> str:
+    """``-HASH`` for a run's ``--set`` overrides ("" for none): the first ``SUFFIX_DIGITS`` hex digits of
+    SHA-256 over the overrides, each with the blanks around its key and value dropped, sorted and
+    deduplicated; so the same overrides in any order give the same name, and any change another."""
+    items = sorted({f"{key.strip()}={value.strip()}" for key, _, value in (o.partition("=") for o in overrides)})
+    if not items:
+        return ""
+    return "-" + hashlib.sha256("\n".join(items).encode()).hexdigest()[:SUFFIX_DIGITS]
 
 
 def default_compare_folder(scenario: str) -> Path:
