@@ -24,6 +24,7 @@ from types import FrameType
 from typing import Any, NoReturn
 
 import typer
+from rich.cells import cell_len
 from rich.console import Console
 from rich.table import Table
 from rich.text import Text
@@ -114,16 +115,55 @@ def rich_cell(cell: Cell) -> Text:
 
 def print_table(table: render.Table) -> None:
     """Print a table on stdout (its title as a line of its own, not wrapped to the table's width),
-    at full width when stdout is not a terminal."""
+    at full width when stdout is not a terminal. On a terminal too narrow for it, the table is split
+    into parts that fit, each repeating the leading text columns (``table_parts``), with a note on
+    stderr; a cell is folded, never cut to '…'."""
     console = out if out.is_terminal else SafeConsole(width=WIDE)
     if table.title:
         console.print(Text(printable(table.title)))
-    shown = Table()
-    for column in table.columns:
-        shown.add_column(Text(printable(column.name)), justify="right" if column.right else "left")
-    for row in table.rows:
-        shown.add_row(*[rich_cell(cell) for cell in row])
-    console.print(shown, soft_wrap=False)  # on a terminal, cells wrap to fit its width
+    parts = table_parts(table, console.width)
+    for columns in parts:
+        shown = Table()
+        for i in columns:
+            column = table.columns[i]
+            shown.add_column(Text(printable(column.name)), justify="right" if column.right else "left", overflow="fold")
+        for row in table.rows:
+            shown.add_row(*[rich_cell(row[i]) for i in columns])
+        console.print(shown, soft_wrap=False)  # on a terminal, cells wrap to fit its width
+    if len(parts) > 1:
+        note(f"the table is split into {len(parts)} parts to fit {console.width} columns "
+             "(a wider terminal, or --format csv, shows it whole)")
+
+
+TABLE_FRAME = 3  # characters a column of a Rich table takes beyond its text: a border and a blank each side
+
+
+def table_parts(table: render.Table, width: int) -> list[list[int]]:
+    """The columns of each part of ``table`` when it is printed ``width`` characters wide: all in one
+    part when it fits; else its leading text columns (its keys: the first column at least) in every
+    part, and as many of the others as fit in each. One part, for Rich to fold, when the keys and
+    one more column do not fit."""
+    def text_width(i: int) -> int:
+        texts = [table.columns[i].name, *(render.plain(row[i]) for row in table.rows)]
+        return max(cell_len(line) for text in texts for line in (text.split("\n") or [""]))
+
+    every = list(range(len(table.columns)))
+    widths = [text_width(i) + TABLE_FRAME for i in every]
+    if 1 + sum(widths) <= width:
+        return [every]
+    keys = next((i for i, c in enumerate(table.columns) if c.right), len(every)) or 1
+    base = 1 + sum(widths[:keys])  # a part's width with its keys only (1: the last border)
+    if keys == len(every) or base + max(widths[keys:]) > width:
+        return [every]  # no split helps
+    parts: list[list[int]] = []
+    used = width + 1  # the first column starts a part
+    for i in every[keys:]:
+        if used + widths[i] > width:
+            parts.append(every[:keys])
+            used = base
+        parts[-1].append(i)
+        used += widths[i]
+    return parts
 
 
 def print_lines(text: str) -> None:
