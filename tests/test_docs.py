@@ -312,3 +312,14 @@ def test_the_parser(tmp_path: Path) -> None:
     assert blocks[1].directives == []  # a blank line parts it from the skip above
     assert any("page.md:6: a docs-test directive not right above a block" in p for p in problems)
     assert any("unknown directive 'docs-test: outptu'" in p for p in problems)
+
+
+def test_every_shell_block_is_valid_bash() -> None:
+    """Every shell block, a skipped one too, pastes into bash: ``bash -n`` finds no syntax error (issue 25:
+    the sweep example's unquoted ``uniform(-6,2)`` did not, and its block is skipped for its run time)."""
+    bad = []
+    for block in (b for b in BLOCKS if b.lang in SHELL):
+        p = subprocess.run(["bash", "-n"], input=block.code, capture_output=True, text=True, timeout=30)
+        if p.returncode != 0:
+            bad.append(f"{block.id}: {p.stderr.strip()}")
+    assert not bad, "\n".join(bad)

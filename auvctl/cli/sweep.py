@@ -34,7 +34,7 @@ if TYPE_CHECKING:
 EPILOG = examples(
     "auvctl sweep scenarios/sweeps/paper_case2_robustness.yaml",
     "auvctl sweep scenarios/paper_case2.yaml --grid disturbances.surge.1.amplitude=0.3,0.6,0.9 "
-    "--random initial_state.x=uniform(-5,5) --samples 10 --seed 1 -c neso_backstepping,smc",
+    "--random 'initial_state.x=uniform(-5,5)' --samples 10 --seed 1 -c neso_backstepping,smc",
     "auvctl sweep study.yaml --resume --executor dask --scheduler tcp://10.0.0.5:8786",
     "auvctl report runs/sweeps/paper_case2_robustness",
 )
