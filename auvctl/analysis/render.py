@@ -417,3 +417,14 @@ def tuned_table(controller: str, objective: str, ranges: Mapping[str, str], best
                  [Column("parameter"), Column("range"), Column("best", right=True)],
                  [[key, text, significant(best_params[key]) if key in best_params else "-"]
                   for key, text in ranges.items()])
+
+
+def objective_terms_table(terms: Sequence[tuple[str, float | None]], objective: float | None) -> Table:
+    """The best set's objective term by term (a term's mean over the training runs) with its share of
+    the objective: which term drives the tuning (an effort penalty, or the tracking)."""
+    def share(value: float | None) -> str:
+        return f"{100 * value / objective:.1f} %" if value is not None and objective else "-"
+
+    return Table(f"objective of the best set, term by term (= {format_value(objective)})",
+                 [Column("term"), Column("value", right=True), Column("share", right=True)],
+                 [[text, format_value(value), share(value)] for text, value in terms])

@@ -20,6 +20,7 @@ from auvctl.cli.console import (
     print_table,
     progress,
     tell,
+    warning,
 )
 from auvctl.cli.help import examples
 from auvctl.cli.options import (
@@ -106,7 +107,16 @@ def tune(
     from auvctl.io.study_folder import CONVERGENCE, HISTORY
     from auvctl.studies.executors import DaskExecutor
     from auvctl.studies.folders import default_tune_folder
-    from auvctl.studies.tune import is_tune_file, load_tune, plot_convergence, run_tune, tune_from_scenarios
+    from auvctl.studies.tune import (
+        best_row,
+        is_tune_file,
+        load_tune,
+        on_bounds,
+        plot_convergence,
+        run_tune,
+        term_values,
+        tune_from_scenarios,
+    )
 
     extra: dict[str, Any] = {}
     if param:
@@ -143,7 +153,12 @@ def tune(
         plot_convergence(result.history, folder / CONVERGENCE)
     print_table(render.tuned_table(spec.controller, spec.objective, spec.params, result.best_params,
                                    result.best_objective, result.evaluations, result.simulated))
+    if result.history and len(terms := term_values(spec, best_row(result.history))) > 1:
+        print_table(render.objective_terms_table(terms, result.best_objective))
     print_lines(render.tune_files(folder))
+    for key, best, side, bound in on_bounds(spec, result.best_params):
+        warning(f"the best {key} = {best:.6g} sits on the {side} bound {bound:g} of its range "
+                f"{spec.params[key]}: the optimum may lie beyond it; widen the range")
     if result.interrupted:
         tell(("interrupted", STOPPED), "; continue with --resume")
         raise typer.Exit(signals.exit_code)

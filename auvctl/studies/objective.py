@@ -63,6 +63,22 @@ class Objective:
         return value
 
 
+def objective_terms(objective: Objective) -> list[Objective]:
+    """The objective's top-level terms, so that their sum is the objective: ``a + 0.001*b - c`` gives
+    ``a``, ``0.001 * b`` and ``-c``; an objective that is no sum is its one term."""
+    def split(node: ast.expr, negative: bool) -> list[ast.expr]:
+        if isinstance(node, ast.BinOp) and isinstance(node.op, (ast.Add, ast.Sub)):
+            return split(node.left, negative) + split(node.right, negative != isinstance(node.op, ast.Sub))
+        return [ast.UnaryOp(ast.USub(), node) if negative else node]
+
+    out = []
+    for node in split(objective.tree, False):
+        names: list[str] = []
+        _check(node, names)
+        out.append(Objective(ast.unparse(node), tuple(dict.fromkeys(names)), node))
+    return out
+
+
 def parse_objective(text: str) -> Objective:
     """Parse an objective: metric names, numbers, + - * / **, unary minus, (), min, max, abs.
 

@@ -66,7 +66,13 @@ from auvctl.io.jsonl import append_lines, end_torn_line, line_error, read_object
 from auvctl.io.study_folder import BEST, CONVERGENCE, HISTORY, TUNE_SPEC, prepare_study_folder
 from auvctl.result import RunRecord, finite_metrics
 from auvctl.studies.executors import Executor, LocalExecutor
-from auvctl.studies.objective import ObjectiveUndefined, parse_constraint, parse_objective, shortfall
+from auvctl.studies.objective import (
+    ObjectiveUndefined,
+    objective_terms,
+    parse_constraint,
+    parse_objective,
+    shortfall,
+)
 
 MAX_POPSIZE = 15  # scipy's default popsize: the population is at most 15 members per parameter
 
@@ -111,6 +117,40 @@ def parse_range(text: str, key: str = "") -> ParamRange:
     if log and not low > 0:
         raise ValueError(f"'{text}' for '{key}': a log range needs low > 0")
     return ParamRange(low, high, log)
+
+
+BOUND_FRACTION = 0.01  # a best value this close to an end of its range (a fraction of it; log-scaled) sits on it
+
+
+def on_bounds(spec: TuneSpec, best: dict[str, float]) -> list[tuple[str, float, str, float]]:
+    """The best values that sit on an end of their range (within ``BOUND_FRACTION`` of its width, on its
+    scale): (key, value, "lower" or "upper", the bound). The optimum may lie beyond: widen the range."""
+    hits = []
+    for (key, _), rng in zip(spec.params.items(), spec.ranges, strict=True):
+        if key not in best:
+            continue
+        scale = math.log if rng.log else float
+        at = (scale(best[key]) - scale(rng.low)) / (scale(rng.high) - scale(rng.low))
+        if at <= BOUND_FRACTION:
+            hits.append((key, best[key], "lower", rng.low))
+        elif at >= 1.0 - BOUND_FRACTION:
+            hits.append((key, best[key], "upper", rng.high))
+    return hits
+
+
+def term_values(spec: TuneSpec, row: dict) -> list[tuple[str, float | None]]:
+    """Each top-level term of the objective (``objective_terms``) for one evaluation: its mean over the
+    evaluation's successful runs, as the objective is their mean (None where a run leaves it undefined),
+    so that the terms of an unpenalised set add up to its objective."""
+    out: list[tuple[str, float | None]] = []
+    runs = [run for run in row["runs"] if run.get("status") == Status.SUCCESS]
+    for term in objective_terms(parse_objective(spec.objective)):
+        try:
+            values = [term.evaluate(run["metrics"]) for run in runs]
+        except ObjectiveUndefined:
+            values = []
+        out.append((term.text, sum(values) / len(values) if values else None))
+    return out
 
 
 @dataclass(frozen=True)
