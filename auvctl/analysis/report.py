@@ -525,3 +525,15 @@ def check_provenance(reports: list[RunRecord], provenance: dict[tuple[str | None
         if entry.version is not None and entry.version != __version__:
             notes.add(f"{source}: made by auvctl {entry.version}, this is {__version__}")
     return sorted(notes)
+
+
+def transient_notes(reports: list[RunRecord], transient: float) -> list[str]:
+    """A note for each log whose run is not longer than ``transient`` [s]: its ``_after`` metrics are
+    undefined ('-' in tables, null in JSON) for that reason, not for a missing signal."""
+    notes = []
+    for r in reports:
+        if r.result is not None and len(r.result.time) and float(r.result.time[-1]) <= transient:
+            notes.append(f"{r.log}: the run ({float(r.result.time[-1]):g} s) is not longer than the transient "
+                         f"({transient:g} s), so its _after metrics are undefined ('-'); a shorter --transient "
+                         "defines them")
+    return notes

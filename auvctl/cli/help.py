@@ -16,7 +16,7 @@ import typer
 from typer.core import TyperCommand, TyperGroup
 
 from auvctl.cli.console import EXIT_OK, WIDE, error
-from auvctl.core.errors import AuvctlError
+from auvctl.core.errors import AuvctlError, shown
 
 # ``ctx`` below is click's Context and ``formatter`` its HelpFormatter, typed Any: typer vendors click
 # as a private module (typer.Context is a narrower subclass).
@@ -85,8 +85,18 @@ class Group(TyperGroup):
             if not standalone_mode:
                 raise
             ctx = getattr(exc, "ctx", None)  # a UsageError's context names the command
-            error(str(AuvctlError(exc.format_message(), hint=None if ctx is None else f"{ctx.command_path} --help")))
+            hint = None if ctx is None else f"{ctx.command_path} --help"
+            key = set_without_value(list(args) if args is not None else sys.argv[1:])
+            if key is not None and "unexpected extra argument" in exc.format_message():
+                hint = f"--set takes KEY.PATH=VALUE as one word: --set {key}=VALUE"
+            error(str(AuvctlError(exc.format_message(), hint=hint)))
             sys.exit(exc.exit_code)
         if not standalone_mode:
             return code
         sys.exit(code if isinstance(code, int) else EXIT_OK)  # an int is an exit code (typer.Exit, --help)
+
+
+def set_without_value(args: list[str]) -> str | None:
+    """The key of a ``--set KEY VALUE`` (``-s``) written without ``=``: the first ``--set`` word that has none."""
+    return next((shown(value) for option, value in zip(args, args[1:], strict=False)
+                 if option in ("--set", "-s") and "=" not in value), None)

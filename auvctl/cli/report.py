@@ -146,6 +146,7 @@ def report(
         parse_regression,
         parse_threshold,
         report_logs,
+        transient_notes,
     )
     from auvctl.io.study_folder import SWEEP_RUNS
     from auvctl.studies.folders import FolderKind, report_kind
@@ -192,7 +193,7 @@ def report(
         fail(exc)
     checks, notes = ([], []) if not (thresholds or base is not None or junit is not None) else gate(
         reports, thresholds, base, tolerance, names if metrics_ else None, absolute)
-    notes = provenance_notes + notes
+    notes = provenance_notes + transient_notes(reports, transient) + notes
     violations = failures(checks)
     match fmt:
         case ReportFormat.json:

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 
 from auvctl.analysis import render
-from auvctl.cli.console import EXIT_SIM_FAILED, STOPPED, Signals, fail, progress, tell
+from auvctl.cli.console import EXIT_SIM_FAILED, STOPPED, Signals, fail, progress, tell, warning
 from auvctl.cli.help import examples
 from auvctl.cli.options import (
     AllowPluginsOption,
@@ -159,6 +159,9 @@ def sweep(
         runner = make_executor(executor, scheduler, workers)
     except AuvctlError as exc:
         fail(exc)
+    if spec.random and spec.samples == 1:
+        warning(f"random axes ({', '.join(spec.random)}) with 1 sample: one draw per grid point and controller; "
+                "--samples N draws N")
     started = time.perf_counter()
 
     def line(done: int, failed: int, total: int, now: int) -> str:

@@ -888,10 +888,16 @@ def read_input(path: str | Path, max_bytes: int = MAX_SCENARIO_BYTES, what: str 
     return raw
 
 
+HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"  # the first 8 bytes of an HDF5 file (an auvctl log)
+
+
 def read_scenario_text(path: str | Path) -> str:
     """The text of a scenario (or sweep, tune, overlay) file: ``read_input``, decoded as UTF-8."""
     name = str(path)
     raw = read_input(path)
+    if raw.startswith(HDF5_SIGNATURE):
+        raise ScenarioError(name, "this is an HDF5 file (an auvctl log?), not a scenario",
+                            hint=f"read a log with: auvctl report {shown(name)}, or auvctl plot {shown(name)}")
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
