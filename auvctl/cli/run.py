@@ -108,7 +108,7 @@ def simulate_with_progress(scenario: Scenario, timeout: float | None = None,
 
     with compile_notices(tell_compile), progress(
             "{task.description}", "t = {task.completed:.0f} / {task.total:.0f} s",
-            total=scenario.t_end, description=f"simulating {scenario.name}") as update:
+            total=scenario.t_end, description=f"simulating {scenario.name} / {scenario.controller.name}") as update:
         if update is None:
             return simulate(scenario, timeout=timeout, stop=stop)
         return simulate(scenario, progress=lambda t: update(completed=t), timeout=timeout, stop=stop)
