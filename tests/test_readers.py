@@ -213,8 +213,8 @@ def _replace(f: h5py.File, name: str, data) -> None:
 
 
 DAMAGE = {
-    "missing group": (lambda f: f.__delitem__("errors"), "no signal 'errors/pos_err'"),
-    "missing signal": (lambda f: f.__delitem__("plant/T"), "no signal 'plant/T'"),
+    "missing group": (lambda f: f.__delitem__("errors"), "unknown signal 'errors/pos_err'"),
+    "missing signal": (lambda f: f.__delitem__("plant/T"), "unknown signal 'plant/T'"),
     "short signal": (lambda f: _replace(f, "errors/pos_err", np.ones(3)),
                      "dataset 'errors/pos_err' has 3 samples, but time has 5"),
     "long signal": (lambda f: _replace(f, "plant/x", np.ones(9)), "dataset 'plant/x' has 9 samples, but time has 5"),
@@ -269,10 +269,10 @@ def test_figures_need_their_signals(good_log, tmp_path):
     with h5py.File(good_log, "r+") as f:
         del f["reference"]
     assert report_logs([good_log])  # the metrics do not read the reference
-    with pytest.raises(LogError, match="no signal 'reference/xt'"):
+    with pytest.raises(LogError, match="unknown signal 'reference/xt'"):
         report_logs([good_log], figures=True)
     r = runner.invoke(app, ["report", str(good_log), "--plots", str(tmp_path / "fig")])
-    assert r.exit_code == 2 and "no signal 'reference/xt'" in r.stderr
+    assert r.exit_code == 2 and "unknown signal 'reference/xt'" in r.stderr
 
 
 def test_a_log_of_no_samples_still_reads(tmp_path):
