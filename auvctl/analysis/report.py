@@ -172,7 +172,7 @@ def report_logs(paths: list[Path], transient: float = DEFAULT_TRANSIENT, figures
             metrics = compute_metrics(result, transient=transient)
             for name in FIGURE_SIGNALS if figures else ():
                 result[name]
-        except KeyError as exc:  # SimulationResult's: "unknown signal 'errors/pos_err'; did you mean ...? (groups: ...)"
+        except KeyError as exc:  # SimulationResult's: "unknown signal 'errors/pos_err'; did you mean ..."
             raise LogError(f"{path}: not a complete auvctl log: {exc.args[0]}") from None
         reports.append(RunRecord.from_result(result, metrics, run_id=str(path), log=path, keep_result=True))
     return reports
