@@ -10,9 +10,10 @@ import pytest
 from conftest import SCENARIOS
 from typer.testing import CliRunner
 
-from auvctl.analysis.report import parse_allow_mismatch, scenario_hash
+from auvctl.analysis.report import parse_allow_mismatch
 from auvctl.cli import app
 from auvctl.core.errors import AuvctlError
+from auvctl.result import scenario_hash
 
 runner = CliRunner()
 

@@ -10,22 +10,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from auvctl.analysis.plots import plot_convergence
 from auvctl.config.overlay import load_overlay, read_overlay, with_params
 from auvctl.config.scenario import load_scenario
 from auvctl.core.errors import AuvctlError, OutputError, ScenarioError, ScenarioErrors
 from auvctl.io.study_folder import BEST, HISTORY
-from auvctl.studies import batch, tune
+from auvctl.studies import batch, tune_spec
 from auvctl.studies.batch import simulate_many
 from auvctl.studies.objective import ObjectiveUndefined, parse_constraint, parse_objective, shortfall
-from auvctl.studies.tune import (
-    TuneSpec,
-    de_plan,
-    load_tune,
-    parse_range,
-    plot_convergence,
-    read_history,
-    run_tune,
-)
+from auvctl.studies.tune import read_history, run_tune
+from auvctl.studies.tune_spec import TuneSpec, de_plan, load_tune, parse_range
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"
@@ -136,9 +130,9 @@ def test_log_ranges_map_the_unit_interval_geometrically():
 
 
 def test_the_de_plan_stays_within_the_budget():
-    assert de_plan(30, 1) == tune.DEPlan(popsize=3, population=5, maxiter=5)
+    assert de_plan(30, 1) == tune_spec.DEPlan(popsize=3, population=5, maxiter=5)
     assert de_plan(24, 1).evaluations == 20  # four batches of 5; the remaining 4 are not used
-    assert de_plan(1000, 3) == tune.DEPlan(popsize=15, population=45, maxiter=21)
+    assert de_plan(1000, 3) == tune_spec.DEPlan(popsize=15, population=45, maxiter=21)
     assert de_plan(16, 8).population == 8 and de_plan(16, 8).maxiter == 1
     for budget in range(10, 400, 7):
         for n in (1, 2, 5):
@@ -332,10 +326,11 @@ def test_overlay_round_trip_through_load_scenario(tmp_path):
     assert row["objective"] == pytest.approx(row["runs"][0]["metrics"]["pos_err_rms"]
                                              + 0.001 * row["runs"][0]["metrics"]["effort_T"], rel=1e-12)
     line = json.loads((tmp_path / "out" / HISTORY).read_text().splitlines()[0])
-    assert set(line) == {"index", "params", "objective", "penalised", "reasons", "runs"}
+    assert set(line) == {"schema", "index", "params", "objective", "penalised", "reasons", "runs"}
     # each run: its RunRecord row without timings (a history is reproducible), its value and violations
-    assert set(line["runs"][0]) == {"run_id", "scenario", "controller", "status", "reason", "message", "metrics",
-                                    "metrics_status", "log", "failure_time", "value", "violations"}
+    assert set(line["runs"][0]) == {"schema", "run_id", "scenario", "controller", "status", "reason", "message",
+                                    "metrics", "metrics_status", "log", "failure_time", "transient",
+                                    "scenario_hash", "auvctl_version", "value", "violations"}
     assert line["runs"][0]["run_id"] == scenario.name and line["runs"][0]["controller"] == "smc"
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from conftest import SCENARIOS
 
-from auvctl.studies.tune import on_bounds, tune_from_scenarios
+from auvctl.studies.tune_spec import on_bounds, tune_from_scenarios
 
 
 def spec():

@@ -15,15 +15,12 @@ import tempfile
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from auvctl import __version__
-from auvctl.analysis.render import Cell, Column, Role, Styled, Table, report_table, sweep_table, tune_history_table
+from auvctl.analysis.render import Cell, Column, Output, Role, Styled, Table
 from auvctl.analysis.report import Check, Verdict
 from auvctl.result import RunRecord
-
-if TYPE_CHECKING:
-    from auvctl.analysis.sweep_stats import MetricSummary
 
 CSP = "default-src 'none'; style-src 'unsafe-inline'; script-src 'unsafe-inline'; img-src data:"
 STYLE = """
@@ -137,15 +134,20 @@ def is_path_figure(path: Path) -> bool:
     return not path.stem.endswith("_trajectory")
 
 
-def logs_report(reports: Sequence[RunRecord], names: Sequence[str], transient: float, checks: Sequence[Check],
+def tables_of(output: Output) -> list[Table]:
+    """The tables of a result as the one renderer made them for the console (``render.Output``)."""
+    return [output.table, *output.tables]
+
+
+def logs_report(output: Output, reports: Sequence[RunRecord], transient: float, checks: Sequence[Check],
                 notes: Sequence[str] = ()) -> str:
-    """The page of ``auvctl report LOGS --html``: the metrics side by side (a comparison's controllers,
-    or any logs), the checks where any were made, and every figure of ``plot_all`` (logs overlaid: the
-    path with its reference, tracking, disturbances, inputs)."""
+    """The page of ``auvctl report LOGS --html``: the metrics side by side (``output``'s tables: a
+    comparison's controllers, or any logs), the checks where any were made, and every figure of
+    ``plot_all`` (logs overlaid: the path with its reference, tracking, disturbances, inputs)."""
     from auvctl.analysis.plots import plot_all
 
     results = [r.result for r in reports if r.result is not None]
-    tables = [report_table(reports, names, transient), *([checks_table(checks)] if checks else [])]
+    tables = [*tables_of(output), *([checks_table(checks)] if checks else [])]
     figures = svg_figures(lambda folder: plot_all(results, folder, "svg", transient=transient), is_path_figure)
     scenarios = ", ".join(dict.fromkeys(r.scenario for r in reports))
     controllers = ", ".join(dict.fromkeys(r.controller for r in reports))
@@ -153,21 +155,21 @@ def logs_report(reports: Sequence[RunRecord], names: Sequence[str], transient: f
                                                 f"transient {transient:g} s"], tables, figures, notes)
 
 
-def sweep_report(folder: Path, rows: Sequence[dict[str, Any]], summaries: Sequence[MetricSummary],
-                 names: Sequence[str]) -> str:
-    """The page of ``auvctl report SWEEP_DIR --html``: the statistics table and each metric's distribution."""
+def sweep_report(output: Output, folder: Path, rows: Sequence[dict[str, Any]], names: Sequence[str]) -> str:
+    """The page of ``auvctl report SWEEP_DIR --html``: the statistics (``output``'s tables) and each
+    metric's distribution."""
     from auvctl.analysis.sweep_stats import plot_distributions
 
     figures = svg_figures(lambda out: plot_distributions(list(rows), out, list(names), "svg"), lambda p: False)
-    return page(f"auvctl sweep report: {folder.name}", [f"{folder}: {len(rows)} run(s)"],
-                [sweep_table(folder, len(rows), summaries)], figures)
+    return page(f"auvctl sweep report: {folder.name}", [f"{folder}: {len(rows)} run(s)"], tables_of(output),
+                figures)
 
 
-def tune_report(folder: Path, rows: Sequence[Mapping[str, Any]], figures: Sequence[Figure]) -> str:
-    """The page of ``auvctl report TUNE_DIR --html``: the evaluations, best first, and the ``figures``
-    the caller made (the convergence)."""
-    return page(f"auvctl tune report: {folder.name}", [f"{folder}: {len(rows)} evaluation(s)"],
-                [tune_history_table(folder, rows)], figures)
+def tune_report(output: Output, folder: Path, rows: Sequence[Mapping[str, Any]], figures: Sequence[Figure]) -> str:
+    """The page of ``auvctl report TUNE_DIR --html``: the evaluations, best first (``output``'s tables),
+    and the ``figures`` the caller made (the convergence)."""
+    return page(f"auvctl tune report: {folder.name}", [f"{folder}: {len(rows)} evaluation(s)"], tables_of(output),
+                figures)
 
 
 def write_html(path: Path, text: str) -> Path:

@@ -12,9 +12,7 @@ passed nor compared.
 
 from __future__ import annotations
 
-import difflib
 import glob
-import hashlib
 import json
 import math
 import operator
@@ -26,32 +24,25 @@ from pathlib import Path
 
 from auvctl import __version__
 from auvctl.analysis.metrics import DEFAULT_TRANSIENT, METRICS, compute_metrics
-from auvctl.core.errors import AuvctlError, LogError
+from auvctl.core.errors import AuvctlError, LogError, did_you_mean
 from auvctl.core.strict_json import (
     NONFINITE,
     JsonRefused,
-    dumps,
     is_finite_number,
     loads,
-    nonfinite_status,
     quoted,
     status_of,
 )
-from auvctl.result import RunRecord, SimulationResult
+from auvctl.result import RunRecord
 
 OPERATORS = {"<": operator.lt, "<=": operator.le, ">": operator.gt, ">=": operator.ge}
 _THRESHOLD = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(<=|>=|<|>)\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*$")
 
 
 def report_row(record: RunRecord, names: list[str] | None = None) -> dict:
-    """A log's JSON row in ``auvctl report``: its path, provenance, status, message and metrics
-    (``names``, default all), each non-finite one's status in ``metrics_status``."""
-    metrics = record.metrics if names is None else {k: record.metrics[k] for k in names}
-    return {"log": str(record.log), "scenario": record.scenario, "controller": record.controller,
-            **({"scenario_hash": scenario_hash(record.result.scenario_yaml)} if record.result is not None else {}),
-            "auvctl_version": __version__,
-            "status": record.status, "message": record.message, "metrics": metrics,
-            "metrics_status": nonfinite_status(metrics)}
+    """A log's JSON row in ``auvctl report``: its record's row (``RunRecord.to_row``) with the metrics
+    ``names`` (default all), each non-finite one's status in ``metrics_status``."""
+    return (record if names is None else record.select(names)).to_row()
 
 
 @dataclass(frozen=True)
@@ -119,8 +110,7 @@ def failures(checks: list[Check]) -> list[Check]:
 
 def unknown_metric(name: str) -> AuvctlError:
     """An error naming the closest metric (auvctl metrics lists them all)."""
-    close = difflib.get_close_matches(name, list(METRICS), n=1)
-    hint = f"; did you mean '{close[0]}'?" if close else " (auvctl metrics lists them)"
+    hint = did_you_mean(name, list(METRICS)) or " (auvctl metrics lists them)"
     return AuvctlError(f"unknown metric '{name}'{hint}")
 
 
@@ -174,7 +164,8 @@ def report_logs(paths: list[Path], transient: float = DEFAULT_TRANSIENT, figures
                 result[name]
         except KeyError as exc:  # SimulationResult's: "unknown signal 'errors/pos_err'; did you mean ..."
             raise LogError(f"{path}: not a complete auvctl log: {exc.args[0]}") from None
-        reports.append(RunRecord.from_result(result, metrics, run_id=str(path), log=path, keep_result=True))
+        reports.append(RunRecord.from_result(result, metrics, run_id=str(path), log=path, keep_result=True,
+                                              transient=transient))
     return reports
 
 
@@ -418,35 +409,6 @@ def gate(reports: list[RunRecord], thresholds: list[Threshold], baseline: Baseli
 # Baselines with provenance (issue 25): what a baseline entry records besides its metrics, and the
 # check that a log is compared only with a baseline made from the same scenario, controller and transient.
 MISMATCHES = ("scenario", "controller", "transient")  # what --allow-mismatch may name
-HASH_DIGITS = 12
-
-
-def scenario_hash(scenario_yaml: str) -> str:
-    """The scenario's content hash: the first ``HASH_DIGITS`` hex digits of SHA-256 over the resolved
-    scenario (as a log stores it) without its ``controller`` and ``controllers`` sections, as canonical
-    JSON. The controller is compared by name on its own, so that a baseline of tuned gains and a log of
-    new gains on the same problem are one scenario."""
-    from auvctl.config.strict_yaml import load
-
-    data = load(scenario_yaml, "the run's scenario")[1]
-    problem = {k: v for k, v in data.items() if k not in ("controller", "controllers")} if isinstance(data, dict) \
-        else data
-    return hashlib.sha256(dumps(key_sorted(problem), compact=True).encode()).hexdigest()[:HASH_DIGITS]
-
-
-def key_sorted(data: object) -> object:
-    """``data`` with every mapping's keys in sorted order (at every depth): one text for one content."""
-    if isinstance(data, dict):
-        return {str(k): key_sorted(data[k]) for k in sorted(data, key=str)}
-    if isinstance(data, list):
-        return [key_sorted(v) for v in data]
-    return data
-
-
-def baseline_provenance(result: SimulationResult) -> dict[str, str]:
-    """What a run's metrics JSON records so that it can serve as a baseline: its scenario's content hash
-    and the auvctl version (the scenario's name, the controller and the transient are recorded beside)."""
-    return {"scenario_hash": scenario_hash(result.scenario_yaml), "auvctl_version": __version__}
 
 
 @dataclass(frozen=True)
@@ -470,7 +432,8 @@ def load_provenance(path: Path) -> dict[tuple[str | None, str | None], Provenanc
     for entry in entries:
         if not isinstance(entry, dict):
             continue  # load_baseline refuses it
-        transient = entry.get("transient", top)
+        transient = entry.get("transient")
+        transient = top if transient is None else transient  # a report row's is the file's when it has none
         hashed = entry.get("scenario_hash")
         version = entry.get("auvctl_version", data.get("auvctl_version") if isinstance(data, dict) else None)
         out[(entry.get("scenario"), entry.get("controller"))] = Provenance(
@@ -485,9 +448,8 @@ def parse_allow_mismatch(text: str | None) -> set[str]:
     names = {name.strip() for name in (text or "").split(",") if name.strip()}
     for name in names:
         if name not in MISMATCHES:
-            close = difflib.get_close_matches(name, MISMATCHES, n=1)
-            hint = f"; did you mean '{close[0]}'?" if close else ""
-            raise AuvctlError(f"--allow-mismatch '{name}': not one of {', '.join(MISMATCHES)}{hint}")
+            raise AuvctlError(f"--allow-mismatch '{name}': not one of {', '.join(MISMATCHES)}"
+                              f"{did_you_mean(name, list(MISMATCHES))}")
     return names
 
 
@@ -502,7 +464,7 @@ def check_provenance(reports: list[RunRecord], provenance: dict[tuple[str | None
         entry = next(iter(provenance.values())) if len(provenance) == 1 else provenance.get((r.scenario, r.controller))
         if entry is None:
             continue  # check_regressions fails it: the baseline has no entry for it
-        mine = scenario_hash(r.result.scenario_yaml) if r.result is not None else None
+        mine = r.scenario_hash
         differs = []
         if "scenario" not in allowed:
             if entry.scenario is not None and entry.scenario != r.scenario:

@@ -8,19 +8,18 @@ from typing import Annotated
 import typer
 
 from auvctl.analysis import render
+from auvctl.analysis.render import Format
 from auvctl.cli.console import (
     EXIT_SIM_FAILED,
     STOPPED,
     Signals,
+    emit,
     error,
     fail,
-    print_json,
-    print_lines,
-    print_table,
     tell,
-    write_text,
 )
 from auvctl.cli.help import examples
+from auvctl.cli.notices import lint, run_progress, tell_notes
 from auvctl.cli.options import (
     AllowPluginsOption,
     ForceOption,
@@ -35,9 +34,8 @@ from auvctl.cli.options import (
     comma_list,
     figure_format,
     metric_names,
+    write_figures,
 )
-from auvctl.cli.plot import write_figures
-from auvctl.cli.run import lint, simulate_with_progress, tell_notes
 from auvctl.core.errors import AuvctlError
 from auvctl.core.outcome import Status
 
@@ -116,19 +114,12 @@ def compare(
             if plots is not None:
                 check_figures(plots, sc.name, figure_format(svg))
             comp = compare_runs(sc, names, baseline=baseline, out_dir=folder, transient=transient,
-                                simulate_fn=lambda s: simulate_with_progress(s, timeout, signals.stop),
-                                search_dir=scenario.resolve().parent, overwrite=force, tuned=tuned_sets)
+                                search_dir=scenario.resolve().parent, overwrite=force, tuned=tuned_sets,
+                                timeout=timeout, stop=signals.stop, monitor=run_progress)
         except AuvctlError as exc:
             fail(exc)
-    comp = comp.select(shown_metrics)
-    if as_json:
-        print_json(comp.to_dict())
-    elif as_csv:
-        write_text(render.comparison_csv(comp))
-    else:
-        print_table(render.comparison_table(comp))
-        for line in render.comparison_lines(comp):
-            print_lines(line)
+    emit(render.comparison_output(comp.select(shown_metrics)),
+         Format.json if as_json else Format.csv if as_csv else Format.table)
     if plots is not None:
         write_figures([r.result for r in comp.runs if r.result is not None], plots, svg, transient)
     if any(r.status is Status.INTERRUPTED for r in comp.runs):

@@ -186,6 +186,22 @@ def write_text(text: str) -> None:
     typer.echo(printable(text), nl=False)
 
 
+def emit(output: render.Output, fmt: render.Format = render.Format.table) -> None:
+    """Print a command's result on stdout as ``fmt``: the tables and the lines under them, or the text of
+    that format (CSV exactly as it is, JSON and Markdown with a final newline); then its warnings on stderr."""
+    if fmt is render.Format.table:
+        for table in (output.table, *output.tables):
+            print_table(table)
+        for line in output.lines:
+            print_lines(line)
+    elif fmt is render.Format.csv:
+        write_text(output.text(fmt))
+    else:
+        print_text(output.text(fmt))
+    for message in output.warnings:
+        warning(message)
+
+
 def animate() -> bool:
     """Progress bars only on a terminal stderr, and not with NO_COLOR set."""
     return err.is_terminal and not os.environ.get("NO_COLOR")

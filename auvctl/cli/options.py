@@ -8,10 +8,11 @@ from typing import TYPE_CHECKING, Annotated, assert_never
 
 import typer
 
-from auvctl.cli.console import fail
+from auvctl.cli.console import fail, tell
 from auvctl.core.errors import AuvctlError, shown
 
 if TYPE_CHECKING:
+    from auvctl.result import SimulationResult
     from auvctl.studies.executors import DaskExecutor, LocalExecutor
 
 SetOption = Annotated[
@@ -29,6 +30,12 @@ MetricsOption = Annotated[
     str | None,
     typer.Option("--metrics", "-m", metavar="NAMES",
                  help="Comma-separated metric names (auvctl metrics); default: all."),
+]
+ControllerOption = Annotated[
+    str | None,
+    typer.Option("--controller", "-c", metavar="NAME",
+                 help="Run with this controller (auvctl controllers), from its own defaults or the scenario's "
+                 "controllers.NAME section: the scenario's gains and options for another controller are not kept."),
 ]
 TimeoutOption = Annotated[
     float | None,
@@ -69,6 +76,19 @@ ScenarioArgument = Annotated[Path, typer.Argument(metavar="SCENARIO", help="Scen
 ScenariosArgument = Annotated[
     list[Path], typer.Argument(metavar="SCENARIO", help="Scenario YAML files.", show_default=False)
 ]
+
+
+def write_figures(results: list[SimulationResult], folder: Path, svg: bool, transient: float) -> None:
+    """``--plots DIR`` (``--svg``) of a command that simulated ``results``: every figure of
+    ``auvctl.analysis.plots.FIGURES``, results overlaid, then their paths on stderr (exit 2 where one
+    cannot be written: a folder in a figure's place)."""
+    from auvctl.analysis.plots import plot_all
+
+    try:
+        paths = plot_all(results, folder, fmt=figure_format(svg), transient=transient)
+    except AuvctlError as exc:
+        fail(exc)
+    tell(f"figures: {', '.join(str(p) for p in paths) or 'none (no samples)'}")
 
 
 def choices(kind: type[StrEnum]) -> str:

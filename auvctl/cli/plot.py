@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated
+from typing import Annotated
 
 import typer
 
@@ -11,9 +11,6 @@ from auvctl.cli.console import fail, tell
 from auvctl.cli.help import examples
 from auvctl.cli.options import SvgOption, figure_format
 from auvctl.core.errors import AuvctlError
-
-if TYPE_CHECKING:
-    from auvctl.result import SimulationResult
 
 EPILOG = examples(
     "auvctl plot runs/paper_case1.h5",
@@ -57,15 +54,3 @@ def plot(
         fail(exc)
     tell(f"figure: {written}")
 
-
-def write_figures(results: list[SimulationResult], folder: Path, svg: bool, transient: float) -> None:
-    """``--plots DIR`` (``--svg``) of a command that simulated ``results``: every figure of
-    ``auvctl.analysis.plots.FIGURES``, results overlaid, then their paths on stderr (exit 2 where one
-    cannot be written: a folder in a figure's place)."""
-    from auvctl.analysis.plots import plot_all
-
-    try:
-        paths = plot_all(results, folder, fmt=figure_format(svg), transient=transient)
-    except AuvctlError as exc:
-        fail(exc)
-    tell(f"figures: {', '.join(str(p) for p in paths) or 'none (no samples)'}")

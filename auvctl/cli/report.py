@@ -10,16 +10,14 @@ from typing import TYPE_CHECKING, Annotated, assert_never
 import typer
 
 from auvctl.analysis import render
+from auvctl.analysis.render import Format
 from auvctl.cli.console import (
     EXIT_CHECK_FAILED,
+    emit,
     fail,
     note,
-    print_json,
-    print_table,
-    print_text,
     tell,
     warning,
-    write_text,
 )
 from auvctl.cli.help import examples
 from auvctl.cli.options import (
@@ -30,8 +28,8 @@ from auvctl.cli.options import (
     choices,
     figure_format,
     metric_names,
+    write_figures,
 )
-from auvctl.cli.plot import write_figures
 from auvctl.core.errors import AuvctlError
 
 if TYPE_CHECKING:
@@ -51,21 +49,14 @@ class Grouping(StrEnum):
     controller = "controller"
 
 
-class ReportFormat(StrEnum):
-    table = "table"
-    json = "json"
-    csv = "csv"
-    markdown = "markdown"
-
-
 def report(
     logs: Annotated[
         list[str], typer.Argument(metavar="LOG",
                                   help="HDF5 logs, folders of logs, or glob patterns.", show_default=False)
     ],
     fmt: Annotated[
-        ReportFormat, typer.Option("--format", metavar=choices(ReportFormat), help="Output on stdout.")
-    ] = ReportFormat.table,
+        Format, typer.Option("--format", metavar=choices(Format), help="Output on stdout.")
+    ] = Format.table,
     metrics_: MetricsOption = None,
     transient: TransientOption = 20.0,
     fail_if: Annotated[
@@ -195,23 +186,14 @@ def report(
         reports, thresholds, base, tolerance, names if metrics_ else None, absolute)
     notes = provenance_notes + transient_notes(reports, transient) + notes
     violations = failures(checks)
-    match fmt:
-        case ReportFormat.json:
-            print_json(render.report_json(transient, reports, names, thresholds, baseline, tolerance, violations))
-        case ReportFormat.csv:
-            write_text(render.report_csv(reports, names))
-        case ReportFormat.markdown:
-            print_text(render.report_summary(reports, names, transient, checks))
-        case ReportFormat.table:
-            print_table(render.report_table(reports, names, transient))
-        case _:
-            assert_never(fmt)
+    output = render.report_output(reports, names, transient, checks, thresholds, baseline, tolerance)
+    emit(output, fmt)
     if plots is not None:
         write_figures([r.result for r in reports if r.result is not None], plots, svg, transient)
     if html is not None:
         from auvctl.analysis.html import logs_report
 
-        write_page(html, lambda: logs_report(reports, names, transient, checks, notes))
+        write_page(html, lambda: logs_report(output, reports, transient, checks, notes))
     if junit is not None:
         write_junit(junit, checks, transient, baseline, tolerance, absolute)
     for text in notes:
@@ -257,26 +239,17 @@ def write_junit(path: Path, checks: list[Check], transient: float, baseline: Pat
     tell(f"junit: {path}")
 
 
-def report_tune(folder: Path, fmt: ReportFormat, plots: Path | None = None, svg: bool = False,
+def report_tune(folder: Path, fmt: Format, plots: Path | None = None, svg: bool = False,
                 html: Path | None = None) -> None:
     """``auvctl report TUNE_DIR``: every evaluation of a tune, best first (table, JSON, CSV, Markdown);
-    with ``plots``, its convergence figure there."""
-    from auvctl.studies.tune import plot_convergence, read_history
+    with ``plots``, its convergence figure there; with ``html``, the page of both."""
+    from auvctl.analysis.plots import plot_convergence
+    from auvctl.studies.tune import read_history
 
     history = read_history(folder)
     rows = render.best_first(history)
-    match fmt:
-        case ReportFormat.json:
-            print_json({"tune": str(folder), "evaluations": rows})
-        case ReportFormat.csv:
-            header, lines = render.tune_history(rows)
-            write_text(render.csv_text([header, *lines]))
-        case ReportFormat.markdown:
-            print_text(render.markdown_table(*render.tune_history(rows, render.significant)))
-        case ReportFormat.table:
-            print_table(render.tune_history_table(folder, rows))
-        case _:
-            assert_never(fmt)
+    output = render.tune_history_output(folder, rows)
+    emit(output, fmt)
     if plots is not None:
         if not history:
             fail(AuvctlError(f"{folder}: no evaluations yet, so no convergence figure"))
@@ -288,11 +261,11 @@ def report_tune(folder: Path, fmt: ReportFormat, plots: Path | None = None, svg:
     if html is not None:
         from auvctl.analysis.html import svg_figures, tune_report
 
-        write_page(html, lambda: tune_report(folder, rows, svg_figures(
+        write_page(html, lambda: tune_report(output, folder, rows, svg_figures(
             lambda out: [plot_convergence(history, out / "convergence.svg")] if history else [], lambda p: False)))
 
 
-def report_sweep(folder: Path, fmt: ReportFormat, metrics_: str | None, by: Grouping, plots: Path | None,
+def report_sweep(folder: Path, fmt: Format, metrics_: str | None, by: Grouping, plots: Path | None,
                  seed: int, svg: bool = False, html: Path | None = None) -> None:
     """``auvctl report SWEEP_DIR``: the statistics of a sweep, as a table, JSON, CSV or Markdown."""
     from auvctl.analysis import sweep_stats
@@ -304,17 +277,9 @@ def report_sweep(folder: Path, fmt: ReportFormat, metrics_: str | None, by: Grou
         summaries = sweep_stats.summarize(rows, names, seed=seed, by=by.value)
     except AuvctlError as exc:
         fail(exc)
-    match fmt:
-        case ReportFormat.json:
-            print_json({"sweep": str(folder), "by": by.value, "runs": len(rows), **sweep_stats.to_json(summaries)})
-        case ReportFormat.csv:
-            write_text(render.sweep_csv(summaries))
-        case ReportFormat.markdown:
-            print_text(render.sweep_markdown(summaries))
-        case ReportFormat.table:
-            print_table(render.sweep_table(folder, len(rows), summaries))
-        case _:
-            assert_never(fmt)
+    data = {"sweep": str(folder), "by": by.value, "runs": len(rows)}
+    output = render.sweep_output(folder, len(rows), summaries, data)
+    emit(output, fmt)
     few = [s for s in summaries if sweep_stats.few_runs(s)]
     if few:
         warning(f"{len(few)} of {len(summaries)} statistics rest on fewer than {sweep_stats.MIN_N} runs (smallest "
@@ -332,7 +297,7 @@ def report_sweep(folder: Path, fmt: ReportFormat, metrics_: str | None, by: Grou
     if html is not None:
         from auvctl.analysis.html import sweep_report
 
-        write_page(html, lambda: sweep_report(folder, rows, summaries, names))
+        write_page(html, lambda: sweep_report(output, folder, rows, names))
 
 
 def check_page(path: Path) -> None:
