@@ -4,20 +4,61 @@ status), and the one record of a finished run that every study keeps (``RunRecor
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import html
+import importlib
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
-from typing import Any, Literal
+from types import ModuleType
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from pydantic import ConfigDict, Field, ValidationError, ValidationInfo, field_validator
 
+from auvctl import __version__
 from auvctl.core.errors import AuvctlError
 from auvctl.core.outcome import Reason, Status
+from auvctl.core.registry import UnknownNameError
 from auvctl.core.strict import StrictModel
-from auvctl.core.strict_json import NONFINITE, is_finite_number, nonfinite_status, quoted
+from auvctl.core.strict_json import NONFINITE, dumps, is_finite_number, nonfinite_status, quoted
+
+if TYPE_CHECKING:  # optional packages (the ``data`` extra) and the scenario's model, imported on use only
+    import pandas
+    import xarray
+
+    from auvctl.config.scenario import Scenario
 
 GROUPS = ("plant", "measured", "inputs", "reference", "guidance", "errors", "disturbance", "environment", "controller")
+# What each group holds: the ``description`` attribute of its signals in ``to_xarray``.
+GROUP_DESCRIPTIONS = {
+    "plant": "true state and actuator outputs of the vehicle",
+    "measured": "the state as the controller's sensors measure it",
+    "inputs": "commanded and applied control inputs (eq. 19)",
+    "reference": "the reference trajectory",
+    "guidance": "guidance-law quantities (eqs. 3-8)",
+    "errors": "tracking errors",
+    "disturbance": "true and lumped disturbances (eq. 2)",
+    "environment": "the ocean current at the vehicle",
+    "controller": "the controller's own signals and states",
+}
+DATA_EXTRA = "pip install 'auvctl[data]'"  # the optional packages of to_xarray, to_dataframe, read_sweep, read_tune
+
+
+def optional_module(name: str, what: str) -> ModuleType:
+    """The optional package ``name`` (xarray, pandas), or an ``AuvctlError`` saying that ``what`` needs
+    it and which extra installs it: the package itself imports without them."""
+    try:
+        return importlib.import_module(name)
+    except ImportError:
+        raise AuvctlError(f"{what} needs {name}, which is not installed", hint=DATA_EXTRA) from None
+
+
+class UnknownSignalError(UnknownNameError):
+    """A signal a result does not have (with the closest 'group/name' it has)."""
+
+    kind = "signal"
 
 
 @dataclass
@@ -55,7 +96,72 @@ class SimulationResult:
         try:
             return self.signals[group][name]
         except KeyError:
-            raise KeyError(f"no signal '{key}'; groups: {', '.join(self.signals)}") from None
+            raise UnknownSignalError(key, self.names(), f"groups: {', '.join(self.signals) or 'none'}") from None
+
+    @property
+    def duration(self) -> float:
+        """Simulated time covered by the samples [s] (0 without samples)."""
+        return float(self.time[-1] - self.time[0]) if len(self.time) else 0.0
+
+    @cached_property
+    def scenario(self) -> Scenario:
+        """The effective scenario of the run: the stored one, validated without importing any plugin, with
+        its defaults filled in (``duration``: the trajectory's length where the file left it out)."""
+        from auvctl.config.scenario import parse_scenario
+
+        sc = parse_scenario(self.scenario_yaml, f"{self.scenario_name} (the run's scenario)", import_plugins=False)
+        return sc if sc.duration is not None else sc.model_copy(update={"duration": sc.t_end})
+
+    def __repr__(self) -> str:
+        """One line: scenario, controller, status, duration, samples, groups (not the samples themselves)."""
+        status = str(self.status) + (f" ({self.reason})" if self.reason else "")
+        return (f"SimulationResult(scenario={self.scenario_name!r}, controller={self.controller.get('name', '?')!r}, "
+                f"status={status!r}, duration={self.duration:g} s, samples={len(self.time)}, "
+                f"groups=[{', '.join(f'{g}: {len(s)}' for g, s in self.signals.items())}])")
+
+    def _repr_html_(self) -> str:
+        """A notebook's view: the run's provenance and one row per group with its signals and units."""
+        e = html.escape
+        head = (f"<b>SimulationResult</b> {e(self.scenario_name)} / {e(str(self.controller.get('name', '?')))}: "
+                f"{e(str(self.status))}{e(f' ({self.reason})' if self.reason else '')}, "
+                f"{self.duration:g} s, {len(self.time)} samples")
+        message = f"<br><i>{e(self.message)}</i>" if self.message else ""
+        rows = "".join(
+            f"<tr><th style='text-align:left'>{e(g)}</th><td style='text-align:left'>"
+            f"{', '.join(f'{e(n)} [{e(self.units[g][n])}]' for n in sigs)}</td></tr>"
+            for g, sigs in self.signals.items())
+        return f"<div>{head}{message}<table>{rows}</table></div>"
+
+    def to_xarray(self) -> xarray.Dataset:
+        """The result as one xarray ``Dataset``: coordinate ``time`` [s], one variable per signal named
+        ``GROUP_NAME`` (``plant_x``, ``errors_pos_err``; netCDF allows no '/'), each with its ``units``,
+        ``description`` (its group's), ``group`` and ``signal`` attributes; the run's provenance as the
+        dataset's attributes. Needs xarray (the ``data`` extra)."""
+        xr = optional_module("xarray", "to_xarray()")
+        variables = {
+            column_name(g, n): ("time", data, {"units": self.units[g][n], "description": GROUP_DESCRIPTIONS.get(g, g),
+                                               "group": g, "signal": n})
+            for g, sigs in self.signals.items() for n, data in sigs.items()}
+        time = ("time", self.time, {"units": "s", "long_name": "simulation time"})
+        return xr.Dataset(variables, coords={"time": time}, attrs=self.provenance())
+
+    def to_dataframe(self) -> pandas.DataFrame:
+        """The result as a pandas ``DataFrame``: index ``time`` [s], one column per signal named as in
+        ``to_xarray`` (``plant_x``); units in ``DataFrame.attrs['units']``, provenance in ``attrs``.
+        Needs pandas (the ``data`` extra)."""
+        pd = optional_module("pandas", "to_dataframe()")
+        columns = {column_name(g, n): data for g, sigs in self.signals.items() for n, data in sigs.items()}
+        frame = pd.DataFrame(columns, index=pd.Index(self.time, name="time"))
+        frame.attrs.update(self.provenance(), units={column_name(g, n): u for g, us in self.units.items()
+                                                     for n, u in us.items()})
+        return frame
+
+    def provenance(self) -> dict[str, str | float]:
+        """The run's provenance as flat attributes (netCDF-safe: text and numbers only)."""
+        return {"scenario_name": self.scenario_name, "controller_name": str(self.controller.get("name", "")),
+                "status": str(self.status), "reason": str(self.reason), "message": self.message,
+                "failure_time": math.nan if self.failure_time is None else self.failure_time,
+                "scenario": self.scenario_yaml}
 
     def names(self) -> list[str]:
         """All signals as 'group/name'."""
@@ -77,7 +183,44 @@ class SimulationResult:
         }
 
 
-ROW_SCHEMA = 1  # the version of ``RunRecord.to_row``'s shape: 1 added schema, transient and integrator
+def column_name(group: str, name: str) -> str:
+    """A signal's column in ``to_xarray`` and ``to_dataframe``: ``GROUP_NAME``."""
+    return f"{group}_{name}"
+
+
+ROW_SCHEMA = 1  # the version of ``RunRecord.to_row``'s shape: 1 added schema, transient, integrator and provenance
+HASH_DIGITS = 12  # hex digits of a scenario's content hash (``scenario_hash``)
+
+
+def scenario_hash(scenario_yaml: str) -> str:
+    """The scenario's content hash: the first ``HASH_DIGITS`` hex digits of SHA-256 over the resolved
+    scenario (as a log stores it) without its ``controller`` and ``controllers`` sections, as canonical
+    JSON. The controller is compared by name on its own, so that a baseline of tuned gains and a log of
+    new gains on the same problem are one scenario."""
+    from auvctl.config.strict_yaml import load
+
+    data = load(scenario_yaml, "the run's scenario")[1]
+    problem = {k: v for k, v in data.items() if k not in ("controller", "controllers")} if isinstance(data, dict) \
+        else data
+    return hashlib.sha256(dumps(key_sorted(problem), compact=True).encode()).hexdigest()[:HASH_DIGITS]
+
+
+def stored_hash(scenario_yaml: str) -> str | None:
+    """``scenario_hash`` of the scenario a result stores; None where it stores none, or text that does not
+    parse (a damaged log), so that making a run's record never raises."""
+    try:
+        return scenario_hash(scenario_yaml) if scenario_yaml.strip() else None
+    except AuvctlError:
+        return None
+
+
+def key_sorted(data: object) -> object:
+    """``data`` with every mapping's keys in sorted order (at every depth): one text for one content."""
+    if isinstance(data, dict):
+        return {str(k): key_sorted(data[k]) for k in sorted(data, key=str)}
+    if isinstance(data, list):
+        return [key_sorted(v) for v in data]
+    return data
 
 
 def finite_metrics(metrics: dict[str, float | None]) -> dict[str, float | None]:
@@ -86,7 +229,8 @@ def finite_metrics(metrics: dict[str, float | None]) -> dict[str, float | None]:
 
 
 RECORD_FIELDS = ("run_id", "scenario", "controller", "status", "reason", "message", "metrics", "log", "failure_time",
-                 "wall_time", "integration_time", "transient", "integrator", "result")
+                 "wall_time", "integration_time", "transient", "integrator", "scenario_hash", "auvctl_version",
+                 "result")
 
 
 class RunRecord(StrictModel):
@@ -95,9 +239,11 @@ class RunRecord(StrictModel):
     ``run_id`` is what the study calls the run (a sweep's run id, a tune's training scenario, a
     report's log, a comparison's controller); ``log`` its HDF5 log when one was kept; the timings
     are in seconds; ``transient`` [s] is what the '_after' metrics leave out and ``integrator`` the
-    integrator's statistics (``SimulationResult.stats``). ``result`` holds the whole ``SimulationResult``
-    when the study keeps it (figures); it is not part of the row ``to_row`` writes. A strict, frozen
-    model (``auvctl.core.strict``) whose metrics may be non-finite; fields may be given in this order.
+    integrator's statistics (``SimulationResult.stats``); ``scenario_hash`` and ``auvctl_version`` its
+    provenance as a baseline (``scenario_hash``; the version that made the record). ``result`` holds the
+    whole ``SimulationResult`` when the study keeps it (figures); it is not part of the row ``to_row``
+    writes. A strict, frozen model (``auvctl.core.strict``) whose metrics may be non-finite; fields may be
+    given in this order.
     """
 
     model_config = ConfigDict(allow_inf_nan=True, arbitrary_types_allowed=True)
@@ -115,6 +261,8 @@ class RunRecord(StrictModel):
     integration_time: float | None = None
     transient: float | None = None
     integrator: dict[str, Any] | None = None
+    scenario_hash: str | None = None
+    auvctl_version: str | None = None
     result: SimulationResult | None = Field(default=None, repr=False, exclude=True)
 
     def __init__(self, *args: Any, **fields: Any) -> None:
@@ -143,6 +291,13 @@ class RunRecord(StrictModel):
                                                   for k, v in value.items()):
             raise ValueError(f"metrics must map names to finite numbers or null, not {quoted(value)}")
         return {k: None if v is None else float(v) for k, v in value.items()}
+
+    @field_validator("scenario_hash", "auvctl_version", mode="before")
+    @classmethod
+    def _provenance(cls, value: Any, info: ValidationInfo) -> str | None:
+        if value is not None and not isinstance(value, str):
+            raise ValueError(f"{info.field_name} must be a string or null, not {quoted(value)}")
+        return value
 
     @field_validator("run_id", "scenario", "controller", "message", mode="before")
     @classmethod
@@ -195,7 +350,8 @@ class RunRecord(StrictModel):
             run_id, result.scenario_name, str(result.controller.get("name", "?")) if controller is None else controller,
             result.status, result.reason or None, result.message, metrics, log, result.failure_time,
             result.stats.get("wall_time"), result.stats.get("integration_time"), transient,
-            dict(result.stats) or None, result if keep_result else None,
+            dict(result.stats) or None, scenario_hash=stored_hash(result.scenario_yaml), auvctl_version=__version__,
+            result=result if keep_result else None,
         )
 
     @classmethod
@@ -216,7 +372,7 @@ class RunRecord(StrictModel):
             "message": self.message, "metrics": finite_metrics(self.metrics),
             "metrics_status": nonfinite_status(self.metrics),
             "log": None if self.log is None else str(self.log), "failure_time": self.failure_time,
-            "transient": self.transient,
+            "transient": self.transient, "scenario_hash": self.scenario_hash, "auvctl_version": self.auvctl_version,
         }
         if timings:
             row.update(wall_time=self.wall_time, integration_time=self.integration_time, integrator=self.integrator)

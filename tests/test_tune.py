@@ -329,8 +329,8 @@ def test_overlay_round_trip_through_load_scenario(tmp_path):
     assert set(line) == {"schema", "index", "params", "objective", "penalised", "reasons", "runs"}
     # each run: its RunRecord row without timings (a history is reproducible), its value and violations
     assert set(line["runs"][0]) == {"schema", "run_id", "scenario", "controller", "status", "reason", "message",
-                                    "metrics", "metrics_status", "log", "failure_time", "transient", "value",
-                                    "violations"}
+                                    "metrics", "metrics_status", "log", "failure_time", "transient",
+                                    "scenario_hash", "auvctl_version", "value", "violations"}
     assert line["runs"][0]["run_id"] == scenario.name and line["runs"][0]["controller"] == "smc"
 
 

@@ -25,12 +25,16 @@ from auvctl.cli.options import (
     ForceOption,
     JsonOption,
     MetricsOption,
+    PlotsOption,
     ScenarioArgument,
     SetOption,
+    SvgOption,
     TimeoutOption,
     TransientOption,
     comma_list,
+    figure_format,
     metric_names,
+    write_figures,
 )
 from auvctl.core.errors import AuvctlError
 from auvctl.core.outcome import Status
@@ -65,10 +69,8 @@ def compare(
         bool,
         typer.Option("--csv", help="Print only CSV on stdout (controller, status, metric, value, unit, ratio)."),
     ] = False,
-    plots: Annotated[
-        Path | None, typer.Option(metavar="DIR", help="Also write the figures (controllers overlaid) into this folder.")
-    ] = None,
-    svg: Annotated[bool, typer.Option("--svg", help="Figures as SVG instead of PNG.")] = False,
+    plots: PlotsOption = None,
+    svg: SvgOption = False,
     force: ForceOption = False,
     timeout: TimeoutOption = None,
     params: Annotated[
@@ -110,7 +112,7 @@ def compare(
             folder = out_dir if out_dir is not None else default_compare_folder(sc.name)
             tuned_sets = tuned_overlays(params or [], tuned)
             if plots is not None:
-                check_figures(plots, sc.name, "svg" if svg else "png")
+                check_figures(plots, sc.name, figure_format(svg))
             comp = compare_runs(sc, names, baseline=baseline, out_dir=folder, transient=transient,
                                 search_dir=scenario.resolve().parent, overwrite=force, tuned=tuned_sets,
                                 timeout=timeout, stop=signals.stop, monitor=run_progress)
@@ -119,13 +121,7 @@ def compare(
     emit(render.comparison_output(comp.select(shown_metrics)),
          Format.json if as_json else Format.csv if as_csv else Format.table)
     if plots is not None:
-        from auvctl.analysis.plots import plot_all
-
-        try:
-            paths = plot_all([r.result for r in comp.runs if r.result is not None], plots, fmt="svg" if svg else "png")
-        except AuvctlError as exc:  # something that is not a regular file took a figure's place meanwhile
-            fail(exc)
-        tell(f"figures: {', '.join(str(p) for p in paths)}")
+        write_figures([r.result for r in comp.runs if r.result is not None], plots, svg, transient)
     if any(r.status is Status.INTERRUPTED for r in comp.runs):
         tell((comp.runs[-1].message, STOPPED), f"; {len(comp.runs)} of {len(names)} controller(s) run")
         raise typer.Exit(signals.exit_code)

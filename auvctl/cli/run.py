@@ -27,10 +27,13 @@ from auvctl.cli.options import (
     AllowPluginsOption,
     ControllerOption,
     ForceOption,
+    PlotsOption,
     ScenarioArgument,
     SetOption,
+    SvgOption,
     TimeoutOption,
     TransientOption,
+    write_figures,
 )
 from auvctl.core.errors import AuvctlError
 from auvctl.core.outcome import Status
@@ -64,7 +67,7 @@ def run(
         Path | None,
         typer.Option("--out", "-o", metavar="FILE",
                      help="HDF5 log to write, its folders created (default: runs/NAME.h5; runs/NAME-tuned.h5 "
-                     "with --params)."),
+                     "with --params; runs/NAME-HASH.h5 with --set, HASH of the overrides)."),
     ] = None,
     controller: ControllerOption = None,
     overrides: SetOption = None,
@@ -78,6 +81,8 @@ def run(
                      help="Apply tuned values (best.yaml of auvctl tune): runs the tuned controller with them."),
     ] = None,
     allow_plugins: AllowPluginsOption = False,
+    plots: PlotsOption = None,
+    svg: SvgOption = False,
 ) -> None:
     """Simulate a scenario, write its HDF5 log and metrics JSON, and print the metrics.
 
@@ -99,13 +104,16 @@ def run(
         lint(sc, scenario)
         with Signals() as signals:  # a run that raises (a broken plugin, say) is a failed run with its log
             record = execute(RunRequest(sc, log=log_path, metrics_json=True, overwrite=force, transient=transient,
-                                        timeout=timeout, stop=signals.stop, monitor=run_progress))
+                                        timeout=timeout, stop=signals.stop, monitor=run_progress,
+                                        keep_result=plots is not None))
         if record.log is None:  # its log or metrics file could not be written
             error(record.message)
             raise typer.Exit(EXIT_SIM_FAILED)
         title = f"{sc.name} / {sc.controller.name} (transient {transient:g} s)"
         emit(render.run_output(record, title, log_path, metrics_path(log_path)),
              Format.json if as_json else Format.table)
+        if plots is not None and record.result is not None:
+            write_figures([record.result], plots, svg, transient)
         if record.status is Status.INTERRUPTED:
             tell((record.message, STOPPED), f" (log kept: {log_path})")
             raise typer.Exit(signals.exit_code)

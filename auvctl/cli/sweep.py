@@ -9,7 +9,7 @@ from typing import Annotated, Any
 import typer
 
 from auvctl.analysis import render
-from auvctl.cli.console import EXIT_SIM_FAILED, STOPPED, Signals, fail, progress, tell
+from auvctl.cli.console import EXIT_SIM_FAILED, STOPPED, Signals, fail, progress, tell, warning
 from auvctl.cli.help import examples
 from auvctl.cli.notices import lint
 from auvctl.cli.options import (
@@ -28,7 +28,7 @@ from auvctl.core.errors import AuvctlError
 EPILOG = examples(
     "auvctl sweep scenarios/sweeps/paper_case2_robustness.yaml",
     "auvctl sweep scenarios/paper_case2.yaml --grid disturbances.surge.1.amplitude=0.3,0.6,0.9 "
-    "--random initial_state.x=uniform(-5,5) --samples 10 --seed 1 -c neso_backstepping,smc",
+    "--random 'initial_state.x=uniform(-5,5)' --samples 10 --seed 1 -c neso_backstepping,smc",
     "auvctl sweep study.yaml --resume --executor dask --scheduler tcp://10.0.0.5:8786",
     "auvctl report runs/sweeps/paper_case2_robustness",
 )
@@ -125,6 +125,9 @@ def sweep(
         runner = make_executor(executor, scheduler, workers)
     except AuvctlError as exc:
         fail(exc)
+    if spec.random and spec.samples == 1:
+        warning(f"random axes ({', '.join(spec.random)}) with 1 sample: one draw per grid point and controller; "
+                "--samples N draws N")
     started = time.perf_counter()
 
     def line(done: int, failed: int, total: int, now: int) -> str:

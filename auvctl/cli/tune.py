@@ -107,7 +107,8 @@ def tune(
     from auvctl.studies.executors import DaskExecutor
     from auvctl.studies.folders import default_tune_folder
     from auvctl.studies.tune import run_tune
-    from auvctl.studies.tune_spec import is_tune_file, load_tune, tune_from_scenarios
+    from auvctl.studies.tune_eval import best_row, term_values
+    from auvctl.studies.tune_spec import is_tune_file, load_tune, on_bounds, tune_from_scenarios
 
     extra: dict[str, Any] = {}
     if param:
@@ -142,8 +143,10 @@ def tune(
             runner.close()
     if result.history:
         plot_convergence(result.history, folder / CONVERGENCE)
+    terms = term_values(spec, best_row(result.history)) if result.history else []
     emit(render.tuned_output(spec.controller, spec.objective, spec.params, result.best_params,
-                             result.best_objective, result.evaluations, result.simulated, folder))
+                             result.best_objective, result.evaluations, result.simulated, folder,
+                             terms, on_bounds(spec, result.best_params)))
     if result.interrupted:
         tell(("interrupted", STOPPED), "; continue with --resume")
         raise typer.Exit(signals.exit_code)

@@ -181,7 +181,8 @@ def plan_run(path: Path, overrides: list[str], controller: str | None = None, pa
              notes: list[str] | None = None) -> tuple[Scenario, Path]:
     """``auvctl run``'s scenario (the file with ``controller``, the ``overrides`` and the tuned values of the
     overlay ``params``) and its log's path (default ``runs/NAME.h5``, ``runs/NAME-tuned.h5`` with
-    ``params``), checked to be writable (its folders made): an ``AuvctlError`` before anything runs."""
+    ``params``, ``runs/NAME-HASH.h5`` with ``overrides``: ``auvctl.studies.folders.default_log``), checked
+    to be writable (its folders made): an ``AuvctlError`` before anything runs."""
     from auvctl.config.overlay import read_overlay, with_params
     from auvctl.config.scenario import load_scenario
     from auvctl.studies.folders import default_log, prepare_log
@@ -190,6 +191,6 @@ def plan_run(path: Path, overrides: list[str], controller: str | None = None, pa
     if params is not None:
         overlay = read_overlay(params)
         sc = with_params(sc, overlay.controller or sc.controller.name, overlay.set, path.resolve().parent)
-    log = out if out is not None else default_log(sc.name, tuned=params is not None)
+    log = out if out is not None else default_log(sc.name, params is not None, overrides)
     prepare_log(log, overwrite)
     return sc, log

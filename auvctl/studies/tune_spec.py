@@ -62,6 +62,25 @@ def parse_range(text: str, key: str = "") -> ParamRange:
     return ParamRange(low, high, log)
 
 
+BOUND_FRACTION = 0.01  # a best value this close to an end of its range (a fraction of it; log-scaled) sits on it
+
+
+def on_bounds(spec: TuneSpec, best: dict[str, float]) -> list[tuple[str, float, str, float]]:
+    """The best values that sit on an end of their range (within ``BOUND_FRACTION`` of its width, on its
+    scale): (key, value, "lower" or "upper", the bound). The optimum may lie beyond: widen the range."""
+    hits = []
+    for (key, _), rng in zip(spec.params.items(), spec.ranges, strict=True):
+        if key not in best:
+            continue
+        scale = math.log if rng.log else float
+        at = (scale(best[key]) - scale(rng.low)) / (scale(rng.high) - scale(rng.low))
+        if at <= BOUND_FRACTION:
+            hits.append((key, best[key], "lower", rng.low))
+        elif at >= 1.0 - BOUND_FRACTION:
+            hits.append((key, best[key], "upper", rng.high))
+    return hits
+
+
 @dataclass(frozen=True)
 class DEPlan:
     """Differential evolution's sizes for a budget: popsize, population S and maxiter generations."""
