@@ -16,12 +16,12 @@ from collections.abc import Callable
 
 import numpy as np
 
-from auvctl import __version__
 from auvctl.config.scenario import Scenario
 from auvctl.controllers import controller_source
-from auvctl.core.outcome import Reason, Status
+from auvctl.core.outcome import Reason, combine, failure
 from auvctl.engine.closed_loop import N_PLANT
-from auvctl.engine.drivers import Bounds, Limits, Outcome, integrate_kernel, integrate_scipy
+from auvctl.engine.drivers import Bounds, Limits, Outcome, Solution, solve
+from auvctl.engine.integrators import Sampled, integrator_for, statistics
 from auvctl.engine.kernels.sampled import DISCRETISATIONS, fd_step
 from auvctl.engine.loop import ClosedLoop
 from auvctl.result import SimulationResult
@@ -101,105 +101,62 @@ def simulate(
     """
     start = _time.perf_counter()
     loop = ClosedLoop(scenario)
-    integ = scenario.integrator
-    period = scenario.sampling.period
-    discretisation = scenario.sampling.discretisation
-    sampling = None if period is None else (  # (period [s], substeps, discretisation code, Newton cap, tolerance)
-        period, scenario.sampling.substeps, DISCRETISATIONS[discretisation], scenario.sampling.newton_iterations,
-        scenario.sampling.newton_tolerance)
+    integrator = integrator_for(scenario)
     bounds = divergence_bounds(scenario, loop)
-    limits = Limits(max_steps=integ.max_steps, timeout=timeout, stop=stop, start=start, bounds=bounds)
+    limits = Limits(max_steps=scenario.integrator.max_steps, timeout=timeout, stop=stop, start=start, bounds=bounds)
     t_log = log_times(loop.t_end, scenario.logging.interval)
     X_log = np.full((len(t_log), loop.n_states), np.nan)
     with np.errstate(all="ignore"):  # an overflowing initial state is a failed run (below), not a warning
         x0 = loop.initial_state()
     segments = loop.segments(t_log)
-    compiled = False
     with np.errstate(all="ignore"):  # overflow is detected below, as a failed run, not warned about
-        if not np.all(np.isfinite(x0)):
-            outcome, stored = Outcome(), 0
-            outcome.fail(Reason.NONFINITE, "the initial state is non-finite", 0.0)
-        elif sampling is not None:
-            outcome, stored, compiled = integrate_kernel(
-                loop, segments, x0, t_log, X_log, "sampled", integ.step, integ.rtol, integ.atol, None,
-                integ.compiled, limits, progress, sampling=sampling,
-            )
-        elif integ.method in ("rk4", "rosenbrock"):
-            outcome, stored, compiled = integrate_kernel(
-                loop, segments, x0, t_log, X_log, integ.method, integ.step, integ.rtol, integ.atol,
-                integ.max_step, integ.compiled, limits, progress,
-            )
+        if np.all(np.isfinite(x0)):
+            solution = solve(integrator, loop, segments, x0, t_log, X_log, limits, progress)
         else:
-            if integ.compiled:  # scipy steps in Python, but calls the compiled closed loop
-                compiled = loop.use_compiled()
-            outcome, stored = integrate_scipy(
-                loop.rhs, x0, segments, t_log, X_log, integ.method, integ.rtol, integ.atol, integ.max_step,
-                progress, limits,
-            )
+            solution = Solution(Outcome(), 0, False)
+            solution.outcome.fail(Reason.NONFINITE, "the initial state is non-finite", 0.0)
+    outcome, stored = solution.outcome, solution.stored
+    ending = outcome.ending()  # what is found below combines with it by auvctl.core.outcome.combine
     finite = np.all(np.isfinite(X_log[:stored]), axis=1)
-    if outcome.status.ok and not np.all(finite):
+    if not np.all(finite):
         bad = int(np.argmin(finite))
-        outcome.fail(Reason.NONFINITE, f"a logged state is non-finite at t = {t_log[bad]:.6g} s", t_log[bad])
-    if not outcome.status.ok:
-        stored = int(np.argmin(finite)) if not np.all(finite) else stored
-    if outcome.reason is Reason.STEP_SIZE and loop.nonfinite_rhs_time is not None:
-        outcome.reason = Reason.NONFINITE
-        outcome.message = (
-            f"the right-hand side became non-finite at t = {loop.nonfinite_rhs_time:.6g} s "
-            f"and the solver's step size collapsed ({outcome.message})"
-        )
+        ending = combine(ending, failure(Reason.NONFINITE, f"a logged state is non-finite at t = {t_log[bad]:.6g} s",
+                                         t_log[bad]))
+        stored = bad  # the log ends before the first non-finite sample
     t_kept = t_log[:stored]
     with np.errstate(all="ignore"):
-        signals, units = loop.record(t_kept, X_log[:stored], compiled)
+        signals, units = loop.record(t_kept, X_log[:stored], solution.compiled)
         beyond = bounds.first_beyond(t_kept, X_log[:stored], signals["errors"]["pos_err"])
-    if beyond is not None and outcome.status is not Status.INTERRUPTED:  # diverged first: what failed later follows
+    if beyond is not None:
         i, message = beyond
-        outcome.fail(Reason.DIVERGED, message, t_kept[i])
-        t_kept = t_kept[:i + 1]  # the log ends with the first sample beyond the bound
-        signals = {group: {name: x[:i + 1] for name, x in sigs.items()} for group, sigs in signals.items()}
+        ending = combine(ending, failure(Reason.DIVERGED, message, t_kept[i]))
+        if ending.reason is Reason.DIVERGED:  # the log ends with the first sample beyond the bound
+            t_kept = t_kept[:i + 1]
+            signals = {group: {name: x[:i + 1] for name, x in sigs.items()} for group, sigs in signals.items()}
     stability: dict = {}
-    if sampling is not None:
+    if isinstance(integrator, Sampled):
         with np.errstate(all="ignore"):
-            stability = sampling_stability(loop, x0, sampling[0] / sampling[1], discretisation)
+            stability = sampling_stability(loop, x0, integrator.controller_step, integrator.discretisation)
         if stability["stable"] is False:
             where = (f"stable below {stability['largest_stable_step']:.3g} s, i.e. period/substeps"
                      if stability["largest_stable_step"] > 0 else "its linearisation itself is unstable")
-            note = (f"the controller's internal dynamics are unstable at this sampling ({discretisation} step "
-                    f"{stability['step']:g} s: spectral radius {stability['radius']:.3g} > 1 at t = 0; {where})")
-            if outcome.status.ok:
-                outcome.fail(Reason.UNSTABLE_SAMPLING, note, t_kept[-1] if len(t_kept) else 0.0)
-            else:
-                outcome.message += "; " + note
-    if outcome.reason in (Reason.NONFINITE, Reason.DIVERGED) and integ.method == "rk4":
-        outcome.message += (
-            f"; fixed-step RK4 at step {integ.step:g} s may be unstable (the paper's observer needs <= 6.5e-4 s)"
-        )
-    if outcome.status.ok:
-        for group, sigs in signals.items():
-            name = next((n for n, x in sigs.items() if not np.all(np.isfinite(x))), None)
-            if name is not None:
-                i = int(np.argmin(np.isfinite(sigs[name])))
-                outcome.fail(Reason.NONFINITE, f"the signal {group}/{name} is non-finite at t = {t_kept[i]:.6g} s",
-                             t_kept[i])
-                break
-    stats = {
-        "method": integ.method if sampling is None else "sampled",
-        "sampling": None if sampling is None else {"period": sampling[0], "substeps": sampling[1],
-                                                   "newton_iterations": sampling[3], "newton_tolerance": sampling[4],
-                                                   **stability, **outcome.implicit},
-        "compiled": compiled,
-        "rtol": integ.rtol if integ.method != "rk4" else None,
-        "atol": integ.atol if integ.method != "rk4" else None,
-        "step": integ.step if integ.method == "rk4" else None,
-        "n_steps": outcome.n_steps,
-        "n_rhs": loop.n_rhs,
-        "n_jac": outcome.n_jac,
-        "n_lu": outcome.n_lu,
-        "n_segments": len(segments),
-        "integration_time": outcome.wall_time,
-        "wall_time": _time.perf_counter() - start,
-        "auvctl_version": __version__,
-    }
+            note = (f"the controller's internal dynamics are unstable at this sampling ({integrator.discretisation} "
+                    f"step {stability['step']:g} s: spectral radius {stability['radius']:.3g} > 1 at t = 0; {where})")
+            ending = combine(ending, failure(Reason.UNSTABLE_SAMPLING, note, t_kept[-1] if len(t_kept) else 0.0))
+    if ending.reason in (Reason.NONFINITE, Reason.DIVERGED) and integrator.failure_note():
+        ending = ending.noted(integrator.failure_note())
+    for group, sigs in signals.items():
+        name = next((n for n, x in sigs.items() if not np.all(np.isfinite(x))), None)
+        if name is not None:
+            i = int(np.argmin(np.isfinite(sigs[name])))
+            ending = combine(ending, failure(
+                Reason.NONFINITE, f"the signal {group}/{name} is non-finite at t = {t_kept[i]:.6g} s", t_kept[i]))
+            break
+    stats = statistics(
+        integrator, compiled=solution.compiled, n_steps=outcome.n_steps, n_rhs=loop.n_rhs, n_jac=outcome.n_jac,
+        n_lu=outcome.n_lu, n_segments=len(segments), integration_time=outcome.wall_time,
+        wall_time=_time.perf_counter() - start, sampling={**stability, **outcome.implicit},
+    )
     return SimulationResult(
         time=t_kept,
         signals=signals,
@@ -213,9 +170,9 @@ def simulate(
             **scenario.controller.model_dump_params(),
             "spec": loop.spec.describe(),
         },
-        status=outcome.status,
-        reason=outcome.reason or "",
-        message=outcome.message or "completed",
-        failure_time=outcome.failure_time,
+        status=ending.status,
+        reason=ending.reason or "",
+        message=ending.message,
+        failure_time=ending.time,
         stats=stats,
     )

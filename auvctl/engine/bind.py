@@ -364,11 +364,13 @@ def load_blas() -> None:
     sys.modules[name] = module
 
 
-def run(fn: Kernel, bindings: Bindings, args: tuple) -> bool:
-    """Run the compiled ``fn`` on ``args``; False (with a one-line notice on stderr, once per
-    controller and plant) when their code is not in numba's subset, having run nothing."""
+def compiled_first_call(fn: Kernel, bindings: Bindings, args: tuple) -> Callable | None:
+    """The compiled ``fn`` after its first call, on ``args``: numba compiles (or loads from its cache) on a
+    first call, so this runs ``fn`` on ``args`` (for a kernel, its first chunk of work) and the caller goes
+    on from there. None, having run nothing, when the pair's code is not in numba's subset (with a one-line
+    notice on stderr, once per controller and plant): the caller runs the pure-Python reference instead."""
     if bindings.name in _FAILED:
-        return False
+        return None
     from numba.core.errors import NumbaError
 
     kernel = bind(fn, bindings, compiled=True)
@@ -384,5 +386,5 @@ def run(fn: Kernel, bindings: Bindings, args: tuple) -> bool:
             what += f" or vehicle '{bindings.plant_name}'"
         print(f"warning: {what} is not in numba's subset; running it uncompiled ({_FAILED[bindings.name]})",
               file=sys.stderr)
-        return False
-    return True
+        return None
+    return kernel

@@ -1,6 +1,6 @@
-"""Integrators for the closed loop: scipy's implicit Radau/BDF, stepped by hand, and the kernels of
-``auvctl.engine.kernels`` (fixed-step RK4, the Rosenbrock-W method ROS34PW2, sampled-data control),
-compiled by ``auvctl.engine.bind``.
+"""Driving an integrator (``auvctl.engine.integrators``) over the closed loop: ``solve`` runs one, scipy's
+implicit Radau/BDF stepped by hand, or a kernel of ``auvctl.engine.kernels`` (fixed-step RK4, the
+Rosenbrock-W method ROS34PW2, sampled-data control) compiled by ``auvctl.engine.bind``, in chunks.
 
 All integrate segment by segment between breakpoints (trajectory joins, disturbance steps), so
 no step straddles a discontinuity, and all sample the state at the requested log times. None
@@ -19,13 +19,11 @@ from typing import Protocol
 
 import numpy as np
 
-from auvctl.core.outcome import Reason, Status
+from auvctl.core.outcome import Ending, Reason, Status, failure
 from auvctl.engine import bind as engine
 from auvctl.engine.closed_loop import Params, Work
+from auvctl.engine.integrators import RK4, Integrator, KernelIntegrator, Rosenbrock, Sampled, ScipyImplicit
 from auvctl.engine.kernels import stats as st
-from auvctl.engine.kernels.rk4 import rk4_run
-from auvctl.engine.kernels.rosenbrock import ros_run
-from auvctl.engine.kernels.sampled import sampled_run
 from auvctl.physics.lumped import PLANT_STATES
 
 SegmentRhs = Callable[[float, np.ndarray, int], np.ndarray]
@@ -57,6 +55,13 @@ class Outcome:
         """Mark the run stopped on request at time ``t`` [s]."""
         self.fail(Reason.INTERRUPTED, message, t)
         self.status = Status.INTERRUPTED
+
+    def ending(self) -> Ending:
+        """How the integration ended, for ``auvctl.core.outcome.combine`` with what the caller finds after it."""
+        if self.reason is None:
+            return Ending()
+        assert self.failure_time is not None
+        return failure(self.reason, self.message, self.failure_time)
 
 
 @dataclass
@@ -166,10 +171,11 @@ class Limits:
 
 
 class PackedLoop(Protocol):
-    """What the kernel driver needs of a packed scenario (``auvctl.engine.loop.ClosedLoop``)."""
+    """What the drivers need of a packed scenario (``auvctl.engine.loop.ClosedLoop``)."""
 
     bindings: engine.Bindings
     n_rhs: int
+    nonfinite_rhs_time: float | None
 
     @property
     def params(self) -> Params: ...
@@ -177,42 +183,65 @@ class PackedLoop(Protocol):
     @property
     def work(self) -> Work: ...
 
+    def rhs(self, t: float, X: np.ndarray, k: int) -> np.ndarray: ...
+
+    def use_compiled(self) -> bool: ...
+
+
+@dataclass
+class Solution:
+    """What a solve leaves: how it ended, the number of log samples stored, whether compiled code ran."""
+
+    outcome: Outcome
+    stored: int
+    compiled: bool
+
 
 CHUNK_SECONDS = 0.1  # wall time a kernel call aims at, so that progress, budgets and signals are seen
 
 
-def integrate_kernel(
-    loop: PackedLoop, segments: list[Segment], x0: np.ndarray, t_log: np.ndarray, X_log: np.ndarray, method: str,
-    h: float, rtol: float, atol: float, max_step: float | None, compiled: bool,
-    limits: Limits | None = None, progress: Progress | None = None,
-    sampling: tuple[float, int, int, int, float] | None = None,
-) -> tuple[Outcome, int, bool]:
-    """RK4 or ROS34PW2 from ``auvctl.engine.kernels`` on a ``ClosedLoop``, compiled when asked and possible;
-    with ``sampling`` = (period [s], substeps, discretisation code, Newton iterations at most, Newton
-    tolerance), sampled-data control (``auvctl.engine.kernels.sampled``) with the plant on RK4 steps <= h.
+def solve(
+    integrator: Integrator, loop: PackedLoop, segments: list[Segment], x0: np.ndarray, t_log: np.ndarray,
+    X_log: np.ndarray, limits: Limits | None = None, progress: Progress | None = None,
+) -> Solution:
+    """Integrate ``loop`` from ``x0`` over ``segments`` with ``integrator``, sampling the state into ``X_log`` at
+    ``t_log``: a kernel integrator by ``integrate_kernel``, scipy's by ``integrate_scipy``."""
+    match integrator:
+        case RK4() | Rosenbrock() | Sampled():
+            return integrate_kernel(loop, segments, x0, t_log, X_log, integrator, limits, progress)
+        case ScipyImplicit():
+            compiled = integrator.compiled and loop.use_compiled()  # scipy steps in Python, calls the closed loop
+            out, stored = integrate_scipy(loop.rhs, x0, segments, t_log, X_log, integrator.method, integrator.rtol,
+                                          integrator.atol, integrator.max_step, progress, limits)
+            if out.reason is Reason.STEP_SIZE and loop.nonfinite_rhs_time is not None:  # the cause, where known
+                out.reason = Reason.NONFINITE
+                out.message = (f"the right-hand side became non-finite at t = {loop.nonfinite_rhs_time:.6g} s "
+                               f"and the solver's step size collapsed ({out.message})")
+            return Solution(out, stored, compiled)
+    raise TypeError(f"unknown integrator {integrator!r}")
 
-    Runs in chunks of about ``CHUNK_SECONDS``, checking ``limits`` and reporting ``progress``
-    between them. Returns the outcome, the number of log samples stored, and whether the compiled
-    engine ran.
+
+def integrate_kernel(
+    loop: PackedLoop, segments: list[Segment], x0: np.ndarray, t_log: np.ndarray, X_log: np.ndarray,
+    integrator: KernelIntegrator, limits: Limits | None = None, progress: Progress | None = None,
+) -> Solution:
+    """The ``integrator``'s kernel (``auvctl.engine.kernels``) on a ``ClosedLoop``, compiled when it asks and
+    the pair's code allows (else the pure-Python reference).
+
+    Runs in chunks of about ``CHUNK_SECONDS``, checking ``limits`` and reporting ``progress`` between them.
     """
     limits = limits or Limits()
     times = (np.array([seg.t0 for seg in segments]), np.array([seg.t1 for seg in segments]),
              np.array([seg.piece for seg in segments], dtype=np.int64))
-    fn: engine.Kernel
     seg_arrays: tuple[np.ndarray, ...] = times
-    controls: tuple
-    if sampling is not None:
-        fn = sampled_run
-        controls = (*sampling, h)
-    else:
-        fn = rk4_run if method == "rk4" else ros_run
+    if integrator.per_segment_log:
         lo = np.array([int(seg.log_index[0]) if len(seg.log_index) else 0 for seg in segments], dtype=np.int64)
         hi = np.array([int(seg.log_index[-1]) + 1 if len(seg.log_index) else 0 for seg in segments], dtype=np.int64)
         seg_arrays = (*times, lo, hi)
-        controls = (h,) if method == "rk4" else (rtol, atol, np.inf if max_step is None else max_step)
+    fn = integrator.kernel
     stats = np.zeros(st.N_STATS)
     x = x0.copy()
-    args = (x, *seg_arrays, *controls, t_log, X_log, loop.params, loop.work, stats)
+    args = (x, *seg_arrays, *integrator.controls(), t_log, X_log, loop.params, loop.work, stats)
     out = Outcome()
     start = _time.perf_counter()
     quota = 16
@@ -220,10 +249,12 @@ def integrate_kernel(
         quota = min(quota, limits.max_steps)
     if limits.check(out, segments[0].t0, 0, x0):
         X_log[0] = x0  # the initial state, sampled at t = 0
-        return out, 1, False
-    ran_compiled = compiled and engine.run(fn, loop.bindings, (*args, quota))
-    kernel = engine.bind(fn, loop.bindings, compiled=ran_compiled)
-    if not ran_compiled:
+        return Solution(out, 1, False)
+    # the compiled kernel runs its first chunk as it compiles; the reference runs it here
+    kernel = engine.compiled_first_call(fn, loop.bindings, (*args, quota)) if integrator.compiled else None
+    ran_compiled = kernel is not None
+    if kernel is None:
+        kernel = engine.bind(fn, loop.bindings, compiled=False)
         kernel(*args, quota)
     while stats[st.STATUS] == st.OK and not stats[st.DONE]:
         n_steps = int(stats[st.N_STEPS])
@@ -239,7 +270,7 @@ def integrate_kernel(
     out.wall_time = _time.perf_counter() - start
     out.n_steps = int(stats[st.N_STEPS])
     out.n_jac = int(stats[st.N_JAC])
-    if sampling is not None:
+    if isinstance(integrator, Sampled):
         out.implicit = implicit_stats(stats)
     loop.n_rhs += int(stats[st.N_RHS])
     status = int(stats[st.STATUS])
@@ -256,15 +287,14 @@ def integrate_kernel(
     elif status == st.NOT_CONVERGED:
         t = stats[st.FAIL_T]
         residual = stats[st.FAIL_RESIDUAL]
-        assert sampling is not None  # only the sampled kernel solves implicit updates
+        assert isinstance(integrator, Sampled)  # only the sampled kernel solves implicit updates
         out.fail(Reason.SOLVER_NOT_CONVERGED,
                  f"the implicit update did not converge at t = {t:.6g} s; residual {residual:.3g} (scaled; "
-                 f"sampling.newton_tolerance = {sampling[4]:g}) after {int(stats[st.MAX_ITERATIONS])} iterations at "
-                 "most; try a shorter sampling.period, more sampling.substeps, a larger sampling.newton_iterations "
-                 "or the zoh discretisation", t)
+                 f"sampling.newton_tolerance = {integrator.newton_tolerance:g}) after "
+                 f"{int(stats[st.MAX_ITERATIONS])} iterations at most", t)
     elif progress is not None and stats[st.DONE]:
         progress(float(stats[st.T_NOW]))
-    return out, int(stats[st.STORED]), ran_compiled
+    return Solution(out, int(stats[st.STORED]), ran_compiled)
 
 
 def implicit_stats(stats: np.ndarray) -> dict:

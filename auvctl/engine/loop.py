@@ -118,10 +118,10 @@ class ClosedLoop:
         """Switch ``rhs`` to the compiled closed loop if the controller compiles; True if it did."""
         x0 = self.initial_state()
         probe = (0.0, x0, 0, self.params, self.work, np.empty(self.n_states))
-        if engine.run(closed_loop_rhs, self.bindings, probe):
-            self.f = bind(closed_loop_rhs, self.bindings, compiled=True)
-            return True
-        return False
+        f = engine.compiled_first_call(closed_loop_rhs, self.bindings, probe)
+        if f is not None:
+            self.f = f
+        return f is not None
 
     def breakpoints(self) -> np.ndarray:
         """Times where the right-hand side is discontinuous (joins, disturbance steps) within [0, t_end]."""
@@ -169,7 +169,7 @@ class ClosedLoop:
         xm_log = np.zeros((n, N_PLANT))
         args = (np.ascontiguousarray(t_log), np.ascontiguousarray(X_log), pieces, p,
                 ref_log, xm_log, cmd_log, sig_log, gd_log, d_log, dX_log)
-        if not (compiled and engine.run(record_run, self.bindings, args)):
+        if not (compiled and engine.compiled_first_call(record_run, self.bindings, args) is not None):
             engine.bind(record_run, self.bindings, compiled=False)(*args)
         if p.noise.shape[0] == 1:  # exact measurements: the controller saw the state
             xm_log[:, :] = X_log[:, :N_PLANT]

@@ -42,8 +42,9 @@ WARM: set[tuple] = set()  # the engines ``warm_up`` compiled (or loaded) in this
 def engine_key(sc: Scenario) -> tuple:
     """What selects a scenario's compiled engine: controller, vehicle, kernel (integrator or sampled) and
     whether it is compiled."""
-    kernel = sc.integrator.method if sc.sampling.period is None else "sampled"
-    return sc.controller.name, sc.plant.vehicle, kernel, sc.integrator.compiled
+    from auvctl.engine.integrators import integrator_for
+
+    return sc.controller.name, sc.plant.vehicle, integrator_for(sc).name, sc.integrator.compiled
 
 
 def warm_up(scenarios: list[Scenario]) -> None:

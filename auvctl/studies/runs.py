@@ -12,22 +12,26 @@ import dataclasses
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from auvctl import __version__
 from auvctl.analysis.metrics import METRICS, compute_metrics
 from auvctl.config.scenario import LogCompression, Scenario
 from auvctl.core.outcome import Reason, Status
 from auvctl.result import RunRecord, SimulationResult
 
+if TYPE_CHECKING:
+    from auvctl.engine.integrators import Integrator
+
 
 def failed_result(scenario_name: str, scenario_yaml: str, controller: str, reason: Reason, message: str,
-                  method: str | None = None, wall_time: float = 0.0) -> SimulationResult:
+                  integrator: Integrator | None = None, wall_time: float = 0.0) -> SimulationResult:
     """The result of a run that failed before its first sample: no samples, its scenario and why,
-    and integrator statistics of no work (``method`` as the scenario asked, when known)."""
-    stats = {"method": method, "compiled": False, "n_steps": 0, "n_rhs": 0, "n_jac": 0, "n_lu": 0, "n_segments": 0,
-             "integration_time": 0.0, "wall_time": wall_time, "auvctl_version": __version__}
+    and integrator statistics of no work (``integrator`` as the scenario asked, when known)."""
+    from auvctl.engine.integrators import statistics
+
+    stats = statistics(integrator, wall_time=wall_time)
     return SimulationResult(
         time=np.empty(0), signals={}, units={}, scenario_name=scenario_name, scenario_yaml=scenario_yaml,
         controller={"name": controller}, status=Status.FAILED, reason=reason, message=message, failure_time=0.0,
@@ -45,15 +49,15 @@ def guarded_run(scenario: Scenario, transient: float,
                 ) -> tuple[SimulationResult, dict[str, float | None]]:
     """``simulate_fn(scenario)`` (default ``auvctl.simulation.simulate``) and its metrics; an exception
     in either is this run's failure (reason ``exception``), with undefined metrics."""
+    from auvctl.engine.integrators import integrator_for
     from auvctl.simulation import simulate
 
     start = time.perf_counter()
     try:
         result = (simulate_fn or simulate)(scenario)
     except Exception as exc:  # a broken (plugin) controller or vehicle fails its run, not the study
-        method = scenario.integrator.method if scenario.sampling.period is None else "sampled"
         result = failed_result(scenario.name, scenario.to_yaml(), scenario.controller.name, Reason.EXCEPTION,
-                               exception_text(exc), method, time.perf_counter() - start)
+                               exception_text(exc), integrator_for(scenario), time.perf_counter() - start)
     try:
         return result, compute_metrics(result, transient=transient)
     except Exception as exc:
