@@ -14,7 +14,7 @@ numba can compile it. ``auvctl.core.slots.slots`` numbers the signals and states
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -63,6 +63,10 @@ class ControllerSpec:
     rhs: ControllerRhs = field(repr=False)
     initial_state: InitialState = field(repr=False)
     shared: tuple[str, ...] = ()
+    # Which inputs each output of ``rhs`` reads: for each state's derivative and each command ("tau1", "tau2"),
+    # the plant states (``PLANT_STATES``, as measured) and the controller's own states it depends on. The
+    # engine's Jacobian is differenced by it (``auvctl.engine.sparsity``); None: every output reads every input.
+    reads: Mapping[str, tuple[str, ...]] | None = field(default=None, repr=False)
 
     def pack(self, gains: ControllerGains, options: ControllerOptions) -> np.ndarray:
         """Gains then options as one float64 array, the ``kp`` of the right-hand side."""

@@ -156,6 +156,12 @@ def los_pid_initial_state(t, xp, ref, vp, ap, gp, kp) -> np.ndarray:
     return np.zeros(len(STATES))
 
 
+_COURSE = ("x", "y", "y_int", "psi", "u", "v")  # the course error: LOS on the path-frame errors, the sideslip
+_YAW = (*_COURSE, "r", "I_r", "tau_r")  # the yaw-rate PI loop
+_SURGE = ("x", "y", "u", "I_u", "T")  # the speed law on the along-track error, the surge PI loop
+LOS_PID_READS = {"tau1": _SURGE, "tau2": _YAW, "y_int": ("x", "y", "y_int"), "I_r": _YAW, "I_u": _SURGE}
+
+
 LOS_PID = ControllerSpec(
     name="los_pid",
     description="Integral LOS guidance, heading/yaw-rate PID and surge PI autopilots (the practitioner's baseline)",
@@ -168,4 +174,5 @@ LOS_PID = ControllerSpec(
     signal_units=SIGNAL_UNITS,
     rhs=los_pid_rhs,
     initial_state=los_pid_initial_state,
+    reads=LOS_PID_READS,
 )

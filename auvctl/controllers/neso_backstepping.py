@@ -271,6 +271,36 @@ def no_neso_initial_state(t, xp, ref, vp, ap, gp, kp) -> np.ndarray:
     return _settle_filters(no_neso_rhs, 0, t, xp, ref, vp, ap, gp, kp, xc)
 
 
+def backstepping_reads(d1h: tuple[str, ...], d2h: tuple[str, ...]) -> dict[str, tuple[str, ...]]:
+    """Which inputs each output of ``backstepping_law`` reads, with the estimates d1^, d2^ read from ``d1h``,
+    ``d2h`` (no states without the observer): followed through eqs. (30)-(57) and the filters of eq. (23)."""
+    kin = {"x", "y", "psi", "u", "v", "r"}  # the guidance (eqs. 3-8) reads the kinematic states
+    alpha1co = kin | set(d1h)  # eq. (37)
+    tau1 = kin | {"T", "alpha1c", "alpha1c_dot", "xi1"}  # eq. (38), D1 alike
+    r_s = kin | {"T"} | set(d1h)  # eq. (30), with beta' (u1, d1^) as an option
+    alpha2co = r_s  # eqs. (46)-(48), (55)
+    z2 = r_s | {"alpha2c"}
+    alpha3co = z2 | {"alpha2c_dot", "xi3"} | set(d2h)  # eq. (56)
+    tau2 = z2 | {"tau_r", "alpha3c", "alpha3c_dot", "xi4"}  # eq. (57), D2 alike
+    reads = {
+        "tau1": tau1, "tau2": tau2,
+        "xi1": alpha1co | {"xi1", "alpha1c", "xi2"}, "xi2": tau1 | {"xi2"},  # eqs. (35), (36)
+        "xi3": alpha2co | {"xi3", "alpha2c", "xi4"}, "xi4": alpha3co | {"xi4", "alpha3c", "xi5"},  # (52), (53)
+        "xi5": tau2 | {"xi5"},  # eq. (54)
+    }
+    for i, virtual in ((1, alpha1co), (2, alpha2co), (3, alpha3co)):  # eq. (23): zeta1' = zeta2
+        reads[f"alpha{i}c"] = {f"alpha{i}c_dot"}
+        reads[f"alpha{i}c_dot"] = virtual | {f"alpha{i}c", f"alpha{i}c_dot"}
+    return {name: tuple(sorted(names)) for name, names in reads.items()}
+
+
+NESO_READS = {
+    **backstepping_reads(("d1_hat",), ("d2_hat",)),
+    **dict.fromkeys(("x11_hat", "d1_hat"), ("x", "y", "psi", "u", "v", "r", "T", "x11_hat", "d1_hat")),  # eq. (12)
+    **dict.fromkeys(("x21_hat", "d2_hat"), ("u", "v", "r", "tau_r", "x21_hat", "d2_hat")),  # eq. (13)
+}
+
+
 NESO_BACKSTEPPING = ControllerSpec(
     name="neso_backstepping",
     description="Li et al. (2023): NESO disturbance observers + command-filtered backstepping with compensation",
@@ -284,6 +314,7 @@ NESO_BACKSTEPPING = ControllerSpec(
     rhs=neso_backstepping_rhs,
     initial_state=neso_backstepping_initial_state,
     shared=SHARED,
+    reads=NESO_READS,
 )
 
 NO_NESO = ControllerSpec(
@@ -299,4 +330,5 @@ NO_NESO = ControllerSpec(
     rhs=no_neso_rhs,
     initial_state=no_neso_initial_state,
     shared=SHARED,
+    reads=backstepping_reads((), ()),
 )

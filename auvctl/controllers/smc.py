@@ -102,4 +102,7 @@ SMC = ControllerSpec(
     rhs=smc_rhs,
     initial_state=smc_initial_state,
     shared=SHARED,
+    reads={  # smc_rhs: the guidance errors read the kinematic states; each channel its own actuator state
+        "tau1": ("x", "y", "psi", "u", "v", "r", "T"), "tau2": ("x", "y", "psi", "u", "v", "r", "tau_r"),
+    },
 )

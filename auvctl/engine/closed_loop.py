@@ -31,6 +31,7 @@ from auvctl.vehicles.base import PlantRhs
 
 N_PLANT = len(PLANT_STATES)
 ERROR_SIGNALS = ("xe", "ye", "pos_err")
+DISTURBANCE_READS = ("u", "v", "r")  # the plant states disturbance_eval's terms read (the model-uncertainty terms)
 
 
 class Params(NamedTuple):

@@ -35,6 +35,7 @@ class RK4:
         """The kernel this integrator runs."""
         return rk4_run
     per_segment_log: ClassVar[bool] = True  # the kernel takes each segment's range of log samples
+    grouped_jacobian: ClassVar[bool] = False  # the kernel takes the loop's Jacobian groups (sparsity.colouring)
 
     def controls(self) -> tuple:
         """The kernel's control arguments, after the segments."""
@@ -59,6 +60,7 @@ class Rosenbrock:
     max_step: float | None = None
     compiled: bool = True
     name: ClassVar[str] = "rosenbrock"
+    grouped_jacobian: ClassVar[bool] = True
 
     @property
     def kernel(self) -> Kernel:
@@ -93,6 +95,7 @@ class Sampled:
     step: float
     compiled: bool = True
     name: ClassVar[str] = "sampled"
+    grouped_jacobian: ClassVar[bool] = False
 
     @property
     def kernel(self) -> Kernel:

@@ -15,6 +15,7 @@ from auvctl.engine.bind import Bindings, bind
 from auvctl.engine.closed_loop import ERROR_SIGNALS, N_PLANT, Params, Work, closed_loop_rhs
 from auvctl.engine.drivers import Segment
 from auvctl.engine.kernels.record import record_run
+from auvctl.engine.sparsity import colouring, pattern
 from auvctl.physics.guidance import GUIDANCE_SIGNALS, GUIDANCE_UNITS
 from auvctl.physics.lumped import PLANT_STATES, PLANT_UNITS, TAU1_MAX, TAU2_MAX, lumped_disturbance
 from auvctl.physics.sensors import MEASURED, MEASURED_UNITS
@@ -102,6 +103,8 @@ class ClosedLoop:
         )
         self.n_states = N_PLANT + len(self.spec.states)
         self.state_names = PLANT_STATES + self.spec.states
+        # the Jacobian's declared pattern, columns grouped for differencing (dense where a side declares nothing)
+        self.jacobian_groups = colouring(pattern(self.spec.states, self.spec.reads, self.vehicle.reads))
         self.n_rhs = 0  # right-hand-side evaluations by the integrators (Jacobian columns included)
         self.nonfinite_rhs_time: float | None = None  # first time the right-hand side was non-finite
 

@@ -13,7 +13,7 @@ d/dt of xp into dxp. Ocean currents are added to the position rates by the close
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -56,6 +56,10 @@ class VehicleSpec:
     nominal: Callable[[Any], VehicleParams] = field(repr=False)  # the lumped model of eq. (2)
     apply_mismatch: Callable[[Any, Mismatch], StrictModel] = field(repr=False)
     scenario_section: str | None = None
+    # Which inputs each state derivative of ``rhs`` reads: for each of ``PLANT_STATES``, the plant states and the
+    # inputs "tau1", "tau2" (the commands), "d1", "d2" (the disturbances) it depends on. The engine's Jacobian is
+    # differenced by it (``auvctl.engine.sparsity``); None: every derivative reads every input.
+    reads: Mapping[str, tuple[str, ...]] | None = field(default=None, repr=False)
 
     def describe(self) -> dict:
         """A JSON-able description: name, version, parameters with defaults and descriptions."""

@@ -55,6 +55,11 @@ PAPER = VehicleSpec(
     version="1.0",
     params=VehicleParams,
     rhs=plant_rhs,
+    reads={  # plant_rhs, eqs. (1), (2), (29), term by term
+        "x": ("psi", "u", "v"), "y": ("psi", "u", "v"), "psi": ("r",),
+        "u": ("u", "v", "r", "T", "d1"), "v": ("u", "v", "r"), "r": ("u", "v", "r", "tau_r", "d2"),
+        "T": ("T", "tau1"), "tau_r": ("tau_r", "tau2"),
+    },
     nominal=lambda params: params,  # the lumped model is this vehicle
     apply_mismatch=_paper_mismatch,
     scenario_section="vehicle",

@@ -360,6 +360,12 @@ REMUS100 = VehicleSpec(
     version="1.1",  # 1.1: the fossen2021 preset is PythonVehicleSimulator's physics (issue 16); Prestero unchanged
     params=Remus100Params,
     rhs=remus100_rhs,
+    reads={  # remus100_rhs: surge alone (its rudder drag reads tau_r), sway and yaw coupled by the mass matrix
+        "x": ("psi", "u", "v"), "y": ("psi", "u", "v"), "psi": ("r",),
+        "u": ("u", "v", "r", "T", "tau_r", "d1"), "v": ("u", "v", "r", "tau_r", "d2"),
+        "r": ("u", "v", "r", "tau_r", "d2"),
+        "T": ("T", "tau1"), "tau_r": ("tau_r", "tau2"),
+    },
     nominal=remus100_nominal,  # linearised at the 1.5 m/s cruise speed
     apply_mismatch=lambda params, mismatch: remus100_apply_mismatch(params, mismatch.mass, mismatch.damping),
 )

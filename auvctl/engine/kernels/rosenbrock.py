@@ -67,10 +67,13 @@ def dense_coefficients() -> tuple[tuple[float, float, float], ...]:
 
 def ros_run(
     rhs: ClosedLoopRhs, x: np.ndarray, seg_t0: np.ndarray, seg_t1: np.ndarray, seg_piece: np.ndarray,
-    seg_lo: np.ndarray, seg_hi: np.ndarray, rtol: float, atol: float, max_step: float, t_log: np.ndarray,
+    seg_lo: np.ndarray, seg_hi: np.ndarray, rtol: float, atol: float, max_step: float, groups: np.ndarray,
+    group_ptr: np.ndarray, col_ptr: np.ndarray, rows: np.ndarray, t_log: np.ndarray,
     X_log: np.ndarray, params: Params, work: Work, stats: np.ndarray, quota: int,
 ) -> None:
-    """ROS34PW2 with a finite-difference Jacobian each step and error control on the embedded pair,
+    """ROS34PW2 with a finite-difference Jacobian each step, differenced by the column groups of the closed
+    loop's declared pattern (``groups``, ``group_ptr``, ``col_ptr``, ``rows``: ``auvctl.engine.sparsity``), and
+    error control on the embedded pair,
     restarted on each segment. A log time inside a step is sampled by the method's dense output
     (``dense_output``, from the step's stages: no extra evaluation). Takes at most ``quota`` accepted
     steps per call (see ``auvctl.engine.kernels``).
@@ -78,7 +81,7 @@ def ros_run(
     (Keeping the Jacobian for several steps, which a W-method allows, was tried on Case 2 and
     saved nothing: the extra rejected steps cost what the skipped Jacobians saved.)"""
     n = x.shape[0]
-    J = np.empty((n, n))
+    J = np.zeros((n, n))  # entries outside the declared pattern stay 0
     W = np.empty((n, n))
     piv = np.empty(n, dtype=np.int64)
     f0 = np.empty(n)
@@ -114,8 +117,8 @@ def ros_run(
                 return
             h = min(h, max_step, t1 - t)
             rhs(t, x, piece, params, work, f0)
-            jacobian(rhs, t, x, f0, piece, J, ft, fy, params, work)
-            stats[N_RHS] += n + 2
+            grouped_jacobian(rhs, t, x, f0, piece, J, ft, fy, params, work, groups, group_ptr, col_ptr, rows, y, tmp)
+            stats[N_RHS] += group_ptr.shape[0] - 1 + 2
             stats[N_JAC] += 1
             while True:  # attempts at this step size
                 err = ros_step(rhs, t, x, h, f0, ft, J, W, piv, ks, y, tmp, fy, zero, xn, rtol, atol, piece,
@@ -237,4 +240,32 @@ def jacobian(
     dt = 1.4901161193847656e-08 * max(abs(t), 1.0)
     rhs(t + dt, x, piece, params, work, fy)
     for i in range(n):
+        ft[i] = (fy[i] - f0[i]) / dt
+
+
+def grouped_jacobian(
+    rhs: ClosedLoopRhs, t: float, x: np.ndarray, f0: np.ndarray, piece: int, J: np.ndarray, ft: np.ndarray,
+    fy: np.ndarray, params: Params, work: Work, groups: np.ndarray, group_ptr: np.ndarray, col_ptr: np.ndarray,
+    rows: np.ndarray, saved: np.ndarray, steps: np.ndarray,
+) -> None:
+    """``jacobian`` by column groups (Curtis, Powell & Reid 1974): the columns of a group share no row of the
+    declared pattern, so one evaluation with all of them perturbed gives each its own rows; one evaluation per
+    group, then f_t. With one column a group and every row (a pair that declares nothing) it is ``jacobian``'s
+    arithmetic exactly. Entries outside the pattern are left as they are (0). ``saved``, ``steps``: scratch."""
+    for g in range(group_ptr.shape[0] - 1):
+        for m in range(group_ptr[g], group_ptr[g + 1]):
+            j = groups[m]
+            steps[j] = 1.4901161193847656e-08 * max(abs(x[j]), 1e-5)  # sqrt(machine epsilon) scaled
+            saved[j] = x[j]
+            x[j] = saved[j] + steps[j]
+        rhs(t, x, piece, params, work, fy)
+        for m in range(group_ptr[g], group_ptr[g + 1]):
+            j = groups[m]
+            x[j] = saved[j]
+            for q in range(col_ptr[j], col_ptr[j + 1]):
+                i = rows[q]
+                J[i, j] = (fy[i] - f0[i]) / steps[j]
+    dt = 1.4901161193847656e-08 * max(abs(t), 1.0)
+    rhs(t + dt, x, piece, params, work, fy)
+    for i in range(x.shape[0]):
         ft[i] = (fy[i] - f0[i]) / dt

@@ -1,0 +1,101 @@
+"""The Jacobian by structure (issue 27): controllers and vehicles declare which states each right-hand side
+reads (``ControllerSpec.reads``, ``VehicleSpec.reads``), the engine colours the closed loop's pattern
+(Curtis-Powell-Reid, ``auvctl.engine.sparsity``) and the Rosenbrock step differences one group of columns per
+evaluation (``kernels.rosenbrock.grouped_jacobian``). The oracle: the dense forward-difference Jacobian
+(``kernels.rosenbrock.jacobian``), at random states of every built-in pair, saturated and on every piece.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from conftest import SCENARIOS
+
+import auvctl
+from auvctl.controllers import get_controller, list_controllers, temporary
+from auvctl.engine.closed_loop import N_PLANT
+from auvctl.engine.kernels import rosenbrock as ros
+from auvctl.engine.loop import ClosedLoop
+from auvctl.engine.sparsity import colouring, pattern
+from auvctl.physics.lumped import PLANT_STATES
+from auvctl.vehicles import list_vehicles
+
+CASE2 = SCENARIOS / "paper_case2.yaml"
+PAIRS = [(c.name, v.name) for c in list_controllers() for v in list_vehicles()]
+
+
+def jacobians(loop: ClosedLoop, t: float, x: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The grouped and the dense forward-difference Jacobians at (t, x) on piece k, and the pattern."""
+    n = loop.n_states
+    f0 = loop.rhs(t, x, k)
+    J_dense, J_grouped = np.zeros((n, n)), np.zeros((n, n))
+    ft, fy = np.empty(n), np.empty(n)
+    ros.jacobian(loop.f, t, x.copy(), f0, k, J_dense, ft, fy, loop.params, loop.work)
+    ros.grouped_jacobian(loop.f, t, x.copy(), f0, k, J_grouped, ft, fy, loop.params, loop.work,
+                         *loop.jacobian_groups, np.empty(n), np.empty(n))
+    P = pattern(loop.spec.states, loop.spec.reads, loop.vehicle.reads)
+    return J_grouped, J_dense, P
+
+
+@pytest.mark.parametrize(("controller", "vehicle"), PAIRS)
+def test_the_grouped_jacobian_is_the_dense_one_at_random_states_of_every_built_in_pair(controller, vehicle):
+    sc = auvctl.load_scenario(CASE2, [f"controller.name={controller}", f"plant.vehicle={vehicle}",
+                                      "integrator.compiled=false"])
+    loop = ClosedLoop(sc)
+    assert loop.spec.reads is not None and loop.vehicle.reads is not None  # every built-in declares
+    groups, group_ptr, _, _ = loop.jacobian_groups
+    assert len(group_ptr) - 1 <= loop.n_states
+    rng = np.random.default_rng(27)
+    x0 = loop.initial_state()
+    n_pieces = len(loop.trajectory.breakpoints) - 1
+    for trial in range(12):
+        # moderate states, then far ones: commands saturate (eqs. 19-23), filters and limits switch
+        scale = 0.3 if trial < 6 else 30.0
+        x = x0 + rng.normal(0.0, scale, loop.n_states) * (1.0 + np.abs(x0))
+        t = float(rng.uniform(0.0, loop.t_end))
+        k = int(rng.integers(0, max(n_pieces, 1)))
+        Jg, Jd, P = jacobians(loop, t, x, k)
+        assert np.all(Jd[~P] == 0.0), (trial, np.argwhere(Jd[~P] != 0.0))  # nothing read beyond the declaration
+        np.testing.assert_array_equal(Jg, Jd)  # the same differences, grouped
+
+
+@pytest.mark.parametrize(("controller", "vehicle", "evaluations"), [
+    ("neso_backstepping", "paper", 16), ("no_neso", "paper", 14), ("los_pid", "paper", 9)])
+def test_the_paper_pairs_need_fewer_evaluations_than_states(controller, vehicle, evaluations):
+    loop = ClosedLoop(auvctl.load_scenario(CASE2, [f"controller.name={controller}", f"plant.vehicle={vehicle}"]))
+    assert len(loop.jacobian_groups[1]) - 1 == evaluations < loop.n_states
+
+
+def test_the_colouring_groups_columns_that_share_no_row():
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        P = rng.random((9, 9)) < 0.3
+        groups, group_ptr, col_ptr, rows = colouring(P)
+        assert sorted(groups.tolist()) == list(range(9))
+        for g in range(len(group_ptr) - 1):
+            cols = groups[group_ptr[g]:group_ptr[g + 1]]
+            assert np.all(P[:, cols].sum(axis=1) <= 1)  # no row shared within a group
+        for j in range(9):
+            assert rows[col_ptr[j]:col_ptr[j + 1]].tolist() == np.flatnonzero(P[:, j]).tolist()
+
+
+def test_a_plugin_that_declares_nothing_keeps_dense_differences():
+    spec = dataclasses.replace(get_controller("smc"), name="smc_undeclared", reads=None)
+    with temporary(spec):
+        loop = ClosedLoop(auvctl.load_scenario(CASE2, ["controller.name=smc_undeclared", "integrator.compiled=false"]))
+    groups, group_ptr, col_ptr, rows = loop.jacobian_groups
+    n = loop.n_states
+    assert groups.tolist() == list(range(n)) and group_ptr.tolist() == list(range(n + 1))
+    assert len(rows) == n * n
+
+
+def test_a_declaration_that_misses_an_output_or_names_an_unknown_input_is_an_error():
+    reads = dict(get_controller("smc").reads or {})
+    vehicle = {name: PLANT_STATES for name in PLANT_STATES}
+    with pytest.raises(ValueError, match="declares no reads for 'tau2'"):
+        pattern((), {"tau1": reads["tau1"]}, vehicle)
+    with pytest.raises(ValueError, match="unknown inputs"):
+        pattern((), {**reads, "tau1": ("x", "warp")}, vehicle)
+    assert pattern((), reads, vehicle).shape == (N_PLANT, N_PLANT)
