@@ -11,7 +11,8 @@ and reads its inputs (initial state, trajectory and disturbance tables, paramete
 segments) from a text file written here from ``auvctl.engine.loop.ClosedLoop``; its final state is
 checked against auvctl's compiled RK4 before any ratio is printed (exit 1 if it differs). The rows:
 the engine as shipped, the engine at <= 1 mm, ``auvctl run`` end to end, study throughput
-(bench/throughput.py), a first run on an empty numba cache, and scenarios/remus_current_noise.yaml.
+(bench/throughput.py), a first run on an empty numba cache, and scenarios/remus_current_noise.yaml; and
+row s, the sampled path's implicit update (backward_euler's Newton solve) per controller sample.
 See bench/README.md. Nothing is downloaded; nothing is written outside a temporary folder (numba's
 own cache aside).
 """
@@ -70,6 +71,8 @@ LOOSER = (10.0, 100.0)  # row 2: rtol and atol this many times the defaults'
 TRACKING_ONLY = (1e-5, 1e-3)  # row 2: (rtol, atol), the accuracy study's cheapest pair for the tracking metrics alone
 LOG_20HZ = "logging.interval=0.05"  # [s] row 2's log
 WARM_DURATION = 0.5  # [s] the untimed run that compiles or loads a scenario's kernels
+SAMPLED_PERIOD = 0.05  # [s] row s: the controller's update period (20 Hz, where backward_euler tracks Case 2)
+SAMPLED_DURATION = 50.0  # [s] row s: the window timed (the first trajectory piece)
 STUDY_S, QUICK_STUDY_S = 4.0, 1.0  # [s] about this much work on all cores per timed study
 QUICK_BUDGET_S = 60.0  # [s] --quick's whole run; row 5 (cold compile) runs last, only in what is left
 QUICK_RESERVE_S = 2.0  # [s] kept back for the table
@@ -727,6 +730,32 @@ def main() -> int:
                               why_na=c_skip or "no setting within 1 mm", moonshot=TARGETS["engine_1mm_moonshot"],
                               note=f"{best['label']}: rtol {best['rtol']:g}, atol {best['atol']:g}, "
                                    f"{best['err_mm']:.4f} mm" if best else ""))
+
+        # ---- s: the sampled path's implicit update (issue 27 item 5) ------------------------------
+        say(f"# s. sampled-data control at {1 / SAMPLED_PERIOD:g} Hz, {SAMPLED_DURATION:g} s: backward_euler's "
+            "implicit update (damped Newton) against zoh's explicit one, per controller sample")
+        per_sample: dict[str, tuple[float, SimulationResult]] = {}
+        for disc in ("backward_euler", "zoh"):
+            ov = [f"sampling.period={SAMPLED_PERIOD:g}", f"sampling.discretisation={disc}",
+                  f"duration={SAMPLED_DURATION:g}", LOG_20HZ]
+            try:
+                warm(SCENARIO, ov)
+                _, integ, r = repeat_simulate(load(ov), repeats, disc)
+            except RuntimeError as exc:
+                say(f"#   {disc}: {exc}")
+                continue
+            per_sample[disc] = (median(integ) / round(SAMPLED_DURATION / SAMPLED_PERIOD), r)
+        if "backward_euler" in per_sample:
+            be, r_be = per_sample["backward_euler"]
+            smp = r_be.stats["sampling"]
+            extra = (f"; {(be - per_sample['zoh'][0]) * 1e6:.0f} us over zoh's" if "zoh" in per_sample else "")
+            rows.append(Row(f"s  sampled {1 / SAMPLED_PERIOD:g} Hz, backward_euler implicit update",
+                            f"{be * round(SAMPLED_DURATION / SAMPLED_PERIOD):.3f}",
+                            f"{smp['implicit_steps']} solves, {smp['newton_iterations_mean']:.1f} Newton it. each, "
+                            f"{smp['line_search_steps']} line searches",
+                            f"{be * 1e6:.0f} us/sample{extra}"))
+        else:
+            rows.append(Row("s  sampled, backward_euler implicit update", "failed", "see above"))
 
         # ---- info rows (full run only) --------------------------------------------------------
         if quick:
