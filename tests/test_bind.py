@@ -52,7 +52,8 @@ def test_callees_have_no_wrapper_and_are_shared_by_the_kernels(bindings):
     ros, record = bind(ros_run, bindings, compiled=True), bind(record_run, bindings, compiled=True)
     (shared,) = ros.loops
     assert record.loops == (shared,)  # compiled (and cached) once for both kernels
-    for fn in (callee(shared, "controller_arrays"), callee(ros.kernel, "ros_step"), callee(ros.kernel, "jacobian")):
+    for fn in (callee(shared, "controller_arrays"), callee(ros.kernel, "ros_step"),
+               callee(ros.kernel, "grouped_jacobian")):
         assert fn.targetoptions["no_cpython_wrapper"] is True and fn.targetoptions["no_cfunc_wrapper"] is True
 
 

@@ -46,9 +46,12 @@ def test_integrator_for_builds_the_object_the_scenario_asks_for(overrides, expec
 
 def test_sampled_controls_are_the_kernels_arguments_in_order():
     s = Sampled(0.1, 2, "zoh", 1e-9, 7, 1e-3)
-    assert s.controls() == (0.1, 2, 2, 7, 1e-9, 1e-3)  # zoh's code is 2 (kernels.sampled.DISCRETISATIONS)
+    assert s.controls(23) == (0.1, 2, 2, 7, 1e-9, 1e-3)  # zoh's code is 2 (kernels.sampled.DISCRETISATIONS)
     assert s.controller_step == pytest.approx(0.05)
-    assert Rosenbrock(1e-4, 1e-5).controls() == (1e-4, 1e-5, np.inf)
+    rtol, atol, max_step = Rosenbrock(1e-4, 1e-5).controls(10)
+    assert rtol.tolist() == [1e-4] * 10 and atol.tolist() == [1e-5] * 10 and max_step == np.inf
+    rtol, atol, _ = Rosenbrock(1e-4, 1e-5, 0.1, True, controller_atol=1e-2).controls(10)  # 8 plant states
+    assert rtol.tolist() == [1e-4] * 10 and atol.tolist() == [1e-5] * 8 + [1e-2] * 2
 
 
 # ---------------------------------------------------------------------------------------------
@@ -141,3 +144,21 @@ def test_a_simulated_failure_carries_its_reasons_remedy():
                                                       "integrator.compiled=false"]))
     assert r.reason is Reason.STEP_BUDGET and r.message.endswith(Reason.STEP_BUDGET.remedy)
     assert r.message.count(Reason.STEP_BUDGET.remedy) == 1
+
+
+# ---------------------------------------------------------------------------------------------
+# Per-component tolerances (issue 27 item 2): the controller's states weighed by their own rtol/atol
+
+
+def test_controller_tolerances_equal_to_the_plants_are_the_scalar_norm_and_looser_ones_take_fewer_steps():
+    base = ["duration=20", "logging.interval=0.5"]
+    default = auvctl.simulate(auvctl.load_scenario(CASE2, base))
+    same = auvctl.simulate(auvctl.load_scenario(CASE2, [*base, "integrator.controller_rtol=1e-5",
+                                                        "integrator.controller_atol=1e-6"]))
+    assert same.stats["n_steps"] == default.stats["n_steps"]
+    for name in default.names():
+        np.testing.assert_array_equal(same[name], default[name])  # bitwise: the same weights
+    loose = auvctl.simulate(auvctl.load_scenario(CASE2, [*base, "integrator.controller_atol=1e-2"]))
+    assert loose.ok and loose.stats["n_steps"] < default.stats["n_steps"]
+    # the plant is still integrated to its own tolerance: its path stays within a few mm of the default's
+    assert np.max(np.abs(loose["plant/x"] - default["plant/x"])) < 5e-3

@@ -63,6 +63,10 @@ class IntegratorSpec(StrictModel):
     # every shipped scenario (results/accuracy/README.md; tests/test_accuracy.py holds it).
     rtol: float = Field(1e-5, gt=0, lt=1, description="relative tolerance (radau, bdf, rosenbrock) [-]")
     atol: float = Field(1e-6, gt=0, description="absolute tolerance (radau, bdf, rosenbrock) [state units]")
+    controller_rtol: float | None = Field(
+        None, gt=0, lt=1, description="relative tolerance of the controller's states (rosenbrock) [-]; null: rtol")
+    controller_atol: float | None = Field(
+        None, gt=0, description="absolute tolerance of the controller's states (rosenbrock) [state units]; null: atol")
     max_step: float | None = Field(
         None, gt=0, description="largest step (radau, bdf, rosenbrock) [s]; default: unbounded"
     )

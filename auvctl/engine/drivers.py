@@ -176,7 +176,7 @@ class PackedLoop(Protocol):
     bindings: engine.Bindings
     n_rhs: int
     nonfinite_rhs_time: float | None
-    jacobian_groups: tuple[np.ndarray, ...]  # auvctl.engine.sparsity.colouring
+    jacobian_groups: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # auvctl.engine.sparsity.colouring
 
     @property
     def params(self) -> Params: ...
@@ -243,7 +243,7 @@ def integrate_kernel(
     stats = np.zeros(st.N_STATS)
     x = x0.copy()
     structure = loop.jacobian_groups if integrator.grouped_jacobian else ()
-    args = (x, *seg_arrays, *integrator.controls(), *structure, t_log, X_log, loop.params, loop.work, stats)
+    args = (x, *seg_arrays, *integrator.controls(len(x0)), *structure, t_log, X_log, loop.params, loop.work, stats)
     out = Outcome()
     start = _time.perf_counter()
     quota = 16

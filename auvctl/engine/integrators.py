@@ -15,6 +15,7 @@ import numpy as np
 from auvctl import __version__
 from auvctl.config.scenario import Scenario
 from auvctl.engine.bind import Kernel
+from auvctl.engine.closed_loop import N_PLANT
 from auvctl.engine.kernels.rk4 import rk4_run
 from auvctl.engine.kernels.rosenbrock import ros_run
 from auvctl.engine.kernels.sampled import DISCRETISATIONS, sampled_run
@@ -37,7 +38,7 @@ class RK4:
     per_segment_log: ClassVar[bool] = True  # the kernel takes each segment's range of log samples
     grouped_jacobian: ClassVar[bool] = False  # the kernel takes the loop's Jacobian groups (sparsity.colouring)
 
-    def controls(self) -> tuple:
+    def controls(self, n_states: int) -> tuple:
         """The kernel's control arguments, after the segments."""
         return (self.step,)
 
@@ -53,12 +54,15 @@ class RK4:
 @dataclass(frozen=True)
 class Rosenbrock:
     """The L-stable Rosenbrock-W method ROS34PW2 (``kernels.rosenbrock``), adaptive to ``rtol`` [-], ``atol``
-    [state units], steps at most ``max_step`` [s] (None: unbounded)."""
+    [state units] on the plant's states and ``controller_rtol``, ``controller_atol`` on the controller's (None:
+    the plant's), steps at most ``max_step`` [s] (None: unbounded)."""
 
     rtol: float
     atol: float
     max_step: float | None = None
     compiled: bool = True
+    controller_rtol: float | None = None
+    controller_atol: float | None = None
     name: ClassVar[str] = "rosenbrock"
     grouped_jacobian: ClassVar[bool] = True
 
@@ -68,9 +72,12 @@ class Rosenbrock:
         return ros_run
     per_segment_log: ClassVar[bool] = True
 
-    def controls(self) -> tuple:
-        """The kernel's control arguments, after the segments."""
-        return (self.rtol, self.atol, np.inf if self.max_step is None else self.max_step)
+    def controls(self, n_states: int) -> tuple:
+        """The kernel's control arguments, after the segments: per-state tolerances (plant, then controller)."""
+        rtol, atol = np.full(n_states, self.rtol), np.full(n_states, self.atol)
+        rtol[N_PLANT:] = self.rtol if self.controller_rtol is None else self.controller_rtol
+        atol[N_PLANT:] = self.atol if self.controller_atol is None else self.controller_atol
+        return (rtol, atol, np.inf if self.max_step is None else self.max_step)
 
     def settings(self) -> dict:
         """This integrator's part of the run's statistics."""
@@ -108,7 +115,7 @@ class Sampled:
         """The step of the controller's states [s]: period / substeps."""
         return self.period / self.substeps
 
-    def controls(self) -> tuple:
+    def controls(self, n_states: int) -> tuple:
         """The kernel's control arguments, after the segments."""
         return (self.period, self.substeps, DISCRETISATIONS[self.discretisation], self.newton_iterations,
                 self.newton_tolerance, self.step)
@@ -164,7 +171,8 @@ def integrator_for(scenario: Scenario) -> Integrator:
         case "rk4":
             return RK4(integ.step, integ.compiled)
         case "rosenbrock":
-            return Rosenbrock(integ.rtol, integ.atol, integ.max_step, integ.compiled)
+            return Rosenbrock(integ.rtol, integ.atol, integ.max_step, integ.compiled, integ.controller_rtol,
+                              integ.controller_atol)
         case "radau" | "bdf":
             return ScipyImplicit(integ.method, integ.rtol, integ.atol, integ.max_step, integ.compiled)
     raise ValueError(f"unknown integrator.method {integ.method!r}")

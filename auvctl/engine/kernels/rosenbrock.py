@@ -67,7 +67,7 @@ def dense_coefficients() -> tuple[tuple[float, float, float], ...]:
 
 def ros_run(
     rhs: ClosedLoopRhs, x: np.ndarray, seg_t0: np.ndarray, seg_t1: np.ndarray, seg_piece: np.ndarray,
-    seg_lo: np.ndarray, seg_hi: np.ndarray, rtol: float, atol: float, max_step: float, groups: np.ndarray,
+    seg_lo: np.ndarray, seg_hi: np.ndarray, rtol: np.ndarray, atol: np.ndarray, max_step: float, groups: np.ndarray,
     group_ptr: np.ndarray, col_ptr: np.ndarray, rows: np.ndarray, t_log: np.ndarray,
     X_log: np.ndarray, params: Params, work: Work, stats: np.ndarray, quota: int,
 ) -> None:
@@ -167,10 +167,11 @@ def ros_run(
 def ros_step(
     rhs: ClosedLoopRhs, t: float, x: np.ndarray, h: float, f0: np.ndarray, ft: np.ndarray, J: np.ndarray, W: np.ndarray,
     piv: np.ndarray, ks: np.ndarray, y: np.ndarray, tmp: np.ndarray, fy: np.ndarray, zero: np.ndarray,
-    xn: np.ndarray, rtol: float, atol: float, piece: int, params: Params, work: Work,
+    xn: np.ndarray, rtol: np.ndarray, atol: np.ndarray, piece: int, params: Params, work: Work,
 ) -> float:
     """One ROS34PW2 step of size h from (t, x), f0 = f(t, x), into ``xn``; returns the error norm
-    (weighted RMS of the embedded estimate; 1e10 if non-finite, -1 if I - h gamma J is singular)."""
+    (RMS of the embedded estimate, each state weighed by its own tolerances ``rtol[i]``, ``atol[i]``; 1e10 if
+    non-finite, -1 if I - h gamma J is singular)."""
     n = x.shape[0]
     for i in range(n):
         for j in range(n):
@@ -204,7 +205,7 @@ def ros_step(
     err = 0.0
     for i in range(n):
         e = E1 * k1[i] + E2 * k2[i] + E3 * k3[i] + E4 * k4[i]
-        sc = atol + rtol * max(abs(x[i]), abs(xn[i]))
+        sc = atol[i] + rtol[i] * max(abs(x[i]), abs(xn[i]))
         err += (e / sc) ** 2
     err = math.sqrt(err / n)
     return err if math.isfinite(err) else 1e10
