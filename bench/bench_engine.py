@@ -748,12 +748,12 @@ def main() -> int:
         if "backward_euler" in per_sample:
             be, r_be = per_sample["backward_euler"]
             smp = r_be.stats["sampling"]
-            extra = (f"; {(be - per_sample['zoh'][0]) * 1e6:.0f} us over zoh's" if "zoh" in per_sample else "")
+            extra = f" (zoh: {per_sample['zoh'][0] * 1e6:.0f} us)" if "zoh" in per_sample else ""
             rows.append(Row(f"s  sampled {1 / SAMPLED_PERIOD:g} Hz, backward_euler implicit update",
                             f"{be * round(SAMPLED_DURATION / SAMPLED_PERIOD):.3f}",
                             f"{smp['implicit_steps']} solves, {smp['newton_iterations_mean']:.1f} Newton it. each, "
                             f"{smp['line_search_steps']} line searches",
-                            f"{be * 1e6:.0f} us/sample{extra}"))
+                            f"{be * 1e6:.0f} us/sample{extra}, its plant steps included"))
         else:
             rows.append(Row("s  sampled, backward_euler implicit update", "failed", "see above"))
 
