@@ -15,6 +15,7 @@ from auvctl.engine.bind import Bindings, bind
 from auvctl.engine.closed_loop import ERROR_SIGNALS, N_PLANT, Params, Work, closed_loop_rhs
 from auvctl.engine.drivers import Segment
 from auvctl.engine.kernels.record import record_run
+from auvctl.engine.sparsity import colouring, pattern
 from auvctl.physics.guidance import GUIDANCE_SIGNALS, GUIDANCE_UNITS
 from auvctl.physics.lumped import PLANT_STATES, PLANT_UNITS, TAU1_MAX, TAU2_MAX, lumped_disturbance
 from auvctl.physics.sensors import MEASURED, MEASURED_UNITS
@@ -102,6 +103,8 @@ class ClosedLoop:
         )
         self.n_states = N_PLANT + len(self.spec.states)
         self.state_names = PLANT_STATES + self.spec.states
+        # the Jacobian's declared pattern, columns grouped for differencing (dense where a side declares nothing)
+        self.jacobian_groups = colouring(pattern(self.spec.states, self.spec.reads, self.vehicle.reads))
         self.n_rhs = 0  # right-hand-side evaluations by the integrators (Jacobian columns included)
         self.nonfinite_rhs_time: float | None = None  # first time the right-hand side was non-finite
 
@@ -118,10 +121,10 @@ class ClosedLoop:
         """Switch ``rhs`` to the compiled closed loop if the controller compiles; True if it did."""
         x0 = self.initial_state()
         probe = (0.0, x0, 0, self.params, self.work, np.empty(self.n_states))
-        if engine.run(closed_loop_rhs, self.bindings, probe):
-            self.f = bind(closed_loop_rhs, self.bindings, compiled=True)
-            return True
-        return False
+        f = engine.compiled_first_call(closed_loop_rhs, self.bindings, probe)
+        if f is not None:
+            self.f = f
+        return f is not None
 
     def breakpoints(self) -> np.ndarray:
         """Times where the right-hand side is discontinuous (joins, disturbance steps) within [0, t_end]."""
@@ -169,7 +172,7 @@ class ClosedLoop:
         xm_log = np.zeros((n, N_PLANT))
         args = (np.ascontiguousarray(t_log), np.ascontiguousarray(X_log), pieces, p,
                 ref_log, xm_log, cmd_log, sig_log, gd_log, d_log, dX_log)
-        if not (compiled and engine.run(record_run, self.bindings, args)):
+        if not (compiled and engine.compiled_first_call(record_run, self.bindings, args) is not None):
             engine.bind(record_run, self.bindings, compiled=False)(*args)
         if p.noise.shape[0] == 1:  # exact measurements: the controller saw the state
             xm_log[:, :] = X_log[:, :N_PLANT]
