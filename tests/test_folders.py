@@ -54,10 +54,21 @@ def test_tuned_overlays_from_files_and_a_folder_of_tunes(tmp_path):
     assert folders.tuned_overlays([], None) == {}
 
 
+def test_tuned_files_of_a_folder_of_best_files(tmp_path):
+    """A folder of NAME.best.yaml files (as results/tuned holds) is a folder of tunes too; its other
+    files (NAME.tune.yaml, notes) are not read."""
+    overlay(tmp_path / "los_pid.best.yaml", "los_pid", 5.0)
+    overlay(tmp_path / "smc.best.yaml", "smc", 6.0)
+    (tmp_path / "smc.tune.yaml").write_text("not an overlay: [\n")
+    assert folders.tuned_files(tmp_path) == [tmp_path / "los_pid.best.yaml", tmp_path / "smc.best.yaml"]
+    assert folders.tuned_overlays([], tmp_path) == {"los_pid": ["controller.gains.k1=5.0"],
+                                                    "smc": ["controller.gains.k1=6.0"]}
+
+
 def test_tuned_overlays_errors(tmp_path):
-    with pytest.raises(AuvctlError, match=r"no \*/best.yaml in it") as exc:
+    with pytest.raises(AuvctlError, match=r"no \*/best.yaml or \*.best.yaml in it") as exc:
         folders.tuned_overlays([], tmp_path)
-    assert exc.value.hint == "give the folder holding one auvctl tune --out per controller"
+    assert exc.value.hint.startswith("give the folder holding one auvctl tune --out per controller")
     anonymous = overlay(tmp_path / "x.yaml", None, 1.0)
     with pytest.raises(AuvctlError, match="names no controller; compare needs to know which one it tunes"):
         folders.tuned_overlays([anonymous], None)

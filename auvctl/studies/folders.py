@@ -132,11 +132,14 @@ def remove_folders(created: list[Path]) -> None:
 
 
 def tuned_files(folder: Path) -> list[Path]:
-    """Every ``folder/*/best.yaml`` (one ``auvctl tune --out`` per controller), sorted; an error if none."""
-    found = sorted(folder.glob(f"*/{BEST}"))
+    """Every ``folder/*/best.yaml`` (one ``auvctl tune --out`` per controller), then every
+    ``folder/NAME.best.yaml`` (best files gathered in one folder, as results/tuned), each sorted; an
+    error if none."""
+    found = sorted(folder.glob(f"*/{BEST}")) + sorted(folder.glob(f"*.{BEST}"))
     if not found:
-        raise AuvctlError(f"{folder}: no */{BEST} in it",
-                          hint="give the folder holding one auvctl tune --out per controller")
+        raise AuvctlError(f"{folder}: no */{BEST} or *.{BEST} in it",
+                          hint="give the folder holding one auvctl tune --out per controller, or their "
+                          f"NAME.{BEST} files")
     return found
 
 

@@ -86,6 +86,25 @@ def with_log(record: RunRecord, path: Path, transient: float, overwrite: bool,
     return record.replace(log=path)
 
 
+def kept_record(record: RunRecord, run_id: str, scenario: str, scenario_yaml: str, controller: str,
+                folder: Path, log: str | None, transient: float, compression: LogCompression, logged: bool,
+                label: str | None = None) -> RunRecord:
+    """A study driver's ``record`` of a run as its manifest keeps it (a sweep's, a suite's): its identity
+    stamped (``label``: what the study calls its controller, default ``controller``), its log (``log``,
+    relative to ``folder``) written here when its worker did not (``logged`` False; a run that raised
+    or whose worker died gets a log of no samples), the log path relative, the result dropped."""
+    record = record.replace(run_id=run_id, scenario=scenario, controller=label or controller)
+    if log is not None:
+        if not logged:
+            if record.result is None:  # it raised in its worker, the worker died or it was killed
+                record = record.replace(result=failed_result(scenario, scenario_yaml, controller,
+                                                             record.reason or Reason.EXCEPTION, record.message))
+            record = with_log(record, folder / log, transient, overwrite=True, compression=compression)
+        if record.log is not None:
+            record = record.replace(log=Path(log))  # the manifest's: relative to the folder
+    return record.replace(result=None)
+
+
 ProgressFn = Callable[[float], None]
 Monitor = Callable[[Scenario], AbstractContextManager[ProgressFn | None]]
 

@@ -11,7 +11,6 @@ interval per entry). ``resume=True`` runs only what has no manifest line.
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import os
 import platform
@@ -24,7 +23,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 from auvctl import __version__
 from auvctl.core.errors import AuvctlError
-from auvctl.core.outcome import Reason, Status
+from auvctl.core.outcome import Status
 from auvctl.core.strict_json import dumps
 from auvctl.io.names import safe_name
 from auvctl.io.study_folder import MANIFEST, SWEEP_RUNS
@@ -122,25 +121,6 @@ def machine() -> dict[str, Any]:
             "processor": platform.machine()}
 
 
-def record_with_log(record: RunRecord, run: SuiteRun, folder: Path, transient: float, logged: bool) -> RunRecord:
-    """``record`` of ``run`` as the manifest keeps it: its identity stamped, its log written here when its
-    worker did not (a run that raised or whose worker died gets a log of no samples), the log path relative.
-    The one place this module writes logs or makes failed results."""
-    from auvctl.studies.runs import failed_result, with_log
-
-    record = dataclasses.replace(record, run_id=run.run_id, scenario=run.scenario, controller=run.entry.label)
-    if run.log is not None:
-        if not logged:
-            if record.result is None:
-                record = dataclasses.replace(record, result=failed_result(
-                    run.scenario, run.scenario_yaml, run.entry.controller, record.reason or Reason.EXCEPTION,
-                    record.message))
-            record = with_log(record, folder / run.log, transient, overwrite=True, compression=run.compression)
-        if record.log is not None:
-            record = dataclasses.replace(record, log=Path(run.log))
-    return dataclasses.replace(record, result=None)
-
-
 @dataclass
 class SuiteOutcome:
     """What ``run_suite`` did: runs executed now, failed among them, skipped (done before), and where
@@ -173,6 +153,7 @@ def run_suite(
     from auvctl.io.study_folder import prepare_study_folder
     from auvctl.studies.batch import warm_up
     from auvctl.studies.executors import LocalExecutor
+    from auvctl.studies.runs import kept_record
     from auvctl.studies.sweep import read_done, run_one
 
     folder = Path(folder)
@@ -213,7 +194,9 @@ def run_suite(
     end_torn_line(manifest)
     for run_id, record in executor.run(run_one, [(r.run_id, task(r)) for r in todo], run_timeout, stop):
         run = by_id[run_id]
-        record = record_with_log(record, run, folder, loaded.spec.transient, in_worker and record.run_id == run_id)
+        record = kept_record(record, run_id, run.scenario, run.scenario_yaml, run.entry.controller, folder, run.log,
+                             loaded.spec.transient, run.compression, in_worker and record.run_id == run_id,
+                             label=run.entry.label)
         append_line(manifest, run.manifest_row(record))
         out.executed.append(run_id)
         if not record.ok:

@@ -36,7 +36,7 @@ from pydantic import Field, field_validator
 from auvctl.analysis.metrics import DEFAULT_TRANSIENT
 from auvctl.config.specfile import SpecSource, read_spec, top_level_keys, validate_spec
 from auvctl.core.errors import AuvctlError, ScenarioError, ScenarioErrors, shown
-from auvctl.core.outcome import Reason, Status
+from auvctl.core.outcome import Status
 from auvctl.core.strict import StrictModel
 from auvctl.core.strict_json import dumps
 from auvctl.io.atomic import check_folder, check_target
@@ -45,7 +45,7 @@ from auvctl.io.names import safe_name
 from auvctl.io.study_folder import MANIFEST, SWEEP_RUNS, SWEEP_SPEC
 from auvctl.result import ManifestRow, RunRecord, SweepCoordinates
 from auvctl.studies.executors import Executor, LocalExecutor
-from auvctl.studies.runs import RunRequest, execute, failed_result, with_log
+from auvctl.studies.runs import RunRequest, execute, kept_record
 
 if TYPE_CHECKING:
     from auvctl.config.scenario import LogCompression, Scenario
@@ -311,17 +311,8 @@ def run_sweep(
     for run_id, record in executor.run(run_one, tasks, spec.run_timeout, stop):
         run = by_id[run_id]
         logged = in_worker and record.run_id == run_id  # its worker wrote its log (or failed to: log_write)
-        record = record.replace(run_id=run_id, scenario=run.scenario, controller=run.controller)
-        if run.log is not None:
-            if not logged:
-                if record.result is None:  # it raised in its worker, the worker died or it was killed
-                    record = record.replace(result=failed_result(
-                        run.scenario, run.scenario_yaml, run.controller, record.reason or Reason.EXCEPTION,
-                        record.message))
-                record = with_log(record, folder / run.log, spec.transient, overwrite=True, compression=run.compression)
-            if record.log is not None:
-                record = record.replace(log=Path(run.log))  # the manifest's: relative to the folder
-        record = record.replace(result=None)
+        record = kept_record(record, run_id, run.scenario, run.scenario_yaml, run.controller, folder, run.log,
+                             spec.transient, run.compression, logged)
         append_line(manifest, run.manifest_row(record))
         out.executed.append(run_id)
         if not record.ok:
