@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import StrEnum
 from pathlib import Path
 from typing import Any
@@ -27,7 +27,17 @@ from typing import Any
 import numpy as np
 
 from auvctl.analysis.metrics import METRICS
-from auvctl.analysis.render import Cell, Column, Table, format_value
+from auvctl.analysis.render import (
+    Cell,
+    Column,
+    Format,
+    Output,
+    Table,
+    csv_text,
+    format_value,
+    json_text,
+    markdown_table,
+)
 from auvctl.core.errors import AuvctlError
 from auvctl.core.outcome import Status
 
@@ -224,3 +234,66 @@ def gate_junit(findings: Sequence[CaseGate], strict: bool, properties: Mapping[s
                             f.quantity, Verdict.FAILED if failed else Verdict.PASSED, message, f.new,
                             None if f.baseline is None or f.margin is None else f.baseline + f.margin, f.baseline))
     return junit_xml(checks, properties, suite="auvctl suite compare")
+
+
+@dataclass(frozen=True)
+class GateReport:
+    """A gate of ``new`` on ``baseline`` (scorecards or suite run folders): how it was asked, its findings,
+    the entries left unpaired, and the JUnit file written (if any)."""
+
+    new: str
+    baseline: str
+    quantity: str
+    margin: Margin
+    confidence: float
+    strict: bool
+    findings: list[CaseGate]
+    unpaired: list[str] = field(default_factory=list)
+    junit: Path | None = None
+
+    @property
+    def failing(self) -> list[CaseGate]:
+        """The findings that fail the gate."""
+        return [f for f in self.findings if f.fails(self.strict)]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The gate as JSON data: the inputs, the margin, and each finding with its verdict."""
+        return {"new": self.new, "baseline": self.baseline, "quantity": self.quantity, "confidence": self.confidence,
+                "margin": {"relative": self.margin.relative, "absolute": self.margin.absolute}, "strict": self.strict,
+                "findings": [{**f.__dict__, "verdict": str(f.verdict), "fails": f.fails(self.strict)}
+                             for f in self.findings]}
+
+    def properties(self) -> dict[str, str]:
+        """The settings of the gate, as the JUnit suite's properties."""
+        return {"new": self.new, "baseline": self.baseline, "quantity": self.quantity,
+                "confidence": f"{self.confidence:g}", "margin": f"{100 * self.margin.relative:g}%",
+                "abs_margin": f"{self.margin.absolute:g}", "strict": str(self.strict)}
+
+
+def gate_verdict(report: GateReport) -> list[str]:
+    """The lines a gate ends with: one per failing case (why), then the count failed or 'gate passed'."""
+    lines = []
+    for f in report.failing:
+        lines.append(f"FAIL {f.case} {f.entry}: {f.quantity} {f.verdict}"
+                     + (f" ({f.note})" if f.note else f", diff {format_value(f.diff)} > margin "
+                        f"{format_value(f.margin)}" if f.verdict == GateVerdict.WORSE else ""))
+    if report.failing:
+        return [*lines, f"{len(report.failing)} of {len(report.findings)} case(s) failed the gate"]
+    return [f"gate passed: {len(report.findings)} case(s), none worse beyond the margin"]
+
+
+def gate_output(report: GateReport) -> Output:
+    """``auvctl suite compare`` (and ``report NEW --baseline BASE`` on suite runs): the findings as a table,
+    JSON (``GateReport.to_dict``), CSV (every digit) and Markdown."""
+    table = gate_table(report.findings, report.margin, report.confidence, report.strict)
+    csv_header = ["case", "entry", "quantity", "n", "baseline", "new", "diff", "low", "high", "margin", "verdict",
+                  "fails", "note"]
+    csv_rows = [[f.case, f.entry, f.quantity, f.n, *("" if v is None else repr(v) for v in
+                                                     (f.baseline, f.new, f.diff, f.low, f.high, f.margin)),
+                 str(f.verdict), f.fails(report.strict), f.note] for f in report.findings]
+    return Output(table, {
+        Format.json: lambda: json_text(report.to_dict()),
+        Format.csv: lambda: csv_text([csv_header, *csv_rows]),
+        Format.markdown: lambda: f"{table.title}\n\n" + markdown_table([c.name for c in table.columns],
+                                                                       [[str(c) for c in row] for row in table.rows]),
+    })

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from auvctl.analysis.render import format_value, markdown_table
+from auvctl.analysis.render import Column, Format, Output, Table, csv_text, format_value, json_text, markdown_table
 from auvctl.analysis.sweep_stats import mean_interval
 from auvctl.core.outcome import Status
 
@@ -138,3 +138,49 @@ def scorecard_markdown(card: Mapping[str, Any]) -> str:
                          *(ci_text(res["metrics"][m]) for m in metrics), fails])
         lines.append(markdown_table(["rank", "entry", "cost", *metrics, "failures"], rows))
     return "\n".join(lines) + "\n"
+
+
+def scorecard_output(card: Mapping[str, Any], source: str) -> Output:
+    """``auvctl report SUITE_RUN`` (``source``: the folder or scorecard given): each case's cost per entry
+    with its interval, rank and failures, then the overall standing; JSON (the scorecard), CSV (every
+    digit) and Markdown (``scorecard_markdown``)."""
+    suite, labels = card["suite"], [e["label"] for e in card["entries"]]
+    table = Table(f"scorecard {source}: {suite['name']} version {suite['version']}, tier {card['tier']}; cost mean "
+                  f"[bootstrap {100 * card['confidence']:g} % CI] over the seeds",
+                  [Column("case"), Column("entry"), Column("rank", True), Column("cost", True),
+                   Column("n", True), Column("failures")])
+    header = ["case", "entry", "rank", "cost", "ci_low", "ci_high", "n", "failed_runs"]
+    rows: list[list[Any]] = []
+    for case in card["cases"]:
+        for k in sorted(labels, key=lambda k: (case["results"][k]["rank"] or math.inf, k)):
+            res = case["results"][k]
+            fails = ", ".join(f"{r} {n}" for r, n in res["failures"].items()) or "-"
+            table.rows.append([case["id"], k, str(res["rank"] or "-"), ci_text(res["cost"]), str(res["n"]), fails])
+            rows.append([case["id"], k, res["rank"], res["cost"]["mean"], res["cost"]["ci_low"],
+                         res["cost"]["ci_high"], res["n"], sum(res["failures"].values())])
+    for k in sorted(labels, key=lambda k: (card["overall"][k]["rank"] or math.inf, k)):
+        res = card["overall"][k]
+        table.rows.append(["overall (mean cost)", k, str(res["rank"] or "-"), format_value(res["mean_cost"]),
+                           str(len(card["cases"])), str(res["failed_runs"])])
+        rows.append(["overall", k, res["rank"], res["mean_cost"], None, None, len(card["cases"]), res["failed_runs"]])
+    return Output(table, {
+        Format.json: lambda: json_text(card),
+        Format.csv: lambda: csv_text([header, *[["" if v is None else repr(v) if isinstance(v, float) else v
+                                                 for v in row] for row in rows]]),
+        Format.markdown: lambda: scorecard_markdown(card),
+    })
+
+
+def cases_output(name: str, version: int | str, suite_hash: str, quick_seeds: int, shipped: Sequence[str],
+                 rows: Sequence[Mapping[str, Any]]) -> Output:
+    """``auvctl suite list``: a suite's cases (``auvctl.studies.suite_spec.case_rows``) as a table, JSON
+    (with the suite's name, version, hash and the shipped suites), CSV and Markdown."""
+    title = (f"{name} (version {version}, hash {suite_hash[:12]}): {len(rows)} cases; quick tier: the first "
+             f"{quick_seeds} seeds")
+    header = ["case", "duration [s]", "seeds", "envelope", "description"]
+    lines = [[r["id"], format_value(r["duration"]), str(len(r["seeds"])), ", ".join(r["envelope"]) or "-",
+              r["description"]] for r in rows]
+    table = Table(title, [Column(h, right=h in ("duration [s]", "seeds")) for h in header], list(lines))
+    data = {"suite": name, "version": version, "hash": suite_hash, "shipped": list(shipped), "cases": list(rows)}
+    return Output(table, {Format.json: lambda: json_text(data), Format.csv: lambda: csv_text([header, *lines]),
+                          Format.markdown: lambda: f"{title}\n\n{markdown_table(header, lines)}"})

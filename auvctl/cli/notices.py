@@ -8,9 +8,13 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from auvctl.cli.console import note, progress, tell, warning
+import typer
+
+from auvctl.cli.console import EXIT_CHECK_FAILED, emit, note, progress, tell, warning
 
 if TYPE_CHECKING:
+    from auvctl.analysis.gate import GateReport
+    from auvctl.analysis.render import Format
     from auvctl.config.scenario import Scenario
     from auvctl.engine.bind import CompileEvent
 
@@ -48,3 +52,20 @@ def run_progress(scenario: Scenario) -> Iterator[Callable[[float], None] | None]
             "{task.description}", "t = {task.completed:.0f} / {task.total:.0f} s",
             total=scenario.t_end, description=f"simulating {scenario.name}") as update:
         yield None if update is None else (lambda t: update(completed=t))
+
+
+def end_gate(done: GateReport, fmt: Format) -> None:
+    """How ``suite compare`` and ``report NEW --baseline BASE`` (suite runs) end: the gate's findings on
+    stdout as ``fmt``; on stderr the entries left unpaired, the JUnit file and the verdict; exit 1 when a
+    case fails the gate."""
+    from auvctl.analysis.gate import gate_output, gate_verdict
+
+    if done.unpaired:
+        note(f"not compared (no entry of that label in the other scorecard): {', '.join(done.unpaired)}")
+    emit(gate_output(done), fmt)
+    if done.junit is not None:
+        tell(f"junit: {done.junit}")
+    for line in gate_verdict(done):
+        tell(line)
+    if done.failing:
+        raise typer.Exit(EXIT_CHECK_FAILED)

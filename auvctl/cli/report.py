@@ -96,6 +96,10 @@ def report(
     --abs-tolerance, or a log records a failed run (only when checks or --junit are given); one line
     per failure on stderr. --format markdown is a summary for a pull request ($GITHUB_STEP_SUMMARY).
 
+    Given a suite run's folder (or its scorecard.json), it shows the scorecard; with --baseline
+    another suite run, it is `auvctl suite compare`'s gate (margins: --max-regression, default 5%,
+    and --abs-tolerance, default 0.01; one --metrics instead of the cost; --junit).
+
     Given the output folder of `auvctl tune`, it lists the evaluations, best first. Given the output
     folder of `auvctl sweep`, it gives the sweep's statistics instead: per
     controller and grid point (or pooled, --by controller) the runs, failures, mean, standard
@@ -119,6 +123,12 @@ def report(
                 fail(AuvctlError("--fail-if, --baseline and --junit check logs, not a sweep's statistics",
                                  hint=f"give the logs: auvctl report {Path(logs[0]) / SWEEP_RUNS}"))
             report_sweep(Path(logs[0]), fmt, metrics_, by, plots, seed)
+            return
+        case FolderKind.SUITE:
+            if fail_if:
+                fail(AuvctlError("--fail-if checks logs; a suite run is gated on a baseline suite run",
+                                 hint=f"auvctl report {logs[0]} --baseline BASELINE_DIR"))
+            report_suite(logs[0], fmt, baseline, max_regression, abs_tolerance or [], metrics_, junit)
             return
         case FolderKind.LOGS:
             pass  # below: the logs' metrics and checks
@@ -178,6 +188,30 @@ def report_tune(folder: Path, fmt: Format) -> None:
     from auvctl.studies.tune import read_history
 
     emit(render.tune_history_output(folder, render.best_first(read_history(folder))), fmt)
+
+
+def report_suite(path: str, fmt: Format, baseline: Path | None, max_regression: str | None, abs_tolerance: list[str],
+                 metrics_: str | None, junit: Path | None) -> None:
+    """``auvctl report SUITE_RUN``: its scorecard; with ``--baseline`` (a suite run or scorecard) the gate
+    of ``auvctl suite compare`` (--max-regression and --abs-tolerance its margins, one --metrics its quantity)."""
+    from auvctl.analysis.scorecard import scorecard_output
+    from auvctl.cli.notices import end_gate
+    from auvctl.studies.suite import read_scorecard, report_gate
+
+    try:
+        if baseline is None:
+            if max_regression is not None or abs_tolerance or junit is not None:
+                raise AuvctlError("--max-regression, --abs-tolerance and --junit gate a suite run on a baseline",
+                                  hint="add --baseline BASELINE_DIR (a suite run or its scorecard.json)")
+            emit(scorecard_output(read_scorecard(path), path), fmt)
+            return
+        names = metric_names(metrics_) if metrics_ else []
+        if len(names) > 1:
+            raise AuvctlError("a suite gate compares one quantity: the cost, or one metric given by --metrics")
+        done = report_gate(path, baseline, max_regression, abs_tolerance, names[0] if names else None, junit)
+    except AuvctlError as exc:
+        fail(exc)
+    end_gate(done, fmt)
 
 
 def report_sweep(folder: Path, fmt: Format, metrics_: str | None, by: Grouping, plots: Path | None,

@@ -7,25 +7,24 @@ import math
 import time
 from enum import StrEnum
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, assert_never
+from typing import Annotated
 
 import typer
 
 from auvctl.analysis import render
+from auvctl.analysis.render import Format
 from auvctl.cli.console import (
-    EXIT_CHECK_FAILED,
     EXIT_SIM_FAILED,
     STOPPED,
     Signals,
+    emit,
     fail,
-    note,
-    print_json,
-    print_table,
     print_text,
     progress,
     tell,
 )
 from auvctl.cli.help import Command, Group, examples
+from auvctl.cli.notices import end_gate
 from auvctl.cli.options import (
     AllowPluginsOption,
     Executor,
@@ -37,9 +36,6 @@ from auvctl.cli.options import (
     make_executor,
 )
 from auvctl.core.errors import AuvctlError, shown
-
-if TYPE_CHECKING:
-    from auvctl.studies.suite_spec import LoadedSuite
 
 BUILT_INS = "neso_backstepping,no_neso,smc,los_pid"
 SuiteArgument = Annotated[
@@ -61,45 +57,20 @@ class Logs(StrEnum):
     none = "none"
 
 
-class Format(StrEnum):
-    table = "table"
-    json = "json"
-    markdown = "markdown"
-
-
 @app.command("list", cls=Command, epilog=examples("auvctl suite list", "auvctl suite list auv-track-v1 --json"))
 def list_(suite: SuiteArgument = "auv-track-v1",
           json_: Annotated[bool, typer.Option("--json", help="Print the cases as JSON.")] = False) -> None:
     """List a suite's cases: ID, duration, seeds and what the envelope varies."""
-    from auvctl.studies.suite_spec import load_suite, shipped_suites
+    from auvctl.analysis.scorecard import cases_output
+    from auvctl.studies.suite_spec import case_rows, load_suite, shipped_suites
 
     try:
         loaded = load_suite(suite)
         rows = case_rows(loaded)
     except AuvctlError as exc:
         fail(exc)
-    if json_:
-        print_json({"suite": loaded.spec.name, "version": loaded.spec.version, "hash": loaded.hash,
-                    "shipped": shipped_suites(), "cases": rows})
-        return
-    title = (f"{loaded.spec.name} (version {loaded.spec.version}, hash {loaded.hash[:12]}): {len(rows)} cases; "
-             f"quick tier: the first {loaded.spec.quick_seeds} seeds")
-    cols = [render.Column("case"), render.Column("duration [s]", True), render.Column("seeds", True),
-            render.Column("envelope"), render.Column("description")]
-    print_table(render.Table(title, cols, [[r["id"], render.format_value(r["duration"]), str(len(r["seeds"])),
-                                            ", ".join(r["envelope"]) or "-", r["description"]] for r in rows]))
-
-
-def case_rows(loaded: LoadedSuite) -> list[dict]:
-    """Each case of a loaded suite as a row: id, duration, seeds, envelope, description."""
-    from auvctl.config.scenario import load_scenario
-
-    rows = []
-    for case in loaded.spec.cases:
-        sc = load_scenario(loaded.scenario_path(case.id))
-        rows.append({"id": case.id, "duration": sc.t_end, "seeds": case.seeds, "envelope": dict(case.envelope),
-                     "description": " ".join(sc.description.split())})
-    return rows
+    emit(cases_output(loaded.spec.name, loaded.spec.version, loaded.hash, loaded.spec.quick_seeds, shipped_suites(),
+                      rows), Format.json if json_ else Format.table)
 
 
 @app.command("show", cls=Command, epilog=examples("auvctl suite show AUVT1-remus-lawnmower-gmcurrent"))
@@ -239,51 +210,13 @@ def compare(
     non-inferior when the upper bound does not, inconclusive otherwise (fails only with --strict).
     Exit 0 when no case fails, 1 when one does, 2 when the scorecards cannot be compared.
     """
-    from auvctl.analysis.gate import Margin, gate, gate_junit, gate_table, unpaired
-    from auvctl.cli.report import check_junit
-    from auvctl.io.atomic import atomic_write_text, make_folder
-    from auvctl.studies.suite import read_scorecard
+    from auvctl.analysis.gate import Margin
+    from auvctl.studies.suite import gate_scorecards
 
     try:
-        allowed = Margin(fraction(margin, "--margin"), abs_margin)
-        if junit is not None:
-            check_junit(junit)
-        new_card, base_card = read_scorecard(new), read_scorecard(baseline)
-        findings = gate(new_card, base_card, metric, allowed, confidence)
+        done = gate_scorecards(new, baseline, metric, Margin(fraction(margin, "--margin"), abs_margin), confidence,
+                               strict, junit)
     except AuvctlError as exc:
         fail(exc)
-    left = unpaired(new_card, base_card)
-    if left:
-        note(f"not compared (no entry of that label in the other scorecard): {', '.join(left)}")
-    match fmt:
-        case Format.table:
-            print_table(gate_table(findings, allowed, confidence, strict))
-        case Format.markdown:
-            table = gate_table(findings, allowed, confidence, strict)
-            print_text(f"{table.title}\n\n" + render.markdown_table([c.name for c in table.columns],
-                                                                    [[str(c) for c in row] for row in table.rows]))
-        case Format.json:
-            print_json({"new": str(new), "baseline": str(baseline), "quantity": metric, "confidence": confidence,
-                        "margin": {"relative": allowed.relative, "absolute": allowed.absolute}, "strict": strict,
-                        "findings": [{**f.__dict__, "verdict": str(f.verdict), "fails": f.fails(strict)}
-                                     for f in findings]})
-        case _:
-            assert_never(fmt)
-    if junit is not None:
-        props = {"new": str(new), "baseline": str(baseline), "quantity": metric, "confidence": f"{confidence:g}",
-                 "margin": f"{100 * allowed.relative:g}%", "abs_margin": f"{allowed.absolute:g}", "strict": str(strict)}
-        try:
-            make_folder(junit.parent)
-            atomic_write_text(junit, gate_junit(findings, strict, props), overwrite=True)
-        except AuvctlError as exc:
-            fail(exc)
-        tell(f"junit: {junit}")
-    failing = [f for f in findings if f.fails(strict)]
-    for f in failing:
-        tell(f"FAIL {f.case} {f.entry}: {f.quantity} {f.verdict}"
-             + (f" ({f.note})" if f.note else f", diff {render.format_value(f.diff)} > margin "
-                f"{render.format_value(f.margin)}" if f.verdict == "worse" else ""))
-    if failing:
-        tell(f"{len(failing)} of {len(findings)} case(s) failed the gate")
-        raise typer.Exit(EXIT_CHECK_FAILED)
-    tell(f"gate passed: {len(findings)} case(s), none worse beyond the margin")
+    end_gate(done, fmt)
+

@@ -20,6 +20,8 @@ TUNE_SPEC = "tune.yaml"
 HISTORY = "history.jsonl"
 BEST = "best.yaml"
 CONVERGENCE = "convergence.png"
+SUITE_SPEC = "suite-run.yaml"  # a suite run's folder: what was asked, its manifest, logs and scorecard
+SCORECARD = "scorecard.json"
 
 
 def prepare_study_folder(folder: Path, spec_file: str, spec_yaml: str, resume: bool, what: str, data_file: str,

@@ -14,18 +14,20 @@ from pathlib import Path
 
 from auvctl.core.errors import AuvctlError, OutputError
 from auvctl.io.names import safe_name
-from auvctl.io.study_folder import BEST, HISTORY, MANIFEST
+from auvctl.io.study_folder import BEST, HISTORY, MANIFEST, SCORECARD, SUITE_SPEC
 
 RUNS = Path("runs")  # the default root of every output, relative to the working directory
 SWEEP_METRICS = ("pos_err_max", "pos_err_rms_after", "pos_err_final", "sat_frac_tau_r")  # a sweep report's default
 
 
 class FolderKind(StrEnum):
-    """What ``auvctl report`` was given: logs, a sweep's output folder or a tune's."""
+    """What ``auvctl report`` was given: logs, a sweep's output folder, a tune's, or a suite run's (its
+    folder or a scorecard JSON file)."""
 
     LOGS = "logs"
     SWEEP = "sweep"
     TUNE = "tune"
+    SUITE = "suite"
 
 
 class FileKind(StrEnum):
@@ -48,12 +50,15 @@ def file_kind(data: object) -> FileKind:
 
 
 def report_kind(paths: Sequence[str | Path]) -> FolderKind:
-    """A single folder holding a tune's history is a tune, one holding a sweep's manifest a sweep;
-    anything else is logs, folders of logs or glob patterns."""
+    """A single folder holding a tune's history is a tune, one holding a suite run's spec or scorecard (or
+    a single JSON file: a scorecard) a suite run, one holding a sweep's manifest a sweep; anything else is
+    logs, folders of logs or glob patterns."""
     if len(paths) == 1:
         folder = Path(paths[0])
         if (folder / HISTORY).is_file():
             return FolderKind.TUNE
+        if (folder / SUITE_SPEC).is_file() or (folder / SCORECARD).is_file() or folder.suffix == ".json":
+            return FolderKind.SUITE
         if (folder / MANIFEST).is_file():
             return FolderKind.SWEEP
     return FolderKind.LOGS

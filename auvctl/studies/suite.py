@@ -11,7 +11,9 @@ interval per entry). ``resume=True`` runs only what has no manifest line.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
+import math
 import os
 import platform
 import sys
@@ -22,20 +24,19 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
 from auvctl import __version__
-from auvctl.core.errors import AuvctlError
+from auvctl.core.errors import AuvctlError, shown
 from auvctl.core.outcome import Status
 from auvctl.core.strict_json import dumps
 from auvctl.io.names import safe_name
-from auvctl.io.study_folder import MANIFEST, SWEEP_RUNS
+from auvctl.io.study_folder import MANIFEST, SCORECARD, SUITE_SPEC, SWEEP_RUNS
 from auvctl.result import RunRecord
 from auvctl.studies.suite_spec import Entry, LoadedSuite, case_scenario, scenario_hash, tier_seeds
 
 if TYPE_CHECKING:
+    from auvctl.analysis.gate import GateReport, Margin
     from auvctl.config.scenario import LogCompression
     from auvctl.studies.executors import Executor
 
-RUN_SPEC = "suite-run.yaml"
-SCORECARD = "scorecard.json"
 SCORECARD_MD = "scorecard.md"
 FIGURES = "figures"
 EXTRA_METRICS = ("pos_err_max", "pos_err_final", "sat_frac_T")  # shown beside the cost's terms
@@ -165,7 +166,7 @@ def run_suite(
         chosen = {k: v for k, v in chosen.items() if k in set(cases)}
     runs = expand(loaded, entries, chosen, logs)
     spec = run_spec(loaded, entries, chosen, tier if seeds is None else f"first {seeds} seeds", logs, run_timeout)
-    prepare_study_folder(folder, RUN_SPEC, dump(spec), resume, "suite run", MANIFEST, (SWEEP_RUNS,))
+    prepare_study_folder(folder, SUITE_SPEC, dump(spec), resume, "suite run", MANIFEST, (SWEEP_RUNS,))
     done = read_done(folder)
     todo = [r for r in runs if r.run_id not in done]
     if any(r.log is not None for r in todo):
@@ -281,3 +282,53 @@ def read_scorecard(path: str | Path) -> dict[str, Any]:
     if not isinstance(card, dict) or card.get("format") != SCORECARD_FORMAT or "cases" not in card:
         raise AuvctlError(f"{file}: not a scorecard of format {SCORECARD_FORMAT}")
     return card
+
+
+def gate_scorecards(new: str | Path, baseline: str | Path, quantity: str = "cost", margin: Margin | None = None,
+                    confidence: float = 0.95, strict: bool = False, junit: Path | None = None) -> GateReport:
+    """Gate the scorecard ``new`` on ``baseline`` (each a scorecard.json or a suite run's folder;
+    ``auvctl.analysis.gate``), writing the findings as JUnit XML to ``junit`` when given (its place checked
+    before anything is read); an ``AuvctlError`` (exit 2) on bad input."""
+    from auvctl.analysis.gate import GateReport, Margin, gate, gate_junit, unpaired
+    from auvctl.io.atomic import atomic_write_text, check_target, make_folder
+
+    margin = margin or Margin()
+    if junit is not None:
+        try:
+            check_target(junit, overwrite=True)
+        except AuvctlError as exc:
+            raise AuvctlError(exc.message, hint="choose another --junit FILE") from None
+    new_card, base_card = read_scorecard(new), read_scorecard(baseline)
+    findings = gate(new_card, base_card, quantity, margin, confidence)
+    report = GateReport(str(new), str(baseline), quantity, margin, confidence, strict, findings,
+                        unpaired(new_card, base_card))
+    if junit is not None:
+        make_folder(junit.parent)
+        atomic_write_text(junit, gate_junit(findings, strict, report.properties()), overwrite=True)
+        report = dataclasses.replace(report, junit=junit)
+    return report
+
+
+def report_gate(new: str | Path, baseline: Path, max_regression: str | None, abs_tolerance: Sequence[str],
+                quantity: str | None, junit: Path | None) -> GateReport:
+    """``auvctl report NEW --baseline BASELINE`` on suite runs: the gate (``gate_scorecards``) with
+    ``--max-regression`` as its relative margin and ``--abs-tolerance`` (one AMOUNT, in the quantity's
+    unit) as its absolute one, each the gate's default when not given; ``quantity``: one metric
+    (``--metrics``) or None for the cost."""
+    from auvctl.analysis.gate import COST, Margin
+    from auvctl.analysis.report import parse_regression
+
+    default = Margin()
+    if len(abs_tolerance) > 1 or any("=" in t for t in abs_tolerance):
+        raise AuvctlError("on suite runs --abs-tolerance is one AMOUNT: the gate's absolute margin, in the "
+                          "compared quantity's unit", hint="e.g. --abs-tolerance 0.01")
+    absolute = default.absolute
+    if abs_tolerance:
+        try:
+            absolute = float(abs_tolerance[0])
+        except ValueError:
+            raise AuvctlError(f"--abs-tolerance '{shown(abs_tolerance[0])}': expected an AMOUNT like 0.01") from None
+        if not math.isfinite(absolute) or absolute < 0:
+            raise AuvctlError(f"--abs-tolerance '{shown(abs_tolerance[0])}': must be a finite amount >= 0")
+    relative = default.relative if max_regression is None else parse_regression(max_regression)
+    return gate_scorecards(new, baseline, quantity or COST, Margin(relative, absolute), junit=junit)

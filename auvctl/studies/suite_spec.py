@@ -177,6 +177,19 @@ def load_suite(name: str | Path = DEFAULT_SUITE) -> LoadedSuite:
     return loaded
 
 
+def case_rows(loaded: LoadedSuite) -> list[dict[str, Any]]:
+    """Each case of a loaded suite as a row (``auvctl suite list``): id, duration [s], seeds, envelope,
+    description."""
+    from auvctl.config.scenario import load_scenario
+
+    rows = []
+    for case in loaded.spec.cases:
+        sc = load_scenario(loaded.scenario_path(case.id))
+        rows.append({"id": case.id, "duration": sc.t_end, "seeds": case.seeds, "envelope": dict(case.envelope),
+                     "description": " ".join(sc.description.split())})
+    return rows
+
+
 def tier_seeds(suite: Suite, tier: str, seeds: int | None = None) -> dict[str, list[int]]:
     """Each case's seeds in ``tier`` (``quick``: the first ``quick_seeds``; ``full``: all), or the first
     ``seeds`` when given (a custom tier)."""

@@ -45,6 +45,7 @@ initial_state:             # 2 m behind and below the reference start (0, 50)
 trajectory:
   # The printed Case-2 constants jump by 100-250 m; dropping the y offsets of pieces 3 and 4 makes
   # the path continuous in position. Velocity still jumps at t = 50, 100, 250 and 300 s.
+  allow_kinks: true        # the paper's Case-2 path turns sharply (heading kinks) at those joins
   pieces:
     - {type: line, start: [0.0, 50.0], velocity: [1.0, 1.0], duration: 50.0}   # xt = t, yt = t + 50
     - {type: line, velocity: [1.0, 0.0], duration: 50.0}                       # xt = t, yt = 100

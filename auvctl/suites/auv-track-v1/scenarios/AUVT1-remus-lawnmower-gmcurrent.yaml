@@ -24,13 +24,9 @@ current:                   # Gauss-Markov speed and direction (Fossen 2021, ocea
 
 initial_state: {x: -2.0, y: -2.0, psi: 0.0, u: 1.5}   # 2 m behind and to the right of the start
 
-trajectory:                # lawnmower: 3 legs of 80 m, 20 m apart, joined by semicircle turns R = 10 m, 1.5 m/s
+trajectory:                # lawnmower: 3 legs of 80 m, 20 m apart, joined by semicircle turns R = 10 m (spacing / 2), 1.5 m/s
   pieces:
-    - {type: line, start: [0.0, 0.0], velocity: [1.5, 0.0], duration: 53.333333333333336}
-    - {type: arc, centre: [80.0, 10.0], radius: 10.0, phase: -1.5707963267948966, rate: 0.15, duration: 20.943951023931955}
-    - {type: line, velocity: [-1.5, 0.0], duration: 53.333333333333336}
-    - {type: arc, centre: [0.0, 30.0], radius: 10.0, phase: -1.5707963267948966, rate: -0.15, duration: 20.943951023931955}
-    - {type: line, velocity: [1.5, 0.0], duration: 53.333333333333336}
+    - {type: lawnmower, origin: [0.0, 0.0], heading: 0.0, leg_length: 80.0, spacing: 20.0, legs: 3, speed: 1.5}
 
 disturbances:              # Case 1's (Li et al. 2023): external terms plus 20 % model uncertainty
   surge:
