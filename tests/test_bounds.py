@@ -267,8 +267,8 @@ def test_the_cli_refuses_a_bound_with_the_located_message():
 
 def _pieces_file(n: int) -> str:
     """A continuous trajectory of ``n`` short lines (each starts where the previous one ends, at a corner)."""
-    lines = ["name: long", "trajectory:", "  allow_kinks: true", "  pieces:", "    - {type: line, start: [0.0, 0.0], velocity: [1.0, 0.5], "
-             "duration: 1.0}"]
+    lines = ["name: long", "trajectory:", "  allow_kinks: true", "  pieces:",
+             "    - {type: line, start: [0.0, 0.0], velocity: [1.0, 0.5], duration: 1.0}"]
     lines += [f"    - {{type: line, velocity: [{1.0 + k % 7 / 8}, {0.5 - k % 5 / 4}], duration: 0.5}}"
               for k in range(n)]
     return "\n".join(lines) + "\n"

@@ -187,6 +187,69 @@ def test_the_gate_fails_a_constructed_regression_and_passes_an_improvement(tier,
     assert r.returncode == 0, r.stderr
 
 
+def test_report_shows_a_suite_run_and_gates_it_on_a_baseline(tier, tmp_path):
+    """``auvctl report`` takes a suite run (folder or scorecard): its scorecard, and with --baseline the
+    gate of ``suite compare`` (--max-regression and --abs-tolerance its margins, --junit)."""
+    card = json.loads((tier / "scorecard.json").read_text())
+    r = cli("report", str(tier), "--format", "json")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout) == card
+    r = cli("report", str(tier), "--format", "csv")
+    rows = r.stdout.splitlines()
+    assert rows[0] == "case,entry,rank,cost,ci_low,ci_high,n,failed_runs" and len(rows) == 1 + 2 * 2 + 2
+    smc = card["cases"][1]["results"]["smc"]
+    assert f"AUVT1-remus-line-pathchange,smc,{smc['rank']},{smc['cost']['mean']!r}," in r.stdout
+    worse, better = tmp_path / "worse.json", tmp_path / "better.json"
+    worse.write_text(json.dumps(edited(card, 1.5, 0.3)))
+    better.write_text(json.dumps(edited(card, 0.7, 0.0)))
+    junit = tmp_path / "gate.xml"
+    r = cli("report", str(worse), "--baseline", str(tier), "--junit", str(junit))
+    assert r.returncode == 1, r.stderr
+    assert "FAIL AUVT1-remus-line-pathchange smc: cost worse" in r.stderr
+    suite = ET.parse(junit).getroot().find("testsuite")
+    assert (suite.get("tests"), suite.get("failures")) == ("4", "1")
+    r = cli("report", str(better), "--baseline", str(tier / "scorecard.json"), "--format", "json")
+    assert r.returncode == 0, r.stderr
+    gate = json.loads(r.stdout)
+    assert gate["margin"] == {"relative": 0.05, "absolute": 0.01} and gate["quantity"] == "cost"
+    assert not any(f["fails"] for f in gate["findings"]) and len(gate["findings"]) == 4
+    # a margin as wide as the constructed regression lets it through: the margins are the report's options
+    r = cli("report", str(worse), "--baseline", str(tier), "--max-regression", "100%", "--abs-tolerance", "1",
+            "--format", "json")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["margin"] == {"relative": 1.0, "absolute": 1.0}
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--fail-if", "pos_err_max>1"], "--fail-if checks logs"),
+    (["--junit", "x.xml"], "--max-regression, --abs-tolerance and --junit gate a suite run on a baseline"),
+    (["--baseline", "BASE", "--abs-tolerance", "pos_err_max=1"], "on suite runs --abs-tolerance is one AMOUNT"),
+    (["--baseline", "BASE", "--metrics", "pos_err_max,pos_err_final"], "a suite gate compares one quantity"),
+    (["--baseline", "BASE", "--max-regression", "5"], "did you mean 5%?"),
+])
+def test_report_on_a_suite_run_refuses_what_does_not_apply(tier, tmp_path, args, message):
+    args = [str(tier) if a == "BASE" else str(tmp_path / a) if a == "x.xml" else a for a in args]
+    r = cli("report", str(tier), *args)
+    assert r.returncode == 2 and message in r.stderr and len(r.stderr.strip().splitlines()) <= 2, r.stderr
+    assert not (tmp_path / "x.xml").exists()
+
+
+def test_suite_compare_formats_are_the_one_renderers(tier, tmp_path):
+    card = json.loads((tier / "scorecard.json").read_text())
+    (tmp_path / "worse.json").write_text(json.dumps(edited(card, 1.5, 0.3)))
+    r = cli("suite", "compare", str(tmp_path / "worse.json"), str(tier), "--format", "csv")
+    assert r.returncode == 1, r.stderr
+    rows = [line.split(",") for line in r.stdout.splitlines()]
+    assert rows[0][:4] == ["case", "entry", "quantity", "n"] and len(rows) == 5
+    failing = [row for row in rows[1:] if row[11] == "True"]
+    assert [(row[0], row[1], row[10]) for row in failing] == [("AUVT1-remus-line-pathchange", "smc", "worse")]
+    base = [s["cost"] for s in card["cases"][1]["results"]["smc"]["per_seed"].values()]
+    assert float(failing[0][4]) == pytest.approx(np.mean(base))  # the baseline's mean cost
+    assert float(failing[0][6]) == pytest.approx(np.mean(base) * 0.5 + 0.3)  # new - baseline
+    r = cli("suite", "compare", str(tier), str(tier), "--format", "markdown")
+    assert r.returncode == 0 and r.stdout.count("| non-inferior |") == 4
+
+
 def test_the_gate_refuses_scorecards_that_do_not_pair(tier, tmp_path):
     card = json.loads((tier / "scorecard.json").read_text())
     other = copy.deepcopy(card)
@@ -249,6 +312,25 @@ def test_a_failed_run_is_scored_and_counted_by_reason(tmp_path):
     res = json.loads((out / "scorecard.json").read_text())["cases"][0]["results"]["smc"]
     assert res["failures"] == {"timeout": 2} and res["cost"]["mean"] == 100.0  # the suite's failure_cost
     assert res["metrics"]["pos_err_rms_after"]["n"] == 0
+
+
+def test_tuned_folder_of_best_files_adds_tuned_entries(tmp_path):
+    """``--tuned results/tuned`` (a folder of NAME.best.yaml files): one NAME@tuned entry per controller,
+    with that file's values; a tuned controller not asked for is refused before anything runs."""
+    from auvctl.config.overlay import read_overlay
+    from auvctl.studies.folders import tuned_overlays
+    from auvctl.studies.suite import suite_entries
+
+    builtins = ["neso_backstepping", "no_neso", "smc", "los_pid"]
+    entries = suite_entries(builtins, tuned_overlays([], ROOT / "results/tuned"))
+    assert [e.label for e in entries] == builtins + [f"{c}@tuned" for c in builtins]
+    smc = next(e for e in entries if e.label == "smc@tuned")
+    assert smc.controller == "smc" and list(smc.overrides) == read_overlay(ROOT / "results/tuned/smc.best.yaml").set
+    (tmp_path / "tuned").mkdir()
+    (tmp_path / "tuned" / "los_pid.best.yaml").write_bytes((ROOT / "results/tuned/los_pid.best.yaml").read_bytes())
+    r = cli("suite", "run", "--controllers", "smc", "--tuned", str(tmp_path / "tuned"), "--out", str(tmp_path / "x"))
+    assert r.returncode == 2 and "tuned values given for los_pid" in r.stderr, r.stderr
+    assert not (tmp_path / "x").exists()
 
 
 @pytest.mark.parametrize("args, message", [

@@ -95,6 +95,7 @@ def show(case_id: Annotated[str, typer.Argument(metavar="ID", help="A case ID (a
 @app.command("run", cls=Command, epilog=examples(
     "auvctl suite run --tier quick --controllers smc,los_pid --out runs/suite/quick",
     "auvctl suite run auv-track-v1 --params results/tuned/smc.best.yaml --controllers smc",
+    "auvctl suite run --tier quick --tuned results/tuned --out runs/suite/tuned",
     "auvctl suite run --controllers my_ctrl:SPEC --allow-plugins --tier quick",
     "auvctl suite run --out runs/suite/full --resume --executor dask"))
 def run(
@@ -102,7 +103,8 @@ def run(
     controllers: Annotated[str, typer.Option("--controllers", "-c", metavar="NAMES",
                                              help="Comma-separated controllers (plugins included).")] = BUILT_INS,
     tuned: Annotated[Path | None, typer.Option("--tuned", metavar="DIR",
-                                               help="A folder of tunes (*/best.yaml): adds NAME@tuned entries.")
+                                               help="A folder of tunes (*/best.yaml, or NAME.best.yaml as in "
+                                               "results/tuned): adds NAME@tuned entries.")
                      ] = None,
     params: Annotated[list[Path] | None, typer.Option("--params", metavar="FILE",
                                                       help="A tuned-values file (repeatable): adds NAME@tuned.")

@@ -9,8 +9,7 @@ for tier in full quick; do
     out=runs/suite/auv-track-v1-$tier
     rm -rf "$out"
     auvctl suite run auv-track-v1 --tier "$tier" --controllers neso_backstepping,no_neso,smc,los_pid \
-        --params "$tuned/neso_backstepping.best.yaml" --params "$tuned/no_neso.best.yaml" \
-        --params "$tuned/smc.best.yaml" --params "$tuned/los_pid.best.yaml" --out "$out" || test $? -eq 3
+        --tuned "$tuned" --out "$out" || test $? -eq 3
     mkdir -p "$here/$tier"
     cp "$out/scorecard.json" "$out/scorecard.md" "$here/$tier/"
 done
