@@ -35,6 +35,23 @@ def test_report_kind_by_the_file_each_study_writes(tmp_path):
     assert folders.report_kind([sweep]) is FolderKind.SWEEP
 
 
+def test_report_kind_of_a_suite_run(tmp_path):
+    """A suite run's folder holds a manifest too; its spec (before the scorecard exists) or its scorecard
+    makes it a suite run, as does a JSON file given alone (a scorecard: a log is HDF5)."""
+    suite, done = tmp_path / "suite", tmp_path / "done"
+    for folder in (suite, done):
+        folder.mkdir()
+        (folder / "manifest.jsonl").write_text("")
+    (suite / "suite-run.yaml").write_text("")
+    (done / "scorecard.json").write_text("")
+    assert folders.report_kind([suite]) is FolderKind.SUITE
+    assert folders.report_kind([str(done)]) is FolderKind.SUITE
+    assert folders.report_kind([str(done / "scorecard.json")]) is FolderKind.SUITE
+    assert folders.report_kind([str(done / "scorecard.json"), str(suite)]) is FolderKind.LOGS
+    (suite / "suite-run.yaml").unlink()
+    assert folders.report_kind([suite]) is FolderKind.SWEEP
+
+
 def overlay(path: Path, controller: str | None, value: float) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     head = "" if controller is None else f"controller: {controller}\n"

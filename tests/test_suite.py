@@ -143,6 +143,9 @@ def test_a_two_case_two_seed_tier_end_to_end(tier):
             assert res["cost"]["ci_low"] <= res["cost"]["mean"] <= res["cost"]["ci_high"]
             metric = res["metrics"]["pos_err_rms_after"]
             assert metric["ci_low"] <= metric["mean"] <= metric["ci_high"] and metric["n"] == 2
+            for seed in res["per_seed"].values():  # the distance to the path is at most the distance to the
+                m = seed["metrics"]                 # reference point, on it: its RMS at most the largest error
+                assert 0 < m["cross_track_rms"] <= m["pos_err_max"]
     md = (tier / "scorecard.md").read_text()
     assert "## Leaderboard" in md and "AUVT1-remus-line-pathchange" in md
     assert sorted(p.name for p in (tier / "figures").iterdir()) == sorted(

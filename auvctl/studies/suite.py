@@ -39,7 +39,7 @@ if TYPE_CHECKING:
 
 SCORECARD_MD = "scorecard.md"
 FIGURES = "figures"
-EXTRA_METRICS = ("pos_err_max", "pos_err_final", "sat_frac_T")  # shown beside the cost's terms
+EXTRA_METRICS = ("pos_err_max", "pos_err_final", "cross_track_rms", "sat_frac_T")  # shown beside the cost's terms
 TUNED_SUFFIX = "@tuned"
 Logs = Literal["first", "all", "none"]
 
