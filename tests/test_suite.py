@@ -307,6 +307,20 @@ def test_dask_gives_the_local_processes_scores(tier, tmp_path):
     assert {s: v["cost"] for s, v in dask.items()} == {s: v["cost"] for s, v in local.items()}
 
 
+def test_a_sampled_case_keeps_its_manifest_line(tmp_path):
+    """A 10 Hz sampled-data run's integrator statistics hold an inf (largest_stable_step), which a JSON line
+    refuses; its manifest line leaves them to its log, as a sweep's does, and the suite finishes."""
+    out = tmp_path / "s"
+    r = cli("suite", "run", "--cases", "AUVT1-remus-circle-sampled10hz", "--seeds", "1", "--controllers", "los_pid",
+            "--out", str(out), "--no-figures")
+    assert r.returncode == 0, r.stderr
+    (line,) = [json.loads(x) for x in (out / "manifest.jsonl").read_text().splitlines()]
+    assert line["status"] == "success" and line["integrator"] is None
+    assert line["case"] == "AUVT1-remus-circle-sampled10hz"
+    res = json.loads((out / "scorecard.json").read_text())["cases"][0]["results"]["los_pid"]
+    assert res["n"] == 1 and res["failures"] == {}
+
+
 def test_a_failed_run_is_scored_and_counted_by_reason(tmp_path):
     out = tmp_path / "timeout"
     r = cli("suite", "run", "--cases", "AUVT1-remus-line-pathchange", "--seeds", "2", "--controllers", "smc",

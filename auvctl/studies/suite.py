@@ -75,9 +75,11 @@ class SuiteRun:
     compression: LogCompression
 
     def manifest_row(self, record: RunRecord) -> dict:
-        """Its manifest line: its coordinates, then ``record``'s row."""
+        """Its manifest line: its coordinates, then ``record``'s row without the integrator's statistics, as
+        a sweep's line (its log keeps them; a sampled run's ``largest_stable_step`` may be inf, which a
+        JSON line refuses)."""
         return {"run_id": self.run_id, "case": self.case, "entry": self.entry.label, "seed": self.seed,
-                "draws": self.draws, **record.to_row()}
+                "draws": self.draws, **record.replace(integrator=None).to_row()}
 
 
 def expand(loaded: LoadedSuite, entries: Sequence[Entry], seeds: dict[str, list[int]],
