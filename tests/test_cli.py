@@ -97,6 +97,15 @@ def test_failed_simulation_exits_3_and_keeps_the_partial_log(short_scenario_file
         assert 0 < f.attrs["failure_time"] < 60 and f["time"].shape[0] > 0
 
 
+def test_failed_run_prints_its_failure_once(short_scenario_file, tmp_path):
+    r = invoke("run", str(short_scenario_file), "-o", str(tmp_path / "div.h5"), "--set", "integrator.method=rk4",
+               "--set", "integrator.step=2e-3")
+    assert r.exit_code == 3
+    assert (r.stdout + r.stderr).count("the closed loop diverged") == 1, r.output
+    assert "simulation failed: the state controller/" in r.stderr
+    assert "\nfailed; rk4: " in r.stdout  # the outcome and the integrator's effort stay in the summary
+
+
 def test_validate_ok():
     r = invoke("validate", str(SCENARIOS / "paper_case2_printed.yaml"))
     assert r.exit_code == 0

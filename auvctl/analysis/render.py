@@ -150,9 +150,11 @@ def metrics_table(metrics: Mapping[str, float | None], title: str) -> Table:
                  [[name, format_value(value), unit(name)] for name, value in metrics.items()])
 
 
-def run_summary(status: str, message: str, stats: Mapping[str, Any], log: Path, metrics_file: Path) -> str:
-    """The lines under ``auvctl run``'s table: outcome, integrator effort, where the log and metrics went."""
-    return (f"{status}: {message}; {stats['method']}: {stats['n_steps']} steps, {stats['n_rhs']} RHS evaluations, "
+def run_summary(status: str, message: str | None, stats: Mapping[str, Any], log: Path, metrics_file: Path) -> str:
+    """The lines under ``auvctl run``'s table: outcome (its message unless None: a failure's is the error line
+    under it, printed once), integrator effort, where the log and metrics went."""
+    outcome = status if message is None else f"{status}: {message}"
+    return (f"{outcome}; {stats['method']}: {stats['n_steps']} steps, {stats['n_rhs']} RHS evaluations, "
             f"{stats['n_jac']} Jacobians{implicit_summary(stats)}; wall time {stats['wall_time']:.2f} s\nlog: {log}\n"
             f"metrics: {metrics_file}")
 
@@ -437,7 +439,8 @@ def objective_terms_table(terms: Sequence[tuple[str, float | None]], objective: 
 
 def run_output(record: RunRecord, title: str, log: Path, metrics_file: Path) -> Output:
     """``auvctl run``: the metrics table with the outcome under it; JSON: the record's row."""
-    summary = run_summary(record.status, record.message, record.integrator or {}, log, metrics_file)
+    message = record.message if record.ok else None  # a failure's message is the command's error line
+    summary = run_summary(record.status, message, record.integrator or {}, log, metrics_file)
     return Output(metrics_table(record.metrics, title), {Format.json: lambda: json_text(record.to_row())}, [summary])
 
 
