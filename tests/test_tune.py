@@ -346,3 +346,34 @@ def test_overlay_errors_are_located(tmp_path, text, fragment):
     path.write_text(text)
     with pytest.raises((ScenarioError, ScenarioErrors), match=fragment):
         load_overlay(path)
+
+
+def test_a_tune_folder_stores_no_absolute_path_and_moves_with_its_scenarios(tmp_path, monkeypatch):
+    import shutil
+
+    from auvctl.io.study_folder import TUNE_SPEC
+    from auvctl.studies.tune import spec_yaml
+    from auvctl.studies.tune_spec import tune_from_scenarios
+
+    old = tmp_path / "old"
+    (old / "scen").mkdir(parents=True)
+    shutil.copy(SCENARIOS / "paper_case2.yaml", old / "scen" / "case2.yaml")
+    monkeypatch.chdir(old)
+    extra = {"controller": "smc", "params": {KT: "0.2:50:log"}, "objective": "pos_err_rms", "budget": 2,
+             "method": "random", "set": ["duration=5"]}
+    spec, base = tune_from_scenarios(["scen/case2.yaml"], extra)
+    done = run_tune(spec, base, Path("runs/t"), workers=1)
+    stored = (old / "runs/t" / TUNE_SPEC).read_text()
+    assert str(tmp_path) not in stored and "- ../../scen/case2.yaml" in stored
+    assert {run["run_id"] for row in read_history(old / "runs/t") for run in row["runs"]} == {"scen/case2.yaml"}
+
+    new = tmp_path / "new"
+    shutil.move(old, new)  # the project moved: its tune folder resumes there (nothing left to run)
+    monkeypatch.chdir(new)
+    spec, base = tune_from_scenarios(["scen/case2.yaml"], extra)
+    again = run_tune(spec, base, Path("runs/t"), workers=1, resume=True)
+    assert again.simulated == 0 and again.history == done.history
+
+    (new / "runs/t" / TUNE_SPEC).write_text(spec_yaml(spec, base, None))  # a folder written before: absolute
+    assert str(new / "scen" / "case2.yaml") in (new / "runs/t" / TUNE_SPEC).read_text()
+    assert run_tune(spec, base, Path("runs/t"), workers=1, resume=True).simulated == 0

@@ -109,10 +109,14 @@ def read_history(folder: str | Path) -> list[dict]:
     return list(rows.values())
 
 
-def _spec_yaml(spec: TuneSpec, base_dir: Path) -> str:
+def spec_yaml(spec: TuneSpec, base_dir: Path, folder: Path | None) -> str:
+    """The resolved spec a tune folder keeps: its scenarios relative to ``folder`` (the folder and its
+    scenarios can move together; no machine path is stored), or absolute where ``folder`` is None (the form
+    of tune folders written before, still resumed)."""
     from auvctl.config.strict_yaml import dump
 
-    scenarios = [str(resolve_path(base_dir, s).resolve()) for s in spec.scenarios]
+    paths = [resolve_path(base_dir, s).resolve() for s in spec.scenarios]
+    scenarios = [str(p) if folder is None else Path(os.path.relpath(p, folder.resolve())).as_posix() for p in paths]
     return dump({**spec.model_dump(mode="json"), "scenarios": scenarios})
 
 
@@ -137,7 +141,11 @@ def run_tune(
 
     folder = Path(out_dir)
     training = training_scenarios(spec, base_dir)
-    prepare_study_folder(folder, TUNE_SPEC, _spec_yaml(spec, base_dir), resume, "tune", HISTORY,
+    resolved = spec_yaml(spec, base_dir, folder)
+    if resume and (folder / TUNE_SPEC).is_file():  # an older folder's absolute paths: the same tune, resumed
+        absolute = spec_yaml(spec, base_dir, None)
+        resolved = absolute if (folder / TUNE_SPEC).read_text(encoding="utf-8") == absolute else resolved
+    prepare_study_folder(folder, TUNE_SPEC, resolved, resume, "tune", HISTORY,
                          files=(BEST, CONVERGENCE))
     rows = read_history(folder)
     if rows and set(rows[0]["params"]) != set(spec.params):

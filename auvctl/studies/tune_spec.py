@@ -193,8 +193,9 @@ def tune_of(source: SpecSource, base_dir: Path, extra: dict | None = None) -> Tu
 
 
 def tune_from_scenarios(scenarios: list[str | Path], extra: dict) -> tuple[TuneSpec, Path]:
-    """A tune of the scenario files ``scenarios`` described by command-line ``extra`` entries alone."""
-    data = {"scenarios": [str(Path(p).resolve()) for p in scenarios], **extra}
+    """A tune of the scenario files ``scenarios`` described by command-line ``extra`` entries alone; each is
+    named (in the history's run ids) as given, relative to the working folder."""
+    data = {"scenarios": [str(p) for p in scenarios], **extra}
     spec = validate_spec(TuneSpec, data, "<command line>")
     training_scenarios(spec, Path.cwd(), "<command line>", {})
     return spec, Path.cwd()
