@@ -154,6 +154,15 @@ def test_cli_json_and_csv_parse(tmp_path):
     assert float(smc_max["ratio_to_baseline"]) == pytest.approx(data["runs"][1]["ratios"]["pos_err_max"])
 
 
+def test_cli_compares_every_built_in_controller_by_default(tmp_path, broken_controllers):
+    from auvctl.controllers import built_in_controllers
+
+    assert built_in_controllers() == ["neso_backstepping", "no_neso", "smc", "los_pid"]  # test_explodes: not built in
+    r = _cli("--out", str(tmp_path), "--json")
+    assert r.exit_code == 0, r.output
+    assert [run["controller"] for run in json.loads(r.stdout)["runs"]] == built_in_controllers()
+
+
 def test_cli_failed_run_exit_3_others_shown(tmp_path, broken_controllers):
     r = _cli("-c", "neso_backstepping,test_explodes,smc", "--out", str(tmp_path))
     assert r.exit_code == 3

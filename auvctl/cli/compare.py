@@ -50,9 +50,10 @@ EPILOG = examples(
 def compare(
     scenario: ScenarioArgument,
     controllers_: Annotated[
-        str, typer.Option("--controllers", "-c", metavar="NAMES",
-                          help="Comma-separated controller names (auvctl controllers).")
-    ] = "neso_backstepping,no_neso,smc",
+        str | None, typer.Option("--controllers", "-c", metavar="NAMES",
+                                 help="Comma-separated controller names (auvctl controllers; default: every "
+                                 "built-in one).")
+    ] = None,
     baseline: Annotated[
         str | None, typer.Option(metavar="NAME", help="Controller the ratios divide by (default: the first).")
     ] = None,
@@ -93,12 +94,13 @@ def compare(
     run's log (exit 130 or 143).
     """
     from auvctl.config.scenario import load_scenario
+    from auvctl.controllers import built_in_controllers
     from auvctl.studies.compare import compare as compare_runs
     from auvctl.studies.folders import check_figures, default_compare_folder, tuned_overlays
 
     if as_json and as_csv:
         fail(AuvctlError("--json and --csv cannot be used together"))
-    names = comma_list(controllers_)
+    names = built_in_controllers() if controllers_ is None else comma_list(controllers_)
     notes: list[str] = []
     try:
         shown_metrics = metric_names(metrics_)

@@ -16,7 +16,7 @@ from auvctl.core.registry import Registry, UnknownNameError, allow_plugins
 
 __all__ = [
     "ENTRY_POINT_GROUP", "ControllerGains", "ControllerOptions", "ControllerSpec", "UnknownControllerError",
-    "allow_plugins", "check_controller", "check_controller_reference", "get_controller", "list_controllers",
+    "allow_plugins", "built_in_controllers", "check_controller", "check_controller_reference", "get_controller", "list_controllers",
     "plugin_errors", "register", "temporary",
 ]
 
@@ -34,13 +34,15 @@ REGISTRY: Registry[ControllerSpec] = Registry(ControllerSpec, ENTRY_POINT_GROUP,
 # The registry's operations under this kind's names (``auvctl.core.registry.Registry``, shared with vehicles):
 # register(spec, replace=, source=), temporary(*specs) for a with block, get_controller(name, search_dir)
 # (a module:attribute reference imported only while plugins are allowed), check_controller_reference
-# (validate: nothing imported), controller_source(name), list_controllers(), plugin_errors().
+# (validate: nothing imported), controller_source(name), list_controllers(), built_in_controllers() (names),
+# plugin_errors().
 register = REGISTRY.register
 temporary = REGISTRY.temporary
 get_controller = REGISTRY.get
 check_controller_reference = REGISTRY.check_reference
 controller_source = REGISTRY.source
 list_controllers = REGISTRY.all
+built_in_controllers = REGISTRY.built_ins
 plugin_errors = REGISTRY.plugin_errors
 
 

@@ -227,6 +227,10 @@ class Registry(Generic[Spec]):
         self._load_plugins()
         return list(self._specs.values())
 
+    def built_ins(self) -> list[str]:
+        """The names registered as built-in, in registration order (no plugin loaded): a command's default set."""
+        return [name for name, source in self._sources.items() if source == "built-in"]
+
     def plugin_errors(self) -> dict[str, str]:
         """Entry points that failed to load, with the reason."""
         self._load_plugins()
