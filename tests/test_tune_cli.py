@@ -70,3 +70,19 @@ def test_compare_tuned_folder_and_params(tuned, tmp_path):
         compare(sc, ["neso_backstepping"], tuned={"smc": ["controller.gains.kT=1.0"]})
     r = cli("compare", str(CASE2), "--tuned", str(tmp_path))
     assert r.returncode == 2 and "no */best.yaml" in r.stderr
+
+
+def test_tune_takes_the_shared_figure_options(tmp_path):
+    from conftest import invoke_cli
+
+    args = ["tune", str(CASE2), "-c", "smc", "-p", "controller.gains.kT=0.2:10:log", "--objective", "pos_err_rms",
+            "--budget", "2", "--method", "random", "--set", "duration=5", "--workers", "1"]
+    taken = tmp_path / "taken"
+    taken.write_text("not a folder")
+    r = invoke_cli(*args, "--out", str(tmp_path / "refused"), "--plots", str(taken), "--svg")
+    assert r.returncode == 2 and "not a folder" in r.stderr and not (tmp_path / "refused").exists()  # before a run
+    r = invoke_cli(*args, "--out", str(tmp_path / "t"), "--plots", str(tmp_path / "figs"), "--svg")
+    assert r.returncode == 0, r.stderr
+    figure = tmp_path / "figs" / "convergence.svg"
+    assert f"figures: {figure}" in r.stderr and figure.read_text().lstrip().startswith("<?xml")
+    assert (tmp_path / "t" / "convergence.png").stat().st_size > 0  # the folder's own figure stays

@@ -33,6 +33,8 @@ MARKS_PER_LINE = 12  # markers along each controller's line, so that overlapping
 TRUE_STYLE: dict[str, Any] = {"color": "0.65", "lw": 3.5, "solid_capstyle": "butt", "zorder": 1}
 LIMIT_STYLE: dict[str, Any] = {"color": "k", "lw": 1.0, "ls": (0, (8, 4)), "zorder": 1.5}
 ZOOM_WIDTH = 0.4  # width of the start-up column relative to a full one
+LOG_AXIS_DECADES = 1.0  # a tune's objectives spanning this many decades or more are drawn on a log axis
+LABELLED_MINOR_DECADES = 2.0  # ... whose 2x and 5x ticks are labelled too where they span fewer
 
 
 def pyplot() -> ModuleType:
@@ -371,21 +373,55 @@ def plot_logs(results: list[SimulationResult], keys: list[str], path: Path, labe
     return save(fig, path)
 
 
-def plot_convergence(history_rows: list[dict], path: str | Path) -> Path:
-    """Each evaluation's objective (penalised ones marked) and the best so far against its index."""
+def objective_label(objective: str) -> str:
+    """The y label of an objective: a metric with its unit (``pos_err_rms [m]``), or the expression with the
+    unit of each metric it names (``... (effort_T [N^2 s], pos_err_rms_after [m])``)."""
+    import re
+
+    from auvctl.analysis.metrics import METRICS
+
+    text = objective.strip()
+    if text in METRICS:
+        return f"{text} [{METRICS[text].unit}]"
+    named = sorted({name for name in re.findall(r"[A-Za-z_]\w*", text) if name in METRICS})
+    units = ", ".join(f"{name} [{METRICS[name].unit}]" for name in named)
+    return f"{text}\n({units})" if units else text
+
+
+def figure_convergence(history_rows: list[dict], objective: str = "objective") -> Figure:
+    """Each evaluation's objective (penalised ones marked) and the best so far against its index. Objectives
+    > 0 spanning a decade or more are on a log axis labelled in plain numbers (``0.05``, not ``5x10^-2``) at
+    decades, and at 2 and 5 times them too where it spans under two; else a linear axis without an offset.
+    Evaluations are whole numbers."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter
+
     plt = pyplot()
     index = np.array([row["index"] for row in history_rows], dtype=int)
-    objective = np.array([row["objective"] for row in history_rows], dtype=float)
+    values = np.array([row["objective"] for row in history_rows], dtype=float)
     penalised = np.array([bool(row["penalised"]) for row in history_rows], dtype=bool)
     fig, ax = plt.subplots(figsize=(9, 5))
-    ax.plot(index[~penalised], objective[~penalised], "o", ms=4, alpha=0.6, label="evaluation")
+    ax.plot(index[~penalised], values[~penalised], "o", ms=4, alpha=0.6, label="evaluation")
     if penalised.any():
-        ax.plot(index[penalised], objective[penalised], "x", color="tab:red", ms=5, label="penalised")
-    ax.step(index, np.minimum.accumulate(objective), where="post", color="k", lw=1.5, label="best so far")
-    if objective.size and (objective > 0).all():
+        ax.plot(index[penalised], values[penalised], "x", color="tab:red", ms=5, label="penalised")
+    ax.step(index, np.minimum.accumulate(values), where="post", color="k", lw=1.5, label="best so far")
+    decades = float(np.log10(values.max() / values.min())) if values.size and (values > 0).all() else 0.0
+    if decades >= LOG_AXIS_DECADES:
         ax.set_yscale("log")
-    ax.set(xlabel="evaluation", ylabel="objective", title="tuning convergence")
+        plain = FuncFormatter(lambda v, _: f"{v:.6g}")
+        ax.yaxis.set_major_locator(LogLocator(base=10))
+        ax.yaxis.set_major_formatter(plain)
+        ax.yaxis.set_minor_locator(LogLocator(base=10, subs=(2.0, 5.0)))
+        ax.yaxis.set_minor_formatter(plain if decades < LABELLED_MINOR_DECADES else NullFormatter())
+    else:
+        ax.ticklabel_format(axis="y", style="plain", useOffset=False)
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.set(xlabel="evaluation (parameter set)", ylabel=objective_label(objective), title="tuning convergence")
     ax.grid(alpha=0.3)
     ax.legend()
     fig.tight_layout()
-    return save(fig, Path(path))
+    return fig
+
+
+def plot_convergence(history_rows: list[dict], path: str | Path, objective: str = "objective") -> Path:
+    """Save ``figure_convergence`` of a tune's history to ``path`` (png or svg by its suffix)."""
+    return save(figure_convergence(history_rows, objective), Path(path))

@@ -202,9 +202,12 @@ def report_tune(folder: Path, fmt: Format, plots: Path | None = None, svg: bool 
     """``auvctl report TUNE_DIR``: every evaluation of a tune, best first (table, JSON, CSV, Markdown);
     with ``plots``, its convergence figure there; with ``html``, the page of both."""
     from auvctl.analysis.plots import plot_convergence
-    from auvctl.studies.tune import read_history
+    from auvctl.studies.tune import read_history, tuned_objective
 
-    history = read_history(folder)
+    try:
+        history, objective = read_history(folder), tuned_objective(folder)
+    except AuvctlError as exc:
+        fail(exc)
     rows = render.best_first(history)
     output = render.tune_history_output(folder, rows)
     emit(output, fmt)
@@ -212,7 +215,7 @@ def report_tune(folder: Path, fmt: Format, plots: Path | None = None, svg: bool 
         if not history:
             fail(AuvctlError(f"{folder}: no evaluations yet, so no convergence figure"))
         try:
-            path = plot_convergence(history, plots / f"convergence.{figure_format(svg)}")
+            path = plot_convergence(history, plots / f"convergence.{figure_format(svg)}", objective)
         except AuvctlError as exc:  # a figure's place holds something that is not a regular file
             fail(exc)
         tell(f"figures: {path}")
@@ -220,7 +223,8 @@ def report_tune(folder: Path, fmt: Format, plots: Path | None = None, svg: bool 
         from auvctl.analysis.html import svg_figures, tune_report
 
         write_page(html, lambda: tune_report(output, folder, rows, svg_figures(
-            lambda out: [plot_convergence(history, out / "convergence.svg")] if history else [], lambda p: False)))
+            lambda out: [plot_convergence(history, out / "convergence.svg", objective)] if history else [],
+            lambda p: False)))
 
 
 def report_sweep(folder: Path, fmt: Format, metrics_: str | None, by: Grouping, plots: Path | None,

@@ -25,10 +25,13 @@ from auvctl.cli.options import (
     AllowPluginsOption,
     Executor,
     ExecutorOption,
+    PlotsOption,
     SchedulerOption,
     SetOption,
+    SvgOption,
     WorkersOption,
     choices,
+    figure_format,
     key_values,
     make_executor,
 )
@@ -93,16 +96,19 @@ def tune(
         typer.Option("--resume", help="Continue the tune in --out; finished evaluations are not re-simulated."),
     ] = False,
     allow_plugins: AllowPluginsOption = False,
+    plots: PlotsOption = None,
+    svg: SvgOption = False,
 ) -> None:
     """Tune a controller's parameters on training scenarios; every evaluation is kept as it finishes.
 
     Writes OUT/history.jsonl (every parameter set: values, objective, metrics, statuses, why it was
     penalised), OUT/best.yaml (an overlay for `auvctl run --params` and `auvctl compare --params`),
-    and OUT/convergence.png. A run that fails or breaks a constraint is penalised, never dropped;
-    exit 3 when every evaluated set had a failed run (nothing was tuned).
+    and OUT/convergence.png (also into --plots DIR, as SVG with --svg). A run that fails or breaks a
+    constraint is penalised, never dropped; exit 3 when every evaluated set had a failed run (nothing was tuned).
     Ctrl-C stops (exit 130); --resume continues with the same result as an uninterrupted tune.
     """
     from auvctl.analysis.plots import plot_convergence
+    from auvctl.io.atomic import check_folder_target, check_target
     from auvctl.io.study_folder import CONVERGENCE, HISTORY
     from auvctl.studies.executors import DaskExecutor
     from auvctl.studies.folders import default_tune_folder
@@ -127,6 +133,8 @@ def tune(
         else:
             spec, base_dir = tune_from_scenarios(list(sources), extra)
         runner = make_executor(executor, scheduler, workers)
+        figure = None if plots is None else check_target(  # its place checked before the tune
+            check_folder_target(plots) / f"convergence.{figure_format(svg)}", overwrite=True)
     except AuvctlError as exc:
         fail(exc)
     folder = out_dir if out_dir is not None else default_tune_folder(spec.controller)
@@ -142,7 +150,12 @@ def tune(
         if isinstance(runner, DaskExecutor):
             runner.close()
     if result.history:
-        plot_convergence(result.history, folder / CONVERGENCE)
+        plot_convergence(result.history, folder / CONVERGENCE, spec.objective)
+        if figure is not None:
+            try:
+                tell(f"figures: {plot_convergence(result.history, figure, spec.objective)}")
+            except AuvctlError as exc:  # its place was taken while the tune ran
+                fail(exc)
     terms = term_values(spec, best_row(result.history)) if result.history else []
     emit(render.tuned_output(spec.controller, spec.objective, spec.params, result.best_params,
                              result.best_objective, result.evaluations, result.simulated, folder,

@@ -16,8 +16,8 @@ from auvctl.core.registry import Registry, UnknownNameError, allow_plugins
 
 __all__ = [
     "ENTRY_POINT_GROUP", "ControllerGains", "ControllerOptions", "ControllerSpec", "UnknownControllerError",
-    "allow_plugins", "built_in_controllers", "check_controller", "check_controller_reference", "get_controller", "list_controllers",
-    "plugin_errors", "register", "temporary",
+    "allow_plugins", "built_in_controllers", "check_controller", "check_controller_reference", "get_controller",
+    "list_controllers", "plugin_errors", "register", "temporary",
 ]
 
 ENTRY_POINT_GROUP = "auvctl.controllers"

@@ -109,6 +109,16 @@ def read_history(folder: str | Path) -> list[dict]:
     return list(rows.values())
 
 
+def tuned_objective(folder: str | Path) -> str:
+    """The objective a tune folder minimised (its ``best.yaml``'s), for its figure's axis; ``objective`` where
+    the folder has no best set yet or it names none (an ``AuvctlError`` at FILE:LINE: a malformed best.yaml)."""
+    from auvctl.config.overlay import read_overlay
+
+    path = Path(folder) / BEST
+    objective = read_overlay(path).objective if path.is_file() else None
+    return objective or "objective"
+
+
 def spec_yaml(spec: TuneSpec, base_dir: Path, folder: Path | None) -> str:
     """The resolved spec a tune folder keeps: its scenarios relative to ``folder`` (the folder and its
     scenarios can move together; no machine path is stored), or absolute where ``folder`` is None (the form
