@@ -323,3 +323,14 @@ def test_every_shell_block_is_valid_bash() -> None:
         if p.returncode != 0:
             bad.append(f"{block.id}: {p.stderr.strip()}")
     assert not bad, "\n".join(bad)
+
+
+def test_every_shipped_scenario_is_listed() -> None:
+    """README's 'Shipped scenarios' and docs/scenario.md's table name every file in scenarios/ (issue 25: the
+    list had drifted from the folder)."""
+    shipped = {f"scenarios/{p.name}" for p in (ROOT / "scenarios").glob("*.yaml")}
+    readme = (ROOT / "README.md").read_text(encoding="utf-8").split("Shipped scenarios:", 1)[1].split("\n\n", 2)[1]
+    table = (ROOT / "docs" / "scenario.md").read_text(encoding="utf-8").split("## Shipped scenarios", 1)[1]
+    for where, text in (("README.md", readme), ("docs/scenario.md", table)):
+        missing = sorted(name for name in shipped if f"`{name}`" not in text)
+        assert not missing, f"{where} does not list {missing}"
