@@ -112,6 +112,13 @@ def test_validate_ok():
     assert "ok" in r.stdout and "3 position jump(s) allowed" in r.stdout
 
 
+def test_validate_help_says_allow_plugins_imports_nothing_there():
+    validate, run = invoke("validate", "--help").stdout, invoke("run", "--help").stdout
+    line = next(x for x in validate.splitlines() if x.strip().startswith("--allow-plugins"))
+    assert "nothing is imported" in line and "runs their code" not in line
+    assert "runs their code" in next(x for x in run.splitlines() if x.strip().startswith("--allow-plugins"))
+
+
 def test_validate_checks_every_file_and_fails_if_any_is_bad():
     bad = Path(__file__).resolve().parent / "data" / "bad" / "typo_key.yaml"
     r = invoke("validate", str(SCENARIOS / "paper_case1.yaml"), str(bad), str(SCENARIOS / "paper_case2.yaml"))

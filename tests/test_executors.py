@@ -190,7 +190,7 @@ def dask_cluster(tmp_path: Path) -> Iterator[str]:
     """A scheduler and two one-thread workers on loopback, each a ``dask`` subprocess; the address."""
     dask = Path(sys.executable).parent / "dask"
     if not dask.exists():
-        pytest.skip("needs dask's command line (pip install 'auvctl[dask]')")
+        pytest.skip("needs dask's command line (pip install -e '.[dask]')")
     env = {**os.environ, "AUVCTL_ALLOW_PLUGINS": "1", "DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": "0"}
     info = tmp_path / "scheduler.json"
     procs = [subprocess.Popen([str(dask), "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
@@ -257,3 +257,13 @@ def test_cli_tune_refuses_a_bad_scheduler_address_before_running(tmp_path):
                         "--out", str(tmp_path / "t")], capture_output=True, text=True, timeout=300)
     assert r.returncode != 0 and "port 99999 is not in 1-65535" in r.stderr and "Traceback" not in r.stderr
     assert not (tmp_path / "t").exists()
+
+
+def test_dask_missing_hints_the_install_the_readme_gives(monkeypatch):
+    from auvctl.core.errors import AuvctlError
+
+    monkeypatch.setitem(sys.modules, "distributed", None)  # as if not installed: its import raises ImportError
+    with pytest.raises(AuvctlError) as caught:
+        DaskExecutor()
+    assert caught.value.hint is not None and "pip install -e '.[dask]'" in caught.value.hint
+    assert "pip install -e '.[dask]'" in (Path(__file__).resolve().parents[1] / "README.md").read_text()

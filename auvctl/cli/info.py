@@ -14,11 +14,11 @@ from auvctl.cli.console import EXIT_USAGE, note, print_error, print_json, print_
 from auvctl.cli.help import examples
 from auvctl.cli.notices import lint, tell_notes
 from auvctl.cli.options import (
-    AllowPluginsOption,
     ControllerOption,
     RegistryJsonOption,
     ScenariosArgument,
     SetOption,
+    allow_plugins_until_exit,
 )
 from auvctl.core.errors import AuvctlError
 
@@ -46,12 +46,16 @@ METRICS_EPILOG = examples(
 )
 
 
+ValidateAllowPluginsOption = Annotated[bool, typer.Option(
+    "--allow-plugins", callback=allow_plugins_until_exit,
+    help="Accept the module:attribute controllers and vehicles that the files or the options name: only their syntax "
+    "is checked, nothing is imported (their module is imported when the scenario runs, with its own opt-in).")]
 ExplainOption = Annotated[bool, typer.Option(
     "--explain", help="Also print the pieces a scenario's trajectory became: one line each (type, start, end, times).")]
 
 
 def validate(scenarios: ScenariosArgument, controller: ControllerOption = None, overrides: SetOption = None,
-             allow_plugins: AllowPluginsOption = False, explain: ExplainOption = False) -> None:
+             allow_plugins: ValidateAllowPluginsOption = False, explain: ExplainOption = False) -> None:
     """Check scenario, sweep and tune files without running them; one summary line per valid file, the
     errors of the others, and the scenario lint's warnings on stderr.
 

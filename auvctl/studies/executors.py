@@ -265,7 +265,8 @@ class DaskExecutor:
             import dask
             from distributed import Client, LocalCluster
         except ImportError:
-            raise AuvctlError("--executor dask needs dask.distributed", hint="pip install 'auvctl[dask]'") from None
+            raise AuvctlError("--executor dask needs dask.distributed",
+                              hint="pip install -e '.[dask]' in the auvctl checkout (README)") from None
         self.cluster = None
         self.shares_files = not scheduler  # a local cluster's workers run here; a scheduler's may run anywhere
         if scheduler:
