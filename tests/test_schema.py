@@ -82,6 +82,9 @@ def test_committed_schema_is_what_auvctl_schema_writes(kind, tmp_path):
     r = runner.invoke(app, ["schema", "--kind", kind, "--out", str(out)])
     assert r.exit_code == 0 and r.stdout == "" and f"wrote {out}" in r.stderr, r.output
     assert out.read_text() == committed  # replaced
+    made = tmp_path / "new" / "sub" / f"{kind}.json"  # a missing folder is made, as by every command's --out
+    assert runner.invoke(app, ["schema", "--kind", kind, "--out", str(made)]).exit_code == 0
+    assert made.read_text() == committed
 
 
 @pytest.mark.parametrize("kind", KINDS)

@@ -49,7 +49,7 @@ def schema(
     ),
     out: Annotated[
         Path | None, typer.Option("--out", "-o", metavar="FILE",
-                                  help="Write the schema to this file (replaced) instead of stdout.")
+                                  help="Write the schema to this file (replaced; its folders made) instead of stdout.")
     ] = None,
 ) -> None:
     """Print the JSON Schema (draft 2020-12) of scenario, sweep or tune files: every key with its
@@ -59,13 +59,14 @@ def schema(
     controllers and vehicles registered here (auvctl controllers, auvctl vehicles).
     """
     from auvctl.analysis.render import json_text
-    from auvctl.io.atomic import atomic_write_text
+    from auvctl.io.atomic import atomic_write_text, make_folder
 
     data = generate(kind)
     if out is None:
         print_json(data)
         return
     try:
+        make_folder(out.parent)  # as every command's --out: a missing folder is made (README's exit codes)
         atomic_write_text(out, json_text(data) + "\n", overwrite=True)
     except AuvctlError as exc:
         fail(exc)
