@@ -334,3 +334,13 @@ def test_every_shipped_scenario_is_listed() -> None:
     for where, text in (("README.md", readme), ("docs/scenario.md", table)):
         missing = sorted(name for name in shipped if f"`{name}`" not in text)
         assert not missing, f"{where} does not list {missing}"
+
+
+def test_the_exit_code_table_is_the_code() -> None:
+    """README's exit-code table has a row for each ``EXIT_*`` code of cli/console.py and no other."""
+    from auvctl.cli import console
+
+    codes = {value for name, value in vars(console).items() if name.startswith("EXIT_") and isinstance(value, int)}
+    text = (ROOT / "README.md").read_text(encoding="utf-8").split("- Exit codes", 1)[1].split("\n\n- ", 1)[0]
+    rows = {int(m[1]) for m in re.finditer(r"^\s*\| (\d+) \|", text, re.MULTILINE)}
+    assert rows == codes, f"README's rows {sorted(rows)}, the code's {sorted(codes)}"
