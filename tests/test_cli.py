@@ -97,10 +97,26 @@ def test_failed_simulation_exits_3_and_keeps_the_partial_log(short_scenario_file
         assert 0 < f.attrs["failure_time"] < 60 and f["time"].shape[0] > 0
 
 
+def test_failed_run_prints_its_failure_once(short_scenario_file, tmp_path):
+    r = invoke("run", str(short_scenario_file), "-o", str(tmp_path / "div.h5"), "--set", "integrator.method=rk4",
+               "--set", "integrator.step=2e-3")
+    assert r.exit_code == 3
+    assert (r.stdout + r.stderr).count("the closed loop diverged") == 1, r.output
+    assert "simulation failed: the state controller/" in r.stderr
+    assert "\nfailed; rk4: " in r.stdout  # the outcome and the integrator's effort stay in the summary
+
+
 def test_validate_ok():
     r = invoke("validate", str(SCENARIOS / "paper_case2_printed.yaml"))
     assert r.exit_code == 0
     assert "ok" in r.stdout and "3 position jump(s) allowed" in r.stdout
+
+
+def test_validate_help_says_allow_plugins_imports_nothing_there():
+    validate, run = invoke("validate", "--help").stdout, invoke("run", "--help").stdout
+    line = next(x for x in validate.splitlines() if x.strip().startswith("--allow-plugins"))
+    assert "nothing is imported" in line and "runs their code" not in line
+    assert "runs their code" in next(x for x in run.splitlines() if x.strip().startswith("--allow-plugins"))
 
 
 def test_validate_checks_every_file_and_fails_if_any_is_bad():

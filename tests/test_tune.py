@@ -346,3 +346,59 @@ def test_overlay_errors_are_located(tmp_path, text, fragment):
     path.write_text(text)
     with pytest.raises((ScenarioError, ScenarioErrors), match=fragment):
         load_overlay(path)
+
+
+def test_a_tune_folder_stores_no_absolute_path_and_moves_with_its_scenarios(tmp_path, monkeypatch):
+    import shutil
+
+    from auvctl.io.study_folder import TUNE_SPEC
+    from auvctl.studies.tune import spec_yaml
+    from auvctl.studies.tune_spec import tune_from_scenarios
+
+    old = tmp_path / "old"
+    (old / "scen").mkdir(parents=True)
+    shutil.copy(SCENARIOS / "paper_case2.yaml", old / "scen" / "case2.yaml")
+    monkeypatch.chdir(old)
+    extra = {"controller": "smc", "params": {KT: "0.2:50:log"}, "objective": "pos_err_rms", "budget": 2,
+             "method": "random", "set": ["duration=5"]}
+    spec, base = tune_from_scenarios(["scen/case2.yaml"], extra)
+    done = run_tune(spec, base, Path("runs/t"), workers=1)
+    stored = (old / "runs/t" / TUNE_SPEC).read_text()
+    assert str(tmp_path) not in stored and "- ../../scen/case2.yaml" in stored
+    assert {run["run_id"] for row in read_history(old / "runs/t") for run in row["runs"]} == {"scen/case2.yaml"}
+
+    new = tmp_path / "new"
+    shutil.move(old, new)  # the project moved: its tune folder resumes there (nothing left to run)
+    monkeypatch.chdir(new)
+    spec, base = tune_from_scenarios(["scen/case2.yaml"], extra)
+    again = run_tune(spec, base, Path("runs/t"), workers=1, resume=True)
+    assert again.simulated == 0 and again.history == done.history
+
+    (new / "runs/t" / TUNE_SPEC).write_text(spec_yaml(spec, base, None))  # a folder written before: absolute
+    assert str(new / "scen" / "case2.yaml") in (new / "runs/t" / TUNE_SPEC).read_text()
+    assert run_tune(spec, base, Path("runs/t"), workers=1, resume=True).simulated == 0
+
+
+def test_the_convergence_figure_labels_its_axes_in_plain_numbers_and_units():
+    from auvctl.analysis.plots import figure_convergence, objective_label, pyplot
+
+    def labels(rows, objective):
+        fig = figure_convergence(rows, objective)
+        fig.canvas.draw()
+        ax = fig.axes[0]
+        shown = ([t.get_text() for t in ax.get_yticklabels(which="both") if t.get_text()],
+                 ax.get_ylabel(), [t.get_text() for t in ax.get_xticklabels() if t.get_text()])
+        pyplot().close(fig)
+        return shown
+
+    rows = [{"index": i, "objective": v, "penalised": False} for i, v in enumerate([0.5, 0.3, 0.08, 0.06, 0.05])]
+    y, ylabel, x = labels(rows, "pos_err_rms_after")
+    assert {"0.1", "0.2", "0.5"} <= set(y) and not any("10^" in t or "times" in t for t in y)  # not mathtext
+    assert ylabel == "pos_err_rms_after [m]" and all(t.lstrip("\u2212").isdigit() for t in x)  # whole evaluations
+    wide = [*rows, {"index": 5, "objective": 1e6, "penalised": True}]
+    y, _, _ = labels(wide, "pos_err_rms")
+    assert "1e+06" in y and "0.1" in y and "0.2" not in y  # many decades: the decades only
+    y, _, _ = labels([{**r, "objective": 1.21 + 0.01 * r["index"]} for r in rows], "pos_err_rms")
+    assert y and all(float(t) < 2 for t in y)  # under a decade: linear, no offset text hiding the values
+    assert objective_label("pos_err_rms_after + 0.001*effort_T") == (
+        "pos_err_rms_after + 0.001*effort_T\n(effort_T [N^2 s], pos_err_rms_after [m])")
