@@ -193,13 +193,20 @@ HASH_DIGITS = 12  # hex digits of a scenario's content hash (``scenario_hash``)
 
 
 def scenario_hash(scenario_yaml: str) -> str:
-    """The scenario's content hash: the first ``HASH_DIGITS`` hex digits of SHA-256 over the resolved
-    scenario (as a log stores it) without its ``controller`` and ``controllers`` sections, as canonical
-    JSON. The controller is compared by name on its own, so that a baseline of tuned gains and a log of
-    new gains on the same problem are one scenario."""
+    """The scenario's content hash: the first ``HASH_DIGITS`` hex digits of SHA-256 over the scenario's
+    values that differ from their defaults, without its ``controller`` and ``controllers`` sections, as
+    canonical JSON. The controller is compared by name on its own, so that a baseline of tuned gains and a
+    log of new gains on the same problem are one scenario; a key that a later auvctl adds with a default
+    leaves the hash as it was (``auvctl_version`` says which version made each). Text that is not a valid
+    scenario (a plugin's, say, that cannot be validated without importing it) is hashed as its resolved data."""
+    from auvctl.config.scenario import parse_scenario
     from auvctl.config.strict_yaml import load
 
-    data = load(scenario_yaml, "the run's scenario")[1]
+    try:
+        data: object = parse_scenario(scenario_yaml, "the run's scenario", import_plugins=False).model_dump(
+            mode="json", exclude_defaults=True)
+    except AuvctlError:
+        data = load(scenario_yaml, "the run's scenario")[1]
     problem = {k: v for k, v in data.items() if k not in ("controller", "controllers")} if isinstance(data, dict) \
         else data
     return hashlib.sha256(dumps(key_sorted(problem), compact=True).encode()).hexdigest()[:HASH_DIGITS]

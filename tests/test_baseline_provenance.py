@@ -5,6 +5,7 @@ unless ``--allow-mismatch`` names it; an older baseline without a hash or transi
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 from conftest import SCENARIOS
@@ -103,3 +104,17 @@ def test_allow_mismatch_names_are_checked():
     assert parse_allow_mismatch("scenario, transient") == {"scenario", "transient"}
     with pytest.raises(AuvctlError, match="did you mean 'transient'"):
         parse_allow_mismatch("transent")
+
+
+def test_scenario_hash_is_the_values_that_differ_from_their_defaults():
+    """A key written at its default (as a later auvctl's resolved scenario writes every new key) leaves the hash
+    as it was; the same key at another value changes it: a baseline is not broken by a release adding a key."""
+    from auvctl.config.scenario import load_scenario
+
+    plain = load_scenario(Path("scenarios/paper_case1.yaml"), []).to_yaml()
+    spelt = load_scenario(Path("scenarios/paper_case1.yaml"), ["integrator.controller_atol=null",
+                                                               "trajectory.allow_kinks=false"]).to_yaml()
+    other = load_scenario(Path("scenarios/paper_case1.yaml"), ["integrator.controller_atol=1e-4"]).to_yaml()
+    assert scenario_hash(plain) == scenario_hash(spelt) != scenario_hash(other)
+    resolved_minus_new_key = "".join(line for line in plain.splitlines(True) if "controller_atol:" not in line)
+    assert resolved_minus_new_key != plain and scenario_hash(resolved_minus_new_key) == scenario_hash(plain)
