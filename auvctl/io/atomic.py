@@ -4,7 +4,13 @@ folders' files) goes through here.
 
 A file is written to a temporary name beside its final path (same file system), fsynced and renamed
 into place. The temporary name ``.NAME.PID.RANDOM.auvctl-tmp`` records its writer's process id, so
-the temporaries of killed processes are recognised and removed by the next write in that folder.
+the temporaries of killed processes are recognised and removed by a process's first write in that folder.
+
+The temporary is fsynced before the rename, so the rename only ever exposes complete contents; the
+folder is not fsynced after it (one fsync a file, not two): a crash just after a write may lose the
+new name (the file is then absent, or the one it replaced is still there), never leave part of a file,
+and a journalling file system (ext4, XFS) commits the rename with the next fsync in it, such as a
+study's manifest line written after its log.
 
 An output path names a regular file, or nothing yet: anything else there (a folder, a FIFO, a
 device such as ``/dev/null``, a socket, a dangling symbolic link) is refused (``OutputError``),
@@ -42,12 +48,27 @@ def clean_stale_temporaries(folder: str | Path) -> list[Path]:
     A temporary file names its writer's process id; it is stale when that process is gone.
     """
     removed = []
-    for tmp in Path(folder).glob(f".*{TMP_SUFFIX}"):
-        parts = tmp.name[: -len(TMP_SUFFIX)].rsplit(".", 2)
+    with os.scandir(folder) as entries:  # names only: cheaper than Path.glob's per-entry objects and matching
+        names = [e.name for e in entries if e.name.startswith(".") and e.name.endswith(TMP_SUFFIX)]
+    for name in sorted(names):
+        parts = name[: -len(TMP_SUFFIX)].rsplit(".", 2)
         if len(parts) == 3 and parts[1].isdigit() and not _pid_alive(int(parts[1])):
+            tmp = Path(folder) / name
             tmp.unlink(missing_ok=True)
             removed.append(tmp)
     return removed
+
+
+_CLEANED: set[tuple[int, str]] = set()  # (process id, folder): folders this process has cleaned already
+
+
+def clean_once(folder: Path) -> None:
+    """``clean_stale_temporaries(folder)`` the first time this process (a forked worker: its own) writes there:
+    a sweep's thousands of logs in one folder would otherwise list it once per log (quadratic)."""
+    key = (os.getpid(), str(folder))
+    if key not in _CLEANED:
+        clean_stale_temporaries(folder)
+        _CLEANED.add(key)
 
 
 def what_is_there(path: Path) -> str | None:
@@ -184,7 +205,7 @@ def atomic_write(path: Path, write: Callable[[str], None], overwrite: bool) -> P
     check_target(path, overwrite=True)  # what is there, whatever ``overwrite``: FileExistsError below says that
     target = final_path(path)
     try:
-        clean_stale_temporaries(target.parent)
+        clean_once(target.parent)
         fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.{os.getpid()}.", suffix=TMP_SUFFIX, dir=target.parent)
     except OSError as exc:
         raise OutputError(f"{path}: cannot write in {target.parent}: {exc.strerror}") from None
@@ -196,12 +217,7 @@ def atomic_write(path: Path, write: Callable[[str], None], overwrite: bool) -> P
         write(tmp)
         with open(tmp, "rb") as fh:
             os.fsync(fh.fileno())
-        _place(tmp, target, overwrite)
-        dir_fd = os.open(target.parent, os.O_RDONLY)
-        try:
-            os.fsync(dir_fd)  # the rename itself survives a crash
-        finally:
-            os.close(dir_fd)
+        _place(tmp, target, overwrite)  # no fsync of the folder: see the module's docstring
     except FileExistsError:
         Path(tmp).unlink(missing_ok=True)
         raise OutputError(f"{path}: exists; not overwritten", hint="pass --force to overwrite it") from None

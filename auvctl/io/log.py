@@ -49,6 +49,41 @@ def layout(compression: LogCompression, n: int) -> dict:
     raise ValueError(f"unknown log compression '{compression}' (none or gzip)")
 
 
+class SignalWriter:
+    """Writes a log's signal datasets through h5py's low-level calls, each as ``h5py``'s ``create_dataset``,
+    ``attrs["units"] = ...`` and ``dims[0].attach_scale(time)`` would, with the creation property list, type
+    and dataspace of the first dataset of each dtype and the units' type and space reused: the high-level
+    calls rebuild them (and check their arguments) for every one of a log's ~70 signals, 2/3 of its write."""
+
+    def __init__(self, time, packed: dict) -> None:
+        self.time = time
+        self.packed = packed
+        self.made: dict[np.dtype, tuple] = {}  # dtype -> (its type id, dataspace, creation property list)
+        self.units: tuple | None = None  # (type id, dataspace, memory type) of a units attribute
+
+    def write(self, group, name: str, data: np.ndarray, units: str) -> None:
+        """The dataset ``group/name`` holding ``data``, with its ``units`` attribute and ``time`` as its dimension."""
+        import h5py
+
+        data = np.ascontiguousarray(data)
+        made = self.made.get(data.dtype)
+        if made is None or data.shape != self.time.shape:
+            dsid = group.create_dataset(name, data=data, **self.packed).id
+            if data.shape == self.time.shape:
+                self.made[data.dtype] = (dsid.get_type(), dsid.get_space(), dsid.get_create_plist())
+        else:
+            tid, space, dcpl = made
+            dsid = h5py.h5d.create(group.id, name.encode(), tid, space, dcpl=dcpl)
+            dsid.write(h5py.h5s.ALL, h5py.h5s.ALL, data)
+        if self.units is None:  # as h5py's attrs.create makes a str attribute: a scalar variable-length UTF-8 string
+            self.units = (h5py.h5t.py_create(h5py.string_dtype(), logical=True), h5py.h5s.create_simple(()),
+                          h5py.h5t.py_create(h5py.string_dtype()))
+        tid, space, mtype = self.units
+        attr = h5py.h5a.create(dsid, b"units", tid, space)
+        attr.write(np.array(units, dtype=h5py.string_dtype()), mtype=mtype)
+        h5py.h5ds.attach_scale(dsid, self.time.id, 0)
+
+
 def write_log(
     result: SimulationResult, path: str | Path, metrics: dict | None = None, transient: float | None = None,
     overwrite: bool = False, compression: LogCompression = "none",
@@ -70,13 +105,12 @@ def write_log(
             time.attrs["units"] = "s"
             time.attrs["long_name"] = "simulation time"
             time.make_scale("time")
+            signal = SignalWriter(time, packed)
             for group, signals in result.signals.items():
                 g = f.create_group(group, track_order=True)
                 g["time"] = time  # the same dataset: each group opened alone has its time coordinate
                 for name, data in signals.items():
-                    ds = g.create_dataset(name, data=data, **packed)
-                    ds.attrs["units"] = result.units[group][name]
-                    ds.dims[0].attach_scale(time)
+                    signal.write(g, name, data, result.units[group][name])
             attrs = f.attrs
             attrs["auvctl_version"] = __version__
             attrs["format_version"] = FORMAT_VERSION
