@@ -76,17 +76,17 @@ SAMPLED_DURATION = 50.0  # [s] row s: the window timed (the first trajectory pie
 STUDY_S, QUICK_STUDY_S = 4.0, 1.0  # [s] about this much work on all cores per timed study
 QUICK_BUDGET_S = 60.0  # [s] --quick's whole run; row 5 (cold compile) runs last, only in what is left
 QUICK_RESERVE_S = 2.0  # [s] kept back for the table
-TARGETS = {  # issue 17's table
+TARGETS = {  # issue 17's table, with issue 27's targets for rows 4 and 5
     "rk4_per_rhs": 1.5,  # compiled RK4 <= 1.5x C per RHS evaluation
     "accuracy_mm": 1.0,  # the accuracy rule: every paper metric within 1 mm of a converged reference
     "engine_1mm": 0.03, "engine_1mm_moonshot": 0.02,  # the engine at <= 1 mm, 20 Hz log, x the C RK4 run
     "e2e_run": 1.0,  # `auvctl run` end to end, x the C RK4 run
-    "runs_per_s": 20.0, "runs_per_s_moonshot": 40.0,  # batch / sweep / tune on 2 cores
+    "runs_per_s": 40.0, "runs_per_s_moonshot": 80.0,  # batch / sweep / tune on 2 cores (issue 17: 20, 40)
     "speedup": 1.8,  # all workers vs 1 worker
-    "first_run_s": 5.0,  # [s] a new controller/plant pair, empty numba cache
+    "first_run_s": 3.0,  # [s] a new controller/plant pair, empty numba cache (issue 17: 5)
     "remus_s": 1.5,  # [s] remus_current_noise.yaml, one warm run
 }
-QUICK_COLD_MIN_S = 2 * TARGETS["first_run_s"]  # [s] --quick starts row 5 only with this much of its budget left
+QUICK_COLD_MIN_S = 10.0  # [s] --quick starts row 5 only with this much of its budget left (a cold run took 5-8 s)
 
 # The layout the C translation assumes (checked against auvctl before the C program is trusted).
 C_PLANT_STATES = ("x", "y", "psi", "u", "v", "r", "T", "tau_r")
