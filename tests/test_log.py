@@ -221,3 +221,45 @@ def test_a_comparison_stores_its_logs_as_the_scenario_asks(tmp_path):
     comp = compare(sc, ["neso_backstepping", "smc"], out_dir=tmp_path)
     assert all(run.ok for run in comp.runs)
     assert compressions(tmp_path) == {("paper_case2__neso_backstepping.h5", "gzip"), ("paper_case2__smc.h5", "gzip")}
+
+
+def described(path) -> dict:
+    """Per signal dataset: its HDF5 type, shape, storage (layout, chunks, filters), its attributes' HDF5 types
+    and values (units) and the scale attached to its dimension; what ``h5dump -H`` would show of it."""
+    out: dict = {}
+    with h5py.File(path, "r") as f:
+
+        def visit(name, item):
+            if isinstance(item, h5py.Dataset) and not name.endswith("time"):
+                dcpl = item.id.get_create_plist()
+                filters = [dcpl.get_filter(i)[:3] for i in range(dcpl.get_nfilters())]
+                attrs = {k: (item.attrs.get_id(k).get_type().dtype.str, item.attrs.get_id(k).get_type().get_class(),
+                             str(item.attrs[k])) for k in item.attrs if k != "DIMENSION_LIST"}
+                out[name] = (item.id.get_type().dtype.str, item.shape, dcpl.get_layout(), item.chunks, filters,
+                             attrs, item.dims[0][0].name)
+
+        f.visititems(visit)
+    return out
+
+
+@pytest.mark.parametrize("compression", ["none", "gzip"])
+def test_signal_datasets_are_as_h5pys_high_level_calls_make_them(short_result, tmp_path, compression):
+    """The log's low-level dataset writer against h5py's create_dataset, attrs and attach_scale, as an
+    independent writer of the same signals: the same types, storage, attributes and dimension scales."""
+    from auvctl.io.log import layout
+
+    written = write_log(short_result, tmp_path / "log.h5", compression=compression)
+    packed = layout(compression, len(short_result.time))
+    with h5py.File(tmp_path / "ref.h5", "w", track_order=True) as f:
+        time = f.create_dataset("time", data=short_result.time, **packed)
+        time.make_scale("time")
+        for group, signals in short_result.signals.items():
+            g = f.create_group(group, track_order=True)
+            g["time"] = time
+            for name, data in signals.items():
+                ds = g.create_dataset(name, data=data, **packed)
+                ds.attrs["units"] = short_result.units[group][name]
+                ds.dims[0].attach_scale(time)
+    ours, ref = described(written), described(tmp_path / "ref.h5")
+    assert len(ref) == sum(len(s) for s in short_result.signals.values())
+    assert ours == ref

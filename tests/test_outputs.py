@@ -238,3 +238,18 @@ def test_cli_tune_refuses_a_fifo_in_its_folder(tmp_path, auvctl_cli):
                    "--method", "random", "--set", "duration=1", "--out", str(tmp_path / "tune"))
     assert r.returncode == 2 and "FIFO" in r.stderr, r.stderr
     assert kind(tmp_path / "tune" / "best.yaml") == "fifo"
+
+
+def test_a_folder_is_scanned_for_stale_temporaries_once_per_process(tmp_path, monkeypatch):
+    """A sweep writes thousands of logs into one folder: listing it at every write would be quadratic."""
+    import auvctl.io.atomic as atomic
+
+    scanned: list[Path] = []
+    real = atomic.clean_stale_temporaries
+    monkeypatch.setattr(atomic, "clean_stale_temporaries", lambda folder: scanned.append(Path(folder)) or real(folder))
+    for i in range(5):
+        atomic_write_text(tmp_path / f"f{i}.txt", "x", overwrite=False)
+    (tmp_path / "sub").mkdir()
+    atomic_write_text(tmp_path / "sub" / "g.txt", "y", overwrite=False)
+    assert scanned == [tmp_path, tmp_path / "sub"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f0.txt", "f1.txt", "f2.txt", "f3.txt", "f4.txt", "sub"]

@@ -31,6 +31,8 @@ from auvctl.io.atomic import atomic_write
 from auvctl.result import SimulationResult
 
 if TYPE_CHECKING:  # the scenario's model (pydantic) is not imported to read or write a log
+    import h5py
+
     from auvctl.config.scenario import LogCompression
 
 FORMAT_VERSION = "1.0"
@@ -55,13 +57,13 @@ class SignalWriter:
     and dataspace of the first dataset of each dtype and the units' type and space reused: the high-level
     calls rebuild them (and check their arguments) for every one of a log's ~70 signals, 2/3 of its write."""
 
-    def __init__(self, time, packed: dict) -> None:
+    def __init__(self, time: h5py.Dataset, packed: dict) -> None:
         self.time = time
         self.packed = packed
         self.made: dict[np.dtype, tuple] = {}  # dtype -> (its type id, dataspace, creation property list)
         self.units: tuple | None = None  # (type id, dataspace, memory type) of a units attribute
 
-    def write(self, group, name: str, data: np.ndarray, units: str) -> None:
+    def write(self, group: h5py.Group, name: str, data: np.ndarray, units: str) -> None:
         """The dataset ``group/name`` holding ``data``, with its ``units`` attribute and ``time`` as its dimension."""
         import h5py
 
