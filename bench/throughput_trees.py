@@ -5,8 +5,9 @@ Usage (from the repository root): ``.venv/bin/python bench/throughput_trees.py T
 checkout is ``.``; an older commit: ``git worktree add`` or ``git archive COMMIT auvctl | tar -x -C DIR``).
 Each round runs every tree once in a fresh process (``PYTHONPATH=TREE``) that calls ``bench/throughput.py``'s
 ``measure_split`` (an untimed study, then a timed one), so that other load falls on all trees alike. The
-table gives each tree's best runs/s, its median CPU ms per run (driver + workers), and both against the
-first tree's.
+table gives each tree's best runs/s, its median CPU ms per run (driver + workers), both against the
+first tree's, and (paired) the median over the rounds of its CPU per run against the first tree's in the
+same round.
 """
 
 from __future__ import annotations
@@ -61,7 +62,9 @@ def main() -> int:
             if not answer["package"].startswith(str(tree)):
                 raise SystemExit(f"{tree}: imported auvctl from {answer['package']}, not from the tree")
             got[tree].append(answer)
-        print(f"# round {i + 1}: " + "  ".join(f"{got[t][-1]['rate']:.2f} runs/s" for t in trees), flush=True)
+        print(f"# round {i + 1}: " + "  ".join(f"{got[t][-1]['rate']:.2f} runs/s "
+                                             f"{got[t][-1]['driver'] + got[t][-1]['workers']:.1f} CPU ms/run"
+                                             for t in trees), flush=True)
 
     def best(tree: Path) -> float:
         return max(a["rate"] for a in got[tree])
@@ -70,10 +73,16 @@ def main() -> int:
         values = sorted(a["driver"] + a["workers"] for a in got[tree])
         return values[len(values) // 2]
 
-    print(f"{'tree':40s} {'runs/s':>8s} {'x first':>8s} {'CPU ms/run':>11s} {'x first':>8s}")
+    def paired(tree: Path) -> float:
+        """The median over the rounds of this tree's CPU per run against the first tree's in the same round."""
+        ratios = sorted((a["driver"] + a["workers"]) / (b["driver"] + b["workers"])
+                        for a, b in zip(got[tree], got[trees[0]], strict=True))
+        return ratios[len(ratios) // 2]
+
+    print(f"{'tree':40s} {'runs/s':>8s} {'x first':>8s} {'CPU ms/run':>11s} {'x first':>8s} {'paired':>7s}")
     for tree in trees:
         print(f"{str(tree):40s} {best(tree):8.2f} {best(tree) / best(trees[0]):8.2f} {cpu(tree):11.1f} "
-              f"{cpu(tree) / cpu(trees[0]):8.2f}")
+              f"{cpu(tree) / cpu(trees[0]):8.2f} {paired(tree):7.2f}")
     return 0
 
 
