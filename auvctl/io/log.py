@@ -8,8 +8,10 @@ never a signal). How the datasets are stored is the scenario's ``logging.compres
 (``layout``): ``none`` (the default) stores them contiguous and uncompressed; ``gzip`` chunks them
 along time and deflates them (level 1, byte shuffle). For Case 2 (8001 samples, 69 signals) gzip
 makes the log 30 % smaller (3.1 MB, not 4.4) and takes about 4x the CPU to write it (75 ms, not 19:
-most of a study run's cost at loose tolerances); readers (``read_log``, h5py, xarray) read both. A
-run that failed before its first sample (no samples) is stored plain either way. Root attributes:
+most of a study run's cost at loose tolerances); readers (``read_log``, h5py, xarray) read both. The
+signals are written through h5py's low-level calls (``SignalWriter``: the datasets, attributes and
+scales its high-level ones make, in 0.85x the CPU of a whole write, plain or gzip). A run that failed
+before its first sample (no samples) is stored plain either way. Root attributes:
 auvctl version, format version, scenario name, the resolved scenario as YAML, controller (JSON),
 integrator statistics (JSON), status, reason, message, failure time, wall time and the metrics
 (strict JSON: a non-finite metric is null, its status in ``metrics_status``). Files are written
