@@ -15,7 +15,7 @@ import gc
 import sys
 import traceback
 from collections.abc import Callable
-from typing import Annotated
+from typing import Annotated, NoReturn
 
 import typer
 
@@ -30,10 +30,13 @@ from auvctl.cli.console import (
     Stopped,
     err,
     error,
+    exit_code,
     install_stop_now,
     print_error,
     session,
+    stream_exit,
     tell,
+    to_stdout,
 )
 from auvctl.cli.help import Command, Group
 from auvctl.core.errors import AuvctlError, shown
@@ -130,11 +133,18 @@ def main() -> None:
     # compiled code: ~0.25 s of a warm `auvctl run`); frozen, the heap is left to the operating system.
     atexit.register(gc.freeze)
     try:
-        app_for(sys.argv[1:])(prog_name="auvctl")  # also under `python -m auvctl`
+        with to_stdout():  # stdout's last buffered bytes too: a closed reader keeps the command's code
+            app_for(sys.argv[1:])(prog_name="auvctl")  # also under `python -m auvctl`
     except SystemExit as exc:  # every command ends here (typer exits)
         code = exc.code if isinstance(exc.code, int) else EXIT_OK if exc.code is None else EXIT_INTERNAL
         if session.pending is not None and code not in SIGNAL_EXITS.values():  # a stop seen by no poll
             code = stopped(session.pending)
+        try:
+            with to_stdout():
+                pass
+        except AuvctlError as full:  # stdout's device is full: the data did not arrive
+            print_error(full)
+            code = exit_code(full)
         sys.exit(code)
     except Stopped as stop:
         sys.exit(stopped(stop.name))
@@ -142,10 +152,20 @@ def main() -> None:
         if session.debug:
             print_traceback()
         print_error(exc)
-        sys.exit(EXIT_USAGE)
+        sys.exit(exit_code(exc))
+    except OSError as exc:  # a write out of room that no command handled: one line naming the file, 74
+        code = stream_exit(exc)
+        if code is None:
+            raise_internal(exc)
+        sys.exit(code)
     except Exception as exc:  # a bug: a traceback must not read as a check's verdict (exit 1)
-        if session.debug:
-            print_traceback()
-        what = shown(f"{type(exc).__name__}: {exc}", INTERNAL_LIMIT)
-        error(f"internal error: {what} (run with --debug for the traceback)")
-        sys.exit(EXIT_INTERNAL)
+        raise_internal(exc)
+
+
+def raise_internal(exc: Exception) -> NoReturn:
+    """An unexpected exception: one line on stderr (with --debug, its traceback too) and exit 70."""
+    if session.debug:
+        print_traceback()
+    what = shown(f"{type(exc).__name__}: {exc}", INTERNAL_LIMIT)
+    error(f"internal error: {what} (run with --debug for the traceback)")
+    sys.exit(EXIT_INTERNAL)

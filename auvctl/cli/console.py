@@ -8,12 +8,16 @@ user's terminal; nothing is hard-wrapped when the stream is not a terminal (CI l
 every error line starts with ``error:``.
 
 Exit codes, the same on every command: 0 success; 1 a threshold or regression check failed;
-2 usage or input error; 3 a simulation failed (or its log could not be written); 70 internal error
-(a bug: the traceback with --debug); 130 interrupted (SIGINT), 143 terminated (SIGTERM).
+2 usage or input error; 3 a simulation failed (or its log could not be written); 74 an output could
+not grow (a full disk, a file-size limit, stdout on a full device: ``StorageError``, one line naming the
+file); 70 internal error (a bug: the traceback with --debug); 130 interrupted (SIGINT), 143 terminated
+(SIGTERM). A reader of stdout that went away (``| head``, a closed pipe) ends the data, never the
+command: its exit code stays the one its work earned (``to_stdout``).
 """
 
 from __future__ import annotations
 
+import errno
 import os
 import signal
 import sys
@@ -30,10 +34,12 @@ from rich.text import Text
 
 from auvctl.analysis import render
 from auvctl.analysis.render import Cell, Role
-from auvctl.core.errors import AuvctlError, printable
+from auvctl.core.errors import STORAGE_ERRNOS, AuvctlError, StorageError, printable, write_error
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_USAGE, EXIT_SIM_FAILED, EXIT_INTERRUPTED, EXIT_TERMINATED = 0, 1, 2, 3, 130, 143
 EXIT_INTERNAL = 70  # EX_SOFTWARE (sysexits.h): an unexpected exception, not the user's input
+EXIT_IO = 74  # EX_IOERR (sysexits.h): an output could not grow (full disk, file-size limit, full stdout)
+STDOUT = "<stdout>"  # how messages name standard output
 SIGNAL_EXITS = {"SIGINT": EXIT_INTERRUPTED, "SIGTERM": EXIT_TERMINATED}
 
 
@@ -47,6 +53,13 @@ class SafeConsole(Console):
     def print(self, *objects: Any, **options: Any) -> None:
         """``Console.print`` with every text object made printable first."""
         super().print(*(printable(o) if isinstance(o, str) else o for o in objects), **options)
+
+    def on_broken_pipe(self) -> None:
+        """The reader went away: this console prints nothing more, and the command goes on to its own exit
+        code (Rich would exit 1, the code of a failed check)."""
+        self.quiet = True
+        if not self.stderr:
+            stdout_gone()
 
 
 out = SafeConsole()  # stdout; rich finds the current sys.stdout at each print
@@ -96,12 +109,61 @@ def print_error(exc: AuvctlError) -> None:
     error(str(exc))
 
 
+def exit_code(exc: AuvctlError) -> int:
+    """The exit code of an error the library raised: 74 for an output that could not grow, else 2."""
+    return EXIT_IO if isinstance(exc, StorageError) else EXIT_USAGE
+
+
 def fail(exc: AuvctlError) -> NoReturn:
-    """Print a user error (one message per line) and exit 2 (with --debug: raise it)."""
+    """Print a user error (one message per line) and exit 2, or 74 for a ``StorageError`` (with --debug: raise it)."""
     if session.debug:
         raise exc
     print_error(exc)
-    raise typer.Exit(EXIT_USAGE)
+    raise typer.Exit(exit_code(exc))
+
+
+def stdout_gone() -> None:
+    """Point standard output at the null device, so that no later write (nor Python's flush at exit)
+    fails again once its reader went away or its device is full."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        try:
+            os.dup2(devnull, sys.stdout.fileno())
+        finally:
+            os.close(devnull)
+    except (OSError, ValueError, AttributeError):  # stdout closed or replaced (no file descriptor)
+        pass
+
+
+@contextmanager
+def to_stdout() -> Iterator[None]:
+    """Data written to stdout inside the block, flushed at its end: a reader that went away (EPIPE:
+    ``| head``, a closed pipe) ends the data, not the command, whose exit code stays the one its work
+    earned (a passing gate 0, a failed one 1); stdout out of room (``/dev/full``, a file-size limit) is
+    a ``StorageError`` naming it (exit 74). Click would make both exit 1 or 70."""
+    try:
+        yield
+        if sys.stdout is not None:
+            sys.stdout.flush()
+    except OSError as exc:
+        if exc.errno == errno.EPIPE:
+            stdout_gone()
+            return
+        if exc.errno in STORAGE_ERRNOS:
+            stdout_gone()
+            raise write_error(STDOUT, exc) from None
+        raise
+
+
+def stream_exit(exc: OSError) -> int | None:
+    """``main``'s last word on an ``OSError`` no command handled: a write out of room is one line naming
+    the file and 74, a reader of stdout gone is the command's own end (None: exit as the command did);
+    anything else is not an I/O exit (None too, for ``main`` to treat as a bug)."""
+    if exc.errno in STORAGE_ERRNOS:
+        stdout_gone()  # it may be stdout; nothing more is written there either way
+        error(str(write_error(exc.filename or STDOUT, exc)))
+        return EXIT_IO
+    return None
 
 
 def rich_cell(cell: Cell) -> Text:
@@ -117,33 +179,39 @@ def print_table(table: render.Table) -> None:
     at full width when stdout is not a terminal."""
     console = out if out.is_terminal else SafeConsole(width=WIDE)
     if table.title:
-        console.print(Text(printable(table.title)))
+        with to_stdout():
+            console.print(Text(printable(table.title)))
     shown = Table()
     for column in table.columns:
         shown.add_column(Text(printable(column.name)), justify="right" if column.right else "left")
     for row in table.rows:
         shown.add_row(*[rich_cell(cell) for cell in row])
-    console.print(shown, soft_wrap=False)  # on a terminal, cells wrap to fit its width
+    with to_stdout():
+        console.print(shown, soft_wrap=False)  # on a terminal, cells wrap to fit its width
 
 
 def print_lines(text: str) -> None:
     """Print lines of a command's outcome on stdout, as they are (not wrapped)."""
-    out.print(text)
+    with to_stdout():
+        out.print(text)
 
 
 def print_text(text: str) -> None:
     """Print data (JSON, Markdown, lines) on stdout as it is (control characters escaped), with a final newline."""
-    typer.echo(printable(text))
+    with to_stdout():
+        typer.echo(printable(text))
 
 
 def print_json(data: Any) -> None:
     """Print JSON on stdout, indented as every command prints it (``json`` escapes control characters)."""
-    typer.echo(render.json_text(data))
+    with to_stdout():
+        typer.echo(render.json_text(data))
 
 
 def write_text(text: str) -> None:
     """Write text (CSV) on stdout exactly (control characters escaped), adding nothing."""
-    typer.echo(printable(text), nl=False)
+    with to_stdout():
+        typer.echo(printable(text), nl=False)
 
 
 def animate() -> bool:

@@ -3,6 +3,7 @@ and how user text is shown in messages (control characters escaped, quoted conte
 
 from __future__ import annotations
 
+import errno
 import re
 
 # What a terminal would act on instead of showing: C0 controls but the newline, DEL, C1 controls,
@@ -77,3 +78,18 @@ class LogError(AuvctlError):
 
 class OutputError(AuvctlError):
     """An output file that cannot be written: a missing or read-only folder, an existing file, a full disk."""
+
+
+class StorageError(OutputError):
+    """An output that could not grow: a full disk, a file-size limit, a quota, a failing device (the
+    ``STORAGE_ERRNOS``). Not the user's input and not a bug: the CLI exits with its own code (74)."""
+
+
+STORAGE_ERRNOS = frozenset({errno.ENOSPC, errno.EFBIG, errno.EDQUOT, errno.EIO})  # where writing ran out of room
+
+
+def write_error(path: object, exc: OSError, doing: str = "writing failed") -> OutputError:
+    """The one-line error of a failed write to ``path``: a ``StorageError`` when the disk (or a limit)
+    ran out of room, else an ``OutputError``."""
+    kind = StorageError if exc.errno in STORAGE_ERRNOS else OutputError
+    return kind(f"{path}: {doing}: {exc.strerror or exc}")

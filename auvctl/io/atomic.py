@@ -21,7 +21,7 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
-from auvctl.core.errors import OutputError
+from auvctl.core.errors import OutputError, write_error
 
 TMP_SUFFIX = ".auvctl-tmp"  # ".NAME.PID.RANDOM.auvctl-tmp": a file being written, beside its final path
 
@@ -187,7 +187,7 @@ def atomic_write(path: Path, write: Callable[[str], None], overwrite: bool) -> P
         clean_stale_temporaries(target.parent)
         fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.{os.getpid()}.", suffix=TMP_SUFFIX, dir=target.parent)
     except OSError as exc:
-        raise OutputError(f"{path}: cannot write in {target.parent}: {exc.strerror}") from None
+        raise write_error(path, exc, f"cannot write in {target.parent}") from None
     try:
         umask = os.umask(0)
         os.umask(umask)
@@ -207,7 +207,7 @@ def atomic_write(path: Path, write: Callable[[str], None], overwrite: bool) -> P
         raise OutputError(f"{path}: exists; not overwritten", hint="pass --force to overwrite it") from None
     except OSError as exc:
         Path(tmp).unlink(missing_ok=True)
-        raise OutputError(f"{path}: writing failed: {exc.strerror or exc}") from None
+        raise write_error(path, exc) from None  # a StorageError when the disk or a limit ran out
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise

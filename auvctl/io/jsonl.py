@@ -11,7 +11,7 @@ import json
 import os
 from pathlib import Path
 
-from auvctl.core.errors import AuvctlError
+from auvctl.core.errors import AuvctlError, write_error
 from auvctl.core.strict_json import JsonRefused, dumps, loads
 
 
@@ -22,12 +22,28 @@ def append_line(path: Path, row: dict) -> None:
 
 def append_lines(path: Path, rows: list[dict]) -> None:
     """Append ``rows`` as JSON lines in one write and one fsync (a batch's rows together); a row with NaN
-    or an infinity is a ``ValueError`` before anything is written."""
+    or an infinity is a ``ValueError`` before anything is written. A file that cannot grow (a full disk,
+    a file-size limit) is cut back to its lines before this call and a ``StorageError`` names it: every
+    line written before is kept, none is torn."""
     text = "".join(dumps(row, refuse_nonfinite=True) + "\n" for row in rows)  # before opening: touches no file
-    with open(path, "a", encoding="utf-8") as fh:
-        fh.write(text)
-        fh.flush()
-        os.fsync(fh.fileno())
+    try:
+        fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o666)
+    except OSError as exc:
+        raise write_error(path, exc, "cannot be appended to") from None
+    try:
+        size = os.fstat(fd).st_size
+        data = memoryview(text.encode("utf-8"))
+        while data:  # a write may take part of the data (at a file-size limit): the rest goes on, or fails
+            data = data[os.write(fd, data):]
+        os.fsync(fd)
+    except OSError as exc:
+        try:
+            os.ftruncate(fd, size)  # the part of the rows that got in: no torn line is left
+        except OSError:
+            pass
+        raise write_error(path, exc, "cannot grow (what was written before is kept)") from None
+    finally:
+        os.close(fd)
 
 
 def end_torn_line(path: Path) -> None:
