@@ -145,3 +145,191 @@ def test_append_lines_that_cannot_grow_keeps_the_file_as_it_was(tmp_path):
     assert "m.jsonl: cannot grow" in done.stdout, done.stderr
     assert path.read_bytes() == before
     assert issubclass(StorageError, auvctl.core.errors.OutputError)  # every writer's callers catch it already
+
+
+# ---------------------------------------------------------------------------------------------
+# Class 2: no output of a command is one of its inputs; derived names are distinct and stay in their folder
+# (auvctl.core.files.check_not_input, called by auvctl.io.atomic.check_target; auvctl.io.names.file_names)
+
+
+def test_run_refuses_its_params_overlay_as_its_log(tmp_path):
+    """``run S.yaml --params best.yaml --out best.yaml --force``: exit 2, the overlay untouched."""
+    (tmp_path / "s.yaml").write_text(BASE.read_text())
+    overlay = tmp_path / "best.yaml"
+    overlay.write_text("controller: smc\nset:\n  - controller.gains.kr=0.7\n")
+    before = overlay.read_bytes()
+    done = cli("run", "s.yaml", "--params", "best.yaml", "--out", "best.yaml", "--force", cwd=tmp_path)
+    assert done.returncode == 2, done.stderr
+    line = one_error_line(done.stderr)
+    assert "best.yaml: is the" in line and "this command reads; an output never replaces an input" in line
+    assert overlay.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["best.yaml", "s.yaml"]
+
+
+def test_run_refuses_a_hard_link_to_its_scenario_as_its_log(tmp_path):
+    """The same file under another name (a hard link): still the scenario, still refused."""
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text(BASE.read_text())
+    os.link(scenario, tmp_path / "other.h5")
+    done = cli("run", "s.yaml", "--out", "other.h5", "--force", cwd=tmp_path)
+    assert done.returncode == 2, done.stderr
+    assert "other.h5: is the scenario file s.yaml this command reads" in one_error_line(done.stderr)
+    assert scenario.read_text() == BASE.read_text()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["other.h5", "s.yaml"]
+
+
+def test_report_refuses_junit_over_one_of_its_logs(log, tmp_path):
+    """``report a.h5 --junit a.h5`` through a symbolic link: exit 2, the log still readable."""
+    link = tmp_path / "junit.xml"
+    link.symlink_to(log)
+    before = log.read_bytes()
+    done = cli("report", log, "--fail-if", "pos_err_max>1e6", "--junit", link, cwd=tmp_path)
+    assert done.returncode == 2, done.stderr
+    assert "is the log" in one_error_line(done.stderr)
+    assert log.read_bytes() == before
+
+
+def test_compare_refuses_its_baseline_log_folder_file_as_an_output(tmp_path):
+    """``compare S.yaml --out DIR`` where DIR/S__smc.h5 is a hard link to the scenario itself: refused."""
+    (tmp_path / "s.yaml").write_text(BASE.read_text())
+    (tmp_path / "out").mkdir()
+    os.link(tmp_path / "s.yaml", tmp_path / "out" / "faults_base__smc.h5")
+    done = cli("compare", "s.yaml", "-c", "smc,los_pid", "--out", "out", "--force", cwd=tmp_path)
+    assert done.returncode == 2, done.stderr
+    assert "is the scenario file" in one_error_line(done.stderr)
+    assert (tmp_path / "s.yaml").read_text() == BASE.read_text()
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["faults_base__smc.h5"]
+
+
+PLUGINS = {  # two modules whose module:attribute names sanitise to the same file name (a_b_c)
+    "a_b.py": "import dataclasses\nfrom auvctl.controllers.smc import SMC\nc = dataclasses.replace(SMC, name='abc1')\n",
+    "a.py": "import dataclasses\nfrom auvctl.controllers.smc import SMC\nb_c = dataclasses.replace(SMC, name='abc2')\n",
+}
+
+
+def test_compare_of_two_controllers_whose_names_sanitise_alike_keeps_both_logs(tmp_path):
+    """``compare -c a_b:c,a:b_c`` (both ``a_b_c`` as file names): two logs, one per controller."""
+    for name, text in PLUGINS.items():
+        (tmp_path / name).write_text(text)
+    (tmp_path / "s.yaml").write_text(BASE.read_text())
+    done = cli("compare", "s.yaml", "-c", "a_b:c,a:b_c", "--out", "out", "--allow-plugins", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    logs = sorted((tmp_path / "out").glob("*.h5"))
+    assert len(logs) == 2
+    assert {auvctl.read_log(p).controller["name"] for p in logs} == {"abc1", "abc2"}  # the specs' own names
+
+
+def test_sweep_of_two_controllers_whose_names_sanitise_alike_has_a_log_per_manifest_row(tmp_path):
+    for name, text in PLUGINS.items():
+        (tmp_path / name).write_text(text)
+    (tmp_path / "s.yaml").write_text(BASE.read_text())
+    done = cli("sweep", "s.yaml", "-c", "a_b:c,a:b_c", "--out", "sw", "--allow-plugins", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    rows = [row for _, row in read_objects(tmp_path / "sw" / "manifest.jsonl")]
+    assert len(rows) == 2 and len({row["log"] for row in rows}) == 2
+    for row in rows:
+        spec = {"a_b:c": "abc1", "a:b_c": "abc2"}[row["controller"]]
+        assert auvctl.read_log(tmp_path / "sw" / row["log"]).controller["name"] == spec
+
+
+@pytest.mark.parametrize("names", [["a:b", "a_b"], ["SMC", "smc"], ["x/y", "x:y", "x_y"], ["..", "."]])
+def test_file_names_are_distinct_case_insensitively_and_inside_their_folder(names):
+    from auvctl.io.names import file_names
+
+    parts = file_names(names)
+    assert len({p.casefold() for p in parts.values()}) == len(names)
+    for part in parts.values():
+        assert "/" not in part and part not in (".", "..") and part
+
+
+# ---------------------------------------------------------------------------------------------
+# Class 1: inputs that are not what they claim (auvctl.core.files.regular_input before every open;
+# auvctl.io.log.check_claims before any sample is read)
+
+
+def fifo(path: Path) -> Path:
+    os.mkfifo(path)
+    return path
+
+
+@pytest.mark.parametrize("args", [
+    ("report", "SPECIAL", "--fail-if", "pos_err_max>1"),  # a log named like one
+    ("report", "REAL", "--baseline", "SPECIAL"),  # a baseline (a FIFO named .json)
+    ("run", "s.yaml", "--params", "SPECIAL"),  # an overlay
+])
+def test_a_fifo_as_any_input_is_refused_at_once(tmp_path, log, args):
+    """A FIFO without a writer would block the read forever: one line, exit 2, within seconds."""
+    (tmp_path / "s.yaml").write_text(BASE.read_text())
+    special = fifo(tmp_path / "special.h5")
+    argv = [str(special) if a == "SPECIAL" else str(log) if a == "REAL" else a for a in args]
+    done = cli(*argv, cwd=tmp_path, timeout=60)
+    assert done.returncode == 2, done.stderr
+    assert "FIFO" in one_error_line(done.stderr)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.yaml", "special.h5"]
+
+
+def test_a_sweep_manifest_that_is_a_fifo_is_refused(tmp_path):
+    (tmp_path / "sw").mkdir()
+    fifo(tmp_path / "sw" / "manifest.jsonl")
+    from auvctl.analysis.sweep_stats import read_manifest
+
+    with pytest.raises(auvctl.core.errors.AuvctlError, match="FIFO"):
+        read_manifest(tmp_path / "sw")
+
+
+def damaged_log(log: Path, tmp_path: Path, change: Callable) -> Path:
+    import shutil
+
+    import h5py
+
+    path = tmp_path / "damaged.h5"
+    shutil.copy(log, path)
+    with h5py.File(path, "r+") as f:
+        change(f)
+    return path
+
+
+def declare_unwritten(f) -> None:
+    """Replace a signal by a dataset that declares 1e8 samples and stores none (a 40 kB file)."""
+    group = next(g for g in f if g != "time")
+    name = next(n for n in f[group] if n != "time")
+    del f[group][name]
+    f[group].create_dataset(name, shape=(100_000_000,), dtype="f8")
+
+
+def declare_unwritten_time(f) -> None:
+    del f["time"]
+    f.create_dataset("time", shape=(100_000_000,), dtype="f8", chunks=(4096,))
+
+
+def time_backwards(f) -> None:
+    f["time"][...] = f["time"][()][::-1]
+
+
+def contradiction(f) -> None:
+    f.attrs["reason"] = "nonfinite"  # a successful run that failed
+
+
+def external_link(f) -> None:
+    f["elsewhere"] = __import__("h5py").ExternalLink("/etc/hostname", "/")
+
+
+@pytest.mark.parametrize("change, message", [
+    (declare_unwritten, "declares 100000000 samples but stores 0"),
+    (declare_unwritten_time, "declares 100000000 samples but stores only 0 of their"),
+    (time_backwards, "'time' must be finite and strictly increasing"),
+    (contradiction, "status 'success' with reason 'nonfinite' contradict each other"),
+    (external_link, "'elsewhere' is a ExternalLink; a log links to no other file"),
+])
+def test_a_log_whose_claims_are_false_is_refused_before_its_samples_are_read(log, tmp_path, change, message):
+    """``report`` of a log whose own claims do not hold: exit 2, one line naming the claim, in well under
+    a second's worth of memory (a dataset declaring 1e8 unwritten samples would take 800 MB)."""
+    path = damaged_log(log, tmp_path, change)
+    code = "import resource; resource.setrlimit(resource.RLIMIT_AS, (1_500_000_000, 1_500_000_000))\n" \
+           "import sys; from auvctl.cli import main; sys.argv = ['auvctl', 'report', sys.argv[1]]; main()"
+    done = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True, timeout=120,
+                          cwd=tmp_path, env={**os.environ, "NO_COLOR": "1"})
+    assert done.returncode == 2, done.stderr
+    line = one_error_line(done.stderr)
+    assert "damaged.h5" in line and message in line
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["damaged.h5"]

@@ -40,6 +40,7 @@ from auvctl.cli.console import (
 )
 from auvctl.cli.help import Command, Group
 from auvctl.core.errors import AuvctlError, shown
+from auvctl.core.files import track_inputs
 
 INTERNAL_LIMIT = 300  # characters of an internal error's message shown on its one line
 
@@ -60,6 +61,8 @@ def options(
 ) -> None:
     session.debug = debug
     session.pending = None
+    track_inputs()  # no output of this command may replace one of its inputs (auvctl.core.files)
+    ctx.call_on_close(lambda: track_inputs(False))
     if ctx.invoked_subcommand is None:  # `auvctl` alone: what it can do, as a usage error
         typer.echo(ctx.get_help())
         raise typer.Exit(EXIT_USAGE)

@@ -36,6 +36,7 @@ from auvctl.config.strict_yaml import load as load_yaml
 from auvctl.controllers import check_controller_reference, get_controller
 from auvctl.controllers.base import ControllerGains, ControllerOptions
 from auvctl.core.errors import AuvctlError, ScenarioError, ScenarioErrors, shown
+from auvctl.core.files import note_input
 from auvctl.core.registry import UnknownNameError, is_reference
 from auvctl.core.strict import StrictModel
 from auvctl.physics.currents import CurrentSpec
@@ -877,6 +878,7 @@ def read_input(path: str | Path, max_bytes: int = MAX_SCENARIO_BYTES, what: str 
             if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):
                 raise ScenarioError(name, f"is no longer a regular file; a {what} must be a regular file")
             raw = fh.read(max_bytes + 1)
+        note_input(path, what)  # no output of this command may replace it (auvctl.core.files)
     except FileNotFoundError:
         raise ScenarioError(name, "no such file") from None
     except OSError as exc:

@@ -22,6 +22,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from auvctl.core.errors import OutputError, write_error
+from auvctl.core.files import check_not_input
 
 TMP_SUFFIX = ".auvctl-tmp"  # ".NAME.PID.RANDOM.auvctl-tmp": a file being written, beside its final path
 
@@ -74,8 +75,10 @@ def what_is_there(path: Path) -> str | None:
 
 def check_target(path: str | Path, overwrite: bool = False) -> Path:
     """Check that ``path`` names a regular file (replaced only with ``overwrite``) or nothing yet;
-    ``OutputError`` otherwise. No file is created: see ``check_output`` for the folder's check."""
+    ``OutputError`` otherwise, and when it is one of the command's inputs (``check_not_input``). No file
+    is created: see ``check_output`` for the folder's check."""
     path = Path(path)
+    check_not_input(path)
     there = what_is_there(path)
     if there == "a folder":
         raise OutputError(f"{path}: is a folder; give a file name", hint="choose another --out")

@@ -12,6 +12,7 @@ import os
 from pathlib import Path
 
 from auvctl.core.errors import AuvctlError, write_error
+from auvctl.core.files import regular_input
 from auvctl.core.strict_json import JsonRefused, dumps, loads
 
 
@@ -64,8 +65,9 @@ def read_objects(path: Path) -> list[tuple[int, dict]]:
     missing; any other ``OSError``, or a path that is not a regular file (a FIFO would block the
     read), is an ``AuvctlError``.
     """
-    if path.exists() and not path.is_file():
-        raise AuvctlError(f"cannot read {path}: not a regular file")
+    problem = regular_input(path, "JSON lines file")
+    if problem is not None:
+        raise AuvctlError(f"cannot read {path}: {problem}")
     try:
         text = path.read_text(encoding="utf-8", errors="replace")
     except FileNotFoundError:

@@ -18,13 +18,16 @@ atomically (``auvctl.io.atomic``); ``read_log`` checks every dataset it reads.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
 from auvctl import __version__
+from auvctl.core.bounds import memory_problem
 from auvctl.core.errors import LogError
+from auvctl.core.files import regular_input
 from auvctl.core.outcome import Reason, Status
 from auvctl.core.strict_json import dumps, loads, nonfinite_status, with_status
 from auvctl.io.atomic import atomic_write
@@ -169,10 +172,15 @@ def _samples(path: Path, where: str, item, n: int | None) -> np.ndarray:
 
 
 def read_log(path: str | Path) -> SimulationResult:
-    """Read an auvctl HDF5 log back into a ``SimulationResult``."""
+    """Read an auvctl HDF5 log back into a ``SimulationResult``: only a regular file is opened, and the
+    log's own claims (its links, the sizes its datasets declare, its time axis, its status and reason)
+    are checked before its samples are read (``check_claims``)."""
     import h5py
 
     path = Path(path)
+    problem = regular_input(path, "log")
+    if problem is not None:
+        raise LogError(f"{path}: {problem}")
     if not path.exists():
         raise LogError(f"{path}: no such file")
     try:
@@ -193,15 +201,18 @@ def _read_open_log(f, path: Path) -> SimulationResult:
     each signal a 1-D numeric dataset with one value per sample of ``time`` (``LogError`` naming it)."""
     import h5py
 
-    if "format_version" not in f.attrs or "time" not in f:
+    if "format_version" not in f.attrs or "time" not in f.keys():
         raise LogError(f"{path}: not an auvctl log (no format_version attribute)")
     text = {name: _attr_text(f, path, name) for name in TEXT_ATTRS}
+    check_claims(f, path, text)
     version = text["format_version"]
     if version.split(".")[0] != FORMAT_VERSION.split(".")[0]:
         raise LogError(
             f"{path}: log format {version} is not readable by this auvctl (reads format {FORMAT_VERSION})"
         )
     time = _samples(path, "time", f["time"], None)
+    if not (np.all(np.isfinite(time)) and np.all(np.diff(time) > 0)):
+        raise LogError(f"{path}: dataset 'time' must be finite and strictly increasing; it is not")
     signals: dict[str, dict[str, np.ndarray]] = {}
     units: dict[str, dict[str, str]] = {}
     for group in f:
@@ -233,11 +244,65 @@ def _read_open_log(f, path: Path) -> SimulationResult:
     )
 
 
+STATUS_REASONS = {  # the reasons a status may have: a log that claims otherwise contradicts itself
+    Status.SUCCESS: {""},
+    Status.INTERRUPTED: {str(Reason.INTERRUPTED)},
+    Status.FAILED: {str(r) for r in Reason} - {str(Reason.INTERRUPTED)},
+}
+
+
+def check_claims(f, path: Path, text: dict[str, str]) -> None:
+    """What a log says about itself, checked before any sample is read (``LogError`` naming the claim):
+    no link out of the file (external or soft links, external or virtual storage: a log is one file), every
+    dataset's declared samples actually stored (a 157 kB file may declare 1e8 unwritten ones), all of them
+    together within this machine's memory, and a status that its reason agrees with."""
+    import h5py
+
+    datasets = []
+    for name in f.keys():
+        link = f.get(name, getlink=True)
+        if not isinstance(link, h5py.HardLink):
+            raise LogError(f"{path}: '{name}' is a {type(link).__name__}; a log links to no other file or place")
+        item = f[name]
+        if isinstance(item, h5py.Group):
+            for sub in item.keys():
+                if not isinstance(item.get(sub, getlink=True), h5py.HardLink):
+                    raise LogError(f"{path}: '{name}/{sub}' is a link; a log links to no other file or place")
+                if isinstance(item[sub], h5py.Dataset):
+                    datasets.append((f"{name}/{sub}", item[sub]))
+        elif isinstance(item, h5py.Dataset):
+            datasets.append((name, item))
+    declared = 0
+    for where, ds in datasets:
+        if ds.external or ds.is_virtual:
+            raise LogError(f"{path}: dataset '{where}' keeps its samples outside the file; a log is one file")
+        nbytes = ds.size * ds.dtype.itemsize
+        declared += nbytes
+        if nbytes and ds.chunks is None and ds.id.get_storage_size() < nbytes:
+            raise LogError(f"{path}: dataset '{where}' declares {ds.size} samples but stores "
+                           f"{ds.id.get_storage_size() // max(ds.dtype.itemsize, 1)}")
+        if nbytes and ds.chunks is not None:
+            chunks = math.prod(math.ceil(n / c) for n, c in zip(ds.shape, ds.chunks, strict=True))
+            if ds.id.get_num_chunks() < chunks:
+                raise LogError(f"{path}: dataset '{where}' declares {ds.size} samples but stores only "
+                               f"{ds.id.get_num_chunks()} of their {chunks} chunks")
+    problem = memory_problem(declared, "its samples")
+    if problem is not None:
+        raise LogError(f"{path}: {problem}")
+    status, reason = text["status"], text["reason"]
+    allowed = STATUS_REASONS.get(Status(status)) if status in set(Status) else None
+    if allowed is not None and reason not in allowed:
+        raise LogError(f"{path}: status '{status}' with reason '{reason}' contradict each other")
+
+
 def read_stored_metrics(path: str | Path) -> dict:
     """The metrics stored in the log's attributes when it was written (non-finite ones as null)."""
     import h5py
 
     path = Path(path)
+    problem = regular_input(path, "log")
+    if problem is not None:
+        raise LogError(f"{path}: {problem}")
     try:
         with h5py.File(path, "r") as f:
             if "metrics" not in f.attrs:

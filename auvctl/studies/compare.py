@@ -17,7 +17,7 @@ from auvctl.controllers import get_controller
 from auvctl.core.errors import AuvctlError
 from auvctl.core.outcome import Status
 from auvctl.core.strict_json import with_status
-from auvctl.io.names import safe_name
+from auvctl.io.names import file_names
 from auvctl.result import RunRecord, SimulationResult
 from auvctl.studies.runs import guarded_run, with_log
 
@@ -106,7 +106,8 @@ def compare(
         get_controller(name, search_dir)
     logs: dict[str, Path] = {}
     if out_dir is not None:
-        logs = {name: Path(out_dir) / f"{scenario.name}__{safe_name(name)}.h5" for name in controllers}
+        parts = file_names(controllers)  # distinct, even for names that sanitise alike
+        logs = {name: Path(out_dir) / f"{scenario.name}__{parts[name]}.h5" for name in controllers}
         make_folder(out_dir)
         for path in logs.values():
             check_output(path, overwrite)

@@ -42,7 +42,7 @@ from auvctl.core.strict import StrictModel
 from auvctl.core.strict_json import dumps
 from auvctl.io.atomic import check_folder, check_target
 from auvctl.io.jsonl import append_line, end_torn_line
-from auvctl.io.names import safe_name
+from auvctl.io.names import file_names
 from auvctl.io.study_folder import MANIFEST, SWEEP_RUNS, SWEEP_SPEC
 from auvctl.result import RunRecord
 from auvctl.studies.executors import Executor, LocalExecutor
@@ -175,6 +175,7 @@ def expand(spec: SweepSpec, base_dir: Path) -> list[SweepRun]:
     draws = {k: parse_draw(v, k) for k, v in spec.random.items()}
     samples = [{k: draw(kind, args, spec.seed, s, k) for k, (kind, args) in draws.items()} for s in range(spec.samples)]
     runs = []
+    parts = file_names(controllers)  # distinct log names, even for names that sanitise alike
     for name in controllers:
         for p, point in enumerate(points):
             for s, values in enumerate(samples):
@@ -184,7 +185,7 @@ def expand(spec: SweepSpec, base_dir: Path) -> list[SweepRun]:
                     sc = parse_scenario(text, str(path), overrides, base_dir=scenario_dir).with_controller(name)
                 except (ScenarioError, ScenarioErrors) as exc:
                     raise AuvctlError(f"run {run_id}: {exc}") from None
-                log = f"{SWEEP_RUNS}/{safe_name(name)}__p{p:03d}__s{s:04d}.h5" if spec.logs else None
+                log = f"{SWEEP_RUNS}/{parts[name]}__p{p:03d}__s{s:04d}.h5" if spec.logs else None
                 runs.append(SweepRun(run_id, name, sc.name, p, s, point, values, sc.to_yaml(), log,
                                      sc.logging.compression))
     return runs
