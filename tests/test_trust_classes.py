@@ -333,3 +333,104 @@ def test_a_log_whose_claims_are_false_is_refused_before_its_samples_are_read(log
     line = one_error_line(done.stderr)
     assert "damaged.h5" in line and message in line
     assert sorted(p.name for p in tmp_path.iterdir()) == ["damaged.h5"]
+
+
+# ---------------------------------------------------------------------------------------------
+# Class 3: a study folder is held by one process at a time, and a resume checks the content of what it
+# resumes (auvctl.io.study_folder.study_locked, check_sources; analysis.report's baseline entries)
+
+
+def lock_of(pid: int, host: str | None = None, start: str | None = "same") -> str:
+    import json
+    import socket
+
+    from auvctl.io.study_folder import process_start
+
+    return json.dumps({"pid": pid, "host": host or socket.gethostname(),
+                       "start": process_start(pid) if start == "same" else start, "since": "then", "command": "x"})
+
+
+def a_sweep(tmp_path: Path) -> tuple[tuple, Path]:
+    (tmp_path / "s.yaml").write_text(BASE.read_text())
+    args = ("sweep", "s.yaml", "--grid", "guidance.kx=0.1,0.2", "--no-logs", "--out", "sw")
+    done = cli(*args, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    return args, tmp_path / "sw"
+
+
+def test_a_resume_of_a_folder_held_by_a_live_process_is_refused_naming_it(tmp_path):
+    args, folder = a_sweep(tmp_path)
+    manifest = (folder / "manifest.jsonl").read_bytes()
+    holder = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        (folder / "study.lock").write_text(lock_of(holder.pid))
+        done = cli(*args, "--resume", cwd=tmp_path)
+    finally:
+        holder.kill()
+        holder.wait()
+    assert done.returncode == 2, done.stderr
+    line = one_error_line(done.stderr)
+    assert f"in use by auvctl process {holder.pid} on " in line and "study.lock" in line and "not run twice" in line
+    assert (folder / "manifest.jsonl").read_bytes() == manifest  # nothing recorded twice
+
+
+@pytest.mark.parametrize("why", ["pid gone", "pid reused"])
+def test_a_stale_lock_is_taken_over_and_given_back(tmp_path, why):
+    """A holder killed with -9 leaves its lock: its pid gone (or reused by a later process), it is stale."""
+    args, folder = a_sweep(tmp_path)
+    if why == "pid gone":
+        gone = subprocess.Popen([sys.executable, "-c", "pass"])
+        gone.wait()
+        (folder / "study.lock").write_text(lock_of(gone.pid))
+    else:
+        (folder / "study.lock").write_text(lock_of(os.getpid(), start="1"))  # alive, but started at another time
+    done = cli(*args, "--resume", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert not (folder / "study.lock").exists()
+
+
+def test_a_lock_of_another_host_is_never_taken_over(tmp_path):
+    args, folder = a_sweep(tmp_path)
+    (folder / "study.lock").write_text(lock_of(1, host="elsewhere.example"))
+    done = cli(*args, "--resume", cwd=tmp_path)
+    assert done.returncode == 2
+    assert "on elsewhere.example" in one_error_line(done.stderr)
+    assert (folder / "study.lock").exists()
+
+
+def test_a_resume_whose_recorded_inputs_were_tampered_with_is_refused(tmp_path):
+    args, folder = a_sweep(tmp_path)
+    (folder / "sources.json").write_text("{not json")
+    done = cli(*args, "--resume", cwd=tmp_path)
+    assert done.returncode == 2
+    assert "sources.json: not the record of this sweep's inputs" in one_error_line(done.stderr)
+
+
+def test_a_tune_resume_after_its_training_scenario_changed_is_refused(tmp_path):
+    from auvctl.core.errors import OutputError
+    from auvctl.studies.tune import read_history, run_tune, tune_from_scenarios
+
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text(BASE.read_text())
+    spec, base = tune_from_scenarios([scenario], {"controller": "smc", "params": {"controller.gains.kr": "0.5:1.0"},
+                                                  "objective": "pos_err_rms", "budget": 2, "method": "random"})
+    run_tune(spec, base, tmp_path / "t", workers=1)
+    rows = read_history(tmp_path / "t")
+    scenario.write_text(BASE.read_text().replace("duration: 1.0", "duration: 0.8", 1))
+    with pytest.raises(OutputError, match=r"its input scenario file .*s.yaml changed since the tune began"):
+        run_tune(spec, base, tmp_path / "t", workers=1, resume=True)
+    assert read_history(tmp_path / "t") == rows
+    assert not (tmp_path / "t" / "study.lock").exists()
+
+
+def test_a_baseline_listing_a_misspelt_metric_is_refused_with_the_closest_name(log, tmp_path):
+    """``report --baseline`` whose entry names ``pos_err_rsm``: exit 2 and the name it meant, not a pass."""
+    import json
+
+    baseline = tmp_path / "b.json"
+    baseline.write_text(json.dumps({"logs": [{"scenario": "faults_base", "controller": "smc",
+                                              "metrics": {"pos_err_rsm": 1e9}}]}))
+    done = cli("report", log, "--baseline", baseline, cwd=tmp_path)
+    assert done.returncode == 2, done.stderr
+    line = one_error_line(done.stderr)
+    assert "logs[0] metrics: unknown metric 'pos_err_rsm'; did you mean 'pos_err_rms'?" in line

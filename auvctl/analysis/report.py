@@ -312,6 +312,8 @@ def _baseline_metrics(entry: dict, where: str) -> dict[str, float | None]:
     """An entry's metrics: numbers, null, or non-finite (a NaN/Infinity token, or null with a status)."""
     metrics = entry["metrics"]
     for name, value in metrics.items():
+        if name not in METRICS:  # a misspelt entry would be no check at all: refused, never skipped (issue 23)
+            raise AuvctlError(f"{where} metrics: {unknown_metric(name).message}")
         if value is not None and not (isinstance(value, float) or is_finite_number(value)):
             raise AuvctlError(f"{where} metrics.{name} must be a number or null, not {quoted(value)}")
     status = entry.get("metrics_status", {})

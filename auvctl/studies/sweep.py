@@ -43,7 +43,7 @@ from auvctl.core.strict_json import dumps
 from auvctl.io.atomic import check_folder, check_target
 from auvctl.io.jsonl import append_line, end_torn_line
 from auvctl.io.names import file_names
-from auvctl.io.study_folder import MANIFEST, SWEEP_RUNS, SWEEP_SPEC
+from auvctl.io.study_folder import MANIFEST, SWEEP_RUNS, SWEEP_SPEC, content_hash, study_locked
 from auvctl.result import RunRecord
 from auvctl.studies.executors import Executor, LocalExecutor
 from auvctl.studies.runs import failed_result, guarded_run, with_log
@@ -239,6 +239,7 @@ class SweepOutcome:
     wall_time: float = 0.0
 
 
+@study_locked
 def run_sweep(
     spec: SweepSpec, base_dir: Path, folder: str | Path, executor: Executor | None = None, resume: bool = False,
     progress: Callable[[int, int, int, int], None] | None = None, stop: Callable[[], bool] | None = None,
@@ -255,7 +256,8 @@ def run_sweep(
     start = time.perf_counter()
     runs = expand(spec, base_dir)
     spec_yaml = dump({**spec.model_dump(mode="json"), "scenario": str((base_dir / spec.scenario).resolve())})
-    prepare_study_folder(folder, SWEEP_SPEC, spec_yaml, resume, "sweep", MANIFEST, (SWEEP_RUNS,))
+    prepare_study_folder(folder, SWEEP_SPEC, spec_yaml, resume, "sweep", MANIFEST, (SWEEP_RUNS,),
+                         sources=sweep_sources(spec, base_dir, runs))
     done = read_done(folder)
     todo = [r for r in runs if r.run_id not in done]
     if any(r.log is not None for r in todo):  # each log's place, checked before anything runs
@@ -306,6 +308,14 @@ def run_sweep(
     out.interrupted = len(out.executed) < len(todo)
     out.wall_time = time.perf_counter() - start
     return out
+
+
+def sweep_sources(spec: SweepSpec, base_dir: Path, runs: list[SweepRun]) -> dict[str, str]:
+    """What a sweep's resume must find unchanged: its scenario file's bytes, and every run's resolved
+    scenario (which also sees the files and plugins the scenario names)."""
+    path = (base_dir / spec.scenario).resolve()
+    return {f"scenario file {path}": content_hash(path),
+            "the runs' resolved scenarios": content_hash("\n".join(r.scenario_yaml for r in runs))}
 
 
 def load_sweep(path: str | Path, extra: dict | None = None) -> tuple[SweepSpec, Path]:

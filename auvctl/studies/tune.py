@@ -63,7 +63,15 @@ from auvctl.core.strict import StrictModel
 from auvctl.core.strict_json import is_finite_number, quoted
 from auvctl.io.atomic import atomic_write_text
 from auvctl.io.jsonl import append_lines, end_torn_line, line_error, read_objects
-from auvctl.io.study_folder import BEST, CONVERGENCE, HISTORY, TUNE_SPEC, prepare_study_folder
+from auvctl.io.study_folder import (
+    BEST,
+    CONVERGENCE,
+    HISTORY,
+    TUNE_SPEC,
+    content_hash,
+    prepare_study_folder,
+    study_locked,
+)
 from auvctl.result import RunRecord, finite_metrics
 from auvctl.studies.executors import Executor, LocalExecutor
 from auvctl.studies.objective import ObjectiveUndefined, parse_constraint, parse_objective, shortfall
@@ -509,11 +517,22 @@ def _spec_yaml(spec: TuneSpec, base_dir: Path) -> str:
     return dump({**spec.model_dump(mode="json"), "scenarios": scenarios})
 
 
+def tune_sources(spec: TuneSpec, base_dir: Path, training: list[Training]) -> dict[str, str]:
+    """What a tune's resume must find unchanged: each training scenario file's bytes and resolved scenario."""
+    out = {}
+    for name, t in zip(spec.scenarios, training, strict=True):
+        path = _resolve(base_dir, name).resolve()
+        out[f"scenario file {path}"] = content_hash(path)
+        out[f"resolved scenario {name}"] = content_hash(t.scenario.to_yaml())
+    return out
+
+
 def _chunk(workers: int | None, n_scenarios: int) -> int:
     """Sets per batch of the random method: about two runs per worker."""
     return max(1, -(-2 * max(1, workers or os.cpu_count() or 1) // n_scenarios))
 
 
+@study_locked
 def run_tune(
     spec: TuneSpec, base_dir: Path, out_dir: str | Path, workers: int | None = None, resume: bool = False,
     progress: Callable[[int, int, float | None], None] | None = None, stop: Callable[[], bool] | None = None,
@@ -531,7 +550,7 @@ def run_tune(
     folder = Path(out_dir)
     training = training_scenarios(spec, base_dir)
     prepare_study_folder(folder, TUNE_SPEC, _spec_yaml(spec, base_dir), resume, "tune", HISTORY,
-                         files=(BEST, CONVERGENCE))
+                         files=(BEST, CONVERGENCE), sources=tune_sources(spec, base_dir, training))
     rows = read_history(folder)
     if rows and set(rows[0]["params"]) != set(spec.params):
         raise AuvctlError(f"{folder / HISTORY}: its rows tune {', '.join(rows[0]['params'])}, not the spec's "
