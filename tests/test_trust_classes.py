@@ -434,3 +434,74 @@ def test_a_baseline_listing_a_misspelt_metric_is_refused_with_the_closest_name(l
     assert done.returncode == 2, done.stderr
     line = one_error_line(done.stderr)
     assert "logs[0] metrics: unknown metric 'pos_err_rsm'; did you mean 'pos_err_rms'?" in line
+
+
+# ---------------------------------------------------------------------------------------------
+# Class 4: resources bounded at validation, from the numbers and this machine's limits, before any
+# allocation (auvctl.core.bounds: runs_problem, draw_problem, finite_width, workers_problem)
+
+
+def assert_refused_before_work(done: subprocess.CompletedProcess, tmp_path: Path, *words: str) -> None:
+    assert done.returncode == 2, done.stderr
+    line = one_error_line(done.stderr)
+    for word in words:
+        assert word in line, line
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.yaml"] or "sweep.yaml" in os.listdir(tmp_path)
+
+
+def test_a_sweep_files_grid_product_is_bounded_before_it_is_expanded(tmp_path):
+    """A sweep file of 300 x 300 x 300 grid values (27 million runs): refused at once, nothing created."""
+    (tmp_path / "s.yaml").write_text(BASE.read_text())
+    values = "[" + ", ".join(f"{0.1 + 0.001 * i:.3f}" for i in range(300)) + "]"
+    (tmp_path / "sweep.yaml").write_text(f"scenario: s.yaml\ngrid:\n  guidance.kx: {values}\n"
+                                         f"  guidance.ky: {values}\n  controller.gains.kr: {values}\n")
+    done = cli("sweep", "sweep.yaml", "--out", "big", cwd=tmp_path, timeout=60)
+    assert_refused_before_work(done, tmp_path, "sweep.yaml", "= 27000000 runs, more than 1000000 in one study")
+    assert not (tmp_path / "big").exists()
+
+
+def test_samples_times_controllers_is_bounded_too(tmp_path):
+    (tmp_path / "s.yaml").write_text(BASE.read_text())
+    done = cli("sweep", "s.yaml", "-c", "smc,los_pid", "--samples", "1000000", "--random",
+               "initial_state.x=uniform(-1,1)", "--out", "big", cwd=tmp_path, timeout=60)
+    assert_refused_before_work(done, tmp_path, "2 controllers", "1000000 samples = 2000000 runs")
+    assert not (tmp_path / "big").exists()
+
+
+def test_a_normal_draw_whose_reach_overflows_is_refused(tmp_path):
+    (tmp_path / "s.yaml").write_text(BASE.read_text())
+    done = cli("sweep", "s.yaml", "--random", "initial_state.y=normal(0, 1e307)", "--out", "o", cwd=tmp_path)
+    assert_refused_before_work(done, tmp_path, "normal() for 'initial_state.y'", "wider than a float can hold")
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_tune_range_wider_than_a_float_is_refused(tmp_path):
+    (tmp_path / "s.yaml").write_text(BASE.read_text())
+    done = cli("tune", "s.yaml", "-c", "smc", "-p", "controller.gains.kr=-1e308:1e308", "--objective",
+               "pos_err_rms", "--budget", "4", "--method", "random", "--out", "t", cwd=tmp_path)
+    assert_refused_before_work(done, tmp_path, "controller.gains.kr", "high - low is wider than a float can hold")
+    assert not (tmp_path / "t").exists()
+
+
+@pytest.mark.parametrize("command", ["sweep", "tune"])
+def test_more_workers_than_the_machine_holds_are_refused_before_any_fork(tmp_path, command):
+    from auvctl.core.bounds import max_workers
+
+    (tmp_path / "s.yaml").write_text(BASE.read_text())
+    n = max_workers() + 1
+    extra = ("--out", "o") if command == "sweep" else ("-c", "smc", "-p", "controller.gains.kr=0.5:1", "--objective",
+                                                       "pos_err_rms", "--budget", "4", "--method", "random", "--out", "o")
+    done = cli(command, "s.yaml", "--workers", str(n), *extra, cwd=tmp_path, timeout=60)
+    assert_refused_before_work(done, tmp_path, f"--workers {n}: {n} workers are more than this machine can hold",
+                               f"at most {n - 1}")
+    assert not (tmp_path / "o").exists()
+
+
+def test_the_worker_bound_follows_the_open_file_limit():
+    """With RLIMIT_NOFILE lowered, fewer workers fit: the bound is computed from the limit, not fixed."""
+    code = ("import resource; resource.setrlimit(resource.RLIMIT_NOFILE, (100, 100));"
+            "from auvctl.core.bounds import max_workers, FDS_RESERVED, FDS_PER_WORKER; "
+            "print(max_workers(), (100 - FDS_RESERVED) // FDS_PER_WORKER)")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    got, expected = map(int, done.stdout.split())
+    assert got == min(expected, 8 * (os.cpu_count() or 1)) == min(9, 8 * (os.cpu_count() or 1))

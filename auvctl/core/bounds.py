@@ -65,3 +65,28 @@ def workers_problem(workers: int) -> str | None:
         return (f"{workers} workers are more than this machine can hold: at most {most} "
                 f"({os.cpu_count() or 1} CPUs, open-file limit {open_file_limit()})")
     return None
+
+
+MAX_RUNS = 1_000_000  # runs of one study at most (its manifest and statistics must fit a report)
+RUN_BYTES = 10_000  # what one expanded run holds in its driver before it runs (its resolved scenario and ids)
+NORMAL_SPAN = 40.0  # standard deviations a normal draw may reach (numpy's draws stay within ~40)
+
+
+def runs_problem(factors: list[tuple[int, str]]) -> str | None:
+    """Why a study of ``factors`` (count, what) runs cannot be expanded (more than ``MAX_RUNS``, or more
+    than the memory holds at ``RUN_BYTES`` each), computed from the counts alone; or None."""
+    n = product([count for count, _ in factors])
+    said = " x ".join(f"{count} {what}" for count, what in factors)
+    if n > MAX_RUNS:
+        return f"{said} = {n} runs, more than {MAX_RUNS} in one study"
+    return memory_problem(n * RUN_BYTES, f"{said} = {n} runs")
+
+
+def draw_problem(kind: str, args: list[float]) -> str | None:
+    """Why a random draw's range overflows (its width, or its reach of ``NORMAL_SPAN`` deviations, is not
+    a finite number), or None."""
+    lo, hi = (args[0], args[1]) if kind == "uniform" else (args[0] - NORMAL_SPAN * args[1],
+                                                           args[0] + NORMAL_SPAN * args[1])
+    if not finite_width(lo, hi):
+        return f"its range is wider than a float can hold ({kind}{tuple(args)}); draws would overflow"
+    return None

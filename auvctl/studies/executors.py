@@ -34,6 +34,7 @@ from multiprocessing.connection import Connection, wait
 from multiprocessing.process import BaseProcess
 from typing import Any, Protocol
 
+from auvctl.core.bounds import workers_problem
 from auvctl.core.errors import AuvctlError, shown
 from auvctl.core.outcome import Reason
 from auvctl.result import RunRecord
@@ -125,6 +126,7 @@ class LocalExecutor:
 
     def __init__(self, workers: int | None = None) -> None:
         self.workers = max(1, workers or os.cpu_count() or 1)
+        check_workers(self.workers)
         self.idle: list[Worker] | None = None  # within ``kept_warm``: the workers kept between calls of ``run``
 
     @contextmanager
@@ -206,6 +208,13 @@ class LocalExecutor:
                     retire(worker, pool, kill=worker.key is not None)
 
 
+def check_workers(workers: int) -> None:
+    """``--workers N``: at most what this machine can hold (``auvctl.core.bounds.max_workers``), before any fork."""
+    problem = workers_problem(workers)
+    if problem is not None:
+        raise AuvctlError(f"--workers {workers}: {problem}", hint="give fewer --workers")
+
+
 def start_worker(ctx: Any, pool: list[Worker], forks: bool) -> Worker:
     """Start a worker process and add it to ``pool``."""
     conn, child = ctx.Pipe(duplex=True)
@@ -274,6 +283,7 @@ class DaskExecutor:
             except (OSError, TimeoutError, ValueError) as exc:  # ValueError: an address Dask refuses
                 raise AuvctlError(f"cannot reach the Dask scheduler at {shown(scheduler)}: {shown(exc)}") from None
         else:
+            check_workers(max(1, workers or os.cpu_count() or 1))
             with dask.config.set({"distributed.scheduler.allowed-failures": 0}):  # a crashing run is not retried
                 self.cluster = LocalCluster(n_workers=max(1, workers or os.cpu_count() or 1), threads_per_worker=1,
                                             processes=True, dashboard_address=None, silence_logs=50)

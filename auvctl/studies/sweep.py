@@ -32,10 +32,11 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from pydantic import Field, field_validator
+from pydantic import Field, field_validator, model_validator
 
 from auvctl.analysis.metrics import DEFAULT_TRANSIENT
 from auvctl.config.specfile import SpecSource, read_spec, top_level_keys, validate_spec
+from auvctl.core.bounds import draw_problem, runs_problem
 from auvctl.core.errors import AuvctlError, ScenarioError, ScenarioErrors
 from auvctl.core.outcome import Reason, Status
 from auvctl.core.strict import StrictModel
@@ -94,6 +95,15 @@ class SweepSpec(StrictModel):
             raise ValueError("a controller is listed twice")
         return names
 
+    @model_validator(mode="after")
+    def _size(self) -> SweepSpec:
+        """The number of runs, bounded from the counts before anything is expanded (``auvctl.core.bounds``)."""
+        factors = [(max(1, len(self.controllers)), "controllers"),
+                   *((len(v), f"{k} values") for k, v in self.grid.items()), (self.samples, "samples")]
+        if (problem := runs_problem(factors)) is not None:
+            raise ValueError(problem)
+        return self
+
 
 def parse_draw(text: str, key: str = "") -> tuple[str, list[Any]]:
     """``uniform(a, b)``, ``normal(mean, std)`` or ``choice(v1, ...)`` as (kind, arguments)."""
@@ -112,6 +122,8 @@ def parse_draw(text: str, key: str = "") -> tuple[str, list[Any]]:
             raise ValueError(f"uniform(a, b) for '{key}' needs a < b, got '{body}'")
         if kind == "normal" and not args[1] > 0:
             raise ValueError(f"normal(mean, std) for '{key}' needs std > 0, got '{body}'")
+        if (problem := draw_problem(kind, args)) is not None:  # bounded before drawing (issue 23)
+            raise ValueError(f"{kind}() for '{key}': {problem}")
     elif kind == "choice" and not args:
         raise ValueError(f"choice() for '{key}' needs at least one value")
     return kind, args

@@ -57,6 +57,7 @@ from auvctl.analysis.plots import pyplot, save
 from auvctl.config.overlay import Overlay, with_params
 from auvctl.config.scenario import LocatedError, Scenario
 from auvctl.config.specfile import SpecSource, read_spec, top_level_keys, validate_spec
+from auvctl.core.bounds import finite_width
 from auvctl.core.errors import AuvctlError, ScenarioError, ScenarioErrors
 from auvctl.core.outcome import Reason, Status
 from auvctl.core.strict import StrictModel
@@ -116,6 +117,8 @@ def parse_range(text: str, key: str = "") -> ParamRange:
         raise ValueError(f"'{text}' for '{key}': low and high must be finite")
     if not low < high:
         raise ValueError(f"'{text}' for '{key}' needs low < high")
+    if not finite_width(low, high):  # u * (high - low) would overflow (issue 23)
+        raise ValueError(f"'{text}' for '{key}': high - low is wider than a float can hold")
     if log and not low > 0:
         raise ValueError(f"'{text}' for '{key}': a log range needs low > 0")
     return ParamRange(low, high, log)
