@@ -489,8 +489,8 @@ def test_more_workers_than_the_machine_holds_are_refused_before_any_fork(tmp_pat
 
     (tmp_path / "s.yaml").write_text(BASE.read_text())
     n = max_workers() + 1
-    extra = ("--out", "o") if command == "sweep" else ("-c", "smc", "-p", "controller.gains.kr=0.5:1", "--objective",
-                                                       "pos_err_rms", "--budget", "4", "--method", "random", "--out", "o")
+    tune = ("-c", "smc", "-p", "controller.gains.kr=0.5:1", "--objective", "pos_err_rms", "--budget", "4")
+    extra = ("--out", "o") if command == "sweep" else (*tune, "--method", "random", "--out", "o")
     done = cli(command, "s.yaml", "--workers", str(n), *extra, cwd=tmp_path, timeout=60)
     assert_refused_before_work(done, tmp_path, f"--workers {n}: {n} workers are more than this machine can hold",
                                f"at most {n - 1}")
