@@ -254,7 +254,8 @@ def test_tune_penalises_every_fault_and_goes_on(tmp_path, fault_files, controlle
     spec = TuneSpec(scenarios=[str(fault_files["ok"])], controller=controller, params={"controller.gains.kr": "0.5:1"},
                     objective="pos_err_rms", budget=2, method="random", set=fixed)
     result = run_tune(spec, tmp_path, tmp_path / "tune", workers=2)
-    assert result.evaluations == 2 and result.every_set_failed and (tmp_path / "tune" / "best.yaml").exists()
+    assert result.evaluations == 2 and result.every_set_failed and result.found_nothing
+    assert not (tmp_path / "tune" / "best.yaml").exists()  # a penalty is never written as the best (issue 23)
     rows = read_history(tmp_path / "tune")
     assert all(row["penalised"] and [run["reason"] for run in row["runs"]] == [reason] for row in rows)
 

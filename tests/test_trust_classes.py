@@ -505,3 +505,51 @@ def test_the_worker_bound_follows_the_open_file_limit():
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     got, expected = map(int, done.stdout.split())
     assert got == min(expected, 8 * (os.cpu_count() or 1)) == min(9, 8 * (os.cpu_count() or 1))
+
+
+# ---------------------------------------------------------------------------------------------
+# Class 7: success that did nothing (integrator.atol bounded like rtol, in the scenario model; a tune that
+# found nothing fails: auvctl.studies.tune.TuneResult.found_nothing, exit 3, no best.yaml)
+
+
+@pytest.mark.parametrize("atol", ["0.5", "1", "1e300"])
+def test_an_atol_the_method_cannot_honour_is_refused_before_the_run(tmp_path, atol):
+    """``run --set integrator.atol=A`` beyond 1e-2 state units: exit 2, located, no log."""
+    (tmp_path / "s.yaml").write_text(BASE.read_text())
+    done = cli("run", "s.yaml", "--set", f"integrator.atol={atol}", "--out", "a.h5", cwd=tmp_path)
+    assert done.returncode == 2, done.stderr
+    line = one_error_line(done.stderr)
+    assert f"--set integrator.atol={atol}: integrator.atol: Input should be less than or equal to 0.01" in line
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.yaml"]
+
+
+def test_an_atol_in_a_file_is_located_at_its_line(tmp_path):
+    (tmp_path / "s.yaml").write_text(BASE.read_text() + "integrator:\n  atol: 0.1\n")
+    done = cli("validate", "s.yaml", cwd=tmp_path)
+    assert done.returncode == 2
+    line_no = len(BASE.read_text().splitlines()) + 2
+    assert f"s.yaml:{line_no}:9: integrator.atol: Input should be less than or equal to 0.01" in done.stderr
+
+
+def test_the_tolerances_used_are_recorded_with_the_run(log):
+    stats = auvctl.read_log(log).stats
+    assert (stats["method"], stats["rtol"], stats["atol"]) == ("rosenbrock", 1e-5, 1e-6)
+
+
+TUNE = ("-c", "smc", "-p", "controller.gains.kr=0.5:1", "--budget", "2", "--method", "random", "--workers", "1")
+
+
+@pytest.mark.parametrize("objective, constraint", [
+    ("1 / (sat_frac_T - 1)", None),  # sat_frac_T is 1 in every run of this scenario: 1/0, undefined everywhere
+    ("pos_err_rms", "pos_err_max<=0"),  # no run can meet it
+])
+def test_a_tune_that_found_nothing_exits_3_and_writes_no_best(tmp_path, objective, constraint):
+    (tmp_path / "s.yaml").write_text(BASE.read_text())
+    extra = ("--constraint", constraint) if constraint else ()
+    done = cli("tune", "s.yaml", *TUNE, "--objective", objective, *extra, "--out", "t", cwd=tmp_path)
+    assert done.returncode == 3, done.stderr
+    assert "no evaluated set had a defined objective within the constraints; nothing tuned, no best.yaml" \
+        in done.stderr and "Traceback" not in done.stderr
+    assert not (tmp_path / "t" / "best.yaml").exists()
+    assert len(read_objects(tmp_path / "t" / "history.jsonl")) == 2  # every evaluation kept, each penalised
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.yaml", "t"]

@@ -103,7 +103,7 @@ def tune(
     exit 3 when every evaluated set had a failed run (nothing was tuned).
     Ctrl-C stops (exit 130); --resume continues with the same result as an uninterrupted tune.
     """
-    from auvctl.io.study_folder import CONVERGENCE, HISTORY
+    from auvctl.io.study_folder import BEST, CONVERGENCE, HISTORY
     from auvctl.studies.executors import DaskExecutor
     from auvctl.studies.folders import default_tune_folder
     from auvctl.studies.tune import is_tune_file, load_tune, plot_convergence, run_tune, tune_from_scenarios
@@ -149,4 +149,8 @@ def tune(
         raise typer.Exit(signals.exit_code)
     if result.every_set_failed:  # nothing tuned: every set had a failed run (history.jsonl says why)
         tell(("every evaluated set had a failed run", ERROR), f"; see {folder / HISTORY}")
+        raise typer.Exit(EXIT_SIM_FAILED)
+    if result.found_nothing:  # nothing tuned: every set penalised, e.g. its objective undefined for every run
+        tell(("no evaluated set had a defined objective within the constraints", ERROR),
+             f"; nothing tuned, no {BEST} written; see {folder / HISTORY}")
         raise typer.Exit(EXIT_SIM_FAILED)

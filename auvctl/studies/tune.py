@@ -462,6 +462,12 @@ class TuneResult:
         return bool(self.history) and all(any(run["status"] != Status.SUCCESS for run in row["runs"])
                                           for row in self.history)
 
+    @property
+    def found_nothing(self) -> bool:
+        """True when every evaluated set was penalised (a failed run, an objective undefined for a run, a
+        violated constraint): the "best" would be a penalty, so there is none (no best.yaml)."""
+        return bool(self.history) and all(row["penalised"] for row in self.history)
+
 
 def best_row(rows: list[dict]) -> dict:
     """The evaluation with the lowest objective (the earliest of equals)."""
@@ -583,7 +589,7 @@ def run_tune(
     except (_Stopped, BatchStopped):  # before a batch, or during one (its runs are dropped; --resume reruns them)
         interrupted = True
     result = TuneResult(folder, {}, None, len(rows), evaluator.simulated, rows, interrupted)
-    if evaluator.best is not None:
+    if evaluator.best is not None and not evaluator.best["penalised"]:  # a penalty is never the "best" (issue 23)
         best = evaluator.best
         result.best_params, result.best_objective = dict(best["params"]), best["objective"]
         write_best(folder / BEST, spec, best, len(rows))
