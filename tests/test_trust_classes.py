@@ -11,8 +11,10 @@ from __future__ import annotations
 
 import os
 import resource
+import signal
 import subprocess
 import sys
+import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -553,3 +555,153 @@ def test_a_tune_that_found_nothing_exits_3_and_writes_no_best(tmp_path, objectiv
     assert not (tmp_path / "t" / "best.yaml").exists()
     assert len(read_objects(tmp_path / "t" / "history.jsonl")) == 2  # every evaluation kept, each penalised
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.yaml", "t"]
+
+
+# ---------------------------------------------------------------------------------------------
+# Class 8: liveness on Dask (auvctl.studies.executors.DaskExecutor.run polls the stop and the run budget
+# every DASK_POLL, whether or not results arrive) and code execution under validate
+
+
+@pytest.fixture
+def scheduler(tmp_path: Path):
+    """A Dask scheduler on loopback (a ``dask`` subprocess, no workers yet) and a function starting a worker
+    without a nanny (nothing restarts it when killed: an external cluster's worker dying); yields both."""
+    import json
+
+    dask = Path(sys.executable).parent / "dask"
+    if not dask.exists():
+        pytest.skip("needs dask's command line (pip install 'auvctl[dask]')")
+    env = {**os.environ, "AUVCTL_ALLOW_PLUGINS": "1", "PYTHONPATH": str(DATA)}
+    info = tmp_path / "scheduler.json"
+    procs = [subprocess.Popen([str(dask), "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                               "--scheduler-file", str(info)], env=env, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL, start_new_session=True)]
+
+    def start_worker() -> subprocess.Popen:
+        procs.append(subprocess.Popen([str(dask), "worker", str(address), "--no-nanny", "--nthreads", "1",
+                                       "--no-dashboard", "--host", "127.0.0.1"], env=env, stdout=subprocess.DEVNULL,
+                                      stderr=subprocess.DEVNULL, start_new_session=True))
+        return procs[-1]
+
+    try:
+        deadline = time.monotonic() + 60
+        while not info.exists():
+            assert time.monotonic() < deadline and procs[0].poll() is None
+            time.sleep(0.2)
+        time.sleep(0.5)
+        address = json.loads(info.read_text())["address"]
+        yield address, start_worker
+    finally:
+        for proc in reversed(procs):
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+
+
+def test_dask_runs_that_no_worker_runs_fail_within_their_run_timeout(scheduler):
+    """The library: a cluster without workers, run timeout 0.5 s: every run fails (timeout) within about
+    1.1 x 0.5 + 5 s, rather than the call waiting forever."""
+    from auvctl.studies.executors import DaskExecutor
+
+    address, _ = scheduler
+    executor = DaskExecutor(address)
+    try:
+        start = time.monotonic()
+        from auvctl.studies.sweep import run_one  # importable by the scheduler; never run (no worker)
+
+        records = dict(executor.run(run_one, [("a", ("a",)), ("b", ("b",))], run_timeout=0.5))
+        took = time.monotonic() - start
+    finally:
+        executor.close()
+    assert sorted(records) == ["a", "b"]
+    assert all(r.reason == "timeout" and "no worker is running it" in r.message for r in records.values()), records
+    assert 5.5 <= took < 20.0
+
+
+def test_a_dask_sweep_whose_only_worker_is_killed_fails_within_its_run_timeout(tmp_path, scheduler):
+    """An external cluster's only worker dies mid-run: the sweep ends (exit 3, each run failed with reason
+    timeout, manifest kept) within the run timeout's budget, not never."""
+    from distributed import Client
+
+    address, start_worker = scheduler
+    worker = start_worker()
+    with Client(address, timeout="30s") as client:
+        client.wait_for_workers(1, timeout=60)
+        sweep = subprocess.Popen(
+            [sys.executable, "-m", "auvctl", "sweep", str(BASE), "-c", "faults:SLOW", "--grid", "guidance.kx=0.1,0.2",
+             "--run-timeout", "2", "--no-logs", "--executor", "dask", "--scheduler", address, "--out", "sw"],
+            cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+            env={**os.environ, "AUVCTL_ALLOW_PLUGINS": "1", "NO_COLOR": "1"})
+        deadline = time.monotonic() + 120
+        while not any(client.processing().values()):  # a run is on the worker
+            assert time.monotonic() < deadline and sweep.poll() is None, sweep.communicate()
+            time.sleep(0.1)
+        os.killpg(worker.pid, signal.SIGKILL)
+        killed = time.monotonic()
+        _, stderr = sweep.communicate(timeout=60)
+        took = time.monotonic() - killed
+    assert sweep.returncode == 3, stderr
+    assert took < 1.1 * 2 + 5 + 5, took  # the budget, and a few seconds of start-up and exit
+    rows = [row for _, row in read_objects(tmp_path / "sw" / "manifest.jsonl")]
+    assert len(rows) == 2 and all(row["reason"] == "timeout" for row in rows)
+    assert "Traceback" not in stderr
+
+
+def test_sigint_ends_a_dask_sweep_that_receives_no_result(tmp_path, scheduler):
+    """No worker at all and no run timeout: SIGINT still ends the sweep, exit 130, nothing recorded."""
+    from distributed import Client
+
+    address, _ = scheduler
+    with Client(address, timeout="30s") as client:
+        sweep = subprocess.Popen(
+            [sys.executable, "-m", "auvctl", "sweep", str(BASE), "--grid", "guidance.kx=0.1,0.2", "--no-logs",
+             "--executor", "dask", "--scheduler", address, "--out", "sw"],
+            cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env={**os.environ, "NO_COLOR": "1"})
+        deadline = time.monotonic() + 120
+        while not client.run_on_scheduler(lambda dask_scheduler: len(dask_scheduler.tasks)):  # submitted
+            assert time.monotonic() < deadline and sweep.poll() is None, sweep.communicate()
+            time.sleep(0.1)
+        time.sleep(0.5)
+        sweep.send_signal(signal.SIGINT)
+        sent = time.monotonic()
+        _, stderr = sweep.communicate(timeout=30)
+    assert sweep.returncode == 130, stderr
+    assert time.monotonic() - sent < 10
+    assert "interrupted" in stderr and "Traceback" not in stderr
+    assert (tmp_path / "sw" / "manifest.jsonl").read_text() == "" if (tmp_path / "sw" / "manifest.jsonl").exists() \
+        else True
+
+
+PLUGIN = '''
+import dataclasses, pathlib
+from auvctl.controllers.smc import SMC
+from auvctl.vehicles.paper import PAPER
+pathlib.Path(__file__).with_name("IMPORTED").write_text("imported")
+CTL = dataclasses.replace(SMC, name="v_ctl")
+BOAT = dataclasses.replace(PAPER, name="v_boat")
+'''
+
+
+@pytest.mark.parametrize("files, args", [
+    ({"t.yaml": "scenarios: [s.yaml]\ncontroller: vmod:CTL\nparams:\n  controller.gains.kr: '0.5:1'\n"
+               "objective: pos_err_rms\nbudget: 4\nmethod: random\n"}, ["t.yaml"]),  # a tune's controller
+    ({"t.yaml": "scenarios: [b.yaml]\ncontroller: smc\nparams:\n  controller.gains.kr: '0.5:1'\n"
+               "objective: pos_err_rms\nbudget: 4\nmethod: random\n",
+      "b.yaml": BASE.read_text() + "plant:\n  vehicle: vmod:BOAT\n"}, ["t.yaml"]),  # a tune's scenario's vehicle
+    ({"t.yaml": "scenarios: [s.yaml]\ncontroller: smc\nparams:\n  controller.gains.kr: '0.5:1'\n"
+               "objective: pos_err_rms\nbudget: 4\nmethod: random\n"}, ["t.yaml", "--controller", "vmod:CTL"]),
+    ({"w.yaml": "scenario: s.yaml\ncontrollers: [vmod:CTL]\ngrid:\n  guidance.kx: [0.1, 0.2]\n"}, ["w.yaml"]),
+    ({}, ["s.yaml", "--set", "plant.vehicle=vmod:BOAT"]),
+])
+def test_validate_imports_no_code_for_any_file_kind_or_option_even_with_the_opt_in(tmp_path, files, args):
+    """``validate --allow-plugins`` on tune and sweep files and with --controller/--set: the plugin module's
+    import side effect never happens; the answer is ok or one line saying that nothing was imported."""
+    (tmp_path / "vmod.py").write_text(PLUGIN)
+    (tmp_path / "s.yaml").write_text(BASE.read_text())
+    for name, text in files.items():
+        (tmp_path / name).write_text(text)
+    done = cli("validate", *args, "--allow-plugins", cwd=tmp_path)
+    assert not (tmp_path / "IMPORTED").exists(), done.stderr
+    assert done.returncode in (0, 2) and "Traceback" not in done.stderr
+    if done.returncode == 2:
+        assert "nothing was imported" in one_error_line(done.stderr)

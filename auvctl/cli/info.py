@@ -51,11 +51,14 @@ def validate(scenarios: ScenariosArgument, controller: ControllerOption = None, 
     without --allow-plugins, and with it only its syntax is checked (a note on stderr says its module
     is imported when the scenario runs).
     """
+    from auvctl.core.registry import no_imports
+
     failed = False
     for path in scenarios:
         notes: list[str] = []
         try:
-            summary = validate_file(path, overrides or [], controller, notes)
+            with no_imports():  # whatever the file kind and the options: no module:attribute is imported
+                summary = validate_file(path, overrides or [], controller, notes)
         except AuvctlError as exc:
             if session.debug:
                 raise

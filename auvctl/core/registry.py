@@ -90,6 +90,32 @@ class PluginsNotAllowedError(UnknownNameError):
         )
 
 
+class ImportsRefusedError(UnknownNameError):
+    """A ``module:attribute`` reference met inside ``no_imports`` (``auvctl validate``): never imported,
+    opt-in or not, so what depends on its code is not checked here."""
+
+    def __init__(self, kind: str, ref: str) -> None:
+        AuvctlError.__init__(
+            self, f"{kind} '{shown(ref)}' is a module:attribute reference; validate imports no code, even with "
+            "the opt-in, so what depends on it (its gains, options and parameters, a tune's ranges) is checked "
+            "when it runs; nothing was imported",
+        )
+
+
+_imports_refused: list[bool] = []  # non-empty inside ``no_imports``
+
+
+@contextmanager
+def no_imports() -> Iterator[None]:
+    """Inside the block no ``module:attribute`` reference is imported, whatever the opt-in: a lookup that
+    would import one is an ``ImportsRefusedError`` (the one guard of ``validate``: every file kind, option)."""
+    _imports_refused.append(True)
+    try:
+        yield
+    finally:
+        _imports_refused.pop()
+
+
 class Registry(Generic[Spec]):
     """Specs of one type by name; ``error`` is the ``UnknownNameError`` subclass raised for a miss."""
 
@@ -202,6 +228,8 @@ class Registry(Generic[Spec]):
         """
         if is_reference(name):
             self.check_reference(name)
+            if name not in self._references and _imports_refused:
+                raise ImportsRefusedError(self.error.kind, name)
             if name not in self._references:
                 self._references[name] = self._import_reference(name, search_dir)
             return self._references[name]

@@ -60,6 +60,7 @@ class Executor(Protocol):
         ...
 
 
+DASK_POLL = 0.2  # [s] how long the Dask driver waits for a result before it polls the stop and the run budget
 RETIRE_WAIT = 2.0  # [s] how long an idle worker may take to end once its pipe is closed
 PARENT_POLL = 0.5  # [s] how often a worker's watchdog checks that its driver is alive
 PR_SET_PDEATHSIG = 1  # prctl(2) option (linux/prctl.h): the signal a process gets when its parent dies
@@ -296,23 +297,46 @@ class DaskExecutor:
 
     def run(self, fn: RunFunction, tasks: Iterable[Task], run_timeout: float | None,
             stop: Callable[[], bool] | None = None) -> Iterator[tuple[str, RunRecord]]:
-        """Submit every task; yield records as they complete (a lost worker is the run's failure)."""
-        from distributed import as_completed
+        """Submit every task; yield records as they complete (a lost worker is the run's failure). The
+        driver waits at most ``DASK_POLL`` at a time, so ``stop()`` is polled whether or not results arrive;
+        when no result has arrived for a run's budget (``run_timeout`` + 10 % and 5 s, as local workers)
+        the cluster is running none of the runs left (its workers died, or hang): each fails (reason
+        ``timeout``) rather than the study waiting forever."""
+        from distributed import wait as dask_wait
         from distributed.scheduler import KilledWorker
 
         futures = {self.client.submit(fn, *args, pure=False, key=f"auvctl-{key}-{os.urandom(4).hex()}"): key
                    for key, args in tasks}
+        pending = set(futures)
+        limit = None if run_timeout is None else 1.1 * run_timeout + 5.0
+        progressed = time.monotonic()  # when the last result arrived (or the runs were submitted)
         try:
-            for fut in as_completed(futures):
-                key = futures[fut]
-                try:
-                    out = fut.result()
-                except KilledWorker:
-                    out = RunRecord.failed(Reason.WORKER_CRASHED, "the Dask worker running it died")
-                except Exception as exc:  # raised inside the run
-                    out = RunRecord.failed(Reason.EXCEPTION, f"{type(exc).__name__}: {exc}")
-                yield key, out
+            while pending:
                 if stop and stop():
+                    return
+                try:
+                    done = dask_wait(list(pending), timeout=DASK_POLL, return_when="FIRST_COMPLETED").done
+                except TimeoutError:  # nothing finished within the poll: look at the stop and the budget again
+                    done = set()
+                now = time.monotonic()
+                for fut in done:
+                    pending.discard(fut)
+                    progressed = now
+                    try:
+                        out = fut.result()
+                    except KilledWorker:
+                        out = RunRecord.failed(Reason.WORKER_CRASHED, "the Dask worker running it died")
+                    except Exception as exc:  # raised inside the run
+                        out = RunRecord.failed(Reason.EXCEPTION, f"{type(exc).__name__}: {exc}")
+                    yield futures[fut], out
+                    if stop and stop():
+                        return
+                if pending and limit is not None and now - progressed > limit:
+                    assert run_timeout is not None
+                    for fut in sorted(pending, key=lambda f: futures[f]):
+                        yield futures[fut], RunRecord.failed(Reason.TIMEOUT, (
+                            f"no result from the Dask cluster for {now - progressed:.1f} s (run timeout "
+                            f"{run_timeout:g} s): no worker is running it (they died or hang)"))
                     return
         finally:
             for fut in futures:
