@@ -656,7 +656,8 @@ def test_sigint_ends_a_dask_sweep_that_receives_no_result(tmp_path, scheduler):
         sweep = subprocess.Popen(
             [sys.executable, "-m", "auvctl", "sweep", str(BASE), "--grid", "guidance.kx=0.1,0.2", "--no-logs",
              "--executor", "dask", "--scheduler", address, "--out", "sw"],
-            cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env={**os.environ, "NO_COLOR": "1"})
+            cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+            env={**os.environ, "NO_COLOR": "1"})
         deadline = time.monotonic() + 120
         while not client.run_on_scheduler(lambda dask_scheduler: len(dask_scheduler.tasks)):  # submitted
             assert time.monotonic() < deadline and sweep.poll() is None, sweep.communicate()
@@ -668,8 +669,8 @@ def test_sigint_ends_a_dask_sweep_that_receives_no_result(tmp_path, scheduler):
     assert sweep.returncode == 130, stderr
     assert time.monotonic() - sent < 10
     assert "interrupted" in stderr and "Traceback" not in stderr
-    assert (tmp_path / "sw" / "manifest.jsonl").read_text() == "" if (tmp_path / "sw" / "manifest.jsonl").exists() \
-        else True
+    manifest = tmp_path / "sw" / "manifest.jsonl"
+    assert not manifest.exists() or manifest.read_text() == ""  # no run finished: nothing recorded
 
 
 PLUGIN = '''
