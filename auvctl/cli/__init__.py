@@ -157,10 +157,10 @@ def main() -> None:
         print_error(exc)
         sys.exit(exit_code(exc))
     except OSError as exc:  # a write out of room that no command handled: one line naming the file, 74
-        code = stream_exit(exc)
-        if code is None:
+        io_code = stream_exit(exc)
+        if io_code is None:
             raise_internal(exc)
-        sys.exit(code)
+        sys.exit(io_code)
     except Exception as exc:  # a bug: a traceback must not read as a check's verdict (exit 1)
         raise_internal(exc)
 
