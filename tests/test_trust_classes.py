@@ -5,6 +5,15 @@ message and that nothing was lost or written outside the requested place.
 
 - classes 5, 6 (I/O errors, closed and full streams): ``auvctl.cli.console.to_stdout`` and
   ``stream_exit``, ``auvctl.core.errors.StorageError`` (exit 74), ``auvctl.io.jsonl.append_lines``.
+- class 2 (outputs that clobber inputs or each other): ``auvctl.core.files.check_not_input`` (called by
+  ``auvctl.io.atomic.check_target``, so by every writer), ``auvctl.io.names.file_names``.
+- class 1 (inputs that are not what they claim): ``auvctl.core.files.regular_input`` (every reader, before
+  it opens), ``auvctl.io.log.check_claims`` (before any sample is read).
+- class 3 (resumes and baselines): ``auvctl.io.study_folder.study_locked``, ``check_sources``; baseline
+  entries checked against the metric registry (``auvctl.analysis.report``).
+- class 4 (resources): ``auvctl.core.bounds`` (runs, draws, ranges, workers), called at validation.
+- class 7 (success that did nothing): ``integrator.atol`` bounded; ``TuneResult.found_nothing``.
+- class 8 (liveness, code execution): ``DaskExecutor.run`` polls; ``auvctl.core.registry.no_imports``.
 """
 
 from __future__ import annotations
