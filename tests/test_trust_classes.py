@@ -715,3 +715,14 @@ def test_validate_imports_no_code_for_any_file_kind_or_option_even_with_the_opt_
     assert done.returncode in (0, 2) and "Traceback" not in done.stderr
     if done.returncode == 2:
         assert "nothing was imported" in one_error_line(done.stderr)
+
+
+def test_a_study_refused_before_it_starts_leaves_no_folder_or_lock(tmp_path):
+    """The lock's folder is made for the study: refused at expansion, neither it nor its parents stay."""
+    from auvctl.core.errors import AuvctlError
+    from auvctl.studies.sweep import SweepSpec, run_sweep
+
+    spec = SweepSpec(scenario=str(BASE), grid={"guidance.kx": [0.1, -1.0]}, logs=False)
+    with pytest.raises(AuvctlError, match="run smc/p001/s0000"):
+        run_sweep(spec, DATA, tmp_path / "a" / "b" / "sw")
+    assert list(tmp_path.iterdir()) == []

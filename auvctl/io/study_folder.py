@@ -174,15 +174,15 @@ F = TypeVar("F", bound=Callable[..., Any])
 def study_locked(fn: F) -> F:
     """Run ``fn`` (a study driver with a ``folder`` or ``out_dir`` argument) holding that folder's lock:
     a second process on the same folder is refused with a message naming the holder; a lock whose
-    holder died is taken over. The folder is created for the lock, and removed again if the study left
-    it empty."""
+    holder died is taken over. The folder (and its missing parents) is created for the lock, and removed
+    again if the study left it empty."""
     signature = inspect.signature(fn)
 
     @functools.wraps(fn)
     def locked(*args: Any, **kwargs: Any) -> Any:
         bound = signature.bind(*args, **kwargs).arguments
         folder = Path(bound["folder"] if "folder" in bound else bound["out_dir"])
-        new = not folder.exists()
+        new = [p for p in (folder, *folder.parents) if not os.path.lexists(p)]  # innermost first
         make_folder(folder)
         taken = acquire_lock(folder)
         try:
@@ -190,6 +190,9 @@ def study_locked(fn: F) -> F:
         finally:
             if taken:
                 release_lock(folder)
-            if new and not any(folder.iterdir()):
-                folder.rmdir()
+            for path in new:  # the folders made for the lock that the study left empty go again
+                try:
+                    path.rmdir()
+                except OSError:
+                    break
     return locked  # type: ignore[return-value]
