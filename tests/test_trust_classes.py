@@ -726,3 +726,18 @@ def test_a_study_refused_before_it_starts_leaves_no_folder_or_lock(tmp_path):
     with pytest.raises(AuvctlError, match="run smc/p001/s0000"):
         run_sweep(spec, DATA, tmp_path / "a" / "b" / "sw")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_tune_whose_history_cannot_grow_stops_with_74_keeping_its_lines(tmp_path):
+    """Class 5 for a tune: the history stops growing under a file-size limit; one line naming it, exit 74,
+    every line before whole, and no best.yaml made of a half-recorded tune."""
+    (tmp_path / "s.yaml").write_text(BASE.read_text())
+    done = cli("tune", "s.yaml", *TUNE[:4], "--budget", "6", "--method", "random", "--workers", "1", "--objective",
+               "pos_err_rms", "--out", "t", cwd=tmp_path, preexec_fn=file_size_limit(4000))
+    assert done.returncode == EXIT_IO, done.stderr
+    line = one_error_line(done.stderr)
+    assert "history.jsonl" in line and "cannot grow" in line
+    history = tmp_path / "t" / "history.jsonl"
+    assert history.read_text() == "" or history.read_text().endswith("\n")
+    assert len(read_objects(history)) < 6
+    assert not (tmp_path / "t" / "best.yaml").exists()
