@@ -321,6 +321,10 @@ def contradiction(f) -> None:
     f.attrs["reason"] = "nonfinite"  # a successful run that failed
 
 
+def success_that_failed_at(f) -> None:
+    f.attrs["failure_time"] = 0.5
+
+
 def external_link(f) -> None:
     f["elsewhere"] = __import__("h5py").ExternalLink("/etc/hostname", "/")
 
@@ -330,6 +334,7 @@ def external_link(f) -> None:
     (declare_unwritten_time, "declares 100000000 samples but stores only 0 of their"),
     (time_backwards, "'time' must be finite and strictly increasing"),
     (contradiction, "status 'success' with reason 'nonfinite' contradict each other"),
+    (success_that_failed_at, "status 'success' with a failure_time (0.5 s) contradict each other"),
     (external_link, "'elsewhere' is a ExternalLink; a log links to no other file"),
 ])
 def test_a_log_whose_claims_are_false_is_refused_before_its_samples_are_read(log, tmp_path, change, message):

@@ -224,6 +224,8 @@ def _read_open_log(f, path: Path) -> SimulationResult:
         failure_time = float(f.attrs.get("failure_time", np.nan))
     except (TypeError, ValueError):
         raise LogError(f"{path}: attribute 'failure_time' must be a number") from None
+    if text["status"] == Status.SUCCESS and not np.isnan(failure_time):
+        raise LogError(f"{path}: status 'success' with a failure_time ({failure_time:g} s) contradict each other")
     try:
         status = Status(text["status"])
         reason: Reason | Literal[""] = Reason(text["reason"]) if text["reason"] else ""
