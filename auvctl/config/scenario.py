@@ -36,7 +36,7 @@ from auvctl.config.strict_yaml import load as load_yaml
 from auvctl.controllers import check_controller_reference, get_controller
 from auvctl.controllers.base import ControllerGains, ControllerOptions
 from auvctl.core.errors import AuvctlError, ScenarioError, ScenarioErrors, shown
-from auvctl.core.files import note_input
+from auvctl.core.files import regular_input
 from auvctl.core.registry import UnknownNameError, is_reference
 from auvctl.core.strict import StrictModel
 from auvctl.physics.currents import CurrentSpec
@@ -855,10 +855,6 @@ def load_scenario(
                           import_plugins=import_plugins, controller=controller, notes=notes)
 
 
-_FILE_KINDS = ((stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISCHR, "a character device"),
-               (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
-
-
 def read_input(path: str | Path, max_bytes: int = MAX_SCENARIO_BYTES, what: str = "scenario file") -> bytes:
     """The bytes of an input file (scenario, sweep, tune, overlay, baseline): the one place they are read.
 
@@ -869,18 +865,14 @@ def read_input(path: str | Path, max_bytes: int = MAX_SCENARIO_BYTES, what: str 
     path = Path(path)
     name = str(path)
     try:
-        mode = path.stat().st_mode
-        if stat.S_ISDIR(mode):
-            raise ScenarioError(name, f"is a directory, not a {what}")
-        if not stat.S_ISREG(mode):
-            kind = next((word for test, word in _FILE_KINDS if test(mode)), "a special file")
-            raise ScenarioError(name, f"is {kind}, not a regular file; a {what} must be a regular file")
+        path.stat()  # nothing there: "no such file" below
+        if (problem := regular_input(path, what)) is not None:  # the one input check (auvctl.core.files)
+            raise ScenarioError(name, problem)
         fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0))
         with os.fdopen(fd, "rb") as fh:
             if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):
                 raise ScenarioError(name, f"is no longer a regular file; a {what} must be a regular file")
             raw = fh.read(max_bytes + 1)
-        note_input(path, what)  # no output of this command may replace it (auvctl.core.files)
     except FileNotFoundError:
         raise ScenarioError(name, "no such file") from None
     except OSError as exc:

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from auvctl.core.errors import OutputError
 
-KINDS = ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISCHR, "a character device"),
+KINDS = ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISCHR, "a character device"),
          (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
 
 _inputs: dict[tuple[int, int], str] | None = None  # (device, inode) -> "the scenario file S.yaml"; None: not noted
@@ -31,7 +31,7 @@ def track_inputs(on: bool = True) -> None:
 
 def not_regular(path: str | Path) -> str | None:
     """What ``path`` is when it is not a regular file (through symbolic links): "a FIFO (named pipe)",
-    "a folder", ...; None for a regular file or nothing there (the reader says "no such file")."""
+    "a directory", ...; None for a regular file or nothing there (the reader says "no such file")."""
     try:
         mode = os.stat(path).st_mode
     except (FileNotFoundError, NotADirectoryError):
@@ -47,6 +47,8 @@ def regular_input(path: str | Path, what: str) -> str | None:
     """Before a reader opens ``path`` (a ``what``: "log", "baseline file"): the problem when it is not a
     regular file (for the reader's own error), else None, the file noted as an input of the command."""
     kind = not_regular(path)
+    if kind == "a directory":
+        return f"is a directory, not a {what}"
     if kind is not None:
         return f"is {kind}, not a regular file; a {what} must be a regular file"
     note_input(path, what)

@@ -11,7 +11,6 @@ from __future__ import annotations
 import functools
 import hashlib
 import inspect
-import json
 import os
 import socket
 import sys
@@ -21,6 +20,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from auvctl.core.errors import OutputError
+from auvctl.core.strict_json import dumps, loads
 from auvctl.io.atomic import atomic_write_text, check_folder_target, check_target, make_folder, pid_alive
 
 SWEEP_SPEC = "sweep.yaml"
@@ -64,7 +64,7 @@ def prepare_study_folder(folder: Path, spec_file: str, spec_yaml: str, resume: b
     for sub in ("", *subfolders):
         make_folder(folder / sub)
     if sources:
-        atomic_write_text(folder / SOURCES, json.dumps(dict(sources), indent=2) + "\n", overwrite=True)
+        atomic_write_text(folder / SOURCES, dumps(dict(sources), indent=2) + "\n", overwrite=True)
     atomic_write_text(existing, spec_yaml, overwrite=False)
 
 
@@ -81,10 +81,10 @@ def check_sources(folder: Path, sources: Mapping[str, str], what: str) -> None:
     path = folder / SOURCES
     if not path.exists():
         if sources:
-            atomic_write_text(path, json.dumps(dict(sources), indent=2) + "\n", overwrite=True)
+            atomic_write_text(path, dumps(dict(sources), indent=2) + "\n", overwrite=True)
         return
     try:
-        recorded = json.loads(path.read_text(encoding="utf-8"))
+        recorded = loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError) as exc:
         raise OutputError(f"{path}: not the record of this {what}'s inputs ({exc}); not resumed") from None
     if not isinstance(recorded, dict):
@@ -111,7 +111,7 @@ def process_start(pid: int) -> str | None:
 def lock_holder(path: Path) -> dict | None:
     """The holder a lock file names (pid, host, start, since, command), or None when it names none (torn)."""
     try:
-        holder = json.loads(path.read_text(encoding="utf-8"))
+        holder = loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return None
     return holder if isinstance(holder, dict) and isinstance(holder.get("pid"), int) else None
@@ -155,7 +155,7 @@ def acquire_lock(folder: Path) -> bool:
         except OSError as exc:
             raise OutputError(f"{path}: cannot take the study's lock: {exc.strerror}") from None
         with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(json.dumps(me) + "\n")
+            fh.write(dumps(me) + "\n")
         return True
     raise OutputError(f"{path}: the study's lock keeps changing hands; not run")
 
