@@ -270,7 +270,8 @@ def test_a_run_that_kills_its_worker_is_penalised_and_the_tune_goes_on(tmp_path,
         scenarios=["base.yaml"], controller="faulty:SPEC", params={KT: "1:3"}, objective="pos_err_rms",
         method="random", budget=2, set=["controller.gains.mode=2"], penalty=10.0))
     result = run_tune(spec, SWEEP_DATA, tmp_path, workers=2)
-    assert result.evaluations == 2 and result.best_objective == 20.0
+    assert result.evaluations == 2 and result.found_nothing  # a penalty (20.0) is never the best (issue 23)
+    assert result.best_objective is None and not (tmp_path / BEST).exists()
     for row in result.history:
         assert row["penalised"] and row["runs"][0]["reason"] == "worker_crashed"
         assert "killed by signal 9" in row["reasons"][0]
