@@ -424,7 +424,8 @@ def test_a_resume_whose_recorded_inputs_were_tampered_with_is_refused(tmp_path):
 
 def test_a_tune_resume_after_its_training_scenario_changed_is_refused(tmp_path):
     from auvctl.core.errors import OutputError
-    from auvctl.studies.tune import read_history, run_tune, tune_from_scenarios
+    from auvctl.studies.tune import read_history, run_tune
+    from auvctl.studies.tune_spec import tune_from_scenarios
 
     scenario = tmp_path / "s.yaml"
     scenario.write_text(BASE.read_text())

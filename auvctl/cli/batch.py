@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Annotated
 
 import typer
 
 from auvctl.analysis import render
-from auvctl.cli.console import COUNT, EXIT_SIM_FAILED, error, fail, print_json, print_table, progress
+from auvctl.analysis.render import Format
+from auvctl.cli.console import COUNT, EXIT_SIM_FAILED, emit, error, fail, progress
 from auvctl.cli.help import examples
 from auvctl.cli.options import (
     AllowPluginsOption,
@@ -54,11 +54,8 @@ def batch(
     with progress("simulating", COUNT, total=len(loaded), description="runs") as update:  # a signal stops it at once
         show = None if update is None else lambda done, total: update(completed=done)
         runs = simulate_many(loaded, workers, transient, show)
-    rows = [dataclasses.replace(r, run_id=str(path)) for path, r in zip(scenarios, runs, strict=True)]
-    if as_json:
-        print_json(render.batch_json(transient, rows, names))
-    else:
-        print_table(render.report_table(rows, names, transient, what="run"))
+    rows = [r.replace(run_id=str(path)) for path, r in zip(scenarios, runs, strict=True)]
+    emit(render.batch_output(rows, names, transient), Format.json if as_json else Format.table)
     failed = [r for r in runs if not r.ok]
     for r in failed:
         error(f"{r.scenario} failed: {r.message}")

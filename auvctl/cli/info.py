@@ -12,8 +12,14 @@ import typer
 from auvctl.analysis import render
 from auvctl.cli.console import EXIT_USAGE, note, print_error, print_json, print_table, print_text, session, warning
 from auvctl.cli.help import examples
-from auvctl.cli.options import AllowPluginsOption, RegistryJsonOption, ScenariosArgument, SetOption
-from auvctl.cli.run import ControllerOption, lint, tell_notes
+from auvctl.cli.notices import lint, tell_notes
+from auvctl.cli.options import (
+    AllowPluginsOption,
+    ControllerOption,
+    RegistryJsonOption,
+    ScenariosArgument,
+    SetOption,
+)
 from auvctl.core.errors import AuvctlError
 
 if TYPE_CHECKING:
@@ -40,8 +46,12 @@ METRICS_EPILOG = examples(
 )
 
 
+ExplainOption = Annotated[bool, typer.Option(
+    "--explain", help="Also print the pieces a scenario's trajectory became: one line each (type, start, end, times).")]
+
+
 def validate(scenarios: ScenariosArgument, controller: ControllerOption = None, overrides: SetOption = None,
-             allow_plugins: AllowPluginsOption = False) -> None:
+             allow_plugins: AllowPluginsOption = False, explain: ExplainOption = False) -> None:
     """Check scenario, sweep and tune files without running them; one summary line per valid file, the
     errors of the others, and the scenario lint's warnings on stderr.
 
@@ -58,7 +68,7 @@ def validate(scenarios: ScenariosArgument, controller: ControllerOption = None, 
         notes: list[str] = []
         try:
             with no_imports():  # whatever the file kind and the options: no module:attribute is imported
-                summary = validate_file(path, overrides or [], controller, notes)
+                summary = validate_file(path, overrides or [], controller, notes, explain)
         except AuvctlError as exc:
             if session.debug:
                 raise
@@ -71,9 +81,10 @@ def validate(scenarios: ScenariosArgument, controller: ControllerOption = None, 
         raise typer.Exit(EXIT_USAGE)
 
 
-def validate_file(path: Path, overrides: list[str], controller: str | None, notes: list[str]) -> str:
+def validate_file(path: Path, overrides: list[str], controller: str | None, notes: list[str],
+                  explain: bool = False) -> str:
     """Validate one scenario, sweep or tune file (read once; its kind from its keys) and lint its
-    scenario; the summary line, or an ``AuvctlError``."""
+    scenario; the summary line (with a scenario's packed pieces, ``explain``), or an ``AuvctlError``."""
     from auvctl.config.scenario import node_marks, parse_scenario, read_scenario_text
     from auvctl.config.specfile import SpecSource
     from auvctl.config.strict_yaml import load
@@ -85,24 +96,29 @@ def validate_file(path: Path, overrides: list[str], controller: str | None, note
     if kind is FileKind.SCENARIO:
         sc = parse_scenario(text, str(path), overrides, base_dir=path.resolve().parent, import_plugins=False,
                             controller=controller, notes=notes)
-        return scenario_summary(path, sc)
+        summary = scenario_summary(path, sc)
+        if explain:
+            from auvctl.config.paths import explain as explain_pieces
+            from auvctl.physics.trajectory import Trajectory
+
+            summary = "\n".join([summary, *explain_pieces(Trajectory(sc.trajectory))])
+        return summary
     source = SpecSource(str(path), data, node_marks(node) if node is not None else {})
     extra: dict[str, Any] = {"set": overrides} if overrides else {}
     match kind:
         case FileKind.SWEEP:
-            from auvctl.cli.sweep import check_sweep
-            from auvctl.studies.sweep import sweep_of
+            from auvctl.studies.sweep import check_sweep, sweep_of
 
             if controller is not None:
                 extra["controllers"] = [controller]
             sweep = sweep_of(source, extra)
-            base = check_sweep(sweep, path.resolve().parent, {}, source, import_plugins=False)
+            base = check_sweep(sweep, path.resolve().parent, {}, source, import_plugins=False, loaded=lint)
             points = math.prod(len(values) for values in sweep.grid.values())
             n_controllers = len(sweep.controllers) or 1
             return (f"{path}: ok: sweep of '{base.name}', {n_controllers * points * sweep.samples} runs "
                     f"({n_controllers} controller(s) x {points} grid point(s) x {sweep.samples} sample(s))")
         case FileKind.TUNE:
-            from auvctl.studies.tune import tune_of
+            from auvctl.studies.tune_spec import tune_of
 
             if controller is not None:
                 extra["controller"] = controller
@@ -167,7 +183,12 @@ def vehicles(as_json: RegistryJsonOption = False) -> None:
 def metrics(
     as_json: Annotated[bool, typer.Option("--json", help="Print the metric definitions as JSON.")] = False,
 ) -> None:
-    """List every metric with its unit, definition and whether lower is better."""
+    """List every metric with its unit, definition and whether lower is better (plugins: entry points
+    auvctl.metrics)."""
+    from auvctl.analysis.metrics import plugin_errors
+
+    for name, problem in plugin_errors().items():
+        warning(f"metric plugin '{name}' not loaded: {problem}")
     if as_json:
         print_json(render.metric_definitions())
     else:

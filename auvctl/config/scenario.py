@@ -7,7 +7,6 @@ result (gains, limits, tolerances, step sizes) lives here with its default.
 from __future__ import annotations
 
 import copy
-import difflib
 import math
 import os
 import re
@@ -30,12 +29,14 @@ from pydantic import (
 )
 from pydantic_core import ErrorDetails
 
+from auvctl.config.paths import kink_message
 from auvctl.config.strict_yaml import dump as dump_yaml
 from auvctl.config.strict_yaml import gc_paused, load_value
 from auvctl.config.strict_yaml import load as load_yaml
+from auvctl.config.units import turns_hint
 from auvctl.controllers import check_controller_reference, get_controller
 from auvctl.controllers.base import ControllerGains, ControllerOptions
-from auvctl.core.errors import AuvctlError, ScenarioError, ScenarioErrors, shown
+from auvctl.core.errors import AuvctlError, ScenarioError, ScenarioErrors, did_you_mean, shown
 from auvctl.core.files import regular_input
 from auvctl.core.registry import UnknownNameError, is_reference
 from auvctl.core.strict import StrictModel
@@ -45,6 +46,7 @@ from auvctl.physics.guidance import GuidanceParams
 from auvctl.physics.lumped import ActuatorParams, VehicleParams
 from auvctl.physics.sensors import SensorSpec
 from auvctl.physics.trajectory import PIECE_NAMES, PieceError, Trajectory, TrajectorySpec
+from auvctl.physics.units import Angle
 from auvctl.vehicles import Mismatch, check_vehicle_reference, get_vehicle
 
 MAX_SCENARIO_BYTES = 1_000_000
@@ -92,7 +94,12 @@ class SamplingSpec(StrictModel):
         "euler x+ = x + T f(x); backward_euler x+ = x + T f(x+) (Newton); zoh x+ = x + T phi1(T A) f(x), A = df/dx",
     )
     newton_iterations: int = Field(
-        8, ge=1, le=100, description="backward_euler: Newton iterations per step at most (fewer once converged) [-]",
+        50, ge=1, le=1000, description="backward_euler: Newton iterations per step at most, a safety net: a step "
+        "not converged by then fails the run (reason solver_not_converged) [-]",
+    )
+    newton_tolerance: float = Field(
+        1e-10, gt=0, lt=1e-2, description="backward_euler: Newton converged when max |r_i|/(1 + |x_i|) of the "
+        "residual r = x+ - x - T f(x+), or the Newton step scaled alike, is below it [-]",
     )
 
 
@@ -157,7 +164,7 @@ class InitialState(StrictModel):
 
     x: float = Field(0.0, description="north/x position [m]")
     y: float = Field(0.0, description="east/y position [m]")
-    psi: float = Field(0.0, description="yaw [rad]")
+    psi: Angle = Field(0.0, description="yaw [rad]")
     u: float = Field(0.0, description="surge speed [m/s]")
     v: float = Field(0.0, description="sway speed [m/s]")
     r: float = Field(0.0, description="yaw rate [rad/s]")
@@ -350,10 +357,14 @@ class Scenario(StrictModel):
         if not self.trajectory.allow_jumps:
             for k, t, jump in traj.position_jumps():
                 raise LocatedError(
-                    ("trajectory", "pieces", k),
+                    ("trajectory", "pieces", traj.sources[k]),
                     f"position jumps by {jump:.6g} m at t = {t:g} s from the previous piece's end; "
-                    "fix the piece or set trajectory.allow_jumps: true",
+                    "fix the piece or set trajectory.allow_jumps: true"
+                    + turns_hint(self.trajectory.pieces[traj.sources[k]]),
                 )
+        if not self.trajectory.allow_kinks:
+            for kink in traj.kinks():
+                raise LocatedError(("trajectory", "pieces", traj.sources[kink.k]), kink_message(traj, kink))
         check_sizes(self, self.duration or traj.duration)
         period = self.sampling.period
         if period is not None:
@@ -735,12 +746,6 @@ def allowed_keys(loc: tuple, data: Any, root: type[BaseModel] | None = None, bas
             else None)
     kind = _validated_as(kind, value)
     return list(kind.model_fields) if isinstance(kind, type) and issubclass(kind, BaseModel) else []
-
-
-def did_you_mean(key: str, candidates: list[str]) -> str:
-    """``; did you mean 'radius'?`` for the candidate closest to a mistyped ``key``, or ''."""
-    close = difflib.get_close_matches(key, candidates, n=1)
-    return f"; did you mean '{close[0]}'?" if close else ""
 
 
 def _blamed(key_path: str, labels: Mapping[str, str]) -> str | None:

@@ -3,6 +3,7 @@ and how user text is shown in messages (control characters escaped, quoted conte
 
 from __future__ import annotations
 
+import difflib
 import errno
 import re
 
@@ -93,3 +94,10 @@ def write_error(path: object, exc: OSError, doing: str = "writing failed") -> Ou
     ran out of room, else an ``OutputError``."""
     kind = StorageError if exc.errno in STORAGE_ERRNOS else OutputError
     return kind(f"{path}: {doing}: {exc.strerror or exc}")
+
+
+def did_you_mean(name: str, candidates: list[str]) -> str:
+    """``; did you mean 'radius'?`` for the candidate closest to a mistyped ``name``, or '': the one
+    suggestion of every unknown key, metric, controller and vehicle."""
+    close = difflib.get_close_matches(name, candidates, n=1)
+    return f"; did you mean '{close[0]}'?" if close else ""

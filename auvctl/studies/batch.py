@@ -9,7 +9,6 @@ compiled code; other executors get each scenario as YAML text with its folder, a
 
 from __future__ import annotations
 
-import dataclasses
 import os
 from collections.abc import Callable
 from pathlib import Path
@@ -18,14 +17,13 @@ from auvctl.analysis.metrics import DEFAULT_TRANSIENT
 from auvctl.config.scenario import Scenario
 from auvctl.result import RunRecord
 from auvctl.studies.executors import Executor, LocalExecutor, Task
-from auvctl.studies.runs import guarded_run
+from auvctl.studies.runs import RunRequest, execute
 
 
 def simulate_one(scenario: Scenario, transient: float) -> RunRecord:
     """Simulate one scenario into its record (run id: the scenario's name); any exception (a broken
-    plugin, say) becomes a failed run (``auvctl.studies.runs.guarded_run``)."""
-    result, metrics = guarded_run(scenario, transient)
-    return RunRecord.from_result(result, metrics, run_id=scenario.name, controller=scenario.controller.name)
+    plugin, say) becomes a failed run (``auvctl.studies.runs.execute``)."""
+    return execute(RunRequest(scenario, transient=transient))
 
 
 def simulate_text(scenario_yaml: str, base_dir: str, transient: float) -> RunRecord:
@@ -87,7 +85,7 @@ def simulate_many(
         fn, tasks = simulate_text, [(str(i), (sc.to_yaml(), where[i], transient)) for i, sc in enumerate(scenarios)]
     for done, (key, record) in enumerate(executor.run(fn, tasks, None, stop), start=1):
         sc = scenarios[int(key)]
-        records[int(key)] = dataclasses.replace(record, run_id=sc.name, scenario=sc.name, controller=sc.controller.name)
+        records[int(key)] = record.replace(run_id=sc.name, scenario=sc.name, controller=sc.controller.name)
         if progress is not None:
             progress(done, total)
     if len(records) < total:  # the executor returns early only when stop() says so
