@@ -9,8 +9,9 @@ message and that nothing was lost or written outside the requested place.
   ``auvctl.io.atomic.check_target``, so by every writer), ``auvctl.io.names.file_names``.
 - class 1 (inputs that are not what they claim): ``auvctl.core.files.regular_input`` (every reader, before
   it opens), ``auvctl.io.log.check_claims`` (before any sample is read).
-- class 3 (resumes and baselines): ``auvctl.io.study_folder.study_locked``, ``check_sources``; baseline
-  entries checked against the metric registry (``auvctl.analysis.report``).
+- class 3 (resumes and baselines): ``auvctl.io.study_folder.study_locked``, ``check_sources`` (sweeps,
+  tunes and benchmark suite runs); baseline entries checked against the metric registry
+  (``auvctl.analysis.report``).
 - class 4 (resources): ``auvctl.core.bounds`` (runs, draws, ranges, workers), called at validation.
 - class 7 (success that did nothing): ``integrator.atol`` bounded; ``TuneResult.found_nothing``.
 - class 8 (liveness, code execution): ``DaskExecutor.run`` polls; ``auvctl.core.registry.no_imports``.
@@ -438,6 +439,64 @@ def test_a_tune_resume_after_its_training_scenario_changed_is_refused(tmp_path):
         run_tune(spec, base, tmp_path / "t", workers=1, resume=True)
     assert read_history(tmp_path / "t") == rows
     assert not (tmp_path / "t" / "study.lock").exists()
+
+
+class NoRuns:
+    """An executor that runs nothing (as if stopped at once): a suite folder is prepared, nothing simulated."""
+
+    shares_files = True
+
+    def run(self, fn, tasks, run_timeout, stop=None):
+        return iter(())
+
+    def kept_warm(self):
+        import contextlib
+
+        return contextlib.nullcontext()
+
+
+SUITE_CASE = "AUVT1-remus-line-pathchange"
+
+
+def test_a_suite_folder_held_by_a_live_process_is_refused_naming_it(tmp_path):
+    """The benchmark suite's runs take the same study lock as sweeps and tunes: nothing is prepared."""
+    from auvctl.core.errors import OutputError
+    from auvctl.studies.suite import run_suite, suite_entries
+    from auvctl.studies.suite_spec import load_suite
+
+    folder = tmp_path / "suite"
+    folder.mkdir()
+    holder = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        (folder / "study.lock").write_text(lock_of(holder.pid))
+        with pytest.raises(OutputError, match=rf"in use by auvctl process {holder.pid} on .*not run twice"):
+            run_suite(load_suite(), suite_entries(["smc"]), folder, cases=[SUITE_CASE], seeds=1, executor=NoRuns())
+    finally:
+        holder.kill()
+        holder.wait()
+    assert sorted(p.name for p in folder.iterdir()) == ["study.lock"]  # no suite-run.yaml, no manifest
+
+
+def test_a_suite_resume_whose_runs_changed_since_it_began_is_refused(tmp_path):
+    """``run_suite(resume=True)`` checks the content hash it recorded of its runs' resolved scenarios."""
+    import json
+
+    from auvctl.core.errors import OutputError
+    from auvctl.studies.suite import run_suite, suite_entries
+    from auvctl.studies.suite_spec import load_suite
+
+    loaded, entries, folder = load_suite(), suite_entries(["smc"]), tmp_path / "suite"
+    kwargs = {"cases": [SUITE_CASE], "seeds": 1, "executor": NoRuns(), "figures": False}
+    first = run_suite(loaded, entries, folder, **kwargs)
+    assert first.interrupted and first.executed == [] and not (folder / "study.lock").exists()
+    recorded = json.loads((folder / "sources.json").read_text())
+    assert list(recorded) == ["the runs' resolved scenarios"]
+    assert recorded["the runs' resolved scenarios"].startswith("sha256:")
+    assert run_suite(loaded, entries, folder, resume=True, **kwargs).interrupted  # unchanged: resumed
+    (folder / "sources.json").write_text(json.dumps({"the runs' resolved scenarios": "sha256:" + "0" * 64}))
+    with pytest.raises(OutputError, match=r"its input the runs' resolved scenarios changed since the suite run began"):
+        run_suite(loaded, entries, folder, resume=True, **kwargs)
+    assert not (folder / "study.lock").exists()
 
 
 def test_a_baseline_listing_a_misspelt_metric_is_refused_with_the_closest_name(log, tmp_path):
