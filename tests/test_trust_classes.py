@@ -289,6 +289,32 @@ def test_a_sweep_manifest_that_is_a_fifo_is_refused(tmp_path):
         read_manifest(tmp_path / "sw")
 
 
+@pytest.mark.parametrize("where", ["file", "in its folder"])
+def test_a_suite_scorecard_that_is_a_fifo_is_refused_at_once(tmp_path, where):
+    """``auvctl suite compare``'s reader: a FIFO named scorecard.json is refused, not read until a writer comes."""
+    import threading
+
+    from auvctl.studies.suite import read_scorecard
+
+    special = fifo(tmp_path / "scorecard.json")
+    raised: list[BaseException] = []
+
+    def read() -> None:
+        try:
+            read_scorecard(special if where == "file" else tmp_path)
+        except BaseException as exc:  # handed to the test's thread
+            raised.append(exc)
+
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    reader.join(timeout=20)
+    if reader.is_alive():  # blocked in open(): let it go before failing
+        os.close(os.open(special, os.O_WRONLY | os.O_NONBLOCK))
+        pytest.fail("read_scorecard blocked on a FIFO")
+    assert len(raised) == 1 and isinstance(raised[0], auvctl.core.errors.AuvctlError)
+    assert "is a FIFO (named pipe), not a regular file; a scorecard must be a regular file" in str(raised[0])
+
+
 def damaged_log(log: Path, tmp_path: Path, change: Callable) -> Path:
     import shutil
 

@@ -288,10 +288,13 @@ def write_scorecard(folder: Path, loaded: LoadedSuite, entries: Sequence[Entry],
 def read_scorecard(path: str | Path) -> dict[str, Any]:
     """A scorecard: ``path`` is its JSON file or a suite run's folder holding one; an ``AuvctlError`` otherwise."""
     from auvctl.analysis.scorecard import SCORECARD_FORMAT
+    from auvctl.core.files import regular_input
     from auvctl.core.strict_json import loads
 
     path = Path(path)
     file = path / SCORECARD if path.is_dir() else path
+    if (problem := regular_input(file, "scorecard")) is not None:  # the one input check: a FIFO would block
+        raise AuvctlError(f"{file}: {problem}")
     try:
         card = loads(file.read_text(encoding="utf-8"))
     except FileNotFoundError:
