@@ -108,7 +108,8 @@ def test_report_table_markdown_and_csv():
 
 def test_batch_json_names_the_scenario_files():
     data = render.batch_json(20.0, reports(), ["pos_err_max"])
-    none = {"failure_time": None, "transient": None, "wall_time": None, "integration_time": None, "integrator": None}
+    none = {"failure_time": None, "transient": None, "scenario_hash": None, "auvctl_version": None, "wall_time": None,
+            "integration_time": None, "integrator": None}
     assert json.loads(render.json_text(data)) == {"transient": 20.0, "runs": [  # each run's RunRecord row
         {"scenario_file": "logs/a.h5", "schema": 1, "run_id": "logs/a.h5", "scenario": "s1", "controller": "neso",
          "status": "success", "reason": "", "message": "", "metrics": {"pos_err_max": 0.25}, "metrics_status": {},

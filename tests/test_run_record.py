@@ -34,6 +34,8 @@ records = st.builds(
     metrics=st.dictionaries(st.sampled_from(["pos_err_max", "effort_T", "sat_frac_T"]), values),
     log=st.none() | st.sampled_from([Path("runs/a__p000__s0000.h5"), Path("/tmp/x.h5")]),
     failure_time=seconds, wall_time=seconds, integration_time=seconds,
+    scenario_hash=st.none() | st.text(alphabet="0123456789abcdef", min_size=12, max_size=12),
+    auvctl_version=st.none() | texts,
 )
 
 

@@ -74,12 +74,15 @@ class Format(StrEnum):
 @dataclass
 class Output:
     """One result (a run, a comparison, a report, a sweep's statistics, a tune) in every format it has:
-    the table the console draws with the ``lines`` under it, and the text of each other format
-    (``text``), made when asked. Every command prints its result through ``auvctl.cli.console.emit``."""
+    the table the console draws with any further ``tables`` and the ``lines`` under it, and the text of
+    each other format (``text``), made when asked; ``warnings`` about the result go to stderr whatever
+    the format. Every command prints its result through ``auvctl.cli.console.emit``."""
 
     table: Table
     formats: Mapping[Format, Callable[[], str]] = field(default_factory=dict)
     lines: list[str] = field(default_factory=list)
+    tables: list[Table] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
 
     def text(self, fmt: Format) -> str:
         """The result as ``fmt`` text (JSON, CSV, Markdown), where it has that format."""
@@ -417,6 +420,17 @@ def tuned_table(controller: str, objective: str, ranges: Mapping[str, str], best
                   for key, text in ranges.items()])
 
 
+def objective_terms_table(terms: Sequence[tuple[str, float | None]], objective: float | None) -> Table:
+    """The best set's objective term by term (a term's mean over the training runs) with its share of
+    the objective: which term drives the tuning (an effort penalty, or the tracking)."""
+    def share(value: float | None) -> str:
+        return f"{100 * value / objective:.1f} %" if value is not None and objective else "-"
+
+    return Table(f"objective of the best set, term by term (= {format_value(objective)})",
+                 [Column("term"), Column("value", right=True), Column("share", right=True)],
+                 [[text, format_value(value), share(value)] for text, value in terms])
+
+
 # ---------------------------------------------------------------------------------------------
 # Each result in every format (``Output``)
 
@@ -479,7 +493,15 @@ def sweep_output(folder: Path, n_runs: int, summaries: list[MetricSummary], data
 
 
 def tuned_output(controller: str, objective: str, ranges: Mapping[str, str], best_params: Mapping[str, float],
-                 best_objective: float | None, evaluations: int, simulated: int, folder: Path) -> Output:
-    """``auvctl tune``: the best values found, and where the files are."""
+                 best_objective: float | None, evaluations: int, simulated: int, folder: Path,
+                 terms: Sequence[tuple[str, float | None]] = (),
+                 on_bounds: Sequence[tuple[str, float, str, float]] = ()) -> Output:
+    """``auvctl tune``: the best values found, the best set's objective term by term (``terms``, where the
+    objective has more than one), where the files are, and a warning for each best value on a bound of
+    its range (``on_bounds``: key, value, side, bound; the optimum may lie beyond it)."""
     return Output(tuned_table(controller, objective, ranges, best_params, best_objective, evaluations, simulated),
-                  lines=[tune_files(folder)])
+                  tables=[objective_terms_table(terms, best_objective)] if len(terms) > 1 else [],
+                  lines=[tune_files(folder)],
+                  warnings=[f"the best {key} = {best:.6g} sits on the {side} bound {bound:g} of its range "
+                            f"{ranges[key]}: the optimum may lie beyond it; widen the range"
+                            for key, best, side, bound in on_bounds])

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from enum import StrEnum
 from pathlib import Path
 
+from auvctl import __version__
 from auvctl.analysis.metrics import DEFAULT_TRANSIENT, METRICS, compute_metrics
 from auvctl.core.errors import AuvctlError, LogError, did_you_mean
 from auvctl.core.strict_json import (
@@ -161,9 +162,10 @@ def report_logs(paths: list[Path], transient: float = DEFAULT_TRANSIENT, figures
             metrics = compute_metrics(result, transient=transient)
             for name in FIGURE_SIGNALS if figures else ():
                 result[name]
-        except KeyError as exc:  # SimulationResult's: "no signal 'errors/pos_err'; groups: ..."
+        except KeyError as exc:  # SimulationResult's: "unknown signal 'errors/pos_err'; did you mean ..."
             raise LogError(f"{path}: not a complete auvctl log: {exc.args[0]}") from None
-        reports.append(RunRecord.from_result(result, metrics, run_id=str(path), log=path, keep_result=True))
+        reports.append(RunRecord.from_result(result, metrics, run_id=str(path), log=path, keep_result=True,
+                                              transient=transient))
     return reports
 
 
@@ -275,6 +277,22 @@ def load_baseline(path: Path) -> Baseline:
     Infinity token, is non-finite (its checks fail). Anything else (text, booleans, deep nesting) is
     an ``AuvctlError`` naming the file and the entry.
     """
+    _, entries, listed = _baseline_entries(path)
+    expected = "expected the metrics JSON of 'auvctl run' or of 'auvctl report --format json'"
+    baseline: Baseline = {}
+    for i, entry in enumerate(entries):
+        where = f"{path}: logs[{i}]" if listed else f"{path}:"
+        if not isinstance(entry, dict) or not isinstance(entry.get("metrics"), dict):
+            raise AuvctlError(f"{where} has no metrics object; {expected}")
+        for key in ("scenario", "controller"):
+            if not isinstance(entry.get(key), (str, type(None))):
+                raise AuvctlError(f"{where} {key} must be a string, not {quoted(entry[key])}")
+        baseline[(entry.get("scenario"), entry.get("controller"))] = _baseline_metrics(entry, where)
+    return baseline
+
+
+def _baseline_entries(path: Path) -> tuple[object, list, bool]:
+    """A baseline file's JSON, its entries (one per log) and whether they were listed under ``logs``."""
     from auvctl.config.scenario import read_input  # the one reader of input files: refuses FIFOs and devices
 
     if not Path(path).exists():
@@ -286,20 +304,10 @@ def load_baseline(path: Path) -> Baseline:
     except (OSError, UnicodeDecodeError, json.JSONDecodeError, JsonRefused) as exc:
         raise AuvctlError(f"{path}: not a metrics JSON file ({exc})") from None
     listed = isinstance(data, dict) and "logs" in data
-    entries = data["logs"] if listed else [data]
-    expected = "expected the metrics JSON of 'auvctl run' or of 'auvctl report --format json'"
+    entries = data["logs"] if isinstance(data, dict) and listed else [data]
     if not isinstance(entries, list) or not entries:
-        raise AuvctlError(f"{path}: {expected}")
-    baseline: Baseline = {}
-    for i, entry in enumerate(entries):
-        where = f"{path}: logs[{i}]" if listed else f"{path}:"
-        if not isinstance(entry, dict) or not isinstance(entry.get("metrics"), dict):
-            raise AuvctlError(f"{where} has no metrics object; {expected}")
-        for key in ("scenario", "controller"):
-            if not isinstance(entry.get(key), (str, type(None))):
-                raise AuvctlError(f"{where} {key} must be a string, not {quoted(entry[key])}")
-        baseline[(entry.get("scenario"), entry.get("controller"))] = _baseline_metrics(entry, where)
-    return baseline
+        raise AuvctlError(f"{path}: expected the metrics JSON of 'auvctl run' or of 'auvctl report --format json'")
+    return data, entries, listed
 
 
 def _baseline_metrics(entry: dict, where: str) -> dict[str, float | None]:
@@ -400,10 +408,106 @@ def gate(reports: list[RunRecord], thresholds: list[Threshold], baseline: Baseli
     return checks, notes
 
 
+# Baselines with provenance (issue 25): what a baseline entry records besides its metrics, and the
+# check that a log is compared only with a baseline made from the same scenario, controller and transient.
+MISMATCHES = ("scenario", "controller", "transient")  # what --allow-mismatch may name
+
+
+@dataclass(frozen=True)
+class Provenance:
+    """What made a baseline entry: its scenario's name and hash, controller, transient [s] and auvctl
+    version; None where the file does not say (a baseline from an older auvctl has no hash or version)."""
+
+    scenario: str | None
+    scenario_hash: str | None
+    controller: str | None
+    transient: float | None
+    version: str | None
+
+
+def load_provenance(path: Path) -> dict[tuple[str | None, str | None], Provenance]:
+    """The provenance of each entry of a baseline file, keyed as ``load_baseline`` keys its metrics; a
+    ``report --format json`` file's transient is the file's, a run's metrics JSON's its own."""
+    data, entries, listed = _baseline_entries(path)
+    top = data.get("transient") if listed and isinstance(data, dict) else None
+    out = {}
+    for entry in entries:
+        if not isinstance(entry, dict):
+            continue  # load_baseline refuses it
+        transient = entry.get("transient")
+        transient = top if transient is None else transient  # a report row's is the file's when it has none
+        hashed = entry.get("scenario_hash")
+        version = entry.get("auvctl_version", data.get("auvctl_version") if isinstance(data, dict) else None)
+        out[(entry.get("scenario"), entry.get("controller"))] = Provenance(
+            entry.get("scenario"), hashed if isinstance(hashed, str) else None, entry.get("controller"),
+            float(transient) if transient is not None and is_finite_number(transient) else None,
+            version if isinstance(version, str) else None)
+    return out
+
+
+def parse_allow_mismatch(text: str | None) -> set[str]:
+    """``--allow-mismatch scenario,transient``: which provenance differences a baseline check accepts."""
+    names = {name.strip() for name in (text or "").split(",") if name.strip()}
+    for name in names:
+        if name not in MISMATCHES:
+            raise AuvctlError(f"--allow-mismatch '{name}': not one of {', '.join(MISMATCHES)}"
+                              f"{did_you_mean(name, list(MISMATCHES))}")
+    return names
+
+
+def check_provenance(reports: list[RunRecord], provenance: dict[tuple[str | None, str | None], Provenance],
+                     transient: float, allowed: set[str], source: Path) -> list[str]:
+    """Refuse (``AuvctlError``, one line saying what differs) a log whose scenario (name or content
+    hash), controller or transient differs from its baseline entry's, but for what ``allowed`` names.
+    What an entry does not record (an older baseline: no hash, no transient) cannot be compared:
+    returns notes saying so, once per file, and which auvctl version made it where that differs."""
+    notes: set[str] = set()
+    for r in reports:
+        entry = next(iter(provenance.values())) if len(provenance) == 1 else provenance.get((r.scenario, r.controller))
+        if entry is None:
+            continue  # check_regressions fails it: the baseline has no entry for it
+        mine = r.scenario_hash
+        differs = []
+        if "scenario" not in allowed:
+            if entry.scenario is not None and entry.scenario != r.scenario:
+                differs.append(f"scenario '{r.scenario}' vs '{entry.scenario}'")
+            elif entry.scenario_hash is not None and mine is not None and entry.scenario_hash != mine:
+                differs.append(f"scenario '{r.scenario}' content (hash {mine} vs {entry.scenario_hash})")
+        if "controller" not in allowed and entry.controller is not None and entry.controller != r.controller:
+            differs.append(f"controller '{r.controller}' vs '{entry.controller}'")
+        if "transient" not in allowed and entry.transient is not None and entry.transient != transient:
+            differs.append(f"transient {transient:g} s vs {entry.transient:g} s")
+        if differs:
+            kinds = ",".join(k for k in MISMATCHES if any(d.startswith(k) for d in differs))
+            raise AuvctlError(f"{r.log}: not comparable with the baseline {source}: {'; '.join(differs)} "
+                              f"(log vs baseline)", hint=f"remake the baseline, or --allow-mismatch {kinds}")
+        missing = [what for what, value in (("scenario hash", entry.scenario_hash), ("transient", entry.transient))
+                   if value is None]
+        if missing:
+            notes.add(f"{source}: records no {' and no '.join(missing)} (made by an older auvctl?), so "
+                      "those are not checked; remake it to check them")
+        if entry.version is not None and entry.version != __version__:
+            notes.add(f"{source}: made by auvctl {entry.version}, this is {__version__}")
+    return sorted(notes)
+
+
+def transient_notes(reports: list[RunRecord], transient: float) -> list[str]:
+    """A note for each log whose run is not longer than ``transient`` [s]: its ``_after`` metrics are
+    undefined ('-' in tables, null in JSON) for that reason, not for a missing signal."""
+    notes = []
+    for r in reports:
+        if r.result is not None and len(r.result.time) and float(r.result.time[-1]) <= transient:
+            notes.append(f"{r.log}: the run ({float(r.result.time[-1]):g} s) is not longer than the transient "
+                         f"({transient:g} s), so its _after metrics are undefined ('-'); a shorter --transient "
+                         "defines them")
+    return notes
+
+
 @dataclass(frozen=True)
 class CheckedLogs:
     """``auvctl report LOG...``'s work (``check_logs``): each log's record, the checks made of them with
-    the settings they were made with, and notes on the metrics a baseline lacks."""
+    the settings they were made with, and notes (on the baseline's provenance, runs not longer than the
+    transient, the metrics a baseline lacks)."""
 
     reports: list[RunRecord]
     thresholds: list[Threshold]
@@ -420,12 +524,15 @@ class CheckedLogs:
 
 def check_logs(logs: list[str], names: list[str], transient: float, fail_if: list[str], baseline: Path | None,
                max_regression: str | None, abs_tolerance: list[str], junit: Path | None, figures: bool = False,
-               selected: bool = False) -> CheckedLogs:
+               selected: bool = False, allow_mismatch: str | None = None) -> CheckedLogs:
     """Read the logs ``logs`` (files, folders, globs) and make every check asked for: the ``fail_if``
     thresholds, the comparisons with ``baseline`` within ``max_regression`` ("5%") and ``abs_tolerance``
     (restricted to ``names`` when ``selected``), and each run's success when any check, or a JUnit file
     ``junit``, is asked for. Every option is checked, and ``junit``'s place, before any log is read: an
-    ``AuvctlError`` naming the option."""
+    ``AuvctlError`` naming the option. A log whose scenario, controller or transient differs from its
+    baseline entry's is an ``AuvctlError`` (``check_provenance``) unless ``allow_mismatch`` names it; the
+    notes also say what an older baseline could not be checked for, and which runs are not longer than
+    ``transient``."""
     from auvctl.io.atomic import check_target
 
     if baseline is None and (max_regression is not None or abs_tolerance):
@@ -438,8 +545,14 @@ def check_logs(logs: list[str], names: list[str], transient: float, fail_if: lis
             check_target(junit, overwrite=True)
         except AuvctlError as exc:
             raise AuvctlError(exc.message, hint="choose another --junit FILE") from None
+    allowed = parse_allow_mismatch(allow_mismatch)
+    if baseline is None and allowed:
+        raise AuvctlError("--allow-mismatch compares with a baseline", hint="add --baseline FILE")
     base = load_baseline(baseline) if baseline is not None else None
     reports = report_logs(find_logs(logs), transient=transient, figures=figures)
+    provenance_notes = [] if baseline is None else check_provenance(
+        reports, load_provenance(baseline), transient, allowed, baseline)
     checks, notes = ([], []) if not (thresholds or base is not None or junit is not None) else gate(
         reports, thresholds, base, tolerance, names if selected else None, absolute)
+    notes = provenance_notes + transient_notes(reports, transient) + notes
     return CheckedLogs(reports, thresholds, tolerance, absolute, checks, notes)

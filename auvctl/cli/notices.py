@@ -46,5 +46,5 @@ def run_progress(scenario: Scenario) -> Iterator[Callable[[float], None] | None]
 
     with compile_notices(tell_compile), progress(
             "{task.description}", "t = {task.completed:.0f} / {task.total:.0f} s",
-            total=scenario.t_end, description=f"simulating {scenario.name}") as update:
+            total=scenario.t_end, description=f"simulating {scenario.name} / {scenario.controller.name}") as update:
         yield None if update is None else (lambda t: update(completed=t))

@@ -8,10 +8,11 @@ from typing import TYPE_CHECKING, Annotated, assert_never
 
 import typer
 
-from auvctl.cli.console import fail
+from auvctl.cli.console import fail, tell
 from auvctl.core.errors import AuvctlError, shown
 
 if TYPE_CHECKING:
+    from auvctl.result import SimulationResult
     from auvctl.studies.executors import DaskExecutor, LocalExecutor
 
 SetOption = Annotated[
@@ -59,10 +60,35 @@ AllowPluginsOption = Annotated[
                  help="Import the module:attribute controllers and vehicles that the scenario or the options name "
                  "(this runs their code; also AUVCTL_ALLOW_PLUGINS=1). Installed plugins need no opt-in."),
 ]
+PlotsOption = Annotated[
+    Path | None,
+    typer.Option("--plots", metavar="DIR", help="Also write the figures into this folder (made if missing)."),
+]
+SvgOption = Annotated[bool, typer.Option("--svg", help="Figures as SVG instead of PNG.")]
+
+
+def figure_format(svg: bool) -> str:
+    """The figures' format that ``--svg`` asks for: svg, else png."""
+    return "svg" if svg else "png"
+
+
 ScenarioArgument = Annotated[Path, typer.Argument(metavar="SCENARIO", help="Scenario YAML file.", show_default=False)]
 ScenariosArgument = Annotated[
     list[Path], typer.Argument(metavar="SCENARIO", help="Scenario YAML files.", show_default=False)
 ]
+
+
+def write_figures(results: list[SimulationResult], folder: Path, svg: bool, transient: float) -> None:
+    """``--plots DIR`` (``--svg``) of a command that simulated ``results``: every figure of
+    ``auvctl.analysis.plots.FIGURES``, results overlaid, then their paths on stderr (exit 2 where one
+    cannot be written: a folder in a figure's place)."""
+    from auvctl.analysis.plots import plot_all
+
+    try:
+        paths = plot_all(results, folder, fmt=figure_format(svg), transient=transient)
+    except AuvctlError as exc:
+        fail(exc)
+    tell(f"figures: {', '.join(str(p) for p in paths) or 'none (no samples)'}")
 
 
 def choices(kind: type[StrEnum]) -> str:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, assert_never
@@ -19,7 +20,16 @@ from auvctl.cli.console import (
     warning,
 )
 from auvctl.cli.help import examples
-from auvctl.cli.options import MetricsOption, TransientOption, choices, metric_names
+from auvctl.cli.options import (
+    MetricsOption,
+    PlotsOption,
+    SvgOption,
+    TransientOption,
+    choices,
+    figure_format,
+    metric_names,
+    write_figures,
+)
 from auvctl.core.errors import AuvctlError
 
 if TYPE_CHECKING:
@@ -74,13 +84,25 @@ def report(
                      "its own unit (for metrics near zero): 0.001 for every metric, pos_err_final=0.001 for one. "
                      "Repeatable."),
     ] = None,
+    allow_mismatch: Annotated[
+        str | None,
+        typer.Option("--allow-mismatch", metavar="WHAT",
+                     help="With --baseline: compare even where the log's scenario (name or content), controller or "
+                     "transient differs from the baseline's (comma-separated: scenario,controller,transient); "
+                     "otherwise such a log is refused (exit 2)."),
+    ] = None,
     junit: Annotated[
         Path | None,
         typer.Option(metavar="FILE", help="Also write the checks as JUnit XML (one test case per check and per log's "
                      "run) for CI test reporters; replaces FILE."),
     ] = None,
-    plots: Annotated[
-        Path | None, typer.Option(metavar="DIR", help="Also write the figures (logs overlaid) into this folder.")
+    plots: PlotsOption = None,
+    svg: SvgOption = False,
+    html: Annotated[
+        Path | None,
+        typer.Option("--html", metavar="FILE",
+                     help="Also write a self-contained HTML report (tables, checks, figures inline; opens offline); "
+                     "replaces FILE."),
     ] = None,
     by: Annotated[
         Grouping, typer.Option(metavar=choices(Grouping),
@@ -112,13 +134,13 @@ def report(
         case FolderKind.TUNE:
             if fail_if or baseline is not None or junit is not None:
                 fail(AuvctlError("--fail-if, --baseline and --junit check logs, not a tune's history"))
-            report_tune(Path(logs[0]), fmt)
+            report_tune(Path(logs[0]), fmt, plots, svg, html)
             return
         case FolderKind.SWEEP:
             if fail_if or baseline is not None or junit is not None:
                 fail(AuvctlError("--fail-if, --baseline and --junit check logs, not a sweep's statistics",
                                  hint=f"give the logs: auvctl report {Path(logs[0]) / SWEEP_RUNS}"))
-            report_sweep(Path(logs[0]), fmt, metrics_, by, plots, seed)
+            report_sweep(Path(logs[0]), fmt, metrics_, by, plots, seed, svg, html)
             return
         case FolderKind.LOGS:
             pass  # below: the logs' metrics and checks
@@ -127,20 +149,22 @@ def report(
 
     try:
         names = metric_names(metrics_)
+        if html is not None:
+            check_page(html)
         done = check_logs(logs, names, transient, fail_if, baseline, max_regression, abs_tolerance or [], junit,
-                          figures=plots is not None, selected=bool(metrics_))
+                          figures=plots is not None or html is not None, selected=bool(metrics_),
+                          allow_mismatch=allow_mismatch)
     except AuvctlError as exc:
         fail(exc)
-    emit(render.report_output(done.reports, names, transient, done.checks, done.thresholds, baseline,
-                              done.max_regression), fmt)
+    output = render.report_output(done.reports, names, transient, done.checks, done.thresholds, baseline,
+                                  done.max_regression)
+    emit(output, fmt)
     if plots is not None:
-        from auvctl.analysis.plots import plot_all
+        write_figures([r.result for r in done.reports if r.result is not None], plots, svg, transient)
+    if html is not None:
+        from auvctl.analysis.html import logs_report
 
-        try:
-            paths = plot_all([r.result for r in done.reports if r.result is not None], plots)
-        except AuvctlError as exc:  # a figure's place holds something that is not a regular file
-            fail(exc)
-        tell(f"figures: {', '.join(str(p) for p in paths)}")
+        write_page(html, lambda: logs_report(output, done.reports, transient, done.checks, done.notes))
     if junit is not None:
         write_junit(junit, done.checks, transient, baseline, done.max_regression, done.abs_tolerance)
     for text in done.notes:
@@ -173,15 +197,34 @@ def write_junit(path: Path, checks: list[Check], transient: float, baseline: Pat
     tell(f"junit: {path}")
 
 
-def report_tune(folder: Path, fmt: Format) -> None:
-    """``auvctl report TUNE_DIR``: every evaluation of a tune, best first (table, JSON, CSV, Markdown)."""
+def report_tune(folder: Path, fmt: Format, plots: Path | None = None, svg: bool = False,
+                html: Path | None = None) -> None:
+    """``auvctl report TUNE_DIR``: every evaluation of a tune, best first (table, JSON, CSV, Markdown);
+    with ``plots``, its convergence figure there; with ``html``, the page of both."""
+    from auvctl.analysis.plots import plot_convergence
     from auvctl.studies.tune import read_history
 
-    emit(render.tune_history_output(folder, render.best_first(read_history(folder))), fmt)
+    history = read_history(folder)
+    rows = render.best_first(history)
+    output = render.tune_history_output(folder, rows)
+    emit(output, fmt)
+    if plots is not None:
+        if not history:
+            fail(AuvctlError(f"{folder}: no evaluations yet, so no convergence figure"))
+        try:
+            path = plot_convergence(history, plots / f"convergence.{figure_format(svg)}")
+        except AuvctlError as exc:  # a figure's place holds something that is not a regular file
+            fail(exc)
+        tell(f"figures: {path}")
+    if html is not None:
+        from auvctl.analysis.html import svg_figures, tune_report
+
+        write_page(html, lambda: tune_report(output, folder, rows, svg_figures(
+            lambda out: [plot_convergence(history, out / "convergence.svg")] if history else [], lambda p: False)))
 
 
 def report_sweep(folder: Path, fmt: Format, metrics_: str | None, by: Grouping, plots: Path | None,
-                 seed: int) -> None:
+                 seed: int, svg: bool = False, html: Path | None = None) -> None:
     """``auvctl report SWEEP_DIR``: the statistics of a sweep, as a table, JSON, CSV or Markdown."""
     from auvctl.analysis import sweep_stats
     from auvctl.studies.folders import SWEEP_METRICS
@@ -192,8 +235,9 @@ def report_sweep(folder: Path, fmt: Format, metrics_: str | None, by: Grouping, 
         summaries = sweep_stats.summarize(rows, names, seed=seed, by=by.value)
     except AuvctlError as exc:
         fail(exc)
-    emit(render.sweep_output(folder, len(rows), summaries, {"sweep": str(folder), "by": by.value, "runs": len(rows)}),
-         fmt)
+    data = {"sweep": str(folder), "by": by.value, "runs": len(rows)}
+    output = render.sweep_output(folder, len(rows), summaries, data)
+    emit(output, fmt)
     few = [s for s in summaries if sweep_stats.few_runs(s)]
     if few:
         warning(f"{len(few)} of {len(summaries)} statistics rest on fewer than {sweep_stats.MIN_N} runs (smallest "
@@ -204,7 +248,30 @@ def report_sweep(folder: Path, fmt: Format, metrics_: str | None, by: Grouping, 
             tell(f"{controller} point {point}: {count.n_failed}/{count.n_total} failed ({reasons})")
     if plots is not None:
         try:
-            paths = sweep_stats.plot_distributions(rows, plots, names)
+            paths = sweep_stats.plot_distributions(rows, plots, names, figure_format(svg))
         except AuvctlError as exc:  # a figure's place holds something that is not a regular file
             fail(exc)
         tell(f"figures: {', '.join(str(p) for p in paths)}")
+    if html is not None:
+        from auvctl.analysis.html import sweep_report
+
+        write_page(html, lambda: sweep_report(output, folder, rows, names))
+
+
+def check_page(path: Path) -> None:
+    """``--html FILE`` names a regular file or nothing yet (``check_target``), checked before any work."""
+    from auvctl.io.atomic import check_target
+
+    check_target(path, overwrite=True)
+
+
+def write_page(path: Path, build: Callable[[], str]) -> None:
+    """``--html FILE``: build the page and write it (exit 2 when it cannot be written), then say where."""
+    from auvctl.analysis.html import write_html
+
+    try:
+        check_page(path)
+        write_html(path, build())
+    except AuvctlError as exc:
+        fail(exc)
+    tell(f"html: {path}")

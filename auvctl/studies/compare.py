@@ -36,7 +36,7 @@ def compare(
     transient: float = DEFAULT_TRANSIENT,
     simulate_fn: Callable[[Scenario], SimulationResult] | None = None,
     search_dir: Path | None = None,
-    overwrite: bool = True,
+    overwrite: bool = False,
     tuned: dict[str, list[str]] | None = None,
     timeout: float | None = None,
     stop: Callable[[], str | None] | None = None,

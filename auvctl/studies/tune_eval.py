@@ -1,7 +1,7 @@
 """The objective of parameter sets as differential evolution's ``workers`` map (``Evaluator``): each
 call runs the new sets on every training scenario as one ``auvctl.studies.batch.simulate_many`` batch
 and appends their ``HistoryRow`` lines; a failed run, an undefined metric or a violated constraint
-penalises a set (see ``auvctl.studies.tune``)."""
+penalises a set (see ``auvctl.studies.tune``). ``term_values`` splits a set's objective into its terms."""
 
 
 from __future__ import annotations
@@ -12,11 +12,17 @@ from typing import Any
 
 from auvctl.config.scenario import Scenario
 from auvctl.core.errors import ScenarioError, ScenarioErrors
-from auvctl.core.outcome import Reason
+from auvctl.core.outcome import Reason, Status
 from auvctl.io.jsonl import append_lines, end_torn_line
 from auvctl.result import HistoryRow, HistoryRun, RunRecord, finite_metrics
 from auvctl.studies.executors import Executor
-from auvctl.studies.objective import ObjectiveUndefined, parse_constraint, parse_objective, shortfall
+from auvctl.studies.objective import (
+    ObjectiveUndefined,
+    objective_terms,
+    parse_constraint,
+    parse_objective,
+    shortfall,
+)
 from auvctl.studies.tune_spec import Training, TuneSpec, overrides_for
 
 
@@ -134,6 +140,21 @@ class Evaluator:
         objective = (self.spec.penalty * (1 + len(reasons)) + amounts) if penalised else sum(values) / len(values)
         return HistoryRow(index=index, params=dict(zip(self.spec.params, key, strict=True)), objective=objective,
                           penalised=penalised, reasons=reasons, runs=runs).to_row()
+
+
+def term_values(spec: TuneSpec, row: dict) -> list[tuple[str, float | None]]:
+    """Each top-level term of the objective (``objective_terms``) for one evaluation: its mean over the
+    evaluation's successful runs, as the objective is their mean (None where a run leaves it undefined),
+    so that the terms of an unpenalised set add up to its objective."""
+    out: list[tuple[str, float | None]] = []
+    runs = [run for run in row["runs"] if run.get("status") == Status.SUCCESS]
+    for term in objective_terms(parse_objective(spec.objective)):
+        try:
+            values = [term.evaluate(run["metrics"]) for run in runs]
+        except ObjectiveUndefined:
+            values = []
+        out.append((term.text, sum(values) / len(values) if values else None))
+    return out
 
 
 def best_row(rows: list[dict]) -> dict:
