@@ -68,6 +68,11 @@ class IntegratorSpec(StrictModel):
     atol: float = Field(1e-6, gt=0, le=1e-2, description="absolute tolerance (radau, bdf, rosenbrock) [state units]; "
                         "at most 1e-2, the loosest that keeps Case 1's pos_err_final within about 1 mm of the "
                         "converged run (1e-1: 21 mm off, 1: 3.1 m, 1e300: the run diverges)")
+    controller_rtol: float | None = Field(
+        None, gt=0, lt=1, description="relative tolerance of the controller's states (rosenbrock) [-]; null: rtol")
+    controller_atol: float | None = Field(
+        None, gt=0, le=1e-2, description="absolute tolerance of the controller's states (rosenbrock) [state units]; "
+                                         "null: atol; at most 1e-2, as atol")
     max_step: float | None = Field(
         None, gt=0, description="largest step (radau, bdf, rosenbrock) [s]; default: unbounded"
     )

@@ -32,6 +32,8 @@ BEST = "best.yaml"
 CONVERGENCE = "convergence.png"
 LOCK = "study.lock"  # held by the process running the study (``study_lock``), like git's index.lock
 SOURCES = "sources.json"  # the content hash of every input the study was started from (``check_sources``)
+SUITE_SPEC = "suite-run.yaml"  # a suite run's folder: what was asked, its manifest, logs and scorecard
+SCORECARD = "scorecard.json"
 
 
 def prepare_study_folder(folder: Path, spec_file: str, spec_yaml: str, resume: bool, what: str, data_file: str,

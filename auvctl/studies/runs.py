@@ -14,22 +14,26 @@ from collections.abc import Callable
 from contextlib import AbstractContextManager, nullcontext
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from auvctl import __version__
 from auvctl.analysis.metrics import DEFAULT_TRANSIENT, METRICS, compute_metrics
 from auvctl.config.scenario import LogCompression, Scenario
 from auvctl.core.outcome import Reason, Status
 from auvctl.result import RunRecord, SimulationResult
 
+if TYPE_CHECKING:
+    from auvctl.engine.integrators import Integrator
+
 
 def failed_result(scenario_name: str, scenario_yaml: str, controller: str, reason: Reason, message: str,
-                  method: str | None = None, wall_time: float = 0.0) -> SimulationResult:
+                  integrator: Integrator | None = None, wall_time: float = 0.0) -> SimulationResult:
     """The result of a run that failed before its first sample: no samples, its scenario and why,
-    and integrator statistics of no work (``method`` as the scenario asked, when known)."""
-    stats = {"method": method, "compiled": False, "n_steps": 0, "n_rhs": 0, "n_jac": 0, "n_lu": 0, "n_segments": 0,
-             "integration_time": 0.0, "wall_time": wall_time, "auvctl_version": __version__}
+    and integrator statistics of no work (``integrator`` as the scenario asked, when known)."""
+    from auvctl.engine.integrators import statistics
+
+    stats = statistics(integrator, wall_time=wall_time)
     return SimulationResult(
         time=np.empty(0), signals={}, units={}, scenario_name=scenario_name, scenario_yaml=scenario_yaml,
         controller={"name": controller}, status=Status.FAILED, reason=reason, message=message, failure_time=0.0,
@@ -47,15 +51,15 @@ def guarded_run(scenario: Scenario, transient: float,
                 ) -> tuple[SimulationResult, dict[str, float | None]]:
     """``simulate_fn(scenario)`` (default ``auvctl.simulation.simulate``) and its metrics; an exception
     in either is this run's failure (reason ``exception``), with undefined metrics."""
+    from auvctl.engine.integrators import integrator_for
     from auvctl.simulation import simulate
 
     start = time.perf_counter()
     try:
         result = (simulate_fn or simulate)(scenario)
     except Exception as exc:  # a broken (plugin) controller or vehicle fails its run, not the study
-        method = scenario.integrator.method if scenario.sampling.period is None else "sampled"
         result = failed_result(scenario.name, scenario.to_yaml(), scenario.controller.name, Reason.EXCEPTION,
-                               exception_text(exc), method, time.perf_counter() - start)
+                               exception_text(exc), integrator_for(scenario), time.perf_counter() - start)
     try:
         return result, compute_metrics(result, transient=transient)
     except Exception as exc:
@@ -84,6 +88,25 @@ def with_log(record: RunRecord, path: Path, transient: float, overwrite: bool,
         failed_now = failed_record(record, f"its log could not be written to {path}: {exception_text(exc)}")
         return failed_now.replace(log=None)
     return record.replace(log=path)
+
+
+def kept_record(record: RunRecord, run_id: str, scenario: str, scenario_yaml: str, controller: str,
+                folder: Path, log: str | None, transient: float, compression: LogCompression, logged: bool,
+                label: str | None = None) -> RunRecord:
+    """A study driver's ``record`` of a run as its manifest keeps it (a sweep's, a suite's): its identity
+    stamped (``label``: what the study calls its controller, default ``controller``), its log (``log``,
+    relative to ``folder``) written here when its worker did not (``logged`` False; a run that raised
+    or whose worker died gets a log of no samples), the log path relative, the result dropped."""
+    record = record.replace(run_id=run_id, scenario=scenario, controller=label or controller)
+    if log is not None:
+        if not logged:
+            if record.result is None:  # it raised in its worker, the worker died or it was killed
+                record = record.replace(result=failed_result(scenario, scenario_yaml, controller,
+                                                             record.reason or Reason.EXCEPTION, record.message))
+            record = with_log(record, folder / log, transient, overwrite=True, compression=compression)
+        if record.log is not None:
+            record = record.replace(log=Path(log))  # the manifest's: relative to the folder
+    return record.replace(result=None)
 
 
 ProgressFn = Callable[[float], None]

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import math
 import os
 import platform
 import sys
@@ -23,23 +24,22 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
 from auvctl import __version__
-from auvctl.core.errors import AuvctlError
-from auvctl.core.outcome import Reason, Status
+from auvctl.core.errors import AuvctlError, shown
+from auvctl.core.outcome import Status
 from auvctl.core.strict_json import dumps
 from auvctl.io.names import file_names
-from auvctl.io.study_folder import MANIFEST, SWEEP_RUNS, content_hash, study_locked
+from auvctl.io.study_folder import MANIFEST, SCORECARD, SUITE_SPEC, SWEEP_RUNS, content_hash, study_locked
 from auvctl.result import RunRecord
 from auvctl.studies.suite_spec import Entry, LoadedSuite, case_scenario, scenario_hash, tier_seeds
 
 if TYPE_CHECKING:
+    from auvctl.analysis.gate import GateReport, Margin
     from auvctl.config.scenario import LogCompression
     from auvctl.studies.executors import Executor
 
-RUN_SPEC = "suite-run.yaml"
-SCORECARD = "scorecard.json"
 SCORECARD_MD = "scorecard.md"
 FIGURES = "figures"
-EXTRA_METRICS = ("pos_err_max", "pos_err_final", "sat_frac_T")  # shown beside the cost's terms
+EXTRA_METRICS = ("pos_err_max", "pos_err_final", "cross_track_rms", "sat_frac_T")  # shown beside the cost's terms
 TUNED_SUFFIX = "@tuned"
 Logs = Literal["first", "all", "none"]
 
@@ -75,9 +75,11 @@ class SuiteRun:
     compression: LogCompression
 
     def manifest_row(self, record: RunRecord) -> dict:
-        """Its manifest line: its coordinates, then ``record``'s row."""
+        """Its manifest line: its coordinates, then ``record``'s row without the integrator's statistics, as
+        a sweep's line (its log keeps them; a sampled run's ``largest_stable_step`` may be inf, which a
+        JSON line refuses)."""
         return {"run_id": self.run_id, "case": self.case, "entry": self.entry.label, "seed": self.seed,
-                "draws": self.draws, **record.to_row()}
+                "draws": self.draws, **record.replace(integrator=None).to_row()}
 
 
 def expand(loaded: LoadedSuite, entries: Sequence[Entry], seeds: dict[str, list[int]],
@@ -123,25 +125,6 @@ def machine() -> dict[str, Any]:
             "processor": platform.machine()}
 
 
-def record_with_log(record: RunRecord, run: SuiteRun, folder: Path, transient: float, logged: bool) -> RunRecord:
-    """``record`` of ``run`` as the manifest keeps it: its identity stamped, its log written here when its
-    worker did not (a run that raised or whose worker died gets a log of no samples), the log path relative.
-    The one place this module writes logs or makes failed results."""
-    from auvctl.studies.runs import failed_result, with_log
-
-    record = dataclasses.replace(record, run_id=run.run_id, scenario=run.scenario, controller=run.entry.label)
-    if run.log is not None:
-        if not logged:
-            if record.result is None:
-                record = dataclasses.replace(record, result=failed_result(
-                    run.scenario, run.scenario_yaml, run.entry.controller, record.reason or Reason.EXCEPTION,
-                    record.message))
-            record = with_log(record, folder / run.log, transient, overwrite=True, compression=run.compression)
-        if record.log is not None:
-            record = dataclasses.replace(record, log=Path(run.log))
-    return dataclasses.replace(record, result=None)
-
-
 @dataclass
 class SuiteOutcome:
     """What ``run_suite`` did: runs executed now, failed among them, skipped (done before), and where
@@ -175,6 +158,7 @@ def run_suite(
     from auvctl.io.study_folder import prepare_study_folder
     from auvctl.studies.batch import warm_up
     from auvctl.studies.executors import LocalExecutor
+    from auvctl.studies.runs import kept_record
     from auvctl.studies.sweep import read_done, run_one
 
     folder = Path(folder)
@@ -187,7 +171,7 @@ def run_suite(
     runs = expand(loaded, entries, chosen, logs)
     spec = run_spec(loaded, entries, chosen, tier if seeds is None else f"first {seeds} seeds", logs, run_timeout)
     resolved = content_hash("\n".join(r.scenario_yaml for r in runs))  # what a resume must find unchanged
-    prepare_study_folder(folder, RUN_SPEC, dump(spec), resume, "suite run", MANIFEST, (SWEEP_RUNS,),
+    prepare_study_folder(folder, SUITE_SPEC, dump(spec), resume, "suite run", MANIFEST, (SWEEP_RUNS,),
                          sources={"the runs' resolved scenarios": resolved})
     done = read_done(folder)
     todo = [r for r in runs if r.run_id not in done]
@@ -217,7 +201,9 @@ def run_suite(
     end_torn_line(manifest)
     for run_id, record in executor.run(run_one, [(r.run_id, task(r)) for r in todo], run_timeout, stop):
         run = by_id[run_id]
-        record = record_with_log(record, run, folder, loaded.spec.transient, in_worker and record.run_id == run_id)
+        record = kept_record(record, run_id, run.scenario, run.scenario_yaml, run.entry.controller, folder, run.log,
+                             loaded.spec.transient, run.compression, in_worker and record.run_id == run_id,
+                             label=run.entry.label)
         append_line(manifest, run.manifest_row(record))
         out.executed.append(run_id)
         if not record.ok:
@@ -305,3 +291,53 @@ def read_scorecard(path: str | Path) -> dict[str, Any]:
     if not isinstance(card, dict) or card.get("format") != SCORECARD_FORMAT or "cases" not in card:
         raise AuvctlError(f"{file}: not a scorecard of format {SCORECARD_FORMAT}")
     return card
+
+
+def gate_scorecards(new: str | Path, baseline: str | Path, quantity: str = "cost", margin: Margin | None = None,
+                    confidence: float = 0.95, strict: bool = False, junit: Path | None = None) -> GateReport:
+    """Gate the scorecard ``new`` on ``baseline`` (each a scorecard.json or a suite run's folder;
+    ``auvctl.analysis.gate``), writing the findings as JUnit XML to ``junit`` when given (its place checked
+    before anything is read); an ``AuvctlError`` (exit 2) on bad input."""
+    from auvctl.analysis.gate import GateReport, Margin, gate, gate_junit, unpaired
+    from auvctl.io.atomic import atomic_write_text, check_target, make_folder
+
+    margin = margin or Margin()
+    if junit is not None:
+        try:
+            check_target(junit, overwrite=True)
+        except AuvctlError as exc:
+            raise AuvctlError(exc.message, hint="choose another --junit FILE") from None
+    new_card, base_card = read_scorecard(new), read_scorecard(baseline)
+    findings = gate(new_card, base_card, quantity, margin, confidence)
+    report = GateReport(str(new), str(baseline), quantity, margin, confidence, strict, findings,
+                        unpaired(new_card, base_card))
+    if junit is not None:
+        make_folder(junit.parent)
+        atomic_write_text(junit, gate_junit(findings, strict, report.properties()), overwrite=True)
+        report = dataclasses.replace(report, junit=junit)
+    return report
+
+
+def report_gate(new: str | Path, baseline: Path, max_regression: str | None, abs_tolerance: Sequence[str],
+                quantity: str | None, junit: Path | None) -> GateReport:
+    """``auvctl report NEW --baseline BASELINE`` on suite runs: the gate (``gate_scorecards``) with
+    ``--max-regression`` as its relative margin and ``--abs-tolerance`` (one AMOUNT, in the quantity's
+    unit) as its absolute one, each the gate's default when not given; ``quantity``: one metric
+    (``--metrics``) or None for the cost."""
+    from auvctl.analysis.gate import COST, Margin
+    from auvctl.analysis.report import parse_regression
+
+    default = Margin()
+    if len(abs_tolerance) > 1 or any("=" in t for t in abs_tolerance):
+        raise AuvctlError("on suite runs --abs-tolerance is one AMOUNT: the gate's absolute margin, in the "
+                          "compared quantity's unit", hint="e.g. --abs-tolerance 0.01")
+    absolute = default.absolute
+    if abs_tolerance:
+        try:
+            absolute = float(abs_tolerance[0])
+        except ValueError:
+            raise AuvctlError(f"--abs-tolerance '{shown(abs_tolerance[0])}': expected an AMOUNT like 0.01") from None
+        if not math.isfinite(absolute) or absolute < 0:
+            raise AuvctlError(f"--abs-tolerance '{shown(abs_tolerance[0])}': must be a finite amount >= 0")
+    relative = default.relative if max_regression is None else parse_regression(max_regression)
+    return gate_scorecards(new, baseline, quantity or COST, Margin(relative, absolute), junit=junit)
