@@ -13,7 +13,7 @@ message and that nothing was lost or written outside the requested place.
   tunes and benchmark suite runs); baseline entries checked against the metric registry
   (``auvctl.analysis.report``).
 - class 4 (resources): ``auvctl.core.bounds`` (runs, draws, ranges, workers), called at validation.
-- class 7 (success that did nothing): ``integrator.atol`` bounded; ``TuneResult.found_nothing``.
+- class 7 (success that did nothing): ``integrator.atol`` and ``controller_atol`` bounded; ``TuneResult.found_nothing``.
 - class 8 (liveness, code execution): ``DaskExecutor.run`` polls; ``auvctl.core.registry.no_imports``.
 """
 
@@ -614,14 +614,16 @@ def test_the_worker_bound_follows_the_open_file_limit():
 # found nothing fails: auvctl.studies.tune.TuneResult.found_nothing, exit 3, no best.yaml)
 
 
+@pytest.mark.parametrize("key", ["atol", "controller_atol"])
 @pytest.mark.parametrize("atol", ["0.5", "1", "1e300"])
-def test_an_atol_the_method_cannot_honour_is_refused_before_the_run(tmp_path, atol):
-    """``run --set integrator.atol=A`` beyond 1e-2 state units: exit 2, located, no log."""
+def test_an_atol_the_method_cannot_honour_is_refused_before_the_run(tmp_path, atol, key):
+    """``run --set integrator.atol=A`` (or the controller states' own ``controller_atol``) beyond 1e-2 state
+    units: exit 2, located, no log."""
     (tmp_path / "s.yaml").write_text(BASE.read_text())
-    done = cli("run", "s.yaml", "--set", f"integrator.atol={atol}", "--out", "a.h5", cwd=tmp_path)
+    done = cli("run", "s.yaml", "--set", f"integrator.{key}={atol}", "--out", "a.h5", cwd=tmp_path)
     assert done.returncode == 2, done.stderr
     line = one_error_line(done.stderr)
-    assert f"--set integrator.atol={atol}: integrator.atol: Input should be less than or equal to 0.01" in line
+    assert f"--set integrator.{key}={atol}: integrator.{key}: Input should be less than or equal to 0.01" in line
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.yaml"]
 
 
