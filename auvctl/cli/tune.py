@@ -109,7 +109,7 @@ def tune(
     """
     from auvctl.analysis.plots import plot_convergence
     from auvctl.io.atomic import check_folder_target, check_target
-    from auvctl.io.study_folder import CONVERGENCE, HISTORY
+    from auvctl.io.study_folder import BEST, CONVERGENCE, HISTORY
     from auvctl.studies.executors import DaskExecutor
     from auvctl.studies.folders import default_tune_folder
     from auvctl.studies.tune import run_tune
@@ -165,4 +165,8 @@ def tune(
         raise typer.Exit(signals.exit_code)
     if result.every_set_failed:  # nothing tuned: every set had a failed run (history.jsonl says why)
         tell(("every evaluated set had a failed run", ERROR), f"; see {folder / HISTORY}")
+        raise typer.Exit(EXIT_SIM_FAILED)
+    if result.found_nothing:  # nothing tuned: every set penalised, e.g. its objective undefined for every run
+        tell(("no evaluated set had a defined objective within the constraints", ERROR),
+             f"; nothing tuned, no {BEST} written; see {folder / HISTORY}")
         raise typer.Exit(EXIT_SIM_FAILED)

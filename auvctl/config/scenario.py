@@ -37,6 +37,7 @@ from auvctl.config.units import turns_hint
 from auvctl.controllers import check_controller_reference, get_controller
 from auvctl.controllers.base import ControllerGains, ControllerOptions
 from auvctl.core.errors import AuvctlError, ScenarioError, ScenarioErrors, did_you_mean, shown
+from auvctl.core.files import regular_input
 from auvctl.core.registry import UnknownNameError, is_reference
 from auvctl.core.strict import StrictModel
 from auvctl.physics.currents import CurrentSpec
@@ -64,11 +65,14 @@ class IntegratorSpec(StrictModel):
     # The defaults: the cheapest pair of the accuracy study that meets auvctl.analysis.accuracy.AccuracyRule on
     # every shipped scenario (results/accuracy/README.md; tests/test_accuracy.py holds it).
     rtol: float = Field(1e-5, gt=0, lt=1, description="relative tolerance (radau, bdf, rosenbrock) [-]")
-    atol: float = Field(1e-6, gt=0, description="absolute tolerance (radau, bdf, rosenbrock) [state units]")
+    atol: float = Field(1e-6, gt=0, le=1e-2, description="absolute tolerance (radau, bdf, rosenbrock) [state units]; "
+                        "at most 1e-2, the loosest that keeps Case 1's pos_err_final within about 1 mm of the "
+                        "converged run (1e-1: 21 mm off, 1: 3.1 m, 1e300: the run diverges)")
     controller_rtol: float | None = Field(
         None, gt=0, lt=1, description="relative tolerance of the controller's states (rosenbrock) [-]; null: rtol")
     controller_atol: float | None = Field(
-        None, gt=0, description="absolute tolerance of the controller's states (rosenbrock) [state units]; null: atol")
+        None, gt=0, le=1e-2, description="absolute tolerance of the controller's states (rosenbrock) [state units]; "
+                                         "null: atol; at most 1e-2, as atol")
     max_step: float | None = Field(
         None, gt=0, description="largest step (radau, bdf, rosenbrock) [s]; default: unbounded"
     )
@@ -861,10 +865,6 @@ def load_scenario(
                           import_plugins=import_plugins, controller=controller, notes=notes)
 
 
-_FILE_KINDS = ((stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISCHR, "a character device"),
-               (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
-
-
 def read_input(path: str | Path, max_bytes: int = MAX_SCENARIO_BYTES, what: str = "scenario file") -> bytes:
     """The bytes of an input file (scenario, sweep, tune, overlay, baseline): the one place they are read.
 
@@ -875,12 +875,9 @@ def read_input(path: str | Path, max_bytes: int = MAX_SCENARIO_BYTES, what: str 
     path = Path(path)
     name = str(path)
     try:
-        mode = path.stat().st_mode
-        if stat.S_ISDIR(mode):
-            raise ScenarioError(name, f"is a directory, not a {what}")
-        if not stat.S_ISREG(mode):
-            kind = next((word for test, word in _FILE_KINDS if test(mode)), "a special file")
-            raise ScenarioError(name, f"is {kind}, not a regular file; a {what} must be a regular file")
+        path.stat()  # nothing there: "no such file" below
+        if (problem := regular_input(path, what)) is not None:  # the one input check (auvctl.core.files)
+            raise ScenarioError(name, problem)
         fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0))
         with os.fdopen(fd, "rb") as fh:
             if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):

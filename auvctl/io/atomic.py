@@ -27,12 +27,14 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
-from auvctl.core.errors import OutputError
+from auvctl.core.errors import OutputError, write_error
+from auvctl.core.files import check_not_input
 
 TMP_SUFFIX = ".auvctl-tmp"  # ".NAME.PID.RANDOM.auvctl-tmp": a file being written, beside its final path
 
 
-def _pid_alive(pid: int) -> bool:
+def pid_alive(pid: int) -> bool:
+    """Whether a process with id ``pid`` exists (on this machine)."""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -52,7 +54,7 @@ def clean_stale_temporaries(folder: str | Path) -> list[Path]:
         names = [e.name for e in entries if e.name.startswith(".") and e.name.endswith(TMP_SUFFIX)]
     for name in sorted(names):
         parts = name[: -len(TMP_SUFFIX)].rsplit(".", 2)
-        if len(parts) == 3 and parts[1].isdigit() and not _pid_alive(int(parts[1])):
+        if len(parts) == 3 and parts[1].isdigit() and not pid_alive(int(parts[1])):
             tmp = Path(folder) / name
             tmp.unlink(missing_ok=True)
             removed.append(tmp)
@@ -95,8 +97,10 @@ def what_is_there(path: Path) -> str | None:
 
 def check_target(path: str | Path, overwrite: bool = False) -> Path:
     """Check that ``path`` names a regular file (replaced only with ``overwrite``) or nothing yet;
-    ``OutputError`` otherwise. No file is created: see ``check_output`` for the folder's check."""
+    ``OutputError`` otherwise, and when it is one of the command's inputs (``check_not_input``). No file
+    is created: see ``check_output`` for the folder's check."""
     path = Path(path)
+    check_not_input(path)
     there = what_is_there(path)
     if there == "a folder":
         raise OutputError(f"{path}: is a folder; give a file name", hint="choose another --out")
@@ -208,7 +212,7 @@ def atomic_write(path: Path, write: Callable[[str], None], overwrite: bool) -> P
         clean_once(target.parent)
         fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.{os.getpid()}.", suffix=TMP_SUFFIX, dir=target.parent)
     except OSError as exc:
-        raise OutputError(f"{path}: cannot write in {target.parent}: {exc.strerror}") from None
+        raise write_error(path, exc, f"cannot write in {target.parent}") from None
     try:
         umask = os.umask(0)
         os.umask(umask)
@@ -223,7 +227,7 @@ def atomic_write(path: Path, write: Callable[[str], None], overwrite: bool) -> P
         raise OutputError(f"{path}: exists; not overwritten", hint="pass --force to overwrite it") from None
     except OSError as exc:
         Path(tmp).unlink(missing_ok=True)
-        raise OutputError(f"{path}: writing failed: {exc.strerror or exc}") from None
+        raise write_error(path, exc) from None  # a StorageError when the disk or a limit ran out
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise

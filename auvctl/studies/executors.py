@@ -34,6 +34,7 @@ from multiprocessing.connection import Connection, wait
 from multiprocessing.process import BaseProcess
 from typing import Any, Protocol
 
+from auvctl.core.bounds import workers_problem
 from auvctl.core.errors import AuvctlError, shown
 from auvctl.core.outcome import Reason
 from auvctl.result import RunRecord
@@ -59,6 +60,7 @@ class Executor(Protocol):
         ...
 
 
+DASK_POLL = 0.2  # [s] how long the Dask driver waits for a result before it polls the stop and the run budget
 RETIRE_WAIT = 2.0  # [s] how long an idle worker may take to end once its pipe is closed
 PARENT_POLL = 0.5  # [s] how often a worker's watchdog checks that its driver is alive
 PR_SET_PDEATHSIG = 1  # prctl(2) option (linux/prctl.h): the signal a process gets when its parent dies
@@ -125,6 +127,7 @@ class LocalExecutor:
 
     def __init__(self, workers: int | None = None) -> None:
         self.workers = max(1, workers or os.cpu_count() or 1)
+        check_workers(self.workers)
         self.idle: list[Worker] | None = None  # within ``kept_warm``: the workers kept between calls of ``run``
 
     @contextmanager
@@ -206,6 +209,13 @@ class LocalExecutor:
                     retire(worker, pool, kill=worker.key is not None)
 
 
+def check_workers(workers: int) -> None:
+    """``--workers N``: at most what this machine can hold (``auvctl.core.bounds.max_workers``), before any fork."""
+    problem = workers_problem(workers)
+    if problem is not None:
+        raise AuvctlError(f"--workers {workers}: {problem}", hint="give fewer --workers")
+
+
 def start_worker(ctx: Any, pool: list[Worker], forks: bool) -> Worker:
     """Start a worker process and add it to ``pool``."""
     conn, child = ctx.Pipe(duplex=True)
@@ -275,6 +285,7 @@ class DaskExecutor:
             except (OSError, TimeoutError, ValueError) as exc:  # ValueError: an address Dask refuses
                 raise AuvctlError(f"cannot reach the Dask scheduler at {shown(scheduler)}: {shown(exc)}") from None
         else:
+            check_workers(max(1, workers or os.cpu_count() or 1))
             with dask.config.set({"distributed.scheduler.allowed-failures": 0}):  # a crashing run is not retried
                 self.cluster = LocalCluster(n_workers=max(1, workers or os.cpu_count() or 1), threads_per_worker=1,
                                             processes=True, dashboard_address=None, silence_logs=50)
@@ -287,23 +298,46 @@ class DaskExecutor:
 
     def run(self, fn: RunFunction, tasks: Iterable[Task], run_timeout: float | None,
             stop: Callable[[], bool] | None = None) -> Iterator[tuple[str, RunRecord]]:
-        """Submit every task; yield records as they complete (a lost worker is the run's failure)."""
-        from distributed import as_completed
+        """Submit every task; yield records as they complete (a lost worker is the run's failure). The
+        driver waits at most ``DASK_POLL`` at a time, so ``stop()`` is polled whether or not results arrive;
+        when no result has arrived for a run's budget (``run_timeout`` + 10 % and 5 s, as local workers)
+        the cluster is running none of the runs left (its workers died, or hang): each fails (reason
+        ``timeout``) rather than the study waiting forever."""
+        from distributed import wait as dask_wait
         from distributed.scheduler import KilledWorker
 
         futures = {self.client.submit(fn, *args, pure=False, key=f"auvctl-{key}-{os.urandom(4).hex()}"): key
                    for key, args in tasks}
+        pending = set(futures)
+        limit = None if run_timeout is None else 1.1 * run_timeout + 5.0
+        progressed = time.monotonic()  # when the last result arrived (or the runs were submitted)
         try:
-            for fut in as_completed(futures):
-                key = futures[fut]
-                try:
-                    out = fut.result()
-                except KilledWorker:
-                    out = RunRecord.failed(Reason.WORKER_CRASHED, "the Dask worker running it died")
-                except Exception as exc:  # raised inside the run
-                    out = RunRecord.failed(Reason.EXCEPTION, f"{type(exc).__name__}: {exc}")
-                yield key, out
+            while pending:
                 if stop and stop():
+                    return
+                try:
+                    done = dask_wait(list(pending), timeout=DASK_POLL, return_when="FIRST_COMPLETED").done
+                except TimeoutError:  # nothing finished within the poll: look at the stop and the budget again
+                    done = set()
+                now = time.monotonic()
+                for fut in done:
+                    pending.discard(fut)
+                    progressed = now
+                    try:
+                        out = fut.result()
+                    except KilledWorker:
+                        out = RunRecord.failed(Reason.WORKER_CRASHED, "the Dask worker running it died")
+                    except Exception as exc:  # raised inside the run
+                        out = RunRecord.failed(Reason.EXCEPTION, f"{type(exc).__name__}: {exc}")
+                    yield futures[fut], out
+                    if stop and stop():
+                        return
+                if pending and limit is not None and now - progressed > limit:
+                    assert run_timeout is not None
+                    for fut in sorted(pending, key=lambda f: futures[f]):
+                        yield futures[fut], RunRecord.failed(Reason.TIMEOUT, (
+                            f"no result from the Dask cluster for {now - progressed:.1f} s (run timeout "
+                            f"{run_timeout:g} s): no worker is running it (they died or hang)"))
                     return
         finally:
             for fut in futures:

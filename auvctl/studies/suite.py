@@ -27,8 +27,8 @@ from auvctl import __version__
 from auvctl.core.errors import AuvctlError, shown
 from auvctl.core.outcome import Status
 from auvctl.core.strict_json import dumps
-from auvctl.io.names import safe_name
-from auvctl.io.study_folder import MANIFEST, SCORECARD, SUITE_SPEC, SWEEP_RUNS
+from auvctl.io.names import file_names
+from auvctl.io.study_folder import MANIFEST, SCORECARD, SUITE_SPEC, SWEEP_RUNS, content_hash, study_locked
 from auvctl.result import RunRecord
 from auvctl.studies.suite_spec import Entry, LoadedSuite, case_scenario, scenario_hash, tier_seeds
 
@@ -88,13 +88,14 @@ def expand(loaded: LoadedSuite, entries: Sequence[Entry], seeds: dict[str, list[
     from auvctl.studies.suite_spec import envelope_values
 
     runs = []
+    parts = file_names(e.label for e in entries)  # distinct log names, even for labels that sanitise alike
     for case_id, case_seeds in seeds.items():
         case = loaded.case(case_id)
         for entry in entries:
             for i, seed in enumerate(case_seeds):
                 sc = case_scenario(loaded, case, seed, entry)
                 keep = logs == "all" or (logs == "first" and i == 0)
-                log = f"{SWEEP_RUNS}/{case_id}__{safe_name(entry.label)}__s{seed}.h5" if keep else None
+                log = f"{SWEEP_RUNS}/{case_id}__{parts[entry.label]}__s{seed}.h5" if keep else None
                 runs.append(SuiteRun(f"{case_id}/{entry.label}/s{seed}", case_id, entry, seed,
                                      envelope_values(case, seed), sc.name, sc.to_yaml(), log, sc.logging.compression))
     return runs
@@ -139,6 +140,7 @@ class SuiteOutcome:
     scorecard: Path | None = None
 
 
+@study_locked
 def run_suite(
     loaded: LoadedSuite, entries: Sequence[Entry], folder: str | Path, tier: str = "full",
     cases: Sequence[str] | None = None, seeds: int | None = None, executor: Executor | None = None,
@@ -168,7 +170,9 @@ def run_suite(
         chosen = {k: v for k, v in chosen.items() if k in set(cases)}
     runs = expand(loaded, entries, chosen, logs)
     spec = run_spec(loaded, entries, chosen, tier if seeds is None else f"first {seeds} seeds", logs, run_timeout)
-    prepare_study_folder(folder, SUITE_SPEC, dump(spec), resume, "suite run", MANIFEST, (SWEEP_RUNS,))
+    resolved = content_hash("\n".join(r.scenario_yaml for r in runs))  # what a resume must find unchanged
+    prepare_study_folder(folder, SUITE_SPEC, dump(spec), resume, "suite run", MANIFEST, (SWEEP_RUNS,),
+                         sources={"the runs' resolved scenarios": resolved})
     done = read_done(folder)
     todo = [r for r in runs if r.run_id not in done]
     if any(r.log is not None for r in todo):
@@ -270,10 +274,13 @@ def write_scorecard(folder: Path, loaded: LoadedSuite, entries: Sequence[Entry],
 def read_scorecard(path: str | Path) -> dict[str, Any]:
     """A scorecard: ``path`` is its JSON file or a suite run's folder holding one; an ``AuvctlError`` otherwise."""
     from auvctl.analysis.scorecard import SCORECARD_FORMAT
+    from auvctl.core.files import regular_input
     from auvctl.core.strict_json import loads
 
     path = Path(path)
     file = path / SCORECARD if path.is_dir() else path
+    if (problem := regular_input(file, "scorecard")) is not None:  # the one input check: a FIFO would block
+        raise AuvctlError(f"{file}: {problem}")
     try:
         card = loads(file.read_text(encoding="utf-8"))
     except FileNotFoundError:

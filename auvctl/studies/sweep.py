@@ -31,18 +31,19 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from pydantic import Field, field_validator
+from pydantic import Field, field_validator, model_validator
 
 from auvctl.analysis.metrics import DEFAULT_TRANSIENT
 from auvctl.config.specfile import SpecSource, read_spec, top_level_keys, validate_spec
+from auvctl.core.bounds import draw_problem, runs_problem
 from auvctl.core.errors import AuvctlError, ScenarioError, ScenarioErrors, shown
 from auvctl.core.outcome import Status
 from auvctl.core.strict import StrictModel
 from auvctl.core.strict_json import dumps
 from auvctl.io.atomic import check_folder, check_target
 from auvctl.io.jsonl import append_line, end_torn_line
-from auvctl.io.names import safe_name
-from auvctl.io.study_folder import MANIFEST, SWEEP_RUNS, SWEEP_SPEC
+from auvctl.io.names import file_names
+from auvctl.io.study_folder import MANIFEST, SWEEP_RUNS, SWEEP_SPEC, content_hash, study_locked
 from auvctl.result import ManifestRow, RunRecord, SweepCoordinates
 from auvctl.studies.executors import Executor, LocalExecutor
 from auvctl.studies.runs import RunRequest, execute, kept_record
@@ -93,6 +94,15 @@ class SweepSpec(StrictModel):
             raise ValueError("a controller is listed twice")
         return names
 
+    @model_validator(mode="after")
+    def _size(self) -> SweepSpec:
+        """The number of runs, bounded from the counts before anything is expanded (``auvctl.core.bounds``)."""
+        factors = [(max(1, len(self.controllers)), "controllers"),
+                   *((len(v), f"{k} values") for k, v in self.grid.items()), (self.samples, "samples")]
+        if (problem := runs_problem(factors)) is not None:
+            raise ValueError(problem)
+        return self
+
 
 def parse_draw(text: str, key: str = "") -> tuple[str, list[Any]]:
     """``uniform(a, b)``, ``normal(mean, std)`` or ``choice(v1, ...)`` as (kind, arguments)."""
@@ -111,6 +121,8 @@ def parse_draw(text: str, key: str = "") -> tuple[str, list[Any]]:
             raise ValueError(f"uniform(a, b) for '{key}' needs a < b, got '{body}'")
         if kind == "normal" and not args[1] > 0:
             raise ValueError(f"normal(mean, std) for '{key}' needs std > 0, got '{body}'")
+        if (problem := draw_problem(kind, args)) is not None:  # bounded before drawing (issue 23)
+            raise ValueError(f"{kind}() for '{key}': {problem}")
     elif kind == "choice" and not args:
         raise ValueError(f"choice() for '{key}' needs at least one value")
     return kind, args
@@ -176,6 +188,7 @@ def expand(spec: SweepSpec, base_dir: Path) -> list[SweepRun]:
     draws = {k: parse_draw(v, k) for k, v in spec.random.items()}
     samples = [{k: draw(kind, args, spec.seed, s, k) for k, (kind, args) in draws.items()} for s in range(spec.samples)]
     runs = []
+    parts = file_names(controllers)  # distinct log names, even for names that sanitise alike
     for name in controllers:
         for p, point in enumerate(points):
             for s, values in enumerate(samples):
@@ -185,7 +198,7 @@ def expand(spec: SweepSpec, base_dir: Path) -> list[SweepRun]:
                     sc = parse_scenario(text, str(path), overrides, base_dir=scenario_dir).with_controller(name)
                 except (ScenarioError, ScenarioErrors) as exc:
                     raise AuvctlError(f"run {run_id}: {exc}") from None
-                log = f"{SWEEP_RUNS}/{safe_name(name)}__p{p:03d}__s{s:04d}.h5" if spec.logs else None
+                log = f"{SWEEP_RUNS}/{parts[name]}__p{p:03d}__s{s:04d}.h5" if spec.logs else None
                 runs.append(SweepRun(run_id, name, sc.name, p, s, point, values, sc.to_yaml(), log,
                                      sc.logging.compression))
     return runs
@@ -264,6 +277,7 @@ class SweepOutcome:
     wall_time: float = 0.0
 
 
+@study_locked
 def run_sweep(
     spec: SweepSpec, base_dir: Path, folder: str | Path, executor: Executor | None = None, resume: bool = False,
     progress: Callable[[int, int, int, int], None] | None = None, stop: Callable[[], bool] | None = None,
@@ -280,7 +294,8 @@ def run_sweep(
     start = time.perf_counter()
     runs = expand(spec, base_dir)
     spec_yaml = dump({**spec.model_dump(mode="json"), "scenario": str((base_dir / spec.scenario).resolve())})
-    prepare_study_folder(folder, SWEEP_SPEC, spec_yaml, resume, "sweep", MANIFEST, (SWEEP_RUNS,))
+    prepare_study_folder(folder, SWEEP_SPEC, spec_yaml, resume, "sweep", MANIFEST, (SWEEP_RUNS,),
+                         sources=sweep_sources(spec, base_dir, runs))
     done = read_done(folder)
     todo = [r for r in runs if r.run_id not in done]
     if any(r.log is not None for r in todo):  # each log's place, checked before anything runs
@@ -322,6 +337,14 @@ def run_sweep(
     out.interrupted = len(out.executed) < len(todo)
     out.wall_time = time.perf_counter() - start
     return out
+
+
+def sweep_sources(spec: SweepSpec, base_dir: Path, runs: list[SweepRun]) -> dict[str, str]:
+    """What a sweep's resume must find unchanged: its scenario file's bytes, and every run's resolved
+    scenario (which also sees the files and plugins the scenario names)."""
+    path = (base_dir / spec.scenario).resolve()
+    return {f"scenario file {path}": content_hash(path),
+            "the runs' resolved scenarios": content_hash("\n".join(r.scenario_yaml for r in runs))}
 
 
 def load_sweep(path: str | Path, extra: dict | None = None) -> tuple[SweepSpec, Path]:

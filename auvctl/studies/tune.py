@@ -53,11 +53,20 @@ from auvctl.core.errors import AuvctlError
 from auvctl.core.outcome import Status
 from auvctl.io.atomic import atomic_write_text
 from auvctl.io.jsonl import line_error, read_objects
-from auvctl.io.study_folder import BEST, CONVERGENCE, HISTORY, TUNE_SPEC, prepare_study_folder
+from auvctl.io.study_folder import (
+    BEST,
+    CONVERGENCE,
+    HISTORY,
+    TUNE_SPEC,
+    content_hash,
+    prepare_study_folder,
+    study_locked,
+)
 from auvctl.result import HistoryRow
 from auvctl.studies.executors import Executor, LocalExecutor
 from auvctl.studies.tune_eval import Evaluator, TuneStopped
 from auvctl.studies.tune_spec import (
+    Training,
     TuneSpec,
     de_plan,
     overrides_for,
@@ -83,6 +92,12 @@ class TuneResult:
         """True when every evaluated set had a run that failed: the best set is a penalised one."""
         return bool(self.history) and all(any(run["status"] != Status.SUCCESS for run in row["runs"])
                                           for row in self.history)
+
+    @property
+    def found_nothing(self) -> bool:
+        """True when every evaluated set was penalised (a failed run, an objective undefined for a run, a
+        violated constraint): the "best" would be a penalty, so there is none (no best.yaml)."""
+        return bool(self.history) and all(row["penalised"] for row in self.history)
 
 
 def read_history(folder: str | Path) -> list[dict]:
@@ -130,11 +145,22 @@ def spec_yaml(spec: TuneSpec, base_dir: Path, folder: Path | None) -> str:
     return dump({**spec.model_dump(mode="json"), "scenarios": scenarios})
 
 
+def tune_sources(spec: TuneSpec, base_dir: Path, training: list[Training]) -> dict[str, str]:
+    """What a tune's resume must find unchanged: each training scenario file's bytes and resolved scenario."""
+    out = {}
+    for name, t in zip(spec.scenarios, training, strict=True):
+        path = resolve_path(base_dir, name).resolve()
+        out[f"scenario file {path}"] = content_hash(path)
+        out[f"resolved scenario {name}"] = content_hash(t.scenario.to_yaml())
+    return out
+
+
 def _chunk(workers: int | None, n_scenarios: int) -> int:
     """Sets per batch of the random method: about two runs per worker."""
     return max(1, -(-2 * max(1, workers or os.cpu_count() or 1) // n_scenarios))
 
 
+@study_locked
 def run_tune(
     spec: TuneSpec, base_dir: Path, out_dir: str | Path, workers: int | None = None, resume: bool = False,
     progress: Callable[[int, int, float | None], None] | None = None, stop: Callable[[], bool] | None = None,
@@ -156,7 +182,7 @@ def run_tune(
         absolute = spec_yaml(spec, base_dir, None)
         resolved = absolute if (folder / TUNE_SPEC).read_text(encoding="utf-8") == absolute else resolved
     prepare_study_folder(folder, TUNE_SPEC, resolved, resume, "tune", HISTORY,
-                         files=(BEST, CONVERGENCE))
+                         files=(BEST, CONVERGENCE), sources=tune_sources(spec, base_dir, training))
     rows = read_history(folder)
     if rows and set(rows[0]["params"]) != set(spec.params):
         raise AuvctlError(f"{folder / HISTORY}: its rows tune {', '.join(rows[0]['params'])}, not the spec's "
@@ -186,7 +212,7 @@ def run_tune(
     except (TuneStopped, BatchStopped):  # before a batch, or during one (its runs are dropped; --resume reruns them)
         interrupted = True
     result = TuneResult(folder, {}, None, len(rows), evaluator.simulated, rows, interrupted)
-    if evaluator.best is not None:
+    if evaluator.best is not None and not evaluator.best["penalised"]:  # a penalty is never the "best" (issue 23)
         best = evaluator.best
         result.best_params, result.best_objective = dict(best["params"]), best["objective"]
         write_best(folder / BEST, spec, best, len(rows))
