@@ -15,8 +15,9 @@ import pytest
 from conftest import SCENARIOS
 
 import auvctl
-from auvctl.controllers import temporary
+from auvctl.controllers import get_controller, temporary
 from auvctl.controllers.smc import SMC, smc_rhs
+from auvctl.engine.bind import CompileEvent, compile_notices
 from auvctl.physics.lumped import PLANT_STATES
 
 SHORT = ["duration=3"]  # the start-up transient: the observer's fastest motion
@@ -59,13 +60,20 @@ def _plain_python_rhs(t, xp, ref, vp, ap, gp, kp, xc, cmd, dxc, sig):
 
 
 def test_plain_python_controller_runs_uncompiled_with_a_notice(capfd):
+    """The fallback is told through the compile notices, once, and the engine itself prints nothing."""
     spec = dataclasses.replace(SMC, name="engine_test_plain", rhs=_plain_python_rhs)
-    with temporary(spec):
+    events: list[CompileEvent] = []
+    with temporary(spec), compile_notices(events.append):
         sc = auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", SHORT).with_controller(spec.name)
         r = auvctl.simulate(sc)
-    assert r.ok and r.stats["compiled"] is False and CALLS.n > 0
-    err = capfd.readouterr().err
-    assert "controller 'engine_test_plain' is not in numba's subset; running it uncompiled" in err
+        again = auvctl.simulate(sc)
+    assert r.ok and again.ok and r.stats["compiled"] is False and CALLS.n > 0
+    told = [e.uncompiled for e in events if e.uncompiled is not None]
+    assert len(told) == 1 and told[0].startswith(
+        "controller 'engine_test_plain' is not in numba's subset; running it uncompiled (")
+    assert all(e.failed for e in events if e.uncompiled is not None)
+    out, err = capfd.readouterr()
+    assert "numba" not in err and "numba" not in out
     reference = auvctl.simulate(sc.with_controller("smc"))
     np.testing.assert_allclose(r["errors/pos_err"], reference["errors/pos_err"], rtol=1e-9, atol=1e-12)
 
@@ -206,14 +214,17 @@ def test_record_logs_every_signal_once():
     ({"states": ("u",), "state_units": ("m/s",)}, "u (plant/measured)"),  # a state named like a plant state
 ])
 def test_an_undeclared_duplicate_or_a_false_shared_name_is_an_error(change, message):
+    """The engine's own check of the log's names (``controller_logged``, which ``ClosedLoop`` runs); such a spec
+    is refused before, at its lookup, by the registry's conformance check."""
     from auvctl.controllers.check import ControllerCheckError
-    from auvctl.engine.loop import ClosedLoop
+    from auvctl.core.registry import NonConformingError
+    from auvctl.engine.loop import controller_logged
 
     spec = dataclasses.replace(SMC, name="engine_test_names", **change)
-    with temporary(spec):
-        sc = auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", SHORT).with_controller(spec.name)
-        with pytest.raises(ControllerCheckError, match=re.escape(message)):
-            ClosedLoop(sc)
+    with pytest.raises(ControllerCheckError, match=re.escape(message)):
+        controller_logged(spec)
+    with temporary(spec), pytest.raises(NonConformingError, match="engine_test_names"):
+        get_controller(spec.name)
 
 
 def test_the_paper_vehicle_is_an_ordinary_vehicle_reading_the_vehicle_section():

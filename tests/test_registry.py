@@ -28,6 +28,7 @@ from auvctl.controllers import (
 from auvctl.controllers.check import ControllerCheckError
 from auvctl.controllers.smc import SMC
 from auvctl.core.errors import ScenarioErrors
+from auvctl.core.registry import NonConformingError
 from auvctl.vehicles import UnknownVehicleError, get_vehicle, list_vehicles
 from auvctl.vehicles import temporary as temporary_vehicles
 from auvctl.vehicles.paper import PAPER
@@ -247,3 +248,84 @@ def test_entry_point_plugin_is_found_listed_and_compared(tmp_path):
     broken = _run(["validate", str(scenario), "--set", "controller.name=broken"], plugins, tmp_path)
     assert broken.returncode == 2
     assert "unknown controller 'broken'" in broken.stderr and "failed to load" in broken.stderr
+
+
+def _lazy_rhs(t, xp, ref, vp, ap, gp, kp, xc, cmd, dxc, sig):
+    """Commands and derivatives, no signals: fails check_controller."""
+    LAZY_CALLS.append(t)
+    cmd[0] = cmd[1] = 0.0
+    dxc[:] = 0.0
+
+
+LAZY_CALLS: list[float] = []
+
+
+def test_lookup_runs_the_conformance_check_once_per_spec():
+    """gymnasium's way: the first lookup checks the spec; the verdict is kept, so the rhs runs once (the check's
+    first run, which fails) however often it is looked up, and a conforming copy under the same name passes."""
+    lazy = dataclasses.replace(SMC, name="lookup_lazy", rhs=_lazy_rhs)
+    LAZY_CALLS.clear()
+    with temporary(lazy):
+        for _ in range(3):
+            with pytest.raises(NonConformingError) as exc:
+                get_controller("lookup_lazy")
+            assert str(exc.value) == ("controller 'lookup_lazy' (registered temporarily) fails its conformance check: "
+                                      f"rhs did not write finite signals {list(SMC.signals)}")
+    assert len(LAZY_CALLS) == 1
+    fine = dataclasses.replace(SMC, name="lookup_lazy")
+    with temporary(fine):
+        assert get_controller("lookup_lazy") is fine
+
+
+def test_a_non_conforming_vehicle_is_refused_at_lookup():
+    def backwards(xp, tau1, tau2, d1, d2, vp, ap, dxp):
+        PAPER.rhs(xp, tau1, tau2, d1, d2, vp, ap, dxp)
+        dxp[2] = -dxp[2]  # psi' = -r: not the kinematics of eq. (1)
+
+    with temporary_vehicles(dataclasses.replace(PAPER, name="backwards", rhs=backwards)):
+        with pytest.raises(NonConformingError, match=r"vehicle 'backwards' \(registered temporarily\) fails its "
+                                                     r"conformance check: x', y', psi' are .* not the kinematics"):
+            get_vehicle("backwards")
+
+
+def test_a_non_conforming_controller_is_a_located_error_before_the_run(tmp_path, auvctl_cli):
+    """auvctl run: exit 2, one line at the scenario's controller.name, nothing simulated and no log written."""
+    path = tmp_path / "s.yaml"
+    path.write_text(SCENARIO.format(ref="cli_lazy"))
+    LAZY_CALLS.clear()
+    with temporary(dataclasses.replace(SMC, name="cli_lazy", rhs=_lazy_rhs)):
+        r = auvctl_cli("run", str(path), "--out", str(tmp_path / "run.h5"))
+    assert r.returncode == 2, r.stderr
+    lines = [line for line in r.stderr.splitlines() if "fails its conformance check" in line]
+    assert len(lines) == 1 and "s.yaml:8:9: controller.name: controller 'cli_lazy'" in lines[0]
+    assert "did not write finite signals" in lines[0] and "Traceback" not in r.stderr
+    assert len(LAZY_CALLS) == 1 and not (tmp_path / "run.h5").exists()
+
+
+def test_a_non_conforming_reference_is_refused_at_lookup(tmp_path):
+    (tmp_path / "bad_ref_mod.py").write_text(PLUGIN.format(name="bad_ref") + (
+        "def _rhs(*args):\n    raise RuntimeError('not written yet')\n\n"
+        "BROKEN = dataclasses.replace(SPEC, rhs=_rhs)\n"))
+    path = tmp_path / "s.yaml"
+    path.write_text(SCENARIO.format(ref="bad_ref_mod:BROKEN"))
+    with allow_plugins(), temporary(), pytest.raises(ScenarioErrors) as exc:
+        auvctl.load_scenario(path)
+    assert ("s.yaml:8:9: controller.name: controller 'bad_ref_mod:BROKEN' (bad_ref_mod:BROKEN) fails its "
+            "conformance check: RuntimeError: not written yet") in str(exc.value)
+
+
+def _python_only_rhs(t, xp, ref, vp, ap, gp, kp, xc, cmd, dxc, sig):
+    """The SMC law behind a Python dict lookup: conforming, outside numba's subset."""
+    {"law": SMC.rhs}["law"](t, xp, ref, vp, ap, gp, kp, xc, cmd, dxc, sig)
+
+
+def test_a_controller_outside_numbas_subset_runs_with_a_warning_from_the_cli(tmp_path, auvctl_cli):
+    """It conforms (the lookup check runs no numba), runs uncompiled, and the CLI says so on stderr."""
+    path = tmp_path / "s.yaml"
+    path.write_text(SCENARIO.format(ref="cli_python_only").replace("duration: 5.0", "duration: 2.0"))
+    with temporary(dataclasses.replace(SMC, name="cli_python_only", rhs=_python_only_rhs)):
+        r = auvctl_cli("run", str(path), "--out", str(tmp_path / "run.h5"), "--json")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["status"] == "success"
+    assert ("warning: controller 'cli_python_only' is not in numba's subset; running it uncompiled ("
+            in r.stderr)

@@ -16,9 +16,12 @@ if TYPE_CHECKING:
 
 
 def tell_compile(event: CompileEvent) -> None:
-    """The line on stderr when numba starts compiling a controller on a plant, and the one when it is done."""
+    """The line on stderr when numba starts compiling a controller on a plant, and the one when it is done; a
+    warning when the pair is outside numba's subset and runs uncompiled."""
     part = "" if event.part == "integrator" else f" ({event.part})"
-    if event.seconds is None:
+    if event.uncompiled is not None:
+        warning(event.uncompiled)
+    elif event.seconds is None:
         tell(f"compiling {event.controller} on {event.plant}{part} (once; cached) ...")
     else:
         tell(f"... {'failed after' if event.failed else 'done in'} {event.seconds:.1f} s")

@@ -8,7 +8,7 @@ reported, not fatal). References are imported only inside ``allow_plugins()`` (o
 from __future__ import annotations
 
 from auvctl.controllers.base import ControllerGains, ControllerOptions, ControllerSpec
-from auvctl.controllers.check import check_controller
+from auvctl.controllers.check import check_controller, lookup_check
 from auvctl.controllers.los_pid import LOS_PID
 from auvctl.controllers.neso_backstepping import NESO_BACKSTEPPING, NO_NESO
 from auvctl.controllers.smc import SMC
@@ -29,7 +29,8 @@ class UnknownControllerError(UnknownNameError):
     kind = "controller"
 
 
-REGISTRY: Registry[ControllerSpec] = Registry(ControllerSpec, ENTRY_POINT_GROUP, UnknownControllerError)
+# Every spec looked up is checked once (its declarations, one run in Python; numba left to the engine).
+REGISTRY: Registry[ControllerSpec] = Registry(ControllerSpec, ENTRY_POINT_GROUP, UnknownControllerError, lookup_check)
 
 # The registry's operations under this kind's names (``auvctl.core.registry.Registry``, shared with vehicles):
 # register(spec, replace=, source=), temporary(*specs) for a with block, get_controller(name, search_dir)

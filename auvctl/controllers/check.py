@@ -11,15 +11,19 @@ from auvctl.controllers.base import ControllerGains, ControllerOptions, Controll
 
 
 class ControllerCheckError(ValueError):
-    """A controller spec does not satisfy the interface of auvctl.controllers.base."""
+    """A controller spec does not satisfy the interface of auvctl.controllers.base (``reason``: what is wrong)."""
+
+    def __init__(self, message: str, reason: str | None = None) -> None:
+        super().__init__(message)
+        self.reason = message if reason is None else reason
 
 
 def _require(condition: bool, spec: ControllerSpec, message: str) -> None:
     if not condition:
-        raise ControllerCheckError(f"controller '{getattr(spec, 'name', '?')}': {message}")
+        raise ControllerCheckError(f"controller '{getattr(spec, 'name', '?')}': {message}", message)
 
 
-def check_controller(spec: ControllerSpec) -> None:
+def check_controller(spec: ControllerSpec, *, compiled: bool = True) -> None:
     """Check a spec's declarations and run its functions once at a standard state (Case 1 at t = 0).
 
     Checks: names and units declared one-to-one and unique, no state named like a signal, the signals
@@ -27,6 +31,10 @@ def check_controller(spec: ControllerSpec) -> None:
     state has one finite value per declared state; the right-hand side writes finite commands, every
     state derivative and every signal, and is deterministic; it compiles with numba (nopython) and,
     compiled, writes the same values (the engine would otherwise run it uncompiled, about 15x slower).
+
+    ``compiled=False`` leaves numba out (nothing compiled, numba not imported): the check the registry runs
+    at lookup (``lookup_check``), where a rhs outside numba's subset is no error: the engine runs it uncompiled
+    and says so through its compile notices (``auvctl.engine.bind.compile_notices``).
     """
     from auvctl.physics.guidance import GUIDANCE_SIGNALS, GuidanceParams
     from auvctl.physics.lumped import ActuatorParams, VehicleParams
@@ -70,11 +78,18 @@ def check_controller(spec: ControllerSpec) -> None:
         _require(not bad, spec, f"rhs did not write finite signals {bad}")
         outputs.append(np.concatenate([cmd, dxc, sig]))
     _require(bool(np.array_equal(outputs[0], outputs[1])), spec, "rhs is not deterministic")
-    compiled = _compiled_outputs(spec, (0.0, xp, ref, vp, ap, gp, kp, xc))
-    differ = [name for name, a, b in zip(("tau1", "tau2", *spec.states, *spec.signals), outputs[0], compiled,
+    if not compiled:
+        return
+    numba_out = _compiled_outputs(spec, (0.0, xp, ref, vp, ap, gp, kp, xc))
+    differ = [name for name, a, b in zip(("tau1", "tau2", *spec.states, *spec.signals), outputs[0], numba_out,
                                          strict=True) if not np.isclose(a, b, rtol=1e-9, atol=1e-12)]
     _require(not differ, spec, f"rhs compiled with numba writes other values than in Python for {differ} "
              "(a global changed after compiling? numba freezes globals at compile time)")
+
+
+def lookup_check(spec: ControllerSpec) -> None:
+    """``check_controller`` without numba: what the registry runs once per spec when it is first looked up."""
+    check_controller(spec, compiled=False)
 
 
 def njit_with_callees(fn: Callable, memo: dict[int, Callable] | None = None) -> Callable:

@@ -10,6 +10,10 @@ so it is refused unless plugins are allowed: ``AUVCTL_ALLOW_PLUGINS=1`` in the e
 the CLI's ``--allow-plugins`` and ``allow_plugins()`` set (processes started meanwhile, such as the
 workers of a study, inherit it). The refusal comes before any import, and so does the syntax check
 (``check_reference``), which never imports.
+
+Conformance (gymnasium's way: ``make`` runs the environment checker): a registry given a ``check``
+runs it on a spec the first time the spec is looked up (``get``), once per spec and process, and a
+spec that fails it is refused with the check's reason (``NonConformingError``), before any run.
 """
 
 from __future__ import annotations
@@ -17,7 +21,7 @@ from __future__ import annotations
 import importlib
 import os
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager, redirect_stdout
 from importlib.metadata import entry_points
 from pathlib import Path
@@ -88,13 +92,27 @@ class PluginsNotAllowedError(UnknownNameError):
         )
 
 
-class Registry(Generic[Spec]):
-    """Specs of one type by name; ``error`` is the ``UnknownNameError`` subclass raised for a miss."""
+class NonConformingError(UnknownNameError):
+    """A spec found under the name fails its conformance check (``Registry(check=...)``): it is not served."""
 
-    def __init__(self, spec_type: type[Spec], entry_point_group: str, error: type[UnknownNameError]) -> None:
+    def __init__(self, kind: str, name: str, source: str, reason: str) -> None:
+        AuvctlError.__init__(
+            self, f"{kind} '{shown(name)}' ({shown(source)}) fails its conformance check: {shown(reason, 500)}")
+
+
+class Registry(Generic[Spec]):
+    """Specs of one type by name; ``error`` is the ``UnknownNameError`` subclass raised for a miss; ``check``
+    the conformance check run once per spec at its first lookup (raises on a spec that does not conform)."""
+
+    def __init__(
+        self, spec_type: type[Spec], entry_point_group: str, error: type[UnknownNameError],
+        check: Callable[[Spec], None] | None = None,
+    ) -> None:
         self.spec_type = spec_type
         self.group = entry_point_group
         self.error = error
+        self.check = check
+        self._checked: dict[int, tuple[Spec, str | None]] = {}  # id(spec) -> (spec, why it fails or None)
         self._specs: dict[str, Spec] = {}
         self._sources: dict[str, str] = {}  # name -> "built-in" or "entry point NAME = VALUE"
         self._references: dict[str, Spec] = {}  # module:attribute -> its spec, once imported
@@ -202,14 +220,32 @@ class Registry(Generic[Spec]):
             self.check_reference(name)
             if name not in self._references:
                 self._references[name] = self._import_reference(name, search_dir)
-            return self._references[name]
+            return self._conforming(name, self._references[name], name)
+        if name not in self._specs:
+            self._load_plugins()
         if name in self._specs:
-            return self._specs[name]
-        self._load_plugins()
-        if name in self._specs:
-            return self._specs[name]
+            return self._conforming(name, self._specs[name], self._sources[name])
         detail = self._plugin_errors.get(name)
         raise self.error(name, list(self._specs), detail and f"failed to load: {detail}")
+
+    def _conforming(self, name: str, spec: Spec, source: str) -> Spec:
+        """``spec`` if it passes the registry's ``check``, run on its first lookup only (the verdict is kept
+        with the spec, so a failing one is refused again at once); a ``NonConformingError`` with the reason."""
+        if self.check is None:
+            return spec
+        if id(spec) not in self._checked:
+            why = None
+            try:
+                with redirect_stdout(sys.stderr):  # stdout carries --json output
+                    self.check(spec)
+            except Exception as exc:  # a check's own error says why in ``reason``; anything else is named
+                text = getattr(exc, "reason", None) or f"{type(exc).__name__}: {exc}"
+                why = (str(text).strip().splitlines() or [""])[0]
+            self._checked[id(spec)] = (spec, why)  # the spec kept alive, so its id is not reused
+        why = self._checked[id(spec)][1]
+        if why is not None:
+            raise NonConformingError(self.error.kind, name, source, why)
+        return spec
 
     def source(self, name: str) -> str:
         """Where the spec under ``name`` came from: built-in, an entry point, or the reference's text."""

@@ -282,6 +282,7 @@ class CompileEvent:
     part: str  # what is compiled: KERNEL_PARTS
     seconds: float | None = None  # how long it took, at the end
     failed: bool = False  # at the end: the code is not in numba's subset
+    uncompiled: str | None = None  # after a failed end: what runs as plain Python instead, and numba's reason
 
 
 KERNEL_PARTS = {"rk4_run": "integrator", "ros_run": "integrator", "sampled_run": "integrator",
@@ -300,6 +301,12 @@ def compile_notices(notice: Callable[[CompileEvent], None]) -> Iterator[None]:
         _NOTICES.remove(notice)
 
 
+def _send(event: CompileEvent) -> None:
+    """``event`` to every notice of the ``compile_notices`` blocks open now."""
+    for notice in _NOTICES:
+        notice(event)
+
+
 @contextmanager
 def _watching_compiles(fn: Kernel, bindings: Bindings) -> Iterator[None]:
     """numba's compile events during the first call of ``fn`` as ``CompileEvent``s for the notices: one at
@@ -311,9 +318,7 @@ def _watching_compiles(fn: Kernel, bindings: Bindings) -> Iterator[None]:
     from numba.core.event import Event, Listener, install_listener
 
     def send(**end: Any) -> None:
-        event = CompileEvent(bindings.controller_name, bindings.plant_name, KERNEL_PARTS[fn.__name__], **end)
-        for notice in _NOTICES:
-            notice(event)
+        _send(CompileEvent(bindings.controller_name, bindings.plant_name, KERNEL_PARTS[fn.__name__], **end))
 
     class Watch(Listener):
         depth, started, seconds = 0, 0.0, None
@@ -367,8 +372,9 @@ def load_blas() -> None:
 def compiled_first_call(fn: Kernel, bindings: Bindings, args: tuple) -> Callable | None:
     """The compiled ``fn`` after its first call, on ``args``: numba compiles (or loads from its cache) on a
     first call, so this runs ``fn`` on ``args`` (for a kernel, its first chunk of work) and the caller goes
-    on from there. None, having run nothing, when the pair's code is not in numba's subset (with a one-line
-    notice on stderr, once per controller and plant): the caller runs the pure-Python reference instead."""
+    on from there. None, having run nothing, when the pair's code is not in numba's subset (told once per
+    controller and plant, as a ``CompileEvent`` with ``uncompiled`` to the ``compile_notices``; the engine
+    prints nothing): the caller runs the pure-Python reference instead."""
     if bindings.name in _FAILED:
         return None
     from numba.core.errors import NumbaError
@@ -384,7 +390,8 @@ def compiled_first_call(fn: Kernel, bindings: Bindings, args: tuple) -> Callable
         what = f"controller '{bindings.controller_name}'"
         if not bindings.plant_rhs.__module__.startswith("auvctl."):
             what += f" or vehicle '{bindings.plant_name}'"
-        print(f"warning: {what} is not in numba's subset; running it uncompiled ({_FAILED[bindings.name]})",
-              file=sys.stderr)
+        why = f"{what} is not in numba's subset; running it uncompiled ({_FAILED[bindings.name]})"
+        _send(CompileEvent(bindings.controller_name, bindings.plant_name, KERNEL_PARTS[fn.__name__], failed=True,
+                           uncompiled=why))
         return None
     return kernel

@@ -27,7 +27,8 @@ class UnknownVehicleError(UnknownNameError):
     kind = "vehicle"
 
 
-REGISTRY: Registry[VehicleSpec] = Registry(VehicleSpec, ENTRY_POINT_GROUP, UnknownVehicleError)
+# Every spec looked up is checked once (``check_vehicle``: its declarations and one run of its rhs).
+REGISTRY: Registry[VehicleSpec] = Registry(VehicleSpec, ENTRY_POINT_GROUP, UnknownVehicleError, check_vehicle)
 
 # The registry's operations under this kind's names, as in ``auvctl.controllers``.
 register = REGISTRY.register

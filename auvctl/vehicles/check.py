@@ -13,12 +13,16 @@ from auvctl.vehicles.base import Mismatch, VehicleSpec
 
 
 class VehicleCheckError(ValueError):
-    """A vehicle spec does not satisfy the interface of auvctl.vehicles.base."""
+    """A vehicle spec does not satisfy the interface of auvctl.vehicles.base (``reason``: what, without the name)."""
+
+    def __init__(self, message: str, reason: str | None = None) -> None:
+        super().__init__(message)
+        self.reason = message if reason is None else reason
 
 
 def _require(condition: bool, spec: VehicleSpec, message: str) -> None:
     if not condition:
-        raise VehicleCheckError(f"vehicle '{getattr(spec, 'name', '?')}': {message}")
+        raise VehicleCheckError(f"vehicle '{getattr(spec, 'name', '?')}': {message}", message)
 
 
 def check_vehicle(spec: VehicleSpec) -> None:
