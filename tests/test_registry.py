@@ -329,3 +329,14 @@ def test_a_controller_outside_numbas_subset_runs_with_a_warning_from_the_cli(tmp
     assert json.loads(r.stdout)["status"] == "success"
     assert ("warning: controller 'cli_python_only' is not in numba's subset; running it uncompiled ("
             in r.stderr)
+
+
+def test_a_study_tells_a_controller_outside_numbas_subset_too(tmp_path, auvctl_cli):
+    """auvctl batch (its runs compile in the driver first): the same warning, once."""
+    path = tmp_path / "s.yaml"
+    path.write_text(SCENARIO.format(ref="batch_python_only").replace("duration: 5.0", "duration: 1.0"))
+    with temporary(dataclasses.replace(SMC, name="batch_python_only", rhs=_python_only_rhs)):
+        r = auvctl_cli("batch", str(path), str(path), "--workers", "1", "--json")
+    assert r.returncode == 0, r.stderr
+    told = "warning: controller 'batch_python_only' is not in numba's subset; running it uncompiled"
+    assert r.stderr.count(told) == 1

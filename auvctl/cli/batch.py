@@ -10,6 +10,7 @@ from auvctl.analysis import render
 from auvctl.analysis.render import Format
 from auvctl.cli.console import COUNT, EXIT_SIM_FAILED, emit, error, fail, progress
 from auvctl.cli.help import examples
+from auvctl.cli.notices import uncompiled_warnings
 from auvctl.cli.options import (
     AllowPluginsOption,
     JsonOption,
@@ -51,7 +52,8 @@ def batch(
         loaded = [load_scenario(path, overrides or []) for path in scenarios]
     except AuvctlError as exc:
         fail(exc)
-    with progress("simulating", COUNT, total=len(loaded), description="runs") as update:  # a signal stops it at once
+    # a signal stops it at once
+    with uncompiled_warnings(), progress("simulating", COUNT, total=len(loaded), description="runs") as update:
         show = None if update is None else lambda done, total: update(completed=done)
         runs = simulate_many(loaded, workers, transient, show)
     rows = [r.replace(run_id=str(path)) for path, r in zip(scenarios, runs, strict=True)]

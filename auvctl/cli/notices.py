@@ -51,3 +51,17 @@ def run_progress(scenario: Scenario) -> Iterator[Callable[[float], None] | None]
             "{task.description}", "t = {task.completed:.0f} / {task.total:.0f} s",
             total=scenario.t_end, description=f"simulating {scenario.name} / {scenario.controller.name}") as update:
         yield None if update is None else (lambda t: update(completed=t))
+
+
+@contextmanager
+def uncompiled_warnings() -> Iterator[None]:
+    """Within the block, a warning on stderr when a controller (or vehicle) of the runs is outside numba's subset
+    and runs uncompiled: a study's notices, which do not tell numba's compile progress."""
+    from auvctl.engine.bind import compile_notices
+
+    def warn(event: CompileEvent) -> None:
+        if event.uncompiled is not None:
+            warning(event.uncompiled)
+
+    with compile_notices(warn):
+        yield

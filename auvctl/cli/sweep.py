@@ -11,7 +11,7 @@ import typer
 from auvctl.analysis import render
 from auvctl.cli.console import EXIT_SIM_FAILED, STOPPED, Signals, fail, progress, tell, warning
 from auvctl.cli.help import examples
-from auvctl.cli.notices import lint
+from auvctl.cli.notices import lint, uncompiled_warnings
 from auvctl.cli.options import (
     AllowPluginsOption,
     Executor,
@@ -134,7 +134,7 @@ def sweep(
         return render.sweep_progress(done, failed, total, now, time.perf_counter() - started)
 
     try:
-        with Signals() as signals, progress("sweep", "{task.description}", total=None,
+        with Signals() as signals, uncompiled_warnings(), progress("sweep", "{task.description}", total=None,
                                             description="starting") as update:
             show = None if update is None else lambda done, failed, total, now: update(
                 completed=done, total=total, description=line(done, failed, total, now))

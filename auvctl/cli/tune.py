@@ -21,6 +21,7 @@ from auvctl.cli.console import (
     tell,
 )
 from auvctl.cli.help import examples
+from auvctl.cli.notices import uncompiled_warnings
 from auvctl.cli.options import (
     AllowPluginsOption,
     Executor,
@@ -131,8 +132,9 @@ def tune(
         fail(exc)
     folder = out_dir if out_dir is not None else default_tune_folder(spec.controller)
     try:
-        with Signals() as signals, progress(f"tuning {spec.controller}", COUNT, "best {task.description}",
-                                            total=spec.budget, description="-") as update:
+        with Signals() as signals, uncompiled_warnings(), progress(
+                f"tuning {spec.controller}", COUNT, "best {task.description}", total=spec.budget,
+                description="-") as update:
             show = None if update is None else lambda done, total, best: update(
                 completed=done, total=total, description="-" if best is None else f"{best:.6g}")
             result = run_tune(spec, base_dir, folder, workers, resume, show, signals.stopped, runner)
