@@ -241,7 +241,7 @@ def test_tune_on_a_dask_cluster_gives_the_local_history_fails_alike_and_resumes(
     finally:
         dask.close()
     assert crashed.evaluations == 2 and crashed.every_set_failed
-    assert all(row["runs"][0]["reason"] == "worker_crashed" for row in crashed.history)
+    assert all(row.runs[0].record.reason == "worker_crashed" for row in crashed.history)
     cli = subprocess.run([sys.executable, "-m", "auvctl", "tune", str(SCENARIOS / "paper_case2.yaml"), "-c", "smc",
                           "-p", "controller.gains.kT=0.3:20:log", "--objective", "pos_err_rms", "--budget", "2",
                           "--method", "random", "--set", "duration=10", "--executor", "dask", "--scheduler",

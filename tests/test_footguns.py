@@ -21,6 +21,7 @@ from auvctl.analysis import render, sweep_stats
 from auvctl.cli.sweep import EPILOG as SWEEP_EPILOG
 from auvctl.config import scenario as scenario_module
 from auvctl.core.errors import ScenarioError, ScenarioErrors
+from auvctl.result import HistoryRow
 
 ENV = {**{k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}, "COLUMNS": "80"}
 CASE1, CASE2 = SCENARIOS / "paper_case1.yaml", SCENARIOS / "paper_case2.yaml"
@@ -299,7 +300,7 @@ def test_tune_tables_print_six_significant_digits():
     table = render.tuned_table("smc", "pos_err_max", {"controller.gains.kT": "0.2:10"},
                                {"controller.gains.kT": 0.1 + 0.2}, 1.0, 4, 4)
     assert table.rows == [["controller.gains.kT", "0.2:10", "0.3"]]
-    rows = [{"index": 0, "objective": 1 / 3, "penalised": False, "params": {"k": 2 / 3}, "reasons": []}]
+    rows = [HistoryRow(index=0, objective=1 / 3, penalised=False, params={"k": 2 / 3}, reasons=[], runs=[])]
     assert render.tune_history_table(Path("t"), rows).rows[0][:4] == ["0", "0.333333", "no", "0.666667"]
     assert render.tune_history(rows)[1][0][1] == repr(1 / 3)  # CSV keeps every digit
 

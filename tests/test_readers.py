@@ -122,7 +122,7 @@ def test_any_history_line_is_a_valid_row_or_a_located_error(tmp_path, texts):
         return
     best = render.best_first(rows)
     render.tune_history(best)
-    render.json_text({"evaluations": best})
+    render.json_text({"evaluations": [r.to_row() for r in best]})
 
 
 @pytest.mark.parametrize("line, problem", [
@@ -151,7 +151,7 @@ def test_a_repeated_history_line_counts_once_the_later_row_winning(tmp_path):
     (tmp_path / HISTORY).write_text(lines(history_row(0, 1.0), history_row(1, 2.0, objective=5.0),
                                           history_row(2, 1.0, objective=0.5)))
     rows = read_history(tmp_path)
-    assert [(r["params"]["k"], r["objective"]) for r in rows] == [(1.0, 0.5), (2.0, 5.0)]  # first place, last row
+    assert [(r.params["k"], r.objective) for r in rows] == [(1.0, 0.5), (2.0, 5.0)]  # first place, last row
 
 
 def test_a_repeated_manifest_line_counts_once_the_later_row_winning(tmp_path):

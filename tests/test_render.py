@@ -19,7 +19,7 @@ from auvctl.analysis.render import Column, Role, Styled
 from auvctl.analysis.sweep_stats import MetricSummary
 from auvctl.cli import console
 from auvctl.core.outcome import Reason, Status
-from auvctl.result import Comparison, RunRecord
+from auvctl.result import Comparison, HistoryRow, RunRecord
 
 
 @pytest.mark.parametrize(("value", "text"), [
@@ -120,11 +120,11 @@ def test_batch_json_names_the_scenario_files():
 
 
 def test_tune_history_best_first_with_ties_by_index():
-    history = [{"index": 0, "objective": 2.0, "penalised": False, "params": {"k": 1.0}, "reasons": []},
-               {"index": 1, "objective": 1.0, "penalised": True, "params": {"k": 0.5}, "reasons": ["a", "b"]},
-               {"index": 2, "objective": 1.0, "penalised": False, "params": {"k": 0.25}, "reasons": []}]
+    history = [HistoryRow(index=0, objective=2.0, penalised=False, params={"k": 1.0}, reasons=[], runs=[]),
+               HistoryRow(index=1, objective=1.0, penalised=True, params={"k": 0.5}, reasons=["a", "b"], runs=[]),
+               HistoryRow(index=2, objective=1.0, penalised=False, params={"k": 0.25}, reasons=[], runs=[])]
     rows = render.best_first(history)
-    assert [r["index"] for r in rows] == [1, 2, 0]
+    assert [r.index for r in rows] == [1, 2, 0]
     header, lines = render.tune_history(rows)
     assert header == ["index", "objective", "penalised", "k", "why penalised"]
     assert lines[0] == ["1", "1.0", "yes", "0.5", "a; b"]

@@ -98,6 +98,30 @@ def test_an_older_row_reads_with_defaults():
     assert r.status == "success" and r.status is Status.SUCCESS
 
 
+def test_an_older_history_file_reads_as_models(tmp_path):
+    """A version-0 history (no schema, runs before RunRecord: no run ids, timings or provenance) reads into
+    ``HistoryRow``s, by attribute; written again, each line is today's shape with the same values."""
+    old_run = {"scenario": "train.yaml", "status": "success", "reason": "", "message": "completed",
+               "value": 1.5, "violations": [], "metrics": {"pos_err_max": 1.5, "effort_T": None}}
+    failed_run = {"scenario": "train.yaml", "status": "failed", "reason": "nonfinite", "message": "diverged",
+                  "value": None, "violations": [], "metrics": {}}
+    lines = [{"index": 0, "params": {"k": 1.0}, "objective": 1.5, "penalised": False, "reasons": [], "runs": [old_run]},
+             {"index": 1, "params": {"k": 2.0}, "objective": 2e6, "penalised": True,
+              "reasons": ["train.yaml: the run failed (nonfinite: diverged)"], "runs": [failed_run]}]
+    (tmp_path / HISTORY).write_text("".join(json.dumps(line) + "\n" for line in lines))
+    rows = read_history(tmp_path)
+    assert all(isinstance(row, HistoryRow) for row in rows)
+    assert [(r.index, r.params, r.objective, r.penalised) for r in rows] == [(0, {"k": 1.0}, 1.5, False),
+                                                                           (1, {"k": 2.0}, 2e6, True)]
+    first, second = rows[0].runs[0], rows[1].runs[0]
+    assert first.record.ok and first.record.scenario == "train.yaml" and first.value == 1.5
+    assert first.record.metrics == {"pos_err_max": 1.5, "effort_T": None}
+    assert second.record.status is Status.FAILED and second.record.reason is Reason.NONFINITE and second.value is None
+    again = [row.to_row() for row in rows]
+    assert [line["schema"] for line in again] == [HISTORY_SCHEMA] * 2
+    assert [HistoryRow.from_row(line) for line in again] == rows
+
+
 def test_the_committed_sweep_manifest_still_loads():
     path = ROOT / "results" / "sweeps" / "paper_case2_robustness.manifest.jsonl"
     rows = read_manifest(path)

@@ -257,7 +257,7 @@ def test_tune_penalises_every_fault_and_goes_on(tmp_path, fault_files, controlle
     result = run_tune(spec, tmp_path, tmp_path / "tune", workers=2)
     assert result.evaluations == 2 and result.every_set_failed and (tmp_path / "tune" / "best.yaml").exists()
     rows = read_history(tmp_path / "tune")
-    assert all(row["penalised"] and [run["reason"] for run in row["runs"]] == [reason] for row in rows)
+    assert all(row.penalised and [run.record.reason for run in row.runs] == [reason] for row in rows)
 
 
 def test_cli_tune_exits_3_when_every_set_failed(tmp_path, fault_files):

@@ -203,9 +203,9 @@ def test_tuning_lands_on_the_optimum_of_a_fine_grid(tmp_path):
     assert abs(math.log(result.best_params[KT] / k_best)) < math.log(1.5)
     assert seen[0] == (0, 30, None) and seen[-1] == (result.evaluations, 30, result.best_objective)
     rows = read_history(tmp_path)
-    assert rows == result.history and [r["index"] for r in rows] == list(range(len(rows)))
-    assert not any(r["penalised"] for r in rows)
-    assert rows[0]["runs"][0]["metrics"]["d1_est_rms_after"] is None  # smc has no observer: JSON null
+    assert rows == result.history and [r.index for r in rows] == list(range(len(rows)))
+    assert not any(r.penalised for r in rows)
+    assert rows[0].runs[0].record.metrics["d1_est_rms_after"] is None  # smc has no observer: JSON null
 
     # the overlay gives exactly the tuned value, and that value gives exactly the best objective
     overlay = read_overlay(tmp_path / BEST)
@@ -226,25 +226,25 @@ def test_failed_runs_and_violated_constraints_are_penalised(tmp_path):
     result = run_tune(spec, SCENARIOS, tmp_path, workers=2)
     rows = result.history
     assert len(rows) == 12 and rows == read_history(tmp_path)
-    failed = [r for r in rows if r["runs"][0]["status"] != "success"]
-    violated = [r for r in rows if r["runs"][0]["violations"]]
-    clean = [r for r in rows if not r["penalised"]]
+    failed = [r for r in rows if r.runs[0].record.status != "success"]
+    violated = [r for r in rows if r.runs[0].violations]
+    clean = [r for r in rows if not r.penalised]
     assert failed and violated and clean
     for r in failed:
-        assert r["penalised"] and r["objective"] == 1e6 * 2
-        assert r["reasons"] == [f"paper_case2.yaml: the run failed (diverged: {r['runs'][0]['message']})"]
-        assert r["params"]["integrator.step"] > 0.25
+        assert r.penalised and r.objective == 1e6 * 2
+        assert r.reasons == [f"paper_case2.yaml: the run failed (diverged: {r.runs[0].record.message})"]
+        assert r.params["integrator.step"] > 0.25
     for r in violated:
-        run = r["runs"][0]
-        sat = run["metrics"]["sat_frac_tau_r"]
+        run = r.runs[0]
+        sat = run.record.metrics["sat_frac_tau_r"]
         assert sat > 0.2
-        assert run["violations"] == [{"constraint": "sat_frac_tau_r<=0.2", "value": sat, "amount": sat - 0.2}]
-        assert r["penalised"] and r["objective"] == 1e6 * 2 + (sat - 0.2)
-        assert "violates the constraint sat_frac_tau_r<=0.2" in r["reasons"][0]
+        assert run.violations == [{"constraint": "sat_frac_tau_r<=0.2", "value": sat, "amount": sat - 0.2}]
+        assert r.penalised and r.objective == 1e6 * 2 + (sat - 0.2)
+        assert "violates the constraint sat_frac_tau_r<=0.2" in r.reasons[0]
     for r in clean:
-        metrics = r["runs"][0]["metrics"]
-        assert r["objective"] == metrics["pos_err_rms"] and metrics["sat_frac_tau_r"] <= 0.2
-    assert result.best_objective == min(r["objective"] for r in clean)
+        metrics = r.runs[0].record.metrics
+        assert r.objective == metrics["pos_err_rms"] and metrics["sat_frac_tau_r"] <= 0.2
+    assert result.best_objective == min(r.objective for r in clean)
 
 
 def test_values_that_make_an_invalid_scenario_are_penalised_without_a_run(tmp_path):
@@ -252,10 +252,10 @@ def test_values_that_make_an_invalid_scenario_are_penalised_without_a_run(tmp_pa
     spec = case2_spec(params={"sampling.period": f"{0.05 / 6!r}:0.025"}, method="random", budget=3)
     result = run_tune(spec, SCENARIOS, tmp_path, workers=2)
     for row in result.history:
-        run = row["runs"][0]
-        assert row["penalised"] and row["objective"] == 2e6
-        assert (run["status"], run["reason"], run["metrics"]) == ("failed", "invalid_scenario", {})
-        assert "not a whole number of sampling periods" in row["reasons"][0]
+        run = row.runs[0]
+        assert row.penalised and row.objective == 2e6
+        assert (run.record.status, run.record.reason, run.record.metrics) == ("failed", "invalid_scenario", {})
+        assert "not a whole number of sampling periods" in row.reasons[0]
 
 
 def test_a_run_that_kills_its_worker_is_penalised_and_the_tune_goes_on(tmp_path, monkeypatch):
@@ -266,8 +266,8 @@ def test_a_run_that_kills_its_worker_is_penalised_and_the_tune_goes_on(tmp_path,
     result = run_tune(spec, SWEEP_DATA, tmp_path, workers=2)
     assert result.evaluations == 2 and result.best_objective == 20.0
     for row in result.history:
-        assert row["penalised"] and row["runs"][0]["reason"] == "worker_crashed"
-        assert "killed by signal 9" in row["reasons"][0]
+        assert row.penalised and row.runs[0].record.reason == "worker_crashed"
+        assert "killed by signal 9" in row.reasons[0]
 
 
 def test_same_seed_same_history_and_resume_reproduces_the_uninterrupted_run(tmp_path, monkeypatch):
@@ -303,7 +303,7 @@ def test_same_seed_same_history_and_resume_reproduces_the_uninterrupted_run(tmp_
     assert resumed.history == whole.history and read_history(part_dir) == read_history(tmp_path / "whole")
     assert resumed.best_params == whole.best_params and resumed.best_objective == whole.best_objective
     assert resumed.simulated == len(simulated) == whole.evaluations - part.evaluations
-    done_before = {r["params"][KT] for r in part.history}
+    done_before = {r.params[KT] for r in part.history}
     assert not done_before & set(simulated)
     assert (part_dir / BEST).read_text() == (tmp_path / "whole" / BEST).read_text()
     again = run_tune(spec, SCENARIOS, part_dir, workers=2, resume=True)  # finished: nothing left to run
@@ -322,9 +322,9 @@ def test_overlay_round_trip_through_load_scenario(tmp_path):
     tuned = load_scenario(scenario, ["duration=20", *overrides])
     assert tuned.controller.gains.kT == result.best_params[KT]
     assert tuned.controller.gains.eta2 == result.best_params["controller.gains.eta2"]
-    row = next(r for r in result.history if r["objective"] == result.best_objective)
-    assert row["objective"] == pytest.approx(row["runs"][0]["metrics"]["pos_err_rms"]
-                                             + 0.001 * row["runs"][0]["metrics"]["effort_T"], rel=1e-12)
+    row = next(r for r in result.history if r.objective == result.best_objective)
+    assert row.objective == pytest.approx(row.runs[0].record.metrics["pos_err_rms"]
+                                             + 0.001 * row.runs[0].record.metrics["effort_T"], rel=1e-12)
     line = json.loads((tmp_path / "out" / HISTORY).read_text().splitlines()[0])
     assert set(line) == {"schema", "index", "params", "objective", "penalised", "reasons", "runs"}
     # each run: its RunRecord row without timings (a history is reproducible), its value and violations

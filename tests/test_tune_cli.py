@@ -38,33 +38,33 @@ def test_tune_writes_history_overlay_and_figure(tuned):
     rows = read_history(tuned)
     assert len(rows) == 6 and (tuned / "convergence.png").stat().st_size > 0
     overlay = read_overlay(tuned / "best.yaml")
-    best = min(rows, key=lambda r: r["objective"])
+    best = min(rows, key=lambda r: r.objective)
     assert overlay.controller == "smc"
-    assert overlay.set == [f"controller.gains.kT={best['params']['controller.gains.kT']!r}"]
+    assert overlay.set == [f"controller.gains.kT={best.params['controller.gains.kT']!r}"]
     r = cli("report", str(tuned), "--format", "json")
-    assert r.returncode == 0 and json.loads(r.stdout)["evaluations"][0]["objective"] == best["objective"]
+    assert r.returncode == 0 and json.loads(r.stdout)["evaluations"][0]["objective"] == best.objective
     r = cli("report", str(tuned), "--format", "csv")
     assert r.stdout.splitlines()[0] == "index,objective,penalised,controller.gains.kT,why penalised"
 
 
 def test_run_params_applies_exactly_the_tuned_values(tuned, tmp_path):
-    best = min(read_history(tuned), key=lambda r: r["objective"])
+    best = min(read_history(tuned), key=lambda r: r.objective)
     r = cli("run", str(CASE2), "--params", str(tuned / "best.yaml"), "--set", "duration=30",
             "--out", str(tmp_path / "t.h5"), "--json")
     assert r.returncode == 0, r.stderr
     data = json.loads(r.stdout)
-    assert data["controller"] == "smc" and data["metrics"]["pos_err_rms_after"] == best["objective"]
+    assert data["controller"] == "smc" and data["metrics"]["pos_err_rms_after"] == best.objective
     log = auvctl.read_log(tmp_path / "t.h5")
-    assert log.controller["gains"]["kT"] == best["params"]["controller.gains.kT"]
+    assert log.controller["gains"]["kT"] == best.params["controller.gains.kT"]
 
 
 def test_compare_tuned_folder_and_params(tuned, tmp_path):
-    best = min(read_history(tuned), key=lambda r: r["objective"])
+    best = min(read_history(tuned), key=lambda r: r.objective)
     r = cli("compare", str(CASE2), "-c", "neso_backstepping,smc", "--tuned", str(tuned.parent), "--set", "duration=30",
             "--out", str(tmp_path / "c"), "--json")
     assert r.returncode == 0, r.stderr
     runs = {x["controller"]: x for x in json.loads(r.stdout)["runs"]}
-    assert runs["smc"]["metrics"]["pos_err_rms_after"] == best["objective"]
+    assert runs["smc"]["metrics"]["pos_err_rms_after"] == best.objective
     sc = auvctl.load_scenario(CASE2, ["duration=30"])
     with pytest.raises(AuvctlError, match="not among the compared controllers"):
         compare(sc, ["neso_backstepping"], tuned={"smc": ["controller.gains.kT=1.0"]})

@@ -12,7 +12,7 @@ from __future__ import annotations
 import html
 import re
 import tempfile
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -20,7 +20,7 @@ from typing import Any
 from auvctl import __version__
 from auvctl.analysis.render import Cell, Column, Output, Role, Styled, Table
 from auvctl.analysis.report import Check, Verdict
-from auvctl.result import RunRecord
+from auvctl.result import HistoryRow, RunRecord
 
 CSP = "default-src 'none'; style-src 'unsafe-inline'; script-src 'unsafe-inline'; img-src data:"
 STYLE = """
@@ -165,7 +165,7 @@ def sweep_report(output: Output, folder: Path, rows: Sequence[dict[str, Any]], n
                 figures)
 
 
-def tune_report(output: Output, folder: Path, rows: Sequence[Mapping[str, Any]], figures: Sequence[Figure]) -> str:
+def tune_report(output: Output, folder: Path, rows: Sequence[HistoryRow], figures: Sequence[Figure]) -> str:
     """The page of ``auvctl report TUNE_DIR --html``: the evaluations, best first (``output``'s tables),
     and the ``figures`` the caller made (the convergence)."""
     return page(f"auvctl tune report: {folder.name}", [f"{folder}: {len(rows)} evaluation(s)"], tables_of(output),

@@ -9,6 +9,7 @@ plots repeat their last column over the start-up transient; one legend sits belo
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
@@ -19,7 +20,7 @@ import numpy as np
 from auvctl.analysis.metrics import DEFAULT_TRANSIENT
 from auvctl.config.scenario import Scenario, parse_scenario
 from auvctl.core.errors import AuvctlError
-from auvctl.result import SimulationResult
+from auvctl.result import HistoryRow, SimulationResult
 from auvctl.vehicles.paper import PAPER
 
 if TYPE_CHECKING:
@@ -371,12 +372,12 @@ def plot_logs(results: list[SimulationResult], keys: list[str], path: Path, labe
     return save(fig, path)
 
 
-def plot_convergence(history_rows: list[dict], path: str | Path) -> Path:
+def plot_convergence(history_rows: Sequence[HistoryRow], path: str | Path) -> Path:
     """Each evaluation's objective (penalised ones marked) and the best so far against its index."""
     plt = pyplot()
-    index = np.array([row["index"] for row in history_rows], dtype=int)
-    objective = np.array([row["objective"] for row in history_rows], dtype=float)
-    penalised = np.array([bool(row["penalised"]) for row in history_rows], dtype=bool)
+    index = np.array([row.index for row in history_rows], dtype=int)
+    objective = np.array([row.objective for row in history_rows], dtype=float)
+    penalised = np.array([row.penalised for row in history_rows], dtype=bool)
     fig, ax = plt.subplots(figsize=(9, 5))
     ax.plot(index[~penalised], objective[~penalised], "o", ms=4, alpha=0.6, label="evaluation")
     if penalised.any():

@@ -23,7 +23,7 @@ from auvctl.core.strict_json import dumps
 if TYPE_CHECKING:
     from auvctl.analysis.report import Check, Threshold
     from auvctl.analysis.sweep_stats import MetricSummary
-    from auvctl.result import Comparison, RunRecord
+    from auvctl.result import Comparison, HistoryRow, RunRecord
 
 
 class Role(StrEnum):
@@ -293,9 +293,9 @@ def batch_json(transient: float, runs: Sequence[RunRecord], names: Sequence[str]
                                              for r in runs]}
 
 
-def best_first(history: Iterable[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
+def best_first(history: Iterable[HistoryRow]) -> list[HistoryRow]:
     """A tune's evaluations by objective, best first (ties by index)."""
-    return sorted(history, key=lambda r: (r["objective"], r["index"]))
+    return sorted(history, key=lambda r: (r.objective, r.index))
 
 
 def significant(value: float) -> str:
@@ -303,19 +303,19 @@ def significant(value: float) -> str:
     return f"{value:.6g}"
 
 
-def tune_history(rows: Sequence[Mapping[str, Any]],
+def tune_history(rows: Sequence[HistoryRow],
                  number: Callable[[float], str] = repr) -> tuple[list[str], list[list[str]]]:
     """A tune's evaluations, in the given order, as a header and lines of text: index, objective,
     whether penalised, each parameter (``number``: by repr for CSV, ``significant`` for tables) and why
     it was penalised."""
-    keys = list(rows[0]["params"]) if rows else []
+    keys = list(rows[0].params) if rows else []
     header = ["index", "objective", "penalised", *keys, "why penalised"]
-    lines = [[str(r["index"]), number(r["objective"]), "yes" if r["penalised"] else "no",
-              *[number(r["params"][k]) for k in keys], "; ".join(r["reasons"])] for r in rows]
+    lines = [[str(r.index), number(r.objective), "yes" if r.penalised else "no",
+              *[number(r.params[k]) for k in keys], "; ".join(r.reasons)] for r in rows]
     return header, lines
 
 
-def tune_history_table(folder: Path, rows: Sequence[Mapping[str, Any]]) -> Table:
+def tune_history_table(folder: Path, rows: Sequence[HistoryRow]) -> Table:
     """``tune_history`` as a table (index and objective aligned right, 6 significant digits)."""
     header, lines = tune_history(rows, significant)
     return Table(f"tune {folder}: {len(rows)} evaluations, best first",
@@ -466,16 +466,16 @@ def report_output(runs: Sequence[RunRecord], names: Sequence[str], transient: fl
     })
 
 
-def tune_history_output(folder: Path, rows: Sequence[Mapping[str, Any]]) -> Output:
+def tune_history_output(folder: Path, rows: Sequence[HistoryRow]) -> Output:
     """``auvctl report TUNE_DIR``: the evaluations in the order given (best first), every format."""
     return Output(tune_history_table(folder, rows), {
-        Format.json: lambda: json_text({"tune": str(folder), "evaluations": list(rows)}),
+        Format.json: lambda: json_text({"tune": str(folder), "evaluations": [r.to_row() for r in rows]}),
         Format.csv: lambda: tune_history_csv(rows),
         Format.markdown: lambda: markdown_table(*tune_history(rows, significant)),
     })
 
 
-def tune_history_csv(rows: Sequence[Mapping[str, Any]]) -> str:
+def tune_history_csv(rows: Sequence[HistoryRow]) -> str:
     """A tune's evaluations as CSV (every digit: floats by repr)."""
     header, lines = tune_history(rows)
     return csv_text([header, *lines])

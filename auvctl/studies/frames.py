@@ -40,4 +40,4 @@ def read_tune(folder: str | Path) -> pandas.DataFrame:
     parameters, objective and its terms as the history stores them."""
     from auvctl.studies.tune import read_history
 
-    return rows_frame(read_history(folder), "read_tune()")
+    return rows_frame([row.to_row() for row in read_history(folder)], "read_tune()")

@@ -75,18 +75,19 @@ class TuneResult:
     best_objective: float | None
     evaluations: int
     simulated: int
-    history: list[dict]
+    history: list[HistoryRow]
     interrupted: bool = False
 
     @property
     def every_set_failed(self) -> bool:
         """True when every evaluated set had a run that failed: the best set is a penalised one."""
-        return bool(self.history) and all(any(run["status"] != Status.SUCCESS for run in row["runs"])
+        return bool(self.history) and all(any(run.record.status != Status.SUCCESS for run in row.runs)
                                           for row in self.history)
 
 
-def read_history(folder: str | Path) -> list[dict]:
-    """The rows of ``folder/history.jsonl`` in order; a parameter set on several lines counts once,
+def read_history(folder: str | Path) -> list[HistoryRow]:
+    """The rows of ``folder/history.jsonl`` in order, as their models (older lines too: version 0, before
+    ``schema``, reads the same); a parameter set on several lines counts once,
     with its last line's row (at its first line's place). Torn lines (a driver killed mid-write)
     are skipped; any other malformed line is an ``AuvctlError`` at FILE:LINE. Empty when there is
     no history."""
@@ -95,17 +96,17 @@ def read_history(folder: str | Path) -> list[dict]:
         lines = read_objects(path)
     except FileNotFoundError:
         return []
-    rows: dict[tuple, dict] = {}
-    for number, row in lines:
+    rows: dict[tuple, HistoryRow] = {}
+    for number, line in lines:
         try:
-            HistoryRow.from_row(row)
+            row = HistoryRow.from_row(line)
             first = next(iter(rows.values()), row)
-            if list(row["params"]) != list(first["params"]):
-                raise AuvctlError(f"a history row's params must be {', '.join(first['params'])}, as on the "
-                                  f"first row, not {', '.join(row['params']) or 'none'}")
+            if list(row.params) != list(first.params):
+                raise AuvctlError(f"a history row's params must be {', '.join(first.params)}, as on the "
+                                  f"first row, not {', '.join(row.params) or 'none'}")
         except AuvctlError as exc:
             raise line_error(path, number, exc.message) from None
-        rows[tuple(row["params"].values())] = row
+        rows[tuple(row.params.values())] = row
     return list(rows.values())
 
 
@@ -140,13 +141,13 @@ def run_tune(
     prepare_study_folder(folder, TUNE_SPEC, _spec_yaml(spec, base_dir), resume, "tune", HISTORY,
                          files=(BEST, CONVERGENCE))
     rows = read_history(folder)
-    if rows and set(rows[0]["params"]) != set(spec.params):
-        raise AuvctlError(f"{folder / HISTORY}: its rows tune {', '.join(rows[0]['params'])}, not the spec's "
+    if rows and set(rows[0].params) != set(spec.params):
+        raise AuvctlError(f"{folder / HISTORY}: its rows tune {', '.join(rows[0].params)}, not the spec's "
                           f"{', '.join(spec.params)}")
     executor = executor or LocalExecutor(workers)
     evaluator = Evaluator(spec, training, folder / HISTORY, rows, workers, progress, stop, executor)
     if progress is not None:
-        progress(len(rows), spec.budget, None if evaluator.best is None else evaluator.best["objective"])
+        progress(len(rows), spec.budget, None if evaluator.best is None else evaluator.best.objective)
     n = len(spec.params)
     interrupted = False
     try:
@@ -170,13 +171,13 @@ def run_tune(
     result = TuneResult(folder, {}, None, len(rows), evaluator.simulated, rows, interrupted)
     if evaluator.best is not None:
         best = evaluator.best
-        result.best_params, result.best_objective = dict(best["params"]), best["objective"]
+        result.best_params, result.best_objective = dict(best.params), best.objective
         write_best(folder / BEST, spec, best, len(rows))
     return result
 
 
-def write_best(path: Path, spec: TuneSpec, row: dict, evaluations: int) -> Path:
+def write_best(path: Path, spec: TuneSpec, row: HistoryRow, evaluations: int) -> Path:
     """Write the overlay of ``row``'s values atomically (exact float reprs)."""
-    overlay = Overlay(controller=spec.controller, set=overrides_for(spec, [row["params"][k] for k in spec.params]),
-                      objective=spec.objective, best_objective=float(row["objective"]), evaluations=evaluations)
+    overlay = Overlay(controller=spec.controller, set=overrides_for(spec, [row.params[k] for k in spec.params]),
+                      objective=spec.objective, best_objective=row.objective, evaluations=evaluations)
     return atomic_write_text(path, overlay.to_yaml(), overwrite=True)

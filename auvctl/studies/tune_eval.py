@@ -37,7 +37,7 @@ class Evaluator:
     each new one is appended to the history as soon as its batch has finished.
     """
 
-    def __init__(self, spec: TuneSpec, training: list[Training], history_path: Path, rows: list[dict],
+    def __init__(self, spec: TuneSpec, training: list[Training], history_path: Path, rows: list[HistoryRow],
                  workers: int | None, progress: Callable[[int, int, float | None], None] | None,
                  stop: Callable[[], bool] | None, executor: Executor | None = None) -> None:
         self.spec, self.training, self.path, self.rows = spec, training, history_path, rows
@@ -45,7 +45,7 @@ class Evaluator:
         self.ranges = spec.ranges
         self.objective = parse_objective(spec.objective)
         self.constraints = [parse_constraint(c) for c in spec.constraints]
-        self.cache = {tuple(float(row["params"][k]) for k in spec.params): row for row in rows}
+        self.cache = {tuple(float(row.params[k]) for k in spec.params): row for row in rows}
         self.best = best_row(rows) if rows else None
         self.simulated = 0
         end_torn_line(history_path)
@@ -70,7 +70,7 @@ class Evaluator:
             if self.stop is not None and self.stop():
                 raise TuneStopped
             self._run(new)
-        return [self.cache[k]["objective"] for k in keys]
+        return [self.cache[k].objective for k in keys]
 
     def _run(self, keys: list[tuple[float, ...]]) -> None:
         """Simulate the sets ``keys`` on every training scenario as one ``simulate_many`` batch (a run
@@ -95,18 +95,19 @@ class Evaluator:
         records = simulate_many(scenarios, workers=self.workers, transient=self.spec.transient, stop=self.stop,
                                 executor=self.executor, folders=folders)
         self.simulated += len(keys)
-        rows: list[dict] = []
+        lines: list[dict] = []
         for key, slot in zip(keys, slots, strict=True):
             runs = [records[s] if isinstance(s, int) else s for s in slot]
-            rows.append(self._row(key, runs, len(self.rows) + len(rows)))
-        append_lines(self.path, rows)  # the batch's lines, in one write and one fsync
-        for key, row in zip(keys, rows, strict=True):
+            lines.append(self._row(key, runs, len(self.rows) + len(lines)))
+        append_lines(self.path, lines)  # the batch's lines, in one write and one fsync
+        for key, line in zip(keys, lines, strict=True):
+            row = HistoryRow.from_row(line)  # as read back from the file: a resumed tune holds the same rows
             self.rows.append(row)
             self.cache[key] = row
-            if self.best is None or row["objective"] < self.best["objective"]:
+            if self.best is None or row.objective < self.best.objective:
                 self.best = row
             if self.progress is not None:
-                self.progress(len(self.rows), self.spec.budget, self.best["objective"])
+                self.progress(len(self.rows), self.spec.budget, self.best.objective)
 
     def _row(self, key: tuple[float, ...], records: list[RunRecord], index: int) -> dict:
         """The history line of set number ``index``: per training scenario its run's record (run id: the
@@ -142,21 +143,21 @@ class Evaluator:
                           penalised=penalised, reasons=reasons, runs=runs).to_row()
 
 
-def term_values(spec: TuneSpec, row: dict) -> list[tuple[str, float | None]]:
+def term_values(spec: TuneSpec, row: HistoryRow) -> list[tuple[str, float | None]]:
     """Each top-level term of the objective (``objective_terms``) for one evaluation: its mean over the
     evaluation's successful runs, as the objective is their mean (None where a run leaves it undefined),
     so that the terms of an unpenalised set add up to its objective."""
     out: list[tuple[str, float | None]] = []
-    runs = [run for run in row["runs"] if run.get("status") == Status.SUCCESS]
+    metrics = [finite_metrics(run.record.metrics) for run in row.runs if run.record.status == Status.SUCCESS]
     for term in objective_terms(parse_objective(spec.objective)):
         try:
-            values = [term.evaluate(run["metrics"]) for run in runs]
+            values = [term.evaluate(m) for m in metrics]
         except ObjectiveUndefined:
             values = []
         out.append((term.text, sum(values) / len(values) if values else None))
     return out
 
 
-def best_row(rows: list[dict]) -> dict:
+def best_row(rows: list[HistoryRow]) -> HistoryRow:
     """The evaluation with the lowest objective (the earliest of equals)."""
-    return min(rows, key=lambda row: row["objective"])
+    return min(rows, key=lambda row: row.objective)
