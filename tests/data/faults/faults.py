@@ -1,5 +1,5 @@
 """Controllers for the study fault-injection tests (tests/test_study_faults.py): the paper's SMC,
-except that ``AT_START`` raises while its initial state is computed (before the first sample),
+except that ``AT_START`` raises while its initial state is computed at a run's start (before the first sample),
 ``MID_RUN`` raises at t > 0.5 s and ``SLOW`` sleeps on every call after t = 0.2 s. Plain Python."""
 
 from __future__ import annotations
@@ -11,7 +11,11 @@ from auvctl.controllers.smc import SMC, smc_initial_state, smc_rhs
 
 
 def initial_state_raises(t, xp, ref, vp, ap, gp, kp):
-    raise RuntimeError("injected fault at the start")
+    """Raises at base.yaml's start (y = 48 m); at the registry's lookup check, whose standard point is Case 1's
+    start (y = 98 m), it is the SMC's, so the spec is served and the fault happens in the run."""
+    if xp[1] < 90.0:
+        raise RuntimeError("injected fault at the start")
+    return smc_initial_state(t, xp, ref, vp, ap, gp, kp)
 
 
 def rhs_raises_mid_run(t, xp, ref, vp, ap, gp, kp, xc, cmd, dxc, sig):
