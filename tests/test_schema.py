@@ -16,6 +16,8 @@ from conftest import BAD, ROOT, SCENARIOS
 from jsonschema import Draft202012Validator, ValidationError
 from typer.testing import CliRunner
 
+from auvctl.analysis.metrics import METRICS, metric, run_schema
+from auvctl.analysis.metrics import temporary as temporary_metric
 from auvctl.cli import app
 from auvctl.config.scenario import parse_scenario
 from auvctl.config.schema import DIALECT, scenario_schema
@@ -23,9 +25,12 @@ from auvctl.config.strict_yaml import dump, load
 from auvctl.controllers import temporary
 from auvctl.controllers.smc import SMC
 from auvctl.core.errors import ScenarioErrors
+from auvctl.core.outcome import Reason
+from auvctl.result import RunRecord
 
 SCHEMAS = ROOT / "schemas"
-KINDS = ("scenario", "sweep", "tune")
+KINDS = ("scenario", "sweep", "tune")  # the files' schemas; "run" is a run's JSON row (schemas/run.json)
+GENERATED = (*KINDS, "run")
 MODELINE = "# yaml-language-server: $schema="
 runner = CliRunner()
 
@@ -70,7 +75,7 @@ def test_the_shipped_files_are_all_found():
     assert kinds.count("scenario") >= 7 and kinds.count("sweep") >= 1 and kinds.count("tune") >= 3
 
 
-@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("kind", GENERATED)
 def test_committed_schema_is_what_auvctl_schema_writes(kind, tmp_path):
     r = runner.invoke(app, ["schema", "--kind", kind])
     assert r.exit_code == 0, r.output
@@ -87,7 +92,7 @@ def test_committed_schema_is_what_auvctl_schema_writes(kind, tmp_path):
     assert made.read_text() == committed
 
 
-@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("kind", GENERATED)
 def test_schemas_are_draft_2020_12(kind):
     schema = json.loads((SCHEMAS / f"{kind}.json").read_text())
     assert schema["$schema"] == DIALECT
@@ -258,3 +263,55 @@ def test_a_registered_controller_gets_its_gains_in_the_generated_schema():
     assert not list(check.iter_errors({**base, "controller": {"name": "smc_copy", "gains": {"lam1": 2.0}}}))
     assert list(check.iter_errors({**base, "controller": {"name": "smc_copy", "gains": {"k1": 2.0}}}))
     assert "smc_copy" not in (SCHEMAS / "scenario.json").read_text()  # the committed one: built-ins only
+
+
+def run_row_errors(row: Any) -> list[str]:
+    """The committed run schema's messages on ``row``."""
+    return [e.message for e in validator("run").iter_errors(row)]
+
+
+def test_every_metric_is_named_in_the_run_schema_with_its_unit_and_direction():
+    named = json.loads((SCHEMAS / "run.json").read_text())["properties"]["metrics"]["properties"]
+    assert list(named) == list(METRICS)  # every built-in, in definition order
+    assert {"cross_track_rms", "cross_track_max", "cross_track_mean_after", "cross_track_final",
+            "along_track_rms", "along_track_final"} <= set(named)
+    assert named["cross_track_max"]["description"].endswith("[m]; lower is better")
+    assert named["pos_err_max_time"]["description"].endswith("[s]; no direction")
+    assert named["sat_frac_T"]["description"].endswith("[1]; lower is better")
+
+
+def test_a_registered_metric_is_named_in_the_generated_run_schema():
+    @metric("m/s", lower_is_better=False)
+    def surge_margin(r, transient):
+        """Margin of surge speed."""
+        return 1.0
+
+    with temporary_metric(surge_margin):
+        named = run_schema()["properties"]["metrics"]["properties"]
+    assert named["surge_margin"]["description"] == "Margin of surge speed. [m/s]; higher is better"
+    assert "surge_margin" not in (SCHEMAS / "run.json").read_text()  # the committed one: built-ins only
+
+
+def test_the_run_schema_has_exactly_the_keys_of_a_row():
+    record = RunRecord.failed(Reason.TIMEOUT, "too slow", run_id="a", scenario="s", controller="c")
+    schema = json.loads((SCHEMAS / "run.json").read_text())
+    assert set(record.to_row()) == set(schema["properties"])
+    assert set(record.to_row(timings=False)) == set(schema["required"])  # a reproducible row is complete
+    assert run_row_errors(record.to_row()) == run_row_errors(record.to_row(timings=False)) == []
+
+
+def test_a_real_run_row_and_its_metrics_file_validate_against_the_run_schema(tmp_path):
+    log = tmp_path / "case1.h5"
+    r = runner.invoke(app, ["run", str(SCENARIOS / "paper_case1.yaml"), "--set", "duration=5", "--json",
+                            "--out", str(log)])
+    assert r.exit_code == 0, r.output
+    row = json.loads(r.stdout)
+    assert row["metrics"]["cross_track_rms"] is not None  # the cross-track metrics are in a run's row
+    assert run_row_errors(row) == []
+    assert run_row_errors(json.loads((tmp_path / "case1.metrics.json").read_text())) == []
+    # and the schema is no rubber stamp: a mistyped metric, a wrong status, a stray key are each refused
+    assert run_row_errors({**row, "metrics": {**row["metrics"], "cross_track_rms": "1.0"}})
+    assert run_row_errors({**row, "status": "ok"})
+    assert run_row_errors({**row, "metircs": {}})
+    assert run_row_errors({**row, "metrics": {**row["metrics"], "plugin_metric": 2.0}}) == []  # a plugin's
+    assert run_row_errors({**row, "metrics": {**row["metrics"], "plugin_metric": "x"}})

@@ -23,7 +23,7 @@ from auvctl.config.strict_yaml import load as load_yaml
 from auvctl.core.registry import Registry, UnknownNameError, is_reference
 from auvctl.physics.paths import path_errors
 from auvctl.physics.trajectory import Trajectory, TrajectorySpec
-from auvctl.result import SimulationResult
+from auvctl.result import SimulationResult, row_schema
 
 DEFAULT_TRANSIENT = 20.0  # [s]
 
@@ -63,6 +63,13 @@ class Metric:
     def definition(self) -> str:
         """One-line definition, from the function's docstring."""
         return (self.fn.__doc__ or "").strip().splitlines()[0] if (self.fn.__doc__ or "").strip() else ""
+
+
+    @property
+    def description(self) -> str:
+        """Its definition, unit and direction in one line (each metric's description in the run row's JSON Schema)."""
+        direction = {True: "lower is better", False: "higher is better", None: "no direction"}[self.lower_is_better]
+        return f"{self.definition} [{self.unit}]; {direction}"
 
 
 class UnknownMetricError(UnknownNameError):
@@ -116,6 +123,11 @@ def temporary(*metrics: Metric, replace: bool = False) -> AbstractContextManager
 def plugin_errors() -> dict[str, str]:
     """Metric entry points that failed to load, with the reason."""
     return _REGISTRY.plugin_errors()
+
+
+def run_schema() -> dict:
+    """The JSON Schema of a run's row (``auvctl schema --kind run``): every metric of ``METRICS`` named in it."""
+    return row_schema({name: m.description for name, m in METRICS.items()})
 
 
 def check_metric(m: Metric, result: SimulationResult, transient: float = DEFAULT_TRANSIENT) -> None:

@@ -1,4 +1,4 @@
-"""``auvctl schema``: the JSON Schema of scenario, sweep or tune files, for editors (docs/scenario.md)."""
+"""``auvctl schema``: the JSON Schema of scenario, sweep or tune files (for editors, docs/scenario.md) or run rows."""
 
 from __future__ import annotations
 
@@ -23,6 +23,7 @@ class SchemaKind(StrEnum):
     scenario = "scenario"
     sweep = "sweep"
     tune = "tune"
+    run = "run"
 
 
 def generate(kind: SchemaKind) -> dict:
@@ -39,6 +40,10 @@ def generate(kind: SchemaKind) -> dict:
         from auvctl.studies.tune_spec import TuneSpec
 
         return model_schema(TuneSpec, kind)
+    if kind is SchemaKind.run:
+        from auvctl.analysis.metrics import run_schema
+
+        return run_schema()
     assert_never(kind)
 
 
@@ -54,6 +59,7 @@ def schema(
 ) -> None:
     """Print the JSON Schema (draft 2020-12) of scenario, sweep or tune files: every key with its
     description and units, for editors that complete and check YAML (the YAML language server).
+    ``--kind run``: of a run's JSON row (run --json, NAME.metrics.json), every registered metric named.
 
     Gains and options follow controller.name, and plant.params follows plant.vehicle, for the
     controllers and vehicles registered here (auvctl controllers, auvctl vehicles).
