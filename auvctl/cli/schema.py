@@ -59,7 +59,7 @@ def schema(
 ) -> None:
     """Print the JSON Schema (draft 2020-12) of scenario, sweep or tune files: every key with its
     description and units, for editors that complete and check YAML (the YAML language server).
-    ``--kind run``: of a run's JSON row (run --json, NAME.metrics.json), every registered metric named.
+    With --kind run: of a run's JSON row (run --json, NAME.metrics.json), every registered metric named.
 
     Gains and options follow controller.name, and plant.params follows plant.vehicle, for the
     controllers and vehicles registered here (auvctl controllers, auvctl vehicles).
