@@ -9,6 +9,7 @@ plots repeat their last column over the start-up transient; one legend sits belo
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
@@ -19,7 +20,7 @@ import numpy as np
 from auvctl.analysis.metrics import DEFAULT_TRANSIENT
 from auvctl.config.scenario import Scenario, parse_scenario
 from auvctl.core.errors import AuvctlError
-from auvctl.result import SimulationResult
+from auvctl.result import HistoryRow, SimulationResult
 from auvctl.vehicles.paper import PAPER
 
 if TYPE_CHECKING:
@@ -388,7 +389,7 @@ def objective_label(objective: str) -> str:
     return f"{text}\n({units})" if units else text
 
 
-def figure_convergence(history_rows: list[dict], objective: str = "objective") -> Figure:
+def figure_convergence(history_rows: Sequence[HistoryRow], objective: str = "objective") -> Figure:
     """Each evaluation's objective (penalised ones marked) and the best so far against its index. Objectives
     > 0 spanning a decade or more are on a log axis labelled in plain numbers (``0.05``, not ``5x10^-2``) at
     decades, and at 2 and 5 times them too where it spans under two; else a linear axis without an offset.
@@ -396,9 +397,9 @@ def figure_convergence(history_rows: list[dict], objective: str = "objective") -
     from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter
 
     plt = pyplot()
-    index = np.array([row["index"] for row in history_rows], dtype=int)
-    values = np.array([row["objective"] for row in history_rows], dtype=float)
-    penalised = np.array([bool(row["penalised"]) for row in history_rows], dtype=bool)
+    index = np.array([row.index for row in history_rows], dtype=int)
+    values = np.array([row.objective for row in history_rows], dtype=float)
+    penalised = np.array([row.penalised for row in history_rows], dtype=bool)
     fig, ax = plt.subplots(figsize=(9, 5))
     ax.plot(index[~penalised], values[~penalised], "o", ms=4, alpha=0.6, label="evaluation")
     if penalised.any():
@@ -422,6 +423,6 @@ def figure_convergence(history_rows: list[dict], objective: str = "objective") -
     return fig
 
 
-def plot_convergence(history_rows: list[dict], path: str | Path, objective: str = "objective") -> Path:
+def plot_convergence(history_rows: Sequence[HistoryRow], path: str | Path, objective: str = "objective") -> Path:
     """Save ``figure_convergence`` of a tune's history to ``path`` (png or svg by its suffix)."""
     return save(figure_convergence(history_rows, objective), Path(path))
