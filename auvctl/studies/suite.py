@@ -31,6 +31,7 @@ from auvctl.io.names import file_names
 from auvctl.io.study_folder import MANIFEST, SCORECARD, SUITE_SPEC, SWEEP_RUNS, content_hash, study_locked
 from auvctl.result import RunRecord
 from auvctl.studies.suite_spec import Entry, LoadedSuite, case_scenario, scenario_hash, tier_seeds
+from auvctl.studies.sweep import SweepOutcome
 
 if TYPE_CHECKING:
     from auvctl.analysis.gate import GateReport, Margin
@@ -126,17 +127,10 @@ def machine() -> dict[str, Any]:
 
 
 @dataclass
-class SuiteOutcome:
-    """What ``run_suite`` did: runs executed now, failed among them, skipped (done before), and where
+class SuiteOutcome(SweepOutcome):
+    """What ``run_suite`` did: a sweep's outcome (runs executed now, failed among them, skipped), and where
     the scorecard went (None when interrupted before every run had finished)."""
 
-    folder: Path
-    total: int
-    executed: list[str] = field(default_factory=list)
-    failed: list[str] = field(default_factory=list)
-    skipped: int = 0
-    interrupted: bool = False
-    wall_time: float = 0.0
     scorecard: Path | None = None
 
 
