@@ -392,14 +392,17 @@ def test_the_convergence_figure_labels_its_axes_in_plain_numbers_and_units():
         pyplot().close(fig)
         return shown
 
-    rows = [{"index": i, "objective": v, "penalised": False} for i, v in enumerate([0.5, 0.3, 0.08, 0.06, 0.05])]
+    from types import SimpleNamespace as Row  # what the figure reads of a HistoryRow
+
+    rows = [Row(index=i, objective=v, penalised=False) for i, v in enumerate([0.5, 0.3, 0.08, 0.06, 0.05])]
     y, ylabel, x = labels(rows, "pos_err_rms_after")
     assert {"0.1", "0.2", "0.5"} <= set(y) and not any("10^" in t or "times" in t for t in y)  # not mathtext
     assert ylabel == "pos_err_rms_after [m]" and all(t.lstrip("\u2212").isdigit() for t in x)  # whole evaluations
-    wide = [*rows, {"index": 5, "objective": 1e6, "penalised": True}]
+    wide = [*rows, Row(index=5, objective=1e6, penalised=True)]
     y, _, _ = labels(wide, "pos_err_rms")
     assert "1e+06" in y and "0.1" in y and "0.2" not in y  # many decades: the decades only
-    y, _, _ = labels([{**r, "objective": 1.21 + 0.01 * r["index"]} for r in rows], "pos_err_rms")
+    shifted = [Row(index=r.index, objective=1.21 + 0.01 * r.index, penalised=False) for r in rows]
+    y, _, _ = labels(shifted, "pos_err_rms")
     assert y and all(float(t) < 2 for t in y)  # under a decade: linear, no offset text hiding the values
     assert objective_label("pos_err_rms_after + 0.001*effort_T") == (
         "pos_err_rms_after + 0.001*effort_T\n(effort_T [N^2 s], pos_err_rms_after [m])")

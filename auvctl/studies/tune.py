@@ -147,11 +147,12 @@ def spec_yaml(spec: TuneSpec, base_dir: Path, folder: Path | None) -> str:
 
 
 def tune_sources(spec: TuneSpec, base_dir: Path, training: list[Training]) -> dict[str, str]:
-    """What a tune's resume must find unchanged: each training scenario file's bytes and resolved scenario."""
+    """What a tune's resume must find unchanged: each training scenario file's bytes and resolved scenario,
+    labelled by the name the tune gives it (relative where the tune's files are), so that a study moved with
+    its scenarios still resumes."""
     out = {}
     for name, t in zip(spec.scenarios, training, strict=True):
-        path = resolve_path(base_dir, name).resolve()
-        out[f"scenario file {path}"] = content_hash(path)
+        out[f"scenario file {name}"] = content_hash(resolve_path(base_dir, name))
         out[f"resolved scenario {name}"] = content_hash(t.scenario.to_yaml())
     return out
 
