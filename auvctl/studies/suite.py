@@ -148,12 +148,11 @@ def run_suite(
     from auvctl.config.scenario import parse_scenario
     from auvctl.config.strict_yaml import dump
     from auvctl.io.atomic import check_folder, check_target
-    from auvctl.io.jsonl import append_line, end_torn_line
     from auvctl.io.study_folder import prepare_study_folder
     from auvctl.studies.batch import warm_up
     from auvctl.studies.executors import LocalExecutor
     from auvctl.studies.runs import kept_record
-    from auvctl.studies.sweep import read_done, run_one
+    from auvctl.studies.sweep import drive, read_done
 
     folder = Path(folder)
     start = time.perf_counter()
@@ -189,22 +188,15 @@ def run_suite(
         return (run.run_id, run.scenario_yaml, base_dir[run.case], run_timeout, loaded.spec.transient,
                 str(log) if in_worker and log else None, not in_worker and log is not None)
 
-    if progress is not None:
-        progress(out.skipped, failed_before, out.total, 0)
-    manifest = folder / MANIFEST
-    end_torn_line(manifest)
-    for run_id, record in executor.run(run_one, [(r.run_id, task(r)) for r in todo], run_timeout, stop):
+    def keep(run_id: str, record: RunRecord) -> tuple[RunRecord, dict]:
         run = by_id[run_id]
         record = kept_record(record, run_id, run.scenario, run.scenario_yaml, run.entry.controller, folder, run.log,
                              loaded.spec.transient, run.compression, in_worker and record.run_id == run_id,
                              label=run.entry.label)
-        append_line(manifest, run.manifest_row(record))
-        out.executed.append(run_id)
-        if not record.ok:
-            out.failed.append(run_id)
-        if progress is not None:
-            progress(out.skipped + len(out.executed), failed_before + len(out.failed), out.total, len(out.executed))
-    out.interrupted = len(out.executed) < len(todo)
+        return record, run.manifest_row(record)
+
+    drive(executor, [(r.run_id, task(r)) for r in todo], run_timeout, stop, keep, folder / MANIFEST, out,
+          failed_before, progress)
     if not out.interrupted:
         out.scorecard = write_scorecard(folder, loaded, entries, chosen, spec["tier"], runs, figures)
     out.wall_time = time.perf_counter() - start

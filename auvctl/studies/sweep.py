@@ -318,25 +318,38 @@ def run_sweep(
         return (run.run_id, run.scenario_yaml, scenario_dir, spec.run_timeout, spec.transient,
                 str(log) if in_worker and log else None, not in_worker and log is not None)
 
-    tasks = [(r.run_id, task(r)) for r in todo]
-    if progress is not None:
-        progress(out.skipped, failed_before, out.total, 0)
-    manifest = folder / MANIFEST
-    end_torn_line(manifest)
-    for run_id, record in executor.run(run_one, tasks, spec.run_timeout, stop):
+    def keep(run_id: str, record: RunRecord) -> tuple[RunRecord, dict]:
         run = by_id[run_id]
         logged = in_worker and record.run_id == run_id  # its worker wrote its log (or failed to: log_write)
         record = kept_record(record, run_id, run.scenario, run.scenario_yaml, run.controller, folder, run.log,
                              spec.transient, run.compression, logged)
-        append_line(manifest, run.manifest_row(record))
+        return record, run.manifest_row(record)
+
+    drive(executor, [(r.run_id, task(r)) for r in todo], spec.run_timeout, stop, keep, folder / MANIFEST, out,
+          failed_before, progress)
+    out.wall_time = time.perf_counter() - start
+    return out
+
+
+def drive(executor: Executor, tasks: list[tuple[str, tuple]], run_timeout: float | None,
+          stop: Callable[[], bool] | None, keep: Callable[[str, RunRecord], tuple[RunRecord, dict]], manifest: Path,
+          out: SweepOutcome, failed_before: int, progress: Callable[[int, int, int, int], None] | None) -> None:
+    """The study drivers' one loop (sweep, suite): ``tasks`` of ``run_one`` on ``executor``, each record as it
+    arrives made what the study keeps by ``keep`` (the record and its manifest row), the row appended to
+    ``manifest`` (a torn last line ended first) and counted in ``out``; ``progress(done, failed, total,
+    executed_now)`` after each; ``out.interrupted`` when ``stop`` ended it before every task had run."""
+    if progress is not None:
+        progress(out.skipped, failed_before, out.total, 0)
+    end_torn_line(manifest)
+    for run_id, record in executor.run(run_one, tasks, run_timeout, stop):
+        record, row = keep(run_id, record)
+        append_line(manifest, row)
         out.executed.append(run_id)
         if not record.ok:
             out.failed.append(run_id)
         if progress is not None:
             progress(out.skipped + len(out.executed), failed_before + len(out.failed), out.total, len(out.executed))
-    out.interrupted = len(out.executed) < len(todo)
-    out.wall_time = time.perf_counter() - start
-    return out
+    out.interrupted = len(out.executed) < len(tasks)
 
 
 def sweep_sources(spec: SweepSpec, base_dir: Path, runs: list[SweepRun]) -> dict[str, str]:
