@@ -146,9 +146,11 @@ def test_rudder_moment_is_capped_by_speed_and_vanishes_at_rest():
     assert np.array_equal(rhs(p, [0, 0, 0, 0.0, 0, 0, 0, 5.0])[:6], np.zeros(6))
 
 
-def test_compiles_with_numba_and_agrees_with_python():
+def test_compiles_with_numba_and_agrees_with_python(monkeypatch):
     import numba  # a dependency of auvctl, never absent: no skip
 
+    import auvctl.vehicles.remus100 as module  # its callee compiled, as the engine's binding does
+    monkeypatch.setattr(module, "planar_kinematics", numba.njit(cache=False)(module.planar_kinematics))
     fast = numba.njit(cache=False)(remus100_rhs)
     rng = np.random.default_rng(7)
     for p in (Remus100Params(), Remus100Params.fossen2021()):

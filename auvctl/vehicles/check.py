@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from auvctl.core.strict import StrictModel
 from auvctl.core.strict_json import dumps
+from auvctl.physics.kinematics import planar_kinematics
 from auvctl.physics.lumped import PLANT_STATES, ActuatorParams, VehicleParams
 from auvctl.vehicles.base import Mismatch, VehicleSpec
 
@@ -57,7 +56,7 @@ def check_vehicle(spec: VehicleSpec) -> None:
         _require(not bad, spec, f"rhs did not write finite derivatives of {bad}")
         outputs.append(dxp)
     _require(bool(np.array_equal(outputs[0], outputs[1])), spec, "rhs is not deterministic")
-    psi, u, v, r = xp[2], xp[3], xp[4], xp[5]
-    kinematics = [float(u * math.cos(psi) - v * math.sin(psi)), float(u * math.sin(psi) + v * math.cos(psi)), float(r)]
+    kinematics = np.empty(3)
+    planar_kinematics(xp, kinematics)
     _require(bool(np.allclose(outputs[0][:3], kinematics, rtol=1e-12, atol=0.0)), spec,
-             f"x', y', psi' are {outputs[0][:3].tolist()}, not the kinematics of eq. (1) {kinematics}")
+             f"x', y', psi' are {outputs[0][:3].tolist()}, not the kinematics of eq. (1) {kinematics.tolist()}")

@@ -8,10 +8,9 @@ The right-hand side is a plain function over floats and float arrays (numba's su
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
+from auvctl.physics.kinematics import planar_kinematics
 from auvctl.physics.lumped import A12, A13, A23, C1, C2, M1, M2, M3, NR, TAU1_MAX, TAU2_MAX, XU, YV, VehicleParams
 from auvctl.physics.saturation import sat
 from auvctl.vehicles.base import Mismatch, VehicleSpec
@@ -22,17 +21,12 @@ def plant_rhs(
     vp: np.ndarray, ap: np.ndarray, dxp: np.ndarray,
 ) -> None:
     """Write d/dt of the plant state ``xp`` into ``dxp`` for commands tau1, tau2 and disturbances d1 [N], d2 [N m]."""
-    psi = xp[2]
+    planar_kinematics(xp, dxp)  # eq. (1)
     u = xp[3]
     v = xp[4]
     r = xp[5]
     T = xp[6]
     tau_r = xp[7]
-    c = math.cos(psi)
-    s = math.sin(psi)
-    dxp[0] = u * c - v * s  # eq. (1)
-    dxp[1] = u * s + v * c
-    dxp[2] = r
     dxp[3] = vp[M1] * (-vp[XU] * u + vp[A23] * v * r + T + d1)  # eq. (2)
     dxp[4] = vp[M2] * (-vp[YV] * v - vp[A13] * u * r)
     dxp[5] = vp[M3] * (-vp[NR] * r + vp[A12] * u * v + tau_r + d2)

@@ -31,6 +31,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from auvctl.core.strict import StrictModel
+from auvctl.physics.kinematics import planar_kinematics
 from auvctl.physics.lumped import ActuatorParams, VehicleParams
 from auvctl.vehicles.base import VehicleSpec
 
@@ -210,17 +211,12 @@ def remus100_rhs(
     vp: np.ndarray, ap: np.ndarray, dxp: np.ndarray,
 ) -> None:
     """Write d/dt of the plant state ``xp`` (x, y, psi, u, v, r, T, tau_r) into ``dxp``; numba's subset."""
-    psi = xp[2]
+    planar_kinematics(xp, dxp)  # eq. (1)
     u = xp[3]
     v = xp[4]
     r = xp[5]
     T = xp[6]
     tau_r = xp[7]
-    c = math.cos(psi)
-    s = math.sin(psi)
-    dxp[0] = u * c - v * s  # eq. (1)
-    dxp[1] = u * s + v * c
-    dxp[2] = r
 
     m = vp[MASS]
     xud = vp[XUD]
