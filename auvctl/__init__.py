@@ -18,8 +18,8 @@ from typing import Any
 __version__ = "0.1.0"
 
 _API = {
-    "load_scenario": "auvctl.config.scenario",
-    "parse_scenario": "auvctl.config.scenario",
+    "load_scenario": "auvctl.config.reading",
+    "parse_scenario": "auvctl.config.reading",
     "Scenario": "auvctl.config.scenario",
     "simulate": "auvctl.simulation",
     "ClosedLoop": "auvctl.engine.loop",

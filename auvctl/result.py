@@ -107,7 +107,7 @@ class SimulationResult:
     def scenario(self) -> Scenario:
         """The effective scenario of the run: the stored one, validated without importing any plugin, with
         its defaults filled in (``duration``: the trajectory's length where the file left it out)."""
-        from auvctl.config.scenario import parse_scenario
+        from auvctl.config.reading import parse_scenario
 
         sc = parse_scenario(self.scenario_yaml, f"{self.scenario_name} (the run's scenario)", import_plugins=False)
         return sc if sc.duration is not None else sc.model_copy(update={"duration": sc.t_end})
@@ -199,7 +199,7 @@ def scenario_hash(scenario_yaml: str) -> str:
     log of new gains on the same problem are one scenario; a key that a later auvctl adds with a default
     leaves the hash as it was (``auvctl_version`` says which version made each). Text that is not a valid
     scenario (a plugin's, say, that cannot be validated without importing it) is hashed as its resolved data."""
-    from auvctl.config.scenario import parse_scenario
+    from auvctl.config.reading import parse_scenario
     from auvctl.config.strict_yaml import load
 
     try:

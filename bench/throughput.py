@@ -46,7 +46,7 @@ def timed_once(fn: Callable[[], object]) -> float:
 def batch_study(workers: int, runs: int, overrides: list[str]) -> Callable[[], None]:
     """``simulate_many`` on ``runs`` copies of Case 2 on ``workers`` local processes: metrics only, no logs
     (``auvctl batch``)."""
-    from auvctl.config.scenario import load_scenario
+    from auvctl.config.reading import load_scenario
     from auvctl.studies.batch import simulate_many
 
     scenarios = [load_scenario(CASE2, overrides)] * runs
@@ -133,7 +133,7 @@ def phases(overrides: list[str] | None = None, repeats: int = 5) -> dict[str, tu
     process: the driver's scenario YAML, the worker's parse of it, simulate, metrics, the log's write,
     a record pickled back (with and without the result's arrays), and the driver's manifest line."""
     from auvctl.analysis.metrics import DEFAULT_TRANSIENT, compute_metrics
-    from auvctl.config.scenario import load_scenario, parse_scenario
+    from auvctl.config.reading import load_scenario, parse_scenario
     from auvctl.io.jsonl import append_line
     from auvctl.io.log import write_log
     from auvctl.result import RunRecord

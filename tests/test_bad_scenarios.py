@@ -19,9 +19,9 @@ import pytest
 from conftest import BAD, ROOT
 
 import auvctl
-from auvctl.config.scenario import MAX_SCENARIO_BYTES
 from auvctl.config.strict_yaml import MAX_NODES
 from auvctl.core.errors import ScenarioError, ScenarioErrors
+from auvctl.core.files import MAX_SCENARIO_BYTES
 
 BAD_FILES = sorted(BAD.glob("*.yaml"))
 LINE = "trajectory:\n  pieces:\n    - {type: line, start: [0.0, 0.0], velocity: [1.0, 0.0], duration: 10.0}\n"
@@ -151,7 +151,7 @@ ENV = {**os.environ, "NO_COLOR": "1", "COLUMNS": "200"}
 # checks it against real `python -m auvctl validate` processes.
 FORK_RUNNER = r"""
 import json, os, runpy, sys, traceback
-import auvctl.cli, auvctl.config.scenario, auvctl.physics.trajectory  # what `validate` imports
+import auvctl.cli, auvctl.config.reading, auvctl.physics.trajectory  # what `validate` imports
 out, paths = sys.argv[1], sys.argv[2:]
 codes = []
 for i, path in enumerate(paths):

@@ -109,7 +109,7 @@ def test_allow_mismatch_names_are_checked():
 def test_scenario_hash_is_the_values_that_differ_from_their_defaults():
     """A key written at its default (as a later auvctl's resolved scenario writes every new key) leaves the hash
     as it was; the same key at another value changes it: a baseline is not broken by a release adding a key."""
-    from auvctl.config.scenario import load_scenario
+    from auvctl.config.reading import load_scenario
 
     plain = load_scenario(Path("scenarios/paper_case1.yaml"), []).to_yaml()
     spelt = load_scenario(Path("scenarios/paper_case1.yaml"), ["integrator.controller_atol=null",

@@ -26,18 +26,11 @@ from hypothesis import strategies as st
 
 from auvctl.config import strict_yaml
 from auvctl.config.overlay import load_overlay
-from auvctl.config.scenario import (
-    MAX_SCENARIO_BYTES,
-    LimitsSpec,
-    Scenario,
-    load_scenario,
-    log_samples,
-    node_marks,
-    parse_scenario,
-    read_input,
-)
+from auvctl.config.reading import load_scenario, node_marks, parse_scenario
+from auvctl.config.scenario import LimitsSpec, Scenario, log_samples
 from auvctl.config.specfile import read_spec, top_level_keys
 from auvctl.core.errors import AuvctlError, ScenarioError, ScenarioErrors
+from auvctl.core.files import MAX_SCENARIO_BYTES, read_input
 from auvctl.physics import trajectory
 from auvctl.physics.currents import CurrentSpec
 from auvctl.physics.sensors import SensorSpec

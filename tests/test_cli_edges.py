@@ -144,7 +144,7 @@ def test_data_outputs_carry_no_raw_control_characters():
 
 
 BOOM = """
-import auvctl.config.scenario as target
+import auvctl.config.reading as target
 def boom(*args, **kwargs):
     raise RuntimeError("kaput \\x1b[2J")
 target.load_scenario = target.parse_scenario = boom  # validate parses the text it read
@@ -201,9 +201,9 @@ target.{function} = hit
 
 @pytest.mark.parametrize("name, code", [("SIGTERM", 143), ("SIGINT", 130)])
 @pytest.mark.parametrize("target, function, args", [
-    ("auvctl.config.scenario", "load_scenario", ("run", str(CASE2), "--out", "{tmp}/a.h5")),  # load
+    ("auvctl.config.reading", "load_scenario", ("run", str(CASE2), "--out", "{tmp}/a.h5")),  # load
     ("auvctl.simulation", "ClosedLoop", ("run", str(CASE2), "--out", "{tmp}/a.h5")),  # packing, before the first poll
-    ("auvctl.config.scenario", "parse_scenario", ("validate", str(CASE2))),
+    ("auvctl.config.reading", "parse_scenario", ("validate", str(CASE2))),
     ("auvctl.analysis.report", "find_logs", ("report", "{tmp}")),  # report
     ("auvctl.studies.sweep", "expand", ("sweep", str(CASE2), "--grid", "guidance.kx=0.1,0.2", "-o", "{tmp}/s")),
     ("auvctl.studies.tune_spec", "training_scenarios",

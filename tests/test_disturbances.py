@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from auvctl.config.scenario import parse_scenario
+from auvctl.config.reading import parse_scenario
 from auvctl.core.errors import ScenarioErrors
 from auvctl.engine.loop import ClosedLoop
 from auvctl.physics import disturbances

@@ -19,7 +19,7 @@ from conftest import ROOT, SCENARIOS
 import auvctl
 from auvctl.analysis import render, sweep_stats
 from auvctl.cli.sweep import EPILOG as SWEEP_EPILOG
-from auvctl.config import scenario as scenario_module
+from auvctl.config import reading as scenario_module
 from auvctl.core.errors import ScenarioError, ScenarioErrors
 from auvctl.result import HistoryRow
 

@@ -14,7 +14,7 @@ from conftest import SCENARIOS
 
 import auvctl
 from auvctl.config.lint import lint_scenario, piece_references
-from auvctl.config.scenario import parse_scenario
+from auvctl.config.reading import parse_scenario
 
 ENV = {**os.environ, "COLUMNS": "80"}
 # A 1 m/s straight line for 100 s, the paper's controller and guidance gains (kx = ky = 0.1 m/s).

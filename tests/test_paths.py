@@ -15,7 +15,7 @@ from jsonschema import Draft202012Validator
 from auvctl import simulate
 from auvctl.analysis.metrics import METRICS, compute_metrics
 from auvctl.config.lint import lint_scenario
-from auvctl.config.scenario import load_scenario, parse_scenario
+from auvctl.config.reading import load_scenario, parse_scenario
 from auvctl.config.schema import scenario_schema
 from auvctl.config.strict_yaml import load
 from auvctl.config.units import angle_values

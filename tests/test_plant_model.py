@@ -10,7 +10,7 @@ import pytest
 from conftest import SCENARIOS
 
 import auvctl
-from auvctl.config.scenario import parse_scenario
+from auvctl.config.reading import parse_scenario
 from auvctl.controllers import ControllerSpec, temporary
 from auvctl.controllers.smc import SMC
 from auvctl.core.errors import ScenarioErrors

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from auvctl.analysis.sweep_stats import read_manifest
 from auvctl.config.overlay import Overlay, read_overlay
-from auvctl.config.scenario import load_scenario
+from auvctl.config.reading import load_scenario
 from auvctl.core.errors import AuvctlError
 from auvctl.core.outcome import Reason, Status
 from auvctl.io.jsonl import append_line, end_torn_line, read_objects

@@ -14,7 +14,8 @@ from conftest import ROOT, SCENARIOS
 from pydantic import ValidationError
 
 import auvctl
-from auvctl.config.scenario import IntegratorSpec, Scenario, parse_scenario
+from auvctl.config.reading import parse_scenario
+from auvctl.config.scenario import IntegratorSpec, Scenario
 from auvctl.config.strict_yaml import StrictLoader
 from auvctl.config.strict_yaml import load as load_yaml
 from auvctl.core.errors import ScenarioError, ScenarioErrors

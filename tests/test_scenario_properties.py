@@ -13,7 +13,8 @@ from conftest import SCENARIOS
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from auvctl.config.scenario import Scenario, parse_scenario
+from auvctl.config.reading import parse_scenario
+from auvctl.config.scenario import Scenario
 from auvctl.config.strict_yaml import load as load_yaml
 from auvctl.core.errors import ScenarioError, ScenarioErrors
 

@@ -19,7 +19,7 @@ from typer.testing import CliRunner
 from auvctl.analysis.metrics import METRICS, metric, run_schema
 from auvctl.analysis.metrics import temporary as temporary_metric
 from auvctl.cli import app
-from auvctl.config.scenario import parse_scenario
+from auvctl.config.reading import parse_scenario
 from auvctl.config.schema import DIALECT, scenario_schema
 from auvctl.config.strict_yaml import dump, load
 from auvctl.controllers import temporary

@@ -20,7 +20,7 @@ from auvctl.cli import COMMANDS, app, app_for
 ROOT = Path(__file__).resolve().parents[1]
 NEVER = ("scipy.linalg", "scipy.integrate", "matplotlib", "xarray", "h5netcdf", "dask", "distributed", "pandas")
 # every module the `run` command imports before it simulates (auvctl.cli.run imports them in its body)
-RUN_PATH = ("auvctl.cli", "auvctl.config.scenario", "auvctl.core.strict_json", "auvctl.io.log",
+RUN_PATH = ("auvctl.cli", "auvctl.config.reading", "auvctl.core.strict_json", "auvctl.io.log",
             "auvctl.studies.folders", "auvctl.studies.runs", "auvctl.simulation")
 
 

@@ -14,7 +14,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from auvctl.config.scenario import Scenario, load_scenario, parse_scenario
+from auvctl.config.reading import load_scenario, parse_scenario
+from auvctl.config.scenario import Scenario
 from auvctl.core.errors import ScenarioErrors
 from auvctl.io.log import read_log
 from auvctl.physics.trajectory import (

@@ -22,7 +22,7 @@ from conftest import ROOT
 
 import auvctl
 from auvctl.config.overlay import with_params
-from auvctl.config.scenario import load_scenario
+from auvctl.config.reading import load_scenario
 from auvctl.controllers import get_controller
 from auvctl.core.errors import AuvctlError, ScenarioErrors
 from auvctl.core.registry import ALLOW_PLUGINS_ENV, PluginsNotAllowedError, allow_plugins, plugins_allowed

@@ -12,7 +12,7 @@ import pytest
 
 from auvctl.analysis.plots import plot_convergence
 from auvctl.config.overlay import load_overlay, read_overlay, with_params
-from auvctl.config.scenario import load_scenario
+from auvctl.config.reading import load_scenario
 from auvctl.core.errors import AuvctlError, OutputError, ScenarioError, ScenarioErrors
 from auvctl.io.study_folder import BEST, HISTORY
 from auvctl.studies import batch, tune_spec

@@ -18,7 +18,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from auvctl.analysis.metrics import DEFAULT_TRANSIENT
-from auvctl.config.scenario import Scenario, parse_scenario
+from auvctl.config.reading import parse_scenario
+from auvctl.config.scenario import Scenario
 from auvctl.core.errors import AuvctlError
 from auvctl.result import HistoryRow, SimulationResult
 from auvctl.vehicles.paper import PAPER

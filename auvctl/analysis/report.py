@@ -293,7 +293,7 @@ def load_baseline(path: Path) -> Baseline:
 
 def _baseline_entries(path: Path) -> tuple[object, list, bool]:
     """A baseline file's JSON, its entries (one per log) and whether they were listed under ``logs``."""
-    from auvctl.config.scenario import read_input  # the one reader of input files: refuses FIFOs and devices
+    from auvctl.core.files import read_input  # the one reader of input files: refuses FIFOs and devices
 
     if not Path(path).exists():
         raise AuvctlError(f"{path}: no such baseline file")

@@ -44,7 +44,7 @@ def batch(
 
     The --set overrides apply to every scenario. Exit 3 if any run failed (the others still run).
     """
-    from auvctl.config.scenario import load_scenario
+    from auvctl.config.reading import load_scenario
     from auvctl.studies.batch import simulate_many
 
     try:

@@ -93,7 +93,7 @@ def compare(
     run; the exit code is then 3. Ctrl-C or SIGTERM stops the comparison after writing the current
     run's log (exit 130 or 143).
     """
-    from auvctl.config.scenario import load_scenario
+    from auvctl.config.reading import load_scenario
     from auvctl.controllers import built_in_controllers
     from auvctl.studies.compare import compare as compare_runs
     from auvctl.studies.folders import check_figures, default_compare_folder, tuned_overlays

@@ -89,7 +89,7 @@ def validate_file(path: Path, overrides: list[str], controller: str | None, note
                   explain: bool = False) -> str:
     """Validate one scenario, sweep or tune file (read once; its kind from its keys) and lint its
     scenario; the summary line (with a scenario's packed pieces, ``explain``), or an ``AuvctlError``."""
-    from auvctl.config.scenario import node_marks, parse_scenario, read_scenario_text
+    from auvctl.config.reading import node_marks, parse_scenario, read_scenario_text
     from auvctl.config.specfile import SpecSource
     from auvctl.config.strict_yaml import load
     from auvctl.studies.folders import FileKind, file_kind

@@ -7,9 +7,11 @@ from pathlib import Path
 
 from pydantic import Field, field_validator
 
-from auvctl.config.scenario import LocatedError, Scenario, parse_scenario
+from auvctl.config.reading import parse_scenario
+from auvctl.config.scenario import Scenario
 from auvctl.config.specfile import read_spec
 from auvctl.config.strict_yaml import dump
+from auvctl.core.errors import LocatedError
 from auvctl.core.strict import StrictModel
 
 

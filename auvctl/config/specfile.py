@@ -10,7 +10,8 @@ from typing import Any, TypeVar
 
 from pydantic import BaseModel, ValidationError
 
-from auvctl.config.scenario import node_marks, read_scenario_text, validation_errors
+from auvctl.config.errors import validation_errors
+from auvctl.config.reading import node_marks, read_scenario_text
 from auvctl.config.strict_yaml import load
 from auvctl.core.errors import ScenarioError
 

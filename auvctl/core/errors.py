@@ -73,6 +73,16 @@ class ScenarioErrors(AuvctlError):
         super().__init__("\n".join(str(e) for e in errors))
 
 
+class LocatedError(ValueError):
+    """A model-level check that knows which key it is about: raised in a validator, located in the
+    file by ``auvctl.config.errors.validation_errors``."""
+
+    def __init__(self, loc: tuple, message: str) -> None:
+        super().__init__(message)
+        self.loc = loc
+        self.message = message
+
+
 class LogError(AuvctlError):
     """A log file that cannot be read as an auvctl log."""
 

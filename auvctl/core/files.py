@@ -2,7 +2,8 @@
 
 ``regular_input`` is the one check every reader makes before it opens a file (scenario, sweep, tune,
 overlay, baseline, log, manifest, history): a FIFO without a writer would block the read forever, a
-device may never end, a folder is no file. It also notes the file as an input of the command being run
+device may never end, a folder is no file (``read_input``, the reader of the text inputs, makes it and
+reads them, bounded). It also notes the file as an input of the command being run
 (``track_inputs``, started by the command line for each command), and every writer's check
 (``auvctl.io.atomic.check_target``) refuses to write over a noted input: the same file by device and
 inode, whatever path, symbolic link or hard link names it. Like ``cp a a``: a command never replaces
@@ -15,10 +16,11 @@ import os
 import stat
 from pathlib import Path
 
-from auvctl.core.errors import OutputError
+from auvctl.core.errors import OutputError, ScenarioError
 
 KINDS = ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISCHR, "a character device"),
          (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
+MAX_SCENARIO_BYTES = 1_000_000  # the largest input file read_input reads by default (scenario, sweep, tune, overlay)
 
 _inputs: dict[tuple[int, int], str] | None = None  # (device, inode) -> "the scenario file S.yaml"; None: not noted
 
@@ -78,3 +80,32 @@ def check_not_input(path: str | Path) -> None:
     if source is not None:
         raise OutputError(f"{path}: is {source} this command reads; an output never replaces an input",
                           hint="choose another output path")
+
+
+def read_input(path: str | Path, max_bytes: int = MAX_SCENARIO_BYTES, what: str = "scenario file") -> bytes:
+    """The bytes of an input file (scenario, sweep, tune, overlay, baseline): the one place they are read.
+
+    Only a regular file (or a link to one) is opened: a FIFO without a writer would block forever and a
+    device may never end, so anything else is refused before it is opened, and again after (``fstat``)
+    should the file have been replaced in between. At most ``max_bytes``; every problem is a ``ScenarioError``.
+    """
+    path = Path(path)
+    name = str(path)
+    try:
+        path.stat()  # nothing there: "no such file" below
+        if (problem := regular_input(path, what)) is not None:  # the one input check
+            raise ScenarioError(name, problem)
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0))
+        with os.fdopen(fd, "rb") as fh:
+            if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):
+                raise ScenarioError(name, f"is no longer a regular file; a {what} must be a regular file")
+            raw = fh.read(max_bytes + 1)
+    except FileNotFoundError:
+        raise ScenarioError(name, "no such file") from None
+    except OSError as exc:
+        raise ScenarioError(name, f"cannot be read: {exc.strerror or exc}") from None
+    except ValueError as exc:  # e.g. a NUL character in the name
+        raise ScenarioError(name, f"not a usable file name ({exc})") from None
+    if len(raw) > max_bytes:
+        raise ScenarioError(name, f"larger than {max_bytes} bytes; not a {what}")
+    return raw

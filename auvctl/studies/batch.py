@@ -29,7 +29,7 @@ def simulate_one(scenario: Scenario, transient: float) -> RunRecord:
 def simulate_text(scenario_yaml: str, base_dir: str, transient: float) -> RunRecord:
     """``simulate_one`` of a scenario given as its YAML text and folder: what travels to a remote
     worker, which resolves a module:attribute controller beside the scenario, as a sweep's runs do."""
-    from auvctl.config.scenario import parse_scenario
+    from auvctl.config.reading import parse_scenario
 
     return simulate_one(parse_scenario(scenario_yaml, "<batch run>", base_dir=Path(base_dir)), transient)
 

@@ -207,7 +207,7 @@ def plan_run(path: Path, overrides: list[str], controller: str | None = None, pa
     ``params``, ``runs/NAME-HASH.h5`` with ``overrides``: ``auvctl.studies.folders.default_log``), checked
     to be writable (its folders made): an ``AuvctlError`` before anything runs."""
     from auvctl.config.overlay import read_overlay, with_params
-    from auvctl.config.scenario import load_scenario
+    from auvctl.config.reading import load_scenario
     from auvctl.studies.folders import default_log, prepare_log
 
     sc = load_scenario(path, overrides, controller=controller, notes=notes)

@@ -145,7 +145,7 @@ def run_suite(
     instead) x entry not yet in ``folder``'s manifest on ``executor`` (default: local processes), each
     kept as it finishes; then write the scorecard (JSON, Markdown) and the figures. ``progress(done,
     failed, total, executed_now)`` after each run; ``stop()`` True ends it early (``interrupted``)."""
-    from auvctl.config.scenario import parse_scenario
+    from auvctl.config.reading import parse_scenario
     from auvctl.config.strict_yaml import dump
     from auvctl.io.atomic import check_folder, check_target
     from auvctl.io.study_folder import prepare_study_folder
@@ -207,7 +207,7 @@ def build_scorecard(loaded: LoadedSuite, entries: Sequence[Entry], seeds: dict[s
                     rows: Sequence[dict], confidence: float = 0.95) -> dict[str, Any]:
     """The scorecard of a suite run from its manifest rows (``auvctl.analysis.scorecard``)."""
     from auvctl.analysis.scorecard import SCORECARD_FORMAT, CostModel, case_results, overall
-    from auvctl.config.scenario import parse_scenario, read_scenario_text
+    from auvctl.config.reading import parse_scenario, read_scenario_text
     from auvctl.engine.bind import KERNEL_LOOPS, source_hash
 
     spec = loaded.spec

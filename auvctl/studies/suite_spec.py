@@ -180,7 +180,7 @@ def load_suite(name: str | Path = DEFAULT_SUITE) -> LoadedSuite:
 def case_rows(loaded: LoadedSuite) -> list[dict[str, Any]]:
     """Each case of a loaded suite as a row (``auvctl suite list``): id, duration [s], seeds, envelope,
     description."""
-    from auvctl.config.scenario import load_scenario
+    from auvctl.config.reading import load_scenario
 
     rows = []
     for case in loaded.spec.cases:
@@ -227,7 +227,7 @@ def case_scenario(loaded: LoadedSuite, case: Case, seed: int, entry: Entry, sear
     """The scenario of ``case`` at ``seed`` run by ``entry`` (its controller, then its overrides); an
     invalid combination is an ``AuvctlError`` naming the case, seed and entry."""
     from auvctl.config.overlay import with_params
-    from auvctl.config.scenario import parse_scenario, read_scenario_text
+    from auvctl.config.reading import parse_scenario, read_scenario_text
     from auvctl.studies.sweep import yaml_text
 
     path = loaded.scenario_path(case.id)

@@ -173,7 +173,7 @@ class SweepRun:
 def expand(spec: SweepSpec, base_dir: Path) -> list[SweepRun]:
     """Every run of ``spec``, validated (a value that makes an invalid scenario is a ``ScenarioError``
     naming the run), in the order controller, grid point, sample."""
-    from auvctl.config.scenario import parse_scenario, read_scenario_text
+    from auvctl.config.reading import parse_scenario, read_scenario_text
     from auvctl.controllers import get_controller
 
     path = (base_dir / spec.scenario) if not Path(spec.scenario).is_absolute() else Path(spec.scenario)
@@ -211,8 +211,8 @@ def check_sweep(spec: SweepSpec, base_dir: Path, options: Mapping[str, str], sou
     checked to be a place in it that takes every grid value (a random axis: its first draw): an error
     names the option that gave the axis (``options``: by key, e.g. ``--grid``), else the sweep file's
     line (``source``), rather than a run and a scenario line.
-    ``import_plugins``: see ``auvctl.config.scenario.parse_scenario`` (validate imports nothing)."""
-    from auvctl.config.scenario import load_scenario, parse_scenario
+    ``import_plugins``: see ``auvctl.config.reading.parse_scenario`` (validate imports nothing)."""
+    from auvctl.config.reading import load_scenario, parse_scenario
 
     path = Path(spec.scenario) if Path(spec.scenario).is_absolute() else base_dir / spec.scenario
     base = load_scenario(path, spec.set, import_plugins=import_plugins)
@@ -244,7 +244,7 @@ def run_one(run_id: str, scenario_yaml: str, base_dir: str, run_timeout: float |
     With ``log`` (an absolute path) the worker writes the run's log there (``with_log``: atomically; a
     failed write fails the run); ``keep_result``: the record keeps the result (its signals), for the
     driver to log."""
-    from auvctl.config.scenario import parse_scenario
+    from auvctl.config.reading import parse_scenario
 
     sc = parse_scenario(scenario_yaml, "<sweep run>", base_dir=Path(base_dir))
     return execute(RunRequest(sc, run_id=run_id, log=None if log is None else Path(log), transient=transient,
@@ -285,7 +285,7 @@ def run_sweep(
     """Run every run of ``spec`` not yet in ``folder``'s manifest on ``executor`` (default: local
     processes), persisting each as it finishes. ``progress(done, failed, total, executed_now)`` is
     called after each; ``stop()`` returning True ends the sweep early (``interrupted``)."""
-    from auvctl.config.scenario import parse_scenario
+    from auvctl.config.reading import parse_scenario
     from auvctl.config.strict_yaml import dump
     from auvctl.io.study_folder import prepare_study_folder
     from auvctl.studies.batch import warm_up

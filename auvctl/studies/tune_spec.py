@@ -15,10 +15,10 @@ from pydantic import Field, field_validator, model_validator
 
 from auvctl.analysis.metrics import DEFAULT_TRANSIENT
 from auvctl.config.overlay import with_params
-from auvctl.config.scenario import LocatedError, Scenario
+from auvctl.config.scenario import Scenario
 from auvctl.config.specfile import SpecSource, read_spec, top_level_keys, validate_spec
 from auvctl.core.bounds import finite_width
-from auvctl.core.errors import AuvctlError, ScenarioError, ScenarioErrors
+from auvctl.core.errors import AuvctlError, LocatedError, ScenarioError, ScenarioErrors
 from auvctl.core.strict import StrictModel
 from auvctl.studies.objective import parse_constraint, parse_objective
 
@@ -237,7 +237,7 @@ def training_scenarios(spec: TuneSpec, base_dir: Path, file: str = "<tune>",
                        marks: dict | None = None) -> list[Training]:
     """Load every training scenario (``set`` applied) and check that each range's low end, midpoint
     and high end make valid scenarios with the controller; a problem is located at ``params.KEY``."""
-    from auvctl.config.scenario import load_scenario
+    from auvctl.config.reading import load_scenario
     from auvctl.controllers import get_controller
 
     out = []
