@@ -1,5 +1,6 @@
-"""Reading scenario files: their text (the safe reader, UTF-8), the line and column of each key, and
-parsing and loading them into a validated ``Scenario``, every problem at FILE:LINE:COLUMN: key.path.
+"""Reading scenario files: their text (``auvctl.core.files.read_input``, as UTF-8), the line and column
+of each key, and parsing and loading them into a validated ``Scenario``, every problem at
+FILE:LINE:COLUMN: key.path (``--set`` overrides applied on the way: ``auvctl.config.overrides``).
 """
 
 from __future__ import annotations
