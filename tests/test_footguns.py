@@ -19,7 +19,7 @@ from conftest import ROOT, SCENARIOS
 import auvctl
 from auvctl.analysis import render, sweep_stats
 from auvctl.cli.sweep import EPILOG as SWEEP_EPILOG
-from auvctl.config import reading as scenario_module
+from auvctl.config import reading
 from auvctl.core.errors import ScenarioError, ScenarioErrors
 from auvctl.result import HistoryRow
 
@@ -253,12 +253,12 @@ def test_validate_reads_each_input_file_once(monkeypatch):
     from auvctl.cli.info import validate_file
 
     reads: list[str] = []
-    real = scenario_module.read_input
+    real = reading.read_input
     def counted(path, *args, **kwargs):
         reads.append(str(path))
         return real(path, *args, **kwargs)
 
-    monkeypatch.setattr(scenario_module, "read_input", counted)
+    monkeypatch.setattr(reading, "read_input", counted)
     sweep = SCENARIOS / "sweeps" / "paper_case2_robustness.yaml"
     validate_file(sweep, [], None, [])
     assert reads.count(str(sweep)) == 1 and len(reads) == len(set(reads)) == 2  # the sweep, then its scenario
