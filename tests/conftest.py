@@ -1,4 +1,4 @@
-"""Shared fixtures: the repository's paths, cached simulations of the shipped scenarios, and the
+"""Shared fixtures: cached simulations of the shipped scenarios, and the
 command line run in this process (``auvctl_cli``)."""
 
 from __future__ import annotations
@@ -12,10 +12,7 @@ import pytest
 from typer.testing import CliRunner
 
 import auvctl
-
-ROOT = Path(__file__).resolve().parents[1]
-SCENARIOS = ROOT / "scenarios"
-BAD = Path(__file__).resolve().parent / "data" / "bad"
+from tests.paths import SCENARIOS
 
 _cache: dict = {}
 

@@ -13,7 +13,7 @@ import auvctl
 from auvctl.analysis.accuracy import AccuracyRule
 from auvctl.config.scenario import IntegratorSpec
 from auvctl.core import strict_json
-from tests.conftest import ROOT, SCENARIOS
+from tests.paths import ROOT, SCENARIOS
 
 REFERENCE = strict_json.loads((ROOT / "tests" / "data" / "accuracy_reference.json").read_text())
 SHIPPED = sorted(path.stem for path in SCENARIOS.glob("*.yaml"))

@@ -19,7 +19,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import SCENARIOS
 from typer.testing import CliRunner
 
 import auvctl
@@ -27,6 +26,7 @@ from auvctl.analysis.html import inline_svg, table_html
 from auvctl.analysis.render import Column, Role, Styled, Table
 from auvctl.cli import app
 from auvctl.studies.compare import compare
+from tests.paths import SCENARIOS
 
 runner = CliRunner()
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")

@@ -11,7 +11,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import ROOT
 from junitparser import Failure, JUnitXml, Skipped
 from typer.testing import CliRunner
 
@@ -23,6 +22,7 @@ from auvctl.core.outcome import Reason, Status
 from auvctl.io.log import write_log
 from auvctl.io.study_folder import HISTORY, MANIFEST
 from auvctl.result import RunRecord, SimulationResult
+from tests.paths import ROOT
 
 runner = CliRunner()
 

@@ -17,8 +17,8 @@ from auvctl.analysis.metrics import METRICS, Metric, check_metric, compute_metri
 from auvctl.cli import app
 from auvctl.io.log import read_log
 from auvctl.result import SimulationResult
+from tests.paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()
 
 

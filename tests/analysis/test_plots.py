@@ -11,7 +11,6 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
-from conftest import SCENARIOS
 
 import auvctl
 from auvctl.analysis.plots import (
@@ -25,6 +24,7 @@ from auvctl.analysis.plots import (
     pyplot,
 )
 from auvctl.io.log import read_log, write_log
+from tests.paths import SCENARIOS
 
 CONTROLLERS = ("neso_backstepping", "smc")
 DURATION = 30.0  # [s] longer than the default start-up zoom (20 s)

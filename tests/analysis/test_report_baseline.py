@@ -8,13 +8,13 @@ import json
 from pathlib import Path
 
 import pytest
-from conftest import SCENARIOS
 from typer.testing import CliRunner
 
 from auvctl.analysis.report import parse_allow_mismatch
 from auvctl.cli import app
 from auvctl.core.errors import AuvctlError
 from auvctl.result import scenario_hash
+from tests.paths import SCENARIOS
 
 runner = CliRunner()
 

@@ -14,13 +14,13 @@ from pathlib import Path
 
 import pytest
 import typer
-from conftest import BAD, SCENARIOS
 from rich.console import Console
 
 from auvctl.cli import app, console
 from auvctl.cli.help import EXAMPLES
 from auvctl.controllers import list_controllers
 from auvctl.vehicles import list_vehicles
+from tests.paths import BAD, SCENARIOS
 
 # COLUMNS=80 is what a CI runner may export: the policy must not depend on it being absent
 ENV = {**{k: v for k, v in os.environ.items() if k != "NO_COLOR"}, "COLUMNS": "80"}

@@ -33,8 +33,9 @@ import pytest
 import auvctl
 from auvctl.core.errors import StorageError
 from auvctl.io.jsonl import append_lines, read_objects
+from tests.paths import FAULTS
 
-DATA = Path(__file__).resolve().parent / "data" / "faults"
+DATA = FAULTS
 BASE = DATA / "base.yaml"
 EXIT_IO = 74
 

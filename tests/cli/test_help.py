@@ -15,9 +15,9 @@ from pathlib import Path
 
 import pytest
 import typer.main
-from conftest import ROOT
 
 from auvctl.cli import COMMANDS, app_for
+from tests.paths import ROOT
 
 EXAMPLES = [(function.__name__, line.strip()) for function, epilog in COMMANDS
             for line in epilog.splitlines() if line.strip().startswith("auvctl ")]

@@ -19,10 +19,10 @@ from pathlib import Path
 
 import h5py
 import pytest
-from conftest import SCENARIOS
 
 from auvctl.analysis.render import csv_text, markdown_table
 from auvctl.core.errors import ScenarioError, printable, shown
+from tests.paths import SCENARIOS
 
 CASE2 = SCENARIOS / "paper_case2.yaml"
 RAW = re.compile("[\x00-\x09\x0b-\x1f\x7f-\x9f\u202a-\u202e\u2066-\u2069]")  # what no output may carry

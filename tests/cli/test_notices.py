@@ -14,7 +14,6 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import ROOT, SCENARIOS
 
 import auvctl
 from auvctl.analysis import render, sweep_stats
@@ -22,6 +21,7 @@ from auvctl.cli.sweep import EPILOG as SWEEP_EPILOG
 from auvctl.config import scenario as scenario_module
 from auvctl.core.errors import ScenarioError, ScenarioErrors
 from auvctl.result import HistoryRow
+from tests.paths import ROOT, SCENARIOS
 
 ENV = {**{k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}, "COLUMNS": "80"}
 CASE1, CASE2 = SCENARIOS / "paper_case1.yaml", SCENARIOS / "paper_case2.yaml"

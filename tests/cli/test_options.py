@@ -3,11 +3,12 @@
 
 from __future__ import annotations
 
-from conftest import SCENARIOS, run_cached
 from typer.testing import CliRunner
 
 from auvctl.cli import app
 from auvctl.io.log import write_log
+from tests.conftest import run_cached
+from tests.paths import SCENARIOS
 
 runner = CliRunner()
 CASE1 = str(SCENARIOS / "paper_case1.yaml")

@@ -7,13 +7,14 @@ import json
 import struct
 
 import pytest
-from conftest import SCENARIOS, run_cached
 from typer.testing import CliRunner
 
 from auvctl.analysis.plots import figure_path, figure_signals, plot_logs, pyplot
 from auvctl.cli import app
 from auvctl.core.errors import AuvctlError
 from auvctl.io.log import write_log
+from tests.conftest import run_cached
+from tests.paths import SCENARIOS
 
 runner = CliRunner()
 

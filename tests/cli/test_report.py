@@ -13,7 +13,6 @@ from pathlib import Path
 
 import h5py
 import pytest
-from conftest import ROOT
 from typer.testing import CliRunner
 
 from auvctl.analysis import render
@@ -34,6 +33,7 @@ from auvctl.cli import app
 from auvctl.core.errors import AuvctlError
 from auvctl.core.outcome import Status
 from auvctl.result import RunRecord
+from tests.paths import ROOT
 
 runner = CliRunner()
 BIN = Path(sys.executable).parent  # the environment's console scripts (auvctl)

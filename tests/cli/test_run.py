@@ -11,13 +11,13 @@ from pathlib import Path
 
 import h5py
 import pytest
-from conftest import BAD, SCENARIOS
 from typer.testing import CliRunner
 
 import auvctl
 from auvctl.analysis.metrics import compute_metrics
 from auvctl.cli import app
 from auvctl.io.log import metrics_path, read_log, read_stored_metrics
+from tests.paths import BAD, SCENARIOS
 
 runner = CliRunner()
 
@@ -120,7 +120,7 @@ def test_validate_help_says_allow_plugins_imports_nothing_there():
 
 
 def test_validate_checks_every_file_and_fails_if_any_is_bad():
-    bad = Path(__file__).resolve().parent / "data" / "bad" / "typo_key.yaml"
+    bad = BAD / "typo_key.yaml"
     r = invoke("validate", str(SCENARIOS / "paper_case1.yaml"), str(bad), str(SCENARIOS / "paper_case2.yaml"))
     assert r.exit_code == 2
     assert r.stdout.count(": ok: ") == 2 and "plant paper" in r.stdout

@@ -11,13 +11,12 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-from pathlib import Path
 
 from typer.testing import CliRunner
 
 from auvctl.cli import COMMANDS, app, app_for
+from tests.paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 NEVER = ("scipy.linalg", "scipy.integrate", "matplotlib", "xarray", "h5netcdf", "dask", "distributed", "pandas")
 # every module the `run` command imports before it simulates (auvctl.cli.run imports them in its body)
 RUN_PATH = ("auvctl.cli", "auvctl.config.scenario", "auvctl.core.strict_json", "auvctl.io.log",

@@ -8,13 +8,13 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import SCENARIOS
 
 import auvctl
 from auvctl.config.overlay import read_overlay
 from auvctl.core.errors import AuvctlError
 from auvctl.studies.compare import compare
 from auvctl.studies.tune import read_history
+from tests.paths import SCENARIOS
 
 CASE2 = SCENARIOS / "paper_case2.yaml"
 
@@ -73,7 +73,7 @@ def test_compare_tuned_folder_and_params(tuned, tmp_path):
 
 
 def test_tune_takes_the_shared_figure_options(tmp_path):
-    from conftest import invoke_cli
+    from tests.conftest import invoke_cli
 
     args = ["tune", str(CASE2), "-c", "smc", "-p", "controller.gains.kT=0.2:10:log", "--objective", "pos_err_rms",
             "--budget", "2", "--method", "random", "--set", "duration=5", "--workers", "1"]

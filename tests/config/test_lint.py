@@ -10,11 +10,11 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import SCENARIOS
 
 import auvctl
 from auvctl.config.lint import lint_scenario, piece_references
 from auvctl.config.scenario import parse_scenario
+from tests.paths import SCENARIOS
 
 ENV = {**os.environ, "COLUMNS": "80"}
 # A 1 m/s straight line for 100 s, the paper's controller and guidance gains (kx = ky = 0.1 m/s).

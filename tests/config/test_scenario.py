@@ -10,7 +10,6 @@ import re
 
 import pytest
 import yaml
-from conftest import ROOT, SCENARIOS
 from pydantic import ValidationError
 
 import auvctl
@@ -20,6 +19,7 @@ from auvctl.config.strict_yaml import load as load_yaml
 from auvctl.core.errors import ScenarioError, ScenarioErrors
 from auvctl.physics.lumped import VehicleParams
 from auvctl.physics.trajectory import TrajectorySpec
+from tests.paths import ROOT, SCENARIOS
 
 
 @pytest.mark.parametrize("name", ["paper_case1", "paper_case2", "paper_case2_printed"])

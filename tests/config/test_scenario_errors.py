@@ -16,12 +16,12 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
-from conftest import BAD, ROOT
 
 import auvctl
 from auvctl.config.scenario import MAX_SCENARIO_BYTES
 from auvctl.config.strict_yaml import MAX_NODES
 from auvctl.core.errors import ScenarioError, ScenarioErrors
+from tests.paths import BAD, ROOT
 
 BAD_FILES = sorted(BAD.glob("*.yaml"))
 LINE = "trajectory:\n  pieces:\n    - {type: line, start: [0.0, 0.0], velocity: [1.0, 0.0], duration: 10.0}\n"

@@ -9,13 +9,13 @@ numpy or the models' own checks.
 from __future__ import annotations
 
 import yaml
-from conftest import SCENARIOS
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from auvctl.config.scenario import Scenario, parse_scenario
 from auvctl.config.strict_yaml import load as load_yaml
 from auvctl.core.errors import ScenarioError, ScenarioErrors
+from tests.paths import SCENARIOS
 
 SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 

@@ -12,7 +12,6 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from conftest import BAD, ROOT, SCENARIOS
 from jsonschema import Draft202012Validator, ValidationError
 from typer.testing import CliRunner
 
@@ -27,6 +26,7 @@ from auvctl.controllers.smc import SMC
 from auvctl.core.errors import ScenarioErrors
 from auvctl.core.outcome import Reason
 from auvctl.result import RunRecord
+from tests.paths import BAD, ROOT, SCENARIOS
 
 SCHEMAS = ROOT / "schemas"
 KINDS = ("scenario", "sweep", "tune")  # the files' schemas; "run" is a run's JSON row (schemas/run.json)

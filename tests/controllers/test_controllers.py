@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import SCENARIOS
 
 import auvctl
 from auvctl.analysis.metrics import compute_metrics
 from auvctl.engine.closed_loop import N_PLANT
 from auvctl.engine.loop import ClosedLoop
+from tests.paths import SCENARIOS
 
 # Case 2's first 90 s: the initial offset, and the velocity jump at t = 50 s.
 SHORT = ["duration=90"]

@@ -7,7 +7,6 @@ import math
 
 import numpy as np
 import pytest
-from conftest import SCENARIOS
 
 import auvctl
 from auvctl.analysis.metrics import compute_metrics
@@ -25,6 +24,7 @@ from auvctl.controllers.los_pid import (
 from auvctl.engine.loop import ClosedLoop
 from auvctl.physics.guidance import GuidanceParams
 from auvctl.physics.lumped import ActuatorParams, VehicleParams
+from tests.paths import SCENARIOS
 
 LOS_PID_DEFAULTS = ["controller.name=los_pid", "controller.gains=null", "controller.options=null"]
 

@@ -20,7 +20,6 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import BAD, ROOT, SCENARIOS
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -42,6 +41,7 @@ from auvctl.physics import trajectory
 from auvctl.physics.currents import CurrentSpec
 from auvctl.physics.sensors import SensorSpec
 from auvctl.simulation import log_times
+from tests.paths import BAD, ROOT, SCENARIOS
 
 LINE10 = ("name: b\ntrajectory:\n  pieces:\n"
           "    - {type: line, start: [0.0, 0.0], velocity: [1.0, 0.0], duration: 10.0}\n")

@@ -11,7 +11,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import SCENARIOS
 
 import auvctl
 from auvctl.controllers import (
@@ -32,6 +31,7 @@ from auvctl.core.registry import NonConformingError
 from auvctl.vehicles import UnknownVehicleError, get_vehicle, list_vehicles
 from auvctl.vehicles import temporary as temporary_vehicles
 from auvctl.vehicles.paper import PAPER
+from tests.paths import SCENARIOS
 
 BUILT_INS = ("neso_backstepping", "no_neso", "smc")
 

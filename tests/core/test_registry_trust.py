@@ -18,7 +18,6 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from conftest import ROOT
 
 import auvctl
 from auvctl.config.overlay import with_params
@@ -31,6 +30,7 @@ from auvctl.studies.sweep import SweepSpec, expand, read_done
 from auvctl.studies.tune import run_tune
 from auvctl.studies.tune_spec import TuneSpec
 from auvctl.vehicles import get_vehicle
+from tests.paths import ROOT
 
 MARKER = "IMPORTED"
 # Imported only with the opt-in: leaves MARKER beside itself and prints on stdout (like `import this`).

@@ -13,7 +13,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import ROOT
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
@@ -29,6 +28,7 @@ from auvctl.io.jsonl import append_line
 from auvctl.io.log import read_stored_metrics, write_log, write_metrics_json
 from auvctl.io.study_folder import HISTORY, MANIFEST
 from auvctl.result import RunRecord, SimulationResult
+from tests.paths import ROOT
 
 runner = CliRunner()
 NONFINITE = [math.nan, math.inf, -math.inf]

@@ -6,7 +6,6 @@ first-class function. Only the last test compiles: numba compiles on a dispatche
 from __future__ import annotations
 
 import pytest
-from conftest import SCENARIOS
 
 from auvctl.controllers import get_controller
 from auvctl.engine.bind import KERNEL_LOOPS, Bindings, bind, first_class_dispatcher, source_hash
@@ -16,6 +15,7 @@ from auvctl.engine.kernels.rk4 import rk4_run
 from auvctl.engine.kernels.rosenbrock import ros_run
 from auvctl.engine.kernels.sampled import sampled_run
 from auvctl.vehicles import get_vehicle
+from tests.paths import SCENARIOS
 
 pytest.importorskip("numba")
 CASE2 = SCENARIOS / "paper_case2.yaml"

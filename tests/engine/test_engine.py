@@ -12,13 +12,13 @@ import types
 
 import numpy as np
 import pytest
-from conftest import SCENARIOS
 
 import auvctl
 from auvctl.controllers import get_controller, temporary
 from auvctl.controllers.smc import SMC, smc_rhs
 from auvctl.engine.bind import CompileEvent, compile_notices
 from auvctl.physics.lumped import PLANT_STATES
+from tests.paths import SCENARIOS
 
 SHORT = ["duration=3"]  # the start-up transient: the observer's fastest motion
 

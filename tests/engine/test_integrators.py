@@ -9,7 +9,6 @@ import functools
 
 import numpy as np
 import pytest
-from conftest import SCENARIOS
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -20,6 +19,7 @@ from auvctl.engine.kernels.rk4 import rk4_run
 from auvctl.engine.kernels.rosenbrock import ros_run
 from auvctl.engine.kernels.sampled import sampled_run
 from auvctl.studies.runs import failed_result
+from tests.paths import SCENARIOS
 
 CASE2 = SCENARIOS / "paper_case2.yaml"
 

@@ -9,7 +9,7 @@ import pytest
 
 import auvctl
 from auvctl.engine.kernels import rosenbrock as ros
-from tests.conftest import SCENARIOS
+from tests.paths import SCENARIOS
 
 
 def step(f, dfdy, dfdt, t: float, y: float, h: float) -> np.ndarray:

@@ -10,7 +10,6 @@ import math
 
 import numpy as np
 import pytest
-from conftest import SCENARIOS
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pydantic import Field
@@ -26,6 +25,7 @@ from auvctl.engine.closed_loop import N_PLANT
 from auvctl.engine.drivers import Segment, integrate_scipy
 from auvctl.engine.loop import ClosedLoop
 from auvctl.io.log import read_log, write_log
+from tests.paths import SCENARIOS
 
 CASE2 = SCENARIOS / "paper_case2.yaml"
 PERIOD = 0.05  # [s]: 20 Hz, where plain Newton two-cycled across the NESO's tanh

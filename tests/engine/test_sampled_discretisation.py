@@ -11,7 +11,6 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 import scipy.linalg
-from conftest import SCENARIOS
 from pydantic import Field
 
 import auvctl
@@ -26,6 +25,7 @@ from auvctl.engine.kernels.sampled import DISCRETISATIONS, fd_step
 from auvctl.engine.loop import ClosedLoop
 from auvctl.physics.lumped import PLANT_STATES
 from auvctl.simulation import sampling_stability
+from tests.paths import SCENARIOS
 
 CASE2 = SCENARIOS / "paper_case2.yaml"
 U = PLANT_STATES.index("u")

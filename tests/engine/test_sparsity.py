@@ -11,7 +11,6 @@ import dataclasses
 
 import numpy as np
 import pytest
-from conftest import SCENARIOS
 
 import auvctl
 from auvctl.controllers import get_controller, list_controllers, temporary
@@ -21,6 +20,7 @@ from auvctl.engine.loop import ClosedLoop
 from auvctl.engine.sparsity import colouring, pattern
 from auvctl.physics.lumped import PLANT_STATES
 from auvctl.vehicles import list_vehicles
+from tests.paths import SCENARIOS
 
 CASE2 = SCENARIOS / "paper_case2.yaml"
 PAIRS = [(c.name, v.name) for c in list_controllers() for v in list_vehicles()]

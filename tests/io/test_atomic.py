@@ -14,7 +14,6 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
-from conftest import SCENARIOS
 
 import auvctl
 from auvctl.core.errors import AuvctlError, OutputError
@@ -23,8 +22,8 @@ from auvctl.io.atomic import TMP_SUFFIX, atomic_write, atomic_write_text, check_
 from auvctl.io.jsonl import read_objects
 from auvctl.io.log import write_log
 from auvctl.io.study_folder import MANIFEST, SWEEP_RUNS, SWEEP_SPEC, prepare_study_folder
+from tests.paths import FAULTS, SCENARIOS
 
-FAULTS = Path(__file__).resolve().parent / "data" / "faults"
 BASE = FAULTS / "base.yaml"  # one second of Case 2 with SMC
 
 

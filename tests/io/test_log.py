@@ -22,7 +22,7 @@ from auvctl.result import GROUPS, SimulationResult
 
 @pytest.fixture(scope="module")
 def short_result(tmp_path_factory):
-    from conftest import SCENARIOS
+    from tests.paths import SCENARIOS
 
     sc = auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", ["duration=60"])
     return auvctl.simulate(sc)
@@ -174,7 +174,7 @@ def test_unknown_compression_is_refused(short_result, tmp_path):
     with pytest.raises(ValueError, match="unknown log compression 'zstd'"):  # a log of no samples too
         write_log(dataclasses.replace(short_result, time=np.empty(0), signals={}, units={}), tmp_path / "e.h5",
                   compression="zstd")  # type: ignore[arg-type]
-    from conftest import SCENARIOS
+    from tests.paths import SCENARIOS
 
     with pytest.raises(ScenarioErrors, match="logging.compression"):
         auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", ["logging.compression=zstd"])
@@ -213,9 +213,8 @@ def test_a_run_and_a_sweep_store_their_logs_as_the_scenario_asks(short_scenario_
 
 
 def test_a_comparison_stores_its_logs_as_the_scenario_asks(tmp_path):
-    from conftest import SCENARIOS
-
     from auvctl.studies.compare import compare
+    from tests.paths import SCENARIOS
 
     sc = auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", ["duration=5", "logging.compression=gzip"])
     comp = compare(sc, ["neso_backstepping", "smc"], out_dir=tmp_path)

@@ -13,8 +13,6 @@ import h5py
 import numpy as np
 import pytest
 import xarray as xr
-from conftest import run_cached
-from test_nonfinite import synthetic
 
 from auvctl.analysis.metrics import compute_metrics
 from auvctl.controllers.check import ControllerCheckError
@@ -22,6 +20,8 @@ from auvctl.controllers.neso_backstepping import NESO_BACKSTEPPING
 from auvctl.engine.loop import controller_logged
 from auvctl.io.log import read_log, write_log
 from auvctl.result import SimulationResult
+from tests.conftest import run_cached
+from tests.core.test_strict_json import synthetic
 
 
 @pytest.fixture(scope="module")

@@ -17,10 +17,8 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from conftest import ROOT
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from test_nonfinite import synthetic
 from typer.testing import CliRunner
 
 from auvctl.analysis import render
@@ -33,6 +31,8 @@ from auvctl.io.log import read_log, read_stored_metrics, write_log
 from auvctl.io.study_folder import HISTORY, MANIFEST
 from auvctl.result import RunRecord
 from auvctl.studies.tune import read_history
+from tests.core.test_strict_json import synthetic
+from tests.paths import ROOT
 
 runner = CliRunner()
 

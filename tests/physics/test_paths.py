@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 import math
 import re
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,9 +23,9 @@ from auvctl.physics.paths import path_errors
 from auvctl.physics.trajectory import ARC, LINE, PieceError, Trajectory, TrajectorySpec
 from auvctl.physics.units import ExpressionError, parse_angle
 from auvctl.result import SimulationResult
+from tests.paths import SCENARIOS
 
 PI = math.pi
-SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 
 
 def traj(*pieces: dict) -> Trajectory:

@@ -7,7 +7,6 @@ import json
 import math
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -31,8 +30,8 @@ from auvctl.physics.trajectory import (
     TrajectorySpec,
     trajectory_eval,
 )
+from tests.paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"
 PI = math.pi
 

@@ -16,12 +16,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import ROOT
 
 from auvctl.controllers import check_controller, list_controllers
 from auvctl.vehicles import check_vehicle, list_vehicles
 from auvctl.vehicles.check import VehicleCheckError
 from auvctl.vehicles.paper import PAPER, plant_rhs
+from tests.paths import ROOT
 
 PACKAGE = ROOT / "auvctl"
 

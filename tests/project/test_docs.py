@@ -30,10 +30,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import pytest
-from conftest import ROOT
 
 import auvctl
 from auvctl.config.strict_yaml import load as load_yaml
+from tests.paths import ROOT
 
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 LINKED = ("scenarios", "examples", "results", "schemas", "bench")  # what the pages' commands read

@@ -8,13 +8,13 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from conftest import ROOT
 
 import auvctl
 from auvctl.analysis.metrics import compute_metrics
 from auvctl.controllers import check_controller, get_controller
 from auvctl.controllers.check import ControllerCheckError
 from auvctl.studies.compare import compare
+from tests.paths import ROOT
 
 DOC = ROOT / "docs" / "controllers.md"
 

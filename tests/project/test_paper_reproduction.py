@@ -7,7 +7,8 @@ import json
 import sys
 
 import pytest
-from conftest import ROOT
+
+from tests.paths import ROOT
 
 
 def _load_script():

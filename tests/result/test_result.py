@@ -22,8 +22,7 @@ from auvctl.io.study_folder import HISTORY, MANIFEST
 from auvctl.result import HISTORY_SCHEMA, ROW_SCHEMA, HistoryRow, ManifestRow, RunRecord
 from auvctl.studies.runs import RunRequest, execute
 from auvctl.studies.tune import read_history
-
-ROOT = Path(__file__).resolve().parents[1]
+from tests.paths import ROOT
 
 texts = st.text(max_size=20)
 seconds = st.none() | st.floats(min_value=0, max_value=1e6, allow_nan=False)

@@ -10,7 +10,6 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import SCENARIOS, run_cached
 
 import auvctl
 from auvctl.core.errors import AuvctlError, OutputError
@@ -18,6 +17,8 @@ from auvctl.io.log import read_log, write_log, write_metrics_json
 from auvctl.result import UnknownSignalError
 from auvctl.studies.compare import compare
 from auvctl.studies.frames import read_sweep, read_tune
+from tests.conftest import run_cached
+from tests.paths import SCENARIOS
 
 
 @pytest.fixture(scope="module")

@@ -12,10 +12,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import SCENARIOS, run_cached
 
 import auvctl
 from auvctl.analysis.metrics import compute_metrics
+from tests.conftest import run_cached
+from tests.paths import SCENARIOS
 
 NO_NESO = ("controller.name=no_neso", "controller.gains={}", "controller.options={}")
 

@@ -12,7 +12,6 @@ import sys
 import h5py
 import numpy as np
 import pytest
-from conftest import SCENARIOS
 
 import auvctl
 from auvctl.config.scenario import LimitsSpec, Scenario
@@ -22,6 +21,7 @@ from auvctl.core.outcome import Reason, Status
 from auvctl.engine.drivers import Bounds, Limits, Outcome
 from auvctl.io.log import read_log
 from auvctl.result import SimulationResult
+from tests.paths import SCENARIOS
 
 CASE2 = SCENARIOS / "paper_case2.yaml"
 RAISED = ["limits.max_position_error=1e300", "limits.max_speed=1e300", "limits.max_state=1e300"]

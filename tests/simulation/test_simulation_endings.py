@@ -20,7 +20,6 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from conftest import SCENARIOS
 
 import auvctl
 from auvctl.core.errors import OutputError
@@ -29,6 +28,7 @@ from auvctl.io.atomic import TMP_SUFFIX, check_output, clean_stale_temporaries
 from auvctl.io.log import read_log, write_log
 from auvctl.simulation import simulate
 from auvctl.studies.compare import compare
+from tests.paths import SCENARIOS
 
 CASE2 = SCENARIOS / "paper_case2.yaml"
 

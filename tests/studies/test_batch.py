@@ -5,15 +5,14 @@ from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
 
 import pytest
 
 import auvctl
 from auvctl.io.jsonl import append_lines
 from auvctl.studies import batch
+from tests.paths import SCENARIOS
 
-SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 CASE2 = SCENARIOS / "paper_case2.yaml"
 
 

@@ -9,7 +9,6 @@ import json
 
 import numpy as np
 import pytest
-from conftest import SCENARIOS
 from typer.testing import CliRunner
 
 import auvctl
@@ -19,6 +18,7 @@ from auvctl.controllers.smc import SMC, smc_rhs
 from auvctl.core.errors import AuvctlError
 from auvctl.io.log import read_log
 from auvctl.studies.compare import compare
+from tests.paths import SCENARIOS
 
 runner = CliRunner()
 

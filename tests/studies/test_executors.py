@@ -29,10 +29,7 @@ from auvctl.studies.executors import DaskExecutor, LocalExecutor, RunFunction, T
 from auvctl.studies.sweep import SweepSpec, read_done, run_sweep
 from auvctl.studies.tune import read_history, run_tune
 from auvctl.studies.tune_spec import TuneSpec
-
-TESTS = Path(__file__).resolve().parent
-SWEEP_DATA = TESTS / "data" / "sweep"
-SCENARIOS = TESTS.parent / "scenarios"
+from tests.paths import ROOT, SCENARIOS, SWEEP_DATA
 
 
 def task(kind: str) -> RunRecord:
@@ -266,4 +263,4 @@ def test_dask_missing_hints_the_install_the_readme_gives(monkeypatch):
     with pytest.raises(AuvctlError) as caught:
         DaskExecutor()
     assert caught.value.hint is not None and "pip install -e '.[dask]'" in caught.value.hint
-    assert "pip install -e '.[dask]'" in (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    assert "pip install -e '.[dask]'" in (ROOT / "README.md").read_text()

@@ -6,11 +6,11 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
-from conftest import SCENARIOS
 from typer.testing import CliRunner
 
 from auvctl.cli import app
 from auvctl.studies.folders import default_log
+from tests.paths import SCENARIOS
 
 runner = CliRunner()
 

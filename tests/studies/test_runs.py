@@ -41,8 +41,9 @@ from auvctl.studies.runs import failed_result, with_log
 from auvctl.studies.sweep import SweepSpec, read_done, run_sweep
 from auvctl.studies.tune import read_history, run_tune
 from auvctl.studies.tune_spec import TuneSpec
+from tests.paths import FAULTS
 
-DATA = Path(__file__).resolve().parent / "data" / "faults"
+DATA = FAULTS
 BASE = DATA / "base.yaml"
 AT_START, MID_RUN, SLOW = "faults:AT_START", "faults:MID_RUN", "faults:SLOW"
 OVERFLOW = ["controller.name=neso_backstepping", "guidance.kx=1e300"]  # the initial controller state overflows

@@ -18,12 +18,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import ROOT
 
 import auvctl
 from auvctl.analysis.metrics import compute_metrics
 from auvctl.analysis.scorecard import CostModel, ranks
 from auvctl.studies.suite_spec import CASE_ID, Entry, case_scenario, content_hash, envelope_values, load_suite
+from tests.paths import ROOT
 
 # A change of any file of a released suite must be a new version (a new folder), never an edit: the hash
 # below is pinned. (Written when the suite was released, from content_hash.)

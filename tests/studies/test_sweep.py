@@ -30,8 +30,9 @@ from auvctl.studies.sweep import (
     run_one,
     run_sweep,
 )
+from tests.paths import ROOT, SWEEP_DATA
 
-DATA = Path(__file__).resolve().parent / "data" / "sweep"
+DATA = SWEEP_DATA
 BASE = "base.yaml"
 
 
@@ -272,7 +273,7 @@ def test_cli_sweep_end_to_end(tmp_path):
 
 
 def test_the_shipped_study_expands_to_160_runs():
-    path = Path(__file__).resolve().parents[1] / "scenarios" / "sweeps" / "paper_case2_robustness.yaml"
+    path = ROOT / "scenarios" / "sweeps" / "paper_case2_robustness.yaml"
     sweep, base_dir = load_sweep(path)
     runs = expand(sweep, base_dir)
     assert len(runs) == 4 * 4 * 10

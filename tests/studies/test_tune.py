@@ -20,10 +20,9 @@ from auvctl.studies.batch import simulate_many
 from auvctl.studies.objective import ObjectiveUndefined, parse_constraint, parse_objective, shortfall
 from auvctl.studies.tune import read_history, run_tune
 from auvctl.studies.tune_spec import TuneSpec, de_plan, load_tune, parse_range
+from tests.paths import ROOT, SWEEP_DATA
 
-ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"
-SWEEP_DATA = Path(__file__).resolve().parent / "data" / "sweep"
 KT = "controller.gains.kT"
 
 

@@ -3,9 +3,8 @@ beyond it. On a log range the closeness is measured on the log scale."""
 
 from __future__ import annotations
 
-from conftest import SCENARIOS
-
 from auvctl.studies.tune_spec import on_bounds, tune_from_scenarios
+from tests.paths import SCENARIOS
 
 
 def spec():

@@ -7,7 +7,6 @@ import math
 
 import numpy as np
 import pytest
-from conftest import SCENARIOS
 
 import auvctl
 from auvctl.config.scenario import parse_scenario
@@ -17,6 +16,7 @@ from auvctl.core.errors import ScenarioErrors
 from auvctl.physics.currents import CurrentSpec, current_eval
 from auvctl.physics.lumped import VehicleParams
 from auvctl.vehicles import Mismatch, get_vehicle, list_vehicles
+from tests.paths import SCENARIOS
 
 CASE2 = SCENARIOS / "paper_case2.yaml"
 

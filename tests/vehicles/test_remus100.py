@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import csv
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,9 +23,10 @@ from auvctl.vehicles.remus100 import (
     remus100_thrust_limit,
     remus100_yaw_limit,
 )
+from tests.paths import DATA
 
 AP = ActuatorParams().to_array()
-PVS_CSV = Path(__file__).parent / "data" / "pvs_remus100_horizontal.csv"  # its source: the .md beside it
+PVS_CSV = DATA / "pvs_remus100_horizontal.csv"  # its source: the .md beside it
 PVS_ROWS = [{k: float(x) for k, x in row.items()} for row in csv.DictReader(PVS_CSV.open())]
 
 
