@@ -1,7 +1,7 @@
 # yaml-language-server: $schema=../schemas/scenario.json
 # A straight line at the REMUS 100's cruise speed across a constant current: the case for integral LOS.
 # Plain LOS (controllers.los_pid.gains.sigma = 0) holds a steady cross-track offset Delta tan(crab angle);
-# ILOS removes it (tests/test_los_pid.py; docs/controllers.md#los_pid).
+# ILOS removes it (tests/controllers/test_los_pid.py; docs/controllers.md#los_pid).
 name: remus_current_los
 description: >
   Straight line xt = 1.5 t, yt = 0 for 400 s on a REMUS 100 plant in a constant 0.2 m/s current

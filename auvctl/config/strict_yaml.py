@@ -20,7 +20,7 @@ values (keys, scalars and collections), so that no file under the size limit tak
 
 Speed: PyYAML's pure-Python scanner and composer take about 5 s for a 1 MB file. Where PyYAML has
 libyaml, ``load`` takes the events from libyaml's C parser and composes them with ``FastComposer``
-(the same nodes, marks and checks as ``StrictLoader``; ``tests/test_bounds.py`` compares them). A
+(the same nodes, marks and checks as ``StrictLoader``; ``tests/core/test_bounds.py`` compares them). A
 syntax error found by libyaml is reported by re-reading the text with PyYAML, in PyYAML's words,
 unless it lies beyond ``PURE_RERUN_CHARS`` characters: then libyaml's words are kept, so that a
 broken large file is refused as fast as a valid one is read.

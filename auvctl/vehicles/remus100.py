@@ -5,7 +5,7 @@ autonomous underwater vehicle", MIT/WHOI MS thesis: the measured vehicle (m = 30
 with explicit dimensional coefficients (his appendix Tables B.1 and C.2-C.10). Second set:
 ``Remus100Params.fossen2021()``, the spheroid-based model of Fossen's Handbook (2021, Sec. 8.4.2) as
 coded in PythonVehicleSimulator (``vehicles/remus100.py``, commit c717e07) and MSS ``VESSELS/remus100.m``,
-reduced to 3 DOF and checked against PVS's accelerations (tests/test_remus100.py). docs/vehicles.md lists
+reduced to 3 DOF and checked against PVS's accelerations (tests/vehicles/test_remus100.py). docs/vehicles.md lists
 every number with its source.
 
 Equations (SNAME notation, body axes at the centre of buoyancy, x_g = y_g = 0):

@@ -3,7 +3,7 @@ item 5): ``bash -n`` finds no syntax error (``uniform(-5,5)`` must be quoted), a
 options and arguments. The cheap ones then run as written, in order, in one scratch folder (so that
 ``report runs/paper_case1.h5`` reads what ``run`` wrote); ``NOT_RUN`` lists the others, each with the
 reason it is not run (minutes-long studies, a Dask scheduler, files a user has). The README's and the
-docs' examples run in the docs test (tests/test_docs.py)."""
+docs' examples run in the docs test (tests/project/test_docs.py)."""
 
 from __future__ import annotations
 
@@ -30,20 +30,20 @@ TUNE_EXAMPLE = ("auvctl tune scenarios/paper_case2.yaml -c smc -p controller.gai
                 "--budget 40 --seed 1 --out runs/tune/smc")
 NOT_RUN = {  # example -> why it is not run here (it is parsed above all the same)
     "auvctl compare scenarios/paper_case2.yaml -m pos_err_rms_after,effort_T --tuned runs/tuned":
-        "needs runs/tuned, one tune per controller (minutes; tests/test_tune_cli.py runs --tuned on a short tune)",
+        "needs runs/tuned, one tune per controller (minutes; tests/cli/test_tune.py runs --tuned on a short tune)",
     "auvctl validate my.yaml --set duration=60": "my.yaml is the user's own scenario",
     "auvctl report runs/case1.h5 --baseline baseline/case1.metrics.json --max-regression 5% --abs-tolerance 0.001":
-        "a log and a baseline the user made (the README's CI example runs the same check in tests/test_docs.py)",
+        "a log and a baseline the user made (the README's CI example is run by tests/project/test_docs.py)",
     "auvctl batch scenarios/*.yaml --workers 2 --json":
         "every shipped scenario, the 690 s lawnmower and the noisy REMUS run among them (about 20 s), and "
         "remus_current_noise ships failing on purpose (exit 3)",
     "auvctl sweep scenarios/sweeps/paper_case2_robustness.yaml": "160 runs (18 s on the project's 2-core machine)",
-    SWEEP_EXAMPLE: "60 runs of the 400 s Case 2 (about 10 s); tests/test_sweep.py runs small sweeps",
+    SWEEP_EXAMPLE: "60 runs of the 400 s Case 2 (about 10 s); tests/studies/test_sweep.py runs small sweeps",
     "auvctl sweep study.yaml --resume --executor dask --scheduler tcp://10.0.0.5:8786":
         "a user's sweep file and a Dask scheduler at an address of theirs",
     "auvctl report runs/sweeps/paper_case2_robustness": "reads the 160-run sweep above, which is not run",
     "auvctl tune results/tuned/smc.tune.yaml": "40 parameter sets on two training scenarios (minutes)",
-    TUNE_EXAMPLE: "40 parameter sets of the 400 s Case 2 (tests/test_tune_cli.py runs short tunes)",
+    TUNE_EXAMPLE: "40 parameter sets of the 400 s Case 2 (tests/cli/test_tune.py runs short tunes)",
     "auvctl tune results/tuned/smc.tune.yaml --executor dask --scheduler tcp://10.0.0.5:8786":
         "a Dask scheduler at an address of the user's, and the tune above",
     "auvctl run scenarios/paper_case2.yaml --params runs/tune/smc/best.yaml": "reads the tune above, not run",

@@ -1,6 +1,6 @@
 """Scenario loading: shipped files validate, overrides apply, the YAML dialect, strict types.
 
-The corpus of invalid scenarios (FILE:LINE:COLUMN: key.path: message) is in test_bad_scenarios.py.
+The corpus of invalid scenarios (FILE:LINE:COLUMN: key.path: message) is in test_scenario_errors.py.
 """
 
 from __future__ import annotations

@@ -22,7 +22,7 @@ def short():
 
 # Largest and final position error [m] on this window. The two backstepping maxima (at t = 24.45 and
 # 25.95 s, inside the window) are the independent reference values of Case 2 (reconstruction
-# reference table; see test_closed_loop.py); the SMC's and the final errors are this implementation's
+# reference table; see tests/simulation/test_simulation.py); the SMC's and the final errors are this implementation's
 # observed values, to 0.2 % like the reference values.
 CLOSES = {"neso_backstepping": (14.03, 0.2749), "no_neso": (14.37, 0.8558), "smc": (7.852, 0.6306)}
 

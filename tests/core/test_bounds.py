@@ -2,7 +2,7 @@
 the duration and ``limits``; no input that is not a regular file is opened; large files are read in
 linear time, by libyaml's parser composed exactly as PyYAML composes.
 
-The invalid members of each class are files in tests/data/bad/ (run by test_bad_scenarios.py, in the
+The invalid members of each class are files in tests/data/bad/ (run by tests/config/test_scenario_errors.py, in the
 library and through ``auvctl validate``); this file holds the boundaries, the properties and the
 special files.
 """

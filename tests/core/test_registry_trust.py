@@ -1,7 +1,7 @@
 """What a scenario may run (issue 14, class 4): a ``module:attribute`` name is code, imported only
 with the opt-in (``--allow-plugins``, ``AUVCTL_ALLOW_PLUGINS=1``, ``auvctl.allow_plugins()``), never
 under ``validate``, and its prints never reach stdout. Installed entry points need no opt-in
-(tests/test_registry.py runs one without it).
+(tests/core/test_registry.py runs one without it).
 
 Every place a name can appear is tried with a module that leaves a marker file when it is imported:
 without the opt-in the marker must never appear.

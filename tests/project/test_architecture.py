@@ -3,7 +3,7 @@ way (the import-linter contract of pyproject.toml), and every registered control
 passes its conformance check.
 
 (That ``auvctl --help`` and the light commands load none of numba, scipy, h5py and matplotlib is
-checked in a subprocess by tests/test_engine.py::test_start_up_imports_no_heavy_library.)
+checked in a subprocess by tests/engine/test_engine.py::test_start_up_imports_no_heavy_library.)
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@ kills its worker or hangs fails alone and its worker is replaced), honour stop()
 records as one fresh process per run; tune evaluates its sets on a Dask cluster started with dask's
 own command line, with the local results and resume.
 
-The orphan guarantee (a killed driver leaves no workers) is tests/test_study_faults.py's
+The orphan guarantee (a killed driver leaves no workers) is tests/studies/test_runs.py's
 ``test_a_killed_sweep_driver_leaves_no_workers``.
 """
 

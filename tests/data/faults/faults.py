@@ -1,4 +1,4 @@
-"""Controllers for the study fault-injection tests (tests/test_study_faults.py): the paper's SMC,
+"""Controllers for the study fault-injection tests (tests/studies/test_runs.py): the paper's SMC,
 except that ``AT_START`` raises while its initial state is computed at a run's start (before the first sample),
 ``MID_RUN`` raises at t > 0.5 s and ``SLOW`` sleeps on every call after t = 0.2 s. Plain Python."""
 

@@ -1,4 +1,4 @@
-# Case 2's first 5 s with the fault-injecting controller of faulty.py (tests/test_sweep.py)
+# Case 2's first 5 s with the fault-injecting controller of faulty.py (tests/studies/test_sweep.py)
 name: sweep_base
 duration: 5.0
 logging:
