@@ -1,12 +1,14 @@
-"""Shared fixtures: cached simulations of the shipped scenarios, and the
-command line run in this process (``auvctl_cli``)."""
+"""Shared fixtures: cached simulations of the shipped scenarios, and the command line run in this
+process (``auvctl_cli``) or, where a test needs a process of its own, in a subprocess (``auvctl_subprocess``)."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
+from typing import Any
 
 import pytest
 from typer.testing import CliRunner
@@ -59,3 +61,20 @@ def invoke_cli(*args: str) -> subprocess.CompletedProcess:
 def auvctl_cli() -> Callable[..., subprocess.CompletedProcess]:
     """The in-process command line (``invoke_cli``): ``r = auvctl_cli("run", path); r.returncode, r.stdout``."""
     return invoke_cli
+
+
+def spawn_cli(*args: str | Path, cwd: Path | None = None, env: Mapping[str, str] | None = None,
+              timeout: float = 300, stdout: int | None = subprocess.PIPE, **popen: Any) -> subprocess.CompletedProcess:
+    """``python -m auvctl ARGS`` in a process of its own, stderr (and stdout, unless given) a pipe, not a terminal;
+    ``env`` is the whole environment (default: this one with ``NO_COLOR=1``). Only for what ``invoke_cli`` cannot
+    give: signals, terminals and streams, exits at process level, a fresh interpreter, a working folder or
+    environment of its own."""
+    environment = {**os.environ, "NO_COLOR": "1"} if env is None else dict(env)
+    return subprocess.run([sys.executable, "-m", "auvctl", *map(str, args)], stdout=stdout, stderr=subprocess.PIPE,
+                          text=True, cwd=cwd, env=environment, timeout=timeout, **popen)
+
+
+@pytest.fixture
+def auvctl_subprocess() -> Callable[..., subprocess.CompletedProcess]:
+    """The command line in a subprocess (``spawn_cli``): ``r = auvctl_subprocess("run", path, cwd=tmp_path)``."""
+    return spawn_cli

@@ -4,8 +4,6 @@ library (junitparser) and a strict XML parser; counts and messages match the che
 from __future__ import annotations
 
 import os
-import subprocess
-import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -22,6 +20,7 @@ from auvctl.core.outcome import Reason, Status
 from auvctl.io.log import write_log
 from auvctl.io.study_folder import HISTORY, MANIFEST
 from auvctl.result import RunRecord, SimulationResult
+from tests.conftest import invoke_cli as cli
 from tests.paths import ROOT
 
 runner = CliRunner()
@@ -123,11 +122,6 @@ def logs(tmp_path_factory):
     result = failed_result()
     write_log(result, folder / "failed.h5", metrics=compute_metrics(result), transient=0.0)
     return folder
-
-
-def cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "auvctl", *args], capture_output=True, text=True, timeout=300,
-                          env={**os.environ, "NO_COLOR": "1"})
 
 
 def test_junit_from_the_command_line_matches_the_fail_lines(logs, tmp_path):

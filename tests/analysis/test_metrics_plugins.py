@@ -5,8 +5,7 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
-import sys
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +16,7 @@ from auvctl.analysis.metrics import METRICS, Metric, check_metric, compute_metri
 from auvctl.cli import app
 from auvctl.io.log import read_log
 from auvctl.result import SimulationResult
+from tests.conftest import spawn_cli
 from tests.paths import ROOT
 
 runner = CliRunner()
@@ -120,9 +120,7 @@ def test_an_entry_point_metric_is_listed_and_computed_and_a_broken_one_reported(
     _fake_distribution(site, "bad_metrics", "not_a_metric = site_metrics:NOT_A_METRIC")
     env = {**os.environ, "PYTHONPATH": str(site), "NO_COLOR": "1"}
 
-    def auvctl(*args: str) -> subprocess.CompletedProcess:
-        return subprocess.run([sys.executable, "-m", "auvctl", *args], capture_output=True, text=True, env=env,
-                              cwd=tmp_path, timeout=300)
+    auvctl = partial(spawn_cli, env=env, cwd=tmp_path)
 
     listed = auvctl("metrics", "--json")
     assert listed.returncode == 0, listed.stderr

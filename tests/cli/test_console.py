@@ -9,7 +9,7 @@ import io
 import os
 import re
 import subprocess
-import sys
+from functools import partial
 from pathlib import Path
 
 import pytest
@@ -20,6 +20,7 @@ from auvctl.cli import app, console
 from auvctl.cli.help import EXAMPLES
 from auvctl.controllers import list_controllers
 from auvctl.vehicles import list_vehicles
+from tests.conftest import spawn_cli
 from tests.paths import BAD, SCENARIOS
 
 # COLUMNS=80 is what a CI runner may export: the policy must not depend on it being absent
@@ -35,10 +36,7 @@ SHORT = {"-f": {"--force"}, "-o": {"--out"}, "-s": {"--set"}, "-m": {"--metrics"
          "-c": {"--controllers", "--controller"}, "-r": {"--random"}, "-p": {"--param"}, "-k": {"--kind"}}
 
 
-def auvctl(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
-    """``python -m auvctl ARGS`` with stdout and stderr as pipes."""
-    return subprocess.run([sys.executable, "-m", "auvctl", *args], capture_output=True, text=True, env=ENV, cwd=cwd,
-                          timeout=300)
+auvctl = partial(spawn_cli, env=ENV)  # stdout and stderr as pipes
 
 
 def assert_error_lines(p: subprocess.CompletedProcess, code: int = 2) -> list[str]:

@@ -33,19 +33,12 @@ import pytest
 import auvctl
 from auvctl.core.errors import StorageError
 from auvctl.io.jsonl import append_lines, read_objects
+from tests.conftest import spawn_cli as cli
 from tests.paths import FAULTS
 
 DATA = FAULTS
 BASE = DATA / "base.yaml"
 EXIT_IO = 74
-
-
-def cli(*args: str | Path, cwd: Path, stdout: int | None = subprocess.PIPE,
-        preexec_fn: Callable[[], None] | None = None, timeout: float = 300) -> subprocess.CompletedProcess:
-    """``auvctl ARGS`` in a real process from ``cwd``; stdout as given (a pipe, a file descriptor)."""
-    env = {**os.environ, "NO_COLOR": "1"}
-    return subprocess.run([sys.executable, "-m", "auvctl", *map(str, args)], stdout=stdout, stderr=subprocess.PIPE,
-                          text=True, cwd=cwd, env=env, preexec_fn=preexec_fn, timeout=timeout)
 
 
 def file_size_limit(size: int) -> Callable[[], None]:

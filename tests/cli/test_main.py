@@ -15,6 +15,7 @@ import subprocess
 import sys
 import textwrap
 import time
+from functools import partial
 from pathlib import Path
 
 import h5py
@@ -22,6 +23,7 @@ import pytest
 
 from auvctl.analysis.render import csv_text, markdown_table
 from auvctl.core.errors import ScenarioError, printable, shown
+from tests.conftest import spawn_cli
 from tests.paths import SCENARIOS
 
 CASE2 = SCENARIOS / "paper_case2.yaml"
@@ -29,9 +31,7 @@ RAW = re.compile("[\x00-\x09\x0b-\x1f\x7f-\x9f\u202a-\u202e\u2066-\u2069]")  # w
 ENV = {**os.environ, "NO_COLOR": "1"}
 
 
-def auvctl(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "auvctl", *args], capture_output=True, text=True, env=ENV,
-                          timeout=timeout)
+auvctl = partial(spawn_cli, env=ENV, timeout=120)
 
 
 def patched(patch: str, *args: str, timeout: float = 120) -> subprocess.CompletedProcess:

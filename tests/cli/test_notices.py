@@ -9,8 +9,7 @@ import hashlib
 import json
 import os
 import re
-import subprocess
-import sys
+from functools import partial
 from pathlib import Path
 
 import pytest
@@ -21,6 +20,7 @@ from auvctl.cli.sweep import EPILOG as SWEEP_EPILOG
 from auvctl.config import scenario as scenario_module
 from auvctl.core.errors import ScenarioError, ScenarioErrors
 from auvctl.result import HistoryRow
+from tests.conftest import spawn_cli
 from tests.paths import ROOT, SCENARIOS
 
 ENV = {**{k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}, "COLUMNS": "80"}
@@ -29,10 +29,7 @@ COMPILING = re.compile(r"^compiling (\S+) on (\S+) \(once; cached\) \.\.\.$", re
 DONE = re.compile(r"^\.\.\. done in [0-9]+\.[0-9] s$", re.M)
 
 
-def cli(*args: str, cwd: Path | None = None, env: dict | None = None) -> subprocess.CompletedProcess:
-    """``python -m auvctl ARGS`` with stdout and stderr as pipes (not terminals)."""
-    return subprocess.run([sys.executable, "-m", "auvctl", *args], capture_output=True, text=True, cwd=cwd,
-                          env=env or ENV, timeout=600)
+cli = partial(spawn_cli, env=ENV, timeout=600)  # stdout and stderr as pipes (not terminals)
 
 
 def error_text(*overrides: str, path: Path = CASE1, controller: str | None = None) -> str:

@@ -33,6 +33,7 @@ from auvctl.cli import app
 from auvctl.core.errors import AuvctlError
 from auvctl.core.outcome import Status
 from auvctl.result import RunRecord
+from tests.conftest import spawn_cli
 from tests.paths import ROOT
 
 runner = CliRunner()
@@ -41,13 +42,6 @@ BIN = Path(sys.executable).parent  # the environment's console scripts (auvctl)
 
 def invoke(*args: str):
     return runner.invoke(app, list(args))
-
-
-def _cli(*args: str, cwd: Path | None = None, env: dict | None = None) -> subprocess.CompletedProcess:
-    """A real process: stdout and stderr apart, stderr not a terminal."""
-    env = {**os.environ, **(env or {})}
-    return subprocess.run([sys.executable, "-m", "auvctl", *args], capture_output=True, text=True, cwd=cwd, env=env,
-                          timeout=300)
 
 
 @pytest.fixture(scope="module")
@@ -113,7 +107,7 @@ def test_thresholds_pass_and_fail(logs):
     ok = invoke("report", str(folder / "neso.h5"), "--fail-if", f"pos_err_max>{value + 1}",
                 "--fail-if", "sat_frac_tau_r>=0.5")
     assert ok.exit_code == 0, ok.output
-    bad = _cli("report", str(folder / "neso.h5"), "--fail-if", f"pos_err_max>{value - 1}", "--format", "json")
+    bad = spawn_cli("report", str(folder / "neso.h5"), "--fail-if", f"pos_err_max>{value - 1}", "--format", "json")
     assert bad.returncode == 1
     assert json.loads(bad.stdout)["checks"]["passed"] is False  # stdout is still only JSON
     line = next(x for x in bad.stderr.splitlines() if x.startswith("FAIL"))
@@ -128,7 +122,7 @@ def test_thresholds_pass_and_fail(logs):
 )
 def test_bad_thresholds_are_usage_errors(logs, expr, fragment):
     folder, _ = logs
-    r = _cli("report", str(folder / "neso.h5"), "--fail-if", expr)
+    r = spawn_cli("report", str(folder / "neso.h5"), "--fail-if", expr)
     assert r.returncode == 2
     assert fragment in r.stderr and "Traceback" not in r.stderr
 
@@ -228,9 +222,9 @@ def test_bad_absolute_tolerances(texts, fragment):
 def test_regression_options_on_the_command_line(logs):
     folder, printed = logs
     neso = folder / "neso.h5"
-    bare = _cli("report", str(neso), "--baseline", str(folder / "neso.metrics.json"), "--max-regression", "5")
+    bare = spawn_cli("report", str(neso), "--baseline", str(folder / "neso.metrics.json"), "--max-regression", "5")
     assert bare.returncode == 2 and "did you mean 5%?" in bare.stderr and "500 %" in bare.stderr
-    alone = _cli("report", str(neso), "--abs-tolerance", "0.001")
+    alone = spawn_cli("report", str(neso), "--abs-tolerance", "0.001")
     assert alone.returncode == 2 and "add --baseline FILE" in alone.stderr
     # the controller with the larger final error fails against the other's baseline; a tolerance as
     # wide as the difference passes it
@@ -302,7 +296,7 @@ def test_baseline_from_run_and_from_report(logs, tmp_path):
     neso_json = folder / "neso.metrics.json"  # written by run beside the log
     assert invoke("report", str(folder / "neso.h5"), "--baseline", str(neso_json)).exit_code == 0
     # smc against neso's metrics: worse on some metric, so the check fails and names it
-    bad = _cli("report", str(folder / "smc.h5"), "--baseline", str(neso_json), "--max-regression", "5%",
+    bad = spawn_cli("report", str(folder / "smc.h5"), "--baseline", str(neso_json), "--max-regression", "5%",
                "--allow-mismatch", "controller")
     assert bad.returncode == 1 and "baseline" in bad.stderr and "allowed 5 %" in bad.stderr
     # a report --format json file as the baseline, entries matched by scenario and controller
@@ -333,7 +327,7 @@ def test_damaged_and_foreign_files_are_input_errors(logs, tmp_path):
     for path, fragment in ((truncated, "truncated or damaged"), (text, "not an HDF5 file"),
                            (corrupt, "damaged"), (foreign, "not an auvctl log"),
                            (tmp_path / "missing.h5", "no such file")):
-        r = _cli("report", str(path))
+        r = spawn_cli("report", str(path))
         assert r.returncode == 2, (path, r.stderr)
         assert fragment in r.stderr and str(path) in r.stderr
         assert "Traceback" not in r.stderr + r.stdout
@@ -364,7 +358,7 @@ def test_metrics_lists_every_metric():
 def test_no_colour_or_animation_off_a_terminal(logs):
     folder, _ = logs
     for env in ({}, {"NO_COLOR": "1"}):
-        r = _cli("report", str(folder / "neso.h5"), "--fail-if", "pos_err_max>1", env=env)
+        r = spawn_cli("report", str(folder / "neso.h5"), "--fail-if", "pos_err_max>1", env={**os.environ, **env})
         assert r.returncode == 1
         assert "\x1b[" not in r.stdout and "\x1b[" not in r.stderr
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import re
 import subprocess
 import sys
@@ -17,6 +16,7 @@ import auvctl
 from auvctl.analysis.metrics import compute_metrics
 from auvctl.cli import app
 from auvctl.io.log import metrics_path, read_log, read_stored_metrics
+from tests.conftest import spawn_cli
 from tests.paths import BAD, SCENARIOS
 
 runner = CliRunner()
@@ -165,16 +165,10 @@ def test_help_keeps_bracketed_and_wrapped_text():
     assert "else the values it shares by name" in text
 
 
-def _auvctl(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    env = {**os.environ, "NO_COLOR": "1"}
-    return subprocess.run([sys.executable, "-m", "auvctl", *args], cwd=cwd, capture_output=True, text=True, env=env,
-                          timeout=300)
-
-
 def test_subprocess_run_case1(tmp_path):
     """The README's first command, as a real process: Case 1 simulated, table printed, log written."""
     log = tmp_path / "case1.h5"
-    p = _auvctl("run", str(SCENARIOS / "paper_case1.yaml"), "--out", str(log), cwd=tmp_path)
+    p = spawn_cli("run", str(SCENARIOS / "paper_case1.yaml"), "--out", str(log), cwd=tmp_path)
     assert p.returncode == 0, p.stderr
     assert "paper_case1 / neso_backstepping" in p.stdout and "pos_err_rms_after" in p.stdout
     assert p.stderr == ""
@@ -184,7 +178,7 @@ def test_subprocess_run_case1(tmp_path):
 
 
 def test_subprocess_bad_input_no_traceback(tmp_path):
-    p = _auvctl("run", str(BAD / "negative_gain.yaml"), cwd=tmp_path)
+    p = spawn_cli("run", str(BAD / "negative_gain.yaml"), cwd=tmp_path)
     assert p.returncode == 2
     assert p.stderr.startswith("error: ") and "Traceback" not in p.stderr
     assert "negative_gain.yaml:8:9: controller.gains.k1: Input should be greater than 0" in p.stderr

@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
+from functools import partial
 from pathlib import Path
 
 import pytest
@@ -14,13 +13,13 @@ from auvctl.config.overlay import read_overlay
 from auvctl.core.errors import AuvctlError
 from auvctl.studies.compare import compare
 from auvctl.studies.tune import read_history
+from tests.conftest import spawn_cli
 from tests.paths import SCENARIOS
 
 CASE2 = SCENARIOS / "paper_case2.yaml"
 
 
-def cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "auvctl", *args], capture_output=True, text=True, timeout=600)
+cli = partial(spawn_cli, timeout=600)
 
 
 @pytest.fixture(scope="module")

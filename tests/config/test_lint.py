@@ -5,8 +5,7 @@ condition, and the first one against what the model does."""
 from __future__ import annotations
 
 import os
-import subprocess
-import sys
+from functools import partial
 
 import numpy as np
 import pytest
@@ -14,6 +13,7 @@ import pytest
 import auvctl
 from auvctl.config.lint import lint_scenario, piece_references
 from auvctl.config.scenario import parse_scenario
+from tests.conftest import spawn_cli
 from tests.paths import SCENARIOS
 
 ENV = {**os.environ, "COLUMNS": "80"}
@@ -34,9 +34,7 @@ def keys(*overrides: str, text: str = LINE) -> list[str]:
     return [f.key_path for f in lint_scenario(parse_scenario(text, "l.yaml", list(overrides)))]
 
 
-def auvctl_cli(*args: str, cwd=None) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "auvctl", *args], capture_output=True, text=True, env=ENV, cwd=cwd,
-                          timeout=300)
+auvctl_cli = partial(spawn_cli, env=ENV)
 
 
 def test_a_plain_scenario_and_the_paper_cases_have_no_findings():

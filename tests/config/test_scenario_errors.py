@@ -21,6 +21,7 @@ import auvctl
 from auvctl.config.scenario import MAX_SCENARIO_BYTES
 from auvctl.config.strict_yaml import MAX_NODES
 from auvctl.core.errors import ScenarioError, ScenarioErrors
+from tests.conftest import spawn_cli
 from tests.paths import BAD, ROOT
 
 BAD_FILES = sorted(BAD.glob("*.yaml"))
@@ -184,10 +185,7 @@ print(json.dumps(codes))
 
 
 def _validate(path: Path) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "auvctl", "validate", str(path)],
-        capture_output=True, text=True, cwd=ROOT, env=ENV, timeout=60,
-    )
+    return spawn_cli("validate", path, cwd=ROOT, env=ENV, timeout=60)
 
 
 def _validate_all(paths: list[Path], out: Path) -> list[subprocess.CompletedProcess]:

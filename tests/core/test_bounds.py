@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import math
 import os
-import subprocess
-import sys
 import threading
 import time
 from collections.abc import Callable
@@ -41,6 +39,7 @@ from auvctl.physics import trajectory
 from auvctl.physics.currents import CurrentSpec
 from auvctl.physics.sensors import SensorSpec
 from auvctl.simulation import log_times
+from tests.conftest import spawn_cli
 from tests.paths import BAD, ROOT, SCENARIOS
 
 LINE10 = ("name: b\ntrajectory:\n  pieces:\n"
@@ -247,15 +246,13 @@ CLI_WITH_A_FIFO = {
 def test_the_cli_refuses_a_fifo_at_once(command, specials, tmp_path):
     fifo = specials["fifo"]
     args = [a.format(fifo=fifo, tmp=tmp_path) for a in CLI_WITH_A_FIFO[command]]
-    r = subprocess.run([sys.executable, "-m", "auvctl", *args], capture_output=True, text=True, cwd=ROOT, env=ENV,
-                       timeout=60)
+    r = spawn_cli(*args, cwd=ROOT, env=ENV, timeout=60)
     assert r.returncode == 2, r.stdout + r.stderr
     assert f"error: {fifo}: is a FIFO (named pipe), not a regular file" in r.stderr, r.stderr
 
 
 def test_the_cli_refuses_a_bound_with_the_located_message():
-    r = subprocess.run([sys.executable, "-m", "auvctl", "validate", str(BAD / "logging_interval_tiny.yaml")],
-                       capture_output=True, text=True, cwd=ROOT, env=ENV, timeout=60)
+    r = spawn_cli("validate", BAD / "logging_interval_tiny.yaml", cwd=ROOT, env=ENV, timeout=60)
     assert r.returncode == 2, r.stdout + r.stderr
     assert "logging_interval_tiny.yaml:7:13: logging.interval: the logging interval 1e-07 s asks for 1e+08 log " \
            "samples over 10 s, more than the limit limits.max_samples = 500000" in r.stderr, r.stderr

@@ -31,6 +31,7 @@ from auvctl.core.registry import NonConformingError
 from auvctl.vehicles import UnknownVehicleError, get_vehicle, list_vehicles
 from auvctl.vehicles import temporary as temporary_vehicles
 from auvctl.vehicles.paper import PAPER
+from tests.conftest import spawn_cli
 from tests.paths import SCENARIOS
 
 BUILT_INS = ("neso_backstepping", "no_neso", "smc")
@@ -213,9 +214,7 @@ def _fake_distribution(root: Path, name: str, target: str) -> None:
 
 
 def _run(args, env_path: Path, cwd: Path) -> subprocess.CompletedProcess:
-    env = {**os.environ, "PYTHONPATH": str(env_path), "NO_COLOR": "1"}
-    return subprocess.run([sys.executable, "-m", "auvctl", *args], capture_output=True, text=True, env=env, cwd=cwd,
-                          timeout=300)
+    return spawn_cli(*args, env={**os.environ, "PYTHONPATH": str(env_path), "NO_COLOR": "1"}, cwd=cwd)
 
 
 def test_entry_point_plugin_is_found_listed_and_compared(tmp_path):

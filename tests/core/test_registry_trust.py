@@ -30,6 +30,7 @@ from auvctl.studies.sweep import SweepSpec, expand, read_done
 from auvctl.studies.tune import run_tune
 from auvctl.studies.tune_spec import TuneSpec
 from auvctl.vehicles import get_vehicle
+from tests.conftest import spawn_cli
 from tests.paths import ROOT
 
 MARKER = "IMPORTED"
@@ -96,8 +97,7 @@ def cli(args: list[str], cwd: Path, allow_env: str | None = None) -> subprocess.
     env["NO_COLOR"] = "1"
     if allow_env is not None:
         env[ALLOW_PLUGINS_ENV] = allow_env
-    return subprocess.run([sys.executable, "-m", "auvctl", *args], capture_output=True, text=True, env=env, cwd=cwd,
-                          timeout=300)
+    return spawn_cli(*args, env=env, cwd=cwd)
 
 
 def assert_refused(message: str, name: str) -> None:

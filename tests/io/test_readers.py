@@ -9,9 +9,6 @@ dataset (never a traceback, nothing on disk changed); a repeated history or mani
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import h5py
@@ -31,16 +28,11 @@ from auvctl.io.log import read_log, read_stored_metrics, write_log
 from auvctl.io.study_folder import HISTORY, MANIFEST
 from auvctl.result import RunRecord
 from auvctl.studies.tune import read_history
+from tests.conftest import invoke_cli as cli
 from tests.core.test_strict_json import synthetic
 from tests.paths import ROOT
 
 runner = CliRunner()
-
-
-def cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
-    """auvctl in a process of its own (stdout and stderr apart)."""
-    return subprocess.run([sys.executable, "-m", "auvctl", *args], capture_output=True, text=True, cwd=cwd,
-                          env={**os.environ, "NO_COLOR": "1"}, timeout=300)
 
 
 def run_row(run_id: str = "a/p000/s0000", **change) -> dict:

@@ -5,8 +5,6 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -467,13 +465,12 @@ def test_unknown_kind_evaluates_to_nan(compiled):
         assert out.tolist() == eval_piece(traj, k, t).tolist()
 
 
-def test_run_with_a_bezier_turn(tmp_path):
+def test_run_with_a_bezier_turn(tmp_path, auvctl_subprocess):
     """auvctl run on a short scenario with a Bezier turn: it succeeds and tracks the turn."""
     text = scenario_text(TURN, "bezier_turn") + "initial_state: {u: 1.0}\nlogging: {interval: 0.5}\n"
     (tmp_path / "turn.yaml").write_text(text)
     log = tmp_path / "turn.h5"
-    command = [sys.executable, "-m", "auvctl", "run", str(tmp_path / "turn.yaml"), "--out", str(log), "--json"]
-    proc = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    proc = auvctl_subprocess("run", tmp_path / "turn.yaml", "--out", log, "--json")
     assert proc.returncode == 0, proc.stderr
     data = json.loads(proc.stdout)
     assert data["status"] == "success" and data["integrator"]["n_segments"] == 3  # restarts at both joins

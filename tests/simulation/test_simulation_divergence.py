@@ -6,9 +6,6 @@ no shipped scenario comes near the default bounds.
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import h5py
 import numpy as np
 import pytest
@@ -212,11 +209,10 @@ def test_shipped_scenarios_stay_a_tenth_inside_the_default_bounds(name, controll
 # Through the CLI
 
 
-def test_cli_run_of_a_diverging_scenario_exits_3_and_keeps_its_log(tmp_path):
+def test_cli_run_of_a_diverging_scenario_exits_3_and_keeps_its_log(tmp_path, auvctl_cli):
     log = tmp_path / "div.h5"
-    r = subprocess.run([sys.executable, "-m", "auvctl", "run", str(CASE2), "--set", "duration=10", "--set",
-                        "integrator.method=rk4", "--set", "integrator.step=5", "--out", str(log)],
-                       capture_output=True, text=True, timeout=300)
+    r = auvctl_cli("run", str(CASE2), "--set", "duration=10", "--set", "integrator.method=rk4", "--set",
+                   "integrator.step=5", "--out", str(log))
     assert r.returncode == 3, r.stderr
     assert "Traceback" not in r.stderr and "beyond limits.max_state = 1e+06" in r.stderr
     back = read_log(log)
@@ -224,7 +220,6 @@ def test_cli_run_of_a_diverging_scenario_exits_3_and_keeps_its_log(tmp_path):
     assert back.failure_time is not None and back.time[-1] <= back.failure_time < 1.0
     with h5py.File(log) as f:
         assert f.attrs["reason"] == "diverged"
-    r = subprocess.run([sys.executable, "-m", "auvctl", "run", str(CASE2), "--set", "duration=10", "--set",
-                        "limits.max_position_error=10", "--out", str(tmp_path / "early.h5"), "--json"],
-                       capture_output=True, text=True, timeout=300)
+    r = auvctl_cli("run", str(CASE2), "--set", "duration=10", "--set", "limits.max_position_error=10", "--out",
+                   str(tmp_path / "early.h5"), "--json")
     assert r.returncode == 3 and '"reason": "diverged"' in r.stdout, r.stdout + r.stderr

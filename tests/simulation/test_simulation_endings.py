@@ -15,6 +15,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from functools import partial
 from pathlib import Path
 
 import h5py
@@ -28,6 +29,7 @@ from auvctl.io.atomic import TMP_SUFFIX, check_output, clean_stale_temporaries
 from auvctl.io.log import read_log, write_log
 from auvctl.simulation import simulate
 from auvctl.studies.compare import compare
+from tests.conftest import spawn_cli
 from tests.paths import SCENARIOS
 
 CASE2 = SCENARIOS / "paper_case2.yaml"
@@ -40,9 +42,7 @@ def short(*overrides: str, duration: float = 10.0):
     return auvctl.load_scenario(CASE2, [f"duration={duration}", *overrides])
 
 
-def cli(*args: str, timeout: float = 120, **kw) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "auvctl", *args], capture_output=True, text=True,
-                          timeout=timeout, **kw)
+cli = partial(spawn_cli, timeout=120)
 
 
 def dataset_hashes(path: Path) -> dict[str, str]:

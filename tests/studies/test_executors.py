@@ -218,7 +218,8 @@ def dask_cluster(tmp_path: Path) -> Iterator[str]:
 
 
 @pytest.mark.slow
-def test_tune_on_a_dask_cluster_gives_the_local_history_fails_alike_and_resumes(tmp_path, dask_cluster):
+def test_tune_on_a_dask_cluster_gives_the_local_history_fails_alike_and_resumes(tmp_path, dask_cluster,
+                                                                                 auvctl_subprocess):
     spec = TuneSpec(scenarios=["paper_case2.yaml"], controller="smc", params={"controller.gains.kT": "0.3:20:log"},
                     objective="pos_err_rms", budget=4, method="random", seed=2, set=["duration=10"])
     local = run_tune(spec, SCENARIOS, tmp_path / "local", workers=1)
@@ -239,19 +240,17 @@ def test_tune_on_a_dask_cluster_gives_the_local_history_fails_alike_and_resumes(
         dask.close()
     assert crashed.evaluations == 2 and crashed.every_set_failed
     assert all(row.runs[0].record.reason == "worker_crashed" for row in crashed.history)
-    cli = subprocess.run([sys.executable, "-m", "auvctl", "tune", str(SCENARIOS / "paper_case2.yaml"), "-c", "smc",
-                          "-p", "controller.gains.kT=0.3:20:log", "--objective", "pos_err_rms", "--budget", "2",
-                          "--method", "random", "--set", "duration=10", "--executor", "dask", "--scheduler",
-                          dask_cluster, "--out", str(tmp_path / "cli")], capture_output=True, text=True, timeout=300)
+    cli = auvctl_subprocess("tune", SCENARIOS / "paper_case2.yaml", "-c", "smc", "-p", "controller.gains.kT=0.3:20:log",
+                            "--objective", "pos_err_rms", "--budget", "2", "--method", "random", "--set", "duration=10",
+                            "--executor", "dask", "--scheduler", dask_cluster, "--out", tmp_path / "cli")
     assert cli.returncode == 0, cli.stderr
     assert len(read_history(tmp_path / "cli")) == 2
 
 
-def test_cli_tune_refuses_a_bad_scheduler_address_before_running(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "auvctl", "tune", str(SCENARIOS / "paper_case2.yaml"), "-c", "smc",
-                        "-p", "controller.gains.kT=0.3:20:log", "--objective", "pos_err_rms", "--budget", "2",
-                        "--method", "random", "--executor", "dask", "--scheduler", "tcp://host:99999",
-                        "--out", str(tmp_path / "t")], capture_output=True, text=True, timeout=300)
+def test_cli_tune_refuses_a_bad_scheduler_address_before_running(tmp_path, auvctl_cli):
+    r = auvctl_cli("tune", str(SCENARIOS / "paper_case2.yaml"), "-c", "smc", "-p", "controller.gains.kT=0.3:20:log",
+                   "--objective", "pos_err_rms", "--budget", "2", "--method", "random", "--executor", "dask",
+                   "--scheduler", "tcp://host:99999", "--out", str(tmp_path / "t"))
     assert r.returncode != 0 and "port 99999 is not in 1-65535" in r.stderr and "Traceback" not in r.stderr
     assert not (tmp_path / "t").exists()
 

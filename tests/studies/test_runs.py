@@ -41,6 +41,7 @@ from auvctl.studies.runs import failed_result, with_log
 from auvctl.studies.sweep import SweepSpec, read_done, run_sweep
 from auvctl.studies.tune import read_history, run_tune
 from auvctl.studies.tune_spec import TuneSpec
+from tests.conftest import spawn_cli as cli
 from tests.paths import FAULTS
 
 DATA = FAULTS
@@ -59,11 +60,6 @@ def plugins_allowed() -> Iterator[None]:
 
 def scenario(*overrides: str) -> auvctl.Scenario:
     return auvctl.load_scenario(BASE, list(overrides))
-
-
-def cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "auvctl", *args], capture_output=True, text=True, timeout=300,
-                          cwd=cwd)
 
 
 def fail_log_write(monkeypatch, marker: str) -> None:

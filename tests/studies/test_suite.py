@@ -13,6 +13,7 @@ import sys
 import tomllib
 import xml.etree.ElementTree as ET
 import zlib
+from functools import partial
 from importlib.resources import files
 from pathlib import Path
 
@@ -23,12 +24,12 @@ import auvctl
 from auvctl.analysis.metrics import compute_metrics
 from auvctl.analysis.scorecard import CostModel, ranks
 from auvctl.studies.suite_spec import CASE_ID, Entry, case_scenario, content_hash, envelope_values, load_suite
+from tests.conftest import spawn_cli
 from tests.paths import ROOT
 
 # A change of any file of a released suite must be a new version (a new folder), never an edit: the hash
 # below is pinned. (Written when the suite was released, from content_hash.)
 FROZEN = {"auv-track-v1": "fb5fc9c4ecd27d156f78c097766396855f85cefb18ec194f87b4cb06b563e4d0"}
-CLI = [sys.executable, "-m", "auvctl"]
 TWO_CASES = "AUVT1-remus-circle-offsets,AUVT1-remus-line-pathchange"
 
 
@@ -113,8 +114,7 @@ def test_paper_cases_reproduce_within_their_band(case_id, reference):
         assert metrics[name] == pytest.approx(value, rel=0.01), name
 
 
-def cli(*args: str, timeout: float = 600) -> subprocess.CompletedProcess:
-    return subprocess.run([*CLI, *args], capture_output=True, text=True, timeout=timeout)
+cli = partial(spawn_cli, timeout=600)
 
 
 @pytest.fixture(scope="module")

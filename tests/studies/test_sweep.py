@@ -5,8 +5,6 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
-import sys
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -236,39 +234,36 @@ def test_resume_after_an_interruption_runs_exactly_the_missing_runs(tmp_path):
         run_sweep(_grid_sweep(seed=4), DATA, tmp_path / "a", LocalExecutor(1), resume=True)
 
 
-def test_cli_sweep_end_to_end(tmp_path):
+def test_cli_sweep_end_to_end(tmp_path, auvctl_subprocess):
     sweep_file = tmp_path / "study.yaml"
     sweep_file.write_text(f"scenario: {DATA / BASE}\ncontrollers: [smc]\ngrid:\n  controller.gains.kT: [1.5, 2.5]\n"
                           "seed: 1\n")
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "auvctl", "sweep", str(sweep_file), "--out", str(out), "--random",
-           "initial_state.x=uniform(-3,-1)", "--samples", "2", "--workers", "2"]
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    cmd = ["sweep", str(sweep_file), "--out", str(out), "--random", "initial_state.x=uniform(-3,-1)", "--samples", "2",
+           "--workers", "2"]
+    r = auvctl_subprocess(*cmd)
     assert r.returncode == 0, r.stderr
     assert "4 runs (0 done before), 4 run now (0 failed)" in r.stderr
     assert len(read_done(out)) == 4
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    r = auvctl_subprocess(*cmd)
     assert r.returncode == 2 and "--resume" in r.stderr
-    r = subprocess.run(cmd + ["--resume"], capture_output=True, text=True, timeout=300)
+    r = auvctl_subprocess(*cmd, "--resume")
     assert r.returncode == 0 and "4 runs (4 done before), 0 run now" in r.stderr
     bad = tmp_path / "bad.yaml"
     bad.write_text(f"scenario: {DATA / BASE}\nsamples: many\n")
-    r = subprocess.run([sys.executable, "-m", "auvctl", "sweep", str(bad)], capture_output=True, text=True, timeout=120)
+    r = auvctl_subprocess("sweep", bad, timeout=120)
     assert r.returncode == 2 and f"{bad}:2:10: samples:" in r.stderr and "Traceback" not in r.stderr
     manifest = [json.loads(line) for line in (out / MANIFEST).read_text().splitlines()]
     assert {m["grid"]["controller.gains.kT"] for m in manifest} == {1.5, 2.5}
-    r = subprocess.run([sys.executable, "-m", "auvctl", "report", str(out), "--format", "json", "--metrics",
-                        "pos_err_max"], capture_output=True, text=True, timeout=120)
+    r = auvctl_subprocess("report", out, "--format", "json", "--metrics", "pos_err_max", timeout=120)
     assert r.returncode == 0, r.stderr
     summaries = json.loads(r.stdout)["summaries"]
     assert [(x["point"], x["n"], x["metric"]) for x in summaries] == [(0, 2, "pos_err_max"), (1, 2, "pos_err_max")]
     values = [m["metrics"]["pos_err_max"] for m in manifest if m["point"] == 0]
     assert summaries[0]["mean"] == pytest.approx(np.mean(values))
-    r = subprocess.run([sys.executable, "-m", "auvctl", "report", str(out), "--by", "controller", "--format", "csv"],
-                       capture_output=True, text=True, timeout=120)
+    r = auvctl_subprocess("report", out, "--by", "controller", "--format", "csv", timeout=120)
     assert r.returncode == 0 and r.stdout.startswith("controller,point,grid,metric") and r.stdout.count("\nsmc,") == 4
-    r = subprocess.run([sys.executable, "-m", "auvctl", "report", str(out), "--fail-if", "pos_err_max>1"],
-                       capture_output=True, text=True, timeout=120)
+    r = auvctl_subprocess("report", out, "--fail-if", "pos_err_max>1", timeout=120)
     assert r.returncode == 2 and "not a sweep's statistics" in r.stderr
 
 
