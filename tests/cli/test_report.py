@@ -297,7 +297,7 @@ def test_baseline_from_run_and_from_report(logs, tmp_path):
     assert invoke("report", str(folder / "neso.h5"), "--baseline", str(neso_json)).exit_code == 0
     # smc against neso's metrics: worse on some metric, so the check fails and names it
     bad = spawn_cli("report", str(folder / "smc.h5"), "--baseline", str(neso_json), "--max-regression", "5%",
-               "--allow-mismatch", "controller")
+                    "--allow-mismatch", "controller")
     assert bad.returncode == 1 and "baseline" in bad.stderr and "allowed 5 %" in bad.stderr
     # a report --format json file as the baseline, entries matched by scenario and controller
     both = tmp_path / "both.json"
