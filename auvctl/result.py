@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 from types import ModuleType
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Any, Literal, Self
 
 import numpy as np
 from pydantic import ConfigDict, Field, ValidationError, ValidationInfo, field_validator
@@ -463,8 +463,15 @@ def row_schema(metrics: dict[str, str]) -> dict[str, Any]:
 
 
 def validation_message(exc: ValidationError) -> str:
-    """The first error of a model's ``ValidationError``, as its validator worded it (pydantic's prefix dropped)."""
-    return str(exc.errors()[0]["msg"]).removeprefix("Value error, ")
+    """The first error of a model's ``ValidationError``: as its validator worded it (pydantic's prefix dropped),
+    or a field's constraint as 'FIELD must be ..., not VALUE'."""
+    error = exc.errors()[0]
+    if error["type"] == "value_error":
+        return str(error["msg"]).removeprefix("Value error, ")
+    where = ".".join(map(str, error["loc"]))
+    if error["type"] == "missing":
+        return f"{where} is required"
+    return f"{where} {str(error['msg']).replace('Input should be', 'must be')}, not {quoted(error['input'])}"
 
 
 def _number_or_none(value: Any, nonfinite: bool = False) -> bool:
@@ -487,24 +494,10 @@ class SweepCoordinates(StrictModel):
     """Where a sweep's run lies: its grid point and sample numbers and their values (absent from lines
     of runs that have none)."""
 
-    point: int | None = None
-    sample: int | None = None
+    point: int | None = Field(None, ge=0)
+    sample: int | None = Field(None, ge=0)
     grid: dict[str, Any] = Field(default_factory=dict)
     random: dict[str, Any] = Field(default_factory=dict)
-
-    @field_validator("point", "sample", mode="before")
-    @classmethod
-    def _index(cls, value: Any, info: ValidationInfo) -> int | None:
-        if value is not None and (not isinstance(value, int) or isinstance(value, bool) or value < 0):
-            raise ValueError(f"{info.field_name} must be an integer >= 0, not {quoted(value)}")
-        return value
-
-    @field_validator("grid", "random", mode="before")
-    @classmethod
-    def _values(cls, value: Any, info: ValidationInfo) -> dict[str, Any]:
-        if not isinstance(value, dict):
-            raise ValueError(f"{info.field_name} must map keys to values, not {quoted(value)}")
-        return value
 
 
 class ManifestRow(StrictModel):
@@ -513,29 +506,47 @@ class ManifestRow(StrictModel):
 
     model_config = ConfigDict(arbitrary_types_allowed=True)
 
-    run_id: str
-    at: SweepCoordinates
+    run_id: str = Field(min_length=1)
+    at: SweepCoordinates = Field(default_factory=SweepCoordinates)
     record: RunRecord
+
+    def coordinates(self) -> dict[str, Any]:
+        """The line's fields between its run id and its record's row: where the run lies."""
+        return {"controller": self.record.controller, **self.at.model_dump()}
 
     def to_row(self) -> dict[str, Any]:
         """The manifest line: id and coordinates, then the record's row."""
-        return {"run_id": self.run_id, "controller": self.record.controller, **self.at.model_dump(),
-                **self.record.replace(run_id=self.run_id).to_row()}
+        return {"run_id": self.run_id, **self.coordinates(), **self.record.replace(run_id=self.run_id).to_row()}
 
     @classmethod
-    def from_row(cls, row: Any) -> ManifestRow:
-        """The model of a manifest line (of any version); an ``AuvctlError`` names the first bad field."""
+    def from_row(cls, row: Any) -> Self:
+        """The model of a manifest line (of any version, a subclass's fields included); an ``AuvctlError``
+        names the first bad field."""
         run_id = row.get("run_id") if isinstance(row, dict) else None
         if not isinstance(run_id, str) or not run_id:
             raise AuvctlError(f"a manifest row needs a run_id string, not {quoted(run_id)}")
+        own = {k: row[k] for k in cls.model_fields if k not in ManifestRow.model_fields and k in row}
         try:
             at = SweepCoordinates(**{k: row[k] for k in SweepCoordinates.model_fields if k in row})
+            return cls(run_id=run_id, at=at, record=RunRecord.from_row(row), **own)
         except ValidationError as exc:
             raise AuvctlError(f"run {run_id}: a manifest row's {validation_message(exc)}") from None
-        try:
-            return cls(run_id=run_id, at=at, record=RunRecord.from_row(row))
         except AuvctlError as exc:
             raise AuvctlError(f"run {run_id}: {exc.message}") from None
+
+
+class SuiteManifestRow(ManifestRow):
+    """A suite run's manifest line: its id, case, entry (label), seed and the envelope's draws, then its
+    ``RunRecord``'s row (no sweep coordinates)."""
+
+    case: str
+    entry: str
+    seed: int
+    draws: dict[str, Any] = Field(default_factory=dict)
+
+    def coordinates(self) -> dict[str, Any]:
+        """The run's case, entry, seed and draws."""
+        return {"case": self.case, "entry": self.entry, "seed": self.seed, "draws": self.draws}
 
 
 HISTORY_SCHEMA = 1  # the version of ``HistoryRow.to_row``'s shape: 1 added schema

@@ -164,12 +164,11 @@ def test_warm_workers_give_the_records_and_logs_of_one_process_per_run(tmp_path)
     assert len(warm.executed) == len(fresh.executed) == 8 and not warm.failed and not fresh.failed
 
     def rows(folder: Path) -> dict:
-        return {k: {f: v for f, v in row.items() if f not in ("wall_time", "integration_time")}
-                for k, row in read_done(folder).items()}
+        return {k: row.record.replace(wall_time=None, integration_time=None) for k, row in read_done(folder).items()}
 
     assert rows(tmp_path / "warm") == rows(tmp_path / "fresh")
     for row in read_done(tmp_path / "warm").values():
-        a, b = read_log(tmp_path / "warm" / row["log"]), read_log(tmp_path / "fresh" / row["log"])
+        a, b = read_log(tmp_path / "warm" / row.record.log), read_log(tmp_path / "fresh" / row.record.log)
         for name in a.names():
             np.testing.assert_array_equal(a[name], b[name])
 

@@ -233,7 +233,7 @@ def test_manifest_and_history_rows_keep_the_status_of_non_finite_metrics(tmp_pat
     line = (tmp_path / MANIFEST).read_text()
     assert strict(line)["metrics_status"] == {"pos_err_max": "nan", "effort_T": "inf"}
     (row,) = read_manifest(tmp_path)
-    back = RunRecord.from_row(row)
+    back = row.record
     assert math.isnan(back.metrics["pos_err_max"]) and back.metrics["effort_T"] == math.inf
     summary = {s.metric: s for s in summarize([row], ["pos_err_max", "pos_err_rms"])}
     assert summary["pos_err_max"].n == 0 and summary["pos_err_rms"].n == 1  # a NaN is no value to average

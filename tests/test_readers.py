@@ -105,7 +105,7 @@ def test_any_manifest_line_is_a_valid_row_or_a_located_error(tmp_path, texts):
         assert located(exc, path), str(exc)
         return
     for row in rows:  # what it returns, studies and reports read without failing
-        RunRecord.from_row(row)
+        RunRecord.from_row(row.to_row())
     failure_counts(rows)
     render.sweep_lines(summarize(rows, ["pos_err_max"], n_boot=20))
 
@@ -158,8 +158,8 @@ def test_a_repeated_manifest_line_counts_once_the_later_row_winning(tmp_path):
     (tmp_path / MANIFEST).write_text(lines(run_row(status="failed", reason="timeout"), run_row("a/p000/s0001"),
                                            run_row(metrics={"pos_err_max": 3.0})))
     rows = read_manifest(tmp_path)
-    assert [r["run_id"] for r in rows] == ["a/p000/s0000", "a/p000/s0001"]
-    assert rows[0]["status"] == "success" and rows[0]["metrics"] == {"pos_err_max": 3.0}
+    assert [r.run_id for r in rows] == ["a/p000/s0000", "a/p000/s0001"]
+    assert rows[0].record.ok and rows[0].record.metrics == {"pos_err_max": 3.0}
     (tmp_path / MANIFEST).write_text(lines(run_row(), '{"run_id": "a/p000/s0000"}'))
     with pytest.raises(AuvctlError, match=rf"{MANIFEST}:2: run a/p000/s0000: a run record needs 'status'"):
         read_manifest(tmp_path)  # a bare run id does not hide the real row
@@ -172,7 +172,7 @@ def test_report_and_resume_on_a_malformed_line_exit_2_and_change_nothing(tmp_pat
     before = (sweep / MANIFEST).read_bytes()
     r = cli("report", str(sweep))
     assert r.returncode == 2, r.stderr
-    assert f"{sweep / MANIFEST}:2: run a/p000/s0001: a manifest row's point must be an integer" in r.stderr
+    assert f"{sweep / MANIFEST}:2: run a/p000/s0001: a manifest row's point must be a valid integer" in r.stderr
     assert "Traceback" not in r.stderr and (sweep / MANIFEST).read_bytes() == before
     tune = tmp_path / "tune"
     tune.mkdir()

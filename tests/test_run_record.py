@@ -126,7 +126,7 @@ def test_the_committed_sweep_manifest_still_loads():
     path = ROOT / "results" / "sweeps" / "paper_case2_robustness.manifest.jsonl"
     rows = read_manifest(path)
     assert len(rows) == len(path.read_text().splitlines()) == 160
-    records = {row["run_id"]: RunRecord.from_row(row) for row in rows}  # lines come in the order runs finished
+    records = {row.run_id: row.record for row in rows}  # lines come in the order runs finished
     first = records["neso_backstepping/p000/s0000"]
     assert all(r.ok for r in records.values()) and first.log == Path("runs/neso_backstepping__p000__s0000.h5")
 

@@ -145,21 +145,21 @@ def test_sweep_records_every_fault_with_its_log_and_goes_on(tmp_path, monkeypatc
     out = run_sweep(spec, DATA, tmp_path, LocalExecutor(2))
     rows = read_done(tmp_path)
     assert len(rows) == 8 and not out.interrupted
-    reasons = {run_id: (row["status"], row["reason"]) for run_id, row in rows.items()}
+    reasons = {run_id: (row.record.status, row.record.reason or "") for run_id, row in rows.items()}
     assert reasons["smc/p000/s0000"] == ("failed", "log_write")
-    assert "No space left" in rows["smc/p000/s0000"]["message"] and rows["smc/p000/s0000"]["log"] is None
+    assert "No space left" in rows["smc/p000/s0000"].record.message and rows["smc/p000/s0000"].record.log is None
     assert reasons["neso_backstepping/p000/s0000"] == ("success", "")
     assert reasons["neso_backstepping/p001/s0000"] == ("failed", "nonfinite")  # at t = 0, no sample
     assert reasons[f"{AT_START}/p000/s0000"] == ("failed", "exception")
-    assert "injected fault at the start" in rows[f"{AT_START}/p000/s0000"]["message"]
+    assert "injected fault at the start" in rows[f"{AT_START}/p000/s0000"].record.message
     assert reasons[f"{MID_RUN}/p000/s0000"] == ("failed", "exception")
-    assert "injected fault mid-run" in rows[f"{MID_RUN}/p000/s0000"]["message"]
+    assert "injected fault mid-run" in rows[f"{MID_RUN}/p000/s0000"].record.message
     assert all(status == "failed" for run_id, (status, _) in reasons.items() if "/p001/" in run_id)
     assert sorted(out.failed) == sorted(k for k, v in reasons.items() if v[0] == "failed")
     for run_id in ("neso_backstepping/p001/s0000", f"{AT_START}/p000/s0000", f"{MID_RUN}/p001/s0000"):
-        back = read_log(tmp_path / rows[run_id]["log"])  # every failed run has its log
-        assert back.status == "failed" and back.reason == rows[run_id]["reason"]
-    assert len(read_log(tmp_path / rows["neso_backstepping/p001/s0000"]["log"]).time) == 0
+        back = read_log(tmp_path / rows[run_id].record.log)  # every failed run has its log
+        assert back.status == "failed" and back.reason == rows[run_id].record.reason
+    assert len(read_log(tmp_path / rows["neso_backstepping/p001/s0000"].record.log).time) == 0
     monkeypatch.undo()
     again = run_sweep(spec, DATA, tmp_path, LocalExecutor(2), resume=True)  # resuming works, and reruns nothing
     assert again.skipped == 8 and not again.executed
@@ -174,10 +174,10 @@ def test_cli_sweep_with_an_overflowing_grid_point_exits_3_and_resumes(tmp_path):
     r = cli(*args)
     assert r.returncode == 3, r.stderr
     assert "Traceback" not in r.stderr and "1 failed" in r.stderr
-    rows = {row["run_id"]: row for row in read_manifest(out)}
+    rows = {row.run_id: row.record for row in read_manifest(out)}
     bad = rows["neso_backstepping/p001/s0000"]
-    assert (bad["status"], bad["reason"]) == ("failed", "nonfinite")
-    assert len(read_log(out / bad["log"]).time) == 0
+    assert (bad.status, bad.reason) == ("failed", "nonfinite")
+    assert len(read_log(out / bad.log).time) == 0
     r = cli(*args, "--resume")
     assert r.returncode == 0 and "Traceback" not in r.stderr, r.stderr
     assert "3 runs (3 done before)" in r.stderr

@@ -22,7 +22,10 @@ from conftest import ROOT
 
 import auvctl
 from auvctl.analysis.metrics import compute_metrics
-from auvctl.analysis.scorecard import CostModel, ranks
+from auvctl.analysis.scorecard import CostModel, case_results, ranks
+from auvctl.analysis.sweep_stats import read_manifest
+from auvctl.core.errors import AuvctlError
+from auvctl.result import ROW_SCHEMA, SuiteManifestRow
 from auvctl.studies.suite_spec import CASE_ID, Entry, case_scenario, content_hash, envelope_values, load_suite
 
 # A change of any file of a released suite must be a new version (a new folder), never an edit: the hash
@@ -96,6 +99,40 @@ def test_cost_and_ranks_by_hand():
     assert cost.of(False, {"pos_err_rms_after": 0.5, "sat_frac_tau_r": 0.05}) == 100.0
     assert cost.of(True, {"pos_err_rms_after": None, "sat_frac_tau_r": 0.05}) == 100.0
     assert ranks({"a": 2.0, "b": 1.0, "c": 2.0, "d": None}) == {"a": 2, "b": 1, "c": 2, "d": None}
+
+
+# Two suite manifest lines as auvctl wrote them before rows had a schema (version 0): a success with a NaN metric
+# (null, its status beside it) and a timeout.
+OLD_SUITE_LINES = (
+    '{"run_id": "AUVT1-x/smc/s1", "case": "AUVT1-x", "entry": "smc", "seed": 1, "draws": {"current.vx": 0.1}, '
+    '"scenario": "x", "controller": "smc", "status": "success", "reason": "", "message": "completed", "metrics": '
+    '{"pos_err_rms_after": 0.5, "sat_frac_tau_r": null}, "metrics_status": {"sat_frac_tau_r": "nan"}, '
+    '"log": "runs/x.h5", "failure_time": null, "wall_time": 1.0, "integration_time": 0.9}\n'
+    '{"run_id": "AUVT1-x/smc/s2", "case": "AUVT1-x", "entry": "smc", "seed": 2, "draws": {"current.vx": 0.2}, '
+    '"scenario": "x", "controller": "smc", "status": "failed", "reason": "timeout", "message": "too slow", '
+    '"metrics": {}, "metrics_status": {}, "log": null, "failure_time": 3.0, "wall_time": 9.0, "integration_time": 8.9}\n'
+)
+
+
+def test_an_old_suite_manifest_reads_as_models_and_scores_by_hand(tmp_path):
+    (tmp_path / "manifest.jsonl").write_text(OLD_SUITE_LINES)
+    rows = read_manifest(tmp_path, SuiteManifestRow)
+    assert [(r.case, r.entry, r.seed, r.draws, r.record.reason) for r in rows] == [
+        ("AUVT1-x", "smc", 1, {"current.vx": 0.1}, None), ("AUVT1-x", "smc", 2, {"current.vx": 0.2}, "timeout")]
+    assert math.isnan(rows[0].record.metrics["sat_frac_tau_r"])
+    cost = CostModel({"pos_err_rms_after": (2.0, 4.0)}, failure_cost=100.0)
+    res = case_results(rows, ["smc"], [1, 2, 3], ["pos_err_rms_after", "sat_frac_tau_r"], cost)["smc"]
+    assert res["per_seed"] == {
+        "1": {"status": "success", "reason": "", "cost": 0.25, "metrics": {"pos_err_rms_after": 0.5,
+                                                                         "sat_frac_tau_r": None}},
+        "2": {"status": "failed", "reason": "timeout", "cost": 100.0,
+              "metrics": {"pos_err_rms_after": None, "sat_frac_tau_r": None}}}
+    assert (res["n"], res["missing"], res["failures"], res["cost"]["mean"]) == (2, [3], {"timeout": 1}, 50.125)
+    old = json.loads(OLD_SUITE_LINES.splitlines()[0])
+    again = rows[0].to_row()
+    assert again["schema"] == ROW_SCHEMA and {k: again[k] for k in old} == old  # every old field as it was
+    with pytest.raises(AuvctlError, match="run AUVT1-x/smc/s1: a manifest row's case is required"):
+        SuiteManifestRow.from_row({k: v for k, v in old.items() if k != "case"})  # a sweep's line is no suite's
 
 
 @pytest.mark.parametrize("case_id, reference", [

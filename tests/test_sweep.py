@@ -48,7 +48,7 @@ def spec(**kw) -> SweepSpec:
 
 
 def metrics_by_run(folder: Path) -> dict:
-    return {k: (row["status"], row["metrics"]) for k, row in read_done(folder).items()}
+    return {k: (row.record.status, row.record.metrics) for k, row in read_done(folder).items()}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -126,12 +126,12 @@ def test_local_sweep_persists_every_run(tmp_path):
     out = run_sweep(_grid_sweep(), DATA, tmp_path, LocalExecutor(2))
     assert out.total == 8 and len(out.executed) == 8 and not out.failed and not out.interrupted
     rows = read_done(tmp_path)
-    assert len(rows) == 8 and all(r["status"] == "success" for r in rows.values())
+    assert len(rows) == 8 and all(r.record.ok for r in rows.values())
     row = rows["smc/p001/s0001"]
-    log = read_log(tmp_path / row["log"])
+    log = read_log(tmp_path / row.record.log)
     assert log.ok and log.controller["name"] == "smc" and log.controller["gains"]["kT"] == 2.5
-    assert log["plant/x"][0] == row["random"]["initial_state.x"]
-    assert row["metrics"]["pos_err_max"] == pytest.approx(compute_metrics(log, 20.0)["pos_err_max"])
+    assert log["plant/x"][0] == row.at.random["initial_state.x"]
+    assert row.record.metrics["pos_err_max"] == pytest.approx(compute_metrics(log, 20.0)["pos_err_max"])
 
 
 def test_dask_local_cluster_gives_the_same_results_as_local_processes(tmp_path):
@@ -167,16 +167,16 @@ def test_faults_are_recorded_and_the_other_runs_persisted(tmp_path):
     out = run_sweep(s, DATA, tmp_path, LocalExecutor(2))
     rows = read_done(tmp_path)
     assert len(rows) == 8
-    status = {k: (r["status"], r["reason"]) for k, r in rows.items()}
+    status = {k: (r.record.status, r.record.reason or "") for k, r in rows.items()}
     assert status["faulty:SPEC/p000/s0000"] == ("success", "")
     assert status["faulty:SPEC/p001/s0000"] == ("failed", "exception")
-    assert "injected fault" in rows["faulty:SPEC/p001/s0000"]["message"]
+    assert "injected fault" in rows["faulty:SPEC/p001/s0000"].record.message
     assert status["faulty:SPEC/p002/s0000"] == ("failed", "worker_crashed")
-    assert "signal 9" in rows["faulty:SPEC/p002/s0000"]["message"]
+    assert "signal 9" in rows["faulty:SPEC/p002/s0000"].record.message
     assert status["faulty:SPEC/p003/s0000"] == ("failed", "timeout")
     assert all(status[f"smc/p{p:03d}/s0000"] == ("success", "") for p in range(4))
     assert sorted(out.failed) == ["faulty:SPEC/p001/s0000", "faulty:SPEC/p002/s0000", "faulty:SPEC/p003/s0000"]
-    assert all((tmp_path / r["log"]).exists() for r in rows.values() if r["status"] == "success")
+    assert all((tmp_path / r.record.log).exists() for r in rows.values() if r.record.ok)
 
 
 def test_local_workers_write_their_runs_logs_and_the_driver_those_of_dead_workers(tmp_path, monkeypatch):
@@ -197,9 +197,9 @@ def test_local_workers_write_their_runs_logs_and_the_driver_those_of_dead_worker
     assert os.getpid() not in (by_log["faulty_SPEC__p000__s0000.h5"], by_log["faulty_SPEC__p001__s0000.h5"])
     rows = read_done(tmp_path / "out")
     for row in rows.values():  # every log, whoever wrote it, is the run's: its status and reason
-        back = read_log(tmp_path / "out" / row["log"])
-        assert (back.status, back.reason) == (row["status"], row["reason"])
-    assert [rows[f"faulty:SPEC/p{p:03d}/s0000"]["reason"] for p in range(3)] == ["", "exception", "worker_crashed"]
+        back = read_log(tmp_path / "out" / row.record.log)
+        assert (back.status, back.reason) == (row.record.status, row.record.reason or "")
+    assert [rows[f"faulty:SPEC/p{p:03d}/s0000"].record.reason for p in range(3)] == [None, "exception", "worker_crashed"]
 
 
 def test_a_run_sends_its_signals_back_only_for_the_driver_to_log(tmp_path):
@@ -211,7 +211,7 @@ def test_a_run_sends_its_signals_back_only_for_the_driver_to_log(tmp_path):
     assert run_one(*args, None, False).result is None  # no logs: metrics only
     out = run_sweep(spec(controllers=["smc"], grid={"controller.gains.kT": [1.5, 2.5]}, logs=False), DATA,
                     tmp_path / "nologs", LocalExecutor(2))
-    assert len(out.executed) == 2 and all(row["log"] is None for row in read_done(tmp_path / "nologs").values())
+    assert len(out.executed) == 2 and all(row.record.log is None for row in read_done(tmp_path / "nologs").values())
     assert not list((tmp_path / "nologs").rglob("*.h5"))
 
 

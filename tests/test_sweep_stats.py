@@ -28,33 +28,33 @@ from auvctl.analysis.sweep_stats import (
     to_json,
 )
 from auvctl.core.errors import AuvctlError
+from auvctl.result import ManifestRow
 
 
 def run(controller: str, point: int, sample: int, metrics: dict, status: str = "success", reason: str = "",
-        grid: dict | None = None) -> dict:
+        grid: dict | None = None, **fields) -> ManifestRow:
     """A manifest row as auvctl sweep writes it."""
-    return {
+    return ManifestRow.from_row({
         "run_id": f"{controller}/p{point:03d}/s{sample:04d}", "controller": controller, "point": point,
         "sample": sample, "grid": {"amp": 0.5 * point} if grid is None else grid, "random": {"initial_state.x": 0.1},
         "status": status, "reason": reason, "message": "completed" if status == "success" else reason,
-        "metrics": metrics, "log": f"runs/{controller}__p{point:03d}__s{sample:04d}.h5", "wall_time": 0.5,
-    }
+        "metrics": metrics, "log": f"runs/{controller}__p{point:03d}__s{sample:04d}.h5", "wall_time": 0.5, **fields,
+    })
 
 
-def write_manifest(folder, rows: list[dict], tail: str = "") -> None:
-    (folder / "manifest.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows) + tail)
+def write_manifest(folder, rows: list[ManifestRow], tail: str = "") -> None:
+    (folder / "manifest.jsonl").write_text("".join(json.dumps(r.to_row()) + "\n" for r in rows) + tail)
 
 
 @pytest.fixture
-def hand_rows() -> list[dict]:
+def hand_rows() -> list[ManifestRow]:
     """Controller a at point 0: pos_err_max 1..5 on five successes, plus runs that must not count."""
     rows = [
         run("a", 0, s, {"pos_err_max": float(s + 1), "pos_err_rms": 2.0, "d1_est_rms_after": None}) for s in range(5)
     ]
     rows += [
         run("a", 0, 5, {"pos_err_max": None, "pos_err_rms": 2.0}),  # missing value
-        {**run("a", 0, 6, {"pos_err_max": None, "pos_err_rms": 2.0}),
-         "metrics_status": {"pos_err_max": "nan"}},  # NaN, as a row writes it
+        run("a", 0, 6, {"pos_err_max": None, "pos_err_rms": 2.0}, metrics_status={"pos_err_max": "nan"}),  # NaN
         run("a", 0, 7, {"pos_err_max": 1e9, "pos_err_rms": None}, status="failed", reason="nonfinite"),
         run("a", 0, 8, {}, status="failed", reason="timeout"),
         run("b", 0, 0, {"pos_err_max": 7.0, "pos_err_rms": 1.0}),
@@ -71,19 +71,19 @@ def by_key(summaries: list[MetricSummary]) -> dict[tuple, MetricSummary]:
 
 def test_manifest_skips_truncated_lines_and_the_last_line_of_a_run_wins(tmp_path):
     first = run("a", 0, 0, {}, status="failed", reason="worker_crashed")
-    again = {**first, "status": "success", "metrics": {"pos_err_max": 1.0}}
+    again = run("a", 0, 0, {"pos_err_max": 1.0})
     rows = [first, run("a", 0, 1, {"pos_err_max": 2.0}), again]
     write_manifest(tmp_path, rows, tail='not json\n\n{"run_id": "a/p000/s0002", "contr')
     got = read_manifest(tmp_path)
-    assert [r["run_id"] for r in got] == ["a/p000/s0000", "a/p000/s0001"]  # first-appearance order
-    assert got[0]["status"] == "success" and got[0]["metrics"] == {"pos_err_max": 1.0}
+    assert [r.run_id for r in got] == ["a/p000/s0000", "a/p000/s0001"]  # first-appearance order
+    assert got[0].record.ok and got[0].record.metrics == {"pos_err_max": 1.0}
 
 
 @pytest.mark.parametrize("line, problem", [
     ("[1, 2]", "a line must be a JSON object, not list"),
     ('{"no_run_id": 1}', "a manifest row needs a run_id string, not None"),
     ('{"run_id": "a/p000/s0000"}', "run a/p000/s0000: a run record needs 'status'"),  # would hide the real row
-    ('{"run_id": "a/p000/s0000", "point": [0], "status": "success"}', "point must be an integer >= 0, not [0]"),
+    ('{"run_id": "a/p000/s0000", "point": [0], "status": "success"}', "point must be a valid integer, not [0]"),
     ('{"run_id": "x", "status": "success", "reason": "", "message": "", "metrics": {"pos_err_max": NaN}}',
      "NaN is not a JSON number"),
     ('{"run_id": "x", "status": "success", "reason": "", "message": "", "metrics": {"pos_err_max": 1e999}}',
@@ -166,7 +166,7 @@ def test_no_grid_axes_is_one_point():
 # --- bootstrap -----------------------------------------------------------------------------------------------
 
 
-def normal_rows(n: int, seed: int = 1) -> list[dict]:
+def normal_rows(n: int, seed: int = 1) -> list[ManifestRow]:
     values = np.random.default_rng(seed).normal(5.0, 2.0, n)
     return [run("smc", 0, s, {"pos_err_max": float(v), "pos_err_rms": float(v) ** 2}) for s, v in enumerate(values)]
 

@@ -270,5 +270,5 @@ def test_cli_sweep_workers_inherit_the_opt_in(folder):
     r = cli(["sweep", "study.yaml", "--out", "sw", "--workers", "2", "--allow-plugins"], folder)
     assert r.returncode == 0, r.stderr
     rows = read_done(folder / "sw")
-    assert len(rows) == 2 and all(row["status"] == "success" for row in rows.values()), rows
+    assert len(rows) == 2 and all(row.record.ok for row in rows.values()), rows
     assert imported(folder)

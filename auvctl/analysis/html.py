@@ -15,12 +15,11 @@ import tempfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from auvctl import __version__
 from auvctl.analysis.render import Cell, Column, Output, Role, Styled, Table
 from auvctl.analysis.report import Check, Verdict
-from auvctl.result import HistoryRow, RunRecord
+from auvctl.result import HistoryRow, ManifestRow, RunRecord
 
 CSP = "default-src 'none'; style-src 'unsafe-inline'; script-src 'unsafe-inline'; img-src data:"
 STYLE = """
@@ -155,7 +154,7 @@ def logs_report(output: Output, reports: Sequence[RunRecord], transient: float, 
                                                 f"transient {transient:g} s"], tables, figures, notes)
 
 
-def sweep_report(output: Output, folder: Path, rows: Sequence[dict[str, Any]], names: Sequence[str]) -> str:
+def sweep_report(output: Output, folder: Path, rows: Sequence[ManifestRow], names: Sequence[str]) -> str:
     """The page of ``auvctl report SWEEP_DIR --html``: the statistics (``output``'s tables) and each
     metric's distribution."""
     from auvctl.analysis.sweep_stats import plot_distributions

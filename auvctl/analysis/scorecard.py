@@ -21,6 +21,7 @@ import numpy as np
 from auvctl.analysis.render import Column, Format, Output, Table, csv_text, format_value, json_text, markdown_table
 from auvctl.analysis.sweep_stats import mean_interval
 from auvctl.core.outcome import Status
+from auvctl.result import SuiteManifestRow, finite_metrics
 
 SCORECARD_FORMAT = 1  # the layout of scorecard.json; a reader refuses other layouts
 
@@ -59,23 +60,21 @@ def ranks(costs: Mapping[str, float | None]) -> dict[str, int | None]:
     return {k: None if c is None else 1 + defined.index(c) for k, c in costs.items()}
 
 
-def case_results(rows: Sequence[Mapping[str, Any]], labels: Sequence[str], seeds: Sequence[int],
+def case_results(rows: Sequence[SuiteManifestRow], labels: Sequence[str], seeds: Sequence[int],
                  metrics: Sequence[str], cost: CostModel, confidence: float = 0.95, n_boot: int = 2000,
                  ) -> dict[str, dict[str, Any]]:
-    """One case's results per entry label, from the rows of its runs (each with ``entry``, ``seed``,
-    ``status``, ``reason``, ``metrics``)."""
+    """One case's results per entry label, from the manifest rows of its runs."""
     out: dict[str, dict[str, Any]] = {}
     for index, label in enumerate(labels):
-        mine = {row["seed"]: row for row in rows if row["entry"] == label}
+        mine = {row.seed: row.record for row in rows if row.entry == label}
         per_seed: dict[str, dict[str, Any]] = {}
         for seed in seeds:
-            row = mine.get(seed)
-            if row is None:
+            record = mine.get(seed)
+            if record is None:
                 continue
-            ok = row["status"] == Status.SUCCESS
-            values = {m: row["metrics"].get(m) for m in metrics}
-            per_seed[str(seed)] = {"status": row["status"], "reason": row["reason"],
-                                   "cost": cost.of(ok, row["metrics"]), "metrics": values}
+            values = {m: finite_metrics(record.metrics).get(m) for m in metrics}
+            per_seed[str(seed)] = {"status": str(record.status), "reason": str(record.reason or ""),
+                                   "cost": cost.of(record.ok, record.metrics), "metrics": values}
         good = [s for s in per_seed.values() if s["status"] == Status.SUCCESS]
         stats = {m: interval([s["metrics"][m] for s in good if s["metrics"][m] is not None
                               and math.isfinite(s["metrics"][m])], confidence, n_boot, index) for m in metrics}

@@ -14,7 +14,7 @@ import textwrap
 from collections import Counter
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Literal, NamedTuple, TextIO
+from typing import Any, Literal, NamedTuple, TextIO, TypeVar, overload
 
 import numpy as np
 
@@ -33,35 +33,35 @@ COLUMNS = (
     "mean", "std", "median", "p5", "p95", "ci_low", "ci_high",
 )
 MIN_N = 10  # successful runs below which a group's p5, p95 and bootstrap CI are flagged (few_runs, warnings)
+Row = TypeVar("Row", bound=ManifestRow)  # a manifest line's model: a sweep's or a suite's
 _BOOT_CHUNK = 1 << 22  # resample indices drawn at once (32 MiB of int64), whatever n_boot and n
 
 
-def read_manifest(folder: str | Path) -> list[dict]:
-    """The rows of ``folder/manifest.jsonl`` (or of the manifest file ``folder`` itself) in
-    first-appearance order; a run id on several lines counts once, with its last line's row.
+@overload
+def read_manifest(folder: str | Path) -> list[ManifestRow]: ...
+@overload
+def read_manifest(folder: str | Path, model: type[Row]) -> list[Row]: ...
+def read_manifest(folder: str | Path, model: type[Row] = ManifestRow) -> list[Row]:  # type: ignore[assignment]
+    """The lines of ``folder/manifest.jsonl`` (or of the manifest file ``folder`` itself) as ``model``s (a
+    suite's: ``SuiteManifestRow``) in first-appearance order; a run id on several lines counts once, with
+    its last line.
 
     Torn lines (a driver killed mid-write) are skipped; any other malformed line (see
-    ``check_manifest_row`` and ``auvctl.io.jsonl.read_objects``) is an ``AuvctlError`` at FILE:LINE.
+    ``ManifestRow.from_row`` and ``auvctl.io.jsonl.read_objects``) is an ``AuvctlError`` at FILE:LINE.
     """
     path = Path(folder) if Path(folder).is_file() else Path(folder) / MANIFEST
     try:
         lines = read_objects(path)
     except FileNotFoundError:
         raise AuvctlError(f"{folder} has no {MANIFEST}", hint="give the output folder of auvctl sweep") from None
-    rows: dict[str, dict] = {}
-    for number, row in lines:
+    rows: dict[str, Row] = {}
+    for number, line in lines:
         try:
-            check_manifest_row(row)
+            row = model.from_row(line)
         except AuvctlError as exc:
             raise line_error(path, number, exc.message) from None
-        rows[row["run_id"]] = row  # a repeated key keeps its first position
+        rows[row.run_id] = row  # a repeated key keeps its first position
     return list(rows.values())
-
-
-def check_manifest_row(row: dict) -> ManifestRow:
-    """A manifest line as its model (``auvctl.result.ManifestRow``): a run id, the run's coordinates where
-    given and its outcome; an ``AuvctlError`` names the first bad field."""
-    return ManifestRow.from_row(row)
 
 
 @dataclass(frozen=True)
@@ -95,8 +95,8 @@ class FailureCount(NamedTuple):
     reasons: Counter
 
 
-def _ok(row: dict) -> bool:
-    return row.get("status") == Status.SUCCESS
+def _ok(row: ManifestRow) -> bool:
+    return row.record.status == Status.SUCCESS
 
 
 def _num(x: float) -> float | None:
@@ -105,22 +105,21 @@ def _num(x: float) -> float | None:
     return x if math.isfinite(x) else None
 
 
-def _groups(rows: list[dict], by: Literal["point", "controller"]) -> dict[tuple, list[dict]]:
+def _groups(rows: list[ManifestRow], by: Literal["point", "controller"]) -> dict[tuple, list[ManifestRow]]:
     if by not in ("point", "controller"):
         raise ValueError(f"unknown grouping '{by}' (use 'point' or 'controller')")
-    groups: dict[tuple, list[dict]] = {}
+    groups: dict[tuple, list[ManifestRow]] = {}
     for row in rows:
-        key = (row.get("controller"), row.get("point")) if by == "point" else (row.get("controller"), None)
-        groups.setdefault(key, []).append(row)
+        groups.setdefault((row.record.controller, row.at.point if by == "point" else None), []).append(row)
     for members in groups.values():  # the order runs finished in must not move the bootstrap's resamples
-        members.sort(key=lambda r: (str(r.get("run_id", "")), r.get("sample") or 0))
+        members.sort(key=lambda r: (r.run_id, r.at.sample or 0))
     return groups
 
 
-def _metric_names(rows: list[dict], metrics: list[str] | None) -> list[str]:
+def _metric_names(rows: list[ManifestRow], metrics: list[str] | None) -> list[str]:
     """The metrics asked for, each checked; by default every metric of METRICS that some row has."""
     if metrics is None:
-        present = {name for row in rows for name in (row.get("metrics") or {})}
+        present = {name for row in rows for name in row.record.metrics}
         return [name for name in METRICS if name in present]
     for name in metrics:
         if name not in METRICS:
@@ -128,9 +127,9 @@ def _metric_names(rows: list[dict], metrics: list[str] | None) -> list[str]:
     return list(dict.fromkeys(metrics))
 
 
-def _values(rows: list[dict], metric: str) -> np.ndarray:
+def _values(rows: list[ManifestRow], metric: str) -> np.ndarray:
     """The finite values of ``metric`` over the successful rows."""
-    vals = ((row.get("metrics") or {}).get(metric) for row in rows if _ok(row))
+    vals = (row.record.metrics.get(metric) for row in rows if _ok(row))
     return np.array([v for v in vals if is_finite_number(v)], dtype=float)
 
 
@@ -184,7 +183,7 @@ def mean_interval(values: np.ndarray, confidence: float = 0.95, n_boot: int = 20
 
 
 def summarize(
-    rows: list[dict],
+    rows: list[ManifestRow],
     metrics: list[str] | None = None,
     confidence: float = 0.95,
     n_boot: int = 2000,
@@ -215,7 +214,7 @@ def summarize(
             rng = np.random.default_rng([seed, index, n])
             V = np.stack([values[name] for name in same])
             stats.update(zip(same, _stats(V, confidence, n_boot, rng), strict=True))
-        grid = dict(group[0].get("grid") or {}) if by == "point" else {}
+        grid = dict(group[0].at.grid) if by == "point" else {}
         n_failed = sum(not _ok(row) for row in group)
         out.extend(
             MetricSummary(
@@ -227,7 +226,8 @@ def summarize(
 
 
 def summary_by_controller(
-    rows: list[dict], metrics: list[str] | None = None, confidence: float = 0.95, n_boot: int = 2000, seed: int = 0,
+    rows: list[ManifestRow], metrics: list[str] | None = None, confidence: float = 0.95, n_boot: int = 2000,
+    seed: int = 0,
 ) -> list[MetricSummary]:
     """``summarize`` with every grid point of a controller pooled into one group."""
     return summarize(rows, metrics, confidence, n_boot, seed, by="controller")
@@ -284,18 +284,19 @@ def to_json(summaries: list[MetricSummary]) -> dict:
     }
 
 
-def failure_counts(rows: list[dict]) -> dict[tuple[str, int], FailureCount]:
+def failure_counts(rows: list[ManifestRow]) -> dict[tuple[str, int], FailureCount]:
     """Per (controller, point), in first-appearance order: failed runs, all runs and the failure reasons."""
     return {
         key: FailureCount(
             sum(not _ok(r) for r in group), len(group),
-            Counter(r.get("reason") or r.get("status") or "unknown" for r in group if not _ok(r)),
+            Counter(str(r.record.reason or r.record.status) for r in group if not _ok(r)),
         )
         for key, group in _groups(rows, "point").items()
     }
 
 
-def plot_distributions(rows: list[dict], out_dir: str | Path, metrics: list[str], fmt: str = "png") -> list[Path]:
+def plot_distributions(rows: list[ManifestRow], out_dir: str | Path, metrics: list[str],
+                       fmt: str = "png") -> list[Path]:
     """One figure per metric, ``sweep_METRIC.FMT``: a box plot per controller over all its grid points.
 
     The successful runs' values are jittered over the boxes, each controller in its colour and marker

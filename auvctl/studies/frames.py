@@ -32,7 +32,7 @@ def read_sweep(folder: str | Path) -> pandas.DataFrame:
     values, status, reason, metrics (``sweep_stats.read_manifest``: a run id's last line counts)."""
     from auvctl.analysis.sweep_stats import read_manifest
 
-    return rows_frame(read_manifest(folder), "read_sweep()")
+    return rows_frame([row.to_row() for row in read_manifest(folder)], "read_sweep()")
 
 
 def read_tune(folder: str | Path) -> pandas.DataFrame:

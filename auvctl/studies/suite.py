@@ -29,7 +29,7 @@ from auvctl.core.outcome import Status
 from auvctl.core.strict_json import dumps
 from auvctl.io.names import file_names
 from auvctl.io.study_folder import MANIFEST, SCORECARD, SUITE_SPEC, SWEEP_RUNS, content_hash, study_locked
-from auvctl.result import RunRecord
+from auvctl.result import RunRecord, SuiteManifestRow
 from auvctl.studies.suite_spec import Entry, LoadedSuite, case_scenario, scenario_hash, tier_seeds
 from auvctl.studies.sweep import SweepOutcome
 
@@ -75,12 +75,12 @@ class SuiteRun:
     log: str | None
     compression: LogCompression
 
-    def manifest_row(self, record: RunRecord) -> dict:
-        """Its manifest line: its coordinates, then ``record``'s row without the integrator's statistics, as
-        a sweep's line (its log keeps them; a sampled run's ``largest_stable_step`` may be inf, which a
-        JSON line refuses)."""
-        return {"run_id": self.run_id, "case": self.case, "entry": self.entry.label, "seed": self.seed,
-                "draws": self.draws, **record.replace(integrator=None).to_row()}
+    def manifest_row(self, record: RunRecord) -> SuiteManifestRow:
+        """Its manifest line: its coordinates, then ``record`` without the integrator's statistics, as a
+        sweep's line (its log keeps them; a sampled run's ``largest_stable_step`` may be inf, which a JSON
+        line refuses)."""
+        return SuiteManifestRow(run_id=self.run_id, case=self.case, entry=self.entry.label, seed=self.seed,
+                                draws=self.draws, record=record.replace(integrator=None))
 
 
 def expand(loaded: LoadedSuite, entries: Sequence[Entry], seeds: dict[str, list[int]],
@@ -174,7 +174,7 @@ def run_suite(
             if r.log is not None:
                 check_target(folder / r.log, overwrite=True)
     out = SuiteOutcome(folder, len(runs), skipped=len(runs) - len(todo))
-    failed_before = sum(1 for r in runs if r.run_id in done and done[r.run_id]["status"] != Status.SUCCESS)
+    failed_before = sum(1 for r in runs if r.run_id in done and done[r.run_id].record.status != Status.SUCCESS)
     by_id = {r.run_id: r for r in todo}
     executor = executor or LocalExecutor()
     base_dir = {r.case: str(loaded.scenario_path(r.case).parent) for r in runs}
@@ -188,12 +188,11 @@ def run_suite(
         return (run.run_id, run.scenario_yaml, base_dir[run.case], run_timeout, loaded.spec.transient,
                 str(log) if in_worker and log else None, not in_worker and log is not None)
 
-    def keep(run_id: str, record: RunRecord) -> tuple[RunRecord, dict]:
+    def keep(run_id: str, record: RunRecord) -> SuiteManifestRow:
         run = by_id[run_id]
-        record = kept_record(record, run_id, run.scenario, run.scenario_yaml, run.entry.controller, folder, run.log,
-                             loaded.spec.transient, run.compression, in_worker and record.run_id == run_id,
-                             label=run.entry.label)
-        return record, run.manifest_row(record)
+        return run.manifest_row(kept_record(record, run_id, run.scenario, run.scenario_yaml, run.entry.controller,
+                                            folder, run.log, loaded.spec.transient, run.compression,
+                                            in_worker and record.run_id == run_id, label=run.entry.label))
 
     drive(executor, [(r.run_id, task(r)) for r in todo], run_timeout, stop, keep, folder / MANIFEST, out,
           failed_before, progress)
@@ -204,7 +203,7 @@ def run_suite(
 
 
 def build_scorecard(loaded: LoadedSuite, entries: Sequence[Entry], seeds: dict[str, list[int]], tier: str,
-                    rows: Sequence[dict], confidence: float = 0.95) -> dict[str, Any]:
+                    rows: Sequence[SuiteManifestRow], confidence: float = 0.95) -> dict[str, Any]:
     """The scorecard of a suite run from its manifest rows (``auvctl.analysis.scorecard``)."""
     from auvctl.analysis.scorecard import SCORECARD_FORMAT, CostModel, case_results, overall
     from auvctl.config.scenario import parse_scenario, read_scenario_text
@@ -218,7 +217,7 @@ def build_scorecard(loaded: LoadedSuite, entries: Sequence[Entry], seeds: dict[s
     for case_id, case_seeds in seeds.items():
         path = loaded.scenario_path(case_id)
         text = parse_scenario(read_scenario_text(path), str(path), base_dir=path.parent).to_yaml()
-        mine = [row for row in rows if row["case"] == case_id]
+        mine = [row for row in rows if row.case == case_id]
         cases.append({"id": case_id, "scenario_hash": scenario_hash(text), "seeds": case_seeds,
                       "envelope": dict(loaded.case(case_id).envelope),
                       "results": case_results(mine, labels, case_seeds, metrics, cost, confidence)})
@@ -245,14 +244,14 @@ def write_scorecard(folder: Path, loaded: LoadedSuite, entries: Sequence[Entry],
     from auvctl.io.atomic import atomic_write_text
 
     wanted = {r.run_id for r in runs}
-    rows = [row for row in read_manifest(folder) if row["run_id"] in wanted]
+    rows = [row for row in read_manifest(folder, SuiteManifestRow) if row.run_id in wanted]
     card = build_scorecard(loaded, entries, seeds, tier, rows)
     path = atomic_write_text(folder / SCORECARD, dumps(card, indent=1) + "\n", overwrite=True)
     atomic_write_text(folder / SCORECARD_MD, scorecard_markdown(card), overwrite=True)
     if figures:
         from auvctl.analysis.suite_plots import plot_suite
 
-        logs = {(row["case"], row["entry"]): folder / row["log"] for row in rows if row.get("log")}
+        logs = {(row.case, row.entry): folder / row.record.log for row in rows if row.record.log is not None}
         plot_suite(card, logs, folder / FIGURES)
     return path
 

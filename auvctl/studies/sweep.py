@@ -162,12 +162,12 @@ class SweepRun:
     log: str | None
     compression: LogCompression  # its scenario's logging.compression: how its log is stored
 
-    def manifest_row(self, record: RunRecord) -> dict:
-        """Its manifest line (``ManifestRow``): its id and coordinates, then ``record``'s row, without the
-        integrator's statistics (its log keeps them: a line says how the run ended, the same in every executor)."""
+    def manifest_row(self, record: RunRecord) -> ManifestRow:
+        """Its manifest line: its id and coordinates, then ``record`` without the integrator's statistics
+        (its log keeps them: a line says how the run ended, the same in every executor)."""
         at = SweepCoordinates(point=self.point, sample=self.sample, grid=self.grid, random=self.random)
         record = record.replace(controller=self.controller, integrator=None)
-        return ManifestRow(run_id=self.run_id, at=at, record=record).to_row()
+        return ManifestRow(run_id=self.run_id, at=at, record=record)
 
 
 def expand(spec: SweepSpec, base_dir: Path) -> list[SweepRun]:
@@ -233,6 +233,67 @@ def check_sweep(spec: SweepSpec, base_dir: Path, options: Mapping[str, str], sou
     return base
 
 
+@dataclass(frozen=True)
+class SweepRequest:
+    """What ``auvctl sweep`` asks for: the sweep file (or a scenario file swept by the options alone), the
+    entries its options add (axes as KEY -> text: a grid's values comma-separated, a random axis's draw)
+    and the output folder (None: ``runs/sweeps/NAME``)."""
+
+    source: Path
+    grid: dict[str, str] = field(default_factory=dict)
+    random: dict[str, str] = field(default_factory=dict)
+    samples: int | None = None
+    seed: int | None = None
+    controllers: list[str] | None = None
+    set: list[str] = field(default_factory=list)
+    run_timeout: float | None = None
+    transient: float | None = None
+    logs: bool | None = None
+    out: Path | None = None
+
+    def extra(self) -> dict[str, Any]:
+        """The sweep entries the options give (a grid's values read as YAML scalars)."""
+        from auvctl.config.strict_yaml import load_value
+
+        scalars = {"samples": self.samples, "seed": self.seed, "run_timeout": self.run_timeout,
+                   "transient": self.transient, "logs": self.logs, "controllers": self.controllers}
+        return {**({"grid": {k: [load_value(v.strip(), key_path=k) for v in text.split(",")]
+                             for k, text in self.grid.items()}} if self.grid else {}),
+                **({"random": dict(self.random)} if self.random else {}),
+                **{k: v for k, v in scalars.items() if v is not None}, **({"set": list(self.set)} if self.set else {})}
+
+
+@dataclass(frozen=True)
+class SweepPlan:
+    """A checked sweep: its spec, the folder its relative paths start from, its output folder and what
+    the user should hear about it before it runs."""
+
+    spec: SweepSpec
+    base_dir: Path
+    folder: Path
+    warnings: list[str]
+
+
+def plan_sweep(request: SweepRequest, loaded: Callable[[Scenario, Path], None] | None = None) -> SweepPlan:
+    """The sweep ``request`` asks for, checked (``check_sweep``: an axis's error names its option) before
+    anything runs; ``loaded(scenario, file)`` once its scenario loads (the command line's lint)."""
+    from auvctl.studies.folders import FileKind, default_sweep_folder, file_kind
+
+    extra = request.extra()
+    read = read_spec(request.source, "a sweep must be a YAML mapping (scenario, controllers, grid, ...)")
+    sweep_file = file_kind(read.data) is FileKind.SWEEP
+    if sweep_file:
+        spec, base_dir = sweep_of(read, extra), request.source.resolve().parent
+    else:
+        spec, base_dir = sweep_from_scenario(request.source, extra), Path.cwd()
+    options = {**dict.fromkeys(request.grid, "--grid"), **dict.fromkeys(request.random, "--random")}
+    check_sweep(spec, base_dir, options, read if sweep_file else None, loaded=loaded)
+    warnings = [f"random axes ({', '.join(spec.random)}) with 1 sample: one draw per grid point and controller; "
+                "--samples N draws N"] if spec.random and spec.samples == 1 else []
+    folder = request.out if request.out is not None else default_sweep_folder(request.source)
+    return SweepPlan(spec, base_dir, folder, warnings)
+
+
 # ---------------------------------------------------------------------------------------------
 # One run, in a worker
 
@@ -255,13 +316,13 @@ def run_one(run_id: str, scenario_yaml: str, base_dir: str, run_timeout: float |
 # The driver
 
 
-def read_done(folder: Path) -> dict[str, dict]:
+def read_done(folder: Path) -> dict[str, ManifestRow]:
     """The manifest's lines by run id; empty when there is no manifest yet."""
     from auvctl.analysis.sweep_stats import read_manifest
 
     if not (folder / MANIFEST).exists():
         return {}
-    return {row["run_id"]: row for row in read_manifest(folder)}
+    return {row.run_id: row for row in read_manifest(folder)}
 
 
 @dataclass
@@ -304,7 +365,7 @@ def run_sweep(
             if r.log is not None:
                 check_target(folder / r.log, overwrite=True)
     out = SweepOutcome(folder, len(runs), skipped=len(runs) - len(todo))
-    failed_before = sum(1 for r in runs if done.get(r.run_id, {}).get("status") == Status.FAILED)
+    failed_before = sum(1 for r in runs if r.run_id in done and done[r.run_id].record.status == Status.FAILED)
     by_id = {r.run_id: r for r in todo}
     scenario_dir = str((base_dir / spec.scenario).resolve().parent)
     executor = executor or LocalExecutor()
@@ -318,12 +379,11 @@ def run_sweep(
         return (run.run_id, run.scenario_yaml, scenario_dir, spec.run_timeout, spec.transient,
                 str(log) if in_worker and log else None, not in_worker and log is not None)
 
-    def keep(run_id: str, record: RunRecord) -> tuple[RunRecord, dict]:
+    def keep(run_id: str, record: RunRecord) -> ManifestRow:
         run = by_id[run_id]
         logged = in_worker and record.run_id == run_id  # its worker wrote its log (or failed to: log_write)
-        record = kept_record(record, run_id, run.scenario, run.scenario_yaml, run.controller, folder, run.log,
-                             spec.transient, run.compression, logged)
-        return record, run.manifest_row(record)
+        return run.manifest_row(kept_record(record, run_id, run.scenario, run.scenario_yaml, run.controller, folder,
+                                            run.log, spec.transient, run.compression, logged))
 
     drive(executor, [(r.run_id, task(r)) for r in todo], spec.run_timeout, stop, keep, folder / MANIFEST, out,
           failed_before, progress)
@@ -332,20 +392,20 @@ def run_sweep(
 
 
 def drive(executor: Executor, tasks: list[tuple[str, tuple]], run_timeout: float | None,
-          stop: Callable[[], bool] | None, keep: Callable[[str, RunRecord], tuple[RunRecord, dict]], manifest: Path,
+          stop: Callable[[], bool] | None, keep: Callable[[str, RunRecord], ManifestRow], manifest: Path,
           out: SweepOutcome, failed_before: int, progress: Callable[[int, int, int, int], None] | None) -> None:
     """The study drivers' one loop (sweep, suite): ``tasks`` of ``run_one`` on ``executor``, each record as it
-    arrives made what the study keeps by ``keep`` (the record and its manifest row), the row appended to
+    arrives made what the study keeps by ``keep`` (its manifest row, holding the record), the row appended to
     ``manifest`` (a torn last line ended first) and counted in ``out``; ``progress(done, failed, total,
     executed_now)`` after each; ``out.interrupted`` when ``stop`` ended it before every task had run."""
     if progress is not None:
         progress(out.skipped, failed_before, out.total, 0)
     end_torn_line(manifest)
     for run_id, record in executor.run(run_one, tasks, run_timeout, stop):
-        record, row = keep(run_id, record)
-        append_line(manifest, row)
+        row = keep(run_id, record)
+        append_line(manifest, row.to_row())
         out.executed.append(run_id)
-        if not record.ok:
+        if not row.record.ok:
             out.failed.append(run_id)
         if progress is not None:
             progress(out.skipped + len(out.executed), failed_before + len(out.failed), out.total, len(out.executed))
