@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, assert_never
@@ -141,14 +143,23 @@ SchedulerOption = Annotated[
 ]
 
 
-def make_executor(executor: Executor, scheduler: str | None, workers: int | None) -> LocalExecutor | DaskExecutor:
-    """The executor ``--executor``, ``--scheduler`` and ``--workers`` ask for (Dask imported only when asked)."""
+@contextmanager
+def executor_for(executor: Executor, scheduler: str | None,
+                 workers: int | None) -> Iterator[LocalExecutor | DaskExecutor]:
+    """The executor ``--executor``, ``--scheduler`` and ``--workers`` ask for, for the block (Dask imported
+    only when asked; its client, and the local cluster it started, shut down at the block's end)."""
     from auvctl.studies.executors import DaskExecutor, LocalExecutor
 
+    runner: LocalExecutor | DaskExecutor
     match executor:
         case Executor.local:
-            return LocalExecutor(workers)
+            runner = LocalExecutor(workers)
         case Executor.dask:
-            return DaskExecutor(scheduler, workers)
+            runner = DaskExecutor(scheduler, workers)
         case _:
             assert_never(executor)
+    try:
+        yield runner
+    finally:
+        if isinstance(runner, DaskExecutor):
+            runner.close()

@@ -33,7 +33,7 @@ from auvctl.cli.options import (
     WorkersOption,
     choices,
     comma_list,
-    make_executor,
+    executor_for,
 )
 from auvctl.core.errors import AuvctlError, shown
 
@@ -135,7 +135,6 @@ def run(
     A failed run is scored (the suite's failure cost) and the suite goes on (exit 3 at the end);
     Ctrl-C stops it (exit 130), --resume continues. Gate on a baseline with auvctl suite compare.
     """
-    from auvctl.studies.executors import DaskExecutor
     from auvctl.studies.folders import RUNS, tuned_overlays
     from auvctl.studies.suite import run_suite, suite_entries
     from auvctl.studies.suite_spec import load_suite
@@ -144,13 +143,12 @@ def run(
         loaded = load_suite(suite)
         entries = suite_entries(comma_list(controllers), tuned_overlays(params or [], tuned))
         folder = out_dir if out_dir is not None else RUNS / "suite" / f"{loaded.spec.name}-{tier}"
-        runner = make_executor(executor, scheduler, workers)
     except AuvctlError as exc:
         fail(exc)
     started = time.perf_counter()
     try:
-        with Signals() as signals, progress("suite", "{task.description}", total=None,
-                                            description="starting") as update:
+        with (executor_for(executor, scheduler, workers) as runner, Signals() as signals,
+              progress("suite", "{task.description}", total=None, description="starting") as update):
             show_ = None if update is None else lambda done, failed, total, now: update(
                 completed=done, total=total,
                 description=render.sweep_progress(done, failed, total, now, time.perf_counter() - started))
@@ -158,9 +156,6 @@ def run(
                                 runner, resume, logs.value, run_timeout, figures, show_, signals.stopped)
     except AuvctlError as exc:
         fail(exc)
-    finally:
-        if isinstance(runner, DaskExecutor):
-            runner.close()
     n_failed = len(outcome.failed)
     tell(f"suite {folder}: {outcome.total} runs ({outcome.skipped} done before), {len(outcome.executed)} run now "
          f"({n_failed} failed) in {outcome.wall_time:.1f} s")

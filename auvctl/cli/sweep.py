@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated
 
 import typer
 
@@ -20,8 +20,8 @@ from auvctl.cli.options import (
     SetOption,
     WorkersOption,
     comma_list,
+    executor_for,
     key_values,
-    make_executor,
 )
 from auvctl.core.errors import AuvctlError
 
@@ -89,63 +89,32 @@ def sweep(
     recorded as failed and the sweep goes on (exit 3 at the end). Ctrl-C stops it (exit 130);
     --resume continues. `auvctl report OUT` gives the statistics.
     """
-    from auvctl.config.specfile import read_spec
-    from auvctl.studies.executors import DaskExecutor
-    from auvctl.studies.folders import FileKind, default_sweep_folder, file_kind
-    from auvctl.studies.sweep import check_sweep, run_sweep, sweep_from_scenario, sweep_of
+    from auvctl.studies.sweep import SweepRequest, plan_sweep, run_sweep
 
-    extra: dict[str, Any] = {}
-    options: dict[str, str] = {}  # the option that gave each axis, named in its errors
-    if grid:
-        from auvctl.config.strict_yaml import load_value
-
-        extra["grid"] = {k: [load_value(v.strip(), key_path=k) for v in text.split(",")]
-                         for k, text in key_values(grid, "--grid").items()}
-        options.update(dict.fromkeys(extra["grid"], "--grid"))
-    if random_:
-        extra["random"] = key_values(random_, "--random")
-        options.update(dict.fromkeys(extra["random"], "--random"))
-    for key, value in (("samples", samples), ("seed", seed), ("run_timeout", run_timeout), ("transient", transient),
-                       ("logs", logs)):
-        if value is not None:
-            extra[key] = value
-    if controllers_ is not None:
-        extra["controllers"] = comma_list(controllers_)
-    if overrides:
-        extra["set"] = list(overrides)
+    request = SweepRequest(source, key_values(grid or [], "--grid"), key_values(random_ or [], "--random"), samples,
+                           seed, None if controllers_ is None else comma_list(controllers_), list(overrides or []),
+                           run_timeout, transient, logs, out_dir)
     try:
-        read = read_spec(source, "a sweep must be a YAML mapping (scenario, controllers, grid, ...)")
-        sweep_file = file_kind(read.data) is FileKind.SWEEP
-        if sweep_file:
-            spec, base_dir = sweep_of(read, extra), source.resolve().parent
-        else:
-            spec, base_dir = sweep_from_scenario(source, extra), Path.cwd()
-        check_sweep(spec, base_dir, options, read if sweep_file else None, loaded=lint)
-        folder = out_dir if out_dir is not None else default_sweep_folder(source)
-        runner = make_executor(executor, scheduler, workers)
+        plan = plan_sweep(request, loaded=lint)
     except AuvctlError as exc:
         fail(exc)
-    if spec.random and spec.samples == 1:
-        warning(f"random axes ({', '.join(spec.random)}) with 1 sample: one draw per grid point and controller; "
-                "--samples N draws N")
+    for text in plan.warnings:
+        warning(text)
     started = time.perf_counter()
 
     def line(done: int, failed: int, total: int, now: int) -> str:
         return render.sweep_progress(done, failed, total, now, time.perf_counter() - started)
 
     try:
-        with Signals() as signals, uncompiled_warnings(), progress("sweep", "{task.description}", total=None,
-                                            description="starting") as update:
+        with (executor_for(executor, scheduler, workers) as runner, Signals() as signals, uncompiled_warnings(),
+              progress("sweep", "{task.description}", total=None, description="starting") as update):
             show = None if update is None else lambda done, failed, total, now: update(
                 completed=done, total=total, description=line(done, failed, total, now))
-            outcome = run_sweep(spec, base_dir, folder, runner, resume, show, signals.stopped)
+            outcome = run_sweep(plan.spec, plan.base_dir, plan.folder, runner, resume, show, signals.stopped)
     except AuvctlError as exc:
         fail(exc)
-    finally:
-        if isinstance(runner, DaskExecutor):
-            runner.close()
     n_failed = len(outcome.failed)
-    tell(render.sweep_outcome(folder, outcome.total, outcome.skipped, len(outcome.executed), n_failed,
+    tell(render.sweep_outcome(plan.folder, outcome.total, outcome.skipped, len(outcome.executed), n_failed,
                               outcome.wall_time))
     if outcome.interrupted:
         tell(("interrupted", STOPPED), "; continue with --resume")

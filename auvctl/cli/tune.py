@@ -4,11 +4,10 @@ from __future__ import annotations
 
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated
 
 import typer
 
-from auvctl.analysis import render
 from auvctl.cli.console import (
     COUNT,
     ERROR,
@@ -32,9 +31,9 @@ from auvctl.cli.options import (
     SvgOption,
     WorkersOption,
     choices,
+    executor_for,
     figure_format,
     key_values,
-    make_executor,
 )
 from auvctl.core.errors import AuvctlError
 
@@ -108,67 +107,34 @@ def tune(
     constraint is penalised, never dropped; exit 3 when every evaluated set had a failed run (nothing was tuned).
     Ctrl-C stops (exit 130); --resume continues with the same result as an uninterrupted tune.
     """
-    from auvctl.analysis.plots import plot_convergence
-    from auvctl.io.atomic import check_folder_target, check_target
-    from auvctl.io.study_folder import BEST, CONVERGENCE, HISTORY
-    from auvctl.studies.executors import DaskExecutor
-    from auvctl.studies.folders import default_tune_folder
-    from auvctl.studies.tune import run_tune
-    from auvctl.studies.tune_eval import best_row, term_values
-    from auvctl.studies.tune_spec import is_tune_file, load_tune, on_bounds, tune_from_scenarios
+    from auvctl.io.study_folder import BEST, HISTORY
+    from auvctl.studies.tune import run_tune, tune_figures, tune_output
+    from auvctl.studies.tune_spec import TuneRequest, plan_tune
 
-    extra: dict[str, Any] = {}
-    if param:
-        extra["params"] = key_values(param, "--param")
-    for key, value in (("controller", controller), ("objective", objective), ("budget", budget),
-                       ("method", method.value if method else None), ("seed", seed)):
-        if value is not None:
-            extra[key] = value
-    if constraint:
-        extra["constraints"] = list(constraint)
-    if overrides:
-        extra["set"] = list(overrides)
+    request = TuneRequest(list(sources), controller, key_values(param or [], "--param"), objective,
+                          list(constraint or []), budget, None if method is None else method.value, seed,
+                          list(overrides or []), out_dir, plots, figure_format(svg))
     try:
-        if len(sources) == 1 and is_tune_file(sources[0]):
-            spec, base_dir = load_tune(sources[0], extra)
-        else:
-            spec, base_dir = tune_from_scenarios(list(sources), extra)
-        runner = make_executor(executor, scheduler, workers)
-        figure = None if plots is None else check_target(  # its place checked before the tune
-            check_folder_target(plots) / f"convergence.{figure_format(svg)}", overwrite=True)
-    except AuvctlError as exc:
-        fail(exc)
-    folder = out_dir if out_dir is not None else default_tune_folder(spec.controller)
-    try:
-        with Signals() as signals, uncompiled_warnings(), progress(
-                f"tuning {spec.controller}", COUNT, "best {task.description}", total=spec.budget,
-                description="-") as update:
+        plan = plan_tune(request)
+        with (executor_for(executor, scheduler, workers) as runner, Signals() as signals, uncompiled_warnings(),
+              progress(f"tuning {plan.spec.controller}", COUNT, "best {task.description}", total=plan.spec.budget,
+                       description="-") as update):
             show = None if update is None else lambda done, total, best: update(
                 completed=done, total=total, description="-" if best is None else f"{best:.6g}")
-            result = run_tune(spec, base_dir, folder, workers, resume, show, signals.stopped, runner)
+            result = run_tune(plan.spec, plan.base_dir, plan.folder, workers, resume, show, signals.stopped, runner)
+        figure = tune_figures(plan, result)
     except AuvctlError as exc:
         fail(exc)
-    finally:
-        if isinstance(runner, DaskExecutor):
-            runner.close()
-    if result.history:
-        plot_convergence(result.history, folder / CONVERGENCE, spec.objective)
-        if figure is not None:
-            try:
-                tell(f"figures: {plot_convergence(result.history, figure, spec.objective)}")
-            except AuvctlError as exc:  # its place was taken while the tune ran
-                fail(exc)
-    terms = term_values(spec, best_row(result.history)) if result.history else []
-    emit(render.tuned_output(spec.controller, spec.objective, spec.params, result.best_params,
-                             result.best_objective, result.evaluations, result.simulated, folder,
-                             terms, on_bounds(spec, result.best_params)))
+    if figure is not None:
+        tell(f"figures: {figure}")
+    emit(tune_output(plan, result))
     if result.interrupted:
         tell(("interrupted", STOPPED), "; continue with --resume")
         raise typer.Exit(signals.exit_code)
     if result.every_set_failed:  # nothing tuned: every set had a failed run (history.jsonl says why)
-        tell(("every evaluated set had a failed run", ERROR), f"; see {folder / HISTORY}")
+        tell(("every evaluated set had a failed run", ERROR), f"; see {plan.folder / HISTORY}")
         raise typer.Exit(EXIT_SIM_FAILED)
     if result.found_nothing:  # nothing tuned: every set penalised, e.g. its objective undefined for every run
         tell(("no evaluated set had a defined objective within the constraints", ERROR),
-             f"; nothing tuned, no {BEST} written; see {folder / HISTORY}")
+             f"; nothing tuned, no {BEST} written; see {plan.folder / HISTORY}")
         raise typer.Exit(EXIT_SIM_FAILED)

@@ -45,6 +45,7 @@ import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -64,15 +65,20 @@ from auvctl.io.study_folder import (
 )
 from auvctl.result import HistoryRow
 from auvctl.studies.executors import Executor, LocalExecutor
-from auvctl.studies.tune_eval import Evaluator, TuneStopped
+from auvctl.studies.tune_eval import Evaluator, TuneStopped, best_row, term_values
 from auvctl.studies.tune_spec import (
     Training,
+    TunePlan,
     TuneSpec,
     de_plan,
+    on_bounds,
     overrides_for,
     resolve_path,
     training_scenarios,
 )
+
+if TYPE_CHECKING:
+    from auvctl.analysis.render import Output
 
 
 @dataclass
@@ -219,6 +225,28 @@ def run_tune(
         result.best_params, result.best_objective = dict(best.params), best.objective
         write_best(folder / BEST, spec, best, len(rows))
     return result
+
+
+def tune_figures(plan: TunePlan, result: TuneResult) -> Path | None:
+    """Write the tune's convergence figure into its folder, and its ``--plots`` copy where asked for (the
+    copy's path, else None); none without evaluations."""
+    from auvctl.analysis.plots import plot_convergence
+
+    if not result.history:
+        return None
+    plot_convergence(result.history, plan.folder / CONVERGENCE, plan.spec.objective)
+    return None if plan.figure is None else plot_convergence(result.history, plan.figure, plan.spec.objective)
+
+
+def tune_output(plan: TunePlan, result: TuneResult) -> Output:
+    """What ``auvctl tune`` shows of ``result``: the best values, the best set's objective term by term,
+    and a warning for each best value on a bound of its range."""
+    from auvctl.analysis.render import tuned_output
+
+    spec = plan.spec
+    terms = term_values(spec, best_row(result.history)) if result.history else []
+    return tuned_output(spec.controller, spec.objective, spec.params, result.best_params, result.best_objective,
+                        result.evaluations, result.simulated, plan.folder, terms, on_bounds(spec, result.best_params))
 
 
 def write_best(path: Path, spec: TuneSpec, row: HistoryRow, evaluations: int) -> Path:

@@ -204,6 +204,61 @@ def tune_from_scenarios(scenarios: list[str | Path], extra: dict) -> tuple[TuneS
     return spec, Path.cwd()
 
 
+@dataclass(frozen=True)
+class TuneRequest:
+    """What ``auvctl tune`` asks for: a tune file or the training scenario files, the entries its options
+    add (``params``: KEY -> range text), the output folder (None: ``runs/tune/CONTROLLER``) and where a copy
+    of the convergence figure goes (``plots``, in ``figure_format``; None: only the output folder's)."""
+
+    sources: list[Path]
+    controller: str | None = None
+    params: dict[str, str] = field(default_factory=dict)
+    objective: str | None = None
+    constraints: list[str] = field(default_factory=list)
+    budget: int | None = None
+    method: str | None = None
+    seed: int | None = None
+    set: list[str] = field(default_factory=list)
+    out: Path | None = None
+    plots: Path | None = None
+    figure_format: str = "png"
+
+    def extra(self) -> dict[str, object]:
+        """The tune entries the options give."""
+        scalars = {"controller": self.controller, "objective": self.objective, "budget": self.budget,
+                   "method": self.method, "seed": self.seed}
+        lists = {"params": dict(self.params), "constraints": list(self.constraints), "set": list(self.set)}
+        return {**{k: v for k, v in lists.items() if v}, **{k: v for k, v in scalars.items() if v is not None}}
+
+
+@dataclass(frozen=True)
+class TunePlan:
+    """A checked tune: its spec, the folder its relative paths start from, its output folder and the
+    ``--plots`` copy of its convergence figure (its place checked; None when not asked for)."""
+
+    spec: TuneSpec
+    base_dir: Path
+    folder: Path
+    figure: Path | None
+
+
+def plan_tune(request: TuneRequest) -> TunePlan:
+    """The tune ``request`` asks for, its ranges checked against the training scenarios and the figure's
+    place checked, before anything runs."""
+    from auvctl.io.atomic import check_folder_target, check_target
+    from auvctl.studies.folders import default_tune_folder
+
+    extra = request.extra()
+    if len(request.sources) == 1 and is_tune_file(request.sources[0]):
+        spec, base_dir = load_tune(request.sources[0], extra)
+    else:
+        spec, base_dir = tune_from_scenarios(list(request.sources), extra)
+    figure = None if request.plots is None else check_target(
+        check_folder_target(request.plots) / f"convergence.{request.figure_format}", overwrite=True)
+    folder = request.out if request.out is not None else default_tune_folder(spec.controller)
+    return TunePlan(spec, base_dir, folder, figure)
+
+
 def is_tune_file(path: str | Path) -> bool:
     """True when the YAML file at ``path`` is a tune file (a mapping with ``scenarios``, no ``trajectory``)."""
     keys = top_level_keys(path)
