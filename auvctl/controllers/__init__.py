@@ -32,20 +32,13 @@ class UnknownControllerError(UnknownNameError):
 # Every spec looked up is checked once (its declarations, one run in Python; numba left to the engine).
 REGISTRY: Registry[ControllerSpec] = Registry(ControllerSpec, ENTRY_POINT_GROUP, UnknownControllerError, lookup_check)
 
-# The registry's operations under this kind's names (``auvctl.core.registry.Registry``, shared with vehicles):
+# The registry's operations under this kind's names (``auvctl.core.registry.Operations``, as for vehicles):
 # register(spec, replace=, source=), temporary(*specs) for a with block, get_controller(name, search_dir)
 # (a module:attribute reference imported only while plugins are allowed), check_controller_reference
 # (validate: nothing imported), controller_source(name), list_controllers(), built_in_controllers() (names),
 # plugin_errors().
-register = REGISTRY.register
-temporary = REGISTRY.temporary
-get_controller = REGISTRY.get
-check_controller_reference = REGISTRY.check_reference
-controller_source = REGISTRY.source
-list_controllers = REGISTRY.all
-built_in_controllers = REGISTRY.built_ins
-plugin_errors = REGISTRY.plugin_errors
-
+(register, temporary, get_controller, check_controller_reference, controller_source, list_controllers,
+ built_in_controllers, plugin_errors) = REGISTRY.operations()
 
 for _spec in (NESO_BACKSTEPPING, NO_NESO, SMC, LOS_PID):
     register(_spec, source="built-in")

@@ -22,10 +22,10 @@ import importlib
 import os
 import sys
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager, redirect_stdout
+from contextlib import AbstractContextManager, contextmanager, redirect_stdout
 from importlib.metadata import entry_points
 from pathlib import Path
-from typing import Generic, Protocol, TypeVar
+from typing import Generic, NamedTuple, Protocol, TypeVar
 
 from auvctl.core.errors import AuvctlError, did_you_mean, shown
 
@@ -126,6 +126,21 @@ class NonConformingError(UnknownNameError):
             self, f"{kind} '{shown(name)}' ({shown(source)}) fails its conformance check: {shown(reason, 500)}")
 
 
+class Operations(NamedTuple, Generic[Spec]):
+    """A registry's operations, which its kind's module binds to its own names in this order (``register``,
+    ``temporary``, ``get_KIND``, ``check_KIND_reference``, ``KIND_source``, ``list_KINDs``, ``built_in_KINDs``,
+    ``plugin_errors``): one binding for controllers and vehicles alike."""
+
+    register: Callable[..., Spec]
+    temporary: Callable[..., AbstractContextManager[None]]
+    get: Callable[..., Spec]
+    check_reference: Callable[[str], None]
+    source: Callable[[str], str]
+    all: Callable[[], list[Spec]]
+    built_ins: Callable[[], list[str]]
+    plugin_errors: Callable[[], dict[str, str]]
+
+
 class Registry(Generic[Spec]):
     """Specs of one type by name; ``error`` is the ``UnknownNameError`` subclass raised for a miss; ``check``
     the conformance check run once per spec at its first lookup (raises on a spec that does not conform)."""
@@ -144,6 +159,11 @@ class Registry(Generic[Spec]):
         self._references: dict[str, Spec] = {}  # module:attribute -> its spec, once imported
         self._plugin_errors: dict[str, str] = {}
         self._plugins_loaded = False
+
+    def operations(self) -> Operations[Spec]:
+        """Its operations, for its kind's module to bind under the kind's names (``Operations``)."""
+        return Operations(self.register, self.temporary, self.get, self.check_reference, self.source, self.all,
+                          self.built_ins, self.plugin_errors)
 
     def register(self, spec: Spec, *, replace: bool = False, source: str = "registered at run time") -> Spec:
         """Add ``spec`` under ``spec.name``; refuses to shadow a name unless ``replace``."""

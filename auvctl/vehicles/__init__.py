@@ -15,8 +15,9 @@ from auvctl.vehicles.check import check_vehicle
 from auvctl.vehicles.paper import PAPER
 from auvctl.vehicles.remus100 import REMUS100
 
-__all__ = ["ENTRY_POINT_GROUP", "Mismatch", "UnknownVehicleError", "VehicleSpec", "check_vehicle",
-           "check_vehicle_reference", "get_vehicle", "list_vehicles", "plugin_errors", "register", "temporary"]
+__all__ = ["ENTRY_POINT_GROUP", "Mismatch", "UnknownVehicleError", "VehicleSpec", "built_in_vehicles",
+           "check_vehicle", "check_vehicle_reference", "get_vehicle", "list_vehicles", "plugin_errors", "register",
+           "temporary", "vehicle_source"]
 
 ENTRY_POINT_GROUP = "auvctl.vehicles"
 
@@ -31,13 +32,8 @@ class UnknownVehicleError(UnknownNameError):
 REGISTRY: Registry[VehicleSpec] = Registry(VehicleSpec, ENTRY_POINT_GROUP, UnknownVehicleError, check_vehicle)
 
 # The registry's operations under this kind's names, as in ``auvctl.controllers``.
-register = REGISTRY.register
-temporary = REGISTRY.temporary
-get_vehicle = REGISTRY.get
-check_vehicle_reference = REGISTRY.check_reference
-list_vehicles = REGISTRY.all
-plugin_errors = REGISTRY.plugin_errors
-
+(register, temporary, get_vehicle, check_vehicle_reference, vehicle_source, list_vehicles, built_in_vehicles,
+ plugin_errors) = REGISTRY.operations()
 
 for _spec in (PAPER, REMUS100):
     register(_spec, source="built-in")
