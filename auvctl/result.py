@@ -471,6 +471,8 @@ def validation_message(exc: ValidationError) -> str:
     where = ".".join(map(str, error["loc"]))
     if error["type"] == "missing":
         return f"{where} is required"
+    if error["type"] == "too_short":
+        return f"{where} must not be empty"
     return f"{where} {str(error['msg']).replace('Input should be', 'must be')}, not {quoted(error['input'])}"
 
 
@@ -573,47 +575,12 @@ class HistoryRow(StrictModel):
 
     model_config = ConfigDict(arbitrary_types_allowed=True)
 
-    params: dict[str, float]
+    params: dict[str, float] = Field(min_length=1)
     index: int
     objective: float
     penalised: bool
     reasons: list[str]
     runs: list[HistoryRun]
-
-    @field_validator("params", mode="before")
-    @classmethod
-    def _params(cls, value: Any) -> dict[str, float]:
-        if not isinstance(value, dict) or not value or not all(is_finite_number(v) for v in value.values()):
-            raise ValueError(f"params must map keys to finite numbers, not {quoted(value)}")
-        return {k: float(v) for k, v in value.items()}
-
-    @field_validator("index", mode="before")
-    @classmethod
-    def _index(cls, value: Any) -> int:
-        if not isinstance(value, int) or isinstance(value, bool):
-            raise ValueError(f"index must be an integer, not {quoted(value)}")
-        return value
-
-    @field_validator("objective", mode="before")
-    @classmethod
-    def _objective(cls, value: Any) -> float:
-        if not is_finite_number(value):
-            raise ValueError(f"objective must be a finite number, not {quoted(value)}")
-        return float(value)
-
-    @field_validator("penalised", mode="before")
-    @classmethod
-    def _penalised(cls, value: Any) -> bool:
-        if not isinstance(value, bool):
-            raise ValueError(f"penalised must be true or false, not {quoted(value)}")
-        return value
-
-    @field_validator("reasons", mode="before")
-    @classmethod
-    def _reasons(cls, value: Any) -> list[str]:
-        if not isinstance(value, list) or not all(isinstance(r, str) for r in value):
-            raise ValueError(f"reasons must be a list of strings, not {quoted(value)}")
-        return value
 
     def to_row(self) -> dict[str, Any]:
         """The history line."""

@@ -126,19 +126,19 @@ def test_any_history_line_is_a_valid_row_or_a_located_error(tmp_path, texts):
 
 
 @pytest.mark.parametrize("line, problem", [
-    (history_row(1, 2.0, objective=None), "objective must be a finite number, not None"),
-    (history_row(1, 2.0, objective=True), "objective must be a finite number, not True"),
-    (history_row(1, 2.0, objective=10**400), "objective must be a finite number"),
+    (history_row(1, 2.0, objective=None), "objective must be a valid number, not None"),
+    (history_row(1, 2.0, objective=True), "objective must be a valid number, not True"),
+    (history_row(1, 2.0, objective=10**400), "objective must be a valid number"),
     ('{"index": 1, "params": {"k": 2.0}, "objective": NaN, "penalised": false, "reasons": [], "runs": []}',
      "NaN is not a JSON number"),
-    (history_row(1, 2.0, params={}), "params must map keys to finite numbers, not {}"),
-    (history_row(1, 2.0, params={"k": "2"}), "params must map keys to finite numbers"),
+    (history_row(1, 2.0, params={}), "params must not be empty"),
+    (history_row(1, 2.0, params={"k": "2"}), "params.k must be a valid number, not '2'"),
     (history_row(1, 2.0, params={"other": 2.0}), "params must be k, as on the first row, not other"),
     ({k: v for k, v in history_row(1, 2.0).items() if k != "runs"}, "runs must be a list, not None"),
     (history_row(1, 2.0, runs=[{"status": "success"}]), "a run record needs 'reason'"),
     ('{"index": 1, "params": ' + "[" * 5000 + "]" * 5000 + "}", "nested deeper than 64 levels"),
     ("[1, 2]", "a line must be a JSON object, not list"),
-    ('{"params_missing": true}', "params must map keys to finite numbers, not None"),
+    ('{"params_missing": true}', "params must be a valid dictionary, not None"),
 ])
 def test_a_malformed_history_line_is_located(tmp_path, line, problem):
     (tmp_path / HISTORY).write_text(lines(history_row(), line))

@@ -142,7 +142,7 @@ def test_a_malformed_manifest_or_history_line_is_located(tmp_path):
     with pytest.raises(AuvctlError, match=rf"{HISTORY}:2: a run record's metrics must map"):
         read_history(tmp_path)
     (tmp_path / HISTORY).write_text(json.dumps({**row, "objective": "low", "runs": []}) + "\n")
-    with pytest.raises(AuvctlError, match=rf"{HISTORY}:1: a history row's objective must be a finite number"):
+    with pytest.raises(AuvctlError, match=rf"{HISTORY}:1: a history row's objective must be a valid number, not 'low'"):
         read_history(tmp_path)
 
 

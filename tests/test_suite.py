@@ -110,7 +110,8 @@ OLD_SUITE_LINES = (
     '"log": "runs/x.h5", "failure_time": null, "wall_time": 1.0, "integration_time": 0.9}\n'
     '{"run_id": "AUVT1-x/smc/s2", "case": "AUVT1-x", "entry": "smc", "seed": 2, "draws": {"current.vx": 0.2}, '
     '"scenario": "x", "controller": "smc", "status": "failed", "reason": "timeout", "message": "too slow", '
-    '"metrics": {}, "metrics_status": {}, "log": null, "failure_time": 3.0, "wall_time": 9.0, "integration_time": 8.9}\n'
+    '"metrics": {}, "metrics_status": {}, "log": null, "failure_time": 3.0, "wall_time": 9.0, '
+    '"integration_time": 8.9}\n'
 )
 
 

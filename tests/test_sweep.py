@@ -199,7 +199,8 @@ def test_local_workers_write_their_runs_logs_and_the_driver_those_of_dead_worker
     for row in rows.values():  # every log, whoever wrote it, is the run's: its status and reason
         back = read_log(tmp_path / "out" / row.record.log)
         assert (back.status, back.reason) == (row.record.status, row.record.reason or "")
-    assert [rows[f"faulty:SPEC/p{p:03d}/s0000"].record.reason for p in range(3)] == [None, "exception", "worker_crashed"]
+    reasons = [rows[f"faulty:SPEC/p{p:03d}/s0000"].record.reason for p in range(3)]
+    assert reasons == [None, "exception", "worker_crashed"]
 
 
 def test_a_run_sends_its_signals_back_only_for_the_driver_to_log(tmp_path):
