@@ -266,3 +266,28 @@ def test_dask_missing_hints_the_install_the_readme_gives(monkeypatch):
         DaskExecutor()
     assert caught.value.hint is not None and "pip install -e '.[dask]'" in caught.value.hint
     assert "pip install -e '.[dask]'" in (Path(__file__).resolve().parents[1] / "README.md").read_text()
+
+
+def test_executor_for_shuts_its_dask_executor_down_when_the_block_ends_or_raises(monkeypatch):
+    """``cli.options.executor_for``: sweep, tune and suite get their executor from it; a Dask client (and the
+    local cluster it started) is closed at the block's end, also when the block raises."""
+    import auvctl.studies.executors as executors
+    from auvctl.cli.options import Executor, executor_for
+
+    closed = []
+
+    class Recorded(DaskExecutor):
+        def __init__(self, scheduler: str | None, workers: int | None) -> None:
+            self.args = (scheduler, workers)
+
+        def close(self) -> None:
+            closed.append(self.args)
+
+    monkeypatch.setattr(executors, "DaskExecutor", Recorded)
+    with executor_for(Executor.dask, "tcp://10.0.0.5:8786", 3) as runner:
+        assert isinstance(runner, Recorded) and not closed
+    with pytest.raises(RuntimeError), executor_for(Executor.dask, None, 1):
+        raise RuntimeError("the study failed")
+    assert closed == [("tcp://10.0.0.5:8786", 3), (None, 1)]
+    with executor_for(Executor.local, None, 2) as local:
+        assert isinstance(local, LocalExecutor) and local.workers == 2

@@ -65,6 +65,19 @@ def test_built_ins_are_registered_and_conform():
         assert d["name"] == name and d["version"] and d["gains"]
 
 
+def test_vehicles_bind_the_registry_operations_as_controllers_do():
+    """Both kinds' modules bind ``Registry.operations()`` under their names: the same operations, one binding."""
+    import auvctl.controllers as controllers
+    import auvctl.vehicles as vehicles
+
+    for module, kind in ((controllers, "controller"), (vehicles, "vehicle")):
+        ops = module.REGISTRY.operations()
+        names = ["register", "temporary", f"get_{kind}", f"check_{kind}_reference", f"{kind}_source",
+                 f"list_{kind}s", f"built_in_{kind}s", "plugin_errors"]
+        assert [getattr(module, name) for name in names] == list(ops)
+    assert vehicles.built_in_vehicles() == ["paper", "remus100"] and vehicles.vehicle_source("paper") == "built-in"
+
+
 def test_unknown_name_suggests():
     with pytest.raises(UnknownControllerError, match=r"unknown controller 'smcc'; did you mean 'smc'\?"):
         get_controller("smcc")

@@ -255,12 +255,18 @@ class SweepRequest:
         """The sweep entries the options give (a grid's values read as YAML scalars)."""
         from auvctl.config.strict_yaml import load_value
 
+        extra: dict[str, Any] = {}
+        if self.grid:
+            extra["grid"] = {k: [load_value(v.strip(), key_path=k) for v in text.split(",")]
+                             for k, text in self.grid.items()}
+        if self.random:
+            extra["random"] = dict(self.random)
         scalars = {"samples": self.samples, "seed": self.seed, "run_timeout": self.run_timeout,
                    "transient": self.transient, "logs": self.logs, "controllers": self.controllers}
-        return {**({"grid": {k: [load_value(v.strip(), key_path=k) for v in text.split(",")]
-                             for k, text in self.grid.items()}} if self.grid else {}),
-                **({"random": dict(self.random)} if self.random else {}),
-                **{k: v for k, v in scalars.items() if v is not None}, **({"set": list(self.set)} if self.set else {})}
+        extra.update({k: v for k, v in scalars.items() if v is not None})
+        if self.set:
+            extra["set"] = list(self.set)
+        return extra
 
 
 @dataclass(frozen=True)
