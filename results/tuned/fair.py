@@ -24,7 +24,9 @@ from auvctl.studies.batch import simulate_many
 from auvctl.studies.sweep import draw, parse_draw
 from auvctl.analysis.sweep_stats import summarize
 from auvctl.config.overlay import read_overlay, with_params
-from auvctl.studies.tune import load_tune, run_tune
+from auvctl.result import ManifestRow, SweepCoordinates
+from auvctl.studies.tune import run_tune
+from auvctl.studies.tune_spec import load_tune
 
 ROOT = Path(__file__).resolve().parents[2]
 HERE = Path(__file__).resolve().parent
@@ -74,7 +76,7 @@ def main() -> None:
         timings[controller] = round(time.perf_counter() - start, 1)
         print(f"# tuned {controller}: objective {result.best_objective:.6g} after {result.evaluations} evaluations "
               f"({result.simulated} simulated, {timings[controller]} s): {result.best_params}", flush=True)
-    rows, table = [], []
+    rows, models, table = [], [], []
     for controller in CONTROLLERS:
         overlay = read_overlay(OUT / controller / "best.yaml")
         for label, tuned in ((UNTUNED[controller], None), ("tuned", overlay.set)):
@@ -85,7 +87,10 @@ def main() -> None:
                              "point": 0 if name == "case2_draws" else 1 + SINGLE.index(name), "sample": sample,
                              "grid": {"set": name}, "random": {}, "status": r.status, "reason": r.reason,
                              "metrics": {k: r.metrics.get(k) for k in METRICS}})
-    for m in summarize(rows, METRICS, seed=0):
+                at = SweepCoordinates(point=rows[-1]["point"], sample=sample, grid={"set": name})
+                models.append(ManifestRow(run_id=rows[-1]["run_id"], at=at,
+                                          record=r.replace(controller=rows[-1]["controller"])))
+    for m in summarize(models, METRICS, seed=0):
         table.append(m)
     fmt = lambda v: "-" if v is None else f"{v:.4g}"  # noqa: E731
     lines = ["| held-out set | controller | n | failed | " + " | ".join(METRICS) + " |", "|" + "---|" * (4 + len(METRICS))]
