@@ -18,7 +18,7 @@ import numpy as np
 from pydantic import ConfigDict, Field, ValidationError, ValidationInfo, field_validator
 
 from auvctl import __version__
-from auvctl.core.errors import AuvctlError
+from auvctl.core.errors import AuvctlError, shown
 from auvctl.core.outcome import Reason, Status
 from auvctl.core.registry import UnknownNameError
 from auvctl.core.strict import StrictModel
@@ -468,7 +468,7 @@ def validation_message(exc: ValidationError) -> str:
     error = exc.errors()[0]
     if error["type"] == "value_error":
         return str(error["msg"]).removeprefix("Value error, ")
-    where = ".".join(map(str, error["loc"]))
+    where = ".".join(shown(part) for part in error["loc"])  # a key of the row's, on one line
     if error["type"] == "missing":
         return f"{where} is required"
     if error["type"] == "too_short":

@@ -134,6 +134,8 @@ def test_any_history_line_is_a_valid_row_or_a_located_error(tmp_path, texts):
     (history_row(1, 2.0, params={}), "params must not be empty"),
     (history_row(1, 2.0, params={"k": "2"}), "params.k must be a valid number, not '2'"),
     (history_row(1, 2.0, params={"other": 2.0}), "params must be k, as on the first row, not other"),
+    (history_row(1, 2.0, params={"\n": 2.0}), "params must be k, as on the first row, not \\x0a"),  # one line
+    (history_row(1, 2.0, params={"\n": None}), "params.\\x0a must be a valid number, not None"),
     ({k: v for k, v in history_row(1, 2.0).items() if k != "runs"}, "runs must be a list, not None"),
     (history_row(1, 2.0, runs=[{"status": "success"}]), "a run record needs 'reason'"),
     ('{"index": 1, "params": ' + "[" * 5000 + "]" * 5000 + "}", "nested deeper than 64 levels"),

@@ -50,7 +50,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from auvctl.config.overlay import Overlay
-from auvctl.core.errors import AuvctlError
+from auvctl.core.errors import AuvctlError, shown
 from auvctl.core.outcome import Status
 from auvctl.io.atomic import atomic_write_text
 from auvctl.io.jsonl import line_error, read_objects
@@ -123,8 +123,8 @@ def read_history(folder: str | Path) -> list[HistoryRow]:
             row = HistoryRow.from_row(line)
             first = next(iter(rows.values()), row)
             if list(row.params) != list(first.params):
-                raise AuvctlError(f"a history row's params must be {', '.join(first.params)}, as on the "
-                                  f"first row, not {', '.join(row.params) or 'none'}")
+                raise AuvctlError(f"a history row's params must be {', '.join(map(shown, first.params))}, as on "
+                                  f"the first row, not {', '.join(map(shown, row.params)) or 'none'}")
         except AuvctlError as exc:
             raise line_error(path, number, exc.message) from None
         rows[tuple(row.params.values())] = row
