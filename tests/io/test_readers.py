@@ -97,7 +97,7 @@ def test_any_manifest_line_is_a_valid_row_or_a_located_error(tmp_path, texts):
         assert located(exc, path), str(exc)
         return
     for row in rows:  # what it returns, studies and reports read without failing
-        RunRecord.from_row(row)
+        RunRecord.from_row(row.to_row())
     failure_counts(rows)
     render.sweep_lines(summarize(rows, ["pos_err_max"], n_boot=20))
 
@@ -118,19 +118,21 @@ def test_any_history_line_is_a_valid_row_or_a_located_error(tmp_path, texts):
 
 
 @pytest.mark.parametrize("line, problem", [
-    (history_row(1, 2.0, objective=None), "objective must be a finite number, not None"),
-    (history_row(1, 2.0, objective=True), "objective must be a finite number, not True"),
-    (history_row(1, 2.0, objective=10**400), "objective must be a finite number"),
+    (history_row(1, 2.0, objective=None), "objective must be a valid number, not None"),
+    (history_row(1, 2.0, objective=True), "objective must be a valid number, not True"),
+    (history_row(1, 2.0, objective=10**400), "objective must be a valid number"),
     ('{"index": 1, "params": {"k": 2.0}, "objective": NaN, "penalised": false, "reasons": [], "runs": []}',
      "NaN is not a JSON number"),
-    (history_row(1, 2.0, params={}), "params must map keys to finite numbers, not {}"),
-    (history_row(1, 2.0, params={"k": "2"}), "params must map keys to finite numbers"),
+    (history_row(1, 2.0, params={}), "params must not be empty"),
+    (history_row(1, 2.0, params={"k": "2"}), "params.k must be a valid number, not '2'"),
     (history_row(1, 2.0, params={"other": 2.0}), "params must be k, as on the first row, not other"),
+    (history_row(1, 2.0, params={"\n": 2.0}), "params must be k, as on the first row, not \\x0a"),  # one line
+    (history_row(1, 2.0, params={"\n": None}), "params.\\x0a must be a valid number, not None"),
     ({k: v for k, v in history_row(1, 2.0).items() if k != "runs"}, "runs must be a list, not None"),
     (history_row(1, 2.0, runs=[{"status": "success"}]), "a run record needs 'reason'"),
     ('{"index": 1, "params": ' + "[" * 5000 + "]" * 5000 + "}", "nested deeper than 64 levels"),
     ("[1, 2]", "a line must be a JSON object, not list"),
-    ('{"params_missing": true}', "params must map keys to finite numbers, not None"),
+    ('{"params_missing": true}', "params must be a valid dictionary, not None"),
 ])
 def test_a_malformed_history_line_is_located(tmp_path, line, problem):
     (tmp_path / HISTORY).write_text(lines(history_row(), line))
@@ -150,8 +152,8 @@ def test_a_repeated_manifest_line_counts_once_the_later_row_winning(tmp_path):
     (tmp_path / MANIFEST).write_text(lines(run_row(status="failed", reason="timeout"), run_row("a/p000/s0001"),
                                            run_row(metrics={"pos_err_max": 3.0})))
     rows = read_manifest(tmp_path)
-    assert [r["run_id"] for r in rows] == ["a/p000/s0000", "a/p000/s0001"]
-    assert rows[0]["status"] == "success" and rows[0]["metrics"] == {"pos_err_max": 3.0}
+    assert [r.run_id for r in rows] == ["a/p000/s0000", "a/p000/s0001"]
+    assert rows[0].record.ok and rows[0].record.metrics == {"pos_err_max": 3.0}
     (tmp_path / MANIFEST).write_text(lines(run_row(), '{"run_id": "a/p000/s0000"}'))
     with pytest.raises(AuvctlError, match=rf"{MANIFEST}:2: run a/p000/s0000: a run record needs 'status'"):
         read_manifest(tmp_path)  # a bare run id does not hide the real row
@@ -164,7 +166,7 @@ def test_report_and_resume_on_a_malformed_line_exit_2_and_change_nothing(tmp_pat
     before = (sweep / MANIFEST).read_bytes()
     r = cli("report", str(sweep))
     assert r.returncode == 2, r.stderr
-    assert f"{sweep / MANIFEST}:2: run a/p000/s0001: a manifest row's point must be an integer" in r.stderr
+    assert f"{sweep / MANIFEST}:2: run a/p000/s0001: a manifest row's point must be a valid integer" in r.stderr
     assert "Traceback" not in r.stderr and (sweep / MANIFEST).read_bytes() == before
     tune = tmp_path / "tune"
     tune.mkdir()

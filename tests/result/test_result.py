@@ -125,7 +125,7 @@ def test_the_committed_sweep_manifest_still_loads():
     path = ROOT / "results" / "sweeps" / "paper_case2_robustness.manifest.jsonl"
     rows = read_manifest(path)
     assert len(rows) == len(path.read_text().splitlines()) == 160
-    records = {row["run_id"]: RunRecord.from_row(row) for row in rows}  # lines come in the order runs finished
+    records = {row.run_id: row.record for row in rows}  # lines come in the order runs finished
     first = records["neso_backstepping/p000/s0000"]
     assert all(r.ok for r in records.values()) and first.log == Path("runs/neso_backstepping__p000__s0000.h5")
 
@@ -141,7 +141,7 @@ def test_a_malformed_manifest_or_history_line_is_located(tmp_path):
     with pytest.raises(AuvctlError, match=rf"{HISTORY}:2: a run record's metrics must map"):
         read_history(tmp_path)
     (tmp_path / HISTORY).write_text(json.dumps({**row, "objective": "low", "runs": []}) + "\n")
-    with pytest.raises(AuvctlError, match=rf"{HISTORY}:1: a history row's objective must be a finite number"):
+    with pytest.raises(AuvctlError, match=rf"{HISTORY}:1: a history row's objective must be a valid number, not 'low'"):
         read_history(tmp_path)
 
 

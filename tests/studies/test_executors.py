@@ -161,12 +161,11 @@ def test_warm_workers_give_the_records_and_logs_of_one_process_per_run(tmp_path)
     assert len(warm.executed) == len(fresh.executed) == 8 and not warm.failed and not fresh.failed
 
     def rows(folder: Path) -> dict:
-        return {k: {f: v for f, v in row.items() if f not in ("wall_time", "integration_time")}
-                for k, row in read_done(folder).items()}
+        return {k: row.record.replace(wall_time=None, integration_time=None) for k, row in read_done(folder).items()}
 
     assert rows(tmp_path / "warm") == rows(tmp_path / "fresh")
     for row in read_done(tmp_path / "warm").values():
-        a, b = read_log(tmp_path / "warm" / row["log"]), read_log(tmp_path / "fresh" / row["log"])
+        a, b = read_log(tmp_path / "warm" / row.record.log), read_log(tmp_path / "fresh" / row.record.log)
         for name in a.names():
             np.testing.assert_array_equal(a[name], b[name])
 
@@ -263,3 +262,28 @@ def test_dask_missing_hints_the_install_the_readme_gives(monkeypatch):
         DaskExecutor()
     assert caught.value.hint is not None and "pip install -e '.[dask]'" in caught.value.hint
     assert "pip install -e '.[dask]'" in (ROOT / "README.md").read_text()
+
+
+def test_executor_for_shuts_its_dask_executor_down_when_the_block_ends_or_raises(monkeypatch):
+    """``cli.options.executor_for``: sweep, tune and suite get their executor from it; a Dask client (and the
+    local cluster it started) is closed at the block's end, also when the block raises."""
+    import auvctl.studies.executors as executors
+    from auvctl.cli.options import Executor, executor_for
+
+    closed = []
+
+    class Recorded(DaskExecutor):
+        def __init__(self, scheduler: str | None, workers: int | None) -> None:
+            self.args = (scheduler, workers)
+
+        def close(self) -> None:
+            closed.append(self.args)
+
+    monkeypatch.setattr(executors, "DaskExecutor", Recorded)
+    with executor_for(Executor.dask, "tcp://10.0.0.5:8786", 3) as runner:
+        assert isinstance(runner, Recorded) and not closed
+    with pytest.raises(RuntimeError), executor_for(Executor.dask, None, 1):
+        raise RuntimeError("the study failed")
+    assert closed == [("tcp://10.0.0.5:8786", 3), (None, 1)]
+    with executor_for(Executor.local, None, 2) as local:
+        assert isinstance(local, LocalExecutor) and local.workers == 2
