@@ -272,6 +272,7 @@ def integrate_kernel(
     out.wall_time = _time.perf_counter() - start
     out.n_steps = int(stats[st.N_STEPS])
     out.n_jac = int(stats[st.N_JAC])
+    out.n_lu = int(stats[st.N_LU])
     if isinstance(integrator, Sampled):
         out.implicit = implicit_stats(stats)
     loop.n_rhs += int(stats[st.N_RHS])

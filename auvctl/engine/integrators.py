@@ -55,7 +55,10 @@ class RK4:
 class Rosenbrock:
     """The L-stable Rosenbrock-W method ROS34PW2 (``kernels.rosenbrock``), adaptive to ``rtol`` [-], ``atol``
     [state units] on the plant's states and ``controller_rtol``, ``controller_atol`` on the controller's (None:
-    the plant's), steps at most ``max_step`` [s] (None: unbounded)."""
+    the plant's), steps at most ``max_step`` [s] (None: unbounded); one Jacobian serves ``jacobian_age``
+    accepted steps at most [-], and a step size the error estimate would grow by less than ``hold_growth`` [-] is
+    held, keeping its LU (the defaults here, 1 and 1: both new every step, the reference; a scenario's come
+    from its ``integrator`` section)."""
 
     rtol: float
     atol: float
@@ -63,6 +66,8 @@ class Rosenbrock:
     compiled: bool = True
     controller_rtol: float | None = None
     controller_atol: float | None = None
+    jacobian_age: int = 1
+    hold_growth: float = 1.0
     name: ClassVar[str] = "rosenbrock"
     grouped_jacobian: ClassVar[bool] = True
 
@@ -73,11 +78,15 @@ class Rosenbrock:
     per_segment_log: ClassVar[bool] = True
 
     def controls(self, n_states: int) -> tuple:
-        """The kernel's control arguments, after the segments: per-state tolerances (plant, then controller)."""
+        """The kernel's control arguments, after the segments: per-state tolerances (plant, then controller),
+        the largest step, the Jacobian's rule, and the arrays that keep the Jacobian, f_t and the LU with its
+        pivots across the run's kernel calls (entries outside the declared pattern stay 0)."""
         rtol, atol = np.full(n_states, self.rtol), np.full(n_states, self.atol)
         rtol[N_PLANT:] = self.rtol if self.controller_rtol is None else self.controller_rtol
         atol[N_PLANT:] = self.atol if self.controller_atol is None else self.controller_atol
-        return (rtol, atol, np.inf if self.max_step is None else self.max_step)
+        return (rtol, atol, np.inf if self.max_step is None else self.max_step, self.jacobian_age,
+                self.hold_growth, np.zeros((n_states, n_states)), np.zeros(n_states),
+                np.zeros((n_states, n_states)), np.zeros(n_states, dtype=np.int64))
 
     def settings(self) -> dict:
         """This integrator's part of the run's statistics."""
@@ -172,7 +181,7 @@ def integrator_for(scenario: Scenario) -> Integrator:
             return RK4(integ.step, integ.compiled)
         case "rosenbrock":
             return Rosenbrock(integ.rtol, integ.atol, integ.max_step, integ.compiled, integ.controller_rtol,
-                              integ.controller_atol)
+                              integ.controller_atol, integ.jacobian_age, integ.hold_growth)
         case "radau" | "bdf":
             return ScipyImplicit(integ.method, integ.rtol, integ.atol, integ.max_step, integ.compiled)
     raise ValueError(f"unknown integrator.method {integ.method!r}")

@@ -1,5 +1,5 @@
 """ROS34PW2 (Rang & Angermann 2005), an L-stable Rosenbrock-W method with step control, over the
-closed loop: for the stiff observer, with a finite-difference Jacobian each step."""
+closed loop: for the stiff observer, with a finite-difference Jacobian kept across steps by a stated rule."""
 
 from __future__ import annotations
 
@@ -12,8 +12,11 @@ from auvctl.engine.kernels.linalg import add_matvec, all_finite, axpy, combine, 
 from auvctl.engine.kernels.stats import (
     DONE,
     FAIL_T,
+    H_LU,
     H_NOW,
+    JAC_AGE,
     N_JAC,
+    N_LU,
     N_REJECTED,
     N_RHS,
     N_STEPS,
@@ -67,25 +70,28 @@ def dense_coefficients() -> tuple[tuple[float, float, float], ...]:
 
 def ros_run(
     rhs: ClosedLoopRhs, x: np.ndarray, seg_t0: np.ndarray, seg_t1: np.ndarray, seg_piece: np.ndarray,
-    seg_lo: np.ndarray, seg_hi: np.ndarray, rtol: np.ndarray, atol: np.ndarray, max_step: float, groups: np.ndarray,
-    group_ptr: np.ndarray, col_ptr: np.ndarray, rows: np.ndarray, t_log: np.ndarray,
+    seg_lo: np.ndarray, seg_hi: np.ndarray, rtol: np.ndarray, atol: np.ndarray, max_step: float,
+    jacobian_age: int, hold_growth: float, J: np.ndarray, ft: np.ndarray, W: np.ndarray, piv: np.ndarray,
+    groups: np.ndarray, group_ptr: np.ndarray, col_ptr: np.ndarray, rows: np.ndarray, t_log: np.ndarray,
     X_log: np.ndarray, params: Params, work: Work, stats: np.ndarray, quota: int,
 ) -> None:
-    """ROS34PW2 with a finite-difference Jacobian each step, differenced by the column groups of the closed
-    loop's declared pattern (``groups``, ``group_ptr``, ``col_ptr``, ``rows``: ``auvctl.engine.sparsity``), and
-    error control on the embedded pair,
-    restarted on each segment. A log time inside a step is sampled by the method's dense output
-    (``dense_output``, from the step's stages: no extra evaluation). Takes at most ``quota`` accepted
-    steps per call (see ``auvctl.engine.kernels``).
+    """ROS34PW2 with error control on the embedded pair, restarted on each segment, its finite-difference
+    Jacobian (differenced by the column groups of the closed loop's declared pattern: ``groups``,
+    ``group_ptr``, ``col_ptr``, ``rows``, ``auvctl.engine.sparsity``) kept across steps, which a W-method
+    allows: its order conditions hold for any matrix W in I - h gamma W.
 
-    (Keeping the Jacobian for several steps, which a W-method allows, was tried on Case 2 and
-    saved nothing: the extra rejected steps cost what the skipped Jacobians saved.)"""
+    The rule: a new Jacobian (and f_t) at each segment's first step (a trajectory join or disturbance step
+    changes the right-hand side), after ``jacobian_age`` accepted steps on one, and for the retry of a step
+    rejected on a kept one, at the same size (the kept matrix, not the step, may be what failed); a step
+    rejected on a new one is retried smaller. The LU of I - h gamma J is refactored only when J or h changed,
+    and h is held where the error estimate would grow it by less than ``hold_growth``, so that the LU is kept
+    across such steps. ``jacobian_age`` = 1, ``hold_growth`` = 1: a new Jacobian and LU every step.
+    ``J``, ``ft``, ``W`` (the LU), ``piv`` and the stats' ``JAC_AGE``, ``H_LU`` carry all this across calls,
+    so that a chunked run steps as one call does. A log time inside a step is sampled by the method's dense
+    output (``dense_output``, from the step's stages: no extra evaluation). Takes at most ``quota`` accepted
+    steps per call (see ``auvctl.engine.kernels``)."""
     n = x.shape[0]
-    J = np.zeros((n, n))  # entries outside the declared pattern stay 0
-    W = np.empty((n, n))
-    piv = np.empty(n, dtype=np.int64)
     f0 = np.empty(n)
-    ft = np.empty(n)
     fy = np.empty(n)
     ks = np.empty((4, n))
     y = np.empty(n)
@@ -109,6 +115,7 @@ def ros_run(
                 p += 1
             if h <= 0.0:
                 h = min(1e-3, t1 - t0)  # later segments start from the last step size
+            stats[JAC_AGE] = jacobian_age  # a new segment's right-hand side: a new Jacobian
         while t < t1 - 1e-12 * max(1.0, abs(t1)):
             if taken >= quota:
                 stats[T_NOW] = t
@@ -117,18 +124,30 @@ def ros_run(
                 return
             h = min(h, max_step, t1 - t)
             rhs(t, x, piece, params, work, f0)
-            grouped_jacobian(rhs, t, x, f0, piece, J, ft, fy, params, work, groups, group_ptr, col_ptr, rows, y, tmp)
-            stats[N_RHS] += group_ptr.shape[0] - 1 + 2
-            stats[N_JAC] += 1
+            stats[N_RHS] += 1
+            fresh = stats[JAC_AGE] >= jacobian_age
             while True:  # attempts at this step size
-                err = ros_step(rhs, t, x, h, f0, ft, J, W, piv, ks, y, tmp, fy, zero, xn, rtol, atol, piece,
-                               params, work)
-                stats[N_RHS] += 3
+                if fresh:
+                    grouped_jacobian(rhs, t, x, f0, piece, J, ft, fy, params, work, groups, group_ptr, col_ptr,
+                                     rows, y, tmp)
+                    stats[N_RHS] += group_ptr.shape[0] - 1 + 1
+                    stats[N_JAC] += 1
+                    stats[JAC_AGE] = 0
+                singular = False
+                if fresh or h != stats[H_LU]:
+                    stats[H_LU] = h
+                    stats[N_LU] += 1
+                    singular = not lu_matrix(J, h, W, piv)
+                err = -1.0 if singular else ros_step(rhs, t, x, h, f0, ft, J, W, piv, ks, y, tmp, fy, zero, xn,
+                                                     rtol, atol, piece, params, work)
+                stats[N_RHS] += 0 if singular else 3
                 factor = 0.25 if err < 0.0 else 0.9 * (max(err, 1e-10) ** (-1.0 / 3.0))
                 if 0.0 <= err <= 1.0:
                     break
                 stats[N_REJECTED] += 1
-                h *= max(0.2, min(factor, 0.9))
+                fresh = stats[JAC_AGE] > 0  # a step rejected on a kept Jacobian: retried at its size on a new one
+                if not fresh:
+                    h *= max(0.2, min(factor, 0.9))
                 if h < 1e-12 * max(1.0, abs(t)):
                     stats[STATUS] = NONFINITE_RHS if err >= 1e10 else STEP_COLLAPSE
                     stats[FAIL_T] = t
@@ -139,6 +158,7 @@ def ros_run(
             taken += 1
             stats[N_STEPS] += 1
             stats[SEG_STEPS] += 1
+            stats[JAC_AGE] += 1
             if not all_finite(xn):
                 stats[STATUS] = NONFINITE
                 stats[FAIL_T] = t_new
@@ -152,7 +172,9 @@ def ros_run(
                 p += 1
             copy_into(x, xn)
             t = t_new
-            h *= min(5.0, max(0.2, factor))
+            factor = min(5.0, max(0.2, factor))
+            if not 1.0 <= factor < hold_growth:  # else h is kept, and with it the LU
+                h *= factor
         while p < seg_hi[s]:
             copy_into(X_log[p], x)
             stats[STORED] = p + 1
@@ -164,21 +186,26 @@ def ros_run(
     stats[DONE] = 1.0
 
 
-def ros_step(
-    rhs: ClosedLoopRhs, t: float, x: np.ndarray, h: float, f0: np.ndarray, ft: np.ndarray, J: np.ndarray, W: np.ndarray,
-    piv: np.ndarray, ks: np.ndarray, y: np.ndarray, tmp: np.ndarray, fy: np.ndarray, zero: np.ndarray,
-    xn: np.ndarray, rtol: np.ndarray, atol: np.ndarray, piece: int, params: Params, work: Work,
-) -> float:
-    """One ROS34PW2 step of size h from (t, x), f0 = f(t, x), into ``xn``; returns the error norm
-    (RMS of the embedded estimate, each state weighed by its own tolerances ``rtol[i]``, ``atol[i]``; 1e10 if
-    non-finite, -1 if I - h gamma J is singular)."""
-    n = x.shape[0]
+def lu_matrix(J: np.ndarray, h: float, W: np.ndarray, piv: np.ndarray) -> bool:
+    """W = LU of I - h gamma J, the stages' matrix (``ros_step``); False if it is singular."""
+    n = J.shape[0]
     for i in range(n):
         for j in range(n):
             W[i, j] = -h * GAMMA * J[i, j]
         W[i, i] += 1.0
-    if not lu_factor(W, piv):
-        return -1.0
+    return lu_factor(W, piv)
+
+
+def ros_step(
+    rhs: ClosedLoopRhs, t: float, x: np.ndarray, h: float, f0: np.ndarray, ft: np.ndarray, J: np.ndarray,
+    W: np.ndarray, piv: np.ndarray, ks: np.ndarray, y: np.ndarray, tmp: np.ndarray, fy: np.ndarray,
+    zero: np.ndarray, xn: np.ndarray, rtol: np.ndarray, atol: np.ndarray, piece: int, params: Params, work: Work,
+) -> float:
+    """One ROS34PW2 step of size h from (t, x), f0 = f(t, x), into ``xn``, with ``W`` the LU of I - h gamma J
+    (``lu_matrix``) and ``J``, ``ft`` the W-method's matrix and time derivative (any: kept from an earlier
+    step); returns the error norm (RMS of the embedded estimate, each state weighed by its own tolerances
+    ``rtol[i]``, ``atol[i]``; 1e10 if non-finite)."""
+    n = x.shape[0]
     k1, k2, k3, k4 = ks[0], ks[1], ks[2], ks[3]
     # (I - h gamma J) k_i = h f(t + c_i h, x + sum_j a_ij k_j) + h J sum_j g_ij k_j + h^2 gamma_i f_t
     combine(k1, zero, h, f0, h * h * GAMMA, ft, 0.0, ft, 0.0, ft)
