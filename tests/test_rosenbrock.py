@@ -9,6 +9,7 @@ import pytest
 
 import auvctl
 from auvctl.engine.kernels import rosenbrock as ros
+from auvctl.engine.kernels import stats as st
 from tests.conftest import SCENARIOS
 
 
@@ -92,3 +93,71 @@ def test_log_inside_steps_is_as_accurate_as_the_steps():
         ref = tight.signals[group][name]
         scale = 1e-4 * (1.0 + np.abs(ref))
         assert np.max(np.abs(loose.signals[group][name] - ref) / scale) < 30.0, f"{group}/{name}"
+
+
+# ---------------------------------------------------------------------------------------------
+# The Jacobian kept across steps (issue 27): a W-method's order holds for any matrix in I - h gamma W
+
+
+def scalar_run(f, t_end: float, y0: float, jacobian_age: int, hold_growth: float, quota: int = 1 << 20,
+               tol: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
+    """The uncompiled kernel on a scalar y' = f(t, y) over one segment [0, t_end], its end sampled (dense
+    'pattern': one group, one row): (y at t_end, the stats), in calls of at most ``quota`` steps."""
+    def rhs(t, x, piece, params, work, out):
+        out[0] = f(t, x[0])
+
+    x, stats = np.array([y0]), np.zeros(st.N_STATS)
+    one, ptr = np.array([0]), np.array([0, 1])
+    t_log, X_log = np.array([0.0, t_end]), np.full((2, 1), np.nan)
+    args = (rhs, x, np.array([0.0]), np.array([t_end]), np.array([0]), np.array([0]), np.array([2]),
+            np.array([tol]), np.array([tol]), np.inf, jacobian_age, hold_growth, np.zeros((1, 1)), np.zeros(1),
+            np.zeros((1, 1)), np.zeros(1, dtype=np.int64), one, ptr, ptr, one, t_log, X_log, None, None, stats)
+    while not stats[st.DONE] and stats[st.STATUS] == st.OK:
+        ros.ros_run(*args, quota)
+    return X_log[1], stats
+
+
+def test_a_step_rejected_on_a_kept_jacobian_is_retried_on_a_new_one_and_stays_stable():
+    """y' = -lambda(t) (y - cos t), lambda rising from 1 to 1e5 around t = 1 (a logistic of width 0.01 s):
+    from there y is pinned to cos t within |sin t| / lambda. A Jacobian kept from before the rise (-1) makes
+    a stiff step blow up; the rejected step's retry on a new Jacobian is L-stable, so the run ends on cos 5
+    in a few hundred steps (kept for 1000 steps, the old one would need steps of 1e-5 s), on fewer Jacobians
+    than a new one every step."""
+    def f(t, y):
+        return -(1.0 + (1e5 - 1.0) / (1.0 + math.exp(-(t - 1.0) / 0.01))) * (y - math.cos(t))
+
+    y, stats = scalar_run(f, 5.0, 0.0, jacobian_age=1000, hold_growth=1.0)
+    _, fresh = scalar_run(f, 5.0, 0.0, jacobian_age=1, hold_growth=1.0)
+    assert stats[st.STATUS] == st.OK and y[0] == pytest.approx(math.cos(5.0), abs=1e-4)
+    assert stats[st.N_REJECTED] >= 1 and stats[st.N_JAC] >= 2  # the first Jacobian and at least one refresh
+    assert stats[st.N_JAC] < fresh[st.N_JAC] and stats[st.N_STEPS] < 1000
+
+
+def test_a_kept_jacobian_serves_many_steps_with_a_fresh_ones_accuracy():
+    """y' = -y + sin t from y(0) = 1, exactly y = (sin t - cos t) / 2 + 3/2 e^-t. With
+    one Jacobian for 50 steps the end value is as accurate as with a new one every step (both within a few
+    tolerances of the exact one), for far fewer Jacobians."""
+    def f(t, y):
+        return -y + math.sin(t)
+
+    exact = (math.sin(10.0) - math.cos(10.0)) / 2.0 + 1.5 * math.exp(-10.0)
+    kept, kept_stats = scalar_run(f, 10.0, 1.0, jacobian_age=50, hold_growth=1.2)
+    fresh, fresh_stats = scalar_run(f, 10.0, 1.0, jacobian_age=1, hold_growth=1.0)
+    assert fresh_stats[st.N_JAC] == fresh_stats[st.N_STEPS]  # age 1: a new Jacobian every accepted step
+    assert kept_stats[st.N_JAC] < kept_stats[st.N_STEPS] / 10
+    assert kept_stats[st.N_LU] < kept_stats[st.N_STEPS]  # held step sizes keep their LU
+    for y in (kept, fresh):
+        assert y[0] == pytest.approx(exact, abs=2e-5)
+
+
+def test_a_chunked_run_steps_as_one_call_does():
+    """The kept Jacobian, LU and step size survive the kernel's returns (the driver's chunks, whose sizes
+    follow the wall clock): calls of 3 steps give the one-call answer bit for bit, step for step."""
+    def f(t, y):
+        return -50.0 * (y - math.cos(t))
+
+    one, one_stats = scalar_run(f, 3.0, 0.0, jacobian_age=10, hold_growth=1.3)
+    chunked, chunked_stats = scalar_run(f, 3.0, 0.0, jacobian_age=10, hold_growth=1.3, quota=3)
+    assert chunked[0] == one[0]
+    for k in (st.N_STEPS, st.N_JAC, st.N_LU, st.N_RHS, st.N_REJECTED):
+        assert chunked_stats[k] == one_stats[k]
