@@ -77,13 +77,14 @@ class IntegratorSpec(StrictModel):
         None, gt=0, description="largest step (radau, bdf, rosenbrock) [s]; default: unbounded"
     )
     # The Jacobian's rule (auvctl.engine.kernels.rosenbrock.ros_run; a W-method is of its order for any matrix
-    # in I - h gamma W): defaults measured on the shipped scenarios (results/accuracy/README.md).
+    # in I - h gamma W). The defaults, measured (issue 27): every shipped scenario meets the accuracy rule with
+    # them (tests/test_accuracy.py); an age of 50 breaks it on remus_case2, a hold of 1.5 on remus_current_noise.
     jacobian_age: int = Field(
-        1, ge=1, le=1_000_000, description="rosenbrock: accepted steps one finite-difference Jacobian "
+        20, ge=1, le=1_000_000, description="rosenbrock: accepted steps one finite-difference Jacobian "
         "serves at most; a new one sooner at each segment's start and before retrying a step rejected on a kept "
         "one; 1: a new Jacobian every step [-]")
     hold_growth: float = Field(
-        1.0, ge=1, le=100, description="rosenbrock: a step size the error estimate would grow by less than this "
+        1.2, ge=1, le=100, description="rosenbrock: a step size the error estimate would grow by less than this "
         "factor is held, so that the LU of I - h gamma J is kept across those steps; 1: h follows the estimate "
         "every step [-]")
     step: float = Field(5e-4, gt=0, description="fixed step (rk4) [s]; the observer needs <= 6.5e-4")
