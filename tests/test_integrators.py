@@ -29,7 +29,8 @@ CASE2 = SCENARIOS / "paper_case2.yaml"
 
 
 @pytest.mark.parametrize(("overrides", "expected", "kernel", "name"), [
-    ([], Rosenbrock(1e-5, 1e-6, None, True, jacobian_age=20, hold_growth=1.2), ros_run, "rosenbrock"),
+    ([], Rosenbrock(1e-5, 1e-6, None, True, jacobian_age=20, jacobian_interval=0.1,
+                                                 hold_growth=1.2), ros_run, "rosenbrock"),
     (["integrator.method=rk4", "integrator.step=1e-4"], RK4(1e-4, True), rk4_run, "rk4"),
     (["integrator.method=radau", "integrator.max_step=0.5", "integrator.compiled=false"],
      ScipyImplicit("radau", 1e-5, 1e-6, 0.5, False), None, "radau"),
@@ -48,9 +49,9 @@ def test_sampled_controls_are_the_kernels_arguments_in_order():
     s = Sampled(0.1, 2, "zoh", 1e-9, 7, 1e-3)
     assert s.controls(23) == (0.1, 2, 2, 7, 1e-9, 1e-3)  # zoh's code is 2 (kernels.sampled.DISCRETISATIONS)
     assert s.controller_step == pytest.approx(0.05)
-    rtol, atol, max_step, age, hold, J, ft, W, piv = Rosenbrock(1e-4, 1e-5).controls(10)
+    rtol, atol, max_step, age, interval, hold, J, ft, W, piv = Rosenbrock(1e-4, 1e-5).controls(10)
     assert rtol.tolist() == [1e-4] * 10 and atol.tolist() == [1e-5] * 10 and max_step == np.inf
-    assert (age, hold) == (1, 1.0)  # the reference: a new Jacobian and LU every step
+    assert (age, interval, hold) == (1, np.inf, 1.0)  # the reference: a new Jacobian and LU every step
     assert J.shape == W.shape == (10, 10) and ft.shape == piv.shape == (10,) and piv.dtype == np.int64
     rtol, atol, *_ = Rosenbrock(1e-4, 1e-5, 0.1, True, controller_atol=1e-2).controls(10)  # 8 plant states
     assert rtol.tolist() == [1e-4] * 10 and atol.tolist() == [1e-5] * 8 + [1e-2] * 2

@@ -100,7 +100,7 @@ def test_log_inside_steps_is_as_accurate_as_the_steps():
 
 
 def scalar_run(f, t_end: float, y0: float, jacobian_age: int, hold_growth: float, quota: int = 1 << 20,
-               tol: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
+               tol: float = 1e-6, interval: float = math.inf) -> tuple[np.ndarray, np.ndarray]:
     """The uncompiled kernel on a scalar y' = f(t, y) over one segment [0, t_end], its end sampled (dense
     'pattern': one group, one row): (y at t_end, the stats), in calls of at most ``quota`` steps."""
     def rhs(t, x, piece, params, work, out):
@@ -110,8 +110,9 @@ def scalar_run(f, t_end: float, y0: float, jacobian_age: int, hold_growth: float
     one, ptr = np.array([0]), np.array([0, 1])
     t_log, X_log = np.array([0.0, t_end]), np.full((2, 1), np.nan)
     args = (rhs, x, np.array([0.0]), np.array([t_end]), np.array([0]), np.array([0]), np.array([2]),
-            np.array([tol]), np.array([tol]), np.inf, jacobian_age, hold_growth, np.zeros((1, 1)), np.zeros(1),
-            np.zeros((1, 1)), np.zeros(1, dtype=np.int64), one, ptr, ptr, one, t_log, X_log, None, None, stats)
+            np.array([tol]), np.array([tol]), np.inf, jacobian_age, interval, hold_growth, np.zeros((1, 1)),
+            np.zeros(1), np.zeros((1, 1)), np.zeros(1, dtype=np.int64), one, ptr, ptr, one, t_log, X_log, None, None,
+            stats)
     while not stats[st.DONE] and stats[st.STATUS] == st.OK:
         ros.ros_run(*args, quota)
     return X_log[1], stats
@@ -148,6 +149,18 @@ def test_a_kept_jacobian_serves_many_steps_with_a_fresh_ones_accuracy():
     assert kept_stats[st.N_LU] < kept_stats[st.N_STEPS]  # held step sizes keep their LU
     for y in (kept, fresh):
         assert y[0] == pytest.approx(exact, abs=2e-5)
+
+
+def test_a_jacobian_serves_at_most_its_interval_of_simulated_time():
+    """y' = -y + sin t over 10 s (261 steps), one Jacobian for up to 1000 steps: with an interval of 0.5 s a new
+    one is taken at least every half second of simulated time (20 at least), with 1 s at least every second;
+    without one only after rejected steps (9 in all)."""
+    def f(t, y):
+        return -y + math.sin(t)
+
+    jacobians = [scalar_run(f, 10.0, 1.0, jacobian_age=1000, hold_growth=1.0, interval=interval)[1][st.N_JAC]
+                 for interval in (math.inf, 1.0, 0.5)]
+    assert jacobians[0] < jacobians[1] < jacobians[2] and jacobians[1] >= 10 and jacobians[2] >= 20
 
 
 def test_a_chunked_run_steps_as_one_call_does():

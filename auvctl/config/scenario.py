@@ -78,11 +78,17 @@ class IntegratorSpec(StrictModel):
     )
     # The Jacobian's rule (auvctl.engine.kernels.rosenbrock.ros_run; a W-method is of its order for any matrix
     # in I - h gamma W). The defaults, measured (issue 27): every shipped scenario meets the accuracy rule with
-    # them (tests/test_accuracy.py); an age of 50 breaks it on remus_case2, a hold of 1.5 on remus_current_noise.
+    # them (tests/test_accuracy.py); an age of 50 breaks it on remus_case2, a hold of 1.5 on remus_current_noise,
+    # an interval of 0.05 s on remus_case2 (its saturated rudder); without the interval Case 2 runs 15 % slower
+    # than on a new Jacobian every step, with 0.1 s as fast.
     jacobian_age: int = Field(
         20, ge=1, le=1_000_000, description="rosenbrock: accepted steps one finite-difference Jacobian "
         "serves at most; a new one sooner at each segment's start and before retrying a step rejected on a kept "
         "one; 1: a new Jacobian every step [-]")
+    jacobian_interval: float | None = Field(
+        0.1, gt=0, description="rosenbrock: simulated time one Jacobian serves at most [s] (the right-hand "
+        "side's dependence on the state moves with the vehicle: on long steps a kept one fails more steps than "
+        "it saves); null: no limit")
     hold_growth: float = Field(
         1.2, ge=1, le=100, description="rosenbrock: a step size the error estimate would grow by less than this "
         "factor is held, so that the LU of I - h gamma J is kept across those steps; 1: h follows the estimate "

@@ -7,6 +7,7 @@ settings travels.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import ClassVar, Literal
 
@@ -56,9 +57,9 @@ class Rosenbrock:
     """The L-stable Rosenbrock-W method ROS34PW2 (``kernels.rosenbrock``), adaptive to ``rtol`` [-], ``atol``
     [state units] on the plant's states and ``controller_rtol``, ``controller_atol`` on the controller's (None:
     the plant's), steps at most ``max_step`` [s] (None: unbounded); one Jacobian serves ``jacobian_age``
-    accepted steps at most [-], and a step size the error estimate would grow by less than ``hold_growth`` [-] is
-    held, keeping its LU (the defaults here, 1 and 1: both new every step, the reference; a scenario's come
-    from its ``integrator`` section)."""
+    accepted steps [-] and ``jacobian_interval`` of simulated time [s] at most, and a step size the error
+    estimate would grow by less than ``hold_growth`` [-] is held, keeping its LU (the defaults here, 1, inf
+    and 1: both new every step, the reference; a scenario's come from its ``integrator`` section)."""
 
     rtol: float
     atol: float
@@ -67,6 +68,7 @@ class Rosenbrock:
     controller_rtol: float | None = None
     controller_atol: float | None = None
     jacobian_age: int = 1
+    jacobian_interval: float = math.inf
     hold_growth: float = 1.0
     name: ClassVar[str] = "rosenbrock"
     grouped_jacobian: ClassVar[bool] = True
@@ -85,7 +87,7 @@ class Rosenbrock:
         rtol[N_PLANT:] = self.rtol if self.controller_rtol is None else self.controller_rtol
         atol[N_PLANT:] = self.atol if self.controller_atol is None else self.controller_atol
         return (rtol, atol, np.inf if self.max_step is None else self.max_step, self.jacobian_age,
-                self.hold_growth, np.zeros((n_states, n_states)), np.zeros(n_states),
+                self.jacobian_interval, self.hold_growth, np.zeros((n_states, n_states)), np.zeros(n_states),
                 np.zeros((n_states, n_states)), np.zeros(n_states, dtype=np.int64))
 
     def settings(self) -> dict:
@@ -181,7 +183,9 @@ def integrator_for(scenario: Scenario) -> Integrator:
             return RK4(integ.step, integ.compiled)
         case "rosenbrock":
             return Rosenbrock(integ.rtol, integ.atol, integ.max_step, integ.compiled, integ.controller_rtol,
-                              integ.controller_atol, integ.jacobian_age, integ.hold_growth)
+                              integ.controller_atol, integ.jacobian_age,
+                              math.inf if integ.jacobian_interval is None else integ.jacobian_interval,
+                              integ.hold_growth)
         case "radau" | "bdf":
             return ScipyImplicit(integ.method, integ.rtol, integ.atol, integ.max_step, integ.compiled)
     raise ValueError(f"unknown integrator.method {integ.method!r}")

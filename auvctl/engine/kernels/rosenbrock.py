@@ -15,6 +15,7 @@ from auvctl.engine.kernels.stats import (
     H_LU,
     H_NOW,
     JAC_AGE,
+    JAC_T,
     N_JAC,
     N_LU,
     N_REJECTED,
@@ -71,9 +72,9 @@ def dense_coefficients() -> tuple[tuple[float, float, float], ...]:
 def ros_run(
     rhs: ClosedLoopRhs, x: np.ndarray, seg_t0: np.ndarray, seg_t1: np.ndarray, seg_piece: np.ndarray,
     seg_lo: np.ndarray, seg_hi: np.ndarray, rtol: np.ndarray, atol: np.ndarray, max_step: float,
-    jacobian_age: int, hold_growth: float, J: np.ndarray, ft: np.ndarray, W: np.ndarray, piv: np.ndarray,
-    groups: np.ndarray, group_ptr: np.ndarray, col_ptr: np.ndarray, rows: np.ndarray, t_log: np.ndarray,
-    X_log: np.ndarray, params: Params, work: Work, stats: np.ndarray, quota: int,
+    jacobian_age: int, jacobian_interval: float, hold_growth: float, J: np.ndarray, ft: np.ndarray,
+    W: np.ndarray, piv: np.ndarray, groups: np.ndarray, group_ptr: np.ndarray, col_ptr: np.ndarray,
+    rows: np.ndarray, t_log: np.ndarray, X_log: np.ndarray, params: Params, work: Work, stats: np.ndarray, quota: int,
 ) -> None:
     """ROS34PW2 with error control on the embedded pair, restarted on each segment, its finite-difference
     Jacobian (differenced by the column groups of the closed loop's declared pattern: ``groups``,
@@ -81,12 +82,13 @@ def ros_run(
     allows: its order conditions hold for any matrix W in I - h gamma W.
 
     The rule: a new Jacobian (and f_t) at each segment's first step (a trajectory join or disturbance step
-    changes the right-hand side), after ``jacobian_age`` accepted steps on one, and for the retry of a step
+    changes the right-hand side), after ``jacobian_age`` accepted steps on one or ``jacobian_interval`` [s]
+    of simulated time since it was taken, and for the retry of a step
     rejected on a kept one, at the same size (the kept matrix, not the step, may be what failed); a step
     rejected on a new one is retried smaller. The LU of I - h gamma J is refactored only when J or h changed,
     and h is held where the error estimate would grow it by less than ``hold_growth``, so that the LU is kept
     across such steps. ``jacobian_age`` = 1, ``hold_growth`` = 1: a new Jacobian and LU every step.
-    ``J``, ``ft``, ``W`` (the LU), ``piv`` and the stats' ``JAC_AGE``, ``H_LU`` carry all this across calls,
+    ``J``, ``ft``, ``W`` (the LU), ``piv`` and the stats' ``JAC_AGE``, ``JAC_T``, ``H_LU`` carry all this across calls,
     so that a chunked run steps as one call does. A log time inside a step is sampled by the method's dense
     output (``dense_output``, from the step's stages: no extra evaluation). Takes at most ``quota`` accepted
     steps per call (see ``auvctl.engine.kernels``)."""
@@ -125,7 +127,7 @@ def ros_run(
             h = min(h, max_step, t1 - t)
             rhs(t, x, piece, params, work, f0)
             stats[N_RHS] += 1
-            fresh = stats[JAC_AGE] >= jacobian_age
+            fresh = stats[JAC_AGE] >= jacobian_age or t - stats[JAC_T] >= jacobian_interval
             while True:  # attempts at this step size
                 if fresh:
                     grouped_jacobian(rhs, t, x, f0, piece, J, ft, fy, params, work, groups, group_ptr, col_ptr,
@@ -133,6 +135,7 @@ def ros_run(
                     stats[N_RHS] += group_ptr.shape[0] - 1 + 1
                     stats[N_JAC] += 1
                     stats[JAC_AGE] = 0
+                    stats[JAC_T] = t
                 singular = False
                 if fresh or h != stats[H_LU]:
                     stats[H_LU] = h

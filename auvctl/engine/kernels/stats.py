@@ -6,7 +6,8 @@ accepted and rejected steps, right-hand-side evaluations, Jacobians, failure tim
 samples stored, where a chunked run stands, and the sampled kernel's implicit solves: the largest
 scaled residual accepted, the most Newton iterations one step took, the steps that needed the line
 search, the Newton iterations in all, and the residual of a solve that failed; the Rosenbrock kernel's LU
-factorisations and what it keeps across calls: its Jacobian's age in accepted steps and the step size of its LU.
+factorisations and what it keeps across calls: its Jacobian's age in accepted steps, the time it was taken at,
+and the step size of its LU.
 """
 
 from __future__ import annotations
@@ -16,5 +17,5 @@ STATUS, N_STEPS, N_REJECTED, N_RHS, N_JAC, FAIL_T, STORED = 0, 1, 2, 3, 4, 5, 6
 SEG, SEG_STEPS, T_NOW, H_NOW, P_NEXT, DONE = 7, 8, 9, 10, 11, 12  # where a chunked run stands
 MAX_RESIDUAL, MAX_ITERATIONS, N_LINE_SEARCH, N_NEWTON, FAIL_RESIDUAL = 13, 14, 15, 16, 17  # implicit solves
 N_IMPLICIT = 18  # implicit solves (controller steps under backward_euler)
-N_LU, JAC_AGE, H_LU = 19, 20, 21  # the Rosenbrock kernel's kept Jacobian and LU
-N_STATS = 22
+N_LU, JAC_AGE, H_LU, JAC_T = 19, 20, 21, 22  # the Rosenbrock kernel's kept Jacobian and LU
+N_STATS = 23
