@@ -82,16 +82,16 @@ def ros_run(
     allows: its order conditions hold for any matrix W in I - h gamma W.
 
     The rule: a new Jacobian (and f_t) at each segment's first step (a trajectory join or disturbance step
-    changes the right-hand side), after ``jacobian_age`` accepted steps on one or ``jacobian_interval`` [s]
-    of simulated time since it was taken, and for the retry of a step
-    rejected on a kept one, at the same size (the kept matrix, not the step, may be what failed); a step
-    rejected on a new one is retried smaller. The LU of I - h gamma J is refactored only when J or h changed,
-    and h is held where the error estimate would grow it by less than ``hold_growth``, so that the LU is kept
-    across such steps. ``jacobian_age`` = 1, ``hold_growth`` = 1: a new Jacobian and LU every step.
-    ``J``, ``ft``, ``W`` (the LU), ``piv`` and the stats' ``JAC_AGE``, ``JAC_T``, ``H_LU`` carry all this across calls,
-    so that a chunked run steps as one call does. A log time inside a step is sampled by the method's dense
-    output (``dense_output``, from the step's stages: no extra evaluation). Takes at most ``quota`` accepted
-    steps per call (see ``auvctl.engine.kernels``)."""
+    changes the right-hand side), after ``jacobian_age`` accepted steps on one or ``jacobian_interval`` [s] of
+    simulated time since it was taken, and for the retry of a step rejected on a kept one, at the same size
+    (the kept matrix, not the step, may be what failed); a step rejected on a new one is retried smaller. The
+    LU of I - h gamma J is refactored only when J or h changed, and h is held where the error estimate would
+    grow it by less than ``hold_growth``, so that the LU is kept across such steps. ``jacobian_age`` = 1,
+    ``hold_growth`` = 1: a new Jacobian and LU every step, as before the rule. ``J``, ``ft``, ``W`` (the LU),
+    ``piv`` and the stats' ``JAC_AGE``, ``JAC_T``, ``H_LU`` carry all this across calls, so that a chunked run
+    steps as one call does. A log time inside a step is sampled by the method's dense output
+    (``dense_output``, from the step's stages: no extra evaluation). Takes at most ``quota`` accepted steps
+    per call (see ``auvctl.engine.kernels``)."""
     n = x.shape[0]
     f0 = np.empty(n)
     fy = np.empty(n)
