@@ -18,6 +18,9 @@ duration: 400.0            # [s]
 integrator:
   method: rosenbrock       # compiled, L-stable (the observer is stiff); radau, bdf, rk4 for cross-checks
   # rtol, atol: the defaults, chosen by the accuracy study (results/accuracy/README.md)
+  controller_atol: 1.0e-3  # the observer's states to 1e-3 only: the noise makes them jump at every sample, and
+                           # resolving each jump to atol 1e-6 took 2.6x the steps; the accuracy rule holds
+                           # (pos_err_max off by 0.33 m, bound 1.53 m: tests/analysis/test_accuracy.py)
 
 logging:
   interval: 0.05           # [s]
