@@ -86,6 +86,7 @@ TARGETS = {  # issue 17's table, with issue 27's targets for rows 4 and 5
     "first_run_s": 3.0,  # [s] a new controller/plant pair, empty numba cache (issue 17: 5)
     "remus_s": 1.5,  # [s] remus_current_noise.yaml, one warm run
 }
+PEER_RHS_RTOL = 1e-12  # the LSODA peer's cfunc against auvctl's RHS: same operations, so equal to rounding
 QUICK_COLD_MIN_S = 10.0  # [s] --quick starts row 5 only with this much of its budget left (a cold run took 5-8 s)
 
 # The layout the C translation assumes (checked against auvctl before the C program is trusted).
@@ -499,6 +500,91 @@ def compile_seconds(stderr: str) -> float | None:
     return sum(found) if found else None
 
 
+def lsoda_peer(sc, cands: list[dict], template: SimulationResult | None, ref_metrics: dict, repeats: int,
+               vs_c: Callable[[float, int], str]) -> tuple[list[Row], list[Target], str, bool]:
+    """The LSODA peer (bench/peer_lsoda.py, issue 27) at every setting of row 2 (``cands``): its rows beside
+    auvctl's, one target per setting (auvctl's wall over LSODA's), its verification line (the hand-written cfunc
+    against auvctl's RHS at random states) and whether that passed (False: no LSODA row is trusted, the benchmark
+    exits 1). n/a rows, saying why, where numbalsoda does not import."""
+    import dataclasses
+
+    from auvctl.analysis.metrics import compute_metrics
+    from auvctl.engine.loop import ClosedLoop
+    from auvctl.simulation import log_times
+
+    why = ""
+    try:
+        import peer_lsoda  # bench/ is on sys.path when this file is run as a script
+    except Exception as exc:
+        peer_lsoda, why = None, f"bench/peer_lsoda.py does not import ({type(exc).__name__}: {exc})"
+    lsoda, why = peer_lsoda.available() if peer_lsoda is not None else (None, why)
+    if lsoda is not None and template is None:
+        lsoda, why = None, "no auvctl run at the default tolerances to compare with"
+    peer = None
+    if lsoda is not None:
+        try:
+            loop = ClosedLoop(sc)
+            check_layout(loop)
+            start = time.perf_counter()
+            peer = peer_lsoda.Peer(lsoda, loop, kp_index(loop))
+            say(f"#   cfunc and lsoda compiled or loaded from numba's cache in {time.perf_counter() - start:.2f} s")
+        except LayoutMismatch as exc:
+            why = f"auvctl's layout changed since bench/peer_lsoda.py was written ({exc})"
+    if peer is None:
+        say(f"#   skipped: {why}")
+        line = f"LSODA peer verification: not done ({why})"
+        rows = [Row(f"P  LSODA peer, {x['label']}: rtol {x['rtol']:g} atol {x['atol']:g}", "n/a", why[:90])
+                for x in cands]
+        return rows, [Target(f"P auvctl <= 1x the LSODA peer's wall at {x['label']} (rtol {x['rtol']:g}, atol "
+                             f"{x['atol']:g})", None, 1.0, unit="x the peer", why_na=why) for x in cands], line, True
+    x0 = loop.initial_state()
+    worst = peer.check(x0)
+    ok = worst <= PEER_RHS_RTOL
+    line = (f"LSODA peer verification: the cfunc vs auvctl's RHS at 64 random states, max rel diff {worst:.3g} "
+            f"(limit {PEER_RHS_RTOL:g}) -> {'OK' if ok else 'MISMATCH'}")
+    say(f"#   {line}")
+    if not ok:
+        say("#   !! bench/peer_lsoda.py's right-hand side does not match auvctl's: no LSODA row is run")
+        return [Row("P  LSODA peer", "n/a", "its RHS does not match auvctl's (see its verification line)")], [], \
+            line, False
+    t_log = log_times(loop.t_end, sc.logging.interval)
+    segments = loop.segments(t_log)
+    say(f"#   {t_log.size} log times, {len(segments)} segments (LSODA restarted at each breakpoint)")
+    loop.use_compiled()  # the recorder of the peer's states, for its metrics
+    rows: list[Row] = []
+    targets: list[Target] = []
+    for x in cands:
+        walls, failed = [], ""
+        for _ in range(max(1, repeats)):
+            wall, X_log, n_rhs, failed = peer.integrate(x0, segments, t_log, x["rtol"], x["atol"])
+            walls.append(wall)
+        label = f"{x['label']} (rtol {x['rtol']:g}, atol {x['atol']:g})"
+        if failed:
+            say(f"#   LSODA {label}: {failed}")
+            rows.append(Row(f"P  LSODA peer, {x['label']}: rtol {x['rtol']:g} atol {x['atol']:g}", "failed", failed))
+            targets.append(Target(f"P auvctl <= 1x the LSODA peer's wall at {label}", None, 1.0, unit="x the peer",
+                                  why_na=failed))
+            continue
+        signals, units = loop.record(t_log, X_log, compiled=True)
+        m = compute_metrics(dataclasses.replace(template, time=t_log, signals=signals, units=units))
+        err, name = max((abs(m[k] - ref_metrics[k]) * 1e3, k) for k in PAPER_METRICS)
+        pem = abs(m["pos_err_max"] - ref_metrics["pos_err_max"]) * 1e3
+        wall = median(walls)
+        say(f"#   LSODA {label}: {spread(walls)}; rhs {n_rhs}; err {err:.4f} mm ({name}), pos_err_max {pem:.4f} mm")
+        ratio = x["wall"] / wall if "wall" in x else None
+        rows.append(Row(f"P  LSODA peer, {x['label']}: rtol {x['rtol']:g} atol {x['atol']:g}", f"{wall:.3f}",
+                        f"rhs {n_rhs}, err {err:.4f} mm (pos_err_max {pem:.4f} mm)",
+                        "" if ratio is None else f"auvctl: {fmt_ratio(ratio)} its wall, {x['err_mm']:.4f} mm",
+                        vs_c(wall, 3)))
+        accurate = "failed" not in x and x["err_mm"] <= err
+        targets.append(Target(f"P auvctl <= 1x the LSODA peer's wall at {label}", ratio, 1.0, unit="x the peer",
+                              why_na=x.get("failed", ""),
+                              note="" if ratio is None else
+                              f"auvctl {x['wall']:.3f} s, {x['err_mm']:.4f} mm; LSODA {wall:.3f} s, {err:.4f} mm"
+                              + ("" if accurate else " (auvctl is the less accurate here)")))
+    return rows, targets, line, True
+
+
 def load_throughput() -> tuple[Callable[..., tuple[float, float]] | None, str]:
     """bench/throughput.py's ``measure(kind, workers, runs, overrides, repeats) -> (runs/s, CPU ms per run)``,
     or why not."""
@@ -688,6 +774,7 @@ def main() -> int:
         adaptive = method in ADAPTIVE
         settings = candidate_tolerances(rtol, atol) if adaptive else [("defaults", rtol, atol)]
         cands: list[dict] = []
+        template: SimulationResult | None = None  # a run of Case 2 whose signals the LSODA peer's replace
         for label, rt, at in settings:
             ov = [LOG_20HZ] + (overrides_of(rt, at) if adaptive else [])
             try:
@@ -697,6 +784,7 @@ def main() -> int:
                 cands.append({"label": label, "rtol": rt, "atol": at, "failed": str(exc)})
                 continue
             err, name = metric_error_mm(r, ref_metrics)
+            template = template or r
             cands.append({"label": label, "rtol": rt, "atol": at, "wall": median(walls), "integ": median(integ),
                           "n_rhs": int(r.stats["n_rhs"]), "n_steps": int(r.stats["n_steps"]),
                           "n_jac": int(r.stats.get("n_jac", 0)), "err_mm": err, "err_name": name})
@@ -730,6 +818,14 @@ def main() -> int:
                               why_na=c_skip or "no setting within 1 mm", moonshot=TARGETS["engine_1mm_moonshot"],
                               note=f"{best['label']}: rtol {best['rtol']:g}, atol {best['atol']:g}, "
                                    f"{best['err_mm']:.4f} mm" if best else ""))
+
+        # ---- P: the LSODA peer at every setting of row 2 (issue 27) ------------------------------
+        say("# P. the LSODA peer (bench/peer_lsoda.py: Case 2 as a numba cfunc, numbalsoda's lsoda), at row 2's "
+            "settings")
+        peer_rows, peer_targets, peer_line, peer_ok = lsoda_peer(load([LOG_20HZ]), cands, template, ref_metrics,
+                                                                 repeats, vs_c)
+        rows += peer_rows
+        targets += peer_targets
 
         # ---- s: the sampled path's implicit update (issue 27 item 5) ------------------------------
         say(f"# s. sampled-data control at {1 / SAMPLED_PERIOD:g} Hz, {SAMPLED_DURATION:g} s: backward_euler's "
@@ -988,6 +1084,7 @@ def main() -> int:
             f"{'equal' if verify['n_rhs_match'] else 'DIFFER'} -> {'OK' if verify['ok'] else 'MISMATCH'}")
     else:
         say(f"C verification: not done ({c_skip})")
+    say(peer_line)
     if c_plain is not None and "max_rel" in c_plain:
         say(f"C plain -O2 -march=native build (fused multiply-adds) vs auvctl: final state max rel diff "
             f"{c_plain['max_rel']:.3g} ({c_plain['worst']}), max abs diff {c_plain['max_abs']:.3g}")
@@ -1010,7 +1107,7 @@ def main() -> int:
         + ("" if other is None else f"; other processes used {other:.2f} of the {ncpu} cores on average meanwhile"))
     if other is not None and other > 0.2:
         say("warning: the machine was shared during this run; timings (the studies' most of all) are inflated")
-    if verify is not None and not verify["ok"]:
+    if (verify is not None and not verify["ok"]) or not peer_ok:
         return 1
     return 1 if (args.strict and missed) else 0
 
