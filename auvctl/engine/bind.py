@@ -44,6 +44,7 @@ KERNEL_LOOPS: dict[Kernel, tuple[Kernel, ...]] = {  # each kernel's first argume
 _BOUND: dict[tuple, Callable] = {}
 _MEMOS: dict[tuple, tuple[str, dict]] = {}  # (bindings or None, compiled) -> (tag, copies by (id(function), role))
 _FAILED: dict[str, str] = {}  # bindings name -> why they could not be compiled
+_SHARED: dict[bool, dict] = {}  # compiled -> the pair-independent copies by (id(function), role) (_copy_callee)
 
 
 @dataclass(frozen=True)
@@ -193,10 +194,10 @@ def _copy(
     g = dict(fn.__globals__)
     memo[key] = None  # guards recursion; filled below
     for name, callee in _callees(fn).items():
-        g[name] = _copy(callee, bound, compiled, tag, memo)
+        g[name] = _copy_callee(callee, bound, compiled, tag, memo)
     for name, target in bound.items():
         if name in fn.__code__.co_names:
-            g[name] = _copy(target, bound, compiled, tag, memo) if compiled else target
+            g[name] = _copy_callee(target, bound, compiled, tag, memo) if compiled else target
     copy = types.FunctionType(fn.__code__, g, fn.__name__, fn.__defaults__, fn.__closure__)
     copy.__qualname__ = f"{fn.__qualname__}__{'' if role == 'callee' else role + '_'}{tag}"
     copy.__module__ = fn.__module__
@@ -216,6 +217,28 @@ def _copy(
             copy = numba.njit(cache=True, **options)(copy)
     memo[key] = copy
     return copy
+
+
+@functools.cache
+def pair_independent(fn: types.FunctionType) -> bool:
+    """Does ``fn`` reach none of the bound names (``BOUND_NAMES``) through the functions it calls? Then its
+    compiled copy is the same for every controller and plant, the bound functions' own included."""
+    return not any(set(BOUND_NAMES) & set(f.__code__.co_names) for f in _closure(fn, {}))
+
+
+@functools.cache
+def _shared_tag(fn: types.FunctionType, compiled: bool) -> str:
+    """The tag of ``fn``'s shared copy: a hash of its own sources (``source_hash``), whatever calls it."""
+    return f"shared_{source_hash([fn], {})}" if compiled else "shared"
+
+
+def _copy_callee(fn: Callable, bound: dict[str, Callable], compiled: bool, tag: str, memo: dict) -> Callable:
+    """The copy of a callee: a pair-independent function (``pair_independent``) once for every pair and kernel,
+    under its own tag (one compile, one cache entry: the physics the closed loop, the controller and the
+    recorder share, a controller's law on any plant, a plant under any controller), else the pair's own."""
+    if isinstance(fn, types.FunctionType) and pair_independent(fn):
+        return _copy(fn, {}, compiled, _shared_tag(fn, compiled), _SHARED.setdefault(compiled, {}))
+    return _copy(fn, bound, compiled, tag, memo)
 
 
 def _memo(bindings: Bindings | None, compiled: bool) -> tuple[str, dict]:
