@@ -9,7 +9,7 @@ import pytest
 from conftest import SCENARIOS
 
 from auvctl.controllers import get_controller
-from auvctl.engine.bind import KERNEL_LOOPS, Bindings, bind, first_class_dispatcher, source_hash
+from auvctl.engine.bind import KERNEL_LOOPS, Bindings, bind, first_class_dispatcher, pair_independent, source_hash
 from auvctl.engine.closed_loop import closed_loop_rhs
 from auvctl.engine.kernels.record import record_run
 from auvctl.engine.kernels.rk4 import rk4_run
@@ -79,6 +79,24 @@ def test_the_kernels_are_shared_by_every_pair_and_the_closed_loop_is_not(binding
         assert one.kernel is other.kernel, fn.__name__
         assert not set(one.loops) & set(other.loops), fn.__name__
     assert "neso_backstepping" not in bind(ros_run, bindings, compiled=True).kernel.py_func.__qualname__
+
+
+def test_what_reaches_neither_bound_name_is_one_copy_for_every_pair_and_kernel(bindings, smc_bindings):
+    """Only the closed loop's glue names its pair: the plant, the physics and a controller's law are compiled
+    (and cached) once, the recorder's guidance_eval being the controller's."""
+    from auvctl.engine.closed_loop import controller_arrays, plant_arrays
+    from auvctl.physics.guidance import guidance_eval
+
+    assert not pair_independent(controller_arrays) and not pair_independent(plant_arrays)
+    assert pair_independent(guidance_eval) and pair_independent(bindings.controller_rhs)
+    one, other = (bind(ros_run, b, compiled=True).loops[0] for b in (bindings, smc_bindings))
+    plant_one, plant_other = callee(one, "plant_arrays"), callee(other, "plant_arrays")
+    assert plant_one is not plant_other
+    for name in ("PLANT_RHS", "disturbance_eval", "current_eval"):
+        assert callee(plant_one, name) is callee(plant_other, name), name
+    assert "__shared_" in callee(plant_one, "PLANT_RHS").py_func.__qualname__
+    law = callee(callee(callee(one, "controller_arrays"), "CONTROLLER_RHS"), "backstepping_law")
+    assert callee(law, "guidance_eval") is callee(bind(record_run, bindings, compiled=True).kernel, "guidance_eval")
 
 
 def test_the_kernels_source_hash_names_no_pair_and_the_closed_loops_does(bindings, smc_bindings):

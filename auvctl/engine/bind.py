@@ -7,9 +7,12 @@ function it calls by global name (transitively) with the globals ``CONTROLLER_RH
 set to the controller's and the plant vehicle's right-hand sides, and gives it to the kernel ``fn`` as
 its first argument(s) (``KERNEL_LOOPS``). Compiled, the closed loop is a numba first-class function
 (``numba.types.FunctionType`` of its signature), so a kernel, which names no controller or plant,
-compiles and caches once for every pair: a new pair compiles its closed loop only. Compiled copies are
-named after a hash of every source involved (and the closed loop's after the pair), so numba's cache
-never serves code of an edited file. numba is imported only here, and only when compiling.
+compiles and caches once for every pair: a new pair compiles its closed loop only, and of it only what no
+other pair has compiled: every function that reaches neither bound name (the physics, a controller's law,
+a plant's right-hand side) is one copy for all pairs and kernels (``pair_independent``). Compiled copies
+are named after a hash of every source involved (a shared copy's after its own, the closed loop's after
+the pair), so numba's cache never serves code of an edited file. numba is imported only here, and only
+when compiling.
 """
 
 from __future__ import annotations
