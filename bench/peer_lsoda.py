@@ -7,8 +7,8 @@ disturbances, guidance, the backstepping law with its command filters and compen
 plant with its actuators; no ocean current and no sensor noise (Case 2 has neither). Every number of the
 scenario comes from ``auvctl.engine.loop.ClosedLoop`` packed into one float64 array (``pack``); only the packing
 order of the vehicle, actuator and guidance arrays and the state order are fixed here, and bench_engine.py checks
-them (``check_layout``) before this runs. ``check_rhs`` compares the compiled cfunc with auvctl's own RHS at random
-states; ``integrate`` runs LSODA segment by segment (restarted at each breakpoint, as auvctl's integrators are)
+them (``check_layout``) before this runs. ``Peer.check`` compares the compiled cfunc with auvctl's own RHS at random
+states; ``Peer.integrate`` runs LSODA segment by segment (restarted at each breakpoint, as auvctl's integrators are)
 at the log times.
 
 numbalsoda is a benchmark-only dependency (``pip install -e '.[bench]'``; it builds LSODA with gfortran):
@@ -68,6 +68,7 @@ def pack(loop: Any, kp_index: dict[str, int]) -> np.ndarray:
 
 @njit(cache=True)
 def sat(z: float, limit: float) -> float:
+    """The actuator's hard limit (eq. 19)."""
     if z > limit:
         return limit
     if z < -limit:
@@ -77,6 +78,7 @@ def sat(z: float, limit: float) -> float:
 
 @njit(cache=True)
 def implicit_tau(a: float, m: float, limit: float) -> float:
+    """The command with the saturation's deficit solved for (option implicit_d_term), as case2_rk4.c."""
     if abs(a) <= limit:
         return a
     return (a + (m - 1.0) * math.copysign(limit, a)) / m
