@@ -207,6 +207,23 @@ def scenario_hash(scenario_yaml: str) -> str:
             mode="json", exclude_defaults=True)
     except AuvctlError:
         data = load(scenario_yaml, "the run's scenario")[1]
+    return data_hash(data)
+
+
+def model_hash(scenario: Scenario) -> str:
+    """``scenario_hash(scenario.to_yaml())`` from the model in hand, without its YAML parsed back (a study run's
+    share: 1.7 ms): the same values, as its YAML loads back to the same scenario. A vehicle given as
+    ``module:attribute``, whose parameters the hash's parse leaves unchecked (None), is hashed through its YAML."""
+    from auvctl.core.registry import is_reference
+
+    if is_reference(scenario.plant.vehicle):
+        return scenario_hash(scenario.to_yaml())
+    return data_hash(scenario.model_dump(mode="json", exclude_defaults=True))
+
+
+def data_hash(data: object) -> str:
+    """``scenario_hash`` of a scenario's values (those that differ from their defaults): its first ``HASH_DIGITS``
+    hex digits of SHA-256 over them as canonical JSON, its ``controller`` and ``controllers`` sections left out."""
     problem = {k: v for k, v in data.items() if k not in ("controller", "controllers")} if isinstance(data, dict) \
         else data
     return hashlib.sha256(dumps(key_sorted(problem), compact=True).encode()).hexdigest()[:HASH_DIGITS]
@@ -350,14 +367,17 @@ class RunRecord(StrictModel):
     @classmethod
     def from_result(cls, result: SimulationResult, metrics: dict[str, float | None], *, run_id: str,
                     controller: str | None = None, log: Path | None = None, keep_result: bool = False,
-                    transient: float | None = None) -> RunRecord:
+                    transient: float | None = None, scenario_hash: str | None = None) -> RunRecord:
         """The record of ``result`` with its ``metrics`` (computed after ``transient``); ``controller``
-        defaults to the one the result names."""
+        defaults to the one the result names, ``scenario_hash`` to that of the scenario the result stores
+        (``stored_hash``; who ran the scenario passes ``model_hash`` of it, without its YAML parsed back)."""
         return cls(
             run_id, result.scenario_name, str(result.controller.get("name", "?")) if controller is None else controller,
             result.status, result.reason or None, result.message, metrics, log, result.failure_time,
             result.stats.get("wall_time"), result.stats.get("integration_time"), transient,
-            dict(result.stats) or None, scenario_hash=stored_hash(result.scenario_yaml), auvctl_version=__version__,
+            dict(result.stats) or None,
+            scenario_hash=stored_hash(result.scenario_yaml) if scenario_hash is None else scenario_hash,
+            auvctl_version=__version__,
             result=result if keep_result else None,
         )
 

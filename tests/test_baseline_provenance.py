@@ -118,3 +118,23 @@ def test_scenario_hash_is_the_values_that_differ_from_their_defaults():
     assert scenario_hash(plain) == scenario_hash(spelt) != scenario_hash(other)
     resolved_minus_new_key = "".join(line for line in plain.splitlines(True) if "controller_atol:" not in line)
     assert resolved_minus_new_key != plain and scenario_hash(resolved_minus_new_key) == scenario_hash(plain)
+
+
+def test_model_hash_is_the_hash_of_the_scenarios_yaml():
+    """A study's run hashes the scenario it ran from the model (``model_hash``), not its YAML parsed back: the
+    same hash for every shipped scenario and suite case, with overrides and another controller, as a log read
+    back gets from its stored YAML (else a baseline made from a sweep's rows would not match its logs)."""
+    from auvctl.config.scenario import load_scenario
+    from auvctl.result import model_hash
+
+    suites = SCENARIOS.parent / "auvctl" / "suites"
+    files = sorted(SCENARIOS.glob("*.yaml")) + sorted(suites.glob("*/scenarios/*.yaml"))
+    assert len(files) >= 15
+    for file in files:
+        for overrides in ([], ["initial_state.x=-2.5", "integrator.rtol=1e-4", "logging.compression=gzip"]):
+            sc = load_scenario(file, overrides)
+            assert model_hash(sc) == scenario_hash(sc.to_yaml()), (file, overrides)
+        smc = load_scenario(file, ["duration=5"], controller="smc")
+        assert model_hash(smc) == scenario_hash(smc.to_yaml()), file
+    changed = load_scenario(SCENARIOS / "paper_case1.yaml", ["initial_state.x=1"])
+    assert model_hash(changed) != model_hash(load_scenario(SCENARIOS / "paper_case1.yaml", []))

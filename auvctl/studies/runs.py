@@ -21,7 +21,7 @@ import numpy as np
 from auvctl.analysis.metrics import DEFAULT_TRANSIENT, METRICS, compute_metrics
 from auvctl.config.scenario import LogCompression, Scenario
 from auvctl.core.outcome import Reason, Status
-from auvctl.result import RunRecord, SimulationResult
+from auvctl.result import RunRecord, SimulationResult, model_hash
 
 if TYPE_CHECKING:
     from auvctl.engine.integrators import Integrator
@@ -165,7 +165,8 @@ def execute(request: RunRequest) -> RunRecord:
     result, metrics = guarded_run(sc, request.transient, request.simulation)
     record = RunRecord.from_result(result, metrics, run_id=sc.name if request.run_id is None else request.run_id,
                                    controller=request.controller or sc.controller.name, keep_result=True,
-                                   transient=request.transient)
+                                   transient=request.transient,  # the hash of the scenario simulate stores, from sc:
+                                   scenario_hash=model_hash(sc) if request.simulate is None else None)
     if request.log is not None:
         record = with_log(record, request.log, request.transient, request.overwrite, sc.logging.compression)
         if request.metrics_json and record.log is not None:
