@@ -67,7 +67,9 @@ class SimulationResult:
 
     ``signals[group][name]`` is an array over time and ``units[group][name]`` its unit;
     ``result["plant/x"]`` is a shortcut. ``status`` is a ``Status`` (with ``reason``, "" on success,
-    ``message`` and ``failure_time``); ``stats`` holds the integrator's statistics.
+    ``message`` and ``failure_time``); ``stats`` holds the integrator's statistics; ``path`` the reference
+    path the run followed, where the simulation gives it (the path metrics then need not parse the scenario's
+    YAML again; a log read back has its YAML parsed).
     """
 
     time: np.ndarray
@@ -81,6 +83,8 @@ class SimulationResult:
     message: str = ""
     failure_time: float | None = None
     stats: dict = field(default_factory=dict)
+    # the physics.trajectory.Trajectory run (not logged); Any: RunRecord's validator builds no schema of it
+    path: Any = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         self.status = Status(self.status)  # a value read from a log becomes its enum member (ValueError if unknown)

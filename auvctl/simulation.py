@@ -175,4 +175,5 @@ def simulate(
         message=ending.message,
         failure_time=ending.time,
         stats=stats,
+        path=loop.trajectory,
     )

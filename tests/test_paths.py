@@ -3,6 +3,7 @@ lines and arcs whose positions and headings are checked against hand-computed ge
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import re
@@ -343,6 +344,10 @@ def test_cross_track_metrics_of_a_synthetic_run():
         "cross_track_final": 2.0, "along_track_rms": math.sqrt(9 / 3), "along_track_max": 3.0,
         "along_track_mean_after": 1.5, "along_track_final": 3.0})
     assert METRICS["cross_track_rms"].fn(SimulationResult(time, {}, {}, "s", "", {}, "success"), 4.0) is None
+    # the path a simulation gives (``path``) is the one measured against, its YAML not parsed again: 1 m left
+    shifted = traj({"type": "line", "start": [0.0, 1.0], "velocity": [1.0, 0.0], "duration": 10.0})
+    on_it = SimulationResult(time, {"plant": plant}, {}, "s", yaml, {}, "success", path=shifted)
+    assert METRICS["cross_track_max"].fn(on_it, 0.0) == pytest.approx(1.0)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -358,6 +363,8 @@ def test_the_shipped_lawnmower_survey_tracks_its_path():
     result = simulate(sc)
     assert result.ok, result.message
     m = compute_metrics(result)
+    assert result.path is not None  # the simulation's own path; its scenario's YAML names the same one:
+    assert compute_metrics(dataclasses.replace(result, path=None)) == m
     # measured (los_pid, its defaults): cross-track RMS 0.313 m, at most 2.0 m (the start), 0.008 m at the end
     assert m["cross_track_rms"] < 0.5 and m["cross_track_max"] < 3.0 and m["cross_track_final"] < 0.1
     assert m["cross_track_rms"] <= m["pos_err_rms"]  # the path is nearer than the moving point on it

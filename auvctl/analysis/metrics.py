@@ -292,7 +292,9 @@ def _path_errors(r: SimulationResult, which: int) -> np.ndarray | None:
     no path or no logged position (a synthetic one)."""
     global _last_projection
     if _last_projection is None or _last_projection[0]() is not r:
-        path = path_of(r.scenario_yaml) if r.scenario_yaml and "x" in r.signals.get("plant", {}) else None
+        path = None
+        if "x" in r.signals.get("plant", {}):  # the simulation's own path, else the one its scenario names
+            path = r.path if r.path is not None else path_of(r.scenario_yaml) if r.scenario_yaml else None
         errors = None
         if path is not None:
             cross, along = path_errors(path, r.time, r["plant/x"], r["plant/y"])
