@@ -5,6 +5,7 @@ The corpus of invalid scenarios (FILE:LINE:COLUMN: key.path: message) is in test
 
 from __future__ import annotations
 
+import json
 import math
 import re
 
@@ -231,3 +232,21 @@ def test_resolved_yaml_keeps_every_gain_and_option():
     text = sc.to_yaml()
     assert "k1: 7.5" in text and "implicit_d_term: true" in text and "kT: 3.5" in text
     assert parse_scenario(text) == sc
+
+
+def test_a_scenarios_values_validate_back_to_it():
+    """What a study's run sends its worker (``scenario_values``: JSON) validates back to the same scenario, with
+    the same YAML, as its YAML parsed would: every shipped scenario and suite case, overridden and not."""
+    from auvctl.config.scenario import load_scenario, scenario_from_values, scenario_values
+
+    files = sorted(SCENARIOS.glob("*.yaml")) + sorted((ROOT / "auvctl" / "suites").glob("*/scenarios/*.yaml"))
+    assert len(files) >= 15
+    for file in files:
+        for overrides in ([], ["initial_state.x=-2.5", "integrator.rtol=1e-4", "controller.name=smc"]):
+            sc = load_scenario(file, overrides)
+            back = scenario_from_values(scenario_values(sc), file.parent)
+            assert back == sc == parse_scenario(sc.to_yaml(), base_dir=file.parent), (file, overrides)
+            assert back.to_yaml() == sc.to_yaml()
+    values = json.loads(scenario_values(sc))
+    with pytest.raises(ValidationError, match="duration"):  # validated again, not trusted
+        scenario_from_values(json.dumps({**values, "duration": -1.0}))

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from auvctl.analysis.metrics import compute_metrics
+from auvctl.config.scenario import load_scenario, scenario_values
 from auvctl.core.errors import AuvctlError, OutputError, ScenarioError, ScenarioErrors
 from auvctl.core.registry import allow_plugins
 from auvctl.io import log as log_module
@@ -203,7 +204,8 @@ def test_local_workers_write_their_runs_logs_and_the_driver_those_of_dead_worker
 
 
 def test_a_run_sends_its_signals_back_only_for_the_driver_to_log(tmp_path):
-    args = ("faulty:SPEC/p000/s0000", (DATA / BASE).read_text(), str(DATA), None, 20.0)  # gain mode 0: no fault
+    values = scenario_values(load_scenario(DATA / BASE))  # as the driver sends it: gain mode 0, no fault
+    args = ("faulty:SPEC/p000/s0000", values, str(DATA), None, 20.0)
     logged = run_one(*args, str(tmp_path / "a.h5"), False)  # local workers: the log written there, no signals back
     assert logged.ok and logged.run_id == "faulty:SPEC/p000/s0000" and logged.result is None
     assert logged.log == tmp_path / "a.h5" and read_log(tmp_path / "a.h5").ok

@@ -74,6 +74,7 @@ class SuiteRun:
     scenario_yaml: str = field(repr=False)
     log: str | None
     compression: LogCompression
+    values: str = field(repr=False)  # its scenario as its worker gets it (``scenario_values``)
 
     def manifest_row(self, record: RunRecord) -> dict:
         """Its manifest line: its coordinates, then ``record``'s row without the integrator's statistics, as
@@ -86,6 +87,7 @@ class SuiteRun:
 def expand(loaded: LoadedSuite, entries: Sequence[Entry], seeds: dict[str, list[int]],
            logs: Logs = "first") -> list[SuiteRun]:
     """Every run, validated (an invalid one is an ``AuvctlError`` naming it), case by case, entry, seed."""
+    from auvctl.config.scenario import scenario_values
     from auvctl.studies.suite_spec import envelope_values
 
     runs = []
@@ -98,7 +100,8 @@ def expand(loaded: LoadedSuite, entries: Sequence[Entry], seeds: dict[str, list[
                 keep = logs == "all" or (logs == "first" and i == 0)
                 log = f"{SWEEP_RUNS}/{case_id}__{parts[entry.label]}__s{seed}.h5" if keep else None
                 runs.append(SuiteRun(f"{case_id}/{entry.label}/s{seed}", case_id, entry, seed,
-                                     envelope_values(case, seed), sc.name, sc.to_yaml(), log, sc.logging.compression))
+                                     envelope_values(case, seed), sc.name, sc.to_yaml(), log, sc.logging.compression,
+                                     values=scenario_values(sc)))
     return runs
 
 
@@ -185,7 +188,7 @@ def run_suite(
 
     def task(run: SuiteRun) -> tuple:
         log = None if run.log is None else (folder / run.log).absolute()
-        return (run.run_id, run.scenario_yaml, base_dir[run.case], run_timeout, loaded.spec.transient,
+        return (run.run_id, run.values, base_dir[run.case], run_timeout, loaded.spec.transient,
                 str(log) if in_worker and log else None, not in_worker and log is not None)
 
     def keep(run_id: str, record: RunRecord) -> tuple[RunRecord, dict]:

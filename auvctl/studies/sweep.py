@@ -161,6 +161,7 @@ class SweepRun:
     scenario_yaml: str = field(repr=False)
     log: str | None
     compression: LogCompression  # its scenario's logging.compression: how its log is stored
+    values: str = field(repr=False)  # its scenario as its worker gets it (``scenario_values``: JSON, no YAML parse)
 
     def manifest_row(self, record: RunRecord) -> dict:
         """Its manifest line (``ManifestRow``): its id and coordinates, then ``record``'s row, without the
@@ -173,7 +174,7 @@ class SweepRun:
 def expand(spec: SweepSpec, base_dir: Path) -> list[SweepRun]:
     """Every run of ``spec``, validated (a value that makes an invalid scenario is a ``ScenarioError``
     naming the run), in the order controller, grid point, sample."""
-    from auvctl.config.scenario import parse_scenario, read_scenario_text
+    from auvctl.config.scenario import parse_scenario, read_scenario_text, scenario_values
     from auvctl.controllers import get_controller
 
     path = (base_dir / spec.scenario) if not Path(spec.scenario).is_absolute() else Path(spec.scenario)
@@ -200,7 +201,7 @@ def expand(spec: SweepSpec, base_dir: Path) -> list[SweepRun]:
                     raise AuvctlError(f"run {run_id}: {exc}") from None
                 log = f"{SWEEP_RUNS}/{parts[name]}__p{p:03d}__s{s:04d}.h5" if spec.logs else None
                 runs.append(SweepRun(run_id, name, sc.name, p, s, point, values, sc.to_yaml(), log,
-                                     sc.logging.compression))
+                                     sc.logging.compression, values=scenario_values(sc)))
     return runs
 
 
@@ -237,16 +238,17 @@ def check_sweep(spec: SweepSpec, base_dir: Path, options: Mapping[str, str], sou
 # One run, in a worker
 
 
-def run_one(run_id: str, scenario_yaml: str, base_dir: str, run_timeout: float | None, transient: float,
+def run_one(run_id: str, values: str, base_dir: str, run_timeout: float | None, transient: float,
             log: str | None, keep_result: bool) -> RunRecord:
-    """Simulate one run (in a worker process) into its record, which names the run (``run_id``; a record
+    """Simulate one run (in a worker process) of the scenario ``values`` (``scenario_values``, its references
+    imported from ``base_dir``) into its record, which names the run (``run_id``; a record
     that names none is the executor's: the run raised out of here, its worker died or it was killed).
     With ``log`` (an absolute path) the worker writes the run's log there (``with_log``: atomically; a
     failed write fails the run); ``keep_result``: the record keeps the result (its signals), for the
     driver to log."""
-    from auvctl.config.scenario import parse_scenario
+    from auvctl.config.scenario import scenario_from_values
 
-    sc = parse_scenario(scenario_yaml, "<sweep run>", base_dir=Path(base_dir))
+    sc = scenario_from_values(values, base_dir=Path(base_dir))
     return execute(RunRequest(sc, run_id=run_id, log=None if log is None else Path(log), transient=transient,
                               timeout=run_timeout, keep_result=keep_result))
 
@@ -315,7 +317,7 @@ def run_sweep(
 
     def task(run: SweepRun) -> tuple:
         log = None if run.log is None else (folder / run.log).absolute()
-        return (run.run_id, run.scenario_yaml, scenario_dir, spec.run_timeout, spec.transient,
+        return (run.run_id, run.values, scenario_dir, spec.run_timeout, spec.transient,
                 str(log) if in_worker and log else None, not in_worker and log is not None)
 
     def keep(run_id: str, record: RunRecord) -> tuple[RunRecord, dict]:
