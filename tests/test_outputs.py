@@ -253,3 +253,30 @@ def test_a_folder_is_scanned_for_stale_temporaries_once_per_process(tmp_path, mo
     atomic_write_text(tmp_path / "sub" / "g.txt", "y", overwrite=False)
     assert scanned == [tmp_path, tmp_path / "sub"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["f0.txt", "f1.txt", "f2.txt", "f3.txt", "f4.txt", "sub"]
+
+
+@pytest.mark.parametrize("direct", [True, False])
+def test_an_unbuffered_write_stores_exactly_the_bytes(tmp_path, monkeypatch, direct):
+    """``write_unbuffered`` (a log's image, past the page cache): every length, aligned to O_DIRECT's blocks or
+    not, reads back byte for byte at its own size, unbuffered or plainly (no O_DIRECT, a file too large for the
+    buffer, or a device that refuses the alignment: EINVAL on the write)."""
+    import errno
+
+    import auvctl.io.atomic as atomic
+
+    if not direct:
+        monkeypatch.setattr(atomic, "DIRECT_MAX", 4096)  # larger ones plainly
+        real_write = os.write
+
+        def refusing(fd: int, data) -> int:  # the aligned write refused: the data goes through the page cache
+            if len(data) % atomic.DIRECT_ALIGN == 0 and len(data) > 0:
+                raise OSError(errno.EINVAL, "Invalid argument")
+            return real_write(fd, data)
+
+        monkeypatch.setattr(atomic.os, "write", refusing)
+    for n in (1, 4095, 4096, 4097, 3 * 4096 + 5, 1_000_003, 12):
+        path = tmp_path / f"f{n}"
+        path.write_bytes(b"")
+        data = os.urandom(n)
+        atomic.write_unbuffered(str(path), data)
+        assert path.read_bytes() == data, n

@@ -32,7 +32,7 @@ from auvctl.core.errors import LogError
 from auvctl.core.files import regular_input
 from auvctl.core.outcome import Reason, Status
 from auvctl.core.strict_json import dumps, loads, nonfinite_status, with_status
-from auvctl.io.atomic import atomic_write
+from auvctl.io.atomic import atomic_write, write_unbuffered
 from auvctl.result import SimulationResult
 
 if TYPE_CHECKING:  # the scenario's model (pydantic) is not imported to read or write a log
@@ -138,8 +138,7 @@ def write_log(
             image = f.id.get_file_image()
         finally:
             f.close()
-        with open(tmp, "wb") as fh:
-            fh.write(image)
+        write_unbuffered(tmp, image)  # written once, past the page cache
 
     return atomic_write(Path(path), write, overwrite)
 
