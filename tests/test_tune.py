@@ -311,6 +311,23 @@ def test_same_seed_same_history_and_resume_reproduces_the_uninterrupted_run(tmp_
     assert again.simulated == 0 and again.history == whole.history
 
 
+def test_a_training_scenario_makes_the_yaml_its_sets_apply_to_once_per_controller(monkeypatch):
+    """``Training.with_values`` is ``with_params`` (the same scenarios, set by set and controller by controller)
+    while the YAML the sets apply to is made once per controller, not once per set."""
+    base = load_scenario(SCENARIOS / "paper_case2.yaml")
+    training = tune_spec.Training("case2", SCENARIOS, base)
+    made: list[str] = []
+    real = tune_spec.tuned_base
+    monkeypatch.setattr(tune_spec, "tuned_base", lambda sc, controller: made.append(controller) or real(sc, controller))
+    for controller, overrides in (("smc", [f"{KT}=1.5"]), ("smc", [f"{KT}=2.5"]), ("neso_backstepping", []),
+                                  ("smc", ["initial_state.x=-1.5"]), ("neso_backstepping", ["initial_state.x=-2.5"])):
+        got = training.with_values(controller, overrides)
+        assert got == with_params(base, controller, overrides, SCENARIOS), (controller, overrides)
+        assert got.controller.name == controller
+    assert made == ["smc", "neso_backstepping"]
+    assert training.with_values("smc", [f"{KT}=2.5"]).controller.gains.kT == 2.5
+
+
 def test_overlay_round_trip_through_load_scenario(tmp_path):
     scenario = tmp_path / "smc_case2.yaml"
     scenario.write_text(load_scenario(SCENARIOS / "paper_case2.yaml").with_controller("smc").to_yaml())

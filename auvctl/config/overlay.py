@@ -46,7 +46,14 @@ def load_overlay(path: str | Path) -> list[str]:
 
 
 def with_params(scenario: Scenario, controller: str, overrides: list[str], base_dir: Path | None = None,
-                file: str = "<tuned>") -> Scenario:
+                file: str = "<tuned>", base: str | None = None) -> Scenario:
     """``scenario`` run with ``controller`` and then the ``key.path=value`` ``overrides``: how tuned
-    values are applied (so ``controller.gains.X`` is the tuned controller's gain X)."""
-    return parse_scenario(scenario.with_controller(controller).to_yaml(), file, overrides, base_dir=base_dir)
+    values are applied (so ``controller.gains.X`` is the tuned controller's gain X). ``base``: its
+    ``tuned_base(scenario, controller)``, where the caller keeps it (a tune applies every set to one scenario)."""
+    return parse_scenario(tuned_base(scenario, controller) if base is None else base, file, overrides,
+                          base_dir=base_dir)
+
+
+def tuned_base(scenario: Scenario, controller: str) -> str:
+    """The YAML that tuned values are applied to (``with_params``): ``scenario`` run with ``controller``."""
+    return scenario.with_controller(controller).to_yaml()

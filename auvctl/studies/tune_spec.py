@@ -14,7 +14,7 @@ from typing import Literal
 from pydantic import Field, field_validator, model_validator
 
 from auvctl.analysis.metrics import DEFAULT_TRANSIENT
-from auvctl.config.overlay import with_params
+from auvctl.config.overlay import tuned_base, with_params
 from auvctl.config.scenario import LocatedError, Scenario
 from auvctl.config.specfile import SpecSource, read_spec, top_level_keys, validate_spec
 from auvctl.core.bounds import finite_width
@@ -217,10 +217,14 @@ class Training:
     label: str
     base_dir: Path
     scenario: Scenario = field(repr=False)
+    bases: dict[str, str] = field(default_factory=dict, repr=False, compare=False)  # tuned_base by controller
 
     def with_values(self, controller: str, overrides: list[str]) -> Scenario:
-        """This scenario with a parameter set's overrides (``ScenarioErrors`` if they make it invalid)."""
-        return with_params(self.scenario, controller, overrides, self.base_dir, self.label)
+        """This scenario with a parameter set's overrides (``ScenarioErrors`` if they make it invalid); the YAML
+        they apply to is made once per controller, not once per set (1.8 ms of each tune run's driver)."""
+        if controller not in self.bases:
+            self.bases[controller] = tuned_base(self.scenario, controller)
+        return with_params(self.scenario, controller, overrides, self.base_dir, self.label, self.bases[controller])
 
 
 def resolve_path(base_dir: Path, name: str) -> Path:
