@@ -15,7 +15,8 @@ before its first sample (no samples) is stored plain either way. Root attributes
 auvctl version, format version, scenario name, the resolved scenario as YAML, controller (JSON),
 integrator statistics (JSON), status, reason, message, failure time, wall time and the metrics
 (strict JSON: a non-finite metric is null, its status in ``metrics_status``). Files are written
-atomically (``auvctl.io.atomic``); ``read_log`` checks every dataset it reads.
+atomically (``auvctl.io.atomic``), the file's image past the page cache where the file system allows
+(``write_unbuffered``); ``read_log`` checks every dataset it reads.
 """
 
 from __future__ import annotations
@@ -104,7 +105,7 @@ def write_log(
     packed = layout(compression, len(result.time))
 
     def write(tmp: str) -> None:
-        # Built in memory and written with plain file I/O: HDF5 reports a failed disk write late and
+        # Built in memory and written with our own file I/O: HDF5 reports a failed disk write late and
         # badly (at close, as RuntimeError, and may crash after it); an OSError here is clean.
         f = h5py.File(tmp, "w", driver="core", backing_store=False, track_order=True)
         try:
