@@ -3,7 +3,8 @@ replaces a regular file. Every writer of auvctl's outputs (logs, metrics files, 
 folders' files) goes through here.
 
 A file is written to a temporary name beside its final path (same file system), fsynced and renamed
-into place (a large image, a log's, written past the page cache by ``write_unbuffered``). The temporary name ``.NAME.PID.RANDOM.auvctl-tmp`` records its writer's process id, so
+into place (a large image, a log's, written past the page cache by ``write_unbuffered``). The
+temporary name ``.NAME.PID.RANDOM.auvctl-tmp`` records its writer's process id, so
 the temporaries of killed processes are recognised and removed by a process's first write in that folder.
 
 The temporary is fsynced before the rename, so the rename only ever exposes complete contents; the
