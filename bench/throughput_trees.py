@@ -25,6 +25,8 @@ ROOT = Path(__file__).resolve().parents[1]
 def child(kind: str, workers: int, runs: int, defaults: bool) -> None:
     """In a tree's process: ``measure_split`` of the study, as JSON on stdout."""
     sys.path.insert(0, str(ROOT / "bench"))
+    # an editable install's finder imports the checkout's package whatever PYTHONPATH says: the tree's instead
+    sys.meta_path[:] = [f for f in sys.meta_path if not getattr(f, "__module__", "").startswith("__editable__")]
     from throughput import LOOSE, measure_split
 
     import auvctl
