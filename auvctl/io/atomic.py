@@ -240,8 +240,19 @@ def atomic_write(path: Path, write: Callable[[str], None], overwrite: bool) -> P
 O_DIRECT = getattr(os, "O_DIRECT", 0)  # Linux's unbuffered writes; 0 where the platform has none
 DIRECT_ALIGN = 4096  # [bytes] O_DIRECT's alignment of buffer, offset and length (a multiple of 512-byte sectors)
 DIRECT_MAX = 256 * 1024 * 1024  # [bytes] larger files are written plainly: the buffer is kept while the process lives
-_direct: dict[int, mmap.mmap] = {}  # this process's aligned buffer (by process id: a forked worker makes its own)
+_direct: list[mmap.mmap] = []  # this process's aligned buffer, made at its first unbuffered write
 _direct_lock = threading.Lock()
+
+
+def _forked() -> None:
+    """In a forked child: a buffer and a lock of its own (the parent's lock may have been held at the fork)."""
+    global _direct_lock
+    _direct_lock = threading.Lock()
+    _direct.clear()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forked)
 
 
 def write_unbuffered(tmp: str, data: bytes) -> None:
@@ -264,11 +275,11 @@ def write_unbuffered(tmp: str, data: bytes) -> None:
         return
     try:
         with _direct_lock:
-            buffer = _direct.get(os.getpid())
-            if buffer is None or len(buffer) < padded:
-                if buffer is not None:
-                    buffer.close()
-                buffer = _direct[os.getpid()] = mmap.mmap(-1, padded, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
+            if not _direct or len(_direct[0]) < padded:
+                for old in _direct:
+                    old.close()
+                _direct[:] = [mmap.mmap(-1, padded, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)]
+            buffer = _direct[0]
             buffer[:size] = data
             buffer[size:padded] = bytes(padded - size)  # the tail past the data: cut off below
             try:
