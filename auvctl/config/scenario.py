@@ -7,7 +7,6 @@ result (gains, limits, tolerances, step sizes) lives here with its default.
 from __future__ import annotations
 
 import copy
-import json
 import math
 import os
 import re
@@ -41,6 +40,7 @@ from auvctl.core.errors import AuvctlError, ScenarioError, ScenarioErrors, did_y
 from auvctl.core.files import regular_input
 from auvctl.core.registry import UnknownNameError, is_reference
 from auvctl.core.strict import StrictModel
+from auvctl.core.strict_json import dumps, loads
 from auvctl.physics.currents import CurrentSpec
 from auvctl.physics.disturbances import TERM_NAMES, DisturbanceSpec
 from auvctl.physics.guidance import GuidanceParams
@@ -857,15 +857,15 @@ def parse_scenario(
 def scenario_values(scenario: Scenario) -> str:
     """``scenario``'s values as JSON text (the data its ``to_yaml`` writes): what a study's run sends its worker,
     which reads it with ``scenario_from_values``."""
-    return json.dumps(scenario.model_dump(mode="json"), allow_nan=False)
+    return dumps(scenario.model_dump(mode="json"), refuse_nonfinite=True)
 
 
 def scenario_from_values(values: str, base_dir: Path | None = None) -> Scenario:
     """The scenario of ``scenario_values`` text (a study's run, validated in its driver), validated again as
     ``parse_scenario`` validates its YAML (``module:attribute`` references imported, from ``base_dir`` first),
-    without a YAML parse and its node marks: 0.3 ms of a worker's run, not 1.7."""
+    without a YAML parse and its node marks: 0.5 ms of a worker's run, not 1.7 (strict JSON both ways)."""
     with gc_paused():
-        return Scenario.model_validate(json.loads(values), context={"base_dir": base_dir, "import_plugins": True})
+        return Scenario.model_validate(loads(values), context={"base_dir": base_dir, "import_plugins": True})
 
 
 def load_scenario(
