@@ -124,7 +124,7 @@ def test_model_hash_is_the_hash_of_the_scenarios_yaml():
     """A study's run hashes the scenario it ran from the model (``model_hash``), not its YAML parsed back: the
     same hash for every shipped scenario and suite case, with overrides and another controller, as a log read
     back gets from its stored YAML (else a baseline made from a sweep's rows would not match its logs)."""
-    from auvctl.config.scenario import load_scenario
+    from auvctl.config.reading import load_scenario
     from auvctl.result import model_hash
 
     suites = SCENARIOS.parent / "auvctl" / "suites"
