@@ -65,20 +65,22 @@ class IntegratorSpec(StrictModel):
         None, gt=0, description="largest step (radau, bdf, rosenbrock) [s]; default: unbounded"
     )
     # The Jacobian's rule (auvctl.engine.kernels.rosenbrock.ros_run; a W-method is of its order for any matrix
-    # in I - h gamma W). The defaults, measured (issue 27): every shipped scenario meets the accuracy rule with
-    # them (tests/test_accuracy.py); an age of 50 breaks it on remus_case2, a hold of 1.5 on remus_current_noise,
-    # an interval of 0.05 s on remus_case2 (its saturated rudder); without the interval Case 2 runs 15 % slower
-    # than on a new Jacobian every step, with 0.1 s as fast.
+    # in I - h gamma W). Off by default (a new Jacobian every step, h following the estimate), measured (issue 27,
+    # results/accuracy/README.md): at age 20, interval 0.1 s, hold 1.2 every shipped scenario still meets the
+    # accuracy rule at the default tolerances and the REMUS runs are 1.2-1.7x faster (Case 2 no faster), but the
+    # ladder is no longer monotone: tighter tolerances land further from the reference on the saturated REMUS
+    # runs (remus_case2 at 1e-6:1e-8 0.244 m off, bound 0.16 m) and atol 1e-3 no longer keeps 1 mm; opt in per
+    # scenario where the accuracy study for it says so.
     jacobian_age: int = Field(
-        20, ge=1, le=1_000_000, description="rosenbrock: accepted steps one finite-difference Jacobian "
+        1, ge=1, le=1_000_000, description="rosenbrock: accepted steps one finite-difference Jacobian "
         "serves at most; a new one sooner at each segment's start and before retrying a step rejected on a kept "
         "one; 1: a new Jacobian every step [-]")
     jacobian_interval: float | None = Field(
         0.1, gt=0, description="rosenbrock: simulated time one Jacobian serves at most [s] (the right-hand "
         "side's dependence on the state moves with the vehicle: on long steps a kept one fails more steps than "
-        "it saves); null: no limit")
+        "it saves; with jacobian_age > 1); null: no limit")
     hold_growth: float = Field(
-        1.2, ge=1, le=100, description="rosenbrock: a step size the error estimate would grow by less than this "
+        1.0, ge=1, le=100, description="rosenbrock: a step size the error estimate would grow by less than this "
         "factor is held, so that the LU of I - h gamma J is kept across those steps; 1: h follows the estimate "
         "every step [-]")
     step: float = Field(5e-4, gt=0, description="fixed step (rk4) [s]; the observer needs <= 6.5e-4")

@@ -29,8 +29,8 @@ CASE2 = SCENARIOS / "paper_case2.yaml"
 
 
 @pytest.mark.parametrize(("overrides", "expected", "kernel", "name"), [
-    ([], Rosenbrock(1e-5, 1e-6, None, True, jacobian_age=20, jacobian_interval=0.1,
-                                                 hold_growth=1.2), ros_run, "rosenbrock"),
+    ([], Rosenbrock(1e-5, 1e-6, None, True, jacobian_age=1, jacobian_interval=0.1,
+                                                 hold_growth=1.0), ros_run, "rosenbrock"),
     (["integrator.method=rk4", "integrator.step=1e-4"], RK4(1e-4, True), rk4_run, "rk4"),
     (["integrator.method=radau", "integrator.max_step=0.5", "integrator.compiled=false"],
      ScipyImplicit("radau", 1e-5, 1e-6, 0.5, False), None, "radau"),

@@ -177,13 +177,13 @@ def test_a_chunked_run_steps_as_one_call_does():
 
 
 def test_case2_on_kept_jacobians_tracks_as_on_new_ones():
-    """Case 2's first 100 s (two trajectory joins) as shipped, one Jacobian for up to 20 steps, against the same
-    run with a new Jacobian and LU every step: far fewer Jacobians than steps, and the path and the tracking
-    error within the accuracy rule's 1 mm of it."""
+    """Case 2's first 100 s (two trajectory joins) with one Jacobian for up to 20 steps (jacobian_age 20, hold
+    1.2), against the same run as shipped (a new Jacobian and LU every step, the default): far fewer Jacobians
+    than steps, and the path and the tracking error within the accuracy rule's 1 mm of it."""
     def run(extra: list[str]):
         return auvctl.simulate(auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", ["duration=100", *extra]))
 
-    kept, fresh = run([]), run(["integrator.jacobian_age=1", "integrator.hold_growth=1"])
+    kept, fresh = run(["integrator.jacobian_age=20", "integrator.hold_growth=1.2"]), run([])
     assert kept.ok and fresh.ok
     assert fresh.stats["n_jac"] == fresh.stats["n_steps"]
     assert kept.stats["n_jac"] < 0.7 * kept.stats["n_steps"] and kept.stats["n_rhs"] < fresh.stats["n_rhs"]
