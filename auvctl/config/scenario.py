@@ -51,7 +51,7 @@ class IntegratorSpec(StrictModel):
         "adaptive; rk4: fixed step (cross-checks)",
     )
     # The defaults: the cheapest pair of the accuracy study that meets auvctl.analysis.accuracy.AccuracyRule on
-    # every shipped scenario (results/accuracy/README.md; tests/test_accuracy.py holds it).
+    # every shipped scenario (results/accuracy/README.md; tests/analysis/test_accuracy.py holds it).
     rtol: float = Field(1e-5, gt=0, lt=1, description="relative tolerance (radau, bdf, rosenbrock) [-]")
     atol: float = Field(1e-6, gt=0, le=1e-2, description="absolute tolerance (radau, bdf, rosenbrock) [state units]; "
                         "at most 1e-2, the loosest that keeps Case 1's pos_err_final within about 1 mm of the "
