@@ -2,12 +2,12 @@
 # remus_case2.yaml in an ocean current, with the controller seeing noisy measurements (position, heading
 # with a drifting bias, velocities) instead of the true state. Results: results/realism/README.md.
 # SHIPPED FAILING, on purpose: with Table 3's guidance gains (kx = ky = 0.1 m/s) eq. (5) corrects at most
-# 0.1 m/s against the 0.2 m/s current (the lint warns), so neso_backstepping drifts off to a 74.8 m final
+# 0.1 m/s against the 0.2 m/s current (the lint warns), so neso_backstepping drifts off to a 73.8 m final
 # error while the run reports success, and the surge force saturates 97 % of the time (the high-gain
 # observer, g = 40, turns the 0.5 m position noise into thrust demand). It is the case where Proposition
 # 1's guidance cannot beat the current. --set guidance.kx=1.0 --set guidance.ky=1.0 holds it (final error
-# 8.2 m, cross-track 4.5 m) but that noisy, saturated run is chaotic in integration error (its final error
-# moves metres between rtol 1e-8 and 1e-9), so it is not shipped; --controller los_pid tracks (0.35 m).
+# 4.6 m, cross-track RMS 5.8 m) but that noisy, saturated run is chaotic in integration error (its final error
+# moves metres between rtol 1e-8 and 1e-9), so it is not shipped; --controller los_pid tracks (0.34 m).
 name: remus_current_noise
 description: >
   remus_case2 (Case 2 of Li et al. 2023 on a REMUS 100 plant) in a Gauss-Markov ocean current of
@@ -20,7 +20,7 @@ integrator:
   # rtol, atol: the defaults, chosen by the accuracy study (results/accuracy/README.md)
   controller_atol: 1.0e-3  # the observer's states to 1e-3 only: the noise makes them jump at every sample, and
                            # resolving each jump to atol 1e-6 took 2.6x the steps; the accuracy rule holds
-                           # (pos_err_max off by 0.33 m, bound 1.53 m: tests/analysis/test_accuracy.py)
+                           # (pos_err_max off by 1.81 m, bound 2.27 m: tests/analysis/test_accuracy.py)
 
 logging:
   interval: 0.05           # [s]
