@@ -4,12 +4,14 @@ ladder of (rtol, atol) pairs against a converged reference, judged by ``auvctl.a
     .venv/bin/python bench/accuracy.py --write-reference tests/data/accuracy_reference.json   # ~15 minutes
     .venv/bin/python bench/accuracy.py --reference tests/data/accuracy_reference.json         # ~2 minutes
     .venv/bin/python bench/accuracy.py scenarios/paper_case2.yaml --tolerances 1e-5:1e-3 1e-6:1e-8
+    .venv/bin/python bench/accuracy.py --reference tests/data/accuracy_reference.json --set integrator.jacobian_age=20
 
 The reference is rosenbrock at rtol = 1e-9, atol = 1e-11, checked against rtol = 1e-8, atol = 1e-10 (the
 table's "reference" row: how far apart they are, the reference's own error, which must be under a tenth of
 the bound); ``--reference FILE`` reuses the references' metrics stored by ``--write-reference``. Prints a
 markdown table (results/accuracy/README.md holds the committed one) and the pairs that meet the rule on every
-scenario, cheapest (fewest steps over all scenarios) first.
+scenario, cheapest (fewest steps over all scenarios) first. ``--set KEY=VALUE`` (repeatable) applies to the
+ladder's runs, not to the references: the ladder of another integrator setting against the same references.
 """
 
 from __future__ import annotations
@@ -43,10 +45,11 @@ CHECK = (1e-8, 1e-10)
 LADDER = ("1e-4:1e-4", "1e-5:1e-3", "1e-5:1e-4", "1e-5:1e-5", "1e-5:1e-6", "1e-6:1e-6", "1e-6:1e-8")
 
 
-def run(path: Path, rtol: float, atol: float, warm: bool = True) -> tuple[auvctl.SimulationResult, float]:
-    """A run of the scenario at (rtol, atol): the result and its wall time [s] (``warm``: of a second call,
-    after the first compiled the engine or loaded it from the cache)."""
-    scenario = auvctl.load_scenario(path, [f"integrator.rtol={rtol}", f"integrator.atol={atol}"])
+def run(path: Path, rtol: float, atol: float, warm: bool = True,
+        extra: tuple[str, ...] = ()) -> tuple[auvctl.SimulationResult, float]:
+    """A run of the scenario at (rtol, atol) and the ``extra`` overrides: the result and its wall time [s]
+    (``warm``: of a second call, after the first compiled the engine or loaded it from the cache)."""
+    scenario = auvctl.load_scenario(path, [f"integrator.rtol={rtol}", f"integrator.atol={atol}", *extra])
     if warm:
         auvctl.simulate(scenario)
     start = time.perf_counter()
@@ -68,6 +71,8 @@ def main() -> int:
     parser.add_argument("--write-reference", type=Path, metavar="FILE",
                         help="also write the references' metrics to FILE (tests/data/accuracy_reference.json)")
     parser.add_argument("--reference", type=Path, metavar="FILE", help="reuse the references stored in FILE")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
+                        help="an override for the ladder's runs (repeatable), e.g. integrator.jacobian_age=20")
     args = parser.parse_args()
     paths = args.scenarios or sorted((ROOT / "scenarios").glob("*.yaml"))
     stored = strict_json.loads(args.reference.read_text())["scenarios"] if args.reference else {}
@@ -75,6 +80,8 @@ def main() -> int:
     print(f"rule: {', '.join(default_rule.metrics)} within max({default_rule.abs_tol * 1e3:g} mm, "
           f"{default_rule.rel_tol:g} x reference); {', '.join(default_rule.estimates)} within "
           f"{default_rule.estimate_rel_tol:g} x reference; reference: rtol {REFERENCE[0]:g}, atol {REFERENCE[1]:g}")
+    if args.overrides:
+        print(f"ladder runs with: {' '.join('--set ' + item for item in args.overrides)}")
     for name, rule in STATED.items():
         print(f"- {name}: position metrics within max({rule.abs_tol * 1e3:g} mm, {rule.rel_tol:g} x reference): "
               f"{rule.why}")
@@ -101,7 +108,7 @@ def main() -> int:
         kept = rule.metrics + rule.estimates
         references[path.stem] = {"rule": rule_row(rule), "metrics": {k: ref_metrics.get(k) for k in kept}}
         for text, (rtol, atol) in pairs.items():
-            result, wall = run(path, rtol, atol)
+            result, wall = run(path, rtol, atol, extra=tuple(args.overrides))
             if not result.ok:
                 print(f"| {path.stem} | {text} | {wall:.3f} | | run failed: {result.message} | | | no |")
                 continue
