@@ -36,17 +36,17 @@ def short_scenario_file(tmp_path: Path) -> Path:
     return path
 
 
-def invoke_cli(*args: str) -> subprocess.CompletedProcess:
+def invoke_cli(*args: str | Path) -> subprocess.CompletedProcess:
     """``auvctl ARGS`` in this process, through the console script's own ``main`` (its exit codes for
     user errors, internal errors and signals), stdout and stderr captured apart: a subprocess's result
     without a new interpreter. Signals, terminals and process-level exits still need a subprocess."""
     from auvctl.cli import main
 
     runner = CliRunner()
-    argv = sys.argv
+    argv, words = sys.argv, [str(arg) for arg in args]
     code: int | str | None = 0
     with runner.isolation() as (out, err, _):
-        sys.argv = ["auvctl", *args]
+        sys.argv = ["auvctl", *words]
         try:
             main()
         except SystemExit as exc:
@@ -54,7 +54,7 @@ def invoke_cli(*args: str) -> subprocess.CompletedProcess:
         finally:
             sys.argv = argv
         stdout, stderr = out.getvalue().decode(), err.getvalue().decode()
-    return subprocess.CompletedProcess(["auvctl", *args], code if isinstance(code, int) else 1, stdout, stderr)
+    return subprocess.CompletedProcess(["auvctl", *words], code if isinstance(code, int) else 1, stdout, stderr)
 
 
 @pytest.fixture

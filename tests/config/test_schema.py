@@ -13,11 +13,9 @@ from typing import Any
 
 import pytest
 from jsonschema import Draft202012Validator, ValidationError
-from typer.testing import CliRunner
 
 from auvctl.analysis.metrics import METRICS, metric, run_schema
 from auvctl.analysis.metrics import temporary as temporary_metric
-from auvctl.cli import app
 from auvctl.config.reading import parse_scenario
 from auvctl.config.schema import DIALECT, scenario_schema
 from auvctl.config.strict_yaml import dump, load
@@ -26,13 +24,13 @@ from auvctl.controllers.smc import SMC
 from auvctl.core.errors import ScenarioErrors
 from auvctl.core.outcome import Reason
 from auvctl.result import RunRecord
+from tests.conftest import invoke_cli
 from tests.paths import BAD, ROOT, SCENARIOS
 
 SCHEMAS = ROOT / "schemas"
 KINDS = ("scenario", "sweep", "tune")  # the files' schemas; "run" is a run's JSON row (schemas/run.json)
 GENERATED = (*KINDS, "run")
 MODELINE = "# yaml-language-server: $schema="
-runner = CliRunner()
 
 
 def shipped() -> dict[Path, str]:
@@ -77,18 +75,18 @@ def test_the_shipped_files_are_all_found():
 
 @pytest.mark.parametrize("kind", GENERATED)
 def test_committed_schema_is_what_auvctl_schema_writes(kind, tmp_path):
-    r = runner.invoke(app, ["schema", "--kind", kind])
-    assert r.exit_code == 0, r.output
+    r = invoke_cli("schema", "--kind", kind)
+    assert r.returncode == 0, r.stderr
     committed = (SCHEMAS / f"{kind}.json").read_text()
     assert r.stdout == committed, f"schemas/{kind}.json is stale: auvctl schema --kind {kind} --out schemas/{kind}.json"
     out = tmp_path / "deep" / f"{kind}.json"
     out.parent.mkdir()
     out.write_text("old")
-    r = runner.invoke(app, ["schema", "--kind", kind, "--out", str(out)])
-    assert r.exit_code == 0 and r.stdout == "" and f"wrote {out}" in r.stderr, r.output
+    r = invoke_cli("schema", "--kind", kind, "--out", str(out))
+    assert r.returncode == 0 and r.stdout == "" and f"wrote {out}" in r.stderr, r.stderr
     assert out.read_text() == committed  # replaced
     made = tmp_path / "new" / "sub" / f"{kind}.json"  # a missing folder is made, as by every command's --out
-    assert runner.invoke(app, ["schema", "--kind", kind, "--out", str(made)]).exit_code == 0
+    assert invoke_cli("schema", "--kind", kind, "--out", str(made)).returncode == 0
     assert made.read_text() == committed
 
 
@@ -302,9 +300,9 @@ def test_the_run_schema_has_exactly_the_keys_of_a_row():
 
 def test_a_real_run_row_and_its_metrics_file_validate_against_the_run_schema(tmp_path):
     log = tmp_path / "case1.h5"
-    r = runner.invoke(app, ["run", str(SCENARIOS / "paper_case1.yaml"), "--set", "duration=5", "--json",
-                            "--out", str(log)])
-    assert r.exit_code == 0, r.output
+    r = invoke_cli("run", str(SCENARIOS / "paper_case1.yaml"), "--set", "duration=5", "--json",
+                   "--out", str(log))
+    assert r.returncode == 0, r.stderr
     row = json.loads(r.stdout)
     assert row["metrics"]["cross_track_rms"] is not None  # the cross-track metrics are in a run's row
     assert run_row_errors(row) == []

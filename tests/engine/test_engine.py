@@ -118,11 +118,8 @@ def test_batch_cli_gives_the_metrics_of_run(tmp_path):
     """auvctl batch on two scenarios, two workers: the same metrics as auvctl run, in order."""
     import json
 
-    from typer.testing import CliRunner
+    from tests.conftest import invoke_cli
 
-    from auvctl.cli import app
-
-    runner = CliRunner()
     files = []
     for name, duration in (("a", "20.0"), ("b", "30.0")):
         path = tmp_path / f"{name}.yaml"
@@ -130,15 +127,15 @@ def test_batch_cli_gives_the_metrics_of_run(tmp_path):
         text = text.replace("duration: 400.0", f"duration: {duration}").replace("name: paper_case2", f"name: {name}")
         path.write_text(text)
         files.append(path)
-    r = runner.invoke(app, ["batch", *map(str, files), "--workers", "2", "--json"])
-    assert r.exit_code == 0, r.output
+    r = invoke_cli("batch", *map(str, files), "--workers", "2", "--json")
+    assert r.returncode == 0, r.stderr
     runs = json.loads(r.stdout)["runs"]
     assert [run["scenario"] for run in runs] == ["a", "b"]
     for path, run in zip(files, runs, strict=True):
-        single = runner.invoke(app, ["run", str(path), "--out", str(tmp_path / f"{run['scenario']}.h5"), "--json"])
+        single = invoke_cli("run", str(path), "--out", str(tmp_path / f"{run['scenario']}.h5"), "--json")
         assert json.loads(single.stdout)["metrics"] == run["metrics"]
-    bad = runner.invoke(app, ["batch", str(files[0]), "--metrics", "pos_err_mx"])
-    assert bad.exit_code == 2 and "did you mean 'pos_err_max'" in bad.output
+    bad = invoke_cli("batch", str(files[0]), "--metrics", "pos_err_mx")
+    assert bad.returncode == 2 and "did you mean 'pos_err_max'" in bad.stderr
 
 
 # ---- the engine boundary: grouped arrays, named slots, the recorder, the paper vehicle as any other

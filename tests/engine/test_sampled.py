@@ -13,10 +13,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pydantic import Field
-from typer.testing import CliRunner
 
 import auvctl
-from auvctl.cli import app
 from auvctl.controllers import ControllerSpec, temporary
 from auvctl.controllers.base import ControllerGains, ControllerOptions
 from auvctl.controllers.smc import SMC
@@ -25,6 +23,7 @@ from auvctl.engine.closed_loop import N_PLANT
 from auvctl.engine.drivers import Segment, integrate_scipy
 from auvctl.engine.loop import ClosedLoop
 from auvctl.io.log import read_log, write_log
+from tests.conftest import invoke_cli
 from tests.paths import SCENARIOS
 
 CASE2 = SCENARIOS / "paper_case2.yaml"
@@ -86,10 +85,9 @@ def test_the_cli_run_of_an_unconverged_update_exits_3_and_keeps_its_log(tmp_path
     path = tmp_path / "short.yaml"
     path.write_text(CASE2.read_text().replace("duration: 400.0", "duration: 2.0"))
     log = tmp_path / "run.h5"
-    r = CliRunner().invoke(app, ["run", str(path), "-o", str(log), "--set", f"sampling.period={PERIOD}",
-                                 "--set", "sampling.discretisation=backward_euler",
-                                 "--set", "sampling.newton_iterations=1"])
-    assert r.exit_code == 3, r.output
+    r = invoke_cli("run", str(path), "-o", str(log), "--set", f"sampling.period={PERIOD}",
+                   "--set", "sampling.discretisation=backward_euler", "--set", "sampling.newton_iterations=1")
+    assert r.returncode == 3, r.stderr
     assert "the implicit update did not converge at t = " in r.stderr
     assert read_log(log).reason == "solver_not_converged"
 

@@ -186,16 +186,14 @@ def compressions(folder) -> set:
 
 
 def test_a_run_and_a_sweep_store_their_logs_as_the_scenario_asks(short_scenario_file, tmp_path):
-    from typer.testing import CliRunner
-
-    from auvctl.cli import app
     from auvctl.studies.executors import LocalExecutor
     from auvctl.studies.sweep import SweepSpec, run_sweep
+    from tests.conftest import invoke_cli
 
     for choice, expected in (([], None), (["--set", "logging.compression=gzip"], "gzip")):
         log = tmp_path / f"run_{expected}.h5"
-        r = CliRunner().invoke(app, ["run", str(short_scenario_file), "--out", str(log), *choice])
-        assert r.exit_code == 0, r.output
+        r = invoke_cli("run", str(short_scenario_file), "--out", str(log), *choice)
+        assert r.returncode == 0, r.stderr
         assert (log.name, expected) in compressions(tmp_path)
 
     class Remote(LocalExecutor):

@@ -6,13 +6,9 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
-from typer.testing import CliRunner
-
-from auvctl.cli import app
 from auvctl.studies.folders import default_log
+from tests.conftest import invoke_cli
 from tests.paths import SCENARIOS
-
-runner = CliRunner()
 
 
 def digest(text: str) -> str:
@@ -33,11 +29,11 @@ def test_variants_do_not_collide_and_force_replaces_ones_own(tmp_path, monkeypat
     monkeypatch.chdir(tmp_path)
     case1 = str(SCENARIOS / "paper_case1.yaml")
     base = ["run", case1, "--set", "duration=2"]
-    assert runner.invoke(app, base).exit_code == 0
-    assert runner.invoke(app, [*base, "--set", "controller.gains.k1=5"]).exit_code == 0  # refused before
+    assert invoke_cli(*base).returncode == 0
+    assert invoke_cli(*base, "--set", "controller.gains.k1=5").returncode == 0  # refused before
     logs = sorted(p.name for p in (tmp_path / "runs").glob("*.h5"))
     assert len(logs) == 2 and all(name.startswith("paper_case1-") for name in logs)
-    again = runner.invoke(app, base)
-    assert again.exit_code == 2 and "--force" in again.output
-    assert runner.invoke(app, [*base, "--force"]).exit_code == 0
+    again = invoke_cli(*base)
+    assert again.returncode == 2 and "--force" in again.stderr
+    assert invoke_cli(*base, "--force").returncode == 0
     assert sorted(p.name for p in (tmp_path / "runs").glob("*.h5")) == logs
