@@ -19,16 +19,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from typer.testing import CliRunner
 
 import auvctl
 from auvctl.analysis.html import inline_svg, table_html
 from auvctl.analysis.render import Column, Role, Styled, Table
-from auvctl.cli import app
 from auvctl.studies.compare import compare
+from tests.conftest import invoke_cli
 from tests.paths import SCENARIOS
 
-runner = CliRunner()
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 WINDOW = (1280, 2000)
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
@@ -86,8 +84,8 @@ def comparison(tmp_path_factory) -> Path:
     sc = auvctl.load_scenario(SCENARIOS / "paper_case1.yaml", ["duration=30"])
     compare(sc, ["neso_backstepping", "smc"], out_dir=folder / "logs")
     page = folder / "report.html"
-    r = runner.invoke(app, ["report", str(folder / "logs"), "--fail-if", "pos_err_max>100", "--html", str(page)])
-    assert r.exit_code == 0, r.output
+    r = invoke_cli("report", str(folder / "logs"), "--fail-if", "pos_err_max>100", "--html", str(page))
+    assert r.returncode == 0, r.stderr
     return page
 
 
@@ -120,8 +118,8 @@ def test_tune_and_sweep_pages(tmp_path):
     rows = [{"index": i, "params": {"k1": float(i)}, "objective": 5.0 - i, "penalised": False, "reasons": [],
              "runs": []} for i in range(3)]
     (tune / "history.jsonl").write_text("".join(json.dumps(row) + "\n" for row in rows))
-    r = runner.invoke(app, ["report", str(tune), "--html", str(tmp_path / "tune.html")])
-    assert r.exit_code == 0, r.output
+    r = invoke_cli("report", str(tune), "--html", str(tmp_path / "tune.html"))
+    assert r.returncode == 0, r.stderr
     dom = parsed((tmp_path / "tune.html").read_text())
     assert dom.tables == 1 and len(dom.figures) == 1 and dom.figures[0].get("path", 0) > 3
 
@@ -132,15 +130,15 @@ def test_tune_and_sweep_pages(tmp_path):
              "metrics": {"pos_err_max": 1.0 + s + (c == "smc"), "pos_err_rms_after": 0.5, "pos_err_final": 0.1,
                          "sat_frac_tau_r": 0.0}} for c in ("neso_backstepping", "smc") for s in range(6)]
     (sweep / "manifest.jsonl").write_text("".join(json.dumps(row) + "\n" for row in runs))
-    r = runner.invoke(app, ["report", str(sweep), "--html", str(tmp_path / "sweep.html")])
-    assert r.exit_code == 0, r.output
+    r = invoke_cli("report", str(sweep), "--html", str(tmp_path / "sweep.html"))
+    assert r.returncode == 0, r.stderr
     dom = parsed((tmp_path / "sweep.html").read_text())
     assert dom.tables == 1 and len(dom.figures) == 4 and all(f.get("path", 0) > 3 for f in dom.figures)
 
 
 def test_html_to_a_folder_is_a_usage_error_before_any_work(comparison, tmp_path):
-    r = runner.invoke(app, ["report", str(comparison.parent / "logs"), "--html", str(tmp_path)])
-    assert r.exit_code == 2 and "folder" in r.output
+    r = invoke_cli("report", str(comparison.parent / "logs"), "--html", str(tmp_path))
+    assert r.returncode == 2 and "folder" in r.stderr
 
 
 def png_pixels(path: Path) -> np.ndarray:

@@ -10,20 +10,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 from junitparser import Failure, JUnitXml, Skipped
-from typer.testing import CliRunner
 
 from auvctl.analysis.junit import junit_xml, xml_text
 from auvctl.analysis.metrics import compute_metrics
 from auvctl.analysis.report import Check, CheckKind, Verdict, gate, parse_threshold
-from auvctl.cli import app
 from auvctl.core.outcome import Reason, Status
 from auvctl.io.log import write_log
 from auvctl.io.study_folder import HISTORY, MANIFEST
 from auvctl.result import RunRecord, SimulationResult
 from tests.conftest import invoke_cli as cli
 from tests.paths import ROOT
-
-runner = CliRunner()
 
 
 def record(log: str, status: Status, metrics: dict, message: str = "") -> RunRecord:
@@ -117,8 +113,8 @@ def logs(tmp_path_factory):
     folder = tmp_path_factory.mktemp("junit")
     scenario = folder / "short.yaml"
     scenario.write_text((ROOT / "scenarios/paper_case1.yaml").read_text().replace("duration: 628.0", "duration: 60.0"))
-    r = runner.invoke(app, ["run", str(scenario), "--out", str(folder / "case1.h5")])
-    assert r.exit_code == 0, r.output
+    r = cli("run", str(scenario), "--out", str(folder / "case1.h5"))
+    assert r.returncode == 0, r.stderr
     result = failed_result()
     write_log(result, folder / "failed.h5", metrics=compute_metrics(result), transient=0.0)
     return folder
@@ -175,6 +171,6 @@ def test_junit_refuses_what_is_not_a_regular_file_before_reading_logs(logs, tmp_
 @pytest.mark.parametrize(("marker", "what"), [(HISTORY, "a tune's history"), (MANIFEST, "a sweep's statistics")])
 def test_junit_is_for_logs_not_studies(tmp_path, marker, what):
     (tmp_path / marker).write_text("")
-    r = runner.invoke(app, ["report", str(tmp_path), "--junit", str(tmp_path / "junit.xml")])
-    assert r.exit_code == 2 and f"--fail-if, --baseline and --junit check logs, not {what}" in r.output
+    r = cli("report", str(tmp_path), "--junit", str(tmp_path / "junit.xml"))
+    assert r.returncode == 2 and f"--fail-if, --baseline and --junit check logs, not {what}" in r.stderr
     assert not (tmp_path / "junit.xml").exists()

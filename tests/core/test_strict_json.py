@@ -15,22 +15,20 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from typer.testing import CliRunner
 
 from auvctl.analysis import render
 from auvctl.analysis.metrics import METRICS, Metric, compute_metrics, temporary
 from auvctl.analysis.report import Threshold, check_regressions, check_thresholds, failures, load_baseline
 from auvctl.analysis.sweep_stats import read_manifest, summarize, to_json
-from auvctl.cli import app
 from auvctl.core.outcome import Status
 from auvctl.core.strict_json import JsonRefused, dumps, loads, nonfinite_status, with_status
 from auvctl.io.jsonl import append_line
 from auvctl.io.log import read_stored_metrics, write_log, write_metrics_json
 from auvctl.io.study_folder import HISTORY, MANIFEST
 from auvctl.result import RunRecord, SimulationResult
+from tests.conftest import invoke_cli
 from tests.paths import ROOT
 
-runner = CliRunner()
 NONFINITE = [math.nan, math.inf, -math.inf]
 
 
@@ -181,11 +179,11 @@ def test_a_baseline_reads_non_finite_values_as_they_were_written(tmp_path):
 
 def test_report_fails_a_nan_metric_and_prints_strict_json(tmp_path):
     log = nan_log(tmp_path)
-    r = runner.invoke(app, ["report", str(log), "--fail-if", "pos_err_max>5"])
-    assert r.exit_code == 1, r.output
+    r = invoke_cli("report", str(log), "--fail-if", "pos_err_max>5")
+    assert r.returncode == 1, r.stderr
     assert "pos_err_max is nan for this log" in r.stderr
-    r = runner.invoke(app, ["report", str(log), "--format", "json", "--fail-if", "pos_err_max>5"])
-    assert r.exit_code == 1
+    r = invoke_cli("report", str(log), "--format", "json", "--fail-if", "pos_err_max>5")
+    assert r.returncode == 1
     data = strict(r.stdout)
     row = data["logs"][0]
     assert row["metrics"]["pos_err_max"] is None and row["metrics_status"]["pos_err_max"] == "nan"
@@ -195,13 +193,13 @@ def test_report_fails_a_nan_metric_and_prints_strict_json(tmp_path):
 
 def test_report_json_as_a_baseline_keeps_the_non_finite_values(tmp_path):
     log = nan_log(tmp_path)
-    r = runner.invoke(app, ["report", str(log), "--format", "json"])
-    assert r.exit_code == 0
+    r = invoke_cli("report", str(log), "--format", "json")
+    assert r.returncode == 0
     baseline = tmp_path / "baseline.json"
     baseline.write_text(r.stdout)
     assert math.isnan(load_baseline(baseline)[("nan", "neso_backstepping")]["pos_err_max"])
-    r = runner.invoke(app, ["report", str(log), "--baseline", str(baseline), "--metrics", "pos_err_max"])
-    assert r.exit_code == 1 and "nan here and nan in the baseline" in r.stderr
+    r = invoke_cli("report", str(log), "--baseline", str(baseline), "--metrics", "pos_err_max")
+    assert r.returncode == 1 and "nan here and nan in the baseline" in r.stderr
 
 
 @pytest.mark.parametrize("token", ["NaN", "Infinity", "-Infinity", "1e999"])
@@ -210,8 +208,8 @@ def test_a_non_finite_baseline_value_fails_the_check_not_turns_it_off(tmp_path, 
     log = write_log(result, tmp_path / "fine.h5", metrics=compute_metrics(result))
     baseline = tmp_path / "b.json"
     baseline.write_text(f'{{"metrics": {{"pos_err_max": {token}}}}}')
-    r = runner.invoke(app, ["report", str(log), "--baseline", str(baseline), "--max-regression", "100%"])
-    assert r.exit_code == 1, r.output
+    r = invoke_cli("report", str(log), "--baseline", str(baseline), "--max-regression", "100%")
+    assert r.returncode == 1, r.stderr
     assert "in the baseline, so it cannot be compared" in r.stderr
 
 
@@ -258,8 +256,8 @@ def tiny_scenario(tmp_path) -> Path:
 
 
 def test_run_json_and_its_metrics_file_are_strict(nan_metrics, tiny_scenario, tmp_path):
-    r = runner.invoke(app, ["run", str(tiny_scenario), "--out", str(tmp_path / "t.h5"), "--json"])
-    assert r.exit_code == 0, r.output
+    r = invoke_cli("run", str(tiny_scenario), "--out", str(tmp_path / "t.h5"), "--json")
+    assert r.returncode == 0, r.stderr
     data = strict(r.stdout)
     assert set(data["metrics"].values()) == {None} and set(data["metrics_status"].values()) == {"nan", "inf", "-inf"}
     stored = strict((tmp_path / "t.metrics.json").read_text())
@@ -267,9 +265,9 @@ def test_run_json_and_its_metrics_file_are_strict(nan_metrics, tiny_scenario, tm
 
 
 def test_compare_json_is_strict(nan_metrics, tiny_scenario, tmp_path):
-    r = runner.invoke(app, ["compare", str(tiny_scenario), "-c", "neso_backstepping,no_neso", "--out",
-                            str(tmp_path / "cmp"), "--json"])
-    assert r.exit_code == 0, r.output
+    r = invoke_cli("compare", str(tiny_scenario), "-c", "neso_backstepping,no_neso", "--out",
+                   str(tmp_path / "cmp"), "--json")
+    assert r.returncode == 0, r.stderr
     for run in strict(r.stdout)["runs"]:
         assert set(run["metrics"].values()) == {None} and run["metrics_status"]["pos_err_max"] == "nan"
 
@@ -279,15 +277,15 @@ def test_sweep_and_tune_reports_are_strict_json(tmp_path):
     sweep.mkdir()
     rec = RunRecord("a/p000/s0000", "s", "a", Status.SUCCESS, None, "completed", {"pos_err_max": math.inf})
     append_line(sweep / MANIFEST, {**rec.to_row(), "point": 0, "sample": 0, "grid": {"k": 1.0}, "random": {}})
-    r = runner.invoke(app, ["report", str(sweep), "--format", "json"])
-    assert r.exit_code == 0, r.output
+    r = invoke_cli("report", str(sweep), "--format", "json")
+    assert r.returncode == 0, r.stderr
     strict(r.stdout)
     tune = tmp_path / "tune"
     tune.mkdir()
     append_line(tune / HISTORY, {"index": 0, "params": {"k": 1.0}, "objective": 2.0, "penalised": False,
                                  "reasons": [], "runs": [rec.to_row(timings=False)]})
-    r = runner.invoke(app, ["report", str(tune), "--format", "json"])
-    assert r.exit_code == 0, r.output
+    r = invoke_cli("report", str(tune), "--format", "json")
+    assert r.returncode == 0, r.stderr
     assert strict(r.stdout)["evaluations"][0]["runs"][0]["metrics_status"] == {"pos_err_max": "inf"}
 
 

@@ -16,13 +16,11 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from typer.testing import CliRunner
 
 from auvctl.analysis import render
 from auvctl.analysis.metrics import compute_metrics
 from auvctl.analysis.report import load_baseline, report_logs
 from auvctl.analysis.sweep_stats import failure_counts, read_manifest, summarize
-from auvctl.cli import app
 from auvctl.core.errors import AuvctlError, LogError
 from auvctl.io.log import read_log, read_stored_metrics, write_log
 from auvctl.io.study_folder import HISTORY, MANIFEST
@@ -31,8 +29,6 @@ from auvctl.studies.tune import read_history
 from tests.conftest import invoke_cli as cli
 from tests.core.test_strict_json import synthetic
 from tests.paths import ROOT
-
-runner = CliRunner()
 
 
 def run_row(run_id: str = "a/p000/s0000", **change) -> dict:
@@ -244,8 +240,8 @@ def test_a_damaged_log_is_a_located_log_error(good_log, damage):
     with pytest.raises(LogError) as info:
         report_logs([good_log])
     assert str(info.value).startswith(f"{good_log}: ") and problem in str(info.value)
-    r = runner.invoke(app, ["report", str(good_log)])
-    assert r.exit_code == 2 and problem in r.stderr, r.output
+    r = cli("report", str(good_log))
+    assert r.returncode == 2 and problem in r.stderr, r.stderr
 
 
 @pytest.mark.parametrize("damage", ["missing group", "short signal", "2-D signal", "text signal", "no status"])
@@ -265,8 +261,8 @@ def test_figures_need_their_signals(good_log, tmp_path):
     assert report_logs([good_log])  # the metrics do not read the reference
     with pytest.raises(LogError, match="unknown signal 'reference/xt'"):
         report_logs([good_log], figures=True)
-    r = runner.invoke(app, ["report", str(good_log), "--plots", str(tmp_path / "fig")])
-    assert r.exit_code == 2 and "unknown signal 'reference/xt'" in r.stderr
+    r = cli("report", str(good_log), "--plots", str(tmp_path / "fig"))
+    assert r.returncode == 2 and "unknown signal 'reference/xt'" in r.stderr
 
 
 def test_a_log_of_no_samples_still_reads(tmp_path):
@@ -311,8 +307,8 @@ def test_a_baseline_of_the_wrong_shape_is_an_input_error(good_log, tmp_path, tex
     with pytest.raises(AuvctlError) as info:
         load_baseline(path)
     assert str(info.value).startswith(f"{path}") and problem in str(info.value)
-    r = runner.invoke(app, ["report", str(good_log), "--baseline", str(path)])
-    assert r.exit_code == 2 and problem in r.stderr, r.output
+    r = cli("report", str(good_log), "--baseline", str(path))
+    assert r.returncode == 2 and problem in r.stderr, r.stderr
 
 
 def test_a_deep_baseline_through_the_command_line(good_log, tmp_path):
