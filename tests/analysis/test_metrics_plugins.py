@@ -10,16 +10,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from typer.testing import CliRunner
 
 from auvctl.analysis.metrics import METRICS, Metric, check_metric, compute_metrics, metric, temporary
-from auvctl.cli import app
 from auvctl.io.log import read_log
 from auvctl.result import SimulationResult
-from tests.conftest import spawn_cli
+from tests.conftest import invoke_cli, spawn_cli
 from tests.paths import ROOT
-
-runner = CliRunner()
 
 
 @metric("m", lower_is_better=None)
@@ -65,26 +61,26 @@ def test_the_decorator_refuses_what_a_table_cannot_show():
 def test_a_temporary_metric_appears_everywhere_and_goes_away(tmp_path):
     scenario = short_scenario(tmp_path)
     with temporary(x_final_demo):
-        listed = runner.invoke(app, ["metrics", "--json"])
-        assert listed.exit_code == 0, listed.output
+        listed = invoke_cli("metrics", "--json")
+        assert listed.returncode == 0, listed.stderr
         names = [d["name"] for d in json.loads(listed.stdout)]
         assert names[-1] == "x_final_demo" and names[:len(names) - 1] == [n for n in METRICS if n != "x_final_demo"]
-        assert "x_final_demo" in runner.invoke(app, ["metrics"]).stdout
+        assert "x_final_demo" in invoke_cli("metrics").stdout
 
         log = tmp_path / "s.h5"
-        run = runner.invoke(app, ["run", str(scenario), "--out", str(log), "--json"])
-        assert run.exit_code == 0, run.output
+        run = invoke_cli("run", str(scenario), "--out", str(log), "--json")
+        assert run.returncode == 0, run.stderr
         # the plugin's value is the logged x at the end
         assert json.loads(run.stdout)["metrics"]["x_final_demo"] == read_log(log)["plant/x"][-1]
-        assert "x_final_demo" in runner.invoke(app, ["run", str(scenario), "--out", str(log), "--force"]).stdout
+        assert "x_final_demo" in invoke_cli("run", str(scenario), "--out", str(log), "--force").stdout
 
-        report = runner.invoke(app, ["report", str(log)])
-        assert report.exit_code == 0, report.output
+        report = invoke_cli("report", str(log))
+        assert report.returncode == 0, report.stderr
         assert "x_final_demo" in report.stdout
 
-        compare = runner.invoke(app, ["compare", str(scenario), "--controllers", "neso_backstepping,smc",
-                                      "--out", str(tmp_path / "cmp")])
-        assert compare.exit_code == 0, compare.output
+        compare = invoke_cli("compare", str(scenario), "--controllers", "neso_backstepping,smc",
+                             "--out", str(tmp_path / "cmp"))
+        assert compare.returncode == 0, compare.stderr
         assert "x_final_demo" in compare.stdout
     assert "x_final_demo" not in METRICS
     assert "x_final_demo" not in compute_metrics(SimulationResult(np.empty(0), {}, {}, "s", "", {}, "success"))

@@ -24,7 +24,7 @@ from auvctl.analysis.plots import (
     pyplot,
 )
 from auvctl.io.log import read_log, write_log
-from tests.paths import SCENARIOS
+from tests.paths import ROOT, SCENARIOS
 
 CONTROLLERS = ("neso_backstepping", "smc")
 DURATION = 30.0  # [s] longer than the default start-up zoom (20 s)
@@ -179,9 +179,9 @@ def test_trajectory_marks_the_start(results, close_figures):
 
 def test_matplotlib_is_not_imported_without_plotting():
     code = (
-        "import sys, auvctl; from typer.testing import CliRunner; from auvctl.cli import app; "
-        f"r = CliRunner().invoke(app, ['validate', r'{SCENARIOS / 'paper_case1.yaml'}']); "
-        "assert r.exit_code == 0; print('matplotlib' in sys.modules)"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+        "import sys, auvctl; from tests.conftest import invoke_cli; "
+        f"r = invoke_cli('validate', r'{SCENARIOS / 'paper_case1.yaml'}'); "
+        "assert r.returncode == 0; print('matplotlib' in sys.modules)"
+    )  # the shared runner, imported from the repository's root (its tests package)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert out.stdout.strip() == "False", out.stderr

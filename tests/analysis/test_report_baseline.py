@@ -8,19 +8,12 @@ import json
 from pathlib import Path
 
 import pytest
-from typer.testing import CliRunner
 
 from auvctl.analysis.report import parse_allow_mismatch
-from auvctl.cli import app
 from auvctl.core.errors import AuvctlError
 from auvctl.result import scenario_hash
+from tests.conftest import invoke_cli as invoke
 from tests.paths import SCENARIOS
-
-runner = CliRunner()
-
-
-def invoke(*args: str):
-    return runner.invoke(app, [str(a) for a in args])
 
 
 @pytest.fixture(scope="module")
@@ -31,7 +24,7 @@ def runs(tmp_path_factory):
     for name, file, extra in (("c1", "paper_case1", []), ("c1_moved", "paper_case1", ["--set", "initial_state.x=1"]),
                               ("c2", "paper_case2", []), ("c1_smc", "paper_case1", ["--controller", "smc"])):
         r = invoke("run", SCENARIOS / f"{file}.yaml", "--set", "duration=25", *extra, "--out", folder / f"{name}.h5")
-        assert r.exit_code == 0, r.output
+        assert r.returncode == 0, r.stderr
         made[name] = folder / f"{name}.h5"
     return made
 
@@ -50,7 +43,7 @@ def test_run_records_the_provenance(runs):
 
 def test_the_same_run_passes(runs):
     r = invoke("report", runs["c1"], "--baseline", baseline(runs["c1"]))
-    assert r.exit_code == 0 and "all checks passed" in r.output
+    assert r.returncode == 0 and "all checks passed" in r.stderr
 
 
 @pytest.mark.parametrize(("log", "base", "transient", "says", "allow"), [
@@ -61,24 +54,24 @@ def test_the_same_run_passes(runs):
 ])
 def test_a_mismatch_is_refused_in_one_line(runs, log, base, transient, says, allow):
     r = invoke("report", runs[log], "--baseline", baseline(runs[base]), "--transient", transient)
-    assert r.exit_code == 2, r.output
-    lines = [line for line in r.output.splitlines() if line.startswith("error:")]
+    assert r.returncode == 2, r.stderr
+    lines = [line for line in r.stderr.splitlines() if line.startswith("error:")]
     assert len(lines) == 1 and says in lines[0] and f"--allow-mismatch {allow}" in lines[0]
     allowed = invoke("report", runs[log], "--baseline", baseline(runs[base]), "--transient", transient,
                      "--allow-mismatch", allow)
-    assert allowed.exit_code in (0, 1) and "not comparable" not in allowed.output  # compared (passed or not)
-    assert "check(s)" in allowed.output or "all checks passed" in allowed.output
+    assert allowed.returncode in (0, 1) and "not comparable" not in allowed.stderr  # compared (passed or not)
+    assert "check(s)" in allowed.stderr or "all checks passed" in allowed.stderr
 
 
 def test_a_report_json_baseline_has_provenance_per_entry(runs, tmp_path):
     r = invoke("report", runs["c1"], runs["c2"], "--format", "json")
-    assert r.exit_code == 0
-    data = json.loads(r.output)
+    assert r.returncode == 0
+    data = json.loads(r.stdout)
     assert all(len(entry["scenario_hash"]) == 12 for entry in data["logs"])
-    (tmp_path / "base.json").write_text(r.output)
-    assert invoke("report", runs["c1"], runs["c2"], "--baseline", tmp_path / "base.json").exit_code == 0
+    (tmp_path / "base.json").write_text(r.stdout)
+    assert invoke("report", runs["c1"], runs["c2"], "--baseline", tmp_path / "base.json").returncode == 0
     r = invoke("report", runs["c1"], "--baseline", tmp_path / "base.json", "--transient", "30")
-    assert r.exit_code == 2 and "transient 30 s vs 20 s" in r.output
+    assert r.returncode == 2 and "transient 30 s vs 20 s" in r.stderr
 
 
 def test_an_old_baseline_is_compared_by_what_it_records(runs, tmp_path):
@@ -88,10 +81,10 @@ def test_an_old_baseline_is_compared_by_what_it_records(runs, tmp_path):
     old = tmp_path / "old.metrics.json"
     old.write_text(json.dumps(entry))
     r = invoke("report", runs["c1_moved"], "--baseline", old, "--transient", "10")
-    assert r.exit_code in (0, 1) and "not comparable" not in r.output  # neither content nor transient compared ...
-    assert "records no scenario hash and no transient" in r.output  # ... and it says so
+    assert r.returncode in (0, 1) and "not comparable" not in r.stderr  # neither content nor transient compared ...
+    assert "records no scenario hash and no transient" in r.stderr  # ... and it says so
     r = invoke("report", runs["c2"], "--baseline", old)
-    assert r.exit_code == 2 and "scenario 'paper_case2' vs 'paper_case1'" in r.output  # names still are
+    assert r.returncode == 2 and "scenario 'paper_case2' vs 'paper_case1'" in r.stderr  # names still are
 
 
 def test_scenario_hash_ignores_the_controller_and_key_order():

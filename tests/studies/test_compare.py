@@ -9,18 +9,15 @@ import json
 
 import numpy as np
 import pytest
-from typer.testing import CliRunner
 
 import auvctl
-from auvctl.cli import app
 from auvctl.controllers import temporary
 from auvctl.controllers.smc import SMC, smc_rhs
 from auvctl.core.errors import AuvctlError
 from auvctl.io.log import read_log
 from auvctl.studies.compare import compare
+from tests.conftest import invoke_cli
 from tests.paths import SCENARIOS
-
-runner = CliRunner()
 
 
 def _explodes(t, xp, ref, vp, ap, gp, kp, xc, cmd, dxc, sig):
@@ -128,12 +125,12 @@ def test_bad_requests():
 
 
 def _cli(*args):
-    return runner.invoke(app, ["compare", str(SCENARIOS / "paper_case2.yaml"), "--set", "duration=20", *args])
+    return invoke_cli("compare", str(SCENARIOS / "paper_case2.yaml"), "--set", "duration=20", *args)
 
 
 def test_cli_table(tmp_path):
     r = _cli("--controllers", "neso_backstepping,no_neso,smc", "--out", str(tmp_path))
-    assert r.exit_code == 0, r.output
+    assert r.returncode == 0, r.stderr
     header = next(line for line in r.stdout.splitlines() if "neso_backstepping" in line and "no_neso" in line)
     assert "smc" in header
     assert "(x" in r.stdout  # ratios to the baseline
@@ -142,11 +139,11 @@ def test_cli_table(tmp_path):
 
 def test_cli_json_and_csv_parse(tmp_path):
     r = _cli("-c", "neso_backstepping,smc", "--out", str(tmp_path), "--json")
-    assert r.exit_code == 0, r.output
+    assert r.returncode == 0, r.stderr
     data = json.loads(r.stdout)
     assert [run["controller"] for run in data["runs"]] == ["neso_backstepping", "smc"]
     r = _cli("-c", "neso_backstepping,smc", "--out", str(tmp_path), "--csv", "--force")
-    assert r.exit_code == 0, r.output
+    assert r.returncode == 0, r.stderr
     rows = list(csv.DictReader(io.StringIO(r.stdout)))
     assert {row["controller"] for row in rows} == {"neso_backstepping", "smc"}
     smc_max = next(row for row in rows if row["controller"] == "smc" and row["metric"] == "pos_err_max")
@@ -159,13 +156,13 @@ def test_cli_compares_every_built_in_controller_by_default(tmp_path, broken_cont
 
     assert built_in_controllers() == ["neso_backstepping", "no_neso", "smc", "los_pid"]  # test_explodes: not built in
     r = _cli("--out", str(tmp_path), "--json")
-    assert r.exit_code == 0, r.output
+    assert r.returncode == 0, r.stderr
     assert [run["controller"] for run in json.loads(r.stdout)["runs"]] == built_in_controllers()
 
 
 def test_cli_failed_run_exit_3_others_shown(tmp_path, broken_controllers):
     r = _cli("-c", "neso_backstepping,test_explodes,smc", "--out", str(tmp_path))
-    assert r.exit_code == 3
+    assert r.returncode == 3
     assert "failed" in r.stdout and "test_explodes failed: RuntimeError: controller bug" in r.stderr
     assert len(list(tmp_path.glob("*.h5"))) == 3  # the failed run's log too, with its status and reason
     back = read_log(tmp_path / "paper_case2__test_explodes.h5")
@@ -174,13 +171,13 @@ def test_cli_failed_run_exit_3_others_shown(tmp_path, broken_controllers):
 
 def test_cli_usage_errors_exit_2(tmp_path):
     r = _cli("-c", "neso_backstepping,smcc", "--out", str(tmp_path))
-    assert r.exit_code == 2 and "did you mean 'smc'" in r.stderr
+    assert r.returncode == 2 and "did you mean 'smc'" in r.stderr
     r = _cli("--json", "--csv")
-    assert r.exit_code == 2 and "cannot be used together" in r.stderr
+    assert r.returncode == 2 and "cannot be used together" in r.stderr
 
 
 def test_cli_plots(tmp_path):
     r = _cli("-c", "neso_backstepping,smc", "--out", str(tmp_path), "--plots", str(tmp_path / "figs"), "--svg")
-    assert r.exit_code == 0, r.output
+    assert r.returncode == 0, r.stderr
     svgs = sorted(p.name for p in (tmp_path / "figs").glob("*.svg"))
     assert svgs == [f"paper_case2_{n}.svg" for n in ("disturbances", "inputs", "tracking", "trajectory")]
