@@ -7,20 +7,13 @@ import json
 import struct
 
 import pytest
-from typer.testing import CliRunner
 
 from auvctl.analysis.plots import figure_path, figure_signals, plot_logs, pyplot
-from auvctl.cli import app
 from auvctl.core.errors import AuvctlError
 from auvctl.io.log import write_log
+from tests.conftest import invoke_cli as invoke
 from tests.conftest import run_cached
 from tests.paths import SCENARIOS
-
-runner = CliRunner()
-
-
-def invoke(*args: str):
-    return runner.invoke(app, list(args))
 
 
 def png_size(path) -> tuple[int, int]:
@@ -70,26 +63,26 @@ def test_plot_refuses_an_unknown_format(logs, tmp_path):
 def test_plot_command_writes_a_png_and_an_svg(logs, tmp_path):
     still, current, *_ = logs
     r = invoke("plot", str(still), str(current), "--out", str(tmp_path / "paths.png"))
-    assert r.exit_code == 0, r.output
+    assert r.returncode == 0, r.stderr
     width, height = png_size(tmp_path / "paths.png")
     assert width > 500 and height > 500
     r = invoke("plot", str(still), "--signal", "errors/pos_err", "--svg")
-    assert r.exit_code == 0, r.output
+    assert r.returncode == 0, r.stderr
     svg = still.with_suffix(".svg").read_text()
     assert svg.lstrip().startswith("<?xml") and "<path" in svg and "pos_err" in svg
 
 
 def test_plot_unknown_signal_is_a_usage_error_with_a_hint(logs, tmp_path):
     r = invoke("plot", str(logs[0]), "--signal", "pos_err", "--out", str(tmp_path / "x.png"))
-    assert r.exit_code == 2
-    assert "unknown signal 'pos_err'; did you mean 'errors/pos_err'?" in r.output
+    assert r.returncode == 2
+    assert "unknown signal 'pos_err'; did you mean 'errors/pos_err'?" in r.stderr
     assert not (tmp_path / "x.png").exists()
 
 
 def test_run_plots_writes_every_figure(tmp_path):
     r = invoke("run", str(SCENARIOS / "paper_case1.yaml"), "--set", "duration=3", "--out", str(tmp_path / "a.h5"),
                "--plots", str(tmp_path / "figs"), "--svg")
-    assert r.exit_code == 0, r.output
+    assert r.returncode == 0, r.stderr
     assert sorted(p.name for p in (tmp_path / "figs").iterdir()) == [
         f"paper_case1_{name}.svg" for name in ("disturbances", "inputs", "tracking", "trajectory")]
 
@@ -99,5 +92,5 @@ def test_report_of_a_tune_folder_writes_its_convergence_figure(tmp_path):
              "runs": []} for i in range(4)]
     (tmp_path / "history.jsonl").write_text("".join(json.dumps(row) + "\n" for row in rows))
     r = invoke("report", str(tmp_path), "--plots", str(tmp_path / "figs"))
-    assert r.exit_code == 0, r.output
+    assert r.returncode == 0, r.stderr
     assert png_size(tmp_path / "figs" / "convergence.png")[0] > 300  # it wrote nothing before (issue 25)

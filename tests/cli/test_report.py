@@ -13,7 +13,6 @@ from pathlib import Path
 
 import h5py
 import pytest
-from typer.testing import CliRunner
 
 from auvctl.analysis import render
 from auvctl.analysis.metrics import METRICS
@@ -29,19 +28,14 @@ from auvctl.analysis.report import (
     parse_threshold,
     run_checks,
 )
-from auvctl.cli import app
 from auvctl.core.errors import AuvctlError
 from auvctl.core.outcome import Status
 from auvctl.result import RunRecord
+from tests.conftest import invoke_cli as invoke
 from tests.conftest import spawn_cli
 from tests.paths import ROOT
 
-runner = CliRunner()
 BIN = Path(sys.executable).parent  # the environment's console scripts (auvctl)
-
-
-def invoke(*args: str):
-    return runner.invoke(app, list(args))
 
 
 @pytest.fixture(scope="module")
@@ -54,7 +48,7 @@ def logs(tmp_path_factory, request):
     for name, extra in (("neso", []), ("smc", ["--set", "controller.name=smc", "--set", "controller.gains=null",
                                                   "--set", "controller.options=null"])):
         r = invoke("run", str(scenario), "--out", str(folder / f"{name}.h5"), "--json", *extra)
-        assert r.exit_code == 0, r.output
+        assert r.returncode == 0, r.stderr
         printed[name] = json.loads(r.stdout)
     return folder, printed
 
@@ -62,7 +56,7 @@ def logs(tmp_path_factory, request):
 def test_report_gives_the_metrics_run_printed(logs):
     folder, printed = logs
     r = invoke("report", str(folder / "neso.h5"), str(folder / "smc.h5"), "--format", "json")
-    assert r.exit_code == 0, r.output
+    assert r.returncode == 0, r.stderr
     rows = json.loads(r.stdout)["logs"]
     assert [row["controller"] for row in rows] == ["neso_backstepping", "smc"]
     assert rows[0]["metrics"] == printed["neso"]["metrics"]
@@ -94,11 +88,11 @@ def test_globs_and_folders(logs):
     folder, _ = logs
     assert len(json.loads(invoke("report", str(folder / "*.h5"), "--format", "json").stdout)["logs"]) == 2
     r = invoke("report", str(folder / "nothing-*.h5"))
-    assert r.exit_code == 2 and "no file matches" in r.output
+    assert r.returncode == 2 and "no file matches" in r.stderr
     empty = folder / "empty"
     empty.mkdir(exist_ok=True)
     r = invoke("report", str(empty))
-    assert r.exit_code == 2 and "no .h5 logs" in r.output
+    assert r.returncode == 2 and "no .h5 logs" in r.stderr
 
 
 def test_thresholds_pass_and_fail(logs):
@@ -106,7 +100,7 @@ def test_thresholds_pass_and_fail(logs):
     value = printed["neso"]["metrics"]["pos_err_max"]
     ok = invoke("report", str(folder / "neso.h5"), "--fail-if", f"pos_err_max>{value + 1}",
                 "--fail-if", "sat_frac_tau_r>=0.5")
-    assert ok.exit_code == 0, ok.output
+    assert ok.returncode == 0, ok.stderr
     bad = spawn_cli("report", str(folder / "neso.h5"), "--fail-if", f"pos_err_max>{value - 1}", "--format", "json")
     assert bad.returncode == 1
     assert json.loads(bad.stdout)["checks"]["passed"] is False  # stdout is still only JSON
@@ -233,12 +227,12 @@ def test_regression_options_on_the_command_line(logs):
     assert final[worse] > final[better] * 1.05, final
     args = ("report", str(folder / f"{worse}.h5"), "--baseline", str(folder / f"{better}.metrics.json"),
             "--metrics", "pos_err_final")
-    assert invoke(*args).exit_code == 2  # another controller's baseline is refused (issue 25) ...
+    assert invoke(*args).returncode == 2  # another controller's baseline is refused (issue 25) ...
     args = (*args, "--allow-mismatch", "controller")  # ... unless allowed
-    assert invoke(*args).exit_code == 1
+    assert invoke(*args).returncode == 1
     within = (final[worse] - final[better]) * 1.01
-    assert invoke(*args, "--abs-tolerance", f"pos_err_final={within}").exit_code == 0
-    assert invoke(*args, "--abs-tolerance", f"{within}").exit_code == 0
+    assert invoke(*args, "--abs-tolerance", f"pos_err_final={within}").returncode == 0
+    assert invoke(*args, "--abs-tolerance", f"{within}").returncode == 0
 
 
 def summary_fixture():
@@ -294,7 +288,7 @@ def test_markdown_summary_exactly():
 def test_baseline_from_run_and_from_report(logs, tmp_path):
     folder, _ = logs
     neso_json = folder / "neso.metrics.json"  # written by run beside the log
-    assert invoke("report", str(folder / "neso.h5"), "--baseline", str(neso_json)).exit_code == 0
+    assert invoke("report", str(folder / "neso.h5"), "--baseline", str(neso_json)).returncode == 0
     # smc against neso's metrics: worse on some metric, so the check fails and names it
     bad = spawn_cli("report", str(folder / "smc.h5"), "--baseline", str(neso_json), "--max-regression", "5%",
                     "--allow-mismatch", "controller")
@@ -302,11 +296,11 @@ def test_baseline_from_run_and_from_report(logs, tmp_path):
     # a report --format json file as the baseline, entries matched by scenario and controller
     both = tmp_path / "both.json"
     both.write_text(invoke("report", str(folder), "--format", "json").stdout)
-    assert invoke("report", str(folder), "--baseline", str(both)).exit_code == 0
+    assert invoke("report", str(folder), "--baseline", str(both)).returncode == 0
     garbage = tmp_path / "garbage.json"
     garbage.write_text("[1, 2]")
     r = invoke("report", str(folder / "neso.h5"), "--baseline", str(garbage))
-    assert r.exit_code == 2 and "expected the metrics JSON" in r.output
+    assert r.returncode == 2 and "expected the metrics JSON" in r.stderr
 
 
 def test_damaged_and_foreign_files_are_input_errors(logs, tmp_path):
@@ -341,9 +335,9 @@ def test_format_versions(logs, tmp_path):
         with h5py.File(path, "r+") as f:
             f.attrs["format_version"] = version
         r = invoke("report", str(path), "--format", "json")
-        assert r.exit_code == code, r.output
+        assert r.returncode == code, r.stderr
         if code:
-            assert "log format 2.0" in r.output and "reads format 1.0" in r.output
+            assert "log format 2.0" in r.stderr and "reads format 1.0" in r.stderr
 
 
 def test_metrics_lists_every_metric():
@@ -366,7 +360,7 @@ def test_no_colour_or_animation_off_a_terminal(logs):
 def test_plots_from_logs(logs, tmp_path):
     folder, _ = logs
     r = invoke("report", str(folder), "--plots", str(tmp_path / "figs"))
-    assert r.exit_code == 0, r.output
+    assert r.returncode == 0, r.stderr
     pngs = sorted((tmp_path / "figs").glob("*.png"))
     assert len(pngs) == 4 and all(p.stat().st_size > 10_000 for p in pngs)
 

@@ -1,4 +1,4 @@
-"""End-to-end CLI tests: Typer's CliRunner on the shipped scenarios, and real subprocess calls."""
+"""End-to-end CLI tests: the in-process runner (invoke_cli) on the shipped scenarios, and real subprocess calls."""
 
 from __future__ import annotations
 
@@ -10,26 +10,19 @@ from pathlib import Path
 
 import h5py
 import pytest
-from typer.testing import CliRunner
 
 import auvctl
 from auvctl.analysis.metrics import compute_metrics
-from auvctl.cli import app
 from auvctl.io.log import metrics_path, read_log, read_stored_metrics
+from tests.conftest import invoke_cli as invoke
 from tests.conftest import spawn_cli
 from tests.paths import BAD, SCENARIOS
-
-runner = CliRunner()
-
-
-def invoke(*args: str):
-    return runner.invoke(app, list(args))
 
 
 def test_run_writes_log_and_metrics_and_prints_table(short_scenario_file, tmp_path):
     log = tmp_path / "short.h5"
     r = invoke("run", str(short_scenario_file), "--out", str(log))
-    assert r.exit_code == 0, r.output
+    assert r.returncode == 0, r.stderr
     assert "pos_err_max" in r.stdout and "sat_frac_tau_r" in r.stdout
     assert "success" in r.stdout and str(log) in r.stdout
     assert log.exists() and metrics_path(log).exists()
@@ -44,7 +37,7 @@ def test_run_writes_log_and_metrics_and_prints_table(short_scenario_file, tmp_pa
 def test_run_json_stdout_is_only_json(short_scenario_file, tmp_path):
     log = tmp_path / "short.h5"
     r = invoke("run", str(short_scenario_file), "--out", str(log), "--json", "--transient", "10")
-    assert r.exit_code == 0, r.output
+    assert r.returncode == 0, r.stderr
     data = json.loads(r.stdout)
     assert data["status"] == "success" and data["transient"] == 10.0
     assert data["metrics"] == compute_metrics(read_log(log), transient=10.0)
@@ -54,7 +47,7 @@ def test_run_json_stdout_is_only_json(short_scenario_file, tmp_path):
 def test_run_default_out_is_runs_name(short_scenario_file, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     r = invoke("run", str(short_scenario_file), "--json")
-    assert r.exit_code == 0, r.output
+    assert r.returncode == 0, r.stderr
     assert (tmp_path / "runs" / "paper_case2.h5").exists()
 
 
@@ -62,7 +55,7 @@ def test_run_set_override_reaches_the_log(short_scenario_file, tmp_path):
     log = tmp_path / "o.h5"
     r = invoke("run", str(short_scenario_file), "-o", str(log), "--set", "controller.gains.k1=7.5",
                "--set", "duration=5")
-    assert r.exit_code == 0, r.output
+    assert r.returncode == 0, r.stderr
     back = read_log(log)
     assert back.controller["gains"]["k1"] == 7.5
     assert auvctl.parse_scenario(back.scenario_yaml).duration == 5.0
@@ -72,16 +65,16 @@ def test_run_set_override_reaches_the_log(short_scenario_file, tmp_path):
 def test_bad_scenarios_exit_2_with_located_message(path):
     for command in ("run", "validate"):
         r = invoke(command, str(path))
-        assert r.exit_code == 2, r.output
+        assert r.returncode == 2, r.stderr
         fragment = path.read_text().splitlines()[0][len("# expect: "):]
         assert fragment in r.stderr
         assert r.stdout == ""
-        assert "Traceback" not in r.output
+        assert "Traceback" not in r.stderr
 
 
 def test_missing_file_exits_2():
     r = invoke("run", "no/such/scenario.yaml")
-    assert r.exit_code == 2
+    assert r.returncode == 2
     assert r.stderr.strip() == "error: no/such/scenario.yaml: no such file"
 
 
@@ -89,7 +82,7 @@ def test_failed_simulation_exits_3_and_keeps_the_partial_log(short_scenario_file
     log = tmp_path / "div.h5"
     r = invoke("run", str(short_scenario_file), "-o", str(log), "--set", "integrator.method=rk4",
                "--set", "integrator.step=2e-3", "--json")
-    assert r.exit_code == 3
+    assert r.returncode == 3
     assert json.loads(r.stdout)["status"] == "failed"
     assert "simulation failed: the state controller/" in r.stderr and "the closed loop diverged" in r.stderr
     with h5py.File(log) as f:
@@ -100,15 +93,15 @@ def test_failed_simulation_exits_3_and_keeps_the_partial_log(short_scenario_file
 def test_failed_run_prints_its_failure_once(short_scenario_file, tmp_path):
     r = invoke("run", str(short_scenario_file), "-o", str(tmp_path / "div.h5"), "--set", "integrator.method=rk4",
                "--set", "integrator.step=2e-3")
-    assert r.exit_code == 3
-    assert (r.stdout + r.stderr).count("the closed loop diverged") == 1, r.output
+    assert r.returncode == 3
+    assert (r.stdout + r.stderr).count("the closed loop diverged") == 1, r.stderr
     assert "simulation failed: the state controller/" in r.stderr
     assert "\nfailed; rk4: " in r.stdout  # the outcome and the integrator's effort stay in the summary
 
 
 def test_validate_ok():
     r = invoke("validate", str(SCENARIOS / "paper_case2_printed.yaml"))
-    assert r.exit_code == 0
+    assert r.returncode == 0
     assert "ok" in r.stdout and "3 position jump(s) allowed" in r.stdout
 
 
@@ -122,38 +115,38 @@ def test_validate_help_says_allow_plugins_imports_nothing_there():
 def test_validate_checks_every_file_and_fails_if_any_is_bad():
     bad = BAD / "typo_key.yaml"
     r = invoke("validate", str(SCENARIOS / "paper_case1.yaml"), str(bad), str(SCENARIOS / "paper_case2.yaml"))
-    assert r.exit_code == 2
+    assert r.returncode == 2
     assert r.stdout.count(": ok: ") == 2 and "plant paper" in r.stdout
     assert "typo_key.yaml:8:3: controller.gainz: unknown key" in r.stderr
 
 
 def test_vehicles_lists_registry():
     r = invoke("vehicles", "--json")
-    assert r.exit_code == 0
+    assert r.returncode == 0
     specs = {s["name"]: s for s in json.loads(r.stdout)}
     assert specs["paper"]["params"]["Xu"]["default"] == 20.0
 
 
 def test_controllers_lists_registry():
     r = invoke("controllers", "--json")
-    assert r.exit_code == 0
+    assert r.returncode == 0
     specs = {s["name"]: s for s in json.loads(r.stdout)}
     assert {"neso_backstepping", "no_neso"} <= set(specs)
     assert specs["neso_backstepping"]["gains"]["k1"]["default"] == 10.0
     assert "k11" not in specs["no_neso"]["gains"]
     r = invoke("controllers")
-    assert r.exit_code == 0 and "gains.k22" in r.stdout
+    assert r.returncode == 0 and "gains.k22" in r.stdout
 
 
 def test_version():
     r = invoke("--version")
-    assert r.exit_code == 0 and r.stdout.strip() == f"auvctl {auvctl.__version__}"
+    assert r.returncode == 0 and r.stdout.strip() == f"auvctl {auvctl.__version__}"
 
 
 @pytest.mark.parametrize("command", ["run", "compare", "batch", "report", "metrics", "validate", "controllers"])
 def test_every_command_has_help_with_examples(command):
     r = invoke(command, "--help")
-    assert r.exit_code == 0
+    assert r.returncode == 0
     assert "Examples" in r.stdout and "auvctl " + command in r.stdout
 
 
@@ -200,10 +193,10 @@ def test_report_on_a_study_folder_refuses_log_checks(tmp_path):
     (sweep / "manifest.jsonl").write_text("")
     (tune / "history.jsonl").write_text("")
     r = invoke("report", str(sweep), "--fail-if", "pos_err_max>1")
-    assert r.exit_code == 2 and r.stdout == ""
+    assert r.returncode == 2 and r.stdout == ""
     assert "--fail-if, --baseline and --junit check logs, not a sweep's statistics" in r.stderr
     assert f"auvctl report {sweep / 'runs'}" in r.stderr
     r = invoke("report", str(tune), "--baseline", "x.json")
-    assert r.exit_code == 2 and "not a tune's history" in r.stderr
+    assert r.returncode == 2 and "not a tune's history" in r.stderr
     r = invoke("report", str(tune), "--format", "csv")
-    assert r.exit_code == 0 and r.stdout == "index,objective,penalised,why penalised\n"
+    assert r.returncode == 0 and r.stdout == "index,objective,penalised,why penalised\n"
