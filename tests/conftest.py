@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+import typer
 from typer.testing import CliRunner
 
 import auvctl
@@ -55,6 +56,14 @@ def invoke_cli(*args: str | Path) -> subprocess.CompletedProcess:
             sys.argv = argv
         stdout, stderr = out.getvalue().decode(), err.getvalue().decode()
     return subprocess.CompletedProcess(["auvctl", *words], code if isinstance(code, int) else 1, stdout, stderr)
+
+
+def invoke_app(cli: typer.Typer, *args: str | Path) -> subprocess.CompletedProcess:
+    """``ARGS`` parsed by the Typer app ``cli`` itself, not by ``main`` (which builds the app its arguments
+    name, ``auvctl.cli.app_for``): only for a test about app objects; an exception propagates to the test."""
+    words = [str(arg) for arg in args]
+    r = CliRunner().invoke(cli, words, catch_exceptions=False)
+    return subprocess.CompletedProcess(["auvctl", *words], r.exit_code, r.stdout, r.stderr)
 
 
 @pytest.fixture

@@ -12,9 +12,8 @@ import json
 import subprocess
 import sys
 
-from typer.testing import CliRunner
-
 from auvctl.cli import COMMANDS, app, app_for
+from tests.conftest import invoke_app
 from tests.paths import ROOT
 
 NEVER = ("scipy.linalg", "scipy.integrate", "matplotlib", "xarray", "h5netcdf", "dask", "distributed", "pandas")
@@ -87,12 +86,11 @@ def test_app_for_builds_only_the_named_command():
     for args in ([], ["--help"], ["--version"], ["nosuch"]):
         assert app_for(args) is app
     assert [c.callback.__name__ for c in app.registered_commands] == names
-    runner = CliRunner()
     for name in names:
-        alone = runner.invoke(app_for([name]), [name, "--help"])
-        full = runner.invoke(app, [name, "--help"])
-        assert alone.exit_code == full.exit_code == 0
-        assert alone.output == full.output
+        alone = invoke_app(app_for([name]), name, "--help")
+        full = invoke_app(app, name, "--help")
+        assert alone.returncode == full.returncode == 0
+        assert (alone.stdout, alone.stderr) == (full.stdout, full.stderr)
 
 
 def test_cycle_collection_paused_restores_the_collector():
