@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+import typer
 from typer.testing import CliRunner
 
 import auvctl
@@ -36,17 +37,17 @@ def short_scenario_file(tmp_path: Path) -> Path:
     return path
 
 
-def invoke_cli(*args: str) -> subprocess.CompletedProcess:
+def invoke_cli(*args: str | Path) -> subprocess.CompletedProcess:
     """``auvctl ARGS`` in this process, through the console script's own ``main`` (its exit codes for
     user errors, internal errors and signals), stdout and stderr captured apart: a subprocess's result
     without a new interpreter. Signals, terminals and process-level exits still need a subprocess."""
     from auvctl.cli import main
 
     runner = CliRunner()
-    argv = sys.argv
+    argv, words = sys.argv, [str(arg) for arg in args]
     code: int | str | None = 0
     with runner.isolation() as (out, err, _):
-        sys.argv = ["auvctl", *args]
+        sys.argv = ["auvctl", *words]
         try:
             main()
         except SystemExit as exc:
@@ -54,7 +55,15 @@ def invoke_cli(*args: str) -> subprocess.CompletedProcess:
         finally:
             sys.argv = argv
         stdout, stderr = out.getvalue().decode(), err.getvalue().decode()
-    return subprocess.CompletedProcess(["auvctl", *args], code if isinstance(code, int) else 1, stdout, stderr)
+    return subprocess.CompletedProcess(["auvctl", *words], code if isinstance(code, int) else 1, stdout, stderr)
+
+
+def invoke_app(cli: typer.Typer, *args: str | Path) -> subprocess.CompletedProcess:
+    """``ARGS`` parsed by the Typer app ``cli`` itself, not by ``main`` (which builds the app its arguments
+    name, ``auvctl.cli.app_for``): only for a test about app objects; an exception propagates to the test."""
+    words = [str(arg) for arg in args]
+    r = CliRunner().invoke(cli, words, catch_exceptions=False)
+    return subprocess.CompletedProcess(["auvctl", *words], r.exit_code, r.stdout, r.stderr)
 
 
 @pytest.fixture
