@@ -237,10 +237,12 @@ def test_a_signal_after_a_sweeps_last_run_is_not_swallowed(tmp_path):
 
 
 def slow_run(tmp_path: Path) -> subprocess.Popen:
-    """``auvctl run`` on Case 2 at a fine RK4 step with a dense log (long to simulate and to write)."""
+    """``auvctl run`` on Case 2 at a fine RK4 step with a dense, compressed log (long to simulate and to write:
+    the log's write, past the page cache since issue 27, took less than the 0.3 s between the signals below
+    uncompressed, and the second signal then met an interpreter already shutting down)."""
     return subprocess.Popen([sys.executable, "-m", "auvctl", "run", str(CASE2), "--out", str(tmp_path / "l.h5"),
                              "--set", "integrator.method=rk4", "--set", "integrator.step=5e-5",
-                             "--set", "logging.interval=0.002"],
+                             "--set", "logging.interval=0.002", "--set", "logging.compression=gzip"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
 
 
