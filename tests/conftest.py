@@ -1,5 +1,6 @@
-"""Shared fixtures: cached simulations of the shipped scenarios, and the command line run in this
-process (``auvctl_cli``) or, where a test needs a process of its own, in a subprocess (``auvctl_subprocess``)."""
+"""Shared fixtures: cached simulations of the shipped scenarios, a synthetic result (``synthetic``), and the
+command line run in this process (``auvctl_cli``) or, where a test needs a process of its own, in a subprocess
+(``auvctl_subprocess``)."""
 
 from __future__ import annotations
 
@@ -10,11 +11,14 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 import typer
 from typer.testing import CliRunner
 
 import auvctl
+from auvctl.core.outcome import Status
+from auvctl.result import SimulationResult
 from tests.paths import SCENARIOS
 
 _cache: dict = {}
@@ -26,6 +30,24 @@ def run_cached(name: str, *overrides: str):
     if key not in _cache:
         _cache[key] = auvctl.simulate(auvctl.load_scenario(SCENARIOS / f"{name}.yaml", list(overrides)))
     return _cache[key]
+
+
+def synthetic(pos_err: np.ndarray, name: str = "synthetic") -> SimulationResult:
+    """A result with every signal the metrics and the figures read (pos_err as given)."""
+    n = len(pos_err)
+    t = np.linspace(0.0, 0.1 * (n - 1), n)
+    z = np.zeros(n)
+    signals = {
+        "plant": {"x": t.copy(), "y": z.copy(), "v": z.copy(), "r": z.copy(), "T": np.ones(n), "tau_r": z.copy()},
+        "inputs": {"sat_tau1": np.zeros(n, dtype=np.int8), "sat_tau2": np.zeros(n, dtype=np.int8)},
+        "reference": {"xt": t.copy(), "yt": z.copy()},
+        "guidance": {"gamma_e": z.copy(), "u_e": z.copy()},
+        "errors": {"pos_err": np.asarray(pos_err, dtype=float)},
+        "disturbance": {"d1": z.copy(), "d2": z.copy()},
+    }
+    units = {g: dict.fromkeys(s, "1") for g, s in signals.items()}
+    return SimulationResult(t, signals, units, name, f"name: {name}\n", {"name": "neso_backstepping"},
+                            Status.SUCCESS, stats={"method": "rk4", "n_steps": n, "wall_time": 0.1})
 
 
 @pytest.fixture

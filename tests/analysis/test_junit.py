@@ -3,6 +3,7 @@ library (junitparser) and a strict XML parser; counts and messages match the che
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -19,6 +20,7 @@ from auvctl.io.log import write_log
 from auvctl.io.study_folder import HISTORY, MANIFEST
 from auvctl.result import RunRecord, SimulationResult
 from tests.conftest import invoke_cli as cli
+from tests.conftest import synthetic
 from tests.paths import ROOT
 
 
@@ -90,21 +92,8 @@ def test_xml_text_escapes_visibly():
 
 def failed_result() -> SimulationResult:
     """A failed run's result (a diverged one stops early) with every signal the metrics read."""
-    n = 5
-    t = np.linspace(0.0, 0.4, n)
-    z = np.zeros(n)
-    signals = {
-        "plant": {"x": t.copy(), "y": z.copy(), "v": z.copy(), "r": z.copy(), "T": np.ones(n), "tau_r": z.copy()},
-        "inputs": {"sat_tau1": np.zeros(n, dtype=np.int8), "sat_tau2": np.zeros(n, dtype=np.int8)},
-        "reference": {"xt": t.copy(), "yt": z.copy()},
-        "guidance": {"gamma_e": z.copy(), "u_e": z.copy()},
-        "errors": {"pos_err": np.array([1.0, 2.0, 4.0, 8.0, 16.0])},
-        "disturbance": {"d1": z.copy(), "d2": z.copy()},
-    }
-    units = {g: dict.fromkeys(s, "1") for g, s in signals.items()}
-    return SimulationResult(t, signals, units, "diverging", "name: diverging\n", {"name": "neso_backstepping"},
-                            Status.FAILED, Reason.NONFINITE, "the state diverged at t = 0.4 s", 0.4,
-                            stats={"method": "rk4", "n_steps": n, "wall_time": 0.1})
+    return dataclasses.replace(synthetic(np.array([1.0, 2.0, 4.0, 8.0, 16.0]), "diverging"), status=Status.FAILED,
+                               reason=Reason.NONFINITE, message="the state diverged at t = 0.4 s", failure_time=0.4)
 
 
 @pytest.fixture(scope="module")

@@ -25,8 +25,8 @@ from auvctl.core.strict_json import JsonRefused, dumps, loads, nonfinite_status,
 from auvctl.io.jsonl import append_line
 from auvctl.io.log import read_stored_metrics, write_log, write_metrics_json
 from auvctl.io.study_folder import HISTORY, MANIFEST
-from auvctl.result import RunRecord, SimulationResult
-from tests.conftest import invoke_cli
+from auvctl.result import RunRecord
+from tests.conftest import invoke_cli, synthetic
 from tests.paths import ROOT
 
 NONFINITE = [math.nan, math.inf, -math.inf]
@@ -38,24 +38,6 @@ def strict(text: str):
         raise AssertionError(f"non-JSON token {token} in the output")
 
     return json.loads(text, parse_constant=refuse)
-
-
-def synthetic(pos_err: np.ndarray, name: str = "synthetic") -> SimulationResult:
-    """A result with every signal the metrics and the figures read (pos_err as given)."""
-    n = len(pos_err)
-    t = np.linspace(0.0, 0.1 * (n - 1), n)
-    z = np.zeros(n)
-    signals = {
-        "plant": {"x": t.copy(), "y": z.copy(), "v": z.copy(), "r": z.copy(), "T": np.ones(n), "tau_r": z.copy()},
-        "inputs": {"sat_tau1": np.zeros(n, dtype=np.int8), "sat_tau2": np.zeros(n, dtype=np.int8)},
-        "reference": {"xt": t.copy(), "yt": z.copy()},
-        "guidance": {"gamma_e": z.copy(), "u_e": z.copy()},
-        "errors": {"pos_err": np.asarray(pos_err, dtype=float)},
-        "disturbance": {"d1": z.copy(), "d2": z.copy()},
-    }
-    units = {g: dict.fromkeys(s, "1") for g, s in signals.items()}
-    return SimulationResult(t, signals, units, name, f"name: {name}\n", {"name": "neso_backstepping"},
-                            Status.SUCCESS, stats={"method": "rk4", "n_steps": n, "wall_time": 0.1})
 
 
 def nan_log(tmp_path: Path, name: str = "nan") -> Path:

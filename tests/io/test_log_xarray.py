@@ -20,8 +20,7 @@ from auvctl.controllers.neso_backstepping import NESO_BACKSTEPPING
 from auvctl.engine.loop import controller_logged
 from auvctl.io.log import read_log, write_log
 from auvctl.result import SimulationResult
-from tests.conftest import run_cached
-from tests.core.test_strict_json import synthetic
+from tests.conftest import run_cached, synthetic
 
 
 @pytest.fixture(scope="module")

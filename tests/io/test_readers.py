@@ -27,7 +27,7 @@ from auvctl.io.study_folder import HISTORY, MANIFEST
 from auvctl.result import RunRecord
 from auvctl.studies.tune import read_history
 from tests.conftest import invoke_cli as cli
-from tests.core.test_strict_json import synthetic
+from tests.conftest import synthetic
 from tests.paths import ROOT
 
 
