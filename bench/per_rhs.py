@@ -25,8 +25,6 @@ OVERRIDES = ["integrator.method=rk4", "integrator.step=5e-4"]
 
 def child(repeats: int) -> None:
     """In a tree's process: the best per-RHS CPU time [ns] of ``repeats`` runs, as JSON on stdout."""
-    # an editable install's finder imports the checkout's package whatever PYTHONPATH says: the tree's instead
-    sys.meta_path[:] = [f for f in sys.meta_path if not getattr(f, "__module__", "").startswith("__editable__")]
     import auvctl
 
     sc = auvctl.load_scenario(SCENARIO, OVERRIDES)
