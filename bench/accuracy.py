@@ -12,6 +12,8 @@ the bound); ``--reference FILE`` reuses the references' metrics stored by ``--wr
 markdown table (results/accuracy/README.md holds the committed one) and the pairs that meet the rule on every
 scenario, cheapest (fewest steps over all scenarios) first. ``--set KEY=VALUE`` (repeatable) applies to the
 ladder's runs, not to the references: the ladder of another integrator setting against the same references.
+A rung sets rtol and atol; a scenario's own controller_rtol, controller_atol stay (the scenario as shipped at
+that rung); the references override them (``EVERY_STATE``).
 """
 
 from __future__ import annotations
@@ -42,6 +44,9 @@ STATED = {
 }
 REFERENCE = (1e-9, 1e-11)
 CHECK = (1e-8, 1e-10)
+# The references solve every state to their tolerances: a scenario's own looser controller tolerances
+# (remus_current_noise's controller_rtol, controller_atol) apply to the ladder's runs, never to a reference.
+EVERY_STATE = ("integrator.controller_rtol=null", "integrator.controller_atol=null")
 LADDER = ("1e-4:1e-4", "1e-5:1e-3", "1e-5:1e-4", "1e-5:1e-5", "1e-5:1e-6", "1e-6:1e-6", "1e-6:1e-8")
 
 
@@ -96,8 +101,8 @@ def main() -> int:
         if path.stem in stored:
             ref_metrics = stored[path.stem]["metrics"]
         else:
-            ref, ref_wall = run(path, *REFERENCE, warm=False)
-            check, _ = run(path, *CHECK, warm=False)
+            ref, ref_wall = run(path, *REFERENCE, warm=False, extra=EVERY_STATE)
+            check, _ = run(path, *CHECK, warm=False, extra=EVERY_STATE)
             if not (ref.ok and check.ok):
                 print(f"| {path.stem} | reference failed: {ref.message or check.message} | | | | | | |")
                 continue

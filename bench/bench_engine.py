@@ -455,8 +455,9 @@ def reference_runs(path: Path, refs: list[tuple[str, float]]) -> dict[str, Simul
         if method == "rk4":
             name, ov = f"compiled RK4 h={value:g} s", ["integrator.method=rk4", f"integrator.step={value!r}"]
         elif method == "rosenbrock":
-            name, ov = f"compiled rosenbrock rtol=atol={value:g}", ["integrator.method=rosenbrock",
-                                                                     *overrides_of(value, value)]
+            name, ov = f"compiled rosenbrock rtol=atol={value:g}", [  # every state to it, the controller's too
+                "integrator.method=rosenbrock", *overrides_of(value, value), "integrator.controller_rtol=null",
+                "integrator.controller_atol=null"]
         else:
             raise ValueError(f"unknown reference method '{method}' (rk4 or rosenbrock)")
         w, out[name] = timed_simulate(load(ov, path))
