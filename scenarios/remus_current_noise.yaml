@@ -2,11 +2,11 @@
 # remus_case2.yaml in an ocean current, with the controller seeing noisy measurements (position, heading
 # with a drifting bias, velocities) instead of the true state. Results: results/realism/README.md.
 # SHIPPED FAILING, on purpose: with Table 3's guidance gains (kx = ky = 0.1 m/s) eq. (5) corrects at most
-# 0.1 m/s against the 0.2 m/s current (the lint warns), so neso_backstepping drifts off to a 73.8 m final
+# 0.1 m/s against the 0.2 m/s current (the lint warns), so neso_backstepping drifts off to a 74.7 m final
 # error while the run reports success, and the surge force saturates 97 % of the time (the high-gain
 # observer, g = 40, turns the 0.5 m position noise into thrust demand). It is the case where Proposition
 # 1's guidance cannot beat the current. --set guidance.kx=1.0 --set guidance.ky=1.0 holds it (final error
-# 4.6 m, cross-track RMS 5.8 m) but that noisy, saturated run is chaotic in integration error (its final error
+# 4.7 m, cross-track RMS 8.1 m) but that noisy, saturated run is chaotic in integration error (its final error
 # moves metres between rtol 1e-8 and 1e-9), so it is not shipped; --controller los_pid tracks (0.34 m).
 name: remus_current_noise
 description: >
@@ -18,9 +18,11 @@ duration: 400.0            # [s]
 integrator:
   method: rosenbrock       # compiled, L-stable (the observer is stiff); radau, bdf, rk4 for cross-checks
   # rtol, atol: the defaults, chosen by the accuracy study (results/accuracy/README.md)
-  controller_atol: 1.0e-3  # the observer's states to 1e-3 only: the noise makes them jump at every sample, and
-                           # resolving each jump to atol 1e-6 took 2.6x the steps; the accuracy rule holds
-                           # (pos_err_max off by 1.81 m, bound 2.27 m: tests/analysis/test_accuracy.py)
+  controller_rtol: 1.0e-3  # the controller's states (observer, command filters, compensators) to 1e-3 only:
+  controller_atol: 1.0e-3  # the noise makes them jump at every sample, and resolving each jump to the plant's
+                           # 1e-5, 1e-6 took 3.9x the steps (atol 1e-3 alone: 2.6x); the accuracy rule holds at
+                           # every rung of the ladder (pos_err_max off by 0.84 m at the defaults, bound 2.27 m:
+                           # tests/analysis/test_accuracy.py, results/accuracy/README.md)
 
 logging:
   interval: 0.05           # [s]

@@ -38,7 +38,8 @@ def test_shipped_scenario_meets_the_accuracy_rule(name):
 
 def test_shipped_scenarios_use_the_default_tolerances():
     """The study chose the defaults; a scenario that sets its own would not be held by it. (A scenario may loosen
-    its controller states' tolerance, ``controller_atol``: the rule above still holds it, as shipped.)"""
+    its controller states' tolerances, ``controller_rtol`` and ``controller_atol``: the rule above still holds it,
+    as shipped.)"""
     default = IntegratorSpec()
     for name in SHIPPED:
         integ = auvctl.load_scenario(SCENARIOS / f"{name}.yaml").integrator
