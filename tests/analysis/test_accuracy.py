@@ -7,6 +7,8 @@ cannot drift from the engine unseen. results/accuracy/README.md has the study th
 
 from __future__ import annotations
 
+import importlib.util
+
 import pytest
 
 import auvctl
@@ -44,6 +46,19 @@ def test_shipped_scenarios_use_the_default_tolerances():
     for name in SHIPPED:
         integ = auvctl.load_scenario(SCENARIOS / f"{name}.yaml").integrator
         assert (integ.method, integ.rtol, integ.atol) == (default.method, default.rtol, default.atol), name
+
+
+def test_the_references_solve_every_state_to_their_tolerances():
+    """bench/accuracy.py runs each reference with ``EVERY_STATE``: a scenario's own looser controller tolerances
+    (remus_current_noise sets both to 1e-3) apply to its ladder's rungs, never to its reference."""
+    spec = importlib.util.spec_from_file_location("bench_accuracy", ROOT / "bench" / "accuracy.py")
+    assert spec is not None and spec.loader is not None
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    shipped = auvctl.load_scenario(SCENARIOS / "remus_current_noise.yaml").integrator
+    assert (shipped.controller_rtol, shipped.controller_atol) == (1e-3, 1e-3)
+    reference = auvctl.load_scenario(SCENARIOS / "remus_current_noise.yaml", list(bench.EVERY_STATE)).integrator
+    assert (reference.controller_rtol, reference.controller_atol) == (None, None)
 
 
 @pytest.mark.slow
