@@ -136,11 +136,15 @@ def first_class_dispatcher() -> type:
     class FirstClassDispatcher(CPUDispatcher):
         @property
         def _numba_type_(self) -> Any:
+            typed = self.__dict__.get("_first_class_type")  # typed once: a kernel call asks at every chunk
+            if typed is not None:
+                return typed
             signatures = self.nopython_signatures
             if len(signatures) != 1:
                 raise TypeError(f"{self.py_func.__qualname__} is passed as a first-class function once compiled "
                                 f"for one signature, not {len(signatures)} (auvctl.engine.bind.loop_signature)")
-            return nb_types.FunctionType(signatures[0])
+            self.__dict__["_first_class_type"] = typed = nb_types.FunctionType(signatures[0])
+            return typed
 
     return FirstClassDispatcher
 

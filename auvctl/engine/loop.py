@@ -15,7 +15,7 @@ from auvctl.engine.bind import Bindings, bind
 from auvctl.engine.closed_loop import ERROR_SIGNALS, N_PLANT, Params, Work, closed_loop_rhs
 from auvctl.engine.drivers import Segment
 from auvctl.engine.kernels.record import record_run
-from auvctl.engine.sparsity import colouring, pattern
+from auvctl.engine.sparsity import jacobian_groups
 from auvctl.physics.guidance import GUIDANCE_SIGNALS, GUIDANCE_UNITS
 from auvctl.physics.lumped import PLANT_STATES, PLANT_UNITS, TAU1_MAX, TAU2_MAX, lumped_disturbance
 from auvctl.physics.sensors import MEASURED, MEASURED_UNITS
@@ -104,7 +104,7 @@ class ClosedLoop:
         self.n_states = N_PLANT + len(self.spec.states)
         self.state_names = PLANT_STATES + self.spec.states
         # the Jacobian's declared pattern, columns grouped for differencing (dense where a side declares nothing)
-        self.jacobian_groups = colouring(pattern(self.spec.states, self.spec.reads, self.vehicle.reads))
+        self.jacobian_groups = jacobian_groups(self.spec.states, self.spec.reads, self.vehicle.reads)
         self.n_rhs = 0  # right-hand-side evaluations by the integrators (Jacobian columns included)
         self.nonfinite_rhs_time: float | None = None  # first time the right-hand side was non-finite
 
@@ -162,43 +162,45 @@ class ClosedLoop:
         n = len(t_log)
         spec = self.spec
         p = self.params
-        ref_log = np.zeros((n, len(REFERENCE_SIGNALS)))
-        cmd_log = np.zeros((n, 2))
-        sig_log = np.zeros((n, len(spec.signals)))
-        gd_log = np.zeros((n, len(GUIDANCE_SIGNALS)))
-        d_log = np.zeros((n, 2))
+        # a signal per row (record_run): each signal a contiguous row, taken without a copy
+        ref_log = np.zeros((len(REFERENCE_SIGNALS), n))
+        cmd_log = np.zeros((2, n))
+        sig_log = np.zeros((len(spec.signals), n))
+        gd_log = np.zeros((len(GUIDANCE_SIGNALS), n))
+        d_log = np.zeros((2, n))
         pieces = self.trajectory.piece_indices(t_log)
-        dX_log = np.zeros((n, self.n_states))
-        xm_log = np.zeros((n, N_PLANT))
+        dX_log = np.zeros((self.n_states, n))
+        xm_log = np.zeros((N_PLANT, n))
         args = (np.ascontiguousarray(t_log), np.ascontiguousarray(X_log), pieces, p,
                 ref_log, xm_log, cmd_log, sig_log, gd_log, d_log, dX_log)
         if not (compiled and engine.compiled_first_call(record_run, self.bindings, args) is not None):
             engine.bind(record_run, self.bindings, compiled=False)(*args)
+        states = np.ascontiguousarray(X_log.T)  # a state per row: one copy for all of them
         if p.noise.shape[0] == 1:  # exact measurements: the controller saw the state
-            xm_log[:, :] = X_log[:, :N_PLANT]
-        limits = np.array([p.ap[TAU1_MAX], p.ap[TAU2_MAX]])
+            xm_log[:, :] = states[:N_PLANT]
+        limits = np.array([[p.ap[TAU1_MAX]], [p.ap[TAU2_MAX]]])
         applied = np.clip(cmd_log, -limits, limits)  # sat(), eq. (19)
         saturated = (np.abs(cmd_log) >= limits).astype(np.int8)
-        d1_lumped, d2_lumped = lumped_disturbance(X_log, dX_log, p.vp_model)
-        current = np.column_stack([np.interp(t_log, p.cur[:, 0], p.cur[:, j]) for j in (1, 2)])
-        guidance = dict(zip(GUIDANCE_SIGNALS, gd_log.T, strict=True))
+        d1_lumped, d2_lumped = lumped_disturbance(states.T, dX_log.T, p.vp_model)
+        current = np.array([np.interp(t_log, p.cur[:, 0], p.cur[:, j]) for j in (1, 2)])
+        guidance = dict(zip(GUIDANCE_SIGNALS, gd_log, strict=True))
         columns: dict[str, Iterable[np.ndarray]] = {
-            "plant": X_log[:, :N_PLANT].T,
-            "inputs": (*cmd_log.T, *applied.T, *saturated.T),
-            "reference": ref_log.T,
+            "plant": states[:N_PLANT],
+            "inputs": (*cmd_log, *applied, *saturated),
+            "reference": ref_log,
             "errors": [guidance[name] for name in ERROR_SIGNALS],
             "guidance": [guidance[name] for name in _STEERING],
-            "disturbance": (*d_log.T, d1_lumped, d2_lumped),
-            "environment": current.T,
-            "measured": xm_log[:, :len(MEASURED)].T,  # what the controller saw
+            "disturbance": (*d_log, d1_lumped, d2_lumped),
+            "environment": current,
+            "measured": xm_log[:len(MEASURED)],  # what the controller saw
         }
         signals: dict[str, dict[str, np.ndarray]] = {}
         units: dict[str, dict[str, str]] = {}
         for group, (names, group_units) in SIMULATOR_GROUPS.items():
             signals[group] = {name: np.ascontiguousarray(x) for name, x in zip(names, columns[group], strict=True)}
             units[group] = dict(zip(names, group_units, strict=True))
-        controller = {spec.signals[j]: (sig_log[:, j], spec.signal_units[j]) for j in self.logged_signals}
-        controller.update({name: (X_log[:, N_PLANT + j], unit)
+        controller = {spec.signals[j]: (sig_log[j], spec.signal_units[j]) for j in self.logged_signals}
+        controller.update({name: (states[N_PLANT + j], unit)
                            for j, (name, unit) in enumerate(zip(spec.states, spec.state_units, strict=True))})
         if controller:  # a controller with neither own signals nor states has no group
             signals["controller"] = {name: np.ascontiguousarray(x) for name, (x, _) in controller.items()}

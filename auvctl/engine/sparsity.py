@@ -8,6 +8,7 @@ every row, the arithmetic of plain forward differences.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping
 
 import numpy as np
@@ -84,3 +85,21 @@ def colouring(P: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nda
     col_ptr = np.concatenate([[0], np.cumsum(P.sum(axis=0))]).astype(np.int64)
     rows = np.concatenate([np.flatnonzero(P[:, j]) for j in range(n)]).astype(np.int64)
     return groups, group_ptr, col_ptr, rows
+
+
+def jacobian_groups(controller_states: tuple[str, ...], controller_reads: Mapping[str, tuple[str, ...]] | None,
+                    plant_reads: Mapping[str, tuple[str, ...]] | None) -> tuple[np.ndarray, ...]:
+    """``colouring(pattern(...))`` of a pair's declarations, computed once per declarations (every run of a study
+    packs the same pair again: 0.5 ms a run). The arrays are shared by those runs: read them, never write them."""
+    def frozen(reads: Mapping[str, tuple[str, ...]] | None) -> tuple | None:
+        return None if reads is None else tuple(sorted((k, tuple(v)) for k, v in reads.items()))
+
+    return grouped(tuple(controller_states), frozen(controller_reads), frozen(plant_reads))
+
+
+@functools.lru_cache(maxsize=64)
+def grouped(controller_states: tuple[str, ...], controller_reads: tuple | None,
+            plant_reads: tuple | None) -> tuple[np.ndarray, ...]:
+    """``jacobian_groups`` of declarations as sorted (output, inputs) pairs (hashable, so cached)."""
+    return colouring(pattern(controller_states, None if controller_reads is None else dict(controller_reads),
+                             None if plant_reads is None else dict(plant_reads)))

@@ -17,7 +17,7 @@ from auvctl.controllers import get_controller, list_controllers, temporary
 from auvctl.engine.closed_loop import N_PLANT
 from auvctl.engine.kernels import rosenbrock as ros
 from auvctl.engine.loop import ClosedLoop
-from auvctl.engine.sparsity import colouring, pattern
+from auvctl.engine.sparsity import colouring, jacobian_groups, pattern
 from auvctl.physics.lumped import PLANT_STATES
 from auvctl.vehicles import list_vehicles
 from tests.paths import SCENARIOS
@@ -59,6 +59,18 @@ def test_the_grouped_jacobian_is_the_dense_one_at_random_states_of_every_built_i
         Jg, Jd, P = jacobians(loop, t, x, k)
         assert np.all(Jd[~P] == 0.0), (trial, np.argwhere(Jd[~P] != 0.0))  # nothing read beyond the declaration
         np.testing.assert_array_equal(Jg, Jd)  # the same differences, grouped
+
+
+def test_a_pairs_groups_are_computed_once_and_are_its_colouring():
+    """Every run of a study packs the same pair: its groups come from the cache, the colouring of its pattern."""
+    spec, vehicle = get_controller("neso_backstepping"), list_vehicles()[0]
+    first = jacobian_groups(spec.states, spec.reads, vehicle.reads)
+    again = jacobian_groups(spec.states, dict(spec.reads), dict(vehicle.reads))  # equal declarations, new objects
+    assert all(a is b for a, b in zip(first, again, strict=True))
+    for got, want in zip(first, colouring(pattern(spec.states, spec.reads, vehicle.reads)), strict=True):
+        np.testing.assert_array_equal(got, want)
+    dense = jacobian_groups(spec.states, None, vehicle.reads)  # one side declares nothing: one column a group
+    assert len(dense[1]) - 1 == N_PLANT + len(spec.states)
 
 
 @pytest.mark.parametrize(("controller", "vehicle", "evaluations"), [

@@ -15,10 +15,50 @@ def record_run(
 ) -> None:
     """Every logged signal at each sample: reference, commands, controller signals, guidance,
     disturbances, and the state derivative (for the disturbance the controller's model sees).
-    Row i of the ``*_log`` arrays is the closed loop's work buffer at sample i."""
+    ``X_log`` holds a sample per row; the ``*_log`` arrays a signal per row: column i of each is the
+    closed loop's work buffer at sample i (``X_log[i]``), so that each signal is one contiguous row.
+
+    The closed loop works in buffers of its own, zeroed before each sample (as a fresh buffer is) and copied
+    into column i after it: no view of the logs is made per sample (each costs numba's reference counting)."""
+    x = np.empty(X_log.shape[1])
+    dx = np.empty(dX_log.shape[0])
+    work = Work(np.empty(ref_log.shape[0]), np.empty(xm_log.shape[0]), np.empty(cmd_log.shape[0]),
+                np.empty(sig_log.shape[0]))
+    gd = np.empty(gd_log.shape[0])
+    xp = x[:N_PLANT]
     for i in range(t_log.shape[0]):
-        work = Work(ref_log[i], xm_log[i], cmd_log[i], sig_log[i])
-        d1, d2 = rhs(t_log[i], X_log[i], pieces[i], params, work, dX_log[i])
-        d_log[i, 0] = d1
-        d_log[i, 1] = d2
-        guidance_eval(X_log[i, :N_PLANT], ref_log[i], params.gp, params.vp_model, gd_log[i])
+        row_into(x, X_log, i)
+        zero(dx)
+        zero(work.ref)
+        zero(work.xm)
+        zero(work.cmd)
+        zero(work.sig)
+        zero(gd)
+        d1, d2 = rhs(t_log[i], x, pieces[i], params, work, dx)
+        d_log[0, i] = d1
+        d_log[1, i] = d2
+        guidance_eval(xp, work.ref, params.gp, params.vp_model, gd)
+        into_column(dX_log, i, dx)
+        into_column(ref_log, i, work.ref)
+        into_column(xm_log, i, work.xm)
+        into_column(cmd_log, i, work.cmd)
+        into_column(sig_log, i, work.sig)
+        into_column(gd_log, i, gd)
+
+
+def row_into(out: np.ndarray, a: np.ndarray, i: int) -> None:
+    """out[:] = a[i], element by element (no view of the row)."""
+    for j in range(out.shape[0]):
+        out[j] = a[i, j]
+
+
+def into_column(a: np.ndarray, i: int, x: np.ndarray) -> None:
+    """a[:, i] = x, element by element (no view of the column)."""
+    for j in range(x.shape[0]):
+        a[j, i] = x[j]
+
+
+def zero(x: np.ndarray) -> None:
+    """x[:] = 0, element by element."""
+    for j in range(x.shape[0]):
+        x[j] = 0.0
