@@ -16,6 +16,7 @@ import numpy as np
 from auvctl.engine.closed_loop import DISTURBANCE_READS, N_PLANT
 from auvctl.physics.lumped import PLANT_STATES
 
+Groups = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # colouring's (groups, group_ptr, col_ptr, rows)
 COMMANDS = ("tau1", "tau2")  # what a controller writes into cmd and a plant reads
 DISTURBANCES = ("d1", "d2")  # what the closed loop's disturbance terms give the plant
 
@@ -72,7 +73,7 @@ def greedy_groups(P: np.ndarray, order: list[int]) -> list[list[int]]:
     return members
 
 
-def colouring(P: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def colouring(P: np.ndarray) -> Groups:
     """A Curtis-Powell-Reid grouping of the columns of ``P`` (no two columns of a group share a row: greedy,
     largest column first; 32 shuffled orders found no fewer groups on the built-in pairs) and the pattern in compressed
     columns, as the kernel takes them: (groups, group_ptr, col_ptr, rows): the columns of group g are
@@ -88,7 +89,7 @@ def colouring(P: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nda
 
 
 def jacobian_groups(controller_states: tuple[str, ...], controller_reads: Mapping[str, tuple[str, ...]] | None,
-                    plant_reads: Mapping[str, tuple[str, ...]] | None) -> tuple[np.ndarray, ...]:
+                    plant_reads: Mapping[str, tuple[str, ...]] | None) -> Groups:
     """``colouring(pattern(...))`` of a pair's declarations, computed once per declarations (every run of a study
     packs the same pair again: 0.5 ms a run). The arrays are shared by those runs: read them, never write them."""
     def frozen(reads: Mapping[str, tuple[str, ...]] | None) -> tuple | None:
@@ -98,8 +99,7 @@ def jacobian_groups(controller_states: tuple[str, ...], controller_reads: Mappin
 
 
 @functools.lru_cache(maxsize=64)
-def grouped(controller_states: tuple[str, ...], controller_reads: tuple | None,
-            plant_reads: tuple | None) -> tuple[np.ndarray, ...]:
+def grouped(controller_states: tuple[str, ...], controller_reads: tuple | None, plant_reads: tuple | None) -> Groups:
     """``jacobian_groups`` of declarations as sorted (output, inputs) pairs (hashable, so cached)."""
     return colouring(pattern(controller_states, None if controller_reads is None else dict(controller_reads),
                              None if plant_reads is None else dict(plant_reads)))
