@@ -504,7 +504,9 @@ def compile_seconds(stderr: str) -> float | None:
 def lsoda_peer(sc, cands: list[dict], template: SimulationResult | None, ref_metrics: dict, repeats: int,
                vs_c: Callable[[float, int], str]) -> tuple[list[Row], list[Target], str, bool]:
     """The LSODA peer (bench/peer_lsoda.py, issue 27) at every setting of row 2 (``cands``): its rows beside
-    auvctl's, one target per setting (auvctl's wall over LSODA's), its verification line (the hand-written cfunc
+    auvctl's, one target per setting (auvctl's integration time over LSODA's: each the integration alone, the
+    states at the 8001 log times; auvctl's whole run, its recording of every signal included, is in the note
+    and in rows 1 and 2), its verification line (the hand-written cfunc
     against auvctl's RHS at random states) and whether that passed (False: no LSODA row is trusted, the benchmark
     exits 1). n/a rows, saying why, where numbalsoda does not import."""
     import dataclasses
@@ -536,8 +538,9 @@ def lsoda_peer(sc, cands: list[dict], template: SimulationResult | None, ref_met
         line = f"LSODA peer verification: not done ({why})"
         rows = [Row(f"P  LSODA peer, {x['label']}: rtol {x['rtol']:g} atol {x['atol']:g}", "n/a", why[:90])
                 for x in cands]
-        return rows, [Target(f"P auvctl <= 1x the LSODA peer's wall at {x['label']} (rtol {x['rtol']:g}, atol "
-                             f"{x['atol']:g})", None, 1.0, unit="x the peer", why_na=why) for x in cands], line, True
+        return rows, [Target(f"P auvctl's integration <= 1x the LSODA peer's at {x['label']} (rtol {x['rtol']:g}, "
+                             f"atol {x['atol']:g})", None, 1.0, unit="x the peer", why_na=why)
+                      for x in cands], line, True
     x0 = loop.initial_state()
     worst = peer.check(x0)
     ok = worst <= PEER_RHS_RTOL
@@ -563,8 +566,8 @@ def lsoda_peer(sc, cands: list[dict], template: SimulationResult | None, ref_met
         if failed:
             say(f"#   LSODA {label}: {failed}")
             rows.append(Row(f"P  LSODA peer, {x['label']}: rtol {x['rtol']:g} atol {x['atol']:g}", "failed", failed))
-            targets.append(Target(f"P auvctl <= 1x the LSODA peer's wall at {label}", None, 1.0, unit="x the peer",
-                                  why_na=failed))
+            targets.append(Target(f"P auvctl's integration <= 1x the LSODA peer's at {label}", None, 1.0,
+                                  unit="x the peer", why_na=failed))
             continue
         signals, units = loop.record(t_log, X_log, compiled=True)
         m = compute_metrics(dataclasses.replace(template, time=t_log, signals=signals, units=units))
@@ -572,16 +575,17 @@ def lsoda_peer(sc, cands: list[dict], template: SimulationResult | None, ref_met
         pem = abs(m["pos_err_max"] - ref_metrics["pos_err_max"]) * 1e3
         wall = median(walls)
         say(f"#   LSODA {label}: {spread(walls)}; rhs {n_rhs}; err {err:.4f} mm ({name}), pos_err_max {pem:.4f} mm")
-        ratio = x["wall"] / wall if "wall" in x else None
+        ratio = x["integ"] / wall if "integ" in x else None  # integration against integration
         rows.append(Row(f"P  LSODA peer, {x['label']}: rtol {x['rtol']:g} atol {x['atol']:g}", f"{wall:.3f}",
                         f"rhs {n_rhs}, err {err:.4f} mm (pos_err_max {pem:.4f} mm)",
-                        "" if ratio is None else f"auvctl: {fmt_ratio(ratio)} its wall, {x['err_mm']:.4f} mm",
+                        "" if ratio is None else f"auvctl: {fmt_ratio(ratio)} its integration, {x['err_mm']:.4f} mm",
                         vs_c(wall, 3)))
         accurate = "failed" not in x and x["err_mm"] <= err
-        targets.append(Target(f"P auvctl <= 1x the LSODA peer's wall at {label}", ratio, 1.0, unit="x the peer",
-                              why_na=x.get("failed", ""),
+        targets.append(Target(f"P auvctl's integration <= 1x the LSODA peer's at {label}", ratio, 1.0,
+                              unit="x the peer", why_na=x.get("failed", ""),
                               note="" if ratio is None else
-                              f"auvctl {x['wall']:.3f} s, {x['err_mm']:.4f} mm; LSODA {wall:.3f} s, {err:.4f} mm"
+                              f"auvctl {x['integ']:.3f} s ({x['wall']:.3f} s with its recording), {x['err_mm']:.4f} mm;"
+                              f" LSODA {wall:.3f} s, {err:.4f} mm"
                               + ("" if accurate else " (auvctl is the less accurate here)")))
     return rows, targets, line, True
 

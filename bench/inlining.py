@@ -3,11 +3,13 @@
 
 The closed loop's speed depends on a few inlining decisions that a small edit can undo without any
 test failing: ``trajectory_eval`` into ``controller_arrays`` (lines and arcs only; a Bezier branch in
-its body cost 2-3 % per right-hand side), and the disturbances, the current and the paper's plant into
-``plant_arrays``. This compiles the RK4 kernel for Case 2 afresh (a temporary numba cache) with LLVM's
-inlining remarks on, prints each decision with its cost and threshold, and exits 1 if one of
-``EXPECTED`` is not inlined. Run from the repository root: ``.venv/bin/python bench/inlining.py``
-(about a minute).
+its body cost 2-3 % per right-hand side at LLVM's default threshold), the disturbances, the current and the
+paper's plant into ``plant_arrays``, and the layers that the engine's own threshold
+(``auvctl.engine.bind.INLINE_THRESHOLD``) inlines: the guidance into the backstepping law, the law into the
+NESO controller, that into ``controller_arrays``, and ``plant_arrays`` into the closed loop. This compiles
+the RK4 kernel for Case 2 afresh (a temporary numba cache) with LLVM's inlining remarks on, prints each
+decision with its cost and threshold, and exits 1 if one of ``EXPECTED`` is not inlined. Run from the
+repository root: ``.venv/bin/python bench/inlining.py`` (about 10 s; in ``.ci/run``).
 """
 
 from __future__ import annotations
@@ -25,6 +27,11 @@ EXPECTED = {  # callee: the caller it must be inlined into
     "disturbance_eval": "plant_arrays",
     "current_eval": "plant_arrays",
     "plant_rhs": "plant_arrays",
+    # the layers the engine's threshold (auvctl.engine.bind.INLINE_THRESHOLD) inlines: ~27 % of an evaluation
+    "guidance_eval": "backstepping_law",
+    "backstepping_law": "neso_backstepping_rhs",
+    "neso_backstepping_rhs": "controller_arrays",
+    "plant_arrays": "closed_loop_rhs",
 }
 REMARK = re.compile(r"remark: .*?'(\S+)' (not inlined|inlined) into '(\S+)'.*?\(cost=(-?\d+|never), threshold=(\d+)\)")
 

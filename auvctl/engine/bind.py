@@ -376,6 +376,24 @@ def _watching_compiles(fn: Kernel, bindings: Bindings) -> Iterator[None]:
             send(seconds=watch.seconds, failed=failed)
 
 
+# LLVM's inliner threshold for the engine's compiles (its default at -O3: 250). The closed loop is layers of small
+# and mid-sized functions (the controller's law, guidance, filters, observer, plant, disturbances); with this LLVM
+# inlines them into the closed loop (bench/inlining.py checks the layers that must be: the costs reach 2855), and a
+# right-hand-side evaluation takes ~27 % less time (compiled RK4 on Case 2: 383 -> 280 ns; rosenbrock at the
+# defaults 18 % less), bitwise the same results, the same compile time within noise (bench/README.md, "Issue 27,
+# third pass").
+INLINE_THRESHOLD = 4000
+
+
+@functools.cache
+def llvm_options() -> None:
+    """Set LLVM's inliner threshold (``INLINE_THRESHOLD``) before the engine's first compile. It is an LLVM option,
+    so it holds for the process: other numba code compiled in it inlines more too (same semantics; more code)."""
+    import llvmlite.binding as llvm
+
+    llvm.set_option("auvctl", f"--inline-threshold={INLINE_THRESHOLD}")
+
+
 def load_blas() -> None:
     """Load scipy's BLAS wrappers (``scipy.linalg.cython_blas``) without running ``scipy.linalg``'s package init.
 
@@ -411,6 +429,7 @@ def compiled_first_call(fn: Kernel, bindings: Bindings, args: tuple) -> Callable
 
     kernel = bind(fn, bindings, compiled=True)
     load_blas()
+    llvm_options()
     try:
         with _watching_compiles(fn, bindings):
             kernel(*args)  # numba types and compiles on the first call (or loads from its cache), before running

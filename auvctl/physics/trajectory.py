@@ -439,9 +439,10 @@ def pack(pieces: Sequence[PathPiece]) -> Packed:
 def trajectory_eval(t: float, table: np.ndarray, k: int, out: np.ndarray) -> None:
     """Write (xt, yt, xt', yt', xt'', yt'') of piece ``k`` at time ``t`` [s] into ``out``; NaN for an unknown kind.
 
-    Lines and arcs here, every other kind in ``other_piece_eval``: this body stays small enough for the
-    compiler to inline it into the closed loop (one call and six shared stores; a Bezier branch here
-    made the closed loop 2-3 % slower)."""
+    Lines and arcs here, every other kind in ``other_piece_eval``: this body stays small enough for LLVM's
+    default inliner to inline it into the closed loop (one call and six shared stores; a Bezier branch here
+    made the closed loop 2-3 % slower; the engine's own threshold, ``auvctl.engine.bind.INLINE_THRESHOLD``,
+    inlines it either way)."""
     tau = t - table[k, 1]
     if table[k, 0] == LINE:
         vx = table[k, 5]
