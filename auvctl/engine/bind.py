@@ -380,8 +380,8 @@ def _watching_compiles(fn: Kernel, bindings: Bindings) -> Iterator[None]:
 # and mid-sized functions (the controller's law, guidance, filters, observer, plant, disturbances); with this LLVM
 # inlines them into the closed loop (bench/inlining.py checks the layers that must be: the costs reach 2855), and a
 # right-hand-side evaluation takes ~27 % less time (compiled RK4 on Case 2: 383 -> 280 ns; rosenbrock at the
-# defaults 18 % less), bitwise the same results, the same compile time within noise (bench/README.md, "Issue 27,
-# third pass").
+# defaults 18 % less), bitwise the same results, for a cold compile ~10 % longer, once per machine (LLVM's share
+# 3.0 -> 4.2 s; bench/README.md, "Issue 27, third pass").
 INLINE_THRESHOLD = 4000
 
 
