@@ -86,6 +86,7 @@ TARGETS = {  # issue 17's table, with issue 27's targets for rows 4 and 5
     "first_run_s": 3.0,  # [s] a new controller/plant pair, empty numba cache (issue 17: 5)
     "remus_s": 1.5,  # [s] remus_current_noise.yaml, one warm run
 }
+DRIFT = 0.10  # the C baseline's change between the run's start and end beyond which its ratios are not trusted
 PEER_RHS_RTOL = 1e-12  # the LSODA peer's cfunc against auvctl's RHS: same operations, so equal to rounding
 QUICK_COLD_MIN_S = 10.0  # [s] --quick starts row 5 only with this much of its budget left (a cold run took 5-8 s)
 
@@ -1066,6 +1067,16 @@ def main() -> int:
         rows += remus_rows
         targets += remus_targets
 
+        # ---- the C baseline again: did the machine's speed hold through the run? -------------------
+        drift: float | None = None
+        if c is not None and exe is not None:
+            try:
+                again = median([run_c(exe, inp)[0] for _ in range(c_runs)])
+                drift = again / c["wall"] - 1.0
+                say(f"# C RK4 again at the end: {again:.3f} s (at the start {c['wall']:.3f} s): {drift:+.0%}")
+            except RuntimeError as exc:
+                say(f"# C RK4 again at the end: failed ({exc})")
+
     # ---- table --------------------------------------------------------------------------------
     say()
     say(f"Results (os.cpu_count() = {ncpu}; wall = median of {repeats}; 'vs C' = auvctl / C; "
@@ -1112,6 +1123,9 @@ def main() -> int:
         + ("" if other is None else f"; other processes used {other:.2f} of the {ncpu} cores on average meanwhile"))
     if other is not None and other > 0.2:
         say("warning: the machine was shared during this run; timings (the studies' most of all) are inflated")
+    if drift is not None and abs(drift) > DRIFT:
+        say(f"warning: the C baseline took {drift:+.0%} at the end against the start: the machine's speed changed "
+            "during this run (a shared host), so every ratio against C and every wall time is off by about as much")
     if (verify is not None and not verify["ok"]) or not peer_ok:
         return 1
     return 1 if (args.strict and missed) else 0
