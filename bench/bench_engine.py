@@ -670,6 +670,8 @@ def main() -> int:
             say(f"#   segments: {', '.join(f'[{s.t0:g},{s.t1:g}] piece {s.piece}' for s in segs)}")
             walls, integ = [], []
             try:
+                run_c(exe, inp)  # untimed: the CPU at full speed first (after the compile and the idle second above
+                # it ran up to 1.7x slower here: this VM's clock ramps up under load)
                 for _ in range(c_runs):
                     w, xc, n_rhs_c, n_steps_c, it = run_c(exe, inp)
                     walls.append(w)
@@ -701,7 +703,23 @@ def main() -> int:
         say("# R: auvctl compiled RK4, h = 5e-4 s")
         w_first = warm(SCENARIO, RK4_5E4)
         say(f"#   warm-up ({WARM_DURATION:g} s run; numba cache as found): {w_first:.2f} s")
-        walls, integ, r_rk4 = repeat_simulate(sc_rk4, repeats, "warm")
+        # each auvctl run right after a C run, so that the per-RHS ratio is taken pair by pair: this VM's speed
+        # moves by 10-35 % within minutes, and a C baseline measured once at the start may fall in a slow moment
+        walls, integ, pairs, r_rk4 = [], [], [], None
+        for _ in range(max(1, repeats)):
+            c_integ = None
+            if c is not None and exe is not None:
+                try:
+                    c_integ = run_c(exe, inp)[4]
+                except RuntimeError:
+                    c_integ = None
+            w, r_rk4 = timed_simulate(sc_rk4)
+            walls.append(w)
+            integ.append(float(r_rk4.stats["integration_time"]))
+            if c_integ is not None:
+                pairs.append(integ[-1] / c_integ)
+        say(f"#   warm: wall {spread(walls)}; integration {spread(integ)}"
+            + (f"; against the C run just before each: {', '.join(f'{p:.3f}' for p in pairs)}" if pairs else ""))
         rk4 = {"wall": median(walls), "integ": median(integ), "n_rhs": int(r_rk4.stats["n_rhs"]),
                "n_steps": int(r_rk4.stats["n_steps"]), "compiled": r_rk4.stats["compiled"]}
         rk4["ns_rhs"] = rk4["integ"] / rk4["n_rhs"] * 1e9
@@ -756,7 +774,8 @@ def main() -> int:
                             f"loop {c_plain['integ']:.3f} s (FMA contraction: not bitwise, see below)",
                             f"{c_plain['integ'] / c['n_rhs'] * 1e9:.0f} ns/rhs",
                             f"{fmt_ratio(c_plain['integ'] / c['integ'])}/rhs"))
-        per_rhs = rk4["ns_rhs"] / c["ns_rhs"] if c else None
+        # the median of the paired ratios (the same RHS count on both sides); the start's C where none was paired
+        per_rhs = (median(pairs) * c["n_rhs"] / rk4["n_rhs"] if pairs else rk4["ns_rhs"] / c["ns_rhs"]) if c else None
         rows.append(Row("R  compiled RK4 h=5e-4" + ("" if rk4["compiled"] else " (NOT compiled)"), f"{rk4['wall']:.3f}",
                         f"rhs {rk4['n_rhs']}, steps {rk4['n_steps']}, integ {rk4['integ']:.3f} s, "
                         f"err {rk4['err_mm']:.4f} mm",
@@ -781,6 +800,7 @@ def main() -> int:
         settings = candidate_tolerances(rtol, atol) if adaptive else [("defaults", rtol, atol)]
         cands: list[dict] = []
         template: SimulationResult | None = None  # a run of Case 2 whose signals the LSODA peer's replace
+        local_c = [run_c(exe, inp)[0]] if c is not None and exe is not None else []  # C beside rows 1 and 2
         for label, rt, at in settings:
             ov = [LOG_20HZ] + (overrides_of(rt, at) if adaptive else [])
             try:
@@ -818,7 +838,12 @@ def main() -> int:
                             f"rhs {x['n_rhs']}, steps {x['n_steps']}, jac {x['n_jac']}, err {x['err_mm']:.4f} mm"
                             + ("" if x["err_mm"] <= TARGETS["accuracy_mm"] else " (over 1 mm)"),
                             "", "" if "failed" in x else vs_c(x["wall"], 3)))
-        r2 = best["wall"] / cw if (best and cw) else None
+        if local_c:
+            local_c.append(run_c(exe, inp)[0])
+            say(f"#   C RK4 just before and after rows 1 and 2: {local_c[0]:.3f} s, {local_c[1]:.3f} s (their mean is "
+                "the targets' baseline)")
+        c_local = sum(local_c) / len(local_c) if local_c else cw
+        r2 = best["wall"] / c_local if (best and c_local) else None
         targets.append(Target(f"2 engine at <= {TARGETS['accuracy_mm']:g} mm on every paper metric, 20 Hz log, "
                               f"<= {TARGETS['engine_1mm']}x the C RK4 run", r2, TARGETS["engine_1mm"],
                               why_na=c_skip or "no setting within 1 mm", moonshot=TARGETS["engine_1mm_moonshot"],
@@ -1111,7 +1136,7 @@ def main() -> int:
         say("  [ -- ] 1 engine, default tolerances (no target): the run failed")
     else:
         say(f"  [ -- ] 1 engine, default tolerances (no target): {default['wall']:.3f} s, "
-            f"{fmt_ratio(default['wall'] / cw, 3) + ' the C RK4 run' if cw else 'no C ratio'}, "
+            f"{fmt_ratio(default['wall'] / c_local, 3) + ' the C RK4 run beside it' if c_local else 'no C ratio'}, "
             f"{default['err_mm']:.4f} mm")
     for target in targets:
         say(target.line())
