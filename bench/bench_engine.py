@@ -815,6 +815,15 @@ def main() -> int:
                           "n_rhs": int(r.stats["n_rhs"]), "n_steps": int(r.stats["n_steps"]),
                           "n_jac": int(r.stats.get("n_jac", 0)), "err_mm": err, "err_name": name})
             say(f"#     err {err:.4f} mm ({name})")
+        if local_c:
+            local_c.append(run_c(exe, inp)[0])
+            say(f"#   C RK4 just before and after rows 1 and 2: {local_c[0]:.3f} s, {local_c[1]:.3f} s (their mean is "
+                "these rows' baseline)")
+        c_local = sum(local_c) / len(local_c) if local_c else cw
+
+        def vs_local(wall: float, digits: int = 3) -> str:
+            return f"{fmt_ratio(wall / c_local, digits)} run" if c_local else "n/a"
+
         default = cands[0]
         if "failed" in default:
             rows.append(Row("1  engine, default tolerances", "failed", default["failed"]))
@@ -822,7 +831,7 @@ def main() -> int:
             rows.append(Row(f"1  engine, default tolerances ({method} rtol {rtol:g} atol {atol:g})",
                             f"{default['wall']:.3f}",
                             f"rhs {default['n_rhs']}, steps {default['n_steps']}, jac {default['n_jac']}, "
-                            f"err {default['err_mm']:.4f} mm", "", vs_c(default["wall"], 3)))
+                            f"err {default['err_mm']:.4f} mm", "", vs_local(default["wall"])))
         meets = [x for x in cands if "failed" not in x and x["err_mm"] <= TARGETS["accuracy_mm"]]
         best = min(meets, key=lambda x: x["wall"]) if meets else None
         rows.append(Row(f"2  engine at <= {TARGETS['accuracy_mm']:g} mm, 20 Hz log"
@@ -830,19 +839,14 @@ def main() -> int:
                         f"{best['wall']:.3f}" if best else "n/a",
                         f"rtol {best['rtol']:g}, atol {best['atol']:g}, err {best['err_mm']:.4f} mm" if best
                         else f"none of {len(cands)} settings within {TARGETS['accuracy_mm']:g} mm",
-                        "", vs_c(best["wall"], 3) if best else "n/a"))
+                        "", vs_local(best["wall"]) if best else "n/a"))
         for x in cands:
             rows.append(Row(f"     {x['label']}: rtol {x['rtol']:g} atol {x['atol']:g}",
                             "failed" if "failed" in x else f"{x['wall']:.3f}",
                             x["failed"][:60] if "failed" in x else
                             f"rhs {x['n_rhs']}, steps {x['n_steps']}, jac {x['n_jac']}, err {x['err_mm']:.4f} mm"
                             + ("" if x["err_mm"] <= TARGETS["accuracy_mm"] else " (over 1 mm)"),
-                            "", "" if "failed" in x else vs_c(x["wall"], 3)))
-        if local_c:
-            local_c.append(run_c(exe, inp)[0])
-            say(f"#   C RK4 just before and after rows 1 and 2: {local_c[0]:.3f} s, {local_c[1]:.3f} s (their mean is "
-                "the targets' baseline)")
-        c_local = sum(local_c) / len(local_c) if local_c else cw
+                            "", "" if "failed" in x else vs_local(x["wall"])))
         r2 = best["wall"] / c_local if (best and c_local) else None
         targets.append(Target(f"2 engine at <= {TARGETS['accuracy_mm']:g} mm on every paper metric, 20 Hz log, "
                               f"<= {TARGETS['engine_1mm']}x the C RK4 run", r2, TARGETS["engine_1mm"],
