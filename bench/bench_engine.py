@@ -171,10 +171,14 @@ def timed_simulate(sc) -> tuple[float, SimulationResult]:
     return wall, r
 
 
-def repeat_simulate(sc, repeats: int, label: str) -> tuple[list[float], list[float], SimulationResult]:
-    """Wall and integration times of ``repeats`` (>= 1) runs of ``sc``, and the last run."""
+def repeat_simulate(sc, repeats: int, label: str,
+                    before: Callable[[], None] | None = None) -> tuple[list[float], list[float], SimulationResult]:
+    """Wall and integration times of ``repeats`` (>= 1) runs of ``sc``, and the last run; ``before()`` (untimed)
+    before each run."""
     walls, integ, runs = [], [], []
     for _ in range(max(1, repeats)):
+        if before is not None:
+            before()
         w, r = timed_simulate(sc)
         walls.append(w)
         integ.append(float(r.stats["integration_time"]))
@@ -424,6 +428,11 @@ class Target:
 
 def fmt_ratio(x: float | None, digits: int = 2) -> str:
     return "n/a" if x is None else f"{x:.{digits}f}x"
+
+
+def vs_run(wall: float, base: float | None, digits: int) -> str:
+    """'0.09x run': ``wall`` over the C run's ``base`` [s]; n/a without a C run."""
+    return f"{fmt_ratio(wall / base, digits)} run" if base else "n/a"
 
 
 def candidate_tolerances(rtol: float, atol: float) -> list[tuple[str, float, float]]:
@@ -697,7 +706,7 @@ def main() -> int:
         cw = c["wall"] if c else None
 
         def vs_c(wall: float, digits: int = 2) -> str:
-            return f"{fmt_ratio(wall / cw, digits)} run" if cw else "n/a"
+            return vs_run(wall, cw, digits)
 
         # ---- R: compiled RK4, and the verification of the C program ---------------------------
         say("# R: auvctl compiled RK4, h = 5e-4 s")
@@ -705,21 +714,19 @@ def main() -> int:
         say(f"#   warm-up ({WARM_DURATION:g} s run; numba cache as found): {w_first:.2f} s")
         # each auvctl run right after a C run, so that the per-RHS ratio is taken pair by pair: this VM's speed
         # moves by 10-35 % within minutes, and a C baseline measured once at the start may fall in a slow moment
-        walls, integ, pairs, r_rk4 = [], [], [], None
-        for _ in range(max(1, repeats)):
-            c_integ = None
-            if c is not None and exe is not None:
-                try:
-                    c_integ = run_c(exe, inp)[4]
-                except RuntimeError:
-                    c_integ = None
-            w, r_rk4 = timed_simulate(sc_rk4)
-            walls.append(w)
-            integ.append(float(r_rk4.stats["integration_time"]))
-            if c_integ is not None:
-                pairs.append(integ[-1] / c_integ)
-        say(f"#   warm: wall {spread(walls)}; integration {spread(integ)}"
-            + (f"; against the C run just before each: {', '.join(f'{p:.3f}' for p in pairs)}" if pairs else ""))
+        c_beside: list[float | None] = []
+
+        def c_before() -> None:
+            try:
+                c_beside.append(run_c(exe, inp)[4])
+            except RuntimeError:
+                c_beside.append(None)
+
+        walls, integ, r_rk4 = repeat_simulate(sc_rk4, repeats, "warm",
+                                              before=c_before if c is not None and exe is not None else None)
+        pairs = [a / b for a, b in zip(integ, c_beside, strict=False) if b is not None]
+        if pairs:
+            say(f"#   against the C run just before each: {', '.join(f'{p:.3f}' for p in pairs)}")
         rk4 = {"wall": median(walls), "integ": median(integ), "n_rhs": int(r_rk4.stats["n_rhs"]),
                "n_steps": int(r_rk4.stats["n_steps"]), "compiled": r_rk4.stats["compiled"]}
         rk4["ns_rhs"] = rk4["integ"] / rk4["n_rhs"] * 1e9
@@ -821,8 +828,8 @@ def main() -> int:
                 "these rows' baseline)")
         c_local = sum(local_c) / len(local_c) if local_c else cw
 
-        def vs_local(wall: float, digits: int = 3) -> str:
-            return f"{fmt_ratio(wall / c_local, digits)} run" if c_local else "n/a"
+        def vs_local(wall: float) -> str:
+            return vs_run(wall, c_local, 3)
 
         default = cands[0]
         if "failed" in default:
