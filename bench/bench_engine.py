@@ -76,15 +76,16 @@ SAMPLED_DURATION = 50.0  # [s] row s: the window timed (the first trajectory pie
 STUDY_S, QUICK_STUDY_S = 4.0, 1.0  # [s] about this much work on all cores per timed study
 QUICK_BUDGET_S = 60.0  # [s] --quick's whole run; row 5 (cold compile) runs last, only in what is left
 QUICK_RESERVE_S = 2.0  # [s] kept back for the table
-TARGETS = {  # issue 17's table, with issue 27's targets for rows 4 and 5
-    "rk4_per_rhs": 1.5,  # compiled RK4 <= 1.5x C per RHS evaluation
+TARGETS = {  # issue 27's table ("the moonshot is half of each"), with issue 17's row R
+    "rk4_per_rhs": 1.5,  # compiled RK4 <= 1.5x C per RHS evaluation (issue 17)
     "accuracy_mm": 1.0,  # the accuracy rule: every paper metric within 1 mm of a converged reference
-    "engine_1mm": 0.03, "engine_1mm_moonshot": 0.02,  # the engine at <= 1 mm, 20 Hz log, x the C RK4 run
-    "e2e_run": 1.0,  # `auvctl run` end to end, x the C RK4 run
-    "runs_per_s": 40.0, "runs_per_s_moonshot": 80.0,  # batch / sweep / tune on 2 cores (issue 17: 20, 40)
-    "speedup": 1.8,  # all workers vs 1 worker
-    "first_run_s": 3.0,  # [s] a new controller/plant pair, empty numba cache (issue 17: 5)
-    "remus_s": 1.5,  # [s] remus_current_noise.yaml, one warm run
+    "engine_default": 0.03, "engine_default_moonshot": 0.015,  # row 1: the engine at its defaults, x the C RK4 run
+    "engine_1mm": 0.02, "engine_1mm_moonshot": 0.01,  # row 2: the engine at <= 1 mm, 20 Hz log, x the C RK4 run
+    "e2e_run": 0.8, "e2e_run_moonshot": 0.4,  # row 3: `auvctl run` end to end, x the C RK4 run
+    "runs_per_s": 40.0, "runs_per_s_moonshot": 80.0,  # row 4: batch / sweep / tune on 2 cores
+    "speedup": 1.8,  # row 4: all workers vs 1 worker (issue 17)
+    "first_run_s": 3.0, "first_run_s_moonshot": 1.5,  # [s] row 5: a new controller/plant pair, empty numba cache
+    "remus_s": 1.5, "remus_s_moonshot": 0.75,  # [s] row 6: remus_current_noise.yaml, one warm run
 }
 DRIFT = 0.10  # the C baseline's change between the run's start and end beyond which its ratios are not trusted
 PEER_RHS_RTOL = 1e-12  # the LSODA peer's cfunc against auvctl's RHS: same operations, so equal to rounding
@@ -391,7 +392,7 @@ class Row:
 
 @dataclass
 class Target:
-    """A target of issue 17: ``value`` against ``limit`` (``higher``: value >= limit passes, else <=)."""
+    """A target of issue 27 (or 17): ``value`` against ``limit`` (``higher``: value >= limit passes, else <=)."""
 
     label: str
     value: float | None
@@ -854,6 +855,11 @@ def main() -> int:
                             f"rhs {x['n_rhs']}, steps {x['n_steps']}, jac {x['n_jac']}, err {x['err_mm']:.4f} mm"
                             + ("" if x["err_mm"] <= TARGETS["accuracy_mm"] else " (over 1 mm)"),
                             "", "" if "failed" in x else vs_local(x["wall"])))
+        r1 = default["wall"] / c_local if ("failed" not in default and c_local) else None
+        targets.append(Target(f"1 engine at its defaults (the accuracy rule met), 20 Hz log, <= "
+                              f"{TARGETS['engine_default']}x the C RK4 run", r1, TARGETS["engine_default"],
+                              why_na=c_skip or "the run failed", moonshot=TARGETS["engine_default_moonshot"],
+                              note="" if "failed" in default else f"{default['err_mm']:.4f} mm"))
         r2 = best["wall"] / c_local if (best and c_local) else None
         targets.append(Target(f"2 engine at <= {TARGETS['accuracy_mm']:g} mm on every paper metric, 20 Hz log, "
                               f"<= {TARGETS['engine_1mm']}x the C RK4 run", r2, TARGETS["engine_1mm"],
@@ -947,7 +953,7 @@ def main() -> int:
             rows.append(Row("3  auvctl run, end to end", "failed", str(exc)[:80]))
         targets.append(Target(f"3 auvctl run end to end <= {TARGETS['e2e_run']}x the C RK4 run",
                               e2e["run"] / cw if (e2e and cw) else None, TARGETS["e2e_run"],
-                              why_na=c_skip or "the command failed"))
+                              why_na=c_skip or "the command failed", moonshot=TARGETS["e2e_run_moonshot"]))
 
         # ---- 4. study throughput (bench/throughput.py) ----------------------------------------
         per_run = default.get("wall") or rk4["wall"]
@@ -1037,7 +1043,8 @@ def main() -> int:
         else:
             remus_rows.append(Row("6  remus_current_noise, warm run", "failed"))
         remus_targets.append(Target(f"6 remus_current_noise warm run <= {TARGETS['remus_s']:g} s", remus.get("wall"),
-                                    TARGETS["remus_s"], unit=" s", why_na="the run failed"))
+                                    TARGETS["remus_s"], unit=" s", why_na="the run failed",
+                                    moonshot=TARGETS["remus_s_moonshot"]))
         remus_targets.append(Target("6 remus_current_noise at the same accuracy: every paper metric's error over its "
                                     f"bound <= 1 (against {remus_ref_name})", remus.get("share"), 1.0, unit="",
                                     why_na="the run failed",
@@ -1078,7 +1085,7 @@ def main() -> int:
             rows.append(Row("5  first run, empty numba cache", "n/a", cold_why))
         targets.append(Target(f"5 first run of a new controller/plant pair (empty cache, new process) <= "
                               f"{TARGETS['first_run_s']:g} s", cold.get("process"), TARGETS["first_run_s"],
-                              unit=" s", why_na=cold_why))
+                              unit=" s", why_na=cold_why, moonshot=TARGETS["first_run_s_moonshot"]))
         # 5b: a second pair in the same cache: the integrator loops are cached, only its closed loop compiles
         second: dict = {}
         second_why = cold_why or ("--quick: not measured" if quick else "")
@@ -1143,12 +1150,6 @@ def main() -> int:
 
     say()
     say("Targets:")
-    if "failed" in default:
-        say("  [ -- ] 1 engine, default tolerances (no target): the run failed")
-    else:
-        say(f"  [ -- ] 1 engine, default tolerances (no target): {default['wall']:.3f} s, "
-            f"{fmt_ratio(default['wall'] / c_local, 3) + ' the C RK4 run beside it' if c_local else 'no C ratio'}, "
-            f"{default['err_mm']:.4f} mm")
     for target in targets:
         say(target.line())
     missed = [target for target in targets if target.ok() is False]
