@@ -79,6 +79,10 @@ class IntegratorSpec(StrictModel):
         0.1, gt=0, description="rosenbrock: simulated time one Jacobian serves at most [s] (the right-hand "
         "side's dependence on the state moves with the vehicle: on long steps a kept one fails more steps than "
         "it saves; with jacobian_age > 1); null: no limit")
+    jacobian: Literal["auto", "finite_difference"] = Field(
+        "auto", description="rosenbrock: the closed loop's Jacobian; auto: by hand where the controller and the "
+        "vehicle give theirs (their specs' jacobian: neso_backstepping, no_neso on the paper vehicle), else finite "
+        "differences over their declared pattern; finite_difference: always differenced (the checked reference)")
     hold_growth: float = Field(
         1.0, ge=1, le=100, description="rosenbrock: a step size the error estimate would grow by less than this "
         "factor is held, so that the LU of I - h gamma J is kept across those steps; 1: h follows the estimate "

@@ -10,6 +10,17 @@ its own packed gains and options kp; its states xc. It writes the commands (tau1
 its state derivatives into dxc and its logged signals into sig; it allocates nothing, so that
 numba can compile it. ``auvctl.core.slots.slots`` numbers the signals and states by name
 (``sig[SIG.z1] = z1``).
+
+A controller may also give its Jacobian, with the signature
+
+    jacobian(t, xp, ref, vp, ap, gp, kp, xc, sig, jc, dsig) -> None
+
+called right after ``rhs`` at the same arguments (``sig`` holds its signals there): the partials of the
+commands (rows 0, 1 of ``jc``) and of its state derivatives (from ``CMD_ROWS`` on) over the plant state, then its own
+states (the columns of ``jc``, zeroed by the caller), by hand, checked against finite differences
+(tests/engine/test_jacobian.py). ``dsig`` (one row per signal, as wide as ``jc``; zeroed) is its scratch for
+the partials of its signals. The Rosenbrock integrator then uses it in place of differencing
+(``auvctl.engine.closed_loop.closed_loop_jacobian``).
 """
 
 from __future__ import annotations
@@ -23,6 +34,8 @@ from pydantic import BaseModel, ConfigDict
 from auvctl.core.strict import StrictModel
 
 ControllerRhs = Callable[..., None]
+ControllerJacobian = Callable[..., None]
+CMD_ROWS = 2  # a controller Jacobian's rows of tau1, tau2, before those of its state derivatives
 InitialState = Callable[..., np.ndarray]
 
 
@@ -67,6 +80,8 @@ class ControllerSpec:
     # the plant states (``PLANT_STATES``, as measured) and the controller's own states it depends on. The
     # engine's Jacobian is differenced by it (``auvctl.engine.sparsity``); None: every output reads every input.
     reads: Mapping[str, tuple[str, ...]] | None = field(default=None, repr=False)
+    # The partials of ``rhs`` by hand (the module's docstring); None: the engine differences ``rhs``.
+    jacobian: ControllerJacobian | None = field(default=None, repr=False)
 
     def pack(self, gains: ControllerGains, options: ControllerOptions) -> np.ndarray:
         """Gains then options as one float64 array, the ``kp`` of the right-hand side."""

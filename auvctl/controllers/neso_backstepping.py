@@ -15,9 +15,9 @@ import math
 import numpy as np
 from pydantic import Field
 
-from auvctl.controllers.base import ControllerGains, ControllerOptions, ControllerSpec, field_indices
+from auvctl.controllers.base import CMD_ROWS, ControllerGains, ControllerOptions, ControllerSpec, field_indices
 from auvctl.core.slots import slots
-from auvctl.physics.command_filter import FilterParams, command_filter_rhs
+from auvctl.physics.command_filter import FilterParams, command_filter_partials, command_filter_rhs
 from auvctl.physics.guidance import (
     GAMMA_D_DOT,
     GAMMA_E,
@@ -27,10 +27,11 @@ from auvctl.physics.guidance import (
     U_E,
     U_MIN,
     guidance_eval,
+    guidance_jacobian,
 )
-from auvctl.physics.lumped import A12, A13, A23, C1, C2, M1, M2, M3, NR, TAU1_MAX, TAU2_MAX, XU, YV
-from auvctl.physics.neso import NesoParams, neso1_rhs, neso2_rhs
-from auvctl.physics.saturation import sat
+from auvctl.physics.lumped import A12, A13, A23, C1, C2, M1, M2, M3, NR, PX, TAU1_MAX, TAU2_MAX, XU, YV
+from auvctl.physics.neso import NesoParams, neso1_partials, neso1_rhs, neso2_partials, neso2_rhs
+from auvctl.physics.saturation import sat, sat_slope
 
 
 class BacksteppingGains(FilterParams, ControllerGains):
@@ -211,6 +212,167 @@ def backstepping_law(
     sig[SIG.D2] = D2
 
 
+def backstepping_law_jacobian(
+    xp: np.ndarray, ref: np.ndarray, vp: np.ndarray, ap: np.ndarray, gp: np.ndarray,
+    kp: np.ndarray, opt: int, d1h: float, d2h: float, c_d1h: int, c_d2h: int,
+    xc: np.ndarray, o: int, sig: np.ndarray, jc: np.ndarray, dsig: np.ndarray,
+) -> None:
+    """The partials of ``backstepping_law`` (after it ran: ``sig`` holds its signals) into ``jc``: rows tau1,
+    tau2, then xc's derivatives (``CMD_ROWS`` on); columns the plant state, then xc. The estimates d1h, d2h are
+    the states in columns ``c_d1h``, ``c_d2h`` (-1: constants). ``dsig`` receives its signals' partials. Each
+    block differentiates the equation it names."""
+    nx = xp.shape[0]
+    n = jc.shape[1]
+    kr, k1, k2, k3, k4, k5 = kp[KR], kp[K1], kp[K2], kp[K3], kp[K4], kp[K5]
+    xi, wn, amp_M, amp_R = kp[XI], kp[WN], kp[HM], kp[HR]
+    beta_dot_in_rs = kp[opt + BETA_DOT_IN_RS] != 0.0
+    implicit_d_term = kp[opt + IMPLICIT_D_TERM] != 0.0
+    guidance_jacobian(xp, ref, gp, vp, dsig)
+    u, v, r, u1, u2 = xp[3], xp[4], xp[5], xp[6], xp[7]
+    alpha1c, alpha1c_dot = xc[o + BS.alpha1c], xc[o + BS.alpha1c_dot]
+    alpha2c = xc[o + BS.alpha2c]
+    alpha3c, alpha3c_dot = xc[o + BS.alpha3c], xc[o + BS.alpha3c_dot]
+    xi1, xi3, xi4 = xc[o + BS.xi1], xc[o + BS.xi3], xc[o + BS.xi4]
+    c_a1, c_a1d = nx + o + BS.alpha1c, nx + o + BS.alpha1c_dot  # columns of the law's states
+    c_a2, c_a2d = nx + o + BS.alpha2c, nx + o + BS.alpha2c_dot
+    c_a3, c_a3d = nx + o + BS.alpha3c, nx + o + BS.alpha3c_dot
+    c_xi1, c_xi2, c_xi3 = nx + o + BS.xi1, nx + o + BS.xi2, nx + o + BS.xi3
+    c_xi4, c_xi5 = nx + o + BS.xi4, nx + o + BS.xi5
+    row = CMD_ROWS + o  # the law's states' rows
+    m1 = vp[M1]
+    m3 = vp[M3]
+    c1 = ap[C1]
+    c2 = ap[C2]
+
+    # Surge loop, eqs. (29)-(38).
+    a1 = dsig[SIG.alpha1co]  # eq. (37), with f_u = m1 (-Xu u + a23 v r)
+    for j in range(n):
+        a1[j] = (-k1 * dsig[U_E, j] + dsig[U_D_DOT, j]) / m1
+    a1[PX.u] += vp[XU]
+    a1[PX.v] -= vp[A23] * r
+    a1[PX.r] -= vp[A23] * v
+    if c_d1h >= 0:
+        a1[c_d1h] -= 1.0
+    t1 = jc[0]  # eq. (38): c1 u1 - k2 (u1 - alpha1c) + alpha1c' - m1 (u_e - xi1)
+    for j in range(n):
+        t1[j] = -m1 * dsig[U_E, j]
+    t1[PX.T] += c1 - k2
+    t1[c_a1] += k2
+    t1[c_a1d] += 1.0
+    t1[c_xi1] += m1
+    tau1_law = c1 * u1 - k2 * (u1 - alpha1c) + alpha1c_dot - m1 * (sig[U_E] - xi1)
+    if implicit_d_term and abs(tau1_law) > ap[TAU1_MAX]:  # implicit_tau's saturated branch: slope 1 / m
+        for j in range(n):
+            t1[j] /= m1
+    s1 = sat_slope(sig[SIG.tau1], ap[TAU1_MAX]) - 1.0  # dD1 = (sat' - 1) dtau1
+    for j in range(n):
+        jc[row + BS.xi1, j] = -m1 * a1[j]  # eq. (35)
+        jc[row + BS.xi2, j] = s1 * t1[j]  # eq. (36)
+    jc[row + BS.xi1, c_xi1] -= k1
+    jc[row + BS.xi1, c_a1] += m1
+    jc[row + BS.xi1, c_xi2] += m1
+    jc[row + BS.xi2, c_xi2] -= k2
+
+    # Yaw loop, eqs. (30), (46)-(57).
+    rs = dsig[SIG.r_s]  # eq. (30)
+    for j in range(n):
+        rs[j] = -kr * dsig[GAMMA_E, j] + dsig[GAMMA_D_DOT, j]
+    if beta_dot_in_rs:  # r_s -= q, q = (u v' - v u') / (u^2 + v^2)
+        u_dot = m1 * (-vp[XU] * u + vp[A23] * v * r + u1 + d1h)
+        v_dot = vp[M2] * (-vp[YV] * v - vp[A13] * u * r)
+        speed2 = u * u + v * v
+        if speed2 > 1e-12:
+            q = (u * v_dot - v * u_dot) / speed2
+            rs[PX.u] -= (v_dot - u * vp[M2] * vp[A13] * r + v * m1 * vp[XU] - 2.0 * u * q) / speed2
+            rs[PX.v] -= (-u * vp[M2] * vp[YV] - u_dot - v * m1 * vp[A23] * r - 2.0 * v * q) / speed2
+            rs[PX.r] -= (-u * vp[M2] * vp[A13] * u - v * m1 * vp[A23] * v) / speed2
+            rs[PX.T] -= -v * m1 / speed2
+            if c_d1h >= 0:
+                rs[c_d1h] -= -v * m1 / speed2
+    r_s = sig[SIG.r_s]
+    vs = dsig[SIG.v_s]  # eq. (46): -a13 u r_s / Yv
+    vc = dsig[SIG.v_c]  # eq. (48): v - v_s, r - r_s
+    rc = dsig[SIG.r_c]
+    for j in range(n):
+        vs[j] = -vp[A13] * u * rs[j] / vp[YV]
+        vc[j] = -vs[j]
+        rc[j] = -rs[j]
+    vs[PX.u] -= vp[A13] * r_s / vp[YV]
+    vc[PX.u] += vp[A13] * r_s / vp[YV]
+    vc[PX.v] += 1.0
+    rc[PX.r] += 1.0
+    u_min = gp[U_MIN]
+    u_g = u if abs(u) >= u_min else math.copysign(u_min, u)
+    g_v = -vp[M2] * vp[YV]  # eq. (47)
+    g_r = -vp[M2] * vp[A13] * u_g
+    g_r_u = -vp[M2] * vp[A13] if abs(u) >= u_min else 0.0
+    v_c = sig[SIG.v_c]
+    a2 = dsig[SIG.alpha2co]  # eq. (55): -(k3 + g_v) v_c / g_r
+    z2 = dsig[SIG.z2]  # eq. (48): r_c - alpha2c
+    for j in range(n):
+        a2[j] = -(k3 + g_v) * vc[j] / g_r
+        z2[j] = rc[j]
+    a2[PX.u] += (k3 + g_v) * v_c / (g_r * g_r) * g_r_u
+    z2[c_a2] -= 1.0
+    v3 = v_c - xi3  # eq. (49)
+    a3 = dsig[SIG.alpha3co]  # eq. (56), with f_r = m3 (-Nr r + a12 u v)
+    for j in range(n):
+        a3[j] = (-k4 * z2[j] - g_r * vc[j]) / m3
+    a3[PX.r] += vp[NR]
+    a3[PX.u] -= vp[A12] * v + g_r_u * v3 / m3
+    a3[PX.v] -= vp[A12] * u
+    if c_d2h >= 0:
+        a3[c_d2h] -= 1.0
+    a3[c_a2d] += 1.0 / m3
+    a3[c_xi3] += g_r / m3
+    t2 = jc[1]  # eq. (57): c2 u2 - k5 (u2 - alpha3c) + alpha3c' - m3 (z2 - xi4)
+    for j in range(n):
+        t2[j] = -m3 * z2[j]
+    t2[PX.tau_r] += c2 - k5
+    t2[c_a3] += k5
+    t2[c_a3d] += 1.0
+    t2[c_xi4] += m3
+    tau2_law = c2 * u2 - k5 * (u2 - alpha3c) + alpha3c_dot - m3 * (sig[SIG.z2] - xi4)
+    if implicit_d_term and abs(tau2_law) > ap[TAU2_MAX]:
+        for j in range(n):
+            t2[j] /= m3
+    s2 = sat_slope(sig[SIG.tau2], ap[TAU2_MAX]) - 1.0
+    for j in range(n):
+        jc[row + BS.xi3, j] = -g_r * a2[j]  # eq. (52)
+        jc[row + BS.xi4, j] = -m3 * a3[j]  # eq. (53)
+        jc[row + BS.xi5, j] = s2 * t2[j]  # eq. (54)
+    jc[row + BS.xi3, PX.u] += g_r_u * (alpha2c - sig[SIG.alpha2co] + xi4)
+    jc[row + BS.xi3, c_xi3] -= k3
+    jc[row + BS.xi3, c_a2] += g_r
+    jc[row + BS.xi3, c_xi4] += g_r
+    jc[row + BS.xi4, c_xi4] -= k4
+    jc[row + BS.xi4, c_a3] += m3
+    jc[row + BS.xi4, c_xi5] += m3
+    jc[row + BS.xi5, c_xi5] -= k5
+
+    # Command integral filters, eq. (23).
+    filter_jacobian(sig[SIG.alpha1co], xc[o + BS.alpha1c], a1, xi, wn, amp_M, amp_R, c_a1, c_a1d,
+                    jc[row + BS.alpha1c], jc[row + BS.alpha1c_dot])
+    filter_jacobian(sig[SIG.alpha2co], alpha2c, a2, xi, wn, amp_M, amp_R, c_a2, c_a2d,
+                    jc[row + BS.alpha2c], jc[row + BS.alpha2c_dot])
+    filter_jacobian(sig[SIG.alpha3co], alpha3c, a3, xi, wn, amp_M, amp_R, c_a3, c_a3d,
+                    jc[row + BS.alpha3c], jc[row + BS.alpha3c_dot])
+
+
+def filter_jacobian(
+    alpha: float, zeta1: float, d_alpha: np.ndarray, xi: float, wn: float, amp_M: float, amp_R: float,
+    c_zeta1: int, c_zeta2: int, row_zeta1: np.ndarray, row_zeta2: np.ndarray,
+) -> None:
+    """The rows of one command filter (eq. 23) over the state, for its input alpha with partials ``d_alpha``
+    and its states in columns ``c_zeta1``, ``c_zeta2``."""
+    p_alpha, p_zeta1, p_zeta2 = command_filter_partials(alpha, zeta1, xi, wn, amp_M, amp_R)
+    for j in range(d_alpha.shape[0]):
+        row_zeta2[j] = p_alpha * d_alpha[j]
+    row_zeta1[c_zeta2] = 1.0
+    row_zeta2[c_zeta1] += p_zeta1
+    row_zeta2[c_zeta2] += p_zeta2
+
+
 def neso_backstepping_rhs(
     t: float, xp: np.ndarray, ref: np.ndarray, vp: np.ndarray, ap: np.ndarray, gp: np.ndarray,
     kp: np.ndarray, xc: np.ndarray, cmd: np.ndarray, dxc: np.ndarray, sig: np.ndarray,
@@ -232,12 +394,57 @@ def neso_backstepping_rhs(
     )
 
 
+def neso_backstepping_jacobian(
+    t: float, xp: np.ndarray, ref: np.ndarray, vp: np.ndarray, ap: np.ndarray, gp: np.ndarray,
+    kp: np.ndarray, xc: np.ndarray, sig: np.ndarray, jc: np.ndarray, dsig: np.ndarray,
+) -> None:
+    """The partials of ``neso_backstepping_rhs`` (``ControllerSpec.jacobian``): the law's, then NESO1/NESO2's
+    (eqs. 12-13)."""
+    nx = xp.shape[0]
+    c_x11, c_d1, c_x21, c_d2 = nx + NESO.x11_hat, nx + NESO.d1_hat, nx + NESO.x21_hat, nx + NESO.d2_hat
+    backstepping_law_jacobian(xp, ref, vp, ap, gp, kp, NB_OPTIONS, xc[NESO.d1_hat], xc[NESO.d2_hat], c_d1, c_d2,
+                              xc, N_NESO, sig, jc, dsig)
+    u, v, r = xp[3], xp[4], xp[5]
+    g = kp[G]
+    p11, p12, p21 = neso1_partials(xc[NESO.x11_hat], sig[U_E], vp[M1], g, kp[KTH], kp[K11], kp[K12],
+                                   kp[NB_OPTIONS + NESO1_M1_SCALING] != 0.0)
+    x11, d1 = jc[CMD_ROWS + NESO.x11_hat], jc[CMD_ROWS + NESO.d1_hat]
+    for j in range(jc.shape[1]):
+        x11[j] = -p11 * dsig[U_E, j] - dsig[U_D_DOT, j]  # eq. (12): x~11 = x^11 - u_e, and -u_d'
+        d1[j] = -p21 * dsig[U_E, j]
+    x11[c_x11] += p11
+    x11[c_d1] += p12
+    x11[PX.u] -= vp[M1] * vp[XU]  # f_u_plus_T = M1 (-Xu u + a23 v r + T)
+    x11[PX.v] += vp[M1] * vp[A23] * r
+    x11[PX.r] += vp[M1] * vp[A23] * v
+    x11[PX.T] += vp[M1]
+    d1[c_x11] += p21
+    q11, q12, q21 = neso2_partials(xc[NESO.x21_hat], r, vp[M3], vp[NR], g, kp[KTH], kp[K21], kp[K22])
+    x21, d2 = jc[CMD_ROWS + NESO.x21_hat], jc[CMD_ROWS + NESO.d2_hat]
+    x21[c_x21] = q11  # eq. (13): x~21 = x^21 - r, m_uv_plus_tau = M3 (a12 u v + tau_r)
+    x21[c_d2] = q12
+    x21[PX.r] = g * kp[K21]
+    x21[PX.u] = vp[M3] * vp[A12] * v
+    x21[PX.v] = vp[M3] * vp[A12] * u
+    x21[PX.tau_r] = vp[M3]
+    d2[c_x21] = q21
+    d2[PX.r] = -q21
+
+
 def no_neso_rhs(
     t: float, xp: np.ndarray, ref: np.ndarray, vp: np.ndarray, ap: np.ndarray, gp: np.ndarray,
     kp: np.ndarray, xc: np.ndarray, cmd: np.ndarray, dxc: np.ndarray, sig: np.ndarray,
 ) -> None:
     """The backstepping law with d1^ = d2^ = 0 and no observer; states: STATES_BS."""
     backstepping_law(xp, ref, vp, ap, gp, kp, BS_OPTIONS, 0.0, 0.0, xc, 0, cmd, dxc, sig)
+
+
+def no_neso_jacobian(
+    t: float, xp: np.ndarray, ref: np.ndarray, vp: np.ndarray, ap: np.ndarray, gp: np.ndarray,
+    kp: np.ndarray, xc: np.ndarray, sig: np.ndarray, jc: np.ndarray, dsig: np.ndarray,
+) -> None:
+    """The partials of ``no_neso_rhs`` (``ControllerSpec.jacobian``): the law's with constant estimates."""
+    backstepping_law_jacobian(xp, ref, vp, ap, gp, kp, BS_OPTIONS, 0.0, 0.0, -1, -1, xc, 0, sig, jc, dsig)
 
 
 def _settle_filters(rhs, offset: int, t, xp, ref, vp, ap, gp, kp, xc) -> np.ndarray:
@@ -312,6 +519,7 @@ NESO_BACKSTEPPING = ControllerSpec(
     signals=SIGNALS,
     signal_units=SIGNAL_UNITS,
     rhs=neso_backstepping_rhs,
+    jacobian=neso_backstepping_jacobian,
     initial_state=neso_backstepping_initial_state,
     shared=SHARED,
     reads=NESO_READS,
@@ -328,6 +536,7 @@ NO_NESO = ControllerSpec(
     signals=SIGNALS,
     signal_units=SIGNAL_UNITS,
     rhs=no_neso_rhs,
+    jacobian=no_neso_jacobian,
     initial_state=no_neso_initial_state,
     shared=SHARED,
     reads=backstepping_reads((), ()),

@@ -31,7 +31,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from auvctl.engine.closed_loop import Params, closed_loop_rhs, controller_eval, plant_arrays
+from auvctl.engine.closed_loop import (
+    Params,
+    closed_loop_jacobian,
+    closed_loop_rhs,
+    controller_eval,
+    no_controller_jacobian,
+    no_plant_jacobian,
+    plant_arrays,
+)
 from auvctl.engine.kernels.record import record_run
 from auvctl.engine.kernels.rk4 import rk4_run
 from auvctl.engine.kernels.rosenbrock import ros_run
@@ -39,9 +47,10 @@ from auvctl.engine.kernels.sampled import sampled_run
 
 Kernel = Callable[..., Any]  # a plain Python function of the engine (a types.FunctionType)
 
-BOUND_NAMES = ("CONTROLLER_RHS", "PLANT_RHS")  # the globals of auvctl.engine.closed_loop that bind sets
+# the globals of auvctl.engine.closed_loop that bind sets
+BOUND_NAMES = ("CONTROLLER_RHS", "PLANT_RHS", "CONTROLLER_JAC", "PLANT_JAC")
 KERNEL_LOOPS: dict[Kernel, tuple[Kernel, ...]] = {  # each kernel's first arguments: the closed loop's functions
-    rk4_run: (closed_loop_rhs,), ros_run: (closed_loop_rhs,), record_run: (closed_loop_rhs,),
+    rk4_run: (closed_loop_rhs,), ros_run: (closed_loop_rhs, closed_loop_jacobian), record_run: (closed_loop_rhs,),
     sampled_run: (controller_eval, plant_arrays),
 }
 _BOUND: dict[tuple, Callable] = {}
@@ -52,12 +61,20 @@ _SHARED: dict[bool, dict] = {}  # compiled -> the pair-independent copies by (id
 
 @dataclass(frozen=True)
 class Bindings:
-    """The functions a closed loop is built from: the controller's and the plant's right-hand sides."""
+    """The functions a closed loop is built from: the controller's and the plant's right-hand sides, and their
+    Jacobians where they give them (None: ``closed_loop_jacobian`` is bound to stubs and the kernels difference)."""
 
     controller_name: str
     controller_rhs: Callable
     plant_name: str
     plant_rhs: Callable
+    controller_jacobian: Callable | None = None
+    plant_jacobian: Callable | None = None
+
+    @property
+    def analytic(self) -> bool:
+        """Do both sides give their Jacobian, so that ``closed_loop_jacobian`` can be used?"""
+        return self.controller_jacobian is not None and self.plant_jacobian is not None
 
     @property
     def name(self) -> str:
@@ -66,7 +83,9 @@ class Bindings:
 
     def globals(self) -> dict[str, Callable]:
         """The global names the closed loop calls, and what they are bound to."""
-        return dict(zip(BOUND_NAMES, (self.controller_rhs, self.plant_rhs), strict=True))
+        jacobians = ((self.controller_jacobian, self.plant_jacobian) if self.analytic
+                     else (no_controller_jacobian, no_plant_jacobian))
+        return dict(zip(BOUND_NAMES, (self.controller_rhs, self.plant_rhs, *jacobians), strict=True))
 
 
 def _callees(fn: types.FunctionType) -> dict[str, types.FunctionType]:
@@ -156,16 +175,19 @@ def loop_signature(fn: Kernel, params: Params) -> Any:
     import numba
     from numba.core import types as nb_types
 
-    from auvctl.engine.closed_loop import Work
+    from auvctl.engine.closed_loop import JacobianWork, Work
 
     vec = nb_types.float64[::1]
+    mat = nb_types.float64[:, ::1]
     params_t = numba.typeof(params)
     work_t = nb_types.NamedUniTuple(vec, len(Work._fields), Work)
+    jw_t = nb_types.NamedTuple((vec, mat, mat, mat, mat), JacobianWork)
     pair = nb_types.UniTuple(nb_types.float64, 2)
     f8, i8 = nb_types.float64, nb_types.int64
     plant_t = [numba.typeof(a) for a in (params.dist, params.cur, params.vp_plant, params.vp_model, params.ap)]
     signatures = {
         closed_loop_rhs: pair(f8, vec, i8, params_t, work_t, vec),
+        closed_loop_jacobian: nb_types.void(f8, vec, i8, params_t, work_t, mat, jw_t),
         controller_eval: nb_types.void(f8, vec, i8, params_t, work_t, vec),
         plant_arrays: pair(f8, vec, f8, f8, *plant_t, vec),
     }
@@ -256,7 +278,7 @@ def _memo(bindings: Bindings | None, compiled: bool) -> tuple[str, dict]:
             tag = f"kernels_{source_hash(list(KERNEL_LOOPS), {})}" if compiled else "kernels"
         else:
             safe = "".join(c if c.isalnum() else "_" for c in bindings.name)
-            loops: list[Kernel] = [closed_loop_rhs, controller_eval, plant_arrays]
+            loops: list[Kernel] = [closed_loop_rhs, controller_eval, plant_arrays, closed_loop_jacobian]
             tag = f"{safe}_{source_hash(loops, bindings.globals())}" if compiled else safe
         _MEMOS[key] = (tag, {})
     return _MEMOS[key]

@@ -21,13 +21,13 @@ from typing import NamedTuple
 
 import numpy as np
 
-from auvctl.controllers.base import ControllerRhs
+from auvctl.controllers.base import CMD_ROWS, ControllerJacobian, ControllerRhs
 from auvctl.physics.currents import current_eval
-from auvctl.physics.disturbances import disturbance_eval
+from auvctl.physics.disturbances import disturbance_eval, disturbance_jacobian
 from auvctl.physics.lumped import PLANT_STATES
 from auvctl.physics.sensors import measure
 from auvctl.physics.trajectory import trajectory_eval
-from auvctl.vehicles.base import PlantRhs
+from auvctl.vehicles.base import JP, PlantJacobian, PlantRhs
 
 N_PLANT = len(PLANT_STATES)
 ERROR_SIGNALS = ("xe", "ye", "pos_err")
@@ -57,9 +57,22 @@ class Work(NamedTuple):
     sig: np.ndarray  # the controller's signals
 
 
+class JacobianWork(NamedTuple):
+    """The buffers of ``closed_loop_jacobian``: the closed loop's derivative at the state, and the partials of
+    the controller (commands, then its states; over every state), of its signals (scratch), of the plant (over
+    ``auvctl.vehicles.base.PLANT_JACOBIAN_COLUMNS``) and of the disturbances (over the plant state)."""
+
+    f: np.ndarray  # (n,)
+    jc: np.ndarray  # (CMD_ROWS + the controller's states, n)
+    dsig: np.ndarray  # (the controller's signals, n)
+    jp: np.ndarray  # (N_PLANT, N_PLANT + 4)
+    dd: np.ndarray  # (2, N_PLANT)
+
+
 # What the kernels take as the closed loop (``auvctl.engine.bind`` passes a bound copy of these functions):
 ClosedLoopRhs = Callable[[float, np.ndarray, int, Params, Work, np.ndarray], tuple[float, float]]  # closed_loop_rhs
 ControllerEval = Callable[[float, np.ndarray, int, Params, Work, np.ndarray], None]  # controller_eval
+ClosedLoopJacobian = Callable[[float, np.ndarray, int, Params, Work, np.ndarray, JacobianWork], None]
 PlantArrays = Callable[  # plant_arrays
     [float, np.ndarray, float, float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
     tuple[float, float],
@@ -71,8 +84,25 @@ def unbound(*args: object) -> None:
     raise RuntimeError("call a copy of the closed loop bound by auvctl.engine.bind.bind")
 
 
+def no_controller_jacobian(
+    t: float, xp: np.ndarray, ref: np.ndarray, vp: np.ndarray, ap: np.ndarray, gp: np.ndarray, kp: np.ndarray,
+    xc: np.ndarray, sig: np.ndarray, jc: np.ndarray, dsig: np.ndarray,
+) -> None:
+    """``CONTROLLER_JAC`` of a controller that gives none (the kernels difference the closed loop instead)."""
+    raise RuntimeError("this controller gives no Jacobian: the integrator differences the closed loop")
+
+
+def no_plant_jacobian(
+    xp: np.ndarray, tau1: float, tau2: float, d1: float, d2: float, vp: np.ndarray, ap: np.ndarray, jp: np.ndarray,
+) -> None:
+    """``PLANT_JAC`` of a vehicle that gives none (the kernels difference the closed loop instead)."""
+    raise RuntimeError("this vehicle gives no Jacobian: the integrator differences the closed loop")
+
+
 CONTROLLER_RHS: ControllerRhs = unbound  # the controller's right-hand side, set per controller by bind
 PLANT_RHS: PlantRhs = unbound  # the plant vehicle's right-hand side, set per vehicle by bind
+CONTROLLER_JAC: ControllerJacobian = unbound  # the controller's Jacobian (or no_controller_jacobian), set by bind
+PLANT_JAC: PlantJacobian = unbound  # the plant vehicle's Jacobian (or no_plant_jacobian), set by bind
 
 
 def closed_loop_rhs(t: float, X: np.ndarray, k: int, params: Params, work: Work, dX: np.ndarray) -> tuple[float, float]:
@@ -126,3 +156,39 @@ def plant_arrays(
     dxp[0] += vx
     dxp[1] += vy
     return d1, d2
+
+
+def closed_loop_jacobian(
+    t: float, X: np.ndarray, k: int, params: Params, work: Work, J: np.ndarray, jw: JacobianWork,
+) -> None:
+    """J = d(closed_loop_rhs)/dX at (t, X) on piece k, by the chain rule through the commands and the
+    disturbances from the controller's and the vehicle's Jacobians (``CONTROLLER_JAC``, ``PLANT_JAC``) and the
+    disturbances' (``disturbance_jacobian``); the sensor noise and the current are functions of time. Evaluates
+    the closed loop at (t, X) first (into ``jw.f``: the Jacobians read its signals)."""
+    table, dist, cur, noise, vp_plant, vp_model, ap, gp, kp = params
+    ref, xm, cmd, sig = work
+    f, jc, dsig, jp, dd = jw
+    d1, d2 = closed_loop_rhs(t, X, k, params, work, f)
+    for a in (jc, dsig, jp, dd):
+        zero_matrix(a)
+    xp = xm if noise.shape[0] > 1 else X[:N_PLANT]  # what the controller saw: its partials are the same over X
+    CONTROLLER_JAC(t, xp, ref, vp_model, ap, gp, kp, X[N_PLANT:], sig, jc, dsig)
+    disturbance_jacobian(t, X[:N_PLANT], dist, vp_model, dd)
+    PLANT_JAC(X[:N_PLANT], cmd[0], cmd[1], d1, d2, vp_plant, ap, jp)
+    n = X.shape[0]
+    for i in range(N_PLANT):
+        a1, a2, b1, b2 = jp[i, JP.tau1], jp[i, JP.tau2], jp[i, JP.d1], jp[i, JP.d2]
+        for j in range(n):
+            J[i, j] = a1 * jc[0, j] + a2 * jc[1, j]
+        for j in range(N_PLANT):
+            J[i, j] += jp[i, j] + b1 * dd[0, j] + b2 * dd[1, j]
+    for i in range(n - N_PLANT):
+        for j in range(n):
+            J[N_PLANT + i, j] = jc[CMD_ROWS + i, j]
+
+
+def zero_matrix(a: np.ndarray) -> None:
+    """a[:, :] = 0, element by element (a slice assignment compiles its broadcasting, for nothing here)."""
+    for i in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            a[i, j] = 0.0

@@ -21,7 +21,7 @@ import numpy as np
 
 from auvctl.core.outcome import Ending, Reason, Status, failure
 from auvctl.engine import bind as engine
-from auvctl.engine.closed_loop import Params, Work
+from auvctl.engine.closed_loop import JacobianWork, Params, Work
 from auvctl.engine.integrators import RK4, Integrator, KernelIntegrator, Rosenbrock, Sampled, ScipyImplicit
 from auvctl.engine.kernels import stats as st
 from auvctl.physics.lumped import PLANT_STATES
@@ -177,6 +177,7 @@ class PackedLoop(Protocol):
     n_rhs: int
     nonfinite_rhs_time: float | None
     jacobian_groups: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # auvctl.engine.sparsity.colouring
+    jacobian_work: JacobianWork  # the buffers of the Jacobian by hand (closed_loop_jacobian)
 
     @property
     def params(self) -> Params: ...
@@ -242,7 +243,10 @@ def integrate_kernel(
     fn = integrator.kernel
     stats = np.zeros(st.N_STATS)
     x = x0.copy()
-    structure = loop.jacobian_groups if integrator.grouped_jacobian else ()
+    structure: tuple = ()
+    if isinstance(integrator, Rosenbrock):  # by hand where both sides give theirs and the scenario allows, else grouped
+        analytic = integrator.jacobian == "auto" and loop.bindings.analytic
+        structure = (*loop.jacobian_groups, analytic, loop.jacobian_work)
     args = (x, *seg_arrays, *integrator.controls(len(x0)), *structure, t_log, X_log, loop.params, loop.work, stats)
     out = Outcome()
     start = _time.perf_counter()

@@ -37,7 +37,6 @@ class RK4:
         """The kernel this integrator runs."""
         return rk4_run
     per_segment_log: ClassVar[bool] = True  # the kernel takes each segment's range of log samples
-    grouped_jacobian: ClassVar[bool] = False  # the kernel takes the loop's Jacobian groups (sparsity.colouring)
 
     def controls(self, n_states: int) -> tuple:
         """The kernel's control arguments, after the segments."""
@@ -59,7 +58,9 @@ class Rosenbrock:
     the plant's), steps at most ``max_step`` [s] (None: unbounded); one Jacobian serves ``jacobian_age``
     accepted steps [-] and ``jacobian_interval`` of simulated time [s] at most, and a step size the error
     estimate would grow by less than ``hold_growth`` [-] is held, keeping its LU (the defaults here, 1, inf
-    and 1: both new every step, the reference; a scenario's come from its ``integrator`` section)."""
+    and 1: both new every step, the reference; a scenario's come from its ``integrator`` section). The
+    Jacobian (``jacobian``): "auto", by hand where the controller and the vehicle give theirs, else by finite
+    differences over the declared pattern; "finite_difference", always differenced (the checked reference)."""
 
     rtol: float
     atol: float
@@ -70,8 +71,8 @@ class Rosenbrock:
     jacobian_age: int = 1
     jacobian_interval: float = math.inf
     hold_growth: float = 1.0
+    jacobian: Literal["auto", "finite_difference"] = "auto"
     name: ClassVar[str] = "rosenbrock"
-    grouped_jacobian: ClassVar[bool] = True
 
     @property
     def kernel(self) -> Kernel:
@@ -113,7 +114,6 @@ class Sampled:
     step: float
     compiled: bool = True
     name: ClassVar[str] = "sampled"
-    grouped_jacobian: ClassVar[bool] = False
 
     @property
     def kernel(self) -> Kernel:
@@ -185,7 +185,7 @@ def integrator_for(scenario: Scenario) -> Integrator:
             return Rosenbrock(integ.rtol, integ.atol, integ.max_step, integ.compiled, integ.controller_rtol,
                               integ.controller_atol, integ.jacobian_age,
                               math.inf if integ.jacobian_interval is None else integ.jacobian_interval,
-                              integ.hold_growth)
+                              integ.hold_growth, integ.jacobian)
         case "radau" | "bdf":
             return ScipyImplicit(integ.method, integ.rtol, integ.atol, integ.max_step, integ.compiled)
     raise ValueError(f"unknown integrator.method {integ.method!r}")

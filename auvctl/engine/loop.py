@@ -9,10 +9,11 @@ import numpy as np
 
 from auvctl.config.scenario import Scenario
 from auvctl.controllers import ControllerSpec, get_controller
+from auvctl.controllers.base import CMD_ROWS
 from auvctl.controllers.check import ControllerCheckError
 from auvctl.engine import bind as engine
 from auvctl.engine.bind import Bindings, bind
-from auvctl.engine.closed_loop import ERROR_SIGNALS, N_PLANT, Params, Work, closed_loop_rhs
+from auvctl.engine.closed_loop import ERROR_SIGNALS, N_PLANT, JacobianWork, Params, Work, closed_loop_rhs
 from auvctl.engine.drivers import Segment
 from auvctl.engine.kernels.record import record_run
 from auvctl.engine.sparsity import jacobian_groups
@@ -21,6 +22,7 @@ from auvctl.physics.lumped import PLANT_STATES, PLANT_UNITS, TAU1_MAX, TAU2_MAX,
 from auvctl.physics.sensors import MEASURED, MEASURED_UNITS
 from auvctl.physics.trajectory import REFERENCE_SIGNALS, REFERENCE_UNITS, Trajectory
 from auvctl.vehicles import get_vehicle
+from auvctl.vehicles.base import PLANT_JACOBIAN_COLUMNS
 
 INPUT_SIGNALS = ("tau1", "tau2", "tau1_applied", "tau2_applied", "sat_tau1", "sat_tau2")
 INPUT_UNITS = ("N/s", "N m/s", "N/s", "N m/s", "1", "1")
@@ -76,7 +78,8 @@ class ClosedLoop:
         self.spec = get_controller(scenario.controller.name)
         self.logged_signals = controller_logged(self.spec)
         self.vehicle = get_vehicle(scenario.plant.vehicle)
-        self.bindings = Bindings(self.spec.name, self.spec.rhs, self.vehicle.name, self.vehicle.rhs)
+        self.bindings = Bindings(self.spec.name, self.spec.rhs, self.vehicle.name, self.vehicle.rhs,
+                                 self.spec.jacobian, self.vehicle.jacobian)
         self.f = bind(closed_loop_rhs, self.bindings, compiled=False)  # the pure-Python closed loop
         self.trajectory = Trajectory(scenario.trajectory)
         self.t_end = scenario.t_end
@@ -105,6 +108,12 @@ class ClosedLoop:
         self.state_names = PLANT_STATES + self.spec.states
         # the Jacobian's declared pattern, columns grouped for differencing (dense where a side declares nothing)
         self.jacobian_groups = jacobian_groups(self.spec.states, self.spec.reads, self.vehicle.reads)
+        n = self.n_states
+        self.jacobian_work = JacobianWork(  # the buffers of the Jacobian by hand, where both sides give theirs
+            f=np.zeros(n), jc=np.zeros((CMD_ROWS + len(self.spec.states), n)),
+            dsig=np.zeros((len(self.spec.signals), n)), jp=np.zeros((N_PLANT, len(PLANT_JACOBIAN_COLUMNS))),
+            dd=np.zeros((2, N_PLANT)),
+        )
         self.n_rhs = 0  # right-hand-side evaluations by the integrators (Jacobian columns included)
         self.nonfinite_rhs_time: float | None = None  # first time the right-hand side was non-finite
 

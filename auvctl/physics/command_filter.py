@@ -9,7 +9,7 @@ from __future__ import annotations
 from pydantic import ConfigDict, Field
 
 from auvctl.core.strict import StrictModel
-from auvctl.physics.saturation import smooth_sat
+from auvctl.physics.saturation import smooth_sat, smooth_sat_slope
 
 
 class FilterParams(StrictModel):
@@ -30,3 +30,13 @@ def command_filter_rhs(
     two_xi_wn = 2.0 * xi * wn
     rate_cmd = wn * wn / two_xi_wn * (smooth_sat(alpha, amp_M) - zeta1)
     return zeta2, two_xi_wn * (smooth_sat(rate_cmd, amp_R) - zeta2)
+
+
+def command_filter_partials(
+    alpha: float, zeta1: float, xi: float, wn: float, amp_M: float, amp_R: float
+) -> tuple[float, float, float]:
+    """The partials of zeta2' in ``command_filter_rhs`` over (alpha, zeta1, zeta2); zeta1' = zeta2 has slope 1."""
+    two_xi_wn = 2.0 * xi * wn
+    gain = wn * wn / two_xi_wn
+    rate_slope = two_xi_wn * smooth_sat_slope(gain * (smooth_sat(alpha, amp_M) - zeta1), amp_R) * gain
+    return rate_slope * smooth_sat_slope(alpha, amp_M), -rate_slope, -two_xi_wn

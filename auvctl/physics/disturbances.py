@@ -187,3 +187,29 @@ def disturbance_eval(t: float, xp: np.ndarray, table: np.ndarray, vp: np.ndarray
     if unknown_channel:
         return math.nan, math.nan
     return d1, d2
+
+
+def disturbance_jacobian(t: float, xp: np.ndarray, table: np.ndarray, vp: np.ndarray, dd: np.ndarray) -> None:
+    """The partials of ``disturbance_eval``'s (d1, d2) over the plant state into rows 0, 1 of ``dd`` (zeroed by
+    the caller): only the model-uncertainty terms read the state (u, v, r); an unknown coupling gives NaN, as there."""
+    u = xp[3]
+    v = xp[4]
+    r = xp[5]
+    for i in range(table.shape[0]):
+        if table[i, 1] != MODEL_UNCERTAINTY:
+            continue
+        fraction = table[i, 2]
+        if table[i, 0] == SURGE:  # fraction M1 (-Xu u + a23 v r)
+            dd[0, 3] += -fraction * vp[M1] * vp[XU]
+            dd[0, 4] += fraction * vp[M1] * vp[A23] * r
+            dd[0, 5] += fraction * vp[M1] * vp[A23] * v
+        elif table[i, 0] == YAW:  # fraction M3 (-Nr r + a u v)
+            if table[i, 3] == COUPLING_A23:
+                a_uv = vp[A23]
+            elif table[i, 3] == COUPLING_A12:
+                a_uv = vp[A12]
+            else:
+                a_uv = math.nan
+            dd[1, 3] += fraction * vp[M3] * a_uv * v
+            dd[1, 4] += fraction * vp[M3] * a_uv * u
+            dd[1, 5] += -fraction * vp[M3] * vp[NR]

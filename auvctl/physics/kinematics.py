@@ -21,3 +21,20 @@ def planar_kinematics(xp: np.ndarray, dxp: np.ndarray) -> None:
     dxp[0] = u * c - v * s  # eq. (1)
     dxp[1] = u * s + v * c
     dxp[2] = xp[5]
+
+
+def planar_kinematics_jacobian(xp: np.ndarray, jp: np.ndarray) -> None:
+    """Write the partials of eq. (1)'s x', y', psi' over the plant state into rows 0-2 of ``jp`` (columns: the
+    plant state, then any inputs; only psi's, u's, v's and r's columns are written: the others stay as given)."""
+    psi = xp[2]
+    u = xp[3]
+    v = xp[4]
+    c = math.cos(psi)
+    s = math.sin(psi)
+    jp[0, 2] = -u * s - v * c  # d(u c - v s)
+    jp[0, 3] = c
+    jp[0, 4] = -s
+    jp[1, 2] = u * c - v * s  # d(u s + v c)
+    jp[1, 3] = s
+    jp[1, 4] = c
+    jp[2, 5] = 1.0

@@ -16,6 +16,7 @@ from auvctl.core.strict import StrictModel
 
 PLANT_STATES = ("x", "y", "psi", "u", "v", "r", "T", "tau_r")
 PLANT_UNITS = ("m", "m", "rad", "m/s", "m/s", "rad/s", "N", "N m")
+PX = slots("PlantStateSlots", PLANT_STATES)  # positions in the plant state, by name
 
 
 class VehicleParams(StrictModel):

@@ -50,6 +50,24 @@ def neso2_rhs(
     return x21h_dot, x22h_dot
 
 
+def neso1_partials(
+    x11h: float, u_e: float, M1: float, g: float, kth: float, k11: float, k12: float, m1_scaling: bool,
+) -> tuple[float, float, float]:
+    """The partials of ``neso1_rhs``: (d x^11'/d x^11, d x^11'/d x^12, d x^12'/d x^11); over u_e they are the
+    negatives of those over x^11, x^11' reads f_u_plus_T and u_d_dot with slopes 1 and -1, and x^12' no x^12."""
+    th = math.tanh(g * kth * (x11h - u_e))
+    return -g * k11, (M1 if m1_scaling else 1.0), -g * k12 * (1.0 - th * th) * g * kth
+
+
+def neso2_partials(
+    x21h: float, r: float, M3: float, Nr: float, g: float, kth: float, k21: float, k22: float,
+) -> tuple[float, float, float]:
+    """The partials of ``neso2_rhs``: (d x^21'/d x^21, d x^21'/d x^22, d x^22'/d x^21); d x^21'/d r = g k21,
+    d x^22'/d r = -d x^22'/d x^21, x^21' reads m_uv_plus_tau with slope 1, and x^22' no x^22."""
+    th = math.tanh(g * kth * (x21h - r))
+    return -M3 * Nr - g * k21, M3, -g * k22 * (1.0 - th * th) * g * kth
+
+
 def neso_poles(params: NesoParams, M1: float = 0.25, M3: float = 0.2, Nr: float = 30.0) -> np.ndarray:
     """Poles [1/s] of both observers linearised at zero error (tanh(z) ~ z), to show their stiffness.
 

@@ -9,6 +9,11 @@ over floats and float arrays (numba's subset): plant state xp (``PLANT_STATES``:
 r, T, tau_r; u, v are velocities through the water), the controller's commands tau1, tau2, the
 disturbances d1 [N], d2 [N m], its packed parameters vp and the actuator parameters ap; it writes
 d/dt of xp into dxp. Ocean currents are added to the position rates by the closed loop.
+
+A vehicle may also give its Jacobian, ``jacobian(xp, tau1, tau2, d1, d2, vp, ap, jp) -> None``: the partials of
+``rhs``'s outputs over ``PLANT_JACOBIAN_COLUMNS`` (the plant state, then tau1, tau2, d1, d2) into ``jp``
+(zeroed by the caller), by hand, checked against finite differences (tests/engine/test_jacobian.py); the
+Rosenbrock integrator then uses it in place of differencing (``auvctl.engine.closed_loop.closed_loop_jacobian``).
 """
 
 from __future__ import annotations
@@ -19,10 +24,15 @@ from typing import Any
 
 from pydantic import Field
 
+from auvctl.core.slots import slots
 from auvctl.core.strict import StrictModel
-from auvctl.physics.lumped import VehicleParams
+from auvctl.physics.lumped import PLANT_STATES, VehicleParams
 
 PlantRhs = Callable[..., None]
+PlantJacobian = Callable[..., None]
+PLANT_INPUTS = ("tau1", "tau2", "d1", "d2")  # what a plant's right-hand side reads besides its state
+PLANT_JACOBIAN_COLUMNS = PLANT_STATES + PLANT_INPUTS  # the columns of a vehicle's ``jacobian`` output
+JP = slots("PlantJacobianColumns", PLANT_JACOBIAN_COLUMNS)  # JP.u == PX.u: the plant state first
 
 
 class Mismatch(StrictModel):
@@ -60,6 +70,8 @@ class VehicleSpec:
     # inputs "tau1", "tau2" (the commands), "d1", "d2" (the disturbances) it depends on. The engine's Jacobian is
     # differenced by it (``auvctl.engine.sparsity``); None: every derivative reads every input.
     reads: Mapping[str, tuple[str, ...]] | None = field(default=None, repr=False)
+    # The partials of ``rhs`` by hand (the module's docstring); None: the engine differences ``rhs``.
+    jacobian: PlantJacobian | None = field(default=None, repr=False)
 
     def describe(self) -> dict:
         """A JSON-able description: name, version, parameters with defaults and descriptions."""

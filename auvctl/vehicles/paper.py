@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from auvctl.physics.kinematics import planar_kinematics
+from auvctl.physics.kinematics import planar_kinematics, planar_kinematics_jacobian
 from auvctl.physics.lumped import A12, A13, A23, C1, C2, M1, M2, M3, NR, TAU1_MAX, TAU2_MAX, XU, YV, VehicleParams
-from auvctl.physics.saturation import sat
-from auvctl.vehicles.base import Mismatch, VehicleSpec
+from auvctl.physics.saturation import sat, sat_slope
+from auvctl.vehicles.base import JP, Mismatch, VehicleSpec
 
 
 def plant_rhs(
@@ -32,6 +32,35 @@ def plant_rhs(
     dxp[5] = vp[M3] * (-vp[NR] * r + vp[A12] * u * v + tau_r + d2)
     dxp[6] = -ap[C1] * T + sat(tau1, ap[TAU1_MAX])  # eq. (29)
     dxp[7] = -ap[C2] * tau_r + sat(tau2, ap[TAU2_MAX])
+
+
+def plant_jacobian(
+    xp: np.ndarray, tau1: float, tau2: float, d1: float, d2: float,
+    vp: np.ndarray, ap: np.ndarray, jp: np.ndarray,
+) -> None:
+    """The partials of ``plant_rhs`` over the plant state, tau1, tau2, d1, d2 (``JP``) into ``jp`` (zeroed)."""
+    planar_kinematics_jacobian(xp, jp)  # eq. (1)
+    u = xp[3]
+    v = xp[4]
+    r = xp[5]
+    m1, m2, m3 = vp[M1], vp[M2], vp[M3]
+    jp[3, JP.u] = -m1 * vp[XU]  # eq. (2): u' = M1 (-Xu u + a23 v r + T + d1)
+    jp[3, JP.v] = m1 * vp[A23] * r
+    jp[3, JP.r] = m1 * vp[A23] * v
+    jp[3, JP.T] = m1
+    jp[3, JP.d1] = m1
+    jp[4, JP.u] = -m2 * vp[A13] * r  # v' = M2 (-Yv v - a13 u r)
+    jp[4, JP.v] = -m2 * vp[YV]
+    jp[4, JP.r] = -m2 * vp[A13] * u
+    jp[5, JP.u] = m3 * vp[A12] * v  # r' = M3 (-Nr r + a12 u v + tau_r + d2)
+    jp[5, JP.v] = m3 * vp[A12] * u
+    jp[5, JP.r] = -m3 * vp[NR]
+    jp[5, JP.tau_r] = m3
+    jp[5, JP.d2] = m3
+    jp[6, JP.T] = -ap[C1]  # eq. (29)
+    jp[6, JP.tau1] = sat_slope(tau1, ap[TAU1_MAX])
+    jp[7, JP.tau_r] = -ap[C2]
+    jp[7, JP.tau2] = sat_slope(tau2, ap[TAU2_MAX])
 
 
 def _paper_mismatch(params: VehicleParams, mismatch: Mismatch) -> VehicleParams:
@@ -54,6 +83,7 @@ PAPER = VehicleSpec(
         "u": ("u", "v", "r", "T", "d1"), "v": ("u", "v", "r"), "r": ("u", "v", "r", "tau_r", "d2"),
         "T": ("T", "tau1"), "tau_r": ("tau_r", "tau2"),
     },
+    jacobian=plant_jacobian,
     nominal=lambda params: params,  # the lumped model is this vehicle
     apply_mismatch=_paper_mismatch,
     scenario_section="vehicle",

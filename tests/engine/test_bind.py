@@ -9,7 +9,12 @@ import pytest
 
 from auvctl.controllers import get_controller
 from auvctl.engine.bind import KERNEL_LOOPS, Bindings, bind, first_class_dispatcher, pair_independent, source_hash
-from auvctl.engine.closed_loop import closed_loop_rhs
+from auvctl.engine.closed_loop import (
+    closed_loop_jacobian,
+    closed_loop_rhs,
+    no_controller_jacobian,
+    no_plant_jacobian,
+)
 from auvctl.engine.kernels.record import record_run
 from auvctl.engine.kernels.rk4 import rk4_run
 from auvctl.engine.kernels.rosenbrock import ros_run
@@ -23,16 +28,16 @@ CASE2 = SCENARIOS / "paper_case2.yaml"
 
 @pytest.fixture(scope="module")
 def bindings() -> Bindings:
-    """The paper's controller on the paper's vehicle."""
+    """The paper's controller on the paper's vehicle, with their Jacobians."""
     spec, vehicle = get_controller("neso_backstepping"), get_vehicle("paper")
-    return Bindings(spec.name, spec.rhs, vehicle.name, vehicle.rhs)
+    return Bindings(spec.name, spec.rhs, vehicle.name, vehicle.rhs, spec.jacobian, vehicle.jacobian)
 
 
 @pytest.fixture(scope="module")
 def smc_bindings() -> Bindings:
-    """Another controller on the same vehicle."""
+    """Another controller on the same vehicle (it gives no Jacobian)."""
     spec, vehicle = get_controller("smc"), get_vehicle("paper")
-    return Bindings(spec.name, spec.rhs, vehicle.name, vehicle.rhs)
+    return Bindings(spec.name, spec.rhs, vehicle.name, vehicle.rhs, spec.jacobian, vehicle.jacobian)
 
 
 def callee(kernel, name: str):
@@ -50,7 +55,7 @@ def test_entry_points_have_the_python_wrapper_only(bindings):
 
 def test_callees_have_no_wrapper_and_are_shared_by_the_kernels(bindings):
     ros, record = bind(ros_run, bindings, compiled=True), bind(record_run, bindings, compiled=True)
-    (shared,) = ros.loops
+    shared, _ = ros.loops
     assert record.loops == (shared,)  # compiled (and cached) once for both kernels
     for fn in (callee(shared, "controller_arrays"), callee(ros.kernel, "ros_step"),
                callee(ros.kernel, "grouped_jacobian")):
@@ -58,10 +63,10 @@ def test_callees_have_no_wrapper_and_are_shared_by_the_kernels(bindings):
 
 
 def test_the_closed_loop_a_kernel_takes_is_first_class_with_the_c_wrapper_only(bindings):
-    (loop,) = bind(ros_run, bindings, compiled=True).loops
-    assert isinstance(loop, first_class_dispatcher()) and "first_class_" in loop.py_func.__qualname__
-    assert loop.targetoptions["no_cpython_wrapper"] is True and loop.targetoptions["no_cfunc_wrapper"] is False
-    assert loop.targetoptions["nopython"] is True  # as numba.njit: code outside numba's subset fails, never object mode
+    for loop in bind(ros_run, bindings, compiled=True).loops:  # the closed loop and its Jacobian
+        assert isinstance(loop, first_class_dispatcher()) and "first_class_" in loop.py_func.__qualname__
+        assert loop.targetoptions["no_cpython_wrapper"] is True and loop.targetoptions["no_cfunc_wrapper"] is False
+        assert loop.targetoptions["nopython"] is True  # as numba.njit: outside numba's subset fails, never object mode
     sampled = bind(sampled_run, bindings, compiled=True)
     assert [f.py_func.__name__ for f in sampled.loops] == ["controller_eval", "plant_arrays"]
 
@@ -109,9 +114,18 @@ def test_the_kernels_source_hash_names_no_pair_and_the_closed_loops_does(binding
 def test_the_reference_is_the_kernel_itself_with_the_python_closed_loop(bindings):
     ref = bind(ros_run, bindings, compiled=False)
     assert ref.kernel is ros_run and not ref.compiled
-    (loop,) = ref.loops
-    assert loop.__code__ is closed_loop_rhs.__code__
+    loop, jac = ref.loops
+    assert loop.__code__ is closed_loop_rhs.__code__ and jac.__code__ is closed_loop_jacobian.__code__
     assert callee(loop, "controller_arrays").__globals__["CONTROLLER_RHS"] is bindings.controller_rhs
+    assert jac.__globals__["CONTROLLER_JAC"] is bindings.controller_jacobian
+
+
+def test_a_pair_that_gives_no_jacobian_binds_the_stubs(smc_bindings):
+    """smc gives none: its closed loop's Jacobian is bound to stubs that raise (the kernel differences instead)."""
+    _, jac = bind(ros_run, smc_bindings, compiled=False).loops
+    assert not smc_bindings.analytic
+    assert jac.__globals__["CONTROLLER_JAC"] is no_controller_jacobian
+    assert jac.__globals__["PLANT_JAC"] is no_plant_jacobian
 
 
 def test_a_second_pair_reuses_the_compiled_kernel(bindings, smc_bindings):

@@ -79,7 +79,10 @@ def test_dense_output_stays_bounded_on_a_stiff_state():
 def test_log_inside_steps_is_as_accurate_as_the_steps():
     """Case 2's first 60 s (a velocity jump at 50 s) at rtol = atol = 1e-4 with a 20 Hz log, nearly every sample
     inside a step, against the same run at rtol = 1e-10: every plant and controller state within a few tolerance
-    units of the reference (the steps themselves are that accurate)."""
+    units of the reference (measured: at most 12.3, either Jacobian), except in the 1.5 s after the jump, where
+    the steps' own global error, not controlled per step, dominates (the command filters' rates: 9 units on the
+    differenced Jacobian, 60 on the exact one, 64 on either at 1e-6). A dense output that lost its orders (the
+    step's ends interpolated linearly) is 117 units off before the jump."""
     def run(tol: float):
         sc = auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", [
             "duration=60", f"integrator.rtol={tol}", f"integrator.atol={tol}"])
@@ -89,10 +92,12 @@ def test_log_inside_steps_is_as_accurate_as_the_steps():
     assert loose.ok and tight.ok and loose.stats["n_steps"] < len(loose.time) / 2  # most samples inside steps
     states = [("plant", name) for name in tight.signals["plant"]] + [
         ("controller", name) for name in auvctl.get_controller("neso_backstepping").states]
+    after_jump = (tight.time >= 50.0) & (tight.time <= 51.5)
     for group, name in states:
         ref = tight.signals[group][name]
-        scale = 1e-4 * (1.0 + np.abs(ref))
-        assert np.max(np.abs(loose.signals[group][name] - ref) / scale) < 30.0, f"{group}/{name}"
+        units = np.abs(loose.signals[group][name] - ref) / (1e-4 * (1.0 + np.abs(ref)))
+        assert np.max(units[~after_jump]) < 30.0, f"{group}/{name}"
+        assert np.max(units[after_jump]) < 100.0, f"{group}/{name}"
 
 
 # ---------------------------------------------------------------------------------------------
@@ -101,18 +106,19 @@ def test_log_inside_steps_is_as_accurate_as_the_steps():
 
 def scalar_run(f, t_end: float, y0: float, jacobian_age: int, hold_growth: float, quota: int = 1 << 20,
                tol: float = 1e-6, interval: float = math.inf) -> tuple[np.ndarray, np.ndarray]:
-    """The uncompiled kernel on a scalar y' = f(t, y) over one segment [0, t_end], its end sampled (dense
-    'pattern': one group, one row): (y at t_end, the stats), in calls of at most ``quota`` steps."""
+    """The uncompiled kernel on a scalar y' = f(t, y) over one segment [0, t_end], its end sampled (its Jacobian
+    differenced, dense 'pattern': one group, one row): (y at t_end, the stats), in calls of at most ``quota``
+    steps."""
     def rhs(t, x, piece, params, work, out):
         out[0] = f(t, x[0])
 
     x, stats = np.array([y0]), np.zeros(st.N_STATS)
     one, ptr = np.array([0]), np.array([0, 1])
     t_log, X_log = np.array([0.0, t_end]), np.full((2, 1), np.nan)
-    args = (rhs, x, np.array([0.0]), np.array([t_end]), np.array([0]), np.array([0]), np.array([2]),
+    args = (rhs, None, x, np.array([0.0]), np.array([t_end]), np.array([0]), np.array([0]), np.array([2]),
             np.array([tol]), np.array([tol]), np.inf, jacobian_age, interval, hold_growth, np.zeros((1, 1)),
-            np.zeros(1), np.zeros((1, 1)), np.zeros(1, dtype=np.int64), one, ptr, ptr, one, t_log, X_log, None, None,
-            stats)
+            np.zeros(1), np.zeros((1, 1)), np.zeros(1, dtype=np.int64), one, ptr, ptr, one, False, None, t_log,
+            X_log, None, None, stats)
     while not stats[st.DONE] and stats[st.STATUS] == st.OK:
         ros.ros_run(*args, quota)
     return X_log[1], stats

@@ -31,9 +31,9 @@ def jacobians(loop: ClosedLoop, t: float, x: np.ndarray, k: int) -> tuple[np.nda
     n = loop.n_states
     f0 = loop.rhs(t, x, k)
     J_dense, J_grouped = np.zeros((n, n)), np.zeros((n, n))
-    ft, fy = np.empty(n), np.empty(n)
-    ros.jacobian(loop.f, t, x.copy(), f0, k, J_dense, ft, fy, loop.params, loop.work)
-    ros.grouped_jacobian(loop.f, t, x.copy(), f0, k, J_grouped, ft, fy, loop.params, loop.work,
+    fy = np.empty(n)
+    ros.jacobian(loop.f, t, x.copy(), f0, k, J_dense, fy, loop.params, loop.work)
+    ros.grouped_jacobian(loop.f, t, x.copy(), f0, k, J_grouped, fy, loop.params, loop.work,
                          *loop.jacobian_groups, np.empty(n), np.empty(n))
     P = pattern(loop.spec.states, loop.spec.reads, loop.vehicle.reads)
     return J_grouped, J_dense, P

@@ -1,5 +1,6 @@
 """ROS34PW2 (Rang & Angermann 2005), an L-stable Rosenbrock-W method with step control, over the
-closed loop: for the stiff observer, with a finite-difference Jacobian kept across steps by a stated rule."""
+closed loop: for the stiff observer, with the closed loop's Jacobian (by hand where the controller and the
+vehicle give theirs, else by finite differences) kept across steps by a stated rule."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import math
 
 import numpy as np
 
-from auvctl.engine.closed_loop import ClosedLoopRhs, Params, Work
+from auvctl.engine.closed_loop import ClosedLoopJacobian, ClosedLoopRhs, JacobianWork, Params, Work
 from auvctl.engine.kernels.linalg import add_matvec, all_finite, axpy, combine, copy_into, lu_factor, lu_solve
 from auvctl.engine.kernels.stats import (
     DONE,
@@ -70,16 +71,18 @@ def dense_coefficients() -> tuple[tuple[float, float, float], ...]:
 
 
 def ros_run(
-    rhs: ClosedLoopRhs, x: np.ndarray, seg_t0: np.ndarray, seg_t1: np.ndarray, seg_piece: np.ndarray,
-    seg_lo: np.ndarray, seg_hi: np.ndarray, rtol: np.ndarray, atol: np.ndarray, max_step: float,
-    jacobian_age: int, jacobian_interval: float, hold_growth: float, J: np.ndarray, ft: np.ndarray,
+    rhs: ClosedLoopRhs, jac: ClosedLoopJacobian, x: np.ndarray, seg_t0: np.ndarray, seg_t1: np.ndarray,
+    seg_piece: np.ndarray, seg_lo: np.ndarray, seg_hi: np.ndarray, rtol: np.ndarray, atol: np.ndarray,
+    max_step: float, jacobian_age: int, jacobian_interval: float, hold_growth: float, J: np.ndarray, ft: np.ndarray,
     W: np.ndarray, piv: np.ndarray, groups: np.ndarray, group_ptr: np.ndarray, col_ptr: np.ndarray,
-    rows: np.ndarray, t_log: np.ndarray, X_log: np.ndarray, params: Params, work: Work, stats: np.ndarray, quota: int,
+    rows: np.ndarray, analytic: bool, jw: JacobianWork, t_log: np.ndarray, X_log: np.ndarray, params: Params,
+    work: Work, stats: np.ndarray, quota: int,
 ) -> None:
-    """ROS34PW2 with error control on the embedded pair, restarted on each segment, its finite-difference
-    Jacobian (differenced by the column groups of the closed loop's declared pattern: ``groups``,
-    ``group_ptr``, ``col_ptr``, ``rows``, ``auvctl.engine.sparsity``) kept across steps, which a W-method
-    allows: its order conditions hold for any matrix W in I - h gamma W.
+    """ROS34PW2 with error control on the embedded pair, restarted on each segment, its Jacobian (``analytic``:
+    ``jac``, the closed loop's by hand, with its buffers ``jw``; else differenced by the column groups of the
+    closed loop's declared pattern: ``groups``, ``group_ptr``, ``col_ptr``, ``rows``, ``auvctl.engine.sparsity``;
+    f_t differenced either way) kept across steps, which a W-method allows: its order conditions hold for any
+    matrix W in I - h gamma W.
 
     The rule: a new Jacobian (and f_t) at each segment's first step (a trajectory join or disturbance step
     changes the right-hand side), after ``jacobian_age`` accepted steps on one or ``jacobian_interval`` [s] of
@@ -130,9 +133,15 @@ def ros_run(
             fresh = stats[JAC_AGE] >= jacobian_age or t - stats[JAC_T] >= jacobian_interval
             while True:  # attempts at this step size
                 if fresh:
-                    grouped_jacobian(rhs, t, x, f0, piece, J, ft, fy, params, work, groups, group_ptr, col_ptr,
-                                     rows, y, tmp)
-                    stats[N_RHS] += group_ptr.shape[0] - 1 + 1
+                    if analytic:
+                        jac(t, x, piece, params, work, J, jw)
+                        stats[N_RHS] += 1  # the closed loop, evaluated by jac
+                    else:
+                        grouped_jacobian(rhs, t, x, f0, piece, J, fy, params, work, groups, group_ptr, col_ptr,
+                                         rows, y, tmp)
+                        stats[N_RHS] += group_ptr.shape[0] - 1
+                    time_derivative(rhs, t, x, f0, piece, ft, fy, params, work)
+                    stats[N_RHS] += 1
                     stats[N_JAC] += 1
                     stats[JAC_AGE] = 0
                     stats[JAC_T] = t
@@ -255,10 +264,11 @@ def dense_output(x: np.ndarray, ks: np.ndarray, theta: float, out: np.ndarray) -
 
 
 def jacobian(
-    rhs: ClosedLoopRhs, t: float, x: np.ndarray, f0: np.ndarray, piece: int, J: np.ndarray, ft: np.ndarray,
-    fy: np.ndarray, params: Params, work: Work,
+    rhs: ClosedLoopRhs, t: float, x: np.ndarray, f0: np.ndarray, piece: int, J: np.ndarray, fy: np.ndarray,
+    params: Params, work: Work,
 ) -> None:
-    """J = df/dx by forward differences about (t, x), where f(t, x) = f0, and f_t likewise."""
+    """J = df/dx by forward differences about (t, x), where f(t, x) = f0: the dense reference of
+    ``grouped_jacobian`` and of the closed loop's Jacobian by hand (tests/engine)."""
     n = x.shape[0]
     for j in range(n):
         dj = 1.4901161193847656e-08 * max(abs(x[j]), 1e-5)  # sqrt(machine epsilon) scaled
@@ -268,21 +278,17 @@ def jacobian(
         x[j] = saved
         for i in range(n):
             J[i, j] = (fy[i] - f0[i]) / dj
-    dt = 1.4901161193847656e-08 * max(abs(t), 1.0)
-    rhs(t + dt, x, piece, params, work, fy)
-    for i in range(n):
-        ft[i] = (fy[i] - f0[i]) / dt
 
 
 def grouped_jacobian(
-    rhs: ClosedLoopRhs, t: float, x: np.ndarray, f0: np.ndarray, piece: int, J: np.ndarray, ft: np.ndarray,
-    fy: np.ndarray, params: Params, work: Work, groups: np.ndarray, group_ptr: np.ndarray, col_ptr: np.ndarray,
+    rhs: ClosedLoopRhs, t: float, x: np.ndarray, f0: np.ndarray, piece: int, J: np.ndarray, fy: np.ndarray,
+    params: Params, work: Work, groups: np.ndarray, group_ptr: np.ndarray, col_ptr: np.ndarray,
     rows: np.ndarray, saved: np.ndarray, steps: np.ndarray,
 ) -> None:
-    """``jacobian`` by column groups (Curtis, Powell & Reid 1974): the columns of a group share no row of the
+    """``jacobian``'s J by column groups (Curtis, Powell & Reid 1974): the columns of a group share no row of the
     declared pattern, so one evaluation with all of them perturbed gives each its own rows; one evaluation per
-    group, then f_t. With one column a group and every row (a pair that declares nothing) it is ``jacobian``'s
-    arithmetic exactly. Entries outside the pattern are left as they are (0). ``saved``, ``steps``: scratch."""
+    group. With one column a group and every row (a pair that declares nothing) it is ``jacobian``'s arithmetic
+    exactly. Entries outside the pattern are left as they are (0). ``saved``, ``steps``: scratch."""
     for g in range(group_ptr.shape[0] - 1):
         for m in range(group_ptr[g], group_ptr[g + 1]):
             j = groups[m]
@@ -296,6 +302,13 @@ def grouped_jacobian(
             for q in range(col_ptr[j], col_ptr[j + 1]):
                 i = rows[q]
                 J[i, j] = (fy[i] - f0[i]) / steps[j]
+
+
+def time_derivative(
+    rhs: ClosedLoopRhs, t: float, x: np.ndarray, f0: np.ndarray, piece: int, ft: np.ndarray, fy: np.ndarray,
+    params: Params, work: Work,
+) -> None:
+    """f_t = df/dt about (t, x), where f(t, x) = f0, by a forward difference (``jacobian``'s step)."""
     dt = 1.4901161193847656e-08 * max(abs(t), 1.0)
     rhs(t + dt, x, piece, params, work, fy)
     for i in range(x.shape[0]):
