@@ -246,8 +246,9 @@ def backstepping_law_jacobian(
 
     # Surge loop, eqs. (29)-(38).
     a1 = dsig[SIG.alpha1co]  # eq. (37), with f_u = m1 (-Xu u + a23 v r)
+    inv_m1 = 1.0 / m1  # (the loops multiply: a division per element costs several times more)
     for j in range(n):
-        a1[j] = (-k1 * dsig[U_E, j] + dsig[U_D_DOT, j]) / m1
+        a1[j] = (-k1 * dsig[U_E, j] + dsig[U_D_DOT, j]) * inv_m1
     a1[PX.u] += vp[XU]
     a1[PX.v] -= vp[A23] * r
     a1[PX.r] -= vp[A23] * v
@@ -263,7 +264,7 @@ def backstepping_law_jacobian(
     tau1_law = c1 * u1 - k2 * (u1 - alpha1c) + alpha1c_dot - m1 * (sig[U_E] - xi1)
     if implicit_d_term and abs(tau1_law) > ap[TAU1_MAX]:  # implicit_tau's saturated branch: slope 1 / m
         for j in range(n):
-            t1[j] /= m1
+            t1[j] *= inv_m1
     s1 = sat_slope(sig[SIG.tau1], ap[TAU1_MAX]) - 1.0  # dD1 = (sat' - 1) dtau1
     for j in range(n):
         jc[row + BS.xi1, j] = -m1 * a1[j]  # eq. (35)
@@ -293,8 +294,9 @@ def backstepping_law_jacobian(
     vs = dsig[SIG.v_s]  # eq. (46): -a13 u r_s / Yv
     vc = dsig[SIG.v_c]  # eq. (48): v - v_s, r - r_s
     rc = dsig[SIG.r_c]
+    v_s_r_s = -vp[A13] * u / vp[YV]  # d v_s / d r_s
     for j in range(n):
-        vs[j] = -vp[A13] * u * rs[j] / vp[YV]
+        vs[j] = v_s_r_s * rs[j]
         vc[j] = -vs[j]
         rc[j] = -rs[j]
     vs[PX.u] -= vp[A13] * r_s / vp[YV]
@@ -309,15 +311,17 @@ def backstepping_law_jacobian(
     v_c = sig[SIG.v_c]
     a2 = dsig[SIG.alpha2co]  # eq. (55): -(k3 + g_v) v_c / g_r
     z2 = dsig[SIG.z2]  # eq. (48): r_c - alpha2c
+    a2_v_c = -(k3 + g_v) / g_r  # d alpha2co / d v_c
     for j in range(n):
-        a2[j] = -(k3 + g_v) * vc[j] / g_r
+        a2[j] = a2_v_c * vc[j]
         z2[j] = rc[j]
     a2[PX.u] += (k3 + g_v) * v_c / (g_r * g_r) * g_r_u
     z2[c_a2] -= 1.0
     v3 = v_c - xi3  # eq. (49)
     a3 = dsig[SIG.alpha3co]  # eq. (56), with f_r = m3 (-Nr r + a12 u v)
+    inv_m3 = 1.0 / m3
     for j in range(n):
-        a3[j] = (-k4 * z2[j] - g_r * vc[j]) / m3
+        a3[j] = (-k4 * z2[j] - g_r * vc[j]) * inv_m3
     a3[PX.r] += vp[NR]
     a3[PX.u] -= vp[A12] * v + g_r_u * v3 / m3
     a3[PX.v] -= vp[A12] * u
@@ -335,7 +339,7 @@ def backstepping_law_jacobian(
     tau2_law = c2 * u2 - k5 * (u2 - alpha3c) + alpha3c_dot - m3 * (sig[SIG.z2] - xi4)
     if implicit_d_term and abs(tau2_law) > ap[TAU2_MAX]:
         for j in range(n):
-            t2[j] /= m3
+            t2[j] *= inv_m3
     s2 = sat_slope(sig[SIG.tau2], ap[TAU2_MAX]) - 1.0
     for j in range(n):
         jc[row + BS.xi3, j] = -g_r * a2[j]  # eq. (52)

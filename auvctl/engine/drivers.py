@@ -200,6 +200,8 @@ class Solution:
 
 
 CHUNK_SECONDS = 0.1  # wall time a kernel call aims at, so that progress, budgets and signals are seen
+CHUNK_GROWTH = 64  # the most a chunk's steps grow by from one call to the next (each call costs numba's
+# dispatch, ~0.2 ms: a Case-2 run went 16, 32, ..., 4096 steps, 9 calls; now 16, 1024, 65536: 3)
 
 
 def solve(
@@ -271,8 +273,9 @@ def integrate_kernel(
         chunk_start = _time.perf_counter()
         q = quota if limits.max_steps is None else min(quota, limits.max_steps - n_steps)
         kernel(*args, q)
-        if _time.perf_counter() - chunk_start < 0.5 * CHUNK_SECONDS:
-            quota = min(2 * quota, 1 << 24)
+        took = _time.perf_counter() - chunk_start
+        if took < 0.5 * CHUNK_SECONDS:  # toward CHUNK_SECONDS a chunk, by at most CHUNK_GROWTH a call
+            quota = min(quota * max(2, min(CHUNK_GROWTH, int(CHUNK_SECONDS / max(took, 1e-9)))), 1 << 24)
     out.wall_time = _time.perf_counter() - start
     out.n_steps = int(stats[st.N_STEPS])
     out.n_jac = int(stats[st.N_JAC])

@@ -175,15 +175,19 @@ class ClosedLoop:
         ref_log = np.zeros((len(REFERENCE_SIGNALS), n))
         cmd_log = np.zeros((2, n))
         sig_log = np.zeros((len(spec.signals), n))
+        # the guidance on the true state: the controller's own signals where it logs them first and saw that state
+        logged = self.spec.signals[:len(GUIDANCE_SIGNALS)] == GUIDANCE_SIGNALS and p.noise.shape[0] == 1
         gd_log = np.zeros((len(GUIDANCE_SIGNALS), n))
         d_log = np.zeros((2, n))
         pieces = self.trajectory.piece_indices(t_log)
         dX_log = np.zeros((self.n_states, n))
         xm_log = np.zeros((N_PLANT, n))
         args = (np.ascontiguousarray(t_log), np.ascontiguousarray(X_log), pieces, p,
-                ref_log, xm_log, cmd_log, sig_log, gd_log, d_log, dX_log)
+                ref_log, xm_log, cmd_log, sig_log, gd_log, d_log, dX_log, not logged)
         if not (compiled and engine.compiled_first_call(record_run, self.bindings, args) is not None):
             engine.bind(record_run, self.bindings, compiled=False)(*args)
+        if logged:
+            gd_log = sig_log[:len(GUIDANCE_SIGNALS)]
         states = np.ascontiguousarray(X_log.T)  # a state per row: one copy for all of them
         if p.noise.shape[0] == 1:  # exact measurements: the controller saw the state
             xm_log[:, :] = states[:N_PLANT]

@@ -11,10 +11,11 @@ from auvctl.physics.guidance import guidance_eval
 def record_run(
     rhs: ClosedLoopRhs, t_log: np.ndarray, X_log: np.ndarray, pieces: np.ndarray, params: Params, ref_log: np.ndarray,
     xm_log: np.ndarray, cmd_log: np.ndarray, sig_log: np.ndarray, gd_log: np.ndarray, d_log: np.ndarray,
-    dX_log: np.ndarray,
+    dX_log: np.ndarray, guidance: bool,
 ) -> None:
-    """Every logged signal at each sample: reference, commands, controller signals, guidance,
-    disturbances, and the state derivative (for the disturbance the controller's model sees).
+    """Every logged signal at each sample: reference, commands, controller signals, guidance (``guidance``:
+    evaluated on the true state; else left to the caller, whose controller logged it on that state), disturbances,
+    and the state derivative (for the disturbance the controller's model sees).
     ``X_log`` holds a sample per row; the ``*_log`` arrays a signal per row: column i of each is the
     closed loop's work buffer at sample i (``X_log[i]``), so that each signal is one contiguous row.
 
@@ -37,13 +38,14 @@ def record_run(
         d1, d2 = rhs(t_log[i], x, pieces[i], params, work, dx)
         d_log[0, i] = d1
         d_log[1, i] = d2
-        guidance_eval(xp, work.ref, params.gp, params.vp_model, gd)
         into_column(dX_log, i, dx)
         into_column(ref_log, i, work.ref)
         into_column(xm_log, i, work.xm)
         into_column(cmd_log, i, work.cmd)
         into_column(sig_log, i, work.sig)
-        into_column(gd_log, i, gd)
+        if guidance:
+            guidance_eval(xp, work.ref, params.gp, params.vp_model, gd)
+            into_column(gd_log, i, gd)
 
 
 def row_into(out: np.ndarray, a: np.ndarray, i: int) -> None:

@@ -128,14 +128,21 @@ def ros_run(
                 stats[P_NEXT] = p
                 return
             h = min(h, max_step, t1 - t)
-            rhs(t, x, piece, params, work, f0)
-            stats[N_RHS] += 1
             fresh = stats[JAC_AGE] >= jacobian_age or t - stats[JAC_T] >= jacobian_interval
+            taken_now = fresh and analytic  # the Jacobian by hand evaluates f(t, x) on its way: f0
+            if taken_now:
+                jac(t, x, piece, params, work, J, jw)
+                copy_into(f0, jw.f)
+            else:
+                rhs(t, x, piece, params, work, f0)
+            stats[N_RHS] += 1
             while True:  # attempts at this step size
                 if fresh:
-                    if analytic:
+                    if taken_now:
+                        taken_now = False
+                    elif analytic:  # the retry of a step rejected on a kept one
                         jac(t, x, piece, params, work, J, jw)
-                        stats[N_RHS] += 1  # the closed loop, evaluated by jac
+                        stats[N_RHS] += 1
                     else:
                         grouped_jacobian(rhs, t, x, f0, piece, J, fy, params, work, groups, group_ptr, col_ptr,
                                          rows, y, tmp)
