@@ -181,7 +181,7 @@ def loop_signature(fn: Kernel, params: Params) -> Any:
     mat = nb_types.float64[:, ::1]
     params_t = numba.typeof(params)
     work_t = nb_types.NamedUniTuple(vec, len(Work._fields), Work)
-    jw_t = nb_types.NamedTuple((vec, mat, mat, mat, mat), JacobianWork)
+    jw_t = nb_types.NamedUniTuple(mat, len(JacobianWork._fields), JacobianWork)
     pair = nb_types.UniTuple(nb_types.float64, 2)
     f8, i8 = nb_types.float64, nb_types.int64
     plant_t = [numba.typeof(a) for a in (params.dist, params.cur, params.vp_plant, params.vp_model, params.ap)]

@@ -58,11 +58,10 @@ class Work(NamedTuple):
 
 
 class JacobianWork(NamedTuple):
-    """The buffers of ``closed_loop_jacobian``: the closed loop's derivative at the state, and the partials of
-    the controller (commands, then its states; over every state), of its signals (scratch), of the plant (over
-    ``auvctl.vehicles.base.PLANT_JACOBIAN_COLUMNS``) and of the disturbances (over the plant state)."""
+    """The buffers of ``closed_loop_jacobian``: the partials of the controller (commands, then its states; over
+    every state), of its signals (scratch), of the plant (over ``auvctl.vehicles.base.PLANT_JACOBIAN_COLUMNS``)
+    and of the disturbances (over the plant state)."""
 
-    f: np.ndarray  # (n,)
     jc: np.ndarray  # (CMD_ROWS + the controller's states, n)
     dsig: np.ndarray  # (the controller's signals, n)
     jp: np.ndarray  # (N_PLANT, N_PLANT + 4)
@@ -163,12 +162,14 @@ def closed_loop_jacobian(
 ) -> None:
     """J = d(closed_loop_rhs)/dX at (t, X) on piece k, by the chain rule through the commands and the
     disturbances from the controller's and the vehicle's Jacobians (``CONTROLLER_JAC``, ``PLANT_JAC``) and the
-    disturbances' (``disturbance_jacobian``); the sensor noise and the current are functions of time. Evaluates
-    the closed loop at (t, X) first (into ``jw.f``: the Jacobians read its signals)."""
+    disturbances' (``disturbance_jacobian``); the sensor noise and the current are functions of time. Call it
+    right after ``closed_loop_rhs`` at (t, X, k): it reads the values that left in ``work`` (the reference, the
+    measurement, the commands and the controller's signals), so that the closed loop is neither evaluated nor
+    compiled a second time here."""
     table, dist, cur, noise, vp_plant, vp_model, ap, gp, kp = params
     ref, xm, cmd, sig = work
-    f, jc, dsig, jp, dd = jw
-    d1, d2 = closed_loop_rhs(t, X, k, params, work, f)
+    jc, dsig, jp, dd = jw
+    d1, d2 = disturbance_eval(t, X[:N_PLANT], dist, vp_model)
     for a in (jc, dsig, jp, dd):
         zero_matrix(a)
     xp = xm if noise.shape[0] > 1 else X[:N_PLANT]  # what the controller saw: its partials are the same over X

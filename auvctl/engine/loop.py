@@ -110,7 +110,7 @@ class ClosedLoop:
         self.jacobian_groups = jacobian_groups(self.spec.states, self.spec.reads, self.vehicle.reads)
         n = self.n_states
         self.jacobian_work = JacobianWork(  # the buffers of the Jacobian by hand, where both sides give theirs
-            f=np.zeros(n), jc=np.zeros((CMD_ROWS + len(self.spec.states), n)),
+            jc=np.zeros((CMD_ROWS + len(self.spec.states), n)),
             dsig=np.zeros((len(self.spec.signals), n)), jp=np.zeros((N_PLANT, len(PLANT_JACOBIAN_COLUMNS))),
             dd=np.zeros((2, N_PLANT)),
         )
@@ -172,16 +172,17 @@ class ClosedLoop:
         spec = self.spec
         p = self.params
         # a signal per row (record_run): each signal a contiguous row, taken without a copy
-        ref_log = np.zeros((len(REFERENCE_SIGNALS), n))
-        cmd_log = np.zeros((2, n))
-        sig_log = np.zeros((len(spec.signals), n))
+        # every column of these is written by record_run: np.empty (np.zeros of MBs costs its own pass)
+        ref_log = np.empty((len(REFERENCE_SIGNALS), n))
+        cmd_log = np.empty((2, n))
+        sig_log = np.empty((len(spec.signals), n))
         # the guidance on the true state: the controller's own signals where it logs them first and saw that state
         logged = self.spec.signals[:len(GUIDANCE_SIGNALS)] == GUIDANCE_SIGNALS and p.noise.shape[0] == 1
-        gd_log = np.zeros((len(GUIDANCE_SIGNALS), n))
-        d_log = np.zeros((2, n))
+        gd_log = np.empty((len(GUIDANCE_SIGNALS), n if not logged else 0))
+        d_log = np.empty((2, n))
         pieces = self.trajectory.piece_indices(t_log)
-        dX_log = np.zeros((self.n_states, n))
-        xm_log = np.zeros((N_PLANT, n))
+        dX_log = np.empty((self.n_states, n))
+        xm_log = np.empty((N_PLANT, n))
         args = (np.ascontiguousarray(t_log), np.ascontiguousarray(X_log), pieces, p,
                 ref_log, xm_log, cmd_log, sig_log, gd_log, d_log, dX_log, not logged)
         if not (compiled and engine.compiled_first_call(record_run, self.bindings, args) is not None):

@@ -47,8 +47,9 @@ def central_jacobian(loop: ClosedLoop, t: float, x: np.ndarray, k: int) -> tuple
 
 
 def analytic_jacobian(loop: ClosedLoop, t: float, x: np.ndarray, k: int) -> np.ndarray:
-    """``closed_loop_jacobian`` (pure Python) at (t, x) on piece k."""
+    """``closed_loop_jacobian`` (pure Python) at (t, x) on piece k, after the closed loop there (its contract)."""
     J = np.full((loop.n_states, loop.n_states), np.nan)
+    loop.rhs(t, x, k)
     bind(closed_loop_jacobian, loop.bindings, compiled=False)(t, x.copy(), k, loop.params, loop.work, J,
                                                               loop.jacobian_work)
     return J

@@ -128,21 +128,17 @@ def ros_run(
                 stats[P_NEXT] = p
                 return
             h = min(h, max_step, t1 - t)
-            fresh = stats[JAC_AGE] >= jacobian_age or t - stats[JAC_T] >= jacobian_interval
-            taken_now = fresh and analytic  # the Jacobian by hand evaluates f(t, x) on its way: f0
-            if taken_now:
-                jac(t, x, piece, params, work, J, jw)
-                copy_into(f0, jw.f)
-            else:
-                rhs(t, x, piece, params, work, f0)
+            rhs(t, x, piece, params, work, f0)
             stats[N_RHS] += 1
+            fresh = stats[JAC_AGE] >= jacobian_age or t - stats[JAC_T] >= jacobian_interval
+            retry = False
             while True:  # attempts at this step size
                 if fresh:
-                    if taken_now:
-                        taken_now = False
-                    elif analytic:  # the retry of a step rejected on a kept one
+                    if analytic:
+                        if retry:  # jac reads the work buffers rhs leaves at (t, x): the stages overwrote them
+                            rhs(t, x, piece, params, work, fy)
+                            stats[N_RHS] += 1
                         jac(t, x, piece, params, work, J, jw)
-                        stats[N_RHS] += 1
                     else:
                         grouped_jacobian(rhs, t, x, f0, piece, J, fy, params, work, groups, group_ptr, col_ptr,
                                          rows, y, tmp)
@@ -164,6 +160,7 @@ def ros_run(
                 if 0.0 <= err <= 1.0:
                     break
                 stats[N_REJECTED] += 1
+                retry = True
                 fresh = stats[JAC_AGE] > 0  # a step rejected on a kept Jacobian: retried at its size on a new one
                 if not fresh:
                     h *= max(0.2, min(factor, 0.9))
