@@ -823,6 +823,16 @@ def main() -> int:
                           "n_rhs": int(r.stats["n_rhs"]), "n_steps": int(r.stats["n_steps"]),
                           "n_jac": int(r.stats.get("n_jac", 0)), "err_mm": err, "err_name": name})
             say(f"#     err {err:.4f} mm ({name})")
+        differenced: dict = {}  # row 1 again on the differenced Jacobian: what the Jacobian by hand saves
+        if method == "rosenbrock":
+            ov = [LOG_20HZ, *overrides_of(rtol, atol), "integrator.jacobian=finite_difference"]
+            try:
+                walls, integ, r = repeat_simulate(load(ov), repeats, "defaults, Jacobian differenced")
+                err, name = metric_error_mm(r, ref_metrics)
+                differenced = {"wall": median(walls), "integ": median(integ), "n_rhs": int(r.stats["n_rhs"]),
+                               "n_steps": int(r.stats["n_steps"]), "err_mm": err}
+            except RuntimeError as exc:
+                say(f"#   defaults, Jacobian differenced: {exc}")
         if local_c:
             local_c.append(run_c(exe, inp)[0])
             say(f"#   C RK4 just before and after rows 1 and 2: {local_c[0]:.3f} s, {local_c[1]:.3f} s (their mean is "
@@ -840,6 +850,11 @@ def main() -> int:
                             f"{default['wall']:.3f}",
                             f"rhs {default['n_rhs']}, steps {default['n_steps']}, jac {default['n_jac']}, "
                             f"err {default['err_mm']:.4f} mm", "", vs_local(default["wall"])))
+        if differenced:
+            rows.append(Row("   the same, Jacobian differenced (integrator.jacobian=finite_difference)",
+                            f"{differenced['wall']:.3f}",
+                            f"rhs {differenced['n_rhs']}, steps {differenced['n_steps']}, "
+                            f"err {differenced['err_mm']:.4f} mm", "", vs_local(differenced["wall"])))
         meets = [x for x in cands if "failed" not in x and x["err_mm"] <= TARGETS["accuracy_mm"]]
         best = min(meets, key=lambda x: x["wall"]) if meets else None
         rows.append(Row(f"2  engine at <= {TARGETS['accuracy_mm']:g} mm, 20 Hz log"

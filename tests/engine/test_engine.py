@@ -265,3 +265,20 @@ def test_segments_hold_exactly_the_log_samples_of_their_interval(interval):
         inside = (t_log >= t0 - 1e-12) & ((t_log <= t1 + 1e-12) if last else (t_log < t1 - 1e-12))
         assert np.array_equal(seg.log_index, np.flatnonzero(inside))
     assert np.array_equal(np.concatenate([s.log_index for s in segs]), np.arange(len(t_log)))
+
+
+@pytest.mark.parametrize("controller", ["neso_backstepping", "smc"])
+@pytest.mark.parametrize("sensors", [[], ["sensors.position=0.5", "sensors.heading=0.05"]])
+def test_the_logged_guidance_is_of_the_true_state(controller, sensors):
+    """errors/ and guidance/ are the guidance on the plant's true state, whether the recorder takes them from the
+    controller's own signals (exact measurements, a controller that logs them) or evaluates them itself (noise:
+    the controller saw the measurement; or a controller that logs none): the same arithmetic, so exactly (atan2
+    to its last bit: compiled and numpy's libm differ by one there)."""
+    r = auvctl.simulate(auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", [
+        "duration=20", f"controller.name={controller}", *sensors]))
+    assert r.ok
+    np.testing.assert_array_equal(r["errors/xe"], r["plant/x"] - r["reference/xt"])
+    np.testing.assert_array_equal(r["errors/ye"], r["plant/y"] - r["reference/yt"])
+    np.testing.assert_array_equal(r["errors/pos_err"], np.hypot(r["errors/xe"], r["errors/ye"]))
+    np.testing.assert_array_equal(r["guidance/u_e"], r["plant/u"] - r["guidance/u_d"])
+    np.testing.assert_allclose(r["guidance/beta"], np.arctan2(r["plant/v"], r["plant/u"]), rtol=1e-15)  # libm's
