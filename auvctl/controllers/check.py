@@ -7,7 +7,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from auvctl.controllers.base import ControllerGains, ControllerOptions, ControllerSpec
+from auvctl.controllers.base import CMD_ROWS, ControllerGains, ControllerOptions, ControllerSpec
 
 
 class ControllerCheckError(ValueError):
@@ -29,8 +29,9 @@ def check_controller(spec: ControllerSpec, *, compiled: bool = True) -> None:
     Checks: names and units declared one-to-one and unique, no state named like a signal, the signals
     the simulator logs itself declared in ``shared``; default gains and options construct; the initial
     state has one finite value per declared state; the right-hand side writes finite commands, every
-    state derivative and every signal, and is deterministic; it compiles with numba (nopython) and,
-    compiled, writes the same values (the engine would otherwise run it uncompiled, about 15x slower).
+    state derivative and every signal, and is deterministic; a ``jacobian``, where given, matches central
+    differences of it; it compiles with numba (nopython) and, compiled, writes the same values (the engine would
+    otherwise run it uncompiled, about 15x slower).
 
     ``compiled=False`` leaves numba out (nothing compiled, numba not imported): the check the registry runs
     at lookup (``lookup_check``), where a rhs outside numba's subset is no error: the engine runs it uncompiled
@@ -78,6 +79,8 @@ def check_controller(spec: ControllerSpec, *, compiled: bool = True) -> None:
         _require(not bad, spec, f"rhs did not write finite signals {bad}")
         outputs.append(np.concatenate([cmd, dxc, sig]))
     _require(bool(np.array_equal(outputs[0], outputs[1])), spec, "rhs is not deterministic")
+    if spec.jacobian is not None:
+        _check_jacobian(spec, (vp, ap, gp, kp), xp, ref, xc)
     if not compiled:
         return
     numba_out = _compiled_outputs(spec, (0.0, xp, ref, vp, ap, gp, kp, xc))
@@ -85,6 +88,32 @@ def check_controller(spec: ControllerSpec, *, compiled: bool = True) -> None:
                                          strict=True) if not np.isclose(a, b, rtol=1e-9, atol=1e-12)]
     _require(not differ, spec, f"rhs compiled with numba writes other values than in Python for {differ} "
              "(a global changed after compiling? numba freezes globals at compile time)")
+
+
+def _check_jacobian(spec: ControllerSpec, packed: tuple, xp: np.ndarray, ref: np.ndarray, xc: np.ndarray) -> None:
+    """``spec.jacobian`` against central differences of ``spec.rhs`` at the standard state. (A wrong one cannot
+    move a result beyond the tolerances, the integrator being a W-method, but costs steps: checked here.)"""
+    from auvctl.core.partials import mismatched
+    from auvctl.physics.lumped import PLANT_STATES
+
+    vp, ap, gp, kp = packed
+    n_plant = len(PLANT_STATES)
+    jacobian = spec.jacobian
+    assert jacobian is not None  # the caller's condition
+
+    def outputs(z: np.ndarray) -> np.ndarray:
+        cmd, dxc, sig = np.zeros(2), np.zeros(len(spec.states)), np.zeros(len(spec.signals))
+        spec.rhs(0.0, z[:n_plant].copy(), ref.copy(), vp, ap, gp, kp, z[n_plant:].copy(), cmd, dxc, sig)
+        return np.concatenate([cmd, dxc])
+
+    z = np.concatenate([xp, xc])
+    cmd, dxc, sig = np.zeros(2), np.zeros(len(spec.states)), np.zeros(len(spec.signals))
+    spec.rhs(0.0, xp.copy(), ref.copy(), vp, ap, gp, kp, xc.copy(), cmd, dxc, sig)
+    jc, dsig = np.zeros((CMD_ROWS + len(spec.states), z.shape[0])), np.zeros((len(spec.signals), z.shape[0]))
+    jacobian(0.0, xp.copy(), ref.copy(), vp, ap, gp, kp, xc.copy(), sig, jc, dsig)
+    wrong = mismatched(jc, ("tau1", "tau2", *spec.states), (*PLANT_STATES, *spec.states), outputs, z)
+    _require(not wrong, spec, f"jacobian differs from central differences of rhs at the standard state: "
+             f"{'; '.join(wrong)}")
 
 
 def lookup_check(spec: ControllerSpec) -> None:

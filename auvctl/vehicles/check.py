@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from auvctl.core.partials import mismatched
 from auvctl.core.strict import StrictModel
 from auvctl.core.strict_json import dumps
 from auvctl.physics.kinematics import planar_kinematics
 from auvctl.physics.lumped import PLANT_STATES, ActuatorParams, VehicleParams
-from auvctl.vehicles.base import Mismatch, VehicleSpec
+from auvctl.vehicles.base import PLANT_JACOBIAN_COLUMNS, Mismatch, VehicleSpec
 
 
 class VehicleCheckError(ValueError):
@@ -30,7 +31,8 @@ def check_vehicle(spec: VehicleSpec) -> None:
     Checks: a plain name and a version; default parameters construct and pack to finite numbers;
     ``nominal`` gives the lumped model's ``VehicleParams``; no mismatch leaves the parameters as
     they are; the right-hand side writes a finite derivative of every plant state, deterministically,
-    with the kinematics of eq. (1) (x' = u cos psi - v sin psi, y' = u sin psi + v cos psi, psi' = r).
+    with the kinematics of eq. (1) (x' = u cos psi - v sin psi, y' = u sin psi + v cos psi, psi' = r); a
+    ``jacobian``, where given, matches central differences of it.
     """
     _require(isinstance(spec, VehicleSpec), spec, "is not a VehicleSpec")
     _require(bool(spec.name) and ":" not in spec.name and spec.name.strip() == spec.name, spec, "needs a plain name")
@@ -60,3 +62,16 @@ def check_vehicle(spec: VehicleSpec) -> None:
     planar_kinematics(xp, kinematics)
     _require(bool(np.allclose(outputs[0][:3], kinematics, rtol=1e-12, atol=0.0)), spec,
              f"x', y', psi' are {outputs[0][:3].tolist()}, not the kinematics of eq. (1) {kinematics.tolist()}")
+    if spec.jacobian is not None:  # (a wrong one costs steps, not accuracy: the integrator is a W-method)
+        inputs = np.array([*xp, 2.0, 0.5, 0.1, 0.05])
+
+        def derivative(z: np.ndarray) -> np.ndarray:
+            dz = np.zeros(len(PLANT_STATES))
+            spec.rhs(z[:len(PLANT_STATES)].copy(), z[-4], z[-3], z[-2], z[-1], vp, ap, dz)
+            return dz
+
+        jp = np.zeros((len(PLANT_STATES), len(PLANT_JACOBIAN_COLUMNS)))
+        spec.jacobian(xp.copy(), 2.0, 0.5, 0.1, 0.05, vp, ap, jp)
+        wrong = mismatched(jp, PLANT_STATES, PLANT_JACOBIAN_COLUMNS, derivative, inputs)
+        _require(not wrong, spec, f"jacobian differs from central differences of rhs at the standard state: "
+                 f"{'; '.join(wrong)}")

@@ -6,15 +6,19 @@ steps as it does on the differenced one."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 import auvctl
 from auvctl.controllers import get_controller, list_controllers
+from auvctl.controllers.check import ControllerCheckError, check_controller
 from auvctl.engine.bind import bind
 from auvctl.engine.closed_loop import closed_loop_jacobian
 from auvctl.engine.loop import ClosedLoop
-from auvctl.vehicles import list_vehicles
+from auvctl.vehicles import get_vehicle, list_vehicles
+from auvctl.vehicles.check import VehicleCheckError, check_vehicle
 from tests.paths import SCENARIOS
 
 CASE1, CASE2 = SCENARIOS / "paper_case1.yaml", SCENARIOS / "paper_case2.yaml"
@@ -100,3 +104,30 @@ def test_rosenbrock_on_the_jacobian_by_hand_steps_as_on_the_differenced_one(path
     assert auto.stats["n_rhs"] < 0.4 * fd.stats["n_rhs"]  # 2 evaluations a Jacobian, not one per column group
     assert abs(auto.stats["n_steps"] - fd.stats["n_steps"]) <= 0.01 * fd.stats["n_steps"]
     np.testing.assert_allclose(auto["errors/pos_err"], fd["errors/pos_err"], atol=1e-3)
+
+
+def test_check_controller_refuses_a_jacobian_that_is_not_its_rhs_partials():
+    """A plugin's partials are checked where its spec is (``check_controller``, run at lookup too): one entry
+    off is named with both values; the shipped ones pass."""
+    spec = get_controller("neso_backstepping")
+
+    def off_by_one(t, xp, ref, vp, ap, gp, kp, xc, sig, jc, dsig):
+        spec.jacobian(t, xp, ref, vp, ap, gp, kp, xc, sig, jc, dsig)
+        jc[0, 3] += 1.0  # d tau1/d u
+
+    with pytest.raises(ControllerCheckError, match=r"jacobian differs .* d tau1/d u: \S+ by hand, \S+ differenced"):
+        check_controller(dataclasses.replace(spec, jacobian=off_by_one), compiled=False)
+    for name in ("neso_backstepping", "no_neso"):
+        check_controller(get_controller(name), compiled=False)
+
+
+def test_check_vehicle_refuses_a_jacobian_that_is_not_its_rhs_partials():
+    vehicle = get_vehicle("paper")
+
+    def dropped(xp, tau1, tau2, d1, d2, vp, ap, jp):
+        vehicle.jacobian(xp, tau1, tau2, d1, d2, vp, ap, jp)
+        jp[5, 3] = 0.0  # d r'/d u dropped
+
+    with pytest.raises(VehicleCheckError, match=r"d r/d u: \S+ by hand, \S+ differenced"):
+        check_vehicle(dataclasses.replace(vehicle, jacobian=dropped))
+    check_vehicle(vehicle)
