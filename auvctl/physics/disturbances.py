@@ -168,13 +168,7 @@ def disturbance_eval(t: float, xp: np.ndarray, table: np.ndarray, vp: np.ndarray
             if table[i, 0] == SURGE:
                 d = table[i, 2] * vp[M1] * (-vp[XU] * u + vp[A23] * v * r)  # Case 1, d1
             else:
-                if table[i, 3] == COUPLING_A23:
-                    a_uv = vp[A23]
-                elif table[i, 3] == COUPLING_A12:
-                    a_uv = vp[A12]
-                else:
-                    a_uv = math.nan
-                d = table[i, 2] * vp[M3] * (-vp[NR] * r + a_uv * u * v)  # Case 1, d2
+                d = table[i, 2] * vp[M3] * (-vp[NR] * r + uv_coupling(table[i, 3], vp) * u * v)  # Case 1, d2
         elif kind == NO_TERM:
             continue
         else:
@@ -204,12 +198,17 @@ def disturbance_jacobian(t: float, xp: np.ndarray, table: np.ndarray, vp: np.nda
             dd[0, 4] += fraction * vp[M1] * vp[A23] * r
             dd[0, 5] += fraction * vp[M1] * vp[A23] * v
         elif table[i, 0] == YAW:  # fraction M3 (-Nr r + a u v)
-            if table[i, 3] == COUPLING_A23:
-                a_uv = vp[A23]
-            elif table[i, 3] == COUPLING_A12:
-                a_uv = vp[A12]
-            else:
-                a_uv = math.nan
+            a_uv = uv_coupling(table[i, 3], vp)
             dd[1, 3] += fraction * vp[M3] * a_uv * v
             dd[1, 4] += fraction * vp[M3] * a_uv * u
             dd[1, 5] += -fraction * vp[M3] * vp[NR]
+
+
+def uv_coupling(code: float, vp: np.ndarray) -> float:
+    """The u v coefficient a yaw model-uncertainty term names by ``code`` (``COUPLINGS``): the model's a23 or a12;
+    NaN for an unknown code (the run then fails as non-finite)."""
+    if code == COUPLING_A23:
+        return vp[A23]
+    if code == COUPLING_A12:
+        return vp[A12]
+    return math.nan

@@ -102,12 +102,12 @@ def test_error_hints_list_every_term_type():
 
 
 def compiled_disturbance_eval():
-    """disturbance_eval compiled as the engine compiles its callees: nopython, without reference counting."""
-    numba = pytest.importorskip("numba")
-    from numba.core.cpu import CPUTargetOptions
+    """disturbance_eval compiled as the engine compiles it (``auvctl.engine.bind``: nopython, its callees alike)."""
+    pytest.importorskip("numba")
+    from auvctl.engine.bind import Bindings, bind
+    from auvctl.engine.closed_loop import unbound
 
-    options = {"_nrt": False} if hasattr(CPUTargetOptions, "_nrt") else {}
-    return numba.njit(**options)(disturbance_eval)
+    return bind(disturbance_eval, Bindings("none", unbound, "none", unbound), compiled=True)
 
 
 @pytest.mark.parametrize("compiled", [False, True])
