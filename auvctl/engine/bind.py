@@ -36,9 +36,9 @@ from auvctl.engine.closed_loop import (
     closed_loop_jacobian,
     closed_loop_rhs,
     controller_eval,
-    no_controller_jacobian,
-    no_plant_jacobian,
+    differenced,
     plant_arrays,
+    unbound,
 )
 from auvctl.engine.kernels.record import record_run
 from auvctl.engine.kernels.rk4 import rk4_run
@@ -62,7 +62,8 @@ _SHARED: dict[bool, dict] = {}  # compiled -> the pair-independent copies by (id
 @dataclass(frozen=True)
 class Bindings:
     """The functions a closed loop is built from: the controller's and the plant's right-hand sides, and their
-    Jacobians where they give them (None: ``closed_loop_jacobian`` is bound to stubs and the kernels difference)."""
+    Jacobians where they give them (where either side gives none, a kernel takes ``differenced`` in place of
+    ``closed_loop_jacobian``, compiled once for every such pair, and differences the closed loop)."""
 
     controller_name: str
     controller_rhs: Callable
@@ -83,8 +84,7 @@ class Bindings:
 
     def globals(self) -> dict[str, Callable]:
         """The global names the closed loop calls, and what they are bound to."""
-        jacobians = ((self.controller_jacobian, self.plant_jacobian) if self.analytic
-                     else (no_controller_jacobian, no_plant_jacobian))
+        jacobians = (self.controller_jacobian, self.plant_jacobian) if self.analytic else (unbound, unbound)
         return dict(zip(BOUND_NAMES, (self.controller_rhs, self.plant_rhs, *jacobians), strict=True))
 
 
@@ -188,6 +188,7 @@ def loop_signature(fn: Kernel, params: Params) -> Any:
     signatures = {
         closed_loop_rhs: pair(f8, vec, i8, params_t, work_t, vec),
         closed_loop_jacobian: nb_types.void(f8, vec, i8, params_t, work_t, mat, jw_t),
+        differenced: nb_types.void(f8, vec, i8, params_t, work_t, mat, jw_t),
         controller_eval: nb_types.void(f8, vec, i8, params_t, work_t, vec),
         plant_arrays: pair(f8, vec, f8, f8, *plant_t, vec),
     }
@@ -317,8 +318,11 @@ def bind(fn: Kernel, bindings: Bindings, compiled: bool) -> Callable:
         if fn in KERNEL_LOOPS:
             kernel_tag, kernel_memo = _memo(None, compiled)
             kernel = _copy(fn, {}, compiled, kernel_tag, kernel_memo, role="entry") if compiled else fn
-            sources = KERNEL_LOOPS[fn]
-            loops = tuple(_copy(f, bindings.globals(), compiled, tag, memo, role="first_class") for f in sources)
+            sources = tuple(differenced if f is closed_loop_jacobian and not bindings.analytic else f
+                            for f in KERNEL_LOOPS[fn])
+            loops = tuple(_copy(f, {}, compiled, _shared_tag(f, compiled), _SHARED.setdefault(compiled, {}),
+                                role="first_class") if f is differenced
+                          else _copy(f, bindings.globals(), compiled, tag, memo, role="first_class") for f in sources)
             _BOUND[key] = BoundKernel(kernel, loops, sources, compiled)
         else:
             _BOUND[key] = _copy(fn, bindings.globals(), compiled, tag, memo, role="entry")

@@ -83,25 +83,18 @@ def unbound(*args: object) -> None:
     raise RuntimeError("call a copy of the closed loop bound by auvctl.engine.bind.bind")
 
 
-def no_controller_jacobian(
-    t: float, xp: np.ndarray, ref: np.ndarray, vp: np.ndarray, ap: np.ndarray, gp: np.ndarray, kp: np.ndarray,
-    xc: np.ndarray, sig: np.ndarray, jc: np.ndarray, dsig: np.ndarray,
+def differenced(
+    t: float, X: np.ndarray, k: int, params: Params, work: Work, J: np.ndarray, jw: JacobianWork,
 ) -> None:
-    """``CONTROLLER_JAC`` of a controller that gives none (the kernels difference the closed loop instead)."""
-    raise RuntimeError("this controller gives no Jacobian: the integrator differences the closed loop")
-
-
-def no_plant_jacobian(
-    xp: np.ndarray, tau1: float, tau2: float, d1: float, d2: float, vp: np.ndarray, ap: np.ndarray, jp: np.ndarray,
-) -> None:
-    """``PLANT_JAC`` of a vehicle that gives none (the kernels difference the closed loop instead)."""
-    raise RuntimeError("this vehicle gives no Jacobian: the integrator differences the closed loop")
+    """What a kernel takes as the closed loop's Jacobian where the controller or the vehicle gives none: never
+    called (the kernel differences the closed loop instead), compiled once for every such pair."""
+    raise RuntimeError("this pair gives no Jacobian: the integrator differences the closed loop")
 
 
 CONTROLLER_RHS: ControllerRhs = unbound  # the controller's right-hand side, set per controller by bind
 PLANT_RHS: PlantRhs = unbound  # the plant vehicle's right-hand side, set per vehicle by bind
-CONTROLLER_JAC: ControllerJacobian = unbound  # the controller's Jacobian (or no_controller_jacobian), set by bind
-PLANT_JAC: PlantJacobian = unbound  # the plant vehicle's Jacobian (or no_plant_jacobian), set by bind
+CONTROLLER_JAC: ControllerJacobian = unbound  # the controller's Jacobian, set by bind where both sides give one
+PLANT_JAC: PlantJacobian = unbound  # the plant vehicle's Jacobian, likewise
 
 
 def closed_loop_rhs(t: float, X: np.ndarray, k: int, params: Params, work: Work, dX: np.ndarray) -> tuple[float, float]:

@@ -12,8 +12,7 @@ from auvctl.engine.bind import KERNEL_LOOPS, Bindings, bind, first_class_dispatc
 from auvctl.engine.closed_loop import (
     closed_loop_jacobian,
     closed_loop_rhs,
-    no_controller_jacobian,
-    no_plant_jacobian,
+    differenced,
 )
 from auvctl.engine.kernels.record import record_run
 from auvctl.engine.kernels.rk4 import rk4_run
@@ -120,12 +119,18 @@ def test_the_reference_is_the_kernel_itself_with_the_python_closed_loop(bindings
     assert jac.__globals__["CONTROLLER_JAC"] is bindings.controller_jacobian
 
 
-def test_a_pair_that_gives_no_jacobian_binds_the_stubs(smc_bindings):
-    """smc gives none: its closed loop's Jacobian is bound to stubs that raise (the kernel differences instead)."""
+def test_a_pair_that_gives_no_jacobian_takes_one_shared_stub(bindings, smc_bindings):
+    """smc gives none: the kernel takes ``differenced`` in place of the closed loop's Jacobian (it differences),
+    one compiled copy for every such pair, so no pair compiles a Jacobian it never calls."""
+    assert not smc_bindings.analytic and bindings.analytic
     _, jac = bind(ros_run, smc_bindings, compiled=False).loops
-    assert not smc_bindings.analytic
-    assert jac.__globals__["CONTROLLER_JAC"] is no_controller_jacobian
-    assert jac.__globals__["PLANT_JAC"] is no_plant_jacobian
+    assert jac.__code__ is differenced.__code__
+    los_pid = get_controller("los_pid")
+    other = Bindings(los_pid.name, los_pid.rhs, "paper", get_vehicle("paper").rhs, los_pid.jacobian,
+                     get_vehicle("paper").jacobian)
+    one, two = (bind(ros_run, b, compiled=True).loops[1] for b in (smc_bindings, other))
+    assert one is two and "__first_class_shared_" in one.py_func.__qualname__
+    assert bind(ros_run, bindings, compiled=True).loops[1] is not one
 
 
 def test_a_second_pair_reuses_the_compiled_kernel(bindings, smc_bindings):
