@@ -101,7 +101,7 @@ def test_rosenbrock_on_the_jacobian_by_hand_steps_as_on_the_differenced_one(path
         runs[how] = auvctl.simulate(sc)
         assert runs[how].ok
     auto, fd = runs["auto"], runs["finite_difference"]
-    assert auto.stats["n_rhs"] < 0.4 * fd.stats["n_rhs"]  # 2 evaluations a Jacobian, not one per column group
+    assert auto.stats["n_rhs"] < 0.4 * fd.stats["n_rhs"]  # 1 evaluation a Jacobian (f_t), not one per column group
     assert abs(auto.stats["n_steps"] - fd.stats["n_steps"]) <= 0.01 * fd.stats["n_steps"]
     np.testing.assert_allclose(auto["errors/pos_err"], fd["errors/pos_err"], atol=1e-3)
 
