@@ -178,7 +178,9 @@ def test_an_overlay_writes_what_it_reads(tmp_path):
 
 
 def test_an_old_manifest_line_reads_and_comes_back_with_its_schema():
-    path = ROOT / "results" / "sweeps" / "paper_case2_robustness.manifest.jsonl"
+    """tests/data/manifest_schema0.jsonl: the first line of results/sweeps' manifest as committed before the
+    schema field (version 0; copied here from commit 5c4963b, since results/ is regenerated in the new shape)."""
+    path = ROOT / "tests" / "data" / "manifest_schema0.jsonl"
     old = json.loads(path.read_text().splitlines()[0])  # written before the schema field (version 0)
     assert "schema" not in old
     row = ManifestRow.from_row(old)
