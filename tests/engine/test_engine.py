@@ -267,7 +267,7 @@ def test_segments_hold_exactly_the_log_samples_of_their_interval(interval):
     assert np.array_equal(np.concatenate([s.log_index for s in segs]), np.arange(len(t_log)))
 
 
-@pytest.mark.parametrize("controller", ["neso_backstepping", "smc"])
+@pytest.mark.parametrize("controller", ["neso_backstepping", "smc", "los_pid"])
 @pytest.mark.parametrize("sensors", [[], ["sensors.position=0.5", "sensors.heading=0.05"]])
 def test_the_logged_guidance_is_of_the_true_state(controller, sensors):
     """errors/ and guidance/ are the guidance on the plant's true state, whether the recorder takes them from the

@@ -186,7 +186,8 @@ def test_case2_on_kept_jacobians_tracks_as_on_new_ones():
     """Case 2's first 100 s (two trajectory joins) with one differenced Jacobian for up to 20 steps (jacobian_age
     20, hold 1.2), against a new one and LU every step (the default rule): far fewer Jacobians than steps, fewer
     evaluations, and the path and the tracking error within the accuracy rule's 1 mm of it. (On the Jacobian by
-    hand, one evaluation each (its time derivative), keeping one saves nothing: 5989 evaluations kept against 5578 new, measured.)"""
+    hand, one evaluation each, its time derivative, keeping one saves nothing: 5989 evaluations kept against 5578
+    new, measured.)"""
     def run(extra: list[str]):
         return auvctl.simulate(auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", [
             "duration=100", "integrator.jacobian=finite_difference", *extra]))

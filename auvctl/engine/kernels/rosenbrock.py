@@ -272,7 +272,7 @@ def jacobian(
     params: Params, work: Work,
 ) -> None:
     """J = df/dx by forward differences about (t, x), where f(t, x) = f0: the dense reference of
-    ``grouped_jacobian`` and of the closed loop's Jacobian by hand (tests/engine)."""
+    ``grouped_jacobian`` (tests/engine/test_sparsity.py)."""
     n = x.shape[0]
     for j in range(n):
         dj = 1.4901161193847656e-08 * max(abs(x[j]), 1e-5)  # sqrt(machine epsilon) scaled
