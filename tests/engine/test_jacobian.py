@@ -35,19 +35,32 @@ VARIANTS = {  # scenario, overrides: each changes a term of the law, the observe
 }
 
 
-def central_jacobian(loop: ClosedLoop, t: float, x: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-    """The closed loop's Jacobian by central differences, and each entry's error scale (the step's effect)."""
+STEPS = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8)  # relative steps of the reference differences (see central_jacobians)
+
+
+def central_jacobians(loop: ClosedLoop, t: float, x: np.ndarray, k: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The closed loop's Jacobian by central differences at steps h and h/2, Richardson-extrapolated (error
+    O(h^4)), for each relative step h of ``STEPS``, with each entry's rounding scale. No one step serves every
+    entry on the run's own states: the observer's tanh (slope g kth = 4000) curves within 1e-4 m of a position
+    (at 200 m it wants a step of 1e-8 of it), while the command filters' rates cancel terms of hundreds, so their
+    rounding swamps steps below 1e-5 there."""
     n = loop.n_states
-    J, scale = np.zeros((n, n)), np.zeros((n, n))
-    for j in range(n):
-        h = 1e-6 * max(abs(x[j]), 1e-2)
-        up, down = x.copy(), x.copy()
-        up[j] += h
-        down[j] -= h
-        fu, fd = loop.rhs(t, up, k), loop.rhs(t, down, k)
-        J[:, j] = (fu - fd) / (2.0 * h)
-        scale[:, j] = (np.abs(fu) + np.abs(fd)) / h
-    return J, scale
+    out = []
+    for rel in STEPS:
+        J, scale = np.zeros((n, n)), np.zeros((n, n))
+        for j in range(n):
+            h = rel * max(abs(x[j]), 1e-2)
+            d = []
+            for step in (h, h / 2.0):
+                up, down = x.copy(), x.copy()
+                up[j] += step
+                down[j] -= step
+                fu, fd = loop.rhs(t, up, k), loop.rhs(t, down, k)
+                d.append((fu - fd) / (2.0 * step))
+                scale[:, j] = np.maximum(scale[:, j], (np.abs(fu) + np.abs(fd)) / step)
+            J[:, j] = (4.0 * d[1] - d[0]) / 3.0
+        out.append((J, scale))
+    return out
 
 
 def analytic_jacobian(loop: ClosedLoop, t: float, x: np.ndarray, k: int) -> np.ndarray:
@@ -63,9 +76,24 @@ def test_the_paper_vehicles_controllers_give_their_jacobians():
     assert {("neso_backstepping", "paper"), ("no_neso", "paper")} <= set(ANALYTIC)
 
 
+def visited_states(loop: ClosedLoop, rng: np.random.Generator) -> list[tuple[float, np.ndarray, int]]:
+    """(t, state, piece) at samples of the run itself (compiled): 4 at random and, where the run has them, 2 with each
+    command inside its limit (far from the run, the random states below saturate nearly always)."""
+    sc = loop.scenario.model_copy(update={"integrator": loop.scenario.integrator.model_copy(update={"compiled": True})})
+    r = auvctl.simulate(sc)
+    assert r.ok
+    X = np.column_stack([r.signals["plant" if name in r.signals["plant"] else "controller"][name]
+                         for name in loop.state_names])
+    picks = list(rng.integers(1, len(r.time), 4))
+    for command, limit in (("tau1", sc.actuator.tau1_max), ("tau2", sc.actuator.tau2_max)):
+        inside = np.flatnonzero(np.abs(r[f"inputs/{command}"]) <= limit)
+        picks += list(rng.choice(inside[inside > 0], min(2, len(inside)), replace=False)) if len(inside) else []
+    return [(float(r.time[i]), X[i].copy(), loop.trajectory.piece_index(float(r.time[i]))) for i in picks]
+
+
 @pytest.mark.parametrize("variant", VARIANTS)
 @pytest.mark.parametrize(("controller", "vehicle"), ANALYTIC)
-def test_the_jacobian_by_hand_is_the_closed_loops_at_random_states(controller, vehicle, variant):
+def test_the_jacobian_by_hand_is_the_closed_loops_at_random_and_visited_states(controller, vehicle, variant):
     path, overrides = VARIANTS[variant]
     options = get_controller(controller).options.model_fields
     if any(o.startswith("controller.options.") and o.split(".")[2].split("=")[0] not in options for o in overrides):
@@ -76,19 +104,27 @@ def test_the_jacobian_by_hand_is_the_closed_loops_at_random_states(controller, v
     rng = np.random.default_rng(2027)
     x0 = loop.initial_state()
     n_pieces = len(loop.trajectory.breakpoints) - 1
-    saturated = 0
+    states = []
     for trial in range(16):
         scale = 0.3 if trial < 8 else 10.0  # far states saturate the commands (eqs. 19-23) and floor u, u_d
         x = x0 + rng.normal(0.0, scale, loop.n_states) * (1.0 + np.abs(x0))
-        t = float(rng.uniform(0.0, loop.t_end))
-        k = int(rng.integers(0, max(n_pieces, 1)))
-        J_fd, err = central_jacobian(loop, t, x, k)
+        states.append((float(rng.uniform(0.0, loop.t_end)), x, int(rng.integers(0, max(n_pieces, 1)))))
+    states += visited_states(loop, rng)
+    limits = (sc.actuator.tau1_max, sc.actuator.tau2_max)
+    saturated, inside = np.zeros(2, int), np.zeros(2, int)
+    for t, x, k in states:
+        references = central_jacobians(loop, t, x, k)
         J = analytic_jacobian(loop, t, x, k)
-        saturated += abs(loop.work.cmd[0]) > sc.actuator.tau1_max or abs(loop.work.cmd[1]) > sc.actuator.tau2_max
-        bad = np.abs(J - J_fd) > 1e-6 * (1.0 + np.abs(J_fd)) + 1e-12 * err  # truncation, rounding
+        over = np.abs(loop.work.cmd) > limits
+        saturated += over
+        inside += ~over
+        # an entry is right where the differences agree with it at one step at least (truncation, rounding)
+        bad = np.all([np.abs(J - J_fd) > 1e-6 * (1.0 + np.abs(J_fd)) + 1e-12 * err for J_fd, err in references],
+                     axis=0)
+        J_fd = references[1][0]
         assert not bad.any(), [(loop.state_names[i], loop.state_names[j], J[i, j], J_fd[i, j])
                                for i, j in np.argwhere(bad)][:8]
-    assert saturated > 0  # the saturated branches were met
+    assert saturated.all() and inside.all(), (saturated, inside)  # both sides of both saturations were met
 
 
 @pytest.mark.parametrize(("path", "overrides"), [(CASE2, []), (CASE1, ["sensors.position=0.2"])])
