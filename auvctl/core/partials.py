@@ -7,27 +7,41 @@ from collections.abc import Callable
 
 import numpy as np
 
-STEP = 1e-6  # relative step of a central difference: its truncation error ~1e-12, its rounding ~1e-10 relative
-RTOL = 1e-5  # a partial by hand within this of the differenced one, relative to 1 + |differenced|
+STEP = 1e-6  # relative step of the first central difference: truncation ~1e-12, rounding ~1e-10 relative
+RETRY_STEPS = (1e-4, 1e-8, 1e-3, 1e-5, 1e-7)  # for the entries it disagrees on, Richardson-extrapolated: a stiff
+# term (an observer's tanh of slope 4000) curves within the first step, a cancelling one rounds below it
+RTOL = 1e-5  # a partial by hand within this of a differenced one, relative to 1 + |differenced|
 
 
-def central_differences(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray) -> np.ndarray:
-    """df/dx at x by central differences, column j with step ``STEP`` max(|x_j|, 1)."""
-    columns = []
-    for j in range(x.shape[0]):
-        h = STEP * max(abs(float(x[j])), 1.0)
+def central_differences(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray, rel: float = STEP,
+                        columns: list[int] | None = None) -> np.ndarray:
+    """df/dx at x by central differences, column j with step ``rel`` max(|x_j|, 1) (only ``columns``, where
+    given; the others NaN)."""
+    out = np.full((f(x).shape[0], x.shape[0]), np.nan)
+    for j in range(x.shape[0]) if columns is None else columns:
+        h = rel * max(abs(float(x[j])), 1.0)
         up, down = x.copy(), x.copy()
         up[j] += h
         down[j] -= h
-        columns.append((f(up) - f(down)) / (2.0 * h))
-    return np.column_stack(columns)
+        out[:, j] = (f(up) - f(down)) / (2.0 * h)
+    return out
 
 
 def mismatched(by_hand: np.ndarray, rows: tuple[str, ...], columns: tuple[str, ...],
                f: Callable[[np.ndarray], np.ndarray], x: np.ndarray, limit: int = 4) -> list[str]:
-    """The entries of ``by_hand`` (rows x columns, named) that differ from ``central_differences(f, x)`` by
-    more than ``RTOL``, as 'd row/d column: a by hand, b differenced' (at most ``limit``)."""
-    reference = central_differences(f, x)
-    bad = np.argwhere(~(np.abs(by_hand - reference) <= RTOL * (1.0 + np.abs(reference))))
-    return [f"d {rows[i]}/d {columns[j]}: {by_hand[i, j]:.6g} by hand, {reference[i, j]:.6g} differenced"
-            for i, j in bad[:limit]]
+    """The entries of ``by_hand`` (rows x columns, named) that differ by more than ``RTOL`` from central
+    differences of ``f`` at x at every step tried (``STEP``, then ``RETRY_STEPS`` extrapolated for the entries
+    still off), as 'd row/d column: a by hand, b differenced' (at most ``limit``)."""
+    def off(reference: np.ndarray) -> np.ndarray:
+        return ~(np.abs(by_hand - reference) <= RTOL * (1.0 + np.abs(reference)))
+
+    first = central_differences(f, x)
+    bad = off(first)
+    for rel in RETRY_STEPS:
+        if not bad.any():
+            break
+        cols = sorted({int(j) for j in np.argwhere(bad)[:, 1]})
+        coarse, fine = central_differences(f, x, rel, cols), central_differences(f, x, rel / 2.0, cols)
+        bad &= off((4.0 * fine - coarse) / 3.0)  # Richardson: O(h^4)
+    return [f"d {rows[i]}/d {columns[j]}: {by_hand[i, j]:.6g} by hand, {first[i, j]:.6g} differenced"
+            for i, j in np.argwhere(bad)[:limit]]
