@@ -80,7 +80,7 @@ def check_controller(spec: ControllerSpec, *, compiled: bool = True) -> None:
         outputs.append(np.concatenate([cmd, dxc, sig]))
     _require(bool(np.array_equal(outputs[0], outputs[1])), spec, "rhs is not deterministic")
     if spec.jacobian is not None:
-        _check_jacobian(spec, (vp, ap, gp, kp), xp, ref, xc)
+        _check_jacobian(spec, (vp, ap, gp, kp), xp, ref, xc, sig)
     if not compiled:
         return
     numba_out = _compiled_outputs(spec, (0.0, xp, ref, vp, ap, gp, kp, xc))
@@ -90,9 +90,11 @@ def check_controller(spec: ControllerSpec, *, compiled: bool = True) -> None:
              "(a global changed after compiling? numba freezes globals at compile time)")
 
 
-def _check_jacobian(spec: ControllerSpec, packed: tuple, xp: np.ndarray, ref: np.ndarray, xc: np.ndarray) -> None:
-    """``spec.jacobian`` against central differences of ``spec.rhs`` at the standard state. (A wrong one cannot
-    move a result beyond the tolerances, the integrator being a W-method, but costs steps: checked here.)"""
+def _check_jacobian(spec: ControllerSpec, packed: tuple, xp: np.ndarray, ref: np.ndarray, xc: np.ndarray,
+                    sig: np.ndarray) -> None:
+    """``spec.jacobian`` against central differences of ``spec.rhs`` at the standard state, where ``rhs`` wrote
+    the signals ``sig``. (A wrong one cannot move a result beyond the tolerances, the integrator being a
+    W-method, but costs steps: checked here.)"""
     from auvctl.core.partials import mismatched
     from auvctl.physics.lumped import PLANT_STATES
 
@@ -107,8 +109,6 @@ def _check_jacobian(spec: ControllerSpec, packed: tuple, xp: np.ndarray, ref: np
         return np.concatenate([cmd, dxc])
 
     z = np.concatenate([xp, xc])
-    cmd, dxc, sig = np.zeros(2), np.zeros(len(spec.states)), np.zeros(len(spec.signals))
-    spec.rhs(0.0, xp.copy(), ref.copy(), vp, ap, gp, kp, xc.copy(), cmd, dxc, sig)
     jc, dsig = np.zeros((CMD_ROWS + len(spec.states), z.shape[0])), np.zeros((len(spec.signals), z.shape[0]))
     jacobian(0.0, xp.copy(), ref.copy(), vp, ap, gp, kp, xc.copy(), sig, jc, dsig)
     wrong = mismatched(jc, ("tau1", "tau2", *spec.states), (*PLANT_STATES, *spec.states), outputs, z)

@@ -17,13 +17,17 @@ def central_differences(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray, re
                         columns: list[int] | None = None) -> np.ndarray:
     """df/dx at x by central differences, column j with step ``rel`` max(|x_j|, 1) (only ``columns``, where
     given; the others NaN)."""
-    out = np.full((f(x).shape[0], x.shape[0]), np.nan)
+    out: np.ndarray | None = None
     for j in range(x.shape[0]) if columns is None else columns:
         h = rel * max(abs(float(x[j])), 1.0)
         up, down = x.copy(), x.copy()
         up[j] += h
         down[j] -= h
-        out[:, j] = (f(up) - f(down)) / (2.0 * h)
+        d = (f(up) - f(down)) / (2.0 * h)
+        if out is None:
+            out = np.full((d.shape[0], x.shape[0]), np.nan)
+        out[:, j] = d
+    assert out is not None, "no column to difference"
     return out
 
 

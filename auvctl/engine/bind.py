@@ -262,13 +262,15 @@ def _shared_tag(fn: types.FunctionType, compiled: bool) -> str:
     return f"shared_{source_hash([fn], {})}" if compiled else "shared"
 
 
-def _copy_callee(fn: Callable, bound: dict[str, Callable], compiled: bool, tag: str, memo: dict) -> Callable:
-    """The copy of a callee: a pair-independent function (``pair_independent``) once for every pair and kernel,
-    under its own tag (one compile, one cache entry: the physics the closed loop, the controller and the
-    recorder share, a controller's law on any plant, a plant under any controller), else the pair's own."""
+def _copy_callee(fn: Callable, bound: dict[str, Callable], compiled: bool, tag: str, memo: dict,
+                 role: str = "callee") -> Callable:
+    """The copy of a callee (or, ``role``, of a kernel's first-class argument): a pair-independent function
+    (``pair_independent``) once for every pair and kernel, under its own tag (one compile, one cache entry: the
+    physics the closed loop, the controller and the recorder share, a controller's law on any plant, a plant under
+    any controller, the ``differenced`` stub), else the pair's own."""
     if isinstance(fn, types.FunctionType) and pair_independent(fn):
-        return _copy(fn, {}, compiled, _shared_tag(fn, compiled), _SHARED.setdefault(compiled, {}))
-    return _copy(fn, bound, compiled, tag, memo)
+        return _copy(fn, {}, compiled, _shared_tag(fn, compiled), _SHARED.setdefault(compiled, {}), role=role)
+    return _copy(fn, bound, compiled, tag, memo, role=role)
 
 
 def _memo(bindings: Bindings | None, compiled: bool) -> tuple[str, dict]:
@@ -320,9 +322,7 @@ def bind(fn: Kernel, bindings: Bindings, compiled: bool) -> Callable:
             kernel = _copy(fn, {}, compiled, kernel_tag, kernel_memo, role="entry") if compiled else fn
             sources = tuple(differenced if f is closed_loop_jacobian and not bindings.analytic else f
                             for f in KERNEL_LOOPS[fn])
-            loops = tuple(_copy(f, {}, compiled, _shared_tag(f, compiled), _SHARED.setdefault(compiled, {}),
-                                role="first_class") if f is differenced
-                          else _copy(f, bindings.globals(), compiled, tag, memo, role="first_class") for f in sources)
+            loops = tuple(_copy_callee(f, bindings.globals(), compiled, tag, memo, role="first_class") for f in sources)
             _BOUND[key] = BoundKernel(kernel, loops, sources, compiled)
         else:
             _BOUND[key] = _copy(fn, bindings.globals(), compiled, tag, memo, role="entry")

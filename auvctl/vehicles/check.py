@@ -50,10 +50,11 @@ def check_vehicle(spec: VehicleSpec) -> None:
     ap = ActuatorParams().to_array()
     # moving at 1 m/s, heading 0.3 rad, turning, both actuators away from zero
     xp = np.array([1.0, -2.0, 0.3, 1.0, 0.05, 0.02, 5.0, 0.4])
+    inputs = (2.0, 0.5, 0.1, 0.05)  # tau1, tau2, d1, d2
     outputs = []
     for _ in range(2):
         dxp = np.full(len(PLANT_STATES), np.nan)
-        spec.rhs(xp.copy(), 2.0, 0.5, 0.1, 0.05, vp, ap, dxp)
+        spec.rhs(xp.copy(), *inputs, vp, ap, dxp)
         bad = [PLANT_STATES[i] for i in np.flatnonzero(~np.isfinite(dxp))]
         _require(not bad, spec, f"rhs did not write finite derivatives of {bad}")
         outputs.append(dxp)
@@ -63,7 +64,6 @@ def check_vehicle(spec: VehicleSpec) -> None:
     _require(bool(np.allclose(outputs[0][:3], kinematics, rtol=1e-12, atol=0.0)), spec,
              f"x', y', psi' are {outputs[0][:3].tolist()}, not the kinematics of eq. (1) {kinematics.tolist()}")
     if spec.jacobian is not None:  # (a wrong one costs steps, not accuracy: the integrator is a W-method)
-        inputs = np.array([*xp, 2.0, 0.5, 0.1, 0.05])
 
         def derivative(z: np.ndarray) -> np.ndarray:
             dz = np.zeros(len(PLANT_STATES))
@@ -71,7 +71,7 @@ def check_vehicle(spec: VehicleSpec) -> None:
             return dz
 
         jp = np.zeros((len(PLANT_STATES), len(PLANT_JACOBIAN_COLUMNS)))
-        spec.jacobian(xp.copy(), 2.0, 0.5, 0.1, 0.05, vp, ap, jp)
-        wrong = mismatched(jp, PLANT_STATES, PLANT_JACOBIAN_COLUMNS, derivative, inputs)
+        spec.jacobian(xp.copy(), *inputs, vp, ap, jp)
+        wrong = mismatched(jp, PLANT_STATES, PLANT_JACOBIAN_COLUMNS, derivative, np.array([*xp, *inputs]))
         _require(not wrong, spec, f"jacobian differs from central differences of rhs at the standard state: "
                  f"{'; '.join(wrong)}")
