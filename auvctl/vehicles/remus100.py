@@ -31,9 +31,10 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from auvctl.core.strict import StrictModel
-from auvctl.physics.kinematics import planar_kinematics
+from auvctl.physics.kinematics import planar_kinematics, planar_kinematics_jacobian
 from auvctl.physics.lumped import ActuatorParams, VehicleParams
-from auvctl.vehicles.base import VehicleSpec
+from auvctl.physics.saturation import sat_slope
+from auvctl.vehicles.base import JP, VehicleSpec
 
 _P = "Prestero (2001) thesis"
 _MSS = "MSS VESSELS/remus100.m (rev. 2024-02-13)"
@@ -280,6 +281,124 @@ def remus100_rhs(
     dxp[7] = -ap[C2] * tau_r + min(max(tau2, -lim2), lim2)
 
 
+def remus100_jacobian(
+    xp: np.ndarray, tau1: float, tau2: float, d1: float, d2: float,
+    vp: np.ndarray, ap: np.ndarray, jp: np.ndarray,
+) -> None:
+    """The partials of ``remus100_rhs`` over the plant state, tau1, tau2, d1, d2 (``JP``) into ``jp`` (zeroed), term
+    by term of it: rows 3-5 first hold those of the forces X, Y, N, then M^-1 is applied. At a kink (a clip's
+    edge, |.| at 0, U = 0) the side the rhs's own comparison takes."""
+    planar_kinematics_jacobian(xp, jp)  # eq. (1)
+    u = xp[3]
+    v = xp[4]
+    r = xp[5]
+    T = xp[6]
+    tau_r = xp[7]
+
+    m = vp[MASS]
+    xud = vp[XUD]
+    yvd = vp[YVD]
+    yrd = vp[YRD]
+    ca = vp[CA_ON]
+    speed = math.sqrt(u * u + v * v)
+    du_speed = u / speed if speed > 0.0 else 0.0  # dU/du, dU/dv
+    dv_speed = v / speed if speed > 0.0 else 0.0
+    s_v = vp[SWAY_IN_SPEED]
+    us2 = u * u + s_v * v * v
+    fade = math.exp(-vp[FADE] * speed)
+    du_fade = -vp[FADE] * fade * du_speed
+    dv_fade = -vp[FADE] * fade * dv_speed
+    # the thrust clip: T, -T_max, or the forward limit max(T_max - T_max_slope U, 0)
+    t_lim = vp[T_MAX]
+    forward = t_lim - vp[T_SLOPE] * speed
+    upper = max(forward, 0.0)
+    dT_app = du_tapp = dv_tapp = 0.0
+    if max(T, -t_lim) > upper:  # the rhs's min takes the forward limit
+        if forward > 0.0:
+            du_tapp = -vp[T_SLOPE] * du_speed
+            dv_tapp = -vp[T_SLOPE] * dv_speed
+    elif T > -t_lim:
+        dT_app = 1.0
+    # the rudder's clip |tau_r| <= k_n U_s^2, k_n = |N_uudr| delta_max
+    k_n = abs(vp[NUUDR]) * vp[DELTA_MAX]
+    n_lim = k_n * u * u + k_n * s_v * v * v
+    n_app = min(max(tau_r, -n_lim), n_lim)
+    dtr_napp = du_napp = dv_napp = 0.0
+    if max(tau_r, -n_lim) > n_lim:
+        du_napp = 2.0 * k_n * u
+        dv_napp = 2.0 * k_n * s_v * v
+    elif tau_r < -n_lim:
+        du_napp = -2.0 * k_n * u
+        dv_napp = -2.0 * k_n * s_v * v
+    else:
+        dtr_napp = 1.0
+    ratio = vp[YUUDR] / vp[NUUDR]  # y_rud = ratio n_app
+    # rudder drag x_rud = X_uudd us2 delta^2 = X_uudd n_app^2 / (N_uudr^2 us2)
+    du_xrud = dv_xrud = dtr_xrud = 0.0
+    if us2 > 0.0:
+        q = vp[XUUDD] / (vp[NUUDR] * vp[NUUDR])
+        g = 2.0 * q * n_app / us2  # d x_rud / d n_app
+        w = -q * n_app * n_app / (us2 * us2)  # d x_rud / d us2
+        du_xrud = g * du_napp + w * 2.0 * u
+        dv_xrud = g * dv_napp + w * 2.0 * s_v * v
+        dtr_xrud = g * dtr_napp
+    # the cross-flow strip sum: d(|w| w)/dw = 2 |w|, w = v + x_k r
+    dv_ycf = dr_ycf = dv_ncf = dr_ncf = 0.0
+    cf = vp[CF]
+    if cf > 0.0:
+        n_strips = int(vp[N_STRIPS])
+        dx = vp[HULL_L] / n_strips
+        for k in range(n_strips + 1):
+            xk = -0.5 * vp[HULL_L] + k * dx
+            a = 2.0 * abs(v + xk * r)
+            dv_ycf += a
+            dr_ycf += xk * a
+            dv_ncf += xk * a
+            dr_ncf += xk * xk * a
+        dv_ycf *= -cf * dx
+        dr_ycf *= -cf * dx
+        dv_ncf *= -cf * dx
+        dr_ncf *= -cf * dx
+
+    # X (row 3), Y (row 4), N (row 5), as remus100_rhs writes them
+    sign_u = math.copysign(1.0, u)
+    jp[3, JP.u] = vp[XU] * (fade + u * du_fade) + 2.0 * vp[XUU] * abs(u) + du_tapp + du_xrud
+    jp[3, JP.v] = (m * r - ca * yvd * r + vp[XU] * u * dv_fade + 2.0 * vp[XUU] * s_v * sign_u * v + dv_tapp
+                   + dv_xrud)
+    jp[3, JP.r] = m * v + ca * (-yvd * v - 2.0 * yrd * r)
+    jp[3, JP.T] = dT_app
+    jp[3, JP.tau_r] = dtr_xrud
+    jp[3, JP.d1] = 1.0
+    jp[4, JP.u] = -m * r + ca * xud * r + vp[YV] * v * du_fade + vp[YUVL] * v + vp[YURL] * r + ratio * du_napp
+    jp[4, JP.v] = (vp[YV] * (fade + v * dv_fade) + 2.0 * vp[YVV] * abs(v) + dv_ycf + vp[YUVL] * u
+                   + ratio * dv_napp)
+    jp[4, JP.r] = -m * u + ca * xud * u + 2.0 * vp[YRR] * abs(r) + dr_ycf + vp[YURL] * u
+    jp[4, JP.tau_r] = ratio * dtr_napp
+    jp[5, JP.u] = ca * ((yvd - xud) * v + yrd * r) + vp[NUVL] * v + vp[NURL] * r + du_napp
+    jp[5, JP.v] = ca * (yvd - xud) * u + 2.0 * vp[NVV] * abs(v) + dv_ncf + vp[NUVL] * u + dv_napp
+    jp[5, JP.r] = ca * yrd * u + vp[NR] + 2.0 * vp[NRR] * abs(r) + dr_ncf + vp[NURL] * u
+    jp[5, JP.tau_r] = dtr_napp
+    jp[5, JP.d2] = 1.0
+
+    # M nu' = (X, Y, N): rows 4, 5 through the inverse of the sway-yaw block
+    a11 = m - yvd
+    a12 = -yrd
+    a21 = -vp[NVD]
+    a22 = vp[IZ] - vp[NRD]
+    det = a11 * a22 - a12 * a21
+    for j in range(jp.shape[1]):
+        jp[3, j] /= m - xud
+        y_j = jp[4, j]
+        n_j = jp[5, j]
+        jp[4, j] = (a22 * y_j - a12 * n_j) / det
+        jp[5, j] = (a11 * n_j - a21 * y_j) / det
+
+    jp[6, JP.T] = -ap[C1]  # eq. (29)
+    jp[6, JP.tau1] = sat_slope(tau1, ap[TAU1_MAX])
+    jp[7, JP.tau_r] = -ap[C2]
+    jp[7, JP.tau2] = sat_slope(tau2, ap[TAU2_MAX])
+
+
 def remus100_nominal(
     params: Remus100Params, U0: float = 1.5, drag: str = "tangent", lift_in_coupling: bool = False,
     v_ref: float = 0.0,
@@ -362,6 +481,7 @@ REMUS100 = VehicleSpec(
         "r": ("u", "v", "r", "tau_r", "d2"),
         "T": ("T", "tau1"), "tau_r": ("tau_r", "tau2"),
     },
+    jacobian=remus100_jacobian,
     nominal=remus100_nominal,  # linearised at the 1.5 m/s cruise speed
     apply_mismatch=lambda params, mismatch: remus100_apply_mismatch(params, mismatch.mass, mismatch.damping),
 )

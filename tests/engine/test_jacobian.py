@@ -19,7 +19,7 @@ from auvctl.engine.closed_loop import closed_loop_jacobian
 from auvctl.engine.loop import ClosedLoop
 from auvctl.vehicles import get_vehicle, list_vehicles
 from auvctl.vehicles.check import VehicleCheckError, check_vehicle
-from tests.paths import SCENARIOS
+from tests.paths import ROOT, SCENARIOS
 
 CASE1, CASE2 = SCENARIOS / "paper_case1.yaml", SCENARIOS / "paper_case2.yaml"
 ANALYTIC = [(c.name, v.name) for c in list_controllers() for v in list_vehicles()
@@ -32,10 +32,15 @@ VARIANTS = {  # scenario, overrides: each changes a term of the law, the observe
     "no m1 scaling": (CASE2, ["controller.options.neso1_m1_scaling=false"]),
     "sensor noise": (CASE2, ["sensors.position=0.5", "sensors.heading=0.05", "sensors.velocity=0.05",
                              "sensors.yaw_rate=0.01"]),
+    # the REMUS's own scenarios: current and noise on Prestero's; Fossen's (strip sum, fading, speed-limited thrust)
+    "remus current and noise": (SCENARIOS / "remus_current_noise.yaml", []),
+    "fossen's remus": (ROOT / "auvctl" / "suites" / "auv-track-v1" / "scenarios" / "AUVT1-remus-circle-mismatch.yaml",
+                       []),
 }
+VEHICLE_OF = {"remus current and noise": "remus100", "fossen's remus": "remus100"}  # the others: any vehicle
 
 
-STEPS = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8)  # relative steps of the reference differences (see central_jacobians)
+STEPS = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8)  # relative steps of the reference differences (central_jacobians)
 
 
 def central_jacobians(loop: ClosedLoop, t: float, x: np.ndarray, k: int) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -43,7 +48,9 @@ def central_jacobians(loop: ClosedLoop, t: float, x: np.ndarray, k: int) -> list
     O(h^4)), for each relative step h of ``STEPS``, with each entry's rounding scale. No one step serves every
     entry on the run's own states: the observer's tanh (slope g kth = 4000) curves within 1e-4 m of a position
     (at 200 m it wants a step of 1e-8 of it), while the command filters' rates cancel terms of hundreds, so their
-    rounding swamps steps below 1e-5 there."""
+    rounding swamps steps below 1e-5 there; and where the observer has converged (x^11 - u_e ~ 1e-10 on the REMUS),
+    d^1' = -g k12 tanh(g kth (x^11 - u_e)) amplifies the rounding of u_e by g k12 g kth = 3.2e7, so that its slope
+    over v (~1e-2 m/s there) is off by 2e-6 even at a step of 1e-5 m/s: hence the largest step, 1e-2 relative."""
     n = loop.n_states
     out = []
     for rel in STEPS:
@@ -95,6 +102,8 @@ def visited_states(loop: ClosedLoop, rng: np.random.Generator) -> list[tuple[flo
 @pytest.mark.parametrize(("controller", "vehicle"), ANALYTIC)
 def test_the_jacobian_by_hand_is_the_closed_loops_at_random_and_visited_states(controller, vehicle, variant):
     path, overrides = VARIANTS[variant]
+    if VEHICLE_OF.get(variant, vehicle) != vehicle:
+        pytest.skip(f"the {variant} scenario is for {VEHICLE_OF[variant]}")
     options = get_controller(controller).options.model_fields
     if any(o.startswith("controller.options.") and o.split(".")[2].split("=")[0] not in options for o in overrides):
         pytest.skip(f"{controller} has no such option")

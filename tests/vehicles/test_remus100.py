@@ -11,13 +11,16 @@ import math
 import numpy as np
 import pytest
 
-from auvctl.physics.lumped import ActuatorParams, VehicleParams
+from auvctl.core.partials import mismatched
+from auvctl.physics.lumped import PLANT_STATES, ActuatorParams, VehicleParams
 from auvctl.vehicles import remus100 as rm
+from auvctl.vehicles.base import PLANT_JACOBIAN_COLUMNS
 from auvctl.vehicles.remus100 import (
     Remus100Params,
     remus100_actuators,
     remus100_apply_mismatch,
     remus100_crossflow_Y_vv,
+    remus100_jacobian,
     remus100_nominal,
     remus100_rhs,
     remus100_thrust_limit,
@@ -162,6 +165,49 @@ def test_compiles_with_numba_and_agrees_with_python(monkeypatch):
             remus100_rhs(xp, *args, vp, AP, slow_out)
             fast(xp, *args, vp, AP, fast_out)
             np.testing.assert_allclose(fast_out, slow_out, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("preset", ["prestero2001", "fossen2021", "prestero, no C_A, faded linear damping"])
+def test_jacobian_by_hand_is_central_differences_of_the_rhs_on_every_branch(preset):
+    """``remus100_jacobian`` against central differences of ``remus100_rhs`` (``core.partials``, as check_vehicle
+    holds it) at random states of both presets, with every side of every clip met: the thrust passed, clipped at
+    -T_max, at the forward limit while it falls with speed and where it has fallen to 0; the rudder's moment
+    passed and clipped on either side (the limit moving with u and v); the strip sum, the fading and U_s^2 on
+    Fossen's preset, the mass block's sway-yaw coupling and C_A on Prestero's."""
+    p = {"prestero2001": Remus100Params(), "fossen2021": Remus100Params.fossen2021(),
+         "prestero, no C_A, faded linear damping": Remus100Params(added_mass_coriolis=0.0, X_u=-2.0, Y_v=-5.0,
+                                                                  N_r=-3.0, linear_fade=1.5)}[preset]
+    vp, ap = p.to_array(), remus100_actuators(p).to_array()
+    rng = np.random.default_rng(11)
+    branches = set()
+    for _ in range(120):
+        u = rng.uniform(-0.5, 5.5)
+        v, r = rng.normal(0.0, 0.4), rng.normal(0.0, 0.4)
+        speed = math.hypot(u, v)
+        forward = p.T_max - p.T_max_slope * speed
+        T = rng.uniform(-1.5, 1.5) * p.T_max
+        n_lim = remus100_yaw_limit(p, u, v)
+        tau_r = rng.uniform(-1.5, 1.5) * n_lim
+        xp = np.array([rng.normal(0, 20), rng.normal(0, 20), rng.uniform(-3, 3), u, v, r, T, tau_r])
+        inputs = np.array([rng.normal(0, 2) * ap[2], rng.normal(0, 2) * ap[3], rng.normal(), rng.normal(0, 0.3)])
+        thrust = ("clipped at -T_max" if T < -p.T_max else "passed" if T <= max(forward, 0.0)
+                  else "at the falling forward limit" if forward > 0.0 else "at a forward limit of 0")
+        rudder = "passed" if abs(tau_r) <= n_lim else "clipped"
+        branches |= {f"thrust {thrust}", f"rudder {rudder}{'' if rudder == 'passed' else ' ' + str(tau_r > 0)}"}
+
+        def f(z: np.ndarray) -> np.ndarray:
+            out = np.zeros(8)
+            remus100_rhs(z[:8].copy(), z[8], z[9], z[10], z[11], vp, ap, out)
+            return out
+
+        jp = np.zeros((8, len(PLANT_JACOBIAN_COLUMNS)))
+        remus100_jacobian(xp.copy(), *inputs, vp, ap, jp)
+        assert not mismatched(jp, PLANT_STATES, PLANT_JACOBIAN_COLUMNS, f, np.concatenate([xp, inputs]))
+    expected = {"thrust passed", "thrust clipped at -T_max", "thrust at the falling forward limit", "rudder passed",
+                "rudder clipped True", "rudder clipped False"}
+    if p.T_max_slope > 0:
+        expected.add("thrust at a forward limit of 0")
+    assert expected <= branches, expected - branches
 
 
 def test_nominal_by_hand_for_prestero():
