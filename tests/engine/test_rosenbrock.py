@@ -1,6 +1,7 @@
-"""The Rosenbrock kernel's dense output (auvctl.engine.kernels.rosenbrock.dense_output): what the log
-samples inside a step are. Oracles: the method's own weights at theta = 1, the exact solutions of a
-smooth and a stiff scalar equation, and a tight-tolerance run of Case 2."""
+"""The Rosenbrock kernel's step and dense output (auvctl.engine.kernels.rosenbrock): the step against the
+tableau as printed, and what the log samples inside a step are. Oracles: the tableau written out, the method's
+own weights at theta = 1, the exact solutions of a smooth and a stiff scalar equation, and a tight-tolerance run
+of Case 2."""
 
 import math
 
@@ -12,23 +13,64 @@ from auvctl.engine.kernels import rosenbrock as ros
 from auvctl.engine.kernels import stats as st
 from tests.paths import SCENARIOS
 
+GAMMA_MATRIX = np.array([[ros.GAMMA, 0.0, 0.0, 0.0], [ros.G21, ros.GAMMA, 0.0, 0.0],
+                         [ros.G31, ros.G32, ros.GAMMA, 0.0], [ros.G41, ros.G42, ros.G43, ros.GAMMA]])
+
+
+def tableau_step(f, J: np.ndarray, ft: np.ndarray, t: float, y: np.ndarray, h: float) -> np.ndarray:
+    """One ROS34PW2 step of y' = f(t, y) (a vector) written out from the method's tableau as Rang & Angermann
+    print it, with its products by J: (I - h gamma J) k_i = h f(t + alpha_i h, y + sum_j a_ij k_j)
+    + h J sum_j gamma_ij k_j + h^2 gamma_i f_t. Its four stages k_i (the step's result is y + sum b_i k_i)."""
+    w = np.eye(len(y)) - h * ros.GAMMA * J
+    k1 = np.linalg.solve(w, h * f(t, y) + h * h * ros.GAMMA * ft)
+    k2 = np.linalg.solve(w, h * f(t + ros.C2 * h, y + ros.A21 * k1) + h * J @ (ros.G21 * k1) + h * h * ros.GS2 * ft)
+    k3 = np.linalg.solve(w, h * f(t + ros.C3 * h, y + ros.A31 * k1 + ros.A32 * k2)
+                         + h * J @ (ros.G31 * k1 + ros.G32 * k2) + h * h * ros.GS3 * ft)
+    k4 = np.linalg.solve(w, h * f(t + h, y + k3) + h * J @ (ros.G41 * k1 + ros.G42 * k2 + ros.G43 * k3))
+    return np.array([k1, k2, k3, k4])
+
 
 def step(f, dfdy, dfdt, t: float, y: float, h: float) -> np.ndarray:
-    """One ROS34PW2 step of a scalar equation y' = f(t, y), written out from the method's tableau (exact
-    Jacobian and time derivative): its four stages k_i (the step's result is y + sum b_i k_i)."""
-    J, ft, w = dfdy(t, y), dfdt(t, y), 1.0 - h * ros.GAMMA * dfdy(t, y)
-    k1 = (h * f(t, y) + h * h * ros.GAMMA * ft) / w
-    k2 = (h * f(t + ros.C2 * h, y + ros.A21 * k1) + h * J * ros.G21 * k1 + h * h * ros.GS2 * ft) / w
-    k3 = (h * f(t + ros.C3 * h, y + ros.A31 * k1 + ros.A32 * k2) + h * J * (ros.G31 * k1 + ros.G32 * k2)
-          + h * h * ros.GS3 * ft) / w
-    k4 = (h * f(t + h, y + k3) + h * J * (ros.G41 * k1 + ros.G42 * k2 + ros.G43 * k3)) / w
-    return np.array([[k1], [k2], [k3], [k4]])
+    """``tableau_step`` of a scalar equation (exact Jacobian and time derivative)."""
+    return tableau_step(lambda t, z: np.array([f(t, z[0])]), np.array([[dfdy(t, y)]]), np.array([dfdt(t, y)]), t,
+                        np.array([y]), h)
 
 
 def dense(y: float, ks: np.ndarray, theta: float) -> float:
+    """The kernel's dense output from the tableau's stages k (it takes u = Gamma k)."""
     out = np.empty(1)
-    ros.dense_output(np.array([y]), ks, theta, out)
+    ros.dense_output(np.array([y]), GAMMA_MATRIX @ ks, theta, out)
     return float(out[0])
+
+
+def test_the_kernels_step_is_the_tableaus():
+    """``ros_step`` (stages u = Gamma k, no product with J) against the tableau written out (``tableau_step``), on a
+    nonlinear, time-dependent system with a Jacobian that is not its own (a W-method's J is any matrix): the same
+    step, its error estimate sum (b_i - b_hat_i) k_i weighed as the kernel does, to rounding."""
+    rng = np.random.default_rng(5)
+    n = 5
+    a = rng.normal(size=(n, n)) - 30.0 * np.eye(n)
+
+    def f(t, z):
+        return a @ z + np.sin(z) * math.cos(t) + t
+
+    J, ft = a + 0.1 * rng.normal(size=(n, n)), rng.normal(size=n)
+    x, h, t = rng.normal(size=n), 0.05, 0.3
+    ks = tableau_step(f, J, ft, t, x, h)
+    expected = x + np.array([ros.B1, ros.B2, ros.B3, ros.B4]) @ ks
+    estimate = np.array([ros.E1, ros.E2, ros.E3, ros.E4]) @ ks
+
+    def rhs(t, z, piece, params, work, out):
+        out[:] = f(t, z)
+
+    W, piv = np.empty((n, n)), np.zeros(n, dtype=np.int64)
+    assert ros.lu_matrix(J, h, W, piv)
+    us, xn, tol = np.empty((4, n)), np.empty(n), np.full(n, 1e-3)
+    err = ros.ros_step(rhs, t, x, h, f(t, x), ft, W, piv, us, np.empty(n), np.empty(n), xn, tol, tol, 0, None, None)
+    np.testing.assert_allclose(xn, expected, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(us, GAMMA_MATRIX @ ks, rtol=0, atol=1e-14)
+    scale = tol + tol * np.maximum(np.abs(x), np.abs(expected))
+    assert err == pytest.approx(math.sqrt(np.mean((estimate / scale) ** 2)), rel=1e-12)
 
 
 def test_dense_output_ends_on_the_step():
@@ -39,6 +81,9 @@ def test_dense_output_ends_on_the_step():
     out = np.empty(2)
     ros.dense_output(np.array([1.0, -2.0]), ks, 0.0, out)
     assert out.tolist() == [1.0, -2.0]
+    ros.dense_output(np.array([1.0, -2.0]), GAMMA_MATRIX @ ks, 1.0, out)  # the step's own end
+    np.testing.assert_allclose(out, np.array([1.0, -2.0]) + np.array([ros.B1, ros.B2, ros.B3, ros.B4]) @ ks,
+                               rtol=0, atol=1e-13)
 
 
 @pytest.mark.parametrize("theta", [0.25, 0.5, 0.8])

@@ -31,16 +31,6 @@ def all_finite(x: np.ndarray) -> bool:
     return True
 
 
-def add_matvec(a: np.ndarray, v: np.ndarray, scale: float, out: np.ndarray) -> None:
-    """out += scale * (a @ v), without allocating."""
-    n = a.shape[0]
-    for i in range(n):
-        acc = 0.0
-        for j in range(a.shape[1]):
-            acc += a[i, j] * v[j]
-        out[i] += scale * acc
-
-
 def lu_factor(a: np.ndarray, piv: np.ndarray) -> bool:
     """In-place LU with partial pivoting (a = P L U); False if a pivot is zero."""
     n = a.shape[0]

@@ -9,7 +9,7 @@ import math
 import numpy as np
 
 from auvctl.engine.closed_loop import ClosedLoopJacobian, ClosedLoopRhs, JacobianWork, Params, Work
-from auvctl.engine.kernels.linalg import add_matvec, all_finite, axpy, combine, copy_into, lu_factor, lu_solve
+from auvctl.engine.kernels.linalg import all_finite, copy_into, lu_factor, lu_solve
 from auvctl.engine.kernels.stats import (
     DONE,
     FAIL_T,
@@ -67,7 +67,29 @@ def dense_coefficients() -> tuple[tuple[float, float, float], ...]:
     return tuple((float(row[0]), float(row[1]), float(row[2])) for row in d)
 
 
-(D11, D12, D13), (D21, D22, D23), (D31, D32, D33), (D41, D42, D43) = dense_coefficients()
+def transformed_coefficients() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The method in the stages u = Gamma k (Hairer & Wanner II, Sec. IV.7, eqs. 7.23-7.25), where each stage
+    needs no product with J: (I - h gamma J) u_i = h gamma f(t + alpha_i h, x + sum_j a'_ij u_j)
+    + gamma sum_j c_ij u_j + h^2 gamma gamma_i f_t. Returns (A' = A Gamma^-1, C = diag(1 / gamma) - Gamma^-1,
+    the solution's weights b Gamma^-1, the error estimate's (b - b_hat) Gamma^-1, the dense output's per stage
+    and power of theta, Gamma^-T ``dense_coefficients``): the same method, exactly, in other variables."""
+    A = np.array([[0.0, 0.0, 0.0, 0.0], [A21, 0.0, 0.0, 0.0], [A31, A32, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]])
+    G = np.array([[GAMMA, 0.0, 0.0, 0.0], [G21, GAMMA, 0.0, 0.0], [G31, G32, GAMMA, 0.0], [G41, G42, G43, GAMMA]])
+    G_inv = np.linalg.inv(G)
+    return (A @ G_inv, np.diag(1.0 / np.diag(G)) - G_inv, np.array([B1, B2, B3, B4]) @ G_inv,
+            np.array([E1, E2, E3, E4]) @ G_inv, G_inv.T @ np.array(dense_coefficients()))
+
+
+_A, _C, _M, _E, _D = (np.asarray(a).tolist() for a in transformed_coefficients())
+UA21 = _A[1][0]  # x + sum_j a'_ij u_j: the stages' arguments
+UA31, UA32 = _A[2][0], _A[2][1]
+UA41, UA42, UA43 = _A[3][0], _A[3][1], _A[3][2]
+UC21 = _C[1][0]  # sum_j c_ij u_j: the stages' couplings
+UC31, UC32 = _C[2][0], _C[2][1]
+UC41, UC42, UC43 = _C[3][0], _C[3][1], _C[3][2]
+UM1, UM2, UM3, UM4 = _M  # the step: x + sum_i m_i u_i
+UE1, UE2, UE3, UE4 = _E  # the error estimate: sum_i e_i u_i
+(UD11, UD12, UD13), (UD21, UD22, UD23), (UD31, UD32, UD33), (UD41, UD42, UD43) = _D
 
 
 def ros_run(
@@ -98,11 +120,10 @@ def ros_run(
     n = x.shape[0]
     f0 = np.empty(n)
     fy = np.empty(n)
-    ks = np.empty((4, n))
+    us = np.empty((4, n))
     y = np.empty(n)
     tmp = np.empty(n)
     xn = np.empty(n)
-    zero = np.zeros(n)
     h = stats[H_NOW]
     taken = 0
     while stats[SEG] < seg_t0.shape[0]:
@@ -153,8 +174,8 @@ def ros_run(
                     stats[H_LU] = h
                     stats[N_LU] += 1
                     singular = not lu_matrix(J, h, W, piv)
-                err = -1.0 if singular else ros_step(rhs, t, x, h, f0, ft, J, W, piv, ks, y, tmp, fy, zero, xn,
-                                                     rtol, atol, piece, params, work)
+                err = -1.0 if singular else ros_step(rhs, t, x, h, f0, ft, W, piv, us, y, fy, xn, rtol, atol,
+                                                     piece, params, work)
                 stats[N_RHS] += 0 if singular else 3
                 factor = 0.25 if err < 0.0 else 0.9 * (max(err, 1e-10) ** (-1.0 / 3.0))
                 if 0.0 <= err <= 1.0:
@@ -183,7 +204,7 @@ def ros_run(
                 if t_log[p] >= t_new - 1e-12:
                     copy_into(X_log[p], xn)
                 else:
-                    dense_output(x, ks, (t_log[p] - t) / (t_new - t), X_log[p])
+                    dense_output(x, us, (t_log[p] - t) / (t_new - t), X_log[p])
                 stats[STORED] = p + 1
                 p += 1
             copy_into(x, xn)
@@ -213,58 +234,61 @@ def lu_matrix(J: np.ndarray, h: float, W: np.ndarray, piv: np.ndarray) -> bool:
 
 
 def ros_step(
-    rhs: ClosedLoopRhs, t: float, x: np.ndarray, h: float, f0: np.ndarray, ft: np.ndarray, J: np.ndarray,
-    W: np.ndarray, piv: np.ndarray, ks: np.ndarray, y: np.ndarray, tmp: np.ndarray, fy: np.ndarray,
-    zero: np.ndarray, xn: np.ndarray, rtol: np.ndarray, atol: np.ndarray, piece: int, params: Params, work: Work,
+    rhs: ClosedLoopRhs, t: float, x: np.ndarray, h: float, f0: np.ndarray, ft: np.ndarray, W: np.ndarray,
+    piv: np.ndarray, us: np.ndarray, y: np.ndarray, fy: np.ndarray, xn: np.ndarray, rtol: np.ndarray,
+    atol: np.ndarray, piece: int, params: Params, work: Work,
 ) -> float:
-    """One ROS34PW2 step of size h from (t, x), f0 = f(t, x), into ``xn``, with ``W`` the LU of I - h gamma J
-    (``lu_matrix``) and ``J``, ``ft`` the W-method's matrix and time derivative (any: kept from an earlier
-    step); returns the error norm (RMS of the embedded estimate, each state weighed by its own tolerances
-    ``rtol[i]``, ``atol[i]``; 1e10 if non-finite)."""
+    """One ROS34PW2 step of size h from (t, x), f0 = f(t, x), into ``xn``, its stages u_i into ``us``
+    (``transformed_coefficients``: no product with J), with ``W`` the LU of I - h gamma J (``lu_matrix``; J any:
+    kept from an earlier step) and ``ft`` the time derivative; returns the error norm (RMS of the embedded
+    estimate, each state weighed by its own tolerances ``rtol[i]``, ``atol[i]``; 1e10 if non-finite)."""
     n = x.shape[0]
-    k1, k2, k3, k4 = ks[0], ks[1], ks[2], ks[3]
-    # (I - h gamma J) k_i = h f(t + c_i h, x + sum_j a_ij k_j) + h J sum_j g_ij k_j + h^2 gamma_i f_t
-    combine(k1, zero, h, f0, h * h * GAMMA, ft, 0.0, ft, 0.0, ft)
-    lu_solve(W, piv, k1)
-    axpy(y, x, A21, k1)
+    u1, u2, u3, u4 = us[0], us[1], us[2], us[3]
+    hg = h * GAMMA
+    h2g = h * h * GAMMA
+    # (I - h gamma J) u_i = h gamma f(t + alpha_i h, x + sum_j a'_ij u_j) + gamma sum_j c_ij u_j + h^2 gamma gamma_i f_t
+    for i in range(n):
+        u1[i] = hg * f0[i] + h2g * GAMMA * ft[i]
+    lu_solve(W, piv, u1)
+    for i in range(n):
+        y[i] = x[i] + UA21 * u1[i]
     rhs(t + C2 * h, y, piece, params, work, fy)
-    axpy(tmp, zero, G21, k1)
-    combine(k2, zero, h, fy, h * h * GS2, ft, 0.0, ft, 0.0, ft)
-    add_matvec(J, tmp, h, k2)
-    lu_solve(W, piv, k2)
-    combine(y, x, A31, k1, A32, k2, 0.0, k2, 0.0, k2)
+    for i in range(n):
+        u2[i] = hg * fy[i] + h2g * GS2 * ft[i] + GAMMA * UC21 * u1[i]
+    lu_solve(W, piv, u2)
+    for i in range(n):
+        y[i] = x[i] + UA31 * u1[i] + UA32 * u2[i]
     rhs(t + C3 * h, y, piece, params, work, fy)
-    combine(tmp, zero, G31, k1, G32, k2, 0.0, k2, 0.0, k2)
-    combine(k3, zero, h, fy, h * h * GS3, ft, 0.0, ft, 0.0, ft)
-    add_matvec(J, tmp, h, k3)
-    lu_solve(W, piv, k3)
-    axpy(y, x, 1.0, k3)  # stage 4: x + k3 at t + h; its Gamma row sums to 0
-    rhs(t + h, y, piece, params, work, fy)
-    combine(tmp, zero, G41, k1, G42, k2, G43, k3, 0.0, k3)
-    axpy(k4, zero, h, fy)
-    add_matvec(J, tmp, h, k4)
-    lu_solve(W, piv, k4)
-    combine(xn, x, B1, k1, B2, k2, B3, k3, B4, k4)
+    for i in range(n):
+        u3[i] = hg * fy[i] + h2g * GS3 * ft[i] + GAMMA * (UC31 * u1[i] + UC32 * u2[i])
+    lu_solve(W, piv, u3)
+    for i in range(n):
+        y[i] = x[i] + UA41 * u1[i] + UA42 * u2[i] + UA43 * u3[i]
+    rhs(t + h, y, piece, params, work, fy)  # stage 4 at t + h; its gamma_i is 0
+    for i in range(n):
+        u4[i] = hg * fy[i] + GAMMA * (UC41 * u1[i] + UC42 * u2[i] + UC43 * u3[i])
+    lu_solve(W, piv, u4)
     err = 0.0
     for i in range(n):
-        e = E1 * k1[i] + E2 * k2[i] + E3 * k3[i] + E4 * k4[i]
+        xn[i] = x[i] + UM1 * u1[i] + UM2 * u2[i] + UM3 * u3[i] + UM4 * u4[i]
+        e = UE1 * u1[i] + UE2 * u2[i] + UE3 * u3[i] + UE4 * u4[i]
         sc = atol[i] + rtol[i] * max(abs(x[i]), abs(xn[i]))
         err += (e / sc) ** 2
     err = math.sqrt(err / n)
     return err if math.isfinite(err) else 1e10
 
 
-def dense_output(x: np.ndarray, ks: np.ndarray, theta: float, out: np.ndarray) -> None:
-    """x(t + theta h) ~ x + sum_i b_i(theta) k_i from an accepted step's stages ``ks``, into ``out``
-    (``dense_coefficients``: third order in theta h, b_i(1) = b_i). The stages are damped by
-    (I - h gamma J)^-1, so the stiff observer states stay bounded inside a step, where a Hermite
+def dense_output(x: np.ndarray, us: np.ndarray, theta: float, out: np.ndarray) -> None:
+    """x(t + theta h) ~ x + sum_i b_i(theta) k_i from an accepted step's stages ``us`` (u = Gamma k), into ``out``
+    (``dense_coefficients``, ``transformed_coefficients``: third order in theta h, b_i(1) = b_i). The stages are
+    damped by (I - h gamma J)^-1, so the stiff observer states stay bounded inside a step, where a Hermite
     interpolant through the end slopes overshoots them by h |lambda| times their error."""
-    w1 = theta * (D11 + theta * (D12 + theta * D13))
-    w2 = theta * (D21 + theta * (D22 + theta * D23))
-    w3 = theta * (D31 + theta * (D32 + theta * D33))
-    w4 = theta * (D41 + theta * (D42 + theta * D43))
+    w1 = theta * (UD11 + theta * (UD12 + theta * UD13))
+    w2 = theta * (UD21 + theta * (UD22 + theta * UD23))
+    w3 = theta * (UD31 + theta * (UD32 + theta * UD33))
+    w4 = theta * (UD41 + theta * (UD42 + theta * UD43))
     for i in range(x.shape[0]):
-        out[i] = x[i] + w1 * ks[0, i] + w2 * ks[1, i] + w3 * ks[2, i] + w4 * ks[3, i]
+        out[i] = x[i] + w1 * us[0, i] + w2 * us[1, i] + w3 * us[2, i] + w4 * us[3, i]
 
 
 def jacobian(
