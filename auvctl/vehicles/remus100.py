@@ -207,6 +207,18 @@ def remus100_crossflow_Y_vv(params: Remus100Params) -> float:
     return -params.crossflow_cf * params.hull_length * (n + 1) / n
 
 
+def remus100_accelerations(vp: np.ndarray, X: float, Y: float, N: float) -> tuple[float, float, float]:
+    """(u', v', r') [m/s^2, m/s^2, rad/s^2] = M^-1 (X, Y, N) for forces X, Y [N] and moment N [N m]: surge alone, the
+    sway-yaw 2x2 block of the mass matrix by Cramer's rule (linear: the Jacobian maps its partials through it)."""
+    m = vp[MASS]
+    a11 = m - vp[YVD]
+    a12 = -vp[YRD]
+    a21 = -vp[NVD]
+    a22 = vp[IZ] - vp[NRD]
+    det = a11 * a22 - a12 * a21
+    return X / (m - vp[XUD]), (a22 * Y - a12 * N) / det, (a11 * N - a21 * Y) / det
+
+
 def remus100_rhs(
     xp: np.ndarray, tau1: float, tau2: float, d1: float, d2: float,
     vp: np.ndarray, ap: np.ndarray, dxp: np.ndarray,
@@ -265,15 +277,7 @@ def remus100_rhs(
          + vp[NR] * r + vp[NVV] * v * abs(v) + vp[NRR] * r * abs(r) + n_cf
          + vp[NUVL] * u * v + vp[NURL] * u * r + n_app + d2)
 
-    # M nu' = (X, Y, N): surge alone, the sway-yaw 2x2 block by Cramer's rule
-    dxp[3] = X / (m - xud)
-    a11 = m - yvd
-    a12 = -yrd
-    a21 = -vp[NVD]
-    a22 = vp[IZ] - vp[NRD]
-    det = a11 * a22 - a12 * a21
-    dxp[4] = (a22 * Y - a12 * N) / det
-    dxp[5] = (a11 * N - a21 * Y) / det
+    dxp[3], dxp[4], dxp[5] = remus100_accelerations(vp, X, Y, N)
 
     lim1 = ap[TAU1_MAX]
     lim2 = ap[TAU2_MAX]
@@ -380,18 +384,8 @@ def remus100_jacobian(
     jp[5, JP.tau_r] = dtr_napp
     jp[5, JP.d2] = 1.0
 
-    # M nu' = (X, Y, N): rows 4, 5 through the inverse of the sway-yaw block
-    a11 = m - yvd
-    a12 = -yrd
-    a21 = -vp[NVD]
-    a22 = vp[IZ] - vp[NRD]
-    det = a11 * a22 - a12 * a21
-    for j in range(jp.shape[1]):
-        jp[3, j] /= m - xud
-        y_j = jp[4, j]
-        n_j = jp[5, j]
-        jp[4, j] = (a22 * y_j - a12 * n_j) / det
-        jp[5, j] = (a11 * n_j - a21 * y_j) / det
+    for j in range(jp.shape[1]):  # M nu' = (X, Y, N), linear: each column's partials through M^-1
+        jp[3, j], jp[4, j], jp[5, j] = remus100_accelerations(vp, jp[3, j], jp[4, j], jp[5, j])
 
     jp[6, JP.T] = -ap[C1]  # eq. (29)
     jp[6, JP.tau1] = sat_slope(tau1, ap[TAU1_MAX])

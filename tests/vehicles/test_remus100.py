@@ -152,8 +152,9 @@ def test_rudder_moment_is_capped_by_speed_and_vanishes_at_rest():
 def test_compiles_with_numba_and_agrees_with_python(monkeypatch):
     import numba  # a dependency of auvctl, never absent: no skip
 
-    import auvctl.vehicles.remus100 as module  # its callee compiled, as the engine's binding does
-    monkeypatch.setattr(module, "planar_kinematics", numba.njit(cache=False)(module.planar_kinematics))
+    import auvctl.vehicles.remus100 as module  # its callees compiled, as the engine's binding does
+    for callee in ("planar_kinematics", "remus100_accelerations"):
+        monkeypatch.setattr(module, callee, numba.njit(cache=False)(getattr(module, callee)))
     fast = numba.njit(cache=False)(remus100_rhs)
     rng = np.random.default_rng(7)
     for p in (Remus100Params(), Remus100Params.fossen2021()):
