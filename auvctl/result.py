@@ -8,6 +8,7 @@ import hashlib
 import html
 import importlib
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -61,6 +62,9 @@ class UnknownSignalError(UnknownNameError):
     kind = "signal"
 
 
+DEFERRED_YAML = "_make_scenario_yaml"  # where ``SimulationResult.defer_scenario_yaml`` keeps its maker
+
+
 @dataclass
 class SimulationResult:
     """Samples of every logged signal at ``time`` [s], grouped as in the HDF5 log.
@@ -69,7 +73,8 @@ class SimulationResult:
     ``result["plant/x"]`` is a shortcut. ``status`` is a ``Status`` (with ``reason``, "" on success,
     ``message`` and ``failure_time``); ``stats`` holds the integrator's statistics; ``path`` the reference
     path the run followed, where the simulation gives it (the path metrics then need not parse the scenario's
-    YAML again; a log read back has its YAML parsed).
+    YAML again; a log read back has its YAML parsed). ``defer_scenario_yaml`` leaves ``scenario_yaml`` to be made
+    where it is first read.
     """
 
     time: np.ndarray
@@ -89,6 +94,22 @@ class SimulationResult:
     def __post_init__(self) -> None:
         self.status = Status(self.status)  # a value read from a log becomes its enum member (ValueError if unknown)
         self.reason = Reason(self.reason) if self.reason else ""
+
+    def defer_scenario_yaml(self, make: Callable[[], str]) -> None:
+        """Make ``scenario_yaml`` by ``make()`` where it is first read, not now: a run's scenario YAML (~1.8 ms of a
+        20-45 ms run, PyYAML's representer) is then made only where a log, a reader or a kept result asks for it,
+        not for every run of a batch or a tune (``simulate`` gives ``scenario.to_yaml``)."""
+        del self.__dict__["scenario_yaml"]
+        self.__dict__[DEFERRED_YAML] = make
+
+    def __getattr__(self, name: str) -> Any:
+        """``scenario_yaml``, made on its first read where ``defer_scenario_yaml`` left it to be."""
+        make = self.__dict__.get(DEFERRED_YAML) if name == "scenario_yaml" else None
+        if make is None:
+            raise AttributeError(f"'{type(self).__name__}' object has no attribute '{name}'")
+        self.__dict__["scenario_yaml"] = text = make()
+        del self.__dict__[DEFERRED_YAML]
+        return text
 
     @property
     def ok(self) -> bool:

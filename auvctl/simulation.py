@@ -157,12 +157,12 @@ def simulate(
         n_lu=outcome.n_lu, n_segments=len(segments), integration_time=outcome.wall_time,
         wall_time=_time.perf_counter() - start, sampling={**stability, **outcome.implicit},
     )
-    return SimulationResult(
+    result = SimulationResult(
         time=t_kept,
         signals=signals,
         units=units,
         scenario_name=scenario.name,
-        scenario_yaml=scenario.to_yaml(),
+        scenario_yaml="",
         controller={
             "name": loop.spec.name,
             "version": loop.spec.version,
@@ -177,3 +177,5 @@ def simulate(
         stats=stats,
         path=loop.trajectory,
     )
+    result.defer_scenario_yaml(scenario.to_yaml)  # made where first read: a batch's or a tune's run never does
+    return result

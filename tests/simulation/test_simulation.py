@@ -134,3 +134,33 @@ def test_progress_is_reported():
     sc = auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", ["duration=10"])
     auvctl.simulate(sc, progress=seen.append)
     assert seen and seen[-1] == pytest.approx(10.0) and all(np.diff(seen) >= 0)
+
+
+def test_the_scenario_yaml_is_made_where_first_read_and_travels_made(monkeypatch):
+    """``simulate`` defers its result's scenario YAML (a batch's or a tune's run never reads it): the text is not
+    made until read, is then the scenario's own ``to_yaml``, loads back to the scenario, is made once, and a
+    result pickled (as a kept result travels from a worker) or copied carries it."""
+    import copy
+    import functools
+    import pickle
+
+    from auvctl.config.scenario import Scenario
+
+    sc = auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", ["duration=1"])
+    made = []
+    original = Scenario.to_yaml
+
+    @functools.wraps(original)
+    def to_yaml(self):
+        made.append(self.name)
+        return original(self)
+
+    monkeypatch.setattr(Scenario, "to_yaml", to_yaml)
+    result = auvctl.simulate(sc)
+    assert made == []  # simulated, not yet read
+    expected = original(sc)
+    for other in (pickle.loads(pickle.dumps(result)), copy.deepcopy(result)):
+        assert other.scenario_yaml == expected
+    assert result.scenario_yaml == expected and auvctl.parse_scenario(result.scenario_yaml) == sc
+    count = len(made)
+    assert result.scenario_yaml is result.scenario_yaml and len(made) == count  # made once, then kept
