@@ -38,6 +38,9 @@ VARIANTS = {  # scenario, overrides: each changes a term of the law, the observe
                        []),
 }
 VEHICLE_OF = {"remus current and noise": "remus100", "fossen's remus": "remus100"}  # the others: any vehicle
+# Variants that change only the controller's own partials (its law's options): the chain through the plant is the
+# same code on every vehicle, so they run on the paper vehicle alone (CI's time).
+CONTROLLER_ONLY = {"implicit_d_term", "beta_dot_in_rs", "no m1 scaling"}
 
 
 STEPS = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8)  # relative steps of the reference differences (central_jacobians)
@@ -104,6 +107,8 @@ def test_the_jacobian_by_hand_is_the_closed_loops_at_random_and_visited_states(c
     path, overrides = VARIANTS[variant]
     if VEHICLE_OF.get(variant, vehicle) != vehicle:
         pytest.skip(f"the {variant} scenario is for {VEHICLE_OF[variant]}")
+    if variant in CONTROLLER_ONLY and vehicle != "paper":
+        pytest.skip(f"{variant} changes the controller's partials alone: checked on the paper vehicle")
     options = get_controller(controller).options.model_fields
     if any(o.startswith("controller.options.") and o.split(".")[2].split("=")[0] not in options for o in overrides):
         pytest.skip(f"{controller} has no such option")
