@@ -219,6 +219,19 @@ def remus100_accelerations(vp: np.ndarray, X: float, Y: float, N: float) -> tupl
     return X / (m - vp[XUD]), (a22 * Y - a12 * N) / det, (a11 * N - a21 * Y) / det
 
 
+def remus100_speed_terms(vp: np.ndarray, u: float, v: float) -> tuple[float, float, float, float, float]:
+    """What the REMUS's forces and actuator limits read of its speed through the water (surge u, sway v [m/s]):
+    U [m/s], U_s^2 = u^2 + s v^2 of the axial drag and the rudder [m^2/s^2], the fading exp(-c U) of the linear
+    surge and sway damping [-], the forward thrust limit before its floor at 0, T_max - T_max_slope U [N] (thrust:
+    -T_max <= T <= max(that, 0)), and the rudder's moment limit |N_uudr| delta_max U_s^2 [N m]. One place for the
+    right-hand side and its Jacobian, which must take the same side of each clip."""
+    speed = math.sqrt(u * u + v * v)
+    s_v = vp[SWAY_IN_SPEED]
+    k_n = abs(vp[NUUDR]) * vp[DELTA_MAX]
+    return (speed, u * u + s_v * v * v, math.exp(-vp[FADE] * speed), vp[T_MAX] - vp[T_SLOPE] * speed,
+            k_n * u * u + k_n * s_v * v * v)
+
+
 def remus100_rhs(
     xp: np.ndarray, tau1: float, tau2: float, d1: float, d2: float,
     vp: np.ndarray, ap: np.ndarray, dxp: np.ndarray,
@@ -236,15 +249,10 @@ def remus100_rhs(
     yvd = vp[YVD]
     yrd = vp[YRD]
     ca = vp[CA_ON]
-    speed = math.sqrt(u * u + v * v)  # U through the water [m/s]
     s_v = vp[SWAY_IN_SPEED]
-    us2 = u * u + s_v * v * v  # U_s^2 of the axial drag and the rudder [m^2/s^2]
-    fade = math.exp(-vp[FADE] * speed)  # fading of the linear surge and sway damping
-    # actuator limits: thrust -T_max <= T <= max(T_max - T_max_slope U, 0) [N];
-    # rudder moment |tau_r| <= |N_uudr| delta_max U_s^2 [N m]
+    speed, us2, fade, forward, n_lim = remus100_speed_terms(vp, u, v)
     t_lim = vp[T_MAX]
-    t_app = min(max(T, -t_lim), max(t_lim - vp[T_SLOPE] * speed, 0.0))
-    n_lim = abs(vp[NUUDR]) * vp[DELTA_MAX] * u * u + abs(vp[NUUDR]) * vp[DELTA_MAX] * s_v * v * v
+    t_app = min(max(T, -t_lim), max(forward, 0.0))
     n_app = min(max(tau_r, -n_lim), n_lim)
     y_rud = vp[YUUDR] / vp[NUUDR] * n_app  # side force of the same rudder angle [N]
     delta = n_app / (vp[NUUDR] * us2) if us2 > 0.0 else 0.0  # the rudder angle [rad]
@@ -304,17 +312,14 @@ def remus100_jacobian(
     yvd = vp[YVD]
     yrd = vp[YRD]
     ca = vp[CA_ON]
-    speed = math.sqrt(u * u + v * v)
+    s_v = vp[SWAY_IN_SPEED]
+    speed, us2, fade, forward, n_lim = remus100_speed_terms(vp, u, v)  # the rhs's own: the same clip branches
     du_speed = u / speed if speed > 0.0 else 0.0  # dU/du, dU/dv
     dv_speed = v / speed if speed > 0.0 else 0.0
-    s_v = vp[SWAY_IN_SPEED]
-    us2 = u * u + s_v * v * v
-    fade = math.exp(-vp[FADE] * speed)
     du_fade = -vp[FADE] * fade * du_speed
     dv_fade = -vp[FADE] * fade * dv_speed
     # the thrust clip: T, -T_max, or the forward limit max(T_max - T_max_slope U, 0)
     t_lim = vp[T_MAX]
-    forward = t_lim - vp[T_SLOPE] * speed
     upper = max(forward, 0.0)
     dT_app = du_tapp = dv_tapp = 0.0
     if max(T, -t_lim) > upper:  # the rhs's min takes the forward limit
@@ -323,9 +328,8 @@ def remus100_jacobian(
             dv_tapp = -vp[T_SLOPE] * dv_speed
     elif T > -t_lim:
         dT_app = 1.0
-    # the rudder's clip |tau_r| <= k_n U_s^2, k_n = |N_uudr| delta_max
+    # the rudder's clip |tau_r| <= n_lim = k_n U_s^2, k_n = |N_uudr| delta_max
     k_n = abs(vp[NUUDR]) * vp[DELTA_MAX]
-    n_lim = k_n * u * u + k_n * s_v * v * v
     n_app = min(max(tau_r, -n_lim), n_lim)
     dtr_napp = du_napp = dv_napp = 0.0
     if max(tau_r, -n_lim) > n_lim:

@@ -153,7 +153,7 @@ def test_compiles_with_numba_and_agrees_with_python(monkeypatch):
     import numba  # a dependency of auvctl, never absent: no skip
 
     import auvctl.vehicles.remus100 as module  # its callees compiled, as the engine's binding does
-    for callee in ("planar_kinematics", "remus100_accelerations"):
+    for callee in ("planar_kinematics", "remus100_speed_terms", "remus100_accelerations"):
         monkeypatch.setattr(module, callee, numba.njit(cache=False)(getattr(module, callee)))
     fast = numba.njit(cache=False)(remus100_rhs)
     rng = np.random.default_rng(7)
