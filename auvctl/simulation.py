@@ -154,8 +154,9 @@ def simulate(
             break
     stats = statistics(
         integrator, compiled=solution.compiled, n_steps=outcome.n_steps, n_rhs=loop.n_rhs, n_jac=outcome.n_jac,
-        n_lu=outcome.n_lu, n_segments=len(segments), integration_time=outcome.wall_time,
-        wall_time=_time.perf_counter() - start, sampling={**stability, **outcome.implicit},
+        n_lu=outcome.n_lu, n_lu_pivoted=outcome.n_lu_pivoted, n_segments=len(segments),
+        integration_time=outcome.wall_time, wall_time=_time.perf_counter() - start,
+        sampling={**stability, **outcome.implicit},
     )
     result = SimulationResult(
         time=t_kept,

@@ -24,6 +24,7 @@ from auvctl.engine import bind as engine
 from auvctl.engine.closed_loop import JacobianWork, Params, Work
 from auvctl.engine.integrators import RK4, Integrator, KernelIntegrator, Rosenbrock, Sampled, ScipyImplicit
 from auvctl.engine.kernels import stats as st
+from auvctl.engine.kernels.linalg import Elimination
 from auvctl.physics.lumped import PLANT_STATES
 
 SegmentRhs = Callable[[float, np.ndarray, int], np.ndarray]
@@ -41,6 +42,7 @@ class Outcome:
     n_steps: int = 0
     n_jac: int = 0
     n_lu: int = 0
+    n_lu_pivoted: int = 0  # of n_lu, the Rosenbrock kernel's that fell back to the pivoted dense LU
     wall_time: float = 0.0
     implicit: dict = field(default_factory=dict)  # the sampled kernel's implicit solves (``implicit_stats``)
 
@@ -178,6 +180,7 @@ class PackedLoop(Protocol):
     nonfinite_rhs_time: float | None
     jacobian_groups: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # auvctl.engine.sparsity.colouring
     jacobian_work: JacobianWork  # the buffers of the Jacobian by hand (closed_loop_jacobian)
+    lu_elimination: Elimination  # the symbolic LU of the Rosenbrock step's matrix (auvctl.engine.sparsity)
 
     @property
     def params(self) -> Params: ...
@@ -248,7 +251,7 @@ def integrate_kernel(
     structure: tuple = ()
     if isinstance(integrator, Rosenbrock):  # by hand where both sides give theirs and the scenario allows, else grouped
         analytic = integrator.jacobian == "auto" and loop.bindings.analytic
-        structure = (*loop.jacobian_groups, analytic, loop.jacobian_work)
+        structure = (*loop.jacobian_groups, analytic, loop.jacobian_work, loop.lu_elimination)
     args = (x, *seg_arrays, *integrator.controls(len(x0)), *structure, t_log, X_log, loop.params, loop.work, stats)
     out = Outcome()
     start = _time.perf_counter()
@@ -280,6 +283,7 @@ def integrate_kernel(
     out.n_steps = int(stats[st.N_STEPS])
     out.n_jac = int(stats[st.N_JAC])
     out.n_lu = int(stats[st.N_LU])
+    out.n_lu_pivoted = int(stats[st.N_LU_PIVOTED])
     if isinstance(integrator, Sampled):
         out.implicit = implicit_stats(stats)
     loop.n_rhs += int(stats[st.N_RHS])

@@ -192,7 +192,7 @@ def integrator_for(scenario: Scenario) -> Integrator:
 
 
 def statistics(integrator: Integrator | None, *, compiled: bool = False, n_steps: int = 0, n_rhs: int = 0,
-               n_jac: int = 0, n_lu: int = 0, n_segments: int = 0, integration_time: float = 0.0,
+               n_jac: int = 0, n_lu: int = 0, n_lu_pivoted: int = 0, n_segments: int = 0, integration_time: float = 0.0,
                wall_time: float = 0.0, sampling: dict | None = None) -> dict:
     """A run's ``stats``, the one schema (logs, summaries, records), also of a run that did no work: the
     integrator's name and settings, the work done, wall times [s] and the version; ``sampling`` completes a
@@ -212,6 +212,7 @@ def statistics(integrator: Integrator | None, *, compiled: bool = False, n_steps
         "n_rhs": n_rhs,
         "n_jac": n_jac,
         "n_lu": n_lu,
+        "n_lu_pivoted": n_lu_pivoted,
         "n_segments": n_segments,
         "integration_time": integration_time,
         "wall_time": wall_time,

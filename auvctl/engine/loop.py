@@ -16,7 +16,7 @@ from auvctl.engine.bind import Bindings, bind
 from auvctl.engine.closed_loop import ERROR_SIGNALS, N_PLANT, JacobianWork, Params, Work, closed_loop_rhs
 from auvctl.engine.drivers import Segment
 from auvctl.engine.kernels.record import record_run
-from auvctl.engine.sparsity import jacobian_groups
+from auvctl.engine.sparsity import jacobian_groups, lu_elimination
 from auvctl.physics.guidance import GUIDANCE_SIGNALS, GUIDANCE_UNITS
 from auvctl.physics.lumped import PLANT_STATES, PLANT_UNITS, TAU1_MAX, TAU2_MAX, lumped_disturbance
 from auvctl.physics.sensors import MEASURED, MEASURED_UNITS
@@ -108,6 +108,8 @@ class ClosedLoop:
         self.state_names = PLANT_STATES + self.spec.states
         # the Jacobian's declared pattern, columns grouped for differencing (dense where a side declares nothing)
         self.jacobian_groups = jacobian_groups(self.spec.states, self.spec.reads, self.vehicle.reads)
+        # and the symbolic LU of the Rosenbrock step's I - h gamma J on it (none where the pattern is dense)
+        self.lu_elimination = lu_elimination(self.spec.states, self.spec.reads, self.vehicle.reads)
         n = self.n_states
         self.jacobian_work = JacobianWork(  # the buffers of the Jacobian by hand, where both sides give theirs
             jc=np.zeros((CMD_ROWS + len(self.spec.states), n)),

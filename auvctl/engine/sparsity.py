@@ -14,6 +14,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from auvctl.engine.closed_loop import DISTURBANCE_READS, N_PLANT
+from auvctl.engine.kernels.linalg import Elimination
 from auvctl.physics.lumped import PLANT_STATES
 
 Groups = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # colouring's (groups, group_ptr, col_ptr, rows)
@@ -88,18 +89,74 @@ def colouring(P: np.ndarray) -> Groups:
     return groups, group_ptr, col_ptr, rows
 
 
+def elimination(P: np.ndarray) -> Elimination:
+    """The symbolic LU of I - h gamma J for a Jacobian of pattern ``P`` (the Rosenbrock step's matrix), pivots on
+    the diagonal in a Markowitz order: each next pivot the one whose elimination multiplies least, (rows below)
+    x (columns right), in the pattern as filled so far (ties: fewer of both, then the lower index). Case 2's pair:
+    196 multiply-adds and 163 entries a solve, against 4055 and 529 dense. A dense pattern (a pair that declares
+    nothing) gives no structure: the kernel keeps its pivoted dense LU there."""
+    n = P.shape[0]
+    if P.all():
+        return Elimination(*(np.zeros(m, dtype=np.uint64) for m in (0, 1, 0, 1, 0)))
+    filled = P | np.eye(n, dtype=bool)
+    left = np.ones(n, dtype=bool)
+    order: list[int] = []
+    l_rows: list[np.ndarray] = []
+    u_cols: list[np.ndarray] = []
+    for _ in range(n):
+        below = (filled & left[:, None]).sum(axis=0) - 1  # per candidate pivot p: rows i != p still to eliminate
+        right = (filled & left[None, :]).sum(axis=1) - 1
+        p = min(np.flatnonzero(left), key=lambda j: (below[j] * right[j], below[j] + right[j], j))
+        left[p] = False
+        rows = np.flatnonzero(filled[:, p] & left)
+        cols = np.flatnonzero(filled[p, :] & left)
+        filled[np.ix_(rows, cols)] = True  # the fill of eliminating below p
+        order.append(int(p))
+        l_rows.append(rows)
+        u_cols.append(cols)
+
+    def ptr(parts: list[np.ndarray]) -> np.ndarray:
+        return np.cumsum([0] + [len(x) for x in parts])
+
+    # unsigned: numba indexes with them without its negative-index wraparound (~35 % of a solve's time)
+    return Elimination(*(np.asarray(a, dtype=np.uint64) for a in (order, ptr(l_rows), np.concatenate(l_rows),
+                                                                   ptr(u_cols), np.concatenate(u_cols))))
+
+
+def frozen(reads: Mapping[str, tuple[str, ...]] | None) -> tuple | None:
+    """A declaration as sorted (output, inputs) pairs: hashable, for the caches below."""
+    return None if reads is None else tuple(sorted((k, tuple(v)) for k, v in reads.items()))
+
+
 def jacobian_groups(controller_states: tuple[str, ...], controller_reads: Mapping[str, tuple[str, ...]] | None,
                     plant_reads: Mapping[str, tuple[str, ...]] | None) -> Groups:
     """``colouring(pattern(...))`` of a pair's declarations, computed once per declarations (every run of a study
     packs the same pair again: 0.5 ms a run). The arrays are shared by those runs: read them, never write them."""
-    def frozen(reads: Mapping[str, tuple[str, ...]] | None) -> tuple | None:
-        return None if reads is None else tuple(sorted((k, tuple(v)) for k, v in reads.items()))
-
     return grouped(tuple(controller_states), frozen(controller_reads), frozen(plant_reads))
+
+
+def lu_elimination(controller_states: tuple[str, ...], controller_reads: Mapping[str, tuple[str, ...]] | None,
+                   plant_reads: Mapping[str, tuple[str, ...]] | None) -> Elimination:
+    """``elimination(pattern(...))`` of a pair's declarations, computed once per declarations and shared by the
+    runs that pack that pair (read it, never write it)."""
+    return eliminated(tuple(controller_states), frozen(controller_reads), frozen(plant_reads))
+
+
+def declared(controller_states: tuple[str, ...], controller_reads: tuple | None, plant_reads: tuple | None
+             ) -> np.ndarray:
+    """``pattern`` of ``frozen`` declarations."""
+    return pattern(controller_states, None if controller_reads is None else dict(controller_reads),
+                   None if plant_reads is None else dict(plant_reads))
 
 
 @functools.lru_cache(maxsize=64)
 def grouped(controller_states: tuple[str, ...], controller_reads: tuple | None, plant_reads: tuple | None) -> Groups:
-    """``jacobian_groups`` of declarations as sorted (output, inputs) pairs (hashable, so cached)."""
-    return colouring(pattern(controller_states, None if controller_reads is None else dict(controller_reads),
-                             None if plant_reads is None else dict(plant_reads)))
+    """``jacobian_groups`` of ``frozen`` declarations, cached."""
+    return colouring(declared(controller_states, controller_reads, plant_reads))
+
+
+@functools.lru_cache(maxsize=64)
+def eliminated(controller_states: tuple[str, ...], controller_reads: tuple | None, plant_reads: tuple | None
+               ) -> Elimination:
+    """``lu_elimination`` of ``frozen`` declarations, cached."""
+    return elimination(declared(controller_states, controller_reads, plant_reads))

@@ -11,6 +11,7 @@ import pytest
 import auvctl
 from auvctl.engine.kernels import rosenbrock as ros
 from auvctl.engine.kernels import stats as st
+from auvctl.engine.sparsity import elimination
 from tests.paths import SCENARIOS
 
 GAMMA_MATRIX = np.array([[ros.GAMMA, 0.0, 0.0, 0.0], [ros.G21, ros.GAMMA, 0.0, 0.0],
@@ -43,10 +44,12 @@ def dense(y: float, ks: np.ndarray, theta: float) -> float:
     return float(out[0])
 
 
-def test_the_kernels_step_is_the_tableaus():
+@pytest.mark.parametrize("structured", [False, True])
+def test_the_kernels_step_is_the_tableaus(structured):
     """``ros_step`` (stages u = Gamma k, no product with J) against the tableau written out (``tableau_step``), on a
     nonlinear, time-dependent system with a Jacobian that is not its own (a W-method's J is any matrix): the same
-    step, its error estimate sum (b_i - b_hat_i) k_i weighed as the kernel does, to rounding."""
+    step, its error estimate sum (b_i - b_hat_i) k_i weighed as the kernel does, to rounding. ``structured``: J
+    sparse, its LU on its pattern's symbolic LU (``sparsity.elimination``), not pivoted."""
     rng = np.random.default_rng(5)
     n = 5
     a = rng.normal(size=(n, n)) - 30.0 * np.eye(n)
@@ -55,6 +58,10 @@ def test_the_kernels_step_is_the_tableaus():
         return a @ z + np.sin(z) * math.cos(t) + t
 
     J, ft = a + 0.1 * rng.normal(size=(n, n)), rng.normal(size=n)
+    P = np.ones((n, n), dtype=bool)
+    if structured:
+        P = (rng.random((n, n)) < 0.4) | np.eye(n, dtype=bool)
+        J = np.where(P, J, 0.0)
     x, h, t = rng.normal(size=n), 0.05, 0.3
     ks = tableau_step(f, J, ft, t, x, h)
     expected = x + np.array([ros.B1, ros.B2, ros.B3, ros.B4]) @ ks
@@ -63,10 +70,12 @@ def test_the_kernels_step_is_the_tableaus():
     def rhs(t, z, piece, params, work, out):
         out[:] = f(t, z)
 
-    W, piv = np.empty((n, n)), np.zeros(n, dtype=np.int64)
-    assert ros.lu_matrix(J, h, W, piv)
+    W, piv, lu = np.empty((n, n)), np.zeros(n, dtype=np.int64), elimination(P)
+    kind = ros.lu_matrix(J, h, W, piv, lu)
+    assert kind == (ros.SPARSE if structured else ros.PIVOTED)
     us, xn, tol = np.empty((4, n)), np.empty(n), np.full(n, 1e-3)
-    err = ros.ros_step(rhs, t, x, h, f(t, x), ft, W, piv, us, np.empty(n), np.empty(n), xn, tol, tol, 0, None, None)
+    err = ros.ros_step(rhs, t, x, h, f(t, x), ft, W, piv, kind == ros.SPARSE, lu, us, np.empty(n), np.empty(n), xn,
+                       tol, tol, 0, None, None)
     np.testing.assert_allclose(xn, expected, rtol=0, atol=1e-14)
     np.testing.assert_allclose(us, GAMMA_MATRIX @ ks, rtol=0, atol=1e-14)
     scale = tol + tol * np.maximum(np.abs(x), np.abs(expected))
@@ -162,8 +171,8 @@ def scalar_run(f, t_end: float, y0: float, jacobian_age: int, hold_growth: float
     t_log, X_log = np.array([0.0, t_end]), np.full((2, 1), np.nan)
     args = (rhs, None, x, np.array([0.0]), np.array([t_end]), np.array([0]), np.array([0]), np.array([2]),
             np.array([tol]), np.array([tol]), np.inf, jacobian_age, interval, hold_growth, np.zeros((1, 1)),
-            np.zeros(1), np.zeros((1, 1)), np.zeros(1, dtype=np.int64), one, ptr, ptr, one, False, None, t_log,
-            X_log, None, None, stats)
+            np.zeros(1), np.zeros((1, 1)), np.zeros(1, dtype=np.int64), one, ptr, ptr, one, False, None,
+            elimination(np.ones((1, 1), dtype=bool)), t_log, X_log, None, None, stats)
     while not stats[st.DONE] and stats[st.STATUS] == st.OK:
         ros.ros_run(*args, quota)
     return X_log[1], stats

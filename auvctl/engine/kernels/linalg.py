@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -76,6 +77,62 @@ def lu_solve(lu: np.ndarray, piv: np.ndarray, b: np.ndarray) -> None:
         for c in range(i + 1, n):
             acc -= lu[i, c] * b[c]
         b[i] = acc / lu[i, i]
+
+
+class Elimination(NamedTuple):
+    """The symbolic LU of a matrix with a known pattern (``auvctl.engine.sparsity.elimination``): its pivots, all
+    on the diagonal, in ``order``; the k-th eliminates rows ``l_rows[l_ptr[k]:l_ptr[k + 1]]`` (the entries below
+    it, fill included) with its row's entries ``u_cols[u_ptr[k]:u_ptr[k + 1]]`` (right of it, in the order, fill
+    included). An empty ``order``: no structure (a dense pattern), for ``lu_factor``'s pivoted LU."""
+
+    order: np.ndarray
+    l_ptr: np.ndarray
+    l_rows: np.ndarray
+    u_ptr: np.ndarray
+    u_cols: np.ndarray
+
+
+def sparse_lu_factor(a: np.ndarray, e: Elimination, tau: float) -> bool:
+    """In-place LU of ``a`` on its symbolic pattern ``e``, pivots on the diagonal (no row exchanges: the order
+    was chosen for little fill); the entries outside the pattern are not read, the filled ones must start at 0.
+    False where a pivot is zero, not finite, or below ``tau`` times the largest entry it eliminates (then ``a``
+    is spent: rebuild it for ``lu_factor``'s pivoted LU)."""
+    for k in range(e.order.shape[0]):
+        p = e.order[k]
+        pivot = a[p, p]
+        big = 0.0
+        for m in range(e.l_ptr[k], e.l_ptr[k + 1]):
+            big = max(big, abs(a[e.l_rows[m], p]))
+        if not (abs(pivot) > tau * big and math.isfinite(pivot)):
+            return False
+        inv = 1.0 / pivot
+        for m in range(e.l_ptr[k], e.l_ptr[k + 1]):
+            i = e.l_rows[m]
+            lip = a[i, p] * inv
+            a[i, p] = lip
+            for q in range(e.u_ptr[k], e.u_ptr[k + 1]):
+                j = e.u_cols[q]
+                a[i, j] -= lip * a[p, j]
+    return True
+
+
+def sparse_lu_solve(lu: np.ndarray, e: Elimination, b: np.ndarray) -> None:
+    """Solve (L U) x = b in place of b, with ``lu`` from ``sparse_lu_factor``: L by columns in the pivots'
+    order, then U by rows in reverse."""
+    n = e.order.shape[0]
+    for k in range(n):
+        p = e.order[k]
+        bp = b[p]
+        for m in range(e.l_ptr[k], e.l_ptr[k + 1]):
+            i = e.l_rows[m]
+            b[i] -= lu[i, p] * bp
+    for k in range(n - 1, -1, -1):
+        p = e.order[k]
+        acc = b[p]
+        for q in range(e.u_ptr[k], e.u_ptr[k + 1]):
+            j = e.u_cols[q]
+            acc -= lu[p, j] * b[j]
+        b[p] = acc / lu[p, p]
 
 
 def copy_into(out: np.ndarray, x: np.ndarray) -> None:
