@@ -5,5 +5,5 @@ set:
 - controller.gains.K_psi=0.4701407139091119
 - controller.gains.k_a=0.6253131408754965
 objective: pos_err_rms_after
-best_objective: 2.445040045113383
+best_objective: 2.4450400455742507
 evaluations: 40

@@ -5,5 +5,5 @@ set:
 - controller.gains.k4=36.79560162851443
 - controller.gains.k5=0.6523471562094567
 objective: pos_err_rms_after
-best_objective: 2.867317932511259
+best_objective: 2.8673173241561027
 evaluations: 40

@@ -5,5 +5,5 @@ set:
 - controller.gains.k4=95.01990532037667
 - controller.gains.k5=0.6383369503318915
 objective: pos_err_rms_after
-best_objective: 2.940831373855513
+best_objective: 2.940830556957282
 evaluations: 40

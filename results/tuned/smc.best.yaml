@@ -5,5 +5,5 @@ set:
 - controller.gains.kT=1.5565954746646606
 - controller.gains.kr=1.3502603205234824
 objective: pos_err_rms_after
-best_objective: 2.725592406542213
+best_objective: 2.7255923295132725
 evaluations: 40
