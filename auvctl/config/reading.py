@@ -6,6 +6,7 @@ FILE:LINE:COLUMN: key.path (``--set`` overrides applied on the way: ``auvctl.con
 from __future__ import annotations
 
 import copy
+import functools
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -85,14 +86,13 @@ def parse_scenario(
     first. ``import_plugins=False`` (validate) imports nothing: a reference's syntax is checked, and the
     gains, options or parameters that its spec would validate are left unchecked (None).
     """
-    node, data = load_yaml(text, file)
+    node, data, marks = composed(text, file)
+    data = copy.deepcopy(data)  # the overrides below write into it; the cached tree stays as read
     if not isinstance(data, dict):
         raise ScenarioError(file, "a scenario must be a YAML mapping of keys (name, trajectory, ...)", line=1, column=1)
     if data and not set(data) & set(Scenario.model_fields):  # some other file: its keys (its lines) are not echoed
         raise ScenarioError(file, f"not a scenario: none of its {len(data)} top-level keys is a scenario key "
                             "(name, trajectory, ...)", line=1, column=1)
-    with gc_paused():  # a large file makes some 100,000 objects; see strict_yaml.gc_paused
-        marks = node_marks(node) if node is not None else {}
     labels: dict[str, str] = {}
     if controller is not None:
         labels["controller"] = f"--controller {shown(controller)}"
@@ -114,6 +114,17 @@ def parse_scenario(
             return Scenario.model_validate(data, context={"base_dir": base_dir, "import_plugins": import_plugins})
     except ValidationError as exc:
         raise validation_errors(exc, file, marks, labels, data, base_dir=base_dir, hint=hint) from None
+
+
+@functools.lru_cache(maxsize=8)
+def composed(text: str, file: str) -> tuple[yaml.Node | None, object, dict]:
+    """``text``'s node tree, data and key marks (``load_yaml``, ``node_marks``), once per text: a tune applies
+    each of its parameter sets to the same YAML, whose compose was ~3/4 of a set's 2.4 ms. Shared: read them,
+    never write them (``parse_scenario`` copies the data)."""
+    node, data = load_yaml(text, file)
+    with gc_paused():  # a large file makes some 100,000 objects; see strict_yaml.gc_paused
+        marks = node_marks(node) if node is not None else {}
+    return node, data, marks
 
 
 def scenario_values(scenario: Scenario) -> str:

@@ -73,6 +73,23 @@ def test_switching_controller_by_override_resets_gains_to_its_defaults():
     assert not hasattr(sc.controller.gains, "k11")
 
 
+def test_a_text_parsed_again_does_not_see_the_overrides_of_an_earlier_parse():
+    """The composed tree of a text is kept for its next parse (a tune parses one text per parameter set):
+    overrides written into one parse's data, a switched controller, never reach the next one."""
+    text = (SCENARIOS / "paper_case1.yaml").read_text()
+    plain = parse_scenario(text, "a.yaml")
+    tuned = parse_scenario(text, "a.yaml", ["controller.gains.k1=5", "trajectory.pieces.0.radius=100.0"])
+    switched = parse_scenario(text, "a.yaml", ["controller.name=no_neso", "controller.gains={}",
+                                               "controller.options={}"])
+    again = parse_scenario(text, "a.yaml")
+    assert tuned.controller.gains.k1 == 5.0 and switched.controller.name == "no_neso"
+    assert again == plain and again.controller.gains.k1 == plain.controller.gains.k1 != 5.0
+    bad = text.replace("k1: 10", "k1: -10", 1)
+    for _ in range(2):  # composed once, its error located from the kept marks the second time
+        with pytest.raises(ScenarioErrors, match=r"^a.yaml:69:9: controller.gains.k1"):
+            parse_scenario(bad, "a.yaml")
+
+
 def test_override_errors_name_the_override():
     with pytest.raises(ScenarioErrors) as exc:
         auvctl.load_scenario(SCENARIOS / "paper_case1.yaml", ["controller.gains.k1=-3"])
