@@ -171,6 +171,11 @@ def test_bounds_name_the_first_quantity_beyond_its_bound():
     i, message = beyond(t, X, np.array([0.0, 11.0, 0.0, 0.0]))
     assert i == 1 and "raise limits.max_position_error in the scenario" in message
     assert BOUNDS.first_beyond(t[:0], X[:0], np.zeros(0)) is None  # a run with no samples
+    X = states()
+    X[0, 8] = np.nan  # a non-finite entry (reported as such elsewhere) hides no other state beyond its bound
+    X[3, 5] = 250.0
+    i, message = beyond(t, X)
+    assert i == 3 and message.startswith("the state plant/r reached 250 at t = 1.5 s")
 
 
 def test_limits_check_fails_the_outcome_as_diverged_and_a_stop_request_wins():
