@@ -3,7 +3,8 @@ vehicle's declarations (``ControllerSpec.reads``, ``VehicleSpec.reads``), and it
 columns of the Jacobian that share no row are differenced together (Curtis, Powell & Reid 1974), so the
 Rosenbrock step's finite-difference Jacobian (``kernels.rosenbrock.jacobian``) costs one evaluation per
 group of columns, not one per state. A pair where either side declares nothing is dense: one group per column,
-every row, the arithmetic of plain forward differences.
+every row, the arithmetic of plain forward differences. The same pattern gives the step's LU its structure
+(``elimination``: a symbolic factorisation in a Markowitz order, for ``kernels.linalg.sparse_lu_factor``).
 """
 
 from __future__ import annotations

@@ -40,6 +40,17 @@ def jacobians(loop: ClosedLoop, t: float, x: np.ndarray, k: int) -> tuple[np.nda
     return J_grouped, J_dense, P
 
 
+def random_states(loop: ClosedLoop, rng: np.random.Generator, trials: int):
+    """``trials`` (t, x, piece) of ``loop``: moderate states about its initial one, then (the second half) far ones,
+    where commands saturate (eqs. 19-23) and filters and limits switch."""
+    x0 = loop.initial_state()
+    n_pieces = len(loop.trajectory.breakpoints) - 1
+    for trial in range(trials):
+        scale = 0.3 if trial < trials // 2 else 30.0
+        x = x0 + rng.normal(0.0, scale, loop.n_states) * (1.0 + np.abs(x0))
+        yield float(rng.uniform(0.0, loop.t_end)), x, int(rng.integers(0, max(n_pieces, 1)))
+
+
 @pytest.mark.parametrize(("controller", "vehicle"), PAIRS)
 def test_the_grouped_jacobian_is_the_dense_one_at_random_states_of_every_built_in_pair(controller, vehicle):
     sc = auvctl.load_scenario(CASE2, [f"controller.name={controller}", f"plant.vehicle={vehicle}",
@@ -48,15 +59,7 @@ def test_the_grouped_jacobian_is_the_dense_one_at_random_states_of_every_built_i
     assert loop.spec.reads is not None and loop.vehicle.reads is not None  # every built-in declares
     groups, group_ptr, _, _ = loop.jacobian_groups
     assert len(group_ptr) - 1 <= loop.n_states
-    rng = np.random.default_rng(27)
-    x0 = loop.initial_state()
-    n_pieces = len(loop.trajectory.breakpoints) - 1
-    for trial in range(12):
-        # moderate states, then far ones: commands saturate (eqs. 19-23), filters and limits switch
-        scale = 0.3 if trial < 6 else 30.0
-        x = x0 + rng.normal(0.0, scale, loop.n_states) * (1.0 + np.abs(x0))
-        t = float(rng.uniform(0.0, loop.t_end))
-        k = int(rng.integers(0, max(n_pieces, 1)))
+    for trial, (t, x, k) in enumerate(random_states(loop, np.random.default_rng(27), 12)):
         Jg, Jd, P = jacobians(loop, t, x, k)
         assert np.all(Jd[~P] == 0.0), (trial, np.argwhere(Jd[~P] != 0.0))  # nothing read beyond the declaration
         np.testing.assert_array_equal(Jg, Jd)  # the same differences, grouped
@@ -163,13 +166,8 @@ def test_the_sparse_lu_solves_the_rosenbrock_matrix_of_every_built_in_pair(contr
     e = loop.lu_elimination
     S = symbolic(e)
     rng = np.random.default_rng(11)
-    x0 = loop.initial_state()
-    n_pieces = len(loop.trajectory.breakpoints) - 1
-    for trial in range(8):
-        scale = 0.3 if trial < 4 else 30.0
-        x = x0 + rng.normal(0.0, scale, loop.n_states) * (1.0 + np.abs(x0))
-        t = float(rng.uniform(0.0, loop.t_end))
-        _, J, P = jacobians(loop, t, x, int(rng.integers(0, max(n_pieces, 1))))
+    for trial, (t, x, k) in enumerate(random_states(loop, rng, 8)):
+        _, J, P = jacobians(loop, t, x, k)
         assert not np.any(P & ~S)  # the pattern is inside the symbolic LU
         for h in (1e-4, 1e-2, 1.0, 10.0):
             W = np.eye(loop.n_states) - h * ros.GAMMA * J
