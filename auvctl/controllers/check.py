@@ -30,8 +30,9 @@ def check_controller(spec: ControllerSpec, *, compiled: bool = True) -> None:
     the simulator logs itself declared in ``shared``; default gains and options construct; the initial
     state has one finite value per declared state; the right-hand side writes finite commands, every
     state derivative and every signal, and is deterministic; a ``jacobian``, where given, matches central
-    differences of it; it compiles with numba (nopython) and, compiled, writes the same values (the engine would
-    otherwise run it uncompiled, about 15x slower).
+    differences of it; ``reads``, where declared, covers every partial of them that is not zero there; it
+    compiles with numba (nopython) and, compiled, writes the same values (the engine would otherwise run it
+    uncompiled, about 15x slower).
 
     ``compiled=False`` leaves numba out (nothing compiled, numba not imported): the check the registry runs
     at lookup (``lookup_check``), where a rhs outside numba's subset is no error: the engine runs it uncompiled
@@ -79,8 +80,7 @@ def check_controller(spec: ControllerSpec, *, compiled: bool = True) -> None:
         _require(not bad, spec, f"rhs did not write finite signals {bad}")
         outputs.append(np.concatenate([cmd, dxc, sig]))
     _require(bool(np.array_equal(outputs[0], outputs[1])), spec, "rhs is not deterministic")
-    if spec.jacobian is not None:
-        _check_jacobian(spec, (vp, ap, gp, kp), xp, ref, xc, sig)
+    _check_partials(spec, (vp, ap, gp, kp), xp, ref, xc, sig)
     if not compiled:
         return
     numba_out = _compiled_outputs(spec, (0.0, xp, ref, vp, ap, gp, kp, xc))
@@ -90,18 +90,20 @@ def check_controller(spec: ControllerSpec, *, compiled: bool = True) -> None:
              "(a global changed after compiling? numba freezes globals at compile time)")
 
 
-def _check_jacobian(spec: ControllerSpec, packed: tuple, xp: np.ndarray, ref: np.ndarray, xc: np.ndarray,
+def _check_partials(spec: ControllerSpec, packed: tuple, xp: np.ndarray, ref: np.ndarray, xc: np.ndarray,
                     sig: np.ndarray) -> None:
-    """``spec.jacobian`` against central differences of ``spec.rhs`` at the standard state, where ``rhs`` wrote
-    the signals ``sig``. (A wrong one cannot move a result beyond the tolerances, the integrator being a
-    W-method, but costs steps: checked here.)"""
-    from auvctl.core.partials import mismatched
+    """At the standard state, where ``rhs`` wrote the signals ``sig``: ``spec.jacobian``, where given, against
+    central differences of ``spec.rhs`` (a wrong one cannot move a result beyond the tolerances, the integrator
+    being a W-method, but costs steps), and ``spec.reads``, where declared, covering every partial of ``rhs`` and
+    of ``jacobian`` that is not zero (the engine differences and factorises the closed loop's Jacobian on it)."""
+    from auvctl.core.partials import central_differences, mismatched, undeclared
     from auvctl.physics.lumped import PLANT_STATES
 
     vp, ap, gp, kp = packed
     n_plant = len(PLANT_STATES)
     jacobian = spec.jacobian
-    assert jacobian is not None  # the caller's condition
+    if jacobian is None and spec.reads is None:
+        return
 
     def outputs(z: np.ndarray) -> np.ndarray:
         cmd, dxc, sig = np.zeros(2), np.zeros(len(spec.states)), np.zeros(len(spec.signals))
@@ -109,11 +111,19 @@ def _check_jacobian(spec: ControllerSpec, packed: tuple, xp: np.ndarray, ref: np
         return np.concatenate([cmd, dxc])
 
     z = np.concatenate([xp, xc])
-    jc, dsig = np.zeros((CMD_ROWS + len(spec.states), z.shape[0])), np.zeros((len(spec.signals), z.shape[0]))
-    jacobian(0.0, xp.copy(), ref.copy(), vp, ap, gp, kp, xc.copy(), sig, jc, dsig)
-    wrong = mismatched(jc, ("tau1", "tau2", *spec.states), (*PLANT_STATES, *spec.states), outputs, z)
-    _require(not wrong, spec, f"jacobian differs from central differences of rhs at the standard state: "
-             f"{'; '.join(wrong)}")
+    rows, columns = ("tau1", "tau2", *spec.states), (*PLANT_STATES, *spec.states)
+    differenced = central_differences(outputs, z)
+    jc: np.ndarray | None = None
+    if jacobian is not None:
+        jc, dsig = np.zeros((CMD_ROWS + len(spec.states), z.shape[0])), np.zeros((len(spec.signals), z.shape[0]))
+        jacobian(0.0, xp.copy(), ref.copy(), vp, ap, gp, kp, xc.copy(), sig, jc, dsig)
+        wrong = mismatched(jc, rows, columns, outputs, z, first=differenced)
+        _require(not wrong, spec, f"jacobian differs from central differences of rhs at the standard state: "
+                 f"{'; '.join(wrong)}")
+    if spec.reads is not None:
+        left_out = undeclared(outputs, z, rows, columns, spec.reads, jc, differenced=differenced)
+        _require(not left_out, spec, f"reads leaves out inputs that rhs reads at the standard state: "
+                 f"{'; '.join(left_out)}")
 
 
 def lookup_check(spec: ControllerSpec) -> None:

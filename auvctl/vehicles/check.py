@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from auvctl.core.partials import mismatched
+from auvctl.core.partials import central_differences, mismatched, undeclared
 from auvctl.core.strict import StrictModel
 from auvctl.core.strict_json import dumps
 from auvctl.physics.kinematics import planar_kinematics
@@ -32,7 +32,8 @@ def check_vehicle(spec: VehicleSpec) -> None:
     ``nominal`` gives the lumped model's ``VehicleParams``; no mismatch leaves the parameters as
     they are; the right-hand side writes a finite derivative of every plant state, deterministically,
     with the kinematics of eq. (1) (x' = u cos psi - v sin psi, y' = u sin psi + v cos psi, psi' = r); a
-    ``jacobian``, where given, matches central differences of it.
+    ``jacobian``, where given, matches central differences of it; ``reads``, where declared, covers every partial
+    of the right-hand side (and of the ``jacobian``) that is not zero there.
     """
     _require(isinstance(spec, VehicleSpec), spec, "is not a VehicleSpec")
     _require(bool(spec.name) and ":" not in spec.name and spec.name.strip() == spec.name, spec, "needs a plain name")
@@ -63,15 +64,23 @@ def check_vehicle(spec: VehicleSpec) -> None:
     planar_kinematics(xp, kinematics)
     _require(bool(np.allclose(outputs[0][:3], kinematics, rtol=1e-12, atol=0.0)), spec,
              f"x', y', psi' are {outputs[0][:3].tolist()}, not the kinematics of eq. (1) {kinematics.tolist()}")
+
+    def derivative(z: np.ndarray) -> np.ndarray:
+        dz = np.zeros(len(PLANT_STATES))
+        spec.rhs(z[:len(PLANT_STATES)].copy(), z[-4], z[-3], z[-2], z[-1], vp, ap, dz)
+        return dz
+
+    z = np.array([*xp, *inputs])
+    differenced = central_differences(derivative, z)
+    jp: np.ndarray | None = None
     if spec.jacobian is not None:  # (a wrong one costs steps, not accuracy: the integrator is a W-method)
-
-        def derivative(z: np.ndarray) -> np.ndarray:
-            dz = np.zeros(len(PLANT_STATES))
-            spec.rhs(z[:len(PLANT_STATES)].copy(), z[-4], z[-3], z[-2], z[-1], vp, ap, dz)
-            return dz
-
         jp = np.zeros((len(PLANT_STATES), len(PLANT_JACOBIAN_COLUMNS)))
         spec.jacobian(xp.copy(), *inputs, vp, ap, jp)
-        wrong = mismatched(jp, PLANT_STATES, PLANT_JACOBIAN_COLUMNS, derivative, np.array([*xp, *inputs]))
+        wrong = mismatched(jp, PLANT_STATES, PLANT_JACOBIAN_COLUMNS, derivative, z, first=differenced)
         _require(not wrong, spec, f"jacobian differs from central differences of rhs at the standard state: "
                  f"{'; '.join(wrong)}")
+    if spec.reads is not None:  # the engine differences and factorises the closed loop's Jacobian on them
+        left_out = undeclared(derivative, z, PLANT_STATES, PLANT_JACOBIAN_COLUMNS, spec.reads, jp,
+                              differenced=differenced)
+        _require(not left_out, spec, f"reads leaves out inputs that rhs reads at the standard state: "
+                 f"{'; '.join(left_out)}")

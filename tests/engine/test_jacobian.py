@@ -17,6 +17,7 @@ from auvctl.controllers.check import ControllerCheckError, check_controller
 from auvctl.engine.bind import bind
 from auvctl.engine.closed_loop import closed_loop_jacobian
 from auvctl.engine.loop import ClosedLoop
+from auvctl.physics.lumped import PLANT_STATES
 from auvctl.vehicles import get_vehicle, list_vehicles
 from auvctl.vehicles.check import VehicleCheckError, check_vehicle
 from tests.paths import ROOT, SCENARIOS
@@ -181,3 +182,42 @@ def test_check_vehicle_refuses_a_jacobian_that_is_not_its_rhs_partials():
     with pytest.raises(VehicleCheckError, match=r"d r/d u: \S+ by hand, \S+ differenced"):
         check_vehicle(dataclasses.replace(vehicle, jacobian=dropped))
     check_vehicle(vehicle)
+
+
+@pytest.mark.parametrize("by_hand", [True, False])
+def test_check_controller_refuses_reads_that_leave_out_what_its_rhs_reads(by_hand):
+    """The engine differences and factorises the closed loop's Jacobian on the declared reads: one left out is
+    named with its partial, whether the spec gives a Jacobian by hand or not."""
+    spec = get_controller("neso_backstepping")
+    assert spec.reads is not None and "u" in spec.reads["tau1"]
+    reads = {**spec.reads, "tau1": tuple(name for name in spec.reads["tau1"] if name != "u")}
+    narrow = dataclasses.replace(spec, reads=reads, jacobian=spec.jacobian if by_hand else None)
+    with pytest.raises(ControllerCheckError, match=r"reads leaves out .* d tau1/d u = \S+ \(differenced\)"):
+        check_controller(narrow, compiled=False)
+
+
+def test_check_vehicle_refuses_reads_that_leave_out_what_its_rhs_reads():
+    vehicle = get_vehicle("paper")
+    assert vehicle.reads is not None and "tau_r" in vehicle.reads["r"]
+    reads = {**vehicle.reads, "r": tuple(name for name in vehicle.reads["r"] if name != "tau_r")}
+    with pytest.raises(VehicleCheckError, match=r"reads leaves out .* d r/d tau_r = \S+ \(differenced\)"):
+        check_vehicle(dataclasses.replace(vehicle, reads=reads))
+    for name in list_vehicles():
+        check_vehicle(get_vehicle(name.name))
+    for spec in list_controllers():
+        check_controller(spec, compiled=False)
+
+
+def test_check_controller_refuses_a_jacobian_entry_its_reads_leave_out():
+    """A partial by hand outside the declared reads, too small for the comparison with differences (1e-9 against
+    their 0), is named too: the step's LU would drop it."""
+    spec = get_controller("neso_backstepping")
+    assert spec.reads is not None and "alpha3c" not in spec.reads["tau1"]
+    column = len(PLANT_STATES) + spec.states.index("alpha3c")
+
+    def stray(t, xp, ref, vp, ap, gp, kp, xc, sig, jc, dsig):
+        spec.jacobian(t, xp, ref, vp, ap, gp, kp, xc, sig, jc, dsig)
+        jc[0, column] = 1e-9  # d tau1/d alpha3c
+
+    with pytest.raises(ControllerCheckError, match=r"reads leaves out .* d tau1/d alpha3c = 1e-09 \(by hand\)"):
+        check_controller(dataclasses.replace(spec, jacobian=stray), compiled=False)
