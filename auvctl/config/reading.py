@@ -86,7 +86,7 @@ def parse_scenario(
     first. ``import_plugins=False`` (validate) imports nothing: a reference's syntax is checked, and the
     gains, options or parameters that its spec would validate are left unchecked (None).
     """
-    node, data, marks = composed(text, file)
+    data, marks = composed(text, file)
     data = copy.deepcopy(data)  # the overrides below write into it; the cached tree stays as read
     if not isinstance(data, dict):
         raise ScenarioError(file, "a scenario must be a YAML mapping of keys (name, trajectory, ...)", line=1, column=1)
@@ -117,14 +117,14 @@ def parse_scenario(
 
 
 @functools.lru_cache(maxsize=8)
-def composed(text: str, file: str) -> tuple[yaml.Node | None, object, dict]:
-    """``text``'s node tree, data and key marks (``load_yaml``, ``node_marks``), once per text: a tune applies
-    each of its parameter sets to the same YAML, whose compose was ~3/4 of a set's 2.4 ms. Shared: read them,
-    never write them (``parse_scenario`` copies the data)."""
+def composed(text: str, file: str) -> tuple[object, dict]:
+    """``text``'s data and key marks (``load_yaml``, ``node_marks``), once per text: a tune applies each of its
+    parameter sets to the same YAML, whose compose was ~3/4 of a set's 2.4 ms. Shared: read them, never write
+    them (``parse_scenario`` copies the data). The node tree is not kept: only its marks are read again."""
     node, data = load_yaml(text, file)
     with gc_paused():  # a large file makes some 100,000 objects; see strict_yaml.gc_paused
         marks = node_marks(node) if node is not None else {}
-    return node, data, marks
+    return data, marks
 
 
 def scenario_values(scenario: Scenario) -> str:
