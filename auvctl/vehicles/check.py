@@ -64,6 +64,16 @@ def check_vehicle(spec: VehicleSpec) -> None:
     planar_kinematics(xp, kinematics)
     _require(bool(np.allclose(outputs[0][:3], kinematics, rtol=1e-12, atol=0.0)), spec,
              f"x', y', psi' are {outputs[0][:3].tolist()}, not the kinematics of eq. (1) {kinematics.tolist()}")
+    _check_partials(spec, vp, ap, xp, inputs)
+
+
+def _check_partials(spec: VehicleSpec, vp: np.ndarray, ap: np.ndarray, xp: np.ndarray, inputs: tuple) -> None:
+    """At the standard state ``xp`` and ``inputs``: ``spec.jacobian``, where given, against central differences of
+    ``spec.rhs`` (a wrong one costs steps, not accuracy: the integrator is a W-method), and ``spec.reads``, where
+    declared, covering every partial of both that is not zero (the engine differences and factorises the closed
+    loop's Jacobian on them)."""
+    if spec.jacobian is None and spec.reads is None:
+        return
 
     def derivative(z: np.ndarray) -> np.ndarray:
         dz = np.zeros(len(PLANT_STATES))
@@ -73,13 +83,13 @@ def check_vehicle(spec: VehicleSpec) -> None:
     z = np.array([*xp, *inputs])
     differenced = central_differences(derivative, z)
     jp: np.ndarray | None = None
-    if spec.jacobian is not None:  # (a wrong one costs steps, not accuracy: the integrator is a W-method)
+    if spec.jacobian is not None:
         jp = np.zeros((len(PLANT_STATES), len(PLANT_JACOBIAN_COLUMNS)))
         spec.jacobian(xp.copy(), *inputs, vp, ap, jp)
         wrong = mismatched(jp, PLANT_STATES, PLANT_JACOBIAN_COLUMNS, derivative, z, first=differenced)
         _require(not wrong, spec, f"jacobian differs from central differences of rhs at the standard state: "
                  f"{'; '.join(wrong)}")
-    if spec.reads is not None:  # the engine differences and factorises the closed loop's Jacobian on them
+    if spec.reads is not None:
         left_out = undeclared(derivative, z, PLANT_STATES, PLANT_JACOBIAN_COLUMNS, spec.reads, jp,
                               differenced=differenced)
         _require(not left_out, spec, f"reads leaves out inputs that rhs reads at the standard state: "
