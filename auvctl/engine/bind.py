@@ -443,6 +443,40 @@ def load_blas() -> None:
     sys.modules[name] = module
 
 
+@contextmanager
+def registry_free_cache_loads() -> Iterator[None]:
+    """Within the block, numba loads a function from its disk cache without refreshing its target context first.
+
+    numba's ``Cache.load_overload`` refreshes the context before every load: it imports ~40 modules of lowering
+    and typing registries (numba.np.*, numba.cpython.*, numba.typed.*) and installs them: 0.3-0.5 s of a warm
+    ``auvctl run`` on the 2-core VM, the largest part of it. A cached function is machine code: rebuilding it
+    needs none of them, only numba's runtime (``rtsys.initialize``, the NRT's symbols) and the symbols those
+    modules register when imported, of which ``numba.cpython.hashing``'s hash secret is the one (numba's own C
+    helpers, exception types and math functions are registered when the context is made). A load that misses
+    compiles, and numba's compiler refreshes both contexts itself first. numba versions whose cache lacks the
+    methods used here keep their own loads."""
+    from numba.core.caching import Cache
+
+    own = Cache.load_overload
+    if not all(hasattr(Cache, name) for name in ("_load_overload", "_guard_against_spurious_io_errors")):
+        yield
+        return
+
+    def load_overload(self: Any, sig: Any, target_context: Any) -> Any:
+        import numba.cpython.hashing  # noqa: F401  (its import registers the hash secret's LLVM symbols)
+        from numba.core.runtime import rtsys
+
+        rtsys.initialize(target_context)
+        with self._guard_against_spurious_io_errors():
+            return self._load_overload(sig, target_context)
+
+    Cache.load_overload = load_overload
+    try:
+        yield
+    finally:
+        Cache.load_overload = own
+
+
 def compiled_first_call(fn: Kernel, bindings: Bindings, args: tuple) -> Callable | None:
     """The compiled ``fn`` after its first call, on ``args``: numba compiles (or loads from its cache) on a
     first call, so this runs ``fn`` on ``args`` (for a kernel, its first chunk of work) and the caller goes
@@ -457,7 +491,7 @@ def compiled_first_call(fn: Kernel, bindings: Bindings, args: tuple) -> Callable
     load_blas()
     llvm_options()
     try:
-        with _watching_compiles(fn, bindings):
+        with _watching_compiles(fn, bindings), registry_free_cache_loads():
             kernel(*args)  # numba types and compiles on the first call (or loads from its cache), before running
     except NumbaError as exc:
         text = str(exc).strip()
