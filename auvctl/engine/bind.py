@@ -470,11 +470,11 @@ def registry_free_cache_loads() -> Iterator[None]:
         with self._guard_against_spurious_io_errors():
             return self._load_overload(sig, target_context)
 
-    Cache.load_overload = load_overload
+    setattr(Cache, "load_overload", load_overload)  # noqa: B010 (a method replaced for the block)
     try:
         yield
     finally:
-        Cache.load_overload = own
+        setattr(Cache, "load_overload", own)  # noqa: B010
 
 
 def compiled_first_call(fn: Kernel, bindings: Bindings, args: tuple) -> Callable | None:
