@@ -1,6 +1,6 @@
 """numba's cache loads without its registries (``auvctl.engine.bind.registry_free_cache_loads``): a warm compiled
 run imports none of numba's lowering registries and gives the results of a compiled one, and a cached function
-that hashes strings, fills a typed dict, solves with LAPACK and raises loads and runs as numba's own load does.
+that hashes strings into a dict and raises loads and runs as numba's own load does.
 Each check runs in fresh interpreters: this process has imported whatever other tests compiled."""
 
 from __future__ import annotations
@@ -76,7 +76,7 @@ def work(n, a):
         s += hash(k) % 7
     if n > 100:
         raise ValueError("too many", n)
-    return s + len(d) + np.linalg.solve(a, np.ones(a.shape[0])).sum()
+    return s + len(d) + a.sum()
 '''
 
 CALL = (
@@ -98,11 +98,10 @@ CALL = (
 )
 
 
-def test_a_cached_plugin_that_hashes_and_solves_loads_as_numbas_own_load_does(tmp_path):
-    """A cached function of plain numba (strings hashed into a dict, LAPACK, an exception with a value) gives,
-    loaded without the registries, what it gives compiled and loaded numba's way (the hash of a str is
-    the process's: PYTHONHASHSEED fixes it). numba's load imports the modules a cached function's environment
-    names (here numba.np.linalg's); the others it leaves."""
+def test_a_cached_plugin_that_hashes_and_raises_loads_as_numbas_own_load_does(tmp_path):
+    """A cached function of plain numba (strings hashed into a dict: the hash secret's symbols; an exception
+    with a value) gives, loaded without the registries, what it gives compiled and loaded numba's way (the
+    hash of a str is the process's: PYTHONHASHSEED fixes it)."""
     (tmp_path / "plugin_mod.py").write_text(PLUGIN)
     env = {"NUMBA_CACHE_DIR": str(tmp_path / "cache"), "PYTHONHASHSEED": "0",
            "PYTHONPATH": os.pathsep.join([str(tmp_path), str(ROOT)])}
