@@ -40,6 +40,7 @@ from auvctl.core.outcome import Reason
 from auvctl.result import RunRecord
 
 Task = tuple[str, tuple]  # (key, the arguments of the function run)
+Runs = Iterator[tuple[str, RunRecord]]  # an executor's records as they finish
 RunFunction = Callable[..., RunRecord]
 
 
@@ -50,14 +51,28 @@ class Executor(Protocol):
     shares_files: bool
 
     def run(self, fn: RunFunction, tasks: Iterable[Task], run_timeout: float | None,
-            stop: Callable[[], bool] | None = None) -> Iterator[tuple[str, RunRecord]]:
-        """Run ``fn(*args)`` for every task; yield each key with its record as it finishes."""
+            stop: Callable[[], bool] | None = None) -> Runs:
+        """Run ``fn(*args)`` for every task; yield each key with its record as it finishes. A generator's ``close``
+        (``reading``: a caller that stops reading) ends the runs still in progress."""
         ...
 
     def kept_warm(self) -> AbstractContextManager[None]:
         """Within the block, the workers outlive each call of ``run`` and run the next call's tasks (a
         tune's batches)."""
         ...
+
+
+@contextmanager
+def reading(runs: Runs) -> Iterator[Runs]:
+    """``runs`` (an executor's ``run``) within the block, closed after it where it can be (a generator's ``close``):
+    a caller that stops reading (a failed write) ends the runs still in progress then, before it reports why,
+    not whenever the generator is collected."""
+    try:
+        yield runs
+    finally:
+        close = getattr(runs, "close", None)
+        if close is not None:
+            close()
 
 
 DASK_POLL = 0.2  # [s] how long the Dask driver waits for a result before it polls the stop and the run budget
@@ -146,7 +161,7 @@ class LocalExecutor:
                 retire(worker, pool, kill=False)
 
     def run(self, fn: RunFunction, tasks: Iterable[Task], run_timeout: float | None,
-            stop: Callable[[], bool] | None = None) -> Iterator[tuple[str, RunRecord]]:
+            stop: Callable[[], bool] | None = None) -> Runs:
         """Run ``fn(*args)`` for every task; a run over ``run_timeout`` (+ 10 % and 5 s for start-up) is
         killed with its worker. The workers end with the call (``stop()`` returning True included), but
         within ``kept_warm`` the idle ones are kept for the next call."""
@@ -297,7 +312,7 @@ class DaskExecutor:
         yield
 
     def run(self, fn: RunFunction, tasks: Iterable[Task], run_timeout: float | None,
-            stop: Callable[[], bool] | None = None) -> Iterator[tuple[str, RunRecord]]:
+            stop: Callable[[], bool] | None = None) -> Runs:
         """Submit every task; yield records as they complete (a lost worker is the run's failure). The
         driver waits at most ``DASK_POLL`` at a time, so ``stop()`` is polled whether or not results arrive;
         when no result has arrived for a run's budget (``run_timeout`` + 10 % and 5 s, as local workers)

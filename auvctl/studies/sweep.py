@@ -45,7 +45,7 @@ from auvctl.io.jsonl import append_line, end_torn_line
 from auvctl.io.names import file_names
 from auvctl.io.study_folder import MANIFEST, SWEEP_RUNS, SWEEP_SPEC, content_hash, study_locked
 from auvctl.result import ManifestRow, RunRecord, SweepCoordinates
-from auvctl.studies.executors import Executor, LocalExecutor
+from auvctl.studies.executors import Executor, LocalExecutor, reading
 from auvctl.studies.runs import RunRequest, execute, kept_record
 
 if TYPE_CHECKING:
@@ -409,14 +409,16 @@ def drive(executor: Executor, tasks: list[tuple[str, tuple]], run_timeout: float
     if progress is not None:
         progress(out.skipped, failed_before, out.total, 0)
     end_torn_line(manifest)
-    for run_id, record in executor.run(run_one, tasks, run_timeout, stop):
-        row = keep(run_id, record)
-        append_line(manifest, row.to_row())
-        out.executed.append(run_id)
-        if not row.record.ok:
-            out.failed.append(run_id)
-        if progress is not None:
-            progress(out.skipped + len(out.executed), failed_before + len(out.failed), out.total, len(out.executed))
+    with reading(executor.run(run_one, tasks, run_timeout, stop)) as runs:  # a failed write ends the runs in progress
+        for run_id, record in runs:
+            row = keep(run_id, record)
+            append_line(manifest, row.to_row())
+            out.executed.append(run_id)
+            if not row.record.ok:
+                out.failed.append(run_id)
+            if progress is not None:
+                progress(out.skipped + len(out.executed), failed_before + len(out.failed), out.total,
+                         len(out.executed))
     out.interrupted = len(out.executed) < len(tasks)
 
 

@@ -16,7 +16,7 @@ The optimiser is ``scipy.optimize.differential_evolution``: well kept, derivativ
 tolerant of the noise and jumps of an objective built from simulations (saturation, penalised
 failures), reproducible from its seed, and able to evaluate a whole population at once through its
 ``workers`` map-like callable, which here runs every population member on every training scenario
-as one ``auvctl.studies.batch.simulate_many`` batch, on the executor given (warm local processes by
+as one stream of runs (``auvctl.studies.batch.simulate_stream``), on the executor given (warm local processes by
 default, or Dask, as sweeps). scipy is already a dependency. It searches the unit
 hypercube, mapped to each range linearly or logarithmically; the values are applied to each
 training scenario after switching it to ``controller`` (``auvctl.config.overlay.with_params``), so
@@ -163,9 +163,13 @@ def tune_sources(spec: TuneSpec, base_dir: Path, training: list[Training]) -> di
     return out
 
 
+RUNS_PER_WORKER = 16  # the random method's window: its runs stream through the workers; only its end waits for all
+
+
 def _chunk(workers: int | None, n_scenarios: int) -> int:
-    """Sets per batch of the random method: about two runs per worker."""
-    return max(1, -(-2 * max(1, workers or os.cpu_count() or 1) // n_scenarios))
+    """Sets per window of the random method: about ``RUNS_PER_WORKER`` runs per worker (its scenarios are made
+    before it starts; the history gets each set as it finishes, ``Evaluator._run``)."""
+    return max(1, -(-RUNS_PER_WORKER * max(1, workers or os.cpu_count() or 1) // n_scenarios))
 
 
 @study_locked
@@ -217,7 +221,7 @@ def run_tune(
                     evaluator.batch(points[start:start + size])
             else:
                 raise ValueError(f"unknown tuning method '{spec.method}' (de or random)")
-    except (TuneStopped, BatchStopped):  # before a batch, or during one (its runs are dropped; --resume reruns them)
+    except (TuneStopped, BatchStopped):  # before a batch, or during one (its unwritten sets: --resume reruns them)
         interrupted = True
     result = TuneResult(folder, {}, None, len(rows), evaluator.simulated, rows, interrupted)
     if evaluator.best is not None and not evaluator.best.penalised:  # a penalty is never the "best" (issue 23)

@@ -1,12 +1,14 @@
-"""The objective of parameter sets as differential evolution's ``workers`` map (``Evaluator``): each
-call runs the new sets on every training scenario as one ``auvctl.studies.batch.simulate_many`` batch
-and appends their ``HistoryRow`` lines; a failed run, an undefined metric or a violated constraint
-penalises a set (see ``auvctl.studies.tune``). ``term_values`` splits a set's objective into its terms."""
+"""The objective of parameter sets as differential evolution's ``workers`` map (``Evaluator``): each call runs
+the new sets on every training scenario as one stream of runs (``auvctl.studies.batch.simulate_stream``) and
+appends their ``HistoryRow`` lines, set by set, in order, as they finish; a failed run, an undefined metric or
+a violated constraint penalises a set (see ``auvctl.studies.tune``). ``term_values`` splits a set's objective
+into its terms."""
 
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from contextlib import closing
 from pathlib import Path
 from typing import Any
 
@@ -34,7 +36,7 @@ class Evaluator:
     """The objective of parameter sets, as DE's ``workers`` map: each call is one batch of runs.
 
     Sets found in the cache (this run's and the history's evaluations) are not simulated again;
-    each new one is appended to the history as soon as its batch has finished.
+    each new one is appended to the history as soon as its runs, and those of the sets before it, have finished.
     """
 
     def __init__(self, spec: TuneSpec, training: list[Training], history_path: Path, rows: list[HistoryRow],
@@ -73,9 +75,11 @@ class Evaluator:
         return [self.cache[k].objective for k in keys]
 
     def _run(self, keys: list[tuple[float, ...]]) -> None:
-        """Simulate the sets ``keys`` on every training scenario as one ``simulate_many`` batch (a run
-        that kills its worker fails alone) and append their history lines."""
-        from auvctl.studies.batch import simulate_many
+        """Simulate the sets ``keys`` on every training scenario as one stream of runs (``simulate_stream``: a
+        run that kills its worker fails alone), appending each set's history line as soon as its runs and those
+        of every set before it have finished: the history keeps the sets' order, and only the last set to finish
+        waits for all of them. ``BatchStopped`` when ``stop()`` ended the stream (the sets written are kept)."""
+        from auvctl.studies.batch import BatchStopped, simulate_stream
 
         slots: list[list[RunRecord | int]] = []
         scenarios: list[Scenario] = []
@@ -92,15 +96,36 @@ class Evaluator:
                     slot.append(RunRecord.failed(Reason.INVALID_SCENARIO, "; ".join(str(exc).splitlines()),
                                                  scenario=t.scenario.name, controller=self.spec.controller))
             slots.append(slot)
-        records = simulate_many(scenarios, workers=self.workers, transient=self.spec.transient, stop=self.stop,
-                                executor=self.executor, folders=folders)
-        self.simulated += len(keys)
+        finished: dict[int, RunRecord] = {}
+        written = self._write(keys, slots, finished, 0)  # sets without a run (every scenario invalid) at once
+        stream = simulate_stream(scenarios, workers=self.workers, transient=self.spec.transient, stop=self.stop,
+                                 executor=self.executor, folders=folders)
+        with closing(stream):  # a failed history write ends the runs in progress before it is reported
+            for i, record in stream:
+                finished[i] = record
+                written = self._write(keys, slots, finished, written)
+        if written < len(keys):
+            raise BatchStopped
+
+    def _write(self, keys: list[tuple[float, ...]], slots: list[list[RunRecord | int]], finished: dict[int, RunRecord],
+               written: int) -> int:
+        """Append the history lines of the sets from number ``written`` on whose runs (``slots``: a record, or the
+        index of a run in ``finished``) have all finished, up to the first that has not; returns how many sets are
+        written now."""
         lines: list[dict] = []
-        for key, slot in zip(keys, slots, strict=True):
-            runs = [records[s] if isinstance(s, int) else s for s in slot]
-            lines.append(self._row(key, runs, len(self.rows) + len(lines)))
-        append_lines(self.path, lines)  # the batch's lines, in one write and one fsync
-        for key, line in zip(keys, lines, strict=True):
+        ready: list[tuple[float, ...]] = []
+        while written + len(ready) < len(keys):
+            slot = slots[written + len(ready)]
+            if any(isinstance(s, int) and s not in finished for s in slot):
+                break
+            runs = [finished[s] if isinstance(s, int) else s for s in slot]
+            lines.append(self._row(keys[written + len(ready)], runs, len(self.rows) + len(lines)))
+            ready.append(keys[written + len(ready)])
+        if not lines:
+            return written
+        append_lines(self.path, lines)  # the lines that became ready together, in one write and one fsync
+        self.simulated += len(lines)
+        for key, line in zip(ready, lines, strict=True):
             row = HistoryRow.from_row(line)  # as read back from the file: a resumed tune holds the same rows
             self.rows.append(row)
             self.cache[key] = row
@@ -108,6 +133,7 @@ class Evaluator:
                 self.best = row
             if self.progress is not None:
                 self.progress(len(self.rows), self.spec.budget, self.best.objective)
+        return written + len(lines)
 
     def _row(self, key: tuple[float, ...], records: list[RunRecord], index: int) -> dict:
         """The history line of set number ``index``: per training scenario its run's record (run id: the

@@ -226,9 +226,9 @@ def test_tune_on_a_dask_cluster_gives_the_local_history_fails_alike_and_resumes(
     try:
         part = tmp_path / "part"
         first = run_tune(spec, SCENARIOS, part, workers=1, executor=dask, stop=lambda: len(read_history(part)) >= 2)
-        assert first.interrupted and first.evaluations == 2
+        assert first.interrupted and 2 <= first.evaluations < 4  # sets written together as they finish in order
         resumed = run_tune(spec, SCENARIOS, part, workers=1, resume=True, executor=dask)
-        assert resumed.simulated == 2 and resumed.history == local.history
+        assert resumed.simulated == 4 - first.evaluations and resumed.history == local.history
         # a module:attribute controller resolved beside its scenario on the workers; a run that kills its worker
         crash = TuneSpec(scenarios=["base.yaml"], controller="faulty:SPEC", params={"controller.gains.kT": "1:3"},
                          objective="pos_err_rms", budget=2, method="random", set=["controller.gains.mode=2"],

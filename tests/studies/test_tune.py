@@ -291,13 +291,13 @@ def test_same_seed_same_history_and_resume_reproduces_the_uninterrupted_run(tmp_
         run_tune(case2_spec(params=spec.params, budget=20, seed=1), SCENARIOS, part_dir, resume=True)
 
     simulated = []
-    real = batch.simulate_many
+    real = batch.simulate_stream
 
     def counting(scenarios, workers, transient, stop=None, **where):
         simulated.extend(sc.controller.gains.kT for sc in scenarios)
         return real(scenarios, workers, transient, stop=stop, **where)
 
-    monkeypatch.setattr(batch, "simulate_many", counting)
+    monkeypatch.setattr(batch, "simulate_stream", counting)
     resumed = run_tune(spec, SCENARIOS, part_dir, workers=2, resume=True)
     assert not resumed.interrupted
     assert resumed.history == whole.history and read_history(part_dir) == read_history(tmp_path / "whole")
@@ -422,3 +422,59 @@ def test_the_convergence_figure_labels_its_axes_in_plain_numbers_and_units():
     assert y and all(float(t) < 2 for t in y)  # under a decade: linear, no offset text hiding the values
     assert objective_label("pos_err_rms_after + 0.001*effort_T") == (
         "pos_err_rms_after + 0.001*effort_T\n(effort_T [N^2 s], pos_err_rms_after [m])")
+
+
+class OutOfOrder:
+    """An executor that finishes a call's tasks in the ``order`` given (indices into its tasks), each a successful
+    run whose ``pos_err_rms`` is its task's number, and reports how many history lines ``path`` held before each
+    record it returns."""
+
+    shares_files = False
+
+    def __init__(self, order: list[int], path: Path) -> None:
+        self.order, self.path, self.lines_before = order, path, []
+
+    def kept_warm(self):
+        from contextlib import nullcontext
+
+        return nullcontext()
+
+    def run(self, fn, tasks, run_timeout, stop=None):
+        from auvctl.result import RunRecord
+
+        tasks = list(tasks)
+        for i in self.order:
+            if stop is not None and stop():
+                return
+            self.lines_before.append(len(self.path.read_text().splitlines()) if self.path.exists() else 0)
+            key = tasks[i][0]
+            yield key, RunRecord(run_id="", scenario="", controller="", status="success",
+                                 metrics={"pos_err_rms": float(key)})
+
+
+def test_each_set_is_written_once_it_and_every_set_before_it_have_finished(tmp_path):
+    """The history gets a set's line as soon as its run and those of the sets before it are done, in the sets'
+    order whatever order their runs end in; a stop keeps the lines written and drops the rest (BatchStopped)."""
+    from auvctl.studies.batch import BatchStopped
+    from auvctl.studies.tune_eval import Evaluator
+    from auvctl.studies.tune_spec import training_scenarios
+
+    spec = case2_spec(budget=4, method="random")
+    training = training_scenarios(spec, SCENARIOS)
+    path = tmp_path / HISTORY
+    points = [[0.1], [0.3], [0.5], [0.7]]
+    executor = OutOfOrder([1, 0, 3, 2], path)
+    evaluator = Evaluator(spec, training, path, [], 1, None, None, executor)
+    assert evaluator.batch(points) == [0.0, 1.0, 2.0, 3.0]
+    assert executor.lines_before == [0, 0, 2, 2]  # sets 0 and 1 written together once 0 ended, then 2 and 3
+    rows = read_history(tmp_path)
+    assert [r.index for r in rows] == [0, 1, 2, 3] and [r.objective for r in rows] == [0.0, 1.0, 2.0, 3.0]
+    assert [r.params[KT] for r in rows] == [evaluator.values(u)[0] for u in points] and evaluator.simulated == 4
+
+    path2 = tmp_path / "stopped" / HISTORY
+    path2.parent.mkdir()
+    executor = OutOfOrder([1, 0, 3, 2], path2)
+    stopped = Evaluator(spec, training, path2, [], 1, None, lambda: len(executor.lines_before) == 3, executor)
+    with pytest.raises(BatchStopped):
+        stopped.batch(points)
+    assert [r.index for r in read_history(path2.parent)] == [0, 1] and stopped.simulated == 2
