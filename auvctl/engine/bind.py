@@ -300,11 +300,105 @@ class BoundKernel:
 
     def __call__(self, *args: Any) -> Any:
         """``kernel(*loops, *args)``."""
+        self.compile_loops(args)
+        return self.kernel(*self.loops, *args)
+
+    def compile_loops(self, args: tuple) -> None:
+        """Compile (or load) the closed loop's functions for the ``Params`` among ``args``, where not yet done."""
         if self.compiled and any(not loop.overloads for loop in self.loops):
             params = next(a for a in args if isinstance(a, Params))
             for loop, source in zip(self.loops, self.sources, strict=True):
                 loop.compile(loop_signature(source, params).args)
-        return self.kernel(*self.loops, *args)
+
+    def argument_types(self, args: tuple) -> tuple:
+        """The numba types of ``kernel(*loops, *args)``'s arguments, the closed loop's as the first-class functions
+        it will be (``loop_signature``), without compiling it."""
+        import numba
+        from numba.core import types as nb_types
+
+        params = next(a for a in args if isinstance(a, Params))
+        loops = tuple(nb_types.FunctionType(loop_signature(source, params)) for source in self.sources)
+        return (*loops, *(numba.typeof(a) for a in args))
+
+
+KERNEL_HELPER_TIMEOUT = 600.0  # [s] the most a first run waits for its kernel's compile in the helper process
+
+
+def is_cached(dispatcher: Any) -> bool:
+    """Has ``dispatcher`` (compiled, caching) an overload here or in numba's disk cache (its index there and
+    fresh)? True where this numba's cache cannot tell."""
+    try:
+        return bool(dispatcher.overloads) or bool(dispatcher._cache._cache_file._load_index())
+    except AttributeError:
+        return True
+
+
+def start_kernel_compile(fn: Kernel, bound: BoundKernel, args: tuple) -> Any:
+    """A helper process (``subprocess.Popen``) compiling the kernel ``fn`` into numba's cache for ``args`` while
+    this one compiles the pair's closed loop: on an empty cache they are about half of a first run each, and the
+    kernel, shared by every pair, can be compiled from its arguments' types before the closed loop exists. None
+    (nothing started) where the kernel or every function of the closed loop is cached already, this process may
+    use one core only, or the helper cannot start."""
+    import pickle
+    import subprocess
+
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    if cores < 2 or is_cached(bound.kernel) or all(is_cached(loop) for loop in bound.loops):
+        return None
+    root = str(Path(__file__).resolve().parents[2])  # the folder of this auvctl: the helper imports the same one
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")]))}
+    code = "from auvctl.engine.bind import compile_kernel_main; compile_kernel_main()"
+    try:
+        job = pickle.dumps((fn.__name__, bound.argument_types(args)))
+        helper = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.DEVNULL, env=env, cwd=root)
+    except (OSError, pickle.PicklingError, TypeError):
+        return None
+    try:
+        assert helper.stdin is not None
+        helper.stdin.write(job)
+        helper.stdin.close()
+    except OSError:  # it died at once: this process compiles the kernel itself
+        helper.kill()
+        helper.wait()
+        return None
+    return helper
+
+
+def compile_beside(helper: Any, bound: BoundKernel, args: tuple, watch: Any) -> None:
+    """Compile the closed loop of ``bound`` here while ``helper`` (``start_kernel_compile``) compiles its kernel,
+    then wait for the helper (at most ``KERNEL_HELPER_TIMEOUT``; the wait is compile time to ``watch``, the
+    notices' ``_watching_compiles``); it is killed if this raises. The kernel's call then loads it from the cache,
+    or compiles it here where the helper failed."""
+    import subprocess
+
+    try:
+        bound.compile_loops(args)
+        start = time.perf_counter()
+        try:
+            helper.wait(KERNEL_HELPER_TIMEOUT)
+        except subprocess.TimeoutExpired:
+            pass
+        if watch is not None:
+            watch.seconds = (watch.seconds or 0.0) + time.perf_counter() - start
+    finally:
+        if helper.poll() is None:
+            helper.kill()
+            helper.wait()
+
+
+def compile_kernel_main() -> None:
+    """The helper process of ``start_kernel_compile``: compile the kernel named on stdin for the argument types
+    that come with it, as ``compiled_first_call`` would (the same copy, LLVM options and cache)."""
+    import pickle
+
+    name, argtypes = pickle.loads(sys.stdin.buffer.read())
+    fn = next(f for f in KERNEL_LOOPS if f.__name__ == name)
+    tag, memo = _memo(None, True)
+    kernel: Any = _copy(fn, {}, True, tag, memo, role="entry")  # a numba dispatcher
+    load_blas()
+    llvm_options()
+    kernel.compile(argtypes)
 
 
 def bind(fn: Kernel, bindings: Bindings, compiled: bool) -> Callable:
@@ -364,12 +458,13 @@ def _send(event: CompileEvent) -> None:
 
 
 @contextmanager
-def _watching_compiles(fn: Kernel, bindings: Bindings) -> Iterator[None]:
+def _watching_compiles(fn: Kernel, bindings: Bindings) -> Iterator[Any]:
     """numba's compile events during the first call of ``fn`` as ``CompileEvent``s for the notices: one at
     the start of the first outermost compile (callees nest in it; the closed loop compiles before the
-    kernel), one when the call returns or raises, with the seconds of all of them."""
+    kernel), one when the call returns or raises, with the seconds of all of them. Yields the listener (None
+    without notices), whose ``seconds`` a compile in a helper process adds to (``compile_beside``)."""
     if not _NOTICES:
-        yield
+        yield None
         return
     from numba.core.event import Event, Listener, install_listener
 
@@ -395,7 +490,7 @@ def _watching_compiles(fn: Kernel, bindings: Bindings) -> Iterator[None]:
     failed = True
     try:
         with install_listener("numba:compile", watch):
-            yield
+            yield watch
         failed = False
     finally:
         if watch.seconds is not None:
@@ -491,7 +586,11 @@ def compiled_first_call(fn: Kernel, bindings: Bindings, args: tuple) -> Callable
     load_blas()
     llvm_options()
     try:
-        with _watching_compiles(fn, bindings), registry_free_cache_loads():
+        with _watching_compiles(fn, bindings) as watch, registry_free_cache_loads():
+            helper = start_kernel_compile(fn, kernel, args) if isinstance(kernel, BoundKernel) else None
+            if helper is not None:
+                assert isinstance(kernel, BoundKernel)
+                compile_beside(helper, kernel, args, watch)
             kernel(*args)  # numba types and compiles on the first call (or loads from its cache), before running
     except NumbaError as exc:
         text = str(exc).strip()

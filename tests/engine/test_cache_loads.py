@@ -1,7 +1,9 @@
-"""numba's cache loads without its registries (``auvctl.engine.bind.registry_free_cache_loads``): a warm compiled
-run imports none of numba's lowering registries and gives the results of a compiled one, and a cached function
-that hashes strings into a dict and raises loads and runs as numba's own load does.
-Each check runs in fresh interpreters: this process has imported whatever other tests compiled."""
+"""A first call's compile and cache loads (``auvctl.engine.bind``). Cache loads without numba's registries
+(``registry_free_cache_loads``): a warm compiled run imports none of numba's lowering registries and gives the
+results of a compiled one, and a cached function that hashes strings into a dict and raises loads and runs as
+numba's own load does. A first run on an empty cache takes its kernel from a helper process
+(``start_kernel_compile``, ``compile_beside``) and is bitwise the same. The end-to-end checks run in fresh
+interpreters: this process has imported whatever other tests compiled."""
 
 from __future__ import annotations
 
@@ -116,3 +118,109 @@ def test_a_cached_plugin_that_hashes_and_raises_loads_as_numbas_own_load_does(tm
     for out in (own_load, light):
         assert (out["value"], out["raised"]) == (compiled["value"], compiled["raised"])
     assert compiled["raised"] == "('too many', 101)"
+
+
+# ---------------------------------------------------------------------------------------------
+# A first run compiles its kernel in a helper process while it compiles the closed loop
+
+
+COLD = (
+    "import json, sys\n"
+    "from numba.core import event\n"
+    "import auvctl\n"
+    "from tests.engine.test_cache_loads import OVERRIDES, digest\n"
+    "compiled = []\n"
+    "class Names(event.Listener):\n"
+    "    def on_start(self, e):\n"
+    "        compiled.append(e.data['dispatcher'].py_func.__qualname__)\n"
+    "    def on_end(self, e):\n"
+    "        pass\n"
+    f"sc = auvctl.load_scenario({str(SCENARIOS / 'paper_case1.yaml')!r}, OVERRIDES)\n"
+    "with event.install_listener('numba:compile', Names()):\n"
+    "    d = digest(auvctl.simulate(sc))\n"
+    "print(json.dumps({'digest': d, 'compiled': compiled}))\n"
+)
+
+
+@pytest.mark.slow
+def test_a_first_run_on_an_empty_cache_takes_its_kernel_from_the_helper_bitwise(tmp_path):
+    """On an empty numba cache the integrator's kernel is compiled by the helper process (this process compiles
+    the closed loop, then the recorder's kernel, whose closed loop is compiled by then), and the run is bitwise
+    this process's compiled one."""
+    out = fresh(COLD, env={"NUMBA_CACHE_DIR": str(tmp_path / "cache")})
+    names = [n.split("__")[0] for n in out["compiled"]]
+    assert "closed_loop_rhs" in names and "record_run" in names and "ros_run" not in names
+    here = digest(auvctl.simulate(auvctl.load_scenario(SCENARIOS / "paper_case1.yaml", OVERRIDES)))
+    assert out["digest"] == here
+
+
+class Dispatcher:
+    """A compiled function as ``is_cached`` sees it: overloads in this process, or none."""
+
+    def __init__(self, overloads: bool) -> None:
+        self.overloads = {"sig": object()} if overloads else {}
+
+
+class Bound:
+    """A bound kernel as ``start_kernel_compile`` and ``compile_beside`` use it."""
+
+    def __init__(self, kernel: bool, loops: list[bool], compile_loops=None) -> None:
+        self.kernel, self.loops = Dispatcher(kernel), [Dispatcher(x) for x in loops]
+        self.compile_loops = compile_loops or (lambda args: None)
+
+
+class Helper:
+    """A helper process that ends after ``wait`` calls (or never: ``hangs``)."""
+
+    def __init__(self, hangs: bool = False) -> None:
+        self.hangs, self.killed, self.running = hangs, False, True
+
+    def wait(self, timeout=None):
+        import subprocess
+
+        if self.hangs and not self.killed:
+            raise subprocess.TimeoutExpired("helper", timeout)
+        self.running = False
+        return 0
+
+    def poll(self):
+        return None if self.running else 0
+
+    def kill(self):
+        self.killed = True
+
+
+def test_no_helper_starts_where_the_kernel_or_the_whole_closed_loop_is_cached(monkeypatch):
+    """A helper would only cost a process where the kernel is cached, the closed loop only loads, or one core is
+    all this process may use."""
+    from auvctl.engine import bind
+
+    monkeypatch.setattr(subprocess, "Popen", lambda *a, **k: pytest.fail("a helper started"))
+    assert bind.start_kernel_compile(bind.ros_run, Bound(True, [False, False]), ()) is None
+    assert bind.start_kernel_compile(bind.ros_run, Bound(False, [True, True]), ()) is None
+    monkeypatch.setattr(bind.os, "sched_getaffinity", lambda pid: {0})  # one core: nothing to gain
+    assert bind.start_kernel_compile(bind.ros_run, Bound(False, [False, True]), ()) is None
+
+
+def test_the_helper_is_waited_for_counted_as_compile_time_and_killed_if_the_closed_loop_fails():
+    """The closed loop compiles here, then the helper is waited for (its wait added to the notice's seconds); a
+    helper past its time or a closed loop that raises (Ctrl-C) kills it."""
+    from auvctl.engine.bind import compile_beside
+
+    class Watch:
+        seconds = 1.0
+
+    helper, watch = Helper(), Watch()
+    compile_beside(helper, Bound(False, [False]), (), watch)
+    assert not helper.running and not helper.killed and watch.seconds >= 1.0
+    hanging = Helper(hangs=True)
+    compile_beside(hanging, Bound(False, [False]), (), None)  # past its time: killed, this process compiles
+    assert hanging.killed
+
+    def broken(args):
+        raise KeyboardInterrupt
+
+    helper = Helper()
+    with pytest.raises(KeyboardInterrupt):
+        compile_beside(helper, Bound(False, [False], broken), (), None)
+    assert helper.killed
