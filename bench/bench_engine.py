@@ -952,22 +952,30 @@ def main() -> int:
 
         run_cmd = ["run", str(SCENARIO), "--out", str(tmp / "x.h5"), "--force"]
         e2e: dict = {}
+        c_row3 = cw
         try:
             if not quick:
                 cli_run(run_cmd)  # warm the caches (files, numba; --quick: warm from this process's runs)
+            around = [run_c(exe, inp)[0]] if c is not None and exe is not None else []  # C beside it
             runs = [cli_run(run_cmd)[0] for _ in range(repeats)]
+            if around:
+                around.append(run_c(exe, inp)[0])
+                c_row3 = sum(around) / len(around)
+                say(f"#   C RK4 just before and after these runs: {around[0]:.3f} s, {around[1]:.3f} s (their mean is "
+                    "this row's baseline)")
             cli_run(["--help"])
             helps = [cli_run(["--help"])[0] for _ in range(repeats if quick else max(repeats, 3))]
             e2e = {"run": median(runs), "help": median(helps)}
             say(f"#   run: {spread(runs)}; --help: {spread(helps)}")
             rows.append(Row(f"3  auvctl run ({method}), end to end", f"{e2e['run']:.3f}",
-                            "subprocess, warm caches, writes HDF5 + metrics JSON", "", vs_c(e2e["run"])))
+                            "subprocess, warm caches, writes HDF5 + metrics JSON", "",
+                            vs_run(e2e["run"], c_row3, 2)))
             rows.append(Row("   auvctl --help", f"{e2e['help']:.3f}", "subprocess: the start-up floor"))
         except RuntimeError as exc:
             say(f"#   end to end failed: {exc}")
             rows.append(Row("3  auvctl run, end to end", "failed", str(exc)[:80]))
         targets.append(Target(f"3 auvctl run end to end <= {TARGETS['e2e_run']}x the C RK4 run",
-                              e2e["run"] / cw if (e2e and cw) else None, TARGETS["e2e_run"],
+                              e2e["run"] / c_row3 if (e2e and c_row3) else None, TARGETS["e2e_run"],
                               why_na=c_skip or "the command failed", moonshot=TARGETS["e2e_run_moonshot"]))
 
         # ---- 4. study throughput (bench/throughput.py) ----------------------------------------
