@@ -25,7 +25,7 @@ import os
 import sys
 import time
 import types
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -333,23 +333,31 @@ def is_cached(dispatcher: Any) -> bool:
         return True
 
 
-def start_kernel_compile(fn: Kernel, bound: BoundKernel, args: tuple) -> Any:
-    """A helper process (``subprocess.Popen``) compiling the kernel ``fn`` into numba's cache for ``args`` while
-    this one compiles the pair's closed loop: on an empty cache they are about half of a first run each, and the
-    kernel, shared by every pair, can be compiled from its arguments' types before the closed loop exists. None
-    (nothing started) where the kernel or every function of the closed loop is cached already, this process may
-    use one core only, or the helper cannot start."""
+def start_kernel_compile(bound: BoundKernel, args: tuple, also: Sequence[tuple[BoundKernel, tuple]] = ()) -> Any:
+    """A helper process (``subprocess.Popen``) compiling the kernel of ``bound`` for ``args``, and those of ``also``
+    (kernels the run calls next, with their arguments), into numba's cache while this one compiles the pair's
+    closed loop: on an empty cache they are about half of a first run each, and a kernel, shared by every pair,
+    compiles from its arguments' types before the closed loop exists. None (nothing started) where every function
+    of the closed loop or every kernel is cached already, this process may use one core only, or the helper
+    cannot start."""
     import pickle
     import subprocess
 
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    if cores < 2 or is_cached(bound.kernel) or all(is_cached(loop) for loop in bound.loops):
+    if cores < 2 or all(is_cached(loop) for loop in bound.loops):
+        return None
+    try:
+        jobs = [(b.kernel.__name__, b.argument_types(a)) for b, a in ((bound, args), *also)
+                if not is_cached(b.kernel)]
+    except (AttributeError, TypeError, ValueError):  # a type numba cannot name before the call: no helper
+        return None
+    if not jobs:
         return None
     root = str(Path(__file__).resolve().parents[2])  # the folder of this auvctl: the helper imports the same one
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")]))}
     code = "from auvctl.engine.bind import compile_kernel_main; compile_kernel_main()"
     try:
-        job = pickle.dumps((fn.__name__, bound.argument_types(args)))
+        job = pickle.dumps(jobs)
         helper = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
                                   stderr=subprocess.DEVNULL, env=env, cwd=root)
     except (OSError, pickle.PicklingError, TypeError):
@@ -388,17 +396,17 @@ def compile_beside(helper: Any, bound: BoundKernel, args: tuple, watch: Any) -> 
 
 
 def compile_kernel_main() -> None:
-    """The helper process of ``start_kernel_compile``: compile the kernel named on stdin for the argument types
+    """The helper process of ``start_kernel_compile``: compile each kernel named on stdin for the argument types
     that come with it, as ``compiled_first_call`` would (the same copy, LLVM options and cache)."""
     import pickle
 
-    name, argtypes = pickle.loads(sys.stdin.buffer.read())
-    fn = next(f for f in KERNEL_LOOPS if f.__name__ == name)
-    tag, memo = _memo(None, True)
-    kernel: Any = _copy(fn, {}, True, tag, memo, role="entry")  # a numba dispatcher
     load_blas()
     llvm_options()
-    kernel.compile(argtypes)
+    tag, memo = _memo(None, True)
+    for name, argtypes in pickle.loads(sys.stdin.buffer.read()):
+        fn = next(f for f in KERNEL_LOOPS if f.__name__ == name)
+        kernel: Any = _copy(fn, {}, True, tag, memo, role="entry")  # a numba dispatcher
+        kernel.compile(argtypes)
 
 
 def bind(fn: Kernel, bindings: Bindings, compiled: bool) -> Callable:
@@ -572,12 +580,15 @@ def registry_free_cache_loads() -> Iterator[None]:
         setattr(Cache, "load_overload", own)  # noqa: B010
 
 
-def compiled_first_call(fn: Kernel, bindings: Bindings, args: tuple) -> Callable | None:
+def compiled_first_call(fn: Kernel, bindings: Bindings, args: tuple,
+                        also: Sequence[tuple[Kernel, tuple]] = ()) -> Callable | None:
     """The compiled ``fn`` after its first call, on ``args``: numba compiles (or loads from its cache) on a
     first call, so this runs ``fn`` on ``args`` (for a kernel, its first chunk of work) and the caller goes
     on from there. None, having run nothing, when the pair's code is not in numba's subset (told once per
     controller and plant, as a ``CompileEvent`` with ``uncompiled`` to the ``compile_notices``; the engine
-    prints nothing): the caller runs the pure-Python reference instead."""
+    prints nothing): the caller runs the pure-Python reference instead. ``also``: kernels (with arguments) the
+    caller calls next with the same bindings, which a helper process compiles beside the closed loop where the
+    cache is empty (``start_kernel_compile``)."""
     if bindings.name in _FAILED:
         return None
     from numba.core.errors import NumbaError
@@ -587,7 +598,8 @@ def compiled_first_call(fn: Kernel, bindings: Bindings, args: tuple) -> Callable
     llvm_options()
     try:
         with _watching_compiles(fn, bindings) as watch, registry_free_cache_loads():
-            helper = start_kernel_compile(fn, kernel, args) if isinstance(kernel, BoundKernel) else None
+            later = [(k, a) for f, a in also if isinstance(k := bind(f, bindings, compiled=True), BoundKernel)]
+            helper = start_kernel_compile(kernel, args, later) if isinstance(kernel, BoundKernel) else None
             if helper is not None:
                 assert isinstance(kernel, BoundKernel)
                 compile_beside(helper, kernel, args, watch)

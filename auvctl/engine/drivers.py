@@ -195,6 +195,8 @@ class PackedLoop(Protocol):
 
     def use_compiled(self) -> bool: ...
 
+    def recorder_call(self) -> tuple[Callable, tuple]: ...
+
 
 @dataclass
 class Solution:
@@ -264,8 +266,10 @@ def integrate_kernel(
     if limits.check(out, segments[0].t0, 0, x0):
         X_log[0] = x0  # the initial state, sampled at t = 0
         return Solution(out, 1, False)
-    # the compiled kernel runs its first chunk as it compiles; the reference runs it here
-    kernel = engine.compiled_first_call(fn, loop.bindings, (*args, quota)) if integrator.compiled else None
+    # the compiled kernel runs its first chunk as it compiles (a helper process the recorder's, on an empty cache);
+    # the reference runs it here
+    kernel = engine.compiled_first_call(fn, loop.bindings, (*args, quota), also=(loop.recorder_call(),)) \
+        if integrator.compiled else None
     ran_compiled = kernel is not None
     if kernel is None:
         kernel = engine.bind(fn, loop.bindings, compiled=False)

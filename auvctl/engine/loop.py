@@ -3,7 +3,7 @@ state), with the pure-Python or compiled right-hand side and the recorder of eve
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 
 import numpy as np
 
@@ -167,26 +167,42 @@ class ClosedLoop:
             segs.append(Segment(float(t0), float(t1), piece, np.arange(lo, max(lo, hi), dtype=np.int64)))
         return segs
 
-    def record(self, t_log: np.ndarray, X_log: np.ndarray, compiled: bool = False) -> tuple[dict, dict]:
-        """Evaluate every logged signal at the sampled states; returns (signals, units) by group:
-        the simulator's groups (``SIMULATOR_GROUPS``), then the controller's signals and states."""
+    def record_arguments(self, t_log: np.ndarray, X_log: np.ndarray) -> tuple:
+        """``record_run``'s arguments for the samples ``t_log``, ``X_log`` (a state per row), its output buffers
+        made: a signal per row, each a contiguous row taken without a copy."""
         n = len(t_log)
-        spec = self.spec
         p = self.params
-        # a signal per row (record_run): each signal a contiguous row, taken without a copy
         # every column of these is written by record_run: np.empty (np.zeros of MBs costs its own pass)
         ref_log = np.empty((len(REFERENCE_SIGNALS), n))
         cmd_log = np.empty((2, n))
-        sig_log = np.empty((len(spec.signals), n))
-        # the guidance on the true state: the controller's own signals where it logs them first and saw that state
-        logged = self.spec.signals[:len(GUIDANCE_SIGNALS)] == GUIDANCE_SIGNALS and p.noise.shape[0] == 1
-        gd_log = np.empty((len(GUIDANCE_SIGNALS), n if not logged else 0))
+        sig_log = np.empty((len(self.spec.signals), n))
+        gd_log = np.empty((len(GUIDANCE_SIGNALS), 0 if self.guidance_logged else n))
         d_log = np.empty((2, n))
         pieces = self.trajectory.piece_indices(t_log)
         dX_log = np.empty((self.n_states, n))
         xm_log = np.empty((N_PLANT, n))
-        args = (np.ascontiguousarray(t_log), np.ascontiguousarray(X_log), pieces, p,
-                ref_log, xm_log, cmd_log, sig_log, gd_log, d_log, dX_log, not logged)
+        return (np.ascontiguousarray(t_log), np.ascontiguousarray(X_log), pieces, p,
+                ref_log, xm_log, cmd_log, sig_log, gd_log, d_log, dX_log, not self.guidance_logged)
+
+    @property
+    def guidance_logged(self) -> bool:
+        """Does the controller log the guidance first, on the true state (exact measurements)? Then the recorder
+        takes it from the controller's signals instead of evaluating it again."""
+        return self.spec.signals[:len(GUIDANCE_SIGNALS)] == GUIDANCE_SIGNALS and self.params.noise.shape[0] == 1
+
+    def recorder_call(self) -> tuple[Callable, tuple]:
+        """``record_run`` with arguments of the types ``record`` gives it (one sample): what a first run's helper
+        process compiles beside the closed loop (``auvctl.engine.bind.start_kernel_compile``)."""
+        return record_run, self.record_arguments(np.zeros(1), np.zeros((1, self.n_states)))
+
+    def record(self, t_log: np.ndarray, X_log: np.ndarray, compiled: bool = False) -> tuple[dict, dict]:
+        """Evaluate every logged signal at the sampled states; returns (signals, units) by group:
+        the simulator's groups (``SIMULATOR_GROUPS``), then the controller's signals and states."""
+        spec = self.spec
+        p = self.params
+        args = self.record_arguments(t_log, X_log)
+        _, _, _, _, ref_log, xm_log, cmd_log, sig_log, gd_log, d_log, dX_log, _ = args
+        logged = self.guidance_logged
         if not (compiled and engine.compiled_first_call(record_run, self.bindings, args) is not None):
             engine.bind(record_run, self.bindings, compiled=False)(*args)
         if logged:

@@ -1,7 +1,7 @@
 """A first call's compile and cache loads (``auvctl.engine.bind``). Cache loads without numba's registries
 (``registry_free_cache_loads``): a warm compiled run imports none of numba's lowering registries and gives the
 results of a compiled one, and a cached function that hashes strings into a dict and raises loads and runs as
-numba's own load does. A first run on an empty cache takes its kernel from a helper process
+numba's own load does. A first run on an empty cache takes its kernels from a helper process
 (``start_kernel_compile``, ``compile_beside``) and is bitwise the same. The end-to-end checks run in fresh
 interpreters: this process has imported whatever other tests compiled."""
 
@@ -143,30 +143,37 @@ COLD = (
 
 
 @pytest.mark.slow
-def test_a_first_run_on_an_empty_cache_takes_its_kernel_from_the_helper_bitwise(tmp_path):
-    """On an empty numba cache the integrator's kernel is compiled by the helper process (this process compiles
-    the closed loop, then the recorder's kernel, whose closed loop is compiled by then), and the run is bitwise
-    this process's compiled one."""
+def test_a_first_run_on_an_empty_cache_takes_its_kernels_from_the_helper_bitwise(tmp_path):
+    """On an empty numba cache the integrator's and the recorder's kernels are compiled by the helper process while
+    this process compiles the closed loop, and the run is bitwise this process's compiled one."""
     out = fresh(COLD, env={"NUMBA_CACHE_DIR": str(tmp_path / "cache")})
     names = [n.split("__")[0] for n in out["compiled"]]
-    assert "closed_loop_rhs" in names and "record_run" in names and "ros_run" not in names
+    assert "closed_loop_rhs" in names and "record_run" not in names and "ros_run" not in names
     here = digest(auvctl.simulate(auvctl.load_scenario(SCENARIOS / "paper_case1.yaml", OVERRIDES)))
     assert out["digest"] == here
 
 
 class Dispatcher:
-    """A compiled function as ``is_cached`` sees it: overloads in this process, or none."""
+    """A compiled function as ``is_cached`` sees it: in numba's disk cache (its index holds an entry) or not."""
 
-    def __init__(self, overloads: bool) -> None:
-        self.overloads = {"sig": object()} if overloads else {}
+    def __init__(self, cached: bool, name: str = "ros_run") -> None:
+        from types import SimpleNamespace
+
+        index = {"sig": object()} if cached else {}
+        self.overloads: dict = {}
+        self.__name__ = name
+        self._cache = SimpleNamespace(_cache_file=SimpleNamespace(_load_index=lambda: index))
 
 
 class Bound:
     """A bound kernel as ``start_kernel_compile`` and ``compile_beside`` use it."""
 
-    def __init__(self, kernel: bool, loops: list[bool], compile_loops=None) -> None:
-        self.kernel, self.loops = Dispatcher(kernel), [Dispatcher(x) for x in loops]
+    def __init__(self, kernel: bool, loops: list[bool], compile_loops=None, name: str = "ros_run") -> None:
+        self.kernel, self.loops = Dispatcher(kernel, name), [Dispatcher(x) for x in loops]
         self.compile_loops = compile_loops or (lambda args: None)
+
+    def argument_types(self, args: tuple) -> tuple:
+        return ("types of", self.kernel.__name__)
 
 
 class Helper:
@@ -190,16 +197,37 @@ class Helper:
         self.killed = True
 
 
-def test_no_helper_starts_where_the_kernel_or_the_whole_closed_loop_is_cached(monkeypatch):
-    """A helper would only cost a process where the kernel is cached, the closed loop only loads, or one core is
-    all this process may use."""
+def test_a_helper_compiles_the_kernels_not_cached_and_none_starts_where_it_gains_nothing(monkeypatch):
+    """The helper gets every kernel that is not cached (the integrator's and the recorder's); none starts where
+    every kernel is cached, the closed loop only loads, or one core is all this process may use."""
+    import pickle
+
     from auvctl.engine import bind
 
-    monkeypatch.setattr(subprocess, "Popen", lambda *a, **k: pytest.fail("a helper started"))
-    assert bind.start_kernel_compile(bind.ros_run, Bound(True, [False, False]), ()) is None
-    assert bind.start_kernel_compile(bind.ros_run, Bound(False, [True, True]), ()) is None
+    sent: list = []
+
+    class Popen:
+        def __init__(self, *args, **kwargs) -> None:
+            self.stdin = self
+
+        def write(self, data: bytes) -> None:
+            sent.append(pickle.loads(data))
+
+        def close(self) -> None:
+            pass
+
+    monkeypatch.setattr(subprocess, "Popen", Popen)
+    monkeypatch.setattr(bind.os, "sched_getaffinity", lambda pid: {0, 1})
+    recorder = (Bound(False, [False], name="record_run"), ())
+    assert isinstance(bind.start_kernel_compile(Bound(False, [False, True]), (), [recorder]), Popen)
+    assert sent.pop() == [("ros_run", ("types of", "ros_run")), ("record_run", ("types of", "record_run"))]
+    assert bind.start_kernel_compile(Bound(False, [False]), (), [(Bound(True, [False], name="record_run"), ())])
+    assert sent.pop() == [("ros_run", ("types of", "ros_run"))]
+    assert bind.start_kernel_compile(Bound(True, [False, False]), (), [(Bound(True, [False]), ())]) is None
+    assert bind.start_kernel_compile(Bound(False, [True, True]), (), [recorder]) is None
     monkeypatch.setattr(bind.os, "sched_getaffinity", lambda pid: {0})  # one core: nothing to gain
-    assert bind.start_kernel_compile(bind.ros_run, Bound(False, [False, True]), ()) is None
+    assert bind.start_kernel_compile(Bound(False, [False, True]), (), [recorder]) is None
+    assert sent == []
 
 
 def test_the_helper_is_waited_for_counted_as_compile_time_and_killed_if_the_closed_loop_fails():
