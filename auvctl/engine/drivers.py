@@ -266,8 +266,8 @@ def integrate_kernel(
     if limits.check(out, segments[0].t0, 0, x0):
         X_log[0] = x0  # the initial state, sampled at t = 0
         return Solution(out, 1, False)
-    # the compiled kernel runs its first chunk as it compiles (a helper process the recorder's, on an empty cache);
-    # the reference runs it here
+    # the compiled kernel runs its first chunk as it compiles (on an empty cache a helper process compiles it, and the
+    # recorder's kernel, beside the closed loop); the reference runs it here
     kernel = engine.compiled_first_call(fn, loop.bindings, (*args, quota), also=(loop.recorder_call(),)) \
         if integrator.compiled else None
     ran_compiled = kernel is not None
