@@ -255,7 +255,7 @@ if hasattr(os, "register_at_fork"):
     os.register_at_fork(after_in_child=_forked)
 
 
-def write_unbuffered(tmp: str, data: bytes) -> None:
+def write_unbuffered(tmp: str, data: bytes | bytearray) -> None:
     """Write ``data`` to the new, empty file ``tmp`` past the page cache (``O_DIRECT``, from an aligned buffer
     this process keeps), where the file system takes it, else plainly. A study's logs are megabytes written once:
     copied into fresh cache pages they cost 13-18 ms of CPU per 4.4 MB on the 2-core VM, unbuffered 1-2 ms (and

@@ -10,8 +10,11 @@ along time and deflates them (level 1, byte shuffle). For Case 2 (8001 samples, 
 makes the log 30 % smaller (3.1 MB, not 4.4) and takes about 4x the CPU to write it (75 ms, not 19:
 most of a study run's cost at loose tolerances); readers (``read_log``, h5py, xarray) read both. The
 signals are written through h5py's low-level calls (``SignalWriter``: the datasets, attributes and
-scales its high-level ones make, in 0.85x the CPU of a whole write, plain or gzip). A run that failed
-before its first sample (no samples) is stored plain either way. Root attributes:
+scales its high-level ones make, in 0.85x the CPU of a whole write, plain or gzip); an uncompressed log of a
+signal layout the process has written before is that layout's image (``SignalTemplate``) with the run's samples
+copied into place and its root attributes written (Case 2's log and its write: 16.4 -> 8.7 ms of CPU, a study's
+runs sharing one layout). A run that failed before its first sample (no samples) is stored plain either way. Root
+attributes:
 auvctl version, format version, scenario name, the resolved scenario as YAML, controller (JSON),
 integrator statistics (JSON), status, reason, message, failure time, wall time and the metrics
 (strict JSON: a non-finite metric is null, its status in ``metrics_status``). Files are written
@@ -100,48 +103,128 @@ def write_log(
     signals stored as ``compression`` asks (the scenario's ``logging.compression``), atomically
     (``auvctl.io.atomic.atomic_write``); an existing file is kept (``OutputError``) unless ``overwrite``, as
     the command line keeps it unless ``--force``."""
-    import h5py
-
-    packed = layout(compression, len(result.time))
 
     def write(tmp: str) -> None:
         # Built in memory and written with our own file I/O: HDF5 reports a failed disk write late and
         # badly (at close, as RuntimeError, and may crash after it); an OSError here is clean.
-        f = h5py.File(tmp, "w", driver="core", backing_store=False, track_order=True)
+        write_unbuffered(tmp, log_image(result, metrics, transient, compression))  # written once, past the page cache
+
+    return atomic_write(Path(path), write, overwrite)
+
+
+def log_image(result: SimulationResult, metrics: dict | None = None, transient: float | None = None,
+              compression: LogCompression = "none") -> bytes | bytearray:
+    """The bytes of ``result``'s HDF5 log (``write_log``'s file). Uncompressed logs of a signal layout this
+    process has written before are made from that layout's image (``SignalTemplate``): its ~70 datasets,
+    units and dimension scales are HDF5 metadata work (~3/4 of a fresh log's CPU), the same for every run of
+    a study; the samples are copied into their places and only the root attributes are written again."""
+    import h5py
+
+    packed = layout(compression, len(result.time))
+    if packed or not len(result.time):  # chunked (gzip) or empty: built whole, as its storage depends on the data
+        f = h5py.File("log", "w", driver="core", backing_store=False, track_order=True)
         try:
-            time = f.create_dataset("time", data=result.time, **packed)
-            time.attrs["units"] = "s"
-            time.attrs["long_name"] = "simulation time"
-            time.make_scale("time")
-            signal = SignalWriter(time, packed)
-            for group, signals in result.signals.items():
-                g = f.create_group(group, track_order=True)
-                g["time"] = time  # the same dataset: each group opened alone has its time coordinate
-                for name, data in signals.items():
-                    signal.write(g, name, data, result.units[group][name])
-            attrs = f.attrs
-            attrs["auvctl_version"] = __version__
-            attrs["format_version"] = FORMAT_VERSION
-            attrs["scenario_name"] = result.scenario_name
-            attrs["scenario"] = result.scenario_yaml
-            attrs["controller_name"] = result.controller.get("name", "")
-            attrs["controller"] = dumps(result.controller)
-            attrs["integrator"] = dumps(result.stats)
-            attrs["status"] = str(result.status)  # a plain str: h5py cannot store a str subclass
-            attrs["reason"] = str(result.reason)
-            attrs["message"] = result.message
-            attrs["failure_time"] = np.nan if result.failure_time is None else result.failure_time
-            attrs["wall_time"] = float(result.stats.get("wall_time", np.nan))
-            attrs["metrics"] = dumps(metrics if metrics is not None else {})  # non-finite ones null, and:
-            attrs["metrics_status"] = dumps(nonfinite_status(metrics or {}))
-            attrs["metrics_transient"] = np.nan if transient is None else transient
+            write_signals(f, result, packed)
+            write_attrs(f, result, metrics, transient)
+            f.flush()
+            return f.id.get_file_image()
+        finally:
+            f.close()
+    template = SignalTemplate.of(result)
+    fapl = h5py.h5p.create(h5py.h5p.FILE_ACCESS)
+    fapl.set_fapl_core(backing_store=False)
+    fapl.set_file_image(template.image)
+    f = h5py.File(h5py.h5f.open(b"log", h5py.h5f.ACC_RDWR, fapl=fapl))
+    try:
+        write_attrs(f, result, metrics, transient)
+        f.flush()
+        image = bytearray(f.id.get_file_image())
+    finally:
+        f.close()
+    template.fill(image, result)
+    return image
+
+
+def write_signals(f: h5py.File, result: SimulationResult, packed: dict) -> None:
+    """The log's ``time`` scale and its groups of signals (see the module's docstring), into the open ``f``."""
+    time = f.create_dataset("time", data=result.time, **packed)
+    time.attrs["units"] = "s"
+    time.attrs["long_name"] = "simulation time"
+    time.make_scale("time")
+    signal = SignalWriter(time, packed)
+    for group, signals in result.signals.items():
+        g = f.create_group(group, track_order=True)
+        g["time"] = time  # the same dataset: each group opened alone has its time coordinate
+        for name, data in signals.items():
+            signal.write(g, name, data, result.units[group][name])
+
+
+def write_attrs(f: h5py.File, result: SimulationResult, metrics: dict | None, transient: float | None) -> None:
+    """The log's root attributes (see the module's docstring), into the open ``f``."""
+    attrs = f.attrs
+    attrs["auvctl_version"] = __version__
+    attrs["format_version"] = FORMAT_VERSION
+    attrs["scenario_name"] = result.scenario_name
+    attrs["scenario"] = result.scenario_yaml
+    attrs["controller_name"] = result.controller.get("name", "")
+    attrs["controller"] = dumps(result.controller)
+    attrs["integrator"] = dumps(result.stats)
+    attrs["status"] = str(result.status)  # a plain str: h5py cannot store a str subclass
+    attrs["reason"] = str(result.reason)
+    attrs["message"] = result.message
+    attrs["failure_time"] = np.nan if result.failure_time is None else result.failure_time
+    attrs["wall_time"] = float(result.stats.get("wall_time", np.nan))
+    attrs["metrics"] = dumps(metrics if metrics is not None else {})  # non-finite ones null, and:
+    attrs["metrics_status"] = dumps(nonfinite_status(metrics or {}))
+    attrs["metrics_transient"] = np.nan if transient is None else transient
+
+
+class SignalTemplate:
+    """An uncompressed log's image without its root attributes, for one signal layout (its groups, names,
+    dtypes, units and number of samples), with where each dataset's samples lie in it: contiguous storage
+    keeps them at one offset, which adding attributes does not move. This process keeps the last one made."""
+
+    last: SignalTemplate | None = None
+
+    def __init__(self, key: tuple, image: bytes, places: list[tuple[int, np.dtype]]) -> None:
+        self.key = key
+        self.image = image
+        self.places = places  # (offset, file dtype) of time, then of each signal in the result's order
+
+    @staticmethod
+    def key_of(result: SimulationResult) -> tuple:
+        """What a log's metadata depends on: its number of samples and each signal's group, name, dtype, units."""
+        return (len(result.time), result.time.dtype.str, tuple(
+            (group, name, np.asarray(data).dtype.str, result.units[group][name])
+            for group, signals in result.signals.items() for name, data in signals.items()))
+
+    @classmethod
+    def of(cls, result: SimulationResult) -> SignalTemplate:
+        """The template of ``result``'s layout: the last one made if it is the same, else made now."""
+        import h5py
+
+        key = cls.key_of(result)
+        if cls.last is not None and cls.last.key == key:
+            return cls.last
+        f = h5py.File("template", "w", driver="core", backing_store=False, track_order=True)
+        try:
+            write_signals(f, result, {})
+            datasets = [f["time"]] + [f[group][name] for group, signals in result.signals.items() for name in signals]
+            places = [(ds.id.get_offset(), ds.dtype) for ds in datasets]
             f.flush()
             image = f.id.get_file_image()
         finally:
             f.close()
-        write_unbuffered(tmp, image)  # written once, past the page cache
+        cls.last = cls(key, image, places)
+        return cls.last
 
-    return atomic_write(Path(path), write, overwrite)
+    def fill(self, image: bytearray, result: SimulationResult) -> None:
+        """Copy ``result``'s samples into ``image`` (made from this template) at their datasets' places."""
+        arrays = [result.time] + [data for signals in result.signals.values() for data in signals.values()]
+        view = np.frombuffer(image, dtype=np.uint8)
+        for (offset, dtype), data in zip(self.places, arrays, strict=True):
+            raw = np.ascontiguousarray(data, dtype=dtype).view(np.uint8).reshape(-1)
+            view[offset:offset + raw.size] = raw
 
 
 def write_metrics_json(metrics: dict, path: str | Path, extra: dict | None = None, overwrite: bool = False) -> Path:

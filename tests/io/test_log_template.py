@@ -1,0 +1,87 @@
+"""Uncompressed logs made from the image of a layout written before (``auvctl.io.log.SignalTemplate``): each is
+the log built whole from its own result (``write_signals`` and ``write_attrs`` into a new file), object for
+object, attribute for attribute, sample for sample, whatever was written before it in the process."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import h5py
+import numpy as np
+import pytest
+
+import auvctl
+from auvctl.io.log import SignalTemplate, read_log, write_attrs, write_log, write_signals
+from auvctl.result import SimulationResult
+from tests.conftest import synthetic
+
+
+@pytest.fixture(scope="module")
+def case2() -> SimulationResult:
+    from tests.paths import SCENARIOS
+
+    return auvctl.simulate(auvctl.load_scenario(SCENARIOS / "paper_case2.yaml", ["duration=30"]))
+
+
+def perturbed(result: SimulationResult, seed: int) -> SimulationResult:
+    """``result`` with every sample and the attributes changed, its layout (groups, names, dtypes, units) kept."""
+    rng = np.random.default_rng(seed)
+    signals = {g: {n: (d + rng.integers(1, 3, d.shape).astype(d.dtype)) if d.dtype.kind in "iub"
+                   else d * rng.uniform(0.5, 1.5, d.shape) for n, d in s.items()} for g, s in result.signals.items()}
+    return dataclasses.replace(result, time=result.time + 1e-3 * seed, signals=signals,
+                               scenario_name=f"{result.scenario_name}-{seed}", message=f"run {seed}" * seed,
+                               stats={**result.stats, "n_steps": 7 * seed})
+
+
+def everything(path) -> dict:
+    """Every object of the file: a group's members in order, a dataset's HDF5 type, shape, storage, samples and
+    attributes (with their HDF5 types; the scale attached to each dimension), the root's attributes."""
+
+    def attrs(item) -> dict:
+        return {k: (item.attrs.get_id(k).get_type().dtype.str, item.attrs.get_id(k).get_type().get_class(),
+                    str(item.attrs[k])) for k in item.attrs if k not in ("DIMENSION_LIST", "REFERENCE_LIST")}
+
+    with h5py.File(path, "r") as f:
+        out: dict = {"/": (list(f), attrs(f))}
+
+        def visit(name, item):
+            if isinstance(item, h5py.Group):
+                out[name] = (list(item), attrs(item))
+            else:
+                out[name] = (item.id.get_type().dtype.str, item.shape, item.id.get_create_plist().get_layout(),
+                             item[()].tobytes(), attrs(item), [d[0].name for d in item.dims if len(d)],
+                             item.is_scale)
+
+        f.visititems(visit)
+    return out
+
+
+def whole(result: SimulationResult, path, metrics: dict) -> None:
+    """``result``'s log built in one file, as a log of no template would be."""
+    with h5py.File(path, "w", track_order=True) as f:
+        write_signals(f, result, {})
+        write_attrs(f, result, metrics, 20.0)
+
+
+def test_a_log_from_the_template_is_the_log_built_whole(case2, tmp_path):
+    SignalTemplate.last = None
+    for seed in (0, 1, 2):  # the first makes the template; the others are made from it
+        result = case2 if seed == 0 else perturbed(case2, seed)
+        metrics = {"pos_err_max": float(seed), "other": -1.5 * seed}
+        write_log(result, tmp_path / f"t{seed}.h5", metrics, 20.0)
+        whole(result, tmp_path / f"w{seed}.h5", metrics)
+        assert everything(tmp_path / f"t{seed}.h5") == everything(tmp_path / f"w{seed}.h5"), seed
+        back = read_log(tmp_path / f"t{seed}.h5")
+        np.testing.assert_array_equal(back["plant/x"], result["plant/x"])
+        assert back.message == result.message
+    assert SignalTemplate.last is not None and SignalTemplate.last.key == SignalTemplate.key_of(case2)
+
+
+def test_another_layout_makes_its_own_template(case2, tmp_path):
+    """Other signals, other dtypes (int8), another number of samples, then the first layout again."""
+    short = dataclasses.replace(case2, time=case2.time[:50],
+                                signals={g: {n: d[:50] for n, d in s.items()} for g, s in case2.signals.items()})
+    for k, result in enumerate([case2, synthetic(np.linspace(0.0, 1.0, 20)), short, perturbed(case2, 3)]):
+        write_log(result, tmp_path / f"t{k}.h5", {}, 20.0)
+        whole(result, tmp_path / f"w{k}.h5", {})
+        assert everything(tmp_path / f"t{k}.h5") == everything(tmp_path / f"w{k}.h5"), k
