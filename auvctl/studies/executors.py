@@ -14,7 +14,8 @@ a task past the run timeout costs only that task: it is killed if need be, its t
 failed and a fresh worker takes its place. A worker must not outlive its driver: it
 drops the driver's signal handlers (default actions), closes the driver's pipe ends it inherited,
 and dies with the driver (``PR_SET_PDEATHSIG`` on Linux, a watchdog thread that notices the
-parent's id changing, and the end of its task pipe).
+parent's id changing, and the end of its task pipe). It keeps the memory its runs free for the next run
+(``keep_freed_memory``).
 """
 
 from __future__ import annotations
@@ -81,10 +82,30 @@ PARENT_POLL = 0.5  # [s] how often a worker's watchdog checks that its driver is
 PR_SET_PDEATHSIG = 1  # prctl(2) option (linux/prctl.h): the signal a process gets when its parent dies
 
 
+M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3  # mallopt's parameters (glibc's malloc.h)
+MMAP_THRESHOLD = 32 * 1024 * 1024  # [bytes] glibc's largest: a run's arrays and its log's image (Case 2: 4.4 MB)
+TRIM_THRESHOLD = 2 * MMAP_THRESHOLD  # [bytes] freed memory kept at the heap's top for the next run
+
+
+def keep_freed_memory() -> bool:
+    """Have glibc's malloc keep the memory a run frees for the next run; whether it took effect (not glibc: no).
+    Above 128 KiB it maps each block from the kernel and unmaps it when freed, and every new block's pages
+    fault in again: a Case-2 sweep run's log image passes through four such buffers, 4300 page faults, and its
+    log took 21-26 ms of CPU against 10-11 ms with them kept (runs in one process, interleaved). Worker
+    processes only: the driver may be the user's own Python."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except AttributeError:
+        return False
+    return bool(mallopt(M_MMAP_THRESHOLD, MMAP_THRESHOLD)) and bool(mallopt(M_TRIM_THRESHOLD, TRIM_THRESHOLD))
+
+
 def become_worker(driver: int, driver_ends: list[Connection]) -> None:
     """What a forked worker does first: default actions for the signals the driver handles (a
     SIGTERM ends the worker), close the pipe ends that belong to the driver (so that no worker keeps
-    another's result pipe open), and die with the driver process ``driver``."""
+    another's result pipe open), die with the driver process ``driver``, keep freed memory for reuse."""
     for name in ("SIGINT", "SIGTERM", "SIGHUP", "SIGQUIT"):
         if hasattr(signal, name):
             signal.signal(getattr(signal, name), signal.SIG_DFL)
@@ -95,6 +116,7 @@ def become_worker(driver: int, driver_ends: list[Connection]) -> None:
         libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)  # the kernel kills us when the driver dies
     if os.getppid() != driver:  # the driver died before prctl took effect
         os._exit(1)
+    keep_freed_memory()
     threading.Thread(target=watch_driver, args=(driver,), daemon=True, name="auvctl-watch-driver").start()
 
 

@@ -42,7 +42,28 @@ def task(kind: str) -> RunRecord:
         time.sleep(600)
     if kind == "raise":
         raise ValueError("injected")
+    if kind == "faults":
+        return RunRecord.failed(Reason.EXCEPTION, str(page_faults()))
     return RunRecord.failed(Reason.EXCEPTION, str(os.getpid()))
+
+
+def page_faults(logs: int = 5) -> int:
+    """The page faults per log of writing ``logs`` logs of a 4 MB result (30 000 samples of 16 signals) after
+    as many untimed ones, as a study's runs write theirs: ~1000 a log where freed memory goes back to the kernel."""
+    import resource
+    import tempfile
+
+    from auvctl.io.log import write_log
+    from tests.conftest import synthetic
+
+    result = synthetic(np.linspace(0.0, 1.0, 30_000))
+    with tempfile.TemporaryDirectory() as tmp:
+        for k in range(logs):
+            write_log(result, Path(tmp) / f"warm{k}.h5")
+        before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+        for k in range(logs):
+            write_log(result, Path(tmp) / f"log{k}.h5")
+        return (resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before) // logs
 
 
 def run(executor: LocalExecutor, kinds: list[str], run_timeout: float | None = None,
@@ -69,6 +90,21 @@ def test_a_task_that_kills_its_worker_fails_alone_and_the_worker_is_replaced(kin
     assert (out[1].reason, out[1].message) == (Reason.WORKER_CRASHED, f"the worker process died ({how})")
     before, after = pid_of(out[0]), {pid_of(out[2]), pid_of(out[3])}
     assert after == {pid_of(out[3])} and before not in after  # one fresh worker took the others
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux") or not os.confstr("CS_GNU_LIBC_VERSION"),
+                    reason="glibc's malloc")
+def test_a_worker_keeps_the_memory_its_runs_free():
+    """A log's megabytes are reused, not faulted in again for every log: in a worker, and in a process only once
+    it asks for it (``keep_freed_memory``)."""
+    code = ("from tests.studies.test_executors import page_faults\n"
+            "from auvctl.studies.executors import keep_freed_memory\n"
+            "print(page_faults()); print(keep_freed_memory()); print(page_faults())")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
+    plain, took, kept = out.stdout.split()
+    assert int(plain) > 500 and took == "True" and int(kept) < 50, out.stdout
+    in_worker = run(LocalExecutor(1), ["faults"])
+    assert int(in_worker[0].message) < 50, in_worker[0].message
 
 
 def test_a_raising_task_fails_alone_and_its_worker_goes_on():
