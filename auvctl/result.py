@@ -102,6 +102,11 @@ class SimulationResult:
         del self.__dict__["scenario_yaml"]
         self.__dict__[DEFERRED_YAML] = make
 
+    def set_scenario_yaml(self, text: str) -> None:
+        """Take ``text`` as ``scenario_yaml`` (its scenario's ``to_yaml``, made elsewhere already), deferred or not."""
+        self.__dict__.pop(DEFERRED_YAML, None)
+        self.scenario_yaml = text
+
     def __getattr__(self, name: str) -> Any:
         """``scenario_yaml``, made on its first read where ``defer_scenario_yaml`` left it to be."""
         make = self.__dict__.get(DEFERRED_YAML) if name == "scenario_yaml" else None

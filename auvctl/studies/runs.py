@@ -131,7 +131,9 @@ class RunRequest:
     the run ``interrupted``) as ``auvctl.simulation.simulate`` takes them; ``monitor(scenario)``: a
     context opened around the simulation whose value (if not None) receives the simulated time
     [s] now and then (a progress bar); ``keep_result``: the record keeps the ``SimulationResult``
-    (figures); ``simulate``: what runs the scenario instead of ``simulate`` (tests, fault injection).
+    (figures); ``simulate``: what runs the scenario instead of ``simulate`` (tests, fault injection);
+    ``scenario_yaml``: the scenario's ``to_yaml`` where the caller made it already (a study's driver; the same
+    text, as ``tests/config/test_scenario.py`` holds), which the result keeps instead of making it again.
     """
 
     scenario: Scenario
@@ -146,6 +148,7 @@ class RunRequest:
     monitor: Monitor | None = None
     keep_result: bool = False
     simulate: Callable[[Scenario], SimulationResult] | None = None
+    scenario_yaml: str | None = None
 
     def simulation(self, scenario: Scenario) -> SimulationResult:
         """The run's simulation: ``simulate`` with the timeout, the stop poll and the monitor's progress."""
@@ -163,6 +166,8 @@ def execute(request: RunRequest) -> RunRecord:
     the record of how it ended, never an exception for the run's own failure."""
     sc = request.scenario
     result, metrics = guarded_run(sc, request.transient, request.simulation)
+    if request.scenario_yaml is not None:
+        result.set_scenario_yaml(request.scenario_yaml)
     record = RunRecord.from_result(result, metrics, run_id=sc.name if request.run_id is None else request.run_id,
                                    controller=request.controller or sc.controller.name, keep_result=True,
                                    transient=request.transient,  # the hash of the scenario simulate stores, from sc:

@@ -305,10 +305,11 @@ def plan_sweep(request: SweepRequest, loaded: Callable[[Scenario, Path], None] |
 # One run, in a worker
 
 
-def run_one(run_id: str, values: str, base_dir: str, run_timeout: float | None, transient: float,
-            log: str | None, keep_result: bool) -> RunRecord:
+def run_one(run_id: str, values: str, scenario_yaml: str, base_dir: str, run_timeout: float | None,
+            transient: float, log: str | None, keep_result: bool) -> RunRecord:
     """Simulate one run (in a worker process) of the scenario ``values`` (``scenario_values``, its references
-    imported from ``base_dir``) into its record, which names the run (``run_id``; a record
+    imported from ``base_dir``; ``scenario_yaml``: its ``to_yaml``, made by the driver, which the result keeps
+    rather than making it again) into its record, which names the run (``run_id``; a record
     that names none is the executor's: the run raised out of here, its worker died or it was killed).
     With ``log`` (an absolute path) the worker writes the run's log there (``with_log``: atomically; a
     failed write fails the run); ``keep_result``: the record keeps the result (its signals), for the
@@ -317,7 +318,7 @@ def run_one(run_id: str, values: str, base_dir: str, run_timeout: float | None, 
 
     sc = scenario_from_values(values, base_dir=Path(base_dir))
     return execute(RunRequest(sc, run_id=run_id, log=None if log is None else Path(log), transient=transient,
-                              timeout=run_timeout, keep_result=keep_result))
+                              timeout=run_timeout, keep_result=keep_result, scenario_yaml=scenario_yaml))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -384,7 +385,7 @@ def run_sweep(
 
     def task(run: SweepRun) -> tuple:
         log = None if run.log is None else (folder / run.log).absolute()
-        return (run.run_id, run.values, scenario_dir, spec.run_timeout, spec.transient,
+        return (run.run_id, run.values, run.scenario_yaml, scenario_dir, spec.run_timeout, spec.transient,
                 str(log) if in_worker and log else None, not in_worker and log is not None)
 
     def keep(run_id: str, record: RunRecord) -> ManifestRow:

@@ -203,9 +203,27 @@ def test_local_workers_write_their_runs_logs_and_the_driver_those_of_dead_worker
     assert reasons == [None, "exception", "worker_crashed"]
 
 
+def test_each_log_holds_its_own_runs_scenario_as_its_worker_would_write_it(tmp_path):
+    """The driver sends each run's YAML with its values (the worker does not make it again): every log holds its
+    own run's text, which is what the worker's scenario would have written."""
+    from auvctl.config.reading import scenario_from_values
+
+    s = spec(controllers=["smc"], grid={"controller.gains.kT": [1.5, 2.5]},
+             random={"initial_state.x": "uniform(-3, -1)"}, samples=2, logs=True)
+    out = run_sweep(s, DATA, tmp_path / "sweep", LocalExecutor(2))
+    runs = expand(s, DATA)
+    assert len(out.executed) == len(runs) == 4 and not out.failed
+    texts = set()
+    for run in runs:
+        logged = read_log(tmp_path / "sweep" / run.log).scenario_yaml
+        assert logged == run.scenario_yaml == scenario_from_values(run.values, DATA).to_yaml(), run.run_id
+        texts.add(logged)
+    assert len(texts) == 4
+
+
 def test_a_run_sends_its_signals_back_only_for_the_driver_to_log(tmp_path):
-    values = scenario_values(load_scenario(DATA / BASE))  # as the driver sends it: gain mode 0, no fault
-    args = ("faulty:SPEC/p000/s0000", values, str(DATA), None, 20.0)
+    sc = load_scenario(DATA / BASE)
+    args = ("faulty:SPEC/p000/s0000", scenario_values(sc), sc.to_yaml(), str(DATA), None, 20.0)  # as a driver sends it
     logged = run_one(*args, str(tmp_path / "a.h5"), False)  # local workers: the log written there, no signals back
     assert logged.ok and logged.run_id == "faulty:SPEC/p000/s0000" and logged.result is None
     assert logged.log == tmp_path / "a.h5" and read_log(tmp_path / "a.h5").ok
