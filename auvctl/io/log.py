@@ -116,12 +116,13 @@ def log_image(result: SimulationResult, metrics: dict | None = None, transient: 
               compression: LogCompression = "none") -> bytes | bytearray:
     """The bytes of ``result``'s HDF5 log (``write_log``'s file). Uncompressed logs of a signal layout this
     process has written before are made from that layout's image (``SignalTemplate``): its ~70 datasets,
-    units and dimension scales are HDF5 metadata work (~3/4 of a fresh log's CPU), the same for every run of
+    units and dimension scales are HDF5 metadata work (~3/4 of a whole log's CPU), the same for every run of
     a study; the samples are copied into their places and only the root attributes are written again."""
     import h5py
 
     packed = layout(compression, len(result.time))
-    if packed or not len(result.time):  # chunked (gzip) or empty: built whole, as its storage depends on the data
+    template = None if packed or not len(result.time) else SignalTemplate.of(result)  # gzip's storage is the data's
+    if template is None:
         f = h5py.File("log", "w", driver="core", backing_store=False, track_order=True)
         try:
             write_signals(f, result, packed)
@@ -130,7 +131,6 @@ def log_image(result: SimulationResult, metrics: dict | None = None, transient: 
             return f.id.get_file_image()
         finally:
             f.close()
-    template = SignalTemplate.of(result)
     fapl = h5py.h5p.create(h5py.h5p.FILE_ACCESS)
     fapl.set_fapl_core(backing_store=False)
     fapl.set_file_image(template.image)
@@ -182,9 +182,12 @@ def write_attrs(f: h5py.File, result: SimulationResult, metrics: dict | None, tr
 class SignalTemplate:
     """An uncompressed log's image without its root attributes, for one signal layout (its groups, names,
     dtypes, units and number of samples), with where each dataset's samples lie in it: contiguous storage
-    keeps them at one offset, which adding attributes does not move. This process keeps the last one made."""
+    keeps them at one offset, which adding attributes does not move. This process keeps the last one made, and
+    makes one for a layout's second log: a first one is built whole (a single run pays no template: 26 ms for
+    Case 2's first log in a new process, 42 ms with one)."""
 
     last: SignalTemplate | None = None
+    seen: tuple | None = None  # the layout of the last log built whole
 
     def __init__(self, key: tuple, image: bytes, places: list[tuple[int, np.dtype]]) -> None:
         self.key = key
@@ -199,13 +202,17 @@ class SignalTemplate:
             for group, signals in result.signals.items() for name, data in signals.items()))
 
     @classmethod
-    def of(cls, result: SimulationResult) -> SignalTemplate:
-        """The template of ``result``'s layout: the last one made if it is the same, else made now."""
+    def of(cls, result: SimulationResult) -> SignalTemplate | None:
+        """The template of ``result``'s layout: the last one made if it is the same, else made now where the last
+        log built whole had this layout; None (the log is built whole) for a layout's first log."""
         import h5py
 
         key = cls.key_of(result)
         if cls.last is not None and cls.last.key == key:
             return cls.last
+        if cls.seen != key:
+            cls.seen = key
+            return None
         f = h5py.File("template", "w", driver="core", backing_store=False, track_order=True)
         try:
             write_signals(f, result, {})

@@ -64,8 +64,8 @@ def whole(result: SimulationResult, path, metrics: dict) -> None:
 
 
 def test_a_log_from_the_template_is_the_log_built_whole(case2, tmp_path):
-    SignalTemplate.last = None
-    for seed in (0, 1, 2):  # the first makes the template; the others are made from it
+    SignalTemplate.last = SignalTemplate.seen = None
+    for seed in (0, 1, 2, 3):  # the first is built whole, the second makes the template, the others are made from it
         result = case2 if seed == 0 else perturbed(case2, seed)
         metrics = {"pos_err_max": float(seed), "other": -1.5 * seed}
         write_log(result, tmp_path / f"t{seed}.h5", metrics, 20.0)
@@ -78,10 +78,12 @@ def test_a_log_from_the_template_is_the_log_built_whole(case2, tmp_path):
 
 
 def test_another_layout_makes_its_own_template(case2, tmp_path):
-    """Other signals, other dtypes (int8), another number of samples, then the first layout again."""
+    """Other signals, other dtypes (int8), another number of samples, then the first layout again: three logs of
+    each (built whole, the template made, from the template)."""
     short = dataclasses.replace(case2, time=case2.time[:50],
                                 signals={g: {n: d[:50] for n, d in s.items()} for g, s in case2.signals.items()})
-    for k, result in enumerate([case2, synthetic(np.linspace(0.0, 1.0, 20)), short, perturbed(case2, 3)]):
+    layouts = [case2, synthetic(np.linspace(0.0, 1.0, 20)), short, perturbed(case2, 3)]
+    for k, result in enumerate(r for layout in layouts for r in (layout, perturbed(layout, 5), perturbed(layout, 6))):
         write_log(result, tmp_path / f"t{k}.h5", {}, 20.0)
         whole(result, tmp_path / f"w{k}.h5", {})
         assert everything(tmp_path / f"t{k}.h5") == everything(tmp_path / f"w{k}.h5"), k
