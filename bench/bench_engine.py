@@ -20,6 +20,7 @@ own cache aside).
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import os
 import platform
@@ -601,6 +602,26 @@ def lsoda_peer(sc, cands: list[dict], template: SimulationResult | None, ref_met
     return rows, targets, line, True
 
 
+def current_bytecode() -> str:
+    """Make auvctl's bytecode current, as a second start of the command line finds it, and say what was done: where
+    PYTHONDONTWRITEBYTECODE is set (as on this project's machines) Python writes none itself, and every start of an
+    editable install compiled the package from source (~0.25 s of row 3 here)."""
+    import compileall
+
+    import auvctl
+
+    def is_stale(source: Path) -> bool:
+        cached = Path(importlib.util.cache_from_source(str(source)))
+        return not cached.exists() or cached.stat().st_mtime < source.stat().st_mtime
+
+    package = Path(auvctl.__file__).parent
+    sources = list(package.rglob("*.py"))
+    stale = [f for f in sources if is_stale(f)]
+    compileall.compile_dir(package, quiet=1)
+    flag = " (PYTHONDONTWRITEBYTECODE is set: Python writes none itself)" if sys.flags.dont_write_bytecode else ""
+    return f"auvctl's bytecode: {len(stale)} of its {len(sources)} modules compiled now{flag}"
+
+
 def load_throughput() -> tuple[Callable[..., tuple[float, float]] | None, str]:
     """bench/throughput.py's ``measure(kind, workers, runs, overrides, repeats) -> (runs/s, CPU ms per run)``,
     or why not."""
@@ -938,6 +959,7 @@ def main() -> int:
 
         # ---- 3. end to end --------------------------------------------------------------------
         say(f"# 3. end to end: auvctl run scenarios/paper_case2.yaml ({method})")
+        say(f"#   {current_bytecode()}")
         exe_auvctl = Path(sys.executable).parent / "auvctl"
         cli = [str(exe_auvctl)] if exe_auvctl.exists() else [sys.executable, "-m", "auvctl"]
 

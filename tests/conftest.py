@@ -4,6 +4,7 @@ command line run in this process (``auvctl_cli``) or, where a test needs a proce
 
 from __future__ import annotations
 
+import compileall
 import os
 import subprocess
 import sys
@@ -22,6 +23,14 @@ from auvctl.result import SimulationResult
 from tests.paths import SCENARIOS
 
 _cache: dict = {}
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """The package's bytecode made current before any test starts the command line in a process of its own: where
+    PYTHONDONTWRITEBYTECODE is set (as on this project's machines) Python writes none, and every such process of
+    the suite compiled the package from source (~0.25 s each; tests/cli/test_startup.py and test_help.py: 47 ->
+    26 s)."""
+    compileall.compile_dir(Path(auvctl.__file__).parent, quiet=1)
 
 
 def run_cached(name: str, *overrides: str):
