@@ -24,7 +24,9 @@ atomically (``auvctl.io.atomic``), the file's image past the page cache where th
 
 from __future__ import annotations
 
+import itertools
 import math
+import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal
 
@@ -45,8 +47,14 @@ if TYPE_CHECKING:  # the scenario's model (pydantic) is not imported to read or 
     from auvctl.config.scenario import LogCompression
 
 FORMAT_VERSION = "1.0"
+IN_MEMORY = itertools.count()  # each file HDF5 builds in memory is named apart: it refuses two open of one name
 CHUNK = 4096  # samples per chunk along time
 GZIP_LEVEL = 1  # deflate's fastest: level 4 made Case 2's log 0.6 % smaller in 10 % more time (most of a write)
+
+
+def in_memory(role: str) -> str:
+    """A name of its own for a file HDF5 builds in memory (never on disk): threads may build logs at once."""
+    return f"auvctl-{role}-{os.getpid()}-{next(IN_MEMORY)}"
 
 
 def layout(compression: LogCompression, n: int) -> dict:
@@ -123,7 +131,7 @@ def log_image(result: SimulationResult, metrics: dict | None = None, transient: 
     packed = layout(compression, len(result.time))
     template = None if packed or not len(result.time) else SignalTemplate.of(result)  # gzip's storage is the data's
     if template is None:
-        f = h5py.File("log", "w", driver="core", backing_store=False, track_order=True)
+        f = h5py.File(in_memory("log"), "w", driver="core", backing_store=False, track_order=True)
         try:
             write_signals(f, result, packed)
             write_attrs(f, result, metrics, transient)
@@ -134,7 +142,7 @@ def log_image(result: SimulationResult, metrics: dict | None = None, transient: 
     fapl = h5py.h5p.create(h5py.h5p.FILE_ACCESS)
     fapl.set_fapl_core(backing_store=False)
     fapl.set_file_image(template.image)
-    f = h5py.File(h5py.h5f.open(b"log", h5py.h5f.ACC_RDWR, fapl=fapl))
+    f = h5py.File(h5py.h5f.open(in_memory("log").encode(), h5py.h5f.ACC_RDWR, fapl=fapl))
     try:
         write_attrs(f, result, metrics, transient)
         f.flush()
@@ -213,7 +221,7 @@ class SignalTemplate:
         if cls.seen != key:
             cls.seen = key
             return None
-        f = h5py.File("template", "w", driver="core", backing_store=False, track_order=True)
+        f = h5py.File(in_memory("template"), "w", driver="core", backing_store=False, track_order=True)
         try:
             write_signals(f, result, {})
             datasets = [f["time"]] + [f[group][name] for group, signals in result.signals.items() for name in signals]

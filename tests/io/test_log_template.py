@@ -87,3 +87,16 @@ def test_another_layout_makes_its_own_template(case2, tmp_path):
         write_log(result, tmp_path / f"t{k}.h5", {}, 20.0)
         whole(result, tmp_path / f"w{k}.h5", {})
         assert everything(tmp_path / f"t{k}.h5") == everything(tmp_path / f"w{k}.h5"), k
+
+
+def test_logs_built_in_threads_at_once_are_each_their_own(case2, tmp_path):
+    """Each log is built in a file of its own in memory: threads writing logs at once (every path: whole, the
+    template made, from the template) neither collide nor mix their samples."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    SignalTemplate.last = SignalTemplate.seen = None
+    results = [perturbed(case2, seed) for seed in range(1, 13)]
+    with ThreadPoolExecutor(4) as pool:
+        list(pool.map(lambda k: write_log(results[k], tmp_path / f"t{k}.h5", {}, 20.0), range(len(results))))
+    for k, result in enumerate(results):
+        np.testing.assert_array_equal(read_log(tmp_path / f"t{k}.h5")["plant/x"], result["plant/x"])
