@@ -605,7 +605,7 @@ def lsoda_peer(sc, cands: list[dict], template: SimulationResult | None, ref_met
 def current_bytecode() -> str:
     """Make auvctl's bytecode current, as a second start of the command line finds it, and say what was done: where
     PYTHONDONTWRITEBYTECODE is set (as on this project's machines) Python writes none itself, and every start of an
-    editable install compiled the package from source (~0.25 s of row 3 here)."""
+    editable install compiled the package from source (~0.13 s of row 3 here: 0.86 -> 0.74 s, interleaved)."""
     import compileall
 
     import auvctl

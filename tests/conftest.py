@@ -28,8 +28,8 @@ _cache: dict = {}
 def pytest_configure(config: pytest.Config) -> None:
     """The package's bytecode made current before any test starts the command line in a process of its own: where
     PYTHONDONTWRITEBYTECODE is set (as on this project's machines) Python writes none, and every such process of
-    the suite compiled the package from source (~0.25 s each; tests/cli/test_startup.py and test_help.py: 47 ->
-    26 s)."""
+    the suite compiled the package from source (~0.1 s each; tests/cli/test_startup.py and test_help.py, run once
+    each way: 47 -> 26 s)."""
     compileall.compile_dir(Path(auvctl.__file__).parent, quiet=1)
 
 
