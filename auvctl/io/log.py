@@ -204,9 +204,9 @@ class SignalTemplate:
 
     @staticmethod
     def key_of(result: SimulationResult) -> tuple:
-        """What a log's metadata depends on: its number of samples and each signal's group, name, dtype, units."""
+        """What a log's metadata depends on: its samples and each signal's group, name, dtype, shape and units."""
         return (len(result.time), result.time.dtype.str, tuple(
-            (group, name, np.asarray(data).dtype.str, result.units[group][name])
+            (group, name, np.asarray(data).dtype.str, np.shape(data), result.units[group][name])
             for group, signals in result.signals.items() for name, data in signals.items()))
 
     @classmethod
