@@ -92,8 +92,11 @@ def test_a_task_that_kills_its_worker_fails_alone_and_the_worker_is_replaced(kin
     assert after == {pid_of(out[3])} and before not in after  # one fresh worker took the others
 
 
-@pytest.mark.skipif(not sys.platform.startswith("linux") or not os.confstr("CS_GNU_LIBC_VERSION"),
-                    reason="glibc's malloc")
+GLIBC = sys.platform.startswith("linux") and "CS_GNU_LIBC_VERSION" in os.confstr_names \
+    and bool(os.confstr("CS_GNU_LIBC_VERSION"))
+
+
+@pytest.mark.skipif(not GLIBC, reason="glibc's malloc")
 def test_a_worker_keeps_the_memory_its_runs_free():
     """A log's megabytes are reused, not faulted in again for every log: in a worker, and in a process only once
     it asks for it (``keep_freed_memory``)."""
