@@ -27,6 +27,8 @@ from __future__ import annotations
 import itertools
 import math
 import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal
 
@@ -52,9 +54,24 @@ CHUNK = 4096  # samples per chunk along time
 GZIP_LEVEL = 1  # deflate's fastest: level 4 made Case 2's log 0.6 % smaller in 10 % more time (most of a write)
 
 
-def in_memory(role: str) -> str:
-    """A name of its own for a file HDF5 builds in memory (never on disk): threads may build logs at once."""
-    return f"auvctl-{role}-{os.getpid()}-{next(IN_MEMORY)}"
+@contextmanager
+def in_memory(image: bytes | None = None) -> Iterator[h5py.File]:
+    """An HDF5 file in memory (never on disk), open within the block: a new one, or a copy of ``image`` to write
+    to. Each has a name of its own: HDF5 refuses two open files of one name, and threads may build logs at once."""
+    import h5py
+
+    name = f"auvctl-log-{os.getpid()}-{next(IN_MEMORY)}"
+    if image is None:
+        f = h5py.File(name, "w", driver="core", backing_store=False, track_order=True)
+    else:
+        fapl = h5py.h5p.create(h5py.h5p.FILE_ACCESS)
+        fapl.set_fapl_core(backing_store=False)
+        fapl.set_file_image(image)
+        f = h5py.File(h5py.h5f.open(name.encode(), h5py.h5f.ACC_RDWR, fapl=fapl))
+    try:
+        yield f
+    finally:
+        f.close()
 
 
 def layout(compression: LogCompression, n: int) -> dict:
@@ -126,29 +143,18 @@ def log_image(result: SimulationResult, metrics: dict | None = None, transient: 
     process has written before are made from that layout's image (``SignalTemplate``): its ~70 datasets,
     units and dimension scales are HDF5 metadata work (~3/4 of a whole log's CPU), the same for every run of
     a study; the samples are copied into their places and only the root attributes are written again."""
-    import h5py
-
     packed = layout(compression, len(result.time))
     template = None if packed or not len(result.time) else SignalTemplate.of(result)  # gzip's storage is the data's
-    if template is None:
-        f = h5py.File(in_memory("log"), "w", driver="core", backing_store=False, track_order=True)
-        try:
+    if template is None:  # built whole
+        with in_memory() as f:
             write_signals(f, result, packed)
             write_attrs(f, result, metrics, transient)
             f.flush()
             return f.id.get_file_image()
-        finally:
-            f.close()
-    fapl = h5py.h5p.create(h5py.h5p.FILE_ACCESS)
-    fapl.set_fapl_core(backing_store=False)
-    fapl.set_file_image(template.image)
-    f = h5py.File(h5py.h5f.open(in_memory("log").encode(), h5py.h5f.ACC_RDWR, fapl=fapl))
-    try:
+    with in_memory(template.image) as f:
         write_attrs(f, result, metrics, transient)
         f.flush()
-        image = bytearray(f.id.get_file_image())
-    finally:
-        f.close()
+        image = bytearray(f.id.get_file_image())  # copied before the file closes (after it: ~2x the CPU, measured)
     template.fill(image, result)
     return image
 
@@ -213,23 +219,18 @@ class SignalTemplate:
     def of(cls, result: SimulationResult) -> SignalTemplate | None:
         """The template of ``result``'s layout: the last one made if it is the same, else made now where the last
         log built whole had this layout; None (the log is built whole) for a layout's first log."""
-        import h5py
-
         key = cls.key_of(result)
         if cls.last is not None and cls.last.key == key:
             return cls.last
         if cls.seen != key:
             cls.seen = key
             return None
-        f = h5py.File(in_memory("template"), "w", driver="core", backing_store=False, track_order=True)
-        try:
+        with in_memory() as f:
             write_signals(f, result, {})
             datasets = [f["time"]] + [f[group][name] for group, signals in result.signals.items() for name in signals]
             places = [(ds.id.get_offset(), ds.dtype) for ds in datasets]
             f.flush()
             image = f.id.get_file_image()
-        finally:
-            f.close()
         cls.last = cls(key, image, places)
         return cls.last
 
