@@ -11,8 +11,8 @@ compiles and caches once for every pair: a new pair compiles its closed loop onl
 other pair has compiled: every function that reaches neither bound name (the physics, a controller's law,
 a plant's right-hand side) is one copy for all pairs and kernels (``pair_independent``). Compiled copies
 are named after a hash of every source involved (a shared copy's after its own, the closed loop's after
-the pair), so numba's cache never serves code of an edited file. numba is imported only here, and only
-when compiling.
+the pair), so numba's cache never serves code of an edited file. numba is imported only here (and by the
+intrinsics of ``auvctl.engine.pattern_lu``), and only when compiling.
 """
 
 from __future__ import annotations
@@ -168,6 +168,24 @@ def first_class_dispatcher() -> type:
     return FirstClassDispatcher
 
 
+def declared_first_class(fn: Callable[..., Any], signature: Any) -> Any:
+    """``fn`` compiled (and cached) as a first-class function of the numba ``signature``, typed as one before it
+    is compiled, so that a kernel taking it as an argument types without compiling it (the helper process of
+    ``start_kernel_compile``); it compiles, or loads, in ``BoundKernel.compile_loops`` beside the closed loop. For
+    code that allocates nothing (no reference counting), with its CPython wrapper: callable from a kernel run as
+    plain Python too."""
+    from numba.core import types as nb_types
+    from numba.core.cpu import CPUTargetOptions
+
+    options: dict[str, Any] = {"nogil": True, "nopython": True}
+    if hasattr(CPUTargetOptions, "_nrt"):  # a private option: only where this numba has it
+        options["_nrt"] = False
+    dispatcher = first_class_dispatcher()(fn, targetoptions=options)
+    dispatcher.enable_caching()
+    dispatcher.__dict__["_first_class_type"] = nb_types.FunctionType(signature)
+    return dispatcher
+
+
 def loop_signature(fn: Kernel, params: Params) -> Any:
     """The numba signature of the closed loop's function ``fn`` as the kernels call it: float64 times and
     scalars, C-contiguous float64 vectors, int64 trajectory pieces, ``Params`` (and the plant's arrays of
@@ -304,11 +322,18 @@ class BoundKernel:
         return self.kernel(*self.loops, *args)
 
     def compile_loops(self, args: tuple) -> None:
-        """Compile (or load) the closed loop's functions for the ``Params`` among ``args``, where not yet done."""
-        if self.compiled and any(not loop.overloads for loop in self.loops):
+        """Compile (or load) the closed loop's functions for the ``Params`` among ``args``, and the first-class
+        functions among ``args`` for the signature each declares (``declared_first_class``), where not yet done."""
+        if not self.compiled:
+            return
+        if any(not loop.overloads for loop in self.loops):
             params = next(a for a in args if isinstance(a, Params))
             for loop, source in zip(self.loops, self.sources, strict=True):
                 loop.compile(loop_signature(source, params).args)
+        declared: list[Any] = [a for a in args if isinstance(a, first_class_dispatcher())]
+        for dispatcher in declared:
+            if not dispatcher.overloads and "_first_class_type" in dispatcher.__dict__:
+                dispatcher.compile(dispatcher.__dict__["_first_class_type"].signature.args)
 
     def argument_types(self, args: tuple) -> tuple:
         """The numba types of ``kernel(*loops, *args)``'s arguments, the closed loop's as the first-class functions

@@ -25,6 +25,7 @@ from auvctl.engine.closed_loop import JacobianWork, Params, Work
 from auvctl.engine.integrators import RK4, Integrator, KernelIntegrator, Rosenbrock, Sampled, ScipyImplicit
 from auvctl.engine.kernels import stats as st
 from auvctl.engine.kernels.linalg import Elimination
+from auvctl.engine.pattern_lu import pattern_lu
 from auvctl.physics.lumped import PLANT_STATES
 
 SegmentRhs = Callable[[float, np.ndarray, int], np.ndarray]
@@ -256,7 +257,8 @@ def integrate_kernel(
     structure: tuple = ()
     if isinstance(integrator, Rosenbrock):  # by hand where both sides give theirs and the scenario allows, else grouped
         analytic = integrator.jacobian == "auto" and loop.bindings.analytic
-        structure = (*loop.jacobian_groups, analytic, loop.jacobian_work, loop.lu_elimination)
+        lu = pattern_lu(loop.lu_elimination, integrator.compiled)
+        structure = (*loop.jacobian_groups, analytic, loop.jacobian_work, lu.factor, lu.solve)
     args = (x, *seg_arrays, *integrator.controls(len(x0)), *structure, t_log, X_log, loop.params, loop.work, stats)
     out = Outcome()
     start = _time.perf_counter()

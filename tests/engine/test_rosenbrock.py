@@ -11,6 +11,7 @@ import pytest
 import auvctl
 from auvctl.engine.kernels import rosenbrock as ros
 from auvctl.engine.kernels import stats as st
+from auvctl.engine.pattern_lu import pattern_lu
 from auvctl.engine.sparsity import elimination
 from tests.paths import SCENARIOS
 
@@ -44,12 +45,13 @@ def dense(y: float, ks: np.ndarray, theta: float) -> float:
     return float(out[0])
 
 
-@pytest.mark.parametrize("structured", [False, True])
-def test_the_kernels_step_is_the_tableaus(structured):
+@pytest.mark.parametrize(("structured", "compiled"), [(False, False), (True, False), (True, True)])
+def test_the_kernels_step_is_the_tableaus(structured, compiled):
     """``ros_step`` (stages u = Gamma k, no product with J) against the tableau written out (``tableau_step``), on a
     nonlinear, time-dependent system with a Jacobian that is not its own (a W-method's J is any matrix): the same
     step, its error estimate sum (b_i - b_hat_i) k_i weighed as the kernel does, to rounding. ``structured``: J
-    sparse, its LU on its pattern's symbolic LU (``sparsity.elimination``), not pivoted."""
+    sparse, its LU on its pattern's symbolic LU (``sparsity.elimination``; ``compiled``: its straight-line code,
+    ``auvctl.engine.pattern_lu``), not pivoted."""
     rng = np.random.default_rng(5)
     n = 5
     a = rng.normal(size=(n, n)) - 30.0 * np.eye(n)
@@ -70,12 +72,12 @@ def test_the_kernels_step_is_the_tableaus(structured):
     def rhs(t, z, piece, params, work, out):
         out[:] = f(t, z)
 
-    W, piv, lu = np.empty((n, n)), np.zeros(n, dtype=np.int64), elimination(P)
-    kind = ros.lu_matrix(J, h, W, piv, lu)
+    W, piv, lu = np.empty((n, n)), np.zeros(n, dtype=np.int64), pattern_lu(elimination(P), compiled)
+    kind = ros.lu_matrix(J, h, W, piv, lu.factor)
     assert kind == (ros.SPARSE if structured else ros.PIVOTED)
     us, xn, tol = np.empty((4, n)), np.empty(n), np.full(n, 1e-3)
-    err = ros.ros_step(rhs, t, x, h, f(t, x), ft, W, piv, kind == ros.SPARSE, lu, us, np.empty(n), np.empty(n), xn,
-                       tol, tol, 0, None, None)
+    err = ros.ros_step(rhs, t, x, h, f(t, x), ft, W, piv, kind == ros.SPARSE, lu.solve, us, np.empty(n),
+                       np.empty(n), xn, tol, tol, 0, None, None)
     np.testing.assert_allclose(xn, expected, rtol=0, atol=1e-14)
     np.testing.assert_allclose(us, GAMMA_MATRIX @ ks, rtol=0, atol=1e-14)
     scale = tol + tol * np.maximum(np.abs(x), np.abs(expected))
@@ -169,10 +171,11 @@ def scalar_run(f, t_end: float, y0: float, jacobian_age: int, hold_growth: float
     x, stats = np.array([y0]), np.zeros(st.N_STATS)
     one, ptr = np.array([0]), np.array([0, 1])
     t_log, X_log = np.array([0.0, t_end]), np.full((2, 1), np.nan)
+    lu = pattern_lu(elimination(np.ones((1, 1), dtype=bool)), compiled=False)
     args = (rhs, None, x, np.array([0.0]), np.array([t_end]), np.array([0]), np.array([0]), np.array([2]),
             np.array([tol]), np.array([tol]), np.inf, jacobian_age, interval, hold_growth, np.zeros((1, 1)),
             np.zeros(1), np.zeros((1, 1)), np.zeros(1, dtype=np.int64), one, ptr, ptr, one, False, None,
-            elimination(np.ones((1, 1), dtype=bool)), t_log, X_log, None, None, stats)
+            lu.factor, lu.solve, t_log, X_log, None, None, stats)
     while not stats[st.DONE] and stats[st.STATUS] == st.OK:
         ros.ros_run(*args, quota)
     return X_log[1], stats

@@ -18,6 +18,7 @@ from auvctl.engine.closed_loop import N_PLANT
 from auvctl.engine.kernels import rosenbrock as ros
 from auvctl.engine.kernels.linalg import sparse_lu_factor, sparse_lu_solve
 from auvctl.engine.loop import ClosedLoop
+from auvctl.engine.pattern_lu import pattern_lu
 from auvctl.engine.sparsity import colouring, elimination, jacobian_groups, lu_elimination, pattern
 from auvctl.physics.lumped import PLANT_STATES
 from auvctl.vehicles import list_vehicles
@@ -192,11 +193,12 @@ def test_a_pivot_the_sparse_lu_refuses_falls_back_to_the_pivoted_one():
     h = 0.5
     J = (np.eye(3) - A) / (h * ros.GAMMA)  # so that I - h gamma J = A
     W, piv = np.empty((3, 3)), np.zeros(3, dtype=np.int64)
-    assert ros.lu_matrix(J, h, W, piv, e) == ros.PIVOTED
+    lu = pattern_lu(e, compiled=False)
+    assert ros.lu_matrix(J, h, W, piv, lu.factor) == ros.PIVOTED
     b = np.array([1.0, 2.0, 3.0])
-    ros.solve(W, piv, False, e, b)
+    ros.solve(W, piv, False, lu.solve, b)
     np.testing.assert_allclose(b, [2.0, 1.0, 1.5], rtol=0, atol=1e-15)
-    assert ros.lu_matrix(np.zeros((3, 3)), h, W, piv, e) == ros.SPARSE  # W = I: every pivot 1
+    assert ros.lu_matrix(np.zeros((3, 3)), h, W, piv, lu.factor) == ros.SPARSE  # W = I: every pivot 1
 
 
 def test_a_run_of_case_2_takes_the_sparse_lu_at_every_factorisation():

@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
+
+LUFactor = Callable[[np.ndarray, float, np.ndarray, float], bool]  # factor(J, c, W, tau): auvctl.engine.pattern_lu
+LUSolve = Callable[[np.ndarray, np.ndarray], None]  # solve(W, b) with that factor
 
 
 def axpy(out: np.ndarray, x: np.ndarray, a: float, v: np.ndarray) -> None:
@@ -30,6 +34,15 @@ def all_finite(x: np.ndarray) -> bool:
         if not math.isfinite(x[i]):
             return False
     return True
+
+
+def identity_minus(J: np.ndarray, c: float, W: np.ndarray) -> None:
+    """W = I - c J, every entry."""
+    n = J.shape[0]
+    for i in range(n):
+        for j in range(n):
+            W[i, j] = -c * J[i, j]
+        W[i, i] += 1.0
 
 
 def lu_factor(a: np.ndarray, piv: np.ndarray) -> bool:

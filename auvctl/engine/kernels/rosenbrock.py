@@ -10,13 +10,13 @@ import numpy as np
 
 from auvctl.engine.closed_loop import ClosedLoopJacobian, ClosedLoopRhs, JacobianWork, Params, Work
 from auvctl.engine.kernels.linalg import (
-    Elimination,
+    LUFactor,
+    LUSolve,
     all_finite,
     copy_into,
+    identity_minus,
     lu_factor,
     lu_solve,
-    sparse_lu_factor,
-    sparse_lu_solve,
 )
 from auvctl.engine.kernels.stats import (
     DONE,
@@ -107,8 +107,8 @@ def ros_run(
     seg_piece: np.ndarray, seg_lo: np.ndarray, seg_hi: np.ndarray, rtol: np.ndarray, atol: np.ndarray,
     max_step: float, jacobian_age: int, jacobian_interval: float, hold_growth: float, J: np.ndarray, ft: np.ndarray,
     W: np.ndarray, piv: np.ndarray, groups: np.ndarray, group_ptr: np.ndarray, col_ptr: np.ndarray,
-    rows: np.ndarray, analytic: bool, jw: JacobianWork, lu: Elimination, t_log: np.ndarray, X_log: np.ndarray,
-    params: Params, work: Work, stats: np.ndarray, quota: int,
+    rows: np.ndarray, analytic: bool, jw: JacobianWork, pattern_factor: LUFactor, pattern_solve: LUSolve,
+    t_log: np.ndarray, X_log: np.ndarray, params: Params, work: Work, stats: np.ndarray, quota: int,
 ) -> None:
     """ROS34PW2 with error control on the embedded pair, restarted on each segment, its Jacobian (``analytic``:
     ``jac``, the closed loop's by hand, with its buffers ``jw``; else differenced by the column groups of the
@@ -120,14 +120,14 @@ def ros_run(
     changes the right-hand side), after ``jacobian_age`` accepted steps on one or ``jacobian_interval`` [s] of
     simulated time since it was taken, and for the retry of a step rejected on a kept one, at the same size
     (the kept matrix, not the step, may be what failed); a step rejected on a new one is retried smaller. The
-    LU of I - h gamma J (``lu_matrix``: on the declared pattern's symbolic LU ``lu``, else pivoted) is refactored
-    only when J or h changed, and h is held where the error estimate would
-    grow it by less than ``hold_growth``, so that the LU is kept across such steps. ``jacobian_age`` = 1,
-    ``hold_growth`` = 1: a new Jacobian and LU every step, as before the rule. ``J``, ``ft``, ``W`` (the LU),
-    ``piv`` and the stats' ``JAC_AGE``, ``JAC_T``, ``H_LU``, ``LU_SPARSE`` carry all this across calls, so that
-    a chunked run steps as one call does. A log time inside a step is sampled by the method's dense output
-    (``dense_output``, from the step's stages: no extra evaluation). Takes at most ``quota`` accepted steps
-    per call (see ``auvctl.engine.kernels``)."""
+    LU of I - h gamma J (``lu_matrix``: on the declared pattern's symbolic LU by ``pattern_factor`` and
+    ``pattern_solve``, ``auvctl.engine.pattern_lu``, else pivoted) is refactored only when J or h changed, and h is
+    held where the error estimate would grow it by less than ``hold_growth``, so that the LU is kept across such
+    steps. ``jacobian_age`` = 1, ``hold_growth`` = 1: a new Jacobian and LU every step, as before the rule.
+    ``J``, ``ft``, ``W`` (the LU), ``piv`` and the stats' ``JAC_AGE``, ``JAC_T``, ``H_LU``, ``LU_SPARSE`` carry
+    all this across calls, so that a chunked run steps as one call does. A log time inside a step is sampled by
+    the method's dense output (``dense_output``, from the step's stages: no extra evaluation). Takes at most
+    ``quota`` accepted steps per call (see ``auvctl.engine.kernels``)."""
     n = x.shape[0]
     f0 = np.empty(n)
     fy = np.empty(n)
@@ -184,12 +184,12 @@ def ros_run(
                 if fresh or h != stats[H_LU]:
                     stats[H_LU] = h
                     stats[N_LU] += 1
-                    kind = lu_matrix(J, h, W, piv, lu)
+                    kind = lu_matrix(J, h, W, piv, pattern_factor)
                     singular = kind == SINGULAR
                     stats[LU_SPARSE] = kind == SPARSE
                     stats[N_LU_PIVOTED] += kind == PIVOTED
-                err = -1.0 if singular else ros_step(rhs, t, x, h, f0, ft, W, piv, stats[LU_SPARSE] > 0.0, lu, us,
-                                                     y, fy, xn, rtol, atol, piece, params, work)
+                err = -1.0 if singular else ros_step(rhs, t, x, h, f0, ft, W, piv, stats[LU_SPARSE] > 0.0,
+                                                     pattern_solve, us, y, fy, xn, rtol, atol, piece, params, work)
                 stats[N_RHS] += 0 if singular else 3
                 factor = 0.25 if err < 0.0 else 0.9 * (max(err, 1e-10) ** (-1.0 / 3.0))
                 if 0.0 <= err <= 1.0:
@@ -241,45 +241,35 @@ SINGULAR, SPARSE, PIVOTED = 0, 1, 2  # what lu_matrix left in W
 PIVOT_THRESHOLD = 1e-6  # the smallest |pivot| / (largest entry it eliminates) the sparse LU takes
 
 
-def lu_matrix(J: np.ndarray, h: float, W: np.ndarray, piv: np.ndarray, lu: Elimination) -> int:
-    """W = LU of I - h gamma J, the stages' matrix (``ros_step``): on the declared pattern's symbolic LU ``lu``
-    (``SPARSE``), where every pivot passes ``PIVOT_THRESHOLD``, else (or with no structure) partially pivoted
-    (``PIVOTED``, ``piv``); ``SINGULAR`` if it is singular."""
-    if lu.order.shape[0] > 0:
-        identity_minus(J, h * GAMMA, W)
-        if sparse_lu_factor(W, lu, PIVOT_THRESHOLD):
-            return SPARSE
+def lu_matrix(J: np.ndarray, h: float, W: np.ndarray, piv: np.ndarray, pattern_factor: LUFactor) -> int:
+    """W = LU of I - h gamma J, the stages' matrix (``ros_step``): on the declared pattern's symbolic LU by
+    ``pattern_factor`` (``auvctl.engine.pattern_lu``: ``SPARSE``), where every pivot passes ``PIVOT_THRESHOLD``,
+    else (or with no structure) partially pivoted (``PIVOTED``, ``piv``); ``SINGULAR`` if it is singular."""
+    if pattern_factor(J, h * GAMMA, W, PIVOT_THRESHOLD):
+        return SPARSE
     identity_minus(J, h * GAMMA, W)
     return PIVOTED if lu_factor(W, piv) else SINGULAR
 
 
-def identity_minus(J: np.ndarray, c: float, W: np.ndarray) -> None:
-    """W = I - c J, every entry."""
-    n = J.shape[0]
-    for i in range(n):
-        for j in range(n):
-            W[i, j] = -c * J[i, j]
-        W[i, i] += 1.0
-
-
-def solve(W: np.ndarray, piv: np.ndarray, sparse: bool, lu: Elimination, b: np.ndarray) -> None:
-    """b = (I - h gamma J)^-1 b, from the LU ``lu_matrix`` left in W (``sparse``: on ``lu``, else pivoted)."""
+def solve(W: np.ndarray, piv: np.ndarray, sparse: bool, pattern_solve: LUSolve, b: np.ndarray) -> None:
+    """b = (I - h gamma J)^-1 b, from the LU ``lu_matrix`` left in W (``sparse``: by ``pattern_solve``, the
+    pattern's, else pivoted)."""
     if sparse:
-        sparse_lu_solve(W, lu, b)
+        pattern_solve(W, b)
     else:
         lu_solve(W, piv, b)
 
 
 def ros_step(
     rhs: ClosedLoopRhs, t: float, x: np.ndarray, h: float, f0: np.ndarray, ft: np.ndarray, W: np.ndarray,
-    piv: np.ndarray, sparse: bool, lu: Elimination, us: np.ndarray, y: np.ndarray, fy: np.ndarray, xn: np.ndarray,
-    rtol: np.ndarray, atol: np.ndarray, piece: int, params: Params, work: Work,
+    piv: np.ndarray, sparse: bool, pattern_solve: LUSolve, us: np.ndarray, y: np.ndarray, fy: np.ndarray,
+    xn: np.ndarray, rtol: np.ndarray, atol: np.ndarray, piece: int, params: Params, work: Work,
 ) -> float:
     """One ROS34PW2 step of size h from (t, x), f0 = f(t, x), into ``xn``, its stages u_i into ``us``
     (``transformed_coefficients``: no product with J), with ``W`` the LU of I - h gamma J (``lu_matrix``, ``piv``,
-    ``sparse``, ``lu``; J any: kept from an earlier step) and ``ft`` the time derivative; returns the error norm
-    (RMS of the embedded estimate, each state weighed by its own tolerances ``rtol[i]``, ``atol[i]``; 1e10 if
-    non-finite)."""
+    ``sparse``, ``pattern_solve``; J any: kept from an earlier step) and ``ft`` the time derivative; returns the
+    error norm (RMS of the embedded estimate, each state weighed by its own tolerances ``rtol[i]``, ``atol[i]``;
+    1e10 if non-finite)."""
     n = x.shape[0]
     u1, u2, u3, u4 = us[0], us[1], us[2], us[3]
     hg = h * GAMMA
@@ -287,25 +277,25 @@ def ros_step(
     # (I - h gamma J) u_i = h gamma f(t + alpha_i h, x + sum_j a'_ij u_j) + gamma sum_j c_ij u_j + h^2 gamma gamma_i f_t
     for i in range(n):
         u1[i] = hg * f0[i] + h2g * GAMMA * ft[i]
-    solve(W, piv, sparse, lu, u1)
+    solve(W, piv, sparse, pattern_solve, u1)
     for i in range(n):
         y[i] = x[i] + UA21 * u1[i]
     rhs(t + C2 * h, y, piece, params, work, fy)
     for i in range(n):
         u2[i] = hg * fy[i] + h2g * GS2 * ft[i] + GAMMA * UC21 * u1[i]
-    solve(W, piv, sparse, lu, u2)
+    solve(W, piv, sparse, pattern_solve, u2)
     for i in range(n):
         y[i] = x[i] + UA31 * u1[i] + UA32 * u2[i]
     rhs(t + C3 * h, y, piece, params, work, fy)
     for i in range(n):
         u3[i] = hg * fy[i] + h2g * GS3 * ft[i] + GAMMA * (UC31 * u1[i] + UC32 * u2[i])
-    solve(W, piv, sparse, lu, u3)
+    solve(W, piv, sparse, pattern_solve, u3)
     for i in range(n):
         y[i] = x[i] + UA41 * u1[i] + UA42 * u2[i] + UA43 * u3[i]
     rhs(t + h, y, piece, params, work, fy)  # stage 4 at t + h; its gamma_i is 0
     for i in range(n):
         u4[i] = hg * fy[i] + GAMMA * (UC41 * u1[i] + UC42 * u2[i] + UC43 * u3[i])
-    solve(W, piv, sparse, lu, u4)
+    solve(W, piv, sparse, pattern_solve, u4)
     err = 0.0
     for i in range(n):
         xn[i] = x[i] + UM1 * u1[i] + UM2 * u2[i] + UM3 * u3[i] + UM4 * u4[i]

@@ -1,0 +1,248 @@
+"""The Rosenbrock step's LU on a pair's declared pattern, as the kernel takes it: ``factor(J, c, W, tau)`` makes W
+the LU of I - c J (False where a pivot is refused: the kernel then takes its pivoted dense LU) and ``solve(W, b)``
+solves with it in place of b.
+
+Plain Python they are the symbolic LU's loops (``kernels.linalg.sparse_lu_factor``, ``sparse_lu_solve``, over
+``auvctl.engine.sparsity.elimination``). Compiled they are straight-line machine code for the one pattern: numba
+intrinsics emit every multiply, subtraction and comparison of those loops, in their order, with every index a
+constant, so that no loop, index array or address arithmetic is left (Case 2's pair: I - c J and its LU 451 -> 170
+ns, a solve 205 -> 110 ns; the same bits, ``tests/engine/test_pattern_lu.py``). numba caches each pattern's code:
+the pattern is the closure's one variable, and numba's cache key holds a closure's variables.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from auvctl.engine.kernels.linalg import Elimination, identity_minus, sparse_lu_factor, sparse_lu_solve
+
+Key = tuple[tuple[int, ...], ...]  # an Elimination's five arrays as tuples of ints
+
+
+@dataclass(frozen=True)
+class PatternLU:
+    """``factor(J, c, W, tau) -> bool`` and ``solve(W, b)`` on one symbolic LU (the module's docstring)."""
+
+    factor: Callable[[np.ndarray, float, np.ndarray, float], bool]
+    solve: Callable[[np.ndarray, np.ndarray], None]
+
+
+@dataclass(frozen=True)
+class LUPattern:
+    """A symbolic LU as numba sees it in compiled code: a constant whose type carries the pattern."""
+
+    key: Key
+
+
+def elimination_key(e: Elimination) -> Key:
+    """``e``'s arrays as tuples of ints: hashable, picklable, the same for the same pattern."""
+    return tuple(tuple(int(v) for v in a) for a in e)
+
+
+def symbolic_entries(key: Key) -> list[tuple[int, int]]:
+    """The entries (row, column) the LU of ``key`` reads or writes, in row-major order: the diagonal, and each
+    pivot's column below it and row right of it, fill included (``elimination``)."""
+    order, l_ptr, l_rows, u_ptr, u_cols = key
+    entries = {(i, i) for i in range(len(order))}
+    for k, p in enumerate(order):
+        rows, cols = l_rows[l_ptr[k]:l_ptr[k + 1]], u_cols[u_ptr[k]:u_ptr[k + 1]]
+        entries.update((i, p) for i in rows)
+        entries.update((p, j) for j in cols)
+        entries.update((i, j) for i in rows for j in cols)
+    return sorted(entries)
+
+
+def pattern_lu(e: Elimination, compiled: bool) -> PatternLU:
+    """The factor and solve of ``e`` for the kernel: plain Python, or (``compiled``) numba's first-class functions
+    of the pattern's straight-line code, compiled (or loaded from numba's cache) where the kernel's closed loop is
+    (``auvctl.engine.bind.BoundKernel.compile_loops``). A dense pattern (no structure) factors nothing."""
+    key = elimination_key(e)
+    return compiled_lu(key) if compiled else reference_lu(key)
+
+
+@functools.cache
+def reference_lu(key: Key) -> PatternLU:
+    """``pattern_lu`` in plain Python: ``identity_minus`` and the symbolic LU's loops (False, nothing written, for
+    a dense pattern or a W of another size)."""
+    e = Elimination(*(np.asarray(a, dtype=np.uint64) for a in key))
+    n = len(key[0])
+
+    def factor(J: np.ndarray, c: float, W: np.ndarray, tau: float) -> bool:
+        if n == 0 or W.shape[0] != n:  # no structure, or not this pattern's matrix: the kernel's pivoted LU
+            return False
+        identity_minus(J, c, W)
+        return sparse_lu_factor(W, e, tau)
+
+    def solve(W: np.ndarray, b: np.ndarray) -> None:
+        sparse_lu_solve(W, e, b)
+
+    return PatternLU(factor, solve)
+
+
+FACTOR_ON: Any = None  # the intrinsics (``intrinsics``), set before the first compile: the closures call them
+SOLVE_ON: Any = None
+
+
+@functools.cache
+def compiled_lu(key: Key) -> PatternLU:
+    """``pattern_lu`` compiled: two first-class dispatchers closed over the pattern (one cache entry per pattern)."""
+    from numba.core import types as nb
+
+    from auvctl.engine.bind import declared_first_class
+
+    global FACTOR_ON, SOLVE_ON
+    FACTOR_ON, SOLVE_ON = intrinsics()
+    pattern = LUPattern(key)
+
+    def factor(J: np.ndarray, c: float, W: np.ndarray, tau: float) -> bool:
+        return FACTOR_ON(pattern, J, c, W, tau)
+
+    def solve(W: np.ndarray, b: np.ndarray) -> None:
+        SOLVE_ON(pattern, W, b)
+
+    # each pattern's functions under names of their own: numba names machine code (and its cache files) after a
+    # function's qualified name and a counter of this process, so that two patterns' code compiled in two processes
+    # could bear one symbol, and a third process loading both from the cache would run one pattern's LU for both
+    digest = hashlib.sha256(repr(key).encode()).hexdigest()[:16]
+    for fn in (factor, solve):
+        fn.__qualname__ = f"{fn.__name__}_on_pattern_{digest}"
+    mat, vec = nb.float64[:, ::1], nb.float64[::1]
+    return PatternLU(declared_first_class(factor, nb.boolean(mat, nb.float64, mat, nb.float64)),
+                     declared_first_class(solve, nb.none(mat, vec)))
+
+
+@functools.cache
+def intrinsics() -> tuple[Any, Any]:
+    """numba's type of ``LUPattern`` and the two intrinsics that emit a pattern's LU and solve (numba imported here,
+    on the first compiled use)."""
+    from llvmlite import ir
+    from numba.core import types
+    from numba.core.extending import intrinsic, models, register_model, typeof_impl
+    from numba.core.imputils import lower_constant
+
+    class LUPatternType(types.Opaque):
+        def __init__(self, key: Key) -> None:
+            self.pattern = key
+            super().__init__(name=f"LUPattern(n={len(key[0])}, {hash(key) & 0xFFFFFFFF:08x})")
+
+        @property
+        def key(self) -> Any:  # numba tells types apart by key: one per pattern
+            return self.pattern
+
+    register_model(LUPatternType)(models.OpaqueModel)
+
+    @typeof_impl.register(LUPattern)
+    def typeof_pattern(value: LUPattern, context: Any) -> LUPatternType:
+        return LUPatternType(value.key)
+
+    @lower_constant(LUPatternType)
+    def pattern_constant(context: Any, builder: Any, ty: Any, value: Any) -> Any:
+        return context.get_dummy_value()
+
+    f64, i64 = ir.DoubleType(), ir.IntType(64)
+
+    def entry(builder: Any, data: Any, n: int) -> Callable[[int, int], Any]:
+        return lambda i, j: builder.gep(data, [ir.Constant(i64, i * n + j)], inbounds=True)
+
+    @intrinsic
+    def factor_on(typingctx: Any, pattern: Any, J: Any, c: Any, W: Any, tau: Any) -> Any:
+        """``reference_lu``'s factor, unrolled: identity_minus on the symbolic entries, then sparse_lu_factor."""
+        order, l_ptr, l_rows, u_ptr, u_cols = key = pattern.pattern
+        n = len(order)
+
+        def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+            _, J_v, c_v, W_v, tau_v = args
+            W_arr = context.make_array(signature.args[3])(context, builder, W_v)
+            ok_block = builder.append_basic_block("lu_ok")
+            refused = builder.append_basic_block("lu_refused")
+            done = builder.append_basic_block("lu_done")
+            if n == 0:  # no structure: the kernel's pivoted LU
+                builder.branch(refused)
+            else:
+                size = builder.extract_value(W_arr.shape, 0)
+                right_size = builder.icmp_signed("==", size, ir.Constant(i64, n))
+                body = builder.append_basic_block("lu_body")
+                builder.cbranch(right_size, body, refused)
+                builder.position_at_end(body)
+                j_at = entry(builder, context.make_array(signature.args[1])(context, builder, J_v).data, n)
+                w_at = entry(builder, W_arr.data, n)
+                fabs = builder.module.declare_intrinsic("llvm.fabs", [f64])
+                minus_c = builder.fneg(c_v)
+                for i, j in symbolic_entries(key):  # W = -c J (identity_minus)
+                    builder.store(builder.fmul(minus_c, builder.load(j_at(i, j))), w_at(i, j))
+                one = ir.Constant(f64, 1.0)
+                for i in range(n):  # W += I
+                    builder.store(builder.fadd(builder.load(w_at(i, i)), one), w_at(i, i))
+                for k, p in enumerate(order):  # sparse_lu_factor, pivot by pivot
+                    rows, cols = l_rows[l_ptr[k]:l_ptr[k + 1]], u_cols[u_ptr[k]:u_ptr[k + 1]]
+                    pivot = builder.load(w_at(p, p))
+                    big = ir.Constant(f64, 0.0)
+                    for i in rows:  # big = max(big, abs(a[i, p])): Python's max, as numba's
+                        value = builder.call(fabs, [builder.load(w_at(i, p))])
+                        big = builder.select(builder.fcmp_ordered(">", value, big), value, big)
+                    size_p = builder.call(fabs, [pivot])
+                    taken = builder.and_(builder.fcmp_ordered(">", size_p, builder.fmul(tau_v, big)),
+                                         builder.fcmp_ordered("<", size_p, ir.Constant(f64, math.inf)))  # finite
+                    next_pivot = builder.append_basic_block(f"pivot_{k}")
+                    builder.cbranch(taken, next_pivot, refused)
+                    builder.position_at_end(next_pivot)
+                    inv = builder.fdiv(one, pivot)
+                    for i in rows:
+                        lip = builder.fmul(builder.load(w_at(i, p)), inv)
+                        builder.store(lip, w_at(i, p))
+                        for j in cols:
+                            update = builder.fsub(builder.load(w_at(i, j)), builder.fmul(lip, builder.load(w_at(p, j))))
+                            builder.store(update, w_at(i, j))
+                builder.branch(ok_block)
+            builder.position_at_end(ok_block)
+            builder.branch(done)
+            builder.position_at_end(refused)
+            builder.branch(done)
+            builder.position_at_end(done)
+            result = builder.phi(ir.IntType(1))
+            result.add_incoming(ir.Constant(ir.IntType(1), 1), ok_block)
+            result.add_incoming(ir.Constant(ir.IntType(1), 0), refused)
+            return result
+
+        return types.boolean(pattern, J, c, W, tau), codegen
+
+    @intrinsic
+    def solve_on(typingctx: Any, pattern: Any, W: Any, b: Any) -> Any:
+        """``reference_lu``'s solve (sparse_lu_solve), unrolled: L by columns in the pivots' order, U by rows in
+        reverse."""
+        order, l_ptr, l_rows, u_ptr, u_cols = pattern.pattern
+        n = len(order)
+
+        def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+            _, W_v, b_v = args
+            w_at = entry(builder, context.make_array(signature.args[1])(context, builder, W_v).data, n)
+            b_data = context.make_array(signature.args[2])(context, builder, b_v).data
+
+            def b_at(i: int) -> Any:
+                return builder.gep(b_data, [ir.Constant(i64, i)], inbounds=True)
+
+            for k, p in enumerate(order):
+                rows = l_rows[l_ptr[k]:l_ptr[k + 1]]
+                if rows:
+                    bp = builder.load(b_at(p))
+                for i in rows:
+                    builder.store(builder.fsub(builder.load(b_at(i)), builder.fmul(builder.load(w_at(i, p)), bp)),
+                                  b_at(i))
+            for k in range(n - 1, -1, -1):
+                p = order[k]
+                acc = builder.load(b_at(p))
+                for j in u_cols[u_ptr[k]:u_ptr[k + 1]]:
+                    acc = builder.fsub(acc, builder.fmul(builder.load(w_at(p, j)), builder.load(b_at(j))))
+                builder.store(builder.fdiv(acc, builder.load(w_at(p, p))), b_at(p))
+            return context.get_dummy_value()
+
+        return types.none(pattern, W, b), codegen
+
+    return factor_on, solve_on
