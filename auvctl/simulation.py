@@ -125,8 +125,9 @@ def simulate(
         stored = bad  # the log ends before the first non-finite sample
     t_kept = t_log[:stored]
     with np.errstate(all="ignore"):
-        signals, units = loop.record(t_kept, X_log[:stored], solution.compiled)
-        beyond = bounds.first_beyond(t_kept, X_log[:stored], signals["errors"]["pos_err"])
+        columns = np.ascontiguousarray(X_log[:stored].T)  # a state per row: the recorder's and the bounds'
+        signals, units = loop.record(t_kept, X_log[:stored], solution.compiled, columns)
+        beyond = bounds.first_beyond(t_kept, X_log[:stored], signals["errors"]["pos_err"], columns)
     if beyond is not None:
         i, message = beyond
         ending = combine(ending, failure(Reason.DIVERGED, message, t_kept[i]))

@@ -107,21 +107,25 @@ class Bounds:
         beyond = self.first_beyond(np.array([t]), x[np.newaxis, :])
         return None if beyond is None else beyond[1]
 
-    def first_beyond(self, t: np.ndarray, X: np.ndarray, pos_err: np.ndarray | None = None) -> tuple[int, str] | None:
+    def first_beyond(self, t: np.ndarray, X: np.ndarray, pos_err: np.ndarray | None = None,
+                     columns: np.ndarray | None = None) -> tuple[int, str] | None:
         """The first of the states ``X`` (one row per time ``t`` [s]; ``pos_err`` [m] per row where known)
-        beyond a bound, as (row, a message naming the quantity, its value, the bound and its key); None if none is."""
+        beyond a bound, as (row, a message naming the quantity, its value, the bound and its key); None if none is.
+        ``columns``: ``X`` transposed into a state per contiguous row, where the caller has it (the recorder's):
+        the reductions over it take a twelfth of their time over ``X``'s columns (~0.8 ms a run)."""
+        C = np.ascontiguousarray(X.T) if columns is None else columns
         found = []  # (row, what reached which value, key, bound with its unit)
         if pos_err is not None and (i := first_above(pos_err, self.max_position_error)) is not None:
             found.append((i, f"the position error errors/pos_err reached {pos_err[i]:.6g} m", "max_position_error",
                           f"{self.max_position_error:g} m"))
-        speed = np.hypot(X[:, U], X[:, V])
+        speed = np.hypot(C[U], C[V])
         if (i := first_above(speed, self.max_speed)) is not None:
             found.append((i, f"the speed hypot(u, v) reached {speed[i]:.6g} m/s", "max_speed",
                           f"{self.max_speed:g} m/s"))
         others = self.others
-        # each column's largest |value| first (no copy of X; NaN skipped, as the rows' comparison below skips it),
-        # the rows only where a column is beyond: 1.2 ms a run less
-        reach = np.fmax(-np.fmin.reduce(X, axis=0, initial=np.inf), np.fmax.reduce(X, axis=0, initial=-np.inf))
+        # each state's largest |value| first (NaN skipped, as the rows' comparison below skips it), the rows only
+        # where a state is beyond
+        reach = np.fmax(-np.fmin.reduce(C, axis=1, initial=np.inf), np.fmax.reduce(C, axis=1, initial=-np.inf))
         magnitude = np.abs(X[:, others]) if np.fmax.reduce(reach[others], initial=0.0) > self.max_state else None
         if magnitude is not None and (i := first_above(magnitude.max(axis=1), self.max_state)) is not None:
             j = others[int(np.argmax(magnitude[i]))]

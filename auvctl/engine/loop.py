@@ -195,9 +195,11 @@ class ClosedLoop:
         process compiles beside the closed loop (``auvctl.engine.bind.start_kernel_compile``)."""
         return record_run, self.record_arguments(np.zeros(1), np.zeros((1, self.n_states)))
 
-    def record(self, t_log: np.ndarray, X_log: np.ndarray, compiled: bool = False) -> tuple[dict, dict]:
+    def record(self, t_log: np.ndarray, X_log: np.ndarray, compiled: bool = False,
+               states: np.ndarray | None = None) -> tuple[dict, dict]:
         """Evaluate every logged signal at the sampled states; returns (signals, units) by group:
-        the simulator's groups (``SIMULATOR_GROUPS``), then the controller's signals and states."""
+        the simulator's groups (``SIMULATOR_GROUPS``), then the controller's signals and states (rows of
+        ``states``: ``X_log`` transposed, a state per contiguous row, made here where not given)."""
         spec = self.spec
         p = self.params
         args = self.record_arguments(t_log, X_log)
@@ -207,7 +209,8 @@ class ClosedLoop:
             engine.bind(record_run, self.bindings, compiled=False)(*args)
         if logged:
             gd_log = sig_log[:len(GUIDANCE_SIGNALS)]
-        states = np.ascontiguousarray(X_log.T)  # a state per row: one copy for all of them
+        if states is None:
+            states = np.ascontiguousarray(X_log.T)  # a state per row: one copy for all of them
         if p.noise.shape[0] == 1:  # exact measurements: the controller saw the state
             xm_log[:, :] = states[:N_PLANT]
         limits = np.array([[p.ap[TAU1_MAX]], [p.ap[TAU2_MAX]]])

@@ -178,6 +178,19 @@ def test_bounds_name_the_first_quantity_beyond_its_bound():
     assert i == 3 and message.startswith("the state plant/r reached 250 at t = 1.5 s")
 
 
+def test_the_bounds_find_the_same_first_sample_from_the_states_by_column():
+    """``columns`` (the states a state per row, as the recorder has them) is only a faster route: at random
+    states, some beyond a bound, some NaN, the same row and message as from the states by row."""
+    rng = np.random.default_rng(17)
+    t = np.linspace(0.0, 10.0, 50)
+    for trial in range(60):
+        X = rng.normal(0.0, 30.0, size=(50, 9))
+        X[rng.random(X.shape) < 0.02] = np.nan
+        pos_err = np.abs(rng.normal(0.0, 4.0, size=50)) if trial % 2 else None
+        assert BOUNDS.first_beyond(t, X, pos_err, np.ascontiguousarray(X.T)) == BOUNDS.first_beyond(t, X, pos_err)
+    assert BOUNDS.first_beyond(t, np.zeros((50, 9)), columns=np.zeros((9, 50))) is None
+
+
 def test_limits_check_fails_the_outcome_as_diverged_and_a_stop_request_wins():
     x = states(1)[0]
     out = Outcome()
