@@ -6,8 +6,9 @@ Plain Python they are the symbolic LU's loops (``kernels.linalg.sparse_lu_factor
 ``auvctl.engine.sparsity.elimination``). Compiled they are straight-line machine code for the one pattern: numba
 intrinsics emit every multiply, subtraction and comparison of those loops, in their order, with every index a
 constant, so that no loop, index array or address arithmetic is left (Case 2's pair: I - c J and its LU 451 -> 170
-ns, a solve 205 -> 110 ns; the same bits, ``tests/engine/test_pattern_lu.py``). numba caches each pattern's code:
-the pattern is the closure's one variable, and numba's cache key holds a closure's variables.
+ns, a solve 205 -> 110 ns; the same bits, ``tests/engine/test_pattern_lu.py``), up to ``STRAIGHT_LINE_MOST``
+multiply-adds; a larger pattern runs the loops compiled. numba caches each pattern's code: the pattern is what the
+closures hold, and numba's cache key holds a closure's variables.
 """
 
 from __future__ import annotations
@@ -90,22 +91,47 @@ FACTOR_ON: Any = None  # the intrinsics (``intrinsics``), set before the first c
 SOLVE_ON: Any = None
 
 
+STRAIGHT_LINE_MOST = 400  # multiply-adds of a factorisation unrolled at most; LLVM's time grows faster than the
+# code (Case 2's pair, 196: 0.34 s; 900: 1.4 s; 15600: 25 s): a larger pattern runs the loops, compiled
+
+
+def multiply_adds(key: Key) -> int:
+    """The updates a factorisation on ``key`` makes: per pivot, (rows below it) x (columns right of it)."""
+    _, l_ptr, _, u_ptr, _ = key
+    return sum((l_ptr[k + 1] - l_ptr[k]) * (u_ptr[k + 1] - u_ptr[k]) for k in range(len(l_ptr) - 1))
+
+
 @functools.cache
 def compiled_lu(key: Key) -> PatternLU:
-    """``pattern_lu`` compiled: two first-class dispatchers closed over the pattern (one cache entry per pattern)."""
+    """``pattern_lu`` compiled: two first-class dispatchers closed over the pattern (one cache entry per pattern),
+    straight-line code up to ``STRAIGHT_LINE_MOST`` multiply-adds, else the loops over the pattern's arrays."""
     from numba.core import types as nb
 
     from auvctl.engine.bind import declared_first_class
 
-    global FACTOR_ON, SOLVE_ON
-    FACTOR_ON, SOLVE_ON = intrinsics()
-    pattern = LUPattern(key)
+    global FACTOR_ON, SOLVE_ON, LOOP_IDENTITY, LOOP_FACTOR, LOOP_SOLVE
+    if multiply_adds(key) <= STRAIGHT_LINE_MOST:
+        FACTOR_ON, SOLVE_ON = intrinsics()
+        pattern = LUPattern(key)
 
-    def factor(J: np.ndarray, c: float, W: np.ndarray, tau: float) -> bool:
-        return FACTOR_ON(pattern, J, c, W, tau)
+        def factor(J: np.ndarray, c: float, W: np.ndarray, tau: float) -> bool:
+            return FACTOR_ON(pattern, J, c, W, tau)
 
-    def solve(W: np.ndarray, b: np.ndarray) -> None:
-        SOLVE_ON(pattern, W, b)
+        def solve(W: np.ndarray, b: np.ndarray) -> None:
+            SOLVE_ON(pattern, W, b)
+    else:
+        LOOP_IDENTITY, LOOP_FACTOR, LOOP_SOLVE = loops()
+        n = len(key[0])
+        order, l_ptr, l_rows, u_ptr, u_cols = (np.asarray(a, dtype=np.uint64) for a in key)
+
+        def factor(J: np.ndarray, c: float, W: np.ndarray, tau: float) -> bool:
+            if W.shape[0] != n:
+                return False
+            LOOP_IDENTITY(J, c, W)
+            return LOOP_FACTOR(W, Elimination(order, l_ptr, l_rows, u_ptr, u_cols), tau)
+
+        def solve(W: np.ndarray, b: np.ndarray) -> None:
+            LOOP_SOLVE(W, Elimination(order, l_ptr, l_rows, u_ptr, u_cols), b)
 
     # each pattern's functions under names of their own: numba names machine code (and its cache files) after a
     # function's qualified name and a counter of this process, so that two patterns' code compiled in two processes
@@ -116,6 +142,21 @@ def compiled_lu(key: Key) -> PatternLU:
     mat, vec = nb.float64[:, ::1], nb.float64[::1]
     return PatternLU(declared_first_class(factor, nb.boolean(mat, nb.float64, mat, nb.float64)),
                      declared_first_class(solve, nb.none(mat, vec)))
+
+
+LOOP_IDENTITY: Any = None  # ``loops``, set before the first compile of a large pattern
+LOOP_FACTOR: Any = None
+LOOP_SOLVE: Any = None
+
+
+@functools.cache
+def loops() -> tuple[Any, Any, Any]:
+    """``identity_minus``, ``sparse_lu_factor`` and ``sparse_lu_solve`` compiled (cached): what a pattern too large
+    to unroll runs."""
+    import numba
+
+    jit = numba.njit(cache=True, nogil=True)
+    return jit(identity_minus), jit(sparse_lu_factor), jit(sparse_lu_solve)
 
 
 @functools.cache

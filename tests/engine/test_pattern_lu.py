@@ -19,7 +19,15 @@ from auvctl.controllers import list_controllers
 from auvctl.engine.kernels import rosenbrock as ros
 from auvctl.engine.kernels.linalg import identity_minus, sparse_lu_factor, sparse_lu_solve
 from auvctl.engine.loop import ClosedLoop
-from auvctl.engine.pattern_lu import compiled_lu, elimination_key, pattern_lu, reference_lu, symbolic_entries
+from auvctl.engine.pattern_lu import (
+    STRAIGHT_LINE_MOST,
+    compiled_lu,
+    elimination_key,
+    multiply_adds,
+    pattern_lu,
+    reference_lu,
+    symbolic_entries,
+)
 from auvctl.engine.sparsity import elimination, pattern
 from auvctl.vehicles import list_vehicles
 from tests.paths import ROOT, SCENARIOS
@@ -77,6 +85,42 @@ def test_the_compiled_lu_is_the_loops_bit_for_bit_for_every_built_in_pair(contro
         solve(W_new, x_new)
         np.testing.assert_array_equal(x_new, x_ref)
     assert refused < 40
+
+
+def test_a_pattern_too_large_to_unroll_runs_the_loops_compiled_bit_for_bit():
+    """A random 40-state pattern (900 multiply-adds, over ``STRAIGHT_LINE_MOST``: LLVM would take seconds on it
+    unrolled) compiles the loops instead, called as a kernel calls it, with the loops' bits; every built-in pair's
+    pattern is unrolled."""
+    import numba
+
+    rng = np.random.default_rng(3)
+    n = 40
+    P = (rng.random((n, n)) < 0.1) | np.eye(n, dtype=bool)
+    e = elimination(P)
+    key = elimination_key(e)
+    assert multiply_adds(key) > STRAIGHT_LINE_MOST
+    lu = pattern_lu(e, compiled=True)
+
+    @numba.njit
+    def kernel(factor, solve, J, c, W, b):  # as ros_run takes them: first-class functions
+        ok = factor(J, c, W, 1e-6)
+        if ok:
+            solve(W, b)
+        return ok
+
+    entries = tuple(np.array(ix) for ix in zip(*symbolic_entries(key), strict=True))
+    for _ in range(5):
+        J, c, b = random_jacobian(P, rng, 1.0), 10.0 ** rng.uniform(-4, 0), rng.normal(size=n)
+        W_ref, x_ref = np.zeros((n, n)), b.copy()
+        ok_ref = reference_lu(key).factor(J, c, W_ref, 1e-6)
+        if ok_ref:
+            reference_lu(key).solve(W_ref, x_ref)
+        W_new, x_new = np.zeros((n, n)), b.copy()
+        assert kernel(lu.factor, lu.solve, J, c, W_new, x_new) == ok_ref
+        np.testing.assert_array_equal(W_new[entries], W_ref[entries])
+        np.testing.assert_array_equal(x_new, x_ref)
+    for controller, vehicle in PAIRS:
+        assert multiply_adds(elimination_key(pair_loop(controller, vehicle).lu_elimination)) <= STRAIGHT_LINE_MOST
 
 
 def test_a_refused_pivot_a_nan_and_a_wrong_size_end_as_the_loops_do():
