@@ -165,6 +165,18 @@ def first_class_dispatcher() -> type:
             self.__dict__["_first_class_type"] = typed = nb_types.FunctionType(signatures[0])
             return typed
 
+        def get_compile_result(self, sig: Any) -> Any:
+            """numba's, remembered per signature object: a kernel's every call asks for it twice per first-class
+            argument (the wrapper's address, the code's), and numba's own lookup hashes the whole signature, the
+            ``Params`` type's nested tuples included (4 such arguments, 5 calls: ~0.5-1 ms of a Case-2 run)."""
+            memo = self.__dict__.setdefault("_compile_results", {})
+            hit = memo.get(id(sig))
+            if hit is not None and hit[0] is sig:  # the very object (held here: its id is not reused)
+                return hit[1]
+            result = super().get_compile_result(sig)
+            memo[id(sig)] = (sig, result)
+            return result
+
     return FirstClassDispatcher
 
 

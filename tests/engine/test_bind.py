@@ -165,3 +165,35 @@ def test_source_hash_follows_every_edit_of_a_file_it_compiles_from(tmp_path):
     other: dict = {}
     exec(compile("def rhs(x):\n    return 4.0 * x\n", "<cell>", "exec"), other)
     assert source_hash([cell["rhs"]], {}) != source_hash([other["rhs"]], {})
+
+
+def test_a_warm_run_asks_numba_for_no_first_class_compile_result(monkeypatch):
+    """A kernel's call asks for each first-class argument's compile result twice (its wrapper's address, its
+    code's); after a run, the dispatchers answer from their memo: the next run asks numba's own lookup (~17 us
+    each, 34 a Case-2 run) nothing, and a signature object not seen before is looked up, once."""
+    from numba.core.registry import CPUDispatcher
+
+    import auvctl
+
+    sc = auvctl.load_scenario(CASE2, ["duration=20"])
+    auvctl.simulate(sc)
+    asked = []
+    own = CPUDispatcher.get_compile_result
+
+    def counting(self, sig):
+        asked.append(self.py_func.__qualname__)
+        return own(self, sig)
+
+    monkeypatch.setattr(CPUDispatcher, "get_compile_result", counting)
+    first = auvctl.simulate(sc)
+    assert first.ok and not [q for q in asked if "first_class" in q or "_on_pattern_" in q], asked
+    rhs = bind(ros_run, Bindings("neso_backstepping", get_controller("neso_backstepping").rhs, "paper",
+                                 get_vehicle("paper").rhs, get_controller("neso_backstepping").jacobian,
+                                 get_vehicle("paper").jacobian), compiled=True).loops[0]
+    assert isinstance(rhs, first_class_dispatcher())
+    (signature,) = rhs.nopython_signatures
+    from numba.core import typing
+
+    again = typing.signature(signature.return_type, *signature.args)  # equal, another object
+    assert rhs.get_compile_result(again) is rhs.get_compile_result(again) is own(rhs, signature)
+    assert asked.count(rhs.py_func.__qualname__) == 1
