@@ -5,8 +5,9 @@ solves with it in place of b.
 Plain Python they are the symbolic LU's loops (``kernels.linalg.sparse_lu_factor``, ``sparse_lu_solve``, over
 ``auvctl.engine.sparsity.elimination``). Compiled they are straight-line machine code for the one pattern: numba
 intrinsics emit every multiply, subtraction and comparison of those loops, in their order, with every index a
-constant, so that no loop, index array or address arithmetic is left (Case 2's pair: I - c J and its LU 451 -> 170
-ns, a solve 205 -> 110 ns; the same bits, ``tests/engine/test_pattern_lu.py``), up to ``STRAIGHT_LINE_MOST``
+constant and every entry in a register from its load to its one store, so that no loop, index array or address
+arithmetic is left (Case 2's pair, called as a kernel calls them, in one process: I - c J and its LU 691 -> 244 ns,
+a solve 300 -> 120 ns; the same bits, ``tests/engine/test_pattern_lu.py``), up to ``STRAIGHT_LINE_MOST``
 multiply-adds; a larger pattern runs the loops compiled. numba caches each pattern's code: the pattern is what the
 closures hold, and numba's cache key holds a closure's variables.
 """
@@ -92,7 +93,7 @@ SOLVE_ON: Any = None
 
 
 STRAIGHT_LINE_MOST = 400  # multiply-adds of a factorisation unrolled at most; LLVM's time grows faster than the
-# code (Case 2's pair, 196: 0.34 s; 900: 1.4 s; 15600: 25 s): a larger pattern runs the loops, compiled
+# code (Case 2's pair, 196: 0.19 s; 900: 0.5-0.7 s; 1961: 1.7 s; 17800: 12 s): a larger pattern runs the loops
 
 
 def multiply_adds(key: Key) -> int:
@@ -216,31 +217,32 @@ def intrinsics() -> tuple[Any, Any]:
                 w_at = entry(builder, W_arr.data, n)
                 fabs = builder.module.declare_intrinsic("llvm.fabs", [f64])
                 minus_c = builder.fneg(c_v)
-                for i, j in symbolic_entries(key):  # W = -c J (identity_minus)
-                    builder.store(builder.fmul(minus_c, builder.load(j_at(i, j))), w_at(i, j))
+                # the entries live in registers from the first load of J to the one store of each into W: no
+                # memory between (LLVM's time on the loads and stores grew with their square)
+                a = {(i, j): builder.fmul(minus_c, builder.load(j_at(i, j))) for i, j in symbolic_entries(key)}
                 one = ir.Constant(f64, 1.0)
-                for i in range(n):  # W += I
-                    builder.store(builder.fadd(builder.load(w_at(i, i)), one), w_at(i, i))
+                for i in range(n):  # W = I - c J (identity_minus)
+                    a[i, i] = builder.fadd(a[i, i], one)
                 for k, p in enumerate(order):  # sparse_lu_factor, pivot by pivot
                     rows, cols = l_rows[l_ptr[k]:l_ptr[k + 1]], u_cols[u_ptr[k]:u_ptr[k + 1]]
-                    pivot = builder.load(w_at(p, p))
+                    pivot = a[p, p]
                     big = ir.Constant(f64, 0.0)
                     for i in rows:  # big = max(big, abs(a[i, p])): Python's max, as numba's
-                        value = builder.call(fabs, [builder.load(w_at(i, p))])
+                        value = builder.call(fabs, [a[i, p]])
                         big = builder.select(builder.fcmp_ordered(">", value, big), value, big)
                     size_p = builder.call(fabs, [pivot])
                     taken = builder.and_(builder.fcmp_ordered(">", size_p, builder.fmul(tau_v, big)),
                                          builder.fcmp_ordered("<", size_p, ir.Constant(f64, math.inf)))  # finite
                     next_pivot = builder.append_basic_block(f"pivot_{k}")
-                    builder.cbranch(taken, next_pivot, refused)
+                    builder.cbranch(taken, next_pivot, refused)  # W is left as it was: the kernel rebuilds it
                     builder.position_at_end(next_pivot)
                     inv = builder.fdiv(one, pivot)
                     for i in rows:
-                        lip = builder.fmul(builder.load(w_at(i, p)), inv)
-                        builder.store(lip, w_at(i, p))
+                        lip = a[i, p] = builder.fmul(a[i, p], inv)
                         for j in cols:
-                            update = builder.fsub(builder.load(w_at(i, j)), builder.fmul(lip, builder.load(w_at(p, j))))
-                            builder.store(update, w_at(i, j))
+                            a[i, j] = builder.fsub(a[i, j], builder.fmul(lip, a[p, j]))
+                for (i, j), value in a.items():
+                    builder.store(value, w_at(i, j))
                 builder.branch(ok_block)
             builder.position_at_end(ok_block)
             builder.branch(done)
@@ -269,19 +271,18 @@ def intrinsics() -> tuple[Any, Any]:
             def b_at(i: int) -> Any:
                 return builder.gep(b_data, [ir.Constant(i64, i)], inbounds=True)
 
+            x = [builder.load(b_at(i)) for i in range(n)]  # in registers, stored once at the end
             for k, p in enumerate(order):
-                rows = l_rows[l_ptr[k]:l_ptr[k + 1]]
-                if rows:
-                    bp = builder.load(b_at(p))
-                for i in rows:
-                    builder.store(builder.fsub(builder.load(b_at(i)), builder.fmul(builder.load(w_at(i, p)), bp)),
-                                  b_at(i))
+                for i in l_rows[l_ptr[k]:l_ptr[k + 1]]:
+                    x[i] = builder.fsub(x[i], builder.fmul(builder.load(w_at(i, p)), x[p]))
             for k in range(n - 1, -1, -1):
                 p = order[k]
-                acc = builder.load(b_at(p))
+                acc = x[p]
                 for j in u_cols[u_ptr[k]:u_ptr[k + 1]]:
-                    acc = builder.fsub(acc, builder.fmul(builder.load(w_at(p, j)), builder.load(b_at(j))))
-                builder.store(builder.fdiv(acc, builder.load(w_at(p, p))), b_at(p))
+                    acc = builder.fsub(acc, builder.fmul(builder.load(w_at(p, j)), x[j]))
+                x[p] = builder.fdiv(acc, builder.load(w_at(p, p)))
+            for i in range(n):
+                builder.store(x[i], b_at(i))
             return context.get_dummy_value()
 
         return types.none(pattern, W, b), codegen

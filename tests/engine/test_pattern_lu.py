@@ -124,24 +124,23 @@ def test_a_pattern_too_large_to_unroll_runs_the_loops_compiled_bit_for_bit():
 
 
 def test_a_refused_pivot_a_nan_and_a_wrong_size_end_as_the_loops_do():
-    """A zero pivot (a 2x2 block [[0, 1], [1, 0]] of a 3x3 pattern) and a NaN in J: refused or passed as the
-    loops do, the same bits left in W; a W of another size than the pattern's: refused (the kernel then takes
-    its pivoted LU), nothing written."""
+    """A zero pivot (a 2x2 block [[0, 1], [1, 0]] of a 3x3 pattern) and a NaN in J: refused as the loops refuse
+    them, W left as it was (the kernel rebuilds it for its pivoted LU: ``test_sparsity.py``); a W of another size
+    than the pattern's: refused, nothing written."""
     P = np.array([[True, True, False], [True, True, False], [False, False, True]])
     e = elimination(P)
     h_gamma = 0.5
     A = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 2.0]])
     J = (np.eye(3) - A) / h_gamma  # I - c J = A: its first pivot is 0
-    entries = tuple(np.array(ix) for ix in zip(*symbolic_entries(elimination_key(e)), strict=True))
     ok_ref, W_ref, ok_new, W_new = factor_both(e, J, h_gamma, ros.PIVOT_THRESHOLD)
     assert not ok_ref and not ok_new
-    np.testing.assert_array_equal(W_new[entries], W_ref[entries])  # both stopped at the same pivot
-    for where in [(0, 0), (1, 0), (2, 2)]:
+    assert np.all(W_new == 7.0)  # factor_both's W, untouched
+    for where in [(0, 0), (1, 0), (2, 2), (0, 1)]:  # a pivot, an L and a U entry: each NaN reaches a pivot
         bad = np.eye(3) * 0.1
         bad[where] = np.nan
         ok_ref, W_ref, ok_new, W_new = factor_both(e, bad, h_gamma, ros.PIVOT_THRESHOLD)
-        assert ok_new == ok_ref, where
-        np.testing.assert_array_equal(W_new[entries], W_ref[entries])  # NaN where the loops leave NaN
+        assert not ok_ref and not ok_new, where
+        assert np.all(W_new == 7.0)
     W = np.full((4, 4), 7.0)
     assert not pattern_lu(e, compiled=True).factor(np.zeros((4, 4)), h_gamma, W, ros.PIVOT_THRESHOLD)
     assert not reference_lu(elimination_key(e)).factor(np.zeros((4, 4)), h_gamma, W, ros.PIVOT_THRESHOLD)

@@ -183,7 +183,8 @@ def test_the_sparse_lu_solves_the_rosenbrock_matrix_of_every_built_in_pair(contr
             assert np.linalg.norm(got - want) <= 1e-12 * np.linalg.cond(W) * np.linalg.norm(want)
 
 
-def test_a_pivot_the_sparse_lu_refuses_falls_back_to_the_pivoted_one():
+@pytest.mark.parametrize("compiled", [False, True])
+def test_a_pivot_the_sparse_lu_refuses_falls_back_to_the_pivoted_one(compiled):
     """A zero pivot on the diagonal (W = [[0, 1], [1, 0]] in a block of a 3x3 pattern): ``sparse_lu_factor``
     refuses it, ``lu_matrix`` rebuilds W and takes the pivoted LU, whose solve is exact here."""
     P = np.array([[True, True, False], [True, True, False], [False, False, True]])
@@ -193,7 +194,7 @@ def test_a_pivot_the_sparse_lu_refuses_falls_back_to_the_pivoted_one():
     h = 0.5
     J = (np.eye(3) - A) / (h * ros.GAMMA)  # so that I - h gamma J = A
     W, piv = np.empty((3, 3)), np.zeros(3, dtype=np.int64)
-    lu = pattern_lu(e, compiled=False)
+    lu = pattern_lu(e, compiled)
     assert ros.lu_matrix(J, h, W, piv, lu.factor) == ros.PIVOTED
     b = np.array([1.0, 2.0, 3.0])
     ros.solve(W, piv, False, lu.solve, b)
