@@ -179,7 +179,7 @@ class ClosedLoop:
         gd_log = np.empty((len(GUIDANCE_SIGNALS), 0 if self.guidance_logged else n))
         d_log = np.empty((2, n))
         pieces = self.trajectory.piece_indices(t_log)
-        dX_log = np.empty((self.n_states, n))
+        dX_log = np.empty((N_PLANT, n))  # the plant's derivatives: all lumped_disturbance reads
         xm_log = np.empty((N_PLANT, n))
         return (np.ascontiguousarray(t_log), np.ascontiguousarray(X_log), pieces, p,
                 ref_log, xm_log, cmd_log, sig_log, gd_log, d_log, dX_log, not self.guidance_logged)

@@ -15,14 +15,15 @@ def record_run(
 ) -> None:
     """Every logged signal at each sample: reference, commands, controller signals, guidance (``guidance``:
     evaluated on the true state; else left to the caller, whose controller logged it on that state), disturbances,
-    and the state derivative (for the disturbance the controller's model sees).
+    and the plant's state derivative (its first ``dX_log.shape[0]`` rows: for the disturbance the controller's model
+    sees).
     ``X_log`` holds a sample per row; the ``*_log`` arrays a signal per row: column i of each is the
     closed loop's work buffer at sample i (``X_log[i]``), so that each signal is one contiguous row.
 
     The closed loop works in buffers of its own, zeroed before each sample (as a fresh buffer is) and copied
     into column i after it: no view of the logs is made per sample (each costs numba's reference counting)."""
     x = np.empty(X_log.shape[1])
-    dx = np.empty(dX_log.shape[0])
+    dx = np.empty(X_log.shape[1])
     work = Work(np.empty(ref_log.shape[0]), np.empty(xm_log.shape[0]), np.empty(cmd_log.shape[0]),
                 np.empty(sig_log.shape[0]))
     gd = np.empty(gd_log.shape[0])
@@ -55,8 +56,8 @@ def row_into(out: np.ndarray, a: np.ndarray, i: int) -> None:
 
 
 def into_column(a: np.ndarray, i: int, x: np.ndarray) -> None:
-    """a[:, i] = x, element by element (no view of the column)."""
-    for j in range(x.shape[0]):
+    """a[:, i] = x[:a.shape[0]], element by element (no view of the column)."""
+    for j in range(a.shape[0]):
         a[j, i] = x[j]
 
 
