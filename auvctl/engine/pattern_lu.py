@@ -44,8 +44,9 @@ class LUPattern:
 
 
 def elimination_key(e: Elimination) -> Key:
-    """``e``'s arrays as tuples of ints: hashable, picklable, the same for the same pattern."""
-    return tuple(tuple(int(v) for v in a) for a in e)
+    """``e``'s arrays as tuples of ints: hashable, picklable, the same for the same pattern (every Rosenbrock run
+    asks: ``tolist`` makes the ints in C, a fifth of the time of a loop over them)."""
+    return tuple(tuple(np.asarray(a).tolist()) for a in e)
 
 
 def symbolic_entries(key: Key) -> list[tuple[int, int]]:
