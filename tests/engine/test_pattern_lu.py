@@ -46,6 +46,13 @@ def random_jacobian(P: np.ndarray, rng: np.random.Generator, scale: float) -> np
     return np.where(P, values, 0.0)
 
 
+def read_by_lu(e) -> tuple[np.ndarray, np.ndarray]:
+    """The index arrays of the entries the LU on ``e`` reads or writes (``symbolic_entries``): where the two
+    routes' W must agree (the loops' ``identity_minus`` writes every entry)."""
+    rows, cols = zip(*symbolic_entries(elimination_key(e)), strict=True)
+    return np.array(rows), np.array(cols)
+
+
 def factor_both(e, J: np.ndarray, c: float, tau: float) -> tuple[bool, np.ndarray, bool, np.ndarray]:
     """The loops' factor (identity_minus, then sparse_lu_factor) and the compiled one, each into its own W."""
     n = J.shape[0]
@@ -66,7 +73,7 @@ def test_the_compiled_lu_is_the_loops_bit_for_bit_for_every_built_in_pair(contro
     if len(e.order) == 0:
         pytest.skip("a dense pattern: the kernel's pivoted LU, no straight-line code")
     P = pattern(loop.spec.states, loop.spec.reads, loop.vehicle.reads)
-    entries = tuple(np.array(ix) for ix in zip(*symbolic_entries(elimination_key(e)), strict=True))
+    entries = read_by_lu(e)
     rng = np.random.default_rng(27)
     solve = pattern_lu(e, compiled=True).solve
     refused = 0
@@ -108,7 +115,7 @@ def test_a_pattern_too_large_to_unroll_runs_the_loops_compiled_bit_for_bit():
             solve(W, b)
         return ok
 
-    entries = tuple(np.array(ix) for ix in zip(*symbolic_entries(key), strict=True))
+    entries = read_by_lu(e)
     for _ in range(5):
         J, c, b = random_jacobian(P, rng, 1.0), 10.0 ** rng.uniform(-4, 0), rng.normal(size=n)
         W_ref, x_ref = np.zeros((n, n)), b.copy()
@@ -233,5 +240,5 @@ def test_a_pattern_compiled_here_and_one_loaded_from_the_cache_run_as_their_own(
             e = elimination(P)
             want = np.zeros((3, 3))
             assert ok == reference_lu(elimination_key(e)).factor(np.where(P, J, 0.0), 0.5, want, 1e-6)
-            entries = tuple(np.array(ix) for ix in zip(*symbolic_entries(elimination_key(e)), strict=True))
+            entries = read_by_lu(e)
             np.testing.assert_array_equal(np.array(W)[entries], want[entries], err_msg=name)
