@@ -23,7 +23,7 @@ from pydantic import (
 )
 
 from auvctl.config.paths import kink_message
-from auvctl.config.strict_yaml import dump as dump_yaml
+from auvctl.config.strict_yaml import dump_sections
 from auvctl.config.units import turns_hint
 from auvctl.controllers import check_controller_reference, get_controller
 from auvctl.controllers.base import ControllerGains, ControllerOptions
@@ -413,7 +413,7 @@ class Scenario(StrictModel):
 
     def to_yaml(self) -> str:
         """The fully resolved scenario (every default filled in) as YAML that loads back to the same scenario."""
-        return dump_yaml(self.model_dump(mode="json"))
+        return dump_sections(self.model_dump(mode="json"))
 
 
 def log_samples(t_end: float, interval: float) -> float:

@@ -34,6 +34,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import gc
+import json
 import re
 from collections.abc import Iterator
 from typing import Any
@@ -553,3 +554,26 @@ for _first, _resolvers in StrictLoader.yaml_implicit_resolvers.items():
 def dump(data: Any) -> str:
     """``data`` as block YAML in key order, readable back by ``load`` to the same values."""
     return yaml.dump(data, Dumper=StrictDumper, sort_keys=False)
+
+
+SECTIONS_KEPT = 256  # top-level entries whose YAML ``dump_sections`` remembers: a study's runs differ in a few
+
+
+@functools.lru_cache(maxsize=SECTIONS_KEPT)
+def section_yaml(entry_json: str) -> str:
+    """``dump`` of the one-entry mapping ``{key: value}`` that ``entry_json`` (the JSON text of ``[key, value]``)
+    holds: JSON gives JSON-mode data back exactly (floats by their repr, ints as ints), so the text is what the
+    value itself dumps to."""
+    key, value = json.loads(entry_json)
+    return dump({key: value})
+
+
+def dump_sections(data: dict[str, Any]) -> str:
+    """``dump(data)`` of a mapping of JSON-mode values (text keys, as pydantic's ``model_dump(mode="json")``
+    gives), each top-level entry dumped on its own and remembered by its JSON text: block YAML emits a
+    mapping's top-level entries one after another, so the text is the same, and a study's runs, whose
+    scenarios differ in one or two sections, each pay for those alone (a Case-2 scenario's ``dump``, PyYAML's
+    Python representer, ~1.1 ms; its JSON ~0.05 ms). An empty mapping is ``{}``, as ``dump`` writes it."""
+    if not data:
+        return dump(data)
+    return "".join(section_yaml(json.dumps([key, value])) for key, value in data.items())

@@ -200,3 +200,39 @@ def test_extreme_numbers_load_or_fail_cleanly(data):
     from auvctl.config.strict_yaml import dump
 
     _load(dump(data))
+
+
+JSON_VALUES = st.recursive(
+    LEAVES, lambda inner: st.one_of(st.lists(inner, max_size=4), st.dictionaries(KEYS, inner, max_size=4)),
+    max_leaves=12,
+)
+
+
+@SETTINGS
+@given(st.dictionaries(KEYS, JSON_VALUES, max_size=6))
+def test_a_mapping_dumped_by_its_sections_is_the_text_dumped_whole(data):
+    """``dump_sections`` (what ``Scenario.to_yaml`` uses, each top-level entry remembered by its JSON text) gives
+    ``dump``'s text byte for byte: NaN, infinities, -0.0, huge integers, text YAML would misread, empty
+    containers; called again (every section remembered now), the same."""
+    from auvctl.config.strict_yaml import dump, dump_sections
+
+    assert dump_sections(data) == dump(data)
+    assert dump_sections(data) == dump(data)
+
+
+def test_every_shipped_scenario_to_yaml_is_its_whole_dump_and_a_changed_value_is_seen():
+    """``to_yaml`` of every shipped scenario is ``dump`` of its data; a sweep-like edit of one value (the memo
+    holds the old section) shows in the text, and only in that section."""
+    from auvctl.config.reading import load_scenario
+    from auvctl.config.strict_yaml import dump
+
+    for path in sorted(SCENARIOS.glob("*.yaml")):
+        scenario = load_scenario(path)
+        assert scenario.to_yaml() == dump(scenario.model_dump(mode="json")), path.name
+    scenario = load_scenario(SCENARIOS / "paper_case2.yaml")
+    before = scenario.to_yaml()
+    moved = load_scenario(SCENARIOS / "paper_case2.yaml", ["initial_state.x=-2.5"])
+    after = moved.to_yaml()
+    assert after == dump(moved.model_dump(mode="json")) != before
+    changed = [(a, b) for a, b in zip(before.splitlines(), after.splitlines(), strict=True) if a != b]
+    assert changed == [("  x: -2.0", "  x: -2.5")]
