@@ -5,7 +5,6 @@ FILE:LINE:COLUMN: key.path (``--set`` overrides applied on the way: ``auvctl.con
 
 from __future__ import annotations
 
-import copy
 import functools
 from collections.abc import Sequence
 from pathlib import Path
@@ -22,7 +21,7 @@ from auvctl.config.overrides import (
     switch_controller,
 )
 from auvctl.config.scenario import Scenario
-from auvctl.config.strict_yaml import gc_paused
+from auvctl.config.strict_yaml import gc_paused, unshare
 from auvctl.config.strict_yaml import load as load_yaml
 from auvctl.core.errors import ScenarioError, shown
 from auvctl.core.files import read_input
@@ -87,7 +86,7 @@ def parse_scenario(
     gains, options or parameters that its spec would validate are left unchecked (None).
     """
     data, marks = composed(text, file)
-    data = copy.deepcopy(data)  # the overrides below write into it; the cached tree stays as read
+    data = unshare(data)  # the overrides below write into it; the cached tree stays as read
     if not isinstance(data, dict):
         raise ScenarioError(file, "a scenario must be a YAML mapping of keys (name, trajectory, ...)", line=1, column=1)
     if data and not set(data) & set(Scenario.model_fields):  # some other file: its keys (its lines) are not echoed
@@ -97,7 +96,7 @@ def parse_scenario(
     if controller is not None:
         labels["controller"] = f"--controller {shown(controller)}"
         data = switch_controller(data, controller, labels["controller"])
-    before = copy.deepcopy(data.get("controller"))
+    before = unshare(data.get("controller"))
     data = apply_overrides(data, overrides, override_labels)
     labels.update({o.split("=", 1)[0].strip(): override_label(o) if override_labels is None else override_labels[i]
                    for i, o in enumerate(overrides)})

@@ -31,10 +31,10 @@ it; every problem is a ``ScenarioError`` at ``FILE:LINE:COLUMN: key.path: messag
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import functools
 import gc
-import json
 import re
 from collections.abc import Iterator
 from typing import Any
@@ -419,12 +419,14 @@ _UNBUILT = object()
 _ALLOWED = {ScalarNode: _SCALAR_TAGS, SequenceNode: {SEQ}, MappingNode: {MAP}}
 
 
-def _unshare(data: Any) -> Any:
-    """A copy in which no list or dict appears twice (aliases), so that changing one place changes only it."""
+def unshare(data: Any) -> Any:
+    """A copy of loaded data (dicts, lists, scalars) in which no list or dict appears twice (aliases), so that
+    changing one place changes only it: what an override may write into (``copy.deepcopy`` copies the same
+    data 3x slower, keeping the aliases)."""
     if isinstance(data, dict):
-        return {k: _unshare(v) for k, v in data.items()}
+        return {k: unshare(v) for k, v in data.items()}
     if isinstance(data, list):
-        return [_unshare(v) for v in data]
+        return [unshare(v) for v in data]
     return data
 
 
@@ -466,7 +468,7 @@ def _compose(text: str) -> tuple[Node | None, Any]:
         if node is None:
             return None, None
         data = _build(node, (), {})
-        return node, _unshare(data) if aliased else data
+        return node, unshare(data) if aliased else data
     finally:
         loader.dispose()
 
@@ -557,23 +559,26 @@ def dump(data: Any) -> str:
 
 
 SECTIONS_KEPT = 256  # top-level entries whose YAML ``dump_sections`` remembers: a study's runs differ in a few
-
-
-@functools.lru_cache(maxsize=SECTIONS_KEPT)
-def section_yaml(entry_json: str) -> str:
-    """``dump`` of the one-entry mapping ``{key: value}`` that ``entry_json`` (the JSON text of ``[key, value]``)
-    holds: JSON gives JSON-mode data back exactly (floats by their repr, ints as ints), so the text is what the
-    value itself dumps to."""
-    key, value = json.loads(entry_json)
-    return dump({key: value})
+_sections: collections.OrderedDict[str, str] = collections.OrderedDict()  # repr of (key, value) -> its YAML
 
 
 def dump_sections(data: dict[str, Any]) -> str:
-    """``dump(data)`` of a mapping of JSON-mode values (text keys, as pydantic's ``model_dump(mode="json")``
-    gives), each top-level entry dumped on its own and remembered by its JSON text: block YAML emits a
-    mapping's top-level entries one after another, so the text is the same, and a study's runs, whose
-    scenarios differ in one or two sections, each pay for those alone (a Case-2 scenario's ``dump``, PyYAML's
-    Python representer, ~1.1 ms; its JSON ~0.05 ms). An empty mapping is ``{}``, as ``dump`` writes it."""
+    """``dump(data)`` of a mapping of JSON-mode values (text keys; dicts, lists, text, numbers, booleans, None, as
+    pydantic's ``model_dump(mode="json")`` gives), each top-level entry dumped on its own and remembered by its
+    ``repr`` (which tells such values apart: 1 from 1.0 and True, -0.0 from 0.0): block YAML emits a mapping's
+    top-level entries one after another, so the text is the same, and a study's runs, whose scenarios differ in
+    a section or two, each pay for those alone (a Case-2 scenario's ``dump``, PyYAML's Python representer,
+    ~1.1-3 ms; its repr ~0.05 ms). An empty mapping is ``{}``, as ``dump`` writes it."""
     if not data:
         return dump(data)
-    return "".join(section_yaml(json.dumps([key, value])) for key, value in data.items())
+    parts = []
+    for key, value in data.items():
+        memo = repr((key, value))
+        text = _sections.get(memo)
+        if text is None:
+            text = _sections[memo] = dump({key: value})
+            if len(_sections) > SECTIONS_KEPT:
+                with contextlib.suppress(KeyError):  # another thread took the oldest out first
+                    _sections.popitem(last=False)
+        parts.append(text)
+    return "".join(parts)
