@@ -129,12 +129,14 @@ def write_log(
     (``auvctl.io.atomic.atomic_write``); an existing file is kept (``OutputError``) unless ``overwrite``, as
     the command line keeps it unless ``--force``."""
 
-    def write(tmp: str) -> None:
-        # Built in memory and written with our own file I/O: HDF5 reports a failed disk write late and
-        # badly (at close, as RuntimeError, and may crash after it); an OSError here is clean.
-        write_unbuffered(tmp, log_image(result, metrics, transient, compression))  # written once, past the page cache
+    return write_image(path, log_image(result, metrics, transient, compression), overwrite)
 
-    return atomic_write(Path(path), write, overwrite)
+
+def write_image(path: str | Path, image: bytes | bytearray, overwrite: bool = False) -> Path:
+    """Write a log's bytes (``log_image``) to ``path`` atomically, past the page cache, as ``write_log`` does: the
+    image built in memory, written with our own file I/O (HDF5 reports a failed disk write late and badly, at
+    close, as RuntimeError, and may crash after it; an OSError here is clean)."""
+    return atomic_write(Path(path), lambda tmp: write_unbuffered(tmp, image), overwrite)
 
 
 def log_image(result: SimulationResult, metrics: dict | None = None, transient: float | None = None,

@@ -9,9 +9,12 @@ run behind each key, stamps its identity on every record.
 Local workers are forked from the driver and each runs many tasks, one at a time: the driver sends
 ``(fn, args)`` over the worker's pipe and reads the record back, so imports, numba's cache loads and
 compilations happen once per worker, not once per run (and, within ``LocalExecutor.kept_warm``, once
-per block of calls: a tune's batches). A worker that dies (a segfault, ``os._exit``, a signal) or runs
-a task past the run timeout costs only that task: it is killed if need be, its task is recorded as
-failed and a fresh worker takes its place. A worker must not outlive its driver: it
+per block of calls: a tune's batches). A run that leaves its log's write behind (``writes_behind``: a
+``StagedRun``) frees its worker at once: the write goes on in the worker's thread, its record follows it, and
+the worker runs its next task meanwhile (a sweep's log waits ~4 ms on the device, ~1/8 of a run). A
+worker that dies (a segfault, ``os._exit``, a signal) or runs a task past the run timeout costs only that
+task (and the one whose log it was writing): it is killed if need be, its task is recorded as failed and a
+fresh worker takes its place. A worker must not outlive its driver: it
 drops the driver's signal handlers (default actions), closes the driver's pipe ends it inherited,
 and dies with the driver (``PR_SET_PDEATHSIG`` on Linux, a watchdog thread that notices the
 parent's id changing, and the end of its task pipe). It keeps the memory its runs free for the next run
@@ -33,23 +36,31 @@ from contextlib import AbstractContextManager, contextmanager
 from dataclasses import dataclass
 from multiprocessing.connection import Connection, wait
 from multiprocessing.process import BaseProcess
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 from auvctl.core.bounds import workers_problem
 from auvctl.core.errors import AuvctlError, shown
 from auvctl.core.outcome import Reason
 from auvctl.result import RunRecord
 
+if TYPE_CHECKING:
+    from auvctl.studies.runs import StagedRun
+
 Task = tuple[str, tuple]  # (key, the arguments of the function run)
 Runs = Iterator[tuple[str, RunRecord]]  # an executor's records as they finish
-RunFunction = Callable[..., RunRecord]
+
+
+RunFunction = Callable[..., "RunRecord | StagedRun"]  # a StagedRun where the executor writes_behind
 
 
 class Executor(Protocol):
     """What a study needs of an executor (``LocalExecutor``, ``DaskExecutor``): ``shares_files`` is True when
-    its workers write to the driver's file system (a sweep's workers then write their own logs, in parallel)."""
+    its workers write to the driver's file system (a sweep's workers then write their own logs, in parallel),
+    ``writes_behind`` when a run may leave its log's write to finish beside the worker's next run (a run function
+    then returns ``auvctl.studies.runs.StagedRun``, whose ``finish`` does it)."""
 
     shares_files: bool
+    writes_behind: bool  # a run function may return a ``StagedRun``, finished beside the worker's next task
 
     def run(self, fn: RunFunction, tasks: Iterable[Task], run_timeout: float | None,
             stop: Callable[[], bool] | None = None) -> Runs:
@@ -128,32 +139,79 @@ def watch_driver(driver: int) -> None:
     os._exit(1)
 
 
+RECORD, FREE, DONE = "record", "free", "done"  # a worker's messages: a task's record; its task's last I/O goes on
+# behind it (the worker takes the next task); that task's record once its I/O is done
+
+
 def serve(conn: Connection, driver: int, driver_ends: list[Connection]) -> None:
-    """Worker process body: become a worker of ``driver``, then run each ``(fn, args)`` task read from
-    ``conn`` and send its record (or the exception's) back, until the driver closes its end."""
+    """Worker process body: become a worker of ``driver``, then run each ``(fn, args, alone)`` task read from
+    ``conn`` and send ``(RECORD, its record)`` (or the exception's) back, until the driver closes its end.
+    A task that returns a ``StagedRun`` (its log still to write) is announced ``(FREE, None)`` and finished in
+    a thread, which sends ``(DONE, record)``, while the next task runs (``alone``: finished first, its record
+    sent); at most one is behind, and its record is sent before anything of the task after it, so that the
+    driver knows each message's task."""
+    from concurrent.futures import Future, ThreadPoolExecutor
+
+    from auvctl.studies.runs import StagedRun
+
     become_worker(driver, driver_ends)
+    sending = threading.Lock()
+    finisher: ThreadPoolExecutor | None = None  # one thread, kept: a new one per run faults its stack in again
+    behind: Future | None = None
+
+    def send(tag: str, record: RunRecord | None) -> None:
+        with sending:
+            conn.send((tag, record))
+
+    def finish(staged: StagedRun) -> None:
+        try:
+            record = staged.finish()
+        except BaseException as exc:  # as a task that raised
+            record = RunRecord.failed(Reason.EXCEPTION, f"{type(exc).__name__}: {exc}")
+        send(DONE, record)
+
     while True:
         try:
-            fn, args = conn.recv()
+            fn, args, alone = conn.recv()
         except EOFError:  # the driver closed the pipe: no more tasks
             break
         try:
             out = fn(*args)
         except BaseException as exc:  # reported to the driver as this run's failure
             out = RunRecord.failed(Reason.EXCEPTION, f"{type(exc).__name__}: {exc}")
-        conn.send(out)
+        if behind is not None:
+            behind.result()
+            behind = None
+        if isinstance(out, StagedRun) and alone:
+            send(RECORD, out.finish())
+        elif isinstance(out, StagedRun):
+            send(FREE, None)
+            finisher = finisher or ThreadPoolExecutor(1, thread_name_prefix="auvctl-finish")
+            behind = finisher.submit(finish, out)
+        else:
+            send(RECORD, out)
+    if finisher is not None:
+        finisher.shutdown(wait=True)
     conn.close()
 
 
 @dataclass
 class Worker:
-    """A local worker process as the driver sees it: its process, the driver's end of its pipe, and the
-    task it runs (``key``, started at ``started`` on the monotonic clock), ``None`` when idle."""
+    """A local worker process as the driver sees it: its process, the driver's end of its pipe, the
+    task it runs (``key``, started at ``started`` on the monotonic clock), ``None`` when idle, and the task
+    whose last I/O it finishes beside it (``behind``, since ``behind_since``), ``None`` when none."""
 
     proc: BaseProcess
     conn: Connection
     key: str | None = None
     started: float = 0.0
+    behind: str | None = None
+    behind_since: float = 0.0
+
+    @property
+    def busy(self) -> bool:
+        """Has it a task running or one finishing?"""
+        return self.key is not None or self.behind is not None
 
 
 class LocalExecutor:
@@ -161,6 +219,7 @@ class LocalExecutor:
     run. ``fn`` and each task's arguments travel to the worker by pickle (as to Dask)."""
 
     shares_files = True  # forked on this machine, in the driver's folder
+    writes_behind = True  # a worker finishes a run's log write in a thread while it computes the next run
 
     def __init__(self, workers: int | None = None) -> None:
         self.workers = max(1, workers or os.cpu_count() or 1)
@@ -196,54 +255,115 @@ class LocalExecutor:
         pool: list[Worker] = self.idle if self.idle is not None else []
         limit = None if run_timeout is None else 1.1 * run_timeout + 5.0
 
+        sent: dict[str, tuple] = {}  # the arguments of each task handed out and not yet ended: a run again needs them
+        suspects: set[str] = set()  # tasks to run again alone: their worker died with two in it
+        ended: list[tuple[str, RunRecord]] = []  # records for the caller
+
+        def settle(outcomes: list[tuple[str, RunRecord | None]]) -> None:
+            """Each task's record for the caller, or (None) the task back in line to run again, alone."""
+            for key, record in outcomes:
+                if record is None:
+                    suspects.add(key)
+                    pending.append((key, sent[key]))
+                else:
+                    sent.pop(key, None)
+                    ended.append((key, record))
+
+        def free_for(key: str) -> Worker | None:
+            """An idle worker that may take ``key`` (a suspect only one with no log behind it)."""
+            return next((w for w in pool if w.key is None and (w.behind is None or key not in suspects)), None)
+
         def hand_out() -> None:
             """Give the next tasks to idle workers, starting workers up to ``size``."""
-            while pending and (any(w.key is None for w in pool) or len(pool) < size):
-                worker = next((w for w in pool if w.key is None), None) or start_worker(ctx, pool, forks)
+            while pending and (free_for(pending[-1][0]) is not None or len(pool) < size):
                 key, args = pending[-1]
+                worker = free_for(key) or start_worker(ctx, pool, forks)
                 try:
-                    worker.conn.send((fn, args))
+                    worker.conn.send((fn, args, key in suspects))
                 except OSError:  # an idle worker that died (killed from outside): replaced, the task kept
                     retire(worker, pool, kill=True)
+                    settle(lost(worker, Reason.WORKER_CRASHED, "the worker process died"))
                     continue
                 pending.pop()
+                sent[key] = args
                 worker.key, worker.started = key, time.monotonic()
 
         try:
-            while pending or any(w.key is not None for w in pool):
+            while pending or any(w.busy for w in pool):
                 if stop and stop():  # the runs in progress are dropped (a resumed sweep reruns them)
                     return
                 hand_out()
-                busy = [w for w in pool if w.key is not None]
+                while ended:  # a worker found dead there
+                    yield ended.pop(0)
+                busy = [w for w in pool if w.busy]
                 ready = set(wait([w.conn for w in busy] + [w.proc.sentinel for w in busy], timeout=0.2))
                 if stop and stop():  # a signal that stopped the driver may also have ended workers: not a crash
                     return
-                now = time.monotonic()
                 for worker in busy:
-                    task, out = worker.key, None
-                    if worker.conn in ready or worker.proc.sentinel in ready:
-                        try:
-                            out = worker.conn.recv() if worker.conn.poll() else None
-                        except (EOFError, OSError):
-                            out = None
-                        if out is None:
-                            retire(worker, pool, kill=False)
-                            code = worker.proc.exitcode
-                            how = f"killed by signal {-code}" if code is not None and code < 0 else f"exit code {code}"
-                            out = RunRecord.failed(Reason.WORKER_CRASHED, f"the worker process died ({how})")
-                    elif limit is not None and now - worker.started > limit:
-                        retire(worker, pool, kill=True)
-                        took = f"{now - worker.started:.1f} s"
-                        out = RunRecord.failed(Reason.TIMEOUT, f"killed after {took} (run timeout {run_timeout:g} s)")
-                    if out is not None:
-                        assert task is not None
-                        worker.key = None
+                    outcomes = self.heard(worker, pool, ready, limit, run_timeout)
+                    if outcomes:
+                        settle(outcomes)
                         hand_out()  # the freed (or replacing) worker starts its next task before the caller
-                        yield task, out  # handles this record
+                    while ended:  # handles these records
+                        yield ended.pop(0)
         finally:
             for worker in list(pool):  # idle ones end at the end of their pipe (or are kept); busy ones are killed
-                if worker.key is not None or self.idle is None:
-                    retire(worker, pool, kill=worker.key is not None)
+                if worker.busy or self.idle is None:
+                    retire(worker, pool, kill=worker.busy)
+
+    @staticmethod
+    def heard(worker: Worker, pool: list[Worker], ready: set, limit: float | None,
+              run_timeout: float | None) -> list[tuple[str, RunRecord | None]]:
+        """What ``worker`` (busy) has to say, ``ready`` its pipe or its process's end: the records of its tasks that
+        ended (a ``FREE`` moves its task behind, none yet); where it died or its task ran past ``limit`` (it is
+        killed), ``lost``'s outcomes for its task and the one behind it."""
+        if worker.conn in ready or worker.proc.sentinel in ready:
+            try:
+                message = worker.conn.recv() if worker.conn.poll() else None
+            except (EOFError, OSError):
+                message = None
+            if message is None:
+                retire(worker, pool, kill=False)
+                code = worker.proc.exitcode
+                how = f"killed by signal {-code}" if code is not None and code < 0 else f"exit code {code}"
+                return lost(worker, Reason.WORKER_CRASHED, f"the worker process died ({how})")
+            tag, record = message
+            if tag == FREE:
+                assert worker.key is not None and worker.behind is None
+                worker.behind, worker.behind_since, worker.key = worker.key, time.monotonic(), None
+                return []
+            task = worker.behind if tag == DONE else worker.key
+            assert task is not None and record is not None
+            if tag == DONE:
+                worker.behind = None
+            else:
+                worker.key = None
+            return [(task, record)]
+        now = time.monotonic()
+        since = worker.behind_since if worker.behind is not None else worker.started  # a write behind: its time
+        if limit is not None and now - since > limit:
+            retire(worker, pool, kill=True)
+            took = f"killed after {now - since:.1f} s (run timeout {run_timeout:g} s)"
+            return lost(worker, Reason.TIMEOUT, took)
+        return []
+
+
+def lost(worker: Worker, reason: Reason, message: str) -> list[tuple[str, RunRecord | None]]:
+    """The outcomes of the tasks of ``worker`` (retired) for ``reason`` (``message`` saying how): a task alone in it
+    failed (one behind: "before this run's log was written"). Where it died with a task running and another's log
+    behind it, which of them ended it is not known: both run again (None), each alone in its worker (its log
+    written before its record; a suspect is never beside another task), so that the one that ends its worker
+    again fails alone. Where it was killed with both in it, the write behind ran past the time (the task after
+    it waits for it): that one failed, the other runs again alone."""
+    both = worker.key is not None and worker.behind is not None
+    out: list[tuple[str, RunRecord | None]] = []
+    if worker.behind is not None:
+        out.append((worker.behind, None if both and reason != Reason.TIMEOUT else RunRecord.failed(
+            reason, f"{message}, before this run's log was written")))
+    if worker.key is not None:
+        out.append((worker.key, None if both else RunRecord.failed(reason, message)))
+    worker.key = worker.behind = None
+    return out
 
 
 def check_workers(workers: int) -> None:
@@ -316,6 +436,7 @@ class DaskExecutor:
                               hint="pip install -e '.[dask]' in the auvctl checkout (README)") from None
         self.cluster = None
         self.shares_files = not scheduler  # a local cluster's workers run here; a scheduler's may run anywhere
+        self.writes_behind = False  # a task's result is its record
         if scheduler:
             try:
                 self.client = Client(scheduler, timeout=f"{connect_timeout}s")

@@ -12,7 +12,7 @@ import dataclasses
 import time
 from collections.abc import Callable
 from contextlib import AbstractContextManager, nullcontext
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -79,15 +79,62 @@ def with_log(record: RunRecord, path: Path, transient: float, overwrite: bool,
     """``record`` with the log of its result written to ``path`` (``record.log`` set; its datasets stored as
     ``compression``, the scenario's ``logging.compression``, asks); when the write fails, the record of a
     failed run (reason ``log_write`` unless it had failed already) without a log."""
-    from auvctl.io.log import write_log
+    return finished(staged_log(record, path, transient, overwrite, compression))
+
+
+def staged_log(record: RunRecord, path: Path, transient: float, overwrite: bool, compression: LogCompression,
+               metrics_json: bool = False, keep_result: bool = True) -> RunRecord | StagedRun:
+    """``record`` with its log's bytes made (``StagedRun``, written by its ``finish``), or, where making them
+    fails, the record of a failed run (reason ``log_write``) without a log."""
+    from auvctl.io.log import log_image
 
     assert record.result is not None, "a record without its result has no log to write"
     try:
-        write_log(record.result, path, record.metrics, transient, overwrite=overwrite, compression=compression)
-    except Exception as exc:  # a full disk, a vanished folder, an HDF5 error: this run's failure
-        failed_now = failed_record(record, f"its log could not be written to {path}: {exception_text(exc)}")
-        return failed_now.replace(log=None)
-    return record.replace(log=path)
+        image = log_image(record.result, record.metrics, transient, compression)
+    except Exception as exc:  # an HDF5 error, memory: this run's failure
+        return log_failed(record, path, exc)
+    kept = record if keep_result else record.replace(result=None)  # its arrays freed now, for the next run to reuse
+    return StagedRun(kept, image, path, overwrite, metrics_json, keep_result)
+
+
+def log_failed(record: RunRecord, path: Path, exc: Exception) -> RunRecord:
+    """``record`` failed (reason ``log_write``) because its log could not be written to ``path``, without a log."""
+    return failed_record(record, f"its log could not be written to {path}: {exception_text(exc)}").replace(log=None)
+
+
+@dataclass(frozen=True)
+class StagedRun:
+    """A run computed and its log's bytes made, their write still to do (``RunRequest.log_behind``): ``finish()``
+    writes them (atomically; the metrics JSON beside them with ``metrics_json``) and gives the run's record,
+    as ``execute`` gives it (failed, reason ``log_write``, where a write fails; the result dropped unless
+    ``keep_result``). A local worker finishes it in a thread while it computes its next run, so that the
+    write's wait on the device (~4 ms for Case 2's 4.4 MB on the 2-core VM) is not the next run's."""
+
+    record: RunRecord
+    image: bytes | bytearray = field(repr=False)
+    path: Path
+    overwrite: bool
+    metrics_json: bool = False
+    keep_result: bool = True
+
+    def finish(self) -> RunRecord:
+        """Write the log (and its metrics JSON); the run's record."""
+        from auvctl.io.log import write_image
+
+        try:
+            write_image(self.path, self.image, self.overwrite)
+        except Exception as exc:  # a full disk, a vanished folder: this run's failure
+            record = log_failed(self.record, self.path, exc)
+        else:
+            record = self.record.replace(log=self.path)
+            if self.metrics_json:
+                record = with_metrics_json(record, self.overwrite)
+        return record if self.keep_result else record.replace(result=None)
+
+
+def finished(out: RunRecord | StagedRun) -> RunRecord:
+    """``out``'s record: a staged run finished now."""
+    return out.finish() if isinstance(out, StagedRun) else out
 
 
 def kept_record(record: RunRecord, run_id: str, scenario: str, scenario_yaml: str, controller: str,
@@ -133,7 +180,8 @@ class RunRequest:
     [s] now and then (a progress bar); ``keep_result``: the record keeps the ``SimulationResult``
     (figures); ``simulate``: what runs the scenario instead of ``simulate`` (tests, fault injection);
     ``scenario_yaml``: the scenario's ``to_yaml`` where the caller made it already (a study's driver; the same
-    text, as ``tests/config/test_scenario.py`` holds), which the result keeps instead of making it again.
+    text, as ``tests/config/test_scenario.py`` holds), which the result keeps instead of making it again;
+    ``log_behind``: ``stage`` leaves the log's write to the caller (``StagedRun``: a local worker's thread).
     """
 
     scenario: Scenario
@@ -149,6 +197,7 @@ class RunRequest:
     keep_result: bool = False
     simulate: Callable[[Scenario], SimulationResult] | None = None
     scenario_yaml: str | None = None
+    log_behind: bool = False
 
     def simulation(self, scenario: Scenario) -> SimulationResult:
         """The run's simulation: ``simulate`` with the timeout, the stop poll and the monitor's progress."""
@@ -164,6 +213,12 @@ def execute(request: RunRequest) -> RunRecord:
     """Run ``request``: the guarded simulation (an exception is the run's failure, reason ``exception``),
     its metrics, its log and metrics JSON when asked (a failed write fails the run, reason ``log_write``);
     the record of how it ended, never an exception for the run's own failure."""
+    return finished(stage(request))
+
+
+def stage(request: RunRequest) -> RunRecord | StagedRun:
+    """``execute`` up to its log's write: with ``request.log_behind`` and a log to write, the ``StagedRun`` whose
+    ``finish`` writes it; else the record, as ``execute`` gives it."""
     sc = request.scenario
     result, metrics = guarded_run(sc, request.transient, request.simulation)
     if request.scenario_yaml is not None:
@@ -173,9 +228,11 @@ def execute(request: RunRequest) -> RunRecord:
                                    transient=request.transient,  # the hash of the scenario simulate stores, from sc:
                                    scenario_hash=model_hash(sc) if request.simulate is None else None)
     if request.log is not None:
-        record = with_log(record, request.log, request.transient, request.overwrite, sc.logging.compression)
-        if request.metrics_json and record.log is not None:
-            record = with_metrics_json(record, request.overwrite)
+        out = staged_log(record, request.log, request.transient, request.overwrite, sc.logging.compression,
+                         request.metrics_json, request.keep_result)
+        if isinstance(out, StagedRun):
+            return out if request.log_behind else out.finish()
+        record = out
     return record if request.keep_result else record.replace(result=None)
 
 

@@ -189,7 +189,7 @@ def run_suite(
     def task(run: SuiteRun) -> tuple:
         log = None if run.log is None else (folder / run.log).absolute()
         return (run.run_id, run.values, run.scenario_yaml, base_dir[run.case], run_timeout, loaded.spec.transient,
-                str(log) if in_worker and log else None, not in_worker and log is not None)
+                str(log) if in_worker and log else None, not in_worker and log is not None, executor.writes_behind)
 
     def keep(run_id: str, record: RunRecord) -> SuiteManifestRow:
         run = by_id[run_id]

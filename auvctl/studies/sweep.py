@@ -46,7 +46,7 @@ from auvctl.io.names import file_names
 from auvctl.io.study_folder import MANIFEST, SWEEP_RUNS, SWEEP_SPEC, content_hash, study_locked
 from auvctl.result import ManifestRow, RunRecord, SweepCoordinates
 from auvctl.studies.executors import Executor, LocalExecutor, reading
-from auvctl.studies.runs import RunRequest, execute, kept_record
+from auvctl.studies.runs import RunRequest, StagedRun, kept_record, stage
 
 if TYPE_CHECKING:
     from auvctl.config.scenario import LogCompression, Scenario
@@ -306,19 +306,21 @@ def plan_sweep(request: SweepRequest, loaded: Callable[[Scenario, Path], None] |
 
 
 def run_one(run_id: str, values: str, scenario_yaml: str, base_dir: str, run_timeout: float | None,
-            transient: float, log: str | None, keep_result: bool) -> RunRecord:
+            transient: float, log: str | None, keep_result: bool, log_behind: bool = False) -> RunRecord | StagedRun:
     """Simulate one run (in a worker process) of the scenario ``values`` (``scenario_values``, its references
     imported from ``base_dir``; ``scenario_yaml``: its ``to_yaml``, made by the driver, which the result keeps
     rather than making it again) into its record, which names the run (``run_id``; a record
     that names none is the executor's: the run raised out of here, its worker died or it was killed).
     With ``log`` (an absolute path) the worker writes the run's log there (``with_log``: atomically; a
     failed write fails the run); ``keep_result``: the record keeps the result (its signals), for the
-    driver to log."""
+    driver to log; ``log_behind`` (its executor ``writes_behind``): the log's write is left to the worker's
+    thread, beside its next run (``auvctl.studies.runs.stage``: a ``StagedRun``)."""
     from auvctl.config.reading import scenario_from_values
 
     sc = scenario_from_values(values, base_dir=Path(base_dir))
-    return execute(RunRequest(sc, run_id=run_id, log=None if log is None else Path(log), transient=transient,
-                              timeout=run_timeout, keep_result=keep_result, scenario_yaml=scenario_yaml))
+    return stage(RunRequest(sc, run_id=run_id, log=None if log is None else Path(log), transient=transient,
+                            timeout=run_timeout, keep_result=keep_result, scenario_yaml=scenario_yaml,
+                            log_behind=log_behind))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -386,7 +388,7 @@ def run_sweep(
     def task(run: SweepRun) -> tuple:
         log = None if run.log is None else (folder / run.log).absolute()
         return (run.run_id, run.values, run.scenario_yaml, scenario_dir, spec.run_timeout, spec.transient,
-                str(log) if in_worker and log else None, not in_worker and log is not None)
+                str(log) if in_worker and log else None, not in_worker and log is not None, executor.writes_behind)
 
     def keep(run_id: str, record: RunRecord) -> ManifestRow:
         run = by_id[run_id]

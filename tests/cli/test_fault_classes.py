@@ -465,6 +465,7 @@ class NoRuns:
     """An executor that runs nothing (as if stopped at once): a suite folder is prepared, nothing simulated."""
 
     shares_files = True
+    writes_behind = False
 
     def run(self, fn, tasks, run_timeout, stop=None):
         return iter(())

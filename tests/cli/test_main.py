@@ -221,7 +221,7 @@ def test_a_signal_in_any_phase_exits_with_its_code(tmp_path, name, code, target,
 @pytest.mark.parametrize("name, code", [("SIGTERM", 143), ("SIGINT", 130)])
 def test_a_signal_during_the_final_log_write_is_not_swallowed(tmp_path, name, code):
     log = tmp_path / "w.h5"
-    p = patched(kill_self(name, "auvctl.io.log", "write_log"), "run", str(CASE2), "--out", str(log),
+    p = patched(kill_self(name, "auvctl.io.log", "write_image"), "run", str(CASE2), "--out", str(log),
                 "--set", "duration=2", "--json")
     assert p.returncode == code, p.stderr
     assert json.loads(p.stdout)["status"] == "success"  # the run had finished: its log is complete

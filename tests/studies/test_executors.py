@@ -26,6 +26,7 @@ from auvctl.core.registry import allow_plugins
 from auvctl.io.log import read_log
 from auvctl.result import RunRecord
 from auvctl.studies.executors import DaskExecutor, LocalExecutor, RunFunction, Task
+from auvctl.studies.runs import StagedRun
 from auvctl.studies.sweep import SweepSpec, read_done, run_sweep
 from auvctl.studies.tune import read_history, run_tune
 from auvctl.studies.tune_spec import TuneSpec
@@ -64,6 +65,75 @@ def page_faults(logs: int = 5) -> int:
         for k in range(logs):
             write_log(result, Path(tmp) / f"log{k}.h5")
         return (resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before) // logs
+
+
+WRITE_TAKES = 0.5  # [s] how long a SlowStaged's log takes to write ("hang" in its name: forever)
+
+
+class SlowStaged(StagedRun):
+    """A staged run whose log's write takes ``WRITE_TAKES`` (forever for a name with "hang"; a name with "die" ends
+    its worker), noting when it ends."""
+
+    def finish(self) -> RunRecord:
+        if "die" in self.path.name:
+            os._exit(5)
+        time.sleep(600 if "hang" in self.path.name else WRITE_TAKES)
+        self.path.with_suffix(".written").write_text(repr(time.monotonic()))
+        return super().finish()
+
+
+def staged_task(kind: str, i: int, folder: str) -> RunRecord | StagedRun:
+    """A task noting when it starts that leaves its log's write behind (``SlowStaged``), or misbehaves as ``task``."""
+    Path(folder).mkdir(exist_ok=True)
+    (Path(folder) / f"{i}.started").write_text(repr(time.monotonic()))
+    if kind in ("staged", "hang-write", "die-write"):
+        path = Path(folder) / (f"{i}.h5" if kind == "staged" else f"{i}-{kind}.h5")
+        return SlowStaged(RunRecord.failed(Reason.EXCEPTION, str(os.getpid())), f"log {i}".encode(), path, True)
+    return task(kind)
+
+
+def run_staged(executor: LocalExecutor, kinds: list[str], folder: Path,
+               run_timeout: float | None = None) -> dict[int, RunRecord]:
+    tasks = [(str(i), (kind, i, str(folder))) for i, kind in enumerate(kinds)]
+    return {int(k): r for k, r in executor.run(staged_task, tasks, run_timeout)}
+
+
+def test_a_worker_runs_its_next_task_while_the_last_ones_log_is_written(tmp_path):
+    """``writes_behind``: a task's log is written in its worker's thread while the worker runs the next task (the
+    write's wait on the device beside the work); each record comes once its log is in place, the log complete."""
+    out = run_staged(LocalExecutor(1), ["staged", "staged", "staged"], tmp_path)
+    assert sorted(out) == [0, 1, 2] and len({pid_of(r) for r in out.values()}) == 1
+    for i, record in out.items():
+        assert record.log == tmp_path / f"{i}.h5" and record.log.read_bytes() == f"log {i}".encode()
+    at = {name: float((tmp_path / name).read_text()) for name in ("0.written", "1.started", "1.written", "2.started")}
+    assert at["1.started"] < at["0.written"] and at["2.started"] < at["1.written"]  # each began before the write
+    assert not list(tmp_path.glob(".*"))  # no temporary left
+
+
+def test_a_worker_that_dies_with_a_run_in_it_and_a_log_behind_runs_both_again_alone(tmp_path):
+    """Which of the two ended the worker is not known: each runs again alone in a fresh worker, so that the one that
+    kills its worker fails alone and the other ends as it would have (its log written)."""
+    out = run_staged(LocalExecutor(1), ["staged", "exit", "ok"], tmp_path / "exit")
+    assert (out[1].reason, out[1].message) == (Reason.WORKER_CRASHED, "the worker process died (exit code 3)")
+    assert out[0].log == tmp_path / "exit" / "0.h5" and out[0].log.read_bytes() == b"log 0"
+    assert out[2].reason == Reason.EXCEPTION and pid_of(out[2]) != os.getpid()
+
+    out = run_staged(LocalExecutor(1), ["die-write", "ok"], tmp_path / "die")  # the write ends the worker
+    assert out[0].reason == Reason.WORKER_CRASHED and "the worker process died" in out[0].message
+    assert out[0].log is None and not list((tmp_path / "die").glob("*.h5"))
+    assert out[1].reason == Reason.EXCEPTION and pid_of(out[1]) != os.getpid()  # ran (again), unharmed
+
+
+def test_a_log_write_that_hangs_behind_is_timed_out_and_the_run_after_it_runs_again():
+    import tempfile
+
+    start = time.monotonic()
+    with tempfile.TemporaryDirectory() as tmp:
+        out = run_staged(LocalExecutor(1), ["hang-write", "ok"], Path(tmp), run_timeout=0.1)  # 1.1 * 0.1 + 5 s
+    assert out[0].reason == Reason.TIMEOUT and out[0].message.endswith(
+        "(run timeout 0.1 s), before this run's log was written")
+    assert out[1].reason == Reason.EXCEPTION  # it waited for the write; run again, it ends as it would have
+    assert time.monotonic() - start < 60 and not multiprocessing.active_children()
 
 
 def run(executor: LocalExecutor, kinds: list[str], run_timeout: float | None = None,
@@ -176,6 +246,7 @@ class ProcessPerRun:
     results travel back and the driver writes the logs."""
 
     shares_files = False
+    writes_behind = False
 
     def run(self, fn: RunFunction, tasks: Iterable[Task], run_timeout: float | None,
             stop: Callable[[], bool] | None = None) -> Iterator[tuple[str, RunRecord]]:

@@ -63,15 +63,16 @@ def scenario(*overrides: str) -> auvctl.Scenario:
 
 
 def fail_log_write(monkeypatch, marker: str) -> None:
-    """Make ``write_log`` fail (a full disk) for the logs whose name contains ``marker``."""
-    real = log_module.write_log
+    """Make a log's write to disk (``write_image``, which ``write_log`` and a staged run's ``finish`` call) fail
+    (a full disk) for the logs whose name contains ``marker``."""
+    real = log_module.write_image
 
-    def write(result, path, *args, **kwargs):
+    def write(path, *args, **kwargs):
         if marker in Path(path).name:
             raise OSError(28, "No space left on device (injected)")
-        return real(result, path, *args, **kwargs)
+        return real(path, *args, **kwargs)
 
-    monkeypatch.setattr(log_module, "write_log", write)
+    monkeypatch.setattr(log_module, "write_image", write)
 
 
 @pytest.fixture

@@ -181,14 +181,14 @@ def test_faults_are_recorded_and_the_other_runs_persisted(tmp_path):
 
 def test_local_workers_write_their_runs_logs_and_the_driver_those_of_dead_workers(tmp_path, monkeypatch):
     writers = tmp_path / "writers.txt"  # one line per log written: the writing process and the log's name
-    real = log_module.write_log
+    real = log_module.write_image  # a log's write to disk, however it was staged
 
-    def write(result, path, *args, **kwargs):
+    def write(path, *args, **kwargs):
         with writers.open("a") as fh:
             fh.write(f"{os.getpid()} {Path(path).name}\n")
-        return real(result, path, *args, **kwargs)
+        return real(path, *args, **kwargs)
 
-    monkeypatch.setattr(log_module, "write_log", write)  # the forked workers inherit it
+    monkeypatch.setattr(log_module, "write_image", write)  # the forked workers inherit it
     s = spec(controllers=["faulty:SPEC"], grid={"controller.gains.mode": [0, 1, 2]})  # ok, raises, kills its worker
     run_sweep(s, DATA, tmp_path / "out", LocalExecutor(2))
     by_log = {name: int(pid) for pid, name in (line.split() for line in writers.read_text().splitlines())}

@@ -430,6 +430,7 @@ class OutOfOrder:
     record it returns."""
 
     shares_files = False
+    writes_behind = False
 
     def __init__(self, order: list[int], path: Path) -> None:
         self.order, self.path, self.lines_before = order, path, []
