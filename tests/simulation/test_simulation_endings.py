@@ -294,3 +294,24 @@ def test_sigkill_at_random_moments_never_leaves_an_unreadable_log(tmp_path):
     subprocess.run(args, check=True, capture_output=True, timeout=120)
     assert read_log(log).ok
     assert not list(tmp_path.glob(f".*{TMP_SUFFIX}"))
+
+
+def test_first_nonfinite_finds_what_isfinite_finds_sums_that_overflow_included():
+    """``first_nonfinite`` (a sum per array) against ``np.isfinite`` entry by entry: NaN, +-inf, both infinities
+    (their sum NaN), finite values whose sum overflows (1e308 + 1e308), integer rows (saturation flags), empty."""
+    from auvctl.simulation import first_nonfinite
+
+    rng = np.random.default_rng(7)
+    specials = [np.nan, np.inf, -np.inf]
+    for trial in range(300):
+        arrays = [rng.normal(size=int(rng.integers(0, 50))) * 10.0 ** rng.integers(0, 308) for _ in range(5)]
+        arrays.append(np.ones(4, dtype=np.int8))
+        for k in rng.choice(len(arrays) - 1, size=int(rng.integers(0, 3)), replace=False):
+            if len(arrays[k]):
+                where = rng.integers(len(arrays[k]), size=2)
+                arrays[k][where] = rng.choice(specials, 2)
+        if trial % 3 == 0:
+            arrays.insert(int(rng.integers(len(arrays))), np.full(3, 1e308))  # a finite array whose sum is inf
+        naive = next((k for k, x in enumerate(arrays) if not np.all(np.isfinite(x))), None)
+        assert first_nonfinite(arrays) == naive, trial
+    assert first_nonfinite([np.array([np.inf, -np.inf])]) == 0 and first_nonfinite([]) is None
