@@ -174,10 +174,29 @@ def first_class_dispatcher() -> type:
             if hit is not None and hit[0] is sig:  # the very object (held here: its id is not reused)
                 return hit[1]
             result = super().get_compile_result(sig)
+            remember_addresses(result.library)
             memo[id(sig)] = (sig, result)
             return result
 
     return FirstClassDispatcher
+
+
+def remember_addresses(library: Any) -> None:
+    """Have numba's code ``library`` (finalized: its functions do not move) look each function's address up in
+    LLVM once: a kernel's every call asks for two per first-class argument (its wrapper's, its code's), ~19 us
+    each through llvmlite (34 a Case-2 run: 0.65 ms). A library without instance attributes is left as it is."""
+    if not hasattr(library, "__dict__") or "get_pointer_to_function" in vars(library):
+        return
+    lookup = library.get_pointer_to_function
+    addresses: dict[str, int] = {}
+
+    def get_pointer_to_function(name: str) -> int:
+        address = addresses.get(name)
+        if address is None:
+            address = addresses[name] = lookup(name)
+        return address
+
+    library.get_pointer_to_function = get_pointer_to_function
 
 
 def declared_first_class(fn: Callable[..., Any], signature: Any) -> Any:

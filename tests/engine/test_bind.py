@@ -5,6 +5,7 @@ first-class function. Only the last test compiles: numba compiles on a dispatche
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from auvctl.controllers import get_controller
@@ -197,3 +198,30 @@ def test_a_warm_run_asks_numba_for_no_first_class_compile_result(monkeypatch):
     again = typing.signature(signature.return_type, *signature.args)  # equal, another object
     assert rhs.get_compile_result(again) is rhs.get_compile_result(again) is own(rhs, signature)
     assert asked.count(rhs.py_func.__qualname__) == 1
+
+
+def test_a_warm_run_asks_llvm_for_no_first_class_address_and_the_remembered_ones_are_llvms(monkeypatch):
+    """The compile results' libraries remember each function's address (``remember_addresses``): after a run, the
+    next asks LLVM's engine for none (34 lookups of ~19 us a Case-2 run before), and every address a library
+    remembers is the one LLVM gives, the run's signals the same."""
+    from numba.core import codegen
+
+    import auvctl
+
+    sc = auvctl.load_scenario(CASE2, ["duration=20"])
+    first = auvctl.simulate(sc)
+    rhs = bind(ros_run, Bindings("neso_backstepping", get_controller("neso_backstepping").rhs, "paper",
+                                 get_vehicle("paper").rhs, get_controller("neso_backstepping").jacobian,
+                                 get_vehicle("paper").jacobian), compiled=True).loops[0]
+    library = rhs.get_compile_result(rhs.nopython_signatures[0]).library
+    remembered = library.get_pointer_to_function.__closure__  # the memo's cells: its lookup and its addresses
+    addresses = next(c.cell_contents for c in remembered if isinstance(c.cell_contents, dict))
+    assert addresses and all(a == codegen.JITCodeLibrary.get_pointer_to_function(library, n) > 0
+                             for n, a in addresses.items())
+    asked = []
+    own = codegen.JITCodeLibrary.get_pointer_to_function
+    monkeypatch.setattr(codegen.JITCodeLibrary, "get_pointer_to_function",
+                        lambda self, name: asked.append(name) or own(self, name))
+    again = auvctl.simulate(sc)
+    assert again.ok and not [n for n in asked if "first_class" in n or "_on_pattern_" in n], asked
+    assert all(np.array_equal(again.signals[g][k], x) for g, sig in first.signals.items() for k, x in sig.items())
