@@ -174,7 +174,7 @@ def first_class_dispatcher() -> type:
             if hit is not None and hit[0] is sig:  # the very object (held here: its id is not reused)
                 return hit[1]
             result = super().get_compile_result(sig)
-            remember_addresses(result.library)
+            remember_addresses(getattr(result, "library", None))
             memo[id(sig)] = (sig, result)
             return result
 
@@ -184,7 +184,8 @@ def first_class_dispatcher() -> type:
 def remember_addresses(library: Any) -> None:
     """Have numba's code ``library`` (finalized: its functions do not move) look each function's address up in
     LLVM once: a kernel's every call asks for two per first-class argument (its wrapper's, its code's), ~19 us
-    each through llvmlite (34 a Case-2 run: 0.65 ms). A library without instance attributes is left as it is."""
+    each through llvmlite (34 a Case-2 run: 0.65 ms). No library, or one without instance attributes, is left as
+    it is."""
     if not hasattr(library, "__dict__") or "get_pointer_to_function" in vars(library):
         return
     lookup = library.get_pointer_to_function

@@ -7,7 +7,7 @@ raises, whose worker dies or that exceeds the run timeout yields a failed record
 run behind each key, stamps its identity on every record.
 
 Local workers are forked from the driver and each runs many tasks, one at a time: the driver sends
-``(fn, args)`` over the worker's pipe and reads the record back, so imports, numba's cache loads and
+``(fn, args, alone)`` over the worker's pipe and reads the record back, so imports, numba's cache loads and
 compilations happen once per worker, not once per run (and, within ``LocalExecutor.kept_warm``, once
 per block of calls: a tune's batches). A run that leaves its log's write behind (``writes_behind``: a
 ``StagedRun``) frees its worker at once: the write goes on in the worker's thread, its record follows it, and
@@ -48,8 +48,6 @@ if TYPE_CHECKING:
 
 Task = tuple[str, tuple]  # (key, the arguments of the function run)
 Runs = Iterator[tuple[str, RunRecord]]  # an executor's records as they finish
-
-
 RunFunction = Callable[..., "RunRecord | StagedRun"]  # a StagedRun where the executor writes_behind
 
 
@@ -163,12 +161,11 @@ def serve(conn: Connection, driver: int, driver_ends: list[Connection]) -> None:
         with sending:
             conn.send((tag, record))
 
-    def finish(staged: StagedRun) -> None:
+    def finish(staged: StagedRun) -> RunRecord:
         try:
-            record = staged.finish()
+            return staged.finish()
         except BaseException as exc:  # as a task that raised
-            record = RunRecord.failed(Reason.EXCEPTION, f"{type(exc).__name__}: {exc}")
-        send(DONE, record)
+            return RunRecord.failed(Reason.EXCEPTION, f"{type(exc).__name__}: {exc}")
 
     while True:
         try:
@@ -183,11 +180,11 @@ def serve(conn: Connection, driver: int, driver_ends: list[Connection]) -> None:
             behind.result()
             behind = None
         if isinstance(out, StagedRun) and alone:
-            send(RECORD, out.finish())
+            send(RECORD, finish(out))
         elif isinstance(out, StagedRun):
             send(FREE, None)
             finisher = finisher or ThreadPoolExecutor(1, thread_name_prefix="auvctl-finish")
-            behind = finisher.submit(finish, out)
+            behind = finisher.submit(lambda staged: send(DONE, finish(staged)), out)
         else:
             send(RECORD, out)
     if finisher is not None:
