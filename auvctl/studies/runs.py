@@ -84,8 +84,9 @@ def with_log(record: RunRecord, path: Path, transient: float, overwrite: bool,
 
 def staged_log(record: RunRecord, path: Path, transient: float, overwrite: bool, compression: LogCompression,
                metrics_json: bool = False, keep_result: bool = True) -> RunRecord | StagedRun:
-    """``record`` with its log's bytes made (``StagedRun``, written by its ``finish``), or, where making them
-    fails, the record of a failed run (reason ``log_write``) without a log."""
+    """``record`` with its log's bytes made (``StagedRun``, written by its ``finish``; the record's result dropped
+    unless ``keep_result``), or, where making them fails, the record of a failed run (reason ``log_write``) without
+    a log."""
     from auvctl.io.log import log_image
 
     assert record.result is not None, "a record without its result has no log to write"
@@ -94,7 +95,7 @@ def staged_log(record: RunRecord, path: Path, transient: float, overwrite: bool,
     except Exception as exc:  # an HDF5 error, memory: this run's failure
         return log_failed(record, path, exc)
     kept = record if keep_result else record.replace(result=None)  # its arrays freed now, for the next run to reuse
-    return StagedRun(kept, image, path, overwrite, metrics_json, keep_result)
+    return StagedRun(kept, image, path, overwrite, metrics_json)
 
 
 def log_failed(record: RunRecord, path: Path, exc: Exception) -> RunRecord:
@@ -106,16 +107,15 @@ def log_failed(record: RunRecord, path: Path, exc: Exception) -> RunRecord:
 class StagedRun:
     """A run computed and its log's bytes made, their write still to do (``RunRequest.log_behind``): ``finish()``
     writes them (atomically; the metrics JSON beside them with ``metrics_json``) and gives the run's record,
-    as ``execute`` gives it (failed, reason ``log_write``, where a write fails; the result dropped unless
-    ``keep_result``). A local worker finishes it in a thread while it computes its next run, so that the
-    write's wait on the device (~4 ms for Case 2's 4.4 MB on the 2-core VM) is not the next run's."""
+    as ``execute`` gives it (failed, reason ``log_write``, where a write fails; ``record`` holds its result only
+    where the request keeps it). A local worker finishes it in a thread while it computes its next run, so that
+    the write's wait on the device (~4 ms for Case 2's 4.4 MB on the 2-core VM) is not the next run's."""
 
     record: RunRecord
     image: bytes | bytearray = field(repr=False)
     path: Path
     overwrite: bool
     metrics_json: bool = False
-    keep_result: bool = True
 
     def finish(self) -> RunRecord:
         """Write the log (and its metrics JSON); the run's record."""
@@ -129,7 +129,7 @@ class StagedRun:
             record = self.record.replace(log=self.path)
             if self.metrics_json:
                 record = with_metrics_json(record, self.overwrite)
-        return record if self.keep_result else record.replace(result=None)
+        return record
 
 
 def finished(out: RunRecord | StagedRun) -> RunRecord:

@@ -211,7 +211,7 @@ JSON_VALUES = st.recursive(
 @SETTINGS
 @given(st.dictionaries(KEYS, JSON_VALUES, max_size=6))
 def test_a_mapping_dumped_by_its_sections_is_the_text_dumped_whole(data):
-    """``dump_sections`` (what ``Scenario.to_yaml`` uses, each top-level entry remembered by its JSON text) gives
+    """``dump_sections`` (what ``Scenario.to_yaml`` uses, each top-level entry remembered by its ``repr``) gives
     ``dump``'s text byte for byte: NaN, infinities, -0.0, huge integers, text YAML would misread, empty
     containers; called again (every section remembered now), the same."""
     from auvctl.config.strict_yaml import dump, dump_sections

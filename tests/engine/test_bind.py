@@ -168,7 +168,7 @@ def test_source_hash_follows_every_edit_of_a_file_it_compiles_from(tmp_path):
     assert source_hash([cell["rhs"]], {}) != source_hash([other["rhs"]], {})
 
 
-def test_a_warm_run_asks_numba_for_no_first_class_compile_result(monkeypatch):
+def test_a_warm_run_asks_numba_for_no_first_class_compile_result(monkeypatch, bindings):
     """A kernel's call asks for each first-class argument's compile result twice (its wrapper's address, its
     code's); after a run, the dispatchers answer from their memo: the next run asks numba's own lookup (~17 us
     each, 34 a Case-2 run) nothing, and a signature object not seen before is looked up, once."""
@@ -188,9 +188,7 @@ def test_a_warm_run_asks_numba_for_no_first_class_compile_result(monkeypatch):
     monkeypatch.setattr(CPUDispatcher, "get_compile_result", counting)
     first = auvctl.simulate(sc)
     assert first.ok and not [q for q in asked if "first_class" in q or "_on_pattern_" in q], asked
-    rhs = bind(ros_run, Bindings("neso_backstepping", get_controller("neso_backstepping").rhs, "paper",
-                                 get_vehicle("paper").rhs, get_controller("neso_backstepping").jacobian,
-                                 get_vehicle("paper").jacobian), compiled=True).loops[0]
+    rhs = bind(ros_run, bindings, compiled=True).loops[0]
     assert isinstance(rhs, first_class_dispatcher())
     (signature,) = rhs.nopython_signatures
     from numba.core import typing
@@ -200,7 +198,7 @@ def test_a_warm_run_asks_numba_for_no_first_class_compile_result(monkeypatch):
     assert asked.count(rhs.py_func.__qualname__) == 1
 
 
-def test_a_warm_run_asks_llvm_for_no_first_class_address_and_the_remembered_ones_are_llvms(monkeypatch):
+def test_a_warm_run_asks_llvm_for_no_first_class_address_and_the_remembered_ones_are_llvms(monkeypatch, bindings):
     """The compile results' libraries remember each function's address (``remember_addresses``): after a run, the
     next asks LLVM's engine for none (34 lookups of ~19 us a Case-2 run before), and every address a library
     remembers is the one LLVM gives, the run's signals the same."""
@@ -210,9 +208,7 @@ def test_a_warm_run_asks_llvm_for_no_first_class_address_and_the_remembered_ones
 
     sc = auvctl.load_scenario(CASE2, ["duration=20"])
     first = auvctl.simulate(sc)
-    rhs = bind(ros_run, Bindings("neso_backstepping", get_controller("neso_backstepping").rhs, "paper",
-                                 get_vehicle("paper").rhs, get_controller("neso_backstepping").jacobian,
-                                 get_vehicle("paper").jacobian), compiled=True).loops[0]
+    rhs = bind(ros_run, bindings, compiled=True).loops[0]
     library = rhs.get_compile_result(rhs.nopython_signatures[0]).library
     remembered = library.get_pointer_to_function.__closure__  # the memo's cells: its lookup and its addresses
     addresses = next(c.cell_contents for c in remembered if isinstance(c.cell_contents, dict))
