@@ -178,16 +178,39 @@ def test_bounds_name_the_first_quantity_beyond_its_bound():
     assert i == 3 and message.startswith("the state plant/r reached 250 at t = 1.5 s")
 
 
-def test_the_bounds_find_the_same_first_sample_from_the_states_by_column():
+def first_beyond_row_by_row(X: np.ndarray, pos_err: np.ndarray | None) -> tuple[int, str] | None:
+    """The oracle: each row in turn, each quantity in ``first_beyond``'s order (a comparison with NaN is false, and a
+    row's largest |state| is NaN where one of them is): the first row beyond a bound and that bound's key."""
+    others = BOUNDS.others
+    for i, x in enumerate(X):
+        for key, value, bound in (("max_position_error", np.nan if pos_err is None else pos_err[i], 10.0),
+                                  ("max_speed", np.hypot(x[3], x[4]), 5.0),
+                                  ("max_state", np.max(np.abs(x[others])), 100.0)):
+            if value > bound:
+                return i, key
+    return None
+
+
+def test_the_bounds_find_the_first_sample_from_the_states_by_column_as_row_by_row():
     """``columns`` (the states a state per row, as the recorder has them) is only a faster route: at random
-    states, some beyond a bound, some NaN, the same row and message as from the states by row."""
+    states, some beyond a bound, some NaN, the same row and bound as a loop over the rows finds, and the same
+    message with or without ``columns``."""
     rng = np.random.default_rng(17)
     t = np.linspace(0.0, 10.0, 50)
+    seen = set()
     for trial in range(60):
-        X = rng.normal(0.0, 30.0, size=(50, 9))
+        X = rng.normal(0.0, 30.0 if trial % 3 else 1.0, size=(50, 9))
+        if trial % 3 == 1:
+            X[:, 3:5] *= 0.05  # slow: the first beyond is a state's magnitude
+            X[:, 5:] *= 3.0
         X[rng.random(X.shape) < 0.02] = np.nan
         pos_err = np.abs(rng.normal(0.0, 4.0, size=50)) if trial % 2 else None
-        assert BOUNDS.first_beyond(t, X, pos_err, np.ascontiguousarray(X.T)) == BOUNDS.first_beyond(t, X, pos_err)
+        got = BOUNDS.first_beyond(t, X, pos_err, np.ascontiguousarray(X.T))
+        assert got == BOUNDS.first_beyond(t, X, pos_err)
+        want = first_beyond_row_by_row(X, pos_err)
+        assert (None if got is None else (got[0], got[1].split("beyond limits.")[1].split(" ")[0])) == want, trial
+        seen.add(None if want is None else want[1])
+    assert {"max_position_error", "max_speed", "max_state"} <= seen
     assert BOUNDS.first_beyond(t, np.zeros((50, 9)), columns=np.zeros((9, 50))) is None
 
 
