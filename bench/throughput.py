@@ -8,7 +8,9 @@
 ``runs_per_s(kind, workers, runs, overrides)`` (and ``measure``, which adds the CPU time per run) is
 what other benchmarks call (``bench/bench_engine.py``). Each rate is timed after one untimed call of
 the same study (numba's cache loaded, the imports warm), so it measures a study's steady state:
-forking the workers, the runs, their logs and the driver's records. Wall times grow with other load
+forking the workers, the runs, their logs and the driver's records; each call writes into a new folder, made
+and removed outside its time (a study does not delete its logs: removing a 64-run sweep's took 44-54 ms,
+3 % of its time). Wall times grow with other load
 on the machine, CPU times hardly: compare within one run.
 """
 
@@ -21,6 +23,7 @@ import pickle
 import tempfile
 import time
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -43,50 +46,48 @@ def timed_once(fn: Callable[[], object]) -> float:
     return time.perf_counter() - start
 
 
-def batch_study(workers: int, runs: int, overrides: list[str]) -> Callable[[], None]:
+def batch_study(workers: int, runs: int, overrides: list[str]) -> Callable[[Path], None]:
     """``simulate_many`` on ``runs`` copies of Case 2 on ``workers`` local processes: metrics only, no logs
-    (``auvctl batch``)."""
+    (``auvctl batch``; the folder it is given is not used)."""
     from auvctl.config.reading import load_scenario
     from auvctl.studies.batch import simulate_many
 
     scenarios = [load_scenario(CASE2, overrides)] * runs
 
-    def study() -> None:
+    def study(folder: Path) -> None:
         records = simulate_many(scenarios, workers=workers)
         assert all(r.ok for r in records), [r.message for r in records if not r.ok]
 
     return study
 
 
-def sweep_study(workers: int, runs: int, overrides: list[str]) -> Callable[[], None]:
+def sweep_study(workers: int, runs: int, overrides: list[str]) -> Callable[[Path], None]:
     """``run_sweep`` of Case 2 with ``runs`` samples of a random initial x on ``workers`` local processes,
-    into a fresh temporary folder: one HDF5 log per run and the manifest (``auvctl sweep``)."""
+    into a new folder in the (empty) folder it is given: one HDF5 log per run and the manifest (``auvctl sweep``)."""
     from auvctl.studies.executors import LocalExecutor
     from auvctl.studies.sweep import SweepSpec, run_sweep
 
     spec = SweepSpec(scenario=str(CASE2), random={SWEPT: SPREAD}, samples=runs, set=overrides)
 
-    def study() -> None:
-        with tempfile.TemporaryDirectory(prefix="auvctl-throughput-") as tmp:
-            out = run_sweep(spec, ROOT, Path(tmp) / "sweep", LocalExecutor(workers))
-            assert len(out.executed) == runs and not out.failed, out.failed
+    def study(folder: Path) -> None:
+        out = run_sweep(spec, ROOT, folder / "sweep", LocalExecutor(workers))
+        assert len(out.executed) == runs and not out.failed, out.failed
 
     return study
 
 
-def tune_study(workers: int, runs: int, overrides: list[str]) -> Callable[[], None]:
+def tune_study(workers: int, runs: int, overrides: list[str]) -> Callable[[Path], None]:
     """``run_tune`` (``method: random``: ``runs`` sets of Case 2's initial x) on ``workers`` local processes,
-    into a fresh temporary folder: the history and best.yaml (``auvctl tune``)."""
+    into a new folder in the (empty) folder it is given: the history and best.yaml (``auvctl tune``)."""
     from auvctl.studies.tune import run_tune
     from auvctl.studies.tune_spec import TuneSpec
 
     spec = TuneSpec(scenarios=[str(CASE2)], controller="neso_backstepping", params={SWEPT: "-3.0:-1.0"},
                     objective="pos_err_rms_after", budget=runs, method="random", set=overrides)
 
-    def study() -> None:
-        with tempfile.TemporaryDirectory(prefix="auvctl-throughput-") as tmp:
-            out = run_tune(spec, ROOT, Path(tmp) / "tune", workers=workers)
-            assert out.simulated == runs, out.simulated
+    def study(folder: Path) -> None:
+        out = run_tune(spec, ROOT, folder / "tune", workers=workers)
+        assert out.simulated == runs, out.simulated
 
     return study
 
@@ -111,13 +112,14 @@ def measure_split(kind: str, workers: int, runs: int = 32, overrides: list[str] 
     if kind not in STUDIES:
         raise ValueError(f"unknown study '{kind}' ({', '.join(STUDIES)})")
     study = STUDIES[kind](workers, runs, overrides or [])
-    study()
     best, driver, done = math.inf, math.inf, math.inf
-    for _ in range(max(1, repeats)):
-        d0, w0 = cpu_seconds()
-        wall = timed_once(study)
-        d1, w1 = cpu_seconds()
-        if wall < best:
+    for timed in [False] + [True] * max(1, repeats):
+        # a new folder for each call, made and removed outside its time: deleting a sweep's logs is not the study's
+        with tempfile.TemporaryDirectory(prefix="auvctl-throughput-") as tmp:
+            d0, w0 = cpu_seconds()
+            wall = timed_once(partial(study, Path(tmp)))
+            d1, w1 = cpu_seconds()
+        if timed and wall < best:
             best, driver, done = wall, d1 - d0, w1 - w0
     return runs / best, 1e3 * driver / runs, 1e3 * done / runs
 
