@@ -55,23 +55,37 @@ GZIP_LEVEL = 1  # deflate's fastest: level 4 made Case 2's log 0.6 % smaller in 
 
 
 @contextmanager
-def in_memory(image: bytes | None = None) -> Iterator[h5py.File]:
-    """An HDF5 file in memory (never on disk), open within the block: a new one, or a copy of ``image`` to write
-    to. Each has a name of its own: HDF5 refuses two open files of one name, and threads may build logs at once."""
+def in_memory() -> Iterator[h5py.File]:
+    """A new HDF5 file in memory (never on disk), open within the block (``memory_name``)."""
     import h5py
 
-    name = f"auvctl-log-{os.getpid()}-{next(IN_MEMORY)}"
-    if image is None:
-        f = h5py.File(name, "w", driver="core", backing_store=False, track_order=True)
-    else:
-        fapl = h5py.h5p.create(h5py.h5p.FILE_ACCESS)
-        fapl.set_fapl_core(backing_store=False)
-        fapl.set_file_image(image)
-        f = h5py.File(h5py.h5f.open(name.encode(), h5py.h5f.ACC_RDWR, fapl=fapl))
+    f = h5py.File(memory_name(), "w", driver="core", backing_store=False, track_order=True)
     try:
         yield f
     finally:
         f.close()
+
+
+@contextmanager
+def in_memory_id(image: bytes) -> Iterator[h5py.h5f.FileID]:
+    """A copy of the HDF5 file ``image`` in memory, open within the block to write to, as h5py's low-level file id:
+    all a log made from its layout's image needs (``log_image``)."""
+    import h5py
+
+    fapl = h5py.h5p.create(h5py.h5p.FILE_ACCESS)
+    fapl.set_fapl_core(backing_store=False)
+    fapl.set_file_image(image)
+    fid = h5py.h5f.open(memory_name().encode(), h5py.h5f.ACC_RDWR, fapl=fapl)
+    try:
+        yield fid
+    finally:
+        fid.close()
+
+
+def memory_name() -> str:
+    """A name of its own for a file in memory: HDF5 refuses two open files of one name, and threads may build logs
+    at once."""
+    return f"auvctl-log-{os.getpid()}-{next(IN_MEMORY)}"
 
 
 def layout(compression: LogCompression, n: int) -> dict:
@@ -145,18 +159,21 @@ def log_image(result: SimulationResult, metrics: dict | None = None, transient: 
     process has written before are made from that layout's image (``SignalTemplate``): its ~70 datasets,
     units and dimension scales are HDF5 metadata work (~3/4 of a whole log's CPU), the same for every run of
     a study; the samples are copied into their places and only the root attributes are written again."""
+    import h5py
+
     packed = layout(compression, len(result.time))
     template = None if packed or not len(result.time) else SignalTemplate.of(result)  # gzip's storage is the data's
+    attributes = root_attributes(result, metrics, transient)
     if template is None:  # built whole
         with in_memory() as f:
             write_signals(f, result, packed)
-            write_attrs(f, result, metrics, transient)
+            write_attrs(f.id, attributes)
             f.flush()
             return f.id.get_file_image()
-    with in_memory(template.image) as f:
-        write_attrs(f, result, metrics, transient)
-        f.flush()
-        image = bytearray(f.id.get_file_image())  # copied before the file closes (after it: ~2x the CPU, measured)
+    with in_memory_id(template.image) as fid:
+        write_attrs(fid, attributes)
+        h5py.h5f.flush(fid)
+        image = bytearray(fid.get_file_image())  # copied before the file closes (after it: ~2x the CPU, measured)
     template.fill(image, result)
     return image
 
@@ -175,24 +192,43 @@ def write_signals(f: h5py.File, result: SimulationResult, packed: dict) -> None:
             signal.write(g, name, data, result.units[group][name])
 
 
-def write_attrs(f: h5py.File, result: SimulationResult, metrics: dict | None, transient: float | None) -> None:
-    """The log's root attributes (see the module's docstring), into the open ``f``."""
-    attrs = f.attrs
-    attrs["auvctl_version"] = __version__
-    attrs["format_version"] = FORMAT_VERSION
-    attrs["scenario_name"] = result.scenario_name
-    attrs["scenario"] = result.scenario_yaml
-    attrs["controller_name"] = result.controller.get("name", "")
-    attrs["controller"] = dumps(result.controller)
-    attrs["integrator"] = dumps(result.stats)
-    attrs["status"] = str(result.status)  # a plain str: h5py cannot store a str subclass
-    attrs["reason"] = str(result.reason)
-    attrs["message"] = result.message
-    attrs["failure_time"] = np.nan if result.failure_time is None else result.failure_time
-    attrs["wall_time"] = float(result.stats.get("wall_time", np.nan))
-    attrs["metrics"] = dumps(metrics if metrics is not None else {})  # non-finite ones null, and:
-    attrs["metrics_status"] = dumps(nonfinite_status(metrics or {}))
-    attrs["metrics_transient"] = np.nan if transient is None else transient
+def root_attributes(result: SimulationResult, metrics: dict | None, transient: float | None) -> dict:
+    """The log's root attributes (see the module's docstring), by name, in the order they are written."""
+    return {
+        "auvctl_version": __version__,
+        "format_version": FORMAT_VERSION,
+        "scenario_name": result.scenario_name,
+        "scenario": result.scenario_yaml,
+        "controller_name": result.controller.get("name", ""),
+        "controller": dumps(result.controller),
+        "integrator": dumps(result.stats),
+        "status": str(result.status),  # a plain str: h5py cannot store a str subclass
+        "reason": str(result.reason),
+        "message": result.message,
+        "failure_time": np.nan if result.failure_time is None else result.failure_time,
+        "wall_time": float(result.stats.get("wall_time", np.nan)),
+        "metrics": dumps(metrics if metrics is not None else {}),  # non-finite ones null, and:
+        "metrics_status": dumps(nonfinite_status(metrics or {})),
+        "metrics_transient": np.nan if transient is None else transient,
+    }
+
+
+def write_attrs(fid: h5py.h5f.FileID, attributes: dict) -> None:
+    """``attributes`` (``root_attributes``) on the root of the open file ``fid``, each as h5py's ``attrs[name] =
+    value`` makes it in a new file (a scalar: a str as a variable-length UTF-8 string, a number as its numpy
+    dtype), byte for byte, through h5py's low-level calls: with them and the file's low-level id, a log made from
+    its layout's image takes 17 % less CPU (Case 2: 2.2-2.7 -> 1.8-2.2 ms, interleaved in one process)."""
+    import h5py
+
+    text = np.dtype(h5py.string_dtype())
+    text_type, text_memory = h5py.h5t.py_create(text, logical=True), h5py.h5t.py_create(text)
+    scalar = h5py.h5s.create_simple(())
+    for name, value in attributes.items():
+        if isinstance(value, str):
+            h5py.h5a.create(fid, name.encode(), text_type, scalar).write(np.array(value, dtype=text), mtype=text_memory)
+        else:
+            data = np.asarray(value)
+            h5py.h5a.create(fid, name.encode(), h5py.h5t.py_create(data.dtype, logical=True), scalar).write(data)
 
 
 class SignalTemplate:

@@ -1,6 +1,8 @@
 """Uncompressed logs made from the image of a layout written before (``auvctl.io.log.SignalTemplate``): each is
-the log built whole from its own result (``write_signals`` and ``write_attrs`` into a new file), object for
-object, attribute for attribute, sample for sample, whatever was written before it in the process."""
+the log built whole from its own result (``write_signals`` into a new file, its root attributes by h5py's
+high-level ``attrs[name] = value``, which ``write_attrs``'s low-level calls stand in for), object for object,
+attribute for attribute (HDF5 type and character set), sample for sample, whatever was written before it in the
+process."""
 
 from __future__ import annotations
 
@@ -11,7 +13,8 @@ import numpy as np
 import pytest
 
 import auvctl
-from auvctl.io.log import SignalTemplate, read_log, write_attrs, write_log, write_signals
+from auvctl.core.outcome import Reason, Status
+from auvctl.io.log import SignalTemplate, read_log, root_attributes, write_log, write_signals
 from auvctl.result import SimulationResult
 from tests.conftest import synthetic
 
@@ -37,9 +40,14 @@ def everything(path) -> dict:
     """Every object of the file: a group's members in order, a dataset's HDF5 type, shape, storage, samples and
     attributes (with their HDF5 types; the scale attached to each dimension), the root's attributes."""
 
+    def kind(t) -> tuple:
+        return (t.dtype.str, t.get_class(), t.get_size(), t.is_variable_str(), t.get_cset()) \
+            if t.get_class() == h5py.h5t.STRING else (t.dtype.str, t.get_class(), t.get_size())
+
     def attrs(item) -> dict:
-        return {k: (item.attrs.get_id(k).get_type().dtype.str, item.attrs.get_id(k).get_type().get_class(),
-                    str(item.attrs[k])) for k in item.attrs if k not in ("DIMENSION_LIST", "REFERENCE_LIST")}
+        return {k: (kind(item.attrs.get_id(k).get_type()), item.attrs.get_id(k).get_space().get_simple_extent_type(),
+                    type(item.attrs[k]).__name__, str(item.attrs[k]))
+                for k in item.attrs if k not in ("DIMENSION_LIST", "REFERENCE_LIST")}
 
     with h5py.File(path, "r") as f:
         out: dict = {"/": (list(f), attrs(f))}
@@ -56,20 +64,27 @@ def everything(path) -> dict:
     return out
 
 
-def whole(result: SimulationResult, path, metrics: dict) -> None:
-    """``result``'s log built in one file, as a log of no template would be."""
+def whole(result: SimulationResult, path, metrics: dict, transient: float | None = 20.0) -> None:
+    """``result``'s log built in one file by h5py's high-level calls, as a log of no template would be."""
     with h5py.File(path, "w", track_order=True) as f:
         write_signals(f, result, {})
-        write_attrs(f, result, metrics, 20.0)
+        for name, value in root_attributes(result, metrics, transient).items():
+            f.attrs[name] = value
 
 
 def test_a_log_from_the_template_is_the_log_built_whole(case2, tmp_path):
+    """Every kind of root attribute value: text (empty, not ASCII), a float, NaN (no failure time, no transient),
+    an integer transient (stored as an integer, as h5py stores it)."""
     SignalTemplate.last = SignalTemplate.seen = None
+    transients = (20.0, None, 20, 7.5)
     for seed in (0, 1, 2, 3):  # the first is built whole, the second makes the template, the others are made from it
         result = case2 if seed == 0 else perturbed(case2, seed)
+        if seed == 2:
+            result = dataclasses.replace(result, status=Status.FAILED, reason=Reason.DIVERGED, failure_time=12.25,
+                                         message="tracking lost ✓ après 12 s")
         metrics = {"pos_err_max": float(seed), "other": -1.5 * seed}
-        write_log(result, tmp_path / f"t{seed}.h5", metrics, 20.0)
-        whole(result, tmp_path / f"w{seed}.h5", metrics)
+        write_log(result, tmp_path / f"t{seed}.h5", metrics, transients[seed])
+        whole(result, tmp_path / f"w{seed}.h5", metrics, transients[seed])
         assert everything(tmp_path / f"t{seed}.h5") == everything(tmp_path / f"w{seed}.h5"), seed
         back = read_log(tmp_path / f"t{seed}.h5")
         np.testing.assert_array_equal(back["plant/x"], result["plant/x"])
