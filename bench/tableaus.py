@@ -12,9 +12,12 @@ tableaus:
 
     .venv/bin/python bench/tableaus.py                   # Case 2 at its shipped tolerances: ~1 min
     .venv/bin/python bench/tableaus.py --rtol 1e-4 --atol 1e-5
+    .venv/bin/python bench/tableaus.py --hold-after-reject  # no growth on the step after a rejected one
 
-It prints each method's accepted and rejected steps, its evaluations of f (stages and f_t, Jacobian columns
-apart), the accepted steps in each 50 s of the run and the final state's largest difference from ROS34PW2's.
+It prints each method's accepted and rejected steps (and the error norm at the rejections: median, 10 and 90 %),
+its evaluations of f (stages and f_t, Jacobian columns apart), the accepted steps in each 50 s of the run and the
+final state's largest difference from ROS34PW2's. ``--hold-after-reject``: a step after a rejected one is not
+larger than it (as Hairer & Wanner's codes do), the kernel's rule otherwise.
 The fourth-order coefficients are Hairer & Wanner's (Solving ODEs II, Sec. IV.7, as in their codes ROS4 and
 RODAS), in the u = Gamma k form (A, C, m, e, alpha, the row sums gamma_i of Gamma).
 """
@@ -72,14 +75,14 @@ def tableaus() -> dict[str, dict]:
     }
 
 
-def integrate(method: dict, loop, rtol: np.ndarray, atol: np.ndarray) -> dict:
+def integrate(method: dict, loop, rtol: np.ndarray, atol: np.ndarray, hold_after_reject: bool = False) -> dict:
     """``method`` over the closed loop ``loop`` (``auvctl.engine.loop.ClosedLoop``) from its initial state to its
-    end, restarted at every breakpoint: accepted and rejected steps, f's evaluations, the final state, the
-    accepted steps' end times."""
+    end, restarted at every breakpoint: the error norms of the rejected steps, f's evaluations, the final state,
+    the accepted steps' end times."""
     n, gamma, s = loop.n_states, method["gamma"], len(method["m"])
     x = loop.initial_state().copy()
     bps = loop.breakpoints()
-    h, rejected, evaluations, ends = 1e-3, 0, 0, []
+    h, evaluations, ends, rejected = 1e-3, 0, [], []
     for t0, t1 in zip(bps[:-1], bps[1:], strict=True):
         piece, t = loop.trajectory.piece_index(0.5 * (t0 + t1)), t0
         while t < t1 - 1e-12 * max(1.0, abs(t1)):
@@ -94,6 +97,7 @@ def integrate(method: dict, loop, rtol: np.ndarray, atol: np.ndarray) -> dict:
             dt = 1.4901161193847656e-08 * max(abs(t), 1.0)
             ft = (loop.rhs(t + dt, x, piece) - f0) / dt
             evaluations += 2
+            retried = False
             while True:
                 W = np.eye(n) - h * gamma * J
                 u: list[np.ndarray] = []
@@ -112,12 +116,13 @@ def integrate(method: dict, loop, rtol: np.ndarray, atol: np.ndarray) -> dict:
                 factor = 0.9 * max(err, 1e-10) ** (-1.0 / method["q"]) if math.isfinite(err) else 0.25
                 if err <= 1.0:
                     break
-                rejected += 1
+                rejected.append(err)
+                retried = True
                 h *= max(0.2, min(factor, 0.9))
             x, t = xn, t + h
             ends.append(t)
-            h *= min(5.0, max(0.2, factor))
-    return {"steps": len(ends), "rejected": rejected, "evaluations": evaluations, "x": x, "ends": np.array(ends)}
+            h *= min(1.0 if retried and hold_after_reject else 5.0, max(0.2, factor))
+    return {"rejected": np.array(rejected), "evaluations": evaluations, "x": x, "ends": np.array(ends)}
 
 
 def main() -> None:
@@ -129,6 +134,7 @@ def main() -> None:
     ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "paper_case2.yaml"))
     ap.add_argument("--rtol", type=float, help="every state's rtol (default: the scenario's)")
     ap.add_argument("--atol", type=float, help="every state's atol (default: the scenario's)")
+    ap.add_argument("--hold-after-reject", action="store_true", help="no growth on the step after a rejected one")
     args = ap.parse_args()
     sc = load_scenario(args.scenario)
     loop = ClosedLoop(sc)
@@ -141,12 +147,13 @@ def main() -> None:
           f"each 50 s from 0 to {sc.t_end:g} s")
     first = None
     for name, method in tableaus().items():
-        out = integrate(method, loop, rtol, atol)
+        out = integrate(method, loop, rtol, atol, args.hold_after_reject)
         first = out["x"] if first is None else first
         per_window = np.histogram(out["ends"], bins=windows)[0]
-        print(f"{name:16s} steps {out['steps']:6d}, rejected {out['rejected']:5d}, f {out['evaluations']:7d}; "
-              f"final state off ROS34PW2's by {np.max(np.abs(out['x'] - first)):.2e}; per 50 s: "
-              f"{' '.join(str(k) for k in per_window)}")
+        errs = np.quantile(out["rejected"], [0.5, 0.1, 0.9]) if len(out["rejected"]) else np.full(3, np.nan)
+        print(f"{name:16s} steps {len(out['ends']):6d}, rejected {len(out['rejected']):5d} (err {errs[0]:.2f}, "
+              f"{errs[1]:.2f}-{errs[2]:.2f}), f {out['evaluations']:7d}; final state off ROS34PW2's by "
+              f"{np.max(np.abs(out['x'] - first)):.2e}; per 50 s: {' '.join(str(k) for k in per_window)}")
 
 
 if __name__ == "__main__":
