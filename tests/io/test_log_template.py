@@ -14,7 +14,7 @@ import pytest
 
 import auvctl
 from auvctl.core.outcome import Reason, Status
-from auvctl.io.log import SignalTemplate, read_log, root_attributes, write_log, write_signals
+from auvctl.io.log import SignalTemplate, log_image, read_log, root_attributes, write_log, write_signals
 from auvctl.result import SimulationResult
 from tests.conftest import synthetic
 
@@ -90,6 +90,28 @@ def test_a_log_from_the_template_is_the_log_built_whole(case2, tmp_path):
         np.testing.assert_array_equal(back["plant/x"], result["plant/x"])
         assert back.message == result.message
     assert SignalTemplate.last is not None and SignalTemplate.last.key == SignalTemplate.key_of(case2)
+
+
+def test_the_attributes_are_those_of_h5pys_high_level_calls_byte_for_byte(case2):
+    """A log from its layout's image is the file that image makes with its attributes set by h5py's ``attrs[name] =
+    value`` (what ``write_attrs``'s low-level calls replace), byte for byte."""
+    SignalTemplate.last = SignalTemplate.seen = None
+    result = dataclasses.replace(perturbed(case2, 4), message="ünïcode ✓")
+    metrics = {"pos_err_max": 1.25, "nan": float("nan")}
+    for _ in range(2):  # the first built whole, the second makes the template
+        log_image(result, metrics, 20)
+    template = SignalTemplate.last
+    assert template is not None
+    fapl = h5py.h5p.create(h5py.h5p.FILE_ACCESS)
+    fapl.set_fapl_core(backing_store=False)
+    fapl.set_file_image(template.image)
+    with h5py.File(h5py.h5f.open(b"high-level", h5py.h5f.ACC_RDWR, fapl=fapl)) as f:
+        for name, value in root_attributes(result, metrics, 20).items():
+            f.attrs[name] = value
+        f.flush()
+        theirs = bytearray(f.id.get_file_image())
+    template.fill(theirs, result)
+    assert bytes(log_image(result, metrics, 20)) == bytes(theirs)
 
 
 def test_another_layout_makes_its_own_template(case2, tmp_path):
