@@ -1,16 +1,16 @@
 """Would a fourth-order Rosenbrock method take fewer steps on Case 2 than the engine's ROS34PW2? A plain numpy
 driver of a Rosenbrock method in the stages u = Gamma k (the form of ``auvctl.engine.kernels.rosenbrock``) over
-the closed loop's compiled right-hand side, its Jacobian differenced at every step, the kernel's error norm (RMS
-over the states, each state's rtol and atol) and step-size rule (the next step err^(-1/q) 0.9 times this one,
-within 0.2-5x after an accepted step and 0.2-0.9x after a rejected one), restarted at every breakpoint; three
-tableaus:
+the closed loop's compiled right-hand side, its Jacobian and f_t differenced at every step by the kernel's own
+``jacobian`` and ``time_derivative``, the kernel's error norm (RMS over the states, each state's rtol and atol) and
+step-size rule (the next step err^(-1/q) 0.9 times this one, within 0.2-5x after an accepted step and 0.2-0.9x
+after a rejected one), restarted at every breakpoint; three tableaus:
 
 - ROS34PW2 (Rang & Angermann 2005; 4 stages, order 3): the kernel's own coefficients, the calibration (its steps
   should be the engine's within a few per cent: the engine's Jacobian is by hand);
 - ROS4, Hairer & Wanner's L-stable set (4 stages, order 4, 3 evaluations of f a step; not stiffly accurate);
 - RODAS4 (Hairer & Wanner; 6 stages, order 4, stiffly accurate).
 
-    .venv/bin/python bench/tableaus.py                   # Case 2 at its shipped tolerances: ~1 min
+    .venv/bin/python bench/tableaus.py                   # Case 2 at its shipped tolerances: 30-40 s
     .venv/bin/python bench/tableaus.py --rtol 1e-4 --atol 1e-5
     .venv/bin/python bench/tableaus.py --hold-after-reject  # no growth on the step after a rejected one
 
@@ -79,7 +79,10 @@ def integrate(method: dict, loop, rtol: np.ndarray, atol: np.ndarray, hold_after
     """``method`` over the closed loop ``loop`` (``auvctl.engine.loop.ClosedLoop``) from its initial state to its
     end, restarted at every breakpoint: the error norms of the rejected steps, f's evaluations, the final state,
     the accepted steps' end times."""
+    from auvctl.engine.kernels.rosenbrock import jacobian, time_derivative
+
     n, gamma, s = loop.n_states, method["gamma"], len(method["m"])
+    J, ft, scratch = np.empty((n, n)), np.empty(n), np.empty(n)
     x = loop.initial_state().copy()
     bps = loop.breakpoints()
     h, evaluations, ends, rejected = 1e-3, 0, [], []
@@ -88,14 +91,8 @@ def integrate(method: dict, loop, rtol: np.ndarray, atol: np.ndarray, hold_after
         while t < t1 - 1e-12 * max(1.0, abs(t1)):
             h = min(h, t1 - t)
             f0 = loop.rhs(t, x, piece)
-            J = np.empty((n, n))
-            for j in range(n):  # forward differences, the kernel's step
-                dj = 1.4901161193847656e-08 * max(abs(x[j]), 1e-5)
-                y = x.copy()
-                y[j] += dj
-                J[:, j] = (loop.rhs(t, y, piece) - f0) / dj
-            dt = 1.4901161193847656e-08 * max(abs(t), 1.0)
-            ft = (loop.rhs(t + dt, x, piece) - f0) / dt
+            jacobian(loop.f, t, x, f0, piece, J, scratch, loop.params, loop.work)  # the kernel's differences
+            time_derivative(loop.f, t, x, f0, piece, ft, scratch, loop.params, loop.work)
             evaluations += 2
             retried = False
             while True:
