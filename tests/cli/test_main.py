@@ -264,15 +264,17 @@ def test_a_second_signal_exits_at_once_with_its_own_code(tmp_path, first, second
 def test_sigterm_while_a_large_sweep_expands_exits_143_at_once(tmp_path):
     values = ",".join(f"{0.1 + 0.001 * i:.3f}" for i in range(60))
     folder = tmp_path / "big"
+    # 10800 runs: their expansion took 6 s here, in a quiet moment (3600 runs, this test's before the driver's
+    # scenario YAML by sections, now take 1.9 s: over before the signal came, the sweep already running)
     p = subprocess.Popen([sys.executable, "-m", "auvctl", "sweep", str(CASE2), "--grid", f"guidance.kx={values}",
-                          "--grid", f"controller.gains.k1={values}", "-o", str(folder)],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
-    time.sleep(3.0)  # past start-up: expanding 3600 runs
+                          "--grid", f"controller.gains.k1={values}", "--grid", "guidance.ky=0.1,0.101,0.102",
+                          "-o", str(folder)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    time.sleep(3.0)  # past start-up: expanding the runs
     p.send_signal(signal.SIGTERM)
     sent = time.monotonic()
     _, stderr = p.communicate(timeout=60)
     assert p.returncode == 143, stderr
-    assert time.monotonic() - sent < 10.0  # not after the expansion (about a minute)
+    assert time.monotonic() - sent < 10.0  # not after the expansion
     assert not (folder / "manifest.jsonl").exists()
 
 
