@@ -28,7 +28,7 @@ from auvctl.result import RunRecord
 from auvctl.studies.executors import DaskExecutor, LocalExecutor, RunFunction, Task
 from auvctl.studies.runs import StagedRun
 from auvctl.studies.sweep import SweepSpec, read_done, run_sweep
-from auvctl.studies.tune import read_history, run_tune
+from auvctl.studies.tune import RUNS_PER_WORKER, read_history, run_tune
 from auvctl.studies.tune_spec import TuneSpec
 from tests.paths import ROOT, SCENARIOS, SWEEP_DATA
 
@@ -330,15 +330,18 @@ def dask_cluster(tmp_path: Path) -> Iterator[str]:
 def test_tune_on_a_dask_cluster_gives_the_local_history_fails_alike_and_resumes(tmp_path, dask_cluster,
                                                                                  auvctl_subprocess):
     spec = TuneSpec(scenarios=["paper_case2.yaml"], controller="smc", params={"controller.gains.kT": "0.3:20:log"},
-                    objective="pos_err_rms", budget=4, method="random", seed=2, set=["duration=10"])
+                    objective="pos_err_rms", budget=RUNS_PER_WORKER + 2, method="random", seed=2,
+                    set=["duration=10"])
     local = run_tune(spec, SCENARIOS, tmp_path / "local", workers=1)
     dask = DaskExecutor(dask_cluster)
     try:
         part = tmp_path / "part"
         first = run_tune(spec, SCENARIOS, part, workers=1, executor=dask, stop=lambda: len(read_history(part)) >= 2)
-        assert first.interrupted and 2 <= first.evaluations < 4  # sets written together as they finish in order
+        # Two windows: the stop is polled within the first (sets written in order, several at once when a later
+        # one finished first) and always before the second, so the tune ends early however its runs interleave.
+        assert first.interrupted and 2 <= first.evaluations <= RUNS_PER_WORKER
         resumed = run_tune(spec, SCENARIOS, part, workers=1, resume=True, executor=dask)
-        assert resumed.simulated == 4 - first.evaluations and resumed.history == local.history
+        assert resumed.simulated == spec.budget - first.evaluations and resumed.history == local.history
         # a module:attribute controller resolved beside its scenario on the workers; a run that kills its worker
         crash = TuneSpec(scenarios=["base.yaml"], controller="faulty:SPEC", params={"controller.gains.kT": "1:3"},
                          objective="pos_err_rms", budget=2, method="random", set=["controller.gains.mode=2"],
