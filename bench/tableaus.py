@@ -78,7 +78,8 @@ def tableaus() -> dict[str, dict]:
 def integrate(method: dict, loop, rtol: np.ndarray, atol: np.ndarray, hold_after_reject: bool = False) -> dict:
     """``method`` over the closed loop ``loop`` (``auvctl.engine.loop.ClosedLoop``) from its initial state to its
     end, restarted at every breakpoint: the error norms of the rejected steps, f's evaluations, the final state,
-    the accepted steps' end times."""
+    the accepted steps' end times. A step size that collapses (below 1e-12 of t, as the kernel's STEP_COLLAPSE)
+    raises RuntimeError rather than retrying for ever."""
     from auvctl.engine.kernels.rosenbrock import jacobian, time_derivative
 
     n, gamma, s = loop.n_states, method["gamma"], len(method["m"])
@@ -116,6 +117,8 @@ def integrate(method: dict, loop, rtol: np.ndarray, atol: np.ndarray, hold_after
                 rejected.append(err)
                 retried = True
                 h *= max(0.2, min(factor, 0.9))
+                if h < 1e-12 * max(1.0, abs(t)):  # the kernel's STEP_COLLAPSE: a failure, never an endless retry
+                    raise RuntimeError(f"step size collapsed at t = {t:g} s (last error norm {err:g})")
             x, t = xn, t + h
             ends.append(t)
             h *= min(1.0 if retried and hold_after_reject else 5.0, max(0.2, factor))
@@ -137,8 +140,10 @@ def main() -> None:
     loop = ClosedLoop(sc)
     loop.use_compiled()
     rtol, atol = integrator_for(sc).controls(loop.n_states)[:2]
-    rtol[:] = rtol if args.rtol is None else args.rtol
-    atol[:] = atol if args.atol is None else args.atol
+    if args.rtol is not None:
+        rtol[:] = args.rtol
+    if args.atol is not None:
+        atol[:] = args.atol
     windows = np.arange(0.0, sc.t_end + 50.0, 50.0)
     print(f"# {sc.name}: rtol {rtol.min():g}-{rtol.max():g}, atol {atol.min():g}-{atol.max():g}; accepted steps in "
           f"each 50 s from 0 to {sc.t_end:g} s")
